@@ -1,0 +1,296 @@
+"""Command-line entry points: parse arguments, call one library function, map user errors to exit 2.
+
+Each ``main_*`` function is a console script (see ``pyproject.toml``). They are thin on purpose: all
+behaviour lives in the library functions named in ``docs/architecture.md`` so that scripts and tests call
+the same code. A :class:`navlab.errors.NavlabError` (a user error: bad ini value, missing file) prints one
+line ``navlab-xxx: error: file:line: key: message`` and exits with code 2; ``--debug`` shows the full
+traceback instead. Subpackages are imported only when their command runs, so ``--help`` is instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import warnings
+from pathlib import Path
+from typing import Callable, Sequence
+
+EXIT_USER_ERROR = 2
+EXIT_INTERRUPTED = 130
+
+
+def _parser(prog: str, description: str, *, plot_option: bool = True) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=description)
+    p.add_argument("-C", "--workdir", default=".", metavar="DIR",
+                   help="working directory (default: the current directory)")
+    if plot_option:
+        p.add_argument("--no-plot", action="store_true",
+                       help="do not open the plot menu at the end")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    return p
+
+
+def _plot_flag(args) -> bool | None:
+    """``False`` when --no-plot was given, else ``None`` (let the ini file decide)."""
+    return False if getattr(args, "no_plot", False) else None
+
+
+def _load(module: str, name: str) -> Callable:
+    """Import ``module`` and return its attribute ``name`` (only when the command runs)."""
+    from navlab.errors import ConfigError
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is not None and exc.name.startswith("navlab"):
+            raise ConfigError(f"this navlab installation has no {module} "
+                              f"(the capability is not implemented yet)") from exc
+        raise
+    return getattr(mod, name)
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    from navlab.errors import NavlabWarning
+    stream = sys.stderr if file is None else file
+    if issubclass(category, NavlabWarning):
+        print(f"warning: {message}", file=stream)
+    else:
+        print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=stream)
+
+
+def _run(prog: str, args, action: Callable[[], object]) -> int:
+    """Run ``action`` turning user errors into one line and exit code 2."""
+    from navlab.errors import NavlabError
+    warnings.showwarning = _show_warning
+    try:
+        action()
+    except NavlabError as err:
+        if args.debug:
+            raise
+        print(f"{prog}: error: {err}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return 0
+
+
+def _workdir(args) -> Path:
+    from navlab.errors import ConfigError
+    wd = Path(args.workdir)
+    if not wd.is_dir():
+        raise ConfigError(f"working directory {wd} does not exist", key="-C/--workdir")
+    return wd
+
+
+# ----------------------------------------------------------------------------------------------
+def main_sim(argv: Sequence[str] | None = None) -> int:
+    """``navlab-sim``: simulate the trajectory and the sensors of a working directory."""
+    p = _parser("navlab-sim", "Simulate a trajectory and its sensors (guide 2.2, 2.3, 3.5): reads "
+                "simulator.ini, <sensor>_sim.ini and trajrate.py or Trajrate.m, writes data/.")
+    p.add_argument("--raw-logs", metavar="DIR",
+                   help="also write the simulation as raw sensor logs into DIR (for preproc)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.simulator.run", "run_simulator")
+        run(wd, quiet=args.quiet, plot=_plot_flag(args), raw_logs=args.raw_logs)
+    return _run(p.prog, args, action)
+
+
+def main_est(argv: Sequence[str] | None = None) -> int:
+    """``navlab-est``: navigation equations, Kalman filter and smoother on the data in data/."""
+    p = _parser("navlab-est", "Estimate position, attitude and velocity (guide 2.4, 2.5, 3.6): "
+                "navigation equations, error-state Kalman filter and RTS smoother on data/.")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.estimator.run", "run_estimator")
+        run(wd, quiet=args.quiet, plot=_plot_flag(args))
+    return _run(p.prog, args, action)
+
+
+def main_preproc(argv: Sequence[str] | None = None) -> int:
+    """``navlab-preproc``: real sensor logs to estimator input (guide C.1)."""
+    p = _parser("navlab-preproc", "Preprocess real sensor logs into the estimator's data files "
+                "(guide C.1): merge, select interval, remove wild points, compensate lever arms.",
+                plot_option=False)
+    p.add_argument("--batch", action="store_true",
+                   help="never ask: use the automation values of preproc.ini or the defaults")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.preproc.run", "run_preproc")
+        run(wd, batch=args.batch or not sys.stdin.isatty(), quiet=args.quiet)
+    return _run(p.prog, args, action)
+
+
+def main_export(argv: Sequence[str] | None = None) -> int:
+    """``navlab-export``: write the estimated trajectory in the guide's and other formats."""
+    p = _parser("navlab-export", "Export the smoothed (or real-time) result (guide D.1).",
+                plot_option=False)
+    p.add_argument("--format", nargs="+", default=["txt"], metavar="NAME",
+                   help="one or more formats (default: txt = the guide's D.1 files)")
+    p.add_argument("--realtime", action="store_true",
+                   help="export the Kalman filter (or naveq) solution instead of the smoother")
+    p.add_argument("--interval", nargs=2, type=float, metavar=("T0", "T1"),
+                   help="export only this interval (s after start_time)")
+    p.add_argument("--every", type=float, metavar="S",
+                   help="decimate track formats to one point every S seconds")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.export.run", "run_export")
+        written = run(wd, formats=tuple(args.format), realtime=args.realtime,
+                      interval=None if args.interval is None else tuple(args.interval),
+                      every=args.every)
+        if not args.quiet:
+            for path in written:
+                print(f"wrote {path}")
+    return _run(p.prog, args, action)
+
+
+def main_plot(argv: Sequence[str] | None = None) -> int:
+    """``navlab-plot``: the plot menu (guide plot_general)."""
+    p = _parser("navlab-plot", "Plot menu for the results in a working directory (guide 2.6, 5.4).",
+                plot_option=False)
+    p.add_argument("--select", nargs="+", type=int, action="append", default=[], metavar="N",
+                   help="press these menu buttons in turn and show that figure (may be repeated)")
+    p.add_argument("--save", metavar="DIR", help="save the selected figures into DIR, headless")
+    p.add_argument("--all", action="store_true", help="with --save: every figure that has data")
+    p.add_argument("--format", default="png", choices=("png", "pdf", "svg"),
+                   help="file format for --save (default png)")
+    p.add_argument("--text", action="store_true", help="menu in the terminal instead of a window")
+    p.add_argument("--exported", action="store_true",
+                   help="plot the exported files found in the working directory")
+    p.add_argument("--compare", metavar="OTHER_DIR", help="with --exported: plot the difference")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.plot.menu", "run_plot")
+        written = run(wd, select=[list(s) for s in args.select], save=args.save,
+                      all_figures=args.all, text=args.text, fmt=args.format,
+                      exported=args.exported, compare=args.compare)
+        if not args.quiet:
+            for path in written or ():
+                print(f"wrote {path}")
+    return _run(p.prog, args, action)
+
+
+def main_cov(argv: Sequence[str] | None = None) -> int:
+    """``navlab-cov``: make_and_save_cov_matrix: cov_matrix.ini + estimator.ini -> initial_P_KF_u.txt."""
+    p = _parser("navlab-cov", "Make the initial Kalman filter covariance matrix initial_P_KF_u.txt "
+                "from cov_matrix.ini and estimator.ini (the guide's make_and_save_cov_matrix).",
+                plot_option=False)
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        make = _load("navlab.estimator.covariance", "make_and_save_cov_matrix")
+        path = make(wd)
+        if not args.quiet:
+            print(f"wrote {path}")
+    return _run(p.prog, args, action)
+
+
+def main_init(argv: Sequence[str] | None = None) -> int:
+    """``navlab-init``: get_sensor_values_for_init: initial values for estimator.ini from the sensors."""
+    p = _parser("navlab-init", "Interpolate position, depth, attitude and velocity from the sensor "
+                "data at the estimation start time, in estimator.ini syntax (the guide's "
+                "get_sensor_values_for_init).", plot_option=False)
+    p.add_argument("--time", type=float, metavar="T",
+                   help="initialisation time, s after start_time (default: the estimator's start)")
+    p.add_argument("--write", action="store_true",
+                   help="put the values into estimator.ini (keeps estimator.ini.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        get = _load("navlab.estimator.init", "get_sensor_values_for_init")
+        text = get(wd, t=args.time, write=args.write)
+        if not args.quiet:
+            print(text)
+    return _run(p.prog, args, action)
+
+
+def main_new(argv: Sequence[str] | None = None) -> int:
+    """``navlab-new sim|real DIR``: make a working directory from a bundled template."""
+    p = argparse.ArgumentParser(prog="navlab-new", description="Make a working directory from a "
+                                "template: 'sim' (simulator + estimator ini files, data/, trajrate.py) "
+                                "or 'real' (preproc, estimator and cov_matrix ini files, data/).")
+    p.add_argument("kind", choices=("sim", "real"))
+    p.add_argument("directory")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    args = p.parse_args(argv)
+
+    def action():
+        new = _load("navlab.templates", "new_workdir")
+        written = new(args.kind, Path(args.directory))
+        if not args.quiet:
+            print(f"made {args.kind} working directory {args.directory}")
+            for path in written or ():
+                print(f"  {path}")
+    return _run(p.prog, args, action)
+
+
+def main_demo(argv: Sequence[str] | None = None) -> int:
+    """``navlab-demo [DIR]``: simulate, estimate with smoothing, export and save figures, headless."""
+    p = argparse.ArgumentParser(prog="navlab-demo", description="Make a simulation working directory, "
+                                "simulate, estimate with smoothing, export, and save the standard "
+                                "figures as PNG (works with no display).")
+    p.add_argument("directory", nargs="?", default="navlab-demo",
+                   help="working directory to create or reuse (default: ./navlab-demo)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    args = p.parse_args(argv)
+
+    def action():
+        demo = _load("navlab.demo", "run_demo")
+        demo(Path(args.directory), quiet=args.quiet)
+    return _run(p.prog, args, action)
+
+
+def main_tv(argv: Sequence[str] | None = None) -> int:
+    """``navlab-tv``: make_and_save_sensor_tv: write <sensor>_tv_desired.txt from intervals and rates."""
+    p = argparse.ArgumentParser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
+                                "from intervals with a rate each, for <sensor>_tv_from_file = 1.")
+    p.add_argument("sensor", choices=("posm", "depthm", "DVL", "cmps"))
+    p.add_argument("--interval", nargs=3, type=float, action="append", default=[],
+                   metavar=("T0", "T1", "RATE_HZ"), help="an interval and its rate (may be repeated)")
+    p.add_argument("--file", metavar="F", help="read 'T0 T1 RATE_HZ' lines from this file")
+    p.add_argument("-C", "--workdir", default=".", metavar="DIR",
+                   help="working directory (default: the current directory)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    args = p.parse_args(argv)
+
+    def action():
+        from navlab.errors import ConfigError
+        tv_mod = "navlab.simulator.timevectors"
+        intervals = [tuple(i) for i in args.interval]
+        if args.file:
+            parse = _load(tv_mod, "parse_tv_intervals")
+            try:
+                text = Path(args.file).read_text(encoding="utf-8", errors="replace")
+            except OSError as exc:
+                raise ConfigError(f"cannot read: {exc.strerror}", file=args.file) from exc
+            intervals += list(parse(text, source=args.file))
+        if not intervals:
+            raise ConfigError("give at least one --interval T0 T1 RATE_HZ or a --file")
+        make = _load(tv_mod, "make_and_save_sensor_tv")
+        path = make(_workdir(args), args.sensor, intervals)
+        if not args.quiet:
+            print(f"wrote {path}")
+    return _run(p.prog, args, action)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main_sim())

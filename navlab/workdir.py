@@ -1,0 +1,48 @@
+"""Where things live in a working directory (guide 3.3.2).
+
+A working directory holds the ini files the user edits and a ``data/`` folder with the data files
+(Appendix D.2), the truth files written by the simulator and the results store ``data/results/``.
+File names are matched case-insensitively, as NavLab on Windows did (``Simulator.ini`` is
+``simulator.ini``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from navlab.errors import ConfigError
+
+DATA_DIR = "data"
+RESULTS_DIR = "results"
+
+
+def find_file_ci(folder: str | os.PathLike, name: str) -> Path | None:
+    """The file in ``folder`` whose name equals ``name`` ignoring case, or None.
+
+    Raises ConfigError when two spellings exist at once (``Simulator.ini`` and ``simulator.ini``),
+    naming both, because navlab cannot know which one the user edited.
+    """
+    folder = Path(folder)
+    exact = folder / name
+    try:
+        entries = os.listdir(folder)
+    except FileNotFoundError:
+        return None
+    matches = sorted(e for e in entries if e.lower() == name.lower() and (folder / e).is_file())
+    if len(matches) > 1:
+        raise ConfigError(
+            "two spellings of the same file are present: "
+            + " and ".join(str(folder / m) for m in matches)
+            + "; keep one of them", file=exact)
+    return folder / matches[0] if matches else None
+
+
+def data_dir(workdir: str | os.PathLike) -> Path:
+    """``<workdir>/data``, where the D.2 data files live."""
+    return Path(workdir) / DATA_DIR
+
+
+def results_dir(workdir: str | os.PathLike, store: str = "est") -> Path:
+    """``<workdir>/data/results/<store>``: the results store of one part (``sim`` or ``est``)."""
+    return data_dir(workdir) / RESULTS_DIR / store

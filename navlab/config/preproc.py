@@ -1,0 +1,170 @@
+"""Preproc's ini file (guide Appendix C.1 and E.3): ``preproc.ini``.
+
+File selection, automated user input, wild-point detection tuning (C.1.1), lever arms from the
+reference point Bref to each sensor (in B: x forward, y starboard, z down), sensor misalignment,
+known constant IMU errors and the models that turn the sensors' reported quality numbers into
+``<sensor>_est_quality.txt`` (guide 5.2.2.2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from navlab.config.base import IniConfig, Section
+
+__all__ = ["PreprocConfig"]
+
+_F = Section("File numbers")
+_U = Section("Automated user input")
+_W = Section("Tuning of automatic wildpoint detection (posm)")
+_S = Section("Which position measurement to use")
+_L = Section("Lever arms: vector from Bref to each sensor, in B (x forward, y starboard, z down)")
+_M = Section("Misalignment of the sensor relative to the true B (from true to error)")
+_K = Section("Known constant sensor errors (compensated by preproc)")
+_H = Section("posm quality: combined DGPS-HiPAP")
+_G = Section("posm quality: GPS from own receiver")
+_P = Section("posm quality: position received onboard ship (ShipGPS)")
+
+
+def _lever(sensor: str, ex: tuple[float, float, float]) -> tuple:
+    return tuple(_L.key("m", f"lever arm Bref to {sensor}, {a}", ex=e)
+                 for a, e in zip(("x (forward)", "y (starboard)", "z (down)"), ex))
+
+
+def _misalign(sensor: str) -> tuple:
+    return tuple(_M.key("deg", f"{sensor} misalignment, {a}", ex=0)
+                 for a in ("roll", "pitch", "yaw"))
+
+
+_IMU_L = _lever("IMU", (-3.620, 0, 0.076))
+_posm_L = _lever("posm (transducer 324, above 1000 m)", (-3.4747, -0.215, -0.3967))
+_depthm_L = _lever("depthm", (-3.620, -0.145, 0.284))
+_DVL_L = _lever("DVL", (-3.355, 0, 0.456))
+_cmps_L = _lever("cmps (not relevant for an orientation sensor)", (0, 0, 0))
+_DVL_M = _misalign("DVL")
+_cmps_M = _misalign("cmps")
+
+
+@dataclass(kw_only=True)
+class PreprocConfig(IniConfig):
+    """``preproc.ini``: parameters of navlab-preproc for real HUGIN data."""
+
+    FILENAME = "preproc.ini"
+    DESCRIPTION = "Parameters of navlab-preproc (guide Appendix C.1, E.3)."
+
+    load_all_files: int = _F.key("-", "load all sequential files found for each sensor (0 or 1)",
+                                 "flag01", ex=1)
+    file_start_no: int = _F.key("-", "number of the first file, used if load_all_files = 0",
+                                "count0", ex=9)
+    file_stop_no: int = _F.key("-", "number of the last file, used if load_all_files = 0",
+                               "count0", ex=10)
+    use_default_sequentialfile_location: int = _F.key(
+        "-", "read the sequential files from data/ (1) or from the alternative location (0)",
+        "flag01", ex=1)
+    alternative_sequentialfile_location: str = _F.key(
+        "-", "folder of the sequential files when not the default", "path",
+        ex="G:\\RecordedData\\Run20010710_2\\data\\")
+
+    use_entire_interval_first_time: int = _U.key(
+        "-", "keep the entire IMU interval after loading (1) or let the user decide (0)",
+        "flag01", ex=0)
+    decimate_depthm: int = _U.key("-", "decimate depthm: 0 no, 1 yes, 2 let the user decide",
+                                  "flag012", ex=2)
+    desired_depthm_rate: float = _U.key("Hz", "depthm rate used if decimate_depthm = 1",
+                                        "positive", ex=1)
+    decimate_cmps: int = _U.key("-", "decimate cmps: 0 no, 1 yes, 2 let the user decide",
+                                "flag012", ex=2)
+    desired_cmps_rate: float = _U.key("Hz", "cmps rate used if decimate_cmps = 1", "positive",
+                                      ex=2)
+    use_entire_interval_second_time: int = _U.key(
+        "-", "keep the interval after the sensor plots (1) or let the user decide (0)", "flag01",
+        ex=0)
+    skip_wildpoint_edit: int = _U.key("-", "skip the wildpoint edit menu (0 or 1)", "flag01",
+                                      ex=0)
+
+    wp_posm_velocity_limit: float = _W.key(
+        "m/s", "a position implying a faster velocity than this is a wild point", "positive",
+        ex=5)
+    wp_posm_n_of_consecutive_wp_limit: int = _W.key(
+        "-", "most consecutive measurements rejected as wild points", "count0", ex=4)
+
+    use_posm_from_surface_ship: int = _S.key(
+        "-", "use raw_posm.txt from the surface ship (1) or HUGIN's DGPSHiPAPData files (0)",
+        "flag01", ex=1)
+
+    p_Bref_BIMU_Bx: float = _IMU_L[0]
+    p_Bref_BIMU_By: float = _IMU_L[1]
+    p_Bref_BIMU_Bz: float = _IMU_L[2]
+    p_Bref_Bposm_Bx: float = _posm_L[0]
+    p_Bref_Bposm_By: float = _posm_L[1]
+    p_Bref_Bposm_Bz: float = _posm_L[2]
+    p_Bref_Bdepthm_Bx: float = _depthm_L[0]
+    p_Bref_Bdepthm_By: float = _depthm_L[1]
+    p_Bref_Bdepthm_Bz: float = _depthm_L[2]
+    p_Bref_BDVL_Bx: float = _DVL_L[0]
+    p_Bref_BDVL_By: float = _DVL_L[1]
+    p_Bref_BDVL_Bz: float = _DVL_L[2]
+    p_Bref_Bcmps_Bx: float = _cmps_L[0]
+    p_Bref_Bcmps_By: float = _cmps_L[1]
+    p_Bref_Bcmps_Bz: float = _cmps_L[2]
+
+    DVL_roll_deg: float = _DVL_M[0]
+    DVL_pitch_deg: float = _DVL_M[1]
+    DVL_yaw_deg: float = _DVL_M[2]
+    cmps_roll_deg: float = _cmps_M[0]
+    cmps_pitch_deg: float = _cmps_M[1]
+    cmps_yaw_deg: float = _cmps_M[2]
+
+    Domg_gyro_constant_deg_pr_h_x: float = _K.key("deg/h", "constant gyro error, x", ex=0)
+    Domg_gyro_constant_deg_pr_h_y: float = _K.key("deg/h", "constant gyro error, y", ex=0)
+    Domg_gyro_constant_deg_pr_h_z: float = _K.key("deg/h", "constant gyro error, z", ex=0)
+    Df_acc_constant_mg_x: float = _K.key("mg", "constant accelerometer error, x", ex=0)
+    Df_acc_constant_mg_y: float = _K.key("mg", "constant accelerometer error, y", ex=0)
+    Df_acc_constant_mg_z: float = _K.key("mg", "constant accelerometer error, z", ex=0)
+
+    DGPS_qlty2std_fctr: float = _H.key("-", "factor on the reported DGPS_qlty", "nonneg", ex=1)
+    HiPAP_qlty2std_fctr: float = _H.key("-", "factor on the reported HiPAP_qlty", "nonneg", ex=1)
+    depth2std_fctr_deg: float = _H.key("deg", "horizontal position std from depth: depth * "
+                                       "tan(angle)", "nonneg", ex=0.1)
+    std_w_DGPS_HiPAP_fxd_x: float = _H.key("m", "fixed white noise std, L x", "std", ex=0)
+    std_w_DGPS_HiPAP_fxd_y: float = _H.key("m", "fixed white noise std, L y", "std", ex=0)
+    wht_part_DGPS: float = _H.key("-", "white part of DGPS_qlty", "fraction", ex=0.2)
+    wht_part_HiPAP: float = _H.key("-", "white part of HiPAP_qlty", "fraction", ex=0.9)
+    wht_part_depth: float = _H.key("-", "white part of the depth dependent error", "fraction",
+                                   ex=0)
+    std_DGPS_HiPAP_bias_fxd_x: float = _H.key("m", "fixed bias std, L x", "std", ex=1.4)
+    std_DGPS_HiPAP_bias_fxd_y: float = _H.key("m", "fixed bias std, L y", "std", ex=1.4)
+    col_part_DGPS: float = _H.key("-", "colored part of DGPS_qlty (usually 0: avoids jumps)",
+                                  "fraction", ex=0)
+    col_part_HiPAP: float = _H.key("-", "colored part of HiPAP_qlty (usually 0: avoids jumps)",
+                                   "fraction", ex=0)
+    col_part_depth: float = _H.key("-", "colored part of the depth dependent error", "fraction",
+                                   ex=1)
+    T_Dp_DGPS_HiPAP_bias_x: float = _H.key("s", "bias time constant, L x", "T", ex=120)
+    T_Dp_DGPS_HiPAP_bias_y: float = _H.key("s", "bias time constant, L y", "T", ex=120)
+
+    GPS_qlty2std_fctr: float = _G.key("-", "factor on the reported GPS_qlty", "nonneg", ex=1)
+    std_w_GPS_fxd_x: float = _G.key("m", "fixed white noise std, L x", "std", ex=0)
+    std_w_GPS_fxd_y: float = _G.key("m", "fixed white noise std, L y", "std", ex=0)
+    wht_part_GPS: float = _G.key("-", "white part of GPS_qlty", "fraction", ex=0.2)
+    std_GPS_bias_fxd_x: float = _G.key("m", "fixed bias std, L x", "std", ex=0)
+    std_GPS_bias_fxd_y: float = _G.key("m", "fixed bias std, L y", "std", ex=0)
+    col_part_GPS: float = _G.key("-", "colored part of GPS_qlty", "fraction", ex=0.8)
+    T_Dp_GPS_bias_x: float = _G.key("s", "bias time constant, L x", "T", ex=60)
+    T_Dp_GPS_bias_y: float = _G.key("s", "bias time constant, L y", "T", ex=60)
+
+    ShipGPS_qlty2std_fctr: float = _P.key("-", "factor on the reported ShipGPS_qlty", "nonneg",
+                                          ex=0)
+    std_w_ShipGPS_fxd_x: float = _P.key("m", "fixed white noise std, L x", "std", ex=1.0)
+    std_w_ShipGPS_fxd_y: float = _P.key("m", "fixed white noise std, L y", "std", ex=1.0)
+    wht_part_ShipGPS: float = _P.key("-", "white part of ShipGPS_qlty", "fraction", ex=0.0)
+    std_ShipGPS_bias_fxd_x: float = _P.key("m", "fixed bias std, L x", "std", ex=5.0)
+    std_ShipGPS_bias_fxd_y: float = _P.key("m", "fixed bias std, L y", "std", ex=5.0)
+    col_part_ShipGPS: float = _P.key("-", "colored part of ShipGPS_qlty", "fraction", ex=0.0)
+    T_Dp_ShipGPS_bias_x: float = _P.key("s", "bias time constant, L x", "T", ex=60)
+    T_Dp_ShipGPS_bias_y: float = _P.key("s", "bias time constant, L y", "T", ex=60)
+
+    def cross_check(self) -> None:
+        if self.load_all_files == 0 and self.file_stop_no < self.file_start_no:
+            raise self.error("file_stop_no", f"file_stop_no = {self.file_stop_no} is before "
+                             f"file_start_no = {self.file_start_no}")

@@ -1,0 +1,324 @@
+"""Reading and writing NavLab's ini files (guide 3.3.2, 4.1 and Appendix E): syntax only.
+
+The ini files are Matlab-flavoured text: one ``name = value`` per line, ``%`` starts a comment,
+banner and free-text lines are ignored.  This module knows nothing about which keys exist (that is
+:mod:`navlab.config`); it turns a file into ``key -> IniEntry`` and back.
+
+Values (``IniEntry.value``):
+
+- numbers (``2.91e-5``, ``-3.620``, ``100e-6``, ``Inf``, ``NaN``) -> ``float``;
+- Matlab vectors (``[1 2 3]``, ``[1, 2, 3]``, ``[1;2;3]``, transposed ``[1 2 3]'``) -> 1-D
+  ``numpy.ndarray`` of float (matrices are refused);
+- quoted strings (``'text'`` or ``"text"``; a doubled quote inside is one quote) -> ``str``; a ``%``
+  inside the quotes is part of the string;
+- any other text (``G:\\RecordedData\\Run20010710_2\\data\\``) -> ``str``.
+
+A trailing ``;`` is allowed.  Lines that are empty, start with ``%`` or ``#`` (banners) or contain no
+``=`` before any ``%`` (free text such as ``Current values: Honeywell HG 1700``) are ignored, and so
+is the example line ``variable = value`` that every legacy file carries under ``% Syntax:``.  Files
+may use CRLF, tabs and latin-1 bytes (decoded as UTF-8, falling back to latin-1).
+
+Errors: ``key =`` without a value, a key that is not an identifier, or a malformed vector/quoted
+string raise :class:`navlab.errors.IniError` with file and line.  A key given twice gives a
+:class:`navlab.errors.NavlabWarning` naming both lines; the last one wins.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from navlab.errors import IniError, warn
+
+__all__ = ["IniEntry", "IniFile", "IniItem", "IniSection", "read_ini", "parse_ini_text",
+           "write_ini", "format_value", "format_float", "KEY_RE"]
+
+#: What an ini key must look like (an ASCII Matlab/Python identifier).
+KEY_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_NUMBER_RE = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf|nan)\Z", re.IGNORECASE)
+_BANNER_WIDTH = 72
+
+
+@dataclass
+class IniEntry:
+    """One ``key = value`` line.
+
+    ``value`` is float, 1-D ndarray or str; ``raw`` is the value text as written (without the comment
+    and the trailing ``;``); ``line`` is 1-based; ``comment`` is the text after ``%`` (stripped).
+    """
+
+    key: str
+    value: Any
+    raw: str
+    line: int
+    comment: str = ""
+
+
+@dataclass
+class IniFile:
+    """A parsed ini file: ``entries`` in file order (last duplicate wins), ``warnings`` as text."""
+
+    path: Path
+    entries: dict[str, IniEntry] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.entries[key].value
+
+    def __contains__(self, key: str) -> bool:
+        return key in self.entries
+
+    def get(self, key: str, default: Any = None) -> Any:
+        """The value of ``key``, or ``default`` when the file does not give it."""
+        entry = self.entries.get(key)
+        return default if entry is None else entry.value
+
+
+@dataclass
+class IniItem:
+    """One line for :func:`write_ini`: ``key = value % unit: comment``."""
+
+    key: str
+    value: Any
+    unit: str = ""
+    comment: str = ""
+
+
+@dataclass
+class IniSection:
+    """A ``%`` banner for :func:`write_ini` (a section title between two rows of ``%``)."""
+
+    title: str
+
+
+# ----------------------------------------------------------------------------------------- reading
+
+def read_ini(path: str | os.PathLike) -> IniFile:
+    """Parse the ini file at ``path`` (see the module docstring for the syntax).
+
+    Raises IniError (with file and line) for syntax errors and when the file cannot be read;
+    warns (NavlabWarning) for duplicate keys.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise IniError(f"cannot read the ini file: {exc.strerror or exc}", file=path) from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = data.decode("latin-1")
+    return parse_ini_text(text, path)
+
+
+def parse_ini_text(text: str, path: str | os.PathLike = "<string>") -> IniFile:
+    """Parse ini text as if read from ``path`` (used for messages only)."""
+    path = Path(path)
+    ini = IniFile(path=path)
+    for lineno, line in enumerate(text.split("\n"), start=1):
+        entry = _parse_line(line.rstrip("\r"), path, lineno)
+        if entry is None:
+            continue
+        old = ini.entries.pop(entry.key, None)
+        if old is not None:
+            msg = (f"{entry.key} is given twice, at {path}:{old.line} and {path}:{lineno}; "
+                   f"the last one ({path}:{lineno}) is used")
+            ini.warnings.append(msg)
+            warn(msg, file=path, line=lineno, key=entry.key)
+        ini.entries[entry.key] = entry
+    return ini
+
+
+def _parse_line(line: str, path: Path, lineno: int) -> IniEntry | None:
+    """The entry on one line, or None for banners, comments, free text and blank lines."""
+    s = line.strip()
+    if not s or s[0] in "%#":
+        return None
+    code = s.split("%", 1)[0]
+    if "=" not in code:
+        return None  # free text ("Current values: ...", "posm_sim_init.m")
+    key, rest = s.split("=", 1)
+    key = key.strip()
+    if not KEY_RE.match(key):
+        raise IniError(f"'{key}' is not a valid ini key (letters, digits and _, not starting "
+                       "with a digit)", file=path, line=lineno)
+    raw, comment = _split_comment(rest, path, lineno, key)
+    if key == "variable" and raw == "value":
+        return None  # the "% Syntax:" example line of every legacy file
+    if raw.endswith(";"):
+        raw = raw[:-1].rstrip()
+    if not raw:
+        raise IniError("no value after '='", file=path, line=lineno, key=key)
+    value = _parse_value(raw, path, lineno, key)
+    return IniEntry(key=key, value=value, raw=raw, line=lineno, comment=comment)
+
+
+def _split_comment(rest: str, path: Path, lineno: int, key: str) -> tuple[str, str]:
+    """Split the text after '=' into (value text, comment); quotes protect a '%'."""
+    body = rest.strip()
+    if body[:1] in ("'", '"'):
+        end = _closing_quote(body)
+        if end < 0:
+            raise IniError("quoted string without a closing quote", file=path, line=lineno, key=key)
+        raw, after = body[:end + 1], body[end + 1:].strip()
+        if after.startswith(";"):
+            after = after[1:].strip()
+        if after and not after.startswith("%"):
+            raise IniError(f"unexpected text after the closing quote: {after!r}", file=path,
+                           line=lineno, key=key)
+        return raw, after[1:].strip()
+    raw, _, comment = body.partition("%")
+    return raw.strip(), comment.strip()
+
+
+def _closing_quote(body: str) -> int:
+    """Index of the quote closing ``body[0]`` (a doubled quote is an escaped quote), or -1."""
+    q, i = body[0], 1
+    while i < len(body):
+        if body[i] == q:
+            if i + 1 < len(body) and body[i + 1] == q:
+                i += 2
+                continue
+            return i
+        i += 1
+    return -1
+
+
+def _parse_value(raw: str, path: Path, lineno: int, key: str) -> Any:
+    """float, 1-D ndarray or str for the value text ``raw`` (comment and ';' removed)."""
+    if raw[0] in ("'", '"'):
+        q = raw[0]
+        return raw[1:-1].replace(q + q, q)
+    if _NUMBER_RE.match(raw):
+        return float(raw)
+    if raw.startswith("["):
+        return _parse_vector(raw, path, lineno, key)
+    return raw
+
+
+def _parse_vector(raw: str, path: Path, lineno: int, key: str) -> np.ndarray:
+    """A Matlab row/column vector ``[1 2 3]``, ``[1, 2, 3]``, ``[1;2;3]`` or ``[1 2 3]'``."""
+    body = raw
+    for tail in (".'", "'"):
+        if body.endswith(tail):
+            body = body[:-len(tail)].rstrip()
+            break
+    if not body.endswith("]"):
+        raise IniError(f"vector without a closing ']': {raw!r}", file=path, line=lineno, key=key)
+    rows = [r.replace(",", " ").split() for r in body[1:-1].split(";")]
+    rows = [r for r in rows if r]
+    if len(rows) > 1 and any(len(r) > 1 for r in rows):
+        raise IniError(f"only vectors are supported, not matrices: {raw!r}", file=path,
+                       line=lineno, key=key)
+    tokens = [t for r in rows for t in r]
+    bad = [t for t in tokens if not _NUMBER_RE.match(t)]
+    if bad:
+        raise IniError(f"vector element {bad[0]!r} is not a number", file=path, line=lineno,
+                       key=key)
+    return np.array([float(t) for t in tokens], dtype=float)
+
+
+# ----------------------------------------------------------------------------------------- writing
+
+def format_float(x: float) -> str:
+    """Text for a float that reads back exactly: integers without '.0', otherwise ``repr``."""
+    x = float(x)
+    if math.isfinite(x) and x.is_integer() and abs(x) < 1e15 and not (x == 0 and
+                                                                      math.copysign(1, x) < 0):
+        return str(int(x))
+    return repr(x)
+
+
+def format_value(value: Any) -> str:
+    """Ini text for a value: number, 1-D vector ``[a b c]`` or quoted string."""
+    if isinstance(value, str):
+        if "\n" in value or "\r" in value:
+            raise ValueError("an ini string value cannot contain a line break")
+        return "'" + value.replace("'", "''") + "'"
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return format_float(value)
+    if isinstance(value, (list, tuple, np.ndarray)):
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim != 1:
+            raise ValueError(f"only 1-D vectors can be written to an ini file, got shape "
+                             f"{arr.shape}")
+        return "[" + " ".join(format_float(v) for v in arr) + "]"
+    raise TypeError(f"cannot write a {type(value).__name__} to an ini file")
+
+
+def _as_item(item: Any) -> IniItem | IniSection:
+    if isinstance(item, (IniItem, IniSection)):
+        return item
+    if isinstance(item, str):
+        return IniSection(item)
+    if isinstance(item, tuple) and 2 <= len(item) <= 4:
+        return IniItem(*item)
+    raise TypeError(f"not an ini item: {item!r}")
+
+
+def _banner(title: str) -> list[str]:
+    rule = "%" * _BANNER_WIDTH
+    return [rule, *(("% " + t).rstrip() for t in title.splitlines()), rule]
+
+
+def _render(items: list[IniItem | IniSection], header: Iterable[str] | str | None) -> str:
+    keys = [it for it in items if isinstance(it, IniItem)]
+    for it in keys:
+        if not KEY_RE.match(it.key):
+            raise ValueError(f"not a valid ini key: {it.key!r}")
+    texts = [format_value(it.value) for it in keys]
+    kw = min(max((len(it.key) for it in keys), default=0), 40)
+    vw = min(max((len(t) for t in texts), default=0), 24)
+    out: list[str] = []
+    if header is not None:
+        lines = header.splitlines() if isinstance(header, str) else list(header)
+        out += _banner("\n".join(lines)) + [""]
+    values = iter(texts)
+    for it in items:
+        if isinstance(it, IniSection):
+            if out and out[-1] != "":
+                out.append("")
+            out += _banner(it.title)
+            continue
+        line = f"{it.key:<{kw}} = {next(values)}"
+        note = ": ".join(p for p in (it.unit, it.comment) if p)
+        if "\n" in note or "\r" in note:
+            raise ValueError(f"a comment cannot contain a line break ({it.key})")
+        if note:
+            line = f"{line:<{kw + 3 + vw}}  % {note}"
+        out.append(line.rstrip())
+    return "\n".join(out) + "\n"
+
+
+def write_ini(path: str | os.PathLike, items: Iterable[Any],
+              header: Iterable[str] | str | None = None) -> Path:
+    """Write ``items`` as an ini file at ``path``, atomically (temporary file + ``os.replace``).
+
+    ``items``: :class:`IniItem` (or a tuple ``(key, value[, unit[, comment]])``) for a line
+    ``key = value % unit: comment``, :class:`IniSection` (or a str) for a ``%`` banner.
+    ``header``: lines written in a banner at the top.  Floats are written so that they read back
+    exactly (``repr``), vectors as ``[a b c]``, strings quoted.  Returns the path.
+    """
+    path = Path(path)
+    text = _render([_as_item(it) for it in items], header)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path

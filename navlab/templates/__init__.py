@@ -1,0 +1,73 @@
+"""``navlab-new``: a new working directory with template ini files (guide 3.3.2, 3.4, C.1).
+
+The ini files are generated from the configuration dataclasses (every key, including the navlab
+extensions, with its unit and meaning as a comment and the guide's example values), so templates and
+code cannot drift apart.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from navlab.config import (CmpsSimConfig, CovMatrixConfig, DepthmSimConfig, DVLSimConfig,
+                           EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
+                           SimulatorConfig)
+from navlab.config.base import header_lines, template_items
+from navlab.errors import ConfigError
+from navlab.ini import write_ini
+from navlab.workdir import DATA_DIR, find_file_ci
+
+__all__ = ["new_workdir", "TEMPLATE_KINDS", "TRAJRATE_TEMPLATE"]
+
+#: kind -> the ini dataclasses whose files a new working directory of that kind gets
+TEMPLATE_KINDS = {
+    "sim": (SimulatorConfig, IMUSimConfig, PosmSimConfig, DepthmSimConfig, DVLSimConfig,
+            CmpsSimConfig, EstimatorConfig, CovMatrixConfig),
+    "real": (PreprocConfig, EstimatorConfig, CovMatrixConfig),
+}
+#: the trajectory-rate template copied to ``trajrate.py`` in a simulation working directory
+TRAJRATE_TEMPLATE = Path(__file__).with_name("trajrate.py")
+
+
+def new_workdir(kind: str, directory: str | os.PathLike) -> list[Path]:
+    """Create (or fill an empty-of-these-files) working directory of ``kind`` at ``directory``.
+
+    ``kind='sim'``: simulator.ini, the five ``<sensor>_sim.ini``, estimator.ini, cov_matrix.ini,
+    trajrate.py and data/.  ``kind='real'``: preproc.ini, estimator.ini, cov_matrix.ini and data/.
+    Existing files are never overwritten: if any of them exists (in any spelling of its name) a
+    ConfigError names them and nothing is written.  Returns the files and folders created.
+    """
+    if kind not in TEMPLATE_KINDS:
+        raise ConfigError(f"unknown working directory kind {kind!r}; choose one of "
+                          f"{', '.join(TEMPLATE_KINDS)}")
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise ConfigError("exists and is not a folder", file=directory)
+    names = [cls.FILENAME for cls in TEMPLATE_KINDS[kind]]
+    if kind == "sim":
+        names.append("trajrate.py")
+    existing = [p for p in (find_file_ci(directory, n) for n in names) if p is not None]
+    if kind == "sim":
+        old_m = find_file_ci(directory, "Trajrate.m")
+        existing += [old_m] if old_m is not None else []
+    data = directory / DATA_DIR
+    if data.exists() and not data.is_dir():
+        existing.append(data)
+    if existing:
+        raise ConfigError("refusing to overwrite existing files: "
+                          + ", ".join(str(p) for p in existing), file=directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    created: list[Path] = []
+    for cls in TEMPLATE_KINDS[kind]:
+        created.append(write_ini(directory / cls.FILENAME, template_items(cls),
+                                 header=header_lines(cls)))
+    if kind == "sim":
+        target = directory / "trajrate.py"
+        shutil.copyfile(TRAJRATE_TEMPLATE, target)
+        created.append(target)
+    if not data.exists():
+        data.mkdir()
+        created.append(data)
+    return created

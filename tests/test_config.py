@@ -1,0 +1,268 @@
+"""navlab.config: the typed ini dataclasses against the guide's example files (Appendix E)."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import navlab.config as cfgmod
+from navlab.config import (CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig,
+                           EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
+                           SimulatorConfig, ini_items, key_specs, load_config,
+                           load_simulator_configs, reference_markdown, write_config)
+from navlab.errors import ConfigError, NavlabWarning
+from navlab.ini import read_ini
+
+ROOT = Path(__file__).parents[1]
+LEGACY = ROOT / ".." / "shared" / "legacy-ini"
+CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg\n"
+                "T_Dyaw_cmps_bias = 600 % s\n")
+#: the navlab extension keys with their defaults, as specified for navlab (not in the 2003 guide)
+EXTENSIONS = {
+    SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
+                      "raw_posm_wildpoint_size_m": 25},
+    IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
+                                           "std_gyro_misalign_deg", "std_acc_misalign_deg")
+                   for a in "xyz"},
+    PosmSimConfig: {"std_Dp_posm_const_x": 0, "std_Dp_posm_const_y": 0},
+    cfgmod.DepthmSimConfig: {"std_Dz_depthm_const": 0},
+    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
+                   for a in "xyz"},
+    CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
+    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01},
+    CovMatrixConfig: {}, PreprocConfig: {},
+}
+
+
+@pytest.fixture
+def legacy_dir(tmp_path):
+    """A working directory holding the legacy ini files (cmps_sim.ini completed)."""
+    if not LEGACY.is_dir():
+        pytest.skip(f"legacy ini files not available at {LEGACY}")
+    wd = tmp_path / "wd"
+    wd.mkdir()
+    for p in LEGACY.glob("*.ini"):
+        shutil.copy(p, wd / p.name)
+    with open(wd / "cmps_sim.ini", "a") as fh:
+        fh.write("\n" + CMPS_MISSING)
+    return wd
+
+
+def legacy_path(wd: Path, cls) -> Path:
+    return next(p for p in wd.iterdir() if p.name.lower() == cls.FILENAME.lower())
+
+
+def set_line(path: Path, key: str, value: str) -> int:
+    """Replace the value of ``key`` in an ini file; return its line number."""
+    lines = path.read_text().splitlines()
+    for i, line in enumerate(lines):
+        if re.match(rf"\s*{key}\s*=", line):
+            lines[i] = f"{key} = {value}"
+            path.write_text("\n".join(lines) + "\n")
+            return i + 1
+    raise AssertionError(f"{key} not in {path}")
+
+
+def test_legacy_set_loads_with_guide_values(legacy_dir, recwarn):
+    for cls in CONFIG_CLASSES:
+        cfg = load_config(cls, legacy_dir)
+        ini = read_ini(legacy_path(legacy_dir, cls))
+        specs = key_specs(cls)
+        # every key of the guide's file is a required key, and nothing else is required
+        assert {k for k, s in specs.items() if s.required} == set(ini.entries), cls.__name__
+        for key, entry in ini.entries.items():
+            assert getattr(cfg, key) == entry.value
+            assert specs[key].example == entry.value, key      # templates = the guide's values
+            assert cfg.where(key) == (legacy_path(legacy_dir, cls), entry.line)
+        for key, spec in specs.items():
+            if not spec.required:
+                assert getattr(cfg, key) == spec.default
+    assert not [w for w in recwarn if issubclass(w.category, NavlabWarning)]
+    pre = load_config(PreprocConfig, legacy_dir)
+    assert pre.alternative_sequentialfile_location == "G:\\RecordedData\\Run20010710_2\\data\\"
+    assert pre.p_Bref_BIMU_Bx == -3.620 and type(pre.decimate_depthm) is int
+    assert load_config(EstimatorConfig, legacy_dir).pd_mn_gyro_x == 2.91e-5
+    assert load_config(PosmSimConfig, legacy_dir).std_posm_bias_is_depth_dependent == 0
+
+
+def test_extension_keys_optional_with_defaults():
+    for cls, ext in EXTENSIONS.items():
+        specs = key_specs(cls)
+        assert {k for k, s in specs.items() if s.extension} == set(ext), cls.__name__
+        for k, d in ext.items():
+            assert not specs[k].required and specs[k].default == d and specs[k].unit
+
+
+def test_cmps_without_the_lost_keys_lists_all_three(tmp_path):
+    if not LEGACY.is_dir():
+        pytest.skip(f"legacy ini files not available at {LEGACY}")
+    shutil.copy(LEGACY / "cmps_sim.ini", tmp_path / "cmps_sim.ini")
+    with pytest.raises(ConfigError) as exc:
+        load_config(CmpsSimConfig, tmp_path)
+    msg = str(exc.value)
+    assert "3 required keys missing" in msg
+    for part in ("std_w_cmps_deg [deg]", "std_Dyaw_cmps_bias_deg [deg]", "T_Dyaw_cmps_bias [s]"):
+        assert part in msg
+    assert msg.startswith(str(tmp_path / "cmps_sim.ini"))
+
+
+def test_two_spellings_is_an_error(legacy_dir):
+    shutil.copy(legacy_dir / "Simulator.ini", legacy_dir / "simulator.ini")
+    with pytest.raises(ConfigError) as exc:
+        load_config(SimulatorConfig, legacy_dir)
+    assert "Simulator.ini" in str(exc.value) and "simulator.ini" in str(exc.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="estimator.ini not found"):
+        load_config(EstimatorConfig, tmp_path)
+    assert load_config(EstimatorConfig, tmp_path, required=False) is None
+
+
+def test_unknown_key_suggests(legacy_dir):
+    path = legacy_dir / "DVL_sim.ini"
+    n = len(path.read_text().splitlines())
+    with open(path, "a") as fh:
+        fh.write("std_w_DLV_x = 0.1 % typo\n")
+    with pytest.warns(NavlabWarning) as rec:
+        cfg = load_config(DVLSimConfig, legacy_dir)
+    msg = str(rec[0].message)
+    assert f"{path}:{n + 1}: std_w_DLV_x:" in msg and "did you mean 'std_w_DVL_x'" in msg
+    assert cfg.std_w_DVL_x == 6e-3
+
+
+def test_duplicate_key_last_wins(legacy_dir):
+    path = legacy_dir / "DVL_sim.ini"
+    first = set_line(path, "h_DVL", "1")
+    n = len(path.read_text().splitlines())
+    with open(path, "a") as fh:
+        fh.write("h_DVL = 2\n")
+    with pytest.warns(NavlabWarning, match=rf"{path}:{first}.*{path}:{n + 1}"):
+        cfg = load_config(DVLSimConfig, legacy_dir)
+    assert cfg.h_DVL == 2.0 and cfg.where("h_DVL")[1] == n + 1
+
+
+@pytest.mark.parametrize("cls, key, value, what", [
+    (DVLSimConfig, "std_w_DVL_y", "-6e-3", "standard deviation, >= 0"),
+    (DVLSimConfig, "T_Dv_DVL_bias_z", "0", "time constant, > 0"),
+    (DVLSimConfig, "h_DVL", "-1", "time step, > 0"),
+    (SimulatorConfig, "h", "0", "time step, > 0"),
+    (SimulatorConfig, "DVL_available", "2", "flag 0 or 1"),
+    (SimulatorConfig, "random_seed", "1.5", "integer >= 0"),
+    (SimulatorConfig, "Latitude_deg", "91", "latitude"),
+    (PreprocConfig, "decimate_cmps", "3", "0, 1 or 2"),
+    (PreprocConfig, "wht_part_GPS", "1.2", "fraction in [0, 1]"),
+    (EstimatorConfig, "n_of_k_KF_per_reset", "0", "integer >= 1"),
+    (EstimatorConfig, "yaw_deg", "north", "expected a number"),
+    (EstimatorConfig, "z", "[1 2 3]", "vector"),
+    (EstimatorConfig, "z", "NaN", "NaN"),
+    (IMUSimConfig, "pd_mn_acc_x", "inf", "finite"),
+])
+def test_bad_value_names_file_line_key(legacy_dir, cls, key, value, what):
+    path = legacy_path(legacy_dir, cls)
+    line = set_line(path, key, value)
+    with pytest.raises(ConfigError) as exc:
+        load_config(cls, legacy_dir)
+    assert str(exc.value).startswith(f"{path}:{line}: {key}: ")
+    assert what in str(exc.value)
+
+
+def test_values_that_are_allowed(legacy_dir):
+    path = legacy_dir / "IMU_sim.ini"
+    set_line(path, "T_Domg_gyro_bias_x", "Inf")         # infinite time constant: random constant
+    set_line(path, "h_IMU", "[0.01]")                     # a 1-element Matlab vector is a number
+    imu = load_config(IMUSimConfig, legacy_dir)
+    assert imu.T_Domg_gyro_bias_x == np.inf and imu.h_IMU == 0.01
+    set_line(legacy_dir / "preproc.ini", "alternative_sequentialfile_location", "2001")
+    assert load_config(PreprocConfig, legacy_dir).alternative_sequentialfile_location == "2001"
+
+
+def test_cross_checks_in_one_file(legacy_dir):
+    line = set_line(legacy_dir / "Simulator.ini", "sim_stoptime", "0")
+    with pytest.raises(ConfigError, match=rf"Simulator.ini:{line}: sim_stoptime: .*later"):
+        load_config(SimulatorConfig, legacy_dir)
+    set_line(legacy_dir / "Estimator.ini", "use_entire_IMU_interval", "0")
+    set_line(legacy_dir / "Estimator.ini", "est_stoptime_desired", "10")
+    with pytest.raises(ConfigError, match="est_stoptime_desired"):
+        load_config(EstimatorConfig, legacy_dir)
+    set_line(legacy_dir / "preproc.ini", "load_all_files", "0")
+    set_line(legacy_dir / "preproc.ini", "file_stop_no", "3")
+    with pytest.raises(ConfigError, match="file_stop_no"):
+        load_config(PreprocConfig, legacy_dir)
+
+
+def test_load_simulator_configs(legacy_dir):
+    sc = load_simulator_configs(legacy_dir)
+    assert sc.simulator.sim_stoptime == 240 and sc.IMU.h_IMU == 0.1 and sc.cmps.h_cmps == 0.4
+    assert sc.DVL.vec("std_w_DVL").tolist() == [6e-3] * 3
+    set_line(legacy_dir / "Simulator.ini", "DVL_available", "0")
+    (legacy_dir / "DVL_sim.ini").unlink()                 # a disabled sensor needs no file
+    sc = load_simulator_configs(legacy_dir)
+    assert sc.DVL is None and sc.posm is not None
+
+
+def test_sensor_step_shorter_than_h(legacy_dir):
+    hline = set_line(legacy_dir / "Simulator.ini", "h", "0.1")
+    line = set_line(legacy_dir / "cmps_sim.ini", "h_cmps", "0.05")
+    with pytest.raises(ConfigError) as exc:
+        load_simulator_configs(legacy_dir)
+    msg = str(exc.value)
+    assert msg.startswith(f"{legacy_dir / 'cmps_sim.ini'}:{line}: h_cmps: ")
+    assert "h_cmps = 0.05 s" in msg and f"h = 0.1 s ({legacy_dir / 'Simulator.ini'}:{hline})" in msg
+
+
+def test_write_config_round_trip(legacy_dir, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    for cls in CONFIG_CLASSES:
+        cfg = load_config(cls, legacy_dir)
+        cfg = dataclasses.replace(cfg, **{k: (i + 1) / 7 for i, (k, s) in
+                                          enumerate(key_specs(cls).items())
+                                          if s.check in ("std", "number")})
+        write_config(cfg, out / cls.FILENAME)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            again = load_config(cls, out)
+        assert again == cfg
+        items = [it for it in ini_items(cfg) if hasattr(it, "key")]
+        assert [it.key for it in items] == list(key_specs(cls))
+
+
+def test_direct_construction_is_checked():
+    cfg = DVLSimConfig.example()
+    assert cfg.h_DVL == 1.0 and cfg.source is None
+    with pytest.raises(ConfigError, match="DVL_sim.ini: std_w_DVL_x: .*>= 0"):
+        dataclasses.replace(cfg, std_w_DVL_x=-1.0)
+    assert type(SimulatorConfig.example().IMU_available) is int
+
+
+def test_vec_helper():
+    cov = CovMatrixConfig.example()
+    np.testing.assert_array_equal(cov.vec("std_e_LB_L_{}_deg"), [0.2, 0.2, 2])
+    np.testing.assert_array_equal(cov.vec("std_dp_L"), [2, 2, 0.3])
+    np.testing.assert_array_equal(PosmSimConfig.example().vec("std_w_posm_dp"), [1.5, 1.5])
+    np.testing.assert_array_equal(PreprocConfig.example().vec("p_Bref_BDVL_B{}"),
+                                  [-3.355, 0, 0.456])
+    with pytest.raises(KeyError):
+        cov.vec("nothing")
+
+
+def test_every_key_documented():
+    for cls in CONFIG_CLASSES:
+        for key, spec in key_specs(cls).items():
+            assert spec.unit and spec.meaning and spec.section, key
+
+
+def test_reference_docs_up_to_date():
+    committed = (ROOT / "docs" / "ini-reference.md").read_text(encoding="utf-8")
+    assert committed == reference_markdown(), \
+        "docs/ini-reference.md is stale: regenerate it with navlab.config.reference_markdown()"
+    for cls in CONFIG_CLASSES:
+        for key in key_specs(cls):
+            assert f"| `{key}` |" in committed

@@ -1,0 +1,488 @@
+"""The data files of a working directory (guide 3.3.2, 5.1-5.3, Appendix D): read, validate, write.
+
+Every file is plain text, one row per time step, numbers separated by white space (Matlab's
+``save -ascii`` layout, transposed to one row per epoch as in guide D.2, footnote 1).  ``%`` and
+``#`` start a comment that runs to the end of the line; blank lines are ignored; line numbers in
+error messages count every physical line from 1.
+
+Writing uses ``%.17g`` (17 significant digits), so a write/read round trip is bit-exact for every
+finite double, subnormals and negative zero included.  The text <-> float conversion lives in
+:mod:`navlab.textcodec` (compiled, exact; reading 1 h of 100 Hz IMU data takes about 0.3 s of CPU).
+
+Writes are atomic: a temporary file in the same folder, fsync, ``os.replace``.  ``write_many``
+replaces none of its files unless all temporaries were written.
+
+Single-column files read as 1-D arrays ``(N,)``, multi-column files as ``(N, k)``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from navlab.errors import DataFileError
+from navlab.textcodec import _line_of_row, format_matrix, parse_matrix
+from navlab.workdir import find_file_ci
+
+# --------------------------------------------------------------------------------------- names ----
+SENSORS = ("IMU", "posm", "depthm", "DVL", "cmps")
+
+#: sensor -> (time-vector file, ((measurement file, number of columns), ...)), guide D.2.1-D.2.5.
+SENSOR_FILES: dict[str, tuple[str, tuple[tuple[str, int], ...]]] = {
+    "IMU": ("IMU_tv.txt", (("sav_delta_theta_gyro_m.txt", 3), ("sav_delta_v_acc_m.txt", 3))),
+    "posm": ("posm_tv.txt", (("sav_n_E_posm_m.txt", 3),)),
+    "depthm": ("depthm_tv.txt", (("sav_z_depthm_m.txt", 1),)),
+    "DVL": ("DVL_tv.txt", (("sav_v_EB_B_DVL_m.txt", 3),)),
+    "cmps": ("cmps_tv.txt", (("sav_yaw_north_cmps_m.txt", 1),)),
+}
+
+#: Dimension n of an aiding sensor's quality parameters (guide 5.2: "DVL is 3D, posm is 2D").
+QUALITY_DIMS = {"posm": 2, "depthm": 1, "DVL": 3, "cmps": 1}
+
+START_TIME_FILE = "start_time.txt"      # data/: UNIX time of t = 0
+ZUPT_FILE = "ZUPT_intervals.txt"        # working directory, guide 5.3
+COVARIANCE_FILE = "initial_P_KF_u.txt"  # working directory, guide D.2.6
+
+
+def sim_quality_intervals_name(sensor: str) -> str:
+    """``<sensor>_sim_quality_intervals.txt`` (working directory, guide 5.2.1)."""
+    return f"{sensor}_sim_quality_intervals.txt"
+
+
+def sim_quality_name(sensor: str) -> str:
+    """``<sensor>_sim_quality.txt`` (written by the simulator, guide 5.2.2.1)."""
+    return f"{sensor}_sim_quality.txt"
+
+
+def est_quality_name(sensor: str) -> str:
+    """``<sensor>_est_quality.txt`` (read by the estimator, guide 5.2.2)."""
+    return f"{sensor}_est_quality.txt"
+
+
+def tv_desired_name(sensor: str) -> str:
+    """``<sensor>_tv_desired.txt`` (working directory, guide 5.1)."""
+    return f"{sensor}_tv_desired.txt"
+
+
+@dataclass(frozen=True)
+class FileSpec:
+    """A fixed-layout table file: its columns with units, folder (``data`` or working dir), writer."""
+    name: str
+    columns: tuple[str, ...]
+    units: tuple[str, ...]
+    folder: str
+    writer: str
+    description: str
+
+
+def _spec(name, cols, units, folder, writer, description):
+    return name, FileSpec(name, tuple(cols), tuple(units), folder, writer, description)
+
+
+_T = ("t", "s after start_time")
+_TU = ("t", "s since 1970-01-01 (UNIX)")
+#: Truth written by the simulator into data/ (one row per simulator step).
+TRUTH_FILES: dict[str, FileSpec] = dict([
+    _spec("true_position.txt", (_T[0], "lat", "long", "depth"), (_T[1], "rad", "rad", "m"),
+          "data", "simulator", "true geodetic latitude, longitude, depth (positive down)"),
+    _spec("true_attitude.txt", (_T[0], "roll", "pitch", "yaw"), (_T[1], "rad", "rad", "rad"),
+          "data", "simulator", "true roll, pitch, yaw relative north (R_LB)"),
+    _spec("true_velocity.txt", (_T[0], "v_EB_B_x", "v_EB_B_y", "v_EB_B_z"), (_T[1],) + ("m/s",) * 3,
+          "data", "simulator", "true velocity relative Earth, decomposed in B"),
+])
+#: The guide's D.1 export files (working directory), Tables D.1-D.3, smooth and realtime.
+EXPORT_FILES: dict[str, FileSpec] = dict(
+    _spec(f"{kind}_{src}.txt", (_TU[0],) + cols, (_TU[1],) + units, "workdir", "export", desc)
+    for src in ("smooth", "realtime")
+    for kind, cols, units, desc in (
+        ("position", ("lat", "long", "depth"), ("rad", "rad", "m"),
+         "p_EB^E: geodetic latitude, longitude, depth (positive down)"),
+        ("attitude", ("roll", "pitch", "yaw"), ("rad", "rad", "rad"), "R_LB: roll, pitch, yaw north"),
+        ("velocity", ("v_EB_B_x", "v_EB_B_y", "v_EB_B_z"), ("m/s",) * 3, "v_EB^B")))
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:          # not possible on Windows; the rename is durable enough there
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _target(path) -> Path:
+    """``path``, or the existing file in its folder spelt with another case (NavLab on Windows)."""
+    path = Path(path)
+    return find_file_ci(path.parent, path.name) or path
+
+
+def _write_temp(path: Path, data: bytes) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return Path(tmp)
+
+
+def write_many(items) -> list[Path]:
+    """Write several files atomically as a group: {path: array or bytes/str} (or pairs).
+
+    All contents go to temporary files next to their targets first; only when every one of them was
+    written and fsynced are they renamed over the targets, so a failure replaces none of the files.
+    Arrays are written as ``format_matrix`` text.  Returns the paths written.
+    """
+    pairs = list(items.items()) if isinstance(items, dict) else list(items)
+    temps: list[tuple[Path, Path]] = []
+    try:
+        for path, content in pairs:
+            if isinstance(content, str):
+                content = content.encode("utf-8")
+            elif not isinstance(content, (bytes, bytearray)):
+                content = format_matrix(content)
+            target = _target(path)
+            temps.append((_write_temp(target, bytes(content)), target))
+    except BaseException:
+        for tmp, _ in temps:
+            tmp.unlink(missing_ok=True)
+        raise
+    for tmp, target in temps:
+        os.replace(tmp, target)
+    for folder in {t.parent for _, t in temps}:
+        _fsync_dir(folder)
+    return [t for _, t in temps]
+
+
+def write_text_atomic(path, text: str | bytes) -> Path:
+    """Write ``text`` to ``path`` atomically (temporary file, fsync, os.replace)."""
+    return write_many([(path, text)])[0]
+
+
+def write_matrix(path, array) -> Path:
+    """Write ``array`` ((N,) or (N, k), any unit) to ``path`` as '%.17g' text, atomically."""
+    return write_many([(path, format_matrix(array))])[0]
+
+
+def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.ndarray:
+    """Read a text table: (N,) when it has one column, else (N, k) float64.
+
+    ``ncols`` is the required number of columns (None: all rows as many as the first).  Errors
+    (DataFileError naming file and line): missing file, empty file, wrong column count, a token that
+    is not a number, NaN/inf (unless ``finite=False``).
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise DataFileError("file not found", file=path) from None
+    except OSError as exc:
+        raise DataFileError(f"cannot read the file: {exc.strerror}", file=path) from None
+    m = parse_matrix(data, path, ncols, finite)
+    return m[:, 0] if m.shape[1] == 1 else m
+
+
+def _check_increasing(t: np.ndarray, path) -> None:
+    bad = np.flatnonzero(~(np.diff(t) > 0))
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise DataFileError(f"time vector not strictly increasing: t = {t[k]!r} follows "
+                            f"t = {t[k - 1]!r}", file=path, line=_line_of_row(Path(path).read_bytes(), k))
+
+
+def read_tv(path) -> np.ndarray:
+    """A time vector (one column, s after start_time), checked strictly increasing."""
+    t = read_matrix(path, 1)
+    _check_increasing(t, path)
+    return t
+
+
+def read_timed(path, ncols: int | None = None) -> np.ndarray:
+    """A table whose first column is time (truth files, D.1 exports), checked strictly increasing.
+    ``ncols`` defaults to the TRUTH_FILES / EXPORT_FILES entry for the file's name."""
+    path = Path(path)
+    if ncols is None:
+        specs = {n.lower(): f for n, f in {**TRUTH_FILES, **EXPORT_FILES}.items()}
+        spec = specs.get(path.name.lower())
+        ncols = None if spec is None else len(spec.columns)
+    m = read_matrix(path, ncols)
+    if m.ndim == 1:
+        m = m.reshape(-1, 1)
+    _check_increasing(m[:, 0], path)
+    return m
+
+
+# ------------------------------------------------------------------------------- sensors ----
+@dataclass
+class SensorData:
+    """One sensor's D.2 files: ``tv`` (N,) s after start_time; ``values[stem]`` (N, k) or (N,)
+    keyed by the measurement file's stem (``sav_n_E_posm_m``); ``files[stem]`` the paths read."""
+    sensor: str
+    tv: np.ndarray
+    values: dict[str, np.ndarray]
+    files: dict[str, Path]
+
+    def __len__(self) -> int:
+        return self.tv.size
+
+
+def _canonical(sensor: str) -> str:
+    canon = {s.lower(): s for s in SENSORS}
+    try:
+        return canon[str(sensor).lower()]
+    except KeyError:
+        raise ValueError(f"unknown sensor {sensor!r}; one of {', '.join(SENSORS)}") from None
+
+
+def present_sensors(data_dir) -> list[str]:
+    """The sensors (in SENSORS order) whose time-vector file exists in ``data_dir``."""
+    return [s for s in SENSORS if find_file_ci(data_dir, SENSOR_FILES[s][0]) is not None]
+
+
+def read_sensor(data_dir, sensor: str) -> SensorData | None:
+    """Read and cross-check one sensor's files in ``data_dir`` (guide D.2); None when absent.
+
+    Raises DataFileError when the time vector or a measurement file is present without the other
+    (naming both), when the time vector is not strictly increasing, or when a measurement file has
+    another number of rows than the time vector (naming the first line that has no partner).
+    """
+    sensor = _canonical(sensor)
+    tv_name, meas = SENSOR_FILES[sensor]
+    folder = Path(data_dir)
+    tv_path = find_file_ci(folder, tv_name)
+    paths = {Path(name).stem: (find_file_ci(folder, name), name, k) for name, k in meas}
+    if tv_path is None:
+        present = [p for p, _, _ in paths.values() if p is not None]
+        if present:
+            raise DataFileError(f"measurement file present but its time vector "
+                                f"{folder / tv_name} is missing", file=present[0])
+        return None
+    for p, name, _ in paths.values():
+        if p is None:
+            raise DataFileError(f"time vector present but the measurement file {folder / name} "
+                                "is missing", file=tv_path)
+    tv = read_tv(tv_path)
+    values, files = {}, {Path(tv_name).stem: tv_path}
+    for stem, (p, _, k) in paths.items():
+        m = read_matrix(p, k)
+        if m.shape[0] != tv.size:
+            longer, row = (p, tv.size) if m.shape[0] > tv.size else (tv_path, m.shape[0])
+            raise DataFileError(f"{p.name} has {m.shape[0]} rows but {tv_path.name} has {tv.size}",
+                                file=longer, line=_line_of_row(longer.read_bytes(), row))
+        values[stem] = m
+        files[stem] = p
+    return SensorData(sensor, tv, values, files)
+
+
+def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
+    """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
+
+    ``arrays`` are keyed by file stem (``write_sensor(d, "IMU", tv, sav_delta_theta_gyro_m=...,
+    sav_delta_v_acc_m=...)``), shapes (N, k) or (N,) for one column, N = len(tv); units as in D.2.
+    """
+    sensor = _canonical(sensor)
+    tv_name, meas = SENSOR_FILES[sensor]
+    folder = Path(data_dir)
+    tv = np.asarray(tv, dtype=float).reshape(-1)
+    expected = {Path(name).stem: (name, k) for name, k in meas}
+    if set(arrays) != set(expected):
+        raise TypeError(f"{sensor} needs exactly the arrays {sorted(expected)}, got {sorted(arrays)}")
+    if tv.size == 0:
+        raise ValueError(f"{sensor}: no measurements; leave its files out instead of writing them")
+    if not np.isfinite(tv).all():
+        raise DataFileError("NaN or infinite time", file=folder / tv_name)
+    bad = np.flatnonzero(~(np.diff(tv) > 0))
+    if bad.size:
+        raise DataFileError(f"time vector not strictly increasing at row {bad[0] + 2}",
+                            file=folder / tv_name, line=int(bad[0]) + 2)
+    items = [(folder / tv_name, tv)]
+    for stem, a in arrays.items():
+        name, k = expected[stem]
+        a = np.asarray(a, dtype=float)
+        if a.ndim == 0 or a.shape[0] != tv.size or a.reshape(tv.size, -1).shape[1] != k:
+            raise ValueError(f"{name}: shape {a.shape}, expected ({tv.size}, {k})")
+        items.append((folder / name, a))
+    return write_many(items)
+
+
+# ------------------------------------------------------------------------------- start time ----
+def read_start_time(data_dir) -> tuple[float, bool]:
+    """UNIX time [s] of t = 0 from ``data/start_time.txt``: (t, True), or (0.0, False) if absent."""
+    path = find_file_ci(data_dir, START_TIME_FILE)
+    if path is None:
+        return 0.0, False
+    t = read_matrix(path).ravel()
+    if t.size != 1:
+        raise DataFileError(f"expected one number (UNIX time of t = 0), found {t.size}", file=path,
+                            line=_line_of_row(path.read_bytes(), 0))
+    return float(t[0]), True
+
+
+def write_start_time(data_dir, t: float) -> Path:
+    """Write ``data/start_time.txt``: the UNIX time [s] of t = 0, full precision."""
+    return write_matrix(Path(data_dir) / START_TIME_FILE, np.array([float(t)]))
+
+
+# ------------------------------------------------------------------------- quality (guide 5.2) ----
+@dataclass
+class Quality:
+    """Sensor quality parameters, one row per interval or per measurement (guide 5.2).
+
+    ``std_w`` (M, n) white-noise stds, ``std_bias`` (M, n) bias stds or None, ``T`` (M, n) bias
+    time constants [s] or None; units as in the sensor's ini file.  ``t0``/``t1`` (M,) [s after
+    start_time] for an intervals file, None for a per-measurement file.  n is 2 for posm, 3 for
+    DVL, 1 for depthm and cmps.
+    """
+    std_w: np.ndarray
+    std_bias: np.ndarray | None = None
+    T: np.ndarray | None = None
+    t0: np.ndarray | None = None
+    t1: np.ndarray | None = None
+
+
+def _split_quality(m: np.ndarray, path, n_dim: int, first: int) -> Quality:
+    k = m.shape[1] - first
+    if k not in (n_dim, 2 * n_dim, 3 * n_dim):
+        want = ", ".join(str(first + j * n_dim) for j in (1, 2, 3))
+        raise DataFileError(f"{m.shape[1]} columns; expected {want} ({'t0 t1 then ' if first else ''}"
+                            f"{n_dim} noise stds, optionally {n_dim} bias stds and {n_dim} time "
+                            "constants)", file=path, line=_line_of_row(Path(path).read_bytes(), 0))
+    q = m[:, first:]
+    bad_std = np.argwhere(q[:, :min(k, 2 * n_dim)] < 0)
+    bad_T = np.argwhere(q[:, 2 * n_dim:] <= 0)
+    for rows, what in ((bad_std, "negative standard deviation"), (bad_T, "bias time constant <= 0")):
+        if rows.size:
+            raise DataFileError(what, file=path, line=_line_of_row(Path(path).read_bytes(),
+                                                                  int(rows[0, 0])))
+    parts = [q[:, j * n_dim:(j + 1) * n_dim].copy() for j in range(k // n_dim)] + [None, None]
+    return Quality(parts[0], parts[1], parts[2])
+
+
+def _read_2d(path, ncols=None) -> np.ndarray:
+    m = read_matrix(path, ncols)
+    return m.reshape(m.shape[0], -1) if m.ndim == 1 else m
+
+
+def read_quality_intervals(path, n_dim: int) -> Quality:
+    """``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1`` [s], then n_dim noise
+    stds, optionally n_dim bias stds, optionally n_dim bias time constants [s]; t1 > t0."""
+    m = _read_2d(path)
+    if m.shape[1] < 2:
+        raise DataFileError("expected t0 t1 and the parameters on each row", file=path,
+                            line=_line_of_row(Path(path).read_bytes(), 0))
+    _check_intervals(m[:, :2], path)
+    q = _split_quality(m, path, n_dim, 2)
+    q.t0, q.t1 = m[:, 0].copy(), m[:, 1].copy()
+    return q
+
+
+def read_est_quality(path, n_rows: int, n_dim: int) -> Quality:
+    """``<sensor>_est_quality.txt`` / ``_sim_quality.txt`` (guide 5.2.2): one row per measurement
+    (``n_rows`` of them) with n_dim, 2 n_dim or 3 n_dim columns (stds, bias stds, time constants)."""
+    m = _read_2d(path)
+    if m.shape[0] != n_rows:
+        line = _line_of_row(Path(path).read_bytes(), min(m.shape[0], n_rows))
+        raise DataFileError(f"{m.shape[0]} rows but the sensor has {n_rows} measurements",
+                            file=path, line=line)
+    return _split_quality(m, path, n_dim, 0)
+
+
+def _quality_columns(std_w, std_bias, T, n=None):
+    cols = [np.asarray(std_w, dtype=float)]
+    if T is not None and std_bias is None:
+        raise ValueError("bias time constants need the bias stds before them (guide 5.2)")
+    cols += [np.asarray(a, dtype=float) for a in (std_bias, T) if a is not None]
+    n = cols[0].shape[0] if n is None else n
+    return [c.reshape(n, -1) for c in cols]
+
+
+def write_quality(path, std_w, std_bias=None, T=None) -> Path:
+    """Write a per-measurement quality file (guide 5.2.2): rows ``std_w [std_bias [T]]``, each
+    (N, n) or (N,) for n = 1, units as in the sensor's ini file."""
+    return write_matrix(path, np.hstack(_quality_columns(std_w, std_bias, T)))
+
+
+def write_quality_intervals(path, t0, t1, std_w, std_bias=None, T=None) -> Path:
+    """Write ``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1 std_w [std_bias [T]]``."""
+    t0 = np.asarray(t0, dtype=float).reshape(-1, 1)
+    t1 = np.asarray(t1, dtype=float).reshape(-1, 1)
+    return write_matrix(path, np.hstack([t0, t1] + _quality_columns(std_w, std_bias, T, t0.shape[0])))
+
+
+# ---------------------------------------------------------------------- intervals, covariance ----
+def _check_intervals(m: np.ndarray, path) -> None:
+    bad = np.flatnonzero(~(m[:, 1] > m[:, 0]))
+    if bad.size:
+        k = int(bad[0])
+        raise DataFileError(f"interval end {m[k, 1]!r} is not after its start {m[k, 0]!r}",
+                            file=path, line=_line_of_row(Path(path).read_bytes(), k))
+
+
+def read_intervals(path) -> np.ndarray:
+    """``ZUPT_intervals.txt`` (guide 5.3): (M, 2) rows ``t0 t1`` [s after start_time], t1 > t0."""
+    m = _read_2d(path, 2)
+    _check_intervals(m, path)
+    return m
+
+
+def write_intervals(path, intervals) -> Path:
+    """Write (M, 2) ``t0 t1`` rows [s after start_time] (``ZUPT_intervals.txt``)."""
+    m = np.asarray(intervals, dtype=float).reshape(-1, 2)
+    return write_matrix(path, m)
+
+
+def read_covariance(path) -> np.ndarray:
+    """``initial_P_KF_u.txt`` (guide D.2.6, E.2.2): the (n, n) initial error-state covariance,
+    units of the state vector squared.  Checked square, symmetric (to 1e-12 relative), with a
+    non-negative diagonal and no eigenvalue below -1e-9 of the largest."""
+    P = _read_2d(path)
+    n = P.shape[1]
+    data = Path(path).read_bytes()
+    if P.shape[0] != n:
+        raise DataFileError(f"{P.shape[0]} rows but {n} columns: the covariance must be square",
+                            file=path, line=_line_of_row(data, min(P.shape[0], n)))
+    scale = np.abs(P).max()
+    asym = np.argwhere(np.abs(P - P.T) > 1e-12 * scale)
+    if asym.size:
+        i, j = (int(v) for v in asym[0])
+        raise DataFileError(f"not symmetric: P[{i + 1},{j + 1}] = {P[i, j]!r} but P[{j + 1},{i + 1}] "
+                            f"= {P[j, i]!r}", file=path, line=_line_of_row(data, i))
+    neg = np.flatnonzero(np.diag(P) < 0)
+    if neg.size:
+        raise DataFileError(f"negative variance on the diagonal, column {neg[0] + 1}", file=path,
+                            line=_line_of_row(data, int(neg[0])))
+    eig = np.linalg.eigvalsh(0.5 * (P + P.T))
+    if eig.size and eig[0] < -1e-9 * max(eig[-1], 0.0):
+        raise DataFileError(f"not positive semi-definite (smallest eigenvalue {eig[0]:.3g}, "
+                            f"largest {eig[-1]:.3g})", file=path)
+    return P
+
+
+def write_covariance(path, P) -> Path:
+    """Write the (n, n) covariance matrix ``initial_P_KF_u.txt``, one matrix row per line."""
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[0] != P.shape[1]:
+        raise ValueError(f"covariance must be square, got shape {P.shape}")
+    return write_matrix(path, P)
+
+
+def read_tv_desired(path) -> np.ndarray:
+    """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing."""
+    return read_tv(path)
+
+
+def write_tv_desired(path, tv) -> Path:
+    """Write ``<sensor>_tv_desired.txt``: one time [s after start_time] per line."""
+    return write_matrix(path, np.asarray(tv, dtype=float).reshape(-1))

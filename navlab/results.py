@@ -1,0 +1,254 @@
+"""The results store: a part's histories under ``data/results/<store>/`` (``sim`` or ``est``).
+
+One ``.npy`` file per variable, named as in the guide (``sav_n_E_smooth.npy``), plus ``index.json``
+with each variable's shape, dtype and unit and free ``meta`` (state names, start_time, config values,
+creation time).  Loading memory-maps the arrays, so opening a long run costs nothing until a variable
+is used::
+
+    >>> from navlab.results import load_results
+    >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E, no unit
+
+Saving is atomic for the store as a whole: everything is written into a temporary sibling folder
+and swapped in by renames, so a crash leaves either the old or the new store, never a mix.  One
+writer per store at a time.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import re
+import shutil
+import uuid
+from collections.abc import Mapping
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from navlab.datafiles import format_matrix, write_many
+from navlab.errors import DataFileError
+from navlab.workdir import results_dir
+
+INDEX = "index.json"
+FORMAT = "navlab-results"
+VERSION = 1
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _json_default(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, (Path, os.PathLike)):
+        return os.fspath(obj)
+    if isinstance(obj, (_dt.datetime, _dt.date)):
+        return obj.isoformat()
+    if isinstance(obj, (set, frozenset, tuple)):
+        return list(obj)
+    raise TypeError(f"meta value of type {type(obj).__name__} cannot be stored in index.json")
+
+
+def _fsync_file(path: Path) -> None:
+    with open(path, "rb") as fh:
+        os.fsync(fh.fileno())
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _siblings(root: Path, kind: str) -> list[Path]:
+    parent = root.parent
+    if not parent.is_dir():
+        return []
+    return sorted(p for p in parent.iterdir() if p.is_dir() and p.name.startswith(f".{root.name}.{kind}-"))
+
+
+def _recover(root: Path) -> None:
+    """After a crash between the two renames of a save, put the previous store back."""
+    if root.exists():
+        return
+    olds = _siblings(root, "old")
+    if olds:
+        os.replace(olds[-1], root)
+
+
+def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
+                 meta: Mapping | None = None, store: str = "est") -> Path:
+    """Replace the results store ``data/results/<store>/`` of ``workdir`` by ``variables``.
+
+    ``variables``: name -> array (any shape and numeric/bool dtype, time along axis 0; names are
+    Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
+    ``meta``: JSON-serialisable extras (numpy values and paths are converted).  Returns the store path.
+    """
+    root = results_dir(workdir, store)
+    units = dict(units or {})
+    unknown = set(units) - set(variables)
+    if unknown:
+        raise ValueError(f"units for variables that are not saved: {sorted(unknown)}")
+    arrays = {}
+    for name, value in variables.items():
+        if not isinstance(name, str) or not _NAME.match(name):
+            raise ValueError(f"variable name {name!r} is not an identifier")
+        a = np.asarray(value)
+        if a.dtype.hasobject or a.dtype.kind not in "biufc":
+            raise ValueError(f"{name}: dtype {a.dtype} cannot be stored (numbers and booleans only)")
+        arrays[name] = a
+    index = {
+        "format": FORMAT, "version": VERSION, "store": store,
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "variables": {n: {"shape": list(a.shape), "dtype": a.dtype.str, "unit": str(units.get(n, ""))}
+                      for n, a in arrays.items()},
+        "meta": dict(meta or {}),
+    }
+    index_text = json.dumps(index, indent=1, default=_json_default)
+
+    root.parent.mkdir(parents=True, exist_ok=True)
+    _recover(root)
+    for stale in _siblings(root, "tmp") + _siblings(root, "old"):  # leftovers of interrupted saves
+        shutil.rmtree(stale, ignore_errors=True)
+    tag = uuid.uuid4().hex[:12]
+    tmp = root.parent / f".{root.name}.tmp-{tag}"
+    tmp.mkdir()
+    try:
+        for name, a in arrays.items():
+            path = tmp / f"{name}.npy"
+            np.save(path, a, allow_pickle=False)
+            _fsync_file(path)
+        (tmp / INDEX).write_text(index_text, encoding="utf-8")
+        _fsync_file(tmp / INDEX)
+        _fsync_dir(tmp)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = root.parent / f".{root.name}.old-{tag}"
+    if root.exists():
+        os.replace(root, old)
+    os.replace(tmp, root)
+    _fsync_dir(root.parent)
+    shutil.rmtree(old, ignore_errors=True)
+    return root
+
+
+def results_exist(workdir, store: str = "est") -> bool:
+    """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save)."""
+    root = results_dir(workdir, store)
+    _recover(root)
+    return (root / INDEX).is_file()
+
+
+class Results(Mapping):
+    """A read-only mapping name -> array of one results store (arrays memory-mapped, read-only).
+
+    ``.units`` name -> unit, ``.meta`` the free metadata, ``.created`` ISO time, ``.path`` the store
+    folder, ``.shapes`` name -> shape.  A variable is opened on first use and then kept.
+    """
+
+    def __init__(self, path: Path, index: dict):
+        self.path = Path(path)
+        self._vars = index["variables"]
+        self.units = MappingProxyType({n: v.get("unit", "") for n, v in self._vars.items()})
+        self.shapes = MappingProxyType({n: tuple(v["shape"]) for n, v in self._vars.items()})
+        self.meta = MappingProxyType(dict(index.get("meta", {})))
+        self.created = index.get("created", "")
+        self.store = index.get("store", self.path.name)
+        self._cache: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in self._cache:
+            return self._cache[name]
+        if name not in self._vars:
+            raise KeyError(f"{name!r} is not in the results store {self.path} "
+                           f"(it holds: {', '.join(self._vars) or 'nothing'})")
+        path = self.path / f"{name}.npy"
+        try:
+            a = np.load(path, mmap_mode="r", allow_pickle=False)
+        except (ValueError, OSError) as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise DataFileError("listed in index.json but the file is missing", file=path) from None
+            try:  # numpy cannot memory-map an empty array
+                a = np.load(path, allow_pickle=False)
+            except (ValueError, OSError) as exc2:
+                raise DataFileError(f"cannot read: {exc2}", file=path) from None
+            a.flags.writeable = False
+        want = self._vars[name]
+        if list(a.shape) != list(want["shape"]) or a.dtype.str != want["dtype"]:
+            raise DataFileError(f"shape {a.shape} / dtype {a.dtype.str} disagree with index.json "
+                                f"({tuple(want['shape'])} / {want['dtype']})", file=path)
+        a = a.view(np.ndarray)  # plain read-only array, still backed by the mapped file
+        self._cache[name] = a
+        return a
+
+    def __iter__(self):
+        return iter(self._vars)
+
+    def __len__(self) -> int:
+        return len(self._vars)
+
+    def __contains__(self, name) -> bool:
+        return name in self._vars
+
+    def __repr__(self) -> str:
+        items = ", ".join(f"{n}{tuple(v['shape'])}" for n, v in self._vars.items())
+        return f"<Results {self.path}: {items}>"
+
+
+def load_results(workdir, store: str = "est") -> Results:
+    """Open ``data/results/<store>/`` of ``workdir``.  DataFileError when the store is missing, the
+    index is unreadable, or index and ``.npy`` files disagree (a file missing or unlisted)."""
+    root = results_dir(workdir, store)
+    _recover(root)
+    index_path = root / INDEX
+    if not index_path.is_file():
+        who = "navlab-sim" if store == "sim" else "navlab-est"
+        raise DataFileError(f"no results store '{store}' here (run {who} first)", file=index_path)
+    try:
+        index = json.loads(index_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DataFileError(f"not valid JSON: {exc.msg}", file=index_path, line=exc.lineno) from None
+    if not isinstance(index, dict) or index.get("format") != FORMAT or "variables" not in index:
+        raise DataFileError("not a navlab results index", file=index_path)
+    if index.get("version", 0) > VERSION:
+        raise DataFileError(f"results store version {index['version']} is newer than this navlab "
+                            f"understands ({VERSION})", file=index_path)
+    on_disk = {p.stem for p in root.glob("*.npy")}
+    listed = set(index["variables"])
+    if on_disk != listed:
+        missing, extra = sorted(listed - on_disk), sorted(on_disk - listed)
+        parts = ([f"missing files for {', '.join(missing)}"] if missing else []) + \
+                ([f"files not in the index: {', '.join(e + '.npy' for e in extra)}"] if extra else [])
+        raise DataFileError("index and files disagree: " + "; ".join(parts), file=index_path)
+    return Results(root, index)
+
+
+def export_text(workdir, store: str = "est") -> list[Path]:
+    """Write every variable of the store as text under ``data/results/<store>/txt/<name>.txt``.
+
+    Rows along axis 0, '%.17g'; (N, a, b, ...) arrays are flattened row-major to (N, a*b*...)
+    columns (an (N, 3, 3) R_EL history becomes 9 columns R11 R12 R13 R21 ...), 0-d to one number.
+    Units and original shapes go to ``txt/index.txt``.  Returns the files written.
+    """
+    res = load_results(workdir, store)
+    folder = res.path / "txt"
+    items, lines = [], ["# name  shape  unit  (text columns = the shape after axis 0, row-major)"]
+    for name in res:
+        a = np.asarray(res[name])
+        if a.dtype.kind == "c":
+            raise ValueError(f"{name}: complex values have no text export")
+        flat = a.reshape(1, 1) if a.ndim == 0 else a.reshape(a.shape[0], int(np.prod(a.shape[1:])))
+        items.append((folder / f"{name}.txt", format_matrix(flat.astype(float))))
+        lines.append(f"{name}  {'x'.join(map(str, a.shape)) or 'scalar'}  {res.units[name] or '-'}")
+    items.append((folder / "index.txt", "\n".join(lines) + "\n"))
+    return write_many(items)

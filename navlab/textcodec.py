@@ -1,0 +1,425 @@
+"""Exact, fast text <-> float64 matrices for navlab's data files (used by navlab.datafiles).
+
+Data files are plain text, one row per epoch, ``%.17g`` numbers separated by white space; ``%`` and
+``#`` start comments. Large files go through compiled numba kernels whose decimal <-> binary
+conversions are exact (double-double arithmetic with an error bound, handing the rare near-tie cases
+to Python's correctly rounded ``float``/``%``); small files use Python directly, which avoids numba's
+start-up time. A write/read round trip is bit-exact for every finite double, subnormals and negative
+zero included.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+import numba
+import numpy as np
+
+from navlab.errors import DataFileError
+
+# ----------------------------------------------------------------- exact decimal <-> binary kernels ----
+# Powers of ten as double-double 10**q = hi + lo, hi pre-split (Veltkamp, 26 + 26 bits) for Dekker's
+# exact product.  Fast paths are restricted to magnitudes where no product over- or underflows.
+_QMIN, _QMAX = -290, 307
+
+
+def _veltkamp(x: float) -> tuple[float, float]:
+    m, e = math.frexp(x)
+    c = m * 134217729.0
+    h = c - (c - m)
+    return math.ldexp(h, e), math.ldexp(m - h, e)
+
+
+def _pow10_tables():
+    n = _QMAX - _QMIN + 1
+    hi, lo, hh, hl = (np.empty(n) for _ in range(4))
+    for i, q in enumerate(range(_QMIN, _QMAX + 1)):
+        exact = Fraction(10) ** q
+        hi[i] = float(exact)
+        lo[i] = float(exact - Fraction(hi[i]))
+        hh[i], hl[i] = _veltkamp(hi[i])
+    return hi, lo, hh, hl
+
+
+_P10_HI, _P10_LO, _P10_HH, _P10_HL = _pow10_tables()
+_TOL = 2.0 ** -96  # relative bound on the double-double error (analysis gives < 2**-102)
+
+
+@numba.njit(cache=True, inline="always")
+def _dd_mul_pow10(a, q):
+    """(hi, lo) ~ a * 10**q with relative error < 2**-100 (a >= 0, 1e-290 < a, result < 1e300)."""
+    i = q - _QMIN
+    bh, bl, b_hi, b_lo = _P10_HH[i], _P10_HL[i], _P10_HI[i], _P10_LO[i]
+    c = a * 134217729.0
+    ah = c - (c - a)
+    al = a - ah
+    p = a * b_hi
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    t = e + a * b_lo
+    hi = p + t
+    return hi, t - (hi - p)
+
+
+@numba.njit(cache=True, inline="always")
+def _to_double(w, q, neg):
+    """Correctly rounded w * 10**q (w int64 < 10**18) or (nan, False) when not certain."""
+    if w == 0:
+        return (-0.0 if neg else 0.0), True
+    if q < _QMIN or q > _QMAX:
+        return np.nan, False
+    wh = float(w)
+    wl = float(w - np.int64(wh))
+    i = q - _QMIN
+    bh, bl, b_hi, b_lo = _P10_HH[i], _P10_HL[i], _P10_HI[i], _P10_LO[i]
+    c = wh * 134217729.0
+    ah = c - (c - wh)
+    al = wh - ah
+    p = wh * b_hi
+    e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+    t = e + (wh * b_lo + wl * b_hi)
+    hi = p + t
+    lo = t - (hi - p)
+    if not (1e-290 < hi < 1e300):
+        return np.nan, False
+    # hi is the correct rounding iff every value within the error bound of hi + lo rounds to hi
+    tol = _TOL * hi
+    ok = (hi + (lo + tol) == hi) and (hi + (lo - tol) == hi)
+    return (-hi if neg else hi), ok
+
+
+@numba.njit(cache=True, inline="always")
+def _is_sep(c):
+    return c == 32 or c == 9 or c == 10 or c == 13 or c == 11 or c == 12 or c == 37 or c == 35
+
+
+@numba.njit(cache=True, inline="always")
+def _parse_token(buf, i, n):
+    """Parse the plain decimal token at buf[i]; returns (value, end, status) with status
+    0 = exact, 1 = valid-looking but needs Python's float, 2 = not a plain decimal number."""
+    neg = False
+    c = buf[i]
+    if c == 43 or c == 45:
+        neg = c == 45
+        i += 1
+    w = np.int64(0)
+    nsig = 0
+    ndig = 0
+    scale = 0
+    seen_dot = False
+    status = 0
+    while i < n:
+        c = buf[i]
+        if 48 <= c <= 57:
+            ndig += 1
+            if seen_dot:
+                scale += 1
+            if w != 0 or c != 48:
+                nsig += 1
+                if nsig > 18:
+                    status = 1
+                else:
+                    w = w * 10 + (c - 48)
+        elif c == 46 and not seen_dot:
+            seen_dot = True
+        else:
+            break
+        i += 1
+    if ndig == 0:
+        return np.nan, i, 2
+    exp = 0
+    if i < n and (buf[i] == 101 or buf[i] == 69):
+        i += 1
+        eneg = False
+        if i < n and (buf[i] == 43 or buf[i] == 45):
+            eneg = buf[i] == 45
+            i += 1
+        nexp = 0
+        while i < n and 48 <= buf[i] <= 57:
+            if exp < 100000:
+                exp = exp * 10 + (buf[i] - 48)
+            nexp += 1
+            i += 1
+        if nexp == 0:
+            return np.nan, i, 2
+        if eneg:
+            exp = -exp
+    if i < n and not _is_sep(buf[i]):
+        return np.nan, i, 2
+    if status == 1:
+        return np.nan, i, 1
+    v, ok = _to_double(w, exp - scale, neg)
+    return v, i, (0 if ok else 1)
+
+
+@numba.njit(cache=True)
+def _parse_buffer(buf, ncols):
+    """Scan a whole file.  Returns (values, nvals, ncols, status, hard, nhard): status 0 ok, 1 a
+    token that is not a plain decimal or a row with another number of columns (the caller re-reads
+    in Python for the exact message); ``hard[k] = (value index, start, end)`` of tokens that Python's
+    float must convert (more than 18 digits, out of the fast range, a near tie)."""
+    n = buf.size
+    ntok = 0  # upper bound on the number of values: tokens outside comments are counted exactly
+    prev_sep = True
+    for k in range(n):
+        s = _is_sep(buf[k])
+        if prev_sep and not s:
+            ntok += 1
+        prev_sep = s
+    out = np.empty(ntok)
+    hard = np.empty((4096, 3), np.int64)  # more than that: status 1, Python reads the file
+    nv = 0
+    nh = 0
+    i = 0
+    in_line = 0
+    while i < n:
+        c = buf[i]
+        if c == 10:
+            if in_line > 0:
+                if ncols < 0:
+                    ncols = in_line
+                elif in_line != ncols:
+                    return out, nv, ncols, 1, hard, nh
+            in_line = 0
+            i += 1
+        elif c == 37 or c == 35:
+            while i < n and buf[i] != 10:
+                i += 1
+        elif _is_sep(c):
+            i += 1
+        else:
+            v, j, st = _parse_token(buf, i, n)
+            if st == 2:
+                return out, nv, ncols, 1, hard, nh
+            if st == 1:
+                if nh == hard.shape[0]:
+                    return out, nv, ncols, 1, hard, nh
+                hard[nh, 0] = nv
+                hard[nh, 1] = i
+                hard[nh, 2] = j
+                nh += 1
+            out[nv] = v
+            nv += 1
+            in_line += 1
+            i = j
+    if in_line > 0:
+        if ncols < 0:
+            ncols = in_line
+        elif in_line != ncols:
+            return out, nv, ncols, 1, hard, nh
+    return out, nv, ncols, 0, hard, nh
+
+
+@numba.njit(cache=True, inline="always")
+def _format_value(v, out, pos, digits):
+    """Write ``'%.17g' % v`` at out[pos:]; returns the new position or -1 when v needs Python."""
+    if v == 0.0:
+        if math.copysign(1.0, v) < 0:
+            out[pos] = 45
+            pos += 1
+        out[pos] = 48
+        return pos + 1
+    a = abs(v)
+    if not (1e-290 < a < 1e290):
+        return -1
+    e10 = int(math.floor(math.log10(a)))
+    for _ in range(3):
+        hi, lo = _dd_mul_pow10(a, 16 - e10)
+        if hi < 1e16 or (hi == 1e16 and lo < 0.0):
+            e10 -= 1
+        elif hi > 1e17 or (hi == 1e17 and lo >= 0.0):
+            e10 += 1
+        else:
+            break
+    else:
+        return -1
+    # |hi + lo - exact| < 2**-100 * 1e17 < 1e-13: give near ties and near decade ends to Python
+    if (hi == 1e16 or hi == 1e17) and abs(lo) < 1e-11:
+        return -1
+    fl = math.floor(lo)
+    frac = lo - fl
+    if abs(frac - 0.5) < 1e-11:
+        return -1
+    d = np.int64(hi) + np.int64(fl) + (1 if frac > 0.5 else 0)
+    if d >= 100000000000000000:
+        d //= 10
+        e10 += 1
+    for k in range(16, -1, -1):
+        digits[k] = d % 10
+        d //= 10
+    nd = 17
+    while nd > 1 and digits[nd - 1] == 0:
+        nd -= 1
+    if v < 0:
+        out[pos] = 45
+        pos += 1
+    if -4 <= e10 < 17:
+        if e10 < 0:
+            out[pos] = 48
+            out[pos + 1] = 46
+            pos += 2
+            for _ in range(-e10 - 1):
+                out[pos] = 48
+                pos += 1
+            for k in range(nd):
+                out[pos] = 48 + digits[k]
+                pos += 1
+        else:
+            for k in range(max(nd, e10 + 1)):
+                if k == e10 + 1:
+                    out[pos] = 46
+                    pos += 1
+                out[pos] = 48 + digits[k]
+                pos += 1
+    else:
+        out[pos] = 48 + digits[0]
+        pos += 1
+        if nd > 1:
+            out[pos] = 46
+            pos += 1
+            for k in range(1, nd):
+                out[pos] = 48 + digits[k]
+                pos += 1
+        out[pos] = 101
+        out[pos + 1] = 45 if e10 < 0 else 43
+        pos += 2
+        ee = abs(e10)
+        if ee >= 100:
+            out[pos] = 48 + ee // 100
+            pos += 1
+        out[pos] = 48 + (ee // 10) % 10
+        out[pos + 1] = 48 + ee % 10
+        pos += 2
+    return pos
+
+
+@numba.njit(cache=True)
+def _format_into(flat, nc, out, pos, start):
+    """Write flat[start:] as '%.17g' text into out[pos:] (a space between values, a newline after
+    every nc-th).  Stops at a value that needs Python (non-finite, outside the fast range, a near tie
+    or a failed round-trip check); returns (pos, index of that value or flat.size)."""
+    digits = np.empty(17, np.int64)
+    for i in range(start, flat.size):
+        p0 = pos
+        pos = _format_value(flat[i], out, pos, digits)
+        if pos < 0:
+            return p0, i
+        v, end, st = _parse_token(out, p0, pos)  # verify the round trip
+        if st != 0 or end != pos or v != flat[i]:
+            return p0, i
+        out[pos] = 10 if (i + 1) % nc == 0 else 32
+        pos += 1
+    return pos, flat.size
+
+
+# ------------------------------------------------------------------------------- matrices ----
+def _line_of_row(data: bytes, row: int) -> int:
+    """1-based line number of data row ``row`` (0-based; rows skip blank and comment lines)."""
+    k = -1
+    for lineno, line in enumerate(data.split(b"\n"), 1):
+        if _strip_comment(line).split():
+            k += 1
+            if k == row:
+                return lineno
+    return lineno
+
+
+def _strip_comment(line: bytes) -> bytes:
+    for ch in (b"%", b"#"):
+        j = line.find(ch)
+        if j >= 0:
+            line = line[:j]
+    return line
+
+
+def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
+    """Line-by-line parse with Python's float: the reference that names the offending line."""
+    rows = []
+    for lineno, line in enumerate(data.split(b"\n"), 1):
+        tokens = _strip_comment(line).split()
+        if not tokens:
+            continue
+        vals = []
+        for tok in tokens:
+            try:
+                vals.append(float(tok))
+            except ValueError:
+                raise DataFileError(f"not a number: {tok.decode('utf-8', 'replace')!r}",
+                                    file=path, line=lineno) from None
+        if ncols is None:
+            ncols = len(vals)
+        if len(vals) != ncols:
+            raise DataFileError(f"{len(vals)} columns, expected {ncols}", file=path, line=lineno)
+        if finite and not all(map(math.isfinite, vals)):
+            raise DataFileError("NaN or infinite value", file=path, line=lineno)
+        rows.append(vals)
+    return np.array(rows, dtype=float).reshape(len(rows), ncols or 0)
+
+
+#: Below these sizes the pure-Python paths are used: exact too, and they spare a short command
+#: numba's one-time start-up (about half a second) for start_time.txt, ZUPT or quality files.
+_SMALL_BYTES = 1 << 16
+_SMALL_VALUES = 4096
+
+
+def parse_matrix(data: bytes, path="<text>", ncols: int | None = None,
+                 finite: bool = True) -> np.ndarray:
+    """The numbers of a text table (``bytes``) as an (N, k) float64 array.
+
+    ``ncols`` None: taken from the first data row.  Raises DataFileError naming ``path`` and the line
+    for a wrong number of columns, a token that is not a number, NaN/inf (unless ``finite=False``),
+    and for a file without numbers.
+    """
+    if data.startswith(b"\xef\xbb\xbf"):
+        data = data[3:]
+    m = _slow_parse(data, path, ncols, finite) if len(data) < _SMALL_BYTES else \
+        _parse_fast(data, path, ncols, finite)
+    if m.size == 0:
+        raise DataFileError("the file is empty (no numbers in it)", file=path)
+    return m
+
+
+def _parse_fast(data: bytes, path, ncols, finite) -> np.ndarray:
+    """parse_matrix in the numba kernel; any doubt (a bad row or token) goes to ``_slow_parse``."""
+    buf = np.frombuffer(data, np.uint8)
+    vals, nv, nc, status, hard, nh = _parse_buffer(buf, -1 if ncols is None else int(ncols))
+    m = vals[:nv]
+    if status == 0:
+        for k, start, end in hard[:nh]:
+            m[k] = float(data[start:end])
+        if finite and not np.isfinite(m).all():
+            status = 1
+    if status != 0 or nv == 0:
+        return _slow_parse(data, path, ncols, finite)
+    return m.reshape(-1, nc)
+
+
+def format_matrix(array) -> bytes:
+    """Rows of ``array`` ((N,) or (N, k)) as text: ``'%.17g'`` separated by spaces, one row per line."""
+    a = np.asarray(array, dtype=np.float64)
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    elif a.ndim == 1:
+        a = a.reshape(-1, 1)
+    if a.ndim != 2:
+        raise ValueError(f"a data file holds a 1-D or 2-D array, got shape {a.shape}")
+    if a.size < _SMALL_VALUES:
+        fmt = " ".join(["%.17g"] * a.shape[1]) + "\n"
+        return ((fmt * a.shape[0]) % tuple(a.ravel().tolist())).encode("ascii")
+    return _format_fast(a)
+
+
+def _format_fast(a: np.ndarray) -> bytes:
+    """format_matrix of a 2-D float64 array in the numba kernel, Python's % for the odd value."""
+    flat = np.ascontiguousarray(a).reshape(-1)
+    nc = max(a.shape[1], 1)
+    out = np.empty(flat.size * 25, np.uint8)
+    pos, i = 0, 0
+    while True:
+        pos, i = _format_into(flat, nc, out, pos, i)
+        if i >= flat.size:
+            return out[:pos].tobytes()
+        text = ("%.17g" % flat[i]).encode("ascii") + (b"\n" if (i + 1) % nc == 0 else b" ")
+        out[pos:pos + len(text)] = np.frombuffer(text, np.uint8)
+        pos += len(text)
+        i += 1

@@ -142,6 +142,9 @@ def main_export(argv: Sequence[str] | None = None) -> int:
                    help="export only this interval (s after start_time)")
     p.add_argument("--every", type=float, metavar="S",
                    help="decimate track formats to one point every S seconds")
+    p.add_argument("--time-system", choices=("utc", "gpst"), default="utc",
+                   help="what data/start_time.txt counts: utc = UNIX time (default), gpst = GPST "
+                        "calendar seconds (RTKLIB, rtk-drive)")
     args = p.parse_args(argv)
 
     def action():
@@ -149,7 +152,7 @@ def main_export(argv: Sequence[str] | None = None) -> int:
         run = _load("navlab.export.run", "run_export")
         written = run(wd, formats=tuple(args.format), realtime=args.realtime,
                       interval=None if args.interval is None else tuple(args.interval),
-                      every=args.every)
+                      every=args.every, time_system=args.time_system)
         if not args.quiet:
             for path in written:
                 print(f"wrote {path}")

@@ -351,3 +351,13 @@ def test_tv_desired_and_truth_tables(tmp_path):
 def test_write_text_atomic(tmp_path):
     p = D.write_text_atomic(tmp_path / "sub" / "a.txt", "héllo\n")
     assert p.read_text(encoding="utf-8") == "héllo\n" and _no_temps(p.parent)
+
+
+def test_written_files_have_the_ordinary_mode(tmp_path):
+    """Atomic writes must not leave files readable only by their owner (mkstemp's 0600)."""
+    mask = os.umask(0o022)
+    try:
+        path = D.write_matrix(tmp_path / "x.txt", np.arange(6.0).reshape(2, 3))
+    finally:
+        os.umask(mask)
+    assert (path.stat().st_mode & 0o777) == 0o644

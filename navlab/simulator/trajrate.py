@@ -1,0 +1,246 @@
+"""The user's trajectory description: ``trajrate.py`` or a legacy ``Trajrate.m`` (guide 3.5, 4.1.3).
+
+For each simulator step starting at time ``t`` (s) with length ``h`` (s) the trajectory simulator
+needs ``omg_LB_B_a`` (rad/s): the average angular rate of B relative to L, decomposed in B, and
+``v_EB_B_d_a`` (m/s^2): the average time derivative of v_EB_B (decomposed in B), over [t, t+h].
+Zero for both means: attitude follows L, velocity constant seen from B.
+
+``load_trajrate(workdir)`` finds the description in the working directory; ``evaluate_trajrate``
+calls it for every step and returns (N, 3) arrays, turning any problem (an exception in the user's
+function, a wrong shape, a NaN) into one NavlabError naming the file, the line and the time t.
+See docs/trajrate.md.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import traceback
+import types
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from navlab.errors import ConfigError, NavlabError
+from navlab.simulator.matlab import load_matlab
+from navlab.workdir import find_file_ci
+
+PY_NAME = "trajrate.py"
+M_NAME = "Trajrate.m"
+OUTPUT_NAMES = ("omg_LB_B_a", "v_EB_B_d_a")
+
+
+@dataclass
+class TrajrateFunc:
+    """A loaded trajectory description.
+
+    func : callable (t [s], h [s]) -> (omg_LB_B_a [rad/s, in B], v_EB_B_d_a [m/s^2, in B]).
+    path : the file it came from (None for a plain callable).
+    kind : 'python', 'matlab' or 'callable'.
+    description : one line for the run log, e.g. ``trajrate.py (Trajrate.m also present: ignored)``.
+    map_error : for 'matlab', maps an exception of ``func`` to a NavlabError naming the .m line.
+    """
+    func: Callable
+    path: Path | None
+    kind: str
+    description: str
+    map_error: Callable | None = None
+
+    def __call__(self, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """One step: (omg_LB_B_a (3,) rad/s, v_EB_B_d_a (3,) m/s^2), validated like a run."""
+        omg, vd = evaluate_trajrate(self, [t], h)
+        return omg[0], vd[0]
+
+
+def load_trajrate_py(path: str | os.PathLike) -> TrajrateFunc:
+    """Execute a ``trajrate.py`` and return its ``trajrate(t, h)`` function.
+
+    Syntax errors and exceptions while the module runs become NavlabError with file:line.
+    """
+    path = Path(path)
+    source = path.read_text(encoding="utf-8-sig")
+    try:
+        code = compile(source, str(path), "exec")
+    except SyntaxError as exc:
+        raise NavlabError(f"syntax error: {exc.msg}", file=path, line=exc.lineno) from exc
+    name = "navlab_user_trajrate_" + hashlib.sha1(str(path.resolve()).encode()).hexdigest()[:12]
+    module = types.ModuleType(name)
+    module.__file__ = str(path)
+    sys.modules[name] = module          # so that dataclasses, pickling etc. find the module
+    sys.path.insert(0, str(path.parent))    # helper modules next to trajrate.py
+    try:
+        exec(code, module.__dict__)
+    except Exception as exc:
+        del sys.modules[name]
+        line = _user_line(exc, path)
+        raise NavlabError(f"error while loading the module: {type(exc).__name__}: {exc}",
+                          file=path, line=line) from exc
+    finally:
+        sys.path.remove(str(path.parent))
+    namespace = module.__dict__
+    func = namespace.get("trajrate", namespace.get("Trajrate"))
+    if func is None:
+        raise ConfigError("trajrate.py must define a function 'def trajrate(t, h):' returning "
+                          "(omg_LB_B_a, v_EB_B_d_a)", file=path)
+    if not callable(func):
+        raise ConfigError("'trajrate' in trajrate.py is not a function", file=path)
+    return TrajrateFunc(func, path, "python", path.name)
+
+
+def load_trajrate(workdir: str | os.PathLike) -> TrajrateFunc:
+    """The trajectory description of a working directory.
+
+    ``trajrate.py`` (Python, ``def trajrate(t, h)``) or a legacy ``Trajrate.m`` (Matlab subset,
+    compiled by navlab.simulator.matlab); file names match case-insensitively.  When both exist the
+    Python file is used and the description says so.  Neither: ConfigError.
+    """
+    workdir = Path(workdir)
+    py = find_file_ci(workdir, PY_NAME)
+    m = find_file_ci(workdir, M_NAME)
+    if py is not None:
+        tf = load_trajrate_py(py)
+        if m is not None:
+            tf.description = f"{py.name} ({m.name} is also present and is ignored)"
+        return tf
+    if m is not None:
+        mf = load_matlab(m)
+        return TrajrateFunc(mf.raw, m, "matlab", f"{m.name} (legacy Matlab, compiled by navlab)",
+                            mf.map_error)
+    raise ConfigError(
+        f"no trajectory description in {workdir}: create {PY_NAME} with "
+        "'def trajrate(t, h):' returning (omg_LB_B_a, v_EB_B_d_a) (rad/s and m/s^2, in B), or copy "
+        f"a legacy {M_NAME} here; 'navlab-new sim DIR' writes an example", file=workdir / PY_NAME)
+
+
+def _user_line(exc: BaseException, path) -> int | None:
+    """Line of the innermost traceback frame in the user's file ``path``."""
+    line = None
+    for fr in traceback.extract_tb(exc.__traceback__):
+        if fr.filename == str(path):
+            line = fr.lineno
+    return line
+
+
+def _where(tf: TrajrateFunc) -> str:
+    return str(tf.path) if tf.path is not None else getattr(tf.func, "__name__", "trajrate")
+
+
+def _call_error(tf: TrajrateFunc, exc: Exception, t: float, h: float, own_frame: bool):
+    """The NavlabError for an exception raised while calling ``tf.func(t, h)``."""
+    if own_frame:           # raised while unpacking the result in evaluate_trajrate itself
+        try:
+            r = tf.func(t, h)
+            got = f"{type(r).__name__} {r!r:.80}"
+        except Exception:   # pragma: no cover - the function is not deterministic
+            got = type(exc).__name__
+        return NavlabError(f"at t = {t:.12g} s: the trajectory function must return two "
+                           f"3-vectors (omg_LB_B_a, v_EB_B_d_a), got {got}", file=tf.path)
+    if tf.map_error is not None:
+        err = tf.map_error(exc, t, h)
+        if err is not None:
+            return err
+        return None
+    line = _user_line(exc, tf.path) if tf.path is not None else None
+    return NavlabError(f"at t = {t:.12g} s, h = {h:.6g} s: trajrate(t, h) raised "
+                       f"{type(exc).__name__}: {exc}", file=_where(tf), line=line)
+
+
+def _check3(x) -> str | None:
+    """Why ``x`` is not a 3-vector ((3,), (3, 1), (1, 3) or a list of 3 numbers), or None."""
+    try:
+        a = np.asarray(x, dtype=float)
+    except (TypeError, ValueError) as exc:
+        return f"is not a vector of 3 numbers ({type(x).__name__}: {exc})"
+    if a.shape not in ((3,), (3, 1), (1, 3)):
+        return f"has shape {a.shape} ({type(x).__name__}), expected (3,) or (3, 1)"
+    return None
+
+
+def _stack(tf: TrajrateFunc, values: list, name: str, t: list, h: list) -> np.ndarray:
+    """(N, 3) float array of the returned vectors, or one NavlabError at the first bad one."""
+    n = len(values)
+    arr = None
+    try:
+        arr = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        pass
+    if arr is not None and arr.shape in ((n, 3), (n, 3, 1), (n, 1, 3)):
+        arr = arr.reshape(n, 3)
+    else:
+        rows = []
+        for k, x in enumerate(values):
+            why = _check3(x)
+            if why is not None:
+                raise NavlabError(f"at t = {t[k]:.12g} s: {name} {why}", file=_where(tf))
+            rows.append(np.asarray(x, dtype=float).reshape(3))
+        arr = np.array(rows).reshape(n, 3)
+    return _check_finite(tf, arr, name, t, h)
+
+
+def _check_finite(tf: TrajrateFunc, arr: np.ndarray, name: str, t: list, h: list) -> np.ndarray:
+    """``arr`` (N, 3) if all finite, else a NavlabError at the first NaN/Inf row."""
+    bad = ~np.isfinite(arr).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise NavlabError(f"at t = {t[k]:.12g} s, h = {h[k]:.6g} s: {name} is not finite: "
+                          f"{arr[k].tolist()}", file=_where(tf))
+    return arr
+
+
+def evaluate_trajrate(func, t, h) -> tuple[np.ndarray, np.ndarray]:
+    """Call the trajectory function for every step.
+
+    Parameters
+    ----------
+    func : TrajrateFunc (from load_trajrate) or any callable (t, h) -> (omg_LB_B_a, v_EB_B_d_a).
+    t : (N,) step start times, s.
+    h : step length(s), s: a scalar or (N,).
+
+    Returns
+    -------
+    omg_LB_B_a : (N, 3) rad/s, average angular rate of B relative to L over [t, t+h], in B.
+    v_EB_B_d_a : (N, 3) m/s^2, average time derivative of v_EB_B over [t, t+h], in B.
+
+    Each result must be a 3-vector (shape (3,), (3, 1) or a list/tuple of 3) of finite numbers;
+    an exception in the function, a wrong shape or a NaN is one NavlabError naming the file (and
+    line), the time t and the problem.
+    """
+    tf = func if isinstance(func, TrajrateFunc) else TrajrateFunc(
+        func, None, "callable", getattr(func, "__name__", "trajrate"))
+    t_arr = np.asarray(t, dtype=float).reshape(-1)
+    tl = t_arr.tolist()
+    hl = np.broadcast_to(np.asarray(h, dtype=float), t_arr.shape).tolist()
+    f = tf.func
+    omg, vd = [], []
+    add_o, add_v = omg.append, vd.append
+    ti = hi = None
+    nd = np.ndarray
+    try:
+        if tf.kind == "matlab":             # results are fresh 3-tuples, shape-checked already
+            ext_o, ext_v = omg.extend, vd.extend
+            for ti, hi in zip(tl, hl):
+                o, v = f(ti, hi)
+                ext_o(o)
+                ext_v(v)
+        else:
+            for ti, hi in zip(tl, hl):
+                o, v = f(ti, hi)
+                # copy mutable results: a function may return the same buffer every call
+                if type(o) is nd or type(o) is list:
+                    o = o.tolist() if type(o) is nd else list(o)
+                if type(v) is nd or type(v) is list:
+                    v = v.tolist() if type(v) is nd else list(v)
+                add_o(o)
+                add_v(v)
+    except Exception as exc:
+        err = _call_error(tf, exc, ti, hi, own_frame=exc.__traceback__.tb_next is None)
+        if err is None:
+            raise
+        raise err from exc
+    if tf.kind == "matlab":
+        return tuple(_check_finite(tf, np.array(x, dtype=float).reshape(len(tl), 3), name, tl, hl)
+                     for x, name in ((omg, OUTPUT_NAMES[0]), (vd, OUTPUT_NAMES[1])))
+    return (_stack(tf, omg, OUTPUT_NAMES[0], tl, hl), _stack(tf, vd, OUTPUT_NAMES[1], tl, hl))

@@ -1,0 +1,411 @@
+"""``navlab-sim``: the guide's Simulator (2.2, 2.3, 3.5) run in a working directory.
+
+Reads ``simulator.ini``, the ini file of every available sensor and the trajectory description
+(``trajrate.py`` or ``Trajrate.m``), simulates the true trajectory and the sensor measurements,
+and writes ``data/`` (Appendix D.2 files, truth files, ``start_time.txt``), the results store
+``data/results/sim/`` (truth histories and the true sensor errors), ``data/sim_ini_used/`` (copies
+of the inputs), ``<sensor>_sim_quality.txt`` for sensors with varying quality, and the run log
+``simulator_log.txt``.  Variables and conventions: docs/simulator.md.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navlab.errors import ConfigError, NavlabError
+from navlab.simulator import sensors as S
+from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
+                                         simulate_trajectory, time_grid)
+
+__all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_generators",
+           "evaluate_rates", "LOG_NAME", "INI_COPY_DIR"]
+
+LOG_NAME = "simulator_log.txt"
+INI_COPY_DIR = "sim_ini_used"          # under data/
+SENSOR_ORDER = ("IMU", "posm", "depthm", "DVL", "cmps")
+_DEG = np.pi / 180.0
+
+
+@dataclass
+class SensorOutput:
+    """One simulated sensor: time vector ``tv`` (K,) [s], the measurement arrays keyed by D.2 file
+    stem, the true errors (:class:`~navlab.simulator.sensors.IMUErrors` or ``AidingErrors``) and
+    the per-measurement quality (aiding sensors; None for the IMU)."""
+
+    tv: np.ndarray
+    measurements: dict
+    errors: object
+    quality: S.Quality | None = None
+    steps: np.ndarray | None = None
+
+
+@dataclass
+class SimResult:
+    """What ``run_simulator`` did: the seed used, measurement counts per sensor, the files written,
+    the truth (:class:`~navlab.simulator.trajectory.Trajectory`) and the sensor outputs."""
+
+    workdir: Path
+    seed: int
+    counts: dict
+    paths: list
+    truth: Trajectory
+    sensors: dict = field(default_factory=dict)
+    timing: dict = field(default_factory=dict)
+
+
+def draw_seed() -> int:
+    """A seed from the clock (``random_seed = 0``): nanoseconds modulo 2^31, never 0."""
+    return int(time.time_ns() % (2 ** 31 - 1)) + 1
+
+
+def sensor_generators(seed: int) -> dict:
+    """One independent ``numpy.random.Generator`` per sensor (SeedSequence(seed).spawn, fixed
+    order IMU, posm, depthm, DVL, cmps), so switching a sensor off leaves the others unchanged."""
+    children = np.random.SeedSequence(int(seed)).spawn(len(SENSOR_ORDER))
+    return {name: np.random.default_rng(c) for name, c in zip(SENSOR_ORDER, children)}
+
+
+def _trajrate_file(workdir) -> Path | None:
+    from navlab.workdir import find_file_ci
+    return find_file_ci(workdir, "trajrate.py") or find_file_ci(workdir, "Trajrate.m")
+
+
+def evaluate_rates(workdir, t_steps: np.ndarray, h: float, *, progress: bool = False):
+    """``(omg_LB_B_a, v_EB_B_d_a, description)``: the rates, each (N, 3) [rad/s, m/s^2], from the
+    workdir's trajectory description evaluated at the step start times ``t_steps`` (N,) [s] with
+    step ``h`` [s] (Trajrate's interval averages over ``[t, t + h]``, guide 4.1.3).
+
+    Uses ``navlab.simulator.trajrate.load_trajrate`` / ``evaluate_trajrate`` in chunks (for the
+    progress bar).  An exception in the user's code or a wrong shape is a ConfigError naming the
+    file.
+    """
+    from navlab.simulator.trajrate import evaluate_trajrate, load_trajrate
+    func = load_trajrate(workdir)
+    file = _trajrate_file(workdir)
+    n = len(t_steps)
+    omg = np.empty((n, 3))
+    vd = np.empty((n, 3))
+    chunk = 20000
+    bar = _progress(n, "trajectory", progress)
+    try:
+        for i in range(0, n, chunk):
+            tt = t_steps[i:i + chunk]
+            try:
+                o, v = evaluate_trajrate(func, tt, h)
+            except NavlabError:
+                raise
+            except Exception as exc:  # noqa: BLE001 - the user's code: report it as a user error
+                raise ConfigError(f"the trajectory function failed: {type(exc).__name__}: {exc}",
+                                  file=file) from exc
+            o = np.asarray(o, float)
+            v = np.asarray(v, float)
+            for name, a in (("omg_LB_B_a", o), ("v_EB_B_d_a", v)):
+                if a.shape != (len(tt), 3):
+                    raise ConfigError(f"the trajectory function returned {name} of shape "
+                                      f"{a.shape}, expected a 3-vector per step", file=file,
+                                      key=name)
+            omg[i:i + len(tt)] = o
+            vd[i:i + len(tt)] = v
+            if bar is not None:
+                bar.update(len(tt))
+    finally:
+        if bar is not None:
+            bar.close()
+    return omg, vd, getattr(func, "description", str(file))
+
+
+def _progress(total: int, desc: str, enabled: bool):
+    """A tqdm bar on stderr (shown after 2 s) when enabled and stderr is a terminal, else None."""
+    if not enabled or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="step", delay=2.0, file=sys.stderr, leave=False)
+
+
+# --- sensor set-up ----------------------------------------------------------------------------
+def _sensor_steps(workdir, sensor: str, cfg, t: np.ndarray) -> np.ndarray:
+    """Simulator-step indices of ``sensor``'s measurements (guide 5.1)."""
+    from navlab.simulator.timevectors import (constant_rate_times, desired_tv_path,
+                                              nearest_steps, read_desired_tv)
+    if getattr(cfg, f"{sensor}_tv_from_file") == 1:
+        desired = read_desired_tv(desired_tv_path(workdir, sensor))
+    else:
+        desired = constant_rate_times(t[0], t[-1], getattr(cfg, f"h_{sensor}"))
+    return nearest_steps(t, desired)
+
+
+def _imu_params(cfg) -> S.IMUParams:
+    v = cfg.vec
+    return S.IMUParams(
+        pd_mn_gyro=v("pd_mn_gyro"), std_Domg_gyro_bias=v("std_Domg_gyro_bias"),
+        T_Domg_gyro_bias=v("T_Domg_gyro_bias"), std_Domg_gyro_sf=v("std_Domg_gyro_sf"),
+        std_gyro_misalign=v("std_gyro_misalign_deg_{}") * _DEG,
+        std_Domg_gyro_const=v("std_Domg_gyro_const"),
+        pd_mn_acc=v("pd_mn_acc"), std_Df_acc_bias=v("std_Df_acc_bias"),
+        T_Df_acc_bias=v("T_Df_acc_bias"), std_Df_acc_sf=v("std_Df_acc_sf"),
+        std_acc_misalign=v("std_acc_misalign_deg_{}") * _DEG,
+        std_Df_acc_const=v("std_Df_acc_const"))
+
+
+def _simulate_IMU(cfg, truth: Trajectory, rng) -> SensorOutput:
+    if cfg.IMU_tv_from_file == 1:
+        raise cfg.error("IMU_tv_from_file", "only constant IMU time steps are supported "
+                        "(guide E.1.2): set IMU_tv_from_file = 0")
+    tv, dth, dv = imu_increments(truth, cfg.h_IMU, file=cfg.where("h_IMU")[0])
+    dth_m, dv_m, err = S.simulate_imu(tv, dth, dv, cfg.h_IMU, _imu_params(cfg), rng)
+    return SensorOutput(tv=tv, measurements={"sav_delta_theta_gyro_m": dth_m,
+                                             "sav_delta_v_acc_m": dv_m}, errors=err)
+
+
+def _aiding_quality(workdir, sensor, cfg, tv, truth_z):
+    """Per-measurement Quality (SI) and the ini-unit scale of ``sensor``."""
+    from navlab.simulator.quality import load_sim_quality
+    if sensor == "posm":
+        std_b = cfg.vec("std_Dp_posm_bias")
+        if cfg.std_posm_bias_is_depth_dependent == 1:
+            std_b = np.abs(truth_z)[:, None] * np.tan(cfg.std_Dp_posm_bias_angle_deg * _DEG) \
+                * np.ones((1, 2))
+        return load_sim_quality(workdir, "posm", tv, 2, cfg.vec("std_w_posm_dp"), std_b,
+                                cfg.vec("T_Dp_posm_bias")), 1.0
+    if sensor == "depthm":
+        return load_sim_quality(workdir, "depthm", tv, 1, [cfg.std_w_depthm],
+                                [cfg.std_Dz_depthm_bias], [cfg.T_Dz_depthm_bias]), 1.0
+    if sensor == "DVL":
+        return load_sim_quality(workdir, "DVL", tv, 3, cfg.vec("std_w_DVL"),
+                                cfg.vec("std_Dv_DVL_bias"), cfg.vec("T_Dv_DVL_bias")), 1.0
+    return load_sim_quality(workdir, "cmps", tv, 1, [cfg.std_w_cmps_deg],
+                            [cfg.std_Dyaw_cmps_bias_deg], [cfg.T_Dyaw_cmps_bias],
+                            scale=_DEG), _DEG
+
+
+def _simulate_aiding(workdir, sensor: str, cfg, truth: Trajectory, rng) -> SensorOutput:
+    k = _sensor_steps(workdir, sensor, cfg, truth.t)
+    tv = truth.t[k]
+    q, _ = _aiding_quality(workdir, sensor, cfg, tv, truth.z[k])
+    if sensor == "posm":
+        err = S.simulate_aiding_errors(tv, q, cfg.vec("std_Dp_posm_const"), rng)
+        meas = {"sav_n_E_posm_m": S.posm_measurement(truth.n_EB_E[k], truth.z[k], truth.R_EL[k],
+                                                     err.total_additive)}
+    elif sensor == "depthm":
+        err = S.simulate_aiding_errors(tv, q, [cfg.std_Dz_depthm_const], rng)
+        meas = {"sav_z_depthm_m": S.depthm_measurement(truth.z[k], err)}
+    elif sensor == "DVL":
+        err = S.simulate_aiding_errors(tv, q, cfg.vec("std_Dv_DVL_const"), rng,
+                                       std_sf=cfg.vec("std_Dv_DVL_sf"),
+                                       std_misalign=cfg.vec("std_DVL_misalign_deg_{}") * _DEG)
+        meas = {"sav_v_EB_B_DVL_m": S.DVL_measurement(truth.v_EB_B[k], err)}
+    else:
+        err = S.simulate_aiding_errors(tv, q, [cfg.std_Dyaw_cmps_const_deg * _DEG], rng)
+        meas = {"sav_yaw_north_cmps_m": S.cmps_measurement(truth.yaw_north[k], err)}
+    return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)
+
+
+# --- output -----------------------------------------------------------------------------------
+_ERR_NAMES = {  # sensor -> (bias, const, white, unit) names in the results store
+    "posm": ("Dp_posm_bias", "Dp_posm_const", "w_posm_dp", "m"),
+    "depthm": ("Dz_depthm_bias", "Dz_depthm_const", "w_depthm", "m"),
+    "DVL": ("Dv_DVL_bias", "Dv_DVL_const", "w_DVL", "m/s"),
+    "cmps": ("Dyaw_cmps_bias", "Dyaw_cmps_const", "w_cmps", "rad"),
+}
+
+
+def _store_variables(truth: Trajectory, outs: dict):
+    """Results-store variables (name -> array) and units (docs/simulator.md lists them)."""
+    v = {"t": truth.t, "n_EB_E": truth.n_EB_E, "z": truth.z, "R_EL": truth.R_EL,
+         "R_LB": truth.R_LB, "v_EB_B": truth.v_EB_B, "v_EB_L": truth.v_EB_L, "lat": truth.lat,
+         "long": truth.lon, "wa": truth.wa, "roll": truth.roll, "pitch": truth.pitch,
+         "yaw_north": truth.yaw_north, "trajrate_tv": truth.t[:-1],
+         "omg_LB_B_a": truth.omg_LB_B_a, "v_EB_B_d_a": truth.v_EB_B_d_a}
+    u = {"t": "s", "n_EB_E": "-", "z": "m", "R_EL": "-", "R_LB": "-", "v_EB_B": "m/s",
+         "v_EB_L": "m/s", "lat": "rad", "long": "rad", "wa": "rad", "roll": "rad",
+         "pitch": "rad", "yaw_north": "rad", "trajrate_tv": "s", "omg_LB_B_a": "rad/s",
+         "v_EB_B_d_a": "m/s^2"}
+    if "IMU" in outs:
+        o = outs["IMU"]
+        e = o.errors
+        v.update(IMU_tv=o.tv, Domg_gyro_sf=e.Domg_gyro_sf, Df_acc_sf=e.Df_acc_sf,
+                 gyro_misalign=e.gyro_misalign, acc_misalign=e.acc_misalign,
+                 Domg_gyro_const=e.Domg_gyro_const, Df_acc_const=e.Df_acc_const,
+                 sav_Domg_gyro_bias=e.sav_Domg_gyro_bias, sav_Df_acc_bias=e.sav_Df_acc_bias)
+        u.update(IMU_tv="s", Domg_gyro_sf="-", Df_acc_sf="-", gyro_misalign="rad",
+                 acc_misalign="rad", Domg_gyro_const="rad/s", Df_acc_const="m/s^2",
+                 sav_Domg_gyro_bias="rad/s", sav_Df_acc_bias="m/s^2")
+    for sensor, (bn, cn, wn, unit) in _ERR_NAMES.items():
+        if sensor not in outs:
+            continue
+        o = outs[sensor]
+        e = o.errors
+        sq = (lambda a: a[:, 0]) if e.bias.shape[1] == 1 else (lambda a: a)
+        v.update({f"{sensor}_tv": o.tv, f"sav_{bn}": sq(e.bias),
+                  cn: e.const[0] if e.const.size == 1 else e.const, f"sav_{wn}": sq(e.white)})
+        u.update({f"{sensor}_tv": "s", f"sav_{bn}": unit, cn: unit, f"sav_{wn}": unit})
+        if sensor == "DVL":
+            v.update(Dv_DVL_sf=e.sf, DVL_misalign=e.misalign)
+            u.update(Dv_DVL_sf="-", DVL_misalign="rad")
+    return v, u
+
+
+def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int, log) -> list:
+    from navlab import datafiles as D
+    from navlab.results import save_results
+    from navlab.simulator.quality import write_sim_quality
+    from navlab.workdir import data_dir
+    ddir = data_dir(workdir)
+    ddir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for sensor, o in outs.items():
+        paths += D.write_sensor(ddir, sensor, o.tv, **o.measurements)
+    paths += D.write_many([
+        (ddir / "true_position.txt", np.column_stack((truth.t, truth.lat, truth.lon, truth.z))),
+        (ddir / "true_attitude.txt",
+         np.column_stack((truth.t, truth.roll, truth.pitch, truth.yaw_north))),
+        (ddir / "true_velocity.txt", np.column_stack((truth.t, truth.v_EB_B)))])
+    paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
+    for sensor, o in outs.items():
+        if o.quality is not None:
+            p = write_sim_quality(workdir, sensor, o.quality,
+                                  scale=_DEG if sensor == "cmps" else 1.0)
+            if p is not None:
+                paths.append(p)
+                log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
+                         f"{sensor}_est_quality.txt to give the Estimator the same model)")
+    variables, units = _store_variables(truth, outs)
+    meta = {"random_seed": seed, "h": truth.h, "sim_starttime": float(truth.t[0]),
+            "sim_stoptime": float(truth.t[-1]), "sensors": sorted(outs),
+            "start_time_unix": float(cfgs.simulator.start_time_unix)}
+    paths.append(save_results(workdir, variables, units=units, meta=meta, store="sim"))
+    paths.append(_copy_inputs(workdir, cfgs, ddir))
+    return paths
+
+
+def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
+    """Copy the ini files and the trajectory file used into ``data/sim_ini_used/``."""
+    dest = ddir / INI_COPY_DIR
+    if dest.exists():
+        shutil.rmtree(dest)
+    dest.mkdir(parents=True)
+    srcs = [cfgs.simulator.source] + [getattr(cfgs, s).source for s in SENSOR_ORDER
+                                      if getattr(cfgs, s) is not None]
+    srcs.append(_trajrate_file(workdir))
+    from navlab.workdir import find_file_ci
+    for sensor in SENSOR_ORDER:
+        for name in (f"{sensor}_sim_quality_intervals.txt", f"{sensor}_tv_desired.txt"):
+            srcs.append(find_file_ci(workdir, name))
+    for src in srcs:
+        if src is not None and Path(src).is_file():
+            shutil.copy2(src, dest / Path(src).name)
+    return dest
+
+
+def _warn_stale(workdir: Path, enabled: set, log) -> None:
+    """Warn about D.2 files of disabled sensors left in data/ (guide 4.1.2); they are kept."""
+    from navlab import datafiles as D
+    from navlab.workdir import data_dir
+    ddir = data_dir(workdir)
+    for sensor in D.present_sensors(ddir):
+        if sensor in enabled:
+            continue
+        tv_name, meas = D.SENSOR_FILES[sensor]
+        names = [n for n in [tv_name] + [m for m, _ in meas] if (ddir / n).exists()]
+        log.warning(f"{sensor} is not simulated ({sensor}_available = 0) but data/ still holds "
+                    f"{', '.join(names)} from an earlier run; the Estimator will use them "
+                    "(guide 4.1.2): rename or delete them")
+
+
+def _has_display() -> bool:
+    if sys.platform.startswith("linux"):
+        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    return True
+
+
+def _maybe_plot(workdir: Path, plot, skip_ini: int, log) -> None:
+    want = (skip_ini != 1) if plot is None else bool(plot)
+    if not want:
+        return
+    if _has_display() and importlib.util.find_spec("navlab.plot.menu") is not None:
+        from navlab.plot.menu import run_plot
+        run_plot(workdir)
+    else:
+        log.info("plot later with: navlab-plot")
+
+
+# --- the run ----------------------------------------------------------------------------------
+def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> SimResult:
+    """Run the Simulator in ``workdir`` (guide 3.5): truth, sensors, files (docs/simulator.md).
+
+    quiet: no progress output (warnings still go to stderr); plot: True/False forces the plot menu
+    on/off, None lets ``skip_simulation_plot`` decide; raw_logs: reserved for raw-log output
+    (a ConfigError for now).  User errors raise :class:`navlab.errors.NavlabError`.
+    """
+    from navlab.config import load_simulator_configs
+    from navlab.log import RunLog
+    if raw_logs:
+        raise ConfigError("--raw-logs is not available yet", key="raw_logs")
+    workdir = Path(workdir)
+    cfgs = load_simulator_configs(workdir)
+    sim = cfgs.simulator
+    timing = {}
+    with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-sim") as log:
+        seed = int(sim.random_seed)
+        if seed == 0:
+            seed = draw_seed()
+            log.info(f"random_seed = {seed} (drawn from the clock; set random_seed = {seed} in "
+                     "simulator.ini to repeat this run)")
+        else:
+            log.info(f"random_seed = {seed}")
+        t = time_grid(sim.sim_starttime, sim.sim_stoptime, sim.h, file=sim.where("h")[0])
+        log.info(f"simulating {t[0]:g} s to {t[-1]:g} s with h = {sim.h:g} s "
+                 f"({len(t) - 1} steps)")
+        t0 = time.perf_counter()
+        omg, vd, desc = evaluate_rates(workdir, t[:-1], sim.h, progress=not quiet)
+        log.info(f"trajectory: {desc}")
+        timing["trajrate"] = time.perf_counter() - t0
+        init = TrajectoryInit(
+            lat=sim.Latitude_deg * _DEG, lon=sim.Longitude_deg * _DEG,
+            wa=sim.Wander_azimuth_deg * _DEG, z=sim.z, roll=sim.roll_deg * _DEG,
+            pitch=sim.pitch_deg * _DEG, yaw_north=sim.yaw_deg * _DEG,
+            v_EB_B=(sim.v_EB_B_x, sim.v_EB_B_y, sim.v_EB_B_z))
+        t0 = time.perf_counter()
+        truth = simulate_trajectory(init, t, omg, vd)
+        timing["trajectory"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        rngs = sensor_generators(seed)
+        outs = {}
+        for sensor in SENSOR_ORDER:
+            cfg = getattr(cfgs, sensor)
+            if cfg is None:
+                continue
+            if sensor == "IMU":
+                out = _simulate_IMU(cfg, truth, rngs[sensor])
+            else:
+                out = _simulate_aiding(workdir, sensor, cfg, truth, rngs[sensor])
+            if len(out.tv) == 0:
+                log.warning(f"{sensor}: no measurement falls inside the run; nothing written")
+                continue
+            outs[sensor] = out
+        if cfgs.IMU is None:
+            log.info("IMU not simulated (IMU_available = 0): the Estimator needs IMU data")
+        timing["sensors"] = time.perf_counter() - t0
+        counts = {s: len(o.tv) for s, o in outs.items()}
+        log.info("measurements: " + ", ".join(f"{s} {n}" for s, n in counts.items()))
+        paths = []
+        t0 = time.perf_counter()
+        if sim.save_sim_data_to_files == 1:
+            paths = _write_outputs(workdir, cfgs, truth, outs, seed, log)
+            log.info(f"wrote {len(paths)} files/folders to {workdir / 'data'}")
+        else:
+            log.info("save_sim_data_to_files = 0: nothing written to data/")
+        timing["write"] = time.perf_counter() - t0
+        _warn_stale(workdir, set(outs), log)
+        log.info("timing [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
+        _maybe_plot(workdir, plot, sim.skip_simulation_plot, log)
+    return SimResult(workdir=workdir, seed=seed, counts=counts, paths=paths, truth=truth,
+                     sensors=outs, timing=timing)

@@ -1,0 +1,275 @@
+"""Sensor simulators (guide 2.3, 4.1.1, E.1): IMU, posm, depthm, DVL and compass errors.
+
+Error components, per sensor axis (guide 4.1.1, navigation-reference section 5):
+
+* white noise ``w``: Gaussian, independent per measurement.  For the IMU the ini gives a power
+  density ``pd`` and the increment noise has std ``pd sqrt(h_IMU)``;
+* bias ``D*_bias``: first-order Markov process (guide eq. 4.1), sampled at the sensor's own
+  measurement times with the exact discretisation ``x_k = a_k x_{k-1} + sqrt(std_k^2 (1 - a_k^2))
+  n_k``, ``a_k = exp(-(t_k - t_{k-1})/T_k)``, ``x_0 ~ N(0, std_0^2)``; ``std_k``/``T_k`` are the
+  values valid at measurement k (varying quality, guide 5.2.1), so the recursion is exact for
+  parameters that are piecewise constant on ``(t_{k-1}, t_k]``;
+* scale factor ``D*_sf``: one Gaussian draw per run and axis;
+* misalignment (extension): the sensor triad S is rotated relative to B by a small rotation
+  vector ``e`` (one Gaussian draw per run and axis, std in deg): ``R_BS = exp([e]x)``, and the
+  sensor measures components along its own axes, ``R_SB = R_BS^T``;
+* random constant bias ``D*_const`` (extension): one Gaussian draw per run and axis.
+
+Measurement equations (order fixed here; the scale factor acts on each sensor axis, after the
+projection onto the misaligned axes):
+
+* IMU: ``delta_theta_m = diag(1 + sf_g) R_SB_g delta_theta + (Domg_bias_k + Domg_const) h_IMU +
+  w_g``, and the same for ``delta_v`` with the accelerometer parameters;
+* DVL: ``v_EB_B_m = diag(1 + sf) R_SB v_EB_B + Dv_bias + Dv_const + w``;
+* depthm: ``z_m = z + Dz_bias + Dz_const + w``;
+* posm: horizontal error ``dp_L = Dp_bias + Dp_const + w`` in the wander frame L [m] (x/y of L);
+  ``n_m`` = n-vector of ``p_EB_E + R_EL [dp_x, dp_y, 0]`` (exact ECEF conversions, no
+  singularity at the poles);
+* cmps: ``yaw_m = wrap_2pi(yaw_north + Dyaw_bias + Dyaw_const + w)`` [rad].
+
+Random numbers: one ``numpy.random.Generator`` per sensor (the caller spawns them from one
+``SeedSequence``); each sensor draws in a fixed order: constants (scale factor, misalignment,
+constant bias), then the Markov normals, then the white-noise normals.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+
+__all__ = ["Quality", "IMUParams", "IMUErrors", "AidingErrors", "markov_series",
+           "misalignment_R_SB", "simulate_imu", "simulate_aiding_errors", "posm_measurement",
+           "depthm_measurement", "DVL_measurement", "cmps_measurement"]
+
+
+@dataclass
+class Quality:
+    """Per-measurement error parameters of one aiding sensor with n axes (K measurements).
+
+    std_w (K, n): white-noise std; std_bias (K, n): Markov bias std; T (K, n): bias time constant
+    [s].  Units those of the sensor's measurement (m, m/s, rad).  ``n_groups`` = number of
+    parameter groups given by a quality-intervals file (0 = none, constant quality from the ini).
+    """
+
+    std_w: np.ndarray
+    std_bias: np.ndarray
+    T: np.ndarray
+    n_groups: int = 0
+
+    @classmethod
+    def constant(cls, K: int, std_w, std_bias, T) -> "Quality":
+        """Quality from ini values for K measurements: each (n,), (K, n) or scalar."""
+        n = np.atleast_1d(np.asarray(std_w, float)).shape[-1]
+        f = lambda v: np.array(np.broadcast_to(np.asarray(v, float), (K, n)))
+        return cls(std_w=f(std_w), std_bias=f(std_bias), T=f(T), n_groups=0)
+
+
+@numba.njit(cache=True)
+def _markov_recursion(a, drive, x0_std, normals):
+    """x_0 = x0_std n_0, x_k = a_k x_{k-1} + drive_k n_k (all (K, n) except x0_std (n,))."""
+    K, n = normals.shape
+    x = np.empty((K, n))
+    for j in range(n):
+        x[0, j] = x0_std[j] * normals[0, j]
+    for k in range(1, K):
+        for j in range(n):
+            x[k, j] = a[k, j] * x[k - 1, j] + drive[k, j] * normals[k, j]
+    return x
+
+
+def markov_series(tv, std, T, normals) -> np.ndarray:
+    """First-order Markov samples at times ``tv`` with per-sample std and time constant.
+
+    Parameters
+    ----------
+    tv : (K,) sample times [s], non-decreasing.
+    std : (K, n) stationary std valid at each sample (any unit); T : (K, n) time constant [s].
+    normals : (K, n) standard normal draws.
+
+    Returns
+    -------
+    x : (K, n), ``x_0 = std_0 n_0``, ``x_k = a_k x_{k-1} + sqrt(std_k^2 (1 - a_k^2)) n_k`` with
+    ``(a_k, .) = navlab.stochastic.markov_coefficients(std_k, T_k, t_k - t_{k-1})`` (exact
+    discretisation of guide eq. 4.1, navigation-reference section 5).
+    """
+    from navlab.stochastic import markov_coefficients
+    tv = np.asarray(tv, float)
+    std = np.asarray(std, float)
+    T = np.asarray(T, float)
+    K = std.shape[0]
+    if K == 0:
+        return np.zeros_like(std)
+    dt = np.diff(tv, prepend=tv[0])[:, None] * np.ones((1, std.shape[1]))
+    a, drive = markov_coefficients(std, T, dt)
+    a = np.ascontiguousarray(np.broadcast_to(a, std.shape), dtype=float)
+    drive = np.ascontiguousarray(np.broadcast_to(drive, std.shape), dtype=float)
+    return _markov_recursion(a, drive, np.ascontiguousarray(std[0]),
+                             np.ascontiguousarray(normals, dtype=float))
+
+
+def misalignment_R_SB(e) -> np.ndarray:
+    """R_SB = exp([e]x)^T: B to sensor axes for misalignment rotation vector e (3,) [rad]."""
+    from navlab.rotation import rotvec2R
+    return np.ascontiguousarray(np.asarray(rotvec2R(np.asarray(e, float)), float).T)
+
+
+@dataclass
+class IMUParams:
+    """IMU error parameters (IMU_sim.ini, guide E.1.2), SI units, each (3,) over x, y, z.
+
+    pd_mn_gyro [rad/sqrt(s)], std/T_Domg_gyro_bias [rad/s, s], std_Domg_gyro_sf [-],
+    std_gyro_misalign [rad], std_Domg_gyro_const [rad/s]; the same for the accelerometers with
+    pd [m/s^(3/2)], bias and const [m/s^2].
+    """
+
+    pd_mn_gyro: np.ndarray
+    std_Domg_gyro_bias: np.ndarray
+    T_Domg_gyro_bias: np.ndarray
+    std_Domg_gyro_sf: np.ndarray
+    std_gyro_misalign: np.ndarray
+    std_Domg_gyro_const: np.ndarray
+    pd_mn_acc: np.ndarray
+    std_Df_acc_bias: np.ndarray
+    T_Df_acc_bias: np.ndarray
+    std_Df_acc_sf: np.ndarray
+    std_acc_misalign: np.ndarray
+    std_Df_acc_const: np.ndarray
+
+
+@dataclass
+class IMUErrors:
+    """True IMU errors drawn in one run (SI units; M IMU samples).
+
+    Domg_gyro_sf, Df_acc_sf (3,) [-]; gyro_misalign, acc_misalign (3,) rotation vectors of the
+    sensor axes relative to B [rad]; Domg_gyro_const (3,) [rad/s], Df_acc_const (3,) [m/s^2];
+    sav_Domg_gyro_bias (M, 3) [rad/s] and sav_Df_acc_bias (M, 3) [m/s^2] Markov biases at IMU_tv;
+    sav_w_gyro (M, 3) [rad] and sav_w_acc (M, 3) [m/s] white increment noise.
+    """
+
+    Domg_gyro_sf: np.ndarray
+    Df_acc_sf: np.ndarray
+    gyro_misalign: np.ndarray
+    acc_misalign: np.ndarray
+    Domg_gyro_const: np.ndarray
+    Df_acc_const: np.ndarray
+    sav_Domg_gyro_bias: np.ndarray
+    sav_Df_acc_bias: np.ndarray
+    sav_w_gyro: np.ndarray = field(repr=False)
+    sav_w_acc: np.ndarray = field(repr=False)
+
+
+def _apply_sf_misalign(x, sf, R_SB):
+    """diag(1 + sf) R_SB x for x (K, 3) (column form: numpy's small-matrix matmul is slow)."""
+    y = x[:, 0:1] * R_SB[:, 0] + x[:, 1:2] * R_SB[:, 1] + x[:, 2:3] * R_SB[:, 2]
+    y *= 1.0 + sf
+    return y
+
+
+def simulate_imu(IMU_tv, delta_theta, delta_v, h_IMU: float, p: IMUParams,
+                 rng: np.random.Generator):
+    """Measured IMU increments from the true ones (module docstring for the equations).
+
+    Parameters
+    ----------
+    IMU_tv : (M,) sample times [s]; delta_theta (M, 3) [rad], delta_v (M, 3) [m/s]: true
+    increments in B; h_IMU : IMU interval [s]; p : error parameters; rng : the IMU's generator.
+
+    Returns
+    -------
+    (delta_theta_gyro_m (M, 3) [rad], delta_v_acc_m (M, 3) [m/s], IMUErrors).
+    Draw order: sf_g, sf_a, misalign_g, misalign_a, const_g, const_a (3 each), Markov normals
+    gyro then acc (M, 3 each), white normals gyro then acc (M, 3 each).
+    """
+    M = len(IMU_tv)
+    sf_g = rng.standard_normal(3) * p.std_Domg_gyro_sf
+    sf_a = rng.standard_normal(3) * p.std_Df_acc_sf
+    mis_g = rng.standard_normal(3) * p.std_gyro_misalign
+    mis_a = rng.standard_normal(3) * p.std_acc_misalign
+    c_g = rng.standard_normal(3) * p.std_Domg_gyro_const
+    c_a = rng.standard_normal(3) * p.std_Df_acc_const
+    nb_g = rng.standard_normal((M, 3))
+    nb_a = rng.standard_normal((M, 3))
+    nw_g = rng.standard_normal((M, 3))
+    nw_a = rng.standard_normal((M, 3))
+    ones = np.ones((M, 1))
+    b_g = markov_series(IMU_tv, ones * p.std_Domg_gyro_bias, ones * p.T_Domg_gyro_bias, nb_g)
+    b_a = markov_series(IMU_tv, ones * p.std_Df_acc_bias, ones * p.T_Df_acc_bias, nb_a)
+    sq = np.sqrt(h_IMU)
+    w_g = nw_g * (p.pd_mn_gyro * sq)
+    w_a = nw_a * (p.pd_mn_acc * sq)
+    dth_m = _apply_sf_misalign(delta_theta, sf_g, misalignment_R_SB(mis_g)) + (b_g + c_g) * h_IMU + w_g
+    dv_m = _apply_sf_misalign(delta_v, sf_a, misalignment_R_SB(mis_a)) + (b_a + c_a) * h_IMU + w_a
+    err = IMUErrors(Domg_gyro_sf=sf_g, Df_acc_sf=sf_a, gyro_misalign=mis_g, acc_misalign=mis_a,
+                    Domg_gyro_const=c_g, Df_acc_const=c_a, sav_Domg_gyro_bias=b_g,
+                    sav_Df_acc_bias=b_a, sav_w_gyro=w_g, sav_w_acc=w_a)
+    return dth_m, dv_m, err
+
+
+@dataclass
+class AidingErrors:
+    """True errors of one aiding sensor (K measurements, n axes, the sensor's units).
+
+    bias (K, n) Markov bias; const (n,) random constant; white (K, n) white noise; sf (n,) scale
+    factor and misalign (3,) rotation vector [rad] (DVL only, else None).
+    """
+
+    bias: np.ndarray
+    const: np.ndarray
+    white: np.ndarray
+    sf: np.ndarray | None = None
+    misalign: np.ndarray | None = None
+
+    @property
+    def total_additive(self) -> np.ndarray:
+        """bias + const + white, (K, n)."""
+        return self.bias + self.const + self.white
+
+
+def simulate_aiding_errors(tv, quality: Quality, std_const, rng: np.random.Generator, *,
+                           std_sf=None, std_misalign=None) -> AidingErrors:
+    """Draw the errors of one aiding sensor at its measurement times ``tv`` (K,).
+
+    Draw order: [sf (n), misalign (3) when given], const (n), Markov normals (K, n), white
+    normals (K, n).  Units follow ``quality`` (module docstring for the models).
+    """
+    K, n = quality.std_w.shape
+    sf = None if std_sf is None else rng.standard_normal(n) * np.asarray(std_sf, float)
+    mis = None if std_misalign is None else rng.standard_normal(3) * np.asarray(std_misalign, float)
+    const = rng.standard_normal(n) * np.broadcast_to(np.asarray(std_const, float), (n,))
+    nb = rng.standard_normal((K, n))
+    nw = rng.standard_normal((K, n))
+    bias = markov_series(tv, quality.std_bias, quality.T, nb)
+    return AidingErrors(bias=bias, const=const, white=nw * quality.std_w, sf=sf, misalign=mis)
+
+
+def posm_measurement(n_EB_E, z, R_EL, dp_L) -> np.ndarray:
+    """Measured n-vector (K, 3) from the true n_EB_E (K, 3), depth z (K,) [m], R_EL (K, 3, 3)
+    and the horizontal error dp_L (K, 2) [m] along L's x/y axes (wander frame).
+
+    ``n_m = n-vector of (p_EB_E + R_EL [dp_x, dp_y, 0])`` with the exact Gade conversions
+    (navlab.nvector), singularity free.
+    """
+    from navlab import nvector
+    p = np.asarray(nvector.n_EB_E2p_EB_E(n_EB_E, z), float)
+    dp = np.einsum("kij,kj->ki", R_EL[:, :, :2], dp_L)
+    n_m, _ = nvector.p_EB_E2n_EB_E(p + dp)
+    return np.asarray(n_m, float)
+
+
+def depthm_measurement(z, err: AidingErrors) -> np.ndarray:
+    """z_m = z + bias + const + white (K,) [m] (guide D.2.3)."""
+    return np.asarray(z, float) + err.total_additive[:, 0]
+
+
+def DVL_measurement(v_EB_B, err: AidingErrors) -> np.ndarray:
+    """v_EB_B_m = diag(1 + sf) R_SB v_EB_B + bias + const + white, (K, 3) [m/s] (guide D.2.4)."""
+    v = _apply_sf_misalign(np.asarray(v_EB_B, float), err.sf, misalignment_R_SB(err.misalign))
+    return v + err.total_additive
+
+
+def cmps_measurement(yaw_north, err: AidingErrors) -> np.ndarray:
+    """yaw_m = wrap_2pi(yaw_north + bias + const + white), (K,) [rad] in [0, 2 pi) (guide D.2.5)."""
+    from navlab.rotation import wrap_2pi
+    return np.asarray(wrap_2pi(np.asarray(yaw_north, float) + err.total_additive[:, 0]), float)

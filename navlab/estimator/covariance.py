@@ -1,0 +1,104 @@
+"""navlab-cov: the initial Kalman filter covariance ``initial_P_KF_u.txt`` (guide 3.6, C.2, E.2.2).
+
+From ``cov_matrix.ini`` (uncertainty of the initial estimate in ``estimator.ini``) and the sensor
+models of ``estimator.ini``, for the error state of :mod:`navlab.estimator.states` (order
+``dp_L(3) dv_L(3) eps_L(3) gyro(3) acc(3) [posm(2)] [depthm] [DVL(3)] [cmps]``, sensor states for
+the sensors present in data/):
+
+* position: ``diag(std_dp_L^2)`` in L (north/east/down when the wander azimuth is 0) [m^2];
+* attitude: ``diag(std_e_LB_L^2)`` about L [rad^2] (the e_LB_L and eps_L definitions differ by
+  the position rotation rho ~ dp/R, below 1e-6 rad: ignored);
+* velocity: cov_matrix.ini gives the error of v_EB_B (in B).  The filter's dv_L is the error of
+  v_EB_E in L: ``dv_L = R_LB dv_B + [v_L]x^T ... = R_LB dv_B - [v_L]x eps``, so
+  ``P_vv = R_LB S_B R_LB^T + [v_L]x P_ee [v_L]x^T`` and ``P_ve = -[v_L]x P_ee``;
+* biases: ``diag(std^2)`` of the Markov models of estimator.ini;
+* ``<sensor>_was_used_for_init = 1``: the initial value came from that sensor, so its error is
+  ``-(bias + noise)`` (measurement = truth + bias + noise, error = truth - computed): the
+  covariance between the initial error and the bias state is ``-P_bias`` (posm: dp_xy; depthm:
+  dz; DVL: dv_B, rotated into L; cmps: eps_z, exact for zero pitch), and the initial error
+  variance is raised to at least the bias variance (keeps P positive semi-definite).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from navlab import datafiles
+from navlab.config import CovMatrixConfig, EstimatorConfig, load_config
+from navlab.estimator import naveq
+from navlab.estimator.inputs import DEG, bias_model
+from navlab.estimator.states import AIDING_SENSORS, StateLayout
+from navlab.workdir import data_dir
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def make_cov_matrix(cfg: EstimatorConfig, cov: CovMatrixConfig, layout: StateLayout) -> np.ndarray:
+    """The (n, n) initial covariance (module docstring) [state units squared]."""
+    n = layout.n
+    P = np.zeros((n, n))
+    bstd, _ = bias_model(cfg, layout)
+    Pb = bstd ** 2
+    off = {g: layout.offset(g) for g in layout.bias_groups}
+    nav0 = naveq.init_nav_state(cfg.Latitude_deg * DEG, cfg.Longitude_deg * DEG,
+                                cfg.Wander_azimuth_deg * DEG, cfg.z, cfg.roll_deg * DEG,
+                                cfg.pitch_deg * DEG, cfg.yaw_deg * DEG,
+                                np.array([cfg.v_EB_B_x, cfg.v_EB_B_y, cfg.v_EB_B_z]))
+    R_LB, v_L = nav0.R_LB, nav0.v_EB_L
+    var_p = cov.vec("std_dp_L").astype(float) ** 2
+    var_e = (cov.vec("std_e_LB_L_{}_deg") * DEG) ** 2
+    S_B = np.diag(cov.vec("std_dv_EB_B") ** 2)
+    use = {s: bool(getattr(cov, f"{s}_was_used_for_init")) and s in layout.sensors
+           for s in AIDING_SENSORS}
+    if use["posm"]:
+        o = off["posm"]
+        var_p[0:2] = np.maximum(var_p[0:2], Pb[o - 9:o - 7])
+    if use["depthm"]:
+        o = off["depthm"]
+        var_p[2] = max(var_p[2], Pb[o - 9])
+    if use["cmps"]:
+        o = off["cmps"]
+        var_e[2] = max(var_e[2], Pb[o - 9])
+    if use["DVL"]:
+        o = off["DVL"]
+        S_B = np.diag(np.maximum(np.diag(S_B), Pb[o - 9:o - 6]))
+    P[0:3, 0:3] = np.diag(var_p)
+    P_ee = np.diag(var_e)
+    P[6:9, 6:9] = P_ee
+    vx = _skew(v_L)
+    P[3:6, 3:6] = R_LB @ S_B @ R_LB.T + vx @ P_ee @ vx.T
+    P[3:6, 6:9] = -vx @ P_ee
+    P[6:9, 3:6] = P[3:6, 6:9].T
+    P[9:, 9:] = np.diag(Pb)
+    if use["posm"]:
+        o = off["posm"]
+        for i in range(2):
+            P[i, o + i] = P[o + i, i] = -Pb[o - 9 + i]
+    if use["depthm"]:
+        o = off["depthm"]
+        P[2, o] = P[o, 2] = -Pb[o - 9]
+    if use["DVL"]:
+        o = off["DVL"]
+        C = -R_LB @ np.diag(Pb[o - 9:o - 6])        # cov(dv_L, b) = R_LB cov(dv_B, b)
+        P[3:6, o:o + 3] = C
+        P[o:o + 3, 3:6] = C.T
+    if use["cmps"]:
+        o = off["cmps"]
+        P[8, o] = P[o, 8] = -Pb[o - 9]
+    return 0.5 * (P + P.T)
+
+
+def make_and_save_cov_matrix(workdir) -> Path:
+    """Write ``initial_P_KF_u.txt`` in ``workdir`` from cov_matrix.ini + estimator.ini; returns
+    its path.  The state vector has sensor states for the sensors present in data/."""
+    workdir = Path(workdir)
+    cfg = load_config(EstimatorConfig, workdir)
+    cov = load_config(CovMatrixConfig, workdir)
+    present = datafiles.present_sensors(data_dir(workdir))
+    layout = StateLayout.for_sensors([s for s in AIDING_SENSORS if s in present])
+    P = make_cov_matrix(cfg, cov, layout)
+    return datafiles.write_covariance(workdir / datafiles.COVARIANCE_FILE, P)

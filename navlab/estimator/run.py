@@ -1,0 +1,317 @@
+"""navlab-est: run the Estimator on a working directory (guide 3.6, 2.5; docs/estimator.md).
+
+Reads the inputs (navlab.estimator.inputs), runs the navigation equations alone
+(``naveq_only = 1``, recorded at 10 Hz) or the error-state Kalman filter with feedback and the RTS
+smoother, and saves every history under the guide's names in ``data/results/est``
+(docs/results.md) plus a summary in the store's meta and in ``estimator_log.txt``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navlab.errors import NavlabWarning
+from navlab.estimator import naveq
+from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
+from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
+from navlab.estimator.measurements import wander_and_tanlat
+from navlab.estimator.smoother import smooth
+from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
+from navlab.log import RunLog
+from navlab.results import export_text, save_results
+
+NAVEQ_ONLY_RATE_HZ = 10.0
+
+
+@dataclass
+class EstResult:
+    """Result of :func:`run_estimator`: summary, the store path, and (in memory) the inputs,
+    the filter record and the smoothed estimates (None when not made)."""
+    workdir: Path
+    summary: dict
+    store: Path | None
+    inputs: EstimatorInputs | None = None
+    filter: FilterResult | None = None
+    smoothed: dict | None = None
+    warnings: list = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- std transforms ----
+def _geometry(R_EL, z):
+    """Per epoch: wander azimuth alpha (N,), tan(lat) (N,), transport matrix C (N,2,2)."""
+    N = R_EL.shape[0]
+    alpha = np.empty(N)
+    tl = np.empty(N)
+    C = np.empty((N, 2, 2))
+    c = np.zeros((2, 2))
+    for k in range(N):
+        alpha[k], tl[k] = wander_and_tanlat(np.ascontiguousarray(R_EL[k]))
+        transport_matrix(np.ascontiguousarray(R_EL[k]), float(z[k]), c)
+        C[k] = c
+    return alpha, tl, C
+
+
+def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
+    """Standard deviations with physical names from the error covariances P (N, n, n).
+
+    north/east [m] (L x/y rotated by the wander azimuth), z [m], roll/pitch/yaw [rad] (yaw
+    relative north; Jacobian of the zyx Euler angles to the attitude error relative to the true
+    north frame, which includes the rotation of north by the position error), v_EB_B [m/s]
+    (dv_B = R_BL dv_L + R_BL [v_L]x eps), the raw states dp_L, dv_L, eps_L, and every bias.
+    """
+    N = P.shape[0]
+    alpha, tl, C = _geometry(R_EL, z)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    Rz = np.zeros((N, 3, 3))
+    Rz[:, 0, 0] = ca; Rz[:, 0, 1] = -sa; Rz[:, 1, 0] = sa; Rz[:, 1, 1] = ca; Rz[:, 2, 2] = 1.0
+    Pn = P[:, :9, :9]
+    G = np.zeros((N, 6, 9))           # rows: north, east, roll, pitch, yaw, (spare)
+    G[:, 0:2, 0:2] = Rz[:, 0:2, 0:2]
+    # Euler-angle Jacobian: omega_N = W [droll, dpitch, dyaw]
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    W = np.zeros((N, 3, 3))
+    W[:, 0, 0] = cy * cp; W[:, 0, 1] = -sy
+    W[:, 1, 0] = sy * cp; W[:, 1, 1] = cy
+    W[:, 2, 0] = -sp; W[:, 2, 2] = 1.0
+    with np.errstate(all="ignore"):
+        J = np.linalg.inv(W)
+    C3 = np.zeros((N, 3, 2))
+    C3[:, 0:2, :] = C
+    dbeta = np.einsum("nij,njk->nik", Rz, C3)
+    dbeta[:, 2, :] -= tl[:, None] * dbeta[:, 0, :]
+    G[:, 2:5, 6:9] = np.einsum("nij,njk->nik", J, Rz)
+    G[:, 2:5, 0:2] = -np.einsum("nij,njk->nik", J, dbeta)
+    var = np.einsum("nij,njk,nik->ni", G, Pn, G)
+    Hv = np.zeros((N, 3, 9))
+    R_BL = np.transpose(R_LB, (0, 2, 1))
+    Hv[:, :, 3:6] = R_BL
+    vx = np.zeros((N, 3, 3))
+    vx[:, 0, 1] = -v_L[:, 2]; vx[:, 0, 2] = v_L[:, 1]; vx[:, 1, 0] = v_L[:, 2]
+    vx[:, 1, 2] = -v_L[:, 0]; vx[:, 2, 0] = -v_L[:, 1]; vx[:, 2, 1] = v_L[:, 0]
+    Hv[:, :, 6:9] = np.einsum("nij,njk->nik", R_BL, vx)
+    var_v = np.einsum("nij,njk,nik->ni", Hv, Pn, Hv)
+    d = np.sqrt(np.maximum(np.einsum("nii->ni", P), 0.0))
+    sq = lambda a: np.sqrt(np.maximum(a, 0.0))
+    out = {"north": sq(var[:, 0]), "east": sq(var[:, 1]), "z": d[:, 2], "roll": sq(var[:, 2]),
+           "pitch": sq(var[:, 3]), "yaw": sq(var[:, 4]), "v_EB_B": sq(var_v),
+           "dp_L": d[:, 0:3], "dv_L": d[:, 3:6], "eps_L": d[:, 6:9]}
+    for g in layout.bias_groups:
+        sl = layout.slices[g]
+        a = d[:, sl]
+        out[BIAS_NAMES[g][0]] = a[:, 0] if a.shape[1] == 1 else a
+    return out
+
+
+STD_UNITS = {"north": "m", "east": "m", "z": "m", "roll": "rad", "pitch": "rad", "yaw": "rad",
+             "v_EB_B": "m/s", "dp_L": "m", "dv_L": "m/s", "eps_L": "rad"}
+
+
+def _nav_vars(src, R_EL, z, R_LB, v_L, V, U):
+    o = naveq.nav_outputs(R_EL, z, R_LB, v_L)
+    for key, unit in (("n_E", ""), ("z", "m"), ("lat", "rad"), ("long", "rad"), ("roll", "rad"),
+                      ("pitch", "rad"), ("yaw", "rad"), ("v_EB_B", "m/s"),
+                      ("wander_azimuth", "rad")):
+        V[f"sav_{key}_{src}"] = o[key]
+        U[f"sav_{key}_{src}"] = unit
+    return o
+
+
+def _bias_vars(src, b, layout, V, U):
+    for g in layout.bias_groups:
+        sl = layout.slices[g]
+        a = b[:, sl.start - 9:sl.stop - 9]
+        name = f"sav_{BIAS_NAMES[g][0]}_{src}"
+        V[name] = a[:, 0] if a.shape[1] == 1 else a
+        U[name] = BIAS_UNITS[g]
+
+
+def _std_vars(src, stds, V, U):
+    for k, a in stds.items():
+        name = f"sav_std_{k}_{src}"
+        V[name] = a
+        U[name] = STD_UNITS.get(k, next((BIAS_UNITS[g] for g, (bn, _) in BIAS_NAMES.items()
+                                         if bn == k), ""))
+
+
+def _models_meta(inp: EstimatorInputs, fr: FilterResult | None, V, U):
+    lay = inp.layout
+    models = {"pd_mn_gyro": inp.pd_gyro.tolist(), "pd_mn_acc": inp.pd_acc.tolist(),
+              "std_w_ZUPT": inp.cfg.std_w_ZUPT}
+    for g in lay.bias_groups:
+        sl = slice(lay.slices[g].start - 9, lay.slices[g].stop - 9)
+        name = BIAS_NAMES[g][0]
+        varies = fr is not None and (np.ptp(fr.bias_std_model[:, sl], axis=0).max() > 0
+                                     or np.ptp(fr.bias_T_model[:, sl], axis=0).max() > 0)
+        if varies:
+            models[name] = {"std": "varying", "T": "varying"}
+            V[f"sav_model_std_{name}"] = fr.bias_std_model[:, sl]
+            V[f"sav_model_T_{name}"] = fr.bias_T_model[:, sl]
+            U[f"sav_model_std_{name}"] = BIAS_UNITS[g]
+            U[f"sav_model_T_{name}"] = "s"
+        else:
+            models[name] = {"std": inp.bias_std[sl].tolist(), "T": inp.bias_T[sl].tolist()}
+    for s, ser in inp.series.items():
+        if ser.quality_varies or np.ptp(ser.std_w, axis=0).max() > 0:
+            models[f"std_w_{s}"] = "varying"
+            V[f"sav_model_std_w_{s}"] = ser.std_w
+            U[f"sav_model_std_w_{s}"] = {"posm": "m", "depthm": "m", "DVL": "m/s",
+                                         "cmps": "rad"}[s]
+        else:
+            models[f"std_w_{s}"] = ser.std_w[0].tolist()
+    return models
+
+
+# --------------------------------------------------------------------------------- running ----
+def _naveq_only(inp, V, U, log):
+    h = float(np.median(np.diff(inp.imu_tv)))
+    every = max(1, int(round(1.0 / (NAVEQ_ONLY_RATE_HZ * h))))
+    st = inp.nav0()
+    rec = naveq.propagate_record(st, inp.dtheta, inp.dv, inp.imu_tv, inp.k_start + 1,
+                                 inp.k_stop + 1, np.zeros(3), np.zeros(3), every=every,
+                                 t_prev=inp.t_start)
+    t = np.concatenate([[inp.t_start], rec["t"]])
+    n0 = inp.nav0()
+    cat = lambda a, b: np.concatenate([a[None] if np.ndim(a) == np.ndim(b) - 1 else a, b])
+    R_EL = cat(n0.R_EL, rec["R_EL"]); z = np.concatenate([n0.z, rec["z"]])
+    R_LB = cat(n0.R_LB, rec["R_LB"]); v = cat(n0.v_EB_L, rec["v_EB_L"])
+    V["naveq_tv"] = t
+    U["naveq_tv"] = "s"
+    _nav_vars("naveq_c", R_EL, z, R_LB, v, V, U)
+    log.info(f"naveq only: navigation equations recorded every {every} IMU samples "
+             f"({1.0 / (every * h):.3g} Hz), {t.size} epochs")
+    return t.size
+
+
+def _maybe_plot(workdir, cfg, plot, log):
+    want = (not cfg.skip_estimation_plot) and plot is not False
+    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if want and (has_display or plot is True) and importlib.util.find_spec("navlab.plot.menu"):
+        from navlab.plot.menu import run_plot
+        run_plot(workdir)
+    else:
+        log.info("plot later with: navlab-plot")
+
+
+def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
+    """Run the Estimator on ``workdir`` (module docstring); returns an :class:`EstResult`.
+
+    plot: None = as estimator.ini says (skip_estimation_plot) when a display exists; False never.
+    User errors raise NavlabError before anything is written.
+    """
+    workdir = Path(workdir)
+    t_wall = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught, \
+            RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
+        warnings.simplefilter("always", NavlabWarning)
+        inp = read_inputs(workdir)
+        cfg = inp.cfg
+        for s, files in inp.files.items():
+            log.info(f"using {s}: " + ", ".join(Path(f).name for f in files))
+        if inp.layout.sensors:
+            log.warning("aiding sensor files present and used: " + ", ".join(inp.layout.sensors)
+                        + " (delete or rename old files in data/ of sensors you do not want, "
+                        "guide 4.1.2)")
+        V, U = {}, {}
+        summary = {"start_time": inp.t_start, "stop_time": float(inp.imu_tv[inp.k_stop]),
+                   "n_IMU_samples": inp.k_stop - inp.k_start, "sensors_used": list(inp.layout.sensors),
+                   "files": inp.files, "n_states": inp.layout.n,
+                   "state_names": list(inp.layout.names)}
+        fr = sm = None
+        if cfg.naveq_only:
+            summary["naveq_only"] = True
+            summary["n_naveq_epochs"] = _naveq_only(inp, V, U, log)
+        else:
+            P0, p0_note = initial_covariance(workdir, inp)
+            log.info(f"initial covariance: {p0_note}; {inp.layout.n} states")
+            opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
+                                 max_KF_interval_s=float(cfg.max_KF_interval_s),
+                                 std_w_ZUPT=float(cfg.std_w_ZUPT), zupt_intervals=inp.zupt,
+                                 keep_history=bool(cfg.make_smoothed_estimates))
+            fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop, inp.t_start,
+                            inp.nav0(), P0, inp.layout, inp.pd_gyro, inp.pd_acc, inp.bias_std,
+                            inp.bias_T, inp.series, opts)
+            t_kf = time.perf_counter() - t_wall
+            V["KF_tv"] = fr.schedule.t
+            U["KF_tv"] = "s"
+            o = _nav_vars("KF_u", fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, V, U)
+            _bias_vars("KF_u", fr.b_u, inp.layout, V, U)
+            P_kf = fr.P_u if fr.P_u is not None else None
+            if P_kf is not None:
+                _std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
+                                                fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
+                                                inp.layout), V, U)
+            V["naveq_tv"] = fr.schedule.t
+            U["naveq_tv"] = "s"
+            _nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
+            V["sav_KF_n_meas"] = fr.n_meas
+            V["sav_KF_no_meas"] = fr.no_meas
+            for s, (tt, nu, nus) in fr.innov.items():
+                V[f"{s}_innov_tv"] = tt
+                V[f"sav_innov_{s}"] = nu
+                V[f"sav_innov_std_{s}"] = nus
+                U[f"{s}_innov_tv"] = "s"
+                U[f"sav_innov_{s}"] = {"posm": "m", "depthm": "m", "DVL": "m/s", "cmps": "rad",
+                                       "ZUPT": "m/s"}[s]
+                U[f"sav_innov_std_{s}"] = ""
+            if cfg.make_smoothed_estimates:
+                sm = smooth(fr, overwrite=True)
+                os_ = _nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
+                _bias_vars("smooth", sm["b"], inp.layout, V, U)
+                _std_vars("smooth", physical_stds(np.asarray(sm["P"]), sm["R_EL"], sm["z"],
+                                                  sm["R_LB"], sm["v_L"], os_["roll"],
+                                                  os_["pitch"], os_["yaw"], inp.layout), V, U)
+            summary.update({
+                "n_KF_steps": int(fr.schedule.t.size),
+                "n_KF_steps_without_measurements": int(fr.no_meas.sum()),
+                "n_KF_steps_with_several_measurements": int((fr.n_meas > 1).sum()),
+                "n_measurements_used": {s: int(a[0].size) for s, a in fr.innov.items()},
+                "n_measurements_ignored_outside_interval": fr.schedule.ignored,
+                "innovation_rms_standardized": {
+                    s: (np.sqrt(np.mean(a[2] ** 2, axis=0)).tolist() if a[2].size else [])
+                    for s, a in fr.innov.items()},
+                "initial_covariance": p0_note, "smoothed": bool(cfg.make_smoothed_estimates),
+                "n_of_k_KF_per_reset": int(cfg.n_of_k_KF_per_reset),
+                "filter_wall_time_s": t_kf})
+            for s, nig in fr.schedule.ignored.items():
+                if nig:
+                    log.warning(f"{s}: {nig} measurement(s) outside the estimation interval "
+                                "ignored")
+            for s, rms in summary["innovation_rms_standardized"].items():
+                if rms and max(rms) > 2.0:
+                    log.warning(f"{s}: standardized innovations have RMS {max(rms):.2f} (> 2): "
+                                "the sensor is worse than modelled in estimator.ini (or a "
+                                "quality file)")
+        summary["wall_time_s"] = time.perf_counter() - t_wall
+        summary["warnings"] = [str(w.message) for w in caught] + \
+            [ln[9:] for ln in log.lines if ln.startswith("WARNING: ")]
+        meta = {"summary": summary}
+        if not cfg.naveq_only:
+            meta["models"] = _models_meta(inp, fr, V, U)
+        store = save_results(workdir, V, U, meta, store="est")
+        if cfg.save_est_data_to_files:
+            export_text(workdir, "est")
+            log.info("results also written as text to data/results/est/txt")
+        log.info(_summary_text(summary))
+        if fr is not None:
+            fr.close()
+        _maybe_plot(workdir, cfg, plot, log)
+    return EstResult(workdir, summary, store, inp, fr, sm, summary["warnings"])
+
+
+def _summary_text(s: dict) -> str:
+    lines = [f"estimation {s['start_time']:.3f} .. {s['stop_time']:.3f} s, "
+             f"{s['n_IMU_samples']} IMU samples, sensors: {', '.join(s['sensors_used']) or 'IMU only'}"]
+    if "n_KF_steps" in s:
+        lines.append(f"KF steps {s['n_KF_steps']} ({s['n_KF_steps_without_measurements']} without "
+                     f"measurements, {s['n_KF_steps_with_several_measurements']} with several), "
+                     f"measurements used {s['n_measurements_used']}, smoothed: {s['smoothed']}")
+    lines.append(f"wall time {s['wall_time_s']:.2f} s")
+    return "\n".join(lines)

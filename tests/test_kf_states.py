@@ -1,0 +1,248 @@
+"""Error-state model: discretisation vs scipy Van Loan, F vs numerical error propagation,
+measurement H vs the exact measurement functions perturbed with the feedback operator."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from navlab.estimator import states as st
+from navlab.estimator import measurements as ms
+
+
+def _R_EL(lat, lon, wa):
+    # R_EL = R_EN Rz(wa) with NavLab axes (reference section 2), written out independently
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    n = np.array([sl, cl * so, -cl * co])
+    Ny = np.array([0.0, co, so])        # unit(e1 x n)
+    Nz = -n
+    Nx = np.cross(Ny, Nz)
+    R_EN = np.column_stack([Nx, Ny, Nz])
+    c, s = np.cos(wa), np.sin(wa)
+    return R_EN @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+
+def _zyx(y, p, r):
+    cz, sz, cy, sy, cx, sx = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    return np.array([[cz * cy, -sz * cx + cz * sy * sx, sz * sx + cz * sy * cx],
+                     [sz * cy, cz * cx + sz * sy * sx, -cz * sx + sz * sy * cx],
+                     [-sy, cy * sx, cy * cx]])
+
+
+def _state(lat=0.9, lon=0.3, wa=0.4, z=120.0, rpy=(0.1, -0.2, 2.0), v_B=(2.0, 0.3, -0.1)):
+    R_EL = _R_EL(lat, lon, wa)
+    c, s = np.cos(wa), np.sin(wa)
+    R_NL = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    R_LB = R_NL.T @ _zyx(rpy[2], rpy[1], rpy[0])
+    v_L = R_LB @ np.array(v_B)
+    return SimpleNamespace(R_EL=R_EL, z=np.array([z]), R_LB=R_LB, v_EB_L=v_L)
+
+
+def _van_loan(F, Q, dt):
+    n = F.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -F * dt
+    M[:n, n:] = Q * dt
+    M[n:, n:] = F.T * dt
+    E = scipy.linalg.expm(M)
+    Phi = E[n:, n:].T
+    return Phi, Phi @ E[:n, n:]
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.5, 1.0, 7.0])
+def test_discretize_equals_van_loan(dt):
+    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    assert lay.n == 22
+    s = _state()
+    F = np.zeros((22, 22))
+    Q = np.zeros((22, 22))
+    nb = 22 - 9
+    st.build_F_Q(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, np.array([0.3, -0.2, -9.7]),
+                 np.full(3, 2.91e-5), np.full(3, 9.81e-5), 9,
+                 np.linspace(1e-5, 2.0, nb), np.linspace(60, 900, nb), F, Q)
+    Phi = np.zeros((22, 22))
+    Qd = np.zeros((22, 22))
+    st.discretize(F, Q, dt, Phi, Qd)
+    Phi_r, Qd_r = _van_loan(F, Q, dt)
+    assert np.abs(Phi - Phi_r).max() <= 1e-11 * np.abs(Phi_r).max()
+    # compare each element relative to the geometric mean of its diagonal entries
+    scale = np.sqrt(np.outer(np.diag(Qd_r), np.diag(Qd_r)))
+    assert np.abs(Qd - Qd_r).max() / scale.max() < 1e-10
+    assert np.all(np.abs(Qd - Qd_r) <= 1e-6 * scale + 1e-300)
+    # Markov states exact (reference section 5): a = exp(-dt/T), q = std^2 (1 - a^2)
+    k = 21
+    a = np.exp(-dt / 900.0)
+    assert Phi[k, k] == pytest.approx(a, rel=1e-13)
+    assert Qd[k, k] == pytest.approx(2.0 ** 2 * (1 - a * a), rel=1e-11)
+
+
+def test_F_matches_numerical_error_propagation():
+    """Propagate a true and a computed state with the exact (continuous) E-frame mechanisation
+    for a short time with a small initial error; the error growth matches Phi dx0."""
+    from navlab.kernels import normal_gravity_jit
+    s = _state(z=50.0)
+    f_B = np.array([0.2, -0.1, -9.81])
+    omg_B = np.array([0.01, -0.02, 0.03])
+    OM = np.array([7.292115e-5, 0, 0])
+
+    def p_E(n, z):   # exact ECEF (Gade eq. 22), NavLab axes
+        a, f = 6378137.0, 1 / 298.257223563
+        b = a * (1 - f)
+        den = np.sqrt(n[0] ** 2 + (n[1] ** 2 + n[2] ** 2) / (1 - f) ** 2)
+        return b / den * np.array([n[0], n[1] / (1 - f) ** 2, n[2] / (1 - f) ** 2]) - n * z
+
+    def deriv(R_EB, p, v_E, R_EL, z):
+        n = -R_EL[:, 2]
+        g = R_EL @ np.array([0, 0, normal_gravity_jit(n[0] ** 2, z)])
+        S = lambda w: np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        dR = R_EB @ S(omg_B) - S(OM) @ R_EB
+        dv = R_EB @ f_B + g - 2 * np.cross(OM, v_E)
+        return dR, v_E, dv
+
+    def run(R_EL, z, R_LB, v_L, T=2.0, h=1e-3):
+        # integrate in E with RK-free small steps: position via ECEF, then back to (R_EL, z)
+        R_EB = R_EL @ R_LB
+        p = p_E(-R_EL[:, 2], z)
+        v_E = R_EL @ v_L
+        from navlab.kernels import expm_skew_jit
+        for _ in range(int(round(T / h))):
+            # midpoint integration
+            dR, dp_, dv = deriv(R_EB, p, v_E, R_EL, z)
+            R_EB_m = R_EB + 0.5 * h * dR
+            v_m = v_E + 0.5 * h * dv
+            _, _, dv2 = deriv(R_EB_m, p, v_m, R_EL, z)
+            Rw = np.zeros((3, 3))
+            expm_skew_jit(omg_B * h, Rw)
+            Ro = np.zeros((3, 3))
+            expm_skew_jit(-OM * h, Ro)
+            R_EB = Ro @ R_EB @ Rw
+            p = p + h * v_m
+            v_E = v_E + h * dv2
+            # keep R_EL/z consistent with p (for gravity): small-step update via n-vector
+            n_new, z = _p2n(p)
+            R_EL = _reorient(R_EL, n_new)
+        return R_EB, p, v_E, R_EL, z
+
+    dx0 = np.zeros(22)
+    dx0[:9] = [3.0, -2.0, 0.5, 0.05, -0.03, 0.02, 1e-3, -2e-3, 3e-3]
+    tru = [a.copy() for a in (s.R_EL, s.z, s.R_LB, s.v_EB_L)]
+    st.apply_error_jit(tru[0], tru[1], tru[2], tru[3], dx0)
+    T = 2.0
+    Rc = run(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, T)
+    Rt = run(tru[0], tru[1][0], tru[2], tru[3], T)
+    # true error at T in the error-state definitions
+    R_LB_c = Rc[3].T @ Rc[0]
+    v_L_c = Rc[3].T @ Rc[2]
+    err = st.nav_error_many(Rc[3][None], np.array([Rc[4]]), R_LB_c[None], v_L_c[None],
+                            -Rt[3][:, 2][None], np.array([Rt[4]]), Rt[0][None], Rt[2][None])[0]
+    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    F = np.zeros((22, 22))
+    Q = np.zeros((22, 22))
+    # linearise at the midpoint attitude (average of start and end)
+    R_LB_avg = 0.5 * (s.R_LB + R_LB_c)
+    st.build_F_Q(s.R_EL, s.z[0], R_LB_avg, 0.5 * (s.v_EB_L + v_L_c), f_B, np.zeros(3),
+                 np.zeros(3), 9, np.ones(13), np.full(13, 1e20), F, Q)
+    Phi = np.zeros((22, 22))
+    Qd = np.zeros((22, 22))
+    st.discretize(F, Q, T, Phi, Qd)
+    pred = (Phi @ dx0)[:9]
+    # first-order agreement: the residual is of second order in the errors
+    assert np.abs(err[0:3] - pred[0:3]).max() < 2e-3, (err, pred)
+    assert np.abs(err[3:6] - pred[3:6]).max() < 2e-4, (err, pred)
+    assert np.abs(err[6:9] - pred[6:9]).max() < 2e-6, (err, pred)
+    # and the error really changed (the test is not trivial)
+    assert np.abs(err[3:6] - dx0[3:6]).max() > 0.01
+
+
+def _p2n(p):
+    # exact ECEF -> n-vector (Gade eq. 23, reference section 2)
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = 2 * f - f * f
+    Ryz2 = p[1] ** 2 + p[2] ** 2
+    pp = Ryz2 / a ** 2
+    q = (1 - e2) / a ** 2 * p[0] ** 2
+    r = (pp + q - e2 ** 2) / 6
+    s = e2 ** 2 * pp * q / (4 * r ** 3)
+    t = np.cbrt(1 + s + np.sqrt(s * (2 + s)))
+    u = r * (1 + t + 1 / t)
+    v = np.sqrt(u ** 2 + e2 ** 2 * q)
+    w = e2 * (u + v - q) / (2 * v)
+    k = np.sqrt(u + v + w ** 2) - w
+    d = k * np.sqrt(Ryz2) / (k + e2)
+    height = (k + e2 - 1) / k * np.sqrt(d ** 2 + p[0] ** 2)
+    n = np.array([p[0], k / (k + e2) * p[1], k / (k + e2) * p[2]])
+    return n / np.linalg.norm(n), -height
+
+
+def _reorient(R_EL, n_new):
+    # smallest rotation taking -R_EL[:,2] to n_new, applied to R_EL
+    n_old = -R_EL[:, 2]
+    ax = np.cross(n_old, n_new)
+    s = np.linalg.norm(ax)
+    if s < 1e-18:
+        return R_EL
+    ang = np.arctan2(s, n_old @ n_new)
+    from navlab.kernels import expm_skew_jit
+    Rr = np.zeros((3, 3))
+    expm_skew_jit(ax / s * ang, Rr)
+    return Rr @ R_EL
+
+
+def _exact_meas(sensor, s):
+    from navlab.estimator.measurements import yaw_pitch_north
+    if sensor == "depthm":
+        return np.array([s.z[0]])
+    if sensor == "DVL":
+        return s.R_LB.T @ s.v_EB_L
+    if sensor == "cmps":
+        return np.array([yaw_pitch_north(s.R_EL, s.R_LB)[0]])
+    if sensor == "ZUPT":
+        return -s.v_EB_L
+
+
+@pytest.mark.parametrize("sensor", ["posm", "depthm", "DVL", "cmps", "ZUPT"])
+@pytest.mark.parametrize("wa", [0.0, 0.7])
+def test_measurement_H_against_exact_functions(sensor, wa):
+    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    s = _state(wa=wa)
+    rng = np.random.default_rng(3)
+    b = np.zeros(22)
+    for trial in range(4):
+        dx0 = np.zeros(22)
+        dx0[:9] = rng.normal(size=9) * np.array([1, 1, 1, .1, .1, .1, 1e-3, 1e-3, 1e-3])
+        res = []
+        for scale_dx in (1.0, 0.1):
+            dx = dx0 * scale_dx
+            t = SimpleNamespace(R_EL=s.R_EL.copy(), z=s.z.copy(), R_LB=s.R_LB.copy(),
+                                v_EB_L=s.v_EB_L.copy())
+            st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, dx)
+            # a measurement of the true state (no noise, no bias) gives z ~= H dx
+            d = ms.DIMS[sensor]
+            if sensor == "posm":
+                vals = (-t.R_EL[:, 2])[None]
+            elif sensor == "ZUPT":
+                vals = None
+            else:
+                vals = _exact_meas(sensor, t)[None]
+                if sensor == "cmps":
+                    vals = np.mod(vals, 2 * np.pi)
+            ser = None if vals is None else ms.SensorSeries(sensor, np.zeros(1), vals,
+                                                             np.ones((1, d)), np.ones((1, d)),
+                                                             np.ones((1, d)))
+            z, H, R = ms.measurement(sensor, lay, 0, s, b, ser)
+            if sensor == "ZUPT":
+                # ZUPT: z = -v_c is the innovation of a zero velocity; H dx = dv
+                assert np.allclose(H @ dx, dx[3:6])
+                break
+            lin = H @ dx
+            res.append((np.abs(z - lin).max(), np.abs(lin).max()))
+        if sensor == "ZUPT":
+            continue
+        (r1, l1), (r2, l2) = res
+        # first order: relative residual small, and second order (falls ~100x for dx/10)
+        assert r1 < 5e-3 * l1, (sensor, res)
+        assert r2 < r1 / 30 + 1e-8, (sensor, res)  # 1e-8: round-off of n-vectors in metres
+        # the bias columns: a bias in the measurement adds to z
+        o = lay.offset(sensor)
+        assert np.allclose(H[:, o:o + d], np.eye(d))

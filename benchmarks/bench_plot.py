@@ -1,0 +1,55 @@
+"""Plot benchmark: time to draw and save every figure of a long synthetic run (issue: a 5 h run
+draws any figure in under 2 s).
+
+    python benchmarks/bench_plot.py [--hours 5] [--h 0.1] [--dir /tmp/bench_plot]
+
+Prints the load time and, per figure, the time to draw it into an off-screen figure and render
+it to PNG (Agg).  The run is synthetic (navlab.plot.synthetic): truth at ``h``, IMU at ``h``,
+aiding sensors and KF at 1 Hz.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+
+def bench(hours: float = 5.0, h: float = 0.1, directory: str | None = None) -> dict[int, float]:
+    """Build the run, then time load + every figure; returns figure number -> seconds."""
+    from navlab.plot.data import load_plot_data
+    from navlab.plot.menu import render
+    from navlab.plot.registry import available_numbers, load_all
+    from navlab.plot.synthetic import make_synthetic_workdir
+    base = Path(directory or tempfile.mkdtemp(prefix="bench_plot_"))
+    t0 = time.perf_counter()
+    syn = make_synthetic_workdir(base / "run", "sim+est", duration=hours * 3600.0, h=h)
+    print(f"synthetic {hours} h run written in {time.perf_counter() - t0:.1f} s: {syn.workdir}")
+    t0 = time.perf_counter()
+    data = load_plot_data(syn.workdir)
+    print(f"load_plot_data: {time.perf_counter() - t0:.2f} s")
+    times = {}
+    for n in available_numbers(data):
+        spec = load_all()[n]
+        t0 = time.perf_counter()
+        fig = render(spec, data)
+        fig.savefig(base / spec.file_name("png"), dpi=100)
+        times[n] = time.perf_counter() - t0
+        print(f"  fig {n:2d} {spec.short:<22} {times[n]:6.2f} s")
+    worst = max(times, key=times.get)
+    print(f"slowest: fig {worst} {times[worst]:.2f} s")
+    return times
+
+
+if __name__ == "__main__":
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--hours", type=float, default=5.0)
+    p.add_argument("--h", type=float, default=0.1)
+    p.add_argument("--dir", default=None)
+    a = p.parse_args()
+    bench(a.hours, a.h, a.dir)

@@ -1,0 +1,406 @@
+"""Everything a working directory holds for plotting, loaded into one typed object (guide 2.6, 3.5).
+
+:func:`load_plot_data` reads, when present:
+
+* the truth written by the simulator: ``data/true_position.txt`` (t, lat, long, depth [rad, m]),
+  ``data/true_attitude.txt`` (t, roll, pitch, yaw north [rad]), ``data/true_velocity.txt``
+  (t, v_EB_B [m/s]) and the simulator's results store ``data/results/sim`` (true sensor errors);
+* the D.2 measurement files in ``data/`` (:func:`navlab.datafiles.read_sensor`);
+* the estimator's results store ``data/results/est`` (naveq, KF, smoother, std devs, timing,
+  innovations; the KF sensor models in its meta);
+* ``<sensor>_est_quality.txt`` files (parameters given per measurement: "varying" in the summary).
+
+Nothing is required: a simulation alone, simulation + estimation, real data without truth and
+``naveq_only`` runs all load; each figure asks :class:`PlotData` whether it has what it needs.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from navlab.plot import geo
+from navlab.workdir import data_dir, find_file_ci
+
+#: estimate sources in the est store, in drawing order (smooth last = on top)
+EST_SOURCES = ("KF_u", "smooth")
+#: the role (colour) of each estimate source
+SOURCE_ROLE = {"KF_u": "KF", "smooth": "smooth", "naveq_c": "naveq", "true": "true"}
+AIDING_SENSORS = ("posm", "depthm", "DVL", "cmps")
+
+DEG = 180.0 / np.pi
+DEG_PER_H = DEG * 3600.0           # rad/s -> deg/h
+MG = 1.0 / 9.80665e-3              # m/s^2 -> milli g
+
+
+@dataclass(frozen=True)
+class BiasSpec:
+    """How one sensor's bias states are named, modelled (ini keys) and displayed.
+
+    ``state``: name in the est store (``sav_<state>_<src>``); ``model_keys``: the estimator.ini
+    keys of the modelled bias std per axis (SI after ``model_scale``); ``scale``/``unit``: display.
+    """
+
+    sensor: str
+    state: str
+    axes: tuple[str, ...]
+    model_keys: tuple[str, ...]
+    unit: str
+    scale: float
+    model_scale: float = 1.0
+    white_keys: tuple[str, ...] = ()
+    white_scale: float = 1.0
+
+
+BIAS_SPECS: dict[str, BiasSpec] = {
+    "gyro": BiasSpec("gyro", "Domg_gyro_bias", ("x", "y", "z"),
+                     tuple(f"std_Domg_gyro_bias_{a}" for a in "xyz"), "deg/h", DEG_PER_H,
+                     white_keys=tuple(f"pd_mn_gyro_{a}" for a in "xyz")),
+    "acc": BiasSpec("acc", "Df_acc_bias", ("x", "y", "z"),
+                    tuple(f"std_Df_acc_bias_{a}" for a in "xyz"), "mg", MG,
+                    white_keys=tuple(f"pd_mn_acc_{a}" for a in "xyz")),
+    "posm": BiasSpec("posm", "Dp_posm_bias", ("north (L x)", "east (L y)"),
+                     ("std_Dp_posm_bias_x", "std_Dp_posm_bias_y"), "m", 1.0,
+                     white_keys=("std_w_posm_dp_x", "std_w_posm_dp_y")),
+    "depthm": BiasSpec("depthm", "Dz_depthm_bias", ("z",), ("std_Dz_depthm_bias",), "m", 1.0,
+                       white_keys=("std_w_depthm",)),
+    "DVL": BiasSpec("DVL", "Dv_DVL_bias", ("x", "y", "z"),
+                    tuple(f"std_Dv_DVL_bias_{a}" for a in "xyz"), "m/s", 1.0,
+                    white_keys=tuple(f"std_w_DVL_{a}" for a in "xyz")),
+    "cmps": BiasSpec("cmps", "Dyaw_cmps_bias", ("yaw",), ("std_Dyaw_cmps_bias_deg",), "deg", DEG,
+                     model_scale=1.0 / DEG, white_keys=("std_w_cmps_deg",), white_scale=1.0 / DEG),
+}
+
+
+@dataclass
+class State:
+    """Total navigation state history of one source (truth, naveq, KF, smoother).
+
+    ``tv`` [s] (N,); ``n_E`` (N, 3) n-vector in E; ``z`` depth [m, down]; ``roll``, ``pitch``,
+    ``yaw`` (relative north) [rad]; ``v_EB_B`` (N, 3) [m/s] or None when the source has none.
+    """
+
+    tv: np.ndarray
+    n_E: np.ndarray
+    z: np.ndarray
+    roll: np.ndarray | None = None
+    pitch: np.ndarray | None = None
+    yaw: np.ndarray | None = None
+    v_EB_B: np.ndarray | None = None
+
+    @cached_property
+    def lat_long(self):
+        """(lat, long) [rad]."""
+        return geo.n_E2lat_long(self.n_E)
+
+    def at(self, t) -> "State":
+        """This state interpolated to the times ``t`` (NaN outside its time span)."""
+        t = np.asarray(t, dtype=float)
+        ang = (lambda a: None if a is None else geo.interp_angle(t, self.tv, a))
+        return State(t, geo.interp_n_E(t, self.tv, self.n_E), geo.interp(t, self.tv, self.z),
+                     ang(self.roll), ang(self.pitch), ang(self.yaw),
+                     None if self.v_EB_B is None else geo.interp(t, self.tv, self.v_EB_B))
+
+
+@dataclass
+class PlotData:
+    """What a working directory holds, for the figures.
+
+    ``truth``: simulator truth (State) or None; ``meas``: sensor -> SensorData (D.2 files);
+    ``est``/``sim``: the results stores (mapping name -> array) or None; ``models``: KF sensor
+    model values keyed by estimator.ini key (SI as in the ini, e.g. rad/s, m, deg for ``_deg``);
+    ``varying``: sensor -> number of columns of its ``<sensor>_est_quality.txt``.
+    """
+
+    workdir: Path
+    truth: State | None = None
+    meas: dict = field(default_factory=dict)
+    est: object | None = None
+    sim: object | None = None
+    models: dict = field(default_factory=dict)
+    varying: dict = field(default_factory=dict)
+
+    # ---- estimates -------------------------------------------------------------------------
+    def est_has(self, name: str) -> bool:
+        """True when the est store holds ``name``."""
+        return self.est is not None and name in self.est
+
+    def sim_has(self, name: str) -> bool:
+        """True when the sim store holds ``name``."""
+        return self.sim is not None and name in self.sim
+
+    def est_get(self, name: str):
+        """The est-store array ``name`` as a numpy array (None when absent)."""
+        return np.asarray(self.est[name]) if self.est_has(name) else None
+
+    def sim_get(self, name: str):
+        """The sim-store array ``name`` as a numpy array (None when absent)."""
+        return np.asarray(self.sim[name]) if self.sim_has(name) else None
+
+    @property
+    def sources(self) -> list[str]:
+        """Estimate sources present (``KF_u``, ``smooth``) in drawing order."""
+        return [s for s in EST_SOURCES if self.est_has(f"sav_n_E_{s}") and self.est_has("KF_tv")]
+
+    @property
+    def has_naveq(self) -> bool:
+        return self.est_has("naveq_tv") and self.est_has("sav_n_E_naveq_c")
+
+    @cached_property
+    def _states(self) -> dict:
+        out = {}
+        for src in self.sources:
+            g = lambda n: self.est_get(f"sav_{n}_{src}")  # noqa: E731
+            out[src] = State(self.est_get("KF_tv").astype(float), g("n_E"), g("z"),
+                             g("roll"), g("pitch"), g("yaw"), g("v_EB_B"))
+        if self.has_naveq:
+            g = lambda n: self.est_get(f"sav_{n}_naveq_c")  # noqa: E731
+            z = g("z")
+            tv = self.est_get("naveq_tv").astype(float)
+            out["naveq_c"] = State(tv, g("n_E"), np.zeros(tv.shape) if z is None else z,
+                                   g("roll"), g("pitch"), g("yaw"), g("v_EB_B"))
+        return out
+
+    def state(self, src: str) -> State | None:
+        """The State of ``src`` (``KF_u``, ``smooth``, ``naveq_c``, ``true``) or None."""
+        if src == "true":
+            return self.truth
+        return self._states.get(src)
+
+    def best_source(self) -> str | None:
+        """The best estimate available: smooth, else KF_u, else None."""
+        s = self.sources
+        return s[-1] if s else None
+
+    def bias(self, sensor: str, src: str):
+        """Bias estimate history of ``sensor`` from ``src`` as (N, k) SI, or None."""
+        a = self.est_get(f"sav_{BIAS_SPECS[sensor].state}_{src}")
+        return None if a is None else a.reshape(a.shape[0], -1).astype(float)
+
+    def bias_std(self, sensor: str, src: str):
+        """KF std history of the bias state of ``sensor`` from ``src`` (N, k) SI, or None."""
+        a = self.est_get(f"sav_std_{BIAS_SPECS[sensor].state}_{src}")
+        return None if a is None else a.reshape(a.shape[0], -1).astype(float)
+
+    # ---- models ---------------------------------------------------------------------------
+    def _meta_model(self, sensor: str):
+        """The estimator's meta model entry ``{"std": [...] | "varying", "T": ...}`` or None."""
+        m = self.models.get(BIAS_SPECS[sensor].state)
+        return m if isinstance(m, dict) else None
+
+    def bias_model(self, sensor: str):
+        """Modelled bias std per axis (k,) in SI, or None when unknown or varying.
+
+        Read from the est store's meta (``models[<state>]["std"]``, SI, written by the
+        estimator), else from estimator.ini keys (``std_Dv_DVL_bias_x`` ...).  A model that varies
+        (per-measurement quality file, depth-dependent posm bias) returns None: see
+        :meth:`is_varying`.
+        """
+        spec = BIAS_SPECS[sensor]
+        if self.is_varying(sensor):
+            return None
+        meta = self._meta_model(sensor)
+        if meta is not None:
+            return np.atleast_1d(np.asarray(meta["std"], dtype=float))
+        vals = [self.models.get(k) for k in spec.model_keys]
+        if any(v is None for v in vals):
+            return None
+        return np.array([float(v) for v in vals]) * spec.model_scale
+
+    def white_model(self, sensor: str):
+        """Modelled white-noise std per axis (k,) SI, "varying", or None (aiding sensors)."""
+        spec = BIAS_SPECS[sensor]
+        m = self.models.get(f"std_w_{sensor}")
+        if isinstance(m, str) or self.varying.get(sensor, 0) >= 1:
+            return "varying"
+        if m is not None:
+            return np.atleast_1d(np.asarray(m, dtype=float))
+        vals = [self.models.get(k) for k in spec.white_keys]
+        if not vals or any(v is None for v in vals):
+            return None
+        return np.array([float(v) for v in vals]) * spec.white_scale
+
+    def is_varying(self, sensor: str) -> bool:
+        """True when the KF bias model of ``sensor`` varies along the run (guide 5.2.2, C.2.1.2):
+        the estimator says so (meta ``"varying"``, ``sav_model_std_<state>``), an
+        ``<sensor>_est_quality.txt`` has bias columns, or the posm bias is depth dependent."""
+        spec = BIAS_SPECS[sensor]
+        meta = self._meta_model(sensor)
+        if (meta is not None and isinstance(meta.get("std"), str)) or \
+                self.est_has(f"sav_model_std_{spec.state}"):
+            return True
+        if meta is not None:
+            return False
+        if self.varying.get(sensor, 0) > len(spec.axes):
+            return True
+        return sensor == "posm" and float(self.models.get("std_posm_bias_is_depth_dependent", 0)) == 1
+
+    def bias_model_history(self, sensor: str, t):
+        """Modelled bias std (len(t), k) SI at times ``t``: the estimator's ``sav_model_std_<state>``
+        (on KF_tv), else constant, else from the est_quality file (rows = measurements, held
+        until the next one), else depth * tan(angle) for a depth-dependent posm bias.  None when
+        unknown."""
+        spec = BIAS_SPECS[sensor]
+        n = len(spec.axes)
+        t = np.asarray(t, dtype=float)
+        hist = self.est_get(f"sav_model_std_{spec.state}")
+        kf = self.est_get("KF_tv")
+        if hist is not None and kf is not None and len(hist) == len(kf):
+            hist = np.asarray(hist, dtype=float).reshape(len(kf), -1)
+            idx = np.clip(np.searchsorted(kf, t, side="right") - 1, 0, len(kf) - 1)
+            return hist[idx]
+        if not self.is_varying(sensor):
+            c = self.bias_model(sensor)
+            return None if c is None else np.broadcast_to(c, (t.size, n))
+        if self.varying.get(sensor, 0) > n:
+            q = self.quality(sensor)
+            m = self.meas.get(sensor)
+            if q is not None and m is not None and q.shape[0] == len(m.tv):
+                cols = q[:, n:2 * n] * spec.model_scale
+                idx = np.clip(np.searchsorted(np.asarray(m.tv), t, side="right") - 1, 0, len(m.tv) - 1)
+                return cols[idx]
+            return None
+        if sensor == "posm":
+            src = self.best_source()
+            ang = self.models.get("std_Dp_posm_bias_angle_deg")
+            if src is None or ang is None:
+                return None
+            z = geo.interp(t, self.state(src).tv, self.state(src).z)
+            s = np.abs(z) * np.tan(float(ang) / DEG)
+            return np.stack([s, s], axis=1)
+        return None
+
+    def quality(self, sensor: str):
+        """The rows of ``<sensor>_est_quality.txt`` (n_meas, n_cols) or None."""
+        path = find_file_ci(self.workdir, f"{sensor}_est_quality.txt")
+        if path is None:
+            return None
+        from navlab.datafiles import read_matrix
+        q = read_matrix(path)
+        return np.asarray(q, dtype=float).reshape(len(q), -1)
+
+    # ---- kind of working directory -------------------------------------------------------
+    @property
+    def kind(self) -> str:
+        """``sim`` (truth only), ``sim+est``, ``real`` (estimates without truth), ``naveq_only``
+        (navigation equations without KF), ``meas`` (measurements only) or ``empty``."""
+        if self.sources:
+            return "sim+est" if self.truth is not None else "real"
+        if self.has_naveq:
+            return "naveq_only"
+        if self.truth is not None:
+            return "sim"
+        return "meas" if self.meas else "empty"
+
+    @property
+    def t_span(self):
+        """(first, last) time [s] of whatever is loaded."""
+        ts = [s.tv for s in ([self.truth] if self.truth is not None else []) + list(self._states.values())]
+        ts += [np.asarray(m.tv) for m in self.meas.values()]
+        ts = [t for t in ts if len(t)]
+        if not ts:
+            return (0.0, 0.0)
+        return (min(float(t[0]) for t in ts), max(float(t[-1]) for t in ts))
+
+    @cached_property
+    def n_M0_E(self):
+        """Origin of the M frame: the first position of the run (truth, else the best estimate,
+        else naveq, else the first position measurement)."""
+        for s in ("true", "smooth", "KF_u", "naveq_c"):
+            st = self.state(s)
+            if st is not None and len(st.tv):
+                return st.n_E[0]
+        p = self.meas_values("posm")
+        return None if p is None else p[1][0]
+
+    def meas_values(self, sensor: str):
+        """(tv, values) of an aiding sensor's measurement (posm: n_E (N,3); depthm: z (N,);
+        DVL: v_EB_B (N,3); cmps: yaw north (N,)), or None."""
+        m = self.meas.get("IMU" if sensor in ("gyro", "acc") else sensor)
+        if m is None:
+            return None
+        vals = m.values
+        name = MEAS_NAMES[sensor]
+        if name not in vals:
+            return None
+        return np.asarray(m.tv, dtype=float), np.asarray(vals[name], dtype=float)
+
+
+#: D.2 measurement file stems (navlab.datafiles.SENSOR_FILES) of each sensor / IMU part
+MEAS_NAMES = {
+    "posm": "sav_n_E_posm_m",
+    "depthm": "sav_z_depthm_m",
+    "DVL": "sav_v_EB_B_DVL_m",
+    "cmps": "sav_yaw_north_cmps_m",
+    "gyro": "sav_delta_theta_gyro_m",
+    "acc": "sav_delta_v_acc_m",
+}
+
+
+# ---- loading ------------------------------------------------------------------------------
+def _read_truth(ddir: Path) -> State | None:
+    from navlab.datafiles import read_timed
+    pos = find_file_ci(ddir, "true_position.txt")
+    if pos is None:
+        return None
+    p = read_timed(pos, 4)
+    tv = p[:, 0]
+    st = State(tv, geo.lat_long2n_E(p[:, 1], p[:, 2]), p[:, 3])
+    att = find_file_ci(ddir, "true_attitude.txt")
+    if att is not None:
+        a = read_timed(att, 4)
+        st.roll, st.pitch, st.yaw = (geo.interp_angle(tv, a[:, 0], a[:, j]) if len(a) != len(tv)
+                                     else a[:, j] for j in (1, 2, 3))
+    vel = find_file_ci(ddir, "true_velocity.txt")
+    if vel is not None:
+        v = read_timed(vel, 4)
+        st.v_EB_B = v[:, 1:4] if len(v) == len(tv) else geo.interp(tv, v[:, 0], v[:, 1:4])
+    return st
+
+
+def _read_models(workdir: Path, est) -> dict:
+    """KF sensor models: the est store's meta (``models`` or top level), else estimator.ini."""
+    models: dict = {}
+    if est is not None:
+        meta = dict(getattr(est, "meta", {}) or {})
+        if isinstance(meta.get("models"), dict):
+            models.update(meta["models"])
+    if not models:
+        ini = find_file_ci(workdir, "estimator.ini")
+        if ini is not None:
+            from navlab.ini import read_ini
+            models.update({k: e.value for k, e in read_ini(ini).entries.items()})
+    return models
+
+
+def _varying(workdir: Path) -> dict:
+    """sensor -> number of columns of its ``<sensor>_est_quality.txt``."""
+    from navlab.datafiles import read_matrix
+    out = {}
+    for sensor in AIDING_SENSORS:
+        path = find_file_ci(workdir, f"{sensor}_est_quality.txt")
+        if path is not None:
+            q = np.asarray(read_matrix(path), dtype=float)
+            out[sensor] = 1 if q.ndim == 1 else q.shape[1]
+    return out
+
+
+def load_plot_data(workdir: str | os.PathLike) -> PlotData:
+    """Load what ``workdir`` holds (see the module docstring); missing parts are simply absent."""
+    from navlab import datafiles, results
+    workdir = Path(workdir)
+    ddir = data_dir(workdir)
+    meas = {}
+    if ddir.is_dir():
+        for sensor in datafiles.SENSORS:
+            m = datafiles.read_sensor(ddir, sensor)
+            if m is not None:
+                meas[sensor] = m
+    est = results.load_results(workdir, store="est") if results.results_exist(workdir, "est") else None
+    sim = results.load_results(workdir, store="sim") if results.results_exist(workdir, "sim") else None
+    truth = _read_truth(ddir) if ddir.is_dir() else None
+    return PlotData(workdir, truth, meas, est, sim, _read_models(workdir, est), _varying(workdir))

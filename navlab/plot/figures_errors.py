@@ -1,0 +1,183 @@
+"""Error figures that need the simulator's truth (guide 4.2.4): true estimation errors (22, 24, 26),
+bias estimation errors (37-42) and true total measurement errors of each sensor (61-66).
+
+Every error is "estimate (or measurement) minus truth", truth interpolated linearly to the
+estimate's times.  Legends give the guide's "std" (RMS about zero, Appendix B) of the full data.
+With real data (no truth) these figures are simply absent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navlab.plot import geo
+from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
+from navlab.plot.draw import finish_axes, plot_band, plot_line
+from navlab.plot.figures_kf import BIAS_FIGURES, state_std, true_bias
+from navlab.plot.registry import figure
+
+
+def estimation_error(data, group: str, src: str):
+    """True estimation error (N, 3) of ``src`` at KF_tv, SI, estimate minus truth
+    (docs/conventions.md), in the same terms as the estimator's std histories:
+    ``att`` roll, pitch, yaw relative north [rad] (wrapped to (-pi, pi]); ``vel`` v_EB_B [m/s]
+    (in B); ``pos`` north, east, down [m] from the true to the estimated position (exact, in N at
+    the true position)."""
+    est = data.state(src)
+    tru = data.truth.at(est.tv)
+    if group == "pos":
+        return geo.p_AB_N(tru.n_E, est.n_E, tru.z, est.z)
+    if group == "att":
+        return np.column_stack([geo.wrap_pi(getattr(est, a) - getattr(tru, a))
+                                for a in ("roll", "pitch", "yaw")])
+    return est.v_EB_B - tru.v_EB_B
+
+
+def _needs(group):
+    attrs = {"att": ("roll",), "vel": ("v_EB_B",), "pos": ("n_E",)}[group]
+
+    def available(data):
+        ok = (lambda st: st is not None and all(getattr(st, a) is not None for a in attrs))
+        return ok(data.truth) and any(ok(data.state(s)) for s in data.sources)
+    return available
+
+
+ERR_FIGS = {
+    "att": (22, "err_attitude", "Attitude estimation error",
+            ("roll", "pitch", "yaw"), "deg", DEG),
+    "vel": (24, "err_velocity", "Velocity estimation error",
+            ("v_EB_B x", "v_EB_B y", "v_EB_B z"), "m/s", 1.0),
+    "pos": (26, "err_position", "Position estimation error",
+            ("north", "east", "depth"), "m", 1.0),
+}
+
+
+def _register_err(group: str):
+    number, short, title, labels, unit, scale = ERR_FIGS[group]
+
+    @figure(number, short, title, _needs(group))
+    def draw(data, fig):
+        """Estimate minus truth for KF (green) and smoother (red) with their +-1/+-3 std."""
+        axs = fig.subplots(3, 1, sharex=True)
+        for src in data.sources:
+            st = data.state(src)
+            err = estimation_error(data, group, src)
+            std = state_std(data, group, src)
+            for j, ax in enumerate(axs):
+                plot_line(ax, st.tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
+                          unit=unit, scale=scale)
+                if std is not None:
+                    plot_band(ax, st.tv, std[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                              scale=scale, sigmas=(1.0, 3.0))
+        for j, ax in enumerate(axs):
+            finish_axes(ax, f"{labels[j]} [{unit}]", xlabel="time [s]" if j == 2 else None)
+        fig.suptitle(f"Fig. {number}: {title.lower()} (estimate minus truth)")
+    return draw
+
+
+for _g in ERR_FIGS:
+    _register_err(_g)
+
+
+# ---- bias estimation errors -------------------------------------------------------------------
+def _register_bias_err(sensor: str, number: int):
+    spec = BIAS_SPECS[sensor]
+
+    def available(data):
+        return true_bias(data, sensor) is not None and any(
+            data.bias(sensor, s) is not None for s in data.sources)
+
+    @figure(number, f"bias_err_{sensor}", f"{sensor} bias estimation error", available)
+    def draw(data, fig):
+        """Bias estimate minus simulated bias (guide 4.2.4.1: other error parts show up here)."""
+        tb = true_bias(data, sensor)
+        n = len(spec.axes)
+        axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
+        tv = data.est_get("KF_tv")
+        for src in data.sources:
+            b = data.bias(sensor, src)
+            if b is None:
+                continue
+            err = b - geo.interp(tv, tb[0], tb[1])
+            if sensor == "cmps":
+                err = geo.wrap_pi(err)
+            s = data.bias_std(sensor, src)
+            for j, ax in enumerate(axs):
+                plot_line(ax, tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
+                          unit=spec.unit, scale=spec.scale)
+                if s is not None:
+                    plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                              scale=spec.scale, sigmas=(1.0, 3.0))
+        for j, ax in enumerate(axs):
+            finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+        fig.suptitle(f"Fig. {number}: {sensor} bias estimate minus true bias")
+    return draw
+
+
+for _s, _n in BIAS_FIGURES.items():
+    _register_bias_err(_s, _n + 6)
+
+
+# ---- true total measurement errors ----------------------------------------------------------
+TRUE_ERR_FIGS = {"gyro": 61, "acc": 62, "posm": 63, "depthm": 64, "DVL": 65, "cmps": 66}
+_IMU_TRUE = {"gyro": ("sav_delta_theta_gyro_m", ("sav_delta_theta_true", "sav_delta_theta")),
+             "acc": ("sav_delta_v_acc_m", ("sav_delta_v_true", "sav_delta_v"))}
+
+
+def measurement_error(data, sensor: str):
+    """(tv, error (N, k) SI) of the total measurement error "measured minus true" of ``sensor``.
+
+    gyro/acc: (measured - true increment) / step length [rad/s, m/s^2] when the sim store holds the
+    true increments; posm: north/east [m] in N at the true position; depthm [m]; DVL v_EB_B [m/s];
+    cmps yaw [rad] wrapped.  None when the measurement or the truth is missing.
+    """
+    if sensor in _IMU_TRUE:
+        m = data.meas_values(sensor)
+        imu = data.meas.get("IMU")
+        if m is None or imu is None:
+            return None
+        for name in _IMU_TRUE[sensor][1]:
+            tru = data.sim_get(name)
+            if tru is not None and len(tru) == len(m[0]):
+                tv = m[0]
+                h = np.diff(tv, prepend=tv[0] - (tv[1] - tv[0] if len(tv) > 1 else 1.0))
+                return tv, (m[1] - tru) / h[:, None]
+        return None
+    m = data.meas_values(sensor)
+    if m is None or data.truth is None:
+        return None
+    tv, val = m
+    tru = data.truth.at(tv)
+    if sensor == "posm":
+        return tv, geo.p_AB_N(tru.n_E, val, 0.0, 0.0)[:, :2]
+    if sensor == "depthm":
+        return tv, (val.reshape(-1) - tru.z)[:, None]
+    if sensor == "DVL":
+        return (tv, val - tru.v_EB_B) if tru.v_EB_B is not None else None
+    return (tv, geo.wrap_pi(val.reshape(-1) - tru.yaw)[:, None]) if tru.yaw is not None else None
+
+
+def _register_true_err(sensor: str, number: int):
+    spec = BIAS_SPECS[sensor]
+
+    @figure(number, f"true_err_{sensor}", f"{sensor} true measurement error",
+            lambda d: measurement_error(d, sensor) is not None)
+    def draw(data, fig):
+        """Measured minus true (blue) with the simulated bias part (black) when stored."""
+        tv, err = measurement_error(data, sensor)
+        tb = true_bias(data, sensor)
+        n = err.shape[1]
+        axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
+        for j, ax in enumerate(axs):
+            plot_line(ax, tv, err[:, j], "meas", "measured - true", with_std=True, unit=spec.unit,
+                      scale=spec.scale)
+            if tb is not None and tb[1].shape[1] > j:
+                plot_line(ax, tb[0], tb[1][:, j], "true", "true bias part", with_std=True,
+                          unit=spec.unit, scale=spec.scale)
+            finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+        fig.suptitle(f"Fig. {number}: {sensor} total measurement error (simulated)")
+    return draw
+
+
+for _s, _n in TRUE_ERR_FIGS.items():
+    _register_true_err(_s, _n)

@@ -1,0 +1,200 @@
+"""Kalman filter figures: standard deviations (21, 23, 25; guide C.2.1.4), bias estimates (31-36),
+KF timing (47; guide 4.2.3) and innovations (71-75).
+
+The std histories are the square roots of the diagonal of the KF (green) and smoother (red)
+covariance of the error states, in the units of the states (rad shown as deg).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
+from navlab.plot.draw import finish_axes, plot_band, plot_line
+from navlab.plot.registry import figure
+
+#: est-store std histories of each total-state group, as the estimator saves them
+#: (docs/results.md): physical stds of roll/pitch/yaw, v_EB_B (in B) and north/east/depth
+STD_NAMES = {
+    "att": ("sav_std_roll_{src}", "sav_std_pitch_{src}", "sav_std_yaw_{src}"),
+    "vel": ("sav_std_v_EB_B_{src}",),
+    "pos": ("sav_std_north_{src}", "sav_std_east_{src}", "sav_std_z_{src}"),
+}
+STD_LABELS = {
+    "att": (("roll", "pitch", "yaw"), "deg", DEG),
+    "vel": (("v_EB_B x", "v_EB_B y", "v_EB_B z"), "m/s", 1.0),
+    "pos": (("north", "east", "depth"), "m", 1.0),
+}
+INNOV_SENSORS = {
+    "posm": (("north (L x)", "east (L y)"), "m", 1.0),
+    "depthm": (("depth",), "m", 1.0),
+    "DVL": (("x", "y", "z"), "m/s", 1.0),
+    "cmps": (("yaw",), "deg", DEG),
+    "ZUPT": (("x", "y", "z"), "m/s", 1.0),
+}
+
+
+def state_std(data, group: str, src: str):
+    """Std history (N, 3) SI of the total-state error ``group`` (att: roll, pitch, yaw [rad];
+    vel: v_EB_B [m/s]; pos: north, east, depth [m]) from ``src`` (``KF_u``, ``smooth``), or None
+    when the est store has none of its parts (a missing part is NaN)."""
+    parts = [data.est_get(p.format(src=src)) for p in STD_NAMES[group]]
+    if all(p is None for p in parts):
+        return None
+    n = next(len(p) for p in parts if p is not None)
+    cols = [np.full((n, 1), np.nan) if p is None else np.asarray(p, dtype=float).reshape(n, -1)
+            for p in parts]
+    return np.column_stack(cols)
+
+
+def _std_available(group):
+    return lambda d: any(state_std(d, group, s) is not None for s in d.sources)
+
+
+def _draw_std(data, fig, group: str, number: int, title: str):
+    labels, unit, scale = STD_LABELS[group]
+    axs = fig.subplots(3, 1, sharex=True)
+    tv = data.est_get("KF_tv")
+    for src in data.sources:
+        s = state_std(data, group, src)
+        if s is None:
+            continue
+        for j, ax in enumerate(axs):
+            plot_line(ax, tv, s[:, j], SOURCE_ROLE[src], f"{src} std", scale=scale)
+    for j, ax in enumerate(axs):
+        finish_axes(ax, f"{labels[j]} [{unit}]", xlabel="time [s]" if j == 2 else None)
+    fig.suptitle(f"Fig. {number}: {title}")
+
+
+@figure(21, "std_attitude", "KF std of attitude", _std_available("att"))
+def fig_std_att(data, fig):
+    """Figure 21: KF (green) and smoother (red) std of the attitude error [deg] (guide C.2.1.4)."""
+    _draw_std(data, fig, "att", 21, "standard deviation of the attitude estimate")
+
+
+@figure(23, "std_velocity", "KF std of velocity", _std_available("vel"))
+def fig_std_vel(data, fig):
+    """Figure 23: KF (green) and smoother (red) std of the velocity error [m/s]."""
+    _draw_std(data, fig, "vel", 23, "standard deviation of the velocity estimate")
+
+
+@figure(25, "std_position", "KF std of position", _std_available("pos"))
+def fig_std_pos(data, fig):
+    """Figure 25: KF (green) and smoother (red) std of the position error, north/east/depth [m]."""
+    _draw_std(data, fig, "pos", 25, "standard deviation of the position estimate")
+
+
+# ---- bias estimates ---------------------------------------------------------------------------
+BIAS_FIGURES = {"gyro": 31, "acc": 32, "posm": 33, "depthm": 34, "DVL": 35, "cmps": 36}
+
+
+def true_bias(data, sensor: str):
+    """(tv, bias (N, k) SI) of the simulated colored error of ``sensor`` from the sim store
+    (docs/simulator.md): the Markov bias ``sav_<state>`` at ``<sensor>_tv`` (``IMU_tv`` for
+    gyro/acc) plus the random constant ``<state without _bias>_const`` when stored; None when
+    the sim store has no such bias."""
+    spec = BIAS_SPECS[sensor]
+    b = data.sim_get(f"sav_{spec.state}")
+    tv = data.sim_get("IMU_tv" if sensor in ("gyro", "acc") else f"{sensor}_tv")
+    if b is None or tv is None or len(tv) != len(b):
+        return None
+    b = np.asarray(b, dtype=float).reshape(len(b), -1)
+    const = data.sim_get(spec.state.replace("_bias", "_const"))
+    if const is not None:
+        b = b + np.asarray(const, dtype=float).reshape(1, -1)
+    return np.asarray(tv, dtype=float), b
+
+
+def _bias_available(sensor):
+    return lambda d: any(d.bias(sensor, s) is not None for s in d.sources)
+
+
+def _draw_bias(data, fig, sensor: str):
+    spec = BIAS_SPECS[sensor]
+    n = len(spec.axes)
+    axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
+    tv = data.est_get("KF_tv")
+    tb = true_bias(data, sensor)
+    for j, ax in enumerate(axs):
+        if tb is not None:
+            plot_line(ax, tb[0], tb[1][:, j], "true", scale=spec.scale)
+        for src in data.sources:
+            b = data.bias(sensor, src)
+            if b is None:
+                continue
+            plot_line(ax, tv, b[:, j], SOURCE_ROLE[src], f"{src}", with_std=True, unit=spec.unit,
+                      scale=spec.scale)
+            s = data.bias_std(sensor, src)
+            if s is not None:
+                plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1 std",
+                          scale=spec.scale, center=b[:, j])
+        finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+
+
+def _register_bias(sensor: str, number: int):
+    @figure(number, f"bias_{sensor}", f"{sensor} bias estimate", _bias_available(sensor))
+    def draw(data, fig):
+        """Bias estimate of the sensor (KF green, smoothed red, +-1 std dashed; true black)."""
+        _draw_bias(data, fig, sensor)
+        fig.suptitle(f"Fig. {number}: {sensor} bias estimate ({BIAS_SPECS[sensor].state})")
+    return draw
+
+
+for _s, _n in BIAS_FIGURES.items():
+    _register_bias(_s, _n)
+
+
+# ---- KF timing ----------------------------------------------------------------------------
+@figure(47, "KF_timing", "KF timing", lambda d: d.est_has("KF_tv") and d.est_has("sav_KF_n_meas"))
+def fig_timing(data, fig):
+    """Figure 47 (guide 4.2.3): an x per KF step (time-step length [s] vs time), a circle where
+    the KF propagated without measurements, a plus where it used more than one; below, the number
+    of measurements per step."""
+    tv = np.asarray(data.est_get("KF_tv"), dtype=float)
+    n_meas = np.asarray(data.est_get("sav_KF_n_meas"), dtype=float).reshape(-1)
+    no_meas = data.est_get("sav_KF_no_meas")
+    no_meas = (n_meas == 0) if no_meas is None else np.asarray(no_meas).reshape(-1).astype(bool)
+    h = np.concatenate([[np.nan], np.diff(tv)]) if len(tv) > 1 else np.zeros(len(tv))
+    ax, ax2 = fig.subplots(2, 1, sharex=True)
+    ax.plot(tv, h, "x", color="green", markersize=4, label=f"KF step ({len(tv)})")
+    ax.plot(tv[no_meas], h[no_meas], "o", mfc="none", color="red", markersize=8,
+            label=f"no measurements ({int(no_meas.sum())})")
+    many = n_meas > 1
+    ax.plot(tv[many], h[many], "+", color="tab:blue", markersize=9,
+            label=f"more than one measurement ({int(many.sum())})")
+    finish_axes(ax, "KF time step [s]", xlabel=None)
+    ax2.plot(tv, n_meas, "x", color="green", markersize=3)
+    finish_axes(ax2, "measurements per step", legend=False)
+    fig.suptitle("Fig. 47: Kalman filter timing")
+
+
+# ---- innovations --------------------------------------------------------------------------
+INNOV_FIGURES = {"posm": 71, "depthm": 72, "DVL": 73, "cmps": 74, "ZUPT": 75}
+
+
+def _register_innov(sensor: str, number: int):
+    labels, unit, scale = INNOV_SENSORS[sensor]
+
+    @figure(number, f"innov_{sensor}", f"{sensor} innovations",
+            lambda d: d.est_has(f"sav_innov_{sensor}") and d.est_has(f"{sensor}_innov_tv"))
+    def draw(data, fig):
+        """Innovations (measurement minus KF prediction, blue) with +-1 and +-3 predicted std."""
+        tv = data.est_get(f"{sensor}_innov_tv")
+        y = np.asarray(data.est_get(f"sav_innov_{sensor}"), dtype=float).reshape(len(tv), -1)
+        s = data.est_get(f"sav_innov_std_{sensor}")
+        s = None if s is None else np.asarray(s, dtype=float).reshape(len(tv), -1)
+        k = y.shape[1]
+        axs = np.atleast_1d(fig.subplots(k, 1, sharex=True))
+        for j, ax in enumerate(axs):
+            plot_line(ax, tv, y[:, j], "innov", with_std=True, unit=unit, scale=scale,
+                      marker=".", markersize=2)
+            if s is not None:
+                plot_band(ax, tv, s[:, j], "innov_std", scale=scale, sigmas=(1.0, 3.0))
+            lab = labels[j] if j < len(labels) else str(j)
+            finish_axes(ax, f"{lab} [{unit}]", xlabel="time [s]" if j == k - 1 else None)
+        fig.suptitle(f"Fig. {number}: {sensor} innovations")
+    return draw
+
+
+for _s, _n in INNOV_FIGURES.items():
+    _register_innov(_s, _n)

@@ -1,0 +1,175 @@
+"""Plots of total states with the measurements (guide C.2.1.1): figures 1-5, 11, 13.
+
+Colours (guide 2.1, C.2.1.1): blue measurement, green real-time KF, red smoothed, black truth,
+magenta navigation equations.  Angles are drawn in degrees, positions in degrees or metres (M frame,
+guide Table A.1), velocities in m/s decomposed in B.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navlab.plot import geo
+from navlab.plot.data import DEG, SOURCE_ROLE
+from navlab.plot.draw import finish_axes, plot_line
+from navlab.plot.registry import figure
+
+POS_SOURCES = ("true", "naveq_c", "KF_u", "smooth")
+
+
+def _position_sources(data):
+    return [(s, data.state(s)) for s in POS_SOURCES if data.state(s) is not None]
+
+
+def _has_position(data) -> bool:
+    return bool(_position_sources(data)) or data.meas_values("posm") is not None
+
+
+def yaw_for_plot(yaw):
+    """Yaw [rad] -> degrees in [0, 360) with NaN at the wrap so no line crosses the figure."""
+    y = np.mod(np.asarray(yaw, dtype=float) * DEG, 360.0)
+    jump = np.abs(np.diff(y)) > 180.0
+    y[1:][jump] = np.nan
+    return y
+
+
+@figure(1, "long_lat", "Longitude vs latitude", _has_position)
+def fig_long_lat(data, fig):
+    """Figure 1: horizontal track, longitude [deg] (x) vs geodetic latitude [deg] (y)."""
+    ax = fig.add_subplot(1, 1, 1)
+    pm = data.meas_values("posm")
+    if pm is not None:
+        lat, lon = geo.n_E2lat_long(pm[1])
+        ax.plot(lon * DEG, lat * DEG, ".", color="tab:blue", markersize=2, label="posm measurement")
+    for src, st in _position_sources(data):
+        lat, lon = st.lat_long
+        plot_line(ax, lon * DEG, lat * DEG, SOURCE_ROLE[src])
+    ax.set_xlabel("longitude [deg]")
+    finish_axes(ax, "latitude [deg]", xlabel=None)
+    ax.ticklabel_format(useOffset=False)
+    fig.suptitle("Fig. 1: longitude vs latitude")
+
+
+@figure(2, "long_lat_depth", "Longitude, latitude, depth vs time", _has_position)
+def fig_long_lat_depth(data, fig):
+    """Figure 2: longitude [deg], latitude [deg] and depth z [m, positive down] vs time [s]."""
+    axs = fig.subplots(3, 1, sharex=True)
+    pm = data.meas_values("posm")
+    if pm is not None:
+        lat, lon = geo.n_E2lat_long(pm[1])
+        plot_line(axs[0], pm[0], lon * DEG, "meas", "posm", marker=".", linestyle="none", markersize=2)
+        plot_line(axs[1], pm[0], lat * DEG, "meas", "posm", marker=".", linestyle="none", markersize=2)
+    dm = data.meas_values("depthm")
+    if dm is not None:
+        plot_line(axs[2], dm[0], dm[1], "meas", "depthm")
+    for src, st in _position_sources(data):
+        lat, lon = st.lat_long
+        plot_line(axs[0], st.tv, lon * DEG, SOURCE_ROLE[src])
+        plot_line(axs[1], st.tv, lat * DEG, SOURCE_ROLE[src])
+        plot_line(axs[2], st.tv, st.z, SOURCE_ROLE[src])
+    finish_axes(axs[0], "longitude [deg]", xlabel=None)
+    finish_axes(axs[1], "latitude [deg]", xlabel=None)
+    finish_axes(axs[2], "depth z [m]")
+    axs[2].invert_yaxis()
+    for ax in axs[:2]:
+        ax.ticklabel_format(axis="y", useOffset=False)
+    fig.suptitle("Fig. 2: longitude, latitude, depth")
+
+
+def _attitude_sources(data):
+    return [(s, data.state(s)) for s in POS_SOURCES
+            if data.state(s) is not None and data.state(s).roll is not None]
+
+
+@figure(3, "roll_pitch_yaw", "Roll, pitch, yaw", lambda d: bool(_attitude_sources(d)))
+def fig_roll_pitch_yaw(data, fig):
+    """Figure 3: roll, pitch [deg] and yaw relative north [deg, 0-360] vs time [s]."""
+    axs = fig.subplots(3, 1, sharex=True)
+    for src, st in _attitude_sources(data):
+        plot_line(axs[0], st.tv, st.roll, SOURCE_ROLE[src], scale=DEG)
+        plot_line(axs[1], st.tv, st.pitch, SOURCE_ROLE[src], scale=DEG)
+        plot_line(axs[2], st.tv, yaw_for_plot(st.yaw), SOURCE_ROLE[src])
+    finish_axes(axs[0], "roll [deg]", xlabel=None)
+    finish_axes(axs[1], "pitch [deg]", xlabel=None)
+    finish_axes(axs[2], "yaw north [deg]")
+    fig.suptitle("Fig. 3: roll, pitch, yaw")
+
+
+def _has_yaw(data) -> bool:
+    return bool(_attitude_sources(data)) or data.meas_values("cmps") is not None
+
+
+@figure(4, "yaw_north_cmps", "Yaw relative north with compass", _has_yaw)
+def fig_yaw_cmps(data, fig):
+    """Figure 4: yaw relative north [deg, 0-360] with the compass measurement (blue)."""
+    ax = fig.add_subplot(1, 1, 1)
+    cm = data.meas_values("cmps")
+    if cm is not None:
+        plot_line(ax, cm[0], yaw_for_plot(cm[1]), "meas", "cmps measurement")
+    for src, st in _attitude_sources(data):
+        plot_line(ax, st.tv, yaw_for_plot(st.yaw), SOURCE_ROLE[src])
+    finish_axes(ax, "yaw relative north [deg]")
+    fig.suptitle("Fig. 4: yaw relative north (with compass)")
+
+
+@figure(5, "map_M", "Map in metres (M frame)", lambda d: _has_position(d) and d.n_M0_E is not None)
+def fig_map_M(data, fig):
+    """Figure 5: track in the M frame [m] (north vs east, origin at the first position of the run,
+    guide Table A.1), with the position measurements."""
+    ax = fig.add_subplot(1, 1, 1)
+    n0 = data.n_M0_E
+    pm = data.meas_values("posm")
+    if pm is not None:
+        p = geo.n_E2M(pm[1], np.zeros(len(pm[0])), n0)
+        ax.plot(p[:, 1], p[:, 0], ".", color="tab:blue", markersize=2, label="posm measurement")
+    for src, st in _position_sources(data):
+        p = geo.n_E2M(st.n_E, st.z, n0)
+        plot_line(ax, p[:, 1], p[:, 0], SOURCE_ROLE[src])
+    ax.set_xlabel("east [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    finish_axes(ax, "north [m]", xlabel=None)
+    fig.suptitle("Fig. 5: position in the M frame (NED at the first position)")
+
+
+def _velocity_sources(data):
+    return [(s, data.state(s)) for s in POS_SOURCES
+            if data.state(s) is not None and data.state(s).v_EB_B is not None]
+
+
+@figure(11, "v_EB_B_DVL", "Velocity in B with DVL",
+        lambda d: bool(_velocity_sources(d)) or d.meas_values("DVL") is not None)
+def fig_velocity(data, fig):
+    """Figure 11: velocity relative to E decomposed in B, v_EB_B x/y/z [m/s], with the DVL."""
+    axs = fig.subplots(3, 1, sharex=True)
+    dv = data.meas_values("DVL")
+    for j, ax in enumerate(axs):
+        if dv is not None:
+            plot_line(ax, dv[0], dv[1][:, j], "meas", "DVL measurement")
+        for src, st in _velocity_sources(data):
+            plot_line(ax, st.tv, st.v_EB_B[:, j], SOURCE_ROLE[src])
+        finish_axes(ax, f"v_EB_B {'xyz'[j]} [m/s]", xlabel="time [s]" if j == 2 else None)
+    fig.suptitle("Fig. 11: velocity decomposed in B (with DVL)")
+
+
+def _drift_reference(data):
+    for s in ("true", "smooth", "KF_u"):
+        if data.state(s) is not None:
+            return s
+    return None
+
+
+@figure(13, "naveq_drift", "Navigation equations drift",
+        lambda d: d.has_naveq and _drift_reference(d) is not None)
+def fig_naveq_drift(data, fig):
+    """Figure 13: navigation equations minus reference (truth, else smoothed, else KF): north and
+    east [m] (in N at the reference) and depth [m] vs time; the saw-tooth shows the drift between
+    the resets by the KF (``n_of_k_KF_per_reset``)."""
+    ref_name = _drift_reference(data)
+    nav = data.state("naveq_c")
+    ref = data.state(ref_name).at(nav.tv)
+    d = geo.p_AB_N(ref.n_E, nav.n_E, ref.z, nav.z)
+    axs = fig.subplots(3, 1, sharex=True)
+    for j, (ax, lab) in enumerate(zip(axs, ("north", "east", "down"))):
+        plot_line(ax, nav.tv, d[:, j], "naveq", f"naveq - {ref_name}", with_std=True, unit="m")
+        finish_axes(ax, f"{lab} [m]", xlabel="time [s]" if j == 2 else None)
+    fig.suptitle(f"Fig. 13: navigation equations drift (relative to {ref_name})")

@@ -1,0 +1,200 @@
+"""Numerical summary (guide 4.2.1, 4.2.2, 5.2 note, C.2.1.2): figures 45 (general, with the IMU) and
+46 (posm, depthm, DVL, cmps); figure 48 shows the graph colours (menu button 7, guide 5.4).
+
+For every bias the summary gives the "std" of the estimate (RMS about zero of the whole run,
+Appendix B; the same number as in the legends) next to the value modelled in the Kalman filter,
+in **bold red** when the std is more than 3 times the model.  A model given per measurement
+(``<sensor>_est_quality.txt``) or depth dependent is shown as "varying": use the QC figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from navlab.plot.data import BIAS_SPECS
+from navlab.plot.draw import rms
+from navlab.plot.style import ALARM_COLOR, STYLES
+from navlab.plot.registry import figure
+
+#: the summary colours a bias when its std exceeds this many times the model (guide 4.2.1)
+ALARM_FACTOR = 3.0
+
+
+@dataclass(frozen=True)
+class BiasRow:
+    """One line of the bias summary: std of the estimate and the model, display units.
+
+    ``std``: RMS of the bias estimate of ``src`` (NaN when absent); ``model``: modelled std or None
+    (unknown or varying); ``varying``: model given per measurement; ``alarm``: std > 3 x model.
+    """
+
+    sensor: str
+    axis: str
+    src: str
+    std: float
+    model: float | None
+    varying: bool
+    unit: str
+
+    @property
+    def alarm(self) -> bool:
+        return (self.model is not None and np.isfinite(self.std)
+                and self.std > ALARM_FACTOR * self.model)
+
+
+def bias_rows(data, sensor: str) -> list[BiasRow]:
+    """Summary rows of one sensor's bias estimates, one per axis and estimate source."""
+    spec = BIAS_SPECS[sensor]
+    varying = data.is_varying(sensor)
+    model = data.bias_model(sensor)
+    rows = []
+    for src in data.sources:
+        b = data.bias(sensor, src)
+        if b is None:
+            continue
+        s = rms(b, axis=0) * spec.scale
+        for j, ax in enumerate(spec.axes):
+            m = None if model is None else float(model[j] * spec.scale)
+            rows.append(BiasRow(sensor, ax, src, float(s[j]), m, varying, spec.unit))
+    return rows
+
+
+def _fmt(x) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x:.3g}"
+
+
+class _TextPage:
+    """Write lines of text top-down on a figure (monospace), some in bold red."""
+
+    def __init__(self, fig):
+        self.fig = fig
+        self.y = 0.95
+
+    def line(self, text: str, *, x: float = 0.04, color="black", bold=False, size=9):
+        """Write ``text`` at column ``x`` of the current line (call :meth:`nl` to advance)."""
+        self.fig.text(x, self.y, text, family="monospace", fontsize=size, color=color,
+                      fontweight="bold" if bold else "normal", va="top")
+
+    def nl(self, step: float = 0.028):
+        self.y -= step
+
+    def heading(self, text: str):
+        self.nl(0.012)
+        self.line(text, bold=True, size=10)
+        self.nl()
+
+    def bias_table(self, data, sensor: str):
+        """One line per axis: std of the KF and smoothed estimates (bold red above 3 x model)
+        and the model (or "varying")."""
+        spec = BIAS_SPECS[sensor]
+        rows = bias_rows(data, sensor)
+        self.heading(f"{sensor} bias ({spec.state}) [{spec.unit}]: std of estimate vs KF model")
+        if not rows:
+            self.line("  no bias estimate")
+            self.nl()
+            return
+        srcs = list(dict.fromkeys(r.src for r in rows))
+        self.line("  axis")
+        for i, src in enumerate(srcs):
+            self.line(f"std {src:>7}", x=0.30 + 0.17 * i)
+        self.line("model", x=0.30 + 0.17 * len(srcs))
+        self.nl()
+        for axis in spec.axes:
+            mine = {r.src: r for r in rows if r.axis == axis}
+            self.line(f"  {axis}")
+            for i, src in enumerate(srcs):
+                r = mine.get(src)
+                if r is not None:
+                    self.line(f"{_fmt(r.std):>11}", x=0.30 + 0.17 * i,
+                              color=ALARM_COLOR if r.alarm else "black", bold=r.alarm)
+            r = next(iter(mine.values()))
+            self.line("varying" if r.varying else f"{_fmt(r.model):>9}", x=0.30 + 0.17 * len(srcs))
+            self.nl()
+
+
+def _error_lines(page, data):
+    from navlab.plot.figures_errors import ERR_FIGS, estimation_error, _needs
+    for group, (_n, _s, title, labels, unit, scale) in ERR_FIGS.items():
+        if not _needs(group)(data):
+            continue
+        page.heading(f"{title} (std = RMS of estimate minus truth) [{unit}]")
+        for src in data.sources:
+            e = rms(estimation_error(data, group, src), axis=0) * scale
+            page.line(f"  {src:<7} " + "  ".join(f"{lab} {_fmt(v):>9}" for lab, v in zip(labels, e)))
+            page.nl()
+
+
+def _has_summary(data) -> bool:
+    return bool(data.sources) or data.has_naveq or data.truth is not None or bool(data.meas)
+
+
+@figure(45, "summary_general", "General summary (with IMU)", _has_summary)
+def fig_summary_general(data, fig):
+    """Figure 45: run facts, true estimation error std (simulations) and IMU bias summary."""
+    page = _TextPage(fig)
+    t0, t1 = data.t_span
+    page.line(f"Fig. 45: general summary   {data.workdir}", bold=True, size=11)
+    page.nl(0.04)
+    page.line(f"kind of run: {data.kind}    time {t0:.6g} .. {t1:.6g} s ({t1 - t0:.6g} s)")
+    page.nl()
+    if data.est_has("KF_tv"):
+        kf = np.asarray(data.est_get("KF_tv"))
+        rate = (len(kf) - 1) / (kf[-1] - kf[0]) if len(kf) > 1 and kf[-1] > kf[0] else float("nan")
+        page.line(f"KF steps: {len(kf)} (mean rate {_fmt(rate)} Hz), sources: "
+                  + ", ".join(data.sources))
+        page.nl()
+    sensors = ", ".join(f"{s} ({len(m.tv)})" for s, m in data.meas.items())
+    page.line(f"measurements: {sensors or 'none'}")
+    page.nl()
+    if data.sources and data.truth is not None:
+        _error_lines(page, data)
+    for sensor in ("gyro", "acc"):
+        if data.sources:
+            page.bias_table(data, sensor)
+
+
+@figure(46, "summary_aiding", "Summary for posm, depthm, DVL, cmps",
+        lambda d: bool(d.sources) or any(s in d.meas for s in ("posm", "depthm", "DVL", "cmps")))
+def fig_summary_aiding(data, fig):
+    """Figure 46: per aiding sensor the number of measurements, the white-noise model, the bias
+    estimate std vs model (bold red above 3x) and the std of measurement minus estimate."""
+    from navlab.plot.figures_qc import meas_minus_estimate, qc_source
+    page = _TextPage(fig)
+    page.line("Fig. 46: summary for posm, depthm, DVL and cmps", bold=True, size=11)
+    page.nl(0.04)
+    for sensor in ("posm", "depthm", "DVL", "cmps"):
+        spec = BIAS_SPECS[sensor]
+        m = data.meas.get(sensor)
+        n = 0 if m is None else len(m.tv)
+        white = data.white_model(sensor)
+        wtxt = (white if isinstance(white, str) else "-" if white is None
+                else " ".join(_fmt(w * spec.scale) for w in white))
+        page.heading(f"{sensor}: {n} measurements, white-noise model [{spec.unit}]: {wtxt}")
+        src = qc_source(data, sensor)
+        mme = None if src is None else meas_minus_estimate(data, sensor, src)
+        if mme is not None:
+            s = rms(mme[1], axis=0) * spec.scale
+            page.line("  measurement - estimate std: "
+                      + "  ".join(f"{a} {_fmt(v)}" for a, v in zip(spec.axes, s)))
+            page.nl()
+        if data.sources:
+            page.bias_table(data, sensor)
+
+
+@figure(48, "colours", "Graph colours", lambda d: True)
+def fig_colours(data, fig):
+    """Figure 48 (menu button 7): the colour and line style of every kind of graph."""
+    ax = fig.add_subplot(1, 1, 1)
+    x = np.linspace(0.0, 1.0, 20)
+    for i, (role, st) in enumerate(STYLES.items()):
+        y = np.full_like(x, -i)
+        ax.plot(x, y, **st.kwargs())
+        ax.text(1.05, -i, f"{st.label}  ({role}: {st.color} {st.linestyle})", va="center")
+    ax.text(1.05, -len(STYLES), "bold red number in the summary: std > 3 x KF model",
+            color=ALARM_COLOR, fontweight="bold", va="center")
+    ax.set_xlim(-0.05, 2.6)
+    ax.set_ylim(-len(STYLES) - 1, 1)
+    ax.set_axis_off()
+    fig.suptitle("Fig. 48: graph colours (blue measurement, red smoothed, green real-time KF)")

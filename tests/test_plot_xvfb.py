@@ -1,0 +1,104 @@
+"""The real menu window under an X server (Xvfb, TkAgg): click through a submenu with X events.
+
+Needs the Debian package ``xvfb`` (``apt-get install -y xvfb``) and tkinter (in the Python build).
+Skipped, saying why, only where no X server can be started.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+SCRIPT = textwrap.dedent(r'''
+    import json, sys
+    import matplotlib
+    matplotlib.use("TkAgg")
+    import matplotlib.pyplot as plt
+    from navlab.plot import menu as M
+    from navlab.plot.data import load_plot_data
+
+    log = {"titles": [], "figures": [], "backend": plt.get_backend()}
+    bm = M.ButtonMenu(load_plot_data(sys.argv[1]))
+    widget = bm.fig.canvas.get_tk_widget()
+
+    def click(k):
+        """A real X button press/release at the centre of button k (0-based)."""
+        bm.fig.canvas.draw()
+        bb = bm.buttons[k].ax.get_window_extent()
+        r = bm.fig.canvas.device_pixel_ratio or 1
+        x = (bb.x0 + bb.x1) / 2 / r
+        y = (bm.fig.bbox.height - (bb.y0 + bb.y1) / 2) / r
+        widget.event_generate("<Motion>", x=int(x), y=int(y), warp=True)
+        widget.event_generate("<ButtonPress-1>", x=int(x), y=int(y))
+        widget.event_generate("<ButtonRelease-1>", x=int(x), y=int(y))
+
+    steps = [lambda: click(5), lambda: click(3), lambda: click(4),  # Summary > QC > DVL
+             lambda: click(len(bm.buttons) - 1), lambda: click(len(bm.buttons) - 1)]  # Back x2
+
+    def run(i=0):
+        log["titles"].append(bm.current.title)
+        log["figures"].append(sorted(n for n in plt.get_fignums() if n != M.MENU_FIGURE_NUMBER))
+        if i < len(steps):
+            steps[i]()
+            widget.after(300, run, i + 1)
+        else:  # Close destroys the menu window (and its timers): finish here
+            click(len(bm.buttons) - 1)
+            log["menu_closed"] = bm.closed and M.MENU_FIGURE_NUMBER not in plt.get_fignums()
+            plt.close("all")
+
+    widget.after(800, run)
+    widget.after(60000, lambda: plt.close("all"))  # guard
+    plt.show()
+    print("RESULT " + json.dumps(log))
+''')
+
+
+def _start_xvfb():
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        pytest.skip("no X server: Xvfb is not installed (Debian package xvfb)")
+    for n in range(140, 180):
+        if Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists():
+            continue
+        proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for _ in range(50):
+            if Path(f"/tmp/.X11-unix/X{n}").exists():
+                return proc, f":{n}"
+            if proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        proc.kill()
+        proc.wait()
+    pytest.skip("no X server: Xvfb could not be started")
+
+
+@pytest.mark.slow
+def test_menu_window_under_xvfb(tmp_path):
+    pytest.importorskip("tkinter", reason="tkinter is not in this Python build")
+    from navlab.plot.synthetic import make_synthetic_workdir
+    wd = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=60.0).workdir
+    proc, display = _start_xvfb()
+    try:
+        env = dict(os.environ, DISPLAY=display, MPLBACKEND="TkAgg")
+        script = tmp_path / "click.py"
+        script.write_text(SCRIPT)
+        out = subprocess.run([sys.executable, str(script), str(wd)], env=env, capture_output=True,
+                             text=True, timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert out.returncode == 0, out.stderr[-2000:]
+    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT "))
+    log = json.loads(line[len("RESULT "):])
+    assert log["backend"].lower() == "tkagg"
+    assert log["titles"] == ["NavLab plot menu", "Summary", "Real Data Quality Control",
+                             "Real Data Quality Control", "Summary", "NavLab plot menu"]
+    assert log["figures"][3] == [57]  # DVL quality control opened by the click
+    assert log["menu_closed"] is True

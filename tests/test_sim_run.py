@@ -230,6 +230,16 @@ def test_bad_input_is_one_clear_error(tmp_path, change, match):
         run_simulator(wd, quiet=True, plot=False)
 
 
-def test_raw_logs_not_available(tmp_path):
-    with pytest.raises(ConfigError, match="raw-logs"):
-        run_simulator(make_workdir(tmp_path / "r", stop=5), quiet=True, plot=False, raw_logs=True)
+def test_raw_logs_are_written_through_the_command(tmp_path):
+    """navlab-sim --raw-logs DIR writes the raw sensor logs and the absolute-time truth files."""
+    from navlab.cli import main_sim
+    wd = make_workdir(tmp_path / "r", stop=20)
+    raw = tmp_path / "raw"
+    assert main_sim(["-C", str(wd), "-q", "--no-plot", "--raw-logs", str(raw)]) == 0
+    names = {p.name for p in raw.rglob("*.txt")}
+    assert {"IMUInertialData0001.txt", "raw_posm.txt", "true_wildpoints.txt",
+            "true_position.txt"} <= names
+    truth = np.loadtxt(raw / "true_position.txt")
+    rel = np.loadtxt(wd / "data" / "true_position.txt")
+    start = float((wd / "data" / "start_time.txt").read_text())
+    assert np.allclose(truth[:, 0], rel[:, 0] + start, rtol=0, atol=1e-6)

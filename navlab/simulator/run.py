@@ -342,13 +342,12 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
     """Run the Simulator in ``workdir`` (guide 3.5): truth, sensors, files (docs/simulator.md).
 
     quiet: no progress output (warnings still go to stderr); plot: True/False forces the plot menu
-    on/off, None lets ``skip_simulation_plot`` decide; raw_logs: reserved for raw-log output
-    (a ConfigError for now).  User errors raise :class:`navlab.errors.NavlabError`.
+    on/off, None lets ``skip_simulation_plot`` decide; raw_logs: a folder to write the simulation
+    into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
+    User errors raise :class:`navlab.errors.NavlabError`.
     """
     from navlab.config import load_simulator_configs
     from navlab.log import RunLog
-    if raw_logs:
-        raise ConfigError("--raw-logs is not available yet", key="raw_logs")
     workdir = Path(workdir)
     cfgs = load_simulator_configs(workdir)
     sim = cfgs.simulator
@@ -405,7 +404,14 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
             log.info("save_sim_data_to_files = 0: nothing written to data/")
         timing["write"] = time.perf_counter() - t0
         _warn_stale(workdir, set(outs), log)
+        result = SimResult(workdir=workdir, seed=seed, counts=counts, paths=paths, truth=truth,
+                           sensors=outs, timing=timing)
+        if raw_logs:
+            from navlab.simulator.rawlogs import write_raw_logs
+            t0 = time.perf_counter()
+            raw_paths = write_raw_logs(workdir, Path(raw_logs), result)
+            timing["raw_logs"] = time.perf_counter() - t0
+            log.info(f"raw logs: {len(raw_paths)} files written to {raw_logs}")
         log.info("timing [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
         _maybe_plot(workdir, plot, sim.skip_simulation_plot, log)
-    return SimResult(workdir=workdir, seed=seed, counts=counts, paths=paths, truth=truth,
-                     sensors=outs, timing=timing)
+    return result

@@ -1,0 +1,414 @@
+"""``navlab-preproc``: real sensor logs to the Estimator's input (guide 2.1.4, C.1, C.1.1, E.3).
+
+Steps, in the guide's order (docs/preproc.md has the details):
+
+1. merge each sensor's sequential files (navlab.preproc.merge), later written as
+   ``data/raw_<sensor>.txt``;
+2. select the interval (``use_entire_interval_first_time``);
+3. decimate depth and compass (``decimate_depthm``/``decimate_cmps``, 2 = ask);
+4. compensate lever arms, misalignment and known constant IMU errors (navlab.preproc.leverarms);
+   compute the per-measurement position quality (navlab.preproc.quality);
+5. plot every sensor (navlab.preproc.figures) and select the interval again
+   (``use_entire_interval_second_time``);
+6. position wild points: the edit menu, or (batch / ``skip_wildpoint_edit = 1``) the automatic
+   procedure: remove poor quality, then detect (navlab.preproc.wildpoints);
+7. write the D.2 files, ``data/start_time.txt``, ``posm_est_quality.txt`` and
+   ``data/posm_wildpoints.txt``, all at once at the very end (nothing in data/ is replaced unless
+   the whole run succeeded).  All text output also goes to ``preproc_log.txt``.
+"""
+
+from __future__ import annotations
+
+import collections
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navlab import datafiles as D
+from navlab import nvector
+from navlab.config import PreprocConfig, load_config
+from navlab.log import RunLog
+from navlab.preproc import leverarms as LA
+from navlab.preproc.figures import SensorSeries, plot_all, use_backend
+from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
+                                        edit_in_window, has_display, is_batch)
+from navlab.preproc.merge import load_all
+from navlab.preproc.quality import SOURCE_NAMES, posm_quality
+from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
+from navlab.preproc.wildpoints import local_north_east
+from navlab.workdir import data_dir, find_file_ci
+
+__all__ = ["run_preproc", "PreprocResult", "LOG_NAME", "WILDPOINT_FILE", "decimate_mask"]
+
+LOG_NAME = "preproc_log.txt"
+WILDPOINT_FILE = "posm_wildpoints.txt"     # data/: status of every position in the interval
+MAX_LISTED = 20                            # issues listed per sensor and kind
+_DEG = np.pi / 180.0
+_KIND_TEXT = {"columns": "line(s) with a wrong number of values (skipped)",
+              "garbage": "line(s) that are not numbers (skipped)",
+              "duplicate": "duplicated line(s) or time stamp(s) (dropped)",
+              "backwards": "time stamp(s) out of order (dropped)",
+              "repaired": "time stamp(s) repaired", "empty": "empty file(s)",
+              "gap": "gap(s) in the data"}
+
+
+@dataclass
+class PreprocResult:
+    """What a run did: ``start_time`` (UNIX s of t = 0), measurement counts written per sensor,
+    the files written, and per position in the interval its time [s], total wild-point status
+    and whether it was removed."""
+    start_time: float
+    counts: dict
+    paths: list
+    posm_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    posm_status: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    posm_removed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+
+
+# --------------------------------------------------------------------------- small helpers ----
+def _report_log(log, name, mlog) -> None:
+    tb = mlog.table
+    if mlog.origin == "none":
+        log.info(f"{name}: no data")
+        return
+    span = f"{tb.t_unix()[0]:.3f}..{tb.t_unix()[-1]:.3f}" if len(tb) else "-"
+    log.info(f"{name}: {len(tb)} rows from {len(mlog.files)} file(s) ({mlog.origin}), "
+             f"UNIX time {span}")
+    by_kind = collections.defaultdict(list)
+    for iss in mlog.issues:
+        by_kind[iss.kind].append(iss)
+    for kind, items in by_kind.items():
+        log.warning(f"{name}: {len(items)} {_KIND_TEXT.get(kind, kind)}")
+        for iss in items[:MAX_LISTED]:
+            log.info(f"  {iss}")
+        if len(items) > MAX_LISTED:
+            log.info(f"  ... and {len(items) - MAX_LISTED} more")
+
+
+def decimate_mask(t, rate: float) -> np.ndarray:
+    """Keep the first sample in each interval of length 1/rate [Hz] (K,) bool."""
+    t = np.asarray(t, float)
+    if t.size == 0:
+        return np.zeros(0, bool)
+    b = np.floor((t - t[0]) * rate + 1e-9).astype(np.int64)
+    keep = np.ones(t.size, bool)
+    keep[1:] = b[1:] != b[:-1]
+    return keep
+
+
+def _rate(t) -> float:
+    return 1.0 / float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+
+
+def _select(d: dict, mask) -> dict:
+    return {k: (v[mask] if isinstance(v, np.ndarray) and v.shape[:1] == mask.shape else v)
+            for k, v in d.items()}
+
+
+def _in(t, a, b) -> np.ndarray:
+    return (t >= a) & (t <= b)
+
+
+def _start_second(imu) -> int:
+    """start_time: the whole UNIX second at or before the start of the first IMU interval."""
+    t = imu.t_after(int(imu.sec[0]))
+    dt = float(np.median(np.diff(t)))
+    return int(imu.sec[0]) + int(np.floor(t[0] - dt + 1e-9))
+
+
+# ---------------------------------------------------------------------------- conversions ----
+def _convert(cfg, logs, start: int, log) -> dict:
+    """SI arrays of every sensor (before compensation: the ``*_raw`` entries)."""
+    s = {}
+    imu = logs["IMU"].table
+    s["IMU"] = {"t": imu.t_after(start), "dtheta_raw": imu.values[:, :3].copy(),
+                "dv_raw": imu.values[:, 3:6].copy()}
+    if len(logs["cmps"]):
+        tb = logs["cmps"].table
+        s["cmps"] = {"t": tb.t_after(start), "heading_deg": tb.values[:, 0].copy(),
+                     "roll_deg": tb.values[:, 1].copy(), "pitch_deg": tb.values[:, 2].copy()}
+    if len(logs["depthm"]):
+        tb = logs["depthm"].table
+        s["depthm"] = {"t": tb.t_after(start), "z_raw": tb.values[:, 0].copy()}
+    if len(logs["DVL"]):
+        tb = logs["DVL"].table
+        valid = tb.values[:, 3] == 1
+        if (~valid).any():
+            log.info(f"DVL: {int((~valid).sum())} rows without bottom lock (valid = 0) dropped")
+        s["DVL"] = {"t": tb.t_after(start)[valid], "v_raw": tb.values[valid, :3].copy()}
+        if not valid.any():
+            del s["DVL"]
+    if len(logs["posm"]):
+        tb = logs["posm"].table
+        v = tb.values
+        s["posm"] = {"t": tb.t_after(start), "t_unix": tb.t_unix(),
+                     "n_raw": nvector.lat_long2n_E(v[:, 0] * _DEG, v[:, 1] * _DEG),
+                     "source": v[:, 2].astype(int), "qlty1": v[:, 3].copy(),
+                     "qlty2": v[:, 4].copy()}
+    return s
+
+
+def _compensate(cfg, s: dict, log) -> None:
+    """Lever arms, misalignment, known constant errors (navlab.preproc.leverarms), in place."""
+    imu = s["IMU"]
+    Domg, Df = LA.imu_constant_errors(cfg)
+    imu["dtheta"], imu["dv"] = LA.compensate_IMU(imu["t"], imu["dtheta_raw"], imu["dv_raw"],
+                                                 Domg, Df)
+    att = None
+    if "cmps" in s:
+        c = s["cmps"]
+        c["R_NB"] = LA.compass_R_NB(c["heading_deg"], c["roll_deg"], c["pitch_deg"],
+                                    LA.misalignment_R_BS(cfg, "cmps"))
+        c["yaw"] = LA.R_NB2yaw_north(c["R_NB"])
+        att = (c["t"], c["R_NB"])
+    R_at = (lambda t: LA.interpolate_R(att[0], att[1], t)) if att is not None else None
+    lat = 0.0
+    if "posm" in s:
+        lat = float(np.median(nvector.n_E2lat_long(s["posm"]["n_raw"])[0]))
+    if "depthm" in s:
+        d = s["depthm"]
+        if R_at is not None:
+            d["z"] = LA.compensate_depthm(d["z_raw"], R_at(d["t"]), LA.lever_arm(cfg, "depthm"))
+        else:
+            d["z"] = d["z_raw"].copy()
+            log.warning("depthm: no compass attitude, lever arm not compensated")
+    if "DVL" in s:
+        v = s["DVL"]
+        R_NB = R_at(v["t"]) if R_at is not None else np.broadcast_to(np.eye(3), (len(v["t"]), 3, 3))
+        omg = LA.gyro_rate_at(imu["t"], imu["dtheta"], v["t"]) - LA.earth_rate_B(R_NB, lat)
+        v["v"] = LA.compensate_DVL(v["v_raw"], LA.misalignment_R_BS(cfg, "DVL"), omg,
+                                   LA.lever_arm(cfg, "DVL"))
+    if "posm" in s:
+        p = s["posm"]
+        if R_at is not None:
+            z = (np.interp(p["t"], s["depthm"]["t"], s["depthm"]["z"]) if "depthm" in s
+                 else None)
+            p["n"] = LA.compensate_posm(p["n_raw"], R_at(p["t"]), LA.lever_arm(cfg, "posm"), z)
+        else:
+            p["n"] = p["n_raw"].copy()
+            log.warning("posm: no compass attitude, lever arm not compensated")
+
+
+def _posm_quality(cfg, s: dict, log) -> None:
+    p = s["posm"]
+    if "depthm" in s and len(s["depthm"]["t"]):
+        depth = np.interp(p["t"], s["depthm"]["t"], s["depthm"]["z"])
+    else:
+        depth = np.zeros(len(p["t"]))
+        if (p["source"] == 1).any():
+            log.info("posm: no depth measurements; depth part of the DGPS-HiPAP quality is 0")
+    p["std_w"], p["std_b"], p["T"] = posm_quality(cfg, p["source"], p["qlty1"], p["qlty2"],
+                                                  depth)
+    counts = ", ".join(f"{SOURCE_NAMES[k]} {int((p['source'] == k).sum())}" for k in (1, 2, 3)
+                       if (p["source"] == k).any())
+    log.info(f"posm sources: {counts}; white std {np.median(p['std_w']):.3g} m, bias std "
+             f"{np.median(p['std_b']):.3g} m (medians)")
+
+
+# --------------------------------------------------------------------------------- figures ----
+def _series(s: dict) -> list:
+    out = []
+    imu = s["IMU"]
+    dt = np.diff(imu["t"], prepend=imu["t"][0] - np.median(np.diff(imu["t"])))[:, None]
+    out.append(SensorSeries("IMU", imu["t"], {"omg_IB_B": imu["dtheta"] / dt / _DEG,
+                                              "f_IB_B": imu["dv"] / dt},
+                            {"omg_IB_B": "deg/s", "f_IB_B": "m/s^2"},
+                            {"omg_IB_B": list("xyz"), "f_IB_B": list("xyz")}))
+    if "depthm" in s:
+        d = s["depthm"]
+        out.append(SensorSeries("depthm", d["t"], {"depth": d["z"]}, {"depth": "m"},
+                                raw={"depth": d["z_raw"]}))
+    if "DVL" in s:
+        v = s["DVL"]
+        out.append(SensorSeries("DVL", v["t"], {"v_EB_B": v["v"]}, {"v_EB_B": "m/s"},
+                                {"v_EB_B": list("xyz")}, raw={"v_EB_B": v["v_raw"]}))
+    if "cmps" in s:
+        c = s["cmps"]
+        out.append(SensorSeries("cmps", c["t"], {"yaw": c["yaw"] / _DEG, "roll, pitch":
+                                                 np.column_stack([c["roll_deg"], c["pitch_deg"]])},
+                                {"yaw": "deg", "roll, pitch": "deg"},
+                                {"roll, pitch": ["roll", "pitch"]},
+                                raw={"yaw": c["heading_deg"]}))
+    if "posm" in s:
+        p = s["posm"]
+        ne = local_north_east(np.vstack([p["n"], p["n_raw"]]))
+        k = len(p["t"])
+        out.append(SensorSeries("posm", p["t"], {"north, east": ne[:k],
+                                                 "quality std": np.column_stack([p["std_w"][:, 0],
+                                                                                 p["std_b"][:, 0]])},
+                                {"north, east": "m", "quality std": "m"},
+                                {"north, east": ["north", "east"],
+                                 "quality std": ["white", "bias"]},
+                                raw={"north, east": ne[k:]}))
+    return out
+
+
+# ------------------------------------------------------------------------------ the steps ----
+def _ask_decimation(prompter, cfg, s, sensor, log) -> None:
+    if sensor not in s:
+        return
+    flag = getattr(cfg, f"decimate_{sensor}")
+    desired = getattr(cfg, f"desired_{sensor}_rate")
+    t = s[sensor]["t"]
+    now = _rate(t)
+    if flag == 0:
+        return
+    if flag == 2:
+        if not prompter.ask_yes_no(f"Decimate {sensor} (now {now:.3g} Hz)?", False):
+            return
+        desired = prompter.ask_float(f"  desired {sensor} rate [Hz]", desired, 1e-6, None)
+    if desired >= now:
+        log.info(f"{sensor}: rate {now:.3g} Hz is not above {desired:g} Hz; not decimated")
+        return
+    keep = decimate_mask(t, desired)
+    s[sensor] = _select(s[sensor], keep)
+    log.info(f"{sensor}: decimated from {now:.3g} Hz to {desired:g} Hz ({int(keep.sum())} of "
+             f"{keep.size} kept)")
+
+
+def _apply_interval(s: dict, a: float, b: float) -> dict:
+    return {k: _select(d, _in(d["t"], a, b)) for k, d in s.items()}
+
+
+def _interval(prompter, s, flag, what, log) -> dict:
+    t = s["IMU"]["t"]
+    if flag == 1:
+        return s
+    a, b = prompter.ask_interval(what, float(t[0]), float(t[-1]))
+    if (a, b) == (float(t[0]), float(t[-1])):
+        return s
+    log.info(f"interval selected: {a:.3f}..{b:.3f} s after start_time")
+    s = _apply_interval(s, a, b)
+    return {k: d for k, d in s.items() if len(d["t"]) > (1 if k == "IMU" else 0)}
+
+
+def _wildpoints(workdir, cfg, s, batch, prompter, show, input_fn, log) -> WildpointEditor:
+    p = s["posm"]
+
+    def tuning():
+        c = load_config(PreprocConfig, workdir)
+        return c.wp_posm_velocity_limit, c.wp_posm_n_of_consecutive_wp_limit
+
+    ne_all = local_north_east(np.vstack([p["n"], p["n_raw"]]))
+    k = len(p["t"])
+    ed = WildpointEditor(p["t"], ne_all[:k], p["source"], p["qlty1"], p["qlty2"], tuning, log)
+    raw_ne = ne_all[k:]
+    if batch or cfg.skip_wildpoint_edit == 1:
+        why = "batch" if batch else "skip_wildpoint_edit = 1"
+        log.info(f"wild points ({why}, no edit menu): automatic removal of poor quality, then "
+                 "detection")
+        ed.remove_poor_quality()
+        ed.detect()
+    elif show:
+        from navlab.preproc.figures import FIG_DIR, draw_positions, plot_positions
+        edit_in_window(ed, lambda ax, e: draw_positions(ax, e, raw_ne),
+                       lambda: plot_positions(Path(workdir) / FIG_DIR, ed, raw_ne))
+    else:
+        from navlab.preproc.figures import FIG_DIR, plot_positions
+        edit_in_terminal(ed, input_fn or input,
+                         lambda: plot_positions(Path(workdir) / FIG_DIR, ed, raw_ne))
+    ed.raw_ne = raw_ne
+    return ed
+
+
+def _outputs(workdir, cfg, logs, ship_backup, s, start, ed) -> list:
+    """(path, content) of every file to write."""
+    ddir = data_dir(workdir)
+    items = []
+    merged = dict(logs, **logs["posm"].parts)
+    for key, mlog in merged.items():
+        if mlog.origin == "sequential" or (key == "posm" and mlog.origin == "vehicle"):
+            name = RAW_FORMATS["ship" if key == "posm" else key].merged
+            items.append((ddir / name, format_raw_table(mlog.table)))
+    if ship_backup is not None:
+        backup = ddir / "raw_posm_ship.txt"
+        if find_file_ci(ddir, backup.name) is None:
+            items.append((backup, ship_backup.files[0].read_bytes()))
+    arrays = {"IMU": ("dtheta", "dv"), "posm": ("n",), "depthm": ("z",), "DVL": ("v",),
+              "cmps": ("yaw",)}
+    for sensor, keys in arrays.items():
+        if sensor not in s or len(s[sensor]["t"]) == 0:
+            continue
+        d = s[sensor]
+        keep = ed.kept if sensor == "posm" else np.ones(len(d["t"]), bool)
+        if not keep.any():
+            continue
+        tv_name, meas = D.SENSOR_FILES[sensor]
+        items.append((ddir / tv_name, d["t"][keep]))
+        for (name, _), k in zip(meas, keys):
+            items.append((ddir / name, d[k][keep]))
+        if sensor == "posm":
+            q = np.hstack([d["std_w"], d["std_b"], d["T"]])[keep]
+            items.append((Path(workdir) / D.est_quality_name("posm"), q))
+    if "posm" in s and len(s["posm"]["t"]):
+        r = ed.result
+        nan = np.full(len(ed.t), np.nan)
+        items.append((ddir / WILDPOINT_FILE, np.column_stack([
+            s["posm"]["t_unix"], nan if r is None else r.forward, nan if r is None else r.backward,
+            nan if r is None else r.total, ed.reason])))
+    items.append((ddir / D.START_TIME_FILE, np.array([float(start)])))
+    return items
+
+
+def _warn_stale(workdir, s, written, log) -> None:
+    ddir = data_dir(workdir)
+    for sensor in D.present_sensors(ddir):
+        if sensor not in written:
+            log.warning(f"{sensor}: not in this run but data/ still holds its files from "
+                        "earlier; the Estimator will use them (guide 4.1.2): delete them")
+    if "posm" not in written and find_file_ci(workdir, D.est_quality_name("posm")) is not None:
+        log.warning("posm_est_quality.txt exists but no positions were written: delete it")
+
+
+def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
+                input_fn=None) -> PreprocResult:
+    """Run preproc in ``workdir`` (module docstring; docs/preproc.md).
+
+    batch: never ask (also when stdin is no terminal or ``CI`` is set): the automation values of
+    preproc.ini or the defaults are used.  quiet: no output except warnings.  input_fn: reads
+    answers (default ``input``); when given, ``batch`` is taken as passed (no terminal or CI
+    detection), for tests.  User errors raise navlab.errors.NavlabError.
+    """
+    workdir = Path(workdir)
+    cfg = load_config(PreprocConfig, workdir)
+    with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc") as log:
+        batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
+        if batch:
+            log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "
+                     "defaults are used")
+        show = use_backend(not batch and has_display())
+        prompter = Prompter(log, batch, input_fn)
+        logs, ship_backup = load_all(workdir, cfg)
+        for key in ("IMU", "depthm", "DVL", "cmps", "posm"):
+            _report_log(log, key, logs[key])
+        start = _start_second(logs["IMU"].table)
+        log.info(f"start_time = {start} (UNIX s); times below are seconds after it")
+        s = _convert(cfg, logs, start, log)
+        s = _interval(prompter, s, cfg.use_entire_interval_first_time, "IMU", log)
+        for sensor in ("depthm", "cmps"):
+            _ask_decimation(prompter, cfg, s, sensor, log)
+        _compensate(cfg, s, log)
+        if "posm" in s:
+            _posm_quality(cfg, s, log)
+        plot_all(workdir, _series(s), show=show)
+        s2 = _interval(prompter, s, cfg.use_entire_interval_second_time, "estimation", log)
+        if s2 is not s:
+            s = s2
+            plot_all(workdir, _series(s), show=show)
+        ed = None
+        if "posm" in s:
+            ed = _wildpoints(workdir, cfg, s, batch, prompter, show, input_fn, log)
+        else:
+            ed = WildpointEditor(np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0),
+                                 np.zeros(0), lambda: (0.0, 0))
+        paths = plot_all(workdir, [], ed, getattr(ed, "raw_ne", None), show=False)
+        items = _outputs(workdir, cfg, logs, ship_backup, s, start, ed)
+        written = D.write_many(items)
+        counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
+        _warn_stale(workdir, s, set(counts), log)
+        log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))
+        log.info(f"{len(written)} files written; figures in preproc_figures/")
+    return PreprocResult(float(start), counts, written + paths, ed.t, 
+                         ed.result.total if ed.result is not None else np.zeros(len(ed.t)),
+                         ~ed.kept)

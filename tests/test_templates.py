@@ -123,6 +123,7 @@ def test_trajrate_reproduces_the_guides_example(tmp_path):
     trajrate = load_trajrate(tmp_path / "s")
     f = 0.17
     omg, vd = trajrate(0.0, 0.1)
+    omg, vd = np.asarray(omg, dtype=float), np.asarray(vd, dtype=float)
     assert omg.shape == (3,) and vd.shape == (3,)
     np.testing.assert_array_equal(omg, 0) and np.testing.assert_array_equal(vd, 0)
     omg, _ = trajrate(1 / (4 * f), 0.1)                  # quarter period: peak rate 7 deg/s
@@ -132,7 +133,7 @@ def test_trajrate_reproduces_the_guides_example(tmp_path):
     # the guide: "increase the forward speed with 2.1 m/s in the interval 100 to 110 seconds"
     h = 0.1
     t = np.arange(2400) * h
-    dv = sum(trajrate(ti, h)[1] * h for ti in t)
+    dv = sum(np.asarray(trajrate(ti, h)[1]) * h for ti in t)
     np.testing.assert_allclose(dv, [2.1, 0, 0], rtol=1e-9, atol=1e-15)
     assert trajrate(99.99, h)[1][0] == 0 and trajrate(100.0, h)[1][0] == 0.21
     assert trajrate(110.0, h)[1][0] == 0

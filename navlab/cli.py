@@ -120,12 +120,23 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                 plot_option=False)
     p.add_argument("--batch", action="store_true",
                    help="never ask: use the automation values of preproc.ini or the defaults")
+    p.add_argument("--import", dest="import_format", choices=("rtklib",), metavar="FORMAT",
+                   help="import a CSV IMU log and an RTKLIB .pos solution instead of HUGIN's "
+                        "sequential logs (docs/real-data.md); needs --imu and --pos")
+    p.add_argument("--imu", metavar="FILE",
+                   help="with --import: IMU log (SI CSV with header, or raw CSV + FILE.tag)")
+    p.add_argument("--pos", metavar="FILE", help="with --import: RTKLIB .pos solution (GPST)")
+    p.add_argument("--tag", metavar="FILE",
+                   help="with --import: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
     args = p.parse_args(argv)
 
     def action():
+        from navlab.session import is_interactive
         wd = _workdir(args)
         run = _load("navlab.preproc.run", "run_preproc")
-        run(wd, batch=args.batch or not sys.stdin.isatty(), quiet=args.quiet)
+        run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
+            import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,
+            tag_file=args.tag)
     return _run(p.prog, args, action)
 
 

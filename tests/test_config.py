@@ -36,7 +36,10 @@ EXTENSIONS = {
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01},
-    CovMatrixConfig: {}, PreprocConfig: {},
+    CovMatrixConfig: {},
+    PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
+                    "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
+                    "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5},
 }
 
 

@@ -24,6 +24,8 @@ _K = Section("Known constant sensor errors (compensated by preproc)")
 _H = Section("posm quality: combined DGPS-HiPAP")
 _G = Section("posm quality: GPS from own receiver")
 _P = Section("posm quality: position received onboard ship (ShipGPS)")
+_I = Section("Import of a CSV IMU + RTKLIB solution (navlab extension: navlab-preproc --import "
+             "rtklib)")
 
 
 def _lever(sensor: str, ex: tuple[float, float, float]) -> tuple:
@@ -163,6 +165,42 @@ class PreprocConfig(IniConfig):
     col_part_ShipGPS: float = _P.key("-", "colored part of ShipGPS_qlty", "fraction", ex=0.0)
     T_Dp_ShipGPS_bias_x: float = _P.key("s", "bias time constant, L x", "T", ex=60)
     T_Dp_ShipGPS_bias_y: float = _P.key("s", "bias time constant, L y", "T", ex=60)
+
+    # --- navlab extensions for `navlab-preproc --import rtklib` (navlab/preproc/importer.py).
+    # Mounting: R_BS = zyx2R(IMU_yaw, IMU_pitch, IMU_roll) @ zyx2R(IMU_orientation_yaw, _pitch,
+    # _roll): the nominal orientation of the sensor axes S in B, then the residual misalignment
+    # about the body axes; f_B = R_BS f_S.
+    IMU_orientation_roll_deg: float = _I.key(
+        "deg", "nominal orientation of the IMU's axes S in B, roll (zyx angles from B to S)",
+        default=0.0, ext=True)
+    IMU_orientation_pitch_deg: float = _I.key(
+        "deg", "nominal orientation of the IMU's axes S in B, pitch", default=0.0, ext=True)
+    IMU_orientation_yaw_deg: float = _I.key(
+        "deg", "nominal orientation of the IMU's axes S in B, yaw", default=0.0, ext=True)
+    IMU_roll_deg: float = _I.key(
+        "deg", "residual IMU misalignment about B x, applied after the orientation",
+        default=0.0, ext=True)
+    IMU_pitch_deg: float = _I.key("deg", "residual IMU misalignment about B y", default=0.0,
+                                  ext=True)
+    IMU_yaw_deg: float = _I.key("deg", "residual IMU misalignment about B z", default=0.0,
+                                ext=True)
+    IMU_time_lag_s: float = _I.key(
+        "s", "IMU time stamps lag the true time by this: true time = stamp - lag",
+        default=0.0, ext=True)
+    IMU_gyro_bias_from_static: int = _I.key(
+        "-", "remove the mean gyro rate of the first zero-velocity interval (minus the Earth "
+        "rate) from all gyro samples (0 or 1)", "flag01", default=0, ext=True)
+    rtk_max_Q: int = _I.key(
+        "-", "keep RTKLIB epochs with quality flag Q <= this (1 fix, 2 float, 5 single; 0 keeps "
+        "all)", "count0", default=0, ext=True)
+    ZUPT_detect_speed_mps: float = _I.key(
+        "m/s", "write ZUPT_intervals.txt where the GNSS speed stays below this (0: no "
+        "detection)", "nonneg", default=0.0, ext=True)
+    ZUPT_min_duration_s: float = _I.key(
+        "s", "shortest zero-velocity interval written", "nonneg", default=3.0, ext=True)
+    ZUPT_margin_s: float = _I.key(
+        "s", "each detected interval is shortened by this at both ends", "nonneg",
+        default=0.5, ext=True)
 
     def cross_check(self) -> None:
         if self.load_all_files == 0 and self.file_stop_no < self.file_start_no:

@@ -4,7 +4,8 @@ At the estimation start time (or a given t) the measurements are interpolated li
 of posm, then normalised; depth; compass yaw unwrapped; DVL v_EB_B); outside a sensor's time
 span its nearest measurement is used and the line says so.  Roll and pitch come from the mean
 specific force over 1.5 s of IMU data from t when the vehicle is near-stationary
-(``|mean f| - gamma`` below 0.05 m/s^2 and the force's sample std below 0.05 m/s^2): then
+(``|mean f| - gamma`` below 0.05 m/s^2 and the std of the 0.1-s means of the force below
+0.05 m/s^2, so that engine vibration does not count as motion): then
 ``roll = atan2(-f_y, -f_z)``, ``pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))``; otherwise the
 estimator.ini values stay.  Printed in estimator.ini syntax; ``write=True`` changes only the
 value texts of those keys in estimator.ini (comments and layout survive), keeping a ``.bak``.
@@ -28,6 +29,7 @@ from navlab.workdir import data_dir, find_file_ci
 
 STATIONARY_WINDOW_S = 1.5
 STATIONARY_TOL = 0.05      # m/s^2
+STILL_BLOCK_S = 0.1        # s: block length of the means in the stillness test
 
 
 def _interp(tv, vals, t):
@@ -94,7 +96,13 @@ def sensor_values_for_init(workdir, t=None) -> tuple[dict, dict, float]:
             fm = f.mean(axis=0)
             lat_r = math.radians(vals.get("Latitude_deg", cfg.Latitude_deg))
             g = normal_gravity_jit(math.sin(lat_r) ** 2, vals.get("z", cfg.z))
-            still = abs(np.linalg.norm(fm) - g) < STATIONARY_TOL and f.std(axis=0).max() < STATIONARY_TOL
+            # stillness from the std of 0.1-s means: vibration (an idling car engine, tens of
+            # Hz, 0.1-0.3 m/s^2 rms at 100 Hz) averages out there, motion does not
+            nb = max(1, int(round(STILL_BLOCK_S / float(np.median(dt[sel])))))
+            m = (len(f) // nb) * nb
+            fb = f[:m].reshape(-1, nb, 3).mean(axis=1) if m >= 2 * nb else f
+            still = (abs(np.linalg.norm(fm) - g) < STATIONARY_TOL
+                     and fb.std(axis=0).max() < STATIONARY_TOL)
             if still:
                 vals["roll_deg"] = math.degrees(math.atan2(-fm[1], -fm[2]))
                 vals["pitch_deg"] = math.degrees(math.atan2(fm[0], math.hypot(fm[1], fm[2])))

@@ -28,6 +28,7 @@ import numpy as np
 from navlab import datafiles as D
 from navlab import nvector
 from navlab.config import PreprocConfig, load_config
+from navlab.errors import NavlabError
 from navlab.log import RunLog
 from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorSeries, plot_all, use_backend
@@ -362,15 +363,29 @@ def _warn_stale(workdir, s, written, log) -> None:
 
 
 def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
-                input_fn=None) -> PreprocResult:
+                input_fn=None, import_format: str | None = None, imu_file=None, pos_file=None,
+                tag_file=None):
     """Run preproc in ``workdir`` (module docstring; docs/preproc.md).
 
     batch: never ask (also when stdin is no terminal or ``CI`` is set): the automation values of
     preproc.ini or the defaults are used.  quiet: no output except warnings.  input_fn: reads
     answers (default ``input``); when given, ``batch`` is taken as passed (no terminal or CI
     detection), for tests.  User errors raise navlab.errors.NavlabError.
+
+    import_format (``"rtklib"``): instead of HUGIN's sequential logs, import a CSV IMU log
+    ``imu_file`` (``tag_file``: its RTKLIB .tag, default imu_file + ".tag") and an RTKLIB
+    solution ``pos_file`` with navlab.preproc.importer.run_import (docs/real-data.md); returns
+    its ImportResult.  Nothing is asked in that mode.
     """
     workdir = Path(workdir)
+    # ---- import branch (navlab-preproc --import rtklib): separate from the HUGIN path below
+    if import_format is not None:
+        if imu_file is None or pos_file is None:
+            raise NavlabError(f"--import {import_format} needs --imu FILE and --pos FILE")
+        from navlab.preproc.importer import run_import
+        return run_import(workdir, imu_file, pos_file, fmt=import_format, tag_file=tag_file,
+                          quiet=quiet)
+    # ---- HUGIN sequential logs
     cfg = load_config(PreprocConfig, workdir)
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc") as log:
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")

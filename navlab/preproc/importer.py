@@ -1,0 +1,476 @@
+"""``navlab-preproc --import rtklib``: a CSV IMU log + an RTKLIB solution to a working directory.
+
+For a land vehicle with a consumer MEMS IMU and an RTK GNSS receiver (docs/real-data.md).  Reads
+the IMU (navlab.preproc.imu_csv: SI CSV with header, or raw g / deg/s CSV + RTKLIB ``.tag``) and
+the solution (navlab.preproc.rtklib), and writes the D.2 files of ``data/`` in one atomic group:
+
+* **time**: everything counts **GPST** calendar seconds (UNIX-style seconds of the GPST calendar,
+  no leap seconds); ``data/start_time.txt`` is the whole GPST second at or before the start of the
+  first IMU interval (so export needs ``--time-system gpst``).  The IMU time stamps are corrected
+  for the logging lag: true time = stamp - ``IMU_time_lag_s``.
+* **IMU**: the rate samples (instantaneous, time stamped) become increments over each interval
+  ``(t_{k-1}, t_k]`` by the trapezoid rule, ``dtheta_k = (omg_{k-1} + omg_k)/2 (t_k - t_{k-1})``
+  (same for ``dv``); the first sample only opens the first interval.  The axes are rotated into
+  B (x forward, y right, z down): ``f_B = R_BS f_S``, ``omg_B = R_BS omg_S`` with
+  ``R_BS = zyx2R(IMU_yaw, IMU_pitch, IMU_roll) zyx2R(IMU_orientation_yaw, _pitch, _roll)`` (the
+  nominal orientation first, then the residual misalignment about the *body* axes; zyx2R(z, y, x)
+  = Rz Ry Rx).  Checked on the static start of rtk-drive: f_B = [0.00, 0.03, -9.93] m/s^2.
+  ``IMU_gyro_bias_from_static = 1`` subtracts the mean gyro rate of the first zero-velocity
+  interval minus the Earth rate in B (attitude from the accelerometers and the initial yaw below)
+  from every sample; preproc.ini's ``Domg_gyro_constant_*``/``Df_acc_constant_*`` are removed too.
+* **posm** (n-vectors) and **depthm** (``z = -height``) from the epochs with ``Q <= rtk_max_Q``
+  (0: all), moved from the antenna to the IMU: lever arm ``l = p_Bref_Bposm_B - p_Bref_BIMU_B``
+  (the antenna is the posm sensor, and also the depth sensor here), with the attitude
+  ``R_NB = zyx2R(yaw_course, 0, 0)``: yaw from the GNSS course ``atan2(v_E, v_N)`` where the speed
+  exceeds 1 m/s, linearly interpolated (unwrapped) between and held at the ends.  Roll, pitch and
+  side-slip are neglected: for the 0.05 m arm of rtk-drive a 5 deg attitude error is 4 mm.
+* **posm_est_quality.txt** per axis from RTKLIB's ``sdn``/``sde`` with the own-GPS quality keys
+  of preproc.ini: ``std_w_a^2 = std_w_GPS_fxd_a^2 + (wht_part_GPS f sd_a)^2``,
+  ``std_bias_a^2 = std_GPS_bias_fxd_a^2 + (col_part_GPS f sd_a)^2``, ``T = T_Dp_GPS_bias_a``
+  (f = ``GPS_qlty2std_fctr``; a = x north with sdn, y east with sde).  The fixed parts are the
+  floor (RTKLIB's ~1 cm for a fix leaves out multipath and the antenna phase centre); a white std
+  below 1 mm is raised to 1 mm.
+* **ZUPT_intervals.txt** where the GNSS speed |v_NEU| stays below ``ZUPT_detect_speed_mps`` for
+  at least ``ZUPT_min_duration_s`` (each shortened by ``ZUPT_margin_s`` at both ends).
+* ``data/posm_rtk_Q.txt``: RTKLIB's ``Q`` and ``ns`` of every written posm row (the standard
+  test scores against the fixes only, see below).
+* The suggested initial yaw: the GNSS course at the first epoch faster than 3 m/s, minus the
+  heading change the (bias-corrected) gyros measured from the estimation start to that epoch.
+  It is logged and returned (``ImportResult.initial_yaw_deg``) for estimator.ini's ``yaw_deg``.
+
+**The standard test** (dataset README, docs/real-data.md): :func:`make_outage_workdir` copies a
+working directory with the GNSS blanked in given windows (posm rows, their quality rows, depthm
+rows and the parts of ZUPT intervals inside: those come from the GNSS speed too);
+:func:`score_outages` compares an estimated track with the un-blanked RTK fixes (Q = 1) inside the
+windows (horizontal error in metres, at the fix times: the estimate at the nearest KF step moved by
+its own velocity over the time difference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navlab import datafiles as D
+from navlab import nvector
+from navlab.config import PreprocConfig, load_config
+from navlab.earth import OMEGA_IE
+from navlab.errors import NavlabError
+from navlab.log import RunLog
+from navlab.preproc import leverarms as LA
+from navlab.preproc.imu_csv import ImuRates, read_imu_raw_csv, read_imu_si_csv
+from navlab.preproc.quality import STD_FLOOR
+from navlab.preproc.rtklib import Q_NAMES, read_pos
+from navlab.rotation import zyx2R
+from navlab.workdir import data_dir
+
+__all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_increments",
+           "course_yaw", "static_intervals", "posm_quality_from_sd", "read_imu",
+           "run_import", "LOG_NAME", "Q_FILE", "make_outage_workdir", "OutageScore",
+           "score_outages", "horizontal_errors", "innovation_rms"]
+
+LOG_NAME = "preproc_log.txt"
+Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
+IMPORT_FORMATS = ("rtklib",)
+COURSE_MIN_SPEED = 1.0     # m/s: course used for the lever-arm attitude above this speed
+YAW_INIT_SPEED = 3.0       # m/s: first epoch faster than this gives the initial course
+_DEG = math.pi / 180.0
+
+
+@dataclass
+class ImportResult:
+    """What an import wrote: start_time [GPST calendar s], counts per sensor, files written,
+    ZUPT intervals (M, 2) [s after start_time], the suggested initial yaw [deg] (NaN when the
+    vehicle never exceeds 3 m/s) and its time [s], the gyro bias removed (3,) [rad/s, B]."""
+    start_time: float
+    counts: dict
+    paths: list
+    zupt_intervals: np.ndarray
+    initial_yaw_deg: float
+    initial_yaw_t: float
+    gyro_bias_removed: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+# ----------------------------------------------------------------------- pure functions ----
+def mounting_R_BS(cfg) -> np.ndarray:
+    """R_BS (3, 3) of the IMU: ``zyx2R(IMU_yaw, IMU_pitch, IMU_roll) zyx2R(IMU_orientation_yaw,
+    IMU_orientation_pitch, IMU_orientation_roll)`` [deg keys of preproc.ini]; f_B = R_BS f_S."""
+    R_orient = zyx2R(cfg.IMU_orientation_yaw_deg * _DEG, cfg.IMU_orientation_pitch_deg * _DEG,
+                     cfg.IMU_orientation_roll_deg * _DEG)
+    R_resid = zyx2R(cfg.IMU_yaw_deg * _DEG, cfg.IMU_pitch_deg * _DEG, cfg.IMU_roll_deg * _DEG)
+    return np.asarray(R_resid) @ np.asarray(R_orient)
+
+
+def rates_to_increments(t, omg, f) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Trapezoid increments of rate samples: t (K,) [s], omg (K, 3) [rad/s], f (K, 3) [m/s^2]
+    -> (tv (K-1,) = t[1:], dtheta (K-1, 3) [rad], dv (K-1, 3) [m/s]) over (t[k-1], t[k]]."""
+    t = np.asarray(t, float)
+    dt = np.diff(t)[:, None]
+    omg, f = np.asarray(omg, float), np.asarray(f, float)
+    return t[1:], 0.5 * (omg[1:] + omg[:-1]) * dt, 0.5 * (f[1:] + f[:-1]) * dt
+
+
+def course_yaw(t_gnss, v_NEU, t, min_speed: float = COURSE_MIN_SPEED) -> np.ndarray:
+    """Yaw relative north [rad] at times t (M,) from the GNSS course ``atan2(v_E, v_N)`` of the
+    epochs t_gnss (K,) with horizontal speed above ``min_speed`` [m/s]; unwrapped linear
+    interpolation between them, held at the ends; zeros when there is none."""
+    v = np.asarray(v_NEU, float)
+    ok = np.hypot(v[:, 0], v[:, 1]) > min_speed
+    if not ok.any():
+        return np.zeros(np.size(t))
+    yaw = np.unwrap(np.arctan2(v[ok, 1], v[ok, 0]))
+    return np.interp(t, np.asarray(t_gnss, float)[ok], yaw)
+
+
+def static_intervals(t, speed, max_speed: float, min_duration: float,
+                     margin: float) -> np.ndarray:
+    """Zero-velocity intervals (M, 2) [s]: runs of epochs t (K,) with speed (K,) [m/s] below
+    ``max_speed`` lasting at least ``min_duration`` [s], shortened by ``margin`` at both ends."""
+    t = np.asarray(t, float)
+    still = np.asarray(speed, float) < max_speed
+    out = []
+    k = 0
+    while k < t.size:
+        if not still[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < t.size and still[j + 1]:
+            j += 1
+        a, b = t[k] + margin, t[j] - margin
+        if t[j] - t[k] >= min_duration and b > a:
+            out.append((a, b))
+        k = j + 1
+    return np.array(out, float).reshape(-1, 2)
+
+
+def posm_quality_from_sd(cfg, sdn, sde) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(std_w (K, 2), std_bias (K, 2), T (K, 2)) [m, m, s] in L (x north, y east) from RTKLIB's
+    sdn, sde (K,) [m] and the own-GPS quality keys (module docstring)."""
+    sd = np.column_stack([sdn, sde]) * cfg.GPS_qlty2std_fctr
+    fw = np.array([cfg.std_w_GPS_fxd_x, cfg.std_w_GPS_fxd_y])
+    fb = np.array([cfg.std_GPS_bias_fxd_x, cfg.std_GPS_bias_fxd_y])
+    std_w = np.sqrt(fw ** 2 + (cfg.wht_part_GPS * sd) ** 2)
+    std_b = np.sqrt(fb ** 2 + (cfg.col_part_GPS * sd) ** 2)
+    T = np.broadcast_to([cfg.T_Dp_GPS_bias_x, cfg.T_Dp_GPS_bias_y], std_w.shape).copy()
+    return np.maximum(std_w, STD_FLOOR), std_b, T
+
+
+def read_imu(path, tag=None) -> ImuRates:
+    """The IMU log: the SI CSV when its first line is a header, else raw CSV + ``.tag``."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            first = fh.readline().decode("utf-8", errors="replace")
+    except OSError as exc:
+        raise NavlabError(f"cannot read the IMU log: {exc.strerror}", file=path) from exc
+    if any(c.isalpha() for c in first.split(",")[0]):
+        return read_imu_si_csv(path)
+    return read_imu_raw_csv(path, tag)
+
+
+# -------------------------------------------------------------------------- the import ----
+def _report(log, name, issues) -> None:
+    if not issues:
+        return
+    log.warning(f"{name}: {len(issues)} line(s) skipped or dropped")
+    for iss in issues[:20]:
+        log.info(f"  {iss}")
+    if len(issues) > 20:
+        log.info(f"  ... and {len(issues) - 20} more")
+
+
+def _heading_change(t, dtheta, t0, t1, roll, pitch, lat) -> float:
+    """Heading change [rad] relative to north from t0 to t1 from the body increments: fixed
+    roll/pitch, the zyx yaw rate ``(sin(roll) w_y + cos(roll) w_z) / cos(pitch)`` of the rate
+    relative to N (the Earth rate's down part ``-OMEGA_IE sin(lat)`` removed; transport rate
+    neglected)."""
+    sel = (t > t0) & (t <= t1)
+    d = dtheta[sel]
+    earth = OMEGA_IE * math.sin(lat) * (min(t1, t[-1]) - t0)
+    return float(np.sum(math.sin(roll) * d[:, 1] + math.cos(roll) * d[:, 2]) / math.cos(pitch)
+                 + earth)
+
+
+def _initial_yaw(t_g, v_NEU, t_imu, dtheta, t_start, roll, pitch,
+                 lat) -> tuple[float, float]:
+    sp = np.hypot(v_NEU[:, 0], v_NEU[:, 1])
+    fast = np.flatnonzero(sp > YAW_INIT_SPEED)
+    if fast.size == 0:
+        return math.nan, math.nan
+    k = int(fast[0])
+    course = math.atan2(v_NEU[k, 1], v_NEU[k, 0])
+    dpsi = _heading_change(t_imu, dtheta, t_start, t_g[k], roll, pitch, lat)
+    return math.remainder(course - dpsi, 2 * math.pi), float(t_g[k])
+
+
+def _level(f_mean) -> tuple[float, float]:
+    """Roll, pitch [rad] from a mean specific force in B (z down; -g when level)."""
+    return (math.atan2(-f_mean[1], -f_mean[2]),
+            math.atan2(f_mean[0], math.hypot(f_mean[1], f_mean[2])))
+
+
+def _zupt(cfg, t_g, speed, t_imu, log) -> np.ndarray:
+    """ZUPT intervals (M, 2) [s] from the GNSS speed, clipped to the IMU span (module doc)."""
+    if not cfg.ZUPT_detect_speed_mps > 0:
+        return np.zeros((0, 2))
+    zupt = static_intervals(t_g, speed, cfg.ZUPT_detect_speed_mps, cfg.ZUPT_min_duration_s,
+                            cfg.ZUPT_margin_s)
+    zupt = zupt[(zupt[:, 1] > t_imu[1]) & (zupt[:, 0] < t_imu[-1])]
+    zupt[:, 0] = np.maximum(zupt[:, 0], t_imu[1])
+    zupt[:, 1] = np.minimum(zupt[:, 1], t_imu[-1])
+    for a, b in zupt:
+        log.info(f"ZUPT interval {a:.2f} .. {b:.2f} s (GNSS speed < "
+                 f"{cfg.ZUPT_detect_speed_mps:g} m/s)")
+    return zupt
+
+
+def _gnss_at_imu(cfg, sol, t_g, log):
+    """(n_E (K, 3), z (K,) [m], std_w, std_bias, T (K, 2)) of the IMU from the antenna's fixes:
+    lever arm with the course as heading (module docstring), quality from sdn/sde."""
+    l = LA.lever_arm(cfg, "posm")
+    zero = np.zeros(len(t_g))
+    R_NB = zyx2R(course_yaw(t_g, sol.v_NEU, t_g), zero, zero)
+    n_ant = nvector.lat_long2n_E(sol.lat_deg * _DEG, sol.lon_deg * _DEG)
+    z_imu = LA.compensate_depthm(-sol.height, R_NB, l)
+    n_imu = LA.compensate_posm(n_ant, R_NB, l, z_imu)
+    std_w, std_b, T = posm_quality_from_sd(cfg, sol.sd[:, 0], sol.sd[:, 1])
+    log.info(f"posm lever arm (IMU to antenna, B) {np.array2string(l, precision=3)} m; "
+             f"white std {np.median(std_w):.3g} m, bias std {np.median(std_b):.3g} m (medians)")
+    return n_imu, z_imu, std_w, std_b, T
+
+
+def _warn_stale(workdir, zupt, log) -> None:
+    ddir = data_dir(workdir)
+    for sensor in D.present_sensors(ddir):
+        if sensor not in ("IMU", "posm", "depthm"):
+            log.warning(f"{sensor}: data/ still holds its files from an earlier run; the "
+                        "Estimator will use them (guide 4.1.2): delete them")
+    if not len(zupt) and (Path(workdir) / D.ZUPT_FILE).exists():
+        log.warning(f"no zero-velocity interval detected, but {D.ZUPT_FILE} exists from "
+                    "earlier: delete it")
+
+
+def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=None,
+               quiet: bool = False) -> ImportResult:
+    """Import ``imu_file`` and ``pos_file`` into ``workdir`` (module docstring).  preproc.ini
+    must exist (its extension keys set the mounting, lag, lever arms, quality, ZUPT detection).
+    User errors raise navlab.errors.NavlabError naming file, line and key."""
+    if fmt not in IMPORT_FORMATS:
+        raise NavlabError(f"unknown import format {fmt!r}; known: {', '.join(IMPORT_FORMATS)}")
+    workdir = Path(workdir)
+    cfg = load_config(PreprocConfig, workdir)
+    with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc --import rtklib") as log:
+        imu = read_imu(imu_file, tag_file)
+        sol = read_pos(pos_file)
+        _report(log, f"IMU {Path(imu_file).name}", imu.issues)
+        _report(log, f"GNSS {Path(pos_file).name}", sol.issues)
+        qs = ", ".join(f"{Q_NAMES.get(q, q)} {int((sol.Q == q).sum())}" for q in np.unique(sol.Q))
+        log.info(f"IMU: {len(imu)} samples; GNSS: {len(sol)} epochs ({qs})")
+        if cfg.rtk_max_Q > 0:
+            n0 = len(sol)
+            sol = sol.select(sol.Q <= cfg.rtk_max_Q)
+            log.info(f"GNSS: {n0 - len(sol)} epochs with Q > {cfg.rtk_max_Q} dropped")
+            if not len(sol):
+                raise NavlabError(f"no GNSS epoch with Q <= {cfg.rtk_max_Q}", file=pos_file,
+                                  key="rtk_max_Q")
+        # time: GPST, IMU lag removed (t_true = stamp - lag)
+        lag = float(cfg.IMU_time_lag_s)
+        t_raw = imu.t_after(int(imu.sec[0])) - lag
+        dt0 = float(np.median(np.diff(t_raw)))
+        start = int(imu.sec[0]) + int(math.floor(t_raw[1] - dt0 + 1e-9))
+        t_imu = imu.t_after(start) - lag
+        log.info(f"start_time = {start} (GPST calendar seconds, not UTC: export with "
+                 f"--time-system gpst); IMU time lag {lag:g} s removed")
+        R_BS = mounting_R_BS(cfg)
+        omg_B = imu.omg_S @ R_BS.T
+        f_B = imu.f_S @ R_BS.T
+        t_g = sol.t_after(start)
+        v = sol.v_NEU
+        if np.isnan(v).any():
+            raise NavlabError("the RTKLIB file has no velocity columns (vn ve vu): needed for "
+                              "the course and the ZUPT detection", file=pos_file)
+        speed = np.linalg.norm(v, axis=1)
+        zupt = _zupt(cfg, t_g, speed, t_imu, log)
+        # static start: level and gyro bias
+        bias = np.zeros(3)
+        roll = pitch = 0.0
+        lat = float(np.median(sol.lat_deg)) * _DEG
+        if len(zupt):
+            sel = (t_imu >= zupt[0, 0]) & (t_imu <= zupt[0, 1])
+            roll, pitch = _level(f_B[sel].mean(axis=0))
+            log.info(f"first zero-velocity interval: f_B mean "
+                     f"{np.array2string(f_B[sel].mean(axis=0), precision=3)} m/s^2, roll "
+                     f"{roll / _DEG:.2f} deg, pitch {pitch / _DEG:.2f} deg")
+        tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
+        yaw0, t_yaw0 = _initial_yaw(t_g, v, tv, dtheta, tv[0], roll, pitch, lat)
+        if len(zupt) and cfg.IMU_gyro_bias_from_static == 1:
+            R_NB = zyx2R(0.0 if math.isnan(yaw0) else yaw0, pitch, roll)
+            w_ie_B = np.asarray(R_NB).T @ (OMEGA_IE * np.array([math.cos(lat), 0.0,
+                                                                 -math.sin(lat)]))
+            bias = omg_B[sel].mean(axis=0) - w_ie_B
+            omg_B = omg_B - bias
+            tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
+            yaw0, t_yaw0 = _initial_yaw(t_g, v, tv, dtheta, tv[0], roll, pitch, lat)
+            log.info("gyro bias from the static start removed: "
+                     f"{np.array2string(bias / _DEG * 3600, precision=1)} deg/h (B)")
+        Domg, Df = LA.imu_constant_errors(cfg)
+        dtheta, dv = LA.compensate_IMU(tv, dtheta, dv, Domg, Df)
+        if not math.isnan(yaw0):
+            log.info(f"suggested initial yaw (estimator.ini yaw_deg) = {yaw0 / _DEG:.2f} deg: "
+                     f"GNSS course at t = {t_yaw0:.2f} s minus the gyro heading change since "
+                     "the start")
+        n_imu, z_imu, std_w, std_b, T = _gnss_at_imu(cfg, sol, t_g, log)
+        inside = (t_g >= tv[0] - 0.5 * dt0) & (t_g <= tv[-1] + 0.5 * dt0)
+        ddir = data_dir(workdir)
+        items = [(ddir / D.START_TIME_FILE, np.array([float(start)]))]
+        for sensor, tvs, arrays in (("IMU", tv, (dtheta, dv)), ("posm", t_g[inside],
+                                    (n_imu[inside],)), ("depthm", t_g[inside],
+                                                        (z_imu[inside],))):
+            tv_name, meas = D.SENSOR_FILES[sensor]
+            items.append((ddir / tv_name, tvs))
+            items.extend((ddir / name, a) for (name, _), a in zip(meas, arrays))
+        items.append((workdir / D.est_quality_name("posm"),
+                      np.hstack([std_w, std_b, T])[inside]))
+        items.append((ddir / Q_FILE, np.column_stack([sol.Q, sol.ns])[inside].astype(float)))
+        if len(zupt):
+            items.append((workdir / D.ZUPT_FILE, zupt))
+        written = D.write_many(items)
+        _warn_stale(workdir, zupt, log)
+        counts = {"IMU": int(tv.size), "posm": int(inside.sum()), "depthm": int(inside.sum())}
+        log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items())
+                 + f"; {len(zupt)} ZUPT interval(s)")
+    return ImportResult(float(start), counts, written, zupt,
+                        yaw0 / _DEG if not math.isnan(yaw0) else math.nan, t_yaw0, bias)
+
+
+# ------------------------------------------------------------------- the standard test ----
+_INI_COPY = ("estimator.ini", "cov_matrix.ini", "preproc.ini", D.est_quality_name("posm"),
+             D.ZUPT_FILE)
+
+
+def _in_windows(t, windows) -> np.ndarray:
+    t = np.asarray(t, float)
+    m = np.zeros(t.shape, bool)
+    for a, b in np.asarray(windows, float).reshape(-1, 2):
+        m |= (t >= a) & (t <= b)
+    return m
+
+
+def _cut_intervals(intervals, windows) -> np.ndarray:
+    """Intervals (M, 2) minus the windows (W, 2): the pieces outside every window."""
+    out = [tuple(iv) for iv in np.asarray(intervals, float).reshape(-1, 2)]
+    for a, b in np.asarray(windows, float).reshape(-1, 2):
+        nxt = []
+        for c, d in out:
+            if d <= a or c >= b:
+                nxt.append((c, d))
+                continue
+            if c < a:
+                nxt.append((c, a))
+            if d > b:
+                nxt.append((b, d))
+        out = nxt
+    return np.array(out, float).reshape(-1, 2)
+
+
+def make_outage_workdir(src, dst, windows) -> dict:
+    """Copy working directory ``src`` (ini files, quality, ZUPT, D.2 files, start_time) to
+    ``dst`` with the GNSS blanked in ``windows`` (W, 2) [s after start_time]: posm and depthm rows
+    and their quality rows removed, ZUPT intervals cut.  Returns {sensor: rows removed}."""
+    src, dst = Path(src), Path(dst)
+    sd, dd = data_dir(src), data_dir(dst)
+    dd.mkdir(parents=True, exist_ok=True)
+    items = []
+    for name in _INI_COPY:
+        p = src / name
+        if p.exists() and name != D.ZUPT_FILE and name != D.est_quality_name("posm"):
+            items.append((dst / name, p.read_bytes()))
+    t0, _ = D.read_start_time(sd)
+    items.append((dd / D.START_TIME_FILE, np.array([t0])))
+    removed = {}
+    for sensor in ("IMU", "posm", "depthm"):
+        data = D.read_sensor(sd, sensor)
+        if data is None:
+            continue
+        keep = np.ones(data.tv.size, bool) if sensor == "IMU" else ~_in_windows(data.tv, windows)
+        removed[sensor] = int((~keep).sum())
+        tv_name, meas = D.SENSOR_FILES[sensor]
+        items.append((dd / tv_name, data.tv[keep]))
+        items.extend((dd / name, np.asarray(data.values[Path(name).stem])[keep])
+                     for name, _ in meas)
+        if sensor == "posm":
+            q = src / D.est_quality_name("posm")
+            if q.exists():
+                items.append((dst / q.name, D.read_matrix(q)[keep]))
+            qf = sd / Q_FILE
+            if qf.exists():
+                items.append((dd / Q_FILE, D.read_matrix(qf)[keep]))
+    z = src / D.ZUPT_FILE
+    if z.exists():
+        cut = _cut_intervals(D.read_intervals(z), windows)
+        if len(cut):
+            items.append((dst / D.ZUPT_FILE, cut))
+    D.write_many(items)
+    return removed
+
+
+@dataclass
+class OutageScore:
+    """Horizontal error [m] against the RTK fixes inside the windows: rms, max, n epochs, and
+    per window (W, 3) rows of rms, max, n."""
+    rms: float
+    max: float
+    n: int
+    per_window: np.ndarray
+
+
+def horizontal_errors(res, src: str, t_ref, n_ref) -> np.ndarray:
+    """North/east error (M, 2) [m] of the estimate ``src`` (``smooth`` or ``KF_u``) of a results
+    mapping ``res`` relative to reference n-vectors n_ref (M, 3) at times t_ref (M,): the
+    estimate at the nearest KF step, moved by its own velocity (R_NB v_EB_B) to t_ref."""
+    tv = np.asarray(res["KF_tv"])
+    k = np.clip(np.searchsorted(tv, t_ref), 1, tv.size - 1)
+    k = np.where(np.abs(tv[k - 1] - t_ref) < np.abs(tv[k] - t_ref), k - 1, k)
+    R_NB = zyx2R(np.asarray(res[f"sav_yaw_{src}"])[k], np.asarray(res[f"sav_pitch_{src}"])[k],
+                 np.asarray(res[f"sav_roll_{src}"])[k])
+    v_N = np.einsum("kij,kj->ki", R_NB, np.asarray(res[f"sav_v_EB_B_{src}"])[k])
+    p = nvector.n_EA_E_and_n_EB_E2p_AB_N(np.asarray(n_ref, float),
+                                         np.asarray(res[f"sav_n_E_{src}"])[k])
+    return p[:, :2] + v_N[:, :2] * (np.asarray(t_ref) - tv[k])[:, None]
+
+
+def score_outages(res, ref_workdir, windows, src: str = "smooth") -> OutageScore:
+    """Score the estimate ``src`` of results ``res`` against the un-blanked posm of
+    ``ref_workdir`` (already at the IMU) with RTKLIB Q = 1 inside ``windows`` (W, 2) [s]."""
+    dd = data_dir(ref_workdir)
+    posm = D.read_sensor(dd, "posm")
+    Q = D.read_matrix(dd / Q_FILE)[:, 0] if (dd / Q_FILE).exists() else np.ones(posm.tv.size)
+    rows = []
+    all_e = []
+    for a, b in np.asarray(windows, float).reshape(-1, 2):
+        m = (posm.tv >= a) & (posm.tv <= b) & (Q == 1)
+        if not m.any():
+            rows.append((np.nan, np.nan, 0))
+            continue
+        e = np.hypot(*horizontal_errors(res, src, posm.tv[m],
+                                        np.asarray(posm.values["sav_n_E_posm_m"])[m]).T)
+        all_e.append(e)
+        rows.append((float(np.sqrt(np.mean(e ** 2))), float(e.max()), int(e.size)))
+    e = np.concatenate(all_e) if all_e else np.zeros(0)
+    return OutageScore(float(np.sqrt(np.mean(e ** 2))) if e.size else math.nan,
+                       float(e.max()) if e.size else math.nan, int(e.size), np.array(rows))
+
+
+def innovation_rms(res) -> dict:
+    """RMS of the standardized innovations per sensor (all components): ~1 when consistent."""
+    out = {}
+    for s in ("posm", "depthm", "ZUPT", "DVL", "cmps"):
+        name = f"sav_innov_std_{s}"
+        if name in res:
+            x = np.asarray(res[name], float)
+            out[s] = float(np.sqrt(np.mean(x ** 2))) if x.size else math.nan
+    return out

@@ -1,0 +1,261 @@
+"""Readers (RTKLIB .pos, IMU CSV + .tag) and the import glue on small synthetic files.
+
+Independent references: Python's datetime for GPST calendar seconds, scipy's Rotation for the
+mounting, analytic integrals for the increments, a flat-Earth metre-per-degree for the lever arm.
+"""
+
+import math
+import struct
+from datetime import datetime, timezone
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from navlab import datafiles as D
+from navlab import nvector
+from navlab.config import PreprocConfig
+from navlab.config.base import key_specs, write_config
+from navlab.errors import DataFileError, NavlabError
+from navlab.preproc import importer as IM
+from navlab.preproc.imu_csv import G0, read_imu_raw_csv, read_imu_si_csv
+from navlab.preproc.rtklib import gpst_calendar_seconds, read_pos
+
+HDR = ("%  GPST            latitude(deg) longitude(deg) height(m) Q ns sdn(m) sde(m) sdu(m) "
+       "sdne(m) sdeu(m) sdun(m) age(s) ratio vn(m/s) ve(m/s) vu(m/s) sdvn sdve sdvu sdvne "
+       "sdveu sdvun\n")
+
+
+def _pos_line(date, time, lat, lon, h, q=1, sd=0.01, vn=0.0, ve=0.0, vu=0.0):
+    return (f"{date} {time} {lat:.9f} {lon:.9f} {h:.4f} {q} 20 {sd} {sd} {sd} 0 0 0 0 0 "
+            f"{vn} {ve} {vu} 0.05 0.05 0.05 0 0 0\n")
+
+
+def test_gpst_calendar_seconds_matches_datetime():
+    sec, frac = gpst_calendar_seconds("2025/07/08", "19:34:18.499")
+    ref = datetime(2025, 7, 8, 19, 34, 18, tzinfo=timezone.utc).timestamp()
+    assert sec == int(ref) and frac == pytest.approx(0.499, abs=1e-12)
+    with pytest.raises(ValueError):
+        gpst_calendar_seconds("2025/13/08", "19:34:18")
+
+
+def test_read_pos_skips_bad_lines_with_file_and_line(tmp_path):
+    p = tmp_path / "a.pos"
+    lines = ["% program   : RTKLIB\n", HDR,
+             _pos_line("2025/07/08", "19:34:18.000", 40.1, -105.1, 1600.0),        # 3
+             _pos_line("2025/07/08", "19:34:18.250", 40.1, -105.1, 1600.1, q=2),   # 4
+             "2025/07/08 19:34:18.500 40.1 -105.1 16\n",                            # 5 truncated
+             _pos_line("2025/07/08", "19:34:18.750", 40.1, -105.1, 1600.0).replace("1600.0000",
+                                                                                   "x1600"),  # 6
+             _pos_line("2025/07/08", "19:34:18.250", 40.1, -105.1, 1600.1),        # 7 duplicate
+             _pos_line("2025/07/08", "19:34:17.000", 40.1, -105.1, 1600.1),        # 8 backwards
+             _pos_line("2025/07/08", "19:34:19.000", 40.2, -105.2, 1601.0, vn=1.5, ve=-2.0),
+             "\n"]
+    p.write_text("".join(lines))
+    s = read_pos(p)
+    assert len(s) == 3
+    assert [(i.kind, i.line) for i in s.issues] == [("columns", 5), ("garbage", 6),
+                                                    ("duplicate", 7), ("backwards", 8)]
+    assert "a.pos:5" in str(s.issues[0])
+    assert s.Q.tolist() == [1, 2, 1]
+    assert s.t_after(int(s.sec[0])).tolist() == pytest.approx([0.0, 0.25, 1.0])
+    assert s.lat_deg[-1] == 40.2 and s.height[-1] == 1601.0
+    assert s.v_NEU[-1].tolist() == [1.5, -2.0, 0.0]
+    assert s.sd[0, :3].tolist() == [0.01, 0.01, 0.01]
+
+
+def test_read_pos_week_tow_and_refusals(tmp_path):
+    p = tmp_path / "w.pos"
+    p.write_text(HDR.replace("GPST           ", "GPST  week tow ").replace(
+        "%  GPST  week tow ", "%  GPST ") + "2374 243258.499 40.1 -105.1 1600 1 20 0.01 0.01 "
+        "0.01 0 0 0 0 0 0 0 0 0 0 0 0 0 0\n")
+    s = read_pos(p)
+    ref = datetime(2025, 7, 8, 19, 34, 18, tzinfo=timezone.utc).timestamp()
+    assert int(s.sec[0]) == int(ref) and s.frac[0] == pytest.approx(0.499, abs=1e-9)
+    p.write_text("%  GPST x-ecef(m) y-ecef(m) z-ecef(m) Q ns\n")
+    with pytest.raises(DataFileError, match="latitude"):
+        read_pos(p)
+    p.write_text(HDR.replace("GPST", "UTC ") + _pos_line("2025/07/08", "1:0:0", 1, 2, 3))
+    with pytest.raises(DataFileError, match="GPST") as e:
+        read_pos(p)
+    assert e.value.line == 1
+    p.write_text(_pos_line("2025/07/08", "1:0:0", 1, 2, 3))
+    with pytest.raises(DataFileError, match="header"):
+        read_pos(p)
+
+
+def _write_tag(path, t0, ticks):
+    sec = t0 - math.floor(t0)
+    b = b"TIMETAG RTKLIB demo5".ljust(60, b"\0") + struct.pack("<IId", 1234, int(t0), sec)
+    b += b"".join(struct.pack("<II", int(t), 7 * i) for i, t in enumerate(ticks))
+    path.write_bytes(b)
+
+
+def test_imu_readers(tmp_path):
+    si = tmp_path / "imu.csv"
+    si.write_text("t_gpst_unix_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyro_x_radps,gyro_y_radps,"
+                  "gyro_z_radps,imu_tick_ms\n"
+                  "1752003261.85,1,2,3,0.1,0.2,0.3,5\n"
+                  "1752003261.86,1,2,3,0.1,0.2\n"            # 3: truncated
+                  "1752003261.87,1,2,nan,0.1,0.2,0.3,7\n"    # 4: NaN
+                  "1752003261.85,1,2,3,0.1,0.2,0.3,8\n"      # 5: backwards/duplicate time
+                  "1752003261.88,4,5,6,0.4,0.5,0.6,9\n")
+    r = read_imu_si_csv(si)
+    assert len(r) == 2 and [i.line for i in r.issues] == [3, 4, 5]
+    assert r.f_S[1].tolist() == [4, 5, 6] and r.omg_S[1].tolist() == [0.4, 0.5, 0.6]
+    assert r.t_after(1752003261).tolist() == pytest.approx([0.85, 0.88], abs=1e-6)
+    raw = tmp_path / "raw.csv"
+    raw.write_text("0.1,0.0\n"                                  # truncated first line
+                   "0.0,0.0,1.0,0.0,0.0,90.0,1000\n"
+                   "0.0,0.0,1.0,0.0,0.0,90.0,1010\n"
+                   "0.0,0.0,1.0,0.0,0.0,90.0,2000\n"
+                   "0.0,0.0,1.0,0.0")                           # truncated last line
+    _write_tag(tmp_path / "raw.csv.tag", 1752003261.5, [3, 500, 1001])
+    r = read_imu_raw_csv(raw)
+    assert len(r) == 3 and [i.line for i in r.issues] == [1, 5]
+    # ticks stretched: 1000 ms of IMU ticks span the 1.001 s of the last tag tick
+    assert r.t_after(1752003261).tolist() == pytest.approx([0.5, 0.51001, 1.501], abs=1e-9)
+    assert r.f_S[0, 2] == G0 and r.omg_S[0, 2] == pytest.approx(math.pi / 2)
+    with pytest.raises(DataFileError, match="time-tag"):
+        read_imu_raw_csv(raw, tmp_path / "imu.csv")
+
+
+def _cfg(**kw):
+    v = {k: s.template_value for k, s in key_specs(PreprocConfig).items()}
+    v.update(kw)
+    return PreprocConfig(**v)
+
+
+def test_mounting_matches_scipy_and_levels_gravity():
+    cfg = _cfg(IMU_orientation_roll_deg=180, IMU_orientation_yaw_deg=180, IMU_pitch_deg=-6.79,
+               IMU_yaw_deg=5.35, IMU_roll_deg=1.0)
+    R = IM.mounting_R_BS(cfg)
+    ref = (Rotation.from_euler("ZYX", [5.35, -6.79, 1.0], degrees=True)
+           * Rotation.from_euler("ZYX", [180, 0, 180], degrees=True)).as_matrix()
+    assert np.allclose(R, ref, atol=1e-12)
+    R0 = IM.mounting_R_BS(_cfg(IMU_orientation_roll_deg=180, IMU_orientation_yaw_deg=180))
+    assert np.allclose(R0, np.diag([-1.0, 1.0, -1.0]), atol=1e-12)
+    # a z-up sensor tilted 6.79 deg about y reads +g along its z and +g sin(6.79) along x:
+    # the mounting with pitch -6.79 gives the level body's [0, 0, -g]
+    th = math.radians(6.79)
+    f_S = 9.8 * np.array([math.sin(th), 0.0, math.cos(th)])
+    f_B = IM.mounting_R_BS(_cfg(IMU_orientation_roll_deg=180, IMU_orientation_yaw_deg=180,
+                                IMU_pitch_deg=-6.79)) @ f_S
+    assert np.allclose(f_B, [0, 0, -9.8], atol=1e-12)
+
+
+def test_rates_to_increments_exact_for_linear_rates():
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.008, 0.011, 50))
+    a, b = np.array([0.1, -0.2, 0.3]), np.array([0.01, 0.02, -0.03])
+    omg = a + b * t[:, None]
+    tv, dth, dv = IM.rates_to_increments(t, omg, 2 * omg)
+    t0 = t[:-1][:, None]
+    t1 = t[1:][:, None]
+    exact = a * (t1 - t0) + 0.5 * b * (t1 ** 2 - t0 ** 2)
+    assert np.array_equal(tv, t[1:])
+    assert np.allclose(dth, exact, atol=1e-15) and np.allclose(dv, 2 * exact, atol=1e-15)
+
+
+def test_static_intervals_course_and_quality():
+    t = np.arange(0, 20, 0.25)
+    speed = np.where((t < 5) | ((t > 10) & (t < 11)), 0.01, 2.0)
+    iv = IM.static_intervals(t, speed, 0.05, 3.0, 0.5)
+    assert iv.tolist() == [[0.5, 4.25]]
+    v = np.array([[-1.0, 0.1, 0], [-1.0, -0.1, 0], [0.1, 0.1, 0]])
+    yaw = IM.course_yaw([0, 1, 2], v, [0.5])
+    assert abs(abs(yaw[0]) - math.pi) < 1e-12      # unwrapped through 180 deg, not through 0
+    cfg = _cfg(GPS_qlty2std_fctr=2.0, std_w_GPS_fxd_x=0.02, std_w_GPS_fxd_y=0.0,
+               wht_part_GPS=1.0, std_GPS_bias_fxd_x=0.03, std_GPS_bias_fxd_y=0.03,
+               col_part_GPS=0.0, T_Dp_GPS_bias_x=60.0, T_Dp_GPS_bias_y=30.0)
+    w, b, T = IM.posm_quality_from_sd(cfg, np.array([0.01, 0.0]), np.array([0.01, 0.0]))
+    assert w[0].tolist() == pytest.approx([math.hypot(0.02, 0.02), 0.02])
+    assert w[1].tolist() == pytest.approx([0.02, 1e-3])           # 1 mm floor
+    assert b.tolist() == [[0.03, 0.03]] * 2 and T.tolist() == [[60, 30]] * 2
+
+
+def _synthetic(tmp_path, lag=0.125):
+    """10 s static then 10 s north at 5 m/s; IMU level in B, z-up sensor mounted [180, 0, 180]."""
+    lat0, lon0, h0 = 40.0, -105.0, 1600.0
+    imu = tmp_path / "imu.csv"
+    t_imu = 1752003261.0 + 0.3 + np.arange(0, 20, 0.01)
+    rows = [("t_gpst_unix_s,gps_sow_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyro_x_radps,"
+             "gyro_y_radps,gyro_z_radps,imu_tick_ms")]
+    rows += [f"{t:.4f},0,0.0,0.0,9.8,0.0,0.0,0.001,{k}" for k, t in enumerate(t_imu)]
+    imu.write_text("\n".join(rows) + "\n")
+    lines = [HDR]
+    R_N = 6378137.0  # only for the synthetic track (metres per radian, approximate)
+    for k in range(80):
+        t = 1.0 + 0.25 * k
+        moving = t > 10
+        north = 5.0 * (t - 10) if moving else 0.0
+        lat = lat0 + math.degrees(north / R_N)
+        sec = datetime.fromtimestamp(1752003261 + t, tz=timezone.utc)
+        lines.append(_pos_line(sec.strftime("%Y/%m/%d"), sec.strftime("%H:%M:%S.")
+                               + f"{(t % 1):.3f}"[2:], lat, lon0, h0, vn=5.0 if moving else 0.0))
+    pos = tmp_path / "sol.pos"
+    pos.write_text("".join(lines))
+    cfg = _cfg(IMU_orientation_roll_deg=180, IMU_orientation_yaw_deg=180, IMU_time_lag_s=lag,
+               p_Bref_BIMU_Bx=0.0, p_Bref_BIMU_By=0.0, p_Bref_BIMU_Bz=-0.65,
+               p_Bref_Bposm_Bx=0.0, p_Bref_Bposm_By=-0.05, p_Bref_Bposm_Bz=-0.65,
+               ZUPT_detect_speed_mps=0.05, IMU_gyro_bias_from_static=1,
+               std_w_GPS_fxd_x=0.02, std_w_GPS_fxd_y=0.02, wht_part_GPS=1.0)
+    write_config(cfg, tmp_path / "preproc.ini")
+    return imu, pos, (lat0, lon0, h0)
+
+
+def test_import_end_to_end_synthetic(tmp_path):
+    from navlab.preproc.run import run_preproc
+    imu, pos, (lat0, lon0, h0) = _synthetic(tmp_path)
+    r = run_preproc(tmp_path, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    d = tmp_path / "data"
+    t0, found = D.read_start_time(d)
+    assert found and t0 == 1752003261.0 and r.start_time == t0
+    I = D.read_sensor(d, "IMU")
+    # lag: first sample at 0.3 s - 0.125 s, first interval ends one sample later
+    assert I.tv[0] == pytest.approx(0.185, abs=1e-6)
+    dt = np.diff(I.tv)
+    f = I.values["sav_delta_v_acc_m"][1:] / dt[:, None]
+    assert np.allclose(f, [0, 0, -9.8], atol=1e-9)
+    # gyro bias from the static start removed down to the Earth rate (|omg_IE| = 7.29e-5 rad/s)
+    w = I.values["sav_delta_theta_gyro_m"][1:] / dt[:, None]
+    assert np.linalg.norm(w, axis=1).max() == pytest.approx(7.292115e-5, rel=1e-3)
+    z = D.read_intervals(tmp_path / "ZUPT_intervals.txt")
+    assert z.shape == (1, 2) and z[0, 0] == pytest.approx(1.5) and z[0, 1] == pytest.approx(9.5)
+    P = D.read_sensor(d, "posm")
+    Z = D.read_sensor(d, "depthm")
+    assert np.allclose(Z.values["sav_z_depthm_m"], -h0)
+    _, lon = nvector.n_E2lat_long(P.values["sav_n_E_posm_m"])
+    # heading north, antenna 0.05 m to port: the IMU is 0.05 m east of the antenna
+    east = np.radians(np.degrees(lon) - lon0) * 6378137.0 / math.sqrt(
+        1 - 0.00669438 * math.sin(math.radians(lat0)) ** 2) * math.cos(math.radians(lat0))
+    assert np.allclose(east, 0.05, atol=2e-4)
+    q = D.read_est_quality(tmp_path / "posm_est_quality.txt", len(P.tv), 2)
+    assert np.allclose(q.std_w, math.hypot(0.02, 0.01))
+    assert r.initial_yaw_deg == pytest.approx(0.0, abs=1e-4)   # deg
+    assert "GPST" in (tmp_path / "preproc_log.txt").read_text()
+
+
+def test_import_errors(tmp_path):
+    from navlab.preproc.run import run_preproc
+    imu, pos, _ = _synthetic(tmp_path)
+    with pytest.raises(NavlabError, match="--pos"):
+        run_preproc(tmp_path, import_format="rtklib", imu_file=imu, quiet=True)
+    with pytest.raises(NavlabError, match="unknown import format"):
+        run_preproc(tmp_path, import_format="nmea", imu_file=imu, pos_file=pos, quiet=True)
+    assert not (tmp_path / "data").exists() or not any((tmp_path / "data").iterdir())
+
+
+def test_outage_workdir_and_cut_intervals(tmp_path):
+    from navlab.preproc.run import run_preproc
+    (tmp_path / "a").mkdir()
+    imu, pos, _ = _synthetic(tmp_path / "a")
+    run_preproc(tmp_path / "a", import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    removed = IM.make_outage_workdir(tmp_path / "a", tmp_path / "b", [(5.0, 12.0)])
+    P = D.read_sensor(tmp_path / "b" / "data", "posm")
+    assert removed["posm"] == 29 and removed["depthm"] == 29 and removed["IMU"] == 0
+    assert not ((P.tv >= 5) & (P.tv <= 12)).any()
+    assert len(D.read_matrix(tmp_path / "b" / "posm_est_quality.txt")) == len(P.tv)
+    assert D.read_intervals(tmp_path / "b" / "ZUPT_intervals.txt").tolist() == [[1.5, 5.0]]
+    cut = IM._cut_intervals([[0, 10], [20, 30]], [[5, 6], [25, 40]])
+    assert cut.tolist() == [[0, 5], [6, 10], [20, 25]]

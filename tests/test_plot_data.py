@@ -88,3 +88,35 @@ def test_yaw_error_wraps_through_north():
     d.est["sav_yaw_KF_u"] = np.full(11, np.deg2rad(1.0))
     att = estimation_error(d, "att", "KF_u")
     np.testing.assert_allclose(att[:, 2], np.deg2rad(2.0), atol=1e-12)
+
+
+def test_p_AB_N_many_points_and_pole_match_nvector_package():
+    rng = np.random.default_rng(5)
+    lat, lon = rng.uniform(-89.9, 89.9, (2, 50)), rng.uniform(-180, 180, (2, 50))
+    z_A, z_B = rng.uniform(-100, 4000, 50), rng.uniform(-100, 4000, 50)
+    n_A = _nv_n_E(lat[0], lon[0]).T
+    n_B = _nv_n_E(lat[1], lon[1]).T
+    n_A[0] = [1.0, 0.0, 0.0]  # A at the North Pole (nvector's R_EN convention there: N_y = E_y)
+    ref = np.array([nv.n_EA_E_and_n_EB_E2p_AB_N(n_A[i][:, None], n_B[i][:, None], z_A[i], z_B[i],
+                                                R_Ee=R_Ee).ravel() for i in range(50)])
+    np.testing.assert_allclose(geo.p_AB_N(n_A, n_B, z_A, z_B), ref, rtol=0, atol=1e-6)
+
+
+def test_interpolator_matches_numpy_and_is_exact_at_samples():
+    rng = np.random.default_rng(6)
+    t = np.cumsum(rng.uniform(0.01, 1.0, 400))
+    y = rng.normal(size=(400, 3))
+    tq = np.concatenate([np.sort(rng.uniform(t[0] - 1, t[-1] + 1, 700)), rng.uniform(0, t[-1], 50)])
+    ref = np.column_stack([np.interp(tq, t, y[:, j]) for j in range(3)])
+    ref[(tq < t[0]) | (tq > t[-1])] = np.nan
+    out = geo.interp(tq, t, y)
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-12)  # NaN in the same places
+    assert np.array_equal(geo.interp(t, t, y), y)  # exactly the samples at the sample times
+    assert np.array_equal(geo.interp(t, t, y[:, 0]), y[:, 0])
+
+
+def test_decimation_keeps_line_breaks():
+    y = np.mod(np.linspace(0.0, 3600.0, 1_000_001), 360.0)
+    y[1:][np.abs(np.diff(y)) > 180] = np.nan  # yaw_for_plot's breaks at the wrap
+    idx = decimate_indices(y, 2500)
+    assert np.isnan(y).sum() == 10 and set(np.flatnonzero(np.isnan(y))) <= set(idx)

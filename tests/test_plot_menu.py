@@ -177,3 +177,21 @@ def test_plot_data_has_no_truth_for_real(workdirs):
     d = load_plot_data(workdirs["real"])
     assert d.truth is None and d.sim is None and d.sources == ["KF_u", "smooth"]
     assert np.asarray(d.est["KF_tv"]).size == 60
+
+
+def test_exported_without_display_prints_a_note(tmp_path, monkeypatch, capsys):
+    """`navlab-plot --exported` without a display and without --save: one note, like --select."""
+    pytest.importorskip("navlab.export.plot_exported")
+    from navlab.export.run import run_export
+    from navlab.export.synthetic import make_synthetic_est_store
+    make_synthetic_est_store(tmp_path, duration=60.0)
+    run_export(tmp_path, formats=("csv",))
+    monkeypatch.setattr(M, "has_display", lambda: False)
+    assert M.run_plot(tmp_path, exported=True) == []
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out == [M.NO_DISPLAY_NOTE.format(what="the exported results")]
+    assert "--save" in out[0]
+    assert M.run_plot(tmp_path, select=[[7]]) == []      # the --select note is the same kind
+    assert "no display" in capsys.readouterr().out
+    files = M.run_plot(tmp_path, exported=True, save=tmp_path / "figs")  # --save still works
+    assert files and all(p.is_file() for p in files)

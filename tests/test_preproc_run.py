@@ -137,13 +137,21 @@ def _edit(path: Path, fn):
     path.write_text("\n".join(fn(lines)) + "\n")
 
 
+def _shift(line: str, dt: float) -> str:
+    """A raw log line with its time stamp moved by ``dt`` seconds."""
+    t, rest = line.split(None, 1)
+    return f"{float(t) + dt:.6f} {rest}"
+
+
 def test_messy_logs_are_repaired_or_skipped_and_listed(simdir, real):
     d = real / "data"
     _edit(d / "IMUInertialData0002.txt", lambda L: L[:-1] + [L[-1][:25]])      # truncated
     _edit(d / "DVLData0001.txt", lambda L: L[:5] + ["#### DVL RESET ####", "xx yy",
                                                            "1234567895.5 a b c 1"] + L[5:])
     _edit(d / "DepthData0003.txt", lambda L: L[:10] + [L[9]] + L[10:])          # duplicated
-    _edit(d / "CompassData0002.txt", lambda L: L[:8] + [L[3]] + L[8:])          # backwards
+    _edit(d / "CompassData0002.txt", lambda L: L[:8] + [_shift(L[3], 5e-4)] + L[8:])  # backwards
+    _edit(d / "CompassData0002.txt", lambda L: L[:20] + [L[12]] + L[20:])       # re-sent later
+    _edit(d / "IMUInertialData0001.txt", lambda L: L[:120] + [L[60]] + L[120:])  # re-sent later
     (d / "DVLData0003.txt").write_text("")                                      # empty file
     (d / "DepthData0002.txt").unlink()                                          # gap
     run(real, batch=True)
@@ -153,6 +161,11 @@ def test_messy_logs_are_repaired_or_skipped_and_listed(simdir, real):
     assert "DVLData0001.txt:7: columns" in log and "DVLData0001.txt:8: garbage" in log
     assert "DepthData0003.txt:11: duplicate" in log
     assert "CompassData0002.txt:9: backwards" in log
+    assert "CompassData0002.txt:21: duplicate: repeated line (same time and values as " \
+           "CompassData0002.txt:13) dropped" in log
+    assert "IMUInertialData0001.txt:121: duplicate: repeated line (same time and values as " \
+           "IMUInertialData0001.txt:61) dropped" in log
+    assert "IMUInertialData0001.txt:121: repaired" not in log
     assert "DVLData0003.txt: empty" in log
     assert "DVL: 1 empty file(s)" in log
     assert re.search(r"depthm: 1 gap\(s\)", log) and "s without data after DepthData0001.txt" in log
@@ -254,6 +267,26 @@ def test_no_imu_is_a_user_error(tmp_path):
     new_workdir("real", tmp_path / "w")
     with pytest.raises(ConfigError, match="no IMU data"):
         run(tmp_path / "w", batch=True)
+
+
+def test_no_imu_error_names_the_folder_and_the_pattern(tmp_path):
+    """The error names the folder searched (which exists) and the file pattern, not a file that
+    does not exist; with files that hold too little it says what was read."""
+    from navlab.errors import ConfigError
+    from navlab.templates import new_workdir
+    wd = tmp_path / "w"
+    new_workdir("real", wd)
+    with pytest.raises(ConfigError) as exc:
+        run(wd, batch=True)
+    err = exc.value
+    assert Path(err.file) == wd / "data" and Path(err.file).is_dir()
+    assert str(err).startswith(f"{wd / 'data'}: no IMU data")
+    assert "IMUInertialDataNNNN.txt" in str(err) and "raw_IMU.txt" in str(err)
+    assert "0001" not in str(err)
+    (wd / "data" / "IMUInertialData0007.txt").write_text("1234567890.0 0 0 0 0 0 -0.098\n")
+    with pytest.raises(ConfigError) as exc:
+        run(wd, batch=True)
+    assert "IMUInertialData0007.txt" in str(exc.value) and "hold 1 good row(s)" in str(exc.value)
 
 
 @pytest.mark.slow

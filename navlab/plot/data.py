@@ -12,6 +12,14 @@
 
 Nothing is required: a simulation alone, simulation + estimation, real data without truth and
 ``naveq_only`` runs all load; each figure asks :class:`PlotData` whether it has what it needs.
+
+Loading is lazy, so that a 5 h run at 100 Hz opens at once: the results stores are memory-mapped;
+the truth is taken from the sim store (``t``, ``n_EB_E``, ``z``, ``roll``, ``pitch``,
+``yaw_north``, ``v_EB_B``, memory-mapped; written by the simulator together with the truth files)
+when it holds it, else parsed from the truth files on first use; each sensor's D.2 files are parsed
+on first use (:class:`LazySensors`; the summary's sample counts read only the time vector).
+Derived series (interpolated states, errors, drift) are computed once and kept in the PlotData
+(:meth:`PlotData.cached`), so drawing a figure again costs only the drawing.
 """
 
 from __future__ import annotations
@@ -20,10 +28,12 @@ import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from navlab.plot import geo
+from navlab.plot.lazy import LazySensors
 from navlab.workdir import data_dir, find_file_ci
 
 #: estimate sources in the est store, in drawing order (smooth last = on top)
@@ -76,6 +86,11 @@ BIAS_SPECS: dict[str, BiasSpec] = {
 }
 
 
+#: the fields of a State that can be interpolated
+STATE_FIELDS = ("n_E", "z", "roll", "pitch", "yaw", "v_EB_B")
+_ANGLES = ("roll", "pitch", "yaw")
+
+
 @dataclass
 class State:
     """Total navigation state history of one source (truth, naveq, KF, smoother).
@@ -91,38 +106,183 @@ class State:
     pitch: np.ndarray | None = None
     yaw: np.ndarray | None = None
     v_EB_B: np.ndarray | None = None
+    _unwrapped: dict = field(default_factory=dict, repr=False, compare=False)
 
     @cached_property
     def lat_long(self):
         """(lat, long) [rad]."""
         return geo.n_E2lat_long(self.n_E)
 
-    def at(self, t) -> "State":
-        """This state interpolated to the times ``t`` (NaN outside its time span)."""
+    def unwrapped(self, name: str) -> np.ndarray:
+        """The angle history ``name`` (roll, pitch, yaw) [rad] unwrapped (computed once)."""
+        a = getattr(self, name)
+        kept = self._unwrapped.get(name)
+        if kept is None or kept[0] is not a:      # computed once per array (fields may be reset)
+            kept = self._unwrapped[name] = (a, np.unwrap(np.asarray(a, dtype=float)))
+        return kept[1]
+
+    def interp_field(self, name: str, interpolator: "geo.Interpolator"):
+        """Field ``name`` (one of :data:`STATE_FIELDS`) at the interpolator's times, or None:
+        n-vectors renormalised, angles through their unwrapped history, wrapped to (-pi, pi]."""
+        a = getattr(self, name)
+        if a is None:
+            return None
+        if name in _ANGLES:
+            return geo.wrap_pi(interpolator(self.unwrapped(name)))
+        out = interpolator(a)
+        if name == "n_E":
+            out /= np.linalg.norm(out, axis=1, keepdims=True)
+        return out
+
+    def at(self, t, fields=STATE_FIELDS) -> "State":
+        """This state interpolated to the times ``t`` (NaN outside its time span); only
+        ``fields`` are computed (the others are None)."""
         t = np.asarray(t, dtype=float)
-        ang = (lambda a: None if a is None else geo.interp_angle(t, self.tv, a))
-        return State(t, geo.interp_n_E(t, self.tv, self.n_E), geo.interp(t, self.tv, self.z),
-                     ang(self.roll), ang(self.pitch), ang(self.yaw),
-                     None if self.v_EB_B is None else geo.interp(t, self.tv, self.v_EB_B))
+        ip = geo.Interpolator(t, self.tv)
+        vals = {f: (self.interp_field(f, ip) if f in fields else None) for f in STATE_FIELDS}
+        return State(t, **vals)
 
 
-@dataclass
+#: sim-store names of the truth (docs/simulator.md) -> State fields
+SIM_TRUTH = {"t": "tv", "n_EB_E": "n_E", "z": "z", "roll": "roll", "pitch": "pitch",
+             "yaw_north": "yaw", "v_EB_B": "v_EB_B"}
+
+
+class TruthSource:
+    """Where the simulator's truth is, loaded only by :meth:`load`: the sim store (memory-mapped,
+    when it holds ``t``, ``n_EB_E`` and ``z`` of equal length) else the truth files of ``data/``."""
+
+    def __init__(self, data_dir: Path | None, sim=None):
+        self.sim = None
+        self.files = {}
+        if sim is not None and all(n in sim for n in ("t", "n_EB_E", "z")):
+            n = sim.shapes["t"][0] if hasattr(sim, "shapes") else len(sim["t"])
+            shapes = getattr(sim, "shapes", None)
+            if shapes is None or all(shapes[k][:1] == (n,) for k in SIM_TRUTH if k in sim):
+                self.sim = sim
+        if self.sim is None and data_dir is not None and Path(data_dir).is_dir():
+            for key, name in (("pos", "true_position.txt"), ("att", "true_attitude.txt"),
+                              ("vel", "true_velocity.txt")):
+                path = find_file_ci(data_dir, name)
+                if path is not None:
+                    self.files[key] = path
+
+    @property
+    def exists(self) -> bool:
+        return self.sim is not None or "pos" in self.files
+
+    def has(self, attr: str) -> bool:
+        """True when the truth has State field ``attr`` (without loading it)."""
+        if not self.exists:
+            return False
+        if self.sim is not None:
+            return any(f == attr and n in self.sim for n, f in SIM_TRUTH.items())
+        return {"roll": "att", "pitch": "att", "yaw": "att", "v_EB_B": "vel"}.get(attr, "pos") \
+            in self.files
+
+    def load(self) -> State | None:
+        if self.sim is not None:
+            vals = {f: (np.asarray(self.sim[n], dtype=float) if n in self.sim else None)
+                    for n, f in SIM_TRUTH.items()}
+            vals["z"] = vals["z"].reshape(-1)
+            return State(**vals)
+        return _read_truth_files(self.files) if "pos" in self.files else None
+
+
+_UNLOADED = object()
+
+
 class PlotData:
     """What a working directory holds, for the figures.
 
-    ``truth``: simulator truth (State) or None; ``meas``: sensor -> SensorData (D.2 files);
-    ``est``/``sim``: the results stores (mapping name -> array) or None; ``models``: KF sensor
-    model values keyed by estimator.ini key (SI as in the ini, e.g. rad/s, m, deg for ``_deg``);
-    ``varying``: sensor -> number of columns of its ``<sensor>_est_quality.txt``.
+    ``truth``: simulator truth (State) or None (loaded on first use from ``truth_source``);
+    ``meas``: sensor -> SensorData (D.2 files; a :class:`LazySensors` from
+    :func:`load_plot_data`); ``est``/``sim``: the results stores (mapping name -> array) or None;
+    ``models``: KF sensor model values keyed by estimator.ini key (SI as in the ini, e.g. rad/s,
+    m, deg for ``_deg``); ``varying``: sensor -> number of columns of its
+    ``<sensor>_est_quality.txt``.
     """
 
-    workdir: Path
-    truth: State | None = None
-    meas: dict = field(default_factory=dict)
-    est: object | None = None
-    sim: object | None = None
-    models: dict = field(default_factory=dict)
-    varying: dict = field(default_factory=dict)
+    def __init__(self, workdir=None, truth: State | None = None, meas=None, est=None, sim=None,
+                 models=None, varying=None, *, truth_source: TruthSource | None = None):
+        self.workdir = None if workdir is None else Path(workdir)
+        self._truth = _UNLOADED if truth is None and truth_source is not None else truth
+        self.truth_source = truth_source
+        self.meas = {} if meas is None else meas
+        self.est = est
+        self.sim = sim
+        self.models = {} if models is None else models
+        self.varying = {} if varying is None else varying
+        self._cache: dict = {}
+
+    def __repr__(self) -> str:
+        return (f"PlotData({self.workdir}, kind={self.kind!r}, meas={list(self.meas)}, "
+                f"est={self.est is not None}, sim={self.sim is not None})")
+
+    @property
+    def truth(self) -> State | None:
+        """The simulator's truth (State) or None; loaded on first use."""
+        if self._truth is _UNLOADED:
+            self._truth = self.truth_source.load()
+        return self._truth
+
+    @truth.setter
+    def truth(self, value):
+        self._truth = value
+        self._cache.clear()
+
+    @property
+    def has_truth(self) -> bool:
+        """True when there is a truth (without loading it)."""
+        if self._truth is _UNLOADED:
+            return self.truth_source.exists
+        return self._truth is not None
+
+    def truth_has(self, attr: str) -> bool:
+        """True when the truth has State field ``attr`` (``roll``, ``v_EB_B``, ...), cheaply."""
+        if self._truth is _UNLOADED:
+            return self.truth_source.has(attr)
+        return self._truth is not None and getattr(self._truth, attr) is not None
+
+    # ---- derived series, computed once ----------------------------------------------------
+    def cached(self, key, compute: Callable):
+        """``compute()`` the first time ``key`` is asked for, the kept result afterwards."""
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+    def times(self, name: str) -> np.ndarray:
+        """A time vector [s] by name: ``KF`` (KF_tv), ``naveq`` (naveq_tv) or a sensor (its D.2
+        time vector)."""
+        if name == "KF":
+            return self.cached(("tv", "KF"), lambda: np.asarray(self.est_get("KF_tv"), dtype=float))
+        if name == "naveq":
+            return self.cached(("tv", "naveq"),
+                               lambda: np.asarray(self.est_get("naveq_tv"), dtype=float))
+        return self.meas_tv(name)
+
+    def state_at(self, src: str, times: str, fields=STATE_FIELDS) -> State:
+        """The State of ``src`` interpolated to the time vector ``times`` (see :meth:`times`),
+        NaN outside its span; each field is computed once and kept (only ``fields`` now)."""
+        entry = self._cache.setdefault(("at", src, times), {})
+        st = self.state(src)
+        if "_ip" not in entry:
+            entry["_tv"] = self.times(times)
+            entry["_ip"] = geo.Interpolator(entry["_tv"], st.tv)
+        for f in fields:
+            if f not in entry:
+                entry[f] = st.interp_field(f, entry["_ip"])
+        return State(entry["_tv"], **{f: entry.get(f) for f in STATE_FIELDS})
+
+    def meas_tv(self, sensor: str) -> np.ndarray:
+        """Time vector [s] of a sensor's D.2 files (only that file is parsed when needed)."""
+        if isinstance(self.meas, LazySensors):
+            return self.meas.tv(sensor)
+        return np.asarray(self.meas[sensor].tv, dtype=float)
+
+    def meas_count(self, sensor: str) -> int:
+        """Number of measurements of ``sensor`` (0 when absent)."""
+        return len(self.meas_tv(sensor)) if sensor in self.meas else 0
 
     # ---- estimates -------------------------------------------------------------------------
     def est_has(self, name: str) -> bool:
@@ -155,12 +315,12 @@ class PlotData:
         out = {}
         for src in self.sources:
             g = lambda n: self.est_get(f"sav_{n}_{src}")  # noqa: E731
-            out[src] = State(self.est_get("KF_tv").astype(float), g("n_E"), g("z"),
+            out[src] = State(self.times("KF"), g("n_E"), g("z"),
                              g("roll"), g("pitch"), g("yaw"), g("v_EB_B"))
         if self.has_naveq:
             g = lambda n: self.est_get(f"sav_{n}_naveq_c")  # noqa: E731
             z = g("z")
-            tv = self.est_get("naveq_tv").astype(float)
+            tv = self.times("naveq")
             out["naveq_c"] = State(tv, g("n_E"), np.zeros(tv.shape) if z is None else z,
                                    g("roll"), g("pitch"), g("yaw"), g("v_EB_B"))
         return out
@@ -289,10 +449,10 @@ class PlotData:
         """``sim`` (truth only), ``sim+est``, ``real`` (estimates without truth), ``naveq_only``
         (navigation equations without KF), ``meas`` (measurements only) or ``empty``."""
         if self.sources:
-            return "sim+est" if self.truth is not None else "real"
+            return "sim+est" if self.has_truth else "real"
         if self.has_naveq:
             return "naveq_only"
-        if self.truth is not None:
+        if self.has_truth:
             return "sim"
         return "meas" if self.meas else "empty"
 
@@ -300,7 +460,7 @@ class PlotData:
     def t_span(self):
         """(first, last) time [s] of whatever is loaded."""
         ts = [s.tv for s in ([self.truth] if self.truth is not None else []) + list(self._states.values())]
-        ts += [np.asarray(m.tv) for m in self.meas.values()]
+        ts += [self.meas_tv(s) for s in self.meas]
         ts = [t for t in ts if len(t)]
         if not ts:
             return (0.0, 0.0)
@@ -342,22 +502,20 @@ MEAS_NAMES = {
 
 
 # ---- loading ------------------------------------------------------------------------------
-def _read_truth(ddir: Path) -> State | None:
+def _read_truth_files(files: dict) -> State:
+    """The truth files (``files``: pos/att/vel -> path; guide's true_position.txt (t, lat, long,
+    depth [rad, m]), true_attitude.txt (t, roll, pitch, yaw north [rad]), true_velocity.txt
+    (t, v_EB_B [m/s])) as a State on the position file's times."""
     from navlab.datafiles import read_timed
-    pos = find_file_ci(ddir, "true_position.txt")
-    if pos is None:
-        return None
-    p = read_timed(pos, 4)
+    p = read_timed(files["pos"], 4)
     tv = p[:, 0]
     st = State(tv, geo.lat_long2n_E(p[:, 1], p[:, 2]), p[:, 3])
-    att = find_file_ci(ddir, "true_attitude.txt")
-    if att is not None:
-        a = read_timed(att, 4)
+    if "att" in files:
+        a = read_timed(files["att"], 4)
         st.roll, st.pitch, st.yaw = (geo.interp_angle(tv, a[:, 0], a[:, j]) if len(a) != len(tv)
                                      else a[:, j] for j in (1, 2, 3))
-    vel = find_file_ci(ddir, "true_velocity.txt")
-    if vel is not None:
-        v = read_timed(vel, 4)
+    if "vel" in files:
+        v = read_timed(files["vel"], 4)
         st.v_EB_B = v[:, 1:4] if len(v) == len(tv) else geo.interp(tv, v[:, 0], v[:, 1:4])
     return st
 
@@ -390,17 +548,13 @@ def _varying(workdir: Path) -> dict:
 
 
 def load_plot_data(workdir: str | os.PathLike) -> PlotData:
-    """Load what ``workdir`` holds (see the module docstring); missing parts are simply absent."""
+    """Open what ``workdir`` holds (see the module docstring); missing parts are simply absent.
+    Large files are read only when a figure needs them."""
     from navlab import datafiles, results
     workdir = Path(workdir)
     ddir = data_dir(workdir)
-    meas = {}
-    if ddir.is_dir():
-        for sensor in datafiles.SENSORS:
-            m = datafiles.read_sensor(ddir, sensor)
-            if m is not None:
-                meas[sensor] = m
+    meas = LazySensors(ddir, datafiles.present_sensors(ddir) if ddir.is_dir() else ())
     est = results.load_results(workdir, store="est") if results.results_exist(workdir, "est") else None
     sim = results.load_results(workdir, store="sim") if results.results_exist(workdir, "sim") else None
-    truth = _read_truth(ddir) if ddir.is_dir() else None
-    return PlotData(workdir, truth, meas, est, sim, _read_models(workdir, est), _varying(workdir))
+    return PlotData(workdir, None, meas, est, sim, _read_models(workdir, est), _varying(workdir),
+                    truth_source=TruthSource(ddir, sim))

@@ -18,7 +18,9 @@ def decimate_indices(y, max_points: int = MAX_DRAWN_POINTS) -> np.ndarray:
     """Indices (sorted, unique) of at most about ``max_points`` samples of the 1-D series ``y``.
 
     The series is cut into buckets of equal length; of each bucket the minimum and maximum sample
-    are kept (plus the first and last sample), so the drawn envelope equals the true one.
+    are kept (plus the first and last sample), so the drawn envelope equals the true one.  Samples
+    that are NaN (breaks in a line, e.g. yaw at the 360/0 wrap) are kept too while there are
+    fewer than ``max_points`` of them, so a broken line stays broken.
     """
     y = np.asarray(y, dtype=float)
     n = y.shape[0]
@@ -31,8 +33,11 @@ def decimate_indices(y, max_points: int = MAX_DRAWN_POINTS) -> np.ndarray:
     lo = np.argmin(np.where(finite, body, np.inf), axis=1)
     hi = np.argmax(np.where(finite, body, -np.inf), axis=1)
     start = np.arange(nb) * b
-    idx = np.concatenate([start + lo, start + hi, np.arange(nb * b, n), [0, n - 1]])
-    return np.unique(idx)
+    parts = [start + lo, start + hi, np.arange(nb * b, n), [0, n - 1]]
+    gaps = np.flatnonzero(~np.isfinite(y))
+    if 0 < gaps.size < max_points:
+        parts.append(gaps)
+    return np.unique(np.concatenate(parts))
 
 
 def plot_line(ax, t, y, role: str, label: str | None = None, *, with_std: bool = False,

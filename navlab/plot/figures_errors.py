@@ -23,14 +23,22 @@ def estimation_error(data, group: str, src: str):
     ``att`` roll, pitch, yaw relative north [rad] (wrapped to (-pi, pi]); ``vel`` v_EB_B [m/s]
     (in B); ``pos`` north, east, down [m] from the true to the estimated position (exact, in N at
     the true position)."""
+    return data.cached(("est_err", group, src), lambda: _estimation_error(data, group, src))
+
+
+def _estimation_error(data, group: str, src: str):
     est = data.state(src)
-    tru = data.truth.at(est.tv)
+    tru = data.state_at("true", "KF", GROUP_FIELDS[group])
     if group == "pos":
         return geo.p_AB_N(tru.n_E, est.n_E, tru.z, est.z)
     if group == "att":
-        return np.column_stack([geo.wrap_pi(getattr(est, a) - getattr(tru, a))
-                                for a in ("roll", "pitch", "yaw")])
-    return est.v_EB_B - tru.v_EB_B
+        return np.column_stack([geo.wrap_pi(np.asarray(getattr(est, a), dtype=float)
+                                            - getattr(tru, a)) for a in ("roll", "pitch", "yaw")])
+    return np.asarray(est.v_EB_B, dtype=float) - tru.v_EB_B
+
+
+#: the State fields each error group needs
+GROUP_FIELDS = {"att": ("roll", "pitch", "yaw"), "vel": ("v_EB_B",), "pos": ("n_E", "z")}
 
 
 def _needs(group):
@@ -38,7 +46,8 @@ def _needs(group):
 
     def available(data):
         ok = (lambda st: st is not None and all(getattr(st, a) is not None for a in attrs))
-        return ok(data.truth) and any(ok(data.state(s)) for s in data.sources)
+        return all(data.truth_has(a) for a in attrs) and any(ok(data.state(s))
+                                                             for s in data.sources)
     return available
 
 
@@ -80,6 +89,16 @@ for _g in ERR_FIGS:
 
 
 # ---- bias estimation errors -------------------------------------------------------------------
+def bias_error(data, sensor: str, src: str):
+    """Bias estimate of ``src`` minus the simulated bias (interpolated to KF_tv), (N, k) SI
+    (cmps wrapped to (-pi, pi]); computed once."""
+    def compute():
+        tb = true_bias(data, sensor)
+        err = data.bias(sensor, src) - geo.interp(data.times("KF"), tb[0], tb[1])
+        return geo.wrap_pi(err) if sensor == "cmps" else err
+    return data.cached(("bias_err", sensor, src), compute)
+
+
 def _register_bias_err(sensor: str, number: int):
     spec = BIAS_SPECS[sensor]
 
@@ -90,7 +109,6 @@ def _register_bias_err(sensor: str, number: int):
     @figure(number, f"bias_err_{sensor}", f"{sensor} bias estimation error", available)
     def draw(data, fig):
         """Bias estimate minus simulated bias (guide 4.2.4.1: other error parts show up here)."""
-        tb = true_bias(data, sensor)
         n = len(spec.axes)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         tv = data.est_get("KF_tv")
@@ -98,9 +116,7 @@ def _register_bias_err(sensor: str, number: int):
             b = data.bias(sensor, src)
             if b is None:
                 continue
-            err = b - geo.interp(tv, tb[0], tb[1])
-            if sensor == "cmps":
-                err = geo.wrap_pi(err)
+            err = bias_error(data, sensor, src)
             s = data.bias_std(sensor, src)
             for j, ax in enumerate(axs):
                 plot_line(ax, tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
@@ -129,8 +145,27 @@ def measurement_error(data, sensor: str):
 
     gyro/acc: (measured - true increment) / step length [rad/s, m/s^2] when the sim store holds the
     true increments; posm: north/east [m] in N at the true position; depthm [m]; DVL v_EB_B [m/s];
-    cmps yaw [rad] wrapped.  None when the measurement or the truth is missing.
+    cmps yaw [rad] wrapped.  None when the measurement or the truth is missing.  Computed once.
     """
+    if not measurement_error_available(data, sensor):
+        return None
+    return data.cached(("meas_err", sensor), lambda: _measurement_error(data, sensor))
+
+
+_TRUTH_NEEDS = {"posm": ("n_E",), "depthm": ("z",), "DVL": ("v_EB_B",), "cmps": ("yaw",)}
+
+
+def measurement_error_available(data, sensor: str) -> bool:
+    """Whether :func:`measurement_error` has data, decided without reading large files."""
+    if sensor in _IMU_TRUE:
+        if "IMU" not in data.meas or data.sim is None:
+            return False
+        names = [n for n in _IMU_TRUE[sensor][1] if data.sim_has(n)]
+        return bool(names) and any(len(data.sim[n]) == data.meas_count("IMU") for n in names)
+    return sensor in data.meas and all(data.truth_has(a) for a in _TRUTH_NEEDS[sensor])
+
+
+def _measurement_error(data, sensor: str):
     if sensor in _IMU_TRUE:
         m = data.meas_values(sensor)
         imu = data.meas.get("IMU")
@@ -147,7 +182,7 @@ def measurement_error(data, sensor: str):
     if m is None or data.truth is None:
         return None
     tv, val = m
-    tru = data.truth.at(tv)
+    tru = data.state_at("true", sensor, _TRUTH_NEEDS[sensor])
     if sensor == "posm":
         return tv, geo.p_AB_N(tru.n_E, val, 0.0, 0.0)[:, :2]
     if sensor == "depthm":
@@ -161,7 +196,7 @@ def _register_true_err(sensor: str, number: int):
     spec = BIAS_SPECS[sensor]
 
     @figure(number, f"true_err_{sensor}", f"{sensor} true measurement error",
-            lambda d: measurement_error(d, sensor) is not None)
+            lambda d: measurement_error_available(d, sensor))
     def draw(data, fig):
         """Measured minus true (blue) with the simulated bias part (black) when stored."""
         tv, err = measurement_error(data, sensor)

@@ -92,7 +92,11 @@ def true_bias(data, sensor: str):
     """(tv, bias (N, k) SI) of the simulated colored error of ``sensor`` from the sim store
     (docs/simulator.md): the Markov bias ``sav_<state>`` at ``<sensor>_tv`` (``IMU_tv`` for
     gyro/acc) plus the random constant ``<state without _bias>_const`` when stored; None when
-    the sim store has no such bias."""
+    the sim store has no such bias.  Computed once."""
+    return data.cached(("true_bias", sensor), lambda: _true_bias(data, sensor))
+
+
+def _true_bias(data, sensor: str):
     spec = BIAS_SPECS[sensor]
     b = data.sim_get(f"sav_{spec.state}")
     tv = data.sim_get("IMU_tv" if sensor in ("gyro", "acc") else f"{sensor}_tv")

@@ -28,14 +28,20 @@ def meas_minus_estimate(data, sensor: str, src: str):
     posm: north/east [m] (in N at the estimate; equals L when the wander azimuth is ~0);
     depthm [m]; DVL v_EB_B [m/s]; cmps yaw north [rad] wrapped to (-pi, pi].
     """
-    if sensor in ("gyro", "acc"):
+    if sensor in ("gyro", "acc") or data.state(src) is None or sensor not in data.meas:
         return None
+    return data.cached(("mme", sensor, src), lambda: _meas_minus_estimate(data, sensor, src))
+
+
+_NEEDS = {"posm": ("n_E",), "depthm": ("z",), "DVL": ("v_EB_B",), "cmps": ("yaw",)}
+
+
+def _meas_minus_estimate(data, sensor: str, src: str):
     m = data.meas_values(sensor)
-    st = data.state(src)
-    if m is None or st is None:
+    if m is None:
         return None
     tv, val = m
-    est = st.at(tv)
+    est = data.state_at(src, sensor, _NEEDS[sensor])
     if sensor == "posm":
         d = geo.p_AB_N(est.n_E, val, 0.0, 0.0)[:, :2]
     elif sensor == "depthm":

@@ -112,18 +112,29 @@ def fig_yaw_cmps(data, fig):
     fig.suptitle("Fig. 4: yaw relative north (with compass)")
 
 
+def position_M(data, src: str):
+    """Positions of ``src`` (a State source, or ``posm`` for the measurements at depth 0) in the
+    M frame, north/east/down [m] (N, 3); computed once."""
+    def compute():
+        if src == "posm":
+            pm = data.meas_values("posm")
+            return geo.n_E2M(pm[1], 0.0, data.n_M0_E)
+        st = data.state(src)
+        return geo.n_E2M(st.n_E, st.z, data.n_M0_E)
+    return data.cached(("M", src), compute)
+
+
 @figure(5, "map_M", "Map in metres (M frame)", lambda d: _has_position(d) and d.n_M0_E is not None)
 def fig_map_M(data, fig):
     """Figure 5: track in the M frame [m] (north vs east, origin at the first position of the run,
     guide Table A.1), with the position measurements."""
     ax = fig.add_subplot(1, 1, 1)
-    n0 = data.n_M0_E
     pm = data.meas_values("posm")
     if pm is not None:
-        p = geo.n_E2M(pm[1], np.zeros(len(pm[0])), n0)
+        p = position_M(data, "posm")
         ax.plot(p[:, 1], p[:, 0], ".", color="tab:blue", markersize=2, label="posm measurement")
     for src, st in _position_sources(data):
-        p = geo.n_E2M(st.n_E, st.z, n0)
+        p = position_M(data, src)
         plot_line(ax, p[:, 1], p[:, 0], SOURCE_ROLE[src])
     ax.set_xlabel("east [m]")
     ax.set_aspect("equal", adjustable="datalim")
@@ -158,6 +169,16 @@ def _drift_reference(data):
     return None
 
 
+def naveq_drift(data, ref_name: str):
+    """Navigation equations minus ``ref_name`` at naveq_tv: north, east, down [m] in N at the
+    reference (N, 3); computed once."""
+    def compute():
+        nav = data.state("naveq_c")
+        ref = data.state_at(ref_name, "naveq", ("n_E", "z"))
+        return geo.p_AB_N(ref.n_E, nav.n_E, ref.z, nav.z)
+    return data.cached(("drift", ref_name), compute)
+
+
 @figure(13, "naveq_drift", "Navigation equations drift",
         lambda d: d.has_naveq and _drift_reference(d) is not None)
 def fig_naveq_drift(data, fig):
@@ -166,8 +187,7 @@ def fig_naveq_drift(data, fig):
     the resets by the KF (``n_of_k_KF_per_reset``)."""
     ref_name = _drift_reference(data)
     nav = data.state("naveq_c")
-    ref = data.state(ref_name).at(nav.tv)
-    d = geo.p_AB_N(ref.n_E, nav.n_E, ref.z, nav.z)
+    d = naveq_drift(data, ref_name)
     axs = fig.subplots(3, 1, sharex=True)
     for j, (ax, lab) in enumerate(zip(axs, ("north", "east", "down"))):
         plot_line(ax, nav.tv, d[:, j], "naveq", f"naveq - {ref_name}", with_std=True, unit="m")

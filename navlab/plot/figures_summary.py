@@ -127,7 +127,7 @@ def _error_lines(page, data):
 
 
 def _has_summary(data) -> bool:
-    return bool(data.sources) or data.has_naveq or data.truth is not None or bool(data.meas)
+    return bool(data.sources) or data.has_naveq or data.has_truth or bool(data.meas)
 
 
 @figure(45, "summary_general", "General summary (with IMU)", _has_summary)
@@ -145,10 +145,10 @@ def fig_summary_general(data, fig):
         page.line(f"KF steps: {len(kf)} (mean rate {_fmt(rate)} Hz), sources: "
                   + ", ".join(data.sources))
         page.nl()
-    sensors = ", ".join(f"{s} ({len(m.tv)})" for s, m in data.meas.items())
+    sensors = ", ".join(f"{s} ({data.meas_count(s)})" for s in data.meas)
     page.line(f"measurements: {sensors or 'none'}")
     page.nl()
-    if data.sources and data.truth is not None:
+    if data.sources and data.has_truth:
         _error_lines(page, data)
     for sensor in ("gyro", "acc"):
         if data.sources:
@@ -166,8 +166,7 @@ def fig_summary_aiding(data, fig):
     page.nl(0.04)
     for sensor in ("posm", "depthm", "DVL", "cmps"):
         spec = BIAS_SPECS[sensor]
-        m = data.meas.get(sensor)
-        n = 0 if m is None else len(m.tv)
+        n = data.meas_count(sensor)
         white = data.white_model(sensor)
         wtxt = (white if isinstance(white, str) else "-" if white is None
                 else " ".join(_fmt(w * spec.scale) for w in white))

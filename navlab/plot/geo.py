@@ -4,15 +4,66 @@ Frames (guide Appendix A): E with NavLab axes (x to the North Pole), N north-eas
 Earth-fixed NED frame at the first position of the run (plots only, Table A.1).  All functions take
 time along axis 0 ((N, 3) n-vectors, (N,) depths) and work in radians and metres.  The n-vector
 conversions are the core's (:mod:`navlab.nvector`, Gade 2010), re-exported here for the figures.
+
+Long runs (5 h at 100 Hz: 1.8 million samples) are interpolated with :class:`Interpolator`: the
+bracketing samples and weights are found once (one ``searchsorted``) and reused for every column
+of every quantity, instead of one binary search per column.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
+from navlab.earth import WGS84_A, WGS84_F
 from navlab.nvector import lat_long2n_E, n_E2lat_long  # noqa: F401  (re-exported)
-from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N as p_AB_N
 from navlab.rotation import wrap_pi  # noqa: F401  (re-exported)
+
+
+@numba.njit(cache=True)
+def _p_AB_N_kernel(na, nb, z_A, z_B, out):
+    """Per-epoch kernel of :func:`p_AB_N`: na, nb (N, 3) unit n-vectors, z_A, z_B (N,) [m]."""
+    b = WGS84_A * (1.0 - WGS84_F)
+    s2 = 1.0 / (1.0 - WGS84_F) ** 2
+    for k in range(nb.shape[0]):
+        ax, ay, az = na[k, 0], na[k, 1], na[k, 2]
+        bx, by, bz = nb[k, 0], nb[k, 1], nb[k, 2]
+        ka = b / np.sqrt(ax * ax + (ay * ay + az * az) * s2)
+        kb = b / np.sqrt(bx * bx + (by * by + bz * bz) * s2)
+        # p_EB_E - p_EA_E (Gade 2010 eq. 22 for both points)
+        dx = (kb - z_B[k]) * bx - (ka - z_A[k]) * ax
+        dy = (kb * s2 - z_B[k]) * by - (ka * s2 - z_A[k]) * ay
+        dz = (kb * s2 - z_B[k]) * bz - (ka * s2 - z_A[k]) * az
+        r = np.sqrt(ay * ay + az * az)
+        if r == 0.0:                       # pole: N_y = (0, 1, 0) as navlab.nvector.n_E2R_EN
+            yy, yz = 1.0, 0.0
+        else:
+            yy, yz = -az / r, ay / r
+        # N_x = N_y x N_z with N_z = -n_EA_E
+        out[k, 0] = (-yy * az + yz * ay) * dx - yz * ax * dy + yy * ax * dz
+        out[k, 1] = yy * dy + yz * dz
+        out[k, 2] = -(ax * dx + ay * dy + az * dz)
+
+
+def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
+    """Position of B relative to A decomposed in A's north-east-down frame [m], (N, 3).
+
+    ``p_AB_N = R_EN(n_EA_E)^T (p_EB_E - p_EA_E)`` exactly as
+    :func:`navlab.nvector.n_EA_E_and_n_EB_E2p_AB_N` (Gade 2010 example 1, WGS-84), as a numba
+    loop so that millions of epochs cost milliseconds: ``N_y = (0, -n_z, n_y)/hypot(n_y, n_z)``
+    (``(0, 1, 0)`` at a pole), ``N_z = -n_EA_E``, ``N_x = N_y x N_z``.  ``n_EA_E`` (N, 3) or (3,),
+    ``n_EB_E`` (N, 3) or (3,); depths [m] scalars or (N,).
+    """
+    nb = np.atleast_2d(np.asarray(n_EB_E, dtype=float))
+    na = np.atleast_2d(np.asarray(n_EA_E, dtype=float))
+    n = max(nb.shape[0], na.shape[0])
+    nb = np.ascontiguousarray(np.broadcast_to(nb, (n, 3)))
+    na = np.ascontiguousarray(np.broadcast_to(na, (n, 3)))
+    z_A = np.ascontiguousarray(np.broadcast_to(np.asarray(z_A, dtype=float), (n,)))
+    z_B = np.ascontiguousarray(np.broadcast_to(np.asarray(z_B, dtype=float), (n,)))
+    out = np.empty((n, 3))
+    _p_AB_N_kernel(na, nb, z_A, z_B, out)
+    return out
 
 
 def n_E2M(n_E, z, n_M0_E):
@@ -21,25 +72,92 @@ def n_E2M(n_E, z, n_M0_E):
     return p_AB_N(n_M0_E, n_E, 0.0, z)
 
 
+@numba.njit(cache=True)
+def _bracket(t, tq, i0, i1, w):
+    """For each query ``tq[k]``: samples ``i0 <= i1`` of ``t`` around it and the weight of
+    ``i1`` (0 or 1 exactly at a sample time; NaN outside ``[t[0], t[-1]]``).  Sorted queries
+    walk forward (O(N + M)); unsorted ones fall back to a binary search."""
+    n = t.size
+    j = 0
+    for k in range(tq.size):
+        x = tq[k]
+        if not (t[0] <= x <= t[n - 1]):
+            i0[k], i1[k], w[k] = 0, 0, np.nan
+            continue
+        if j > 0 and x < t[j]:
+            lo, hi = 0, j                  # unsorted query: binary search below j
+            while lo < hi:
+                mid = (lo + hi) // 2
+                if t[mid] <= x:
+                    lo = mid + 1
+                else:
+                    hi = mid
+            j = max(lo - 1, 0)
+        while j + 1 < n and t[j + 1] <= x:
+            j += 1
+        if t[j] == x or j + 1 >= n:
+            i0[k], i1[k], w[k] = j, j, 0.0
+        else:
+            i0[k], i1[k], w[k] = j, j + 1, (x - t[j]) / (t[j + 1] - t[j])
+
+
+@numba.njit(cache=True)
+def _apply(y, i0, i1, w, out):
+    """out[k] = y[i0] + (y[i1] - y[i0]) w (NaN where w is NaN); y, out 2-D."""
+    for k in range(w.size):
+        a, b, wk = i0[k], i1[k], w[k]
+        for c in range(y.shape[1]):
+            if wk != wk:
+                out[k, c] = np.nan
+            elif wk == 0.0:
+                out[k, c] = y[a, c]
+            else:
+                out[k, c] = y[a, c] + (y[b, c] - y[a, c]) * wk
+
+
+class Interpolator:
+    """Linear interpolation from the sample times ``t`` (increasing, [s]) to the times ``t_new``.
+
+    The bracketing samples and weights are found once (a forward walk for sorted queries); each
+    call then costs one pass per column.  A query equal to a sample time returns that sample
+    exactly.  Outside ``[t[0], t[-1]]`` the result is NaN (no extrapolation).
+    """
+
+    def __init__(self, t_new, t):
+        t_new = np.asarray(t_new, dtype=float)
+        t = np.ascontiguousarray(t, dtype=float)
+        self.shape = t_new.shape
+        tq = np.ascontiguousarray(t_new.reshape(-1))
+        self.i0 = np.zeros(tq.size, np.int64)
+        self.i1 = np.zeros(tq.size, np.int64)
+        self.w = np.full(tq.size, np.nan)
+        if t.size:
+            _bracket(t, tq, self.i0, self.i1, self.w)
+
+    def __call__(self, y):
+        """``y`` (N,) or (N, k) at ``t`` -> values at ``t_new`` (NaN outside)."""
+        y = np.asarray(y, dtype=float)
+        tail = y.shape[1:]
+        y2 = np.ascontiguousarray(y.reshape(y.shape[0], -1))
+        out = np.empty((self.w.size, y2.shape[1]))
+        if y2.shape[0] == 0:
+            out[:] = np.nan
+        else:
+            _apply(y2, self.i0, self.i1, self.w, out)
+        return out.reshape(self.shape + tail)
+
+
 def interp(t_new, t, y):
     """Linear interpolation of ``y`` (N,) or (N, k) given at ``t`` to the times ``t_new``.
     Outside ``[t[0], t[-1]]`` the result is NaN (no extrapolation)."""
-    t_new = np.asarray(t_new, dtype=float)
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if t.size == 0:
-        return np.full(t_new.shape + y.shape[1:], np.nan)
-    out = (np.interp(t_new, t, y) if y.ndim == 1
-           else np.stack([np.interp(t_new, t, y[:, j]) for j in range(y.shape[1])], axis=1))
-    outside = (t_new < t[0]) | (t_new > t[-1])
-    out[outside] = np.nan
-    return out
+    return Interpolator(t_new, t)(y)
 
 
-def interp_angle(t_new, t, a):
+def interp_angle(t_new, t, a, *, unwrapped=False):
     """Interpolate angles [rad] (unwrapped first, so 359 deg -> 1 deg passes through 0);
-    result wrapped to (-pi, pi]."""
-    return wrap_pi(interp(t_new, t, np.unwrap(np.asarray(a, dtype=float))))
+    result wrapped to (-pi, pi].  ``unwrapped``: ``a`` is already unwrapped."""
+    a = np.asarray(a, dtype=float)
+    return wrap_pi(interp(t_new, t, a if unwrapped else np.unwrap(a)))
 
 
 def interp_n_E(t_new, t, n_E):

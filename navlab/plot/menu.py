@@ -315,6 +315,10 @@ def text_menu(data, menu: Menu | None = None, *, input_fn: Callable = input, out
 
 
 # ---- entry point ----------------------------------------------------------------------------
+#: the one-line note printed instead of showing figures when there is no display
+NO_DISPLAY_NOTE = "navlab-plot: no display to show {what} on; use --save DIR to write them"
+
+
 def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="png",
              exported=False, compare=None) -> list[Path]:
     """``navlab-plot``: load ``workdir`` and show its figures (guide 2.6, 5.4, C.2.1).
@@ -322,14 +326,19 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="
     ``select``: list of button-number paths (``--select 6 4 5``, may repeat) shown without the
     menu; ``save``: directory to write the selected figures (or with ``all_figures`` every figure
     that has data) as ``figNN_<short>.<fmt>`` headless; ``text``: the terminal menu (also used
-    when there is no display).  Never blocks without a terminal or display.  Returns the files
-    written.  ``exported``/``compare`` are handed to :mod:`navlab.export.plot_exported`.
+    when there is no display).  Never blocks without a terminal or display: without a display,
+    ``select``/``all_figures``/``exported`` without ``save`` print a one-line note and return [].
+    Returns the files written.  ``exported``/``compare`` are handed to
+    :mod:`navlab.export.plot_exported`.
     """
     if exported or compare is not None:
         try:
             from navlab.export.plot_exported import plot_exported
         except ImportError as exc:
             raise ConfigError("--exported is handled by the export module") from exc
+        if save is None and not has_display():
+            print(NO_DISPLAY_NOTE.format(what="the exported results"))
+            return []
         return plot_exported(workdir, compare=compare, save=save, fmt=fmt)
     from navlab.plot.data import load_plot_data
     from navlab.plot.registry import available_numbers, load_all
@@ -347,7 +356,7 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="
     display = has_display()
     if numbers:
         if not display:
-            print("navlab-plot: no display to show figures on; use --save DIR to write them")
+            print(NO_DISPLAY_NOTE.format(what="figures"))
             return []
         import matplotlib.pyplot as plt
         figs = load_all()

@@ -87,11 +87,15 @@ def _truth(duration, h, lat0, lon0, z0):
 
 def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300.0, h: float = 0.1,
                            kf_dt: float = 1.0, seed: int = 1, dvl_bias_rms: float = 3e-3,
-                           write_truth_files: bool = True) -> Synthetic:
+                           write_truth_files: bool = True,
+                           truth_in_store: bool = True) -> Synthetic:
     """Write a synthetic working directory of ``kind`` (``sim``, ``sim+est``, ``real``,
     ``naveq_only``) into ``path``: ``duration`` s of truth at step ``h`` [s], aiding sensors and
     KF at ``kf_dt`` [s].  The smoothed DVL bias estimate has RMS ``dvl_bias_rms`` [m/s] on each
-    axis exactly (the summary's red rule compares it with the model 3e-3 m/s)."""
+    axis exactly (the summary's red rule compares it with the model 3e-3 m/s).  The truth goes to
+    the truth files (``write_truth_files``) and, as the simulator writes it, to the sim store
+    (``truth_in_store``: ``t``, ``n_EB_E``, ``z``, ``roll``, ``pitch``, ``yaw_north``,
+    ``v_EB_B``)."""
     from navlab import datafiles, results
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}")
@@ -147,6 +151,9 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
                "sav_Dp_posm_bias": b["posm"], "sav_Dz_depthm_bias": b["depthm"][:, 0],
                "sav_Dv_DVL_bias": b["DVL"], "sav_Dyaw_cmps_bias": b["cmps"][:, 0],
                "posm_tv": ta, "depthm_tv": ta, "DVL_tv": ta, "cmps_tv": ta}
+        if truth_in_store:
+            sim.update(t=t, n_EB_E=lat_long2n_E(lat, lon), z=z, roll=roll, pitch=pitch,
+                       yaw_north=np.mod(yaw, 2 * np.pi), v_EB_B=v)
         results.save_results(workdir, sim, store="sim")
     if kind == "sim":
         return syn

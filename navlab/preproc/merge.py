@@ -26,7 +26,8 @@ from navlab.preproc.rawlogs import (RAW_FORMATS, Issue, RawTable, concat_tables,
                                     find_gaps, find_sequential_files, order_rows, read_raw_file)
 from navlab.workdir import data_dir, find_file_ci
 
-__all__ = ["MergedLog", "sequential_folder", "load_log", "load_positions", "load_all"]
+__all__ = ["MergedLog", "sequential_folder", "load_log", "load_positions", "load_all",
+           "no_imu_error"]
 
 SENSOR_KEYS = ("IMU", "depthm", "DVL", "cmps")
 
@@ -162,8 +163,23 @@ def load_all(workdir, cfg) -> tuple[dict, MergedLog | None]:
     logs = {k: load_log(workdir, k, cfg) for k in SENSOR_KEYS}
     logs["posm"], backup = load_positions(workdir, cfg)
     if len(logs["IMU"]) < 2:
-        folder = sequential_folder(workdir, cfg)
-        raise ConfigError(f"no IMU data: need {RAW_FORMATS['IMU'].prefix}NNNN.txt files in "
-                          f"{folder} (or data/raw_IMU.txt) with at least two good rows",
-                          file=folder / (RAW_FORMATS["IMU"].prefix + "0001.txt"))
+        raise no_imu_error(workdir, cfg, logs["IMU"])
     return logs, backup
+
+
+def no_imu_error(workdir, cfg, log: MergedLog) -> ConfigError:
+    """The error for fewer than two good IMU rows: names the folder searched (as the error's
+    file), the file pattern, the file-number selection and what was found."""
+    folder = sequential_folder(workdir, cfg)
+    pattern = f"{RAW_FORMATS['IMU'].prefix}NNNN.txt"
+    sel = ("" if cfg.load_all_files == 1 else
+           f" numbered {cfg.file_start_no:g}..{cfg.file_stop_no:g} (file_start_no, file_stop_no)")
+    merged = data_dir(workdir) / RAW_FORMATS["IMU"].merged
+    if log.files:
+        found = (f"the {len(log.files)} file(s) read "
+                 f"({', '.join(Path(p).name for p in log.files)}) hold {len(log)} good row(s)")
+    else:
+        found = (f"no file {pattern}{sel} (NNNN = file number, name in any case) in this folder "
+                 f"and no {merged}")
+    return ConfigError(f"no IMU data: {found}; the Estimator needs at least two good IMU rows",
+                       file=folder)

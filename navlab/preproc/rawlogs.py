@@ -7,8 +7,9 @@ line, kind, text) for everything it skipped or repaired:
 
 * ``columns``: a line with another number of values (a truncated last line, a merged line);
 * ``garbage``: a token that is not a number, or a non-finite value;
-* ``duplicate``: the same time stamp as the previous row (an identical repeated line is dropped;
-  for the IMU a different row with a wrong time stamp is repaired, see :func:`order_rows`);
+* ``duplicate``: the time stamp of an earlier row, adjacent or not (a record re-sent later): the
+  first row with that time is kept, the later one dropped, whether its values are the same (a
+  repeated line) or not (the issue says which and names the first row's file and line);
 * ``backwards``: a time stamp out of order (not part of the longest increasing run of times);
 * ``repaired``: an IMU time stamp replaced by the mean of its neighbours;
 * ``empty``: a file without data rows;
@@ -30,7 +31,8 @@ import numba
 import numpy as np
 
 __all__ = ["RawFormat", "RAW_FORMATS", "Issue", "RawTable", "parse_raw_text", "read_raw_file",
-           "find_sequential_files", "concat_tables", "order_rows", "find_gaps",
+           "find_sequential_files", "concat_tables", "first_of_time", "drop_repeated_times",
+           "order_rows", "find_gaps",
            "format_raw_table", "GAP_FACTOR"]
 
 GAP_FACTOR = 5.0   # an interval longer than this many median intervals is reported as a gap
@@ -266,22 +268,59 @@ def _lis_mask(t):
     return keep
 
 
+def first_of_time(table: RawTable) -> np.ndarray:
+    """(N,) int64: for each row the index of the first (earlier) row with exactly the same time
+    stamp (whole seconds and fraction), -1 for a row whose time stamp is new."""
+    n = len(table)
+    out = np.full(n, -1, np.int64)
+    if n < 2:
+        return out
+    order = np.lexsort((np.arange(n), table.frac, table.sec))   # by time, then by row
+    s, f = table.sec[order], table.frac[order]
+    same = np.concatenate([[False], (s[1:] == s[:-1]) & (f[1:] == f[:-1])])
+    start = np.maximum.accumulate(np.where(same, 0, np.arange(n)))
+    out[order[same]] = order[start[same]]
+    return out
+
+
+def drop_repeated_times(table: RawTable):
+    """Drop every row whose time stamp an earlier row already has (adjacent or not: a record
+    re-sent later), keeping the first.  Same values: ``duplicate`` "repeated line"; other values:
+    ``duplicate`` naming the first row (its values are kept).  Returns (table, issues)."""
+    first = first_of_time(table)
+    rep = np.flatnonzero(first >= 0)
+    if rep.size == 0:
+        return table, []
+    issues = []
+    for i in rep:
+        j = int(first[i])
+        f, ln = table.where(i)
+        f0, l0 = table.where(j)
+        where = f"{Path(f0).name}:{l0}"
+        if np.array_equal(table.values[i], table.values[j]):
+            text = f"repeated line (same time and values as {where}) dropped"
+        else:
+            text = (f"time stamp {table.sec[i] + table.frac[i]:.6f} already at {where} with other "
+                    "values; the first row is kept, this one dropped")
+        issues.append(Issue(f, ln, "duplicate", text))
+    return table.take(first < 0), issues
+
+
 def order_rows(table: RawTable, *, repair_time: bool = False):
     """Make the time stamps strictly increasing with as few changes as possible.
 
-    The rows kept are one longest strictly increasing subsequence of the times.  A row outside it
-    that repeats the previous kept row exactly (time and values) is a ``duplicate`` and dropped.
-    Others are ``backwards`` (or ``duplicate`` when the time equals a neighbour's) and dropped, or,
-    with ``repair_time`` (the IMU, whose increments must not be lost), given the mean time of the
-    kept neighbours when that falls strictly between them (``repaired``).
-    Returns (table, issues).
+    First every repeat of an earlier time stamp is dropped (:func:`drop_repeated_times`:
+    ``duplicate``, the first row kept).  Then the rows kept are one longest strictly increasing
+    subsequence of the times; the others are ``backwards`` and dropped, or, with ``repair_time``
+    (the IMU, whose increments must not be lost), given the mean time of the kept neighbours when
+    that falls strictly between them (``repaired``).  Returns (table, issues).
     """
+    table, issues = drop_repeated_times(table)
     n = len(table)
     if n == 0:
-        return table, []
+        return table, issues
     t = table.t_after(int(table.sec[0]))
     keep = _lis_mask(t)
-    issues = []
     if keep.all():
         return table, issues
     kept_idx = np.flatnonzero(keep)
@@ -292,13 +331,7 @@ def order_rows(table: RawTable, *, repair_time: bool = False):
         j = np.searchsorted(kept_idx, i)          # kept neighbours kept_idx[j-1] < i < kept_idx[j]
         a = kept_idx[j - 1] if j > 0 else -1
         b = kept_idx[j] if j < kept_idx.size else -1
-        same_as_prev = a >= 0 and t[a] == t[i] and np.array_equal(table.values[a],
-                                                                  table.values[i])
-        if same_as_prev:
-            issues.append(Issue(f, ln, "duplicate", "repeated line dropped"))
-            continue
-        kind = "duplicate" if (a >= 0 and t[a] == t[i]) or (b >= 0 and t[b] == t[i]) \
-            else "backwards"
+        kind = "backwards"                        # times are unique here (repeats dropped)
         if repair_time and a >= 0 and b >= 0 and (i - a) == 1 and (b - i) == 1:
             tm = 0.5 * (t[a] + t[b])
             if t[a] < tm < t[b]:

@@ -1,0 +1,73 @@
+"""The D.2 measurement files of a working directory, each parsed only when a figure first needs it.
+
+Parsing a 5 h 100 Hz IMU (1.8 million rows of 7 numbers) takes seconds; listing the figures,
+opening the menu or drawing a figure of the aiding sensors should not pay for it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import MutableMapping
+from pathlib import Path
+
+import numpy as np
+
+from navlab.workdir import find_file_ci
+
+
+class LazySensors(MutableMapping):
+    """sensor -> :class:`navlab.datafiles.SensorData` of the D.2 files in ``data_dir``, each parsed
+    on first access and kept.  The keys (sensors whose time vector exists) are known without
+    reading; :meth:`tv` reads only a sensor's time vector [s].  Items can be set (tests)."""
+
+    def __init__(self, data_dir=None, sensors=()):
+        self.data_dir = None if data_dir is None else Path(data_dir)
+        self._names = list(sensors)
+        self._data: dict = {}
+        self._tv: dict = {}
+
+    def __getitem__(self, sensor):
+        if sensor in self._data:
+            return self._data[sensor]
+        if sensor not in self._names or self.data_dir is None:
+            raise KeyError(sensor)
+        from navlab.datafiles import read_sensor
+        m = read_sensor(self.data_dir, sensor)
+        if m is None:
+            raise KeyError(sensor)
+        self._data[sensor] = m
+        return m
+
+    def __setitem__(self, sensor, value):
+        self._data[sensor] = value
+        self._tv.pop(sensor, None)
+        if sensor not in self._names:
+            self._names.append(sensor)
+
+    def __delitem__(self, sensor):
+        self._names.remove(sensor)
+        self._data.pop(sensor, None)
+        self._tv.pop(sensor, None)
+
+    def __iter__(self):
+        return iter(list(self._names))
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def __contains__(self, sensor) -> bool:
+        return sensor in self._names
+
+    def is_loaded(self, sensor) -> bool:
+        """True when the sensor's files have been parsed (or the item was set)."""
+        return sensor in self._data
+
+    def tv(self, sensor) -> np.ndarray:
+        """The time vector [s] of ``sensor`` (only that file is read when not loaded yet)."""
+        if sensor in self._data:
+            return np.asarray(self._data[sensor].tv, dtype=float)
+        if sensor not in self._tv:
+            if sensor not in self._names or self.data_dir is None:
+                raise KeyError(sensor)
+            from navlab.datafiles import SENSOR_FILES, read_tv
+            self._tv[sensor] = read_tv(find_file_ci(self.data_dir, SENSOR_FILES[sensor][0]))
+        return self._tv[sensor]

@@ -1,11 +1,11 @@
 """Plot benchmark: time to draw and save every figure of a long synthetic run (issue: a 5 h run
 draws any figure in under 2 s).
 
-    python benchmarks/bench_plot.py [--hours 5] [--h 0.1] [--dir /tmp/bench_plot]
+    python benchmarks/bench_plot.py [--hours 5] [--h 0.01] [--kf-dt 0.25] [--dir /tmp/bench_plot]
 
 Prints the load time and, per figure, the time to draw it into an off-screen figure and render
 it to PNG (Agg).  The run is synthetic (navlab.plot.synthetic): truth at ``h``, IMU at ``h``,
-aiding sensors and KF at 1 Hz.
+aiding sensors and KF every ``kf_dt`` s (defaults: the guide's 100 Hz IMU and about 4 Hz KF).
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ import matplotlib
 matplotlib.use("Agg")
 
 
-def bench(hours: float = 5.0, h: float = 0.1, directory: str | None = None) -> dict[int, float]:
+def bench(hours: float = 5.0, h: float = 0.01, directory: str | None = None,
+          kf_dt: float = 0.25) -> dict[int, float]:
     """Build the run, then time load + every figure; returns figure number -> seconds."""
     from navlab.plot.data import load_plot_data
     from navlab.plot.menu import render
@@ -28,7 +29,8 @@ def bench(hours: float = 5.0, h: float = 0.1, directory: str | None = None) -> d
     from navlab.plot.synthetic import make_synthetic_workdir
     base = Path(directory or tempfile.mkdtemp(prefix="bench_plot_"))
     t0 = time.perf_counter()
-    syn = make_synthetic_workdir(base / "run", "sim+est", duration=hours * 3600.0, h=h)
+    syn = make_synthetic_workdir(base / "run", "sim+est", duration=hours * 3600.0, h=h,
+                                 kf_dt=kf_dt)
     print(f"synthetic {hours} h run written in {time.perf_counter() - t0:.1f} s: {syn.workdir}")
     t0 = time.perf_counter()
     data = load_plot_data(syn.workdir)
@@ -49,7 +51,8 @@ def bench(hours: float = 5.0, h: float = 0.1, directory: str | None = None) -> d
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--hours", type=float, default=5.0)
-    p.add_argument("--h", type=float, default=0.1)
+    p.add_argument("--h", type=float, default=0.01)
+    p.add_argument("--kf-dt", type=float, default=0.25)
     p.add_argument("--dir", default=None)
     a = p.parse_args()
-    bench(a.hours, a.h, a.dir)
+    bench(a.hours, a.h, a.dir, a.kf_dt)

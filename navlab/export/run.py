@@ -2,7 +2,8 @@
 
 Formats (several at once): ``txt`` the guide's D.1 files (default), ``sbet`` Applanix SBET + smrmsg,
 ``csv`` one table with a header, ``geojson`` and ``kml`` tracks (decimated with ``every`` s),
-``mat`` the whole results store as ``matlab.mat``.  The estimate is the smoother's unless ``realtime``
+``mat`` the estimator's results store, the D.2 measurements and the simulator's truth as
+``matlab.mat`` (NavLab's column-per-time layout).  The estimate is the smoother's unless ``realtime``
 is given (then the Kalman filter's, or the navigation equations' when ``naveq_only = 1``), and file
 names say ``smooth`` or ``realtime`` accordingly.  docs/export.md defines every field.
 """

@@ -12,10 +12,11 @@ also draws the difference of each export to the export of the same file name in 
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+
+from navlab.session import has_display
 
 from navlab.errors import ConfigError
 from navlab.export.readers import Exported, find_exports
@@ -25,10 +26,6 @@ from navlab.rotation import wrap_pi
 
 DEG = 180.0 / np.pi
 FORMATS = ("png", "pdf", "svg")
-
-
-def _has_display() -> bool:
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or os.name == "nt"
 
 
 def _new_figure(show: bool, title: str):
@@ -201,7 +198,7 @@ def plot_exported(workdir: str | Path, compare: str | Path | None = None, save: 
         raise ConfigError(f"no exported files in {workdir} (run navlab-export first)",
                           key="--exported")
     if show is None:
-        show = save is None and _has_display()
+        show = save is None and has_display()
     figs = exported_figures(exports, show)
     if compare is not None:
         other = find_exports(compare)

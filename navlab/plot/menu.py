@@ -9,7 +9,6 @@ button of every menu is Back (Close in the main menu) and has no number.
 
 from __future__ import annotations
 
-import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -145,8 +144,8 @@ def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png") -> l
 
 def has_display() -> bool:
     """True when pyplot has an interactive backend and (on Linux) an X or Wayland display."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                 or os.environ.get("WAYLAND_DISPLAY")):
+    from navlab.session import has_display as session_has_display
+    if not session_has_display():
         return False
     import matplotlib.pyplot as plt
     backend = plt.get_backend().lower()

@@ -21,6 +21,7 @@ from typing import Callable
 import numpy as np
 
 from navlab.preproc.wildpoints import WildpointResult, detect_wildpoints, poor_quality
+from navlab.session import has_display  # re-exported: the display check preproc uses
 
 __all__ = ["is_batch", "has_display", "Prompter", "WildpointEditor", "edit_in_terminal",
            "edit_in_window", "REASON_KEPT", "REASON_WILD", "REASON_POOR", "REASON_MANUAL"]
@@ -43,11 +44,6 @@ def is_batch(batch: bool) -> tuple[bool, str]:
     return False, ""
 
 
-def has_display() -> bool:
-    """True when matplotlib windows can be shown (an X/Wayland display on Linux)."""
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
 
 
 class Prompter:

@@ -5,7 +5,9 @@ Usage: python benchmarks/bench_estimator.py [--hours 1] [--workdir DIR]
 The data are simulated once (the guide's example trajectory, not timed).  The estimator then runs
 in a fresh subprocess twice: the first run includes loading the numba cache, the second is warm.
 Reported: wall time of filter + smoother (run_estimator's filter_wall_time_s, and the whole
-run_estimator including saving the results store) and the subprocess's peak resident memory.
+run_estimator including saving the results store), the phases (reading the inputs, KF, smoother,
+standard deviations, results store; timed by wrapping navlab.estimator.run's functions) and the
+subprocess's peak resident memory (both runs; the first run's results are freed before the second).
 """
 
 from __future__ import annotations
@@ -24,15 +26,29 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 CHILD = r"""
 import json, resource, sys, time
-from navlab.estimator.run import run_estimator
+import navlab.estimator.run as ER
+phase = {}
+def timed(name):
+    f = getattr(ER, name)
+    def g(*a, **k):
+        t0 = time.perf_counter()
+        try:
+            return f(*a, **k)
+        finally:
+            phase[name] = phase.get(name, 0.0) + time.perf_counter() - t0
+    setattr(ER, name, g)
+for name in ("read_inputs", "run_filter", "smooth", "physical_stds", "save_results"):
+    timed(name)
 out = []
 for i in range(2):
+    phase.clear()
     t0 = time.perf_counter()
-    r = run_estimator(sys.argv[1], quiet=True, plot=False)
+    r = ER.run_estimator(sys.argv[1], quiet=True, plot=False)
     out.append({"run_estimator_s": time.perf_counter() - t0,
                 "filter_s": r.summary["filter_wall_time_s"],
                 "n_KF_steps": r.summary["n_KF_steps"],
-                "n_IMU_samples": r.summary["n_IMU_samples"]})
+                "n_IMU_samples": r.summary["n_IMU_samples"], "phases": dict(phase)})
+    del r
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 print(json.dumps({"runs": out, "peak_rss_MB": peak}))
 """
@@ -71,6 +87,10 @@ def main() -> None:
         print(f"run {i + 1} ({'cold: numba cache load' if i == 0 else 'warm'}): "
               f"{r['n_IMU_samples']} IMU samples, {r['n_KF_steps']} KF steps, "
               f"filter {r['filter_s']:.2f} s, filter+smoother+save {r['run_estimator_s']:.2f} s")
+        p = r["phases"]
+        print("    read inputs {read_inputs:.3f} s, KF {run_filter:.3f} s, smoother {smooth:.3f} s, "
+              "std devs {physical_stds:.3f} s, results store {save_results:.3f} s".format(**p)
+              + f"; read + KF + smoother {p['read_inputs'] + p['run_filter'] + p['smooth']:.2f} s")
     print(f"peak resident memory of the estimator process: {res['peak_rss_MB']:.0f} MB")
     if tmp is not None:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.errors import DataFileError
-from navlab.textcodec import _line_of_row, format_matrix, parse_matrix
+from navlab.textcodec import _line_of_row, format_matrix, format_matrix_buffer, parse_matrix
 from navlab.workdir import find_file_ci
 
 # --------------------------------------------------------------------------------------- names ----
@@ -146,24 +146,56 @@ def _write_temp(path: Path, data: bytes) -> Path:
     return Path(tmp)
 
 
+#: Threads that format and write the files of one ``write_many`` group in parallel (the numba
+#: formatter and the file writes release the GIL); groups smaller than _PARALLEL_BYTES stay serial.
+WRITE_THREADS = 2
+_PARALLEL_BYTES = 1 << 20
+
+
+def _prepare_and_write(path, content) -> tuple[Path, Path]:
+    """Format ``content`` (array, bytes-like or str) and write it to a temporary next to its
+    target; returns (temporary, target)."""
+    if isinstance(content, str):
+        content = content.encode("utf-8")
+    elif not isinstance(content, (bytes, bytearray, memoryview)):
+        content = format_matrix_buffer(content)
+    target = _target(path)
+    return _write_temp(target, content), target
+
+
+def _content_size(content) -> int:
+    if isinstance(content, (str, bytes, bytearray, memoryview)):
+        return len(content)
+    return 20 * int(np.size(content))
+
+
 def write_many(items) -> list[Path]:
     """Write several files atomically as a group: {path: array or bytes/str} (or pairs).
 
     All contents go to temporary files next to their targets first; only when every one of them was
     written and fsynced are they renamed over the targets, so a failure replaces none of the files.
-    Arrays are written as ``format_matrix`` text.  Returns the paths written.
+    Arrays are written as ``format_matrix`` text.  Large groups are formatted and written by
+    WRITE_THREADS threads.  Returns the paths written.
     """
     pairs = list(items.items()) if isinstance(items, dict) else list(items)
     temps: list[tuple[Path, Path]] = []
+    parallel = len(pairs) > 1 and WRITE_THREADS > 1 and \
+        sum(_content_size(c) for _, c in pairs) >= _PARALLEL_BYTES
+    futures = []
     try:
-        for path, content in pairs:
-            if isinstance(content, str):
-                content = content.encode("utf-8")
-            elif not isinstance(content, (bytes, bytearray)):
-                content = format_matrix(content)
-            target = _target(path)
-            temps.append((_write_temp(target, bytes(content)), target))
+        if parallel:
+            from concurrent.futures import ThreadPoolExecutor
+            with ThreadPoolExecutor(min(WRITE_THREADS, len(pairs))) as ex:
+                futures = [ex.submit(_prepare_and_write, path, c) for path, c in pairs]
+                for f in futures:
+                    temps.append(f.result())
+        else:
+            for path, content in pairs:
+                temps.append(_prepare_and_write(path, content))
     except BaseException:
+        for f in futures:                    # the executor has finished every task by now
+            if f.done() and not f.cancelled() and f.exception() is None and f.result() not in temps:
+                temps.append(f.result())
         for tmp, _ in temps:
             tmp.unlink(missing_ok=True)
         raise
@@ -181,7 +213,7 @@ def write_text_atomic(path, text: str | bytes) -> Path:
 
 def write_matrix(path, array) -> Path:
     """Write ``array`` ((N,) or (N, k), any unit) to ``path`` as '%.17g' text, atomically."""
-    return write_many([(path, format_matrix(array))])[0]
+    return write_many([(path, format_matrix_buffer(array))])[0]
 
 
 def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.ndarray:

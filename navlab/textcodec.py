@@ -210,104 +210,181 @@ def _parse_buffer(buf, ncols):
     return out, nv, ncols, 0, hard, nh
 
 
-@numba.njit(cache=True, inline="always")
-def _format_value(v, out, pos, digits):
-    """Write ``'%.17g' % v`` at out[pos:]; returns the new position or -1 when v needs Python."""
-    if v == 0.0:
-        if math.copysign(1.0, v) < 0:
-            out[pos] = 45
-            pos += 1
-        out[pos] = 48
-        return pos + 1
-    a = abs(v)
-    if not (1e-290 < a < 1e290):
-        return -1
-    e10 = int(math.floor(math.log10(a)))
-    for _ in range(3):
-        hi, lo = _dd_mul_pow10(a, 16 - e10)
-        if hi < 1e16 or (hi == 1e16 and lo < 0.0):
-            e10 -= 1
-        elif hi > 1e17 or (hi == 1e17 and lo >= 0.0):
-            e10 += 1
-        else:
-            break
-    else:
-        return -1
-    # |hi + lo - exact| < 2**-100 * 1e17 < 1e-13: give near ties and near decade ends to Python
-    if (hi == 1e16 or hi == 1e17) and abs(lo) < 1e-11:
-        return -1
+#: "00" .. "99": two decimal digits per table look-up when writing.
+_PAIRS = np.frombuffer("".join(f"{k:02d}" for k in range(100)).encode("ascii"), np.uint8).copy()
+#: floor(log10(2**(e - 1))) for the binary exponent e of frexp (a in [2**(e-1), 2**e)), e = -1100..1100
+_E2_OFF = 1100
+_E10_OF_E2 = np.array([math.floor((e - 1) * math.log10(2.0)) for e in range(-_E2_OFF, _E2_OFF + 1)],
+                      np.int64)
+
+
+_U = np.uint64
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _quads(x):
+    """The four two-digit groups of 0 <= x < 10**8 (uint64), each doubled: indices into _PAIRS.
+    Unsigned arithmetic: numba's signed ``//`` carries Python's floor-division fix-ups."""
+    hi = x // _U(10000)
+    lo = x - hi * _U(10000)
+    a = hi // _U(100)
+    c = lo // _U(100)
+    return _U(2) * a, _U(2) * (hi - _U(100) * a), _U(2) * c, _U(2) * (lo - _U(100) * c)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _digits17(a, e2):
+    """(d, e10): the correctly rounded 17 significant digits of a > 0 (1e-290 < a < 1e290, binary
+    exponent e2 as frexp's) as an integer 10**16 <= d < 10**17 (uint64) with a ~ d * 10**(e10 - 16);
+    d = 0 when a lies within 1e-11 units of the 17th digit of a tie (Python decides those).
+
+    Exactness: hi + lo equals X = a * 10**(16 - e10) to a relative 2**-100 (Dekker's exact product
+    with the double-double 10**q, _dd_mul_pow10), i.e. |hi + lo - X| < 1e-13 units of the 17th
+    digit.  Outside the 1e-11 doubt zone the rounding of hi + lo is the rounding of X, as C's printf
+    does it.  At a decade end (hi = 10**16 or 10**17, |lo| < 1e-11) X rounds to 10**16 (or 10**17,
+    the next decade's 10**16) whichever side of it X lies, so no doubt remains there.
+    """
+    e10 = _E10_OF_E2[e2 + _E2_OFF]
+    if a >= _P10_HI[e10 + 1 - _QMIN]:
+        e10 += 1
+    hi, lo = _dd_mul_pow10(a, 16 - e10)
+    if not (1e16 < hi < 1e17):      # rare: a at a power of ten, or the estimate of e10 was off
+        for _ in range(3):
+            if (hi == 1e16 or hi == 1e17) and abs(lo) < 1e-11:
+                return _U(10000000000000000), e10 + (1 if hi == 1e17 else 0)
+            if hi < 1e16 or (hi == 1e16 and lo < 0.0):
+                e10 -= 1
+            elif hi > 1e17 or (hi == 1e17 and lo >= 0.0):
+                e10 += 1
+            else:
+                break
+            hi, lo = _dd_mul_pow10(a, 16 - e10)
+        if not (1e16 <= hi <= 1e17) or ((hi == 1e16 or hi == 1e17) and abs(lo) < 1e-11):
+            return _U(0), e10
     fl = math.floor(lo)
     frac = lo - fl
     if abs(frac - 0.5) < 1e-11:
-        return -1
-    d = np.int64(hi) + np.int64(fl) + (1 if frac > 0.5 else 0)
-    if d >= 100000000000000000:
-        d //= 10
-        e10 += 1
-    for k in range(16, -1, -1):
-        digits[k] = d % 10
-        d //= 10
-    nd = 17
-    while nd > 1 and digits[nd - 1] == 0:
-        nd -= 1
-    if v < 0:
-        out[pos] = 45
-        pos += 1
-    if -4 <= e10 < 17:
-        if e10 < 0:
-            out[pos] = 48
-            out[pos + 1] = 46
-            pos += 2
-            for _ in range(-e10 - 1):
-                out[pos] = 48
-                pos += 1
-            for k in range(nd):
-                out[pos] = 48 + digits[k]
-                pos += 1
-        else:
-            for k in range(max(nd, e10 + 1)):
-                if k == e10 + 1:
-                    out[pos] = 46
-                    pos += 1
-                out[pos] = 48 + digits[k]
-                pos += 1
-    else:
-        out[pos] = 48 + digits[0]
-        pos += 1
-        if nd > 1:
-            out[pos] = 46
-            pos += 1
-            for k in range(1, nd):
-                out[pos] = 48 + digits[k]
-                pos += 1
-        out[pos] = 101
-        out[pos + 1] = 45 if e10 < 0 else 43
-        pos += 2
-        ee = abs(e10)
-        if ee >= 100:
-            out[pos] = 48 + ee // 100
-            pos += 1
-        out[pos] = 48 + (ee // 10) % 10
-        out[pos + 1] = 48 + ee % 10
-        pos += 2
-    return pos
+        return _U(0), e10
+    d = _U(np.int64(hi) + np.int64(fl) + (1 if frac > 0.5 else 0))
+    if d >= _U(100000000000000000):   # rounded up to 10**17: one digit fewer, next decade
+        return _U(10000000000000000), e10 + 1
+    return d, e10
 
 
-@numba.njit(cache=True)
-def _format_into(flat, nc, out, pos, start):
+@numba.njit(cache=True, nogil=True)
+def _format_into(flat, bits, nc, out, pos, start, pairs):
     """Write flat[start:] as '%.17g' text into out[pos:] (a space between values, a newline after
-    every nc-th).  Stops at a value that needs Python (non-finite, outside the fast range, a near tie
-    or a failed round-trip check); returns (pos, index of that value or flat.size)."""
-    digits = np.empty(17, np.int64)
+    every nc-th); ``bits`` is flat viewed as int64, ``pairs`` is _PAIRS.  Stops at a value that
+    needs Python (non-finite, outside 1e-290 < |v| < 1e290, a near tie); returns (pos, index of
+    that value or flat.size).  Releases the GIL, so files can be formatted in parallel threads.
+
+    Like C's %g: exponent form when the decimal exponent e10 is < -4 or >= 17, else fixed;
+    trailing zeros (and a bare point) dropped; at least two exponent digits.  One function on
+    purpose: array arguments handed to helpers cost numba reference counting per value.
+    """
+    col = start % nc
+    # two passes per chunk: the digits of CH values first (independent iterations, which the CPU
+    # overlaps), then the text (whose positions chain from value to value)
+    CH = 128
+    chunk_d = np.empty(CH, np.uint64)
+    chunk_e = np.empty(CH, np.int64)
     for i in range(start, flat.size):
-        p0 = pos
-        pos = _format_value(flat[i], out, pos, digits)
-        if pos < 0:
-            return p0, i
-        v, end, st = _parse_token(out, p0, pos)  # verify the round trip
-        if st != 0 or end != pos or v != flat[i]:
-            return p0, i
-        out[pos] = 10 if (i + 1) % nc == 0 else 32
+        j = (i - start) % CH
+        if j == 0:
+            for q in range(min(CH, flat.size - i)):
+                aq = abs(flat[i + q])
+                if 1e-290 < aq < 1e290:
+                    dq, eq = _digits17(aq, ((bits[i + q] >> 52) & 0x7FF) - 1022)
+                else:
+                    dq, eq = _U(0), 0
+                chunk_d[q] = dq
+                chunk_e[q] = eq
+        v = flat[i]
+        if v == 0.0:
+            if bits[i] < 0:
+                out[pos] = 45
+                pos += 1
+            out[pos] = 48
+            pos += 1
+        else:
+            a = abs(v)
+            if not (1e-290 < a < 1e290):
+                return pos, i
+            d = chunk_d[j]
+            e10 = chunk_e[j]
+            if d == _U(0):
+                return pos, i
+            out[pos] = 45                   # branch-free sign: the '-' stays only if v < 0
+            pos += np.int64(v < 0)
+            # where the 17 digits go: d.dddd (point written over a copy), 0.000dddd, dddd
+            expo = e10 < -4 or e10 >= 17
+            out[pos] = 48                   # "0.000" (overwritten by digits unless 0.000ddd)
+            out[pos + 1] = 46
+            out[pos + 2] = 48
+            out[pos + 3] = 48
+            out[pos + 4] = 48
+            s = pos + 1 if expo else (pos + 1 - e10 if e10 < 0 else pos)
+            top = d // _U(10000000000000000)
+            rest = d - top * _U(10000000000000000)
+            h8 = rest // _U(100000000)
+            q0, q1, q2, q3 = _quads(h8)
+            q4, q5, q6, q7 = _quads(rest - h8 * _U(100000000))
+            out[s] = _U(48) + top
+            out[s + 1] = pairs[q0]
+            out[s + 2] = pairs[q0 + _U(1)]
+            out[s + 3] = pairs[q1]
+            out[s + 4] = pairs[q1 + _U(1)]
+            out[s + 5] = pairs[q2]
+            out[s + 6] = pairs[q2 + _U(1)]
+            out[s + 7] = pairs[q3]
+            out[s + 8] = pairs[q3 + _U(1)]
+            out[s + 9] = pairs[q4]
+            out[s + 10] = pairs[q4 + _U(1)]
+            out[s + 11] = pairs[q5]
+            out[s + 12] = pairs[q5 + _U(1)]
+            out[s + 13] = pairs[q6]
+            out[s + 14] = pairs[q6 + _U(1)]
+            out[s + 15] = pairs[q7]
+            out[s + 16] = pairs[q7 + _U(1)]
+            end = s + 17
+            if expo:
+                out[pos] = out[s]
+                out[s] = 46
+            elif e10 >= 0:
+                k = end                     # the point after e10 + 1 digits: shift the rest right
+                while k > pos + e10 + 1:
+                    out[k] = out[k - 1]
+                    k -= 1
+                out[k] = 46
+                end += 1
+            while out[end - 1] == 48:       # never below the leading digit (it is not 0)
+                end -= 1
+            if out[end - 1] == 46:
+                end -= 1
+            if expo:
+                out[end] = 101
+                if e10 < 0:
+                    out[end + 1] = 45
+                    ee = _U(-e10)
+                else:
+                    out[end + 1] = 43
+                    ee = _U(e10)
+                end += 2
+                if ee >= _U(100):
+                    h = ee // _U(100)
+                    out[end] = _U(48) + h
+                    ee -= h * _U(100)
+                    end += 1
+                out[end] = pairs[_U(2) * ee]
+                out[end + 1] = pairs[_U(2) * ee + _U(1)]
+                end += 2
+            pos = end
+        col += 1
+        if col == nc:
+            out[pos] = 10
+            col = 0
+        else:
+            out[pos] = 32
         pos += 1
     return pos, flat.size
 
@@ -394,8 +471,7 @@ def _parse_fast(data: bytes, path, ncols, finite) -> np.ndarray:
     return m.reshape(-1, nc)
 
 
-def format_matrix(array) -> bytes:
-    """Rows of ``array`` ((N,) or (N, k)) as text: ``'%.17g'`` separated by spaces, one row per line."""
+def _as_2d(array) -> np.ndarray:
     a = np.asarray(array, dtype=np.float64)
     if a.ndim == 0:
         a = a.reshape(1, 1)
@@ -403,22 +479,48 @@ def format_matrix(array) -> bytes:
         a = a.reshape(-1, 1)
     if a.ndim != 2:
         raise ValueError(f"a data file holds a 1-D or 2-D array, got shape {a.shape}")
+    return a
+
+
+def format_matrix(array) -> bytes:
+    """Rows of ``array`` ((N,) or (N, k)) as text: ``'%.17g'`` separated by spaces, one row per line."""
+    a = _as_2d(array)
     if a.size < _SMALL_VALUES:
-        fmt = " ".join(["%.17g"] * a.shape[1]) + "\n"
-        return ((fmt * a.shape[0]) % tuple(a.ravel().tolist())).encode("ascii")
+        return _format_small(a)
     return _format_fast(a)
+
+
+def format_matrix_buffer(array):
+    """``format_matrix`` as a bytes-like object (``bytes``, or a ``memoryview`` of the text buffer
+    for large arrays, sparing the copy into ``bytes``) for writing to a file.  Releases the GIL while formatting, so several arrays
+    can be formatted in parallel threads."""
+    a = _as_2d(array)
+    if a.size < _SMALL_VALUES:
+        return _format_small(a)
+    return memoryview(_format_fast_buffer(a))
+
+
+def _format_small(a: np.ndarray) -> bytes:
+    fmt = " ".join(["%.17g"] * a.shape[1]) + "\n"
+    return ((fmt * a.shape[0]) % tuple(a.ravel().tolist())).encode("ascii")
 
 
 def _format_fast(a: np.ndarray) -> bytes:
     """format_matrix of a 2-D float64 array in the numba kernel, Python's % for the odd value."""
+    return _format_fast_buffer(a).tobytes()
+
+
+def _format_fast_buffer(a: np.ndarray) -> np.ndarray:
+    """The text of ``_format_fast`` as a uint8 array."""
     flat = np.ascontiguousarray(a).reshape(-1)
     nc = max(a.shape[1], 1)
-    out = np.empty(flat.size * 25, np.uint8)
+    bits = flat.view(np.int64)
+    out = np.empty(flat.size * 25 + 8, np.uint8)   # <= 24 characters + separator per value
     pos, i = 0, 0
     while True:
-        pos, i = _format_into(flat, nc, out, pos, i)
+        pos, i = _format_into(flat, bits, nc, out, pos, i, _PAIRS)
         if i >= flat.size:
-            return out[:pos].tobytes()
+            return out[:pos]
         text = ("%.17g" % flat[i]).encode("ascii") + (b"\n" if (i + 1) % nc == 0 else b" ")
         out[pos:pos + len(text)] = np.frombuffer(text, np.uint8)
         pos += len(text)

@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from navlab.estimator import naveq
+from navlab.estimator.naveq import _nav_kernel
 from navlab.estimator.measurements import DIMS, measurement
 from navlab.estimator.states import (StateLayout, apply_error_jit, build_F_Q, discretize,
                                      sandwich)
@@ -224,57 +225,199 @@ def time_update(R_EL, z, R_LB_a, v_a, f_a, pd_g, pd_a, b_std, b_T, dt, x, P, Phi
 
 
 @jit
+def _chol_lower(S, L):
+    """Lower Cholesky factor of the symmetric m x m S into L; False if S is not positive
+    definite (the caller then lets numpy's cholesky raise its LinAlgError)."""
+    m = S.shape[0]
+    for j in range(m):
+        s = S[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 0.0):
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, m):
+            t = S[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@jit
 def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out):
     """Joseph-form update with all stacked measurements; returns nothing, fills:
     P_out, x (updated in place), delta = K nu, nu_out = z - H x_prior, nu_std_out = per-sensor
     standardized innovations ``L_s^-1 nu_s`` (L_s Cholesky of that sensor's block of S; blocks
-    holds the row offsets of the sensors, len = n_sensors + 1)."""
+    holds the row offsets of the sensors, len = n_sensors + 1).
+
+    ``S = H P H^T + R`` (symmetrised) ``= L L^T``; ``K^T = L^-T L^-1 (P H^T)^T`` by forward and
+    back substitution; ``P+ = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised).  Explicit loops
+    (m is a few rows), the zeros of H skipped; the n x n sandwich through BLAS."""
     n = P_in.shape[0]
     m = z.shape[0]
-    nu = z - H @ x
-    PHt = P_in @ H.T
-    S = H @ PHt + R
-    S = 0.5 * (S + S.T)
-    L = np.linalg.cholesky(S)
-    # K = PHt S^-1 via two triangular solves
-    Y = np.linalg.solve(L, PHt.T)          # L Y = PHt^T
-    Kt = np.linalg.solve(L.T, Y)            # L^T K^T = Y
-    K = Kt.T.copy()
-    d = K @ nu
+    nu = np.empty(m)
+    for r in range(m):
+        s = z[r]
+        for j in range(n):
+            s -= H[r, j] * x[j]
+        nu[r] = s
+    HP = np.zeros((m, n))                   # H P = (P H^T)^T (P symmetric up to round-off:
+    for r in range(m):                      # computed as rows of H times P, as P_in @ H.T would
+        for j in range(n):                  # give for the transposed product)
+            h = H[r, j]
+            if h != 0.0:
+                for c in range(n):
+                    HP[r, c] += h * P_in[c, j]
+    S = np.empty((m, m))
+    for r in range(m):
+        for q in range(m):
+            s = R[r, q]
+            for j in range(n):
+                s += H[r, j] * HP[q, j]
+            S[r, q] = s
+    for r in range(m):
+        for q in range(r + 1, m):
+            v = 0.5 * (S[r, q] + S[q, r])
+            S[r, q] = v
+            S[q, r] = v
+    L = np.zeros((m, m))
+    if not _chol_lower(S, L):
+        L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError like before
+    Kt = HP.copy()                          # K^T: L Y = HP, then L^T K^T = Y (rows in place)
+    for r in range(m):
+        for q in range(r):
+            l = L[r, q]
+            for c in range(n):
+                Kt[r, c] -= l * Kt[q, c]
+        d = 1.0 / L[r, r]
+        for c in range(n):
+            Kt[r, c] *= d
+    for r in range(m - 1, -1, -1):
+        for q in range(r + 1, m):
+            l = L[q, r]
+            for c in range(n):
+                Kt[r, c] -= l * Kt[q, c]
+        d = 1.0 / L[r, r]
+        for c in range(n):
+            Kt[r, c] *= d
     for i in range(n):
-        x[i] += d[i]
-        delta[i] = d[i]
-    IKH = np.eye(n) - K @ H
+        s = 0.0
+        for r in range(m):
+            s += Kt[r, i] * nu[r]
+        x[i] += s
+        delta[i] = s
+    IKH = np.zeros((n, n))                  # I - K H
+    for i in range(n):
+        IKH[i, i] = 1.0
+        for r in range(m):
+            k = Kt[r, i]
+            for j in range(n):
+                IKH[i, j] -= k * H[r, j]
     tmp = np.empty((n, n))
     sandwich(IKH, P_in, P_out, tmp)
-    KRK = K @ R @ K.T
+    RK = np.zeros((m, n))                   # R K^T, then K R K^T = sum_r K[:, r] (R K^T)[r, :]
+    for r in range(m):
+        for q in range(m):
+            rq = R[r, q]
+            if rq != 0.0:
+                for c in range(n):
+                    RK[r, c] += rq * Kt[q, c]
+    KRK = np.zeros((n, n))
+    for i in range(n):
+        for r in range(m):
+            k = Kt[r, i]
+            for c in range(n):
+                KRK[i, c] += k * RK[r, c]
     for i in range(n):
         for j in range(n):
             P_out[i, j] += 0.5 * (KRK[i, j] + KRK[j, i])
     nu_out[:] = nu
     for b in range(blocks.shape[0] - 1):
         a0, a1 = blocks[b], blocks[b + 1]
-        Ls = np.linalg.cholesky(S[a0:a1, a0:a1].copy())
-        ws = np.linalg.solve(Ls, nu[a0:a1].copy())
-        nu_std_out[a0:a1] = ws
+        mb = a1 - a0
+        Sb = S[a0:a1, a0:a1].copy()
+        Lb = np.zeros((mb, mb))
+        if not _chol_lower(Sb, Lb):
+            Lb[:, :] = np.linalg.cholesky(Sb)
+        for r in range(mb):                 # L_s w = nu_s
+            s = nu[a0 + r]
+            for q in range(r):
+                s -= Lb[r, q] * nu_std_out[a0 + q]
+            nu_std_out[a0 + r] = s / Lb[r, r]
 
 
-_E3 = np.zeros((0, 3, 3))
-_E2 = np.zeros((0, 3))
-_E1 = np.zeros(0)
+@jit
+def _prior_step(s, R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, t_now,
+                pd_g, pd_a, b_std, b_T, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp, keep, P_p_h, Phi_h,
+                bstd_rec, bT_rec, R_EL_c, z_c, R_LB_c, v_c):
+    """KF step s up to the measurements: for s > 0 the navigation equations over IMU samples
+    k0..k1-1 (naveq's kernel, the bias estimates b_hat[9:15] subtracted) and the time update
+    over ``t_now - t_prev`` [s] linearised at the block's mean attitude and velocity and average
+    specific force; for s = 0 ``Pp = P``, ``Phi = I``.  Then the records of step s: bias models,
+    P-, Phi (when ``keep``) and the computed navigation state (``_c``)."""
+    n = P.shape[0]
+    if s == 0:
+        Pp[:, :] = P
+        for i in range(n):
+            for j in range(n):
+                Phi[i, j] = 1.0 if i == j else 0.0
+    else:
+        R_LB0 = R_LB.copy()
+        v0 = v.copy()
+        sums = np.zeros(7)
+        _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev,
+                    b_hat[9:12].copy(), b_hat[12:15].copy(), 0, np.empty((0, 3, 3)),
+                    np.empty(0), np.empty((0, 3, 3)), np.empty((0, 3)), np.empty(0), sums)
+        f_a = np.zeros(3)
+        if sums[6] > 0:
+            for i in range(3):
+                f_a[i] = sums[3 + i] / sums[6]
+        time_update(R_EL, z[0], 0.5 * (R_LB0 + R_LB), 0.5 * (v0 + v), f_a, pd_g, pd_a, b_std,
+                    b_T, t_now - t_prev, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp)
+    bstd_rec[s] = b_std
+    bT_rec[s] = b_T
+    if keep:
+        P_p_h[s] = Pp
+        Phi_h[s] = Phi
+    R_EL_c[s] = R_EL
+    z_c[s] = z[0]
+    R_LB_c[s] = R_LB
+    v_c[s] = v
 
 
-def _propagate(state, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev):
-    """naveq.propagate without its per-call argument checks (the filter calls it ~10^4 times
-    with already contiguous float64 arrays): the numba kernel directly when available.
-    Returns the block's average specific force f_IB_B_a [m/s^2, B]."""
-    kern = getattr(naveq, "_nav_kernel", None)
-    if kern is None:
-        return naveq.propagate(state, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev=t_prev)[0]
-    sums = np.zeros(7)
-    kern(state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l, state.dv_l, dtheta, dv,
-         tv, k0, k1, float(t_prev), b_gyro, b_acc, 0, _E3, _E1, _E3, _E2, _E1, sums)
-    return sums[3:6] / sums[6] if sums[6] > 0 else np.zeros(3)
+@jit
+def _finish_step(s, x, P, b_hat, R_EL, z, R_LB, v, keep, P_u_h, b_u, R_EL_u, z_u, R_LB_u, v_u,
+                 reset):
+    """End of KF step s: bias feedback (``b_hat[9:] += x[9:]``, ``x[9:] = 0``), the records
+    (P+ when ``keep``, biases, the corrected navigation state ``_u``) and, when ``reset``, the
+    navigation feedback into the computed state (``x[:9] = 0``)."""
+    n = x.shape[0]
+    for i in range(9, n):
+        b_hat[i] += x[i]
+        x[i] = 0.0
+    if keep:
+        P_u_h[s] = P
+    b_u[s] = b_hat[9:]
+    R1 = R_EL.copy()
+    z1 = z.copy()
+    B1 = R_LB.copy()
+    v1 = v.copy()
+    apply_error_jit(R1, z1, B1, v1, x)
+    R_EL_u[s] = R1
+    z_u[s] = z1[0]
+    R_LB_u[s] = B1
+    v_u[s] = v1
+    if reset:
+        R_EL[:, :] = R1
+        z[:] = z1
+        R_LB[:, :] = B1
+        v[:] = v1
+        for i in range(9):
+            x[i] = 0.0
 
 
 def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: StateLayout,
@@ -338,6 +481,11 @@ def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: S
     dv = np.ascontiguousarray(dv, dtype=float)
     imu_tv = np.ascontiguousarray(imu_tv, dtype=float)
     steps_since_reset = 0
+    keep = bool(opts.keep_history)
+    dummy = np.zeros((1, n, n))
+    P_u_h, P_p_h, Phi_hh = (P_u, P_p, Phi_h) if keep else (dummy, dummy, dummy)
+    R_EL_c, z_c, R_LB_c, v_c = rec["R_EL_c"], rec["z_c"], rec["R_LB_c"], rec["v_L_c"]
+    R_EL_u, z_u, R_LB_u, v_u = rec["R_EL_u"], rec["z_u"], rec["R_LB_u"], rec["v_L_u"]
     for s in range(N):
         e0, e1 = sch.ev_ptr[s], sch.ev_ptr[s + 1]
         # per-measurement bias models (guide 5.2.2) for the sensors measured at this step
@@ -350,28 +498,12 @@ def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: S
                 b_T[sl.start - 9:sl.stop - 9] = ser.T_b[sch.ev_row[e]]
         if depth_ang is not None:
             b_std[o_posm:o_posm + 2] = max(state.z[0], 0.0) * math.tan(depth_ang) + 1e-3
-        if s == 0:
-            Pp[:, :] = P
-            Phi[:, :] = np.eye(n)
-        else:
-            R_LB0 = state.R_LB.copy()
-            v0 = state.v_EB_L.copy()
-            k0, k1 = sch.pos[s - 1] + 1, sch.pos[s] + 1
-            f_a = _propagate(state, dtheta, dv, imu_tv, k0, k1, b_hat[9:12].copy(),
-                             b_hat[12:15].copy(), sch.t[s - 1])
-            dt = sch.t[s] - sch.t[s - 1]
-            time_update(state.R_EL, state.z[0], 0.5 * (R_LB0 + state.R_LB),
-                        0.5 * (v0 + state.v_EB_L), f_a, pd_g, pd_a, b_std, b_T, dt, x, P, Phi,
-                        Pp, b_hat, F, Q, Qd, tmp)
-        bstd_rec[s] = b_std
-        bT_rec[s] = b_T
-        if opts.keep_history:
-            P_p[s] = Pp
-            Phi_h[s] = Phi
-        rec["R_EL_c"][s] = state.R_EL
-        rec["z_c"][s] = state.z[0]
-        rec["R_LB_c"][s] = state.R_LB
-        rec["v_L_c"][s] = state.v_EB_L
+        k0 = sch.pos[s - 1] + 1 if s > 0 else 0
+        k1 = sch.pos[s] + 1 if s > 0 else 0
+        _prior_step(s, state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l, state.dv_l,
+                    dtheta, dv, imu_tv, k0, k1, sch.t[s - 1] if s > 0 else 0.0, sch.t[s],
+                    pd_g, pd_a, b_std, b_T, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp, keep, P_p_h,
+                    Phi_hh, bstd_rec, bT_rec, R_EL_c, z_c, R_LB_c, v_c)
         if e1 > e0:
             zs, Hs, Rs, blocks, names = [], [], [], [0], []
             for e in range(e0, e1):
@@ -402,24 +534,12 @@ def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: S
         else:
             P[:, :] = Pp
             no_meas[s] = s > 0
-        # bias feedback (every step)
-        b_hat[9:] += x[9:]
-        x[9:] = 0.0
-        if opts.keep_history:
-            P_u[s] = P
-        b_u[s] = b_hat[9:]
-        # corrected output
-        R1 = state.R_EL.copy(); z1 = state.z.copy(); B1 = state.R_LB.copy(); v1 = state.v_EB_L.copy()
-        apply_error_jit(R1, z1, B1, v1, x)
-        rec["R_EL_u"][s] = R1
-        rec["z_u"][s] = z1[0]
-        rec["R_LB_u"][s] = B1
-        rec["v_L_u"][s] = v1
         steps_since_reset += 1
-        if steps_since_reset >= opts.n_reset:
-            state.R_EL[:, :] = R1; state.z[:] = z1; state.R_LB[:, :] = B1; state.v_EB_L[:] = v1
-            x[:9] = 0.0
+        reset = steps_since_reset >= opts.n_reset
+        if reset:
             steps_since_reset = 0
+        _finish_step(s, x, P, b_hat, state.R_EL, state.z, state.R_LB, state.v_EB_L, keep, P_u_h,
+                     b_u, R_EL_u, z_u, R_LB_u, v_u, reset)
         if progress is not None and s % 1000 == 0:
             progress(s, N)
     return FilterResult(layout, sch, rec["R_EL_u"], rec["z_u"], rec["R_LB_u"], rec["v_L_u"], b_u,

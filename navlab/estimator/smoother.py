@@ -20,62 +20,158 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from navlab.estimator.states import apply_error_many, sandwich
+from navlab.estimator.states import apply_error_many
 
-jit = numba.njit(cache=True)
+def jit(fn=None, **kw):
+    """numba.njit(cache=True, ...)."""
+    if fn is None:
+        return lambda f: numba.njit(cache=True, **kw)(f)
+    return numba.njit(cache=True)(fn)
 
 
-@jit
+@jit(nogil=True)
+def _cholesky(A, L):
+    """Lower Cholesky factor of symmetric A into L (n x n); False when A is not numerically
+    positive definite (a pivot <= 1e-300 or not finite)."""
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > 1e-300) or not np.isfinite(s):
+            return False
+        d = np.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@jit(nogil=True)
+def _solve_right_chol(A, L, C):
+    """C = A Pp^-1 with Pp = L L^T: each row c of C solves Pp c = a (a the row of A), by forward
+    substitution ``L y = a`` and back substitution ``L^T c = y``."""
+    n = L.shape[0]
+    m = A.shape[0]
+    for r in range(m):
+        for i in range(n):
+            t = A[r, i]
+            for k in range(i):
+                t -= L[i, k] * C[r, k]
+            C[r, i] = t / L[i, i]
+        for i in range(n - 1, -1, -1):
+            t = C[r, i]
+            for k in range(i + 1, n):
+                t -= L[k, i] * C[r, k]
+            C[r, i] = t / L[i, i]
+
+
+@jit(nogil=True)
 def _chol_solve_right(A, Pp):
     """A Pp^-1 for symmetric positive (semi-)definite Pp: Cholesky, or the pseudo-inverse when
     Pp is singular (a state with zero variance: its gain is then zero)."""
     n = Pp.shape[0]
     L = np.zeros((n, n))
-    ok = True
-    for j in range(n):
-        s = Pp[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if s <= 1e-300 or not np.isfinite(s):
-            ok = False
-            break
-        L[j, j] = np.sqrt(s)
-        for i in range(j + 1, n):
-            t = Pp[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / L[j, j]
-    if ok:
-        Y = np.linalg.solve(L, A.T.copy())      # L Y = A^T
-        X = np.linalg.solve(L.T.copy(), Y)      # L^T X = Y  ->  X = Pp^-1 A^T
-        return X.T.copy()
+    if _cholesky(Pp, L):
+        C = np.empty((A.shape[0], n))
+        _solve_right_chol(A, L, C)
+        return C
     return A @ np.linalg.pinv(Pp)
 
 
-@jit
+@jit(nogil=True)
 def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
     """Backward pass.  P_u, P_p, Phi: (N, n, n); Delta: (N, n).
 
     Returns dxs (N, n), the smoothed correction relative to the filtered states.  The smoothed
     covariances overwrite P_u in place when ``overwrite`` (saves N n^2 doubles); otherwise a new
-    (N, n, n) array is returned as the second value.
+    (N, n, n) array is returned as the second value.  Per step: ``C = P_k Phi_{k+1}^T
+    (P-_{k+1})^-1`` by Cholesky ``P- = L L^T`` (pseudo-inverse if P- is singular),
+    ``dxs_k = C (dxs_{k+1} + Delta_{k+1})``, ``Ps_k = P_k + C (Ps_{k+1} - P-_{k+1}) C^T`` (the
+    added term symmetrised).  Explicit loops on preallocated work arrays, every inner loop a
+    contiguous ``row += scalar * row`` (vectorised by LLVM); C is kept transposed (Ct = C^T).
     """
     N, n, _ = P_u.shape
     dxs = np.zeros((N, n))
     Ps = P_u if overwrite else P_u.copy()
-    tmp = np.empty((n, n))
-    out = np.empty((n, n))
-    Ps_next = np.ascontiguousarray(Ps[N - 1])
+    Pk = np.empty((n, n))
+    PkT = np.empty((n, n))
+    Ct = np.empty((n, n))
+    L = np.zeros((n, n))
+    D = np.empty((n, n))
+    T = np.empty((n, n))
+    O = np.empty((n, n))
+    Pp = np.empty((n, n))
+    y = np.empty(n)
     for k in range(N - 2, -1, -1):
-        Pk = np.ascontiguousarray(P_u[k]) if not overwrite else Ps[k].copy()
-        A = Pk @ Phi[k + 1].T
-        C = _chol_solve_right(A, np.ascontiguousarray(P_p[k + 1]))
-        dxs[k] = C @ (dxs[k + 1] + Delta[k + 1])
-        D = Ps_next - P_p[k + 1]
-        sandwich(C, D, out, tmp)
-        Pk += out
+        Pk[:, :] = Ps[k]
+        Pp[:, :] = P_p[k + 1]
+        F = Phi[k + 1]
+        for i in range(n):
+            for j in range(n):
+                PkT[i, j] = Pk[j, i]
+        for j in range(n):                 # Ct = A^T = Phi P_k^T
+            for c in range(n):
+                Ct[j, c] = 0.0
+            for m in range(n):
+                f = F[j, m]
+                if f != 0.0:
+                    for c in range(n):
+                        Ct[j, c] += f * PkT[m, c]
+        if _cholesky(Pp, L):
+            # C L L^T = A:  L W^T = A^T (forward), then L^T C^T = W^T (back), rows in place
+            for i in range(n):
+                for q in range(i):
+                    l = L[i, q]
+                    for c in range(n):
+                        Ct[i, c] -= l * Ct[q, c]
+                d = 1.0 / L[i, i]
+                for c in range(n):
+                    Ct[i, c] *= d
+            for i in range(n - 1, -1, -1):
+                for q in range(i + 1, n):
+                    l = L[q, i]
+                    for c in range(n):
+                        Ct[i, c] -= l * Ct[q, c]
+                d = 1.0 / L[i, i]
+                for c in range(n):
+                    Ct[i, c] *= d
+        else:
+            Ct[:, :] = (Ct.T @ np.linalg.pinv(Pp)).T
+        for i in range(n):
+            y[i] = dxs[k + 1, i] + Delta[k + 1, i]
+        for m in range(n):                 # dxs_k = C y = sum_m y_m Ct[m, :]
+            ym = y[m]
+            for c in range(n):
+                dxs[k, c] += ym * Ct[m, c]
+        Pn = Ps[k + 1]
+        for i in range(n):
+            for j in range(n):
+                D[i, j] = Pn[i, j] - Pp[i, j]
+        for i in range(n):                 # T = C D, O = T C^T
+            for c in range(n):
+                T[i, c] = 0.0
+                O[i, c] = 0.0
+            for m in range(n):
+                cm = Ct[m, i]
+                for c in range(n):
+                    T[i, c] += cm * D[m, c]
+            for m in range(n):
+                t = T[i, m]
+                for c in range(n):
+                    O[i, c] += t * Ct[m, c]
+        for i in range(n):
+            Pk[i, i] += O[i, i]
+            for j in range(i + 1, n):
+                s = 0.5 * (O[i, j] + O[j, i])
+                Pk[i, j] += s
+                Pk[j, i] += s
         Ps[k] = Pk
-        Ps_next = Pk
     return dxs, Ps
 
 

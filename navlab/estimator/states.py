@@ -242,6 +242,8 @@ def discretize(F, Q, dt, Phi, Qd):
     below round-off (and past the norm, so the tail is bounded geometrically), then ``s`` exact
     doublings ``Qd_2h = Phi_h Qd_h Phi_h^T + Qd_h``, ``Phi_2h = Phi_h^2``.  Equal to Van Loan's
     ``M = expm([[-F, Q], [0, F^T]] dt)``, ``Phi = M22^T``, ``Qd = Phi M12`` to ~1e-15 relative.
+    The products with the sparse F (about a third of its entries are non-zero) run over F's
+    non-zeros only (``(F h)^k = (F h) (F h)^(k-1)``, row-wise), without temporaries.
     """
     n = F.shape[0]
     norm = 0.0
@@ -256,32 +258,68 @@ def discretize(F, Q, dt, Phi, Qd):
         norm *= 0.5
         s += 1
     h = dt / (2.0 ** s)
-    A = F * h
+    # F's non-zeros by row (CSR)
+    ptr = np.zeros(n + 1, np.int64)
+    col = np.empty(n * n, np.int64)
+    val = np.empty(n * n)
+    nz = 0
+    for i in range(n):
+        for j in range(n):
+            if F[i, j] != 0.0:
+                col[nz] = j
+                val[nz] = F[i, j]
+                nz += 1
+        ptr[i + 1] = nz
     term = np.eye(n)
+    nxt = np.empty((n, n))
     tmp = np.empty((n, n))
-    Phi[:, :] = np.eye(n)
-    X = Q.copy()
     Y = np.empty((n, n))
+    X = Q.copy()
+    for i in range(n):
+        for j in range(n):
+            Phi[i, j] = 1.0 if i == j else 0.0
+            Qd[i, j] = Q[i, j] * h
     coef = h
-    Qd[:, :] = Q * h
     for k in range(1, 60):
-        tmp[:, :] = term @ A
-        term[:, :] = tmp / k
-        Phi += term
-        _mm(F, X, Y)
+        hk = h / k
+        tmax = 0.0
+        for i in range(n):               # term <- (F h / k) term;  Y = F X
+            for c in range(n):
+                nxt[i, c] = 0.0
+                Y[i, c] = 0.0
+            for p in range(ptr[i], ptr[i + 1]):
+                f = val[p]
+                r = col[p]
+                a = f * hk
+                for c in range(n):
+                    nxt[i, c] += a * term[r, c]
+                    Y[i, c] += f * X[r, c]
         for i in range(n):
-            for j in range(n):
-                X[i, j] = Y[i, j] + Y[j, i]
+            for c in range(n):
+                t = nxt[i, c]
+                term[i, c] = t
+                Phi[i, c] += t
+                tmax = max(tmax, abs(t))
         coef *= h / (k + 1)
-        Qd += coef * X
-        tmax = np.abs(term).max()
-        qmax = np.abs(X).max() * coef
+        xmax = 0.0
+        qdmax = 0.0
+        for i in range(n):               # X <- F X + X F^T = Y + Y^T
+            for j in range(n):
+                v = Y[i, j] + Y[j, i]
+                X[i, j] = v
+                xmax = max(xmax, abs(v))
+                q = Qd[i, j] + coef * v
+                Qd[i, j] = q
+                qdmax = max(qdmax, abs(q))
+        qmax = xmax * coef
         # tail bounded by the last term times 1/(1 - norm/(k+2)) <= 2 once k + 2 >= 2 norm
-        if k + 2 >= 2.0 * norm and tmax <= 1e-17 and qmax <= 1e-17 * max(np.abs(Qd).max(), 1e-300):
+        if k + 2 >= 2.0 * norm and tmax <= 1e-17 and qmax <= 1e-17 * max(qdmax, 1e-300):
             break
     for _ in range(s):
         sandwich(Phi, Qd, tmp, Y)
-        Qd += tmp
+        for i in range(n):
+            for j in range(n):
+                Qd[i, j] += tmp[i, j]
         _mm(Phi, Phi, tmp)
         Phi[:, :] = tmp
     return Phi, Qd

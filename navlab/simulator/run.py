@@ -253,35 +253,59 @@ def _store_variables(truth: Trajectory, outs: dict):
     return v, u
 
 
-def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int, log) -> list:
+def _truth_tables(truth: Trajectory) -> list:
+    """(file name, (N, 4) table) of the three truth files in data/ (docs/simulator.md)."""
+    return [("true_position.txt", np.column_stack((truth.t, truth.lat, truth.lon, truth.z))),
+            ("true_attitude.txt",
+             np.column_stack((truth.t, truth.roll, truth.pitch, truth.yaw_north))),
+            ("true_velocity.txt", np.column_stack((truth.t, truth.v_EB_B)))]
+
+
+def _start_truth_text(truth: Trajectory):
+    """Format the truth files' text in a background thread (the numba formatter releases the
+    GIL), overlapping the sensor simulation; returns a Future of [(name, text buffer)].  Nothing
+    is written to disk before _write_outputs, so an error in the sensor set-up writes no file."""
+    from concurrent.futures import ThreadPoolExecutor
+    from navlab.textcodec import format_matrix_buffer
+    ex = ThreadPoolExecutor(1)
+    fut = ex.submit(lambda: [(n, format_matrix_buffer(a)) for n, a in _truth_tables(truth)])
+    ex.shutdown(wait=False)
+    return fut
+
+
+def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int, log,
+                   truth_text=None) -> list:
+    """Write data/ (D.2 files, truth files, start time), the quality files and the results store
+    ``sim``; ``truth_text`` a Future from _start_truth_text (None: format here).  The results store
+    is saved in a second thread while the text files are written (both mostly wait for the disk)."""
+    from concurrent.futures import ThreadPoolExecutor
     from navlab import datafiles as D
     from navlab.results import save_results
     from navlab.simulator.quality import write_sim_quality
     from navlab.workdir import data_dir
     ddir = data_dir(workdir)
     ddir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for sensor, o in outs.items():
-        paths += D.write_sensor(ddir, sensor, o.tv, **o.measurements)
-    paths += D.write_many([
-        (ddir / "true_position.txt", np.column_stack((truth.t, truth.lat, truth.lon, truth.z))),
-        (ddir / "true_attitude.txt",
-         np.column_stack((truth.t, truth.roll, truth.pitch, truth.yaw_north))),
-        (ddir / "true_velocity.txt", np.column_stack((truth.t, truth.v_EB_B)))])
-    paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
-    for sensor, o in outs.items():
-        if o.quality is not None:
-            p = write_sim_quality(workdir, sensor, o.quality,
-                                  scale=_DEG if sensor == "cmps" else 1.0)
-            if p is not None:
-                paths.append(p)
-                log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
-                         f"{sensor}_est_quality.txt to give the Estimator the same model)")
     variables, units = _store_variables(truth, outs)
     meta = {"random_seed": seed, "h": truth.h, "sim_starttime": float(truth.t[0]),
             "sim_stoptime": float(truth.t[-1]), "sensors": sorted(outs),
             "start_time_unix": float(cfgs.simulator.start_time_unix)}
-    paths.append(save_results(workdir, variables, units=units, meta=meta, store="sim"))
+    paths = []
+    with ThreadPoolExecutor(1) as ex:
+        store = ex.submit(save_results, workdir, variables, units=units, meta=meta, store="sim")
+        for sensor, o in outs.items():
+            paths += D.write_sensor(ddir, sensor, o.tv, **o.measurements)
+        tables = truth_text.result() if truth_text is not None else _truth_tables(truth)
+        paths += D.write_many([(ddir / name, content) for name, content in tables])
+        paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
+        for sensor, o in outs.items():
+            if o.quality is not None:
+                p = write_sim_quality(workdir, sensor, o.quality,
+                                      scale=_DEG if sensor == "cmps" else 1.0)
+                if p is not None:
+                    paths.append(p)
+                    log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
+                             f"{sensor}_est_quality.txt to give the Estimator the same model)")
+        paths.append(store.result())
     paths.append(_copy_inputs(workdir, cfgs, ddir))
     return paths
 
@@ -375,6 +399,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         t0 = time.perf_counter()
         truth = simulate_trajectory(init, t, omg, vd)
         timing["trajectory"] = time.perf_counter() - t0
+        truth_text = _start_truth_text(truth) if sim.save_sim_data_to_files == 1 else None
         t0 = time.perf_counter()
         rngs = sensor_generators(seed)
         outs = {}
@@ -398,7 +423,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         paths = []
         t0 = time.perf_counter()
         if sim.save_sim_data_to_files == 1:
-            paths = _write_outputs(workdir, cfgs, truth, outs, seed, log)
+            paths = _write_outputs(workdir, cfgs, truth, outs, seed, log, truth_text)
             log.info(f"wrote {len(paths)} files/folders to {workdir / 'data'}")
         else:
             log.info("save_sim_data_to_files = 0: nothing written to data/")

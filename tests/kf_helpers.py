@@ -60,3 +60,55 @@ def imu_bias_truth(sim, t):
     tv = np.asarray(sim["IMU_tv"])
     i = np.clip(np.searchsorted(tv, t - 1e-9), 0, tv.size - 1)
     return np.asarray(sim["sav_Domg_gyro_bias"])[i], np.asarray(sim["sav_Df_acc_bias"])[i]
+
+
+#: simulator store name of each aiding sensor's Markov bias (docs/simulator.md)
+SIM_BIAS = {"posm": "sav_Dp_posm_bias", "depthm": "sav_Dz_depthm_bias",
+            "DVL": "sav_Dv_DVL_bias", "cmps": "sav_Dyaw_cmps_bias"}
+
+
+def sim_data(result, data_dir: Path) -> dict:
+    """The D.2 data of a :class:`navlab.simulator.run.SimResult` as in-memory
+    :class:`navlab.datafiles.SensorData` (what ``read_sensor`` returns after the simulator wrote
+    the files; nominal file paths in ``data_dir``), for ``read_inputs(workdir, data=...)``."""
+    from navlab import datafiles
+    out = {}
+    for s, o in result.sensors.items():
+        tv_name, meas = datafiles.SENSOR_FILES[s]
+        files = {Path(tv_name).stem: Path(data_dir) / tv_name}
+        values = {}
+        for name, k in meas:
+            stem = Path(name).stem
+            a = np.asarray(o.measurements[stem], dtype=float)
+            values[stem] = a.reshape(a.shape[0], k) if k > 1 else a.reshape(-1)
+            files[stem] = Path(data_dir) / name
+        out[s] = datafiles.SensorData(s, np.asarray(o.tv, dtype=float), values, files)
+    return out
+
+
+def sim_store(result) -> dict:
+    """The truth and true-error histories of a SimResult under the names of the simulator's
+    results store data/results/sim (the subset the estimator tests use)."""
+    tr = result.truth
+    v = {"t": tr.t, "n_EB_E": tr.n_EB_E, "z": tr.z, "R_EL": tr.R_EL, "R_LB": tr.R_LB,
+         "v_EB_L": tr.v_EB_L}
+    imu = result.sensors["IMU"]
+    v.update(IMU_tv=imu.tv, sav_Domg_gyro_bias=imu.errors.sav_Domg_gyro_bias,
+             sav_Df_acc_bias=imu.errors.sav_Df_acc_bias)
+    for s, name in SIM_BIAS.items():
+        if s in result.sensors:
+            o = result.sensors[s]
+            b = o.errors.bias
+            v[f"{s}_tv"] = o.tv
+            v[name] = b[:, 0] if b.shape[1] == 1 else b
+    return v
+
+
+def aiding_bias_truth(sim, sensor: str, t):
+    """True Markov bias (M, d) of an aiding sensor at KF times t; every t must be one of the
+    sensor's measurement times (they are simulator times)."""
+    tv = np.asarray(sim[f"{sensor}_tv"])
+    b = np.asarray(sim[SIM_BIAS[sensor]]).reshape(tv.size, -1)
+    i = np.clip(np.searchsorted(tv, t - 1e-9), 0, tv.size - 1)
+    assert np.abs(tv[i] - t).max() < 1e-9, f"{sensor}: KF step without a measurement"
+    return b[i]

@@ -1,95 +1,150 @@
-"""Monte Carlo consistency of the Kalman filter and the smoother against the simulator.
+"""Monte Carlo consistency of the Kalman filter and the smoother against the simulator, for every
+error state (navigation, IMU biases and the aiding-sensor biases).
 
-Scenario: the guide's example (pitch oscillation, all sensors) shortened to 60 s, without scale
-factors (the estimator models IMU and DVL errors as bias + white noise, so the test is exact).
-Each seed: the simulator's truth and sensor errors, an initial navigation error drawn from the
-initial covariance, the filter and the smoother.  Checks (chi-square statistics, not our code):
-average NEES inside two-sided 95 % bounds, 3-sigma coverage >= 99 %, smoothing improves RMS and
-never increases the std.
+Scenario: the guide's example (pitch oscillation, all sensors) shortened to 30 s, without scale
+factors (the estimator models IMU and DVL errors as bias + white noise, so the test is exact),
+with every aiding sensor every 0.4 s (the guide's compass rate; posm too) so that at every KF
+step (76 steps) the simulator has the true value of every bias state: the true aiding-sensor biases are the simulator's
+(``sav_Dp_posm_bias`` ... of data/results/sim; the seeds run in memory, see
+``test_in_memory_run_equals_the_files``).  Each seed: the simulator's truth and sensor errors, an
+initial navigation error, the filter and the smoother.
+
+Statistics (chi-square and binomial, not our code):
+
+* NEES per step, averaged over the M seeds (ANEES): M * ANEES ~ chi2(M * dof) when the filter is
+  consistent, so it lies inside the two-sided 95 % bounds at ~95 % of the steps; required at
+  >= 80 % of the steps and for the mean over the steps, for the 9 navigation states, the 13 bias
+  states and all 22 together.
+* 3-sigma coverage >= 99 % for each of the 22 states, filter and smoother.  A state that is
+  hardly observable in 30 s (some biases, the posm-bias / position split) keeps its initial draw,
+  so its error is nearly constant in time and its coverage is the fraction of seeds whose draw is
+  inside 3 sigma: the seeds, not the steps, are the independent samples.  In that least
+  favourable case the number of seeds outside is K ~ Binomial(M, 0.0027) and the test fails when
+  K > 0.01 M: P = 1.4e-3 per state for M = 600 (scipy.stats.binom.sf(6, 600, 0.0027)), below
+  0.06 for all 44 state/source pairs even if all were unobservable and independent (they are
+  not: most are observable and average over time).  Measured: every state >= 0.9958 (filter
+  and smoother); ANEES 8.95 / 12.88 / 21.94 (filter), 8.96 / 12.89 / 22.05 (smoother).  With the 24 seeds of the first version the
+  same probability was 0.06 per state, which is why 99 % could not be asked then.
+* The smoother lowers the RMS error of horizontal position, depth and attitude, and its std is
+  never above the filter's.
+
+Initial yaw: the guide's cov_matrix.ini has a 2 deg yaw std.  With it the filter is NOT
+consistent in the yaw / compass-bias split (``test_guide_initial_yaw_2_deg``, strict xfail;
+(e/s)^2 of eps_z, dv_L_x and the compass bias 1.75 at 0.4 s KF intervals, 3.0 at 1 s).  Two
+causes, both in the forward pass (kalman.py): (1) the specific force in F is the block-mean
+body force rotated by the mean of the start and end attitudes, which during the pitch
+oscillation has a spurious horizontal component (RMS 0.073 m/s^2 over 1 s KF intervals, 0.011
+over 0.4 s, against a true 0.020 m/s^2), so -[f_L]x eps makes yaw look observable from the DVL
+(a DVL-only run "learns" yaw from 2 to 0.8 deg in 30 s; a straight run learns nothing); (2)
+linearisation at a computed state with a large yaw error between resets (n_of_k_KF_per_reset =
+5 gives 2.2, 1 gives 1.5 on a straight run).  With 0.3 deg both are negligible against the
+prior, so the consistency test uses 0.3 deg.
 """
 
 from __future__ import annotations
 
+import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import stats
 
-from kf_helpers import LEGACY, example_workdir, imu_bias_truth, set_key, truth_at
+from kf_helpers import (LEGACY, aiding_bias_truth, example_workdir, imu_bias_truth, set_key,
+                        sim_data, sim_store, truth_at)
 
-N_SEEDS = 24
-T_END = 60.0
+T_END = 30.0
+N_SEEDS = 600
+H_SENSOR = 0.4         # every aiding sensor, s: the guide's compass rate = its KF rate
+TEMPLATE_TRAJRATE = Path(__file__).parents[1] / "navlab" / "templates" / "trajrate.py"
 
 
-def _setup(tmp_path):
+def _setup(tmp_path, yaw_std_deg=0.3, used_for_init=0, h_sensor=H_SENSOR):
     wd = example_workdir(tmp_path / "mc")
+    shutil.copy(TEMPLATE_TRAJRATE, wd / "trajrate.py")     # the guide's trajectory, faster
     for k in ("x", "y", "z"):
         set_key(wd / "IMU_sim.ini", f"std_Domg_gyro_sf_{k}", 0)
         set_key(wd / "IMU_sim.ini", f"std_Df_acc_sf_{k}", 0)
         set_key(wd / "DVL_sim.ini", f"std_Dv_DVL_sf_{k}", 0)
     set_key(wd / "Simulator.ini", "sim_stoptime", T_END)
     set_key(wd / "Simulator.ini", "skip_simulation_plot", 1)
+    set_key(wd / "Simulator.ini", "save_sim_data_to_files", 0)
     for s in ("posm", "depthm", "DVL", "cmps"):
-        set_key(wd / "cov_matrix.ini", f"{s}_was_used_for_init", 0)
+        set_key(wd / f"{s}_sim.ini", f"h_{s}", h_sensor)
+        set_key(wd / "cov_matrix.ini", f"{s}_was_used_for_init", used_for_init)
+    set_key(wd / "cov_matrix.ini", "std_e_LB_L_z_deg", yaw_std_deg)
     return wd
 
 
-def _one_run(wd, seed, rng):
-    from navlab.results import load_results
-    from navlab.simulator.run import run_simulator
+def _initial_state(inp, cov, P0, data, rng, from_sensors):
+    """Computed initial state: the truth with an error drawn from P0 (navigation part), or
+    (from_sensors) position, depth, yaw and v_EB_B = the first measurements of posm, depthm,
+    cmps and DVL (their error is -(bias + white noise), as navlab-cov assumes), roll and pitch
+    with errors drawn from cov_matrix.ini."""
+    from navlab.estimator import naveq
+    from navlab.estimator.states import apply_error_jit
+    from navlab.nvector import n_E2lat_long
+    nav0 = inp.nav0()                     # = the simulator's initial truth
+    if not from_sensors:
+        dx0 = np.zeros(inp.layout.n)
+        dx0[:9] = np.linalg.cholesky(P0[:9, :9]) @ rng.standard_normal(9)
+        apply_error_jit(nav0.R_EL, nav0.z, nav0.R_LB, nav0.v_EB_L, -dx0)  # computed = true - dx0
+        return nav0
+    c, D = inp.cfg, math.pi / 180
+    lat, lon = n_E2lat_long(data["posm"].values["sav_n_E_posm_m"][0])
+    dr, dp = rng.standard_normal(2) * np.array([cov.std_e_LB_L_x_deg, cov.std_e_LB_L_y_deg]) * D
+    return naveq.init_nav_state(float(lat), float(lon), c.Wander_azimuth_deg * D,
+                                float(data["depthm"].values["sav_z_depthm_m"][0]),
+                                c.roll_deg * D - dr, c.pitch_deg * D - dp,
+                                float(data["cmps"].values["sav_yaw_north_cmps_m"][0]),
+                                np.asarray(data["DVL"].values["sav_v_EB_B_DVL_m"][0]))
+
+
+def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
+    """One seed: true errors e (K, n) and covariances P (K, n, n) of the filter and smoother."""
     from navlab.config import CovMatrixConfig, load_config
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs
     from navlab.estimator.kalman import FilterOptions, run_filter
     from navlab.estimator.smoother import smooth
-    from navlab.estimator.states import apply_error_jit, nav_error_many
+    from navlab.estimator.states import nav_error_many
+    from navlab.simulator.run import run_simulator
 
     set_key(wd / "Simulator.ini", "random_seed", seed)
-    run_simulator(wd, quiet=True, plot=False)
-    inp = read_inputs(wd)
+    res = run_simulator(wd, quiet=True, plot=False)
+    data = sim_data(res, wd / "data")
+    inp = read_inputs(wd, data)
     cov = load_config(CovMatrixConfig, wd)
     P0 = make_cov_matrix(inp.cfg, cov, inp.layout)
-    nav0 = inp.nav0()                     # = the simulator's initial truth
-    dx0 = np.zeros(inp.layout.n)
-    dx0[:9] = np.linalg.cholesky(P0[:9, :9] + 1e-30 * np.eye(9)) @ rng.standard_normal(9)
-    apply_error_jit(nav0.R_EL, nav0.z, nav0.R_LB, nav0.v_EB_L, -dx0)  # computed = true (-) dx0
-    opts = FilterOptions(n_reset=int(inp.cfg.n_of_k_KF_per_reset))
+    nav0 = _initial_state(inp, cov, P0, data, rng, from_sensors)
     fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop, inp.t_start, nav0,
                     P0, inp.layout, inp.pd_gyro, inp.pd_acc, inp.bias_std, inp.bias_T,
-                    inp.series, opts)
-    P_f = np.array(fr.P_u)
-    sm = smooth(fr, overwrite=False)
-    sim = load_results(wd, "sim")
+                    inp.series, FilterOptions(n_reset=int(inp.cfg.n_of_k_KF_per_reset)))
+    sim = sim_store(res)
     t = fr.schedule.t
     n_t, z_t, R_EB_t, v_E_t, _ = truth_at(sim, t)
-    bg, ba = imu_bias_truth(sim, t)
+    b_true = np.hstack(list(imu_bias_truth(sim, t)) +
+                       [aiding_bias_truth(sim, s, t) for s in inp.layout.sensors])
+    srcs = {"KF": (fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, fr.b_u, np.array(fr.P_u))}
+    if smooth_too:
+        sm = smooth(fr, overwrite=False)
+        srcs["smooth"] = (sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], sm["b"], np.array(sm["P"]))
     out = {}
-    for src, (R_EL, z, R_LB, v_L, b, P) in {
-            "KF": (fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, fr.b_u, P_f),
-            "smooth": (sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], sm["b"], np.asarray(sm["P"]))}.items():
-        e_nav = nav_error_many(R_EL, z, R_LB, v_L, n_t, z_t, R_EB_t, v_E_t)
-        e_imu = np.hstack([bg - b[:, 0:3], ba - b[:, 3:6]])
-        e = np.hstack([e_nav, e_imu])                      # 15 states, every KF step
-        P15 = P[:, :15, :15]
-        nees_nav = np.einsum("ni,ni->n", e_nav, np.linalg.solve(P[:, :9, :9], e_nav[..., None])[..., 0])
-        nees_b = np.einsum("ni,ni->n", e_imu, np.linalg.solve(P[:, 9:15, 9:15], e_imu[..., None])[..., 0])
-        std = np.sqrt(np.einsum("nii->ni", P15))
-        # aiding-sensor biases at the steps of their own measurements (truth known there)
-        aid_e, aid_s = [], []
-        for s in inp.layout.sensors:
-            tv = np.asarray(sim[f"{s}_tv"])
-            name = {"posm": "sav_Dp_posm_bias", "depthm": "sav_Dz_depthm_bias",
-                    "DVL": "sav_Dv_DVL_bias", "cmps": "sav_Dyaw_cmps_bias"}[s]
-            tb = np.asarray(sim[name]).reshape(tv.size, -1)
-            k = np.clip(np.searchsorted(t, tv - 1e-9), 0, t.size - 1)
-            ok = np.abs(t[k] - tv) < 0.051
-            sl = inp.layout.slices[s]
-            aid_e.append((tb[ok] - b[k[ok], sl.start - 9:sl.stop - 9]).ravel())
-            aid_s.append(np.sqrt(np.einsum("nii->ni", P[k[ok]][:, sl, sl])).ravel())
-        out[src] = {"e": e, "std": std, "nees_nav": nees_nav, "nees_b": nees_b,
-                    "aid_e": np.concatenate(aid_e), "aid_s": np.concatenate(aid_s)}
+    for src, (R_EL, z, R_LB, v_L, b, P) in srcs.items():
+        e = np.hstack([nav_error_many(R_EL, z, R_LB, v_L, n_t, z_t, R_EB_t, v_E_t), b_true - b])
+        out[src] = (e, P)
     fr.close()
-    return out
+    return t, out, inp
+
+
+def _nees(E, P, sl):
+    e = E[..., sl]
+    return np.einsum("mki,mki->mk", e, np.linalg.solve(P[..., sl, sl], e[..., None])[..., 0])
+
+
+def _stack(runs, src):
+    return (np.stack([r[1][src][0] for r in runs]), np.stack([r[1][src][1] for r in runs]))
 
 
 @pytest.mark.slow
@@ -99,34 +154,117 @@ def test_monte_carlo_consistency(tmp_path):
     wd = _setup(tmp_path)
     rng = np.random.default_rng(20240613)
     runs = [_one_run(wd, 100 + s, rng) for s in range(N_SEEDS)]
+    n = runs[0][2].layout.n
+    assert n == 22
     M = N_SEEDS
     for src in ("KF", "smooth"):
-        nn = np.mean([r[src]["nees_nav"] for r in runs], axis=0)      # ANEES per step
-        nb = np.mean([r[src]["nees_b"] for r in runs], axis=0)
-        for a, dof in ((nn, 9), (nb, 6)):
+        E, P = _stack(runs, src)
+        for sl in (slice(0, 9), slice(9, n), slice(0, n)):
+            a = _nees(E, P, sl).mean(axis=0)                    # ANEES per step
+            dof = sl.stop - sl.start
             lo, hi = stats.chi2.ppf([0.025, 0.975], dof * M) / M
-            inside = np.mean((a[1:] >= lo) & (a[1:] <= hi))
-            # per step the ANEES is inside the 95 % bounds ~95 % of the time; also on average
-            assert inside >= 0.80, (src, dof, inside, a.mean())
-            assert lo <= a[1:].mean() <= hi, (src, dof, a.mean(), lo, hi)
-        e = np.concatenate([r[src]["e"][1:] for r in runs])
-        s = np.concatenate([r[src]["std"][1:] for r in runs])
-        cover = np.mean(np.abs(e) <= 3 * s, axis=0)
-        # navigation states: >= 99 % per state; IMU biases: a bias that is hardly observable in
-        # 60 s keeps its initial (stationary) draw, so its coverage is the fraction of seeds
-        # with |b0| < 3 sigma: one 3.5-sigma draw in 24 seeds gives 0.958.  Per bias state we
-        # require 95 %, and 99 % over all states pooled.
-        assert cover[:9].min() >= 0.99, (src, cover)
-        assert cover[9:].min() >= 0.95, (src, cover)
-        assert np.mean(np.abs(e) <= 3 * s) >= 0.99, (src, cover)
-        ae = np.concatenate([r[src]["aid_e"] for r in runs])
-        as_ = np.concatenate([r[src]["aid_s"] for r in runs])
-        assert np.mean(np.abs(ae) <= 3 * as_) >= 0.99
+            inside = np.mean((a >= lo) & (a <= hi))
+            assert inside >= 0.80, (src, dof, inside, a.mean(), lo, hi)
+            assert lo <= a.mean() <= hi, (src, dof, a.mean(), lo, hi)
+        std = np.sqrt(np.einsum("mkii->mki", P))
+        cover = np.mean(np.abs(E) <= 3 * std, axis=(0, 1))
+        assert cover.min() >= 0.99, (src, np.round(cover, 4))      # every state
     # smoothing: lower RMS error for position and attitude, std never larger
-    ek = np.concatenate([r["KF"]["e"] for r in runs])
-    es = np.concatenate([r["smooth"]["e"] for r in runs])
-    rms = lambda x: np.sqrt(np.mean(x ** 2, axis=0))
+    Ek, Pk = _stack(runs, "KF")
+    Es, Ps = _stack(runs, "smooth")
+    rms = lambda x: np.sqrt(np.mean(x ** 2, axis=(0, 1)))
     for sl in (slice(0, 2), slice(2, 3), slice(6, 9)):
-        assert np.all(rms(es[:, sl]) < rms(ek[:, sl])), (sl, rms(es[:, sl]), rms(ek[:, sl]))
-    for r in runs:
-        assert np.all(r["smooth"]["std"] <= r["KF"]["std"] * (1 + 1e-9) + 1e-15)
+        assert np.all(rms(Es[..., sl]) < rms(Ek[..., sl])), (sl, rms(Es[..., sl]), rms(Ek[..., sl]))
+    sk = np.sqrt(np.einsum("mkii->mki", Pk))
+    ss = np.sqrt(np.einsum("mkii->mki", Ps))
+    assert np.all(ss <= sk * (1 + 1e-9) + 1e-15)
+
+
+@pytest.mark.slow
+def test_initial_values_from_the_sensors(tmp_path):
+    """``<sensor>_was_used_for_init = 1`` for all four sensors: the initial position, depth, yaw
+    and v_EB_B are the first measurements (their errors contain the sensor biases), cov_matrix.ini
+    asks for nothing more (stds 0: navlab-cov raises them to bias + white noise), and the
+    estimator does not process those first measurements again.  The NEES of all 22 states at the
+    start (P0 itself: the initial-correlation path) and after the first update must be inside
+    the two-sided 95 % chi-square bounds, and so must the NEES of the other 19 states over the
+    run; 300 seeds.  Measured: ANEES 21.96 at t = 0 and 21.91 at 0.4 s (bounds 21.26-22.76,
+    22 states); processing the first measurements again gave 29.2 and 26.3, and navlab-cov's
+    former ``max(std^2, P_bias)`` made P0 singular (dp + b_posm exactly 0)."""
+    if not LEGACY.is_dir():
+        pytest.skip("shared/legacy-ini is absent")
+    wd = _setup(tmp_path, yaw_std_deg=0, used_for_init=1)
+    for k in ("x", "y", "z"):
+        set_key(wd / "cov_matrix.ini", f"std_dp_L_{k}", 0)
+        set_key(wd / "cov_matrix.ini", f"std_dv_EB_B_{k}", 0)
+    M = 300
+    rng = np.random.default_rng(7)
+    runs = [_one_run(wd, 5000 + s, rng, from_sensors=True, smooth_too=False) for s in range(M)]
+    t, _, inp = runs[0]
+    assert inp.used_for_init == {"posm": 1, "depthm": 1, "DVL": 1, "cmps": 1}
+    E, P = _stack(runs, "KF")
+    n = inp.layout.n
+    a = _nees(E, P, slice(0, n)).mean(axis=0)
+    lo, hi = stats.chi2.ppf([0.025, 0.975], n * M) / M
+    # P0 itself (step 0: the first measurements are not processed) and the first update (1 s)
+    assert np.all((a[:2] >= lo) & (a[:2] <= hi)), (np.round(a[:4], 2), lo, hi)
+    # the whole run, without the yaw group (dv_L_x, eps_z, compass bias) that the F defect of
+    # test_guide_initial_yaw_2_deg makes over-confident with a 0.9 deg initial yaw error
+    rest = np.array([i for i in range(n) if i not in (3, 8, inp.layout.slices["cmps"].start)])
+    e = E[..., rest]
+    a19 = np.einsum("mki,mki->mk", e, np.linalg.solve(P[..., rest[:, None], rest[None, :]],
+                                                      e[..., None])[..., 0]).mean(axis=0)
+    lo, hi = stats.chi2.ppf([0.025, 0.975], rest.size * M) / M
+    assert np.mean((a19 >= lo) & (a19 <= hi)) >= 0.80 and lo <= a19.mean() <= hi, \
+        (np.round(a19, 2), lo, hi)
+    # the pairs the correlation couples: initial error + bias = -(white noise) only
+    for nav, bias in ((slice(0, 2), inp.layout.slices["posm"]),
+                      (slice(2, 3), inp.layout.slices["depthm"]),
+                      (slice(8, 9), inp.layout.slices["cmps"])):
+        s = E[:, 0, nav] + E[:, 0, bias]
+        var = np.array([P[0, 0, nav, nav] + P[0, 0, bias, bias] + 2 * P[0, 0, nav, bias]])
+        ratio = np.mean(s ** 2, axis=0) / np.diag(var.reshape(s.shape[1], s.shape[1]))
+        assert np.all((ratio > 0.8) & (ratio < 1.2)), (nav, ratio)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="F's specific force (block-mean body force rotated by the "
+                   "mean of the start and end attitudes) has a spurious horizontal part during "
+                   "pitching: yaw looks observable from the DVL (see module docstring); needs "
+                   "the L-frame mean of R_LB dv per sample from the naveq kernel (kalman.py)")
+def test_guide_initial_yaw_2_deg(tmp_path):
+    """The guide's 2 deg initial yaw std: 3-sigma coverage of every state >= 99 %, 200 seeds
+    (measured ~0.97 for the yaw error, the north velocity error and the compass bias)."""
+    if not LEGACY.is_dir():
+        pytest.skip("shared/legacy-ini is absent")
+    wd = _setup(tmp_path, yaw_std_deg=2.0)
+    rng = np.random.default_rng(11)
+    runs = [_one_run(wd, 9000 + s, rng, smooth_too=False) for s in range(200)]
+    E, P = _stack(runs, "KF")
+    std = np.sqrt(np.einsum("mkii->mki", P))
+    cover = np.mean(np.abs(E) <= 3 * std, axis=(0, 1))
+    assert cover.min() >= 0.99, np.round(cover, 4)
+
+
+def test_in_memory_run_equals_the_files(tmp_path):
+    """The Monte Carlo seeds run in memory: the estimator inputs from the simulator's result
+    equal those read back from data/, and the truth used equals data/results/sim."""
+    if not LEGACY.is_dir():
+        pytest.skip("shared/legacy-ini is absent")
+    from navlab.estimator.inputs import read_inputs
+    from navlab.results import load_results
+    from navlab.simulator.run import run_simulator
+    wd = _setup(tmp_path)
+    set_key(wd / "Simulator.ini", "save_sim_data_to_files", 1)
+    res = run_simulator(wd, quiet=True, plot=False)
+    a = read_inputs(wd, sim_data(res, wd / "data"))
+    b = read_inputs(wd)
+    for name in ("imu_tv", "dtheta", "dv"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert a.layout == b.layout and a.t_start == b.t_start
+    for s in b.series:
+        for f in ("tv", "values", "std_w", "std_b", "T_b"):
+            np.testing.assert_array_equal(getattr(a.series[s], f), getattr(b.series[s], f))
+    stored = load_results(wd, "sim")
+    for name, value in sim_store(res).items():
+        np.testing.assert_array_equal(np.asarray(stored[name]), value, err_msg=name)

@@ -70,8 +70,11 @@ def test_guide_example_smoothed_position(example, tmp_path):
     for s in ("posm", "depthm", "DVL", "cmps"):
         w = np.asarray(est[f"sav_innov_std_{s}"])
         assert 0.6 < np.sqrt(np.mean(w ** 2)) < 1.4, s
-    # the KF steps: at IMU times, every measurement used, several at once sometimes
-    assert r.summary["n_measurements_used"]["DVL"] == 241
+    # the KF steps: at IMU times, every measurement used, several at once sometimes; the
+    # guide's cov_matrix.ini has DVL_was_used_for_init = 1, so the DVL measurement at the start
+    # gave the initial velocity and is not processed again (navlab.estimator.inputs)
+    assert r.summary["n_measurements_used_for_init"]["DVL"] == 1
+    assert r.summary["n_measurements_used"]["DVL"] == 241 - 1
     assert r.summary["n_KF_steps_with_several_measurements"] > 0
     log = (wd / "estimator_log.txt").read_text()
     assert "sav_v_EB_B_DVL_m.txt" in log and "plot later with: navlab-plot" in log

@@ -2,6 +2,9 @@
 posm conversion checked with FFI's nvector package."""
 
 import math
+import re
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +13,14 @@ from navlab.simulator import sensors as S
 from navlab.simulator.quality import quality_from_intervals
 
 D = math.pi / 180
+
+
+def _set(path: Path, key: str, value) -> None:
+    """Set ``key = value`` in an ini file (first occurrence replaced, else appended)."""
+    text = path.read_text()
+    new, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%\s;]+)", rf"\g<1>{value}", text,
+                     count=1)
+    path.write_text(new if n else text + f"\n{key} = {value}\n")
 
 
 def _imu_params(**kw):
@@ -154,3 +165,45 @@ def test_quality_intervals_semantics():
     np.testing.assert_array_equal(q.std_bias[second], 3e-3)  # not given: from the ini
     outside = ~(inside | second)
     np.testing.assert_array_equal(q.std_w[outside], 6e-3)
+
+
+def test_depth_dependent_posm_bias_std_follows_depth_times_tan_angle(tmp_path):
+    """std_posm_bias_is_depth_dependent = 1: the posm bias std is depth * tan(angle) (guide
+    E.1.3).  A dive from 50 m to ~2900 m at 1.4 m/s, posm at 1 Hz with a short bias time
+    constant (0.5 s, so successive draws correlate by exp(-2) = 0.14): the bias divided by the
+    formula must be N(0, 1) overall (1900 x 2 draws: RMS within 6 %) and in each depth third
+    (RMS within 10 %), i.e. the std grows in proportion to the depth."""
+    from scipy import stats
+    from navlab.simulator.run import run_simulator
+    legacy = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
+    if not legacy.is_dir():
+        pytest.skip("shared/legacy-ini is absent")
+    for f in ("Simulator.ini", "posm_sim.ini"):
+        shutil.copy(legacy / f, tmp_path / f)
+    (tmp_path / "trajrate.py").write_text(
+        "def trajrate(t, h):\n    return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)\n")
+    sim = tmp_path / "Simulator.ini"
+    for key, value in (("sim_stoptime", 2000), ("pitch_deg", -45), ("IMU_available", 0),
+                       ("depthm_available", 0), ("DVL_available", 0), ("cmps_available", 0),
+                       ("save_sim_data_to_files", 0), ("skip_simulation_plot", 1),
+                       ("random_seed", 31)):
+        _set(sim, key, value)
+    posm = tmp_path / "posm_sim.ini"
+    for key, value in (("h_posm", 1), ("std_posm_bias_is_depth_dependent", 1),
+                       ("std_Dp_posm_bias_angle_deg", 0.3), ("T_Dp_posm_bias_x", 0.5),
+                       ("T_Dp_posm_bias_y", 0.5)):
+        _set(posm, key, value)
+    res = run_simulator(tmp_path, quiet=True, plot=False)
+    out = res.sensors["posm"]
+    z = res.truth.z[out.steps]
+    assert z[0] == pytest.approx(50.0) and z[-1] > 2800
+    keep = out.tv >= 100.0                     # past the first bias time constants
+    u = out.errors.bias[keep] / (np.abs(z[keep]) * math.tan(0.3 * D))[:, None]
+    assert abs(np.sqrt(np.mean(u ** 2)) - 1.0) < 0.06
+    for part in np.array_split(u, 3):
+        assert abs(np.sqrt(np.mean(part ** 2)) - 1.0) < 0.10
+    # Gaussian shape of the normalised bias (Kolmogorov-Smirnov on every 4th draw: ~independent)
+    assert stats.kstest(u[::4].ravel(), "norm").pvalue > 1e-3
+    # the reported quality carries the same std
+    np.testing.assert_allclose(out.quality.std_bias[:, 0], np.abs(z) * math.tan(0.3 * D),
+                               rtol=1e-12)

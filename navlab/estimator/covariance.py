@@ -9,14 +9,21 @@ the sensors present in data/):
 * attitude: ``diag(std_e_LB_L^2)`` about L [rad^2] (the e_LB_L and eps_L definitions differ by
   the position rotation rho ~ dp/R, below 1e-6 rad: ignored);
 * velocity: cov_matrix.ini gives the error of v_EB_B (in B).  The filter's dv_L is the error of
-  v_EB_E in L: ``dv_L = R_LB dv_B + [v_L]x^T ... = R_LB dv_B - [v_L]x eps``, so
-  ``P_vv = R_LB S_B R_LB^T + [v_L]x P_ee [v_L]x^T`` and ``P_ve = -[v_L]x P_ee``;
+  v_EB_E in L: ``dv_L = R_LB dv_B - [v_L]x eps``.  P is built for the primitive errors
+  ``[dp_L, dv_B, eps_L, biases]`` and transformed with that map (``P = T P_q T^T``), so
+  ``P_vv = R_LB S_B R_LB^T + [v_L]x P_ee [v_L]x^T``, ``P_ve = -[v_L]x P_ee`` and every
+  correlation of eps with a bias (compass) is carried into dv_L too;
 * biases: ``diag(std^2)`` of the Markov models of estimator.ini;
 * ``<sensor>_was_used_for_init = 1``: the initial value came from that sensor, so its error is
   ``-(bias + noise)`` (measurement = truth + bias + noise, error = truth - computed): the
   covariance between the initial error and the bias state is ``-P_bias`` (posm: dp_xy; depthm:
   dz; DVL: dv_B, rotated into L; cmps: eps_z, exact for zero pitch), and the initial error
-  variance is raised to at least the bias variance (keeps P positive semi-definite).
+  variance is raised to at least ``P_bias + std_w^2`` (one measurement's error: bias plus white
+  noise, estimator.ini's std_w; keeps P positive definite).  The guide's example has
+  ``std_dp_L = 2 m`` with a 2 m posm bias and 1.5 m posm noise: the initial horizontal std
+  becomes 2.5 m (a 2 m std made ``dp + b_posm`` exactly zero in P0, while it is the white
+  noise of the measurement used: tests/test_est_montecarlo.py measures the NEES).  The
+  Estimator does not process that same measurement again (navlab.estimator.inputs).
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ import numpy as np
 from navlab import datafiles
 from navlab.config import CovMatrixConfig, EstimatorConfig, load_config
 from navlab.estimator import naveq
-from navlab.estimator.inputs import DEG, bias_model
+from navlab.estimator.inputs import DEG, bias_model, white_noise
 from navlab.estimator.states import AIDING_SENSORS, StateLayout
 from navlab.workdir import data_dir
 
@@ -40,7 +47,6 @@ def _skew(v):
 def make_cov_matrix(cfg: EstimatorConfig, cov: CovMatrixConfig, layout: StateLayout) -> np.ndarray:
     """The (n, n) initial covariance (module docstring) [state units squared]."""
     n = layout.n
-    P = np.zeros((n, n))
     bstd, _ = bias_model(cfg, layout)
     Pb = bstd ** 2
     off = {g: layout.offset(g) for g in layout.bias_groups}
@@ -54,41 +60,43 @@ def make_cov_matrix(cfg: EstimatorConfig, cov: CovMatrixConfig, layout: StateLay
     S_B = np.diag(cov.vec("std_dv_EB_B") ** 2)
     use = {s: bool(getattr(cov, f"{s}_was_used_for_init")) and s in layout.sensors
            for s in AIDING_SENSORS}
+    Rw = {s: white_noise(cfg, s) ** 2 for s in layout.sensors}
     if use["posm"]:
         o = off["posm"]
-        var_p[0:2] = np.maximum(var_p[0:2], Pb[o - 9:o - 7])
+        var_p[0:2] = np.maximum(var_p[0:2], Pb[o - 9:o - 7] + Rw["posm"])
     if use["depthm"]:
         o = off["depthm"]
-        var_p[2] = max(var_p[2], Pb[o - 9])
+        var_p[2] = max(var_p[2], Pb[o - 9] + Rw["depthm"][0])
     if use["cmps"]:
         o = off["cmps"]
-        var_e[2] = max(var_e[2], Pb[o - 9])
+        var_e[2] = max(var_e[2], Pb[o - 9] + Rw["cmps"][0])
     if use["DVL"]:
         o = off["DVL"]
-        S_B = np.diag(np.maximum(np.diag(S_B), Pb[o - 9:o - 6]))
-    P[0:3, 0:3] = np.diag(var_p)
-    P_ee = np.diag(var_e)
-    P[6:9, 6:9] = P_ee
-    vx = _skew(v_L)
-    P[3:6, 3:6] = R_LB @ S_B @ R_LB.T + vx @ P_ee @ vx.T
-    P[3:6, 6:9] = -vx @ P_ee
-    P[6:9, 3:6] = P[3:6, 6:9].T
-    P[9:, 9:] = np.diag(Pb)
+        S_B = np.diag(np.maximum(np.diag(S_B), Pb[o - 9:o - 6] + Rw["DVL"]))
+    # covariance of the primitive errors [dp_L, dv_B, eps_L, biases], then dv_B -> dv_L
+    Pq = np.zeros((n, n))
+    Pq[0:3, 0:3] = np.diag(var_p)
+    Pq[3:6, 3:6] = S_B
+    Pq[6:9, 6:9] = np.diag(var_e)
+    Pq[9:, 9:] = np.diag(Pb)
     if use["posm"]:
         o = off["posm"]
         for i in range(2):
-            P[i, o + i] = P[o + i, i] = -Pb[o - 9 + i]
+            Pq[i, o + i] = Pq[o + i, i] = -Pb[o - 9 + i]
     if use["depthm"]:
         o = off["depthm"]
-        P[2, o] = P[o, 2] = -Pb[o - 9]
+        Pq[2, o] = Pq[o, 2] = -Pb[o - 9]
     if use["DVL"]:
         o = off["DVL"]
-        C = -R_LB @ np.diag(Pb[o - 9:o - 6])        # cov(dv_L, b) = R_LB cov(dv_B, b)
-        P[3:6, o:o + 3] = C
-        P[o:o + 3, 3:6] = C.T
+        for i in range(3):
+            Pq[3 + i, o + i] = Pq[o + i, 3 + i] = -Pb[o - 9 + i]
     if use["cmps"]:
         o = off["cmps"]
-        P[8, o] = P[o, 8] = -Pb[o - 9]
+        Pq[8, o] = Pq[o, 8] = -Pb[o - 9]
+    T = np.eye(n)                        # dv_L = R_LB dv_B - [v_L]x eps
+    T[3:6, 3:6] = R_LB
+    T[3:6, 6:9] = -_skew(v_L)
+    P = T @ Pq @ T.T
     return 0.5 * (P + P.T)
 
 

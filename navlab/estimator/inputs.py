@@ -7,6 +7,7 @@ and ``ZUPT_intervals.txt``.  Everything is read and checked before anything is w
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab import datafiles
-from navlab.config import EstimatorConfig, load_config
+from navlab.config import CovMatrixConfig, EstimatorConfig, load_config
 from navlab.errors import DataFileError, NavlabError
 from navlab.estimator import naveq
 from navlab.estimator.measurements import SensorSeries
@@ -46,6 +47,7 @@ class EstimatorInputs:
     zupt: np.ndarray              # (M, 2)
     files: dict = field(default_factory=dict)      # sensor -> list of file names used
     messages: list = field(default_factory=list)
+    used_for_init: dict = field(default_factory=dict)  # sensor -> measurements not processed
 
     def nav0(self) -> naveq.NavState:
         """Initial NavState from estimator.ini (valid at t_start)."""
@@ -102,10 +104,13 @@ def _check_finite(a, path, what):
                             line=int(bad[0, 0]) + 1)
 
 
-def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout):
-    """The SensorSeries of one aiding sensor (None when its files are absent)."""
-    d = data_dir(workdir)
-    sd = datafiles.read_sensor(d, sensor)
+def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout, sd=None):
+    """The SensorSeries of one aiding sensor (None when its files are absent).
+
+    sd: the sensor's D.2 data (:class:`navlab.datafiles.SensorData`) when already in memory;
+    read from data/ when None.  Quality files are read from ``workdir`` either way."""
+    if sd is None:
+        sd = datafiles.read_sensor(data_dir(workdir), sensor)
     if sd is None:
         return None
     stem = VALUE_STEMS[sensor]
@@ -147,12 +152,18 @@ def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout)
                         tuple(files), varies, depth_angle)
 
 
-def read_inputs(workdir) -> EstimatorInputs:
-    """Read estimator.ini, the data files, quality files and ZUPT intervals (module docstring)."""
+def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
+    """Read estimator.ini, the data files, quality files and ZUPT intervals (module docstring).
+
+    data: optional mapping sensor name -> :class:`navlab.datafiles.SensorData` (D.2 arrays
+    already in memory, e.g. a simulator result; sensors not in it count as absent) used instead
+    of the files in data/.  The arrays are the same as the files would give (the text codec is
+    bit-exact), so this is only a shortcut for Monte Carlo batches; the ini, quality and ZUPT
+    files always come from ``workdir``."""
     workdir = Path(workdir)
     cfg = load_config(EstimatorConfig, workdir)
     d = data_dir(workdir)
-    imu = datafiles.read_sensor(d, "IMU")
+    imu = datafiles.read_sensor(d, "IMU") if data is None else data.get("IMU")
     if imu is None:
         raise DataFileError("IMU measurements must be present for the estimation (guide D.2): "
                             f"{d / 'IMU_tv.txt'}, sav_delta_theta_gyro_m.txt and "
@@ -174,11 +185,12 @@ def read_inputs(workdir) -> EstimatorInputs:
         if k_stop <= k_start:
             raise cfg.error("est_stoptime_desired", "the estimation interval has no IMU samples "
                             f"(IMU data {tv[0]:g}..{tv[-1]:g} s)")
-    present = [s for s in AIDING_SENSORS if s in datafiles.present_sensors(d)]
+    have = datafiles.present_sensors(d) if data is None else list(data)
+    present = [s for s in AIDING_SENSORS if s in have]
     layout = StateLayout.for_sensors(present)
     series, files = {}, {"IMU": [str(p) for p in imu.files.values()]}
     for s in layout.sensors:
-        ser = read_series(workdir, s, cfg, layout)
+        ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])
         series[s] = ser
         files[s] = list(ser.files)
     zpath = find_file_ci(workdir, datafiles.ZUPT_FILE)
@@ -186,8 +198,41 @@ def read_inputs(workdir) -> EstimatorInputs:
     if zpath is not None:
         files["ZUPT"] = [str(zpath)]
     bstd, bT = bias_model(cfg, layout)
+    used = {}
+    if cfg.initial_P_KF_from_file:
+        cov = load_config(CovMatrixConfig, workdir, required=False)
+        if cov is not None:
+            flags = [s for s in layout.sensors if getattr(cov, f"{s}_was_used_for_init")]
+            h = float(np.median(np.diff(tv)))
+            series, used = exclude_init_measurements(series, flags, t_start, h)
     return EstimatorInputs(cfg, tv, dth, dvv, k_start, k_stop, t_start, series, layout,
-                           cfg.vec("pd_mn_gyro"), cfg.vec("pd_mn_acc"), bstd, bT, zupt, files)
+                           cfg.vec("pd_mn_gyro"), cfg.vec("pd_mn_acc"), bstd, bT, zupt, files,
+                           used_for_init=used)
+
+
+def exclude_init_measurements(series: dict, sensors, t_start: float, h_IMU: float):
+    """Leave out the measurements that gave the initial values (``<sensor>_was_used_for_init
+    = 1`` in cov_matrix.ini): those within half an IMU step of the start time t_start [s].
+
+    Their error (bias + white noise) is already the initial error that navlab-cov's P0
+    correlates with the bias state; processing them again would count their white noise twice
+    (the innovation is then zero while the filter expects S = 2 R: over-confident).  An
+    initial value interpolated between two measurements leaves both in (the correlation of
+    their noise with the initial error is neglected).  Returns (new series dict, {sensor:
+    number left out})."""
+    out, used = dict(series), {}
+    for s in sensors:
+        ser = series.get(s)
+        if ser is None:
+            continue
+        keep = np.abs(ser.tv - t_start) > 0.5 * h_IMU
+        if keep.all():
+            continue
+        used[s] = int((~keep).sum())
+        out[s] = dataclasses.replace(ser, tv=ser.tv[keep], values=ser.values[keep],
+                                     std_w=ser.std_w[keep], std_b=ser.std_b[keep],
+                                     T_b=ser.T_b[keep])
+    return out, used
 
 
 def initial_covariance(workdir, inp: EstimatorInputs) -> tuple[np.ndarray, str]:

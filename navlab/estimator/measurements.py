@@ -4,7 +4,8 @@
 estimates"; the filter's innovation is ``z - H x`` (x the error state, nonzero between resets).
 Error-state definitions and state order: :mod:`navlab.estimator.states`.  Derivations of every H
 are in docs/estimator.md section 3; tests check each H against the exact measurement function
-perturbed with the feedback operator (tests/test_kf_measurements.py).
+perturbed with the feedback operator
+(tests/test_kf_states.py::test_measurement_H_against_exact_functions).
 
 Sensors (guide D.2), all in SI units:
 * posm: n-vector ``sav_n_E_posm_m`` -> horizontal difference in L_c (m), non-singular;

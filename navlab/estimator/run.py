@@ -8,15 +8,21 @@ smoother, and saves every history under the guide's names in ``data/results/est`
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
+import json
 import os
+import shutil
+import sys
 import time
+import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from navlab import datafiles
 from navlab.errors import NavlabWarning
 from navlab.estimator import naveq
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
@@ -26,8 +32,12 @@ from navlab.estimator.smoother import smooth
 from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
 from navlab.log import RunLog
 from navlab.results import export_text, save_results
+from navlab.workdir import data_dir, find_file_ci, results_dir
 
 NAVEQ_ONLY_RATE_HZ = 10.0
+INI_COPY_DIR = "ini"                # inside data/results/est: copies of the inputs used
+PROGRESS_DELAY_S = 2.0              # the forward-pass bar appears only for runs longer than this
+STALE_SLACK_S = 2.0                 # a sensor's files this much older than the run's are stale
 
 
 @dataclass
@@ -215,29 +225,38 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         cfg = inp.cfg
         for s, files in inp.files.items():
             log.info(f"using {s}: " + ", ".join(Path(f).name for f in files))
-        if inp.layout.sensors:
-            log.warning("aiding sensor files present and used: " + ", ".join(inp.layout.sensors)
-                        + " (delete or rename old files in data/ of sensors you do not want, "
-                        "guide 4.1.2)")
+        for msg in stale_sensor_messages(workdir, inp.layout.sensors):
+            log.warning(msg)
+        for s, n in inp.used_for_init.items():
+            log.info(f"{s}: {n} measurement(s) at the start time gave the initial value "
+                     f"({s}_was_used_for_init = 1) and are not processed again")
         V, U = {}, {}
         summary = {"start_time": inp.t_start, "stop_time": float(inp.imu_tv[inp.k_stop]),
                    "n_IMU_samples": inp.k_stop - inp.k_start, "sensors_used": list(inp.layout.sensors),
                    "files": inp.files, "n_states": inp.layout.n,
-                   "state_names": list(inp.layout.names)}
+                   "state_names": list(inp.layout.names),
+                   "n_measurements_used_for_init": dict(inp.used_for_init)}
         fr = sm = None
+        copies = None
         if cfg.naveq_only:
             summary["naveq_only"] = True
             summary["n_naveq_epochs"] = _naveq_only(inp, V, U, log)
+            copies = _read_inputs_used(workdir, inp)
         else:
             P0, p0_note = initial_covariance(workdir, inp)
+            copies = _read_inputs_used(workdir, inp)
             log.info(f"initial covariance: {p0_note}; {inp.layout.n} states")
             opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
                                  std_w_ZUPT=float(cfg.std_w_ZUPT), zupt_intervals=inp.zupt,
                                  keep_history=bool(cfg.make_smoothed_estimates))
-            fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop, inp.t_start,
-                            inp.nav0(), P0, inp.layout, inp.pd_gyro, inp.pd_acc, inp.bias_std,
-                            inp.bias_T, inp.series, opts)
+            bar = _ProgressBar("navlab-est KF", enabled=not quiet)
+            try:
+                fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop,
+                                inp.t_start, inp.nav0(), P0, inp.layout, inp.pd_gyro, inp.pd_acc,
+                                inp.bias_std, inp.bias_T, inp.series, opts, progress=bar)
+            finally:
+                bar.close()
             t_kf = time.perf_counter() - t_wall
             V["KF_tv"] = fr.schedule.t
             U["KF_tv"] = "s"
@@ -295,7 +314,12 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         meta = {"summary": summary}
         if not cfg.naveq_only:
             meta["models"] = _models_meta(inp, fr, V, U)
+        meta["inputs_used"] = {name: {"source": str(src), "bytes": len(data),
+                                      "sha256": hashlib.sha256(data).hexdigest()}
+                               for name, (src, data) in copies.items()}
+        staged = _stage_inputs_used(workdir, copies)
         store = save_results(workdir, V, U, meta, store="est")
+        os.replace(staged, store / INI_COPY_DIR)
         if cfg.save_est_data_to_files:
             export_text(workdir, "est")
             log.info("results also written as text to data/results/est/txt")
@@ -304,6 +328,126 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             fr.close()
         _maybe_plot(workdir, cfg, plot, log)
     return EstResult(workdir, summary, store, inp, fr, sm, summary["warnings"])
+
+
+# ------------------------------------------------------------------ stale files, inputs used ----
+def _sim_run_sensors(workdir) -> tuple[list | None, float | None]:
+    """Sensors of the simulator's last run and the time its results were written.
+
+    From data/results/sim/index.json (meta "sensors"), else data/sim_ini_used/simulator.ini
+    (``<sensor>_available = 1``); (None, None) when the simulator has not run here."""
+    idx = results_dir(workdir, "sim") / "index.json"
+    if idx.is_file():
+        try:
+            meta = json.loads(idx.read_text(encoding="utf-8")).get("meta", {})
+            if "sensors" in meta:
+                return list(meta["sensors"]), idx.stat().st_mtime
+        except (OSError, ValueError):
+            pass
+    used = data_dir(workdir) / "sim_ini_used"
+    ini = find_file_ci(used, "simulator.ini") if used.is_dir() else None
+    if ini is not None:
+        from navlab.ini import read_ini
+        entries = read_ini(ini).entries
+        run = [s for s in datafiles.SENSORS
+               if float(getattr(entries.get(f"{s}_available"), "value", 1) or 0) == 1]
+        return run, ini.stat().st_mtime
+    return None, None
+
+
+def stale_sensor_messages(workdir, used_sensors) -> list[str]:
+    """Warnings for aiding-sensor files in data/ that the simulator's last run did not write
+    (guide 4.1.2: the Estimator uses every sensor whose files are present).
+
+    Only when data/ comes from the simulator (its IMU_tv.txt is not newer than the simulator's
+    results): a used sensor the last run had disabled, or whose time vector is more than
+    STALE_SLACK_S older than the other files of that run.  Real data (no simulator run, or
+    data/ rewritten after it, e.g. by navlab-preproc) gives no warning."""
+    run, t_run = _sim_run_sensors(workdir)
+    if run is None:
+        return []
+    d = data_dir(workdir)
+    mtime = {}
+    for s in datafiles.present_sensors(d):
+        p = find_file_ci(d, datafiles.SENSOR_FILES[s][0])
+        mtime[s] = p.stat().st_mtime
+    if "IMU" in mtime and mtime["IMU"] > t_run + STALE_SLACK_S:
+        return []                                   # data/ rewritten after the simulation
+    out = []
+    for s in used_sensors:
+        others = [mtime[o] for o in run if o in mtime and o != s]
+        if s not in run:
+            out.append(f"{s}: data/ holds {s} files but the last simulator run had "
+                       f"{s}_available = 0: they are from an earlier run and are used now; "
+                       "delete or rename them if you do not want them (guide 4.1.2)")
+        elif others and mtime.get(s, np.inf) < min(others) - STALE_SLACK_S:
+            out.append(f"{s}: the {s} files in data/ are older than the other files of the "
+                       "last simulator run: from an earlier run? (guide 4.1.2)")
+    return out
+
+
+def _inputs_used_paths(workdir, inp) -> list[Path]:
+    """estimator.ini, cov_matrix.ini, initial_P_KF_u.txt, quality and ZUPT files in use."""
+    paths = [find_file_ci(workdir, n) for n in ("estimator.ini", "cov_matrix.ini",
+                                                 datafiles.COVARIANCE_FILE)]
+    wd = Path(workdir).resolve()
+    for files in inp.files.values():
+        for f in files:
+            f = Path(f)
+            if f.parent.resolve() == wd:            # quality and ZUPT files (not data/)
+                paths.append(f)
+    out, seen = [], set()
+    for p in paths:
+        if p is not None and p.is_file() and p.name not in seen:
+            seen.add(p.name)
+            out.append(p)
+    return out
+
+
+def _read_inputs_used(workdir, inp) -> dict:
+    """{file name: (source path, bytes)} of the inputs used, read when the run uses them."""
+    return {p.name: (p, p.read_bytes()) for p in _inputs_used_paths(workdir, inp)}
+
+
+def _stage_inputs_used(workdir, copies: dict) -> Path:
+    """Write the copies into a fresh hidden folder beside the store; moved into the new store
+    (data/results/est/ini) by one rename right after the store's own atomic swap."""
+    root = results_dir(workdir, "est")
+    root.parent.mkdir(parents=True, exist_ok=True)
+    for old in root.parent.glob(f".{root.name}-{INI_COPY_DIR}.tmp-*"):
+        shutil.rmtree(old, ignore_errors=True)
+    tmp = root.parent / f".{root.name}-{INI_COPY_DIR}.tmp-{uuid.uuid4().hex[:12]}"
+    tmp.mkdir()
+    for name, (src, data) in copies.items():
+        (tmp / name).write_bytes(data)
+        shutil.copystat(src, tmp / name)
+    return tmp
+
+
+class _ProgressBar:
+    """tqdm bar on stderr for the KF forward pass, used as run_filter's ``progress(s, N)``
+    callback; shown only when enabled, stderr is a terminal and the pass lasts longer than
+    PROGRESS_DELAY_S."""
+
+    def __init__(self, desc: str, enabled: bool):
+        self.desc = desc
+        self.enabled = enabled and sys.stderr.isatty()
+        self.bar = None
+
+    def __call__(self, s: int, n: int) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            from tqdm import tqdm
+            self.bar = tqdm(total=n, desc=self.desc, unit="step", delay=PROGRESS_DELAY_S,
+                            file=sys.stderr, leave=False)
+        self.bar.update(s - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.update(self.bar.total - self.bar.n)
+            self.bar.close()
+            self.bar = None
 
 
 def _summary_text(s: dict) -> str:

@@ -42,11 +42,12 @@ def open_plot_menu_after_run(workdir, skip_ini: int, plot: bool | None, log) -> 
     with a display and a person at a terminal; otherwise the log says how to plot later.
     """
     want = (int(skip_ini) != 1) if plot is None else bool(plot)
-    if not want:
-        return
-    if may_open_window() or (plot is True and has_display()):
+    if want and (may_open_window() or (plot is True and has_display())):
         from navlab.plot.menu import run_plot
         run_plot(workdir)
+        return
+    if not want:
+        why = "--no-plot" if plot is False else "skipped in the ini file"
     else:
         why = "no display" if not has_display() else "not run from a terminal"
-        log.info(f"plot later with: navlab-plot -C {workdir}  ({why})")
+    log.info(f"plot later with: navlab-plot -C {workdir}  ({why})")

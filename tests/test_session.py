@@ -49,8 +49,8 @@ def test_plot_menu_is_not_opened_without_a_person(linux, monkeypatch, tmp_path):
     with RunLog(None, quiet=True) as log:
         session.open_plot_menu_after_run(tmp_path, 0, None, log)
         assert not opened and "not run from a terminal" in log.lines[-1]
-        session.open_plot_menu_after_run(tmp_path, 1, None, log)      # skip_*_plot = 1: silent
-        assert len(log.lines) == 1
+        session.open_plot_menu_after_run(tmp_path, 1, None, log)      # skip_*_plot = 1
+        assert not opened and "skipped in the ini file" in log.lines[-1]
         session.open_plot_menu_after_run(tmp_path, 1, True, log)      # forced: a display suffices
         assert opened == [tmp_path]
         monkeypatch.delenv("DISPLAY")

@@ -9,7 +9,6 @@ smoother, and saves every history under the guide's names in ``data/results/est`
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
 import shutil
@@ -32,6 +31,7 @@ from navlab.estimator.smoother import smooth
 from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
 from navlab.log import RunLog
 from navlab.results import export_text, save_results
+from navlab.session import open_plot_menu_after_run
 from navlab.workdir import data_dir, find_file_ci, results_dir
 
 NAVEQ_ONLY_RATE_HZ = 10.0
@@ -200,16 +200,6 @@ def _naveq_only(inp, V, U, log):
     return t.size
 
 
-def _maybe_plot(workdir, cfg, plot, log):
-    want = (not cfg.skip_estimation_plot) and plot is not False
-    has_display = bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if want and (has_display or plot is True) and importlib.util.find_spec("navlab.plot.menu"):
-        from navlab.plot.menu import run_plot
-        run_plot(workdir)
-    else:
-        log.info("plot later with: navlab-plot")
-
-
 def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
     """Run the Estimator on ``workdir`` (module docstring); returns an :class:`EstResult`.
 
@@ -326,7 +316,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         log.info(_summary_text(summary))
         if fr is not None:
             fr.close()
-        _maybe_plot(workdir, cfg, plot, log)
+        open_plot_menu_after_run(workdir, cfg.skip_estimation_plot, plot, log)
     return EstResult(workdir, summary, store, inp, fr, sm, summary["warnings"])
 
 

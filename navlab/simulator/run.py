@@ -10,8 +10,6 @@ of the inputs), ``<sensor>_sim_quality.txt`` for sensors with varying quality, a
 
 from __future__ import annotations
 
-import importlib.util
-import os
 import shutil
 import sys
 import time
@@ -21,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.errors import ConfigError, NavlabError
+from navlab.session import open_plot_menu_after_run
 from navlab.simulator import sensors as S
 from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
                                          simulate_trajectory, time_grid)
@@ -344,23 +343,6 @@ def _warn_stale(workdir: Path, enabled: set, log) -> None:
                     "(guide 4.1.2): rename or delete them")
 
 
-def _has_display() -> bool:
-    if sys.platform.startswith("linux"):
-        return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    return True
-
-
-def _maybe_plot(workdir: Path, plot, skip_ini: int, log) -> None:
-    want = (skip_ini != 1) if plot is None else bool(plot)
-    if not want:
-        return
-    if _has_display() and importlib.util.find_spec("navlab.plot.menu") is not None:
-        from navlab.plot.menu import run_plot
-        run_plot(workdir)
-    else:
-        log.info("plot later with: navlab-plot")
-
-
 # --- the run ----------------------------------------------------------------------------------
 def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> SimResult:
     """Run the Simulator in ``workdir`` (guide 3.5): truth, sensors, files (docs/simulator.md).
@@ -438,5 +420,5 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
             timing["raw_logs"] = time.perf_counter() - t0
             log.info(f"raw logs: {len(raw_paths)} files written to {raw_logs}")
         log.info("timing [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
-        _maybe_plot(workdir, plot, sim.skip_simulation_plot, log)
+        open_plot_menu_after_run(workdir, sim.skip_simulation_plot, plot, log)
     return result

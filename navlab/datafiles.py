@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from navlab.errors import DataFileError
-from navlab.textcodec import _line_of_row, format_matrix, format_matrix_buffer, parse_matrix
+from navlab.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
+from navlab.textcodec import format_matrix  # noqa: F401  (part of this module's API)
 from navlab.workdir import find_file_ci
 
 # --------------------------------------------------------------------------------------- names ----
@@ -105,7 +106,8 @@ EXPORT_FILES: dict[str, FileSpec] = dict(
         ("velocity", ("v_EB_B_x", "v_EB_B_y", "v_EB_B_z"), ("m/s",) * 3, "v_EB^B")))
 
 
-def _fsync_dir(folder: Path) -> None:
+def fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
     try:
         fd = os.open(folder, os.O_RDONLY)
     except OSError:          # not possible on Windows; the rename is durable enough there
@@ -202,7 +204,7 @@ def write_many(items) -> list[Path]:
     for tmp, target in temps:
         os.replace(tmp, target)
     for folder in {t.parent for _, t in temps}:
-        _fsync_dir(folder)
+        fsync_dir(folder)
     return [t for _, t in temps]
 
 

@@ -27,7 +27,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from navlab.datafiles import format_matrix, write_many
+from navlab.datafiles import format_matrix, fsync_dir, write_many
 from navlab.errors import DataFileError
 from navlab.workdir import results_dir
 
@@ -54,19 +54,6 @@ def _json_default(obj):
 def _fsync_file(path: Path) -> None:
     with open(path, "rb") as fh:
         os.fsync(fh.fileno())
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
 
 
 def _siblings(root: Path, kind: str) -> list[Path]:
@@ -129,7 +116,7 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
             _fsync_file(path)
         (tmp / INDEX).write_text(index_text, encoding="utf-8")
         _fsync_file(tmp / INDEX)
-        _fsync_dir(tmp)
+        fsync_dir(tmp)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
@@ -137,7 +124,7 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
     if root.exists():
         os.replace(root, old)
     os.replace(tmp, root)
-    _fsync_dir(root.parent)
+    fsync_dir(root.parent)
     shutil.rmtree(old, ignore_errors=True)
     return root
 

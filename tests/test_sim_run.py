@@ -243,3 +243,27 @@ def test_raw_logs_are_written_through_the_command(tmp_path):
     rel = np.loadtxt(wd / "data" / "true_position.txt")
     start = float((wd / "data" / "start_time.txt").read_text())
     assert np.allclose(truth[:, 0], rel[:, 0] + start, rtol=0, atol=1e-6)
+
+
+def test_true_imu_increments_are_stored_for_the_error_plots(tmp_path):
+    """The sim store holds the error-free increments: measured minus true, less the stored scale
+    factor, misalignment and biases, leaves exactly white noise of std pd sqrt(h_IMU)."""
+    from navlab.config import IMUSimConfig, load_config
+    from navlab.results import load_results
+    from navlab.simulator import sensors as S
+    wd = make_workdir(tmp_path / "t", stop=120)
+    run_simulator(wd, quiet=True, plot=False)
+    sim = load_results(wd, store="sim")
+    cfg = load_config(IMUSimConfig, wd)
+    h_IMU = cfg.h_IMU
+    for meas, true, sf, mis, bias, const, pd in (
+            ("sav_delta_theta_gyro_m", "sav_delta_theta_true", "Domg_gyro_sf", "gyro_misalign",
+             "sav_Domg_gyro_bias", "Domg_gyro_const", cfg.vec("pd_mn_gyro")),
+            ("sav_delta_v_acc_m", "sav_delta_v_true", "Df_acc_sf", "acc_misalign",
+             "sav_Df_acc_bias", "Df_acc_const", cfg.vec("pd_mn_acc"))):
+        m = np.loadtxt(wd / "data" / f"{meas}.txt")
+        assert sim[true].shape == m.shape
+        model = S._apply_sf_misalign(np.asarray(sim[true]), np.asarray(sim[sf]),
+                                     S.misalignment_R_SB(np.asarray(sim[mis])))
+        white = m - model - (np.asarray(sim[bias]) + np.asarray(sim[const])) * h_IMU
+        assert np.allclose(np.sqrt(np.mean(white ** 2, axis=0)), pd * np.sqrt(h_IMU), rtol=0.1)

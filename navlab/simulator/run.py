@@ -37,13 +37,15 @@ _DEG = np.pi / 180.0
 class SensorOutput:
     """One simulated sensor: time vector ``tv`` (K,) [s], the measurement arrays keyed by D.2 file
     stem, the true errors (:class:`~navlab.simulator.sensors.IMUErrors` or ``AidingErrors``) and
-    the per-measurement quality (aiding sensors; None for the IMU)."""
+    the per-measurement quality (aiding sensors; None for the IMU), and for the IMU the true
+    (error-free) increments keyed like the measurements with ``_true`` for ``_m``."""
 
     tv: np.ndarray
     measurements: dict
     errors: object
     quality: S.Quality | None = None
     steps: np.ndarray | None = None
+    true_values: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -161,7 +163,8 @@ def _simulate_IMU(cfg, truth: Trajectory, rng) -> SensorOutput:
     tv, dth, dv = imu_increments(truth, cfg.h_IMU, file=cfg.where("h_IMU")[0])
     dth_m, dv_m, err = S.simulate_imu(tv, dth, dv, cfg.h_IMU, _imu_params(cfg), rng)
     return SensorOutput(tv=tv, measurements={"sav_delta_theta_gyro_m": dth_m,
-                                             "sav_delta_v_acc_m": dv_m}, errors=err)
+                                             "sav_delta_v_acc_m": dv_m}, errors=err,
+                        true_values={"sav_delta_theta_true": dth, "sav_delta_v_true": dv})
 
 
 def _aiding_quality(workdir, sensor, cfg, tv, truth_z):
@@ -233,7 +236,9 @@ def _store_variables(truth: Trajectory, outs: dict):
         v.update(IMU_tv=o.tv, Domg_gyro_sf=e.Domg_gyro_sf, Df_acc_sf=e.Df_acc_sf,
                  gyro_misalign=e.gyro_misalign, acc_misalign=e.acc_misalign,
                  Domg_gyro_const=e.Domg_gyro_const, Df_acc_const=e.Df_acc_const,
-                 sav_Domg_gyro_bias=e.sav_Domg_gyro_bias, sav_Df_acc_bias=e.sav_Df_acc_bias)
+                 sav_Domg_gyro_bias=e.sav_Domg_gyro_bias, sav_Df_acc_bias=e.sav_Df_acc_bias,
+                 **o.true_values)
+        u.update(sav_delta_theta_true="rad", sav_delta_v_true="m/s")
         u.update(IMU_tv="s", Domg_gyro_sf="-", Df_acc_sf="-", gyro_misalign="rad",
                  acc_misalign="rad", Domg_gyro_const="rad/s", Df_acc_const="m/s^2",
                  sav_Domg_gyro_bias="rad/s", sav_Df_acc_bias="m/s^2")

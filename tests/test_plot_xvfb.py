@@ -6,14 +6,12 @@ Skipped, saying why, only where no X server can be started.
 
 import json
 import os
-import shutil
 import subprocess
 import sys
 import textwrap
-import time
-from pathlib import Path
 
 import pytest
+from xvfb_helpers import start_xvfb
 
 SCRIPT = textwrap.dedent(r'''
     import json, sys
@@ -31,9 +29,8 @@ SCRIPT = textwrap.dedent(r'''
         """A real X button press/release at the centre of button k (0-based)."""
         bm.fig.canvas.draw()
         bb = bm.buttons[k].ax.get_window_extent()
-        r = bm.fig.canvas.device_pixel_ratio or 1
-        x = (bb.x0 + bb.x1) / 2 / r
-        y = (bm.fig.bbox.height - (bb.y0 + bb.y1) / 2) / r
+        x = (bb.x0 + bb.x1) / 2        # display pixels: the figure dpi already holds the scaling
+        y = bm.fig.bbox.height - (bb.y0 + bb.y1) / 2
         widget.event_generate("<Motion>", x=int(x), y=int(y), warp=True)
         widget.event_generate("<ButtonPress-1>", x=int(x), y=int(y))
         widget.event_generate("<ButtonRelease-1>", x=int(x), y=int(y))
@@ -59,32 +56,12 @@ SCRIPT = textwrap.dedent(r'''
 ''')
 
 
-def _start_xvfb():
-    exe = shutil.which("Xvfb")
-    if exe is None:
-        pytest.skip("no X server: Xvfb is not installed (Debian package xvfb)")
-    for n in range(140, 180):
-        if Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists():
-            continue
-        proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        for _ in range(50):
-            if Path(f"/tmp/.X11-unix/X{n}").exists():
-                return proc, f":{n}"
-            if proc.poll() is not None:
-                break
-            time.sleep(0.1)
-        proc.kill()
-        proc.wait()
-    pytest.skip("no X server: Xvfb could not be started")
-
-
 @pytest.mark.slow
 def test_menu_window_under_xvfb(tmp_path):
     pytest.importorskip("tkinter", reason="tkinter is not in this Python build")
     from navlab.plot.synthetic import make_synthetic_workdir
     wd = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=60.0).workdir
-    proc, display = _start_xvfb()
+    proc, display = start_xvfb(140, 180)
     try:
         env = dict(os.environ, DISPLAY=display, MPLBACKEND="TkAgg")
         script = tmp_path / "click.py"

@@ -81,13 +81,15 @@ def draw_positions(ax, editor, raw_ne=None) -> None:
     """Position track (east right, north up, metres) with the marks of guide C.1.1: forward
     pass circles, backward squares, red = wild point, green = accepted because too many in a row;
     removed points grey crosses; ``raw_ne`` (K, 2) before lever-arm compensation, dotted."""
+    from matplotlib.colors import to_rgba_array
     ne = editor.ne
     kept = editor.kept
     if raw_ne is not None:
         ax.plot(raw_ne[:, 1], raw_ne[:, 0], ":", color="0.5", lw=0.8, label="before lever arm")
     ax.plot(ne[kept, 1], ne[kept, 0], "-", color="tab:blue", lw=0.6)
-    pts = ax.scatter(ne[:, 1], ne[:, 0], s=9, c=np.where(kept, 0, 1), cmap="coolwarm",
-                     picker=5, zorder=3, label="positions (click: remove/restore)")
+    colours = np.where(kept[:, None], to_rgba_array("tab:blue"), to_rgba_array("0.6"))
+    pts = ax.scatter(ne[:, 1], ne[:, 0], s=9, c=colours, picker=5, zorder=3,
+                     label="positions (click: remove/restore)")
     pts.navlab_index = np.arange(len(ne))
     gone = ~kept
     if gone.any():
@@ -111,11 +113,20 @@ def draw_positions(ax, editor, raw_ne=None) -> None:
 
 
 def plot_positions(fig_dir: Path, editor, raw_ne=None, show: bool = False) -> Path:
-    """The position track figure, saved as ``<fig_dir>/posm_track.png``."""
+    """The position track figure, saved as ``<fig_dir>/posm_track.png``; without ``show`` drawn
+    off-screen (no pyplot figure, so no window flashes up while the edit window is open)."""
+    path = fig_dir / "posm_track.png"
+    if not show:
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=(9, 8))
+        draw_positions(fig.add_subplot(), editor, raw_ne)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=90)
+        return path
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(9, 8), num="preproc: posm track", clear=True)
     draw_positions(ax, editor, raw_ne)
-    return _finish(fig, fig_dir / "posm_track.png", show)
+    return _finish(fig, path, show)
 
 
 def plot_all(workdir, series: list, editor=None, raw_ne=None, show: bool = False) -> list:

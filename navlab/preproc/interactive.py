@@ -20,11 +20,12 @@ from typing import Callable
 
 import numpy as np
 
+from navlab.errors import NavlabError
 from navlab.preproc.wildpoints import WildpointResult, detect_wildpoints, poor_quality
 from navlab.session import has_display  # re-exported: the display check preproc uses
 
 __all__ = ["is_batch", "has_display", "Prompter", "WildpointEditor", "edit_in_terminal",
-           "edit_in_window", "REASON_KEPT", "REASON_WILD", "REASON_POOR", "REASON_MANUAL"]
+           "WildpointWindow", "edit_in_window", "WINDOW_TITLE", "BUTTON_LABELS", "REASON_KEPT", "REASON_WILD", "REASON_POOR", "REASON_MANUAL"]
 
 REASON_KEPT, REASON_WILD, REASON_POOR, REASON_MANUAL = 0, 1, 2, 3
 
@@ -157,16 +158,22 @@ class WildpointEditor:
         return int(bad.sum())
 
     def detect(self) -> int:
-        """Run both passes on the kept positions with the current tuning; remove the wild
-        points (wildpoints.decide_wildpoints).  Returns the number removed."""
+        """Run both passes with the tuning read now (``tuning()``, guide C.1.1: preproc.ini is
+        read at every press) and remove the wild points (wildpoints.decide_wildpoints).
+
+        The candidates are the kept positions and those an earlier detection removed: a new
+        tuning replaces the earlier detection's decision, so loosening the limit gives points
+        back (guide: "tune the algorithm and watch the result until the tuning is OK").
+        Positions removed for poor quality or by hand stay removed.  Returns the number of
+        wild points.  A bad ini raises NavlabError before anything changes."""
         limit, n_limit = self.tuning()
-        idx = np.flatnonzero(self.kept)
+        idx = np.flatnonzero((self.reason == REASON_KEPT) | (self.reason == REASON_WILD))
         res = detect_wildpoints(self.t[idx], self.ne[idx], limit, n_limit)
         full = lambda a: _scatter(len(self.t), idx, a)
         self._push()
         self.result = WildpointResult(full(res.forward), full(res.backward), full(res.total),
                                       _scatter(len(self.t), idx, res.wild, False).astype(bool))
-        self.reason[idx[res.wild]] = REASON_WILD
+        self.reason[idx] = np.where(res.wild, REASON_WILD, REASON_KEPT)
         n = int(res.wild.sum())
         nf = int((res.forward == 2.0).sum())
         nb = int((res.backward == 1.8).sum())
@@ -196,50 +203,135 @@ def edit_in_terminal(editor: WildpointEditor, input_fn: Callable[[str], str] = i
         if a == "4":
             return
         if a in actions:
-            actions[a]()
+            try:
+                actions[a]()
+            except NavlabError as err:      # e.g. preproc.ini edited into a bad state
+                editor._say(f"  {err}")
+                continue
             if redraw is not None:
                 redraw()
         else:
             editor._say(f"  unknown choice {a!r}")
 
 
-def edit_in_window(editor: WildpointEditor, draw: Callable, save: Callable[[], None]) -> None:
-    """The menu as a matplotlib window: the position plot ``draw(ax, editor)`` with buttons
-    Detect wild-points / Remove poor quality / Undo / Done; a click on a point toggles it.
-    Blocks until Done (or the window is closed)."""
-    import matplotlib.pyplot as plt
-    from matplotlib.widgets import Button
-    fig = plt.figure("navlab-preproc: wild-point edit", figsize=(10, 8))
-    ax = fig.add_axes([0.08, 0.18, 0.88, 0.75])
-    done = {"flag": False}
 
-    def refresh():
-        ax.clear()
-        draw(ax, editor)
-        fig.canvas.draw_idle()
-        save()
+WINDOW_TITLE = "navlab-preproc: wild-point edit"
+#: the guide's menu buttons (C.1 step 11), left to right
+BUTTON_LABELS = ("Detect wild-points", "Remove poor quality", "Undo", "Done")
 
-    buttons = []
-    for k, (label, action) in enumerate((("Detect wild-points", editor.detect),
-                                         ("Remove poor quality", editor.remove_poor_quality),
-                                         ("Undo", editor.undo), ("Done", None))):
-        b = Button(fig.add_axes([0.08 + 0.22 * k, 0.04, 0.2, 0.07]), label)
 
-        def on_click(_event, action=action):
-            if action is None:
-                done["flag"] = True
-                plt.close(fig)
-            else:
-                action()
-                refresh()
-        b.on_clicked(on_click)
-        buttons.append(b)
+class WildpointWindow:
+    """The edit menu as a matplotlib figure: the position plot ``draw(ax, editor)`` above the
+    buttons :data:`BUTTON_LABELS` (``matplotlib.widgets.Button``, ``self.buttons[label]``); a
+    click on a point (the artist carrying ``navlab_index``) removes or restores it.  After every
+    action the plot is redrawn and ``save()`` is called (posm_track.png).
 
-    def on_pick(event):
-        if event.mouseevent.inaxes is ax and len(event.ind):
-            i = int(getattr(event.artist, "navlab_index")[event.ind[0]])
-            editor.toggle(i)
-            refresh()
-    fig.canvas.mpl_connect("pick_event", on_pick)
-    refresh()
-    plt.show(block=True)
+    ``done`` is set by Done, ``closed`` when the window is closed; a NavlabError of an action
+    (a bad preproc.ini when detecting) is shown in the window and logged, nothing changes.
+    :meth:`wait` runs the GUI event loop until Done or close (returns at once on a non-GUI
+    backend such as Agg, where the buttons are pressed through the event API)."""
+
+    def __init__(self, editor: WildpointEditor, draw: Callable, save: Callable[[], None]):
+        import matplotlib.pyplot as plt
+        from matplotlib.widgets import Button
+        self.editor, self.draw, self.save = editor, draw, save
+        self.fig = plt.figure(WINDOW_TITLE, figsize=(10, 8), clear=True)
+        self.ax = self.fig.add_axes((0.08, 0.2, 0.88, 0.74))
+        self.status = self.fig.text(0.08, 0.13, "", fontsize=9, va="center")
+        self.done = self.closed = False
+        self._loop_canvas = None        # the GUI canvas whose event loop wait() runs
+        self.messages: list[str] = []
+        self._actions = dict(zip(BUTTON_LABELS, (editor.detect, editor.remove_poor_quality,
+                                                  editor.undo, self.finish)))
+        self.buttons = {}
+        for k, label in enumerate(BUTTON_LABELS):
+            b = Button(self.fig.add_axes((0.08 + 0.22 * k, 0.03, 0.2, 0.07)), label)
+            b.on_clicked(lambda _e, label=label: self.press(label))
+            self.buttons[label] = b
+        self.fig.canvas.mpl_connect("pick_event", self._on_pick)
+        self.fig.canvas.mpl_connect("close_event", self._on_close)
+        self.refresh()
+
+    def _tell(self, msg: str) -> None:
+        self.messages.append(msg)
+        self.status.set_text(msg)
+
+    def refresh(self) -> None:
+        """Redraw the position plot and save it."""
+        self.ax.clear()
+        self.draw(self.ax, self.editor)
+        self.fig.canvas.draw_idle()
+        self.save()
+
+    def press(self, label: str) -> None:
+        """What the button ``label`` does (also called by its click)."""
+        action = self._actions[label]
+        if label == "Done":
+            action()
+            return
+        try:
+            action()
+        except NavlabError as err:
+            self.editor._say(f"{label}: {err}")
+            self._tell(f"{label}: {err}")
+            self.fig.canvas.draw_idle()
+            return
+        self._tell(f"{label}: {int(self.editor.kept.sum())} of {len(self.editor.t)} kept")
+        self.refresh()
+
+    def finish(self) -> None:
+        """Done: stop waiting and close the window (after the event loop when inside it)."""
+        import matplotlib.pyplot as plt
+        self.done = True
+        if self._loop_canvas is not None:
+            self._loop_canvas.stop_event_loop()
+        else:
+            plt.close(self.fig)
+
+    def _on_close(self, _event) -> None:
+        # by now pyplot may have given the figure a plain canvas: stop the loop's own canvas
+        self.closed = True
+        if self._loop_canvas is not None:
+            self._loop_canvas.stop_event_loop()
+
+    def _on_pick(self, event) -> None:
+        idx = getattr(event.artist, "navlab_index", None)
+        toolbar = getattr(self.fig.canvas, "toolbar", None)
+        if (idx is None or not len(event.ind) or event.mouseevent.inaxes is not self.ax
+                or getattr(toolbar, "mode", "") != ""):       # zoom/pan drags are no edits
+            return
+        # the nearest of the points within the pick radius (pixels)
+        xy = self.ax.transData.transform(event.artist.get_offsets()[event.ind])
+        d = np.hypot(xy[:, 0] - event.mouseevent.x, xy[:, 1] - event.mouseevent.y)
+        i = int(idx[event.ind[int(np.argmin(d))]])
+        self.editor.toggle(i)
+        what = "removed" if self.editor.reason[i] == REASON_MANUAL else "restored"
+        self.editor._say(f"position {i} (t = {self.editor.t[i]:.3f} s) {what} by hand")
+        self._tell(f"position {i} {what}")
+        self.refresh()
+
+    def wait(self) -> None:
+        """Show the window and run the GUI event loop until Done or the window is closed; other
+        open figures stay responsive meanwhile.  Returns at once on a non-GUI backend."""
+        import matplotlib.pyplot as plt
+        from matplotlib.backend_bases import FigureCanvasBase
+        if type(self.fig.canvas).start_event_loop is FigureCanvasBase.start_event_loop:
+            return                      # Agg & co: no event loop to run
+        self.fig.show()
+        self._loop_canvas = canvas = self.fig.canvas
+        try:
+            while not (self.done or self.closed) and plt.fignum_exists(self.fig.number):
+                canvas.start_event_loop(0)
+        finally:
+            self._loop_canvas = None
+        if plt.fignum_exists(self.fig.number):
+            plt.close(self.fig)
+
+
+def edit_in_window(editor: WildpointEditor, draw: Callable,
+                   save: Callable[[], None]) -> np.ndarray:
+    """The wild-point edit menu as a window (:class:`WildpointWindow`), blocking until Done or
+    the window is closed.  Returns the edited selection: (K,) bool, True = position kept
+    (``editor.kept``; ``editor.reason`` says why the others were removed)."""
+    WildpointWindow(editor, draw, save).wait()
+    return editor.kept.copy()

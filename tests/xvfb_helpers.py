@@ -1,0 +1,31 @@
+"""A private X server for the tests that open real TkAgg windows (plot menu, wild-point editor)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+
+def start_xvfb(first: int = 140, last: int = 220):
+    """An Xvfb on a free display number: (process, ":n"); skips saying why where impossible."""
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        pytest.skip("no X server: Xvfb is not installed (Debian package xvfb)")
+    for n in range(first, last):
+        if Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists():
+            continue
+        proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        for _ in range(50):
+            if Path(f"/tmp/.X11-unix/X{n}").exists():
+                return proc, f":{n}"
+            if proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        proc.kill()
+        proc.wait()
+    pytest.skip("no X server: Xvfb could not be started")

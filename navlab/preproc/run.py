@@ -33,7 +33,7 @@ from navlab.log import RunLog
 from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorSeries, plot_all, use_backend
 from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
-                                        edit_in_window, has_display, is_batch)
+                                        edit_in_window, is_batch)
 from navlab.preproc.merge import load_all
 from navlab.preproc.quality import SOURCE_NAMES, posm_quality
 from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
@@ -392,7 +392,10 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         if batch:
             log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "
                      "defaults are used")
-        show = use_backend(not batch and has_display())
+        # windows only where matplotlib can show them (a display AND an interactive backend:
+        # with MPLBACKEND=Agg the editor could not wait for the user, so the terminal menu is used)
+        from navlab.plot.menu import has_display as windows_possible
+        show = use_backend(not batch and windows_possible())
         prompter = Prompter(log, batch, input_fn)
         logs, ship_backup = load_all(workdir, cfg)
         for key in ("IMU", "depthm", "DVL", "cmps", "posm"):

@@ -22,23 +22,24 @@ Statistics (chi-square and binomial, not our code):
   favourable case the number of seeds outside is K ~ Binomial(M, 0.0027) and the test fails when
   K > 0.01 M: P = 1.4e-3 per state for M = 600 (scipy.stats.binom.sf(6, 600, 0.0027)), below
   0.06 for all 44 state/source pairs even if all were unobservable and independent (they are
-  not: most are observable and average over time).  Measured: every state >= 0.9958 (filter
-  and smoother); ANEES 8.95 / 12.88 / 21.94 (filter), 8.96 / 12.89 / 22.05 (smoother).  With the 24 seeds of the first version the
-  same probability was 0.06 per state, which is why 99 % could not be asked then.
+  not: most are observable and average over time).  Measured: every state >= 0.9957 (filter
+  and smoother); ANEES 8.92 / 12.84 / 21.88 (filter), 8.90 / 12.83 / 21.98 (smoother).  With the
+  24 seeds of the first version the same probability was 0.06 per state, which is why 99 %
+  could not be asked then.
 * The smoother lowers the RMS error of horizontal position, depth and attitude, and its std is
   never above the filter's.
 
-Initial yaw: the guide's cov_matrix.ini has a 2 deg yaw std.  With it the filter is NOT
-consistent in the yaw / compass-bias split (``test_guide_initial_yaw_2_deg``, strict xfail;
-(e/s)^2 of eps_z, dv_L_x and the compass bias 1.75 at 0.4 s KF intervals, 3.0 at 1 s).  Two
-causes, both in the forward pass (kalman.py): (1) the specific force in F is the block-mean
-body force rotated by the mean of the start and end attitudes, which during the pitch
-oscillation has a spurious horizontal component (RMS 0.073 m/s^2 over 1 s KF intervals, 0.011
-over 0.4 s, against a true 0.020 m/s^2), so -[f_L]x eps makes yaw look observable from the DVL
-(a DVL-only run "learns" yaw from 2 to 0.8 deg in 30 s; a straight run learns nothing); (2)
-linearisation at a computed state with a large yaw error between resets (n_of_k_KF_per_reset =
-5 gives 2.2, 1 gives 1.5 on a straight run).  With 0.3 deg both are negligible against the
-prior, so the consistency test uses 0.3 deg.
+Initial yaw: the consistency test uses 0.3 deg; the guide's cov_matrix.ini has 2 deg, tested
+separately (``test_guide_initial_yaw_2_deg``, the guide's n_of_k_KF_per_reset = 5).  It
+used to be over-confident in the yaw / compass-bias split ((e/s)^2 of eps_z, dv_L_x and the
+compass bias 1.75, coverage 0.978): (1) F's specific force was the block-mean body force
+rotated by the mean of the start and end attitudes, with a spurious horizontal part during
+the pitch oscillation (now the L-frame integral from the navigation kernel); (2) z and H were
+evaluated at the computed state although the error estimate is not zero between resets (now at
+the corrected state), and the single update pass linearised at the prior, whose velocity is
+off by ~0.1 m/s at the start (now iterated once).  Measured now: filter ANEES 8.92 / 13.02 /
+22.07, coverage >= 0.9947 at 2 deg; 8.92 / 12.84 / 21.88 (filter), 8.90 / 12.83 / 21.98
+(smoother), coverage >= 0.9957 at 0.3 deg.
 """
 
 from __future__ import annotations
@@ -187,8 +188,8 @@ def test_initial_values_from_the_sensors(tmp_path):
     asks for nothing more (stds 0: navlab-cov raises them to bias + white noise), and the
     estimator does not process those first measurements again.  The NEES of all 22 states at the
     start (P0 itself: the initial-correlation path) and after the first update must be inside
-    the two-sided 95 % chi-square bounds, and so must the NEES of the other 19 states over the
-    run; 300 seeds.  Measured: ANEES 21.96 at t = 0 and 21.91 at 0.4 s (bounds 21.26-22.76,
+    the two-sided 95 % chi-square bounds, and so must the NEES of all 22 states over the run;
+    300 seeds.  Measured: ANEES 21.96 at t = 0 and 21.91 at 0.4 s (bounds 21.26-22.76,
     22 states); processing the first measurements again gave 29.2 and 26.3, and navlab-cov's
     former ``max(std^2, P_bias)`` made P0 singular (dp + b_posm exactly 0)."""
     if not LEGACY.is_dir():
@@ -208,15 +209,12 @@ def test_initial_values_from_the_sensors(tmp_path):
     lo, hi = stats.chi2.ppf([0.025, 0.975], n * M) / M
     # P0 itself (step 0: the first measurements are not processed) and the first update (1 s)
     assert np.all((a[:2] >= lo) & (a[:2] <= hi)), (np.round(a[:4], 2), lo, hi)
-    # the whole run, without the yaw group (dv_L_x, eps_z, compass bias) that the F defect of
-    # test_guide_initial_yaw_2_deg makes over-confident with a 0.9 deg initial yaw error
-    rest = np.array([i for i in range(n) if i not in (3, 8, inp.layout.slices["cmps"].start)])
-    e = E[..., rest]
-    a19 = np.einsum("mki,mki->mk", e, np.linalg.solve(P[..., rest[:, None], rest[None, :]],
-                                                      e[..., None])[..., 0]).mean(axis=0)
-    lo, hi = stats.chi2.ppf([0.025, 0.975], rest.size * M) / M
-    assert np.mean((a19 >= lo) & (a19 <= hi)) >= 0.80 and lo <= a19.mean() <= hi, \
-        (np.round(a19, 2), lo, hi)
+    # the whole run, all 22 states (the yaw group dv_L_x, eps_z, compass bias included: with a
+    # 0.9 deg initial yaw error it was over-confident before the fixes of
+    # test_guide_initial_yaw_2_deg)
+    a = _nees(E, P, slice(0, n)).mean(axis=0)
+    assert np.mean((a >= lo) & (a <= hi)) >= 0.80 and lo <= a.mean() <= hi, \
+        (np.round(a, 2), lo, hi)
     # the pairs the correlation couples: initial error + bias = -(white noise) only
     for nav, bias in ((slice(0, 2), inp.layout.slices["posm"]),
                       (slice(2, 3), inp.layout.slices["depthm"]),
@@ -228,22 +226,40 @@ def test_initial_values_from_the_sensors(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="F's specific force (block-mean body force rotated by the "
-                   "mean of the start and end attitudes) has a spurious horizontal part during "
-                   "pitching: yaw looks observable from the DVL (see module docstring); needs "
-                   "the L-frame mean of R_LB dv per sample from the naveq kernel (kalman.py)")
 def test_guide_initial_yaw_2_deg(tmp_path):
-    """The guide's 2 deg initial yaw std: 3-sigma coverage of every state >= 99 %, 200 seeds
-    (measured ~0.97 for the yaw error, the north velocity error and the compass bias)."""
+    """The guide's cov_matrix.ini (2 deg initial yaw std) with the guide's n_of_k_KF_per_reset
+    (5), 600 seeds: the filter's ANEES of the 9 navigation, 13 bias and all 22 states inside
+    the two-sided 95 % chi-square bounds at >= 80 % of the steps and on average, 3-sigma
+    coverage >= 99 % for every state (filter and smoother), the smoother's ANEES inside the
+    bounds on average.  Here the yaw / compass-bias split is only weakly observable (the
+    compass measures their sum to 0.01 deg) and the initial errors are large enough for
+    linearisation errors to matter.  Measured: filter ANEES 8.92 / 13.02 / 22.07 (all steps
+    inside), coverage >= 0.9947; smoother ANEES 9.01 / 13.13 / 22.38, coverage >= 0.9933.
+    Before the fixes (F's specific force from the block-mean body force, z and H at the
+    uncorrected computed state, one update pass): (e/s)^2 of eps_z, dv_L_x and the compass
+    bias 1.75, coverage 0.978; with the L-frame force only 1.73; with z and H at the corrected
+    state too 1.31 (0.990); with the second update pass 0.98."""
     if not LEGACY.is_dir():
         pytest.skip("shared/legacy-ini is absent")
     wd = _setup(tmp_path, yaw_std_deg=2.0)
     rng = np.random.default_rng(11)
-    runs = [_one_run(wd, 9000 + s, rng, smooth_too=False) for s in range(200)]
-    E, P = _stack(runs, "KF")
-    std = np.sqrt(np.einsum("mkii->mki", P))
-    cover = np.mean(np.abs(E) <= 3 * std, axis=(0, 1))
-    assert cover.min() >= 0.99, np.round(cover, 4)
+    M = N_SEEDS
+    runs = [_one_run(wd, 9000 + s, rng) for s in range(M)]
+    n = runs[0][2].layout.n
+    assert runs[0][2].cfg.n_of_k_KF_per_reset == 5          # the guide's Estimator.ini
+    for src in ("KF", "smooth"):
+        E, P = _stack(runs, src)
+        for sl in (slice(0, 9), slice(9, n), slice(0, n)):
+            a = _nees(E, P, sl).mean(axis=0)
+            dof = sl.stop - sl.start
+            lo, hi = stats.chi2.ppf([0.025, 0.975], dof * M) / M
+            assert lo <= a.mean() <= hi, (src, dof, a.mean(), lo, hi)
+            if src == "KF":
+                inside = np.mean((a >= lo) & (a <= hi))
+                assert inside >= 0.80, (src, dof, inside, a.mean(), lo, hi)
+        std = np.sqrt(np.einsum("mkii->mki", P))
+        cover = np.mean(np.abs(E) <= 3 * std, axis=(0, 1))
+        assert cover.min() >= 0.99, (src, np.round(cover, 4))
 
 
 def test_in_memory_run_equals_the_files(tmp_path):

@@ -58,7 +58,7 @@ def test_discretize_equals_van_loan(dt):
     F = np.zeros((22, 22))
     Q = np.zeros((22, 22))
     nb = 22 - 9
-    st.build_F_Q(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, np.array([0.3, -0.2, -9.7]),
+    st.build_F_Q(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, s.R_LB @ np.array([0.3, -0.2, -9.7]),
                  np.full(3, 2.91e-5), np.full(3, 9.81e-5), 9,
                  np.linspace(1e-5, 2.0, nb), np.linspace(60, 900, nb), F, Q)
     Phi = np.zeros((22, 22))
@@ -106,11 +106,15 @@ def test_F_matches_numerical_error_propagation():
         p = p_E(-R_EL[:, 2], z)
         v_E = R_EL @ v_L
         from navlab.kernels import expm_skew_jit
+        f_L_int = np.zeros(3)          # time integrals of R_LB(t) f_B and R_LB(t) (midpoint)
+        R_LB_int = np.zeros((3, 3))
         for _ in range(int(round(T / h))):
             # midpoint integration
             dR, dp_, dv = deriv(R_EB, p, v_E, R_EL, z)
             R_EB_m = R_EB + 0.5 * h * dR
             v_m = v_E + 0.5 * h * dv
+            R_LB_int += h * (R_EL.T @ R_EB_m)
+            f_L_int += h * (R_EL.T @ R_EB_m @ f_B)
             _, _, dv2 = deriv(R_EB_m, p, v_m, R_EL, z)
             Rw = np.zeros((3, 3))
             expm_skew_jit(omg_B * h, Rw)
@@ -122,7 +126,7 @@ def test_F_matches_numerical_error_propagation():
             # keep R_EL/z consistent with p (for gravity): small-step update via n-vector
             n_new, z = _p2n(p)
             R_EL = _reorient(R_EL, n_new)
-        return R_EB, p, v_E, R_EL, z
+        return R_EB, p, v_E, R_EL, z, f_L_int / T, R_LB_int / T
 
     dx0 = np.zeros(22)
     dx0[:9] = [3.0, -2.0, 0.5, 0.05, -0.03, 0.02, 1e-3, -2e-3, 3e-3]
@@ -139,9 +143,10 @@ def test_F_matches_numerical_error_propagation():
     lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
     F = np.zeros((22, 22))
     Q = np.zeros((22, 22))
-    # linearise at the midpoint attitude (average of start and end)
-    R_LB_avg = 0.5 * (s.R_LB + R_LB_c)
-    st.build_F_Q(s.R_EL, s.z[0], R_LB_avg, 0.5 * (s.v_EB_L + v_L_c), f_B, np.zeros(3),
+    # linearise at the time-average attitude and L-frame specific force of the computed run
+    # (what the navigation kernel accumulates), the mean velocity
+    f_L_avg, R_LB_avg = Rc[5], Rc[6]
+    st.build_F_Q(s.R_EL, s.z[0], R_LB_avg, 0.5 * (s.v_EB_L + v_L_c), f_L_avg, np.zeros(3),
                  np.zeros(3), 9, np.ones(13), np.full(13, 1e20), F, Q)
     Phi = np.zeros((22, 22))
     Qd = np.zeros((22, 22))
@@ -246,3 +251,116 @@ def test_measurement_H_against_exact_functions(sensor, wa):
         # the bias columns: a bias in the measurement adds to z
         o = lay.offset(sensor)
         assert np.allclose(H[:, o:o + d], np.eye(d))
+
+
+def test_left_jacobian_so3_against_finite_differences():
+    """``exp([phi + d]x) = exp([J d]x) exp([phi]x)`` to first order in d (J = left Jacobian):
+    the residual falls with d^2."""
+    from navlab.estimator.measurements import _left_jacobian_so3
+    from scipy.spatial.transform import Rotation
+    phi = np.array([0.01, -0.02, 0.035])
+    J = np.zeros((3, 3))
+    _left_jacobian_so3(phi, J)
+    rng = np.random.default_rng(5)
+    for eps in (1e-4, 1e-5):
+        d = rng.normal(size=3) * eps
+        lhs = Rotation.from_rotvec(phi + d) * Rotation.from_rotvec(phi).inv()
+        r = np.abs(lhs.as_rotvec() - J @ d).max()
+        assert r < 0.1 * eps ** 2 * 100, (eps, r)
+    assert np.abs(J - np.eye(3)).max() > 0.01           # not trivially the identity here
+
+
+def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
+    """measurements.stack_measurements_jit for [(sensor, values, std_w), ...]."""
+    codes = np.array([ms.CODES[s] for s, _, _ in meas], dtype=np.int64)
+    vals = np.zeros((len(meas), 3))
+    sw = np.zeros((len(meas), 3))
+    for i, (s, v, w) in enumerate(meas):
+        if v is not None:
+            vals[i, :np.size(v)] = np.ravel(v)
+            sw[i, :np.size(w)] = np.ravel(w)
+    off = np.array([lay.offset(s) if s != "ZUPT" else -1 for s in ms.CODES], dtype=np.int64)
+    return ms.stack_measurements_jit(codes, vals, sw, off, c.R_EL, c.z, c.R_LB, c.v_EB_L, x, b,
+                                     relin, std_zupt)
+
+
+def test_compiled_stack_equals_the_measurement_functions():
+    """The compiled stacking kernel the filter uses (all measurements of a step, one call)
+    gives exactly the z, H, R of :func:`measurements.measurement` row by row (the reference
+    the H tests above check), for every sensor, at the computed state (relin off)."""
+    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    s = _state(wa=0.7)
+    rng = np.random.default_rng(2)
+    b = rng.normal(size=22) * 1e-3
+    t = SimpleNamespace(R_EL=s.R_EL.copy(), z=s.z.copy(), R_LB=s.R_LB.copy(),
+                        v_EB_L=s.v_EB_L.copy())
+    st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, rng.normal(size=9) * 1e-2)
+    meas = [("posm", -t.R_EL[:, 2], [1.5, 1.2]), ("depthm", [t.z[0] + 0.1], [0.02]),
+            ("DVL", _exact_meas("DVL", t), [6e-3, 5e-3, 4e-3]),
+            ("cmps", np.mod(_exact_meas("cmps", t), 2 * np.pi), [1e-4]), ("ZUPT", None, None)]
+    zv, H, R, blocks = _stack(lay, meas, s, np.zeros(22), b, False, 0.02)
+    for i, (sensor, v, w) in enumerate(meas):
+        ser = None if v is None else ms.SensorSeries(
+            sensor, np.zeros(1), np.atleast_2d(v), np.atleast_2d(w), np.ones((1, len(w))),
+            np.ones((1, len(w))))
+        z1, H1, R1 = ms.measurement(sensor, lay, 0, s, b, ser, 0.02)
+        sl = slice(blocks[i], blocks[i + 1])
+        np.testing.assert_allclose(zv[sl], z1, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(H[sl], H1)
+        np.testing.assert_array_equal(R[sl, sl], R1)
+    assert np.count_nonzero(R - np.diag(np.diag(R))) == 0
+
+
+@pytest.mark.parametrize("sensor", ["posm", "depthm", "DVL", "cmps"])
+def test_relinearized_measurement_at_the_corrected_state(sensor):
+    """Delayed reset (x nonzero between resets, docs/estimator.md section 4): z and H evaluated
+    at the computed state c corrected by x.  For a noise-free measurement of the state
+    ``c (+) (x + d)`` with the biases ``b + x_b + d_b``, the innovation ``z - H x`` equals
+    ``H d`` to second order in d, with x as large as before the first reset (2 m, 0.1 m/s,
+    2 deg).  Without the composition Jacobian (H of c (+) x alone) the attitude columns are
+    wrong to first order (|x_eps| / 2 ~ 2 %): checked for the DVL and the compass."""
+    from navlab.estimator.measurements import _left_jacobian_so3
+    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    s = _state(wa=0.7)
+    c = SimpleNamespace(R_EL=s.R_EL, z=s.z, R_LB=s.R_LB, v_EB_L=s.v_EB_L,
+                        dtheta_l=np.zeros(3), dv_l=np.zeros(3))
+    o = lay.offset(sensor)
+    dm = ms.DIMS[sensor]
+    rng = np.random.default_rng(8)
+    x = np.zeros(22)
+    x[:9] = [2.0, -1.5, 0.3, 0.1, -0.05, 0.02, 0.004, -0.003, 0.035]
+    x[9:] = rng.normal(size=13) * 1e-3          # the bias part, as after a first update pass
+    b = rng.normal(size=22) * 1e-3              # current bias estimates (entries 9.. used)
+    d0 = np.zeros(22)
+    d0[:9] = rng.normal(size=9) * np.array([1, 1, 1, .1, .1, .1, 1e-3, 1e-3, 1e-3])
+    d0[9:] = rng.normal(size=13) * 1e-3
+    if sensor == "posm":                        # an n-vector measurement: posm bias zero
+        x[o:o + 2] = b[o:o + 2] = d0[o:o + 2] = 0.0
+    def innovation(d):
+        t = SimpleNamespace(R_EL=c.R_EL.copy(), z=c.z.copy(), R_LB=c.R_LB.copy(),
+                            v_EB_L=c.v_EB_L.copy())
+        st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, x + d)
+        if sensor == "posm":
+            vals = -t.R_EL[:, 2]
+        else:
+            vals = _exact_meas(sensor, t) + (b + x + d)[o:o + dm]
+        zv, H, R, _ = _stack(lay, [(sensor, vals, np.ones(dm))], c, x, b, True)
+        return zv - H @ x, H
+
+    res = []
+    for scale in (1.0, 0.1):
+        nu, H = innovation(d0 * scale)
+        res.append((np.abs(nu - H @ (d0 * scale)).max(), np.abs(H @ (d0 * scale)).max()))
+    (r1, l1), (r2, l2) = res
+    assert r1 < 5e-3 * l1, (sensor, res)
+    assert r2 < r1 / 30 + 1e-8, (sensor, res)      # second order
+    if sensor in ("DVL", "cmps"):                  # an attitude perturbation alone
+        d = np.zeros(22)
+        d[6:9] = [1e-4, -2e-4, 1.5e-4]
+        nu, H = innovation(d)
+        J = np.zeros((3, 3))
+        _left_jacobian_so3(x[6:9].copy(), J)
+        H0 = H.copy()
+        H0[:, 6:9] = H[:, 6:9] @ np.linalg.inv(J)
+        r, r0 = np.abs(nu - H @ d).max(), np.abs(nu - H0 @ d).max()
+        assert r0 > 10 * r, (sensor, r, r0)

@@ -7,6 +7,17 @@ together (Joseph form, Cholesky of S), the sensor-bias estimates are fed back at
 biases correct the next IMU block) and the navigation error estimate is fed back into the
 navigation equations every ``n_reset`` KF steps.
 
+Linearisation (docs/estimator.md section 4): F uses the L-frame specific force and attitude
+integrated over the interval by the navigation kernel.  Between resets the error estimate x is
+not zero, so each measurement is evaluated at the computed state corrected by x (innovation
+``y - h(c (+) x)``, H there times the composition Jacobian), as an extended filter with
+delayed reset must; all measurements of a step in one compiled kernel
+(:func:`navlab.estimator.measurements.stack_measurements_jit`).  The update is iterated once
+when the first pass moved the linearisation point enough to change H by more than
+``iterate_tol`` (z and H again at the first pass's posterior, the update redone from the prior:
+an iterated EKF): with the guide's 2 deg initial yaw std a single pass is over-confident in the
+yaw / compass-bias split (Monte Carlo, tests/test_est_montecarlo.py::test_guide_initial_yaw_2_deg).
+
 KF step times are IMU sample times: each measurement is processed at the IMU sample time nearest
 its own time (timing error at most half an IMU step); a KF step without measurement is inserted
 when no measurement arrives for longer than ``max_KF_interval_s``.  ZUPT: inside each interval of
@@ -28,8 +39,9 @@ import numba
 import numpy as np
 
 from navlab.estimator import naveq
-from navlab.estimator.naveq import _nav_kernel
-from navlab.estimator.measurements import DIMS, measurement
+from navlab.estimator.naveq import N_SUMS, _nav_kernel
+from navlab.estimator.measurements import (DIMS, gather_events, jacobian_change,
+                                           stack_measurements_jit)
 from navlab.estimator.states import (StateLayout, apply_error_jit, build_F_Q, discretize,
                                      sandwich)
 
@@ -46,6 +58,10 @@ class FilterOptions:
     zupt_intervals: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     memmap_limit_bytes: float = 300e6
     keep_history: bool = True           # store P-, P+, Phi for the smoother
+    relinearize: bool = True            # z, H at the computed state corrected by x (module doc)
+    n_iter: int = 2                     # at most this many update passes (1: extended KF)
+    iterate_tol: float = 1e-3           # another pass only if the last one changed H by more
+                                        # (relative, measurements.jacobian_change)
 
 
 @dataclass
@@ -192,12 +208,14 @@ def _alloc(shape, limit, temp_files):
 
 
 @jit
-def time_update(R_EL, z, R_LB_a, v_a, f_a, pd_g, pd_a, b_std, b_T, dt, x, P, Phi, P_p, b_hat,
+def time_update(R_EL, z, R_LB_a, v_a, f_L_a, pd_g, pd_a, b_std, b_T, dt, x, P, Phi, P_p, b_hat,
                 F, Q, Qd, tmp):
-    """Covariance/error propagation over dt: F, Q at the block's mean state, exact
+    """Covariance/error propagation over dt [s]: F, Q (:func:`states.build_F_Q`) at the block's
+    time-average attitude ``R_LB_a``, mean velocity ``v_a`` [m/s, L] and time-average L-frame
+    specific force ``f_L_a`` [m/s^2], position R_EL, z at the end; exact
     discretisation, ``x <- Phi x``, ``P_p = Phi P Phi^T + Qd``; the bias estimates decay with
     their Markov coefficient (``b_hat <- a b_hat``), consistent with the error-state model."""
-    build_F_Q(R_EL, z, R_LB_a, v_a, f_a, pd_g, pd_a, 9, b_std, b_T, F, Q)
+    build_F_Q(R_EL, z, R_LB_a, v_a, f_L_a, pd_g, pd_a, 9, b_std, b_T, F, Q)
     n = P.shape[0]
     # the aiding-sensor bias states (15..n-1) are independent scalar Markov processes (no
     # coupling in F): exact scalar discretisation for them, the series for the 15 coupled states
@@ -356,9 +374,11 @@ def _prior_step(s, R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev
                 bstd_rec, bT_rec, R_EL_c, z_c, R_LB_c, v_c):
     """KF step s up to the measurements: for s > 0 the navigation equations over IMU samples
     k0..k1-1 (naveq's kernel, the bias estimates b_hat[9:15] subtracted) and the time update
-    over ``t_now - t_prev`` [s] linearised at the block's mean attitude and velocity and average
-    specific force; for s = 0 ``Pp = P``, ``Phi = I``.  Then the records of step s: bias models,
-    P-, Phi (when ``keep``) and the computed navigation state (``_c``)."""
+    over ``t_now - t_prev`` [s] linearised at the block's time-average attitude, mean velocity
+    and time-average specific force in L (both integrals accumulated per IMU sample by the
+    kernel: ``sums[7:10]``, ``sums[10:19]``); for s = 0 ``Pp = P``, ``Phi = I``.  Then the
+    records of step s: bias models, P-, Phi (when ``keep``) and the computed navigation state
+    (``_c``)."""
     n = P.shape[0]
     if s == 0:
         Pp[:, :] = P
@@ -366,18 +386,22 @@ def _prior_step(s, R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev
             for j in range(n):
                 Phi[i, j] = 1.0 if i == j else 0.0
     else:
-        R_LB0 = R_LB.copy()
         v0 = v.copy()
-        sums = np.zeros(7)
+        sums = np.zeros(N_SUMS)
         _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev,
                     b_hat[9:12].copy(), b_hat[12:15].copy(), 0, np.empty((0, 3, 3)),
                     np.empty(0), np.empty((0, 3, 3)), np.empty((0, 3)), np.empty(0), sums)
-        f_a = np.zeros(3)
+        f_L = np.zeros(3)
+        R_LB_a = np.zeros((3, 3))
         if sums[6] > 0:
             for i in range(3):
-                f_a[i] = sums[3 + i] / sums[6]
-        time_update(R_EL, z[0], 0.5 * (R_LB0 + R_LB), 0.5 * (v0 + v), f_a, pd_g, pd_a, b_std,
-                    b_T, t_now - t_prev, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp)
+                f_L[i] = sums[7 + i] / sums[6]
+                for j in range(3):
+                    R_LB_a[i, j] = sums[10 + 3 * i + j] / sums[6]
+        else:
+            R_LB_a[:, :] = R_LB
+        time_update(R_EL, z[0], R_LB_a, 0.5 * (v0 + v), f_L, pd_g, pd_a, b_std, b_T,
+                    t_now - t_prev, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp)
     bstd_rec[s] = b_std
     bT_rec[s] = b_T
     if keep:
@@ -481,6 +505,8 @@ def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: S
     dv = np.ascontiguousarray(dv, dtype=float)
     imu_tv = np.ascontiguousarray(imu_tv, dtype=float)
     steps_since_reset = 0
+    ev_code, ev_vals, ev_sw, ev_off = gather_events(sch, series, layout)
+    relin = bool(opts.relinearize)
     keep = bool(opts.keep_history)
     dummy = np.zeros((1, n, n))
     P_u_h, P_p_h, Phi_hh = (P_u, P_p, Phi_h) if keep else (dummy, dummy, dummy)
@@ -505,25 +531,24 @@ def run_filter(imu_tv, dtheta, dv, k_start, k_stop, t_start, nav0, P0, layout: S
                     pd_g, pd_a, b_std, b_T, x, P, Phi, Pp, b_hat, F, Q, Qd, tmp, keep, P_p_h,
                     Phi_hh, bstd_rec, bT_rec, R_EL_c, z_c, R_LB_c, v_c)
         if e1 > e0:
-            zs, Hs, Rs, blocks, names = [], [], [], [0], []
-            for e in range(e0, e1):
-                sname = sch.sensors[sch.ev_sensor[e]]
-                z, H, R = measurement(sname, layout, sch.ev_row[e], state, b_hat,
-                                      series.get(sname), opts.std_w_ZUPT)
-                zs.append(z); Hs.append(H); Rs.append(R); names.append((sname, sch.ev_row[e]))
-                blocks.append(blocks[-1] + z.size)
-            zv = np.concatenate(zs)
-            Hm = np.vstack(Hs)
-            m = zv.size
-            Rm = np.zeros((m, m))
-            for i in range(len(Rs)):
-                Rm[blocks[i]:blocks[i + 1], blocks[i]:blocks[i + 1]] = Rs[i]
-            nu = np.empty(m)
-            nu_std = np.empty(m)
-            meas_update(x, Pp, Pn, zv, Hm, Rm, np.array(blocks, dtype=np.int64), Delta[s], nu,
-                        nu_std)
+            x_prior = x.copy()
+            x_lin = x_prior
+            for _ in range(max(1, opts.n_iter)):
+                zv, Hm, Rm, blocks = stack_measurements_jit(
+                    ev_code[e0:e1], ev_vals[e0:e1], ev_sw[e0:e1], ev_off, state.R_EL, state.z,
+                    state.R_LB, state.v_EB_L, x_lin, b_hat, relin, opts.std_w_ZUPT)
+                x[:] = x_prior
+                m = zv.size
+                nu = np.empty(m)
+                nu_std = np.empty(m)
+                meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, Delta[s], nu, nu_std)
+                if not relin or jacobian_change(x, x_lin, state.v_EB_L) <= opts.iterate_tol:
+                    break
+                x_lin = x.copy()
             P[:, :] = Pn
-            for i, (sname, row) in enumerate(names):
+            for i in range(e1 - e0):
+                sname = sch.sensors[sch.ev_sensor[e0 + i]]
+                row = sch.ev_row[e0 + i]
                 j = inn_i[sname]
                 tt = series[sname].tv[row] if sname != "ZUPT" else sch.t[s]
                 inn[sname][0][j] = tt

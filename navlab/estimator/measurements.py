@@ -27,7 +27,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from navlab.estimator.states import StateLayout, nav_error_many, transport_matrix
+from navlab.estimator.states import (StateLayout, apply_error_jit, nav_error_many,
+                                     transport_matrix)
 
 jit = numba.njit(cache=True)
 
@@ -205,5 +206,158 @@ def _posm_dp(R_EL, z, n_m):
     return out
 
 
-__all__ = ["DIMS", "SensorSeries", "measurement", "wrap_pi", "yaw_pitch_north",
+#: sensor codes of the compiled stacking kernel (:func:`stack_measurements_jit`)
+CODES = {"posm": 0, "depthm": 1, "DVL": 2, "cmps": 3, "ZUPT": 4}
+_CODE_DIMS = np.array([2, 1, 3, 1, 3], dtype=np.int64)
+
+
+@jit
+def _left_jacobian_so3(phi, J):
+    """Left Jacobian of SO(3) at the rotation vector phi [rad]: ``exp([phi + d]x) =
+    exp([J d]x) exp([phi]x)`` to first order in d;
+    ``J = I + (1 - cos a)/a^2 [phi]x + (a - sin a)/a^3 [phi]x^2``, ``a = |phi|`` (series
+    below a = 1e-4)."""
+    a2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+    if a2 < 1e-8:
+        c1 = 0.5 - a2 / 24.0
+        c2 = 1.0 / 6.0 - a2 / 120.0
+    else:
+        a = math.sqrt(a2)
+        c1 = (1.0 - math.cos(a)) / a2
+        c2 = (a - math.sin(a)) / (a2 * a)
+    S = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+    S2 = S @ S
+    for i in range(3):
+        for j in range(3):
+            J[i, j] = (1.0 if i == j else 0.0) + c1 * S[i, j] + c2 * S2[i, j]
+
+
+@jit
+def stack_measurements_jit(codes, vals, sw, offsets, R_EL, z, R_LB, v_L, x, b_hat, relin,
+                           std_zupt):
+    """Compiled :func:`measurement` for all measurements of one KF step, stacked.
+
+    codes (E,): sensor codes (:data:`CODES`); vals (E, 3): measured values (posm n-vector,
+    depthm [m], DVL v_EB_B [m/s], cmps yaw north [rad], unused entries ignored); sw (E, 3):
+    white-noise std per component; offsets (5,): first state index of each code's bias (-1
+    none).  Computed state R_EL, z (1,) [m], R_LB, v_L [m/s]; x (n,) current error estimate;
+    b_hat (n,) bias estimates (entries 9..).  ``relin``: evaluate at ``c (+) x`` with the biases
+    ``b_hat + x`` and return ``z + H x`` with H times the composition Jacobian (kalman module
+    docstring), so that ``z - H x`` is the innovation there; otherwise at c (``z - H x`` the
+    linearised innovation).  Returns (z (m,), H (m, n), R (m, m), blocks (E+1,) row offsets).
+    """
+    E = codes.shape[0]
+    n = x.shape[0]
+    blocks = np.zeros(E + 1, dtype=np.int64)
+    for e in range(E):
+        blocks[e + 1] = blocks[e] + _CODE_DIMS[codes[e]]
+    m = blocks[E]
+    zv = np.zeros(m)
+    H = np.zeros((m, n))
+    R = np.zeros((m, m))
+    A = R_EL.copy()
+    zc = z.copy()
+    B = R_LB.copy()
+    v = v_L.copy()
+    b = b_hat.copy()
+    if relin:
+        apply_error_jit(A, zc, B, v, x)
+        for i in range(9, n):
+            b[i] += x[i]
+    vB = np.zeros(3)
+    for e in range(E):
+        c = codes[e]
+        r0 = blocks[e]
+        o = offsets[c]
+        d = _CODE_DIMS[c]
+        for i in range(d):
+            R[r0 + i, r0 + i] = (std_zupt * std_zupt if c == 4 else sw[e, i] * sw[e, i])
+        bo = b[o] if o >= 0 else 0.0
+        if c == 0:
+            dp = _posm_dp(A, zc[0], vals[e])
+            for i in range(2):
+                H[r0 + i, i] = 1.0
+                zv[r0 + i] = dp[i]
+                if o >= 0:
+                    zv[r0 + i] -= b[o + i]
+                    H[r0 + i, o + i] = 1.0
+        elif c == 1:
+            zv[r0] = vals[e, 0] - zc[0] - bo
+            H[r0, 2] = 1.0
+            if o >= 0:
+                H[r0, o] = 1.0
+        elif c == 2:
+            dvl_rows(B, v, H, r0, o, vB)
+            for i in range(3):
+                zv[r0 + i] = vals[e, i] - vB[i] - (b[o + i] if o >= 0 else 0.0)
+        elif c == 3:
+            yaw = cmps_H_row(A, zc[0], B, H, r0, o)
+            a = vals[e, 0] - bo - yaw            # wrapped to (-pi, pi] as math.remainder
+            w = a - 2.0 * math.pi * np.rint(a / (2.0 * math.pi))
+            zv[r0] = math.pi if w <= -math.pi else w
+        else:
+            for i in range(3):
+                zv[r0 + i] = -v[i]
+                H[r0 + i, 3 + i] = 1.0
+    if relin:
+        J = np.empty((3, 3))
+        _left_jacobian_so3(x[6:9].copy(), J)
+        for r in range(m):
+            h0, h1, h2 = H[r, 6], H[r, 7], H[r, 8]
+            for j in range(3):
+                H[r, 6 + j] = h0 * J[0, j] + h1 * J[1, j] + h2 * J[2, j]
+        for r in range(m):
+            s = 0.0
+            for j in range(n):
+                s += H[r, j] * x[j]
+            zv[r] += s
+    return zv, H, R, blocks
+
+
+@jit
+def jacobian_change(x_new, x_lin, v_L):
+    """Relative change of the measurement Jacobians when the linearisation point moves from
+    ``c (+) x_lin`` to ``c (+) x_new``: the attitude columns (DVL, compass) rotate by the
+    attitude change [rad], the DVL's attitude columns ``R_BL [v_L]x`` change by the velocity
+    change over the speed (at least 0.1 m/s); the position terms (transport rate, tan(lat)
+    over the Earth radius) are ~1e-7 per metre and are left out.
+
+    Why a threshold of 1e-3 suffices: a relative Jacobian error eta leaks eta times the std of
+    the loosest error combination (yaw times speed, ~0.03 m/s for the guide's DVL) into the
+    measured one, 3e-5 m/s against the DVL's 6e-3 m/s noise."""
+    de = 0.0
+    dv = 0.0
+    for i in range(3):
+        de = max(de, abs(x_new[6 + i] - x_lin[6 + i]))
+        dv = max(dv, abs(x_new[3 + i] - x_lin[3 + i]))
+    speed = math.sqrt(v_L[0] * v_L[0] + v_L[1] * v_L[1] + v_L[2] * v_L[2])
+    return max(de, dv / max(speed, 0.1))
+
+
+def gather_events(sch, series: dict, layout: StateLayout):
+    """Per measurement event of the kalman.Schedule ``sch`` (in event order): sensor code
+    (:data:`CODES`), measured values (E, 3) and white-noise std (E, 3) in SI units (unused
+    entries zero), and the first bias-state index of each code (5,), for
+    :func:`stack_measurements_jit`."""
+    E = sch.ev_step.size
+    codes = np.empty(E, dtype=np.int64)
+    vals = np.zeros((E, 3))
+    sw = np.zeros((E, 3))
+    for i, sname in enumerate(sch.sensors):
+        sel = np.flatnonzero(sch.ev_sensor == i)
+        codes[sel] = CODES[sname]
+        if sname == "ZUPT":
+            continue
+        rows = sch.ev_row[sel]
+        v = np.asarray(series[sname].values, dtype=float).reshape(len(series[sname].tv), -1)
+        w = np.asarray(series[sname].std_w, dtype=float).reshape(len(series[sname].tv), -1)
+        vals[sel, :v.shape[1]] = v[rows]
+        sw[sel, :w.shape[1]] = w[rows]
+    offsets = np.array([layout.offset(s) if s != "ZUPT" else -1 for s in CODES],
+                       dtype=np.int64)
+    return codes, vals, sw, offsets
+
+
+__all__ = ["DIMS", "CODES", "SensorSeries", "measurement", "stack_measurements_jit",
+           "gather_events", "jacobian_change", "wrap_pi", "yaw_pitch_north",
            "wander_and_tanlat", "nav_error_many"]

@@ -51,6 +51,10 @@ __all__ = ["NavState", "init_nav_state", "nav_outputs", "propagate", "propagate_
 #: Re-orthonormalise R_EL and R_LB every this many samples (Newton-Schulz, see kernels).
 _ORTHO_EVERY = 64
 
+#: Length of the ``sums`` array of :func:`_nav_kernel`: dtheta (0:3), dv (3:6), dt (6), the
+#: specific-force increments in L (7:10) and the time integral of R_LB (10:19, row-major).
+N_SUMS = 19
+
 #: numba options of the kernels here: cached; numpy's floating-point error model (no
 #: zero-division checks: no division in these kernels can have a zero divisor), ~30 % faster.
 _njit = numba.njit(cache=True, error_model="numpy")
@@ -318,8 +322,12 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
     ``dv_l`` [m/s].  Data: ``dtheta``/``dv`` (N, 3) increments in B [rad, m/s], ``tv`` (N,) [s];
     sample k covers (t_prev, tv[k]] for k = k0 and (tv[k-1], tv[k]] after.  ``b_gyro`` [rad/s] and
     ``b_acc`` [m/s^2] are subtracted (times dt) from the increments.  When ``every > 0`` the state
-    after every ``every``-th sample is written into the ``rec_*`` arrays.  ``sums`` (7,) returns
-    the sums of the corrected dtheta (0:3), dv (3:6) and dt (6).
+    after every ``every``-th sample is written into the ``rec_*`` arrays.  ``sums`` (N_SUMS,)
+    returns the sums over the block of the corrected dtheta (0:3) [rad] and dv (3:6) [m/s] in B,
+    of dt (6) [s], of the specific-force increments in L, ``u = (I - [zeta]x/2) R_LB dv_sf``
+    (7:10) [m/s] (the integral of ``R_LB(t) f_IB_B(t)``: the L-frame specific force the error
+    dynamics need, docs/estimator.md section 2), and the trapezoid integral of ``R_LB dt``
+    (10:19, row-major) [s] (for the bias couplings and the noise of the error dynamics).
 
     Per sample (reference sections 3-4):
     1. phi, dv_sf <- coning/sculling (Savage, exact rotation term);
@@ -347,7 +355,7 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
     w_cor = np.zeros(3)
     v_m = np.zeros(3)
     R_ELm = np.zeros((3, 3))
-    for i in range(7):
+    for i in range(N_SUMS):
         sums[i] = 0.0
     t_last = t_prev
     g_m = 0.0
@@ -361,6 +369,10 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
             sums[i] += dth[i]
             sums[3 + i] += dvk[i]
         sums[6] += dt
+        hdt = 0.5 * dt
+        for a in range(3):
+            for b in range(3):
+                sums[10 + 3 * a + b] += hdt * R_LB[a, b]
         # 1. body increments
         _coning_sculling(dth, dvk, dth_l, dv_l, phi, dv_sf, t1, t2)
         # 2. predictor: rates and gravity at the start of the interval (on later samples of
@@ -403,6 +415,7 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         for i in range(3):
             t2[i] = v[i]                   # v at the start of the interval
             v[i] += u[i] - t1[i] * dt
+            sums[7 + i] += u[i]
         v[2] += g_m * dt
         # 5. position from the trapezoid velocity
         for i in range(3):
@@ -412,6 +425,9 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         z[0] = zk + dt * v_m[2]
         # 6. attitude
         _attitude_update(R_LB, phi, zeta)
+        for a in range(3):
+            for b in range(3):
+                sums[10 + 3 * a + b] += hdt * R_LB[a, b]
         for i in range(3):
             dth_l[i] = dth[i]
             dv_l[i] = dvk[i]
@@ -519,7 +535,7 @@ def propagate(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev=Non
     """
     dtheta, dv, tv, n, t_prev, b_gyro, b_acc = _prepare(state, dtheta, dv, tv, k0, k1,
                                                         b_gyro, b_acc, t_prev)
-    sums = np.empty(7)
+    sums = np.empty(N_SUMS)
     _nav_kernel_norec(state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l,
                       state.dv_l, dtheta, dv, tv, n, t_prev, b_gyro, b_acc, sums)
     return _averages(sums)
@@ -546,7 +562,7 @@ def propagate_record(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, eve
     m = n // every
     rec = {"R_EL": np.empty((m, 3, 3)), "z": np.empty(m), "R_LB": np.empty((m, 3, 3)),
            "v_EB_L": np.empty((m, 3)), "t": np.empty(m)}
-    sums = np.zeros(7)
+    sums = np.zeros(N_SUMS)
     _nav_kernel(state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l, state.dv_l,
                 dtheta, dv, tv, 0, n, t_prev, b_gyro, b_acc, every, rec["R_EL"], rec["z"],
                 rec["R_LB"], rec["v_EB_L"], rec["t"], sums)

@@ -146,12 +146,17 @@ def gravity_dz(sin2_lat, z):
 
 
 @jit
-def build_F_Q(R_EL, z, R_LB, v_L, f_B, pd_gyro, pd_acc, b_off, b_std, b_T, F, Q):
+def build_F_Q(R_EL, z, R_LB, v_L, f_L, pd_gyro, pd_acc, b_off, b_std, b_T, F, Q):
     """Fill the continuous error dynamics F and spectral density G Qc G^T = Q (module docstring).
 
-    R_EL, z, R_LB, v_L: linearisation point (computed state; R_LB may be an average of the
-    block's start and end attitude), f_B: average bias-corrected specific force over the block
-    (m/s^2, B).  pd_gyro (rad/sqrt(s)), pd_acc (m/s^(3/2)): white-noise power densities (3,).
+    R_EL, z, v_L: linearisation point (computed state) of the position and velocity terms.
+    R_LB: attitude B to L in the bias couplings ``-R_LB Db`` and the IMU noise ``R_LB Qc R_LB^T``:
+    over a KF interval the time average of the computed attitude (not orthonormal).
+    f_L (m/s^2, in L): specific force of ``-[f_L]x eps``: over a KF interval the time average of
+    ``R_LB(t) f_IB_B(t)`` (the integral the navigation equations accumulate, naveq ``sums``),
+    which is not the average body force rotated by an average attitude when the attitude
+    changes within the interval (docs/estimator.md section 2).
+    pd_gyro (rad/sqrt(s)), pd_acc (m/s^(3/2)): white-noise power densities (3,).
     b_off: first state index of the bias states (9); b_std, b_T: std and time constant of every
     bias state from b_off on (T = inf or <= 0: random constant).
     """
@@ -162,9 +167,6 @@ def build_F_Q(R_EL, z, R_LB, v_L, f_B, pd_gyro, pd_acc, b_off, b_std, b_T, F, Q)
     wel = np.zeros(3)
     omg_IE_L_jit(R_EL, wie)
     omg_EL_L_jit(R_EL, v_L, z, wel)
-    f_L = np.zeros(3)
-    for i in range(3):
-        f_L[i] = R_LB[i, 0] * f_B[0] + R_LB[i, 1] * f_B[1] + R_LB[i, 2] * f_B[2]
     # dp_d = -[wel]x dp + dv
     F[0, 1] = wel[2]
     F[0, 2] = -wel[1]

@@ -328,3 +328,55 @@ def omg_IE_L_jit(R_EL, out):
     out[1] = _OMEGA * R_EL[0, 1]
     out[2] = _OMEGA * R_EL[0, 2]
     return out
+
+
+# ---- small dense linear algebra for the Kalman filter and the smoother ---------------------------
+@numba.njit(cache=True, inline="always")
+def cholesky_lower_jit(A, L, tiny=0.0):
+    """Lower Cholesky factor of the symmetric n x n ``A`` into ``L`` (A = L L^T).
+
+    Returns False (L then incomplete) when a pivot is not finite or not above ``tiny``, i.e. A is
+    not (numerically) positive definite; the caller decides what to do then.
+    """
+    n = A.shape[0]
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > tiny) or not math.isfinite(s):
+            return False
+        d = math.sqrt(s)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / d
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@numba.njit(cache=True, inline="always")
+def chol_solve_rows_jit(L, X):
+    """Solve (L L^T) Y = X in place (X: n x c, one right-hand side per column, overwritten by Y):
+    forward substitution L W = X, then back substitution L^T Y = W, each step a whole-row update
+    ``row -= l * row`` (contiguous, vectorised by LLVM)."""
+    n = L.shape[0]
+    c = X.shape[1]
+    for r in range(n):
+        for q in range(r):
+            l = L[r, q]
+            for j in range(c):
+                X[r, j] -= l * X[q, j]
+        d = 1.0 / L[r, r]
+        for j in range(c):
+            X[r, j] *= d
+    for r in range(n - 1, -1, -1):
+        for q in range(r + 1, n):
+            l = L[q, r]
+            for j in range(c):
+                X[r, j] -= l * X[q, j]
+        d = 1.0 / L[r, r]
+        for j in range(c):
+            X[r, j] *= d

@@ -112,3 +112,25 @@ def test_omg_kernels_equal_numpy_versions():
         assert np.max(np.abs(out - w[i])) <= 1e-15 * np.max(np.abs(w[i]))
         k.omg_IE_L_jit(Ri, out)
         assert np.max(np.abs(out - Ri.T @ earth.omg_IE_E)) < 1e-20
+
+
+def test_cholesky_and_row_solve_against_numpy():
+    """The filter's and smoother's shared kernels: L equals numpy's factor, the in-place solve
+    equals numpy.linalg.solve, and a matrix that is not positive definite is refused."""
+    import numpy as np
+    from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
+    rng = np.random.default_rng(3)
+    for n, c in ((1, 1), (3, 5), (22, 22), (7, 2)):
+        A = rng.standard_normal((n, n))
+        S = A @ A.T + n * np.eye(n)
+        L = np.full((n, n), np.nan)
+        assert cholesky_lower_jit(S, L, 0.0)
+        np.testing.assert_allclose(L, np.linalg.cholesky(S), rtol=1e-13, atol=1e-14)
+        X = rng.standard_normal((n, c))
+        Y = X.copy()
+        chol_solve_rows_jit(L, Y)
+        np.testing.assert_allclose(Y, np.linalg.solve(S, X), rtol=1e-10, atol=1e-12)
+    bad = np.diag([1.0, -1e-3, 2.0])
+    assert not cholesky_lower_jit(bad, np.zeros((3, 3)), 0.0)
+    assert not cholesky_lower_jit(np.diag([1.0, 1e-310]), np.zeros((2, 2)), 1e-300)
+    assert not cholesky_lower_jit(np.diag([1.0, np.inf]), np.zeros((2, 2)), 0.0)

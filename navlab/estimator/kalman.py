@@ -40,6 +40,7 @@ import numpy as np
 
 from navlab.estimator import naveq
 from navlab.estimator.naveq import N_SUMS, _nav_kernel
+from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
 from navlab.estimator.measurements import (DIMS, gather_events, jacobian_change,
                                            stack_measurements_jit)
 from navlab.estimator.states import (StateLayout, apply_error_jit, build_F_Q, discretize,
@@ -243,29 +244,6 @@ def time_update(R_EL, z, R_LB_a, v_a, f_L_a, pd_g, pd_a, b_std, b_T, dt, x, P, P
 
 
 @jit
-def _chol_lower(S, L):
-    """Lower Cholesky factor of the symmetric m x m S into L; False if S is not positive
-    definite (the caller then lets numpy's cholesky raise its LinAlgError)."""
-    m = S.shape[0]
-    for j in range(m):
-        s = S[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not (s > 0.0):
-            return False
-        d = math.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, m):
-            t = S[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / d
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
-
-
-@jit
 def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out):
     """Joseph-form update with all stacked measurements; returns nothing, fills:
     P_out, x (updated in place), delta = K nu, nu_out = z - H x_prior, nu_std_out = per-sensor
@@ -303,25 +281,10 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out):
             S[r, q] = v
             S[q, r] = v
     L = np.zeros((m, m))
-    if not _chol_lower(S, L):
+    if not cholesky_lower_jit(S, L, 0.0):
         L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError like before
-    Kt = HP.copy()                          # K^T: L Y = HP, then L^T K^T = Y (rows in place)
-    for r in range(m):
-        for q in range(r):
-            l = L[r, q]
-            for c in range(n):
-                Kt[r, c] -= l * Kt[q, c]
-        d = 1.0 / L[r, r]
-        for c in range(n):
-            Kt[r, c] *= d
-    for r in range(m - 1, -1, -1):
-        for q in range(r + 1, m):
-            l = L[q, r]
-            for c in range(n):
-                Kt[r, c] -= l * Kt[q, c]
-        d = 1.0 / L[r, r]
-        for c in range(n):
-            Kt[r, c] *= d
+    Kt = HP.copy()                          # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
+    chol_solve_rows_jit(L, Kt)
     for i in range(n):
         s = 0.0
         for r in range(m):
@@ -359,7 +322,7 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out):
         mb = a1 - a0
         Sb = S[a0:a1, a0:a1].copy()
         Lb = np.zeros((mb, mb))
-        if not _chol_lower(Sb, Lb):
+        if not cholesky_lower_jit(Sb, Lb, 0.0):
             Lb[:, :] = np.linalg.cholesky(Sb)
         for r in range(mb):                 # L_s w = nu_s
             s = nu[a0 + r]

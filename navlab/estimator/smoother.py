@@ -21,67 +21,14 @@ import numba
 import numpy as np
 
 from navlab.estimator.states import apply_error_many
+from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
+
 
 def jit(fn=None, **kw):
     """numba.njit(cache=True, ...)."""
     if fn is None:
         return lambda f: numba.njit(cache=True, **kw)(f)
     return numba.njit(cache=True)(fn)
-
-
-@jit(nogil=True)
-def _cholesky(A, L):
-    """Lower Cholesky factor of symmetric A into L (n x n); False when A is not numerically
-    positive definite (a pivot <= 1e-300 or not finite)."""
-    n = A.shape[0]
-    for j in range(n):
-        s = A[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        if not (s > 1e-300) or not np.isfinite(s):
-            return False
-        d = np.sqrt(s)
-        L[j, j] = d
-        for i in range(j + 1, n):
-            t = A[i, j]
-            for k in range(j):
-                t -= L[i, k] * L[j, k]
-            L[i, j] = t / d
-        for i in range(j):
-            L[i, j] = 0.0
-    return True
-
-
-@jit(nogil=True)
-def _solve_right_chol(A, L, C):
-    """C = A Pp^-1 with Pp = L L^T: each row c of C solves Pp c = a (a the row of A), by forward
-    substitution ``L y = a`` and back substitution ``L^T c = y``."""
-    n = L.shape[0]
-    m = A.shape[0]
-    for r in range(m):
-        for i in range(n):
-            t = A[r, i]
-            for k in range(i):
-                t -= L[i, k] * C[r, k]
-            C[r, i] = t / L[i, i]
-        for i in range(n - 1, -1, -1):
-            t = C[r, i]
-            for k in range(i + 1, n):
-                t -= L[k, i] * C[r, k]
-            C[r, i] = t / L[i, i]
-
-
-@jit(nogil=True)
-def _chol_solve_right(A, Pp):
-    """A Pp^-1 for symmetric positive (semi-)definite Pp: Cholesky, or the pseudo-inverse when
-    Pp is singular (a state with zero variance: its gain is then zero)."""
-    n = Pp.shape[0]
-    L = np.zeros((n, n))
-    if _cholesky(Pp, L):
-        C = np.empty((A.shape[0], n))
-        _solve_right_chol(A, L, C)
-        return C
-    return A @ np.linalg.pinv(Pp)
 
 
 @jit(nogil=True)
@@ -123,24 +70,8 @@ def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
                 if f != 0.0:
                     for c in range(n):
                         Ct[j, c] += f * PkT[m, c]
-        if _cholesky(Pp, L):
-            # C L L^T = A:  L W^T = A^T (forward), then L^T C^T = W^T (back), rows in place
-            for i in range(n):
-                for q in range(i):
-                    l = L[i, q]
-                    for c in range(n):
-                        Ct[i, c] -= l * Ct[q, c]
-                d = 1.0 / L[i, i]
-                for c in range(n):
-                    Ct[i, c] *= d
-            for i in range(n - 1, -1, -1):
-                for q in range(i + 1, n):
-                    l = L[q, i]
-                    for c in range(n):
-                        Ct[i, c] -= l * Ct[q, c]
-                d = 1.0 / L[i, i]
-                for c in range(n):
-                    Ct[i, c] *= d
+        if cholesky_lower_jit(Pp, L, 1e-300):
+            chol_solve_rows_jit(L, Ct)     # C L L^T = A  <=>  (L L^T) C^T = A^T, rows in place
         else:
             Ct[:, :] = (Ct.T @ np.linalg.pinv(Pp)).T
         for i in range(n):

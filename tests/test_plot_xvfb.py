@@ -4,14 +4,10 @@ Needs the Debian package ``xvfb`` (``apt-get install -y xvfb``) and tkinter (in 
 Skipped, saying why, only where no X server can be started.
 """
 
-import json
-import os
-import subprocess
-import sys
 import textwrap
 
 import pytest
-from xvfb_helpers import start_xvfb
+from xvfb_helpers import run_tk_script
 
 SCRIPT = textwrap.dedent(r'''
     import json, sys
@@ -61,19 +57,7 @@ def test_menu_window_under_xvfb(tmp_path):
     pytest.importorskip("tkinter", reason="tkinter is not in this Python build")
     from navlab.plot.synthetic import make_synthetic_workdir
     wd = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=60.0).workdir
-    proc, display = start_xvfb(140, 180)
-    try:
-        env = dict(os.environ, DISPLAY=display, MPLBACKEND="TkAgg")
-        script = tmp_path / "click.py"
-        script.write_text(SCRIPT)
-        out = subprocess.run([sys.executable, str(script), str(wd)], env=env, capture_output=True,
-                             text=True, timeout=120)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert out.returncode == 0, out.stderr[-2000:]
-    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT "))
-    log = json.loads(line[len("RESULT "):])
+    log = run_tk_script(tmp_path, SCRIPT, wd, (140, 180))
     assert log["backend"].lower() == "tkagg"
     assert log["titles"] == ["NavLab plot menu", "Summary", "Real Data Quality Control",
                              "Real Data Quality Control", "Summary", "NavLab plot menu"]

@@ -7,14 +7,10 @@ Needs the Debian package ``xvfb`` and tkinter; skipped, saying why, only where n
 started.
 """
 
-import json
-import os
-import subprocess
-import sys
 import textwrap
 
 import pytest
-from xvfb_helpers import start_xvfb
+from xvfb_helpers import run_tk_script
 
 SCRIPT = textwrap.dedent(r'''
     import json, sys
@@ -119,19 +115,7 @@ def test_edit_window_under_xvfb(tmp_path):
     from navlab.templates import new_workdir
     wd = tmp_path / "w"
     new_workdir("real", wd)
-    proc, display = start_xvfb(180, 220)
-    try:
-        env = dict(os.environ, DISPLAY=display, MPLBACKEND="TkAgg")
-        script = tmp_path / "click.py"
-        script.write_text(SCRIPT)
-        out = subprocess.run([sys.executable, str(script), str(wd)], env=env, capture_output=True,
-                             text=True, timeout=120)
-    finally:
-        proc.kill()
-        proc.wait()
-    assert out.returncode == 0, out.stderr[-2000:]
-    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT "))
-    log = json.loads(line[len("RESULT "):])
+    log = run_tk_script(tmp_path, SCRIPT, wd, (180, 220))
     assert log["backend"].lower() == "tkagg"
     detect, undo, click = log["steps"]
     assert detect["removed"] == [10, 20] and detect["reason"][10] == detect["reason"][20] == 1

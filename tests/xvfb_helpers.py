@@ -29,3 +29,24 @@ def start_xvfb(first: int = 140, last: int = 220):
         proc.kill()
         proc.wait()
     pytest.skip("no X server: Xvfb could not be started")
+
+
+def run_tk_script(tmp_path, script: str, arg, displays: tuple[int, int]) -> dict:
+    """Run ``script`` (Python source printing one ``RESULT <json>`` line) with ``arg`` in a
+    subprocess on a private Xvfb with the TkAgg backend; returns the decoded RESULT."""
+    import json
+    import os
+    import sys
+    proc, display = start_xvfb(*displays)
+    try:
+        env = dict(os.environ, DISPLAY=display, MPLBACKEND="TkAgg")
+        path = Path(tmp_path) / "click.py"
+        path.write_text(script)
+        out = subprocess.run([sys.executable, str(path), str(arg)], env=env, capture_output=True,
+                             text=True, timeout=120)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert out.returncode == 0, out.stderr[-2000:]
+    line = next(ln for ln in out.stdout.splitlines() if ln.startswith("RESULT "))
+    return json.loads(line[len("RESULT "):])

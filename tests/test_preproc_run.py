@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ini_helpers import set_keys
 
 from navlab import datafiles as D
 
@@ -29,15 +30,6 @@ PREPROC = dict(  # lever arms are the guide's HUGIN 3000 values (template); thes
     use_entire_interval_second_time=1, decimate_depthm=0, decimate_cmps=0,
     std_DGPS_HiPAP_bias_fxd_x=2.0, std_DGPS_HiPAP_bias_fxd_y=2.0, T_Dp_DGPS_HiPAP_bias_x=60,
     T_Dp_DGPS_HiPAP_bias_y=60)
-
-
-def set_keys(path, **kv):
-    """Change ``key = value`` lines of an ini file in place (each key must occur once)."""
-    text = Path(path).read_text()
-    for k, v in kv.items():
-        text, n = re.subn(rf"(?m)^(\s*{k}\s*=\s*)[^%\n]*", rf"\g<1>{v} ", text)
-        assert n == 1, k
-    Path(path).write_text(text)
 
 
 def make_sim(root: Path, *, stop=120.0, seed=11, wild_fraction=0.05, posm_std=0.5,

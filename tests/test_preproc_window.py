@@ -9,14 +9,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import re  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.backend_bases import MouseEvent  # noqa: E402
 from matplotlib.colors import same_color  # noqa: E402
+from ini_helpers import set_keys  # noqa: E402
 
 from navlab.config import PreprocConfig, load_config  # noqa: E402
 from navlab.preproc import interactive as I  # noqa: E402
@@ -27,15 +26,6 @@ K = 40
 ISOLATED = 8          # a wild point both passes see
 GAP_WILD = 20         # the guide's example: a wild point after a 61 s gap
 POOR = (3, 30)        # HiPAP quality 5 against a median of 1 (> 3 x median)
-
-
-def set_keys(path, **kv):
-    """Change ``key = value`` lines of an ini file in place (each key must occur once)."""
-    text = Path(path).read_text()
-    for k, v in kv.items():
-        text, n = re.subn(rf"(?m)^(\s*{k}\s*=\s*)[^%\n]*", rf"\g<1>{v} ", text)
-        assert n == 1, k
-    Path(path).write_text(text)
 
 
 def series():

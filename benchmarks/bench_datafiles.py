@@ -1,5 +1,5 @@
 """Write and read 1 h of 100 Hz IMU files (IMU_tv, sav_delta_theta_gyro_m, sav_delta_v_acc_m:
-3 files, 360,000 rows) in a temporary folder with navlab.datafiles, and print the timings.
+3 files, 360,000 rows) in a temporary folder with navlab.core.datafiles, and print the timings.
 
 Also times numpy's np.savetxt/np.loadtxt on the same data for comparison.  No assertions.
 Run:  python benchmarks/bench_datafiles.py
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles
+from navlab.core import datafiles
 
 
 def imu_data(n=360_000, dt=0.01, seed=0):

@@ -25,7 +25,7 @@ def bench(hours: float = 5.0, h: float = 0.01, directory: str | None = None,
     """Build the run, then time load + every figure; returns figure number -> seconds."""
     from navlab.plot.data import load_plot_data
     from navlab.plot.menu import render
-    from navlab.plot.registry import available_numbers, load_all
+    from navlab.plot.catalog import all_figures, available_numbers
     from navlab.plot.synthetic import make_synthetic_workdir
     base = Path(directory or tempfile.mkdtemp(prefix="bench_plot_"))
     t0 = time.perf_counter()
@@ -37,7 +37,7 @@ def bench(hours: float = 5.0, h: float = 0.01, directory: str | None = None,
     print(f"load_plot_data: {time.perf_counter() - t0:.2f} s")
     times = {}
     for n in available_numbers(data):
-        spec = load_all()[n]
+        spec = all_figures()[n]
         t0 = time.perf_counter()
         fig = render(spec, data)
         fig.savefig(base / spec.file_name("png"), dpi=100)

@@ -2,7 +2,7 @@
 
 Each ``main_*`` function is a console script (see ``pyproject.toml``). They are thin on purpose: all
 behaviour lives in the library functions named in ``docs/architecture.md`` so that scripts and tests call
-the same code. A :class:`navlab.errors.NavlabError` (a user error: bad ini value, missing file) prints one
+the same code. A :class:`navlab.core.errors.NavlabError` (a user error: bad ini value, missing file) prints one
 line ``navlab-xxx: error: file:line: key: message`` and exits with code 2; ``--debug`` shows the full
 traceback instead. Subpackages are imported only when their command runs, so ``--help`` is instant.
 """
@@ -39,7 +39,7 @@ def _plot_flag(args) -> bool | None:
 
 def _load(module: str, name: str) -> Callable:
     """Import ``module`` and return its attribute ``name`` (only when the command runs)."""
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     try:
         mod = importlib.import_module(module)
     except ModuleNotFoundError as exc:
@@ -51,7 +51,7 @@ def _load(module: str, name: str) -> Callable:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
-    from navlab.errors import NavlabWarning
+    from navlab.core.errors import NavlabWarning
     stream = sys.stderr if file is None else file
     if issubclass(category, NavlabWarning):
         print(f"warning: {message}", file=stream)
@@ -61,7 +61,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 def _run(prog: str, args, action: Callable[[], object]) -> int:
     """Run ``action`` turning user errors into one line and exit code 2."""
-    from navlab.errors import NavlabError
+    from navlab.core.errors import NavlabError
     warnings.showwarning = _show_warning
     try:
         action()
@@ -77,7 +77,7 @@ def _run(prog: str, args, action: Callable[[], object]) -> int:
 
 
 def _workdir(args) -> Path:
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     wd = Path(args.workdir)
     if not wd.is_dir():
         raise ConfigError(f"working directory {wd} does not exist", key="-C/--workdir")
@@ -131,7 +131,7 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def action():
-        from navlab.session import is_interactive
+        from navlab.core.terminal import is_interactive
         wd = _workdir(args)
         run = _load("navlab.preproc.run", "run_preproc")
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
@@ -187,10 +187,13 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
 
     def action():
         wd = _workdir(args)
-        run = _load("navlab.plot.menu", "run_plot")
-        written = run(wd, select=[list(s) for s in args.select], save=args.save,
-                      all_figures=args.all, text=args.text, fmt=args.format,
-                      exported=args.exported, compare=args.compare)
+        if args.exported or args.compare is not None:
+            run = _load("navlab.export.plot_exported", "plot_exported")
+            written = run(wd, compare=args.compare, save=args.save, fmt=args.format)
+        else:
+            run = _load("navlab.plot.menu", "run_plot")
+            written = run(wd, select=[list(s) for s in args.select], save=args.save,
+                          all_figures=args.all, text=args.text, fmt=args.format)
         if not args.quiet:
             for path in written or ():
                 print(f"wrote {path}")
@@ -286,7 +289,7 @@ def main_tv(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def action():
-        from navlab.errors import ConfigError
+        from navlab.core.errors import ConfigError
         tv_mod = "navlab.simulator.timevectors"
         intervals = [tuple(i) for i in args.interval]
         if args.file:

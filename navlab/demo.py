@@ -12,11 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import read_matrix
-from navlab.log import RunLog
-from navlab.nvector import lat_long2n_E, n_EA_E_and_n_EB_E2p_AB_N
-from navlab.results import load_results
-from navlab.workdir import data_dir
+from navlab.core.datafiles import read_matrix
+from navlab.core.log import RunLog
+from navlab.core.nvector import lat_long2n_E, n_EA_E_and_n_EB_E2p_AB_N
+from navlab.core.results import load_results
+from navlab.core.workdir import data_dir
 
 def horizontal_error_rms(workdir: Path, source: str) -> float:
     """RMS horizontal distance (m) between the estimate ``source`` (``smooth``/``KF_u``) and the truth.

@@ -69,9 +69,9 @@ SIM_BIAS = {"posm": "sav_Dp_posm_bias", "depthm": "sav_Dz_depthm_bias",
 
 def sim_data(result, data_dir: Path) -> dict:
     """The D.2 data of a :class:`navlab.simulator.run.SimResult` as in-memory
-    :class:`navlab.datafiles.SensorData` (what ``read_sensor`` returns after the simulator wrote
+    :class:`navlab.core.datafiles.SensorData` (what ``read_sensor`` returns after the simulator wrote
     the files; nominal file paths in ``data_dir``), for ``read_inputs(workdir, data=...)``."""
-    from navlab import datafiles
+    from navlab.core import datafiles
     out = {}
     for s, o in result.sensors.items():
         tv_name, meas = datafiles.SENSOR_FILES[s]

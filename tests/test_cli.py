@@ -32,7 +32,7 @@ def test_missing_workdir_is_one_line_exit_2(name, tmp_path, capsys):
 
 
 def test_debug_shows_traceback(tmp_path):
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     with pytest.raises(ConfigError):
         cli.main_est(["-C", str(tmp_path / "missing"), "--debug"])
 

@@ -1,4 +1,4 @@
-"""navlab.config: the typed ini dataclasses against the guide's example files (Appendix E)."""
+"""navlab.core.config: the typed ini dataclasses against the guide's example files (Appendix E)."""
 
 from __future__ import annotations
 
@@ -11,13 +11,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import navlab.config as cfgmod
-from navlab.config import (CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig,
+import navlab.core.config as cfgmod
+from navlab.core.config import (CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig,
                            EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
                            SimulatorConfig, ini_items, key_specs, load_config,
                            load_simulator_configs, reference_markdown, write_config)
-from navlab.errors import ConfigError, NavlabWarning
-from navlab.ini import read_ini
+from navlab.core.errors import ConfigError, NavlabWarning
+from navlab.core.ini import read_ini
 
 ROOT = Path(__file__).parents[1]
 LEGACY = ROOT / ".." / "shared" / "legacy-ini"
@@ -265,7 +265,7 @@ def test_every_key_documented():
 def test_reference_docs_up_to_date():
     committed = (ROOT / "docs" / "ini-reference.md").read_text(encoding="utf-8")
     assert committed == reference_markdown(), \
-        "docs/ini-reference.md is stale: regenerate it with navlab.config.reference_markdown()"
+        "docs/ini-reference.md is stale: regenerate it with navlab.core.config.reference_markdown()"
     for cls in CONFIG_CLASSES:
         for key in key_specs(cls):
             assert f"| `{key}` |" in committed

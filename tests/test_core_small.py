@@ -2,9 +2,9 @@
 
 import pytest
 
-from navlab.errors import ConfigError, DataFileError, NavlabError, NavlabWarning, warn
-from navlab.log import RunLog
-from navlab.workdir import data_dir, find_file_ci, results_dir
+from navlab.core.errors import ConfigError, DataFileError, NavlabError, NavlabWarning, warn
+from navlab.core.log import RunLog
+from navlab.core.workdir import data_dir, find_file_ci, results_dir
 
 
 def test_error_names_file_line_key():

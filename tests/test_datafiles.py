@@ -1,4 +1,4 @@
-"""navlab.datafiles: exact text round trips, validation naming file and line, atomic writes.
+"""navlab.core.datafiles: exact text round trips, validation naming file and line, atomic writes.
 
 References we did not write: Python's correctly rounded ``float()`` and ``'%.17g' %`` (C printf),
 the guide's example files (5.2.1, 5.2.2, 5.3).
@@ -15,9 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from navlab import datafiles as D
-from navlab import textcodec as C
-from navlab.errors import DataFileError
+from navlab.core import datafiles as D
+from navlab.core import textcodec as C
+from navlab.core.errors import DataFileError
 
 FINITE = st.floats(allow_nan=False, allow_infinity=False, allow_subnormal=True, width=64)
 SPECIAL = [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, 2.225073858507201e-308,

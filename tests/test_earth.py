@@ -1,12 +1,12 @@
-"""navlab.earth against TR8350.2 published values, the nvector package and finite differences."""
+"""navlab.core.earth against TR8350.2 published values, the nvector package and finite differences."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from navlab import earth
-from navlab import nvector as nl
+from navlab.core import earth
+from navlab.core import nvector as nl
 
 nv = pytest.importorskip("nvector")
 R_Ee = nv.E_rotation("E")

@@ -21,7 +21,7 @@ TEMPLATE_TRAJRATE = Path(__file__).parents[1] / "navlab" / "templates" / "trajra
 def test_24_hours_covariance_stays_symmetric_positive_definite(tmp_path):
     if not LEGACY.is_dir():
         pytest.skip("shared/legacy-ini is absent")
-    from navlab.config import CovMatrixConfig, load_config
+    from navlab.core.config import CovMatrixConfig, load_config
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs
     from navlab.estimator.kalman import FilterOptions, run_filter

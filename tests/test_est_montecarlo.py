@@ -85,7 +85,7 @@ def _initial_state(inp, cov, P0, data, rng, from_sensors):
     with errors drawn from cov_matrix.ini."""
     from navlab.estimator import naveq
     from navlab.estimator.states import apply_error_jit
-    from navlab.nvector import n_E2lat_long
+    from navlab.core.nvector import n_E2lat_long
     nav0 = inp.nav0()                     # = the simulator's initial truth
     if not from_sensors:
         dx0 = np.zeros(inp.layout.n)
@@ -104,7 +104,7 @@ def _initial_state(inp, cov, P0, data, rng, from_sensors):
 
 def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
     """One seed: true errors e (K, n) and covariances P (K, n, n) of the filter and smoother."""
-    from navlab.config import CovMatrixConfig, load_config
+    from navlab.core.config import CovMatrixConfig, load_config
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs
     from navlab.estimator.kalman import FilterOptions, run_filter
@@ -268,7 +268,7 @@ def test_in_memory_run_equals_the_files(tmp_path):
     if not LEGACY.is_dir():
         pytest.skip("shared/legacy-ini is absent")
     from navlab.estimator.inputs import read_inputs
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     from navlab.simulator.run import run_simulator
     wd = _setup(tmp_path)
     set_key(wd / "Simulator.ini", "save_sim_data_to_files", 1)

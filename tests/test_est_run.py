@@ -36,8 +36,8 @@ def _run(wd):
 
 
 def _hor_err(wd, src):
-    from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N
-    from navlab.results import load_results
+    from navlab.core.nvector import n_EA_E_and_n_EB_E2p_AB_N
+    from navlab.core.results import load_results
     est, sim = load_results(wd, "est"), load_results(wd, "sim")
     t = np.asarray(est["KF_tv"])
     n_t, z_t, _, _, _ = truth_at(sim, t)
@@ -46,7 +46,7 @@ def _hor_err(wd, src):
 
 
 def test_guide_example_smoothed_position(example, tmp_path):
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     wd = _copy(example, tmp_path)
     r = _run(wd)
     assert r.summary["sensors_used"] == ["posm", "depthm", "DVL", "cmps"]
@@ -82,7 +82,7 @@ def test_guide_example_smoothed_position(example, tmp_path):
 
 
 def test_dropouts_and_ignored_measurements(example, tmp_path):
-    from navlab import datafiles
+    from navlab.core import datafiles
     wd = _copy(example, tmp_path)
     d = wd / "data"
     for s in ("posm", "depthm", "DVL", "cmps"):
@@ -107,7 +107,7 @@ def test_imu_and_depth_only(example, tmp_path):
         (wd / "data" / f"{f}.txt").unlink()
     r = _run(wd)
     assert r.summary["sensors_used"] == ["depthm"] and r.summary["n_states"] == 16
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     est = load_results(wd, "est")
     assert "sav_Dz_depthm_bias_smooth" in est and "sav_Dv_DVL_bias_smooth" not in est
     assert np.all(np.isfinite(est["sav_std_north_smooth"]))
@@ -122,7 +122,7 @@ def test_wrong_model_is_reported(example, tmp_path):
 
 
 def test_naveq_only(example, tmp_path):
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     wd = _copy(example, tmp_path)
     set_key(wd / "Estimator.ini", "naveq_only", 1)
     r = _run(wd)
@@ -134,8 +134,8 @@ def test_naveq_only(example, tmp_path):
 
 
 def test_quality_file_and_perfect_init(example, tmp_path):
-    from navlab import datafiles
-    from navlab.results import load_results
+    from navlab.core import datafiles
+    from navlab.core.results import load_results
     wd = _copy(example, tmp_path)
     n = datafiles.read_sensor(wd / "data", "DVL").tv.size
     std = np.full((n, 3), 6e-3)
@@ -151,8 +151,8 @@ def test_quality_file_and_perfect_init(example, tmp_path):
 
 
 def test_covariance_file_checks(example, tmp_path):
-    from navlab.errors import NavlabError
-    from navlab import datafiles
+    from navlab.core.errors import NavlabError
+    from navlab.core import datafiles
     from navlab.estimator.covariance import make_and_save_cov_matrix
     wd = _copy(example, tmp_path)
     p = make_and_save_cov_matrix(wd)
@@ -174,7 +174,7 @@ def test_covariance_file_checks(example, tmp_path):
 
 
 def test_bad_inputs(example, tmp_path):
-    from navlab.errors import NavlabError
+    from navlab.core.errors import NavlabError
     wd = _copy(example, tmp_path)
     d = wd / "data"
     lines = (d / "sav_z_depthm_m.txt").read_text().splitlines()
@@ -193,7 +193,7 @@ def test_bad_inputs(example, tmp_path):
 
 def test_sensor_values_for_init_writes_values_only(example, tmp_path):
     from navlab.estimator.init import get_sensor_values_for_init
-    from navlab.config import EstimatorConfig, load_config
+    from navlab.core.config import EstimatorConfig, load_config
     wd = _copy(example, tmp_path)
     before = (wd / "Estimator.ini").read_text()
     text = get_sensor_values_for_init(wd, t=50.0, write=True)
@@ -204,7 +204,7 @@ def test_sensor_values_for_init_writes_values_only(example, tmp_path):
     assert after.count("\n") == before.count("\n")
     assert "% Initial depth (note: z = p_LB_L_z) (meters)" in after
     cfg = load_config(EstimatorConfig, wd)
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     sim = load_results(wd, "sim")
     k = int(np.argmin(np.abs(np.asarray(sim["t"]) - 50.0)))
     assert cfg.z == pytest.approx(float(sim["z"][k]), abs=0.6)

@@ -83,7 +83,7 @@ def test_real_data_gives_no_stale_warning(short_example, tmp_path):
 
 
 def test_inputs_used_are_stored_with_the_results(short_example, tmp_path):
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     wd = _copy(short_example, tmp_path)
     (wd / "ZUPT_intervals.txt").write_text("100 110\n")        # outside the run: read, no effect
     res = _run(wd)

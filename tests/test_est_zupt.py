@@ -11,10 +11,10 @@ STILL = "omg_LB_B_a = [0, 0, 0]';\nv_EB_B_d_a = [0, 0, 0]';\n"
 
 
 def test_zupt_and_init_roll_pitch(tmp_path):
-    from navlab import datafiles
+    from navlab.core import datafiles
     from navlab.estimator.init import sensor_values_for_init
     from navlab.estimator.run import run_estimator
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     from navlab.simulator.run import run_simulator
     wd = example_workdir(tmp_path / "wd", STILL)
     for k, v in (("sim_stoptime", 60), ("v_EB_B_x", 0), ("roll_deg", 2), ("pitch_deg", -3),

@@ -11,7 +11,7 @@ from navlab.export.plot_exported import difference, plot_exported
 from navlab.export.readers import find_exports
 from navlab.export.run import run_export
 from navlab.export.synthetic import make_synthetic_est_store
-from navlab.results import load_results
+from navlab.core.results import load_results
 
 ALL = ("txt", "sbet", "csv", "geojson", "kml", "mat")
 
@@ -80,7 +80,7 @@ def test_difference_of_two_exports(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     make_synthetic_est_store(a, duration=60.0, start_time=1.6e9)
     V = make_synthetic_est_store(b, duration=60.0, start_time=1.6e9)
-    from navlab.results import save_results
+    from navlab.core.results import save_results
     V["sav_z_smooth"] = V["sav_z_smooth"] + 1.0          # b is 1 m deeper
     V["sav_yaw_smooth"] = V["sav_yaw_smooth"] - np.radians(359.0)   # = +1 deg, wrapped
     save_results(b, V, store="est")

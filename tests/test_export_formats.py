@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import scipy.io
 
-from navlab.errors import ConfigError, NavlabWarning
+from navlab.core.errors import ConfigError, NavlabWarning
 from navlab.export.run import run_export
 from navlab.export.synthetic import make_synthetic_est_store
-from navlab.results import load_results
+from navlab.core.results import load_results
 
 nvector = pytest.importorskip("nvector")
 R_Ee = nvector.E_rotation("E")          # NavLab E axes

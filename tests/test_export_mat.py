@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import scipy.io
 
-from navlab import datafiles as D
-from navlab.errors import NavlabWarning
+from navlab.core import datafiles as D
+from navlab.core.errors import NavlabWarning
 from navlab.export.mat import MAT_MAX_SAMPLES, mat_variables
 from navlab.export.run import run_export
 from navlab.plot.synthetic import make_synthetic_workdir
@@ -49,7 +49,7 @@ def test_every_D2_array_and_the_sim_store(wd):
         for name, a in s.values.items():
             np.testing.assert_array_equal(m[name], a.reshape(len(s.tv), -1).T)
     assert m["sav_delta_theta_gyro_m"].shape == (3, 1200)
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     sim = load_results(wd, store="sim")
     for name in ("t", "n_EB_E", "z", "yaw_north", "sav_Dv_DVL_bias", "sav_Domg_gyro_bias"):
         a = np.asarray(sim[name])

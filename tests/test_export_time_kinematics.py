@@ -7,12 +7,12 @@ import datetime as dt
 import numpy as np
 import pytest
 
-from navlab.earth import omg_IE_E
+from navlab.core.earth import omg_IE_E
 from navlab.export import gpstime as G
 from navlab.export.sbet import body_rates_and_accelerations
 from navlab.export.solution import Solution, decimate_indices
-from navlab.nvector import lat_long2n_E, n_E2R_EN, n_EB_E2p_EB_E, n_E2lat_long, p_EB_E2n_EB_E
-from navlab.rotation import R2zyx, zyx2R
+from navlab.core.nvector import lat_long2n_E, n_E2R_EN, n_EB_E2p_EB_E, n_E2lat_long, p_EB_E2n_EB_E
+from navlab.core.rotation import R2zyx, zyx2R
 
 
 def unix(s):

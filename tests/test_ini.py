@@ -1,4 +1,4 @@
-"""navlab.ini: the legacy ini syntax (guide Appendix E files byte for byte) and the writer."""
+"""navlab.core.ini: the legacy ini syntax (guide Appendix E files byte for byte) and the writer."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from navlab.errors import IniError, NavlabWarning
-from navlab.ini import IniItem, IniSection, format_value, parse_ini_text, read_ini, write_ini
+from navlab.core.errors import IniError, NavlabWarning
+from navlab.core.ini import IniItem, IniSection, format_value, parse_ini_text, read_ini, write_ini
 
 LEGACY = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
 LEGACY_FILES = sorted(LEGACY.glob("*.ini")) if LEGACY.is_dir() else []

@@ -1,4 +1,4 @@
-"""navlab.kernels (numba) against numpy/scipy and the vectorised navlab versions (1e-15)."""
+"""navlab.core.kernels (numba) against numpy/scipy and the vectorised navlab versions (1e-15)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from navlab import earth, kernels as k, nvector as nl, rotation as rot
+from navlab.core import earth, kernels as k, nvector as nl, rotation as rot
 
 RNG = np.random.default_rng(21)
 
@@ -118,7 +118,7 @@ def test_cholesky_and_row_solve_against_numpy():
     """The filter's and smoother's shared kernels: L equals numpy's factor, the in-place solve
     equals numpy.linalg.solve, and a matrix that is not positive definite is refused."""
     import numpy as np
-    from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
+    from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
     rng = np.random.default_rng(3)
     for n, c in ((1, 1), (3, 5), (22, 22), (7, 2)):
         A = rng.standard_normal((n, n))

@@ -80,7 +80,7 @@ def test_discretize_equals_van_loan(dt):
 def test_F_matches_numerical_error_propagation():
     """Propagate a true and a computed state with the exact (continuous) E-frame mechanisation
     for a short time with a small initial error; the error growth matches Phi dx0."""
-    from navlab.kernels import normal_gravity_jit
+    from navlab.core.kernels import normal_gravity_jit
     s = _state(z=50.0)
     f_B = np.array([0.2, -0.1, -9.81])
     omg_B = np.array([0.01, -0.02, 0.03])
@@ -105,7 +105,7 @@ def test_F_matches_numerical_error_propagation():
         R_EB = R_EL @ R_LB
         p = p_E(-R_EL[:, 2], z)
         v_E = R_EL @ v_L
-        from navlab.kernels import expm_skew_jit
+        from navlab.core.kernels import expm_skew_jit
         f_L_int = np.zeros(3)          # time integrals of R_LB(t) f_B and R_LB(t) (midpoint)
         R_LB_int = np.zeros((3, 3))
         for _ in range(int(round(T / h))):
@@ -188,7 +188,7 @@ def _reorient(R_EL, n_new):
     if s < 1e-18:
         return R_EL
     ang = np.arctan2(s, n_old @ n_new)
-    from navlab.kernels import expm_skew_jit
+    from navlab.core.kernels import expm_skew_jit
     Rr = np.zeros((3, 3))
     expm_skew_jit(ax / s * ang, Rr)
     return Rr @ R_EL

@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from navlab.errors import NavlabError
+from navlab.core.errors import NavlabError
 from navlab.simulator.matlab import (MatlabRuntimeError, MatlabSyntaxError, compile_matlab,
                                      load_matlab, run_matlab)
 

@@ -16,7 +16,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import curve_fit
 from scipy.spatial.transform import Rotation
 
-from navlab.earth import OMEGA_IE, WGS84_A, normal_gravity, radii_of_curvature
+from navlab.core.earth import OMEGA_IE, WGS84_A, normal_gravity, radii_of_curvature
 from navlab.estimator import naveq as nq
 
 D = math.pi / 180.0

@@ -19,7 +19,7 @@ import pytest
 traj_mod = pytest.importorskip("navlab.simulator.trajectory",
                                reason="navlab.simulator.trajectory not available yet")
 
-from navlab.earth import WGS84_A  # noqa: E402
+from navlab.core.earth import WGS84_A  # noqa: E402
 from navlab.estimator import naveq as nq  # noqa: E402
 
 D = math.pi / 180.0

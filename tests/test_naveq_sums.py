@@ -16,7 +16,7 @@ import numpy as np
 from scipy.integrate import quad_vec
 from scipy.spatial.transform import Rotation
 
-from navlab.earth import OMEGA_IE
+from navlab.core.earth import OMEGA_IE
 from navlab.estimator import naveq as nq
 
 D = math.pi / 180.0

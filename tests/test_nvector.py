@@ -1,4 +1,4 @@
-"""navlab.nvector against FFI's nvector package (oracle, R_Ee = identity) and published values."""
+"""navlab.core.nvector against FFI's nvector package (oracle, R_Ee = identity) and published values."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from navlab import nvector as nl
+from navlab.core import nvector as nl
 
 nv = pytest.importorskip("nvector")
 R_Ee = nv.E_rotation("E")

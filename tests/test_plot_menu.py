@@ -12,10 +12,10 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.backend_bases import MouseEvent  # noqa: E402
 
-from navlab.errors import ConfigError  # noqa: E402
+from navlab.core.errors import ConfigError  # noqa: E402
 from navlab.plot import menu as M  # noqa: E402
 from navlab.plot.data import load_plot_data  # noqa: E402
-from navlab.plot.registry import available_numbers, load_all  # noqa: E402
+from navlab.plot.catalog import all_figures, available_numbers  # noqa: E402
 from navlab.plot.synthetic import KINDS, make_synthetic_workdir  # noqa: E402
 
 TRUTH_FIGS = {22, 24, 26, 37, 38, 39, 40, 41, 42, 63, 64, 65, 66}
@@ -45,7 +45,7 @@ def test_guide_selections():
 
 def test_every_figure_is_in_the_menu():
     paths = M.all_paths(M.build_main_menu())
-    assert set(paths) == set(load_all())
+    assert set(paths) == set(all_figures())
     for n, p in paths.items():
         assert M.resolve(M.build_main_menu(), p) == n
     # the guide's numbers
@@ -66,7 +66,7 @@ def test_every_entry_renders_headless(workdirs, kind):
     if kind == "naveq_only":
         assert 13 in avail and not avail & KF_FIGS
     from matplotlib.figure import Figure
-    for n, spec in load_all().items():
+    for n, spec in all_figures().items():
         if spec.available(data):
             fig = Figure(figsize=spec.size)
             spec.draw(data, fig)
@@ -167,10 +167,12 @@ def test_button_menu_default_opens_numbered_figure(workdirs):
         plt.close("all")
 
 
-def test_exported_needs_export_module(workdirs, monkeypatch):
+def test_exported_needs_export_module(workdirs, monkeypatch, capsys):
+    """`navlab-plot --exported` in an installation without the export module: one line, exit 2."""
+    from navlab import cli
     monkeypatch.setitem(sys.modules, "navlab.export.plot_exported", None)
-    with pytest.raises(ConfigError, match="export module"):
-        M.run_plot(workdirs["real"], exported=True)
+    assert cli.main_plot(["-C", str(workdirs["real"]), "--exported"]) == cli.EXIT_USER_ERROR
+    assert "navlab.export.plot_exported" in capsys.readouterr().err
 
 
 def test_plot_data_has_no_truth_for_real(workdirs):
@@ -186,12 +188,14 @@ def test_exported_without_display_prints_a_note(tmp_path, monkeypatch, capsys):
     from navlab.export.synthetic import make_synthetic_est_store
     make_synthetic_est_store(tmp_path, duration=60.0)
     run_export(tmp_path, formats=("csv",))
-    monkeypatch.setattr(M, "has_display", lambda: False)
-    assert M.run_plot(tmp_path, exported=True) == []
+    from navlab.export import plot_exported as PE
+    monkeypatch.setattr(M, "can_show_windows", lambda: False)
+    monkeypatch.setattr(PE, "can_show_windows", lambda: False)
+    assert PE.plot_exported(tmp_path) == []
     out = capsys.readouterr().out.strip().splitlines()
     assert out == [M.NO_DISPLAY_NOTE.format(what="the exported results")]
     assert "--save" in out[0]
     assert M.run_plot(tmp_path, select=[[7]]) == []      # the --select note is the same kind
     assert "no display" in capsys.readouterr().out
-    files = M.run_plot(tmp_path, exported=True, save=tmp_path / "figs")  # --save still works
+    files = PE.plot_exported(tmp_path, save=tmp_path / "figs")  # --save still works
     assert files and all(p.is_file() for p in files)

@@ -13,9 +13,9 @@ import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from navlab.plot.data import load_plot_data  # noqa: E402
-from navlab.plot.registry import available_numbers, load_all  # noqa: E402
+from navlab.plot.catalog import all_figures, available_numbers  # noqa: E402
 from navlab.plot.synthetic import make_synthetic_workdir  # noqa: E402
-from navlab.stochastic import rms  # noqa: E402
+from navlab.core.stochastic import rms  # noqa: E402
 
 LIMIT_S = 2.0  # the issue's acceptance criterion: "a 5 h run draws any figure in under 2 s"
 
@@ -39,7 +39,7 @@ def test_five_hour_run_at_guide_rates_draws_every_figure_fast(tmp_path):
     assert len(data.times("KF")) == 5 * 3600 * 4                  # 4 Hz Kalman filter
     first, best = {}, {}
     for n in available_numbers(data):
-        spec = load_all()[n]
+        spec = all_figures()[n]
         path = tmp_path / spec.file_name("png")
         first[n] = _draw(spec, data, path)
         best[n] = min(first[n], _draw(spec, data, path))  # best of 2: robust to machine load
@@ -54,7 +54,7 @@ def test_legend_std_uses_all_samples(tmp_path):
     syn = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=3000.0, h=0.1)
     data = load_plot_data(syn.workdir)
     fig = Figure()
-    load_all()[57].draw(data, fig)  # QC DVL: 3000 KF steps > the drawn points per line
+    all_figures()[57].draw(data, fig)  # QC DVL: 3000 KF steps > the drawn points per line
     b = np.asarray(data.est["sav_Dv_DVL_bias_smooth"])[:, 0]
     line = next(ln for ln in fig.axes[0].get_lines() if "bias estimate" in ln.get_label())
     assert len(line.get_xdata()) < len(b)  # decimated drawing ...
@@ -64,11 +64,11 @@ def test_legend_std_uses_all_samples(tmp_path):
 def test_naveq_drift_legend_uses_all_samples(tmp_path):
     """Figure 13 at 100 Hz: the drawn line is decimated, the legend's std is that of every sample
     of naveq minus truth (computed here independently with the nvector formulas of the core)."""
-    from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N
+    from navlab.core.nvector import n_EA_E_and_n_EB_E2p_AB_N
     syn = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=600.0, h=0.01)
     data = load_plot_data(syn.workdir)
     fig = Figure()
-    load_all()[13].draw(data, fig)
+    all_figures()[13].draw(data, fig)
     nav, tru = data.state("naveq_c"), data.truth
     k = np.searchsorted(tru.tv, nav.tv)       # naveq epochs are truth epochs
     assert np.array_equal(tru.tv[k], nav.tv)
@@ -86,7 +86,7 @@ def test_loading_is_lazy(tmp_path):
     assert list(data.meas) == ["IMU", "posm", "depthm", "DVL", "cmps"]
     available_numbers(data)
     assert not any(data.meas.is_loaded(s) for s in data.meas)
-    load_all()[45].draw(data, Figure())
+    all_figures()[45].draw(data, Figure())
     assert not data.meas.is_loaded("IMU") and data.meas_count("IMU") == 2000
     assert isinstance(data.truth.n_E.base, np.memmap) or isinstance(data.truth.n_E, np.memmap)
 

@@ -15,7 +15,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from kf_helpers import LEGACY, example_workdir, set_key  # noqa: E402
 from navlab.plot.data import load_plot_data  # noqa: E402
 from navlab.plot.figures_summary import bias_rows  # noqa: E402
-from navlab.plot.registry import available_numbers, load_all  # noqa: E402
+from navlab.plot.catalog import all_figures, available_numbers  # noqa: E402
 
 pytestmark = [pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent"),
               pytest.mark.slow]
@@ -62,7 +62,7 @@ def test_real_runs_render(runs, kind):
     if kind == "naveq_only":
         assert {1, 13, 45} <= avail and 21 not in avail
     for n in sorted(avail):
-        spec = load_all()[n]
+        spec = all_figures()[n]
         fig = Figure(figsize=spec.size)
         spec.draw(data, fig)
         fig.canvas.draw()
@@ -71,7 +71,7 @@ def test_real_runs_render(runs, kind):
 def test_true_sensor_error_matches_simulated_parts(runs):
     """DVL measured minus true = bias + constant + scale factor x v + white noise (simulator)."""
     from navlab.plot.figures_errors import measurement_error
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     data = load_plot_data(runs["sim"])
     sim = load_results(runs["sim"], "sim")
     tv, err = measurement_error(data, "DVL")
@@ -84,7 +84,7 @@ def test_true_sensor_error_matches_simulated_parts(runs):
 
 
 def test_summary_numbers_are_rms_of_the_store(runs):
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     data = load_plot_data(runs["sim+est"])
     est = load_results(runs["sim+est"], "est")
     rows = {(r.axis, r.src): r for r in bias_rows(data, "DVL")}

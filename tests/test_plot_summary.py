@@ -8,7 +8,7 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from navlab.datafiles import write_matrix  # noqa: E402
+from navlab.core.datafiles import write_matrix  # noqa: E402
 from navlab.plot.data import PlotData, load_plot_data  # noqa: E402
 from navlab.plot.figures_summary import bias_rows, fig_summary_aiding  # noqa: E402
 from navlab.plot.synthetic import MODELS, make_synthetic_workdir  # noqa: E402
@@ -69,7 +69,7 @@ def test_synthetic_run_red_for_dvl_only(tmp_path):
 def test_varying_model_is_never_red(tmp_path):
     """As the estimator saves a per-measurement bias model (DVL_est_quality.txt with bias
     columns): meta ``"varying"`` and the history ``sav_model_std_Dv_DVL_bias`` on KF_tv."""
-    from navlab.results import load_results, save_results
+    from navlab.core.results import load_results, save_results
     syn = make_synthetic_workdir(tmp_path / "w", "sim+est", duration=60.0, dvl_bias_rms=0.02)
     est = load_results(syn.workdir, "est")
     variables = {k: np.asarray(est[k]) for k in est}

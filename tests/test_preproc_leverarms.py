@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navlab.config import PreprocConfig
+from navlab.core.config import PreprocConfig
 from navlab.preproc import leverarms as LA
-from navlab.rotation import zyx2R
+from navlab.core.rotation import zyx2R
 
 DEG = np.pi / 180
 
 
 def _cfg(**kw):
     """The guide's preproc.ini with some keys changed."""
-    from navlab.config.base import key_specs
+    from navlab.core.config.base import key_specs
     return PreprocConfig(**{**{k: s.template_value for k, s in key_specs(PreprocConfig).items()},
                             **kw})
 
@@ -78,7 +78,7 @@ def test_compass_misalignment():
     cfg = _cfg(cmps_yaw_deg=0.7, cmps_roll_deg=0.2)
     R_BS = LA.misalignment_R_BS(cfg, "cmps")
     R_NS = zyx2R(30 * DEG, 0, 0) @ R_BS
-    from navlab.rotation import R2zyx
+    from navlab.core.rotation import R2zyx
     h, p, r = (np.rad2deg(x) for x in R2zyx(R_NS))
     assert h == pytest.approx(30.7) and r == pytest.approx(0.2)
     R_NB = LA.compass_R_NB(np.array([h]), np.array([r]), np.array([p]), R_BS)

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from navlab.config import PreprocConfig
+from navlab.core.config import PreprocConfig
 from navlab.preproc.quality import STD_FLOOR, posm_quality
 
 

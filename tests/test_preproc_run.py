@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from ini_helpers import set_keys
 
-from navlab import datafiles as D
+from navlab.core import datafiles as D
 
 TRAJRATE = '''import numpy as np
 def trajrate(t, h):
@@ -238,7 +238,7 @@ def test_file_selection_alternative_location_and_vehicle_positions(simdir, real,
     assert (real / "data" / "raw_posm_ship.txt").read_bytes() == ship
     assert (real / "data" / "raw_posm.txt").read_bytes() != ship
     set_keys(real / "preproc.ini", alternative_sequentialfile_location=str(tmp_path / "nowhere"))
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     with pytest.raises(ConfigError, match="alternative_sequentialfile_location"):
         run(real, batch=True)
 
@@ -254,7 +254,7 @@ def test_second_run_from_merged_raw_files(simdir, real):
 
 
 def test_no_imu_is_a_user_error(tmp_path):
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     from navlab.templates import new_workdir
     new_workdir("real", tmp_path / "w")
     with pytest.raises(ConfigError, match="no IMU data"):
@@ -264,7 +264,7 @@ def test_no_imu_is_a_user_error(tmp_path):
 def test_no_imu_error_names_the_folder_and_the_pattern(tmp_path):
     """The error names the folder searched (which exists) and the file pattern, not a file that
     does not exist; with files that hold too little it says what was read."""
-    from navlab.errors import ConfigError
+    from navlab.core.errors import ConfigError
     from navlab.templates import new_workdir
     wd = tmp_path / "w"
     new_workdir("real", wd)
@@ -290,7 +290,7 @@ def test_estimator_on_preproc_output_against_clean_files(tmp_path):
     1.5x that of the same run on the simulator's clean files; wild points found with recall
     >= 95 % and false alarms <= 1 %."""
     from navlab.estimator.run import run_estimator
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     sim, raw, real, _ = make_sim(tmp_path, stop=900.0, seed=5, file_length=300.0)
     res = run(real, batch=True)
     truth = np.loadtxt(raw / "true_wildpoints.txt", comments="%", ndmin=2)

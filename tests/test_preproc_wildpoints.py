@@ -94,7 +94,7 @@ def test_poor_quality():
 
 def test_local_north_east_matches_nvector_package():
     nv = pytest.importorskip("nvector")
-    from navlab.nvector import lat_long2n_E
+    from navlab.core.nvector import lat_long2n_E
     lat = np.deg2rad([60.0, 60.001, 59.999])
     lon = np.deg2rad([10.0, 10.002, 9.997])
     ne = WP.local_north_east(lat_long2n_E(lat, lon))

@@ -19,7 +19,7 @@ SCRIPT = textwrap.dedent(r'''
     matplotlib.use("TkAgg")
     import matplotlib.pyplot as plt
     import numpy as np
-    from navlab.config import PreprocConfig, load_config
+    from navlab.core.config import PreprocConfig, load_config
     from navlab.preproc import interactive as I
     from navlab.preproc.figures import FIG_DIR, draw_positions, plot_positions
 

@@ -114,7 +114,7 @@ def test_find_sequential_files_case_and_range(tmp_path):
 
 
 def test_quality_numbers_invert_the_preproc_model():
-    from navlab.config import PreprocConfig
+    from navlab.core.config import PreprocConfig
     from navlab.preproc.quality import posm_quality, posm_quality_coefficients
     cfg = PreprocConfig.example()
     # the writer repeats the model's coefficients: they must be the same numbers

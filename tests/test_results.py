@@ -1,4 +1,4 @@
-"""navlab.results: the store round trip, its index, atomic replacement and clear errors."""
+"""navlab.core.results: the store round trip, its index, atomic replacement and clear errors."""
 
 from __future__ import annotations
 
@@ -10,10 +10,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis.extra import numpy as hnp
 
-import navlab.results
-from navlab import datafiles
-from navlab.errors import DataFileError
-from navlab.results import export_text, load_results, results_exist, save_results
+import navlab.core.results
+from navlab.core import datafiles
+from navlab.core.errors import DataFileError
+from navlab.core.results import export_text, load_results, results_exist, save_results
 
 
 def _vars(n=50, seed=0):
@@ -54,7 +54,7 @@ def test_round_trip_index_and_one_liner(tmp_path, monkeypatch):
     with pytest.raises(KeyError, match="sav_n_E_smooth"):
         r["nope"]
     monkeypatch.chdir(tmp_path)
-    assert np.array_equal(navlab.results.load_results('.')['sav_n_E_smooth'], v["sav_n_E_smooth"])
+    assert np.array_equal(navlab.core.results.load_results('.')['sav_n_E_smooth'], v["sav_n_E_smooth"])
 
 
 @settings(max_examples=40, deadline=None)
@@ -136,7 +136,7 @@ def test_crash_after_the_swap_leaves_new_store_and_is_cleaned(tmp_path, monkeypa
 
     def dying_rmtree(path, ignore_errors=False):
         raise SystemExit("power cut")
-    monkeypatch.setattr(navlab.results.shutil, "rmtree", dying_rmtree)
+    monkeypatch.setattr(navlab.core.results.shutil, "rmtree", dying_rmtree)
     with pytest.raises(SystemExit):
         save_results(tmp_path, {"b": np.zeros(2)})
     monkeypatch.undo()

@@ -1,4 +1,4 @@
-"""navlab.rotation against the nvector package, scipy and published values."""
+"""navlab.core.rotation against the nvector package, scipy and published values."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from navlab import nvector as nl
-from navlab import rotation as rot
+from navlab.core import nvector as nl
+from navlab.core import rotation as rot
 
 nv = pytest.importorskip("nvector")
 R_Ee = nv.E_rotation("E")

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from navlab import datafiles as D
-from navlab.earth import normal_gravity
+from navlab.core import datafiles as D
+from navlab.core.earth import normal_gravity
 from navlab.preproc import importer as IM
 
 DATASET = Path(__file__).parents[1] / ".." / "shared" / "datasets" / "rtk-drive"
@@ -49,7 +49,7 @@ def _prepare(wd: Path, **pre) -> IM.ImportResult:
 
 def _estimate(wd: Path):
     from navlab.estimator.run import run_estimator
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     run_estimator(wd, quiet=True)
     return load_results(wd)
 

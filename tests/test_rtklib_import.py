@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from navlab import datafiles as D
-from navlab import nvector
-from navlab.config import PreprocConfig
-from navlab.config.base import key_specs, write_config
-from navlab.errors import DataFileError, NavlabError
+from navlab.core import datafiles as D
+from navlab.core import nvector
+from navlab.core.config import PreprocConfig
+from navlab.core.config.base import key_specs, write_config
+from navlab.core.errors import DataFileError, NavlabError
 from navlab.preproc import importer as IM
 from navlab.preproc.imu_csv import G0, read_imu_raw_csv, read_imu_si_csv
 from navlab.preproc.rtklib import gpst_calendar_seconds, read_pos

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from navlab.errors import ConfigError, NavlabError
+from navlab.core.errors import ConfigError, NavlabError
 from navlab.simulator.run import run_simulator
 from navlab.simulator.timevectors import make_and_save_sensor_tv, parse_tv_intervals
 
@@ -124,7 +124,7 @@ def test_guide_example_workdir_runs_as_is(tmp_path):
     yaw = np.loadtxt(d / "sav_yaw_north_cmps_m.txt")
     assert np.all((yaw >= 0) & (yaw < 2 * math.pi))
     assert (d / "sim_ini_used" / "Trajrate.m").is_file()
-    from navlab.results import load_results
+    from navlab.core.results import load_results
     res = load_results(wd, store="sim")
     assert res["sav_Domg_gyro_bias"].shape == (2400, 3)
     assert "random_seed = 1977" in (wd / "simulator_log.txt").read_text()
@@ -248,8 +248,8 @@ def test_raw_logs_are_written_through_the_command(tmp_path):
 def test_true_imu_increments_are_stored_for_the_error_plots(tmp_path):
     """The sim store holds the error-free increments: measured minus true, less the stored scale
     factor, misalignment and biases, leaves exactly white noise of std pd sqrt(h_IMU)."""
-    from navlab.config import IMUSimConfig, load_config
-    from navlab.results import load_results
+    from navlab.core.config import IMUSimConfig, load_config
+    from navlab.core.results import load_results
     from navlab.simulator import sensors as S
     wd = make_workdir(tmp_path / "t", stop=120)
     run_simulator(wd, quiet=True, plot=False)

@@ -108,7 +108,7 @@ def test_aiding_errors_statistics():
 
 def test_posm_error_is_displacement_in_L_checked_with_nvector_package():
     nv = pytest.importorskip("nvector")
-    from navlab.nvector import lat_long2n_E, n_E_and_wa2R_EL
+    from navlab.core.nvector import lat_long2n_E, n_E_and_wa2R_EL
     rng = np.random.default_rng(2)
     K = 50
     lat = rng.uniform(-89, 89.99, K) * D

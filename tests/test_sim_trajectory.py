@@ -10,7 +10,7 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
-from navlab.errors import ConfigError
+from navlab.core.errors import ConfigError
 from navlab.simulator.trajectory import (TrajectoryInit, imu_increments, simulate_trajectory,
                                          time_grid)
 
@@ -111,7 +111,7 @@ def test_pitch_through_90_degrees_is_exact_rigid_rotation():
 
 def _reference_step(R_EL0, z0, R_LB0, v0, w, vd, h):
     """Independent integration (scipy DOP853, rtol 1e-13) of R_EL, z and the IMU integrals."""
-    from navlab.earth import normal_gravity, omg_EL_L
+    from navlab.core.earth import normal_gravity, omg_EL_L
     def rhs(tau, y):
         R_EL = y[:9].reshape(3, 3)
         zz = y[9]

@@ -1,4 +1,4 @@
-"""navlab.stochastic: exact Markov discretisation, statistics of simulated processes, Van Loan, RMS."""
+"""navlab.core.stochastic: exact Markov discretisation, statistics of simulated processes, Van Loan, RMS."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from navlab import stochastic as sto
+from navlab.core import stochastic as sto
 
 
 def test_markov_coefficients_exact():

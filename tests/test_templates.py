@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from navlab.config import (CONFIG_CLASSES, CmpsSimConfig, EstimatorConfig, key_specs, load_config,
+from navlab.core.config import (CONFIG_CLASSES, CmpsSimConfig, EstimatorConfig, key_specs, load_config,
                            load_simulator_configs)
-from navlab.errors import ConfigError
-from navlab.ini import read_ini
+from navlab.core.errors import ConfigError
+from navlab.core.ini import read_ini
 from navlab.templates import TEMPLATE_KINDS, new_workdir
 
 LEGACY = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"

@@ -1,7 +1,7 @@
-"""navlab.textcodec's compiled '%.17g' writer against C's printf (Python's '%.17g' %), on the
+"""navlab.core.textcodec's compiled '%.17g' writer against C's printf (Python's '%.17g' %), on the
 values where a fast formatter goes wrong: decade ends, exact and near ties of the 17th digit,
 the fixed/exponent switch, three-digit exponents, signs, and fallbacks in the middle of a chunk.
-Also the parallel group writer of navlab.datafiles (same bytes, nothing left on failure).
+Also the parallel group writer of navlab.core.datafiles (same bytes, nothing left on failure).
 """
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from navlab import datafiles as D
-from navlab import textcodec as C
+from navlab.core import datafiles as D
+from navlab.core import textcodec as C
 
 
 def printf(values, nc=1):

@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from navlab.errors import ConfigError, NavlabError
+from navlab.core.errors import ConfigError, NavlabError
 from navlab.simulator.matlab import MatlabSyntaxError
 from navlab.simulator.trajrate import TrajrateFunc, evaluate_trajrate, load_trajrate
 

@@ -32,12 +32,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles
-from navlab.config import CovMatrixConfig, EstimatorConfig, load_config
+from navlab.core import datafiles
+from navlab.core.config import CovMatrixConfig, EstimatorConfig, load_config
 from navlab.estimator import naveq
 from navlab.estimator.inputs import DEG, bias_model, white_noise
 from navlab.estimator.states import AIDING_SENSORS, StateLayout
-from navlab.workdir import data_dir
+from navlab.core.workdir import data_dir
 
 
 def _skew(v):

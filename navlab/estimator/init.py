@@ -20,12 +20,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles
-from navlab.config import EstimatorConfig, load_config
-from navlab.errors import DataFileError
+from navlab.core import datafiles
+from navlab.core.config import EstimatorConfig, load_config
+from navlab.core.errors import DataFileError
 from navlab.estimator import naveq
-from navlab.kernels import normal_gravity_jit
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.kernels import normal_gravity_jit
+from navlab.core.workdir import data_dir, find_file_ci
 
 STATIONARY_WINDOW_S = 1.5
 STATIONARY_TOL = 0.05      # m/s^2

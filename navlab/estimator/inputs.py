@@ -14,13 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles
-from navlab.config import CovMatrixConfig, EstimatorConfig, load_config
-from navlab.errors import DataFileError, NavlabError
+from navlab.core import datafiles
+from navlab.core.config import CovMatrixConfig, EstimatorConfig, load_config
+from navlab.core.errors import DataFileError, NavlabError
 from navlab.estimator import naveq
 from navlab.estimator.measurements import SensorSeries
 from navlab.estimator.states import AIDING_SENSORS, StateLayout
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.workdir import data_dir, find_file_ci
 
 DEG = math.pi / 180.0
 #: measurement file stem of each aiding sensor
@@ -107,7 +107,7 @@ def _check_finite(a, path, what):
 def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout, sd=None):
     """The SensorSeries of one aiding sensor (None when its files are absent).
 
-    sd: the sensor's D.2 data (:class:`navlab.datafiles.SensorData`) when already in memory;
+    sd: the sensor's D.2 data (:class:`navlab.core.datafiles.SensorData`) when already in memory;
     read from data/ when None.  Quality files are read from ``workdir`` either way."""
     if sd is None:
         sd = datafiles.read_sensor(data_dir(workdir), sensor)
@@ -155,7 +155,7 @@ def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout,
 def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
     """Read estimator.ini, the data files, quality files and ZUPT intervals (module docstring).
 
-    data: optional mapping sensor name -> :class:`navlab.datafiles.SensorData` (D.2 arrays
+    data: optional mapping sensor name -> :class:`navlab.core.datafiles.SensorData` (D.2 arrays
     already in memory, e.g. a simulator result; sensors not in it count as absent) used instead
     of the files in data/.  The arrays are the same as the files would give (the text codec is
     bit-exact), so this is only a shortcut for Monte Carlo batches; the ini, quality and ZUPT
@@ -238,10 +238,10 @@ def exclude_init_measurements(series: dict, sensors, t_start: float, h_IMU: floa
 def initial_covariance(workdir, inp: EstimatorInputs) -> tuple[np.ndarray, str]:
     """P0 and a note on where it came from (guide 3.6 step 3, D.2.6).
 
-    ``initial_P_KF_from_file = 1``: ``initial_P_KF_u.txt`` (made first by navlab-cov when
-    ``auto_create_cov_matrix = 1``), checked symmetric PSD and of the size of the state vector
-    for the sensors present.  Otherwise perfect initial navigation states: zero navigation
-    covariance, biases at their model variance.
+    ``initial_P_KF_from_file = 1``: ``initial_P_KF_u.txt`` (the caller makes it first with
+    navlab-cov when ``auto_create_cov_matrix = 1``), checked symmetric PSD and of the size of the
+    state vector for the sensors present.  Otherwise perfect initial navigation states: zero
+    navigation covariance, biases at their model variance.
     """
     cfg = inp.cfg
     n = inp.layout.n
@@ -249,9 +249,6 @@ def initial_covariance(workdir, inp: EstimatorInputs) -> tuple[np.ndarray, str]:
         P0 = np.zeros((n, n))
         P0[9:, 9:] = np.diag(inp.bias_std ** 2)
         return P0, "perfect initial navigation state (initial_P_KF_from_file = 0)"
-    if cfg.auto_create_cov_matrix:
-        from navlab.estimator.covariance import make_and_save_cov_matrix
-        make_and_save_cov_matrix(workdir)
     path = find_file_ci(workdir, datafiles.COVARIANCE_FILE)
     if path is None:
         raise NavlabError("initial_P_KF_u.txt not found: run navlab-cov, or set "

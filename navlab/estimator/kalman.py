@@ -40,7 +40,7 @@ import numpy as np
 
 from navlab.estimator import naveq
 from navlab.estimator.naveq import N_SUMS, _nav_kernel
-from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
 from navlab.estimator.measurements import (DIMS, gather_events, jacobian_change,
                                            stack_measurements_jit)
 from navlab.estimator.states import (StateLayout, apply_error_jit, build_F_Q, discretize,

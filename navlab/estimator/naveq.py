@@ -39,11 +39,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from navlab.errors import NavlabError
-from navlab.kernels import (cross3, matvec3, normal_gravity_jit,
+from navlab.core.errors import NavlabError
+from navlab.core.kernels import (cross3, matvec3, normal_gravity_jit,
                             omg_EL_L_jit, omg_IE_L_jit, orthonormalize_jit)
-from navlab.nvector import R_EL2n_E_and_wa, n_E2lat_long
-from navlab.rotation import R_LB_and_wa2rpy_north, rpy_north_and_wa2R_LB, xyz2R
+from navlab.core.nvector import R_EL2n_E_and_wa, n_E2lat_long
+from navlab.core.rotation import R_LB_and_wa2rpy_north, rpy_north_and_wa2R_LB, xyz2R
 
 __all__ = ["NavState", "init_nav_state", "nav_outputs", "propagate", "propagate_record",
            "first_interval_start", "strapdown_inertial"]

@@ -21,18 +21,19 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles
-from navlab.errors import NavlabWarning
+from navlab.core import datafiles
+from navlab.core.errors import NavlabWarning
 from navlab.estimator import naveq
+from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
 from navlab.estimator.measurements import wander_and_tanlat
 from navlab.estimator.smoother import smooth
 from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
-from navlab.log import RunLog
-from navlab.results import export_text, save_results
-from navlab.session import open_plot_menu_after_run
-from navlab.workdir import data_dir, find_file_ci, results_dir
+from navlab.core.log import RunLog
+from navlab.core.results import export_text, save_results
+from navlab.plot.menu import open_plot_menu_after_run
+from navlab.core.workdir import data_dir, find_file_ci, results_dir
 
 NAVEQ_ONLY_RATE_HZ = 10.0
 INI_COPY_DIR = "ini"                # inside data/results/est: copies of the inputs used
@@ -233,6 +234,8 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             summary["n_naveq_epochs"] = _naveq_only(inp, V, U, log)
             copies = _read_inputs_used(workdir, inp)
         else:
+            if cfg.initial_P_KF_from_file and cfg.auto_create_cov_matrix:
+                make_and_save_cov_matrix(workdir)
             P0, p0_note = initial_covariance(workdir, inp)
             copies = _read_inputs_used(workdir, inp)
             log.info(f"initial covariance: {p0_note}; {inp.layout.n} states")
@@ -337,7 +340,7 @@ def _sim_run_sensors(workdir) -> tuple[list | None, float | None]:
     used = data_dir(workdir) / "sim_ini_used"
     ini = find_file_ci(used, "simulator.ini") if used.is_dir() else None
     if ini is not None:
-        from navlab.ini import read_ini
+        from navlab.core.ini import read_ini
         entries = read_ini(ini).entries
         run = [s for s in datafiles.SENSORS
                if float(getattr(entries.get(f"{s}_available"), "value", 1) or 0) == 1]

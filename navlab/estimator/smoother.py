@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from navlab.estimator.states import apply_error_many
-from navlab.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
 
 
 def jit(fn=None, **kw):

@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-from navlab.kernels import (expm_skew_jit, normal_gravity_jit, omg_EL_L_jit, omg_IE_L_jit,
+from navlab.core.kernels import (expm_skew_jit, normal_gravity_jit, omg_EL_L_jit, omg_IE_L_jit,
                             R2rotvec_jit)
-from navlab.earth import WGS84_A, WGS84_E2, WGS84_F, WGS84_M, GAMMA_E, SOMIGLIANA_K
+from navlab.core.earth import WGS84_A, WGS84_E2, WGS84_F, WGS84_M, GAMMA_E, SOMIGLIANA_K
 
 jit = numba.njit(cache=True)
 
@@ -122,7 +122,7 @@ def sandwich(A, X, out, tmp):
 def transport_matrix(R_EL, z, C):
     """C (2x2, 1/m): ``omg_EL_L_xy = C v_EB_L_xy`` (rad/s per m/s); also ``rho_xy = C dp_xy``.
 
-    Built from the singular-free transport rate (navlab.kernels.omg_EL_L_jit), which is linear
+    Built from the singular-free transport rate (navlab.core.kernels.omg_EL_L_jit), which is linear
     in the velocity.
     """
     e = np.zeros(3)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import format_matrix, write_many
-from navlab.errors import DataFileError
+from navlab.core.datafiles import format_matrix, write_many
+from navlab.core.errors import DataFileError
 from navlab.export.gpstime import iso_utc
 from navlab.export.solution import Solution
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import format_matrix, write_many
+from navlab.core.datafiles import format_matrix, write_many
 from navlab.export.csv import csv_table
 from navlab.export.gpstime import iso_utc
 from navlab.export.solution import Solution, decimate_indices

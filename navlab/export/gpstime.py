@@ -20,7 +20,7 @@ import datetime as _dt
 
 import numpy as np
 
-from navlab.errors import ConfigError, warn
+from navlab.core.errors import ConfigError, warn
 
 #: UNIX time of the GPS epoch 1980-01-06 00:00:00 UTC (GPS - UTC was 0 then).
 GPS_EPOCH_UNIX = 315964800.0

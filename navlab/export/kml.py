@@ -16,7 +16,7 @@ from xml.sax.saxutils import escape
 
 import numpy as np
 
-from navlab.datafiles import format_matrix, write_many
+from navlab.core.datafiles import format_matrix, write_many
 from navlab.export.gpstime import iso_utc, parse_iso_utc
 from navlab.export.solution import Solution, decimate_indices
 

@@ -38,11 +38,11 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from navlab.datafiles import (SENSOR_FILES, present_sensors, read_sensor, read_start_time, read_tv,
+from navlab.core.datafiles import (SENSOR_FILES, present_sensors, read_sensor, read_start_time, read_tv,
                               write_many)
-from navlab.errors import ConfigError, warn
-from navlab.results import load_results, results_exist
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.errors import ConfigError, warn
+from navlab.core.results import load_results, results_exist
+from navlab.core.workdir import data_dir, find_file_ci
 
 MAT_FILE = "matlab.mat"
 #: histories from data/ and the sim store with more samples than this are not written

@@ -16,13 +16,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.session import has_display
-
-from navlab.errors import ConfigError
+from navlab.core.errors import ConfigError
 from navlab.export.readers import Exported, find_exports
-from navlab.nvector import lat_long2n_E
+from navlab.core.nvector import lat_long2n_E
 from navlab.plot.geo import interp, interp_angle, interp_n_E, n_E2M
-from navlab.rotation import wrap_pi
+from navlab.plot.menu import NO_DISPLAY_NOTE, can_show_windows
+from navlab.core.rotation import wrap_pi
 
 DEG = 180.0 / np.pi
 FORMATS = ("png", "pdf", "svg")
@@ -136,7 +135,7 @@ def difference(a: Exported, b: Exported) -> dict:
     ka = np.searchsorted(a.t, t)
     n_a = lat_long2n_E(a.lat[ka], a.long[ka])
     n_b = interp_n_E(t, b.t, lat_long2n_E(b.lat, b.long))
-    from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N
+    from navlab.core.nvector import n_EA_E_and_n_EB_E2p_AB_N
     out = {"t": t, "pos": -n_EA_E_and_n_EB_E2p_AB_N(n_a, n_b, a.z[ka], interp(t, b.t, b.z)),
            "att": None, "vel": None, "std_pos": None, "std_att": None}
     if a.roll is not None and b.roll is not None:
@@ -188,9 +187,14 @@ def plot_exported(workdir: str | Path, compare: str | Path | None = None, save: 
 
     ``compare``: another directory of exports, plotted as differences.  ``save``: a folder to save
     every figure into as ``exported_<name>.<fmt>`` (headless).  ``show``: None = show the figures
-    when there is a display and nothing is saved.  ConfigError when no export is found.
+    when there is a display and nothing is saved; without a display and without ``save`` a one-line
+    note is printed and nothing drawn (``navlab-plot --exported``).  ConfigError when no export is
+    found.
     """
     workdir = Path(workdir)
+    if save is None and show is None and not can_show_windows():
+        print(NO_DISPLAY_NOTE.format(what="the exported results"))
+        return []
     if fmt not in FORMATS:
         raise ConfigError(f"figure format {fmt!r} is not one of {', '.join(FORMATS)}", key="--format")
     exports = find_exports(workdir)
@@ -198,7 +202,7 @@ def plot_exported(workdir: str | Path, compare: str | Path | None = None, save: 
         raise ConfigError(f"no exported files in {workdir} (run navlab-export first)",
                           key="--exported")
     if show is None:
-        show = save is None and has_display()
+        show = save is None
     figs = exported_figures(exports, show)
     if compare is not None:
         other = find_exports(compare)

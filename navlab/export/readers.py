@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from navlab.errors import DataFileError
+from navlab.core.errors import DataFileError
 from navlab.export.csv import read_csv
 from navlab.export.geojson import read_geojson
 from navlab.export.gpstime import (SECONDS_PER_WEEK, gps_seconds_to_unix_utc, parse_iso_utc,
@@ -23,9 +23,9 @@ from navlab.export.kml import read_kml
 from navlab.export.mat import MAT_FILE
 from navlab.export.sbet import RAD2ARCMIN, read_sbet, read_smrmsg
 from navlab.export.txt import KINDS, read_d1
-from navlab.nvector import n_E2lat_long
-from navlab.rotation import wrap_pi, zyx2R
-from navlab.workdir import find_file_ci
+from navlab.core.nvector import n_E2lat_long
+from navlab.core.rotation import wrap_pi, zyx2R
+from navlab.core.workdir import find_file_ci
 
 
 @dataclass

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable
 
-from navlab.errors import ConfigError
+from navlab.core.errors import ConfigError
 from navlab.export.csv import write_csv
 from navlab.export.geojson import write_geojson
 from navlab.export.gpstime import check_time_system

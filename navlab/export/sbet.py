@@ -26,13 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import write_many
-from navlab.earth import omg_IE_E
-from navlab.errors import DataFileError, warn
+from navlab.core.datafiles import write_many
+from navlab.core.earth import omg_IE_E
+from navlab.core.errors import DataFileError, warn
 from navlab.export.gpstime import check_leap_table, gps_week_and_seconds
 from navlab.export.solution import Solution
-from navlab.nvector import lat_long2n_E, n_E2R_EN
-from navlab.rotation import R2rotvec, wrap_pi, zyx2R
+from navlab.core.nvector import lat_long2n_E, n_E2R_EN
+from navlab.core.rotation import R2rotvec, wrap_pi, zyx2R
 
 SBET_FIELDS = ("gps_time", "latitude", "longitude", "altitude", "x_velocity", "y_velocity",
                "z_velocity", "roll", "pitch", "platform_heading", "wander_angle", "x_body_accel",

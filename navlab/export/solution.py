@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import read_start_time
-from navlab.errors import ConfigError, warn
+from navlab.core.datafiles import read_start_time
+from navlab.core.errors import ConfigError, warn
 from navlab.export.gpstime import check_time_system, to_gps_seconds, to_unix_utc
-from navlab.nvector import n_E2lat_long
-from navlab.results import load_results, results_exist
-from navlab.workdir import data_dir
+from navlab.core.nvector import n_E2lat_long
+from navlab.core.results import load_results, results_exist
+from navlab.core.workdir import data_dir
 
 #: Std-dev groups of a Solution: (N, 3) each, SI units.
 STD_GROUPS = {

@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import write_start_time
-from navlab.earth import WGS84_E2, radii_of_curvature
-from navlab.nvector import lat_long2n_E
-from navlab.results import save_results
-from navlab.rotation import wrap_pi, zyx2R
-from navlab.workdir import data_dir
+from navlab.core.datafiles import write_start_time
+from navlab.core.earth import WGS84_E2, radii_of_curvature
+from navlab.core.nvector import lat_long2n_E
+from navlab.core.results import save_results
+from navlab.core.rotation import wrap_pi, zyx2R
+from navlab.core.workdir import data_dir
 
 
 def synthetic_track(t: np.ndarray, lat0: float = np.radians(59.9), long0: float = np.radians(10.7),

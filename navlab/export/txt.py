@@ -4,7 +4,7 @@
 positive down]; ``attitude_<kind>.txt``: time, roll, pitch, yaw relative north [rad];
 ``velocity_<kind>.txt``: time, v_EB_B x, y, z [m/s] (Tables D.1-D.3). ``<kind>`` is ``smooth`` or
 ``realtime``. One row per epoch of the source (the Kalman filter rate); every number with 17
-significant digits (``navlab.datafiles.format_matrix``), so a read back returns the same doubles.
+significant digits (``navlab.core.datafiles.format_matrix``), so a read back returns the same doubles.
 The time column is ``start_time + t`` as the working directory counts it (UNIX time, or GPST
 calendar seconds when data/start_time.txt holds GPST).
 """
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.datafiles import EXPORT_FILES, read_timed, write_many
+from navlab.core.datafiles import EXPORT_FILES, read_timed, write_many
 from navlab.export.solution import Solution
-from navlab.workdir import find_file_ci
+from navlab.core.workdir import find_file_ci
 
 KINDS = ("smooth", "realtime")
 

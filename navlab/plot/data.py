@@ -5,7 +5,7 @@
 * the truth written by the simulator: ``data/true_position.txt`` (t, lat, long, depth [rad, m]),
   ``data/true_attitude.txt`` (t, roll, pitch, yaw north [rad]), ``data/true_velocity.txt``
   (t, v_EB_B [m/s]) and the simulator's results store ``data/results/sim`` (true sensor errors);
-* the D.2 measurement files in ``data/`` (:func:`navlab.datafiles.read_sensor`);
+* the D.2 measurement files in ``data/`` (:func:`navlab.core.datafiles.read_sensor`);
 * the estimator's results store ``data/results/est`` (naveq, KF, smoother, std devs, timing,
   innovations; the KF sensor models in its meta);
 * ``<sensor>_est_quality.txt`` files (parameters given per measurement: "varying" in the summary).
@@ -34,7 +34,7 @@ import numpy as np
 
 from navlab.plot import geo
 from navlab.plot.lazy import LazySensors
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.workdir import data_dir, find_file_ci
 
 #: estimate sources in the est store, in drawing order (smooth last = on top)
 EST_SOURCES = ("KF_u", "smooth")
@@ -439,7 +439,7 @@ class PlotData:
         path = find_file_ci(self.workdir, f"{sensor}_est_quality.txt")
         if path is None:
             return None
-        from navlab.datafiles import read_matrix
+        from navlab.core.datafiles import read_matrix
         q = read_matrix(path)
         return np.asarray(q, dtype=float).reshape(len(q), -1)
 
@@ -490,7 +490,7 @@ class PlotData:
         return np.asarray(m.tv, dtype=float), np.asarray(vals[name], dtype=float)
 
 
-#: D.2 measurement file stems (navlab.datafiles.SENSOR_FILES) of each sensor / IMU part
+#: D.2 measurement file stems (navlab.core.datafiles.SENSOR_FILES) of each sensor / IMU part
 MEAS_NAMES = {
     "posm": "sav_n_E_posm_m",
     "depthm": "sav_z_depthm_m",
@@ -506,7 +506,7 @@ def _read_truth_files(files: dict) -> State:
     """The truth files (``files``: pos/att/vel -> path; guide's true_position.txt (t, lat, long,
     depth [rad, m]), true_attitude.txt (t, roll, pitch, yaw north [rad]), true_velocity.txt
     (t, v_EB_B [m/s])) as a State on the position file's times."""
-    from navlab.datafiles import read_timed
+    from navlab.core.datafiles import read_timed
     p = read_timed(files["pos"], 4)
     tv = p[:, 0]
     st = State(tv, geo.lat_long2n_E(p[:, 1], p[:, 2]), p[:, 3])
@@ -530,14 +530,14 @@ def _read_models(workdir: Path, est) -> dict:
     if not models:
         ini = find_file_ci(workdir, "estimator.ini")
         if ini is not None:
-            from navlab.ini import read_ini
+            from navlab.core.ini import read_ini
             models.update({k: e.value for k, e in read_ini(ini).entries.items()})
     return models
 
 
 def _varying(workdir: Path) -> dict:
     """sensor -> number of columns of its ``<sensor>_est_quality.txt``."""
-    from navlab.datafiles import read_matrix
+    from navlab.core.datafiles import read_matrix
     out = {}
     for sensor in AIDING_SENSORS:
         path = find_file_ci(workdir, f"{sensor}_est_quality.txt")
@@ -550,7 +550,7 @@ def _varying(workdir: Path) -> dict:
 def load_plot_data(workdir: str | os.PathLike) -> PlotData:
     """Open what ``workdir`` holds (see the module docstring); missing parts are simply absent.
     Large files are read only when a figure needs them."""
-    from navlab import datafiles, results
+    from navlab.core import datafiles, results
     workdir = Path(workdir)
     ddir = data_dir(workdir)
     meas = LazySensors(ddir, datafiles.present_sensors(ddir) if ddir.is_dir() else ())

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from navlab.plot.style import MAX_DRAWN_POINTS, style
-from navlab.stochastic import rms  # noqa: F401  (the guide's "std", re-exported)
+from navlab.core.stochastic import rms  # noqa: F401  (the guide's "std", re-exported)
 
 
 def decimate_indices(y, max_points: int = MAX_DRAWN_POINTS) -> np.ndarray:

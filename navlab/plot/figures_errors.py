@@ -14,7 +14,10 @@ from navlab.plot import geo
 from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
 from navlab.plot.draw import finish_axes, plot_band, plot_line
 from navlab.plot.figures_kf import BIAS_FIGURES, state_std, true_bias
-from navlab.plot.registry import figure
+from navlab.plot.registry import FigureList
+
+_FIGS = FigureList()
+figure = _FIGS.figure
 
 
 def estimation_error(data, group: str, src: str):
@@ -216,3 +219,5 @@ def _register_true_err(sensor: str, number: int):
 
 for _s, _n in TRUE_ERR_FIGS.items():
     _register_true_err(_s, _n)
+
+FIGURES = _FIGS.specs

@@ -11,7 +11,10 @@ import numpy as np
 
 from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
 from navlab.plot.draw import finish_axes, plot_band, plot_line
-from navlab.plot.registry import figure
+from navlab.plot.registry import FigureList
+
+_FIGS = FigureList()
+figure = _FIGS.figure
 
 #: est-store std histories of each total-state group, as the estimator saves them
 #: (docs/results.md): physical stds of roll/pitch/yaw, v_EB_B (in B) and north/east/depth
@@ -202,3 +205,5 @@ def _register_innov(sensor: str, number: int):
 
 for _s, _n in INNOV_FIGURES.items():
     _register_innov(_s, _n)
+
+FIGURES = _FIGS.specs

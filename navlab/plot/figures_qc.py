@@ -14,7 +14,10 @@ import numpy as np
 from navlab.plot import geo
 from navlab.plot.data import BIAS_SPECS
 from navlab.plot.draw import finish_axes, plot_band, plot_line
-from navlab.plot.registry import figure
+from navlab.plot.registry import FigureList
+
+_FIGS = FigureList()
+figure = _FIGS.figure
 
 QC_FIGURES = {"gyro": 53, "acc": 54, "posm": 55, "depthm": 56, "DVL": 57, "cmps": 58}
 #: button order of the Real Data Quality Control submenu (guide 5.4: button 5 is DVL)
@@ -97,3 +100,5 @@ def _register_qc(sensor: str, number: int):
 
 for _s, _n in QC_FIGURES.items():
     _register_qc(_s, _n)
+
+FIGURES = _FIGS.specs

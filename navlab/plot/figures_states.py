@@ -12,7 +12,10 @@ import numpy as np
 from navlab.plot import geo
 from navlab.plot.data import DEG, SOURCE_ROLE
 from navlab.plot.draw import finish_axes, plot_line
-from navlab.plot.registry import figure
+from navlab.plot.registry import FigureList
+
+_FIGS = FigureList()
+figure = _FIGS.figure
 
 POS_SOURCES = ("true", "naveq_c", "KF_u", "smooth")
 
@@ -193,3 +196,5 @@ def fig_naveq_drift(data, fig):
         plot_line(ax, nav.tv, d[:, j], "naveq", f"naveq - {ref_name}", with_std=True, unit="m")
         finish_axes(ax, f"{lab} [m]", xlabel="time [s]" if j == 2 else None)
     fig.suptitle(f"Fig. 13: navigation equations drift (relative to {ref_name})")
+
+FIGURES = _FIGS.specs

@@ -16,7 +16,10 @@ import numpy as np
 from navlab.plot.data import BIAS_SPECS
 from navlab.plot.draw import rms
 from navlab.plot.style import ALARM_COLOR, STYLES
-from navlab.plot.registry import figure
+from navlab.plot.registry import FigureList
+
+_FIGS = FigureList()
+figure = _FIGS.figure
 
 #: the summary colours a bias when its std exceeds this many times the model (guide 4.2.1)
 ALARM_FACTOR = 3.0
@@ -197,3 +200,5 @@ def fig_colours(data, fig):
     ax.set_ylim(-len(STYLES) - 1, 1)
     ax.set_axis_off()
     fig.suptitle("Fig. 48: graph colours (blue measurement, red smoothed, green real-time KF)")
+
+FIGURES = _FIGS.specs

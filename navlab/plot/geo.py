@@ -3,7 +3,7 @@
 Frames (guide Appendix A): E with NavLab axes (x to the North Pole), N north-east-down, M the
 Earth-fixed NED frame at the first position of the run (plots only, Table A.1).  All functions take
 time along axis 0 ((N, 3) n-vectors, (N,) depths) and work in radians and metres.  The n-vector
-conversions are the core's (:mod:`navlab.nvector`, Gade 2010), re-exported here for the figures.
+conversions are the core's (:mod:`navlab.core.nvector`, Gade 2010), re-exported here for the figures.
 
 Long runs (5 h at 100 Hz: 1.8 million samples) are interpolated with :class:`Interpolator`: the
 bracketing samples and weights are found once (one ``searchsorted``) and reused for every column
@@ -15,9 +15,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from navlab.earth import WGS84_A, WGS84_F
-from navlab.nvector import lat_long2n_E, n_E2lat_long  # noqa: F401  (re-exported)
-from navlab.rotation import wrap_pi  # noqa: F401  (re-exported)
+from navlab.core.earth import WGS84_A, WGS84_F
+from navlab.core.nvector import lat_long2n_E, n_E2lat_long  # noqa: F401  (re-exported)
+from navlab.core.rotation import wrap_pi  # noqa: F401  (re-exported)
 
 
 @numba.njit(cache=True)
@@ -35,7 +35,7 @@ def _p_AB_N_kernel(na, nb, z_A, z_B, out):
         dy = (kb * s2 - z_B[k]) * by - (ka * s2 - z_A[k]) * ay
         dz = (kb * s2 - z_B[k]) * bz - (ka * s2 - z_A[k]) * az
         r = np.sqrt(ay * ay + az * az)
-        if r == 0.0:                       # pole: N_y = (0, 1, 0) as navlab.nvector.n_E2R_EN
+        if r == 0.0:                       # pole: N_y = (0, 1, 0) as navlab.core.nvector.n_E2R_EN
             yy, yz = 1.0, 0.0
         else:
             yy, yz = -az / r, ay / r
@@ -49,7 +49,7 @@ def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
     """Position of B relative to A decomposed in A's north-east-down frame [m], (N, 3).
 
     ``p_AB_N = R_EN(n_EA_E)^T (p_EB_E - p_EA_E)`` exactly as
-    :func:`navlab.nvector.n_EA_E_and_n_EB_E2p_AB_N` (Gade 2010 example 1, WGS-84), as a numba
+    :func:`navlab.core.nvector.n_EA_E_and_n_EB_E2p_AB_N` (Gade 2010 example 1, WGS-84), as a numba
     loop so that millions of epochs cost milliseconds: ``N_y = (0, -n_z, n_y)/hypot(n_y, n_z)``
     (``(0, 1, 0)`` at a pole), ``N_z = -n_EA_E``, ``N_x = N_y x N_z``.  ``n_EA_E`` (N, 3) or (3,),
     ``n_EB_E`` (N, 3) or (3,); depths [m] scalars or (N,).

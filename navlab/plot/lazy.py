@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.workdir import find_file_ci
+from navlab.core.workdir import find_file_ci
 
 
 class LazySensors(MutableMapping):
-    """sensor -> :class:`navlab.datafiles.SensorData` of the D.2 files in ``data_dir``, each parsed
+    """sensor -> :class:`navlab.core.datafiles.SensorData` of the D.2 files in ``data_dir``, each parsed
     on first access and kept.  The keys (sensors whose time vector exists) are known without
     reading; :meth:`tv` reads only a sensor's time vector [s].  Items can be set (tests)."""
 
@@ -30,7 +30,7 @@ class LazySensors(MutableMapping):
             return self._data[sensor]
         if sensor not in self._names or self.data_dir is None:
             raise KeyError(sensor)
-        from navlab.datafiles import read_sensor
+        from navlab.core.datafiles import read_sensor
         m = read_sensor(self.data_dir, sensor)
         if m is None:
             raise KeyError(sensor)
@@ -68,6 +68,6 @@ class LazySensors(MutableMapping):
         if sensor not in self._tv:
             if sensor not in self._names or self.data_dir is None:
                 raise KeyError(sensor)
-            from navlab.datafiles import SENSOR_FILES, read_tv
+            from navlab.core.datafiles import SENSOR_FILES, read_tv
             self._tv[sensor] = read_tv(find_file_ci(self.data_dir, SENSOR_FILES[sensor][0]))
         return self._tv[sensor]

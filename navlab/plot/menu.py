@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from navlab.errors import ConfigError, warn
+from navlab.core.errors import ConfigError, warn
 
 
 @dataclass(frozen=True)
@@ -35,14 +35,14 @@ class Menu:
 
 
 def _figs(*numbers: int) -> tuple[Entry, ...]:
-    from navlab.plot.registry import load_all
-    figs = load_all()
+    from navlab.plot import catalog
+    figs = catalog.all_figures()
     return tuple(Entry(figs[n].title, figure=n) for n in numbers)
 
 
 def _sensor_menu(title: str, numbers: dict) -> Menu:
-    from navlab.plot.registry import load_all
-    figs = load_all()
+    from navlab.plot import catalog
+    figs = catalog.all_figures()
     return Menu(title, tuple(Entry(f"{s}: {figs[n].title}", figure=n) for s, n in numbers.items()))
 
 
@@ -122,10 +122,10 @@ def render(spec, data, fig=None):
 def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png") -> list[Path]:
     """Write figures ``numbers`` of ``data`` to ``directory/figNN_<short>.<fmt>`` headless (no
     pyplot, no display).  Figures without data are skipped with a warning.  Returns the paths."""
-    from navlab.plot.registry import load_all
+    from navlab.plot import catalog
     if fmt not in ("png", "pdf", "svg"):
         raise ConfigError(f"unknown figure format '{fmt}' (use png, pdf or svg)", key="--format")
-    figs = load_all()
+    figs = catalog.all_figures()
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
@@ -142,10 +142,10 @@ def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png") -> l
     return written
 
 
-def has_display() -> bool:
+def can_show_windows() -> bool:
     """True when pyplot has an interactive backend and (on Linux) an X or Wayland display."""
-    from navlab.session import has_display as session_has_display
-    if not session_has_display():
+    from navlab.core.terminal import has_display
+    if not has_display():
         return False
     import matplotlib.pyplot as plt
     backend = plt.get_backend().lower()
@@ -185,9 +185,9 @@ class ButtonMenu:
 
     def __init__(self, data, menu: Menu | None = None, on_figure: Callable | None = None):
         import matplotlib.pyplot as plt
-        from navlab.plot.registry import load_all
+        from navlab.plot import catalog
         self.data = data
-        self.figs = load_all()
+        self.figs = catalog.all_figures()
         self.root = menu or build_main_menu()
         self.stack: list[Menu] = [self.root]
         self.on_figure = on_figure or (lambda n: show_figure(self.figs[n], self.data))
@@ -274,8 +274,8 @@ def text_menu(data, menu: Menu | None = None, *, input_fn: Callable = input, out
               on_figure: Callable | None = None) -> list[int]:
     """The same menu in the terminal: numbered choices, 0 = Back/Close, EOF closes.
     ``on_figure(number)`` shows (or saves) a figure.  Returns the figure numbers chosen."""
-    from navlab.plot.registry import load_all
-    figs = load_all()
+    from navlab.plot import catalog
+    figs = catalog.all_figures()
     stack = [menu or build_main_menu()]
     chosen = []
     while stack:
@@ -318,47 +318,38 @@ def text_menu(data, menu: Menu | None = None, *, input_fn: Callable = input, out
 NO_DISPLAY_NOTE = "navlab-plot: no display to show {what} on; use --save DIR to write them"
 
 
-def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="png",
-             exported=False, compare=None) -> list[Path]:
+def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
+             fmt="png") -> list[Path]:
     """``navlab-plot``: load ``workdir`` and show its figures (guide 2.6, 5.4, C.2.1).
 
     ``select``: list of button-number paths (``--select 6 4 5``, may repeat) shown without the
     menu; ``save``: directory to write the selected figures (or with ``all_figures`` every figure
     that has data) as ``figNN_<short>.<fmt>`` headless; ``text``: the terminal menu (also used
     when there is no display).  Never blocks without a terminal or display: without a display,
-    ``select``/``all_figures``/``exported`` without ``save`` print a one-line note and return [].
-    Returns the files written.  ``exported``/``compare`` are handed to
-    :mod:`navlab.export.plot_exported`.
+    ``select``/``all_figures`` without ``save`` print a one-line note and return [].
+    Returns the files written.  (``navlab-plot --exported`` is
+    :func:`navlab.export.plot_exported.plot_exported`.)
     """
-    if exported or compare is not None:
-        try:
-            from navlab.export.plot_exported import plot_exported
-        except ImportError as exc:
-            raise ConfigError("--exported is handled by the export module") from exc
-        if save is None and not has_display():
-            print(NO_DISPLAY_NOTE.format(what="the exported results"))
-            return []
-        return plot_exported(workdir, compare=compare, save=save, fmt=fmt)
     from navlab.plot.data import load_plot_data
-    from navlab.plot.registry import available_numbers, load_all
+    from navlab.plot import catalog
     data = load_plot_data(workdir)
     menu = build_main_menu()
     numbers = [resolve(menu, p) for p in (select or ())]
     if save is not None:
         if all_figures:
-            numbers = numbers + [n for n in available_numbers(data) if n not in numbers]
+            numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
         if not numbers:
             raise ConfigError("--save needs --select or --all", key="--save")
         return save_figures(data, numbers, save, fmt)
     if all_figures:
-        numbers = numbers + [n for n in available_numbers(data) if n not in numbers]
-    display = has_display()
+        numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
+    display = can_show_windows()
     if numbers:
         if not display:
             print(NO_DISPLAY_NOTE.format(what="figures"))
             return []
         import matplotlib.pyplot as plt
-        figs = load_all()
+        figs = catalog.all_figures()
         for n in numbers:
             if figs[n].available(data):
                 show_figure(figs[n], data)
@@ -377,7 +368,7 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="
         def on_figure(n):
             if display:
                 import matplotlib.pyplot as plt
-                show_figure(load_all()[n], data)
+                show_figure(catalog.all_figures()[n], data)
                 plt.pause(0.1)
             else:
                 written.extend(save_figures(data, [n], out_dir, fmt))
@@ -388,3 +379,22 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False, fmt="
     ButtonMenu(data, menu)
     plt.show()
     return []
+
+
+def open_plot_menu_after_run(workdir, skip_ini: int, plot: bool | None, log) -> None:
+    """The end of ``navlab-sim`` / ``navlab-est``: open the plot menu (guide 3.4 step 6) or say how.
+
+    ``skip_ini``: the ini's ``skip_simulation_plot`` / ``skip_estimation_plot``; ``plot``: None lets
+    the ini decide, False never opens, True opens whenever a window can be shown. The menu opens only
+    with a display and a person at a terminal; otherwise the log says how to plot later.
+    """
+    from navlab.core.terminal import has_display, may_open_window
+    want = (int(skip_ini) != 1) if plot is None else bool(plot)
+    if want and (may_open_window() or (plot is True and has_display())):
+        run_plot(workdir)
+        return
+    if not want:
+        why = "--no-plot" if plot is False else "skipped in the ini file"
+    else:
+        why = "no display" if not has_display() else "not run from a terminal"
+    log.info(f"plot later with: navlab-plot -C {workdir}  ({why})")

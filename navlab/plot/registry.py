@@ -1,7 +1,7 @@
 """The numbered figures of the plot menu: one :class:`FigureSpec` per figure number.
 
-Figure modules register their draw functions with :func:`figure`; the menu, ``--select``, ``--save``
-and ``--all`` find them here by number.  Numbers are the guide's where it gives them (C.2.1 table:
+Each figure module lists its figures in a :class:`FigureList`; :mod:`navlab.plot.catalog` collects
+them, and the menu, ``--select``, ``--save`` and ``--all`` find them there by number.  Numbers are the guide's where it gives them (C.2.1 table:
 1-4, 11, 21/23/25, 45/46, 53-58); the others are listed in ``docs/figures.md``.
 """
 
@@ -35,31 +35,21 @@ class FigureSpec:
         return f"fig{self.number:02d}_{self.short}.{fmt}"
 
 
-FIGURES: dict[int, FigureSpec] = {}
+class FigureList:
+    """The numbered figures of one figure module, in definition order.
 
+    ``_FIGS = FigureList()`` then ``@_FIGS.figure(21, "std_attitude", "KF std of attitude", available)``
+    above ``draw(data, fig)``; the module exposes ``FIGURES = _FIGS.specs``.  The catalog
+    (:mod:`navlab.plot.catalog`) collects every module's list and checks the numbers are unique.
+    """
 
-def figure(number: int, short: str, title: str, available: Callable, size: tuple = FIG_SIZE):
-    """Decorator registering ``draw(data, fig)`` as figure ``number`` (duplicates are a bug)."""
-    def deco(draw: Callable) -> Callable:
-        if number in FIGURES:
-            raise RuntimeError(f"figure {number} registered twice")
-        FIGURES[number] = FigureSpec(number, short, title, draw, available, size)
-        return draw
-    return deco
+    def __init__(self):
+        self.specs: list[FigureSpec] = []
 
-
-def load_all() -> dict[int, FigureSpec]:
-    """Import every figure module (which registers its figures) and return :data:`FIGURES`."""
-    from navlab.plot import (figures_errors, figures_kf, figures_qc,  # noqa: F401
-                             figures_states, figures_summary)
-    return FIGURES
-
-
-def get(number: int) -> FigureSpec:
-    """The FigureSpec of ``number`` (KeyError when there is none)."""
-    return load_all()[number]
-
-
-def available_numbers(data) -> list[int]:
-    """Sorted numbers of the figures that have data in ``data``."""
-    return sorted(n for n, spec in load_all().items() if spec.available(data))
+    def figure(self, number: int, short: str, title: str, available: Callable,
+               size: tuple = FIG_SIZE):
+        """Decorator adding ``draw(data, fig)`` as figure ``number``."""
+        def deco(draw: Callable) -> Callable:
+            self.specs.append(FigureSpec(number, short, title, draw, available, size))
+            return draw
+        return deco

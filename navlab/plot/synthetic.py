@@ -1,7 +1,7 @@
 """Synthetic working directories for the plot tests and the plot benchmark.
 
-Writes, with the core writers (``navlab.datafiles.write_sensor``, ``write_matrix``,
-``navlab.results.save_results``), what the simulator and the estimator write, using their names:
+Writes, with the core writers (``navlab.core.datafiles.write_sensor``, ``write_matrix``,
+``navlab.core.results.save_results``), what the simulator and the estimator write, using their names:
 truth files, D.2 measurements, the sim store (true biases) and the est store (naveq, KF, smoother,
 std devs, timing, innovations, models in meta).  The numbers are random but statistically
 controlled (known bias RMS, known error std) so that tests can check what the figures compute.
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.earth import WGS84_A, WGS84_E2
-from navlab.nvector import lat_long2n_E
-from navlab.stochastic import simulate_markov
+from navlab.core.earth import WGS84_A, WGS84_E2
+from navlab.core.nvector import lat_long2n_E
+from navlab.core.stochastic import simulate_markov
 
 KINDS = ("sim", "sim+est", "real", "naveq_only")
 
@@ -96,7 +96,7 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
     the truth files (``write_truth_files``) and, as the simulator writes it, to the sim store
     (``truth_in_store``: ``t``, ``n_EB_E``, ``z``, ``roll``, ``pitch``, ``yaw_north``,
     ``v_EB_B``)."""
-    from navlab import datafiles, results
+    from navlab.core import datafiles, results
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}")
     rng = np.random.default_rng(seed)

@@ -54,18 +54,18 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles as D
-from navlab import nvector
-from navlab.config import PreprocConfig, load_config
-from navlab.earth import OMEGA_IE
-from navlab.errors import NavlabError
-from navlab.log import RunLog
+from navlab.core import datafiles as D
+from navlab.core import nvector
+from navlab.core.config import PreprocConfig, load_config
+from navlab.core.earth import OMEGA_IE
+from navlab.core.errors import NavlabError
+from navlab.core.log import RunLog
 from navlab.preproc import leverarms as LA
 from navlab.preproc.imu_csv import ImuRates, read_imu_raw_csv, read_imu_si_csv
 from navlab.preproc.quality import STD_FLOOR
 from navlab.preproc.rtklib import Q_NAMES, read_pos
-from navlab.rotation import zyx2R
-from navlab.workdir import data_dir
+from navlab.core.rotation import zyx2R
+from navlab.core.workdir import data_dir
 
 __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_increments",
            "course_yaw", "static_intervals", "posm_quality_from_sd", "read_imu",
@@ -258,7 +258,7 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
                quiet: bool = False) -> ImportResult:
     """Import ``imu_file`` and ``pos_file`` into ``workdir`` (module docstring).  preproc.ini
     must exist (its extension keys set the mounting, lag, lever arms, quality, ZUPT detection).
-    User errors raise navlab.errors.NavlabError naming file, line and key."""
+    User errors raise navlab.core.errors.NavlabError naming file, line and key."""
     if fmt not in IMPORT_FORMATS:
         raise NavlabError(f"unknown import format {fmt!r}; known: {', '.join(IMPORT_FORMATS)}")
     workdir = Path(workdir)

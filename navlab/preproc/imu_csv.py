@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import DataFileError
+from navlab.core.errors import DataFileError
 from navlab.preproc.rtklib import Issue
 
 __all__ = ["ImuRates", "read_imu_si_csv", "read_imu_raw_csv", "read_tag", "G0"]

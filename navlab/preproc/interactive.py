@@ -20,9 +20,9 @@ from typing import Callable
 
 import numpy as np
 
-from navlab.errors import NavlabError
+from navlab.core.errors import NavlabError
 from navlab.preproc.wildpoints import WildpointResult, detect_wildpoints, poor_quality
-from navlab.session import has_display  # re-exported: the display check preproc uses
+from navlab.core.terminal import has_display  # re-exported: the display check preproc uses
 
 __all__ = ["is_batch", "has_display", "Prompter", "WildpointEditor", "edit_in_terminal",
            "WildpointWindow", "edit_in_window", "WINDOW_TITLE", "BUTTON_LABELS", "REASON_KEPT", "REASON_WILD", "REASON_POOR", "REASON_MANUAL"]

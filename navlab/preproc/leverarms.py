@@ -10,7 +10,7 @@ North Pole); S a sensor's own (misaligned) axes.  Lever arm of a sensor, in B [m
   ``v_S = R_BS^T v_B``.
 * Compass: reports heading/roll/pitch of S, ``R_NS = R_NB R_BS``, so ``R_NB = R_NS R_BS^T``.
 * posm: the transducer is at ``p_IMU + R_EN R_NB l``; the horizontal fix is moved by
-  ``-(R_NB l)`` north/east (exact ECEF conversions, navlab.nvector).
+  ``-(R_NB l)`` north/east (exact ECEF conversions, navlab.core.nvector).
 * depthm: ``z_sensor = z_IMU + (R_NB l)_z``.
 * DVL: ``v_EB_B(IMU) = R_BS v_S - omg_EB_B x l`` with ``omg_EB_B = omg_IB_B - R_BN omg_IE_N``
   from the gyros (the transport rate, < 1e-6 rad/s for an AUV, is neglected).
@@ -22,9 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab import nvector
-from navlab.earth import OMEGA_IE
-from navlab.rotation import R2rotvec, R2zyx, rotvec2R, wrap_2pi, zyx2R
+from navlab.core import nvector
+from navlab.core.earth import OMEGA_IE
+from navlab.core.rotation import R2rotvec, R2zyx, rotvec2R, wrap_2pi, zyx2R
 
 __all__ = ["G0", "lever_arm", "misalignment_R_BS", "compass_R_NB", "R_NB2yaw_north",
            "interpolate_R", "compensate_posm", "compensate_depthm", "compensate_DVL",

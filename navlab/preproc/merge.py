@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import ConfigError
+from navlab.core.errors import ConfigError
 from navlab.preproc.rawlogs import (RAW_FORMATS, Issue, RawTable, concat_tables, empty_table,
                                     find_gaps, find_sequential_files, order_rows, read_raw_file)
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.workdir import data_dir, find_file_ci
 
-__all__ = ["MergedLog", "sequential_folder", "load_log", "load_positions", "load_all",
+__all__ = ["MergedLog", "sequential_folder", "load_log", "load_positions", "load_all_logs",
            "no_imu_error"]
 
 SENSOR_KEYS = ("IMU", "depthm", "DVL", "cmps")
@@ -156,7 +156,7 @@ def load_positions(workdir, cfg) -> tuple[MergedLog, MergedLog | None]:
             ship_backup)
 
 
-def load_all(workdir, cfg) -> tuple[dict, MergedLog | None]:
+def load_all_logs(workdir, cfg) -> tuple[dict, MergedLog | None]:
     """``({key: MergedLog} for IMU, depthm, DVL, cmps, posm; ship backup or None)``.
 
     Raises ConfigError when no IMU data is found (the Estimator needs it, guide D.2)."""

@@ -20,7 +20,7 @@ date and time (``calendar.timegm``), with no leap seconds, as whole seconds ``se
 Robustness: a truncated line, a line with the wrong number of tokens or one with a token that is
 not a finite number is skipped and recorded as an :class:`Issue` naming file and line; epochs not
 strictly later than the previous kept epoch are dropped (``backwards``/``duplicate``).  A file with
-no usable epoch raises :class:`navlab.errors.DataFileError`.
+no usable epoch raises :class:`navlab.core.errors.DataFileError`.
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import DataFileError
+from navlab.core.errors import DataFileError
 
 __all__ = ["Issue", "RtkSolution", "read_pos", "gpst_calendar_seconds", "GPS_EPOCH_UNIX",
            "Q_NAMES"]

@@ -25,20 +25,20 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles as D
-from navlab import nvector
-from navlab.config import PreprocConfig, load_config
-from navlab.errors import NavlabError
-from navlab.log import RunLog
+from navlab.core import datafiles as D
+from navlab.core import nvector
+from navlab.core.config import PreprocConfig, load_config
+from navlab.core.errors import NavlabError
+from navlab.core.log import RunLog
 from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorSeries, plot_all, use_backend
 from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
                                         edit_in_window, is_batch)
-from navlab.preproc.merge import load_all
+from navlab.preproc.merge import load_all_logs
 from navlab.preproc.quality import SOURCE_NAMES, posm_quality
 from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
 from navlab.preproc.wildpoints import local_north_east
-from navlab.workdir import data_dir, find_file_ci
+from navlab.core.workdir import data_dir, find_file_ci
 
 __all__ = ["run_preproc", "PreprocResult", "LOG_NAME", "WILDPOINT_FILE", "decimate_mask"]
 
@@ -370,7 +370,7 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
     batch: never ask (also when stdin is no terminal or ``CI`` is set): the automation values of
     preproc.ini or the defaults are used.  quiet: no output except warnings.  input_fn: reads
     answers (default ``input``); when given, ``batch`` is taken as passed (no terminal or CI
-    detection), for tests.  User errors raise navlab.errors.NavlabError.
+    detection), for tests.  User errors raise navlab.core.errors.NavlabError.
 
     import_format (``"rtklib"``): instead of HUGIN's sequential logs, import a CSV IMU log
     ``imu_file`` (``tag_file``: its RTKLIB .tag, default imu_file + ".tag") and an RTKLIB
@@ -394,10 +394,10 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
                      "defaults are used")
         # windows only where matplotlib can show them (a display AND an interactive backend:
         # with MPLBACKEND=Agg the editor could not wait for the user, so the terminal menu is used)
-        from navlab.plot.menu import has_display as windows_possible
+        from navlab.plot.menu import can_show_windows as windows_possible
         show = use_backend(not batch and windows_possible())
         prompter = Prompter(log, batch, input_fn)
-        logs, ship_backup = load_all(workdir, cfg)
+        logs, ship_backup = load_all_logs(workdir, cfg)
         for key in ("IMU", "depthm", "DVL", "cmps", "posm"):
             _report_log(log, key, logs[key])
         start = _start_second(logs["IMU"].table)

@@ -33,7 +33,7 @@ measurement with ``HiPAP_qlty`` above :data:`POOR_QUALITY_FACTOR` times the medi
 interval, or any negative (invalid) quality number.
 
 Positions are handled as north/east metres in a local frame at the first measurement (exact
-n-vector differences, navlab.nvector).
+n-vector differences, navlab.core.nvector).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from navlab import nvector
+from navlab.core import nvector
 
 __all__ = ["FORWARD_STATUS", "BACKWARD_STATUS", "POOR_QUALITY_FACTOR", "WildpointResult",
            "local_north_east", "velocity_pass", "detect_wildpoints", "decide_wildpoints",

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import DataFileError
+from navlab.core.errors import DataFileError
 from navlab.simulator.sensors import Quality
 
 __all__ = ["intervals_path", "sim_quality_path", "quality_from_intervals", "load_sim_quality",
@@ -27,19 +27,19 @@ __all__ = ["intervals_path", "sim_quality_path", "quality_from_intervals", "load
 
 def intervals_path(workdir, sensor: str) -> Path | None:
     """``<workdir>/<sensor>_sim_quality_intervals.txt`` if it exists (any case), else None."""
-    from navlab.workdir import find_file_ci
+    from navlab.core.workdir import find_file_ci
     return find_file_ci(workdir, f"{sensor}_sim_quality_intervals.txt")
 
 
 def sim_quality_path(workdir, sensor: str) -> Path:
     """``<workdir>/<sensor>_sim_quality.txt`` (the file the simulator writes)."""
-    from navlab.workdir import find_file_ci
+    from navlab.core.workdir import find_file_ci
     name = f"{sensor}_sim_quality.txt"
     return find_file_ci(workdir, name) or Path(workdir) / name
 
 
 def _as_rows(q) -> list[np.ndarray]:
-    """Rows ``[t0, t1, std_w(n) [, std_bias(n) [, T(n)]]]`` from a navlab.datafiles.Quality read
+    """Rows ``[t0, t1, std_w(n) [, std_bias(n) [, T(n)]]]`` from a navlab.core.datafiles.Quality read
     from an intervals file."""
     groups = [g for g in (q.std_w, q.std_bias, q.T) if g is not None]
     return [np.concatenate([[q.t0[i], q.t1[i]]] + [np.atleast_2d(g.T).T[i] if g.ndim == 1
@@ -93,7 +93,7 @@ def load_sim_quality(workdir, sensor: str, tv, n_dim: int, std_w, std_bias, T, *
         q.std_w *= scale
         q.std_bias *= scale
         return q
-    from navlab.datafiles import read_quality_intervals
+    from navlab.core.datafiles import read_quality_intervals
     rows = _as_rows(read_quality_intervals(path, n_dim))
     return quality_from_intervals(tv, rows, n_dim, std_w, std_bias, T, scale=scale, path=path)
 
@@ -103,7 +103,7 @@ def write_sim_quality(workdir, sensor: str, quality: Quality, *, scale=1.0) -> P
     divided by ``scale``) with the groups the intervals file gave; None when it gave none."""
     if quality.n_groups == 0:
         return None
-    from navlab.datafiles import write_quality
+    from navlab.core.datafiles import write_quality
     path = sim_quality_path(workdir, sensor)
     g = quality.n_groups
     write_quality(path, quality.std_w / scale,

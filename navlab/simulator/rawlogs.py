@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab import datafiles as D
-from navlab import nvector
-from navlab.earth import omg_EL_L
-from navlab.rotation import R2zyx, zyx2R
+from navlab.core import datafiles as D
+from navlab.core import nvector
+from navlab.core.earth import omg_EL_L
+from navlab.core.rotation import R2zyx, zyx2R
 
 __all__ = ["RAW_LAYOUT", "write_raw_logs", "quality_numbers", "format_unix_times",
            "WILDPOINT_TRUTH_FILE"]
@@ -73,8 +73,8 @@ def format_unix_times(start_unix: float, t) -> list:
 
 
 def _neutral_preproc():
-    from navlab.config import PreprocConfig
-    from navlab.config.base import key_specs
+    from navlab.core.config import PreprocConfig
+    from navlab.core.config.base import key_specs
     cfg = PreprocConfig.example()
     zero = {k: 0.0 for k in key_specs(cfg) if k.startswith("p_Bref_") or k.endswith("_deg")
             and k.split("_")[0] in ("DVL", "cmps") or k.startswith(("Domg_gyro_constant",
@@ -186,7 +186,7 @@ def _split(key, start, t, lines, L, raw_dir):
 def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0) -> list:
     """Write the simulation ``sim`` (a navlab.simulator.run.SimResult) as raw logs into
     ``raw_dir`` (module docstring).  Returns the paths written."""
-    from navlab.config import PreprocConfig, load_config, load_simulator_configs
+    from navlab.core.config import PreprocConfig, load_config, load_simulator_configs
     workdir, raw_dir = Path(workdir), Path(raw_dir)
     scfg = load_simulator_configs(workdir).simulator
     pcfg = load_config(PreprocConfig, workdir, required=False) or _neutral_preproc()

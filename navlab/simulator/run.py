@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import ConfigError, NavlabError
-from navlab.session import open_plot_menu_after_run
+from navlab.core.errors import ConfigError, NavlabError
+from navlab.plot.menu import open_plot_menu_after_run
 from navlab.simulator import sensors as S
 from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
                                          simulate_trajectory, time_grid)
@@ -75,7 +75,7 @@ def sensor_generators(seed: int) -> dict:
 
 
 def _trajrate_file(workdir) -> Path | None:
-    from navlab.workdir import find_file_ci
+    from navlab.core.workdir import find_file_ci
     return find_file_ci(workdir, "trajrate.py") or find_file_ci(workdir, "Trajrate.m")
 
 
@@ -270,7 +270,7 @@ def _start_truth_text(truth: Trajectory):
     GIL), overlapping the sensor simulation; returns a Future of [(name, text buffer)].  Nothing
     is written to disk before _write_outputs, so an error in the sensor set-up writes no file."""
     from concurrent.futures import ThreadPoolExecutor
-    from navlab.textcodec import format_matrix_buffer
+    from navlab.core.textcodec import format_matrix_buffer
     ex = ThreadPoolExecutor(1)
     fut = ex.submit(lambda: [(n, format_matrix_buffer(a)) for n, a in _truth_tables(truth)])
     ex.shutdown(wait=False)
@@ -283,10 +283,10 @@ def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int
     ``sim``; ``truth_text`` a Future from _start_truth_text (None: format here).  The results store
     is saved in a second thread while the text files are written (both mostly wait for the disk)."""
     from concurrent.futures import ThreadPoolExecutor
-    from navlab import datafiles as D
-    from navlab.results import save_results
+    from navlab.core import datafiles as D
+    from navlab.core.results import save_results
     from navlab.simulator.quality import write_sim_quality
-    from navlab.workdir import data_dir
+    from navlab.core.workdir import data_dir
     ddir = data_dir(workdir)
     ddir.mkdir(parents=True, exist_ok=True)
     variables, units = _store_variables(truth, outs)
@@ -323,7 +323,7 @@ def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
     srcs = [cfgs.simulator.source] + [getattr(cfgs, s).source for s in SENSOR_ORDER
                                       if getattr(cfgs, s) is not None]
     srcs.append(_trajrate_file(workdir))
-    from navlab.workdir import find_file_ci
+    from navlab.core.workdir import find_file_ci
     for sensor in SENSOR_ORDER:
         for name in (f"{sensor}_sim_quality_intervals.txt", f"{sensor}_tv_desired.txt"):
             srcs.append(find_file_ci(workdir, name))
@@ -335,8 +335,8 @@ def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
 
 def _warn_stale(workdir: Path, enabled: set, log) -> None:
     """Warn about D.2 files of disabled sensors left in data/ (guide 4.1.2); they are kept."""
-    from navlab import datafiles as D
-    from navlab.workdir import data_dir
+    from navlab.core import datafiles as D
+    from navlab.core.workdir import data_dir
     ddir = data_dir(workdir)
     for sensor in D.present_sensors(ddir):
         if sensor in enabled:
@@ -355,10 +355,10 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
     quiet: no progress output (warnings still go to stderr); plot: True/False forces the plot menu
     on/off, None lets ``skip_simulation_plot`` decide; raw_logs: a folder to write the simulation
     into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
-    User errors raise :class:`navlab.errors.NavlabError`.
+    User errors raise :class:`navlab.core.errors.NavlabError`.
     """
-    from navlab.config import load_simulator_configs
-    from navlab.log import RunLog
+    from navlab.core.config import load_simulator_configs
+    from navlab.core.log import RunLog
     workdir = Path(workdir)
     cfgs = load_simulator_configs(workdir)
     sim = cfgs.simulator

@@ -91,10 +91,10 @@ def markov_series(tv, std, T, normals) -> np.ndarray:
     Returns
     -------
     x : (K, n), ``x_0 = std_0 n_0``, ``x_k = a_k x_{k-1} + sqrt(std_k^2 (1 - a_k^2)) n_k`` with
-    ``(a_k, .) = navlab.stochastic.markov_coefficients(std_k, T_k, t_k - t_{k-1})`` (exact
+    ``(a_k, .) = navlab.core.stochastic.markov_coefficients(std_k, T_k, t_k - t_{k-1})`` (exact
     discretisation of guide eq. 4.1, navigation-reference section 5).
     """
-    from navlab.stochastic import markov_coefficients
+    from navlab.core.stochastic import markov_coefficients
     tv = np.asarray(tv, float)
     std = np.asarray(std, float)
     T = np.asarray(T, float)
@@ -111,7 +111,7 @@ def markov_series(tv, std, T, normals) -> np.ndarray:
 
 def misalignment_R_SB(e) -> np.ndarray:
     """R_SB = exp([e]x)^T: B to sensor axes for misalignment rotation vector e (3,) [rad]."""
-    from navlab.rotation import rotvec2R
+    from navlab.core.rotation import rotvec2R
     return np.ascontiguousarray(np.asarray(rotvec2R(np.asarray(e, float)), float).T)
 
 
@@ -249,9 +249,9 @@ def posm_measurement(n_EB_E, z, R_EL, dp_L) -> np.ndarray:
     and the horizontal error dp_L (K, 2) [m] along L's x/y axes (wander frame).
 
     ``n_m = n-vector of (p_EB_E + R_EL [dp_x, dp_y, 0])`` with the exact Gade conversions
-    (navlab.nvector), singularity free.
+    (navlab.core.nvector), singularity free.
     """
-    from navlab import nvector
+    from navlab.core import nvector
     p = np.asarray(nvector.n_EB_E2p_EB_E(n_EB_E, z), float)
     dp = np.einsum("kij,kj->ki", R_EL[:, :, :2], dp_L)
     n_m, _ = nvector.p_EB_E2n_EB_E(p + dp)
@@ -271,5 +271,5 @@ def DVL_measurement(v_EB_B, err: AidingErrors) -> np.ndarray:
 
 def cmps_measurement(yaw_north, err: AidingErrors) -> np.ndarray:
     """yaw_m = wrap_2pi(yaw_north + bias + const + white), (K,) [rad] in [0, 2 pi) (guide D.2.5)."""
-    from navlab.rotation import wrap_2pi
+    from navlab.core.rotation import wrap_2pi
     return np.asarray(wrap_2pi(np.asarray(yaw_north, float) + err.total_additive[:, 0]), float)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import ConfigError, DataFileError
+from navlab.core.errors import ConfigError, DataFileError
 
 __all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps",
            "make_sensor_tv", "make_and_save_sensor_tv", "parse_tv_intervals"]
@@ -46,7 +46,7 @@ def nearest_steps(t_grid: np.ndarray, desired) -> np.ndarray:
 
 def desired_tv_path(workdir, sensor: str) -> Path:
     """``<workdir>/<sensor>_tv_desired.txt`` (found case-insensitively if present)."""
-    from navlab.workdir import find_file_ci
+    from navlab.core.workdir import find_file_ci
     name = f"{sensor}_tv_desired.txt"
     return find_file_ci(workdir, name) or Path(workdir) / name
 
@@ -105,7 +105,7 @@ def make_and_save_sensor_tv(workdir, sensor: str, intervals) -> Path:
     Only the aiding sensors (posm, depthm, DVL, cmps) take a time-vector file (the IMU has a
     constant rate, guide E.1.2).  Returns the path written.
     """
-    from navlab.datafiles import write_tv_desired
+    from navlab.core.datafiles import write_tv_desired
     canon = {s.lower(): s for s in AIDING_SENSORS}
     if str(sensor).lower() not in canon:
         raise ConfigError(f"unknown sensor {sensor!r}: choose one of {', '.join(AIDING_SENSORS)} "

@@ -37,10 +37,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from navlab.errors import ConfigError
-from navlab.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg_EL_L_jit,
+from navlab.core.errors import ConfigError
+from navlab.core.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg_EL_L_jit,
                             orthonormalize_jit)
-from navlab.earth import OMEGA_IE
+from navlab.core.earth import OMEGA_IE
 
 __all__ = ["TrajectoryInit", "Trajectory", "time_grid", "simulate_trajectory",
            "imu_increments", "initial_state"]
@@ -138,7 +138,7 @@ def initial_state(init: TrajectoryInit):
     ``R_EL = R_EN Rz(wa)`` (navigation-reference section 2); ``R_LB = Rz(-wa) R_NB`` with
     ``R_NB = zyx2R(yaw_north, pitch, roll)``.  Frames as in the module docstring, units SI.
     """
-    from navlab import nvector, rotation
+    from navlab.core import nvector, rotation
     n_E = nvector.lat_long2n_E(init.lat, init.lon)
     R_EL = np.asarray(nvector.n_E_and_wa2R_EL(n_E, init.wa), dtype=float).reshape(3, 3)
     R_LB = np.asarray(rotation.rpy_north_and_wa2R_LB(init.roll, init.pitch, init.yaw_north,
@@ -316,7 +316,7 @@ def simulate_trajectory(init: TrajectoryInit, t: np.ndarray, omg_LB_B_a, v_EB_B_
     Trajectory with the epoch and step histories (frames and units in its docstring).  Method:
     module docstring (exact body motion, Gauss-Legendre collocation/quadrature of order 6).
     """
-    from navlab import nvector, rotation
+    from navlab.core import nvector, rotation
     t = np.asarray(t, dtype=float)
     n = len(t) - 1
     h = float(t[1] - t[0])

@@ -24,9 +24,9 @@ from typing import Callable
 
 import numpy as np
 
-from navlab.errors import ConfigError, NavlabError
+from navlab.core.errors import ConfigError, NavlabError
 from navlab.simulator.matlab import load_matlab
-from navlab.workdir import find_file_ci
+from navlab.core.workdir import find_file_ci
 
 PY_NAME = "trajrate.py"
 M_NAME = "Trajrate.m"

@@ -11,13 +11,13 @@ import os
 import shutil
 from pathlib import Path
 
-from navlab.config import (CmpsSimConfig, CovMatrixConfig, DepthmSimConfig, DVLSimConfig,
+from navlab.core.config import (CmpsSimConfig, CovMatrixConfig, DepthmSimConfig, DVLSimConfig,
                            EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
                            SimulatorConfig)
-from navlab.config.base import header_lines, template_items
-from navlab.errors import ConfigError
-from navlab.ini import write_ini
-from navlab.workdir import DATA_DIR, find_file_ci
+from navlab.core.config.base import header_lines, template_items
+from navlab.core.errors import ConfigError
+from navlab.core.ini import write_ini
+from navlab.core.workdir import DATA_DIR, find_file_ci
 
 __all__ = ["new_workdir", "TEMPLATE_KINDS", "TRAJRATE_TEMPLATE"]
 

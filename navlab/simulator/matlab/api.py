@@ -12,7 +12,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from navlab.errors import NavlabError
+from navlab.core.errors import NavlabError
 from navlab.simulator.matlab.compiler import _Compiler
 from navlab.simulator.matlab.parser import parse
 from navlab.simulator.matlab.runtime import MatlabRuntimeError

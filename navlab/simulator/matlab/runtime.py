@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import operator
 
-from navlab.errors import NavlabError
+from navlab.core.errors import NavlabError
 
 SUBSET_HINT = " (navlab runs a subset of Matlab: see docs/trajrate.md)"
 

@@ -1,4 +1,4 @@
-"""Exact, fast text <-> float64 matrices for navlab's data files (used by navlab.datafiles).
+"""Exact, fast text <-> float64 matrices for navlab's data files (used by navlab.core.datafiles).
 
 Data files are plain text, one row per epoch, ``%.17g`` numbers separated by white space; ``%`` and
 ``#`` start comments. Large files go through compiled numba kernels whose decimal <-> binary
@@ -16,7 +16,7 @@ from fractions import Fraction
 import numba
 import numpy as np
 
-from navlab.errors import DataFileError
+from navlab.core.errors import DataFileError
 
 # ----------------------------------------------------------------- exact decimal <-> binary kernels ----
 # Powers of ten as double-double 10**q = hi + lo, hi pre-split (Veltkamp, 26 + 26 bits) for Dekker's

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from navlab.errors import ConfigError
+from navlab.core.errors import ConfigError
 
 DATA_DIR = "data"
 RESULTS_DIR = "results"

@@ -13,8 +13,8 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from navlab.config.base import IniConfig, Section, load_config
-from navlab.errors import ConfigError
+from navlab.core.config.base import IniConfig, Section, load_config
+from navlab.core.errors import ConfigError
 
 __all__ = ["SimulatorConfig", "IMUSimConfig", "PosmSimConfig", "DepthmSimConfig", "DVLSimConfig",
            "CmpsSimConfig", "SimConfigs", "load_simulator_configs", "SIM_SENSOR_CLASSES"]

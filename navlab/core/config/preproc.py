@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from navlab.config.base import IniConfig, Section
+from navlab.core.config.base import IniConfig, Section
 
 __all__ = ["PreprocConfig"]
 

@@ -3,8 +3,8 @@
 All kernels are ``@numba.njit(cache=True)`` and work on contiguous float64 arrays.  Most write
 into an ``out`` argument (allocation free); ``out`` must not alias an input unless stated.
 Frames follow the guide (Appendix A); E axes are NavLab's (x to the North Pole).  Units: radians,
-metres, seconds.  The vectorised numpy counterparts are in :mod:`navlab.rotation` and
-:mod:`navlab.earth`; the tests check that both agree to 1e-15.
+metres, seconds.  The vectorised numpy counterparts are in :mod:`navlab.core.rotation` and
+:mod:`navlab.core.earth`; the tests check that both agree to 1e-15.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 
 import numba
 
-from navlab.earth import (GAMMA_E, OMEGA_IE, SOMIGLIANA_K, WGS84_A, WGS84_E2, WGS84_F,
+from navlab.core.earth import (GAMMA_E, OMEGA_IE, SOMIGLIANA_K, WGS84_A, WGS84_E2, WGS84_F,
                           WGS84_M)
 
 _A = WGS84_A
@@ -274,7 +274,7 @@ def zyx2R_jit(z, y, x, out):
 def radii_jit(sin2_lat):
     """(R_M, R_N) [m]: meridian (north) and prime-vertical (east) radii of curvature, WGS-84.
 
-    Same as :func:`navlab.earth.radii_of_curvature`; ``sin2_lat = n_E[0]**2`` in NavLab E axes.
+    Same as :func:`navlab.core.earth.radii_of_curvature`; ``sin2_lat = n_E[0]**2`` in NavLab E axes.
     """
     W2 = 1.0 - _E2 * sin2_lat
     R_N = _A / math.sqrt(W2)
@@ -286,7 +286,7 @@ def normal_gravity_jit(sin2_lat, z):
     """WGS-84 normal gravity magnitude [m/s^2] at sin^2(lat) and depth z [m] (positive down).
 
     Somigliana + TR8350.2 height series with h = -z (reference section 3); below the surface the
-    series extrapolates the free-air gradient.  Same as :func:`navlab.earth.normal_gravity`.
+    series extrapolates the free-air gradient.  Same as :func:`navlab.core.earth.normal_gravity`.
     """
     h = -z
     gamma0 = _GE * (1.0 + _K * sin2_lat) / math.sqrt(1.0 - _E2 * sin2_lat)
@@ -299,7 +299,7 @@ def omg_EL_L_jit(R_EL, v_EB_L, z, out):
     """out = omg_EL_L [rad/s], the wander-azimuth transport rate (z component 0), singular free.
 
     R_EL (3x3, L to E, NavLab E axes), v_EB_L [m/s] velocity relative to E in L, z depth [m].
-    Formula in :func:`navlab.earth.omg_EL_L` (no latitude / wander angle extraction; exact at the
+    Formula in :func:`navlab.core.earth.omg_EL_L` (no latitude / wander angle extraction; exact at the
     poles).
     """
     px = R_EL[0, 0]

@@ -7,7 +7,7 @@ error messages count every physical line from 1.
 
 Writing uses ``%.17g`` (17 significant digits), so a write/read round trip is bit-exact for every
 finite double, subnormals and negative zero included.  The text <-> float conversion lives in
-:mod:`navlab.textcodec` (compiled, exact; reading 1 h of 100 Hz IMU data takes about 0.3 s of CPU).
+:mod:`navlab.core.textcodec` (compiled, exact; reading 1 h of 100 Hz IMU data takes about 0.3 s of CPU).
 
 Writes are atomic: a temporary file in the same folder, fsync, ``os.replace``.  ``write_many``
 replaces none of its files unless all temporaries were written.
@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.errors import DataFileError
-from navlab.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
-from navlab.textcodec import format_matrix  # noqa: F401  (part of this module's API)
-from navlab.workdir import find_file_ci
+from navlab.core.errors import DataFileError
+from navlab.core.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
+from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this module's API)
+from navlab.core.workdir import find_file_ci
 
 # --------------------------------------------------------------------------------------- names ----
 SENSORS = ("IMU", "posm", "depthm", "DVL", "cmps")

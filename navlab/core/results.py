@@ -5,7 +5,7 @@ with each variable's shape, dtype and unit and free ``meta`` (state names, start
 creation time).  Loading memory-maps the arrays, so opening a long run costs nothing until a variable
 is used::
 
-    >>> from navlab.results import load_results
+    >>> from navlab.core.results import load_results
     >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E, no unit
 
 Saving is atomic for the store as a whole: everything is written into a temporary sibling folder
@@ -27,9 +27,9 @@ from types import MappingProxyType
 
 import numpy as np
 
-from navlab.datafiles import format_matrix, fsync_dir, write_many
-from navlab.errors import DataFileError
-from navlab.workdir import results_dir
+from navlab.core.datafiles import format_matrix, fsync_dir, write_many
+from navlab.core.errors import DataFileError
+from navlab.core.workdir import results_dir
 
 INDEX = "index.json"
 FORMAT = "navlab-results"

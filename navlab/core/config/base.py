@@ -20,10 +20,10 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from navlab.errors import ConfigError, warn
-from navlab.ini import (IniEntry, IniFile, IniItem, IniSection, format_value, read_ini,
+from navlab.core.errors import ConfigError, warn
+from navlab.core.ini import (IniEntry, IniFile, IniItem, IniSection, format_value, read_ini,
                         write_ini)
-from navlab.workdir import find_file_ci
+from navlab.core.workdir import find_file_ci
 
 __all__ = ["KeySpec", "Section", "IniConfig", "CHECKS", "key_specs", "check_value",
            "load_config", "config_from_ini", "ini_items", "write_config", "template_items",

@@ -2,7 +2,7 @@
 
 The ini files are Matlab-flavoured text: one ``name = value`` per line, ``%`` starts a comment,
 banner and free-text lines are ignored.  This module knows nothing about which keys exist (that is
-:mod:`navlab.config`); it turns a file into ``key -> IniEntry`` and back.
+:mod:`navlab.core.config`); it turns a file into ``key -> IniEntry`` and back.
 
 Values (``IniEntry.value``):
 
@@ -19,8 +19,8 @@ is the example line ``variable = value`` that every legacy file carries under ``
 may use CRLF, tabs and latin-1 bytes (decoded as UTF-8, falling back to latin-1).
 
 Errors: ``key =`` without a value, a key that is not an identifier, or a malformed vector/quoted
-string raise :class:`navlab.errors.IniError` with file and line.  A key given twice gives a
-:class:`navlab.errors.NavlabWarning` naming both lines; the last one wins.
+string raise :class:`navlab.core.errors.IniError` with file and line.  A key given twice gives a
+:class:`navlab.core.errors.NavlabWarning` naming both lines; the last one wins.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from navlab.errors import IniError, warn
+from navlab.core.errors import IniError, warn
 
 __all__ = ["IniEntry", "IniFile", "IniItem", "IniSection", "read_ini", "parse_ini_text",
            "write_ini", "format_value", "format_float", "KEY_RE"]

@@ -5,20 +5,17 @@ the Simulator's; ``ini_items`` / ``write_config`` write a configuration back (e.
 results of a run); ``reference_markdown()`` generates ``docs/ini-reference.md``.
 """
 
-from navlab.config.base import (CHECKS, IniConfig, KeySpec, check_value, config_from_ini,
+from navlab.core.config.base import (CHECKS, IniConfig, KeySpec, check_value, config_from_ini,
                                 format_default, ini_items, key_specs, load_config,
                                 template_items, write_config)
-from navlab.config.estimator import CovMatrixConfig, EstimatorConfig
-from navlab.config.preproc import PreprocConfig
-from navlab.config.simulator import (SIM_SENSOR_CLASSES, CmpsSimConfig, DepthmSimConfig,
+from navlab.core.config.estimator import CovMatrixConfig, EstimatorConfig
+from navlab.core.config.preproc import PreprocConfig
+from navlab.core.config.simulator import (SIM_SENSOR_CLASSES, CmpsSimConfig, DepthmSimConfig,
                                      DVLSimConfig, IMUSimConfig, PosmSimConfig, SimConfigs,
                                      SimulatorConfig, load_simulator_configs)
 
-#: every ini dataclass, in the order of the guide's Appendix E
-CONFIG_CLASSES = (SimulatorConfig, IMUSimConfig, PosmSimConfig, DepthmSimConfig, DVLSimConfig,
-                  CmpsSimConfig, EstimatorConfig, CovMatrixConfig, PreprocConfig)
-
-from navlab.config.reference import reference_markdown  # noqa: E402  (needs CONFIG_CLASSES)
+from navlab.core.config.catalog import CONFIG_CLASSES
+from navlab.core.config.reference import reference_markdown
 
 __all__ = ["CHECKS", "IniConfig", "KeySpec", "check_value", "config_from_ini", "format_default",
            "ini_items", "key_specs", "load_config", "template_items", "write_config",

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.earth import WGS84_A, WGS84_F
+from navlab.core.earth import WGS84_A, WGS84_F
 
 
 def rad(deg_):

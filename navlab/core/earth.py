@@ -6,7 +6,7 @@ in the angular velocity of L relative to E).  Units: metres, seconds, radians.
 
 Sources: NIMA TR8350.2 (3rd ed., 2000) for the constants, Somigliana's closed formula and the
 height series of normal gravity; navigation-reference.md sections 3 (table of test values).
-The numba versions used in the per-sample loops are in :mod:`navlab.kernels`.
+The numba versions used in the per-sample loops are in :mod:`navlab.core.kernels`.
 """
 
 from __future__ import annotations

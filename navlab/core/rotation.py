@@ -3,7 +3,7 @@
 Conventions (guide Appendix A, reference section 2): ``R_AB`` rotates B-coordinates into
 A-coordinates, ``v_A = R_AB v_B``.  Angles in radians.  Stacks of matrices are ``(..., 3, 3)``
 (time along axis 0: ``(N, 3, 3)``), stacks of vectors ``(..., 3)``; a single ``(3, 3)`` / ``(3,)``
-input works too.  The per-sample numba versions are in :mod:`navlab.kernels`.
+input works too.  The per-sample numba versions are in :mod:`navlab.core.kernels`.
 """
 
 from __future__ import annotations

@@ -1,0 +1,43 @@
+"""Every numbered figure of the plot menu, collected from the figure modules (figure number -> spec).
+
+The figure modules each list their figures (:class:`navlab.plot.registry.FigureList`); this module
+imports them and merges the lists once, refusing a number used twice.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from navlab.plot import figures_errors, figures_kf, figures_qc, figures_states, figures_summary
+from navlab.plot.registry import FigureSpec
+
+__all__ = ["all_figures", "get", "available_numbers"]
+
+_MODULES = (figures_states, figures_kf, figures_errors, figures_qc, figures_summary)
+
+
+@lru_cache(maxsize=1)
+def _catalog() -> dict[int, FigureSpec]:
+    out: dict[int, FigureSpec] = {}
+    for mod in _MODULES:
+        for spec in mod.FIGURES:
+            if spec.number in out:
+                raise RuntimeError(f"figure {spec.number} defined twice: {out[spec.number].short} "
+                                   f"and {spec.short}")
+            out[spec.number] = spec
+    return dict(sorted(out.items()))
+
+
+def all_figures() -> dict[int, FigureSpec]:
+    """Every figure, number -> :class:`~navlab.plot.registry.FigureSpec`, in number order."""
+    return dict(_catalog())
+
+
+def get(number: int) -> FigureSpec:
+    """The FigureSpec of ``number`` (KeyError when there is none)."""
+    return _catalog()[number]
+
+
+def available_numbers(data) -> list[int]:
+    """Sorted numbers of the figures that have data in ``data`` (a PlotData)."""
+    return [n for n, spec in _catalog().items() if spec.available(data)]

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles
 
 
@@ -42,13 +43,13 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp) / "data"
         k = 5000  # warm-up: load the compiled kernels (numba start-up) on files above the small size
-        datafiles.write_sensor(d, "IMU", tv[:k], sav_delta_theta_gyro_m=dth[:k], sav_delta_v_acc_m=dv[:k])
-        datafiles.read_sensor(d, "IMU")
+        sensor_files.write_sensor(d, "IMU", tv[:k], sav_delta_theta_gyro_m=dth[:k], sav_delta_v_acc_m=dv[:k])
+        sensor_files.read_sensor(d, "IMU")
 
-        t_w, _ = best_of(lambda: datafiles.write_sensor(
+        t_w, _ = best_of(lambda: sensor_files.write_sensor(
             d, "IMU", tv, sav_delta_theta_gyro_m=dth, sav_delta_v_acc_m=dv))
         size = sum(p.stat().st_size for p in d.iterdir()) / 1e6
-        t_r, s = best_of(lambda: datafiles.read_sensor(d, "IMU"))
+        t_r, s = best_of(lambda: sensor_files.read_sensor(d, "IMU"))
         exact = (np.array_equal(s.tv, tv) and np.array_equal(s.values["sav_delta_theta_gyro_m"], dth)
                  and np.array_equal(s.values["sav_delta_v_acc_m"], dv))
         print(f"navlab write_sensor IMU (3 files, {tv.size} rows, {size:.1f} MB): {t_w}")

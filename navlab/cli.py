@@ -278,7 +278,8 @@ def main_tv(argv: Sequence[str] | None = None) -> int:
     """``navlab-tv``: make_and_save_sensor_tv: write <sensor>_tv_desired.txt from intervals and rates."""
     p = argparse.ArgumentParser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
                                 "from intervals with a rate each, for <sensor>_tv_from_file = 1.")
-    p.add_argument("sensor", choices=("posm", "depthm", "DVL", "cmps"))
+    p.add_argument("sensor", metavar="SENSOR",
+                   help="an aiding sensor (posm, depthm, DVL, cmps, ...: navlab.sensors)")
     p.add_argument("--interval", nargs=3, type=float, action="append", default=[],
                    metavar=("T0", "T1", "RATE_HZ"), help="an interval and its rate (may be repeated)")
     p.add_argument("--file", metavar="F", help="read 'T0 T1 RATE_HZ' lines from this file")

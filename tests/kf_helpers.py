@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+from navlab.sensors import files as sensor_files
 
 SHARED = Path(__file__).parents[1] / ".." / "shared"
 LEGACY = SHARED / "legacy-ini"
@@ -74,7 +75,7 @@ def sim_data(result, data_dir: Path) -> dict:
     from navlab.core import datafiles
     out = {}
     for s, o in result.sensors.items():
-        tv_name, meas = datafiles.SENSOR_FILES[s]
+        tv_name, meas = sensor_files.registry.get(s).files
         files = {Path(tv_name).stem: Path(data_dir) / tv_name}
         values = {}
         for name, k in meas:

@@ -11,11 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import navlab.core.config as cfgmod
-from navlab.core.config import (CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig,
-                           EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
-                           SimulatorConfig, ini_items, key_specs, load_config,
-                           load_simulator_configs, reference_markdown, write_config)
+import navlab.sensors.configs as cfgmod
+from navlab.core.config import PreprocConfig, ini_items, key_specs, load_config, write_config
+from navlab.sensors.configs import CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig, EstimatorConfig, IMUSimConfig, PosmSimConfig, SimulatorConfig, load_simulator_configs, reference_markdown
 from navlab.core.errors import ConfigError, NavlabWarning
 from navlab.core.ini import read_ini
 
@@ -265,7 +263,7 @@ def test_every_key_documented():
 def test_reference_docs_up_to_date():
     committed = (ROOT / "docs" / "ini-reference.md").read_text(encoding="utf-8")
     assert committed == reference_markdown(), \
-        "docs/ini-reference.md is stale: regenerate it with navlab.core.config.reference_markdown()"
+        "docs/ini-reference.md is stale: regenerate it with navlab.sensors.configs.reference_markdown()"
     for cls in CONFIG_CLASSES:
         for key in key_specs(cls):
             assert f"| `{key}` |" in committed

@@ -15,6 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core import textcodec as C
 from navlab.core.errors import DataFileError
@@ -151,7 +152,7 @@ def _write_imu(d, n=5, **override):
     arrays = dict(sav_delta_theta_gyro_m=np.arange(3 * n).reshape(n, 3) * 1e-4,
                   sav_delta_v_acc_m=np.ones((n, 3)) * -0.0981)
     arrays.update(override)
-    return tv, arrays, D.write_sensor(d, "IMU", tv, **arrays)
+    return tv, arrays, sensor_files.write_sensor(d, "IMU", tv, **arrays)
 
 
 def test_sensor_round_trip_and_present_sensors(tmp_path):
@@ -159,15 +160,15 @@ def test_sensor_round_trip_and_present_sensors(tmp_path):
     tv, arrays, paths = _write_imu(d)
     assert sorted(p.name for p in paths) == ["IMU_tv.txt", "sav_delta_theta_gyro_m.txt",
                                              "sav_delta_v_acc_m.txt"]
-    D.write_sensor(d, "depthm", [1.0, 2.0], sav_z_depthm_m=[10.0, 10.5])
-    assert D.present_sensors(d) == ["IMU", "depthm"]
-    s = D.read_sensor(d, "IMU")
+    sensor_files.write_sensor(d, "depthm", [1.0, 2.0], sav_z_depthm_m=[10.0, 10.5])
+    assert sensor_files.present_sensors(d) == ["IMU", "depthm"]
+    s = sensor_files.read_sensor(d, "IMU")
     assert s.sensor == "IMU" and len(s) == 5 and np.array_equal(s.tv, tv)
     for k, a in arrays.items():
         assert np.array_equal(s.values[k], a) and s.files[k].name == k + ".txt"
-    z = D.read_sensor(d, "depthm").values["sav_z_depthm_m"]
+    z = sensor_files.read_sensor(d, "depthm").values["sav_z_depthm_m"]
     assert z.shape == (2,) and z[1] == 10.5
-    assert D.read_sensor(d, "DVL") is None
+    assert sensor_files.read_sensor(d, "DVL") is None
 
 
 def test_sensor_files_case_insensitive(tmp_path):
@@ -175,9 +176,9 @@ def test_sensor_files_case_insensitive(tmp_path):
     d.mkdir()
     (d / "dvl_TV.txt").write_text("1\n2\n")
     (d / "SAV_v_EB_B_DVL_m.TXT").write_text("1 0 0\n1 0 0.1\n")
-    assert D.present_sensors(d) == ["DVL"]
-    assert D.read_sensor(d, "dvl").values["sav_v_EB_B_DVL_m"][1, 2] == 0.1
-    D.write_sensor(d, "DVL", [1.0, 2.0, 3.0], sav_v_EB_B_DVL_m=np.zeros((3, 3)))
+    assert sensor_files.present_sensors(d) == ["DVL"]
+    assert sensor_files.read_sensor(d, "dvl").values["sav_v_EB_B_DVL_m"][1, 2] == 0.1
+    sensor_files.write_sensor(d, "DVL", [1.0, 2.0, 3.0], sav_v_EB_B_DVL_m=np.zeros((3, 3)))
     assert sorted(os.listdir(d)) == ["SAV_v_EB_B_DVL_m.TXT", "dvl_TV.txt"]   # rewritten in place
 
 
@@ -186,13 +187,13 @@ def test_row_count_mismatch_names_both_files_and_the_line(tmp_path):
     _write_imu(d)
     p = d / "sav_delta_v_acc_m.txt"
     p.write_text(p.read_text() + "1 2 3\n")
-    e = _err(d, lambda path: D.read_sensor(path, "IMU"))
+    e = _err(d, lambda path: sensor_files.read_sensor(path, "IMU"))
     assert e.file == str(p) and e.line == 6
     assert "6 rows" in str(e) and "IMU_tv.txt has 5" in str(e)
     t = d / "IMU_tv.txt"
     t.write_text(t.read_text() + "0.06\n0.07\n")
     p.write_text("\n".join(p.read_text().splitlines()[:5]) + "\n")
-    e = _err(d, lambda path: D.read_sensor(path, "IMU"))
+    e = _err(d, lambda path: sensor_files.read_sensor(path, "IMU"))
     assert e.file == str(t) and e.line == 6
 
 
@@ -200,20 +201,20 @@ def test_one_of_the_pair_missing_names_both(tmp_path):
     d = tmp_path / "data"
     _write_imu(d)
     (d / "sav_delta_v_acc_m.txt").unlink()
-    e = _err(d, lambda path: D.read_sensor(path, "IMU"))
+    e = _err(d, lambda path: sensor_files.read_sensor(path, "IMU"))
     assert "IMU_tv.txt" in str(e) and "sav_delta_v_acc_m.txt" in str(e)
     (d / "IMU_tv.txt").unlink()
-    e = _err(d, lambda path: D.read_sensor(path, "IMU"))
+    e = _err(d, lambda path: sensor_files.read_sensor(path, "IMU"))
     assert "IMU_tv.txt" in str(e) and "sav_delta_theta_gyro_m.txt" in str(e)
 
 
 def test_write_sensor_rejects_bad_arrays(tmp_path):
     with pytest.raises(TypeError):
-        D.write_sensor(tmp_path, "posm", [1.0], sav_n_E_posm=np.ones((1, 3)))
+        sensor_files.write_sensor(tmp_path, "posm", [1.0], sav_n_E_posm=np.ones((1, 3)))
     with pytest.raises(ValueError):
-        D.write_sensor(tmp_path, "posm", [1.0, 2.0], sav_n_E_posm_m=np.ones((2, 2)))
+        sensor_files.write_sensor(tmp_path, "posm", [1.0, 2.0], sav_n_E_posm_m=np.ones((2, 2)))
     with pytest.raises(DataFileError):
-        D.write_sensor(tmp_path, "posm", [1.0, 1.0], sav_n_E_posm_m=np.ones((2, 3)))
+        sensor_files.write_sensor(tmp_path, "posm", [1.0, 1.0], sav_n_E_posm_m=np.ones((2, 3)))
     assert not list(tmp_path.iterdir())
 
 

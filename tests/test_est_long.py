@@ -21,7 +21,8 @@ TEMPLATE_TRAJRATE = Path(__file__).parents[1] / "navlab" / "templates" / "trajra
 def test_24_hours_covariance_stays_symmetric_positive_definite(tmp_path):
     if not LEGACY.is_dir():
         pytest.skip("shared/legacy-ini is absent")
-    from navlab.core.config import CovMatrixConfig, load_config
+    from navlab.core.config import load_config
+    from navlab.sensors.configs import CovMatrixConfig
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs
     from navlab.estimator.kalman import FilterOptions, run_filter
@@ -39,9 +40,7 @@ def test_24_hours_covariance_stays_symmetric_positive_definite(tmp_path):
     inp = read_inputs(wd, sim_data(res, wd / "data"))
     P0 = make_cov_matrix(inp.cfg, load_config(CovMatrixConfig, wd), inp.layout)
     t1 = time.perf_counter()
-    fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop, inp.t_start,
-                    inp.nav0(), P0, inp.layout, inp.pd_gyro, inp.pd_acc, inp.bias_std,
-                    inp.bias_T, inp.series, FilterOptions(n_reset=5, keep_history=True))
+    fr = run_filter(inp, inp.nav0(), P0, FilterOptions(n_reset=5, keep_history=True))
     t2 = time.perf_counter()
     try:
         N = fr.schedule.t.size

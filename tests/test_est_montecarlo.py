@@ -84,7 +84,7 @@ def _initial_state(inp, cov, P0, data, rng, from_sensors):
     cmps and DVL (their error is -(bias + white noise), as navlab-cov assumes), roll and pitch
     with errors drawn from cov_matrix.ini."""
     from navlab.estimator import naveq
-    from navlab.estimator.states import apply_error_jit
+    from navlab.core.errorstate import apply_error_jit
     from navlab.core.nvector import n_E2lat_long
     nav0 = inp.nav0()                     # = the simulator's initial truth
     if not from_sensors:
@@ -104,12 +104,13 @@ def _initial_state(inp, cov, P0, data, rng, from_sensors):
 
 def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
     """One seed: true errors e (K, n) and covariances P (K, n, n) of the filter and smoother."""
-    from navlab.core.config import CovMatrixConfig, load_config
+    from navlab.core.config import load_config
+    from navlab.sensors.configs import CovMatrixConfig
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs
     from navlab.estimator.kalman import FilterOptions, run_filter
     from navlab.estimator.smoother import smooth
-    from navlab.estimator.states import nav_error_many
+    from navlab.core.errorstate import nav_error_many
     from navlab.simulator.run import run_simulator
 
     set_key(wd / "Simulator.ini", "random_seed", seed)
@@ -119,9 +120,7 @@ def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
     cov = load_config(CovMatrixConfig, wd)
     P0 = make_cov_matrix(inp.cfg, cov, inp.layout)
     nav0 = _initial_state(inp, cov, P0, data, rng, from_sensors)
-    fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop, inp.t_start, nav0,
-                    P0, inp.layout, inp.pd_gyro, inp.pd_acc, inp.bias_std, inp.bias_T,
-                    inp.series, FilterOptions(n_reset=int(inp.cfg.n_of_k_KF_per_reset)))
+    fr = run_filter(inp, nav0, P0, FilterOptions(n_reset=int(inp.cfg.n_of_k_KF_per_reset)))
     sim = sim_store(res)
     t = fr.schedule.t
     n_t, z_t, R_EB_t, v_E_t, _ = truth_at(sim, t)

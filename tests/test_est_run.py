@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from kf_helpers import LEGACY, example_workdir, set_key, truth_at
+from navlab.sensors import files as sensor_files
 
 pytestmark = pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent")
 
@@ -86,12 +87,12 @@ def test_dropouts_and_ignored_measurements(example, tmp_path):
     wd = _copy(example, tmp_path)
     d = wd / "data"
     for s in ("posm", "depthm", "DVL", "cmps"):
-        sd = datafiles.read_sensor(d, s)
+        sd = sensor_files.read_sensor(d, s)
         keep = (sd.tv < 150) | (sd.tv > 165)
-        datafiles.write_sensor(d, s, sd.tv[keep], **{k: v[keep] for k, v in sd.values.items()})
+        sensor_files.write_sensor(d, s, sd.tv[keep], **{k: v[keep] for k, v in sd.values.items()})
     # one DVL measurement after the IMU data: ignored and counted
-    sd = datafiles.read_sensor(d, "DVL")
-    datafiles.write_sensor(d, "DVL", np.append(sd.tv, 300.0),
+    sd = sensor_files.read_sensor(d, "DVL")
+    sensor_files.write_sensor(d, "DVL", np.append(sd.tv, 300.0),
                            sav_v_EB_B_DVL_m=np.vstack([sd.values["sav_v_EB_B_DVL_m"], [[2, 0, 0]]]))
     r = _run(wd)
     assert r.summary["n_KF_steps_without_measurements"] >= 14
@@ -137,7 +138,7 @@ def test_quality_file_and_perfect_init(example, tmp_path):
     from navlab.core import datafiles
     from navlab.core.results import load_results
     wd = _copy(example, tmp_path)
-    n = datafiles.read_sensor(wd / "data", "DVL").tv.size
+    n = sensor_files.read_sensor(wd / "data", "DVL").tv.size
     std = np.full((n, 3), 6e-3)
     bias = np.full((n, 3), 3e-3)
     T = np.where(np.arange(n)[:, None] < n // 2, 800.0, 400.0) * np.ones((1, 3))
@@ -193,7 +194,8 @@ def test_bad_inputs(example, tmp_path):
 
 def test_sensor_values_for_init_writes_values_only(example, tmp_path):
     from navlab.estimator.init import get_sensor_values_for_init
-    from navlab.core.config import EstimatorConfig, load_config
+    from navlab.core.config import load_config
+    from navlab.sensors.configs import EstimatorConfig
     wd = _copy(example, tmp_path)
     before = (wd / "Estimator.ini").read_text()
     text = get_sensor_values_for_init(wd, t=50.0, write=True)

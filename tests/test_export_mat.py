@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.io
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core.errors import NavlabWarning
 from navlab.export.mat import MAT_MAX_SAMPLES, mat_variables
@@ -29,7 +30,7 @@ def wd(tmp_path_factory):
 
 def test_guide_snippet_first_posm_measurement(wd):
     m = scipy.io.loadmat(wd / "matlab.mat")
-    posm = D.read_sensor(wd / "data", "posm")
+    posm = sensor_files.read_sensor(wd / "data", "posm")
     n = posm.tv.size
     assert m["sav_n_E_posm_m"].shape == (3, n) and m["posm_tv"].shape == (1, n)
     np.testing.assert_array_equal(m["sav_n_E_posm_m"][:, 0], posm.values["sav_n_E_posm_m"][0])
@@ -42,9 +43,9 @@ def test_guide_snippet_first_posm_measurement(wd):
 
 def test_every_D2_array_and_the_sim_store(wd):
     m = scipy.io.loadmat(wd / "matlab.mat")
-    for sensor in D.present_sensors(wd / "data"):
-        s = D.read_sensor(wd / "data", sensor)
-        tv_name = D.SENSOR_FILES[sensor][0][:-4]
+    for sensor in sensor_files.present_sensors(wd / "data"):
+        s = sensor_files.read_sensor(wd / "data", sensor)
+        tv_name = sensor_files.registry.get(sensor).files[0][:-4]
         np.testing.assert_array_equal(m[tv_name], s.tv.reshape(1, -1))
         for name, a in s.values.items():
             np.testing.assert_array_equal(m[name], a.reshape(len(s.tv), -1).T)
@@ -74,7 +75,7 @@ def test_size_limit_leaves_out_the_long_histories(wd):
 
 def test_interval_cuts_measurements_and_sim_histories(wd):
     v = mat_variables(wd, interval=(30.0, 60.0))
-    posm = D.read_sensor(wd / "data", "posm")
+    posm = sensor_files.read_sensor(wd / "data", "posm")
     inside = (posm.tv >= 30.0) & (posm.tv <= 60.0)
     np.testing.assert_array_equal(v["posm_tv"].ravel(), posm.tv[inside])
     np.testing.assert_array_equal(v["sav_n_E_posm_m"], posm.values["sav_n_E_posm_m"][inside].T)

@@ -10,7 +10,7 @@ import pytest
 import scipy.linalg
 
 from navlab.estimator import smoother as S
-from navlab.estimator import states as st
+from navlab.estimator import dynamics as st
 
 
 def _spd(rng, n, N):

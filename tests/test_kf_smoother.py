@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from navlab.estimator.smoother import rts_feedback
-from navlab.estimator.kalman import meas_update
+from navlab.estimator.update import meas_update
 
 
 def _textbook(Phis, Q, H, R, zs, x0, P0):
@@ -63,7 +63,8 @@ def test_feedback_rts_equals_textbook(n_reset):
         P_p[k], Phi_s[k] = P, Phis[k]
         z = zs[k] - H @ ref                      # measured minus computed
         nu, nus = np.zeros(m), np.zeros(m)
-        meas_update(dx, P.copy(), Pn, z, H, R, np.array([0, m], dtype=np.int64), Delta[k], nu, nus)
+        meas_update(dx, P.copy(), Pn, z, H, R, np.array([0, m], dtype=np.int64), Delta[k], nu, nus,
+                    np.empty(m))
         P = Pn.copy()
         P_u[k] = P
         U[k] = ref + dx

@@ -1,5 +1,6 @@
-"""Error-state model: discretisation vs scipy Van Loan, F vs numerical error propagation,
-measurement H vs the exact measurement functions perturbed with the feedback operator."""
+"""Error-state model: discretisation vs scipy Van Loan, F vs numerical error propagation, and
+every registered sensor's compiled measurement model (the one the filter runs) against the exact
+measurement functions perturbed with the feedback operator."""
 
 from types import SimpleNamespace
 
@@ -7,8 +8,57 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from navlab.estimator import states as st
-from navlab.estimator import measurements as ms
+from navlab.core import errorstate as es
+from navlab.core.errorstate import yaw_pitch_north
+from navlab.estimator import dynamics as dyn
+from navlab.estimator.blocks import LIN_N, coupling_functions
+from navlab.estimator.layout import StateLayout
+from navlab.estimator.update import stack_measurements
+from navlab.sensors import registry
+from navlab.sensors.context import MAX_PARAMS, MAX_VALUES
+
+ALL = ("posm", "depthm", "DVL", "cmps")
+
+
+def _build_F_Q(lay, R_EL, z, R_LB, v_L, f_L, pd_g, pd_a, b_std, b_T, F, Q):
+    """F and Q of the state blocks at the linearisation point (estimator.dynamics.build_F_Q)."""
+    lin = np.zeros(LIN_N)
+    lin[0:9] = R_EL.ravel()
+    lin[9] = z
+    lin[10:19] = R_LB.ravel()
+    lin[19:22] = v_L
+    lin[22:25] = f_L
+    kinds, offs, par = lay.coupling_tables({"nav": np.concatenate([pd_g, pd_a])})
+    dyn.build_F_Q(lin, coupling_functions(), kinds, offs, par, lay.n_nav, b_std, b_T, F, Q)
+
+
+def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
+    """update.stack_measurements (the filter's kernel, every sensor's compiled model) for
+    [(sensor, values, std_w), ...] at the computed state c."""
+    ms = registry.measurements()
+    code_of = {m.name: i for i, m in enumerate(ms)}
+    codes = np.array([code_of[s] for s, _, _ in meas], dtype=np.int64)
+    vals = np.zeros((len(meas), MAX_VALUES))
+    sw = np.zeros((len(meas), MAX_VALUES))
+    for i, (_, v, w) in enumerate(meas):
+        if v is not None:
+            vals[i, :np.size(v)] = np.ravel(v)
+            sw[i, :np.size(w)] = np.ravel(w)
+    params = np.zeros((len(ms), MAX_PARAMS))
+    params[code_of["ZUPT"], 0] = std_zupt
+    offsets = np.array([lay.offset(m.name) for m in ms], dtype=np.int64)
+    dims = np.array([m.dim for m in ms], dtype=np.int64)
+    models = tuple(m.compiled_model() for m in ms)
+    return stack_measurements(models, codes, vals, sw, params, offsets, dims, c.R_EL, c.z,
+                              c.R_LB, c.v_EB_L, np.zeros(3), x, b, lay.n_nav, relin)
+
+
+def _measurement(sensor, lay, state, b, vals=None, std_w=None, std_zupt=0.01):
+    """``(z, H, R)`` of one measurement at the computed state (relin off)."""
+    d = registry.get(sensor).dim
+    w = np.ones(d) if std_w is None else std_w
+    zv, H, R, _ = _stack(lay, [(sensor, vals, w)], state, np.zeros(lay.n), b, False, std_zupt)
+    return zv, H, R
 
 
 def _R_EL(lat, lon, wa):
@@ -52,18 +102,18 @@ def _van_loan(F, Q, dt):
 
 @pytest.mark.parametrize("dt", [0.01, 0.5, 1.0, 7.0])
 def test_discretize_equals_van_loan(dt):
-    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    lay = StateLayout.for_sensors(ALL)
     assert lay.n == 22
     s = _state()
     F = np.zeros((22, 22))
     Q = np.zeros((22, 22))
     nb = 22 - 9
-    st.build_F_Q(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, s.R_LB @ np.array([0.3, -0.2, -9.7]),
-                 np.full(3, 2.91e-5), np.full(3, 9.81e-5), 9,
-                 np.linspace(1e-5, 2.0, nb), np.linspace(60, 900, nb), F, Q)
+    _build_F_Q(lay, s.R_EL, s.z[0], s.R_LB, s.v_EB_L, s.R_LB @ np.array([0.3, -0.2, -9.7]),
+               np.full(3, 2.91e-5), np.full(3, 9.81e-5), np.linspace(1e-5, 2.0, nb),
+               np.linspace(60, 900, nb), F, Q)
     Phi = np.zeros((22, 22))
     Qd = np.zeros((22, 22))
-    st.discretize(F, Q, dt, Phi, Qd)
+    dyn.discretize(F, Q, dt, Phi, Qd)
     Phi_r, Qd_r = _van_loan(F, Q, dt)
     assert np.abs(Phi - Phi_r).max() <= 1e-11 * np.abs(Phi_r).max()
     # compare each element relative to the geometric mean of its diagonal entries
@@ -131,26 +181,26 @@ def test_F_matches_numerical_error_propagation():
     dx0 = np.zeros(22)
     dx0[:9] = [3.0, -2.0, 0.5, 0.05, -0.03, 0.02, 1e-3, -2e-3, 3e-3]
     tru = [a.copy() for a in (s.R_EL, s.z, s.R_LB, s.v_EB_L)]
-    st.apply_error_jit(tru[0], tru[1], tru[2], tru[3], dx0)
+    es.apply_error_jit(tru[0], tru[1], tru[2], tru[3], dx0)
     T = 2.0
     Rc = run(s.R_EL, s.z[0], s.R_LB, s.v_EB_L, T)
     Rt = run(tru[0], tru[1][0], tru[2], tru[3], T)
     # true error at T in the error-state definitions
     R_LB_c = Rc[3].T @ Rc[0]
     v_L_c = Rc[3].T @ Rc[2]
-    err = st.nav_error_many(Rc[3][None], np.array([Rc[4]]), R_LB_c[None], v_L_c[None],
+    err = es.nav_error_many(Rc[3][None], np.array([Rc[4]]), R_LB_c[None], v_L_c[None],
                             -Rt[3][:, 2][None], np.array([Rt[4]]), Rt[0][None], Rt[2][None])[0]
-    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    lay = StateLayout.for_sensors(ALL)
     F = np.zeros((22, 22))
     Q = np.zeros((22, 22))
     # linearise at the time-average attitude and L-frame specific force of the computed run
     # (what the navigation kernel accumulates), the mean velocity
     f_L_avg, R_LB_avg = Rc[5], Rc[6]
-    st.build_F_Q(s.R_EL, s.z[0], R_LB_avg, 0.5 * (s.v_EB_L + v_L_c), f_L_avg, np.zeros(3),
-                 np.zeros(3), 9, np.ones(13), np.full(13, 1e20), F, Q)
+    _build_F_Q(lay, s.R_EL, s.z[0], R_LB_avg, 0.5 * (s.v_EB_L + v_L_c), f_L_avg, np.zeros(3),
+               np.zeros(3), np.ones(13), np.full(13, 1e20), F, Q)
     Phi = np.zeros((22, 22))
     Qd = np.zeros((22, 22))
-    st.discretize(F, Q, T, Phi, Qd)
+    dyn.discretize(F, Q, T, Phi, Qd)
     pred = (Phi @ dx0)[:9]
     # first-order agreement: the residual is of second order in the errors
     assert np.abs(err[0:3] - pred[0:3]).max() < 2e-3, (err, pred)
@@ -195,7 +245,6 @@ def _reorient(R_EL, n_new):
 
 
 def _exact_meas(sensor, s):
-    from navlab.estimator.measurements import yaw_pitch_north
     if sensor == "depthm":
         return np.array([s.z[0]])
     if sensor == "DVL":
@@ -209,7 +258,7 @@ def _exact_meas(sensor, s):
 @pytest.mark.parametrize("sensor", ["posm", "depthm", "DVL", "cmps", "ZUPT"])
 @pytest.mark.parametrize("wa", [0.0, 0.7])
 def test_measurement_H_against_exact_functions(sensor, wa):
-    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    lay = StateLayout.for_sensors(ALL)
     s = _state(wa=wa)
     rng = np.random.default_rng(3)
     b = np.zeros(22)
@@ -221,9 +270,9 @@ def test_measurement_H_against_exact_functions(sensor, wa):
             dx = dx0 * scale_dx
             t = SimpleNamespace(R_EL=s.R_EL.copy(), z=s.z.copy(), R_LB=s.R_LB.copy(),
                                 v_EB_L=s.v_EB_L.copy())
-            st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, dx)
+            es.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, dx)
             # a measurement of the true state (no noise, no bias) gives z ~= H dx
-            d = ms.DIMS[sensor]
+            d = registry.get(sensor).dim
             if sensor == "posm":
                 vals = (-t.R_EL[:, 2])[None]
             elif sensor == "ZUPT":
@@ -232,10 +281,7 @@ def test_measurement_H_against_exact_functions(sensor, wa):
                 vals = _exact_meas(sensor, t)[None]
                 if sensor == "cmps":
                     vals = np.mod(vals, 2 * np.pi)
-            ser = None if vals is None else ms.SensorSeries(sensor, np.zeros(1), vals,
-                                                             np.ones((1, d)), np.ones((1, d)),
-                                                             np.ones((1, d)))
-            z, H, R = ms.measurement(sensor, lay, 0, s, b, ser)
+            z, H, R = _measurement(sensor, lay, s, b, None if vals is None else vals[0])
             if sensor == "ZUPT":
                 # ZUPT: z = -v_c is the innovation of a zero velocity; H dx = dv
                 assert np.allclose(H @ dx, dx[3:6])
@@ -256,11 +302,10 @@ def test_measurement_H_against_exact_functions(sensor, wa):
 def test_left_jacobian_so3_against_finite_differences():
     """``exp([phi + d]x) = exp([J d]x) exp([phi]x)`` to first order in d (J = left Jacobian):
     the residual falls with d^2."""
-    from navlab.estimator.measurements import _left_jacobian_so3
     from scipy.spatial.transform import Rotation
     phi = np.array([0.01, -0.02, 0.035])
     J = np.zeros((3, 3))
-    _left_jacobian_so3(phi, J)
+    es.left_jacobian_so3_jit(phi, J)
     rng = np.random.default_rng(5)
     for eps in (1e-4, 1e-5):
         d = rng.normal(size=3) * eps
@@ -270,40 +315,23 @@ def test_left_jacobian_so3_against_finite_differences():
     assert np.abs(J - np.eye(3)).max() > 0.01           # not trivially the identity here
 
 
-def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
-    """measurements.stack_measurements_jit for [(sensor, values, std_w), ...]."""
-    codes = np.array([ms.CODES[s] for s, _, _ in meas], dtype=np.int64)
-    vals = np.zeros((len(meas), 3))
-    sw = np.zeros((len(meas), 3))
-    for i, (s, v, w) in enumerate(meas):
-        if v is not None:
-            vals[i, :np.size(v)] = np.ravel(v)
-            sw[i, :np.size(w)] = np.ravel(w)
-    off = np.array([lay.offset(s) if s != "ZUPT" else -1 for s in ms.CODES], dtype=np.int64)
-    return ms.stack_measurements_jit(codes, vals, sw, off, c.R_EL, c.z, c.R_LB, c.v_EB_L, x, b,
-                                     relin, std_zupt)
-
-
-def test_compiled_stack_equals_the_measurement_functions():
-    """The compiled stacking kernel the filter uses (all measurements of a step, one call)
-    gives exactly the z, H, R of :func:`measurements.measurement` row by row (the reference
-    the H tests above check), for every sensor, at the computed state (relin off)."""
-    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+def test_stack_of_several_equals_each_alone():
+    """All measurements of a step in one call give, block by block, exactly the z, H, R of each
+    measurement evaluated alone (the blocks the H tests above check), and R is diagonal."""
+    lay = StateLayout.for_sensors(ALL)
     s = _state(wa=0.7)
     rng = np.random.default_rng(2)
     b = rng.normal(size=22) * 1e-3
     t = SimpleNamespace(R_EL=s.R_EL.copy(), z=s.z.copy(), R_LB=s.R_LB.copy(),
                         v_EB_L=s.v_EB_L.copy())
-    st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, rng.normal(size=9) * 1e-2)
+    es.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, rng.normal(size=9) * 1e-2)
     meas = [("posm", -t.R_EL[:, 2], [1.5, 1.2]), ("depthm", [t.z[0] + 0.1], [0.02]),
             ("DVL", _exact_meas("DVL", t), [6e-3, 5e-3, 4e-3]),
             ("cmps", np.mod(_exact_meas("cmps", t), 2 * np.pi), [1e-4]), ("ZUPT", None, None)]
     zv, H, R, blocks = _stack(lay, meas, s, np.zeros(22), b, False, 0.02)
     for i, (sensor, v, w) in enumerate(meas):
-        ser = None if v is None else ms.SensorSeries(
-            sensor, np.zeros(1), np.atleast_2d(v), np.atleast_2d(w), np.ones((1, len(w))),
-            np.ones((1, len(w))))
-        z1, H1, R1 = ms.measurement(sensor, lay, 0, s, b, ser, 0.02)
+        z1, H1, R1 = _measurement(sensor, lay, s, b, v, None if w is None else np.asarray(w),
+                                  0.02)
         sl = slice(blocks[i], blocks[i + 1])
         np.testing.assert_allclose(zv[sl], z1, rtol=0, atol=1e-12)
         np.testing.assert_array_equal(H[sl], H1)
@@ -319,13 +347,12 @@ def test_relinearized_measurement_at_the_corrected_state(sensor):
     ``H d`` to second order in d, with x as large as before the first reset (2 m, 0.1 m/s,
     2 deg).  Without the composition Jacobian (H of c (+) x alone) the attitude columns are
     wrong to first order (|x_eps| / 2 ~ 2 %): checked for the DVL and the compass."""
-    from navlab.estimator.measurements import _left_jacobian_so3
-    lay = st.StateLayout.for_sensors(("posm", "depthm", "DVL", "cmps"))
+    lay = StateLayout.for_sensors(ALL)
     s = _state(wa=0.7)
     c = SimpleNamespace(R_EL=s.R_EL, z=s.z, R_LB=s.R_LB, v_EB_L=s.v_EB_L,
                         dtheta_l=np.zeros(3), dv_l=np.zeros(3))
     o = lay.offset(sensor)
-    dm = ms.DIMS[sensor]
+    dm = registry.get(sensor).dim
     rng = np.random.default_rng(8)
     x = np.zeros(22)
     x[:9] = [2.0, -1.5, 0.3, 0.1, -0.05, 0.02, 0.004, -0.003, 0.035]
@@ -339,7 +366,7 @@ def test_relinearized_measurement_at_the_corrected_state(sensor):
     def innovation(d):
         t = SimpleNamespace(R_EL=c.R_EL.copy(), z=c.z.copy(), R_LB=c.R_LB.copy(),
                             v_EB_L=c.v_EB_L.copy())
-        st.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, x + d)
+        es.apply_error_jit(t.R_EL, t.z, t.R_LB, t.v_EB_L, x + d)
         if sensor == "posm":
             vals = -t.R_EL[:, 2]
         else:
@@ -359,7 +386,7 @@ def test_relinearized_measurement_at_the_corrected_state(sensor):
         d[6:9] = [1e-4, -2e-4, 1.5e-4]
         nu, H = innovation(d)
         J = np.zeros((3, 3))
-        _left_jacobian_so3(x[6:9].copy(), J)
+        es.left_jacobian_so3_jit(x[6:9].copy(), J)
         H0 = H.copy()
         H0[:, 6:9] = H[:, 6:9] @ np.linalg.inv(J)
         r, r0 = np.abs(nu - H @ d).max(), np.abs(nu - H0 @ d).max()

@@ -34,8 +34,8 @@ def _block(omega, f_B, T=1.0, h=0.01, lat=60 * D, rpy=(3 * D, -5 * D, 40 * D)):
     dtheta = np.tile(np.asarray(omega, float) * h, (n, 1))
     dv = np.tile(np.asarray(f_B, float) * h, (n, 1))
     sums = np.zeros(nq.N_SUMS)
-    nq._nav_kernel_norec(s.R_EL, s.z, s.R_LB, s.v_EB_L, s.dtheta_l, s.dv_l, dtheta, dv, tv, n,
-                         0.0, np.zeros(3), np.zeros(3), sums)
+    nq._nav_kernel(s.arrays(), nq.ImuArrays(tv, dtheta, dv), 0, n, 0.0, np.zeros(3), np.zeros(3),
+                   nq.no_record(), sums)
 
     def R_LB(t):
         return (Rotation.from_rotvec(-w_IL * t).as_matrix() @ R_LB0
@@ -56,13 +56,13 @@ def test_L_frame_force_and_attitude_integrals_of_a_turning_body():
     omega = np.array([0.0, 0.5, 0.0])
     f_B = np.array([1.0, 0.2, -9.8])
     sums, f_ref, R_ref, R0, R1 = _block(omega, f_B)
-    assert abs(sums[6] - 1.0) < 1e-12
-    np.testing.assert_allclose(sums[7:10], f_ref, rtol=0, atol=5e-7)
-    R_int = sums[10:19].reshape(3, 3)
+    assert abs(sums[nq.SUM_DT] - 1.0) < 1e-12
+    np.testing.assert_allclose(sums[nq.SUM_U_L:nq.SUM_U_L + 3], f_ref, rtol=0, atol=5e-7)
+    R_int = sums[nq.SUM_R_LB:nq.SUM_R_LB + 9].reshape(3, 3)
     np.testing.assert_allclose(R_int, R_ref, rtol=0, atol=3e-6)
     # the body-frame sums are the plain increments
-    np.testing.assert_allclose(sums[3:6], f_B * 1.0, rtol=1e-12)
-    np.testing.assert_allclose(sums[0:3], omega * 1.0, rtol=1e-12)
+    np.testing.assert_allclose(sums[nq.SUM_DV:nq.SUM_DV + 3], f_B * 1.0, rtol=1e-12)
+    np.testing.assert_allclose(sums[nq.SUM_DTHETA:nq.SUM_DTHETA + 3], omega * 1.0, rtol=1e-12)
     # the former approximation (mean body force rotated by the endpoint-mean attitude) is
     # far outside these tolerances: the test can tell the two apart
     old = 0.5 * (R0 + R1) @ f_B

@@ -7,7 +7,7 @@ matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from navlab.plot import geo  # noqa: E402
+from navlab.core import geo  # noqa: E402
 from navlab.plot.data import PlotData, State  # noqa: E402
 from navlab.plot.draw import decimate_indices  # noqa: E402
 from navlab.plot.figures_errors import estimation_error  # noqa: E402

@@ -10,7 +10,13 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from navlab.core.datafiles import write_matrix  # noqa: E402
 from navlab.plot.data import PlotData, load_plot_data  # noqa: E402
-from navlab.plot.figures_summary import bias_rows, fig_summary_aiding  # noqa: E402
+from navlab.plot import catalog  # noqa: E402
+from navlab.plot.figures_summary import bias_rows  # noqa: E402
+
+
+def fig_summary_aiding(d, fig):
+    """Figure 46 as the catalog has it (made from the sensor registry)."""
+    catalog.get(46).draw(d, fig)
 from navlab.plot.synthetic import MODELS, make_synthetic_workdir  # noqa: E402
 
 MODEL = 3e-3  # std_Dv_DVL_bias_* in MODELS, m/s

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from ini_helpers import set_keys
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 
 TRAJRATE = '''import numpy as np
@@ -84,14 +85,14 @@ def test_batch_output_matches_the_simulators_clean_files(simdir, real):
     res = run(real, batch=True)
     assert D.read_start_time(real / "data") == (1234567890.0, True)
     wild_truth = np.loadtxt(simdir[1] / "true_wildpoints.txt", comments="%", ndmin=2)
-    a_all = {s: D.read_sensor(sim / "data", s) for s in D.SENSORS}
+    a_all = {s: sensor_files.read_sensor(sim / "data", s) for s in sensor_files.registry.sensor_names()}
     tol = {"sav_delta_theta_gyro_m": 1e-13, "sav_delta_v_acc_m": 1e-11,
            "sav_z_depthm_m": 2e-4,          # 5-decimal raw depth + attitude from the compass
            "sav_v_EB_B_DVL_m": 3e-4,        # gyro rate vs the true body rate for omg x l
            "sav_yaw_north_cmps_m": 1e-7,    # 6-decimal raw degrees
            "sav_n_E_posm_m": 3e-9}          # 2 cm: lever arm through the compass attitude
-    for s in D.SENSORS:
-        a, b = a_all[s], D.read_sensor(real / "data", s)
+    for s in sensor_files.registry.sensor_names():
+        a, b = a_all[s], sensor_files.read_sensor(real / "data", s)
         idx = np.searchsorted(a.tv, b.tv)
         np.testing.assert_allclose(a.tv[idx], b.tv, atol=1e-9)
         for stem, va in a.values.items():
@@ -103,8 +104,8 @@ def test_batch_output_matches_the_simulators_clean_files(simdir, real):
                 good = ~np.isin(b.tv + 1234567890, wild_truth[:, 0])
             assert np.abs(d[good]).max() < tol[stem], stem
     # DVL rows without bottom lock are dropped; every wild point is gone, few good ones lost
-    assert len(D.read_sensor(real / "data", "DVL")) < len(a_all["DVL"])
-    posm = D.read_sensor(real / "data", "posm")
+    assert len(sensor_files.read_sensor(real / "data", "DVL")) < len(a_all["DVL"])
+    posm = sensor_files.read_sensor(real / "data", "posm")
     assert not np.isin(posm.tv + 1234567890, wild_truth[:, 0]).any()
     assert len(posm) >= len(a_all["posm"]) - len(wild_truth) - 2
     q = D.read_est_quality(real / "posm_est_quality.txt", len(posm), 2)
@@ -161,9 +162,9 @@ def test_messy_logs_are_repaired_or_skipped_and_listed(simdir, real):
     assert "DVLData0003.txt: empty" in log
     assert "DVL: 1 empty file(s)" in log
     assert re.search(r"depthm: 1 gap\(s\)", log) and "s without data after DepthData0001.txt" in log
-    depth = D.read_sensor(d, "depthm")
+    depth = sensor_files.read_sensor(d, "depthm")
     assert np.all(np.diff(depth.tv) > 0)
-    cm = D.read_sensor(d, "cmps")
+    cm = sensor_files.read_sensor(d, "cmps")
     assert np.all(np.diff(cm.tv) > 0)
     # the merged raw files hold the cleaned rows
     raw_depth = (d / "raw_depthm.txt").read_text().splitlines()
@@ -204,11 +205,11 @@ def test_interactive_answers(simdir, real, monkeypatch):
         return next(answers)
     run(real, batch=False, input_fn=fake_input)
     assert next(answers, None) is None
-    imu = D.read_sensor(real / "data", "IMU")
+    imu = sensor_files.read_sensor(real / "data", "IMU")
     assert imu.tv[0] >= 10 and imu.tv[-1] <= 100
-    dep = D.read_sensor(real / "data", "depthm")
+    dep = sensor_files.read_sensor(real / "data", "depthm")
     np.testing.assert_allclose(np.diff(dep.tv), 1.0)
-    cm = D.read_sensor(real / "data", "cmps")
+    cm = sensor_files.read_sensor(real / "data", "cmps")
     # 0.4 s samples, the first in each 1 s bin: steps of 1.2 and 0.8 s, one sample per bin
     assert set(np.round(np.diff(cm.tv), 6)) <= {0.8, 1.2}
     assert np.all(np.diff(np.floor(cm.tv - cm.tv[0] + 1e-9)) == 1)
@@ -229,9 +230,9 @@ def test_file_selection_alternative_location_and_vehicle_positions(simdir, real,
              file_stop_no=3, use_posm_from_surface_ship=0)
     run(real, batch=True)
     t0 = D.read_start_time(real / "data")[0] - 1234567890   # files 2, 3: [30, 90) s
-    imu = D.read_sensor(real / "data", "IMU")
+    imu = sensor_files.read_sensor(real / "data", "IMU")
     assert imu.tv[0] + t0 >= 30.0 - 1e-9 and imu.tv[-1] + t0 < 90.0
-    posm = D.read_sensor(real / "data", "posm")
+    posm = sensor_files.read_sensor(real / "data", "posm")
     assert posm.tv[0] + t0 >= 30 and posm.tv[-1] + t0 < 90
     assert (real / "data" / "raw_DGPSHiPAP.txt").exists()
     # the vehicle's fixes replaced raw_posm.txt; the ship's file was kept

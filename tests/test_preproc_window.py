@@ -17,7 +17,7 @@ from matplotlib.backend_bases import MouseEvent  # noqa: E402
 from matplotlib.colors import same_color  # noqa: E402
 from ini_helpers import set_keys  # noqa: E402
 
-from navlab.core.config import PreprocConfig, load_config  # noqa: E402
+from navlab.core.config import PreprocConfig, load_config
 from navlab.preproc import interactive as I  # noqa: E402
 from navlab.preproc.figures import FIG_DIR, draw_positions, plot_positions  # noqa: E402
 from navlab.templates import new_workdir  # noqa: E402

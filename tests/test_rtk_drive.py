@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core.earth import normal_gravity
 from navlab.preproc import importer as IM
@@ -82,7 +83,7 @@ def test_import_static_start(full):
     d = wd / "data"
     t0, _ = D.read_start_time(d)
     assert t0 == 1752003261.0                                      # GPST, not UTC
-    I = D.read_sensor(d, "IMU")
+    I = sensor_files.read_sensor(d, "IMU")
     z = D.read_intervals(wd / "ZUPT_intervals.txt")
     assert z[0, 0] < 1.0 and 20 < z[0, 1] < 40                       # the static start
     sel = (I.tv > z[0, 0]) & (I.tv < z[0, 1])
@@ -97,7 +98,7 @@ def test_import_static_start(full):
 
 def test_full_run_agrees_with_rtk_and_is_consistent(full):
     wd, _, res = full
-    posm = D.read_sensor(wd / "data", "posm")
+    posm = sensor_files.read_sensor(wd / "data", "posm")
     Q = D.read_matrix(wd / "data" / IM.Q_FILE)[:, 0]
     e = IM.horizontal_errors(res, "smooth", posm.tv[Q == 1],
                              np.asarray(posm.values["sav_n_E_posm_m"])[Q == 1])

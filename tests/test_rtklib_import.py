@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core import nvector
 from navlab.core.config import PreprocConfig
@@ -211,7 +212,7 @@ def test_import_end_to_end_synthetic(tmp_path):
     d = tmp_path / "data"
     t0, found = D.read_start_time(d)
     assert found and t0 == 1752003261.0 and r.start_time == t0
-    I = D.read_sensor(d, "IMU")
+    I = sensor_files.read_sensor(d, "IMU")
     # lag: first sample at 0.3 s - 0.125 s, first interval ends one sample later
     assert I.tv[0] == pytest.approx(0.185, abs=1e-6)
     dt = np.diff(I.tv)
@@ -222,8 +223,8 @@ def test_import_end_to_end_synthetic(tmp_path):
     assert np.linalg.norm(w, axis=1).max() == pytest.approx(7.292115e-5, rel=1e-3)
     z = D.read_intervals(tmp_path / "ZUPT_intervals.txt")
     assert z.shape == (1, 2) and z[0, 0] == pytest.approx(1.5) and z[0, 1] == pytest.approx(9.5)
-    P = D.read_sensor(d, "posm")
-    Z = D.read_sensor(d, "depthm")
+    P = sensor_files.read_sensor(d, "posm")
+    Z = sensor_files.read_sensor(d, "depthm")
     assert np.allclose(Z.values["sav_z_depthm_m"], -h0)
     _, lon = nvector.n_E2lat_long(P.values["sav_n_E_posm_m"])
     # heading north, antenna 0.05 m to port: the IMU is 0.05 m east of the antenna
@@ -252,7 +253,7 @@ def test_outage_workdir_and_cut_intervals(tmp_path):
     imu, pos, _ = _synthetic(tmp_path / "a")
     run_preproc(tmp_path / "a", import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
     removed = IM.make_outage_workdir(tmp_path / "a", tmp_path / "b", [(5.0, 12.0)])
-    P = D.read_sensor(tmp_path / "b" / "data", "posm")
+    P = sensor_files.read_sensor(tmp_path / "b" / "data", "posm")
     assert removed["posm"] == 29 and removed["depthm"] == 29 and removed["IMU"] == 0
     assert not ((P.tv >= 5) & (P.tv <= 12)).any()
     assert len(D.read_matrix(tmp_path / "b" / "posm_est_quality.txt")) == len(P.tv)

@@ -248,12 +248,14 @@ def test_raw_logs_are_written_through_the_command(tmp_path):
 def test_true_imu_increments_are_stored_for_the_error_plots(tmp_path):
     """The sim store holds the error-free increments: measured minus true, less the stored scale
     factor, misalignment and biases, leaves exactly white noise of std pd sqrt(h_IMU)."""
-    from navlab.core.config import IMUSimConfig, load_config
+    from navlab.core.config import load_config
+    from navlab.sensors.configs import IMUSimConfig
     from navlab.core.results import load_results
     from navlab.simulator import sensors as S
     wd = make_workdir(tmp_path / "t", stop=120)
     run_simulator(wd, quiet=True, plot=False)
     sim = load_results(wd, store="sim")
+    from navlab.sensors.base import misalignment_R_SB, scale_and_misalign
     cfg = load_config(IMUSimConfig, wd)
     h_IMU = cfg.h_IMU
     for meas, true, sf, mis, bias, const, pd in (
@@ -263,7 +265,7 @@ def test_true_imu_increments_are_stored_for_the_error_plots(tmp_path):
              "sav_Df_acc_bias", "Df_acc_const", cfg.vec("pd_mn_acc"))):
         m = np.loadtxt(wd / "data" / f"{meas}.txt")
         assert sim[true].shape == m.shape
-        model = S._apply_sf_misalign(np.asarray(sim[true]), np.asarray(sim[sf]),
-                                     S.misalignment_R_SB(np.asarray(sim[mis])))
+        model = scale_and_misalign(np.asarray(sim[true]), np.asarray(sim[sf]),
+                                   misalignment_R_SB(np.asarray(sim[mis])))
         white = m - model - (np.asarray(sim[bias]) + np.asarray(sim[const])) * h_IMU
         assert np.allclose(np.sqrt(np.mean(white ** 2, axis=0)), pd * np.sqrt(h_IMU), rtol=0.1)

@@ -5,12 +5,17 @@ import math
 import re
 import shutil
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from navlab.simulator import sensors as S
 from navlab.simulator.quality import quality_from_intervals
+from navlab.sensors.cmps import CMPS
+from navlab.sensors.depthm import DEPTHM
+from navlab.sensors.dvl import DVL
+from navlab.sensors.posm import POSM
 
 D = math.pi / 180
 
@@ -118,7 +123,8 @@ def test_posm_error_is_displacement_in_L_checked_with_nvector_package():
     n = lat_long2n_E(lat, lon)
     R_EL = n_E_and_wa2R_EL(n, wa)
     dp = rng.normal(0, 5.0, (K, 2))
-    n_m = S.posm_measurement(n, z, R_EL, dp)
+    truth = SimpleNamespace(n_EB_E=n, z=z, R_EL=R_EL)
+    n_m = POSM.measure(truth, np.arange(K), SimpleNamespace(total_additive=dp))
     assert np.max(np.abs(np.linalg.norm(n_m, axis=1) - 1)) < 1e-15
     R_Ee = nv.E_rotation("E")
     for k in range(K):
@@ -137,16 +143,17 @@ def test_depth_dvl_compass_equations():
     tv = np.arange(K, dtype=float)
     e1 = S.simulate_aiding_errors(tv, S.Quality.constant(K, [0.02], [0.15], [100.0]), [0.5], rng)
     z = rng.uniform(0, 100, K)
-    np.testing.assert_allclose(S.depthm_measurement(z, e1) - z,
+    np.testing.assert_allclose(DEPTHM.measure(SimpleNamespace(z=z), np.arange(K), e1) - z,
                                e1.bias[:, 0] + e1.const[0] + e1.white[:, 0], atol=1e-12)
     q3 = S.Quality.constant(K, [0.0] * 3, [0.0] * 3, [800.0] * 3)
     e3 = S.simulate_aiding_errors(tv, q3, [0.0] * 3, rng, std_sf=[1e-2] * 3,
                                   std_misalign=[0.0] * 3)
     v = rng.normal(0, 2, (K, 3))
-    np.testing.assert_allclose(S.DVL_measurement(v, e3), v * (1 + e3.sf), rtol=1e-15)
+    np.testing.assert_allclose(DVL.measure(SimpleNamespace(v_EB_B=v), np.arange(K), e3),
+                               v * (1 + e3.sf), rtol=1e-15)
     ec = S.simulate_aiding_errors(tv, S.Quality.constant(K, [2 * D], [0.0], [600.0]), [0.0], rng)
     yaw = np.concatenate([np.zeros(K // 2), np.full(K - K // 2, 2 * np.pi - 1e-12)])
-    y = S.cmps_measurement(yaw, ec)
+    y = CMPS.measure(SimpleNamespace(yaw_north=yaw), np.arange(K), ec)
     assert np.all((y >= 0) & (y < 2 * np.pi))
     np.testing.assert_allclose(np.angle(np.exp(1j * (y - yaw - ec.white[:, 0]))), 0, atol=1e-9)
 

@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from navlab.core.config import (CONFIG_CLASSES, CmpsSimConfig, EstimatorConfig, key_specs, load_config,
-                           load_simulator_configs)
+from navlab.core.config import key_specs, load_config
+from navlab.sensors.configs import CONFIG_CLASSES, CmpsSimConfig, EstimatorConfig, load_simulator_configs
 from navlab.core.errors import ConfigError
 from navlab.core.ini import read_ini
-from navlab.templates import TEMPLATE_KINDS, new_workdir
+from navlab.templates import new_workdir, template_classes
 
 LEGACY = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
 
@@ -37,7 +37,7 @@ def test_sim_workdir_loads_cleanly(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")                  # no unknown or duplicate keys
         sc = load_simulator_configs(wd)
-        for cls in TEMPLATE_KINDS["sim"]:
+        for cls in template_classes("sim"):
             cfg = load_config(cls, wd)
             assert cfg == cls.example()
     assert sc.cmps.std_w_cmps_deg == 0.01 and sc.cmps.std_Dyaw_cmps_bias_deg == 0.9
@@ -48,7 +48,7 @@ def test_every_key_with_a_unit_comment(tmp_path):
     new_workdir("sim", tmp_path / "s")
     new_workdir("real", tmp_path / "r")
     for cls in CONFIG_CLASSES:
-        folder = tmp_path / ("r" if cls in TEMPLATE_KINDS["real"] else "s")
+        folder = tmp_path / ("r" if cls in template_classes("real") else "s")
         ini = read_ini(folder / cls.FILENAME)
         specs = key_specs(cls)
         assert list(ini.entries) == list(specs)          # every key, extensions included
@@ -88,7 +88,7 @@ def test_real_workdir(tmp_path):
                                                     "preproc.ini"]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        for cls in TEMPLATE_KINDS["real"]:
+        for cls in template_classes("real"):
             load_config(cls, wd)
 
 

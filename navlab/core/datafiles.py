@@ -30,19 +30,8 @@ from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this mod
 from navlab.core.workdir import find_file_ci
 
 # --------------------------------------------------------------------------------------- names ----
-SENSORS = ("IMU", "posm", "depthm", "DVL", "cmps")
-
-#: sensor -> (time-vector file, ((measurement file, number of columns), ...)), guide D.2.1-D.2.5.
-SENSOR_FILES: dict[str, tuple[str, tuple[tuple[str, int], ...]]] = {
-    "IMU": ("IMU_tv.txt", (("sav_delta_theta_gyro_m.txt", 3), ("sav_delta_v_acc_m.txt", 3))),
-    "posm": ("posm_tv.txt", (("sav_n_E_posm_m.txt", 3),)),
-    "depthm": ("depthm_tv.txt", (("sav_z_depthm_m.txt", 1),)),
-    "DVL": ("DVL_tv.txt", (("sav_v_EB_B_DVL_m.txt", 3),)),
-    "cmps": ("cmps_tv.txt", (("sav_yaw_north_cmps_m.txt", 1),)),
-}
-
-#: Dimension n of an aiding sensor's quality parameters (guide 5.2: "DVL is 3D, posm is 2D").
-QUALITY_DIMS = {"posm": 2, "depthm": 1, "DVL": 3, "cmps": 1}
+# The sensors' own file names (guide D.2) are part of each sensor's definition (navlab.sensors);
+# the functions here read and write any such group of files given its names.
 
 START_TIME_FILE = "start_time.txt"      # data/: UNIX time of t = 0
 ZUPT_FILE = "ZUPT_intervals.txt"        # working directory, guide 5.3
@@ -280,36 +269,28 @@ class SensorData:
         return self.tv.size
 
 
-def _canonical(sensor: str) -> str:
-    canon = {s.lower(): s for s in SENSORS}
-    try:
-        return canon[str(sensor).lower()]
-    except KeyError:
-        raise ValueError(f"unknown sensor {sensor!r}; one of {', '.join(SENSORS)}") from None
+def present(data_dir, tv_files: dict[str, str]) -> list[str]:
+    """The names (keys of ``tv_files``: name -> time-vector file name, in that order) whose
+    time-vector file exists in ``data_dir``."""
+    return [s for s, tv in tv_files.items() if find_file_ci(data_dir, tv) is not None]
 
 
-def present_sensors(data_dir) -> list[str]:
-    """The sensors (in SENSORS order) whose time-vector file exists in ``data_dir``."""
-    return [s for s in SENSORS if find_file_ci(data_dir, SENSOR_FILES[s][0]) is not None]
-
-
-def read_sensor(data_dir, sensor: str) -> SensorData | None:
+def read_group(data_dir, sensor: str, tv_name: str, meas) -> SensorData | None:
     """Read and cross-check one sensor's files in ``data_dir`` (guide D.2); None when absent.
 
-    Raises DataFileError when the time vector or a measurement file is present without the other
-    (naming both), when the time vector is not strictly increasing, or when a measurement file has
-    another number of rows than the time vector (naming the first line that has no partner).
+    ``tv_name``: its time-vector file; ``meas``: ``((measurement file, columns), ...)``.  Raises
+    DataFileError when the time vector or a measurement file is present without the other (naming
+    both), when the time vector is not strictly increasing, or when a measurement file has another
+    number of rows than the time vector (naming the first line that has no partner).
     """
-    sensor = _canonical(sensor)
-    tv_name, meas = SENSOR_FILES[sensor]
     folder = Path(data_dir)
     tv_path = find_file_ci(folder, tv_name)
     paths = {Path(name).stem: (find_file_ci(folder, name), name, k) for name, k in meas}
     if tv_path is None:
-        present = [p for p, _, _ in paths.values() if p is not None]
-        if present:
+        present_files = [p for p, _, _ in paths.values() if p is not None]
+        if present_files:
             raise DataFileError(f"measurement file present but its time vector "
-                                f"{folder / tv_name} is missing", file=present[0])
+                                f"{folder / tv_name} is missing", file=present_files[0])
         return None
     for p, name, _ in paths.values():
         if p is None:
@@ -328,14 +309,13 @@ def read_sensor(data_dir, sensor: str) -> SensorData | None:
     return SensorData(sensor, tv, values, files)
 
 
-def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
+def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> list[Path]:
     """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
 
-    ``arrays`` are keyed by file stem (``write_sensor(d, "IMU", tv, sav_delta_theta_gyro_m=...,
-    sav_delta_v_acc_m=...)``), shapes (N, k) or (N,) for one column, N = len(tv); units as in D.2.
+    ``meas``: ``((measurement file, columns), ...)``; ``arrays`` keyed by file stem
+    (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
+    D.2.
     """
-    sensor = _canonical(sensor)
-    tv_name, meas = SENSOR_FILES[sensor]
     folder = Path(data_dir)
     tv = np.asarray(tv, dtype=float).reshape(-1)
     expected = {Path(name).stem: (name, k) for name, k in meas}
@@ -384,8 +364,8 @@ class Quality:
 
     ``std_w`` (M, n) white-noise stds, ``std_bias`` (M, n) bias stds or None, ``T`` (M, n) bias
     time constants [s] or None; units as in the sensor's ini file.  ``t0``/``t1`` (M,) [s after
-    start_time] for an intervals file, None for a per-measurement file.  n is 2 for posm, 3 for
-    DVL, 1 for depthm and cmps.
+    start_time] for an intervals file, None for a per-measurement file.  n is the sensor's
+    measurement dimension (2 for posm, 3 for the DVL, ...).
     """
     std_w: np.ndarray
     std_bias: np.ndarray | None = None

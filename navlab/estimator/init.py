@@ -21,22 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core import datafiles
-from navlab.core.config import EstimatorConfig, load_config
 from navlab.core.errors import DataFileError
 from navlab.estimator import naveq
 from navlab.core.kernels import normal_gravity_jit
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.sensors import configs, files as sensor_files, registry
 
 STATIONARY_WINDOW_S = 1.5
 STATIONARY_TOL = 0.05      # m/s^2
 STILL_BLOCK_S = 0.1        # s: block length of the means in the stillness test
-
-
-def _interp(tv, vals, t):
-    """Linear interpolation of (N, k) vals at t, clipped at the ends; also 'inside' flag."""
-    vals = np.asarray(vals, dtype=float).reshape(tv.size, -1)
-    out = np.array([np.interp(t, tv, vals[:, j]) for j in range(vals.shape[1])])
-    return out, bool(tv[0] <= t <= tv[-1])
 
 
 def _fmt(key, value, unit, note):
@@ -46,9 +39,9 @@ def _fmt(key, value, unit, note):
 def sensor_values_for_init(workdir, t=None) -> tuple[dict, dict, float]:
     """(values {key: value in ini units}, notes {key: text}, t) at time t (module docstring)."""
     workdir = Path(workdir)
-    cfg = load_config(EstimatorConfig, workdir)
+    cfg = configs.load_estimator_config(workdir)
     d = data_dir(workdir)
-    imu = datafiles.read_sensor(d, "IMU")
+    imu = sensor_files.read_sensor(d, registry.imu().name)
     if t is None:
         if imu is None:
             raise DataFileError("IMU measurements must be present to define the start time; "
@@ -62,37 +55,20 @@ def sensor_values_for_init(workdir, t=None) -> tuple[dict, dict, float]:
         return f"{sensor} interpolated at t = {t:.6g} s" if inside else \
             f"{sensor}: t = {t:.6g} s outside its data, nearest measurement used"
 
-    posm = datafiles.read_sensor(d, "posm")
-    if posm is not None:
-        n, inside = _interp(posm.tv, posm.values["sav_n_E_posm_m"], t)
-        n = n / np.linalg.norm(n)
-        lat = math.atan2(n[0], math.hypot(n[1], n[2]))
-        lon = math.atan2(n[1], -n[2])
-        vals["Latitude_deg"], vals["Longitude_deg"] = math.degrees(lat), math.degrees(lon)
-        notes["Latitude_deg"] = notes["Longitude_deg"] = note(inside, "posm")
-    dep = datafiles.read_sensor(d, "depthm")
-    if dep is not None:
-        z, inside = _interp(dep.tv, dep.values["sav_z_depthm_m"], t)
-        vals["z"] = float(z[0])
-        notes["z"] = note(inside, "depthm")
-    cm = datafiles.read_sensor(d, "cmps")
-    if cm is not None:
-        yaw = np.unwrap(np.asarray(cm.values["sav_yaw_north_cmps_m"], dtype=float).reshape(-1))
-        y, inside = _interp(cm.tv, yaw, t)
-        vals["yaw_deg"] = math.degrees(math.remainder(float(y[0]), 2 * math.pi))
-        notes["yaw_deg"] = note(inside, "cmps")
-    dvl = datafiles.read_sensor(d, "DVL")
-    if dvl is not None:
-        v, inside = _interp(dvl.tv, dvl.values["sav_v_EB_B_DVL_m"], t)
-        for a, val in zip("xyz", v):
-            vals[f"v_EB_B_{a}"] = float(val)
-            notes[f"v_EB_B_{a}"] = note(inside, "DVL")
+    for sensor in registry.aiding_sensors():
+        sd = sensor_files.read_sensor(d, sensor.name)
+        if sd is None:
+            continue
+        got, inside = sensor.init_values(sd.tv, sd.values[sensor.value_stem], t)
+        for key, value in got.items():
+            vals[key] = value
+            notes[key] = note(inside, sensor.name)
     if imu is not None:
         sel = (imu.tv > t) & (imu.tv <= t + STATIONARY_WINDOW_S)
         if sel.sum() >= 2:
             tv = imu.tv
             dt = np.diff(tv, prepend=2 * tv[0] - tv[1])
-            f = np.asarray(imu.values["sav_delta_v_acc_m"])[sel] / dt[sel, None]
+            f = np.asarray(imu.values[registry.imu().acc_stem])[sel] / dt[sel, None]
             fm = f.mean(axis=0)
             lat_r = math.radians(vals.get("Latitude_deg", cfg.Latitude_deg))
             g = normal_gravity_jit(math.sin(lat_r) ** 2, vals.get("z", cfg.z))
@@ -130,7 +106,7 @@ def get_sensor_values_for_init(workdir, t=None, write=False) -> str:
             lines.append(f"% {key}: no sensor value, keep the estimator.ini value")
     text = "\n".join(lines)
     if write and vals:
-        path = find_file_ci(workdir, EstimatorConfig.FILENAME)
+        path = find_file_ci(workdir, configs.estimator_config().FILENAME)
         shutil.copy2(path, path.with_name(path.name + ".bak"))
         src = path.read_text(encoding="utf-8", errors="surrogateescape")
         for key, v in vals.items():

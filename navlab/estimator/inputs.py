@@ -1,37 +1,62 @@
 """Read and validate the Estimator's working-directory inputs (guide 3.6, 5.2.2, 5.3, D.2).
 
 ``estimator.ini``, ``cov_matrix.ini`` (through navlab-cov), ``initial_P_KF_u.txt``, the D.2 files
-in ``data/`` (IMU required; posm, depthm, DVL, cmps used when present), ``<sensor>_est_quality.txt``
-and ``ZUPT_intervals.txt``.  Everything is read and checked before anything is written.
+in ``data/`` (IMU required; every registered aiding sensor used when its files are present,
+navlab.sensors), ``<sensor>_est_quality.txt`` and the interval files of the pseudo-measurements
+(``ZUPT_intervals.txt``).  Everything is read and checked before anything is written.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from navlab.core import datafiles
-from navlab.core.config import CovMatrixConfig, EstimatorConfig, load_config
 from navlab.core.errors import DataFileError, NavlabError
-from navlab.estimator import naveq
-from navlab.estimator.measurements import SensorSeries
-from navlab.estimator.states import AIDING_SENSORS, StateLayout
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.estimator import naveq
+from navlab.estimator.layout import StateLayout
+from navlab.sensors import configs, files as sensor_files, registry
 
-DEG = math.pi / 180.0
-#: measurement file stem of each aiding sensor
-VALUE_STEMS = {"posm": "sav_n_E_posm_m", "depthm": "sav_z_depthm_m", "DVL": "sav_v_EB_B_DVL_m",
-               "cmps": "sav_yaw_north_cmps_m"}
+__all__ = ["SensorSeries", "EstimatorInputs", "bias_model", "read_series", "read_inputs",
+           "exclude_init_measurements", "initial_covariance", "initial_nav_state"]
+
+
+@dataclass
+class SensorSeries:
+    """One aiding sensor's measurement series with its per-measurement model (guide 5.2.2).
+
+    ``tv`` (N,) [s]; ``values`` (N, k) in SI as the sensor's model reads them (an n-vector for
+    posm, m for depthm, m/s for the DVL, rad yaw north for cmps); ``std_w`` (N, d) white-noise
+    std; ``std_b`` (N, d) bias std; ``T_b`` (N, d) bias time constant [s]; ``quality_varies``:
+    a quality file gave per-row bias values; ``bias_depth_coef``: the bias std is ``max(depth,
+    0) * c + 1 mm`` with this c (None: constant).
+    """
+    sensor: str
+    tv: np.ndarray
+    values: np.ndarray
+    std_w: np.ndarray
+    std_b: np.ndarray
+    T_b: np.ndarray
+    files: tuple = ()
+    quality_varies: bool = False
+    bias_depth_coef: float | None = None
+
+    @property
+    def dim(self) -> int:
+        return registry.get(self.sensor).dim
 
 
 @dataclass
 class EstimatorInputs:
-    """Everything the estimator needs, in SI units (radians inside)."""
-    cfg: EstimatorConfig
+    """Everything the estimator needs, in SI units (radians inside).
+
+    ``intervals``: pseudo-measurement name -> (M, 2) intervals [s] (``ZUPT``: ZUPT_intervals.txt).
+    """
+    cfg: object
     imu_tv: np.ndarray
     dtheta: np.ndarray
     dv: np.ndarray
@@ -44,57 +69,52 @@ class EstimatorInputs:
     pd_acc: np.ndarray
     bias_std: np.ndarray          # (n-9,) ini model, state order
     bias_T: np.ndarray
-    zupt: np.ndarray              # (M, 2)
+    intervals: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)      # sensor -> list of file names used
     messages: list = field(default_factory=list)
     used_for_init: dict = field(default_factory=dict)  # sensor -> measurements not processed
 
     def nav0(self) -> naveq.NavState:
         """Initial NavState from estimator.ini (valid at t_start)."""
-        c = self.cfg
-        return naveq.init_nav_state(c.Latitude_deg * DEG, c.Longitude_deg * DEG,
-                                    c.Wander_azimuth_deg * DEG, c.z, c.roll_deg * DEG,
-                                    c.pitch_deg * DEG, c.yaw_deg * DEG,
-                                    np.array([c.v_EB_B_x, c.v_EB_B_y, c.v_EB_B_z]))
+        return initial_nav_state(self.cfg)
 
 
-def bias_model(cfg: EstimatorConfig, layout: StateLayout, z0: float | None = None):
-    """(std, T) of every bias state (state order, from index 9) from estimator.ini [SI units].
+def initial_nav_state(cfg) -> naveq.NavState:
+    """The initial navigation state of estimator.ini (or simulator.ini): ``Latitude_deg``,
+    ``Longitude_deg``, ``Wander_azimuth_deg``, ``z`` [m], ``roll_deg``, ``pitch_deg``,
+    ``yaw_deg``, ``v_EB_B_x/y/z`` [m/s]."""
+    d = np.pi / 180.0
+    return naveq.init_nav_state(cfg.Latitude_deg * d, cfg.Longitude_deg * d,
+                                cfg.Wander_azimuth_deg * d, cfg.z, cfg.roll_deg * d,
+                                cfg.pitch_deg * d, cfg.yaw_deg * d,
+                                np.array([cfg.v_EB_B_x, cfg.v_EB_B_y, cfg.v_EB_B_z]))
 
-    posm with ``std_posm_bias_is_depth_dependent = 1``: std = z * tan(angle) + 1 mm at depth
-    ``z0`` (the initial depth when None)."""
+
+def bias_model(cfg, layout: StateLayout, z0: float | None = None):
+    """(std, T) of every bias state (state order, from the first bias state) from estimator.ini
+    [SI units], the blocks' models (:meth:`navlab.sensors.base.BiasModel.std_T`).
+
+    A bias std that grows with depth (posm with ``std_posm_bias_is_depth_dependent = 1``) is
+    ``max(z, 0) c + 1 mm`` at depth ``z0`` (the initial depth when None)."""
     std, T = [], []
-    for g in layout.bias_groups:
-        if g == "gyro":
-            std += list(cfg.vec("std_Domg_gyro_bias")); T += list(cfg.vec("T_Domg_gyro_bias"))
-        elif g == "acc":
-            std += list(cfg.vec("std_Df_acc_bias")); T += list(cfg.vec("T_Df_acc_bias"))
-        elif g == "posm":
-            if cfg.std_posm_bias_is_depth_dependent:
-                z = cfg.z if z0 is None else z0
-                s = max(z, 0.0) * math.tan(cfg.std_Dp_posm_bias_angle_deg * DEG) + 1e-3
-                std += [s, s]
-            else:
-                std += [cfg.std_Dp_posm_bias_x, cfg.std_Dp_posm_bias_y]
-            T += [cfg.T_Dp_posm_bias_x, cfg.T_Dp_posm_bias_y]
-        elif g == "depthm":
-            std += [cfg.std_Dz_depthm_bias]; T += [cfg.T_Dz_depthm_bias]
-        elif g == "DVL":
-            std += list(cfg.vec("std_Dv_DVL_bias")); T += list(cfg.vec("T_Dv_DVL_bias"))
-        elif g == "cmps":
-            std += [cfg.std_Dyaw_cmps_bias_deg * DEG]; T += [cfg.T_Dyaw_cmps_bias]
+    for blk in layout.bias_blocks:
+        s, t = blk.bias.std_T(cfg)
+        defn = _definition(blk.name)
+        coef = defn.bias_depth_coefficient(cfg) if defn is not None else None
+        if coef is not None:
+            z = cfg.z if z0 is None else z0
+            s = np.full(blk.size, max(z, 0.0) * coef + 1e-3)
+        std += list(s)
+        T += list(t)
     return np.array(std, dtype=float), np.array(T, dtype=float)
 
 
-def white_noise(cfg: EstimatorConfig, sensor: str) -> np.ndarray:
-    """White measurement-noise std of a sensor from estimator.ini [SI units]."""
-    if sensor == "posm":
-        return np.array([cfg.std_w_posm_dp_x, cfg.std_w_posm_dp_y])
-    if sensor == "depthm":
-        return np.array([cfg.std_w_depthm])
-    if sensor == "DVL":
-        return cfg.vec("std_w_DVL")
-    return np.array([cfg.std_w_cmps_deg * DEG])
+def _definition(group: str):
+    """The aiding sensor whose bias block is ``group`` (None for the IMU's)."""
+    for s in registry.aiding_sensors():
+        if s.name == group:
+            return s
+    return None
 
 
 def _check_finite(a, path, what):
@@ -104,78 +124,73 @@ def _check_finite(a, path, what):
                             line=int(bad[0, 0]) + 1)
 
 
-def read_series(workdir, sensor: str, cfg: EstimatorConfig, layout: StateLayout, sd=None):
+def read_series(workdir, sensor: str, cfg, layout: StateLayout, sd=None):
     """The SensorSeries of one aiding sensor (None when its files are absent).
 
     sd: the sensor's D.2 data (:class:`navlab.core.datafiles.SensorData`) when already in memory;
     read from data/ when None.  Quality files are read from ``workdir`` either way."""
+    defn = registry.get(sensor)
     if sd is None:
-        sd = datafiles.read_sensor(data_dir(workdir), sensor)
+        sd = sensor_files.read_sensor(data_dir(workdir), sensor)
     if sd is None:
         return None
-    stem = VALUE_STEMS[sensor]
+    stem = defn.value_stem
     vals = np.asarray(sd.values[stem], dtype=float).reshape(sd.tv.size, -1)
-    _check_finite(sd.tv, sd.files[Path(datafiles.SENSOR_FILES[sensor][0]).stem], "time")
+    _check_finite(sd.tv, sd.files[defn.tv_stem], "time")
     _check_finite(vals, sd.files[stem], "measurement")
-    ndim = datafiles.QUALITY_DIMS[sensor]
     n = sd.tv.size
-    std_w = np.tile(white_noise(cfg, sensor), (n, 1))
-    sl = layout.slices[sensor]
+    std_w = np.tile(defn.white_std(cfg), (n, 1))
+    sl = layout.bias_slice(sensor)
     bstd, bT = bias_model(cfg, layout)
-    std_b = np.tile(bstd[sl.start - 9:sl.stop - 9], (n, 1))
-    T_b = np.tile(bT[sl.start - 9:sl.stop - 9], (n, 1))
+    std_b = np.tile(bstd[sl], (n, 1))
+    T_b = np.tile(bT[sl], (n, 1))
     files = [str(p) for p in sd.files.values()]
     varies = False
-    depth_angle = (cfg.std_Dp_posm_bias_angle_deg * DEG
-                   if sensor == "posm" and cfg.std_posm_bias_is_depth_dependent else None)
+    depth_coef = defn.bias_depth_coefficient(cfg)
     qpath = find_file_ci(workdir, datafiles.est_quality_name(sensor))
     if qpath is not None:
-        q = datafiles.read_est_quality(qpath, n, ndim)
-        f = DEG if sensor == "cmps" else 1.0
+        q = datafiles.read_est_quality(qpath, n, defn.dim)
+        f = defn.ini_scale
         std_w = q.std_w * f
         if q.std_bias is not None:
             std_b = q.std_bias * f
             varies = True
-            depth_angle = None
+            depth_coef = None
         if q.T is not None:
             T_b = q.T.copy()
             varies = True
         files.append(str(qpath))
-    if sensor == "posm":
-        nrm = np.linalg.norm(vals, axis=1)
-        bad = np.flatnonzero(np.abs(nrm - 1.0) > 1e-6)
-        if bad.size:
-            raise DataFileError(f"n-vector of length {nrm[bad[0]]:.9g} (must be 1) in row "
-                                f"{bad[0] + 1}", file=sd.files[stem], line=int(bad[0]) + 1)
-        vals = vals / nrm[:, None]
+    vals = defn.read_values(vals, sd.files[stem])
     return SensorSeries(sensor, np.asarray(sd.tv, dtype=float), vals, std_w, std_b, T_b,
-                        tuple(files), varies, depth_angle)
+                        tuple(files), varies, depth_coef)
 
 
 def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
-    """Read estimator.ini, the data files, quality files and ZUPT intervals (module docstring).
+    """Read estimator.ini, the data files, quality files and interval files (module docstring).
 
     data: optional mapping sensor name -> :class:`navlab.core.datafiles.SensorData` (D.2 arrays
     already in memory, e.g. a simulator result; sensors not in it count as absent) used instead
     of the files in data/.  The arrays are the same as the files would give (the text codec is
-    bit-exact), so this is only a shortcut for Monte Carlo batches; the ini, quality and ZUPT
-    files always come from ``workdir``."""
+    bit-exact), so this is only a shortcut for Monte Carlo batches; the ini, quality and
+    interval files always come from ``workdir``."""
     workdir = Path(workdir)
-    cfg = load_config(EstimatorConfig, workdir)
+    cfg = configs.load_estimator_config(workdir)
     d = data_dir(workdir)
-    imu = datafiles.read_sensor(d, "IMU") if data is None else data.get("IMU")
+    imu_def = registry.imu()
+    imu = sensor_files.read_sensor(d, imu_def.name) if data is None else data.get(imu_def.name)
+    tv_file, ((th_file, _), (dv_file, _)) = imu_def.files
+    th_stem, dv_stem, tv_stem = (Path(f).stem for f in (th_file, dv_file, tv_file))
     if imu is None:
         raise DataFileError("IMU measurements must be present for the estimation (guide D.2): "
-                            f"{d / 'IMU_tv.txt'}, sav_delta_theta_gyro_m.txt and "
-                            "sav_delta_v_acc_m.txt", file=d / "IMU_tv.txt")
+                            f"{d / tv_file}, {th_file} and {dv_file}", file=d / tv_file)
     tv = np.asarray(imu.tv, dtype=float)
-    dth = np.asarray(imu.values["sav_delta_theta_gyro_m"], dtype=float).reshape(-1, 3)
-    dvv = np.asarray(imu.values["sav_delta_v_acc_m"], dtype=float).reshape(-1, 3)
-    _check_finite(tv, imu.files["IMU_tv"], "time")
-    _check_finite(dth, imu.files["sav_delta_theta_gyro_m"], "gyro increment")
-    _check_finite(dvv, imu.files["sav_delta_v_acc_m"], "accelerometer increment")
+    dth = np.asarray(imu.values[th_stem], dtype=float).reshape(-1, 3)
+    dvv = np.asarray(imu.values[dv_stem], dtype=float).reshape(-1, 3)
+    _check_finite(tv, imu.files[tv_stem], "time")
+    _check_finite(dth, imu.files[th_stem], "gyro increment")
+    _check_finite(dvv, imu.files[dv_stem], "accelerometer increment")
     if tv.size < 2:
-        raise DataFileError("at least two IMU samples are needed", file=imu.files["IMU_tv"])
+        raise DataFileError("at least two IMU samples are needed", file=imu.files[tv_stem])
     if cfg.use_entire_IMU_interval:
         k_start, k_stop, t_start = -1, tv.size - 1, naveq.first_interval_start(tv)
     else:
@@ -185,28 +200,32 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
         if k_stop <= k_start:
             raise cfg.error("est_stoptime_desired", "the estimation interval has no IMU samples "
                             f"(IMU data {tv[0]:g}..{tv[-1]:g} s)")
-    have = datafiles.present_sensors(d) if data is None else list(data)
-    present = [s for s in AIDING_SENSORS if s in have]
-    layout = StateLayout.for_sensors(present)
-    series, files = {}, {"IMU": [str(p) for p in imu.files.values()]}
+    have = sensor_files.present_sensors(d) if data is None else list(data)
+    layout = StateLayout.for_sensors([s.name for s in registry.aiding_sensors() if s.name in have])
+    series, files = {}, {imu_def.name: [str(p) for p in imu.files.values()]}
     for s in layout.sensors:
         ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])
         series[s] = ser
         files[s] = list(ser.files)
-    zpath = find_file_ci(workdir, datafiles.ZUPT_FILE)
-    zupt = datafiles.read_intervals(zpath) if zpath is not None else np.zeros((0, 2))
-    if zpath is not None:
-        files["ZUPT"] = [str(zpath)]
+    intervals = {}
+    for m in registry.pseudo_measurements():
+        name = getattr(m, "intervals_file", None)
+        path = find_file_ci(workdir, name) if name else None
+        if path is not None:
+            intervals[m.name] = datafiles.read_intervals(path)
+            files[m.name] = [str(path)]
     bstd, bT = bias_model(cfg, layout)
     used = {}
     if cfg.initial_P_KF_from_file:
-        cov = load_config(CovMatrixConfig, workdir, required=False)
+        cov = configs.load_cov_matrix_config(workdir, required=False)
         if cov is not None:
             flags = [s for s in layout.sensors if getattr(cov, f"{s}_was_used_for_init")]
             h = float(np.median(np.diff(tv)))
             series, used = exclude_init_measurements(series, flags, t_start, h)
-    return EstimatorInputs(cfg, tv, dth, dvv, k_start, k_stop, t_start, series, layout,
-                           cfg.vec("pd_mn_gyro"), cfg.vec("pd_mn_acc"), bstd, bT, zupt, files,
+    return EstimatorInputs(cfg=cfg, imu_tv=tv, dtheta=dth, dv=dvv, k_start=k_start,
+                           k_stop=k_stop, t_start=t_start, series=series, layout=layout,
+                           pd_gyro=cfg.vec("pd_mn_gyro"), pd_acc=cfg.vec("pd_mn_acc"),
+                           bias_std=bstd, bias_T=bT, intervals=intervals, files=files,
                            used_for_init=used)
 
 
@@ -247,7 +266,8 @@ def initial_covariance(workdir, inp: EstimatorInputs) -> tuple[np.ndarray, str]:
     n = inp.layout.n
     if not cfg.initial_P_KF_from_file:
         P0 = np.zeros((n, n))
-        P0[9:, 9:] = np.diag(inp.bias_std ** 2)
+        b = inp.layout.n_nav
+        P0[b:, b:] = np.diag(inp.bias_std ** 2)
         return P0, "perfect initial navigation state (initial_P_KF_from_file = 0)"
     path = find_file_ci(workdir, datafiles.COVARIANCE_FILE)
     if path is None:
@@ -260,3 +280,4 @@ def initial_covariance(workdir, inp: EstimatorInputs) -> tuple[np.ndarray, str]:
                             f"{n} states for the sensors present ({', '.join(inp.layout.sensors) or 'IMU only'}); "
                             "re-run navlab-cov", file=path)
     return 0.5 * (P0 + P0.T), f"{path.name}"
+

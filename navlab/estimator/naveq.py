@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -45,14 +46,21 @@ from navlab.core.kernels import (cross3, matvec3, normal_gravity_jit,
 from navlab.core.nvector import R_EL2n_E_and_wa, n_E2lat_long
 from navlab.core.rotation import R_LB_and_wa2rpy_north, rpy_north_and_wa2R_LB, xyz2R
 
-__all__ = ["NavState", "init_nav_state", "nav_outputs", "propagate", "propagate_record",
-           "first_interval_start", "strapdown_inertial"]
+__all__ = ["NavState", "NavArrays", "ImuArrays", "NavRecord", "init_nav_state", "nav_outputs",
+           "propagate", "propagate_record", "first_interval_start", "strapdown_inertial",
+           "SUM_DTHETA", "SUM_DV", "SUM_DT", "SUM_U_L", "SUM_R_LB", "N_SUMS"]
 
 #: Re-orthonormalise R_EL and R_LB every this many samples (Newton-Schulz, see kernels).
 _ORTHO_EVERY = 64
 
-#: Length of the ``sums`` array of :func:`_nav_kernel`: dtheta (0:3), dv (3:6), dt (6), the
-#: specific-force increments in L (7:10) and the time integral of R_LB (10:19, row-major).
+#: Offsets of the ``sums`` array of :func:`_nav_kernel`: the bias-corrected dtheta (3) [rad] and
+#: dv (3) [m/s] in B, dt [s], the specific-force increments in L (3) [m/s] and the time integral of
+#: R_LB (9, row-major) [s]; its length.
+SUM_DTHETA = 0
+SUM_DV = 3
+SUM_DT = 6
+SUM_U_L = 7
+SUM_R_LB = 10
 N_SUMS = 19
 
 #: numba options of the kernels here: cached; numpy's floating-point error model (no
@@ -88,6 +96,53 @@ class NavState:
         """Deep copy (independent arrays)."""
         return NavState(self.R_EL.copy(), self.z.copy(), self.R_LB.copy(), self.v_EB_L.copy(),
                         self.dtheta_l.copy(), self.dv_l.copy())
+
+
+    def arrays(self) -> "NavArrays":
+        """The state arrays as the compiled kernels take them (the same arrays, not copies)."""
+        return NavArrays(self.R_EL, self.z, self.R_LB, self.v_EB_L, self.dtheta_l, self.dv_l)
+
+
+class NavArrays(NamedTuple):
+    """The arrays of a :class:`NavState` for the compiled kernels (updated in place)."""
+
+    R_EL: np.ndarray
+    z: np.ndarray
+    R_LB: np.ndarray
+    v_EB_L: np.ndarray
+    dtheta_l: np.ndarray
+    dv_l: np.ndarray
+
+
+class ImuArrays(NamedTuple):
+    """IMU data for the compiled kernels: ``tv`` (N,) [s], ``dtheta`` (N, 3) [rad], ``dv`` (N, 3)
+    [m/s] (module docstring: increments over ``(tv[k-1], tv[k]]`` in B)."""
+
+    tv: np.ndarray
+    dtheta: np.ndarray
+    dv: np.ndarray
+
+
+class NavRecord(NamedTuple):
+    """Where :func:`_nav_kernel` records the state after every ``every``-th sample (``every = 0``:
+    no records; the arrays may then be empty): ``R_EL`` (M, 3, 3), ``z`` (M,), ``R_LB`` (M, 3, 3),
+    ``v_EB_L`` (M, 3), ``t`` (M,)."""
+
+    every: int
+    R_EL: np.ndarray
+    z: np.ndarray
+    R_LB: np.ndarray
+    v_EB_L: np.ndarray
+    t: np.ndarray
+
+
+def no_record() -> NavRecord:
+    """A :class:`NavRecord` that records nothing (also callable in compiled code)."""
+    e33 = np.empty((0, 3, 3))
+    return NavRecord(0, e33, np.empty(0), e33, np.empty((0, 3)), np.empty(0))
+
+
+no_record_jit = numba.njit(cache=True)(no_record)
 
 
 _STATE_SHAPES = (("R_EL", (3, 3)), ("z", (1,)), ("R_LB", (3, 3)), ("v_EB_L", (3,)),
@@ -314,20 +369,20 @@ def _inertial_kernel(R_IB, v_I, dth_l, dv_l, dtheta, dv):
 
 
 @_njit
-def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b_gyro, b_acc,
-                every, rec_R_EL, rec_z, rec_R_LB, rec_v, rec_t, sums):
+def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, rec, sums):
     """Strapdown navigation equations over IMU samples k0..k1-1, state updated in place.
 
-    State: ``R_EL`` (3x3), ``z`` (1,) [m], ``R_LB`` (3x3), ``v`` = v_EB_L [m/s], ``dth_l`` [rad],
-    ``dv_l`` [m/s].  Data: ``dtheta``/``dv`` (N, 3) increments in B [rad, m/s], ``tv`` (N,) [s];
-    sample k covers (t_prev, tv[k]] for k = k0 and (tv[k-1], tv[k]] after.  ``b_gyro`` [rad/s] and
-    ``b_acc`` [m/s^2] are subtracted (times dt) from the increments.  When ``every > 0`` the state
-    after every ``every``-th sample is written into the ``rec_*`` arrays.  ``sums`` (N_SUMS,)
-    returns the sums over the block of the corrected dtheta (0:3) [rad] and dv (3:6) [m/s] in B,
-    of dt (6) [s], of the specific-force increments in L, ``u = (I - [zeta]x/2) R_LB dv_sf``
-    (7:10) [m/s] (the integral of ``R_LB(t) f_IB_B(t)``: the L-frame specific force the error
-    dynamics need, docs/estimator.md section 2), and the trapezoid integral of ``R_LB dt``
-    (10:19, row-major) [s] (for the bias couplings and the noise of the error dynamics).
+    State ``nav`` (:class:`NavArrays`): ``R_EL`` (3x3), ``z`` (1,) [m], ``R_LB`` (3x3), ``v_EB_L``
+    [m/s], ``dtheta_l`` [rad], ``dv_l`` [m/s].  Data ``imu`` (:class:`ImuArrays`): ``dtheta``/``dv``
+    (N, 3) increments in B [rad, m/s], ``tv`` (N,) [s]; sample k covers (t_prev, tv[k]] for k = k0
+    and (tv[k-1], tv[k]] after.  ``b_gyro`` [rad/s] and ``b_acc`` [m/s^2] are subtracted (times
+    dt) from the increments.  When ``rec.every > 0`` the state after every ``every``-th sample is
+    written into ``rec`` (:class:`NavRecord`).  ``sums`` (N_SUMS,) returns the sums over the block
+    of the corrected dtheta (SUM_DTHETA) [rad] and dv (SUM_DV) [m/s] in B, of dt (SUM_DT) [s], of
+    the specific-force increments in L, ``u = (I - [zeta]x/2) R_LB dv_sf`` (SUM_U_L) [m/s] (the
+    integral of ``R_LB(t) f_IB_B(t)``: the L-frame specific force the error dynamics need,
+    docs/estimator.md section 2), and the trapezoid integral of ``R_LB dt`` (SUM_R_LB, row-major)
+    [s] (for the bias couplings and the noise of the error dynamics).
 
     Per sample (reference sections 3-4):
     1. phi, dv_sf <- coning/sculling (Savage, exact rotation term);
@@ -342,6 +397,9 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
        ``R_EL <- R_EL exp([omg_EL_L dt]x)``, ``z <- z + (v_z + v_new,z)/2 dt``;
     6. ``R_LB <- exp(-[zeta]x) R_LB exp([phi]x)``; periodic re-orthonormalisation.
     """
+    R_EL, z, R_LB, v, dth_l, dv_l = nav
+    tv, dtheta, dv = imu.tv, imu.dtheta, imu.dv
+    every = rec.every
     phi = np.zeros(3)
     dv_sf = np.zeros(3)
     u = np.zeros(3)
@@ -366,13 +424,13 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         for i in range(3):
             dth[i] = dtheta[k, i] - b_gyro[i] * dt
             dvk[i] = dv[k, i] - b_acc[i] * dt
-            sums[i] += dth[i]
-            sums[3 + i] += dvk[i]
-        sums[6] += dt
+            sums[SUM_DTHETA + i] += dth[i]
+            sums[SUM_DV + i] += dvk[i]
+        sums[SUM_DT] += dt
         hdt = 0.5 * dt
         for a in range(3):
             for b in range(3):
-                sums[10 + 3 * a + b] += hdt * R_LB[a, b]
+                sums[SUM_R_LB + 3 * a + b] += hdt * R_LB[a, b]
         # 1. body increments
         _coning_sculling(dth, dvk, dth_l, dv_l, phi, dv_sf, t1, t2)
         # 2. predictor: rates and gravity at the start of the interval (on later samples of
@@ -415,7 +473,7 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         for i in range(3):
             t2[i] = v[i]                   # v at the start of the interval
             v[i] += u[i] - t1[i] * dt
-            sums[7 + i] += u[i]
+            sums[SUM_U_L + i] += u[i]
         v[2] += g_m * dt
         # 5. position from the trapezoid velocity
         for i in range(3):
@@ -427,7 +485,7 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         _attitude_update(R_LB, phi, zeta)
         for a in range(3):
             for b in range(3):
-                sums[10 + 3 * a + b] += hdt * R_LB[a, b]
+                sums[SUM_R_LB + 3 * a + b] += hdt * R_LB[a, b]
         for i in range(3):
             dth_l[i] = dth[i]
             dv_l[i] = dvk[i]
@@ -438,26 +496,15 @@ def _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, k0, k1, t_prev, b
         if every > 0 and n % every == 0:
             for a in range(3):
                 for b in range(3):
-                    rec_R_EL[j, a, b] = R_EL[a, b]
-                    rec_R_LB[j, a, b] = R_LB[a, b]
-                rec_v[j, a] = v[a]
-            rec_z[j] = z[0]
-            rec_t[j] = tv[k]
+                    rec.R_EL[j, a, b] = R_EL[a, b]
+                    rec.R_LB[j, a, b] = R_LB[a, b]
+                rec.v_EB_L[j, a] = v[a]
+            rec.z[j] = z[0]
+            rec.t[j] = tv[k]
             j += 1
     if k1 > k0:
         orthonormalize_jit(R_EL)
         orthonormalize_jit(R_LB)
-
-
-@_njit
-def _nav_kernel_norec(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, n, t_prev, b_gyro, b_acc,
-                      sums):
-    """:func:`_nav_kernel` over samples 0..n-1 without records (fewer arguments to dispatch)."""
-    e33 = np.empty((0, 3, 3))
-    e3 = np.empty((0, 3))
-    e1 = np.empty(0)
-    _nav_kernel(R_EL, z, R_LB, v, dth_l, dv_l, dtheta, dv, tv, 0, n, t_prev, b_gyro, b_acc, 0,
-                e33, e1, e33, e3, e1, sums)
 
 
 # --------------------------------------------------------------------------------------------
@@ -507,10 +554,10 @@ def _prepare(state, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev):
 
 
 def _averages(sums):
-    dt = sums[6]
+    dt = sums[SUM_DT]
     if dt <= 0.0:
         return np.zeros(3), np.zeros(3)
-    return sums[3:6] / dt, sums[0:3] / dt
+    return sums[SUM_DV:SUM_DV + 3] / dt, sums[SUM_DTHETA:SUM_DTHETA + 3] / dt
 
 
 def propagate(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev=None):
@@ -536,8 +583,8 @@ def propagate(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev=Non
     dtheta, dv, tv, n, t_prev, b_gyro, b_acc = _prepare(state, dtheta, dv, tv, k0, k1,
                                                         b_gyro, b_acc, t_prev)
     sums = np.empty(N_SUMS)
-    _nav_kernel_norec(state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l,
-                      state.dv_l, dtheta, dv, tv, n, t_prev, b_gyro, b_acc, sums)
+    _nav_kernel(state.arrays(), ImuArrays(tv, dtheta, dv), 0, n, t_prev, b_gyro, b_acc,
+                no_record(), sums)
     return _averages(sums)
 
 
@@ -560,12 +607,11 @@ def propagate_record(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, eve
     dtheta, dv, tv, n, t_prev, b_gyro, b_acc = _prepare(state, dtheta, dv, tv, k0, k1,
                                                         b_gyro, b_acc, t_prev)
     m = n // every
-    rec = {"R_EL": np.empty((m, 3, 3)), "z": np.empty(m), "R_LB": np.empty((m, 3, 3)),
-           "v_EB_L": np.empty((m, 3)), "t": np.empty(m)}
+    r = NavRecord(every, np.empty((m, 3, 3)), np.empty(m), np.empty((m, 3, 3)), np.empty((m, 3)),
+                  np.empty(m))
     sums = np.zeros(N_SUMS)
-    _nav_kernel(state.R_EL, state.z, state.R_LB, state.v_EB_L, state.dtheta_l, state.dv_l,
-                dtheta, dv, tv, 0, n, t_prev, b_gyro, b_acc, every, rec["R_EL"], rec["z"],
-                rec["R_LB"], rec["v_EB_L"], rec["t"], sums)
+    _nav_kernel(state.arrays(), ImuArrays(tv, dtheta, dv), 0, n, t_prev, b_gyro, b_acc, r, sums)
+    rec = {"R_EL": r.R_EL, "z": r.z, "R_LB": r.R_LB, "v_EB_L": r.v_EB_L, "t": r.t}
     rec["f_IB_B_a"], rec["omg_IB_B_a"] = _averages(sums)
     return rec
 

@@ -23,17 +23,18 @@ import numpy as np
 
 from navlab.core import datafiles
 from navlab.core.errors import NavlabWarning
+from navlab.core.log import RunLog
+from navlab.core.results import export_text, save_results
+from navlab.core.workdir import data_dir, find_file_ci, results_dir
 from navlab.estimator import naveq
 from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
-from navlab.estimator.measurements import wander_and_tanlat
+from navlab.estimator.outputs import (bias_vars, innovation_vars, models_meta, nav_vars,
+                                      physical_stds, std_vars)
 from navlab.estimator.smoother import smooth
-from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
-from navlab.core.log import RunLog
-from navlab.core.results import export_text, save_results
 from navlab.plot.menu import open_plot_menu_after_run
-from navlab.core.workdir import data_dir, find_file_ci, results_dir
+from navlab.sensors import files as sensor_files, registry
 
 NAVEQ_ONLY_RATE_HZ = 10.0
 INI_COPY_DIR = "ini"                # inside data/results/est: copies of the inputs used
@@ -54,132 +55,6 @@ class EstResult:
     warnings: list = field(default_factory=list)
 
 
-# --------------------------------------------------------------------------- std transforms ----
-def _geometry(R_EL, z):
-    """Per epoch: wander azimuth alpha (N,), tan(lat) (N,), transport matrix C (N,2,2)."""
-    N = R_EL.shape[0]
-    alpha = np.empty(N)
-    tl = np.empty(N)
-    C = np.empty((N, 2, 2))
-    c = np.zeros((2, 2))
-    for k in range(N):
-        alpha[k], tl[k] = wander_and_tanlat(np.ascontiguousarray(R_EL[k]))
-        transport_matrix(np.ascontiguousarray(R_EL[k]), float(z[k]), c)
-        C[k] = c
-    return alpha, tl, C
-
-
-def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
-    """Standard deviations with physical names from the error covariances P (N, n, n).
-
-    north/east [m] (L x/y rotated by the wander azimuth), z [m], roll/pitch/yaw [rad] (yaw
-    relative north; Jacobian of the zyx Euler angles to the attitude error relative to the true
-    north frame, which includes the rotation of north by the position error), v_EB_B [m/s]
-    (dv_B = R_BL dv_L + R_BL [v_L]x eps), the raw states dp_L, dv_L, eps_L, and every bias.
-    """
-    N = P.shape[0]
-    alpha, tl, C = _geometry(R_EL, z)
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    Rz = np.zeros((N, 3, 3))
-    Rz[:, 0, 0] = ca; Rz[:, 0, 1] = -sa; Rz[:, 1, 0] = sa; Rz[:, 1, 1] = ca; Rz[:, 2, 2] = 1.0
-    Pn = P[:, :9, :9]
-    G = np.zeros((N, 6, 9))           # rows: north, east, roll, pitch, yaw, (spare)
-    G[:, 0:2, 0:2] = Rz[:, 0:2, 0:2]
-    # Euler-angle Jacobian: omega_N = W [droll, dpitch, dyaw]
-    cp, sp = np.cos(pitch), np.sin(pitch)
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    W = np.zeros((N, 3, 3))
-    W[:, 0, 0] = cy * cp; W[:, 0, 1] = -sy
-    W[:, 1, 0] = sy * cp; W[:, 1, 1] = cy
-    W[:, 2, 0] = -sp; W[:, 2, 2] = 1.0
-    with np.errstate(all="ignore"):
-        J = np.linalg.inv(W)
-    C3 = np.zeros((N, 3, 2))
-    C3[:, 0:2, :] = C
-    dbeta = np.einsum("nij,njk->nik", Rz, C3)
-    dbeta[:, 2, :] -= tl[:, None] * dbeta[:, 0, :]
-    G[:, 2:5, 6:9] = np.einsum("nij,njk->nik", J, Rz)
-    G[:, 2:5, 0:2] = -np.einsum("nij,njk->nik", J, dbeta)
-    var = np.einsum("nij,njk,nik->ni", G, Pn, G)
-    Hv = np.zeros((N, 3, 9))
-    R_BL = np.transpose(R_LB, (0, 2, 1))
-    Hv[:, :, 3:6] = R_BL
-    vx = np.zeros((N, 3, 3))
-    vx[:, 0, 1] = -v_L[:, 2]; vx[:, 0, 2] = v_L[:, 1]; vx[:, 1, 0] = v_L[:, 2]
-    vx[:, 1, 2] = -v_L[:, 0]; vx[:, 2, 0] = -v_L[:, 1]; vx[:, 2, 1] = v_L[:, 0]
-    Hv[:, :, 6:9] = np.einsum("nij,njk->nik", R_BL, vx)
-    var_v = np.einsum("nij,njk,nik->ni", Hv, Pn, Hv)
-    d = np.sqrt(np.maximum(np.einsum("nii->ni", P), 0.0))
-    sq = lambda a: np.sqrt(np.maximum(a, 0.0))
-    out = {"north": sq(var[:, 0]), "east": sq(var[:, 1]), "z": d[:, 2], "roll": sq(var[:, 2]),
-           "pitch": sq(var[:, 3]), "yaw": sq(var[:, 4]), "v_EB_B": sq(var_v),
-           "dp_L": d[:, 0:3], "dv_L": d[:, 3:6], "eps_L": d[:, 6:9]}
-    for g in layout.bias_groups:
-        sl = layout.slices[g]
-        a = d[:, sl]
-        out[BIAS_NAMES[g][0]] = a[:, 0] if a.shape[1] == 1 else a
-    return out
-
-
-STD_UNITS = {"north": "m", "east": "m", "z": "m", "roll": "rad", "pitch": "rad", "yaw": "rad",
-             "v_EB_B": "m/s", "dp_L": "m", "dv_L": "m/s", "eps_L": "rad"}
-
-
-def _nav_vars(src, R_EL, z, R_LB, v_L, V, U):
-    o = naveq.nav_outputs(R_EL, z, R_LB, v_L)
-    for key, unit in (("n_E", ""), ("z", "m"), ("lat", "rad"), ("long", "rad"), ("roll", "rad"),
-                      ("pitch", "rad"), ("yaw", "rad"), ("v_EB_B", "m/s"),
-                      ("wander_azimuth", "rad")):
-        V[f"sav_{key}_{src}"] = o[key]
-        U[f"sav_{key}_{src}"] = unit
-    return o
-
-
-def _bias_vars(src, b, layout, V, U):
-    for g in layout.bias_groups:
-        sl = layout.slices[g]
-        a = b[:, sl.start - 9:sl.stop - 9]
-        name = f"sav_{BIAS_NAMES[g][0]}_{src}"
-        V[name] = a[:, 0] if a.shape[1] == 1 else a
-        U[name] = BIAS_UNITS[g]
-
-
-def _std_vars(src, stds, V, U):
-    for k, a in stds.items():
-        name = f"sav_std_{k}_{src}"
-        V[name] = a
-        U[name] = STD_UNITS.get(k, next((BIAS_UNITS[g] for g, (bn, _) in BIAS_NAMES.items()
-                                         if bn == k), ""))
-
-
-def _models_meta(inp: EstimatorInputs, fr: FilterResult | None, V, U):
-    lay = inp.layout
-    models = {"pd_mn_gyro": inp.pd_gyro.tolist(), "pd_mn_acc": inp.pd_acc.tolist(),
-              "std_w_ZUPT": inp.cfg.std_w_ZUPT}
-    for g in lay.bias_groups:
-        sl = slice(lay.slices[g].start - 9, lay.slices[g].stop - 9)
-        name = BIAS_NAMES[g][0]
-        varies = fr is not None and (np.ptp(fr.bias_std_model[:, sl], axis=0).max() > 0
-                                     or np.ptp(fr.bias_T_model[:, sl], axis=0).max() > 0)
-        if varies:
-            models[name] = {"std": "varying", "T": "varying"}
-            V[f"sav_model_std_{name}"] = fr.bias_std_model[:, sl]
-            V[f"sav_model_T_{name}"] = fr.bias_T_model[:, sl]
-            U[f"sav_model_std_{name}"] = BIAS_UNITS[g]
-            U[f"sav_model_T_{name}"] = "s"
-        else:
-            models[name] = {"std": inp.bias_std[sl].tolist(), "T": inp.bias_T[sl].tolist()}
-    for s, ser in inp.series.items():
-        if ser.quality_varies or np.ptp(ser.std_w, axis=0).max() > 0:
-            models[f"std_w_{s}"] = "varying"
-            V[f"sav_model_std_w_{s}"] = ser.std_w
-            U[f"sav_model_std_w_{s}"] = {"posm": "m", "depthm": "m", "DVL": "m/s",
-                                         "cmps": "rad"}[s]
-        else:
-            models[f"std_w_{s}"] = ser.std_w[0].tolist()
-    return models
-
-
 # --------------------------------------------------------------------------------- running ----
 def _naveq_only(inp, V, U, log):
     h = float(np.median(np.diff(inp.imu_tv)))
@@ -195,7 +70,7 @@ def _naveq_only(inp, V, U, log):
     R_LB = cat(n0.R_LB, rec["R_LB"]); v = cat(n0.v_EB_L, rec["v_EB_L"])
     V["naveq_tv"] = t
     U["naveq_tv"] = "s"
-    _nav_vars("naveq_c", R_EL, z, R_LB, v, V, U)
+    nav_vars("naveq_c", R_EL, z, R_LB, v, V, U)
     log.info(f"naveq only: navigation equations recorded every {every} IMU samples "
              f"({1.0 / (every * h):.3g} Hz), {t.size} epochs")
     return t.size
@@ -241,45 +116,37 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             log.info(f"initial covariance: {p0_note}; {inp.layout.n} states")
             opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
-                                 std_w_ZUPT=float(cfg.std_w_ZUPT), zupt_intervals=inp.zupt,
+                                 intervals=inp.intervals,
                                  keep_history=bool(cfg.make_smoothed_estimates))
             bar = _ProgressBar("navlab-est KF", enabled=not quiet)
             try:
-                fr = run_filter(inp.imu_tv, inp.dtheta, inp.dv, inp.k_start, inp.k_stop,
-                                inp.t_start, inp.nav0(), P0, inp.layout, inp.pd_gyro, inp.pd_acc,
-                                inp.bias_std, inp.bias_T, inp.series, opts, progress=bar)
+                fr = run_filter(inp, inp.nav0(), P0, opts, progress=bar)
             finally:
                 bar.close()
             t_kf = time.perf_counter() - t_wall
             V["KF_tv"] = fr.schedule.t
             U["KF_tv"] = "s"
-            o = _nav_vars("KF_u", fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, V, U)
-            _bias_vars("KF_u", fr.b_u, inp.layout, V, U)
+            o = nav_vars("KF_u", fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, V, U)
+            bias_vars("KF_u", fr.b_u, inp.layout, V, U)
             P_kf = fr.P_u if fr.P_u is not None else None
             if P_kf is not None:
-                _std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
-                                                fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
-                                                inp.layout), V, U)
+                std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
+                                               fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
+                                               inp.layout), inp.layout, V, U)
             V["naveq_tv"] = fr.schedule.t
             U["naveq_tv"] = "s"
-            _nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
+            nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
             V["sav_KF_n_meas"] = fr.n_meas
             V["sav_KF_no_meas"] = fr.no_meas
-            for s, (tt, nu, nus) in fr.innov.items():
-                V[f"{s}_innov_tv"] = tt
-                V[f"sav_innov_{s}"] = nu
-                V[f"sav_innov_std_{s}"] = nus
-                U[f"{s}_innov_tv"] = "s"
-                U[f"sav_innov_{s}"] = {"posm": "m", "depthm": "m", "DVL": "m/s", "cmps": "rad",
-                                       "ZUPT": "m/s"}[s]
-                U[f"sav_innov_std_{s}"] = ""
+            innovation_vars(fr.innov, V, U)
             if cfg.make_smoothed_estimates:
                 sm = smooth(fr, overwrite=True)
-                os_ = _nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
-                _bias_vars("smooth", sm["b"], inp.layout, V, U)
-                _std_vars("smooth", physical_stds(np.asarray(sm["P"]), sm["R_EL"], sm["z"],
-                                                  sm["R_LB"], sm["v_L"], os_["roll"],
-                                                  os_["pitch"], os_["yaw"], inp.layout), V, U)
+                os_ = nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
+                bias_vars("smooth", sm["b"], inp.layout, V, U)
+                std_vars("smooth", physical_stds(np.asarray(sm["P"]), sm["R_EL"], sm["z"],
+                                                 sm["R_LB"], sm["v_L"], os_["roll"],
+                                                 os_["pitch"], os_["yaw"], inp.layout),
+                         inp.layout, V, U)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),
                 "n_KF_steps_without_measurements": int(fr.no_meas.sum()),
@@ -306,7 +173,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             [ln[9:] for ln in log.lines if ln.startswith("WARNING: ")]
         meta = {"summary": summary}
         if not cfg.naveq_only:
-            meta["models"] = _models_meta(inp, fr, V, U)
+            meta["models"] = models_meta(inp, fr, V, U)
         meta["inputs_used"] = {name: {"source": str(src), "bytes": len(data),
                                       "sha256": hashlib.sha256(data).hexdigest()}
                                for name, (src, data) in copies.items()}
@@ -342,7 +209,7 @@ def _sim_run_sensors(workdir) -> tuple[list | None, float | None]:
     if ini is not None:
         from navlab.core.ini import read_ini
         entries = read_ini(ini).entries
-        run = [s for s in datafiles.SENSORS
+        run = [s for s in registry.sensor_names()
                if float(getattr(entries.get(f"{s}_available"), "value", 1) or 0) == 1]
         return run, ini.stat().st_mtime
     return None, None
@@ -361,10 +228,11 @@ def stale_sensor_messages(workdir, used_sensors) -> list[str]:
         return []
     d = data_dir(workdir)
     mtime = {}
-    for s in datafiles.present_sensors(d):
-        p = find_file_ci(d, datafiles.SENSOR_FILES[s][0])
+    for s in sensor_files.present_sensors(d):
+        p = find_file_ci(d, registry.get(s).files[0])
         mtime[s] = p.stat().st_mtime
-    if "IMU" in mtime and mtime["IMU"] > t_run + STALE_SLACK_S:
+    imu = registry.imu().name
+    if imu in mtime and mtime[imu] > t_run + STALE_SLACK_S:
         return []                                   # data/ rewritten after the simulation
     out = []
     for s in used_sensors:

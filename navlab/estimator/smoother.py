@@ -11,7 +11,7 @@ RTS recursion on the total state, written relative to the corrected filtered sta
 ``Ps_N = P_N``, ``Ps_k = P_k + C_k (Ps_{k+1} - P-_{k+1}) C_k^T``
 
 and the smoothed estimate is ``u_k`` corrected with ``dxs_k`` by the filter's own feedback
-operator (multiplicatively for attitude, :func:`navlab.estimator.states.apply_error_jit`); the
+operator (multiplicatively for attitude, :func:`navlab.core.errorstate.apply_error_jit`); the
 bias estimates add ``dxs_k`` directly.
 """
 
@@ -20,7 +20,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from navlab.estimator.states import apply_error_many
+from navlab.core.errorstate import apply_error_many
 from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
 
 
@@ -115,5 +115,6 @@ def smooth(fr, overwrite=True):
     """
     dxs, Ps = rts_feedback(fr.P_u, fr.P_p, fr.Phi, fr.Delta, overwrite)
     R_EL, z, R_LB, v_L = apply_error_many(fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, dxs)
-    return {"R_EL": R_EL, "z": z, "R_LB": R_LB, "v_L": v_L, "b": fr.b_u + dxs[:, 9:],
+    b = fr.layout.n_nav
+    return {"R_EL": R_EL, "z": z, "R_LB": R_LB, "v_L": v_L, "b": fr.b_u + dxs[:, b:],
             "dxs": dxs, "P": Ps}

@@ -38,18 +38,25 @@ from pathlib import Path
 import numpy as np
 import scipy.io
 
-from navlab.core.datafiles import (SENSOR_FILES, present_sensors, read_sensor, read_start_time, read_tv,
-                              write_many)
+from navlab.core.datafiles import read_start_time, read_tv, write_many
 from navlab.core.errors import ConfigError, warn
 from navlab.core.results import load_results, results_exist
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.sensors import registry
+from navlab.sensors.files import present_sensors, read_sensor
 
 MAT_FILE = "matlab.mat"
 #: histories from data/ and the sim store with more samples than this are not written
 MAT_MAX_SAMPLES = 1_000_000
-#: sensor -> the parts of sim-store names that belong to it (their time vector is <sensor>_tv)
-_SIM_SENSOR_TAGS = {"IMU": ("_gyro_", "_acc_", "gyro_", "acc_"), "posm": ("posm",),
-                    "depthm": ("depthm",), "DVL": ("DVL",), "cmps": ("cmps",)}
+
+
+def _sim_sensor_tags() -> dict:
+    """sensor -> the parts of sim-store names that belong to it (their time vector is
+    ``<sensor>_tv``): the IMU's bias groups (``_gyro_``, ``gyro_``, ...), an aiding sensor's name."""
+    imu = registry.imu()
+    tags = {imu.name: tuple(t for b in imu.bias_models for t in (f"_{b.group}_", f"{b.group}_"))}
+    tags.update({s.name: (s.name,) for s in registry.aiding_sensors()})
+    return tags
 
 
 def column_per_time(a: np.ndarray) -> np.ndarray:
@@ -88,7 +95,7 @@ def sim_time_vector_of(name: str, names, lengths: dict) -> str | None:
     n = lengths.get(name)
     if n is None:
         return None
-    for sensor, tags in _SIM_SENSOR_TAGS.items():
+    for sensor, tags in _sim_sensor_tags().items():
         if any(tag in name for tag in tags):
             tv = f"{sensor}_tv"
             return tv if tv in names and lengths.get(tv) == n else None
@@ -134,7 +141,7 @@ def _measurements(ddir: Path, interval, max_samples: int, omitted: list) -> dict
     """The D.2 measurement arrays of ``ddir`` (guide names, (N, k)), cut to ``interval``."""
     out = {}
     for sensor in present_sensors(ddir):
-        tv_file, files = SENSOR_FILES[sensor]
+        tv_file, files = registry.get(sensor).files
         tv_name = Path(tv_file).stem
         n = read_tv(find_file_ci(ddir, tv_file)).size
         if n > max_samples:

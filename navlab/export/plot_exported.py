@@ -19,7 +19,7 @@ import numpy as np
 from navlab.core.errors import ConfigError
 from navlab.export.readers import Exported, find_exports
 from navlab.core.nvector import lat_long2n_E
-from navlab.plot.geo import interp, interp_angle, interp_n_E, n_E2M
+from navlab.core.geo import interp, interp_angle, interp_n_E, n_E2M
 from navlab.plot.menu import NO_DISPLAY_NOTE, can_show_windows
 from navlab.core.rotation import wrap_pi
 

@@ -32,58 +32,29 @@ from typing import Callable
 
 import numpy as np
 
-from navlab.plot import geo
-from navlab.plot.lazy import LazySensors
+from navlab.core import geo
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.plot.lazy import LazySensors
+from navlab.sensors import registry
 
 #: estimate sources in the est store, in drawing order (smooth last = on top)
 EST_SOURCES = ("KF_u", "smooth")
 #: the role (colour) of each estimate source
 SOURCE_ROLE = {"KF_u": "KF", "smooth": "smooth", "naveq_c": "naveq", "true": "true"}
-AIDING_SENSORS = ("posm", "depthm", "DVL", "cmps")
 
 DEG = 180.0 / np.pi
-DEG_PER_H = DEG * 3600.0           # rad/s -> deg/h
-MG = 1.0 / 9.80665e-3              # m/s^2 -> milli g
 
 
-@dataclass(frozen=True)
-class BiasSpec:
-    """How one sensor's bias states are named, modelled (ini keys) and displayed.
-
-    ``state``: name in the est store (``sav_<state>_<src>``); ``model_keys``: the estimator.ini
-    keys of the modelled bias std per axis (SI after ``model_scale``); ``scale``/``unit``: display.
-    """
-
-    sensor: str
-    state: str
-    axes: tuple[str, ...]
-    model_keys: tuple[str, ...]
-    unit: str
-    scale: float
-    model_scale: float = 1.0
-    white_keys: tuple[str, ...] = ()
-    white_scale: float = 1.0
+def bias_spec(group: str):
+    """The bias block ``group`` (``gyro``, ``acc`` or an aiding sensor) of the sensor registry:
+    its store name ``state``, axis labels ``axes``, display ``display_unit``/``display_scale``,
+    estimator.ini keys (``std_keys``, ``white_keys`` and their scales to SI)."""
+    return registry.bias_model(group)
 
 
-BIAS_SPECS: dict[str, BiasSpec] = {
-    "gyro": BiasSpec("gyro", "Domg_gyro_bias", ("x", "y", "z"),
-                     tuple(f"std_Domg_gyro_bias_{a}" for a in "xyz"), "deg/h", DEG_PER_H,
-                     white_keys=tuple(f"pd_mn_gyro_{a}" for a in "xyz")),
-    "acc": BiasSpec("acc", "Df_acc_bias", ("x", "y", "z"),
-                    tuple(f"std_Df_acc_bias_{a}" for a in "xyz"), "mg", MG,
-                    white_keys=tuple(f"pd_mn_acc_{a}" for a in "xyz")),
-    "posm": BiasSpec("posm", "Dp_posm_bias", ("north (L x)", "east (L y)"),
-                     ("std_Dp_posm_bias_x", "std_Dp_posm_bias_y"), "m", 1.0,
-                     white_keys=("std_w_posm_dp_x", "std_w_posm_dp_y")),
-    "depthm": BiasSpec("depthm", "Dz_depthm_bias", ("z",), ("std_Dz_depthm_bias",), "m", 1.0,
-                       white_keys=("std_w_depthm",)),
-    "DVL": BiasSpec("DVL", "Dv_DVL_bias", ("x", "y", "z"),
-                    tuple(f"std_Dv_DVL_bias_{a}" for a in "xyz"), "m/s", 1.0,
-                    white_keys=tuple(f"std_w_DVL_{a}" for a in "xyz")),
-    "cmps": BiasSpec("cmps", "Dyaw_cmps_bias", ("yaw",), ("std_Dyaw_cmps_bias_deg",), "deg", DEG,
-                     model_scale=1.0 / DEG, white_keys=("std_w_cmps_deg",), white_scale=1.0 / DEG),
-}
+def bias_groups() -> tuple[str, ...]:
+    """Every bias group of the registry, in state order (gyro, acc, posm, depthm, DVL, cmps)."""
+    return tuple(b.group for b in registry.bias_models())
 
 
 #: the fields of a State that can be interpolated
@@ -338,18 +309,18 @@ class PlotData:
 
     def bias(self, sensor: str, src: str):
         """Bias estimate history of ``sensor`` from ``src`` as (N, k) SI, or None."""
-        a = self.est_get(f"sav_{BIAS_SPECS[sensor].state}_{src}")
+        a = self.est_get(f"sav_{bias_spec(sensor).state}_{src}")
         return None if a is None else a.reshape(a.shape[0], -1).astype(float)
 
     def bias_std(self, sensor: str, src: str):
         """KF std history of the bias state of ``sensor`` from ``src`` (N, k) SI, or None."""
-        a = self.est_get(f"sav_std_{BIAS_SPECS[sensor].state}_{src}")
+        a = self.est_get(f"sav_std_{bias_spec(sensor).state}_{src}")
         return None if a is None else a.reshape(a.shape[0], -1).astype(float)
 
     # ---- models ---------------------------------------------------------------------------
     def _meta_model(self, sensor: str):
         """The estimator's meta model entry ``{"std": [...] | "varying", "T": ...}`` or None."""
-        m = self.models.get(BIAS_SPECS[sensor].state)
+        m = self.models.get(bias_spec(sensor).state)
         return m if isinstance(m, dict) else None
 
     def bias_model(self, sensor: str):
@@ -360,20 +331,20 @@ class PlotData:
         (per-measurement quality file, depth-dependent posm bias) returns None: see
         :meth:`is_varying`.
         """
-        spec = BIAS_SPECS[sensor]
+        spec = bias_spec(sensor)
         if self.is_varying(sensor):
             return None
         meta = self._meta_model(sensor)
         if meta is not None:
             return np.atleast_1d(np.asarray(meta["std"], dtype=float))
-        vals = [self.models.get(k) for k in spec.model_keys]
+        vals = [self.models.get(k) for k in spec.std_keys]
         if any(v is None for v in vals):
             return None
-        return np.array([float(v) for v in vals]) * spec.model_scale
+        return np.array([float(v) for v in vals]) * spec.ini_scale
 
     def white_model(self, sensor: str):
         """Modelled white-noise std per axis (k,) SI, "varying", or None (aiding sensors)."""
-        spec = BIAS_SPECS[sensor]
+        spec = registry.get(sensor)
         m = self.models.get(f"std_w_{sensor}")
         if isinstance(m, str) or self.varying.get(sensor, 0) >= 1:
             return "varying"
@@ -382,13 +353,13 @@ class PlotData:
         vals = [self.models.get(k) for k in spec.white_keys]
         if not vals or any(v is None for v in vals):
             return None
-        return np.array([float(v) for v in vals]) * spec.white_scale
+        return np.array([float(v) for v in vals]) * spec.ini_scale
 
     def is_varying(self, sensor: str) -> bool:
         """True when the KF bias model of ``sensor`` varies along the run (guide 5.2.2, C.2.1.2):
         the estimator says so (meta ``"varying"``, ``sav_model_std_<state>``), an
         ``<sensor>_est_quality.txt`` has bias columns, or the posm bias is depth dependent."""
-        spec = BIAS_SPECS[sensor]
+        spec = bias_spec(sensor)
         meta = self._meta_model(sensor)
         if (meta is not None and isinstance(meta.get("std"), str)) or \
                 self.est_has(f"sav_model_std_{spec.state}"):
@@ -397,14 +368,28 @@ class PlotData:
             return False
         if self.varying.get(sensor, 0) > len(spec.axes):
             return True
-        return sensor == "posm" and float(self.models.get("std_posm_bias_is_depth_dependent", 0)) == 1
+        return self._depth_coefficient(sensor) is not None
+
+    def _depth_coefficient(self, sensor: str):
+        """``d std / d depth`` of the sensor's bias model from the estimator.ini values in
+        ``models`` (the registry's ``bias_depth_coefficient``), None when constant or unknown."""
+        try:
+            defn = registry.get(sensor)
+        except KeyError:
+            return None
+        if not hasattr(defn, "bias_depth_coefficient"):
+            return None
+        try:
+            return defn.bias_depth_coefficient(_Keys(self.models))
+        except (AttributeError, TypeError, ValueError):
+            return None
 
     def bias_model_history(self, sensor: str, t):
         """Modelled bias std (len(t), k) SI at times ``t``: the estimator's ``sav_model_std_<state>``
         (on KF_tv), else constant, else from the est_quality file (rows = measurements, held
         until the next one), else depth * tan(angle) for a depth-dependent posm bias.  None when
         unknown."""
-        spec = BIAS_SPECS[sensor]
+        spec = bias_spec(sensor)
         n = len(spec.axes)
         t = np.asarray(t, dtype=float)
         hist = self.est_get(f"sav_model_std_{spec.state}")
@@ -420,19 +405,16 @@ class PlotData:
             q = self.quality(sensor)
             m = self.meas.get(sensor)
             if q is not None and m is not None and q.shape[0] == len(m.tv):
-                cols = q[:, n:2 * n] * spec.model_scale
+                cols = q[:, n:2 * n] * spec.ini_scale
                 idx = np.clip(np.searchsorted(np.asarray(m.tv), t, side="right") - 1, 0, len(m.tv) - 1)
                 return cols[idx]
             return None
-        if sensor == "posm":
-            src = self.best_source()
-            ang = self.models.get("std_Dp_posm_bias_angle_deg")
-            if src is None or ang is None:
-                return None
-            z = geo.interp(t, self.state(src).tv, self.state(src).z)
-            s = np.abs(z) * np.tan(float(ang) / DEG)
-            return np.stack([s, s], axis=1)
-        return None
+        coef = self._depth_coefficient(sensor)
+        src = self.best_source()
+        if coef is None or src is None:
+            return None
+        z = geo.interp(t, self.state(src).tv, self.state(src).z)
+        return np.repeat((np.abs(z) * coef)[:, None], n, axis=1)
 
     def quality(self, sensor: str):
         """The rows of ``<sensor>_est_quality.txt`` (n_meas, n_cols) or None."""
@@ -474,31 +456,48 @@ class PlotData:
             st = self.state(s)
             if st is not None and len(st.tv):
                 return st.n_E[0]
-        p = self.meas_values("posm")
-        return None if p is None else p[1][0]
+        for s in registry.aiding_sensors():
+            if s.overlay == "n_E":
+                p = self.meas_values(s.name)
+                if p is not None:
+                    return p[1][0]
+        return None
 
     def meas_values(self, sensor: str):
-        """(tv, values) of an aiding sensor's measurement (posm: n_E (N,3); depthm: z (N,);
-        DVL: v_EB_B (N,3); cmps: yaw north (N,)), or None."""
-        m = self.meas.get("IMU" if sensor in ("gyro", "acc") else sensor)
+        """(tv, values) of a sensor's measurement as stored (posm: n_E (N,3); depthm: z (N,);
+        DVL: v_EB_B (N,3); cmps: yaw north (N,); ``gyro``/``acc``: the IMU increments), or
+        None."""
+        imu = registry.imu()
+        if sensor in imu.parts:
+            owner, name = imu.name, imu.parts[sensor][1]
+        else:
+            try:
+                defn = registry.get(sensor)
+            except KeyError:
+                return None
+            if not defn.has_files:
+                return None
+            owner, name = defn.name, defn.value_stem
+        m = self.meas.get(owner)
         if m is None:
             return None
         vals = m.values
-        name = MEAS_NAMES[sensor]
         if name not in vals:
             return None
         return np.asarray(m.tv, dtype=float), np.asarray(vals[name], dtype=float)
 
 
-#: D.2 measurement file stems (navlab.core.datafiles.SENSOR_FILES) of each sensor / IMU part
-MEAS_NAMES = {
-    "posm": "sav_n_E_posm_m",
-    "depthm": "sav_z_depthm_m",
-    "DVL": "sav_v_EB_B_DVL_m",
-    "cmps": "sav_yaw_north_cmps_m",
-    "gyro": "sav_delta_theta_gyro_m",
-    "acc": "sav_delta_v_acc_m",
-}
+class _Keys:
+    """Attribute access to a dict of estimator.ini values (for the registry's model hooks)."""
+
+    def __init__(self, values: dict):
+        self._v = values
+
+    def __getattr__(self, key):
+        try:
+            return float(self._v[key])
+        except KeyError:
+            raise AttributeError(key) from None
 
 
 # ---- loading ------------------------------------------------------------------------------
@@ -539,7 +538,7 @@ def _varying(workdir: Path) -> dict:
     """sensor -> number of columns of its ``<sensor>_est_quality.txt``."""
     from navlab.core.datafiles import read_matrix
     out = {}
-    for sensor in AIDING_SENSORS:
+    for sensor in registry.aiding_names():
         path = find_file_ci(workdir, f"{sensor}_est_quality.txt")
         if path is not None:
             q = np.asarray(read_matrix(path), dtype=float)
@@ -550,10 +549,11 @@ def _varying(workdir: Path) -> dict:
 def load_plot_data(workdir: str | os.PathLike) -> PlotData:
     """Open what ``workdir`` holds (see the module docstring); missing parts are simply absent.
     Large files are read only when a figure needs them."""
-    from navlab.core import datafiles, results
+    from navlab.core import results
+    from navlab.sensors.files import present_sensors
     workdir = Path(workdir)
     ddir = data_dir(workdir)
-    meas = LazySensors(ddir, datafiles.present_sensors(ddir) if ddir.is_dir() else ())
+    meas = LazySensors(ddir, present_sensors(ddir) if ddir.is_dir() else ())
     est = results.load_results(workdir, store="est") if results.results_exist(workdir, "est") else None
     sim = results.load_results(workdir, store="sim") if results.results_exist(workdir, "sim") else None
     return PlotData(workdir, None, meas, est, sim, _read_models(workdir, est), _varying(workdir),

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot import geo
-from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
+from navlab.core import geo
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec
 from navlab.plot.draw import finish_axes, plot_band, plot_line
-from navlab.plot.figures_kf import BIAS_FIGURES, state_std, true_bias
+from navlab.plot.figures_kf import state_std, true_bias
 from navlab.plot.registry import FigureList
+from navlab.sensors import registry
 
 _FIGS = FigureList()
 figure = _FIGS.figure
@@ -98,18 +99,18 @@ def bias_error(data, sensor: str, src: str):
     def compute():
         tb = true_bias(data, sensor)
         err = data.bias(sensor, src) - geo.interp(data.times("KF"), tb[0], tb[1])
-        return geo.wrap_pi(err) if sensor == "cmps" else err
+        return geo.wrap_pi(err) if bias_spec(sensor).unit == "rad" else err
     return data.cached(("bias_err", sensor, src), compute)
 
 
-def _register_bias_err(sensor: str, number: int):
-    spec = BIAS_SPECS[sensor]
+def _bias_err_figure(figs, sensor: str, number: int):
+    spec = bias_spec(sensor)
 
     def available(data):
         return true_bias(data, sensor) is not None and any(
             data.bias(sensor, s) is not None for s in data.sources)
 
-    @figure(number, f"bias_err_{sensor}", f"{sensor} bias estimation error", available)
+    @figs.figure(number, f"bias_err_{sensor}", f"{sensor} bias estimation error", available)
     def draw(data, fig):
         """Bias estimate minus simulated bias (guide 4.2.4.1: other error parts show up here)."""
         n = len(spec.axes)
@@ -123,58 +124,61 @@ def _register_bias_err(sensor: str, number: int):
             s = data.bias_std(sensor, src)
             for j, ax in enumerate(axs):
                 plot_line(ax, tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
-                          unit=spec.unit, scale=spec.scale)
+                          unit=spec.display_unit, scale=spec.display_scale)
                 if s is not None:
                     plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
-                              scale=spec.scale, sigmas=(1.0, 3.0))
+                              scale=spec.display_scale, sigmas=(1.0, 3.0))
         for j, ax in enumerate(axs):
-            finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+            finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
+                        xlabel="time [s]" if j == n - 1 else None)
         fig.suptitle(f"Fig. {number}: {sensor} bias estimate minus true bias")
     return draw
 
 
-for _s, _n in BIAS_FIGURES.items():
-    _register_bias_err(_s, _n + 6)
-
-
 # ---- true total measurement errors ----------------------------------------------------------
-TRUE_ERR_FIGS = {"gyro": 61, "acc": 62, "posm": 63, "depthm": 64, "DVL": 65, "cmps": 66}
-_IMU_TRUE = {"gyro": ("sav_delta_theta_gyro_m", ("sav_delta_theta_true", "sav_delta_theta")),
-             "acc": ("sav_delta_v_acc_m", ("sav_delta_v_true", "sav_delta_v"))}
+def true_err_figures() -> dict:
+    """bias group -> the number of its sensor's true-measurement-error figure (61-66)."""
+    return {b.group: b.figures.true_err for b in registry.bias_models()}
+
+
+def bias_err_figures() -> dict:
+    """bias group -> the number of its bias-estimation-error figure (37-42)."""
+    return {b.group: b.figures.bias_err for b in registry.bias_models()}
 
 
 def measurement_error(data, sensor: str):
     """(tv, error (N, k) SI) of the total measurement error "measured minus true" of ``sensor``.
 
     gyro/acc: (measured - true increment) / step length [rad/s, m/s^2] when the sim store holds the
-    true increments; posm: north/east [m] in N at the true position; depthm [m]; DVL v_EB_B [m/s];
-    cmps yaw [rad] wrapped.  None when the measurement or the truth is missing.  Computed once.
+    true increments; an aiding sensor: its definition's ``residual`` against the truth (posm:
+    north/east [m] in N at the true position; depthm [m]; DVL v_EB_B [m/s]; cmps yaw [rad]
+    wrapped).  None when the measurement or the truth is missing.  Computed once.
     """
     if not measurement_error_available(data, sensor):
         return None
     return data.cached(("meas_err", sensor), lambda: _measurement_error(data, sensor))
 
 
-_TRUTH_NEEDS = {"posm": ("n_E",), "depthm": ("z",), "DVL": ("v_EB_B",), "cmps": ("yaw",)}
-
-
 def measurement_error_available(data, sensor: str) -> bool:
     """Whether :func:`measurement_error` has data, decided without reading large files."""
-    if sensor in _IMU_TRUE:
-        if "IMU" not in data.meas or data.sim is None:
+    imu = registry.imu()
+    if sensor in imu.parts:
+        if imu.name not in data.meas or data.sim is None:
             return False
-        names = [n for n in _IMU_TRUE[sensor][1] if data.sim_has(n)]
-        return bool(names) and any(len(data.sim[n]) == data.meas_count("IMU") for n in names)
-    return sensor in data.meas and all(data.truth_has(a) for a in _TRUTH_NEEDS[sensor])
+        names = [n for n in imu.parts[sensor][2] if data.sim_has(n)]
+        return bool(names) and any(len(data.sim[n]) == data.meas_count(imu.name) for n in names)
+    fields = registry.get(sensor).state_fields
+    return sensor in data.meas and all(data.truth_has(a) for a in fields)
 
 
 def _measurement_error(data, sensor: str):
-    if sensor in _IMU_TRUE:
+    imu_def = registry.imu()
+    if sensor in imu_def.parts:
         m = data.meas_values(sensor)
-        imu = data.meas.get("IMU")
+        imu = data.meas.get(imu_def.name)
         if m is None or imu is None:
             return None
-        for name in _IMU_TRUE[sensor][1]:
+        for name in imu_def.parts[sensor][2]:
             tru = data.sim_get(name)
             if tru is not None and len(tru) == len(m[0]):
                 tv = m[0]
@@ -185,21 +189,17 @@ def _measurement_error(data, sensor: str):
     if m is None or data.truth is None:
         return None
     tv, val = m
-    tru = data.state_at("true", sensor, _TRUTH_NEEDS[sensor])
-    if sensor == "posm":
-        return tv, geo.p_AB_N(tru.n_E, val, 0.0, 0.0)[:, :2]
-    if sensor == "depthm":
-        return tv, (val.reshape(-1) - tru.z)[:, None]
-    if sensor == "DVL":
-        return (tv, val - tru.v_EB_B) if tru.v_EB_B is not None else None
-    return (tv, geo.wrap_pi(val.reshape(-1) - tru.yaw)[:, None]) if tru.yaw is not None else None
+    defn = registry.get(sensor)
+    tru = data.state_at("true", sensor, defn.state_fields)
+    r = defn.residual(val, tru)
+    return None if r is None else (tv, r)
 
 
-def _register_true_err(sensor: str, number: int):
-    spec = BIAS_SPECS[sensor]
+def _true_err_figure(figs, sensor: str, number: int):
+    spec = bias_spec(sensor)
 
-    @figure(number, f"true_err_{sensor}", f"{sensor} true measurement error",
-            lambda d: measurement_error_available(d, sensor))
+    @figs.figure(number, f"true_err_{sensor}", f"{sensor} true measurement error",
+                 lambda d: measurement_error_available(d, sensor))
     def draw(data, fig):
         """Measured minus true (blue) with the simulated bias part (black) when stored."""
         tv, err = measurement_error(data, sensor)
@@ -207,17 +207,27 @@ def _register_true_err(sensor: str, number: int):
         n = err.shape[1]
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         for j, ax in enumerate(axs):
-            plot_line(ax, tv, err[:, j], "meas", "measured - true", with_std=True, unit=spec.unit,
-                      scale=spec.scale)
+            plot_line(ax, tv, err[:, j], "meas", "measured - true", with_std=True, unit=spec.display_unit,
+                      scale=spec.display_scale)
             if tb is not None and tb[1].shape[1] > j:
                 plot_line(ax, tb[0], tb[1][:, j], "true", "true bias part", with_std=True,
-                          unit=spec.unit, scale=spec.scale)
-            finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+                          unit=spec.display_unit, scale=spec.display_scale)
+            finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
+                        xlabel="time [s]" if j == n - 1 else None)
         fig.suptitle(f"Fig. {number}: {sensor} total measurement error (simulated)")
     return draw
 
 
-for _s, _n in TRUE_ERR_FIGS.items():
-    _register_true_err(_s, _n)
 
 FIGURES = _FIGS.specs
+
+
+def sensor_figures() -> list:
+    """The bias-estimation-error and true-measurement-error figures of every registered bias
+    group (made for the registry as it is now)."""
+    figs = FigureList()
+    for group, number in bias_err_figures().items():
+        _bias_err_figure(figs, group, number)
+    for group, number in true_err_figures().items():
+        _true_err_figure(figs, group, number)
+    return figs.specs

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot.data import BIAS_SPECS, DEG, SOURCE_ROLE
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec
 from navlab.plot.draw import finish_axes, plot_band, plot_line
 from navlab.plot.registry import FigureList
+from navlab.sensors import registry
 
 _FIGS = FigureList()
 figure = _FIGS.figure
@@ -27,13 +28,6 @@ STD_LABELS = {
     "att": (("roll", "pitch", "yaw"), "deg", DEG),
     "vel": (("v_EB_B x", "v_EB_B y", "v_EB_B z"), "m/s", 1.0),
     "pos": (("north", "east", "depth"), "m", 1.0),
-}
-INNOV_SENSORS = {
-    "posm": (("north (L x)", "east (L y)"), "m", 1.0),
-    "depthm": (("depth",), "m", 1.0),
-    "DVL": (("x", "y", "z"), "m/s", 1.0),
-    "cmps": (("yaw",), "deg", DEG),
-    "ZUPT": (("x", "y", "z"), "m/s", 1.0),
 }
 
 
@@ -88,7 +82,15 @@ def fig_std_pos(data, fig):
 
 
 # ---- bias estimates ---------------------------------------------------------------------------
-BIAS_FIGURES = {"gyro": 31, "acc": 32, "posm": 33, "depthm": 34, "DVL": 35, "cmps": 36}
+def bias_figures() -> dict:
+    """bias group -> the number of its bias-estimate figure (the registry's, 31-36 for the
+    guide's sensors)."""
+    return {b.group: b.figures.bias for b in registry.bias_models()}
+
+
+def innov_figures() -> dict:
+    """measurement -> the number of its innovation figure (71-75 for the guide's sensors)."""
+    return {m.name: m.innov_figure for m in registry.measurements() if m.innov_figure}
 
 
 def true_bias(data, sensor: str):
@@ -100,13 +102,13 @@ def true_bias(data, sensor: str):
 
 
 def _true_bias(data, sensor: str):
-    spec = BIAS_SPECS[sensor]
+    spec = bias_spec(sensor)
     b = data.sim_get(f"sav_{spec.state}")
-    tv = data.sim_get("IMU_tv" if sensor in ("gyro", "acc") else f"{sensor}_tv")
+    tv = data.sim_get(spec.sim_tv)
     if b is None or tv is None or len(tv) != len(b):
         return None
     b = np.asarray(b, dtype=float).reshape(len(b), -1)
-    const = data.sim_get(spec.state.replace("_bias", "_const"))
+    const = data.sim_get(spec.const_name)
     if const is not None:
         b = b + np.asarray(const, dtype=float).reshape(1, -1)
     return np.asarray(tv, dtype=float), b
@@ -117,38 +119,34 @@ def _bias_available(sensor):
 
 
 def _draw_bias(data, fig, sensor: str):
-    spec = BIAS_SPECS[sensor]
+    spec = bias_spec(sensor)
     n = len(spec.axes)
     axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
     tv = data.est_get("KF_tv")
     tb = true_bias(data, sensor)
     for j, ax in enumerate(axs):
         if tb is not None:
-            plot_line(ax, tb[0], tb[1][:, j], "true", scale=spec.scale)
+            plot_line(ax, tb[0], tb[1][:, j], "true", scale=spec.display_scale)
         for src in data.sources:
             b = data.bias(sensor, src)
             if b is None:
                 continue
-            plot_line(ax, tv, b[:, j], SOURCE_ROLE[src], f"{src}", with_std=True, unit=spec.unit,
-                      scale=spec.scale)
+            plot_line(ax, tv, b[:, j], SOURCE_ROLE[src], f"{src}", with_std=True, unit=spec.display_unit,
+                      scale=spec.display_scale)
             s = data.bias_std(sensor, src)
             if s is not None:
                 plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1 std",
-                          scale=spec.scale, center=b[:, j])
-        finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+                          scale=spec.display_scale, center=b[:, j])
+        finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
+                    xlabel="time [s]" if j == n - 1 else None)
 
 
-def _register_bias(sensor: str, number: int):
-    @figure(number, f"bias_{sensor}", f"{sensor} bias estimate", _bias_available(sensor))
+def _bias_drawer(sensor: str, number: int):
     def draw(data, fig):
-        """Bias estimate of the sensor (KF green, smoothed red, +-1 std dashed; true black)."""
+        """Bias estimate of the sensor (KF green, smoothed red, +-1 sigma dashed; true black)."""
         _draw_bias(data, fig, sensor)
-        fig.suptitle(f"Fig. {number}: {sensor} bias estimate ({BIAS_SPECS[sensor].state})")
+        fig.suptitle(f"Fig. {number}: {sensor} bias estimate ({bias_spec(sensor).state})")
     return draw
-
-
-for _s, _n in BIAS_FIGURES.items():
-    _register_bias(_s, _n)
 
 
 # ---- KF timing ----------------------------------------------------------------------------
@@ -176,19 +174,18 @@ def fig_timing(data, fig):
 
 
 # ---- innovations --------------------------------------------------------------------------
-INNOV_FIGURES = {"posm": 71, "depthm": 72, "DVL": 73, "cmps": 74, "ZUPT": 75}
+def _innov_figure(figs, sensor: str, number: int):
+    m = registry.get(sensor)
+    labels, unit, scale = m.axes, m.display_unit, m.display_scale
 
-
-def _register_innov(sensor: str, number: int):
-    labels, unit, scale = INNOV_SENSORS[sensor]
-
-    @figure(number, f"innov_{sensor}", f"{sensor} innovations",
-            lambda d: d.est_has(f"sav_innov_{sensor}") and d.est_has(f"{sensor}_innov_tv"))
+    @figs.figure(number, f"innov_{sensor}", f"{sensor} innovations",
+                 lambda d: d.est_has(f"sav_innov_{sensor}") and d.est_has(f"{sensor}_innov_tv"))
     def draw(data, fig):
-        """Innovations (measurement minus KF prediction, blue) with +-1 and +-3 predicted std."""
+        """Innovations (measurement minus KF prediction, blue) with the filter's predicted
+        innovation std ``sqrt(S_rr)`` (``sav_innov_sigma_<sensor>``) at 1 and 3 sigma."""
         tv = data.est_get(f"{sensor}_innov_tv")
         y = np.asarray(data.est_get(f"sav_innov_{sensor}"), dtype=float).reshape(len(tv), -1)
-        s = data.est_get(f"sav_innov_std_{sensor}")
+        s = data.est_get(f"sav_innov_sigma_{sensor}")
         s = None if s is None else np.asarray(s, dtype=float).reshape(len(tv), -1)
         k = y.shape[1]
         axs = np.atleast_1d(fig.subplots(k, 1, sharex=True))
@@ -203,7 +200,16 @@ def _register_innov(sensor: str, number: int):
     return draw
 
 
-for _s, _n in INNOV_FIGURES.items():
-    _register_innov(_s, _n)
-
 FIGURES = _FIGS.specs
+
+
+def sensor_figures() -> list:
+    """The bias-estimate and innovation figures of every registered sensor (made for the
+    registry as it is now)."""
+    figs = FigureList()
+    for group, number in bias_figures().items():
+        figs.figure(number, f"bias_{group}", f"{group} bias estimate",
+                    _bias_available(group))(_bias_drawer(group, number))
+    for name, number in innov_figures().items():
+        _innov_figure(figs, name, number)
+    return figs.specs

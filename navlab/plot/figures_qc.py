@@ -11,32 +11,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot import geo
-from navlab.plot.data import BIAS_SPECS
+from navlab.plot.data import bias_spec
 from navlab.plot.draw import finish_axes, plot_band, plot_line
 from navlab.plot.registry import FigureList
+from navlab.sensors import registry
 
 _FIGS = FigureList()
 figure = _FIGS.figure
 
-QC_FIGURES = {"gyro": 53, "acc": 54, "posm": 55, "depthm": 56, "DVL": 57, "cmps": 58}
-#: button order of the Real Data Quality Control submenu (guide 5.4: button 5 is DVL)
-QC_ORDER = ("gyro", "acc", "posm", "depthm", "DVL", "cmps")
+
+
+def qc_figures() -> dict:
+    """bias group -> its quality-control figure number (53-58), in the button order of the Real
+    Data Quality Control submenu (registry order: guide 5.4's button 5 is DVL)."""
+    return {b.group: b.figures.qc for b in registry.bias_models()}
 
 
 def meas_minus_estimate(data, sensor: str, src: str):
     """(tv, measurement minus estimate (N, k) SI) at the measurement times of an aiding sensor,
     the estimate of ``src`` interpolated linearly; None for gyro/acc or missing data.
 
-    posm: north/east [m] (in N at the estimate; equals L when the wander azimuth is ~0);
-    depthm [m]; DVL v_EB_B [m/s]; cmps yaw north [rad] wrapped to (-pi, pi].
+    the sensor definition's ``residual`` (posm: north/east [m] in N at the estimate, equal to L
+    when the wander azimuth is ~0; depthm [m]; DVL v_EB_B [m/s]; cmps yaw north [rad] wrapped to
+    (-pi, pi]).
     """
-    if sensor in ("gyro", "acc") or data.state(src) is None or sensor not in data.meas:
+    if sensor in registry.imu().parts or data.state(src) is None or sensor not in data.meas:
         return None
     return data.cached(("mme", sensor, src), lambda: _meas_minus_estimate(data, sensor, src))
-
-
-_NEEDS = {"posm": ("n_E",), "depthm": ("z",), "DVL": ("v_EB_B",), "cmps": ("yaw",)}
 
 
 def _meas_minus_estimate(data, sensor: str, src: str):
@@ -44,20 +45,10 @@ def _meas_minus_estimate(data, sensor: str, src: str):
     if m is None:
         return None
     tv, val = m
-    est = data.state_at(src, sensor, _NEEDS[sensor])
-    if sensor == "posm":
-        d = geo.p_AB_N(est.n_E, val, 0.0, 0.0)[:, :2]
-    elif sensor == "depthm":
-        d = (val.reshape(-1) - est.z)[:, None]
-    elif sensor == "DVL":
-        if est.v_EB_B is None:
-            return None
-        d = val - est.v_EB_B
-    else:
-        if est.yaw is None:
-            return None
-        d = geo.wrap_pi(val.reshape(-1) - est.yaw)[:, None]
-    return tv, d
+    defn = registry.get(sensor)
+    est = data.state_at(src, sensor, defn.state_fields)
+    d = defn.residual(val, est)
+    return None if d is None else (tv, d)
 
 
 def qc_source(data, sensor: str):
@@ -68,10 +59,10 @@ def qc_source(data, sensor: str):
     return None
 
 
-def _register_qc(sensor: str, number: int):
-    spec = BIAS_SPECS[sensor]
+def _qc_figure(figs, sensor: str, number: int):
+    spec = bias_spec(sensor)
 
-    @figure(number, f"QC_{sensor}", f"QC {sensor}", lambda d: qc_source(d, sensor) is not None)
+    @figs.figure(number, f"QC_{sensor}", f"QC {sensor}", lambda d: qc_source(d, sensor) is not None)
     def draw(data, fig):
         """Quality control of one sensor (see the module docstring)."""
         src = qc_source(data, sensor)
@@ -84,21 +75,28 @@ def _register_qc(sensor: str, number: int):
         for j, ax in enumerate(axs):
             if mme is not None:
                 plot_line(ax, mme[0], mme[1][:, j], "meas_minus_est", with_std=True,
-                          unit=spec.unit, scale=spec.scale)
+                          unit=spec.display_unit, scale=spec.display_scale)
             plot_line(ax, tv, b[:, j], "bias_est", f"{src} bias estimate", with_std=True,
-                      unit=spec.unit, scale=spec.scale)
+                      unit=spec.display_unit, scale=spec.display_scale)
             if model is not None:
-                plot_band(ax, tv, model[:, j], "model", "KF model +-1/3 sigma", scale=spec.scale,
+                plot_band(ax, tv, model[:, j], "model", "KF model +-1/3 sigma", scale=spec.display_scale,
                           sigmas=(1.0, 3.0))
                 inside = np.mean(np.abs(b[:, j]) <= model[:, j])
                 ax.set_title(f"{spec.axes[j]}: {100 * inside:.0f} % inside 1 sigma",
                              fontsize="small", loc="right")
-            finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
+            finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
+                        xlabel="time [s]" if j == n - 1 else None)
         fig.suptitle(f"Fig. {number}: quality control, {sensor} error ({src})")
     return draw
 
 
-for _s, _n in QC_FIGURES.items():
-    _register_qc(_s, _n)
 
 FIGURES = _FIGS.specs
+
+
+def sensor_figures() -> list:
+    """The quality-control figure of every registered bias group."""
+    figs = FigureList()
+    for group, number in qc_figures().items():
+        _qc_figure(figs, group, number)
+    return figs.specs

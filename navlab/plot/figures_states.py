@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot import geo
+from navlab.core import geo
 from navlab.plot.data import DEG, SOURCE_ROLE
 from navlab.plot.draw import finish_axes, plot_line
 from navlab.plot.registry import FigureList
+from navlab.sensors import registry
 
 _FIGS = FigureList()
 figure = _FIGS.figure
@@ -24,8 +25,20 @@ def _position_sources(data):
     return [(s, data.state(s)) for s in POS_SOURCES if data.state(s) is not None]
 
 
+def overlays(data, quantity: str) -> list:
+    """``[(sensor, (tv, values)), ...]``: the measurements of every aiding sensor drawn on the
+    figures of ``quantity`` (its definition's ``overlay``: ``n_E``, ``z``, ``yaw``, ``v_EB_B``)."""
+    out = []
+    for s in registry.aiding_sensors():
+        if s.overlay == quantity:
+            m = data.meas_values(s.name)
+            if m is not None:
+                out.append((s.name, m))
+    return out
+
+
 def _has_position(data) -> bool:
-    return bool(_position_sources(data)) or data.meas_values("posm") is not None
+    return bool(_position_sources(data)) or bool(overlays(data, "n_E"))
 
 
 def yaw_for_plot(yaw):
@@ -40,10 +53,10 @@ def yaw_for_plot(yaw):
 def fig_long_lat(data, fig):
     """Figure 1: horizontal track, longitude [deg] (x) vs geodetic latitude [deg] (y)."""
     ax = fig.add_subplot(1, 1, 1)
-    pm = data.meas_values("posm")
-    if pm is not None:
+    for name, pm in overlays(data, "n_E"):
         lat, lon = geo.n_E2lat_long(pm[1])
-        ax.plot(lon * DEG, lat * DEG, ".", color="tab:blue", markersize=2, label="posm measurement")
+        ax.plot(lon * DEG, lat * DEG, ".", color="tab:blue", markersize=2,
+                label=f"{name} measurement")
     for src, st in _position_sources(data):
         lat, lon = st.lat_long
         plot_line(ax, lon * DEG, lat * DEG, SOURCE_ROLE[src])
@@ -57,14 +70,12 @@ def fig_long_lat(data, fig):
 def fig_long_lat_depth(data, fig):
     """Figure 2: longitude [deg], latitude [deg] and depth z [m, positive down] vs time [s]."""
     axs = fig.subplots(3, 1, sharex=True)
-    pm = data.meas_values("posm")
-    if pm is not None:
+    for name, pm in overlays(data, "n_E"):
         lat, lon = geo.n_E2lat_long(pm[1])
-        plot_line(axs[0], pm[0], lon * DEG, "meas", "posm", marker=".", linestyle="none", markersize=2)
-        plot_line(axs[1], pm[0], lat * DEG, "meas", "posm", marker=".", linestyle="none", markersize=2)
-    dm = data.meas_values("depthm")
-    if dm is not None:
-        plot_line(axs[2], dm[0], dm[1], "meas", "depthm")
+        plot_line(axs[0], pm[0], lon * DEG, "meas", name, marker=".", linestyle="none", markersize=2)
+        plot_line(axs[1], pm[0], lat * DEG, "meas", name, marker=".", linestyle="none", markersize=2)
+    for name, dm in overlays(data, "z"):
+        plot_line(axs[2], dm[0], dm[1], "meas", name)
     for src, st in _position_sources(data):
         lat, lon = st.lat_long
         plot_line(axs[0], st.tv, lon * DEG, SOURCE_ROLE[src])
@@ -99,16 +110,15 @@ def fig_roll_pitch_yaw(data, fig):
 
 
 def _has_yaw(data) -> bool:
-    return bool(_attitude_sources(data)) or data.meas_values("cmps") is not None
+    return bool(_attitude_sources(data)) or bool(overlays(data, "yaw"))
 
 
 @figure(4, "yaw_north_cmps", "Yaw relative north with compass", _has_yaw)
 def fig_yaw_cmps(data, fig):
     """Figure 4: yaw relative north [deg, 0-360] with the compass measurement (blue)."""
     ax = fig.add_subplot(1, 1, 1)
-    cm = data.meas_values("cmps")
-    if cm is not None:
-        plot_line(ax, cm[0], yaw_for_plot(cm[1]), "meas", "cmps measurement")
+    for name, cm in overlays(data, "yaw"):
+        plot_line(ax, cm[0], yaw_for_plot(cm[1]), "meas", f"{name} measurement")
     for src, st in _attitude_sources(data):
         plot_line(ax, st.tv, yaw_for_plot(st.yaw), SOURCE_ROLE[src])
     finish_axes(ax, "yaw relative north [deg]")
@@ -116,13 +126,13 @@ def fig_yaw_cmps(data, fig):
 
 
 def position_M(data, src: str):
-    """Positions of ``src`` (a State source, or ``posm`` for the measurements at depth 0) in the
-    M frame, north/east/down [m] (N, 3); computed once."""
+    """Positions of ``src`` (a State source, or a position sensor's name for its measurements at
+    depth 0) in the M frame, north/east/down [m] (N, 3); computed once."""
     def compute():
-        if src == "posm":
-            pm = data.meas_values("posm")
-            return geo.n_E2M(pm[1], 0.0, data.n_M0_E)
         st = data.state(src)
+        if st is None:
+            pm = data.meas_values(src)
+            return geo.n_E2M(pm[1], 0.0, data.n_M0_E)
         return geo.n_E2M(st.n_E, st.z, data.n_M0_E)
     return data.cached(("M", src), compute)
 
@@ -132,10 +142,9 @@ def fig_map_M(data, fig):
     """Figure 5: track in the M frame [m] (north vs east, origin at the first position of the run,
     guide Table A.1), with the position measurements."""
     ax = fig.add_subplot(1, 1, 1)
-    pm = data.meas_values("posm")
-    if pm is not None:
-        p = position_M(data, "posm")
-        ax.plot(p[:, 1], p[:, 0], ".", color="tab:blue", markersize=2, label="posm measurement")
+    for name, _ in overlays(data, "n_E"):
+        p = position_M(data, name)
+        ax.plot(p[:, 1], p[:, 0], ".", color="tab:blue", markersize=2, label=f"{name} measurement")
     for src, st in _position_sources(data):
         p = position_M(data, src)
         plot_line(ax, p[:, 1], p[:, 0], SOURCE_ROLE[src])
@@ -151,14 +160,14 @@ def _velocity_sources(data):
 
 
 @figure(11, "v_EB_B_DVL", "Velocity in B with DVL",
-        lambda d: bool(_velocity_sources(d)) or d.meas_values("DVL") is not None)
+        lambda d: bool(_velocity_sources(d)) or bool(overlays(d, "v_EB_B")))
 def fig_velocity(data, fig):
     """Figure 11: velocity relative to E decomposed in B, v_EB_B x/y/z [m/s], with the DVL."""
     axs = fig.subplots(3, 1, sharex=True)
-    dv = data.meas_values("DVL")
+    vms = overlays(data, "v_EB_B")
     for j, ax in enumerate(axs):
-        if dv is not None:
-            plot_line(ax, dv[0], dv[1][:, j], "meas", "DVL measurement")
+        for name, dv in vms:
+            plot_line(ax, dv[0], dv[1][:, j], "meas", f"{name} measurement")
         for src, st in _velocity_sources(data):
             plot_line(ax, st.tv, st.v_EB_B[:, j], SOURCE_ROLE[src])
         finish_axes(ax, f"v_EB_B {'xyz'[j]} [m/s]", xlabel="time [s]" if j == 2 else None)

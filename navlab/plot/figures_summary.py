@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navlab.plot.data import BIAS_SPECS
+from navlab.plot.data import bias_spec
 from navlab.plot.draw import rms
-from navlab.plot.style import ALARM_COLOR, STYLES
 from navlab.plot.registry import FigureList
+from navlab.plot.style import ALARM_COLOR, STYLES
+from navlab.sensors import registry
 
 _FIGS = FigureList()
 figure = _FIGS.figure
@@ -49,7 +50,7 @@ class BiasRow:
 
 def bias_rows(data, sensor: str) -> list[BiasRow]:
     """Summary rows of one sensor's bias estimates, one per axis and estimate source."""
-    spec = BIAS_SPECS[sensor]
+    spec = bias_spec(sensor)
     varying = data.is_varying(sensor)
     model = data.bias_model(sensor)
     rows = []
@@ -57,10 +58,10 @@ def bias_rows(data, sensor: str) -> list[BiasRow]:
         b = data.bias(sensor, src)
         if b is None:
             continue
-        s = rms(b, axis=0) * spec.scale
+        s = rms(b, axis=0) * spec.display_scale
         for j, ax in enumerate(spec.axes):
-            m = None if model is None else float(model[j] * spec.scale)
-            rows.append(BiasRow(sensor, ax, src, float(s[j]), m, varying, spec.unit))
+            m = None if model is None else float(model[j] * spec.display_scale)
+            rows.append(BiasRow(sensor, ax, src, float(s[j]), m, varying, spec.display_unit))
     return rows
 
 
@@ -91,9 +92,10 @@ class _TextPage:
     def bias_table(self, data, sensor: str):
         """One line per axis: std of the KF and smoothed estimates (bold red above 3 x model)
         and the model (or "varying")."""
-        spec = BIAS_SPECS[sensor]
+        spec = bias_spec(sensor)
         rows = bias_rows(data, sensor)
-        self.heading(f"{sensor} bias ({spec.state}) [{spec.unit}]: std of estimate vs KF model")
+        self.heading(f"{sensor} bias ({spec.state}) [{spec.display_unit}]: std of estimate vs KF "
+                     "model")
         if not rows:
             self.line("  no bias estimate")
             self.nl()
@@ -153,35 +155,47 @@ def fig_summary_general(data, fig):
     page.nl()
     if data.sources and data.has_truth:
         _error_lines(page, data)
-    for sensor in ("gyro", "acc"):
+    for b in registry.imu().bias_models:
         if data.sources:
-            page.bias_table(data, sensor)
+            page.bias_table(data, b.group)
 
 
-@figure(46, "summary_aiding", "Summary for posm, depthm, DVL, cmps",
-        lambda d: bool(d.sources) or any(s in d.meas for s in ("posm", "depthm", "DVL", "cmps")))
-def fig_summary_aiding(data, fig):
-    """Figure 46: per aiding sensor the number of measurements, the white-noise model, the bias
-    estimate std vs model (bold red above 3x) and the std of measurement minus estimate."""
+def _aiding_summary_figure(figs):
+    names = registry.aiding_names()
+    listing = ", ".join(names[:-1]) + " and " + names[-1] if len(names) > 1 else "".join(names)
+
+    @figs.figure(46, "summary_aiding", f"Summary for {', '.join(names)}",
+                 lambda d: bool(d.sources) or any(s in d.meas for s in names))
+    def fig_summary_aiding(data, fig):
+        """Figure 46: per aiding sensor the number of measurements, the white-noise model, the
+        bias estimate std vs model (bold red above 3x) and the std of measurement minus
+        estimate."""
+        _draw_aiding_summary(data, fig, names, listing)
+    return fig_summary_aiding
+
+
+def _draw_aiding_summary(data, fig, names, listing):
     from navlab.plot.figures_qc import meas_minus_estimate, qc_source
     page = _TextPage(fig)
-    page.line("Fig. 46: summary for posm, depthm, DVL and cmps", bold=True, size=11)
+    page.line(f"Fig. 46: summary for {listing}", bold=True, size=11)
     page.nl(0.04)
-    for sensor in ("posm", "depthm", "DVL", "cmps"):
-        spec = BIAS_SPECS[sensor]
+    for sensor in names:
+        spec = registry.get(sensor)
         n = data.meas_count(sensor)
         white = data.white_model(sensor)
         wtxt = (white if isinstance(white, str) else "-" if white is None
-                else " ".join(_fmt(w * spec.scale) for w in white))
-        page.heading(f"{sensor}: {n} measurements, white-noise model [{spec.unit}]: {wtxt}")
+                else " ".join(_fmt(w * spec.display_scale) for w in white))
+        page.heading(f"{sensor}: {n} measurements, white-noise model [{spec.display_unit}]: "
+                     f"{wtxt}")
         src = qc_source(data, sensor)
         mme = None if src is None else meas_minus_estimate(data, sensor, src)
         if mme is not None:
-            s = rms(mme[1], axis=0) * spec.scale
+            s = rms(mme[1], axis=0) * spec.display_scale
+            axes = spec.bias.axes if spec.bias is not None else spec.axes
             page.line("  measurement - estimate std: "
-                      + "  ".join(f"{a} {_fmt(v)}" for a, v in zip(spec.axes, s)))
+                      + "  ".join(f"{a} {_fmt(v)}" for a, v in zip(axes, s)))
             page.nl()
-        if data.sources:
+        if data.sources and spec.bias is not None:
             page.bias_table(data, sensor)
 
 
@@ -202,3 +216,10 @@ def fig_colours(data, fig):
     fig.suptitle("Fig. 48: graph colours (blue measurement, red smoothed, green real-time KF)")
 
 FIGURES = _FIGS.specs
+
+
+def sensor_figures() -> list:
+    """Figure 46, which lists every registered aiding sensor."""
+    figs = FigureList()
+    _aiding_summary_figure(figs)
+    return figs.specs

@@ -30,7 +30,7 @@ class LazySensors(MutableMapping):
             return self._data[sensor]
         if sensor not in self._names or self.data_dir is None:
             raise KeyError(sensor)
-        from navlab.core.datafiles import read_sensor
+        from navlab.sensors.files import read_sensor
         m = read_sensor(self.data_dir, sensor)
         if m is None:
             raise KeyError(sensor)
@@ -68,6 +68,7 @@ class LazySensors(MutableMapping):
         if sensor not in self._tv:
             if sensor not in self._names or self.data_dir is None:
                 raise KeyError(sensor)
-            from navlab.core.datafiles import SENSOR_FILES, read_tv
-            self._tv[sensor] = read_tv(find_file_ci(self.data_dir, SENSOR_FILES[sensor][0]))
+            from navlab.core.datafiles import read_tv
+            from navlab.sensors import registry
+            self._tv[sensor] = read_tv(find_file_ci(self.data_dir, registry.get(sensor).files[0]))
         return self._tv[sensor]

@@ -48,27 +48,26 @@ def _sensor_menu(title: str, numbers: dict) -> Menu:
 
 def build_main_menu() -> Menu:
     """The menu tree (see the module docstring and docs/figures.md)."""
-    from navlab.plot.figures_errors import TRUE_ERR_FIGS
-    from navlab.plot.figures_kf import BIAS_FIGURES, INNOV_FIGURES
-    from navlab.plot.figures_qc import QC_FIGURES, QC_ORDER
-    bias_err = {s: n + 6 for s, n in BIAS_FIGURES.items()}
+    from navlab.plot.figures_errors import bias_err_figures, true_err_figures
+    from navlab.plot.figures_kf import bias_figures, innov_figures
+    from navlab.plot.figures_qc import qc_figures
     qc = Menu("Real Data Quality Control", tuple(
-        Entry(s, figure=QC_FIGURES[s]) for s in QC_ORDER))
+        Entry(s, figure=n) for s, n in qc_figures().items()))
     summary = Menu("Summary", _figs(45, 46, 47) + (
         Entry("Real Data Quality Control", submenu=qc),
-        Entry("Innovations", submenu=_sensor_menu("Innovations", INNOV_FIGURES))))
+        Entry("Innovations", submenu=_sensor_menu("Innovations", innov_figures()))))
     return Menu("NavLab plot menu", (
         Entry("Position", submenu=Menu("Position", _figs(1, 2, 5, 13))),
         Entry("Attitude and velocity", submenu=Menu("Attitude and velocity", _figs(3, 4, 11))),
         Entry("True estimation errors", submenu=Menu("True estimation errors", _figs(22, 24, 26) + (
             Entry("Bias estimation errors",
-                  submenu=_sensor_menu("Bias estimation errors", bias_err)),))),
+                  submenu=_sensor_menu("Bias estimation errors", bias_err_figures())),))),
         Entry("Kalman filter standard deviations",
               submenu=Menu("Kalman filter standard deviations", _figs(21, 23, 25))),
         Entry("Sensor errors", submenu=Menu("Sensor errors", (
-            Entry("Bias estimates", submenu=_sensor_menu("Bias estimates", BIAS_FIGURES)),
+            Entry("Bias estimates", submenu=_sensor_menu("Bias estimates", bias_figures())),
             Entry("True measurement errors",
-                  submenu=_sensor_menu("True measurement errors", TRUE_ERR_FIGS))))),
+                  submenu=_sensor_menu("True measurement errors", true_err_figures()))))),
         Entry("Summary", submenu=summary),
         Entry("Graph colours", figure=48),
     ))

@@ -1,6 +1,6 @@
 """Synthetic working directories for the plot tests and the plot benchmark.
 
-Writes, with the core writers (``navlab.core.datafiles.write_sensor``, ``write_matrix``,
+Writes, with the core writers (``navlab.sensors.files.write_sensor``, ``write_matrix``,
 ``navlab.core.results.save_results``), what the simulator and the estimator write, using their names:
 truth files, D.2 measurements, the sim store (true biases) and the est store (naveq, KF, smoother,
 std devs, timing, innovations, models in meta).  The numbers are random but statistically
@@ -97,6 +97,7 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
     (``truth_in_store``: ``t``, ``n_EB_E``, ``z``, ``roll``, ``pitch``, ``yaw_north``,
     ``v_EB_B``)."""
     from navlab.core import datafiles, results
+    from navlab.sensors.files import write_sensor
     if kind not in KINDS:
         raise ValueError(f"kind must be one of {KINDS}")
     rng = np.random.default_rng(seed)
@@ -119,7 +120,7 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
     dvv = np.tile([0.0, 0.0, -9.82 * h], (len(imu_tv), 1))
     b_gyro = simulate_markov(np.full(3, 4.85e-6), np.full(3, 600.0), h, rng, len(imu_tv))
     b_acc = simulate_markov(np.full(3, 1.1e-2), np.full(3, 600.0), h, rng, len(imu_tv))
-    datafiles.write_sensor(ddir, "IMU", imu_tv, sav_delta_theta_gyro_m=dth + b_gyro * h,
+    write_sensor(ddir, "IMU", imu_tv, sav_delta_theta_gyro_m=dth + b_gyro * h,
                            sav_delta_v_acc_m=dvv + b_acc * h)
 
     # aiding sensors at kf_dt
@@ -138,12 +139,12 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
     R_N = WGS84_A / np.sqrt(1 - WGS84_E2 * s2)
     dp = b["posm"] + rng.normal(0, 1.5, (na, 2))
     n_posm = lat_long2n_E(lat[k] + dp[:, 0] / R_M, lon[k] + dp[:, 1] / (R_N * np.cos(lat0)))
-    datafiles.write_sensor(ddir, "posm", ta, sav_n_E_posm_m=n_posm)
-    datafiles.write_sensor(ddir, "depthm", ta,
+    write_sensor(ddir, "posm", ta, sav_n_E_posm_m=n_posm)
+    write_sensor(ddir, "depthm", ta,
                            sav_z_depthm_m=z[k] + b["depthm"][:, 0] + rng.normal(0, 0.02, na))
-    datafiles.write_sensor(ddir, "DVL", ta, sav_v_EB_B_DVL_m=v[k] + b["DVL"] + rng.normal(0, 6e-3, (na, 3)))
+    write_sensor(ddir, "DVL", ta, sav_v_EB_B_DVL_m=v[k] + b["DVL"] + rng.normal(0, 6e-3, (na, 3)))
     yaw_m = np.mod(yaw[k] + b["cmps"][:, 0] + rng.normal(0, np.deg2rad(0.01), na), 2 * np.pi)
-    datafiles.write_sensor(ddir, "cmps", ta, sav_yaw_north_cmps_m=yaw_m)
+    write_sensor(ddir, "cmps", ta, sav_yaw_north_cmps_m=yaw_m)
     syn.true_bias = {"gyro": b_gyro, "acc": b_acc, **b}
 
     if truth_here:

@@ -66,6 +66,7 @@ from navlab.preproc.quality import STD_FLOOR
 from navlab.preproc.rtklib import Q_NAMES, read_pos
 from navlab.core.rotation import zyx2R
 from navlab.core.workdir import data_dir
+from navlab.sensors import files as sensor_files, registry
 
 __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_increments",
            "course_yaw", "static_intervals", "posm_quality_from_sd", "read_imu",
@@ -245,7 +246,7 @@ def _gnss_at_imu(cfg, sol, t_g, log):
 
 def _warn_stale(workdir, zupt, log) -> None:
     ddir = data_dir(workdir)
-    for sensor in D.present_sensors(ddir):
+    for sensor in sensor_files.present_sensors(ddir):
         if sensor not in ("IMU", "posm", "depthm"):
             log.warning(f"{sensor}: data/ still holds its files from an earlier run; the "
                         "Estimator will use them (guide 4.1.2): delete them")
@@ -330,7 +331,7 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         for sensor, tvs, arrays in (("IMU", tv, (dtheta, dv)), ("posm", t_g[inside],
                                     (n_imu[inside],)), ("depthm", t_g[inside],
                                                         (z_imu[inside],))):
-            tv_name, meas = D.SENSOR_FILES[sensor]
+            tv_name, meas = registry.get(sensor).files
             items.append((ddir / tv_name, tvs))
             items.extend((ddir / name, a) for (name, _), a in zip(meas, arrays))
         items.append((workdir / D.est_quality_name("posm"),
@@ -393,12 +394,12 @@ def make_outage_workdir(src, dst, windows) -> dict:
     items.append((dd / D.START_TIME_FILE, np.array([t0])))
     removed = {}
     for sensor in ("IMU", "posm", "depthm"):
-        data = D.read_sensor(sd, sensor)
+        data = sensor_files.read_sensor(sd, sensor)
         if data is None:
             continue
         keep = np.ones(data.tv.size, bool) if sensor == "IMU" else ~_in_windows(data.tv, windows)
         removed[sensor] = int((~keep).sum())
-        tv_name, meas = D.SENSOR_FILES[sensor]
+        tv_name, meas = registry.get(sensor).files
         items.append((dd / tv_name, data.tv[keep]))
         items.extend((dd / name, np.asarray(data.values[Path(name).stem])[keep])
                      for name, _ in meas)
@@ -447,7 +448,7 @@ def score_outages(res, ref_workdir, windows, src: str = "smooth") -> OutageScore
     """Score the estimate ``src`` of results ``res`` against the un-blanked posm of
     ``ref_workdir`` (already at the IMU) with RTKLIB Q = 1 inside ``windows`` (W, 2) [s]."""
     dd = data_dir(ref_workdir)
-    posm = D.read_sensor(dd, "posm")
+    posm = sensor_files.read_sensor(dd, "posm")
     Q = D.read_matrix(dd / Q_FILE)[:, 0] if (dd / Q_FILE).exists() else np.ones(posm.tv.size)
     rows = []
     all_e = []

@@ -39,6 +39,7 @@ from navlab.preproc.quality import SOURCE_NAMES, posm_quality
 from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
 from navlab.preproc.wildpoints import local_north_east
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.sensors import files as sensor_files, registry
 
 __all__ = ["run_preproc", "PreprocResult", "LOG_NAME", "WILDPOINT_FILE", "decimate_mask"]
 
@@ -335,7 +336,7 @@ def _outputs(workdir, cfg, logs, ship_backup, s, start, ed) -> list:
         keep = ed.kept if sensor == "posm" else np.ones(len(d["t"]), bool)
         if not keep.any():
             continue
-        tv_name, meas = D.SENSOR_FILES[sensor]
+        tv_name, meas = registry.get(sensor).files
         items.append((ddir / tv_name, d["t"][keep]))
         for (name, _), k in zip(meas, keys):
             items.append((ddir / name, d[k][keep]))
@@ -354,7 +355,7 @@ def _outputs(workdir, cfg, logs, ship_backup, s, start, ed) -> list:
 
 def _warn_stale(workdir, s, written, log) -> None:
     ddir = data_dir(workdir)
-    for sensor in D.present_sensors(ddir):
+    for sensor in sensor_files.present_sensors(ddir):
         if sensor not in written:
             log.warning(f"{sensor}: not in this run but data/ still holds its files from "
                         "earlier; the Estimator will use them (guide 4.1.2): delete them")

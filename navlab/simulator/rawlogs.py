@@ -186,7 +186,8 @@ def _split(key, start, t, lines, L, raw_dir):
 def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0) -> list:
     """Write the simulation ``sim`` (a navlab.simulator.run.SimResult) as raw logs into
     ``raw_dir`` (module docstring).  Returns the paths written."""
-    from navlab.core.config import PreprocConfig, load_config, load_simulator_configs
+    from navlab.core.config import PreprocConfig, load_config
+    from navlab.sensors.configs import load_simulator_configs
     workdir, raw_dir = Path(workdir), Path(raw_dir)
     scfg = load_simulator_configs(workdir).simulator
     pcfg = load_config(PreprocConfig, workdir, required=False) or _neutral_preproc()

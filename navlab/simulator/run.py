@@ -20,6 +20,7 @@ import numpy as np
 
 from navlab.core.errors import ConfigError, NavlabError
 from navlab.plot.menu import open_plot_menu_after_run
+from navlab.sensors import registry
 from navlab.simulator import sensors as S
 from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
                                          simulate_trajectory, time_grid)
@@ -29,7 +30,6 @@ __all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_ge
 
 LOG_NAME = "simulator_log.txt"
 INI_COPY_DIR = "sim_ini_used"          # under data/
-SENSOR_ORDER = ("IMU", "posm", "depthm", "DVL", "cmps")
 _DEG = np.pi / 180.0
 
 
@@ -68,10 +68,12 @@ def draw_seed() -> int:
 
 
 def sensor_generators(seed: int) -> dict:
-    """One independent ``numpy.random.Generator`` per sensor (SeedSequence(seed).spawn, fixed
-    order IMU, posm, depthm, DVL, cmps), so switching a sensor off leaves the others unchanged."""
-    children = np.random.SeedSequence(int(seed)).spawn(len(SENSOR_ORDER))
-    return {name: np.random.default_rng(c) for name, c in zip(SENSOR_ORDER, children)}
+    """One independent ``numpy.random.Generator`` per sensor (SeedSequence(seed).spawn in registry
+    order: IMU, posm, depthm, DVL, cmps, then any sensor registered later), so switching a sensor
+    off, or registering a new one, leaves the others unchanged."""
+    names = registry.sensor_names()
+    children = np.random.SeedSequence(int(seed)).spawn(len(names))
+    return {name: np.random.default_rng(c) for name, c in zip(names, children)}
 
 
 def _trajrate_file(workdir) -> Path | None:
@@ -167,58 +169,23 @@ def _simulate_IMU(cfg, truth: Trajectory, rng) -> SensorOutput:
                         true_values={"sav_delta_theta_true": dth, "sav_delta_v_true": dv})
 
 
-def _aiding_quality(workdir, sensor, cfg, tv, truth_z):
-    """Per-measurement Quality (SI) and the ini-unit scale of ``sensor``."""
+def _simulate_aiding(workdir, sensor, cfg, truth: Trajectory, rng) -> SensorOutput:
+    """One aiding sensor (its definition in navlab.sensors): its times, its per-measurement
+    quality (ini values, or a quality-intervals file), the drawn errors and the measurement."""
     from navlab.simulator.quality import load_sim_quality
-    if sensor == "posm":
-        std_b = cfg.vec("std_Dp_posm_bias")
-        if cfg.std_posm_bias_is_depth_dependent == 1:
-            std_b = np.abs(truth_z)[:, None] * np.tan(cfg.std_Dp_posm_bias_angle_deg * _DEG) \
-                * np.ones((1, 2))
-        return load_sim_quality(workdir, "posm", tv, 2, cfg.vec("std_w_posm_dp"), std_b,
-                                cfg.vec("T_Dp_posm_bias")), 1.0
-    if sensor == "depthm":
-        return load_sim_quality(workdir, "depthm", tv, 1, [cfg.std_w_depthm],
-                                [cfg.std_Dz_depthm_bias], [cfg.T_Dz_depthm_bias]), 1.0
-    if sensor == "DVL":
-        return load_sim_quality(workdir, "DVL", tv, 3, cfg.vec("std_w_DVL"),
-                                cfg.vec("std_Dv_DVL_bias"), cfg.vec("T_Dv_DVL_bias")), 1.0
-    return load_sim_quality(workdir, "cmps", tv, 1, [cfg.std_w_cmps_deg],
-                            [cfg.std_Dyaw_cmps_bias_deg], [cfg.T_Dyaw_cmps_bias],
-                            scale=_DEG), _DEG
-
-
-def _simulate_aiding(workdir, sensor: str, cfg, truth: Trajectory, rng) -> SensorOutput:
-    k = _sensor_steps(workdir, sensor, cfg, truth.t)
+    k = _sensor_steps(workdir, sensor.name, cfg, truth.t)
     tv = truth.t[k]
-    q, _ = _aiding_quality(workdir, sensor, cfg, tv, truth.z[k])
-    if sensor == "posm":
-        err = S.simulate_aiding_errors(tv, q, cfg.vec("std_Dp_posm_const"), rng)
-        meas = {"sav_n_E_posm_m": S.posm_measurement(truth.n_EB_E[k], truth.z[k], truth.R_EL[k],
-                                                     err.total_additive)}
-    elif sensor == "depthm":
-        err = S.simulate_aiding_errors(tv, q, [cfg.std_Dz_depthm_const], rng)
-        meas = {"sav_z_depthm_m": S.depthm_measurement(truth.z[k], err)}
-    elif sensor == "DVL":
-        err = S.simulate_aiding_errors(tv, q, cfg.vec("std_Dv_DVL_const"), rng,
-                                       std_sf=cfg.vec("std_Dv_DVL_sf"),
-                                       std_misalign=cfg.vec("std_DVL_misalign_deg_{}") * _DEG)
-        meas = {"sav_v_EB_B_DVL_m": S.DVL_measurement(truth.v_EB_B[k], err)}
-    else:
-        err = S.simulate_aiding_errors(tv, q, [cfg.std_Dyaw_cmps_const_deg * _DEG], rng)
-        meas = {"sav_yaw_north_cmps_m": S.cmps_measurement(truth.yaw_north[k], err)}
+    std_w, std_b, T = sensor.sim_model(cfg, truth.z[k])
+    q = load_sim_quality(workdir, sensor.name, tv, sensor.dim, std_w, std_b, T,
+                         scale=sensor.ini_scale)
+    p = sensor.sim_errors(cfg)
+    err = S.simulate_aiding_errors(tv, q, p["std_const"], rng, std_sf=p.get("std_sf"),
+                                   std_misalign=p.get("std_misalign"))
+    meas = {sensor.value_stem: sensor.measure(truth, k, err)}
     return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)
 
 
 # --- output -----------------------------------------------------------------------------------
-_ERR_NAMES = {  # sensor -> (bias, const, white, unit) names in the results store
-    "posm": ("Dp_posm_bias", "Dp_posm_const", "w_posm_dp", "m"),
-    "depthm": ("Dz_depthm_bias", "Dz_depthm_const", "w_depthm", "m"),
-    "DVL": ("Dv_DVL_bias", "Dv_DVL_const", "w_DVL", "m/s"),
-    "cmps": ("Dyaw_cmps_bias", "Dyaw_cmps_const", "w_cmps", "rad"),
-}
-
-
 def _store_variables(truth: Trajectory, outs: dict):
     """Results-store variables (name -> array) and units (docs/simulator.md lists them)."""
     v = {"t": truth.t, "n_EB_E": truth.n_EB_E, "z": truth.z, "R_EL": truth.R_EL,
@@ -230,8 +197,9 @@ def _store_variables(truth: Trajectory, outs: dict):
          "v_EB_L": "m/s", "lat": "rad", "long": "rad", "wa": "rad", "roll": "rad",
          "pitch": "rad", "yaw_north": "rad", "trajrate_tv": "s", "omg_LB_B_a": "rad/s",
          "v_EB_B_d_a": "m/s^2"}
-    if "IMU" in outs:
-        o = outs["IMU"]
+    imu_name = registry.imu().name
+    if imu_name in outs:
+        o = outs[imu_name]
         e = o.errors
         v.update(IMU_tv=o.tv, Domg_gyro_sf=e.Domg_gyro_sf, Df_acc_sf=e.Df_acc_sf,
                  gyro_misalign=e.gyro_misalign, acc_misalign=e.acc_misalign,
@@ -242,18 +210,19 @@ def _store_variables(truth: Trajectory, outs: dict):
         u.update(IMU_tv="s", Domg_gyro_sf="-", Df_acc_sf="-", gyro_misalign="rad",
                  acc_misalign="rad", Domg_gyro_const="rad/s", Df_acc_const="m/s^2",
                  sav_Domg_gyro_bias="rad/s", sav_Df_acc_bias="m/s^2")
-    for sensor, (bn, cn, wn, unit) in _ERR_NAMES.items():
-        if sensor not in outs:
+    for defn in registry.aiding_sensors():
+        if defn.name not in outs:
             continue
-        o = outs[sensor]
+        o = outs[defn.name]
         e = o.errors
+        bn, cn, wn, unit = defn.bias.state, defn.bias.const_name, defn.sim_white, defn.bias.unit
         sq = (lambda a: a[:, 0]) if e.bias.shape[1] == 1 else (lambda a: a)
-        v.update({f"{sensor}_tv": o.tv, f"sav_{bn}": sq(e.bias),
+        v.update({f"{defn.name}_tv": o.tv, f"sav_{bn}": sq(e.bias),
                   cn: e.const[0] if e.const.size == 1 else e.const, f"sav_{wn}": sq(e.white)})
-        u.update({f"{sensor}_tv": "s", f"sav_{bn}": unit, cn: unit, f"sav_{wn}": unit})
-        if sensor == "DVL":
-            v.update(Dv_DVL_sf=e.sf, DVL_misalign=e.misalign)
-            u.update(Dv_DVL_sf="-", DVL_misalign="rad")
+        u.update({f"{defn.name}_tv": "s", f"sav_{bn}": unit, cn: unit, f"sav_{wn}": unit})
+        for name, (a, au) in defn.sim_extra_variables(e).items():
+            v[name] = a
+            u[name] = au
     return v, u
 
 
@@ -284,6 +253,7 @@ def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int
     is saved in a second thread while the text files are written (both mostly wait for the disk)."""
     from concurrent.futures import ThreadPoolExecutor
     from navlab.core import datafiles as D
+    from navlab.sensors.files import write_sensor
     from navlab.core.results import save_results
     from navlab.simulator.quality import write_sim_quality
     from navlab.core.workdir import data_dir
@@ -297,14 +267,14 @@ def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int
     with ThreadPoolExecutor(1) as ex:
         store = ex.submit(save_results, workdir, variables, units=units, meta=meta, store="sim")
         for sensor, o in outs.items():
-            paths += D.write_sensor(ddir, sensor, o.tv, **o.measurements)
+            paths += write_sensor(ddir, sensor, o.tv, **o.measurements)
         tables = truth_text.result() if truth_text is not None else _truth_tables(truth)
         paths += D.write_many([(ddir / name, content) for name, content in tables])
         paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
         for sensor, o in outs.items():
             if o.quality is not None:
                 p = write_sim_quality(workdir, sensor, o.quality,
-                                      scale=_DEG if sensor == "cmps" else 1.0)
+                                      scale=registry.get(sensor).ini_scale)
                 if p is not None:
                     paths.append(p)
                     log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
@@ -320,11 +290,10 @@ def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
     if dest.exists():
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
-    srcs = [cfgs.simulator.source] + [getattr(cfgs, s).source for s in SENSOR_ORDER
-                                      if getattr(cfgs, s) is not None]
+    srcs = [cfgs.simulator.source] + [c.source for c in cfgs.sensors.values() if c is not None]
     srcs.append(_trajrate_file(workdir))
     from navlab.core.workdir import find_file_ci
-    for sensor in SENSOR_ORDER:
+    for sensor in registry.sensor_names():
         for name in (f"{sensor}_sim_quality_intervals.txt", f"{sensor}_tv_desired.txt"):
             srcs.append(find_file_ci(workdir, name))
     for src in srcs:
@@ -335,14 +304,13 @@ def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
 
 def _warn_stale(workdir: Path, enabled: set, log) -> None:
     """Warn about D.2 files of disabled sensors left in data/ (guide 4.1.2); they are kept."""
-    from navlab.core import datafiles as D
     from navlab.core.workdir import data_dir
+    from navlab.sensors import files as sensor_files
     ddir = data_dir(workdir)
-    for sensor in D.present_sensors(ddir):
+    for sensor in sensor_files.present_sensors(ddir):
         if sensor in enabled:
             continue
-        tv_name, meas = D.SENSOR_FILES[sensor]
-        names = [n for n in [tv_name] + [m for m, _ in meas] if (ddir / n).exists()]
+        names = [n for n in sensor_files.sensor_file_names(sensor) if (ddir / n).exists()]
         log.warning(f"{sensor} is not simulated ({sensor}_available = 0) but data/ still holds "
                     f"{', '.join(names)} from an earlier run; the Estimator will use them "
                     "(guide 4.1.2): rename or delete them")
@@ -357,7 +325,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
     into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
     User errors raise :class:`navlab.core.errors.NavlabError`.
     """
-    from navlab.core.config import load_simulator_configs
+    from navlab.sensors.configs import load_simulator_configs
     from navlab.core.log import RunLog
     workdir = Path(workdir)
     cfgs = load_simulator_configs(workdir)
@@ -390,14 +358,13 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         t0 = time.perf_counter()
         rngs = sensor_generators(seed)
         outs = {}
-        for sensor in SENSOR_ORDER:
-            cfg = getattr(cfgs, sensor)
+        for sensor, cfg in cfgs.sensors.items():
             if cfg is None:
                 continue
-            if sensor == "IMU":
+            if sensor == registry.imu().name:
                 out = _simulate_IMU(cfg, truth, rngs[sensor])
             else:
-                out = _simulate_aiding(workdir, sensor, cfg, truth, rngs[sensor])
+                out = _simulate_aiding(workdir, registry.get(sensor), cfg, truth, rngs[sensor])
             if len(out.tv) == 0:
                 log.warning(f"{sensor}: no measurement falls inside the run; nothing written")
                 continue

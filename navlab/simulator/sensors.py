@@ -1,4 +1,4 @@
-"""Sensor simulators (guide 2.3, 4.1.1, E.1): IMU, posm, depthm, DVL and compass errors.
+"""Sensor error simulators (guide 2.3, 4.1.1, E.1): the IMU and the aiding sensors' error draws.
 
 Error components, per sensor axis (guide 4.1.1, navigation-reference section 5):
 
@@ -15,17 +15,13 @@ Error components, per sensor axis (guide 4.1.1, navigation-reference section 5):
   sensor measures components along its own axes, ``R_SB = R_BS^T``;
 * random constant bias ``D*_const`` (extension): one Gaussian draw per run and axis.
 
-Measurement equations (order fixed here; the scale factor acts on each sensor axis, after the
-projection onto the misaligned axes):
-
-* IMU: ``delta_theta_m = diag(1 + sf_g) R_SB_g delta_theta + (Domg_bias_k + Domg_const) h_IMU +
-  w_g``, and the same for ``delta_v`` with the accelerometer parameters;
-* DVL: ``v_EB_B_m = diag(1 + sf) R_SB v_EB_B + Dv_bias + Dv_const + w``;
-* depthm: ``z_m = z + Dz_bias + Dz_const + w``;
-* posm: horizontal error ``dp_L = Dp_bias + Dp_const + w`` in the wander frame L [m] (x/y of L);
-  ``n_m`` = n-vector of ``p_EB_E + R_EL [dp_x, dp_y, 0]`` (exact ECEF conversions, no
-  singularity at the poles);
-* cmps: ``yaw_m = wrap_2pi(yaw_north + Dyaw_bias + Dyaw_const + w)`` [rad].
+Measurement equations (the scale factor acts on each sensor axis, after the projection onto the
+misaligned axes): IMU ``delta_theta_m = diag(1 + sf_g) R_SB_g delta_theta + (Domg_bias_k +
+Domg_const) h_IMU + w_g``, and the same for ``delta_v`` with the accelerometer parameters; each
+aiding sensor's measurement from the truth and these errors is its definition's ``measure``
+(navlab/sensors/: DVL ``v_EB_B_m = diag(1 + sf) R_SB v_EB_B + bias + const + w``, depthm
+``z_m = z + ...``, posm the n-vector of ``p_EB_E + R_EL [dp_x, dp_y, 0]``, cmps
+``wrap_2pi(yaw_north + ...)``).
 
 Random numbers: one ``numpy.random.Generator`` per sensor (the caller spawns them from one
 ``SeedSequence``); each sensor draws in a fixed order: constants (scale factor, misalignment,
@@ -39,9 +35,10 @@ from dataclasses import dataclass, field
 import numba
 import numpy as np
 
-__all__ = ["Quality", "IMUParams", "IMUErrors", "AidingErrors", "markov_series",
-           "misalignment_R_SB", "simulate_imu", "simulate_aiding_errors", "posm_measurement",
-           "depthm_measurement", "DVL_measurement", "cmps_measurement"]
+from navlab.sensors.base import misalignment_R_SB, scale_and_misalign
+
+__all__ = ["Quality", "IMUParams", "IMUErrors", "AidingErrors", "markov_series", "simulate_imu",
+           "simulate_aiding_errors"]
 
 
 @dataclass
@@ -109,12 +106,6 @@ def markov_series(tv, std, T, normals) -> np.ndarray:
                              np.ascontiguousarray(normals, dtype=float))
 
 
-def misalignment_R_SB(e) -> np.ndarray:
-    """R_SB = exp([e]x)^T: B to sensor axes for misalignment rotation vector e (3,) [rad]."""
-    from navlab.core.rotation import rotvec2R
-    return np.ascontiguousarray(np.asarray(rotvec2R(np.asarray(e, float)), float).T)
-
-
 @dataclass
 class IMUParams:
     """IMU error parameters (IMU_sim.ini, guide E.1.2), SI units, each (3,) over x, y, z.
@@ -160,13 +151,6 @@ class IMUErrors:
     sav_w_acc: np.ndarray = field(repr=False)
 
 
-def _apply_sf_misalign(x, sf, R_SB):
-    """diag(1 + sf) R_SB x for x (K, 3) (column form: numpy's small-matrix matmul is slow)."""
-    y = x[:, 0:1] * R_SB[:, 0] + x[:, 1:2] * R_SB[:, 1] + x[:, 2:3] * R_SB[:, 2]
-    y *= 1.0 + sf
-    return y
-
-
 def simulate_imu(IMU_tv, delta_theta, delta_v, h_IMU: float, p: IMUParams,
                  rng: np.random.Generator):
     """Measured IMU increments from the true ones (module docstring for the equations).
@@ -199,8 +183,8 @@ def simulate_imu(IMU_tv, delta_theta, delta_v, h_IMU: float, p: IMUParams,
     sq = np.sqrt(h_IMU)
     w_g = nw_g * (p.pd_mn_gyro * sq)
     w_a = nw_a * (p.pd_mn_acc * sq)
-    dth_m = _apply_sf_misalign(delta_theta, sf_g, misalignment_R_SB(mis_g)) + (b_g + c_g) * h_IMU + w_g
-    dv_m = _apply_sf_misalign(delta_v, sf_a, misalignment_R_SB(mis_a)) + (b_a + c_a) * h_IMU + w_a
+    dth_m = scale_and_misalign(delta_theta, sf_g, misalignment_R_SB(mis_g)) + (b_g + c_g) * h_IMU + w_g
+    dv_m = scale_and_misalign(delta_v, sf_a, misalignment_R_SB(mis_a)) + (b_a + c_a) * h_IMU + w_a
     err = IMUErrors(Domg_gyro_sf=sf_g, Df_acc_sf=sf_a, gyro_misalign=mis_g, acc_misalign=mis_a,
                     Domg_gyro_const=c_g, Df_acc_const=c_a, sav_Domg_gyro_bias=b_g,
                     sav_Df_acc_bias=b_a, sav_w_gyro=w_g, sav_w_acc=w_a)
@@ -242,34 +226,3 @@ def simulate_aiding_errors(tv, quality: Quality, std_const, rng: np.random.Gener
     nw = rng.standard_normal((K, n))
     bias = markov_series(tv, quality.std_bias, quality.T, nb)
     return AidingErrors(bias=bias, const=const, white=nw * quality.std_w, sf=sf, misalign=mis)
-
-
-def posm_measurement(n_EB_E, z, R_EL, dp_L) -> np.ndarray:
-    """Measured n-vector (K, 3) from the true n_EB_E (K, 3), depth z (K,) [m], R_EL (K, 3, 3)
-    and the horizontal error dp_L (K, 2) [m] along L's x/y axes (wander frame).
-
-    ``n_m = n-vector of (p_EB_E + R_EL [dp_x, dp_y, 0])`` with the exact Gade conversions
-    (navlab.core.nvector), singularity free.
-    """
-    from navlab.core import nvector
-    p = np.asarray(nvector.n_EB_E2p_EB_E(n_EB_E, z), float)
-    dp = np.einsum("kij,kj->ki", R_EL[:, :, :2], dp_L)
-    n_m, _ = nvector.p_EB_E2n_EB_E(p + dp)
-    return np.asarray(n_m, float)
-
-
-def depthm_measurement(z, err: AidingErrors) -> np.ndarray:
-    """z_m = z + bias + const + white (K,) [m] (guide D.2.3)."""
-    return np.asarray(z, float) + err.total_additive[:, 0]
-
-
-def DVL_measurement(v_EB_B, err: AidingErrors) -> np.ndarray:
-    """v_EB_B_m = diag(1 + sf) R_SB v_EB_B + bias + const + white, (K, 3) [m/s] (guide D.2.4)."""
-    v = _apply_sf_misalign(np.asarray(v_EB_B, float), err.sf, misalignment_R_SB(err.misalign))
-    return v + err.total_additive
-
-
-def cmps_measurement(yaw_north, err: AidingErrors) -> np.ndarray:
-    """yaw_m = wrap_2pi(yaw_north + bias + const + white), (K,) [rad] in [0, 2 pi) (guide D.2.5)."""
-    from navlab.core.rotation import wrap_2pi
-    return np.asarray(wrap_2pi(np.asarray(yaw_north, float) + err.total_additive[:, 0]), float)

@@ -20,7 +20,6 @@ from navlab.core.errors import ConfigError, DataFileError
 __all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps",
            "make_sensor_tv", "make_and_save_sensor_tv", "parse_tv_intervals"]
 
-AIDING_SENSORS = ("posm", "depthm", "DVL", "cmps")
 
 
 def constant_rate_times(t_start: float, t_stop: float, h_sensor: float) -> np.ndarray:
@@ -102,14 +101,15 @@ def make_and_save_sensor_tv(workdir, sensor: str, intervals) -> Path:
     """Write ``<workdir>/<sensor>_tv_desired.txt`` for ``intervals`` [(t0 s, t1 s, rate Hz), ...].
 
     The guide's make_and_save_sensor_tv (5.1.2); one time per line, seconds after start_time.
-    Only the aiding sensors (posm, depthm, DVL, cmps) take a time-vector file (the IMU has a
-    constant rate, guide E.1.2).  Returns the path written.
+    Only the aiding sensors (the registry's: posm, depthm, DVL, cmps, ...) take a time-vector file
+    (the IMU has a constant rate, guide E.1.2).  Returns the path written.
     """
     from navlab.core.datafiles import write_tv_desired
-    canon = {s.lower(): s for s in AIDING_SENSORS}
+    from navlab.sensors import registry
+    canon = {s.lower(): s for s in registry.aiding_names()}
     if str(sensor).lower() not in canon:
-        raise ConfigError(f"unknown sensor {sensor!r}: choose one of {', '.join(AIDING_SENSORS)} "
-                          "(the IMU has a constant rate)")
+        raise ConfigError(f"unknown sensor {sensor!r}: choose one of "
+                          f"{', '.join(registry.aiding_names())} (the IMU has a constant rate)")
     sensor = canon[str(sensor).lower()]
     tv = make_sensor_tv(intervals)
     path = desired_tv_path(workdir, sensor)

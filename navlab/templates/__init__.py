@@ -11,22 +11,27 @@ import os
 import shutil
 from pathlib import Path
 
-from navlab.core.config import (CmpsSimConfig, CovMatrixConfig, DepthmSimConfig, DVLSimConfig,
-                           EstimatorConfig, IMUSimConfig, PosmSimConfig, PreprocConfig,
-                           SimulatorConfig)
+from navlab.core.config import PreprocConfig
 from navlab.core.config.base import header_lines, template_items
 from navlab.core.errors import ConfigError
 from navlab.core.ini import write_ini
 from navlab.core.workdir import DATA_DIR, find_file_ci
+from navlab.sensors import configs
 
-__all__ = ["new_workdir", "TEMPLATE_KINDS", "TRAJRATE_TEMPLATE"]
+__all__ = ["new_workdir", "TEMPLATE_KINDS", "template_classes", "TRAJRATE_TEMPLATE"]
 
-#: kind -> the ini dataclasses whose files a new working directory of that kind gets
-TEMPLATE_KINDS = {
-    "sim": (SimulatorConfig, IMUSimConfig, PosmSimConfig, DepthmSimConfig, DVLSimConfig,
-            CmpsSimConfig, EstimatorConfig, CovMatrixConfig),
-    "real": (PreprocConfig, EstimatorConfig, CovMatrixConfig),
-}
+#: the kinds of working directory ``navlab-new`` makes
+TEMPLATE_KINDS = ("sim", "real")
+
+
+def template_classes(kind: str) -> tuple:
+    """The ini dataclasses whose files a new working directory of ``kind`` gets: ``sim``:
+    simulator.ini, every sensor's ``<sensor>_sim.ini``, estimator.ini, cov_matrix.ini; ``real``:
+    preproc.ini, estimator.ini, cov_matrix.ini."""
+    if kind == "sim":
+        return (configs.simulator_config(), *configs.sim_sensor_configs().values(),
+                configs.estimator_config(), configs.cov_matrix_config())
+    return (PreprocConfig, configs.estimator_config(), configs.cov_matrix_config())
 #: the trajectory-rate template copied to ``trajrate.py`` in a simulation working directory
 TRAJRATE_TEMPLATE = Path(__file__).with_name("trajrate.py")
 
@@ -34,7 +39,7 @@ TRAJRATE_TEMPLATE = Path(__file__).with_name("trajrate.py")
 def new_workdir(kind: str, directory: str | os.PathLike) -> list[Path]:
     """Create (or fill an empty-of-these-files) working directory of ``kind`` at ``directory``.
 
-    ``kind='sim'``: simulator.ini, the five ``<sensor>_sim.ini``, estimator.ini, cov_matrix.ini,
+    ``kind='sim'``: simulator.ini, every sensor's ``<sensor>_sim.ini``, estimator.ini, cov_matrix.ini,
     trajrate.py and data/.  ``kind='real'``: preproc.ini, estimator.ini, cov_matrix.ini and data/.
     Existing files are never overwritten: if any of them exists (in any spelling of its name) a
     ConfigError names them and nothing is written.  Returns the files and folders created.
@@ -45,7 +50,7 @@ def new_workdir(kind: str, directory: str | os.PathLike) -> list[Path]:
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise ConfigError("exists and is not a folder", file=directory)
-    names = [cls.FILENAME for cls in TEMPLATE_KINDS[kind]]
+    names = [cls.FILENAME for cls in template_classes(kind)]
     if kind == "sim":
         names.append("trajrate.py")
     existing = [p for p in (find_file_ci(directory, n) for n in names) if p is not None]
@@ -60,7 +65,7 @@ def new_workdir(kind: str, directory: str | os.PathLike) -> list[Path]:
                           + ", ".join(str(p) for p in existing), file=directory)
     directory.mkdir(parents=True, exist_ok=True)
     created: list[Path] = []
-    for cls in TEMPLATE_KINDS[kind]:
+    for cls in template_classes(kind):
         created.append(write_ini(directory / cls.FILENAME, template_items(cls),
                                  header=header_lines(cls)))
     if kind == "sim":

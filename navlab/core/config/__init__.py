@@ -1,25 +1,20 @@
 """Typed configuration: one dataclass per ini file, attribute names = ini keys (guide Appendix E).
 
-``load_config(cls, workdir)`` reads and checks one file; ``load_simulator_configs(workdir)`` all of
-the Simulator's; ``ini_items`` / ``write_config`` write a configuration back (e.g. next to the
-results of a run); ``reference_markdown()`` generates ``docs/ini-reference.md``.
+``load_config(cls, workdir)`` reads and checks one file; ``ini_items`` / ``write_config`` write a
+configuration back; :func:`class_markdown` documents one.  ``preproc.ini`` is a fixed class here;
+``simulator.ini``, ``estimator.ini``, ``cov_matrix.ini`` and the sensors' ``<sensor>_sim.ini`` are
+assembled from the sensor registry (:mod:`navlab.sensors.configs`) out of the general parts defined
+here (:mod:`navlab.core.config.simulator`, :mod:`navlab.core.config.estimator`).
 """
 
-from navlab.core.config.base import (CHECKS, IniConfig, KeySpec, check_value, config_from_ini,
-                                format_default, ini_items, key_specs, load_config,
-                                template_items, write_config)
-from navlab.core.config.estimator import CovMatrixConfig, EstimatorConfig
+from navlab.core.config.base import (CHECKS, IniConfig, KeyFields, KeySpec, Section,
+                                     assemble_config, check_value, config_from_ini, format_default,
+                                     ini_items, key_fields, key_specs, load_config, template_items,
+                                     write_config)
 from navlab.core.config.preproc import PreprocConfig
-from navlab.core.config.simulator import (SIM_SENSOR_CLASSES, CmpsSimConfig, DepthmSimConfig,
-                                     DVLSimConfig, IMUSimConfig, PosmSimConfig, SimConfigs,
-                                     SimulatorConfig, load_simulator_configs)
+from navlab.core.config.reference import class_markdown, reference_markdown
 
-from navlab.core.config.catalog import CONFIG_CLASSES
-from navlab.core.config.reference import reference_markdown
-
-__all__ = ["CHECKS", "IniConfig", "KeySpec", "check_value", "config_from_ini", "format_default",
-           "ini_items", "key_specs", "load_config", "template_items", "write_config",
-           "CovMatrixConfig", "EstimatorConfig", "PreprocConfig", "SIM_SENSOR_CLASSES",
-           "CmpsSimConfig", "DepthmSimConfig", "DVLSimConfig", "IMUSimConfig", "PosmSimConfig",
-           "SimConfigs", "SimulatorConfig", "load_simulator_configs", "CONFIG_CLASSES",
-           "reference_markdown"]
+__all__ = ["CHECKS", "IniConfig", "KeyFields", "KeySpec", "Section", "assemble_config",
+           "check_value", "config_from_ini", "format_default", "ini_items", "key_fields",
+           "key_specs", "load_config", "template_items", "write_config", "PreprocConfig",
+           "class_markdown", "reference_markdown"]

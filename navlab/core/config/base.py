@@ -27,7 +27,7 @@ from navlab.core.workdir import find_file_ci
 
 __all__ = ["KeySpec", "Section", "IniConfig", "CHECKS", "key_specs", "check_value",
            "load_config", "config_from_ini", "ini_items", "write_config", "template_items",
-           "format_default", "header_lines"]
+           "format_default", "header_lines", "KeyFields", "key_fields", "assemble_config"]
 
 _REQUIRED = object()
 
@@ -207,6 +207,46 @@ class IniConfig:
     def example(cls: type[T_Config]) -> T_Config:
         """The configuration a new working directory gets (the guide's example values)."""
         return cls(**{k: s.template_value for k, s in key_specs(cls).items()})
+
+
+#: ``(name, type, dataclasses.Field)`` triples: the keys of one part of an assembled ini file
+KeyFields = tuple
+
+
+def key_fields(**fields: Any) -> KeyFields:
+    """The keyword arguments (``name=Section.key(...)``, in order) as ``(name, type, Field)``
+    triples for :func:`assemble_config`; the type follows the key's check."""
+    out = []
+    for name, f in fields.items():
+        spec = f.metadata["navlab"]
+        typ = int if spec.check in _INT_CHECKS else str if spec.check in _TEXT_CHECKS else float
+        out.append((name, typ, f))
+    return tuple(out)
+
+
+def assemble_config(name: str, filename: str, description: str, doc: str,
+                    parts: list[KeyFields], cross_check=None) -> type[IniConfig]:
+    """An ini dataclass whose keys are ``parts`` in order (each from :func:`key_fields`).
+
+    Used for the files whose keys come from several definitions (estimator.ini: the general keys,
+    the IMU's and every sensor's).  Each part's fields are copied, so the same part can serve
+    several assembled classes; a key given by two parts is a programming error.
+    """
+    fields, seen = [], set()
+    for part in parts:
+        for key, typ, f in part:
+            if key in seen:
+                raise ValueError(f"{filename}: key {key} defined twice")
+            seen.add(key)
+            kw = {"metadata": f.metadata}
+            if f.default is not dataclasses.MISSING:
+                kw["default"] = f.default
+            fields.append((key, typ, dataclasses.field(**kw)))
+    ns = {"FILENAME": filename, "DESCRIPTION": description, "__doc__": doc}
+    if cross_check is not None:
+        ns["cross_check"] = cross_check
+    return dataclasses.make_dataclass(name, fields, bases=(IniConfig,), kw_only=True,
+                                      namespace=ns)
 
 
 def format_default(value: Any) -> str:

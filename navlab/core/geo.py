@@ -1,4 +1,4 @@
-"""Vectorised geometry for plotting: M-frame metres and interpolation of state histories.
+"""Vectorised geometry: M-frame metres, north-east-down differences and interpolation of histories.
 
 Frames (guide Appendix A): E with NavLab axes (x to the North Pole), N north-east-down, M the
 Earth-fixed NED frame at the first position of the run (plots only, Table A.1).  All functions take

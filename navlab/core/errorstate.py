@@ -1,0 +1,224 @@
+"""The error state of the navigation solution: definitions, feedback operator and true errors.
+
+Computed navigation state (suffix ``_c``): ``R_EL_c, z_c, R_LB_c, v_EB_L_c``
+(:class:`navlab.estimator.naveq.NavState`).  Error-state definitions, true minus computed (the
+estimator's first nine states; docs/estimator.md derives everything):
+
+* ``dp`` (3, m, in L_c): position error ``R_EL_c^T (p_EB_E_true - p_EB_E_c)`` to first order:
+  x/y horizontal metres along L_c x/y (north/east when the wander azimuth is 0), z = depth error.
+  Non-singular: horizontally the true n-vector is ``n_c`` rotated by ``rho = [C dp_xy, 0]`` about
+  L_c (``R_EL_true = R_EL_c exp([rho]x)``), with ``C`` the transport-rate matrix
+  (``omg_EL_L = C v_EB_L_xy``);
+* ``dv`` (3, m/s, in L_c): ``R_EL_c^T (v_EB_E_true - v_EB_E_c)``;
+* ``eps`` (3, rad, in L_c): attitude error of B relative to E:
+  ``R_EB_true = R_EL_c exp([eps]x) R_EL_c^T R_EB_c``.
+
+Compiled kernels (numba, cached) used by the estimator, the measurement models of the sensor
+registry, the plots and the batch statistics alike, so every part measures errors the same way.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from navlab.core.kernels import R2rotvec_jit, expm_skew_jit, omg_EL_L_jit
+
+__all__ = ["I_DP", "I_DV", "I_EPS", "DP", "DV", "EPS", "N_NAV", "transport_matrix", "wander_and_tanlat", "yaw_pitch_north",
+           "dp_xy_from_n_jit", "apply_error_jit", "apply_error_many", "nav_error_many",
+           "horizontal_dp_from_n", "left_jacobian_so3_jit"]
+
+jit = numba.njit(cache=True)
+
+#: first index of the position, velocity and attitude errors in the error state, and its size
+I_DP = 0
+I_DV = 3
+I_EPS = 6
+N_NAV = 9
+#: their slices
+DP = slice(I_DP, I_DP + 3)
+DV = slice(I_DV, I_DV + 3)
+EPS = slice(I_EPS, I_EPS + 3)
+
+
+@jit
+def transport_matrix(R_EL, z, C):
+    """C (2x2, 1/m): ``omg_EL_L_xy = C v_EB_L_xy`` (rad/s per m/s); also ``rho_xy = C dp_xy``.
+
+    Built from the singular-free transport rate (navlab.core.kernels.omg_EL_L_jit), which is linear
+    in the velocity.
+    """
+    e = np.zeros(3)
+    w = np.zeros(3)
+    for j in range(2):
+        e[:] = 0.0
+        e[j] = 1.0
+        omg_EL_L_jit(R_EL, e, z, w)
+        C[0, j] = w[0]
+        C[1, j] = w[1]
+    return C
+
+
+@jit
+def wander_and_tanlat(R_EL):
+    """(wander azimuth alpha [rad], tan(lat)) from R_EL (NavLab E axes), non-singular in alpha
+    except exactly at the poles (where north is undefined and alpha is taken relative to E y)."""
+    nx = -R_EL[0, 2]
+    ny = -R_EL[1, 2]
+    nz = -R_EL[2, 2]
+    c = math.sqrt(ny * ny + nz * nz)
+    if c < 1e-15:
+        Ny = np.array([0.0, 1.0, 0.0])
+    else:
+        Ny = np.array([0.0, -nz / c, ny / c])
+    # Nx = Ny x Nz, Nz = -n
+    Nz = np.array([-nx, -ny, -nz])
+    Nx = np.array([Ny[1] * Nz[2] - Ny[2] * Nz[1], Ny[2] * Nz[0] - Ny[0] * Nz[2],
+                   Ny[0] * Nz[1] - Ny[1] * Nz[0]])
+    Lx0, Lx1, Lx2 = R_EL[0, 0], R_EL[1, 0], R_EL[2, 0]
+    alpha = math.atan2(Ny[0] * Lx0 + Ny[1] * Lx1 + Ny[2] * Lx2,
+                       Nx[0] * Lx0 + Nx[1] * Lx1 + Nx[2] * Lx2)
+    tanlat = nx / c if c > 1e-300 else 1e300
+    return alpha, tanlat
+
+
+@jit
+def yaw_pitch_north(R_EL, R_LB):
+    """(yaw relative north, pitch) [rad] of the computed state; R_NB = Rz(alpha) R_LB."""
+    alpha, _ = wander_and_tanlat(R_EL)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    r00 = ca * R_LB[0, 0] - sa * R_LB[1, 0]
+    r10 = sa * R_LB[0, 0] + ca * R_LB[1, 0]
+    r20 = R_LB[2, 0]
+    return math.atan2(r10, r00), math.atan2(-r20, math.sqrt(r00 * r00 + r10 * r10))
+
+
+@jit
+def dp_xy_from_n_jit(R_EL, z, n_m):
+    """Horizontal position of the n-vector ``n_m`` relative to the computed position ``R_EL``, ``z``
+    [m, along L x/y]: exact inversion of ``n_m = R_EL exp([rho]x) (-e_z)``, ``rho = [C dp_xy, 0]``
+    (non-singular; (3,3), float [m], (3,) -> (2,))."""
+    dn = R_EL.T @ n_m
+    s = math.sqrt(dn[0] * dn[0] + dn[1] * dn[1])
+    th = math.atan2(s, -dn[2])
+    f = th / s if s > 1e-300 else 1.0
+    rx = f * dn[1]
+    ry = -f * dn[0]
+    C = np.zeros((2, 2))
+    transport_matrix(R_EL, z, C)
+    det = C[0, 0] * C[1, 1] - C[0, 1] * C[1, 0]
+    out = np.zeros(2)
+    out[0] = (C[1, 1] * rx - C[0, 1] * ry) / det
+    out[1] = (-C[1, 0] * rx + C[0, 0] * ry) / det
+    return out
+
+
+# --- feedback operator and true errors ---------------------------------------------------------
+@jit
+def apply_error_jit(R_EL, z, R_LB, v_L, dx):
+    """Correct one computed state in place with the error estimate dx[0:9] (true = computed + dx).
+
+    ``R_EL <- R_EL exp([rho]x)``, ``rho = [C dp_xy, 0]``; ``z <- z + dz``;
+    ``R_LB <- exp(-[rho]x) exp([eps]x) R_LB``; ``v_L <- exp(-[rho]x) (v_L + dv)``.
+    z is a (1,) array.
+    """
+    C = np.zeros((2, 2))
+    transport_matrix(R_EL, z[0], C)
+    rho = np.zeros(3)
+    rho[0] = C[0, 0] * dx[0] + C[0, 1] * dx[1]
+    rho[1] = C[1, 0] * dx[0] + C[1, 1] * dx[1]
+    Rr = np.empty((3, 3))
+    expm_skew_jit(rho, Rr)
+    Re = np.empty((3, 3))
+    expm_skew_jit(dx[6:9].copy(), Re)
+    newR = R_EL @ Rr
+    R_EL[:, :] = newR
+    z[0] += dx[2]
+    M = Rr.T @ Re
+    newB = M @ R_LB
+    R_LB[:, :] = newB
+    vv = Rr.T @ (v_L + dx[3:6])
+    v_L[:] = vv
+
+
+@jit
+def apply_error_many(R_EL, z, R_LB, v_L, dx):
+    """Vectorised :func:`apply_error_jit` over N epochs ((N,3,3), (N,), (N,3,3), (N,3), (N,>=9));
+    returns corrected copies."""
+    N = R_EL.shape[0]
+    R1 = R_EL.copy()
+    z1 = z.copy()
+    B1 = R_LB.copy()
+    v1 = v_L.copy()
+    zz = np.zeros(1)
+    for k in range(N):
+        zz[0] = z1[k]
+        Ra = R1[k].copy()
+        Ba = B1[k].copy()
+        va = v1[k].copy()
+        apply_error_jit(Ra, zz, Ba, va, dx[k].copy())
+        R1[k] = Ra
+        B1[k] = Ba
+        v1[k] = va
+        z1[k] = zz[0]
+    return R1, z1, B1, v1
+
+
+@jit
+def nav_error_many(R_EL_c, z_c, R_LB_c, v_L_c, n_E_t, z_t, R_EB_t, v_E_t):
+    """True navigation error dx[0:9] (module docstring) of computed states against the truth.
+
+    Truth: n-vector n_E_t (N,3), depth z_t (N,), attitude R_EB_t (N,3,3), velocity v_E_t (N,3)
+    (v_EB_E).  Horizontal: exact inversion of ``n_t = R_EL_c exp([rho]x) (-e_z)``; the rest from
+    the definitions.  Returns (N, 9).
+    """
+    N = R_EL_c.shape[0]
+    out = np.zeros((N, 9))
+    r = np.zeros(3)
+    for k in range(N):
+        R = R_EL_c[k]
+        out[k, 0:2] = dp_xy_from_n_jit(R, z_c[k], n_E_t[k])
+        out[k, 2] = z_t[k] - z_c[k]
+        R_EB_c = R @ R_LB_c[k]
+        out[k, 3:6] = R.T @ (v_E_t[k] - R @ v_L_c[k])
+        M = R.T @ R_EB_t[k] @ R_EB_c.T @ R
+        R2rotvec_jit(M, r)
+        out[k, 6:9] = r
+    return out
+
+
+def horizontal_dp_from_n(R_EL_c, z_c, n_E):
+    """Horizontal position difference [m, L_c x/y] of n-vector n_E from the computed position.
+
+    Non-singular (exact inversion of the horizontal rotation, module docstring); (N,3,3), (N,),
+    (N,3) -> (N,2).
+    """
+    N = R_EL_c.shape[0]
+    eye = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
+    zero3 = np.zeros((N, 3))
+    d = nav_error_many(R_EL_c, z_c, eye, zero3, n_E, z_c, eye, zero3)
+    return d[:, 0:2]
+
+
+
+@jit
+def left_jacobian_so3_jit(phi, J):
+    """Left Jacobian of SO(3) at the rotation vector phi [rad]: ``exp([phi + d]x) =
+    exp([J d]x) exp([phi]x)`` to first order in d;
+    ``J = I + (1 - cos a)/a^2 [phi]x + (a - sin a)/a^3 [phi]x^2``, ``a = |phi|`` (series
+    below a = 1e-4)."""
+    a2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+    if a2 < 1e-8:
+        c1 = 0.5 - a2 / 24.0
+        c2 = 1.0 / 6.0 - a2 / 120.0
+    else:
+        a = math.sqrt(a2)
+        c1 = (1.0 - math.cos(a)) / a2
+        c2 = (a - math.sin(a)) / (a2 * a)
+    S = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+    S2 = S @ S
+    for i in range(3):
+        for j in range(3):
+            J[i, j] = (1.0 if i == j else 0.0) + c1 * S[i, j] + c2 * S2[i, j]

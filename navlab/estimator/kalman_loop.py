@@ -1,0 +1,294 @@
+"""The compiled forward pass of the Kalman filter: a block of KF steps in one numba call.
+
+:func:`run_steps` runs KF steps ``s0 .. s1-1`` (navigation equations, time update, measurement
+update with iteration, feedback, records) without returning to Python; the driver
+(:func:`navlab.estimator.kalman.run_filter`) calls it block by block, so a progress bar moves and
+Ctrl-C is answered between blocks.  Everything it needs crosses the compiled boundary as a few
+named records (:class:`Steps`, :class:`Events`, :class:`Models`, :class:`Blocks`,
+:class:`FilterState`, :class:`LoopOptions`, :class:`Records`) and the two tuples of compiled
+functions (the measurement models of :mod:`navlab.sensors.context`, the state blocks' fill
+functions of :mod:`navlab.estimator.blocks`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from navlab.core.errorstate import apply_error_jit
+from navlab.estimator.blocks import LIN_F_L, LIN_N, LIN_R_EL, LIN_R_LB, LIN_V, LIN_Z
+from navlab.estimator.dynamics import time_update
+from navlab.estimator.naveq import (N_SUMS, SUM_DT, SUM_DTHETA, SUM_R_LB, SUM_U_L, _nav_kernel,
+                                    no_record_jit)
+from navlab.estimator.update import jacobian_change, meas_update, stack_measurements
+
+__all__ = ["Steps", "Events", "Models", "Blocks", "FilterState", "LoopOptions", "Records",
+           "run_steps"]
+
+
+class Steps(NamedTuple):
+    """The KF steps: ``pos`` (N,) IMU index of each step (-1: before the first sample), ``t`` (N,)
+    [s], ``ev_ptr`` (N+1,) the first event of each step (events sorted by step)."""
+
+    pos: np.ndarray
+    t: np.ndarray
+    ev_ptr: np.ndarray
+
+
+class Events(NamedTuple):
+    """The measurement events, in step order (E of them): ``code`` (E,) measurement code;
+    ``vals``, ``sw`` (E, MAX_VALUES) values (SI) and white-noise std; ``std_b``, ``T_b`` (E, 3)
+    the bias model given with the measurement (quality files)."""
+
+    code: np.ndarray
+    vals: np.ndarray
+    sw: np.ndarray
+    std_b: np.ndarray
+    T_b: np.ndarray
+
+
+class Models(NamedTuple):
+    """Per measurement code (C): ``params`` (C, MAX_PARAMS), ``offsets`` (C,) first state of its
+    bias block (-1 none), ``dims`` (C,) rows at most, ``bias_dims`` (C,), ``varies`` (C,) its
+    bias model comes with each measurement, ``depth_coef`` (C,) bias std growing with depth
+    (``max(z, 0) c + 1 mm``; NaN: constant)."""
+
+    params: np.ndarray
+    offsets: np.ndarray
+    dims: np.ndarray
+    bias_dims: np.ndarray
+    varies: np.ndarray
+    depth_coef: np.ndarray
+
+
+class Blocks(NamedTuple):
+    """The coupled state blocks (:meth:`navlab.estimator.layout.StateLayout.coupling_tables`):
+    ``kinds``, ``offs``, ``params``; ``b_off`` first bias state, ``nc`` coupled states,
+    ``o_gyro``/``o_acc`` the IMU bias blocks' first states."""
+
+    kinds: np.ndarray
+    offs: np.ndarray
+    params: np.ndarray
+    b_off: int
+    nc: int
+    o_gyro: int
+    o_acc: int
+
+
+class FilterState(NamedTuple):
+    """The filter's working arrays, carried from block to block: error estimate ``x`` (n,), the
+    covariances ``P`` (posterior), ``Pp`` (prior), ``Pn`` (update), ``Phi``, scratch ``F``, ``Q``,
+    ``Qd``, ``tmp`` (n, n), the bias estimates ``b_hat`` (n,; from ``b_off``), the bias model in
+    force ``b_std``, ``b_T`` (n - b_off,), the mean body rate of the last interval ``omg_B`` (3,)
+    [rad/s] and ``counter`` (1,) KF steps since the last reset."""
+
+    x: np.ndarray
+    P: np.ndarray
+    Pp: np.ndarray
+    Pn: np.ndarray
+    Phi: np.ndarray
+    F: np.ndarray
+    Q: np.ndarray
+    Qd: np.ndarray
+    tmp: np.ndarray
+    b_hat: np.ndarray
+    b_std: np.ndarray
+    b_T: np.ndarray
+    omg_B: np.ndarray
+    counter: np.ndarray
+
+
+class LoopOptions(NamedTuple):
+    """``n_reset`` steps per navigation reset, ``relin`` evaluate at ``c (+) x``, ``n_iter``
+    update passes at most, ``iterate_tol`` (jacobian change), ``keep`` store P-, P+, Phi."""
+
+    n_reset: int
+    relin: bool
+    n_iter: int
+    iterate_tol: float
+    keep: bool
+
+
+class Records(NamedTuple):
+    """What each step records (N steps, E events): the corrected (``_u``) and computed (``_c``)
+    navigation states, the bias estimates ``b_u`` and models ``bstd``/``bT`` (N, n - b_off), the
+    update corrections ``Delta`` (N, n), ``n_meas``/``no_meas`` (N,), the histories ``P_u``,
+    ``P_p``, ``Phi`` (N, n, n; one dummy matrix when not kept) and per event the innovation
+    ``inn_nu``, standardized ``inn_std``, predicted std ``inn_sig`` (E, MAXD) and its rows
+    ``inn_rows`` (E,)."""
+
+    R_EL_u: np.ndarray
+    z_u: np.ndarray
+    R_LB_u: np.ndarray
+    v_L_u: np.ndarray
+    R_EL_c: np.ndarray
+    z_c: np.ndarray
+    R_LB_c: np.ndarray
+    v_L_c: np.ndarray
+    b_u: np.ndarray
+    bstd: np.ndarray
+    bT: np.ndarray
+    Delta: np.ndarray
+    n_meas: np.ndarray
+    no_meas: np.ndarray
+    P_u: np.ndarray
+    P_p: np.ndarray
+    Phi: np.ndarray
+    inn_nu: np.ndarray
+    inn_std: np.ndarray
+    inn_sig: np.ndarray
+    inn_rows: np.ndarray
+
+
+@numba.njit(cache=True)
+def _finite_state(nav, st):
+    """True when the navigation state, the error estimate and the covariance diagonal are finite."""
+    s = nav.z[0] + st.x.sum()
+    for i in range(3):
+        s += nav.v_EB_L[i]
+        for j in range(3):
+            s += nav.R_EL[i, j] + nav.R_LB[i, j]
+    for i in range(st.P.shape[0]):
+        s += st.P[i, i]
+    return math.isfinite(s)
+
+
+@numba.njit(cache=True)
+def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
+    """Run KF steps ``s0 .. s1-1`` (module docstring; the step is the one of the guide's Figure
+    2.3, docs/estimator.md section 4).  Returns ``s1``, or the first step after which the state
+    is no longer finite (the driver stops there with an error)."""
+    R_EL, z, R_LB, v = nav.R_EL, nav.z, nav.R_LB, nav.v_EB_L
+    x, P, Pp, Pn, b_hat, b_std, b_T = st.x, st.P, st.Pp, st.Pn, st.b_hat, st.b_std, st.b_T
+    n = P.shape[0]
+    b_off = blk.b_off
+    C = mdl.offsets.shape[0]
+    empty = no_record_jit()
+    lin = np.zeros(LIN_N)
+    for s in range(s0, s1):
+        e0, e1 = steps.ev_ptr[s], steps.ev_ptr[s + 1]
+        # the bias models given with this step's measurements (guide 5.2.2), then those that
+        # grow with depth
+        for e in range(e0, e1):
+            c = ev.code[e]
+            if mdl.varies[c]:
+                o = mdl.offsets[c] - b_off
+                for i in range(mdl.bias_dims[c]):
+                    b_std[o + i] = ev.std_b[e, i]
+                    b_T[o + i] = ev.T_b[e, i]
+        for c in range(C):
+            coef = mdl.depth_coef[c]
+            if coef == coef and mdl.offsets[c] >= 0:
+                o = mdl.offsets[c] - b_off
+                val = max(z[0], 0.0) * coef + 1e-3
+                for i in range(mdl.bias_dims[c]):
+                    b_std[o + i] = val
+        # navigation equations and time update up to this step
+        if s == 0:
+            Pp[:, :] = P
+            for i in range(n):
+                for j in range(n):
+                    st.Phi[i, j] = 1.0 if i == j else 0.0
+        else:
+            k0 = steps.pos[s - 1] + 1
+            k1 = steps.pos[s] + 1
+            v0 = v.copy()
+            sums = np.zeros(N_SUMS)
+            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1],
+                        b_hat[blk.o_gyro:blk.o_gyro + 3].copy(),
+                        b_hat[blk.o_acc:blk.o_acc + 3].copy(), empty, sums)
+            dt_sum = sums[SUM_DT]
+            for i in range(3):
+                for j in range(3):
+                    lin[LIN_R_EL + 3 * i + j] = R_EL[i, j]
+                    lin[LIN_R_LB + 3 * i + j] = (sums[SUM_R_LB + 3 * i + j] / dt_sum
+                                                 if dt_sum > 0 else R_LB[i, j])
+                lin[LIN_V + i] = 0.5 * (v0[i] + v[i])
+                lin[LIN_F_L + i] = sums[SUM_U_L + i] / dt_sum if dt_sum > 0 else 0.0
+                st.omg_B[i] = sums[SUM_DTHETA + i] / dt_sum if dt_sum > 0 else 0.0
+            lin[LIN_Z] = z[0]
+            time_update(lin, fns, blk.kinds, blk.offs, blk.params, b_off, blk.nc, b_std, b_T,
+                        steps.t[s] - steps.t[s - 1], x, P, st.Phi, Pp, b_hat, st.F, st.Q, st.Qd,
+                        st.tmp)
+        rec.bstd[s] = b_std
+        rec.bT[s] = b_T
+        if opt.keep:
+            rec.P_p[s] = Pp
+            rec.Phi[s] = st.Phi
+        rec.R_EL_c[s] = R_EL
+        rec.z_c[s] = z[0]
+        rec.R_LB_c[s] = R_LB
+        rec.v_L_c[s] = v
+        # measurement update, iterated when it moves the linearisation point
+        used = 0
+        if e1 > e0:
+            x_prior = x.copy()
+            x_lin = x_prior
+            nu = np.empty(0)
+            nu_std = np.empty(0)
+            nu_sig = np.empty(0)
+            blocks = np.zeros(e1 - e0 + 1, dtype=np.int64)
+            for _ in range(max(1, opt.n_iter)):
+                zv, Hm, Rm, blocks = stack_measurements(
+                    models, ev.code[e0:e1], ev.vals[e0:e1], ev.sw[e0:e1], mdl.params,
+                    mdl.offsets, mdl.dims, R_EL, z, R_LB, v, st.omg_B, x_lin, b_hat, b_off,
+                    opt.relin)
+                x[:] = x_prior
+                m = zv.size
+                nu = np.empty(m)
+                nu_std = np.empty(m)
+                nu_sig = np.empty(m)
+                if m > 0:
+                    meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu, nu_std, nu_sig)
+                else:
+                    Pn[:, :] = Pp
+                if not opt.relin or jacobian_change(x, x_lin, v) <= opt.iterate_tol:
+                    break
+                x_lin = x.copy()
+            P[:, :] = Pn
+            for i in range(e1 - e0):
+                a0, a1 = blocks[i], blocks[i + 1]
+                rec.inn_rows[e0 + i] = a1 - a0
+                if a1 > a0:
+                    used += 1
+                for r in range(a1 - a0):
+                    rec.inn_nu[e0 + i, r] = nu[a0 + r]
+                    rec.inn_std[e0 + i, r] = nu_std[a0 + r]
+                    rec.inn_sig[e0 + i, r] = nu_sig[a0 + r]
+            rec.n_meas[s] = used
+        else:
+            P[:, :] = Pp
+        rec.no_meas[s] = s > 0 and used == 0
+        # feedback: the biases at every step, the navigation state every n_reset steps
+        st.counter[0] += 1
+        reset = st.counter[0] >= opt.n_reset
+        if reset:
+            st.counter[0] = 0
+        for i in range(b_off, n):
+            b_hat[i] += x[i]
+            x[i] = 0.0
+        if opt.keep:
+            rec.P_u[s] = P
+        rec.b_u[s] = b_hat[b_off:]
+        R1 = R_EL.copy()
+        z1 = z.copy()
+        B1 = R_LB.copy()
+        v1 = v.copy()
+        apply_error_jit(R1, z1, B1, v1, x)
+        rec.R_EL_u[s] = R1
+        rec.z_u[s] = z1[0]
+        rec.R_LB_u[s] = B1
+        rec.v_L_u[s] = v1
+        if reset:
+            R_EL[:, :] = R1
+            z[:] = z1
+            R_LB[:, :] = B1
+            v[:] = v1
+            for i in range(b_off):
+                x[i] = 0.0
+        if not _finite_state(nav, st):
+            return s
+    return s1

@@ -1,0 +1,203 @@
+"""The measurement update: all measurements of one KF step stacked and processed together.
+
+:func:`stack_measurements` evaluates every measurement of the step with its own compiled model
+(:mod:`navlab.sensors.context`; one per registered sensor, called through a tuple of compiled
+functions) at the computed state corrected by the current error estimate, and
+:func:`meas_update` applies the Joseph-form update with the Cholesky factor of S and records the
+innovations, their predicted std and the standardized innovations of each measurement.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from navlab.core.errorstate import apply_error_jit, left_jacobian_so3_jit
+from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.estimator.dynamics import sandwich
+from navlab.sensors.context import NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L, NAV_Z
+
+__all__ = ["stack_measurements", "meas_update", "jacobian_change"]
+
+jit = numba.njit(cache=True)
+
+
+@jit
+def stack_measurements(models, codes, vals, sw, params, offsets, dims, R_EL, z, R_LB, v_L,
+                       omg_B, x, b_hat, b_off, relin):
+    """``(z, H, R, blocks)`` of all measurements of one KF step, stacked.
+
+    models: the compiled model of each measurement code; codes (E,): the events' codes; vals,
+    sw (E, MAX_VALUES): measured values (SI) and white-noise std; params (C, MAX_PARAMS),
+    offsets (C,), dims (C,): each code's parameters, first bias-state index (-1 none) and row
+    count at most.  Computed state R_EL, z (1,) [m], R_LB, v_L [m/s], mean body rate omg_B
+    [rad/s]; x (n,) the current error estimate; b_hat (n,) the bias estimates (from ``b_off``).
+    ``relin``: evaluate at ``c (+) x`` with the biases ``b_hat + x`` and return ``z + H x`` with
+    H times the composition Jacobian (docs/estimator.md section 4), so that ``z - H x`` is the
+    innovation there; otherwise at c (``z - H x`` the linearised innovation).  ``blocks`` (E+1,)
+    are the row offsets of the events (a model that does not apply now writes no row).
+    """
+    E = codes.shape[0]
+    n = x.shape[0]
+    mmax = 0
+    for e in range(E):
+        mmax += dims[codes[e]]
+    zv = np.zeros(mmax)
+    H = np.zeros((mmax, n))
+    R = np.zeros((mmax, mmax))
+    A = R_EL.copy()
+    zc = z.copy()
+    B = R_LB.copy()
+    v = v_L.copy()
+    b = b_hat.copy()
+    if relin:
+        apply_error_jit(A, zc, B, v, x)
+        for i in range(b_off, n):
+            b[i] += x[i]
+    ctx = np.zeros(NAV_N)
+    for i in range(3):
+        for j in range(3):
+            ctx[NAV_R_EL + 3 * i + j] = A[i, j]
+            ctx[NAV_R_LB + 3 * i + j] = B[i, j]
+        ctx[NAV_V_L + i] = v[i]
+        ctx[NAV_OMG_B + i] = omg_B[i]
+    ctx[NAV_Z] = zc[0]
+    blocks = np.zeros(E + 1, dtype=np.int64)
+    r = 0
+    for e in range(E):
+        c = codes[e]
+        r += models[c](ctx, vals[e], sw[e], params[c], offsets[c], b, zv, H, R, r)
+        blocks[e + 1] = r
+    m = r
+    if m < mmax:
+        zv = zv[:m].copy()
+        H = H[:m].copy()
+        R = np.ascontiguousarray(R[:m, :m])
+    if relin:
+        J = np.empty((3, 3))
+        left_jacobian_so3_jit(x[6:9].copy(), J)
+        for r in range(m):
+            h0, h1, h2 = H[r, 6], H[r, 7], H[r, 8]
+            for j in range(3):
+                H[r, 6 + j] = h0 * J[0, j] + h1 * J[1, j] + h2 * J[2, j]
+        for r in range(m):
+            s = 0.0
+            for j in range(n):
+                s += H[r, j] * x[j]
+            zv[r] += s
+    return zv, H, R, blocks
+
+
+@jit
+def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_sig_out):
+    """Joseph-form update with all stacked measurements; returns nothing, fills:
+    P_out, x (updated in place), delta = K nu, nu_out = z - H x_prior, nu_std_out = per-sensor
+    standardized innovations ``L_s^-1 nu_s`` (L_s Cholesky of that sensor's block of S; blocks
+    holds the row offsets of the sensors, len = n_sensors + 1; an empty block is skipped),
+    nu_sig_out = the innovations' predicted std ``sqrt(S_rr)`` (the measurement's unit).
+
+    ``S = H P H^T + R`` (symmetrised) ``= L L^T``; ``K^T = L^-T L^-1 (P H^T)^T`` by forward and
+    back substitution; ``P+ = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised).  Explicit loops
+    (m is a few rows), the zeros of H skipped; the n x n sandwich through BLAS."""
+    n = P_in.shape[0]
+    m = z.shape[0]
+    nu = np.empty(m)
+    for r in range(m):
+        s = z[r]
+        for j in range(n):
+            s -= H[r, j] * x[j]
+        nu[r] = s
+    HP = np.zeros((m, n))                   # H P = (P H^T)^T (P symmetric up to round-off:
+    for r in range(m):                      # computed as rows of H times P, as P_in @ H.T would
+        for j in range(n):                  # give for the transposed product)
+            h = H[r, j]
+            if h != 0.0:
+                for c in range(n):
+                    HP[r, c] += h * P_in[c, j]
+    S = np.empty((m, m))
+    for r in range(m):
+        for q in range(m):
+            s = R[r, q]
+            for j in range(n):
+                s += H[r, j] * HP[q, j]
+            S[r, q] = s
+    for r in range(m):
+        for q in range(r + 1, m):
+            v = 0.5 * (S[r, q] + S[q, r])
+            S[r, q] = v
+            S[q, r] = v
+    L = np.zeros((m, m))
+    if not cholesky_lower_jit(S, L, 0.0):
+        L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError like before
+    Kt = HP.copy()                          # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
+    chol_solve_rows_jit(L, Kt)
+    for i in range(n):
+        s = 0.0
+        for r in range(m):
+            s += Kt[r, i] * nu[r]
+        x[i] += s
+        delta[i] = s
+    IKH = np.zeros((n, n))                  # I - K H
+    for i in range(n):
+        IKH[i, i] = 1.0
+        for r in range(m):
+            k = Kt[r, i]
+            for j in range(n):
+                IKH[i, j] -= k * H[r, j]
+    tmp = np.empty((n, n))
+    sandwich(IKH, P_in, P_out, tmp)
+    RK = np.zeros((m, n))                   # R K^T, then K R K^T = sum_r K[:, r] (R K^T)[r, :]
+    for r in range(m):
+        for q in range(m):
+            rq = R[r, q]
+            if rq != 0.0:
+                for c in range(n):
+                    RK[r, c] += rq * Kt[q, c]
+    KRK = np.zeros((n, n))
+    for i in range(n):
+        for r in range(m):
+            k = Kt[r, i]
+            for c in range(n):
+                KRK[i, c] += k * RK[r, c]
+    for i in range(n):
+        for j in range(n):
+            P_out[i, j] += 0.5 * (KRK[i, j] + KRK[j, i])
+    nu_out[:] = nu
+    for r in range(m):
+        nu_sig_out[r] = math.sqrt(S[r, r])
+    for b in range(blocks.shape[0] - 1):
+        a0, a1 = blocks[b], blocks[b + 1]
+        mb = a1 - a0
+        if mb == 0:
+            continue
+        Sb = S[a0:a1, a0:a1].copy()
+        Lb = np.zeros((mb, mb))
+        if not cholesky_lower_jit(Sb, Lb, 0.0):
+            Lb[:, :] = np.linalg.cholesky(Sb)
+        for r in range(mb):                 # L_s w = nu_s
+            s = nu[a0 + r]
+            for q in range(r):
+                s -= Lb[r, q] * nu_std_out[a0 + q]
+            nu_std_out[a0 + r] = s / Lb[r, r]
+
+
+@jit
+def jacobian_change(x_new, x_lin, v_L):
+    """Relative change of the measurement Jacobians when the linearisation point moves from
+    ``c (+) x_lin`` to ``c (+) x_new``: the attitude columns (DVL, compass) rotate by the
+    attitude change [rad], the DVL's attitude columns ``R_BL [v_L]x`` change by the velocity
+    change over the speed (at least 0.1 m/s); the position terms (transport rate, tan(lat)
+    over the Earth radius) are ~1e-7 per metre and are left out.
+
+    Why a threshold of 1e-3 suffices: a relative Jacobian error eta leaks eta times the std of
+    the loosest error combination (yaw times speed, ~0.03 m/s for the guide's DVL) into the
+    measured one, 3e-5 m/s against the DVL's 6e-3 m/s noise."""
+    de = 0.0
+    dv = 0.0
+    for i in range(3):
+        de = max(de, abs(x_new[6 + i] - x_lin[6 + i]))
+        dv = max(dv, abs(x_new[3 + i] - x_lin[3 + i]))
+    speed = math.sqrt(v_L[0] * v_L[0] + v_L[1] * v_L[1] + v_L[2] * v_L[2])
+    return max(de, dv / max(speed, 0.1))

@@ -1,0 +1,259 @@
+"""What a sensor is: one definition that every part of navlab loops over.
+
+A :class:`Measurement` is anything the Kalman filter processes as ``(z, H, R)``: an aiding sensor
+with D.2 files (:class:`AidingSensor`) or a pseudo-measurement without files (the zero-velocity
+update, :mod:`navlab.sensors.zupt`).  A definition says, in one place:
+
+* what is measured: dimension ``dim``, SI unit, axis labels, display unit and scale;
+* its files (guide D.2): time vector, measurement file and its columns, quality dimension;
+* its ini keys: its own ``<name>_sim.ini`` class, its estimator.ini keys (assembled into
+  estimator.ini by :mod:`navlab.sensors.configs`), ``<name>_available`` and
+  ``<name>_was_used_for_init``;
+* its bias state block (:class:`BiasModel`, a first-order Markov process per axis);
+* its measurement model: a numba-compatible function with the signature of
+  :data:`navlab.sensors.context.MODEL_SIG` that writes z, H and R rows (compiled on first use,
+  cached, and called by the filter through a tuple of compiled functions);
+* how it is simulated, initialised (``navlab-init``, ``navlab-cov``) and compared with a state
+  history (quality control and true-error figures), and the numbers of its figures.
+
+The base classes hold no sensor names; the sensor modules (``posm.py``, ``depthm.py``, ...) do.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, ClassVar
+
+import numpy as np
+
+from navlab.core.config.base import KeyFields
+
+__all__ = ["BiasModel", "BiasFigures", "Measurement", "AidingSensor", "interp_at",
+           "misalignment_R_SB", "scale_and_misalign"]
+
+DEG = math.pi / 180.0
+
+@dataclass(frozen=True)
+class BiasFigures:
+    """Figure numbers of a bias group: its estimate, estimate minus truth, quality control and
+    the sensor's true total measurement error (docs/figures.md)."""
+
+    bias: int
+    bias_err: int
+    qc: int
+    true_err: int
+
+
+@dataclass(frozen=True)
+class BiasModel:
+    """The bias state block of a sensor: one first-order Markov process per component.
+
+    ``group``: key of the block (``gyro``, ``acc``, the sensor name); ``state``: its name in the
+    results store (``sav_<state>_<src>``, ``sav_std_<state>_<src>``) and in the sim store
+    (``sav_<state>``; random constant ``<state without _bias>_const``); ``axes``: display label of
+    each component; ``state_axes``: suffix of each component's state name (empty for one
+    component); ``unit``: SI unit; ``display_unit``/``display_scale``: how figures show it
+    (SI times scale); ``std_keys``/``T_keys``: the estimator.ini keys of the model std and time
+    constant, ``ini_scale`` converting their unit to SI; ``white_keys``/``white_scale``: the
+    sensor's white-noise keys (the summary figure's model); ``coupling``: how the error enters
+    the navigation errors (``"none"``: only through H; ``"rate"``/``"force"``: an IMU gyro or
+    accelerometer bias, ``-R_LB b`` in the attitude or velocity error rate).
+    """
+
+    group: str
+    state: str
+    axes: tuple[str, ...]
+    state_axes: tuple[str, ...]
+    unit: str
+    display_unit: str
+    display_scale: float
+    std_keys: tuple[str, ...]
+    T_keys: tuple[str, ...]
+    figures: BiasFigures
+    ini_scale: float = 1.0
+    white_keys: tuple[str, ...] = ()
+    white_scale: float = 1.0
+    coupling: str = "none"
+    sim_tv: str = ""
+
+    @property
+    def dim(self) -> int:
+        return len(self.axes)
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the components' error states (``Dv_DVL_bias_x`` ..., or ``Dz_depthm_bias``)."""
+        if not self.state_axes:
+            return (self.state,)
+        return tuple(f"{self.state}_{a}" for a in self.state_axes)
+
+    @property
+    def const_name(self) -> str:
+        """Sim-store name of the simulated random constant part (``Dv_DVL_const``)."""
+        return self.state.replace("_bias", "_const")
+
+    def std_T(self, cfg) -> tuple[np.ndarray, np.ndarray]:
+        """Model std (SI) and time constant [s] per component from estimator.ini ``cfg``."""
+        std = np.array([float(getattr(cfg, k)) for k in self.std_keys]) * self.ini_scale
+        T = np.array([float(getattr(cfg, k)) for k in self.T_keys])
+        return std, T
+
+
+class Measurement:
+    """A measurement the Kalman filter processes (module docstring).
+
+    Class attributes of a definition: ``name``, ``dim``, ``unit`` (SI), ``axes`` (label per
+    component), ``display_unit``/``display_scale``, ``innov_figure`` (figure number of the
+    innovations or None), ``est_keys`` (its estimator.ini keys,
+    :func:`navlab.core.config.base.key_fields`),
+    ``model`` (the numba-compatible model function, :data:`navlab.sensors.context.MODEL_SIG`).
+    """
+
+    name: ClassVar[str] = ""
+    dim: ClassVar[int] = 0
+    unit: ClassVar[str] = ""
+    axes: ClassVar[tuple[str, ...]] = ()
+    display_unit: ClassVar[str] = ""
+    display_scale: ClassVar[float] = 1.0
+    innov_figure: ClassVar[int | None] = None
+    est_keys: ClassVar[KeyFields] = ()
+    model: ClassVar[Callable] = None
+    has_files: ClassVar[bool] = False
+
+    def params(self, cfg) -> np.ndarray:
+        """Constant parameters of the model from estimator.ini ``cfg`` (read by the model as
+        ``par``); none by default."""
+        return np.zeros(0)
+
+    def compiled_model(self):
+        """The model compiled with :data:`~navlab.sensors.context.MODEL_SIG` (once per process,
+        cached on disk by numba)."""
+        from navlab.sensors.context import compile_model
+        return compile_model(type(self).model)
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name}>"
+
+
+class AidingSensor(Measurement):
+    """An aiding sensor with D.2 files, a simulator ini file and a bias block.
+
+    Further class attributes: ``title`` (what it measures, in ini texts: "position"),
+    ``tv_file``, ``value_file``, ``value_cols`` (D.2 files), ``value_unit`` (of the stored value),
+    ``ini_scale`` (its std keys' unit to SI: 1, or pi/180 for degrees), ``white_keys``
+    (estimator.ini white-noise std keys), ``bias`` (:class:`BiasModel` or None), ``sim_config``
+    (the ``<name>_sim.ini`` class), ``overlay`` (the total-state figure quantity it is drawn on:
+    ``n_E``, ``z``, ``yaw``, ``v_EB_B`` or None), ``state_fields`` (the state-history fields
+    :meth:`residual` needs), ``init_rows`` (the initial-error coordinates ``[dp_L, dv_B, eps_L]``
+    a measurement used for the initial value initialises, for navlab-cov), ``available_meaning``
+    and ``init_meaning`` (texts of its simulator.ini and cov_matrix.ini keys), ``sim_white``
+    (sim-store name of its simulated white noise), ``value_limits`` (physical range of the
+    values, :meth:`check_values`).
+    """
+
+    has_files: ClassVar[bool] = True
+    title: ClassVar[str] = ""
+    tv_file: ClassVar[str] = ""
+    value_file: ClassVar[str] = ""
+    value_cols: ClassVar[int] = 1
+    value_unit: ClassVar[str] = ""
+    ini_scale: ClassVar[float] = 1.0
+    white_keys: ClassVar[tuple[str, ...]] = ()
+    bias: ClassVar[BiasModel | None] = None
+    sim_config: ClassVar[type | None] = None
+    overlay: ClassVar[str | None] = None
+    state_fields: ClassVar[tuple[str, ...]] = ()
+    init_rows: ClassVar[tuple[int, ...]] = ()
+    available_meaning: ClassVar[str] = ""
+    init_meaning: ClassVar[str] = ""
+    sim_white: ClassVar[str] = ""
+
+    # ---- files ----------------------------------------------------------------------------
+    @property
+    def value_stem(self) -> str:
+        """Stem of the measurement file (``sav_v_EB_B_DVL_m``), the key of its values."""
+        return self.value_file.rsplit(".", 1)[0]
+
+    @property
+    def tv_stem(self) -> str:
+        return self.tv_file.rsplit(".", 1)[0]
+
+    @property
+    def files(self) -> tuple[str, tuple[tuple[str, int], ...]]:
+        """``(time-vector file, ((measurement file, columns),))`` as in guide D.2."""
+        return self.tv_file, ((self.value_file, self.value_cols),)
+
+    def read_values(self, values: np.ndarray, path) -> np.ndarray:
+        """The measured values (N, value_cols) in SI as the model reads them, from the D.2 file's
+        array (``path`` for messages); checks beyond the file format go here."""
+        return values
+
+    # ---- estimator ------------------------------------------------------------------------
+    def white_std(self, cfg) -> np.ndarray:
+        """White-noise std per component (dim,) [SI] from estimator.ini ``cfg``."""
+        return np.array([float(getattr(cfg, k)) for k in self.white_keys]) * self.ini_scale
+
+    def bias_depth_coefficient(self, cfg) -> float | None:
+        """``d std / d depth`` of a bias std that grows with depth (std = depth * c + 1 mm at
+        every KF step), or None for a constant model (the default)."""
+        return None
+
+    def init_values(self, tv: np.ndarray, values: np.ndarray, t: float):
+        """``({estimator.ini key: value in ini units}, inside)`` at time t for navlab-init, from
+        this sensor's measurements (``inside``: t within the data, else the nearest used); an
+        empty dict when the sensor gives no initial value."""
+        return {}, True
+
+    # ---- simulator ------------------------------------------------------------------------
+    def sim_model(self, cfg, depth: np.ndarray):
+        """``(std_w, std_bias, T)`` per component in ``<name>_sim.ini`` units from its config
+        ``cfg`` at the measurement depths ``depth`` (K,) [m]: each (n,) or (K, n)."""
+        raise NotImplementedError
+
+    def sim_errors(self, cfg) -> dict:
+        """Extra error parameters of :func:`navlab.simulator.sensors.simulate_aiding_errors`
+        (``std_const``; ``std_sf`` and ``std_misalign`` where the sensor has them), SI."""
+        raise NotImplementedError
+
+    def measure(self, truth, k: np.ndarray, err) -> np.ndarray:
+        """The simulated measurement (K, value_cols) from the truth at simulator steps ``k``
+        (``truth`` has the :class:`navlab.simulator.trajectory.Trajectory` fields) and the drawn
+        errors ``err`` (``.total_additive`` (K, dim), ``.sf``, ``.misalign``)."""
+        raise NotImplementedError
+
+    def sim_extra_variables(self, err) -> dict:
+        """Sim-store variables beyond bias, constant and white noise: {name: (array, unit)}."""
+        return {}
+
+    # ---- comparisons (plot) -------------------------------------------------------------------
+    def residual(self, values: np.ndarray, state) -> np.ndarray | None:
+        """Measurement minus what ``state`` predicts, (N, dim) SI, at the measurement times.
+
+        ``values`` (N, value_cols) as stored; ``state`` a state history at the same times with the
+        :attr:`state_fields` (``n_E`` (N,3), ``z``, ``roll``, ``pitch``, ``yaw`` (N,), ``v_EB_B``
+        (N,3)); None when the state lacks a field."""
+        raise NotImplementedError
+
+
+def interp_at(tv: np.ndarray, values: np.ndarray, t: float):
+    """``(values at t (k,), inside)``: linear interpolation of (N, k) values, the nearest value
+    outside the time span (``inside`` False then)."""
+    vals = np.asarray(values, dtype=float).reshape(tv.size, -1)
+    out = np.array([np.interp(t, tv, vals[:, j]) for j in range(vals.shape[1])])
+    return out, bool(tv[0] <= t <= tv[-1])
+
+
+def misalignment_R_SB(e) -> np.ndarray:
+    """``R_SB = exp([e]x)^T``: B to the sensor axes of a triad misaligned by the rotation vector
+    ``e`` (3,) [rad] (the sensor measures components along its own axes)."""
+    from navlab.core.rotation import rotvec2R
+    return np.ascontiguousarray(np.asarray(rotvec2R(np.asarray(e, float)), float).T)
+
+
+def scale_and_misalign(x, sf, R_SB) -> np.ndarray:
+    """``diag(1 + sf) R_SB x`` for x (K, 3): a triad's scale-factor errors sf (3,) [-] after the
+    projection onto its misaligned axes R_SB (column form: numpy's small-matrix matmul is slow)."""
+    y = x[:, 0:1] * R_SB[:, 0] + x[:, 1:2] * R_SB[:, 1] + x[:, 2:3] * R_SB[:, 2]
+    y *= 1.0 + sf
+    return y

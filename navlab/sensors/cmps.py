@@ -1,0 +1,146 @@
+"""cmps: compass, heading sensor (guide D.2.5): yaw relative north.
+
+Measured: ``sav_yaw_north_cmps_m`` [rad, 0..2 pi] at ``cmps_tv``.  Model (docs/estimator.md
+section 3): ``z = wrap(yaw_m - b_cmps - yaw_c)`` to (-pi, pi]; ``d yaw = a . (eps_N - beta_N)``
+with ``a = [tan(pitch) cos(yaw), tan(pitch) sin(yaw), 1]``, ``eps_N = Rz(alpha) eps`` and
+``beta_N`` the rotation of the north frame by the position error.  Its ini keys are in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.simulator import rate_keys
+from navlab.core.errorstate import transport_matrix, wander_and_tanlat, yaw_pitch_north
+from navlab.core.rotation import wrap_2pi, wrap_pi
+from navlab.sensors.base import DEG, AidingSensor, BiasFigures, BiasModel, interp_at
+from navlab.sensors.context import NAV_R_EL, NAV_R_LB, NAV_Z
+
+__all__ = ["CmpsSimConfig", "Cmps", "CMPS"]
+
+_CW = Section("cmps white measurement noise (w_cmps)")
+_CB = Section("cmps bias (Dyaw_cmps_bias), first-order Markov")
+_CX = Section("navlab extensions (optional): random constant error")
+_cmps_tv, _cmps_h = rate_keys("cmps", 0.4)
+
+
+@dataclass(kw_only=True)
+class CmpsSimConfig(IniConfig):
+    """``cmps_sim.ini``: compass (yaw relative north) rate and error model (Octans values).
+
+    The guide's example (E.1.6) lost the error keys on a page break; they are required here, with
+    the values of estimator.ini as template values.
+    """
+
+    FILENAME = "cmps_sim.ini"
+    DESCRIPTION = "Compass (cmps) simulation parameters, read by navlab-sim (E.1.6)."
+
+    cmps_tv_from_file: int = _cmps_tv
+    h_cmps: float = _cmps_h
+    std_w_cmps_deg: float = _CW.key("deg", "white noise std", "std", ex=0.01)
+    std_Dyaw_cmps_bias_deg: float = _CB.key("deg", "bias std", "std", ex=0.9)
+    T_Dyaw_cmps_bias: float = _CB.key("s", "bias time constant", "T", ex=600)
+    std_Dyaw_cmps_const_deg: float = _CX.key("deg", "random constant error std", "std",
+                                             default=0.0, ext=True)
+
+
+_EW = Section("cmps measurement noise (w_cmps)")
+_EB = Section("cmps bias (Dyaw_cmps_bias)")
+
+
+def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+    """Compass model (module docstring): 1 row."""
+    R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
+    R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
+    R[r0, r0] = sw[0] * sw[0]
+    bo = b[o] if o >= 0 else 0.0
+    alpha, tanlat = wander_and_tanlat(R_EL)
+    yaw, pitch = yaw_pitch_north(R_EL, R_LB)
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    tp = math.tan(pitch)
+    a = np.array([tp * math.cos(yaw), tp * math.sin(yaw), 1.0])
+    # a T with T = Rz(alpha): H_eps
+    T = np.array([[ca, -sa, 0.0], [sa, ca, 0.0], [0.0, 0.0, 1.0]])
+    aT = np.zeros(3)
+    for j in range(3):
+        aT[j] = a[0] * T[0, j] + a[1] * T[1, j] + a[2] * T[2, j]
+    for j in range(3):
+        H[r0, 6 + j] = aT[j]
+    # position: (-a T + tan(lat) e1^T T)[:, 0:2] C
+    C = np.zeros((2, 2))
+    transport_matrix(R_EL, ctx[NAV_Z], C)
+    g0 = -aT[0] + tanlat * T[0, 0]
+    g1 = -aT[1] + tanlat * T[0, 1]
+    H[r0, 0] = g0 * C[0, 0] + g1 * C[1, 0]
+    H[r0, 1] = g0 * C[0, 1] + g1 * C[1, 1]
+    if o >= 0:
+        H[r0, o] = 1.0
+    d = val[0] - bo - yaw                 # wrapped to (-pi, pi] as math.remainder
+    w = d - 2.0 * math.pi * np.rint(d / (2.0 * math.pi))
+    zv[r0] = math.pi if w <= -math.pi else w
+    return 1
+
+
+class Cmps(AidingSensor):
+    """The compass definition (module docstring)."""
+
+    name = "cmps"
+    title = "compass"
+    dim = 1
+    unit = "rad"
+    axes = ("yaw",)
+    display_unit = "deg"
+    display_scale = 1.0 / DEG
+    innov_figure = 74
+    tv_file = "cmps_tv.txt"
+    value_file = "sav_yaw_north_cmps_m.txt"
+    value_cols = 1
+    value_unit = "rad"
+    ini_scale = DEG
+    white_keys = ("std_w_cmps_deg",)
+    bias = BiasModel("cmps", "Dyaw_cmps_bias", ("yaw",), (), "rad", "deg", 1.0 / DEG,
+                     ("std_Dyaw_cmps_bias_deg",), ("T_Dyaw_cmps_bias",), BiasFigures(36, 42, 58, 66),
+                     ini_scale=DEG, white_keys=("std_w_cmps_deg",), white_scale=DEG,
+                     sim_tv="cmps_tv")
+    sim_config = CmpsSimConfig
+    overlay = "yaw"
+    state_fields = ("yaw",)
+    init_rows = (8,)
+    available_meaning = "simulate compass measurements (0 or 1)"
+    init_meaning = "cmps gave the initial heading (0 or 1)"
+    sim_white = "w_cmps"
+    model = _model
+    est_keys = key_fields(
+        std_w_cmps_deg=_EW.key("deg", "white noise std", "std", ex=0.01),
+        std_Dyaw_cmps_bias_deg=_EB.key("deg", "bias std (specification 0.7 deg * sec(lat))",
+                                       "std", ex=0.9),
+        T_Dyaw_cmps_bias=_EB.key("s", "bias time constant", "T", ex=600),
+    )
+
+    def init_values(self, tv, values, t):
+        """Yaw [deg] of the unwrapped, interpolated compass, wrapped to (-180, 180]."""
+        yaw = np.unwrap(np.asarray(values, dtype=float).reshape(-1))
+        y, inside = interp_at(tv, yaw, t)
+        return {"yaw_deg": math.degrees(math.remainder(float(y[0]), 2 * math.pi))}, inside
+
+    def sim_model(self, cfg, depth):
+        return [cfg.std_w_cmps_deg], [cfg.std_Dyaw_cmps_bias_deg], [cfg.T_Dyaw_cmps_bias]
+
+    def sim_errors(self, cfg):
+        return {"std_const": [cfg.std_Dyaw_cmps_const_deg * DEG]}
+
+    def measure(self, truth, k, err):
+        """``yaw_m = wrap_2pi(yaw_north + bias + const + white)`` [rad] in [0, 2 pi)."""
+        return np.asarray(wrap_2pi(np.asarray(truth.yaw_north[k], float)
+                                   + err.total_additive[:, 0]), float)
+
+    def residual(self, values, state):
+        """Yaw difference [rad] wrapped to (-pi, pi]."""
+        return None if state.yaw is None else wrap_pi(values.reshape(-1) - state.yaw)[:, None]
+
+
+CMPS = Cmps()

@@ -1,0 +1,49 @@
+"""The D.2 files of the registered sensors (guide D.2): which are present, read, write.
+
+File names come from each sensor's definition (:mod:`navlab.sensors.registry`); the reading,
+validation and atomic writing are the core's (:mod:`navlab.core.datafiles`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from navlab.core import datafiles
+from navlab.core.datafiles import SensorData
+from navlab.sensors import registry
+
+__all__ = ["present_sensors", "read_sensor", "write_sensor", "sensor_file_names", "SensorData"]
+
+
+def _files(sensor: str):
+    d = registry.get(sensor)
+    if not hasattr(d, "files"):
+        raise ValueError(f"{d.name} has no data files")
+    return d.name, d.files
+
+
+def sensor_file_names(sensor: str) -> list[str]:
+    """The time-vector file and the measurement files of ``sensor`` (guide D.2)."""
+    _, (tv, meas) = _files(sensor)
+    return [tv] + [m for m, _ in meas]
+
+
+def present_sensors(data_dir) -> list[str]:
+    """The sensors (``IMU`` first, then registry order) whose time-vector file is in ``data_dir``."""
+    tv = {n: _files(n)[1][0] for n in registry.sensor_names()}
+    return datafiles.present(data_dir, tv)
+
+
+def read_sensor(data_dir, sensor: str) -> SensorData | None:
+    """One sensor's D.2 files from ``data_dir``, cross-checked (:func:`navlab.core.datafiles.read_group`);
+    None when absent.  ``sensor`` is a registered name (any case)."""
+    name, (tv, meas) = _files(sensor)
+    return datafiles.read_group(data_dir, name, tv, meas)
+
+
+def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
+    """Write one sensor's time vector and measurement files into ``data_dir`` as a group: arrays
+    keyed by file stem (``write_sensor(d, "IMU", tv, sav_delta_theta_gyro_m=...,
+    sav_delta_v_acc_m=...)``), (N, k) or (N,), units as in D.2."""
+    name, (tvf, meas) = _files(sensor)
+    return datafiles.write_group(data_dir, name, tvf, meas, tv, arrays)

@@ -1,0 +1,177 @@
+"""The IMU (guide D.2.1): gyro and accelerometer increments, and their bias state blocks.
+
+Measured: ``sav_delta_theta_gyro_m`` [rad] and ``sav_delta_v_acc_m`` [m/s] (N, 3), the integrals of
+``omg_IB_B`` and ``f_IB_B`` over each sample interval ``(IMU_tv[k-1], IMU_tv[k]]`` in the body frame.
+The IMU is not an aiding measurement: the navigation equations integrate it, and its errors enter
+the error state through two bias blocks: the gyro bias (``Domg_gyro_bias``, ``-R_LB b`` in the
+attitude error rate) and the accelerometer bias (``Df_acc_bias``, ``-R_LB b`` in the velocity error
+rate), each a first-order Markov process per axis.  ``IMU_sim.ini`` also has scale factors,
+misalignment and random constants (simulated, navlab.simulator.sensors).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.simulator import rate_keys
+from navlab.sensors.base import BiasFigures, BiasModel
+
+__all__ = ["IMUSimConfig", "Imu", "IMU", "DEG_PER_H", "MG"]
+
+DEG_PER_H = 180.0 / 3.141592653589793 * 3600.0      # rad/s -> deg/h
+MG = 1.0 / 9.80665e-3                                # m/s^2 -> milli g
+
+_GN = Section("Gyro continuous measurement noise, angular random walk (mn_gyro)")
+_GB = Section("Gyro bias (Domg_gyro_bias), first-order Markov")
+_GS = Section("Gyro scale factor error (Domg_gyro_sf)")
+_AN = Section("Accelerometer continuous measurement noise (mn_acc)")
+_AB = Section("Accelerometer bias (Df_acc_bias), first-order Markov")
+_AS = Section("Accelerometer scale factor error (Df_acc_sf)")
+_IX = Section("navlab extensions (optional): random constant bias, misalignment")
+_IMU_tv, _IMU_h = rate_keys("IMU", 0.1, "; only constant IMU steps are supported")
+
+
+@dataclass(kw_only=True)
+class IMUSimConfig(IniConfig):
+    """``IMU_sim.ini``: IMU rate and gyro/accelerometer error models (HG1700 values)."""
+
+    FILENAME = "IMU_sim.ini"
+    DESCRIPTION = "IMU simulation parameters, read by navlab-sim (guide 4.1.1, E.1.2)."
+
+    IMU_tv_from_file: int = _IMU_tv
+    h_IMU: float = _IMU_h
+    pd_mn_gyro_x: float = _GN.key("rad/sqrt(s)", "gyro x noise power density", "std", ex=2.91e-5)
+    pd_mn_gyro_y: float = _GN.key("rad/sqrt(s)", "gyro y noise power density", "std", ex=2.91e-5)
+    pd_mn_gyro_z: float = _GN.key("rad/sqrt(s)", "gyro z noise power density", "std", ex=2.91e-5)
+    std_Domg_gyro_bias_x: float = _GB.key("rad/s", "gyro x bias std", "std", ex=4.85e-6)
+    std_Domg_gyro_bias_y: float = _GB.key("rad/s", "gyro y bias std", "std", ex=4.85e-6)
+    std_Domg_gyro_bias_z: float = _GB.key("rad/s", "gyro z bias std", "std", ex=4.85e-6)
+    T_Domg_gyro_bias_x: float = _GB.key("s", "gyro x bias time constant", "T", ex=600)
+    T_Domg_gyro_bias_y: float = _GB.key("s", "gyro y bias time constant", "T", ex=600)
+    T_Domg_gyro_bias_z: float = _GB.key("s", "gyro z bias time constant", "T", ex=600)
+    std_Domg_gyro_sf_x: float = _GS.key("-", "gyro x scale factor error std", "std", ex=1e-4)
+    std_Domg_gyro_sf_y: float = _GS.key("-", "gyro y scale factor error std", "std", ex=1e-4)
+    std_Domg_gyro_sf_z: float = _GS.key("-", "gyro z scale factor error std", "std", ex=1e-4)
+    pd_mn_acc_x: float = _AN.key("m/s^(3/2)", "accelerometer x noise power density", "std",
+                                 ex=9.81e-5)
+    pd_mn_acc_y: float = _AN.key("m/s^(3/2)", "accelerometer y noise power density", "std",
+                                 ex=9.81e-5)
+    pd_mn_acc_z: float = _AN.key("m/s^(3/2)", "accelerometer z noise power density", "std",
+                                 ex=9.81e-5)
+    std_Df_acc_bias_x: float = _AB.key("m/s^2", "accelerometer x bias std", "std", ex=1.1e-2)
+    std_Df_acc_bias_y: float = _AB.key("m/s^2", "accelerometer y bias std", "std", ex=1.1e-2)
+    std_Df_acc_bias_z: float = _AB.key("m/s^2", "accelerometer z bias std", "std", ex=1.1e-2)
+    T_Df_acc_bias_x: float = _AB.key("s", "accelerometer x bias time constant", "T", ex=600)
+    T_Df_acc_bias_y: float = _AB.key("s", "accelerometer y bias time constant", "T", ex=600)
+    T_Df_acc_bias_z: float = _AB.key("s", "accelerometer z bias time constant", "T", ex=600)
+    std_Df_acc_sf_x: float = _AS.key("-", "accelerometer x scale factor error std", "std", ex=2e-4)
+    std_Df_acc_sf_y: float = _AS.key("-", "accelerometer y scale factor error std", "std", ex=2e-4)
+    std_Df_acc_sf_z: float = _AS.key("-", "accelerometer z scale factor error std", "std", ex=2e-4)
+    std_Domg_gyro_const_x: float = _IX.key("rad/s", "gyro x random constant (turn-on) bias std",
+                                           "std", default=0.0, ext=True)
+    std_Domg_gyro_const_y: float = _IX.key("rad/s", "gyro y random constant (turn-on) bias std",
+                                           "std", default=0.0, ext=True)
+    std_Domg_gyro_const_z: float = _IX.key("rad/s", "gyro z random constant (turn-on) bias std",
+                                           "std", default=0.0, ext=True)
+    std_Df_acc_const_x: float = _IX.key("m/s^2", "accelerometer x random constant bias std",
+                                        "std", default=0.0, ext=True)
+    std_Df_acc_const_y: float = _IX.key("m/s^2", "accelerometer y random constant bias std",
+                                        "std", default=0.0, ext=True)
+    std_Df_acc_const_z: float = _IX.key("m/s^2", "accelerometer z random constant bias std",
+                                        "std", default=0.0, ext=True)
+    std_gyro_misalign_deg_x: float = _IX.key("deg", "gyro triad misalignment std about x", "std",
+                                             default=0.0, ext=True)
+    std_gyro_misalign_deg_y: float = _IX.key("deg", "gyro triad misalignment std about y", "std",
+                                             default=0.0, ext=True)
+    std_gyro_misalign_deg_z: float = _IX.key("deg", "gyro triad misalignment std about z", "std",
+                                             default=0.0, ext=True)
+    std_acc_misalign_deg_x: float = _IX.key("deg", "accelerometer triad misalignment std about x",
+                                            "std", default=0.0, ext=True)
+    std_acc_misalign_deg_y: float = _IX.key("deg", "accelerometer triad misalignment std about y",
+                                            "std", default=0.0, ext=True)
+    std_acc_misalign_deg_z: float = _IX.key("deg", "accelerometer triad misalignment std about z",
+                                            "std", default=0.0, ext=True)
+
+
+_EGN = Section("Gyro continuous measurement noise, angular random walk (mn_gyro)")
+_EGB = Section("Gyro bias (Domg_gyro_bias)")
+_EAN = Section("Accelerometer continuous measurement noise (mn_acc)")
+_EAB = Section("Accelerometer bias (Df_acc_bias)")
+
+
+class Imu:
+    """The IMU definition (module docstring).
+
+    ``parts``: ``{"gyro": (bias block, measured file stem, true-increment names in the sim
+    store), "acc": ...}``, in state order.
+    """
+
+    name = "IMU"
+    tv_file = "IMU_tv.txt"
+    value_files = (("sav_delta_theta_gyro_m.txt", 3), ("sav_delta_v_acc_m.txt", 3))
+    sim_config = IMUSimConfig
+    available_meaning = "simulate IMU errors and measurements (0 or 1)"
+    gyro = BiasModel("gyro", "Domg_gyro_bias", ("x", "y", "z"), ("x", "y", "z"), "rad/s", "deg/h",
+                     DEG_PER_H, tuple(f"std_Domg_gyro_bias_{a}" for a in "xyz"),
+                     tuple(f"T_Domg_gyro_bias_{a}" for a in "xyz"), BiasFigures(31, 37, 53, 61),
+                     white_keys=tuple(f"pd_mn_gyro_{a}" for a in "xyz"), coupling="rate",
+                     sim_tv="IMU_tv")
+    acc = BiasModel("acc", "Df_acc_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s^2", "mg", MG,
+                    tuple(f"std_Df_acc_bias_{a}" for a in "xyz"),
+                    tuple(f"T_Df_acc_bias_{a}" for a in "xyz"), BiasFigures(32, 38, 54, 62),
+                    white_keys=tuple(f"pd_mn_acc_{a}" for a in "xyz"), coupling="force",
+                    sim_tv="IMU_tv")
+    parts = {"gyro": (gyro, "sav_delta_theta_gyro_m", ("sav_delta_theta_true", "sav_delta_theta")),
+             "acc": (acc, "sav_delta_v_acc_m", ("sav_delta_v_true", "sav_delta_v"))}
+    est_keys = key_fields(
+        pd_mn_gyro_x=_EGN.key("rad/sqrt(s)", "gyro x noise power density", "std", ex=2.91e-5),
+        pd_mn_gyro_y=_EGN.key("rad/sqrt(s)", "gyro y noise power density", "std", ex=2.91e-5),
+        pd_mn_gyro_z=_EGN.key("rad/sqrt(s)", "gyro z noise power density", "std", ex=2.91e-5),
+        std_Domg_gyro_bias_x=_EGB.key("rad/s", "gyro x bias std", "std", ex=4.85e-6),
+        std_Domg_gyro_bias_y=_EGB.key("rad/s", "gyro y bias std", "std", ex=4.85e-6),
+        std_Domg_gyro_bias_z=_EGB.key("rad/s", "gyro z bias std", "std", ex=4.85e-6),
+        T_Domg_gyro_bias_x=_EGB.key("s", "gyro x bias time constant", "T", ex=600),
+        T_Domg_gyro_bias_y=_EGB.key("s", "gyro y bias time constant", "T", ex=600),
+        T_Domg_gyro_bias_z=_EGB.key("s", "gyro z bias time constant", "T", ex=600),
+        pd_mn_acc_x=_EAN.key("m/s^(3/2)", "accelerometer x noise power density", "std",
+                             ex=9.81e-5),
+        pd_mn_acc_y=_EAN.key("m/s^(3/2)", "accelerometer y noise power density", "std",
+                             ex=9.81e-5),
+        pd_mn_acc_z=_EAN.key("m/s^(3/2)", "accelerometer z noise power density", "std",
+                             ex=9.81e-5),
+        std_Df_acc_bias_x=_EAB.key("m/s^2", "accelerometer x bias std (incl. misalignment)",
+                                   "std", ex=1.1e-2),
+        std_Df_acc_bias_y=_EAB.key("m/s^2", "accelerometer y bias std (incl. misalignment)",
+                                   "std", ex=1.1e-2),
+        std_Df_acc_bias_z=_EAB.key("m/s^2", "accelerometer z bias std (incl. misalignment)",
+                                   "std", ex=1.1e-2),
+        T_Df_acc_bias_x=_EAB.key("s", "accelerometer x bias time constant", "T", ex=600),
+        T_Df_acc_bias_y=_EAB.key("s", "accelerometer y bias time constant", "T", ex=600),
+        T_Df_acc_bias_z=_EAB.key("s", "accelerometer z bias time constant", "T", ex=600),
+    )
+
+    @property
+    def files(self):
+        """``(time-vector file, ((measurement file, columns), ...))`` as in guide D.2.1."""
+        return self.tv_file, self.value_files
+
+    @property
+    def bias_models(self) -> tuple[BiasModel, BiasModel]:
+        return (self.gyro, self.acc)
+
+    @property
+    def gyro_stem(self) -> str:
+        """Stem of the gyro increment file (``sav_delta_theta_gyro_m``)."""
+        return self.parts[self.gyro.group][1]
+
+    @property
+    def acc_stem(self) -> str:
+        """Stem of the accelerometer increment file (``sav_delta_v_acc_m``)."""
+        return self.parts[self.acc.group][1]
+
+    def __repr__(self) -> str:
+        return "<Imu IMU>"
+
+
+IMU = Imu()

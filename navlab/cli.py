@@ -120,14 +120,18 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                 plot_option=False)
     p.add_argument("--batch", action="store_true",
                    help="never ask: use the automation values of preproc.ini or the defaults")
-    p.add_argument("--import", dest="import_format", choices=("rtklib",), metavar="FORMAT",
-                   help="import a CSV IMU log and an RTKLIB .pos solution instead of HUGIN's "
-                        "sequential logs (docs/real-data.md); needs --imu and --pos")
+    p.add_argument("--import", dest="import_format", choices=("rtklib", "csv"),
+                   metavar="FORMAT",
+                   help="rtklib: a CSV IMU log and an RTKLIB .pos solution (--imu, --pos; "
+                        "docs/real-data.md); csv: the sensor CSV logs of preproc.ini's csv_* "
+                        "column map (docs/preproc.md), instead of HUGIN's sequential logs")
     p.add_argument("--imu", metavar="FILE",
-                   help="with --import: IMU log (SI CSV with header, or raw CSV + FILE.tag)")
-    p.add_argument("--pos", metavar="FILE", help="with --import: RTKLIB .pos solution (GPST)")
+                   help="with --import rtklib: IMU log (SI CSV with header, or raw CSV + "
+                        "FILE.tag)")
+    p.add_argument("--pos", metavar="FILE",
+                   help="with --import rtklib: RTKLIB .pos solution (GPST)")
     p.add_argument("--tag", metavar="FILE",
-                   help="with --import: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+                   help="with --import rtklib: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
     args = p.parse_args(argv)
 
     def action():

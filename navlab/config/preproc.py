@@ -26,6 +26,39 @@ _G = Section("posm quality: GPS from own receiver")
 _P = Section("posm quality: position received onboard ship (ShipGPS)")
 _I = Section("Import of a CSV IMU + RTKLIB solution (navlab extension: navlab-preproc --import "
              "rtklib)")
+_C = Section("Sensor CSV logs (navlab extension: navlab-preproc --import csv, docs/preproc.md)")
+_CSV_SENSORS = {"IMU": "IMU rates or increments", "posm": "positions (GNSS)",
+                "depthm": "depth (pressure sensor)", "DVL": "DVL velocity over ground",
+                "cmps": "heading (compass / attitude sensor)"}
+
+
+def _csv_file_keys(sensor: str) -> tuple:
+    """file, delimiter, header lines, time columns, time format, time system, time unit."""
+    what = _CSV_SENSORS[sensor]
+    return (
+        _C.key("-", f"CSV log of the {what}, relative to the working directory ('' = none)",
+               "path", default="", ext=True),
+        _C.key("-", f"{sensor} CSV field delimiter: auto, ',', ';', tab, space, '|'", "string",
+               default="auto", ext=True),
+        _C.key("-", f"{sensor} CSV lines before the first data row; the last of them names the "
+               "columns (0: no header, columns by number)", "count0", default=1, ext=True),
+        _C.key("-", f"{sensor} CSV time column (name or 1-based number; two, e.g. 'Date, Time', "
+               "are joined with a blank)", "string", default="", ext=True),
+        _C.key("-", f"{sensor} CSV time format: '' a number, else a strptime format, e.g. "
+               "'%Y-%m-%d %H:%M:%S.%f' (quote it: % starts a comment)", "string", default="",
+               ext=True),
+        _C.key("-", f"{sensor} CSV time system: utc (UNIX s), gpst (GPST calendar s), gps_sow "
+               "(GPS seconds of week, csv_gps_week), relative (s after "
+               "csv_relative_time_origin_unix)", "string", default="utc", ext=True),
+        _C.key("-", f"{sensor} CSV unit of a numeric time: s, ms, us, ns", "string",
+               default="s", ext=True))
+
+
+_IMU_C = _csv_file_keys("IMU")
+_posm_C = _csv_file_keys("posm")
+_depthm_C = _csv_file_keys("depthm")
+_DVL_C = _csv_file_keys("DVL")
+_cmps_C = _csv_file_keys("cmps")
 
 
 def _lever(sensor: str, ex: tuple[float, float, float]) -> tuple:
@@ -201,6 +234,114 @@ class PreprocConfig(IniConfig):
     ZUPT_margin_s: float = _I.key(
         "s", "each detected interval is shortened by this at both ends", "nonneg",
         default=0.5, ext=True)
+    yaw_init_speed_mps: float = _I.key(
+        "m/s", "the suggested initial yaw is the GNSS course at the first epoch faster than this "
+        "(vn/ve columns, else position differences)", "positive", default=1.0, ext=True)
+
+    # --- navlab extensions for `navlab-preproc --import csv` (navlab/preproc/csv_logs.py): a
+    # column map per sensor.  Columns are names (matched ignoring case and blanks at the ends) or
+    # 1-based numbers; several columns are separated by commas, or by blanks when there is no
+    # comma.  Mounting, lag, lever arms, quality, ZUPT detection: the keys above.
+    csv_IMU_file: str = _IMU_C[0]
+    csv_IMU_delimiter: str = _IMU_C[1]
+    csv_IMU_header_lines: int = _IMU_C[2]
+    csv_IMU_time_columns: str = _IMU_C[3]
+    csv_IMU_time_format: str = _IMU_C[4]
+    csv_IMU_time_system: str = _IMU_C[5]
+    csv_IMU_time_unit: str = _IMU_C[6]
+    csv_IMU_gyro_columns: str = _C.key(
+        "-", "IMU gyro x y z columns (sensor axes S)", "string", default="", ext=True)
+    csv_IMU_gyro_unit: str = _C.key(
+        "-", "IMU gyro unit: rad/s, deg/s, deg/h (rates at the time stamp) or rad, deg "
+        "(increments over the interval ending at the stamp)", "string", default="rad/s",
+        ext=True)
+    csv_IMU_acc_columns: str = _C.key(
+        "-", "IMU accelerometer x y z columns (sensor axes S)", "string", default="", ext=True)
+    csv_IMU_acc_unit: str = _C.key(
+        "-", "IMU accelerometer unit: m/s^2, g, mg (specific force) or m/s (increments); "
+        "increments need increment gyros too", "string", default="m/s^2", ext=True)
+    csv_posm_file: str = _posm_C[0]
+    csv_posm_delimiter: str = _posm_C[1]
+    csv_posm_header_lines: int = _posm_C[2]
+    csv_posm_time_columns: str = _posm_C[3]
+    csv_posm_time_format: str = _posm_C[4]
+    csv_posm_time_system: str = _posm_C[5]
+    csv_posm_time_unit: str = _posm_C[6]
+    csv_posm_columns: str = _C.key(
+        "-", "posm latitude, longitude columns (WGS-84, at the posm lever-arm point)", "string",
+        default="", ext=True)
+    csv_posm_unit: str = _C.key("-", "posm latitude/longitude unit: deg or rad", "string",
+                                default="deg", ext=True)
+    csv_posm_std_column: str = _C.key(
+        "-", "posm column with a horizontal std [m] per fix, used as GPS_qlty with the own-GPS "
+        "quality keys ('' = none: no posm_est_quality.txt, estimator.ini's model is used)",
+        "string", default="", ext=True)
+    csv_posm_height_column: str = _C.key(
+        "-", "posm ellipsoidal height column [m, up]: depthm = -height when there is no depthm "
+        "log (set the depthm lever arm to the antenna)", "string", default="", ext=True)
+    csv_posm_velocity_columns: str = _C.key(
+        "-", "posm north, east velocity columns [m/s] for the course and the ZUPT detection "
+        "('' = from position differences)", "string", default="", ext=True)
+    csv_depthm_file: str = _depthm_C[0]
+    csv_depthm_delimiter: str = _depthm_C[1]
+    csv_depthm_header_lines: int = _depthm_C[2]
+    csv_depthm_time_columns: str = _depthm_C[3]
+    csv_depthm_time_format: str = _depthm_C[4]
+    csv_depthm_time_system: str = _depthm_C[5]
+    csv_depthm_time_unit: str = _depthm_C[6]
+    csv_depthm_column: str = _C.key("-", "depthm depth column [m]", "string", default="",
+                                    ext=True)
+    csv_depthm_positive_up: int = _C.key(
+        "-", "the depth column counts up (a height or altitude: z = -value) (0 or 1)", "flag01",
+        default=0, ext=True)
+    csv_DVL_file: str = _DVL_C[0]
+    csv_DVL_delimiter: str = _DVL_C[1]
+    csv_DVL_header_lines: int = _DVL_C[2]
+    csv_DVL_time_columns: str = _DVL_C[3]
+    csv_DVL_time_format: str = _DVL_C[4]
+    csv_DVL_time_system: str = _DVL_C[5]
+    csv_DVL_time_unit: str = _DVL_C[6]
+    csv_DVL_columns: str = _C.key(
+        "-", "DVL velocity over ground x y z columns (DVL axes; misalignment DVL_*_deg)",
+        "string", default="", ext=True)
+    csv_DVL_unit: str = _C.key("-", "DVL velocity (and figure-of-merit) unit: m/s, cm/s, mm/s, "
+                               "knots", "string", default="m/s", ext=True)
+    csv_DVL_status_column: str = _C.key(
+        "-", "DVL beam-status column, e.g. good beams or bottom lock 0/1 ('' = none)", "string",
+        default="", ext=True)
+    csv_DVL_status_min: float = _C.key(
+        "-", "DVL rows with status below this are dropped", default=1.0, ext=True)
+    csv_DVL_fom_column: str = _C.key(
+        "-", "DVL figure-of-merit column (velocity error estimate, DVL unit) ('' = none)",
+        "string", default="", ext=True)
+    csv_DVL_fom_max_mps: float = _C.key(
+        "m/s", "DVL rows with a figure of merit above this are dropped", "positive",
+        default=0.05, ext=True)
+    csv_DVL_max_speed_mps: float = _C.key(
+        "m/s", "DVL rows with a velocity component beyond this are dropped (invalid markers "
+        "such as -32.768 m/s)", "positive", default=10.0, ext=True)
+    csv_cmps_file: str = _cmps_C[0]
+    csv_cmps_delimiter: str = _cmps_C[1]
+    csv_cmps_header_lines: int = _cmps_C[2]
+    csv_cmps_time_columns: str = _cmps_C[3]
+    csv_cmps_time_format: str = _cmps_C[4]
+    csv_cmps_time_system: str = _cmps_C[5]
+    csv_cmps_time_unit: str = _cmps_C[6]
+    csv_cmps_column: str = _C.key("-", "cmps heading column (from north, clockwise)", "string",
+                                  default="", ext=True)
+    csv_cmps_roll_column: str = _C.key(
+        "-", "cmps roll column ('' = 0: lever arms then use the heading only)", "string",
+        default="", ext=True)
+    csv_cmps_pitch_column: str = _C.key("-", "cmps pitch column ('' = 0)", "string",
+                                        default="", ext=True)
+    csv_cmps_unit: str = _C.key("-", "cmps angle unit: deg or rad", "string", default="deg",
+                                ext=True)
+    csv_gps_week: int = _C.key("-", "GPS week of gps_sow times (week rollovers inside a file "
+                               "are followed)", "count0", default=0, ext=True)
+    csv_gps_leap_seconds: float = _C.key(
+        "s", "GPST - UTC, used when the logs mix utc and gpst times", default=18.0, ext=True)
+    csv_relative_time_origin_unix: float = _C.key(
+        "s", "UNIX time (UTC) of relative time 0", default=0.0, ext=True)
 
     def cross_check(self) -> None:
         if self.load_all_files == 0 and self.file_stop_no < self.file_start_no:

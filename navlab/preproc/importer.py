@@ -34,9 +34,13 @@ the solution (navlab.preproc.rtklib), and writes the D.2 files of ``data/`` in o
   at least ``ZUPT_min_duration_s`` (each shortened by ``ZUPT_margin_s`` at both ends).
 * ``data/posm_rtk_Q.txt``: RTKLIB's ``Q`` and ``ns`` of every written posm row (the standard
   test scores against the fixes only, see below).
-* The suggested initial yaw: the GNSS course at the first epoch faster than 3 m/s, minus the
-  heading change the (bias-corrected) gyros measured from the estimation start to that epoch.
-  It is logged and returned (``ImportResult.initial_yaw_deg``) for estimator.ini's ``yaw_deg``.
+* The suggested initial yaw: the GNSS course at the first epoch faster than
+  ``yaw_init_speed_mps`` (default 1 m/s: a walking person, a slow boat), minus the heading change
+  the (bias-corrected) gyros measured from the estimation start to that epoch.  The course is
+  ``atan2(v_E, v_N)`` of the ``.pos`` velocity columns vn/ve, or, when the file has none, of the
+  velocity from central differences of the positions (:func:`velocity_from_positions`; the
+  ZUPT detection then uses that speed too).  It is logged and returned
+  (``ImportResult.initial_yaw_deg``) for estimator.ini's ``yaw_deg``.
 
 **The standard test** (dataset README, docs/real-data.md): :func:`make_outage_workdir` copies a
 working directory with the GNSS blanked in given windows (posm rows, their quality rows, depthm
@@ -70,13 +74,14 @@ from navlab.workdir import data_dir
 __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_increments",
            "course_yaw", "static_intervals", "posm_quality_from_sd", "read_imu",
            "run_import", "LOG_NAME", "Q_FILE", "make_outage_workdir", "OutageScore",
-           "score_outages", "horizontal_errors", "innovation_rms"]
+           "score_outages", "horizontal_errors", "innovation_rms", "velocity_from_positions",
+           "initial_yaw", "static_level_and_gyro_bias", "level", "gnss_velocity",
+           "zupt_from_speed"]
 
 LOG_NAME = "preproc_log.txt"
 Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
 IMPORT_FORMATS = ("rtklib",)
 COURSE_MIN_SPEED = 1.0     # m/s: course used for the lever-arm attitude above this speed
-YAW_INIT_SPEED = 3.0       # m/s: first epoch faster than this gives the initial course
 _DEG = math.pi / 180.0
 
 
@@ -84,7 +89,8 @@ _DEG = math.pi / 180.0
 class ImportResult:
     """What an import wrote: start_time [GPST calendar s], counts per sensor, files written,
     ZUPT intervals (M, 2) [s after start_time], the suggested initial yaw [deg] (NaN when the
-    vehicle never exceeds 3 m/s) and its time [s], the gyro bias removed (3,) [rad/s, B]."""
+    vehicle never exceeds ``yaw_init_speed_mps``) and its time [s], the gyro bias removed (3,)
+    [rad/s, B]."""
     start_time: float
     counts: dict
     paths: list
@@ -195,10 +201,15 @@ def _heading_change(t, dtheta, t0, t1, roll, pitch, lat) -> float:
                  + earth)
 
 
-def _initial_yaw(t_g, v_NEU, t_imu, dtheta, t_start, roll, pitch,
-                 lat) -> tuple[float, float]:
+def initial_yaw(t_g, v_NEU, t_imu, dtheta, t_start, roll, pitch, lat,
+                min_speed: float) -> tuple[float, float]:
+    """(yaw [rad] at ``t_start``, time [s] of the epoch used): the GNSS course ``atan2(v_E,
+    v_N)`` at the first epoch of t_g (K,) at or after t_start with horizontal speed of v_NEU
+    (K, 3) [m/s] above ``min_speed`` [m/s], minus the heading change of the IMU increments
+    (tv t_imu, dtheta (N, 3) [rad], B) from t_start to that epoch (fixed roll, pitch [rad]; Earth
+    rate at latitude ``lat`` [rad] removed).  (NaN, NaN) when the speed never exceeds it."""
     sp = np.hypot(v_NEU[:, 0], v_NEU[:, 1])
-    fast = np.flatnonzero(sp > YAW_INIT_SPEED)
+    fast = np.flatnonzero((sp > min_speed) & (np.asarray(t_g) >= t_start))
     if fast.size == 0:
         return math.nan, math.nan
     k = int(fast[0])
@@ -207,13 +218,44 @@ def _initial_yaw(t_g, v_NEU, t_imu, dtheta, t_start, roll, pitch,
     return math.remainder(course - dpsi, 2 * math.pi), float(t_g[k])
 
 
-def _level(f_mean) -> tuple[float, float]:
+def velocity_from_positions(t, lat, lon, height) -> np.ndarray:
+    """v_NEU (K, 3) [m/s] north, east, up from positions at times t (K,) [s], latitude and
+    longitude (K,) [rad], ellipsoidal height (K,) [m]: central differences
+    ``(p_{k+1} - p_{k-1}) / (t_{k+1} - t_{k-1})`` (one-sided at the ends), each difference the
+    exact vector between the two points in the north-east-down frame of the first (nvector).
+    A symmetric difference has no delay: the course at t_k is the course of the chord."""
+    t = np.asarray(t, float)
+    if t.size < 2:
+        return np.full((t.size, 3), np.nan)
+    n = nvector.lat_long2n_E(np.asarray(lat, float), np.asarray(lon, float))
+    z = -np.asarray(height, float)
+    a = np.r_[0, np.arange(t.size - 2), t.size - 2]
+    b = np.r_[1, np.arange(2, t.size), t.size - 1]
+    p = np.asarray(nvector.n_EA_E_and_n_EB_E2p_AB_N(n[a], n[b], z[a], z[b]), float)
+    v = p / (t[b] - t[a])[:, None]
+    return np.column_stack([v[:, 0], v[:, 1], -v[:, 2]])
+
+
+def level(f_mean) -> tuple[float, float]:
     """Roll, pitch [rad] from a mean specific force in B (z down; -g when level)."""
     return (math.atan2(-f_mean[1], -f_mean[2]),
             math.atan2(f_mean[0], math.hypot(f_mean[1], f_mean[2])))
 
 
-def _zupt(cfg, t_g, speed, t_imu, log) -> np.ndarray:
+def static_level_and_gyro_bias(t, omg_B, f_B, interval, yaw: float,
+                               lat: float) -> tuple[float, float, np.ndarray]:
+    """(roll, pitch [rad], gyro bias (3,) [rad/s]) from the samples t (K,) [s], omg_B, f_B
+    (K, 3) inside ``interval`` (t0, t1) [s] of zero velocity: level from the mean specific
+    force, bias = mean rate minus the Earth rate in B (attitude roll, pitch, ``yaw`` [rad] at
+    latitude ``lat`` [rad])."""
+    sel = (t >= interval[0]) & (t <= interval[1])
+    roll, pitch = level(f_B[sel].mean(axis=0))
+    R_NB = zyx2R(yaw, pitch, roll)
+    w_ie_B = np.asarray(R_NB).T @ (OMEGA_IE * np.array([math.cos(lat), 0.0, -math.sin(lat)]))
+    return roll, pitch, omg_B[sel].mean(axis=0) - w_ie_B
+
+
+def zupt_from_speed(cfg, t_g, speed, t_imu, log) -> np.ndarray:
     """ZUPT intervals (M, 2) [s] from the GNSS speed, clipped to the IMU span (module doc)."""
     if not cfg.ZUPT_detect_speed_mps > 0:
         return np.zeros((0, 2))
@@ -228,12 +270,12 @@ def _zupt(cfg, t_g, speed, t_imu, log) -> np.ndarray:
     return zupt
 
 
-def _gnss_at_imu(cfg, sol, t_g, log):
+def _gnss_at_imu(cfg, sol, t_g, v_NEU, log):
     """(n_E (K, 3), z (K,) [m], std_w, std_bias, T (K, 2)) of the IMU from the antenna's fixes:
     lever arm with the course as heading (module docstring), quality from sdn/sde."""
     l = LA.lever_arm(cfg, "posm")
     zero = np.zeros(len(t_g))
-    R_NB = zyx2R(course_yaw(t_g, sol.v_NEU, t_g), zero, zero)
+    R_NB = zyx2R(course_yaw(t_g, v_NEU, t_g), zero, zero)
     n_ant = nvector.lat_long2n_E(sol.lat_deg * _DEG, sol.lon_deg * _DEG)
     z_imu = LA.compensate_depthm(-sol.height, R_NB, l)
     n_imu = LA.compensate_posm(n_ant, R_NB, l, z_imu)
@@ -252,6 +294,44 @@ def _warn_stale(workdir, zupt, log) -> None:
     if not len(zupt) and (Path(workdir) / D.ZUPT_FILE).exists():
         log.warning(f"no zero-velocity interval detected, but {D.ZUPT_FILE} exists from "
                     "earlier: delete it")
+
+
+def gnss_velocity(sol, t_g, log) -> np.ndarray:
+    """v_NEU (K, 3) [m/s] of an RTKLIB solution: its vn/ve/vu columns, or (none in the file)
+    :func:`velocity_from_positions`."""
+    v = sol.v_NEU
+    if not np.isnan(v).any():
+        return v
+    log.info("GNSS: no velocity columns (vn ve vu): course and speed from position differences")
+    return velocity_from_positions(t_g, sol.lat_deg * _DEG, sol.lon_deg * _DEG, sol.height)
+
+
+def _imu_increments(cfg, t_imu, omg_B, f_B, zupt, t_g, v_NEU, lat, log):
+    """(tv, dtheta, dv, gyro bias removed (3,), (initial yaw [rad], its epoch time [s])) of
+    rate samples in B: level and (``IMU_gyro_bias_from_static = 1``) gyro bias from the first
+    zero-velocity interval, trapezoid increments, the suggested initial yaw (module docstring)."""
+    bias = np.zeros(3)
+    roll = pitch = 0.0
+    if len(zupt):
+        roll, pitch, _ = static_level_and_gyro_bias(t_imu, omg_B, f_B, zupt[0], 0.0, lat)
+        sel = (t_imu >= zupt[0, 0]) & (t_imu <= zupt[0, 1])
+        log.info(f"first zero-velocity interval: f_B mean "
+                 f"{np.array2string(f_B[sel].mean(axis=0), precision=3)} m/s^2, roll "
+                 f"{roll / _DEG:.2f} deg, pitch {pitch / _DEG:.2f} deg")
+    tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
+    yaw = initial_yaw(t_g, v_NEU, tv, dtheta, tv[0], roll, pitch, lat, cfg.yaw_init_speed_mps)
+    if len(zupt) and cfg.IMU_gyro_bias_from_static == 1:
+        yaw_guess = 0.0 if math.isnan(yaw[0]) else yaw[0]
+        _, _, bias = static_level_and_gyro_bias(t_imu, omg_B, f_B, zupt[0], yaw_guess, lat)
+        tv, dtheta, dv = rates_to_increments(t_imu, omg_B - bias, f_B)
+        yaw = initial_yaw(t_g, v_NEU, tv, dtheta, tv[0], roll, pitch, lat,
+                          cfg.yaw_init_speed_mps)
+        log.info("gyro bias from the static start removed: "
+                 f"{np.array2string(bias / _DEG * 3600, precision=1)} deg/h (B)")
+    if math.isnan(yaw[0]):
+        log.info(f"no suggested initial yaw: the GNSS speed never exceeds yaw_init_speed_mps "
+                 f"= {cfg.yaw_init_speed_mps:g} m/s")
+    return tv, dtheta, dv, bias, yaw
 
 
 def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=None,
@@ -289,41 +369,19 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         omg_B = imu.omg_S @ R_BS.T
         f_B = imu.f_S @ R_BS.T
         t_g = sol.t_after(start)
-        v = sol.v_NEU
-        if np.isnan(v).any():
-            raise NavlabError("the RTKLIB file has no velocity columns (vn ve vu): needed for "
-                              "the course and the ZUPT detection", file=pos_file)
+        v = gnss_velocity(sol, t_g, log)
         speed = np.linalg.norm(v, axis=1)
-        zupt = _zupt(cfg, t_g, speed, t_imu, log)
-        # static start: level and gyro bias
-        bias = np.zeros(3)
-        roll = pitch = 0.0
+        zupt = zupt_from_speed(cfg, t_g, speed, t_imu, log)
         lat = float(np.median(sol.lat_deg)) * _DEG
-        if len(zupt):
-            sel = (t_imu >= zupt[0, 0]) & (t_imu <= zupt[0, 1])
-            roll, pitch = _level(f_B[sel].mean(axis=0))
-            log.info(f"first zero-velocity interval: f_B mean "
-                     f"{np.array2string(f_B[sel].mean(axis=0), precision=3)} m/s^2, roll "
-                     f"{roll / _DEG:.2f} deg, pitch {pitch / _DEG:.2f} deg")
-        tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
-        yaw0, t_yaw0 = _initial_yaw(t_g, v, tv, dtheta, tv[0], roll, pitch, lat)
-        if len(zupt) and cfg.IMU_gyro_bias_from_static == 1:
-            R_NB = zyx2R(0.0 if math.isnan(yaw0) else yaw0, pitch, roll)
-            w_ie_B = np.asarray(R_NB).T @ (OMEGA_IE * np.array([math.cos(lat), 0.0,
-                                                                 -math.sin(lat)]))
-            bias = omg_B[sel].mean(axis=0) - w_ie_B
-            omg_B = omg_B - bias
-            tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
-            yaw0, t_yaw0 = _initial_yaw(t_g, v, tv, dtheta, tv[0], roll, pitch, lat)
-            log.info("gyro bias from the static start removed: "
-                     f"{np.array2string(bias / _DEG * 3600, precision=1)} deg/h (B)")
+        tv, dtheta, dv, bias, (yaw0, t_yaw0) = _imu_increments(cfg, t_imu, omg_B, f_B, zupt,
+                                                              t_g, v, lat, log)
         Domg, Df = LA.imu_constant_errors(cfg)
         dtheta, dv = LA.compensate_IMU(tv, dtheta, dv, Domg, Df)
         if not math.isnan(yaw0):
             log.info(f"suggested initial yaw (estimator.ini yaw_deg) = {yaw0 / _DEG:.2f} deg: "
                      f"GNSS course at t = {t_yaw0:.2f} s minus the gyro heading change since "
                      "the start")
-        n_imu, z_imu, std_w, std_b, T = _gnss_at_imu(cfg, sol, t_g, log)
+        n_imu, z_imu, std_w, std_b, T = _gnss_at_imu(cfg, sol, t_g, v, log)
         inside = (t_g >= tv[0] - 0.5 * dt0) & (t_g <= tv[-1] + 0.5 * dt0)
         ddir = data_dir(workdir)
         items = [(ddir / D.START_TIME_FILE, np.array([float(start)]))]

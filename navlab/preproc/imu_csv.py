@@ -68,20 +68,28 @@ def _split_time(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return sec, t - sec
 
 
-def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list):
-    """Rows of ``ncols`` finite floats, skipping bad lines (Issue per line); (M, ncols), lines."""
+def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list, *,
+                delimiter: str | None = ",", usecols=None, textcols=(), texts=None):
+    """Rows of ``ncols`` fields split at ``delimiter`` (None: runs of blanks), skipping bad lines
+    (Issue per line).  The fields ``usecols`` (default all) must be finite floats; other fields
+    may hold anything; double quotes around fields are removed.  Returns (M, len(usecols)) floats
+    and the line numbers (M,); when ``texts`` is a list, the fields ``textcols`` of every kept row
+    are appended to it (a tuple of stripped strings per row)."""
+    cols = range(ncols) if usecols is None else list(usecols)
     rows, nums = [], []
     for lineno, raw in enumerate(lines, start=first_line):
         s = raw.strip()
         if not s or s[0] in "%#":
             continue
-        toks = s.split(",")
+        toks = s.split(delimiter)
         if len(toks) != ncols:
             issues.append(Issue("columns", path.name, lineno, f"{len(toks)} fields, "
                                 f"expected {ncols}"))
             continue
+        if '"' in s:
+            toks = [t.strip().strip('"') for t in toks]
         try:
-            v = [float(x) for x in toks]
+            v = [float(toks[i]) for i in cols]
         except ValueError:
             issues.append(Issue("garbage", path.name, lineno, s[:40]))
             continue
@@ -90,7 +98,9 @@ def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list):
             continue
         rows.append(v)
         nums.append(lineno)
-    return np.array(rows, float).reshape(-1, ncols), np.array(nums, int)
+        if texts is not None:
+            texts.append(tuple(toks[i].strip() for i in textcols))
+    return np.array(rows, float).reshape(-1, len(cols)), np.array(nums, int)
 
 
 def _increasing(path: Path, t, lines, issues: list) -> np.ndarray:

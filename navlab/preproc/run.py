@@ -56,26 +56,30 @@ _KIND_TEXT = {"columns": "line(s) with a wrong number of values (skipped)",
 
 @dataclass
 class PreprocResult:
-    """What a run did: ``start_time`` (UNIX s of t = 0), measurement counts written per sensor,
-    the files written, and per position in the interval its time [s], total wild-point status
-    and whether it was removed."""
+    """What a run did: ``start_time`` (UNIX s of t = 0; GPST calendar s when ``time_system`` is
+    'gpst'), measurement counts written per sensor, the files written, and per position in the
+    interval its time [s], total wild-point status and whether it was removed; for a CSV import
+    the ZUPT intervals written [s] and the suggested initial yaw [deg] (NaN: none)."""
     start_time: float
     counts: dict
     paths: list
     posm_t: np.ndarray = field(default_factory=lambda: np.zeros(0))
     posm_status: np.ndarray = field(default_factory=lambda: np.zeros(0))
     posm_removed: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
+    time_system: str = "utc"
+    zupt_intervals: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    initial_yaw_deg: float = float("nan")
 
 
 # --------------------------------------------------------------------------- small helpers ----
-def _report_log(log, name, mlog) -> None:
+def _report_log(log, name, mlog, system: str = "UNIX") -> None:
     tb = mlog.table
     if mlog.origin == "none":
         log.info(f"{name}: no data")
         return
     span = f"{tb.t_unix()[0]:.3f}..{tb.t_unix()[-1]:.3f}" if len(tb) else "-"
     log.info(f"{name}: {len(tb)} rows from {len(mlog.files)} file(s) ({mlog.origin}), "
-             f"UNIX time {span}")
+             f"{system} time {span}")
     by_kind = collections.defaultdict(list)
     for iss in mlog.issues:
         by_kind[iss.kind].append(iss)
@@ -150,8 +154,9 @@ def _convert(cfg, logs, start: int, log) -> dict:
     return s
 
 
-def _compensate(cfg, s: dict, log) -> None:
-    """Lever arms, misalignment, known constant errors (navlab.preproc.leverarms), in place."""
+def _compensate(cfg, s: dict, log, fallback_att=None) -> None:
+    """Lever arms, misalignment, known constant errors (navlab.preproc.leverarms), in place.
+    ``fallback_att`` (t, R_NB): the attitude for the lever arms when there is no compass."""
     imu = s["IMU"]
     Domg, Df = LA.imu_constant_errors(cfg)
     imu["dtheta"], imu["dv"] = LA.compensate_IMU(imu["t"], imu["dtheta_raw"], imu["dv_raw"],
@@ -163,6 +168,8 @@ def _compensate(cfg, s: dict, log) -> None:
                                     LA.misalignment_R_BS(cfg, "cmps"))
         c["yaw"] = LA.R_NB2yaw_north(c["R_NB"])
         att = (c["t"], c["R_NB"])
+    elif fallback_att is not None and len(fallback_att[0]):
+        att = fallback_att
     R_at = (lambda t: LA.interpolate_R(att[0], att[1], t)) if att is not None else None
     lat = 0.0
     if "posm" in s:
@@ -313,8 +320,8 @@ def _wildpoints(workdir, cfg, s, batch, prompter, show, input_fn, log) -> Wildpo
     return ed
 
 
-def _outputs(workdir, cfg, logs, ship_backup, s, start, ed) -> list:
-    """(path, content) of every file to write."""
+def _outputs(workdir, cfg, logs, ship_backup, s, start, ed, posm_quality=True) -> list:
+    """(path, content) of every file to write (``posm_quality``: also posm_est_quality.txt)."""
     ddir = data_dir(workdir)
     items = []
     merged = dict(logs, **logs["posm"].parts)
@@ -339,7 +346,7 @@ def _outputs(workdir, cfg, logs, ship_backup, s, start, ed) -> list:
         items.append((ddir / tv_name, d["t"][keep]))
         for (name, _), k in zip(meas, keys):
             items.append((ddir / name, d[k][keep]))
-        if sensor == "posm":
+        if sensor == "posm" and posm_quality:
             q = np.hstack([d["std_w"], d["std_b"], d["T"]])[keep]
             items.append((Path(workdir) / D.est_quality_name("posm"), q))
     if "posm" in s and len(s["posm"]["t"]):
@@ -372,22 +379,25 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
     answers (default ``input``); when given, ``batch`` is taken as passed (no terminal or CI
     detection), for tests.  User errors raise navlab.errors.NavlabError.
 
-    import_format (``"rtklib"``): instead of HUGIN's sequential logs, import a CSV IMU log
+    import_format ``"rtklib"``: instead of HUGIN's sequential logs, import a CSV IMU log
     ``imu_file`` (``tag_file``: its RTKLIB .tag, default imu_file + ".tag") and an RTKLIB
     solution ``pos_file`` with navlab.preproc.importer.run_import (docs/real-data.md); returns
-    its ImportResult.  Nothing is asked in that mode.
+    its ImportResult.  Nothing is asked in that mode.  ``"csv"``: the sensor CSV logs of
+    preproc.ini's column map (``csv_*`` keys, navlab.preproc.csv_logs) instead of the
+    sequential logs; the rest of preproc is the same.
     """
     workdir = Path(workdir)
-    # ---- import branch (navlab-preproc --import rtklib): separate from the HUGIN path below
-    if import_format is not None:
+    # ---- import branch (navlab-preproc --import rtklib): separate from the path below
+    if import_format not in (None, "csv"):
         if imu_file is None or pos_file is None:
             raise NavlabError(f"--import {import_format} needs --imu FILE and --pos FILE")
         from navlab.preproc.importer import run_import
         return run_import(workdir, imu_file, pos_file, fmt=import_format, tag_file=tag_file,
                           quiet=quiet)
-    # ---- HUGIN sequential logs
+    # ---- HUGIN sequential logs, or CSV logs (--import csv)
     cfg = load_config(PreprocConfig, workdir)
-    with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc") as log:
+    title = "navlab-preproc" + (" --import csv" if import_format else "")
+    with RunLog(workdir / LOG_NAME, quiet=quiet, title=title) as log:
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
             log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "
@@ -397,16 +407,26 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         from navlab.plot.menu import has_display as windows_possible
         show = use_backend(not batch and windows_possible())
         prompter = Prompter(log, batch, input_fn)
-        logs, ship_backup = load_all(workdir, cfg)
+        imp = None
+        if import_format == "csv":
+            from navlab.preproc.csv_logs import load_csv_logs
+            imp = load_csv_logs(workdir, cfg, log)
+            logs, ship_backup = imp.logs, None
+        else:
+            logs, ship_backup = load_all(workdir, cfg)
+        system = "GPST calendar" if imp is not None and imp.time_system == "gpst" else "UNIX"
         for key in ("IMU", "depthm", "DVL", "cmps", "posm"):
-            _report_log(log, key, logs[key])
+            _report_log(log, key, logs[key], system)
         start = _start_second(logs["IMU"].table)
-        log.info(f"start_time = {start} (UNIX s); times below are seconds after it")
+        log.info(f"start_time = {start} ({system} s); times below are seconds after it"
+                 + ("; export with --time-system gpst" if system != "UNIX" else ""))
         s = _convert(cfg, logs, start, log)
+        if imp is not None and "posm" in s:
+            s["posm"]["v_NEU"] = imp.posm_v_NEU
         s = _interval(prompter, s, cfg.use_entire_interval_first_time, "IMU", log)
         for sensor in ("depthm", "cmps"):
             _ask_decimation(prompter, cfg, s, sensor, log)
-        _compensate(cfg, s, log)
+        _compensate(cfg, s, log, _csv_attitude(s) if imp is not None else None)
         if "posm" in s:
             _posm_quality(cfg, s, log)
         plot_all(workdir, _series(s), show=show)
@@ -421,12 +441,26 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
             ed = WildpointEditor(np.zeros(0), np.zeros((0, 2)), np.zeros(0), np.zeros(0),
                                  np.zeros(0), lambda: (0.0, 0))
         paths = plot_all(workdir, [], ed, getattr(ed, "raw_ne", None), show=False)
-        items = _outputs(workdir, cfg, logs, ship_backup, s, start, ed)
+        items = _outputs(workdir, cfg, logs, ship_backup, s, start, ed,
+                         posm_quality=imp is None or imp.posm_quality)
+        extra = {}
+        if imp is not None:
+            from navlab.preproc.csv_logs import csv_outputs
+            extra = csv_outputs(workdir, cfg, imp, s, ed, start, log)
+            items += extra.pop("items")
         written = D.write_many(items)
         counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
         _warn_stale(workdir, s, set(counts), log)
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))
         log.info(f"{len(written)} files written; figures in preproc_figures/")
-    return PreprocResult(float(start), counts, written + paths, ed.t, 
+    return PreprocResult(float(start), counts, written + paths, ed.t,
                          ed.result.total if ed.result is not None else np.zeros(len(ed.t)),
-                         ~ed.kept)
+                         ~ed.kept, **extra)
+
+
+def _csv_attitude(s: dict):
+    """The course attitude for the lever arms of a CSV import without a compass."""
+    if "cmps" in s or "posm" not in s:
+        return None
+    from navlab.preproc.csv_logs import course_attitude
+    return course_attitude(s["posm"]["t"], s["posm"]["v_NEU"])

@@ -298,6 +298,7 @@ def csv_outputs(workdir, cfg, imp: CsvImport, s: dict, ed, start: int, log) -> d
     from pathlib import Path
 
     from navlab import datafiles as D
+    from navlab.workdir import data_dir
     t_imu = s["IMU"]["t"]
     zupt = np.asarray(imp.zupt, float).reshape(-1, 2) + float(imp.base - start)
     zupt = zupt[(zupt[:, 1] > t_imu[0]) & (zupt[:, 0] < t_imu[-1])]
@@ -308,20 +309,19 @@ def csv_outputs(workdir, cfg, imp: CsvImport, s: dict, ed, start: int, log) -> d
     if not len(zupt) and (Path(workdir) / D.ZUPT_FILE).exists():
         log.warning(f"no zero-velocity interval detected, but {D.ZUPT_FILE} exists from "
                     "earlier: delete it")
-    yaw_deg = math.nan
+    yaw = (math.nan, math.nan, math.nan)
+    t0 = 2.0 * t_imu[0] - t_imu[1]
     if "cmps" in s:
         log.info("initial yaw: from the compass (navlab-init)")
     elif "posm" in s and ed.kept.any():
         p = s["posm"]
-        yaw, t_y = IM.initial_yaw(p["t"][ed.kept], p["v_NEU"][ed.kept], t_imu,
-                                  s["IMU"]["dtheta"], t_imu[0], imp.roll, imp.pitch, imp.lat,
-                                  cfg.yaw_init_speed_mps)
-        if math.isnan(yaw):
+        yaw = IM.initial_yaw(p["t"][ed.kept], p["v_NEU"][ed.kept], t_imu, s["IMU"]["dtheta"],
+                             t0, imp.roll, imp.pitch, imp.lat, cfg.yaw_init_speed_mps)
+        if math.isnan(yaw[0]):
             log.info("no suggested initial yaw: the GNSS speed never exceeds "
                      f"yaw_init_speed_mps = {cfg.yaw_init_speed_mps:g} m/s")
-        else:
-            yaw_deg = yaw / _DEG
-            log.info(f"suggested initial yaw (estimator.ini yaw_deg) = {yaw_deg:.2f} deg: GNSS "
-                     f"course at t = {t_y:.2f} s minus the gyro heading change since the start")
+        IM.log_initial_yaw(log, yaw)
+    items += IM.initial_yaw_item(data_dir(workdir), t0, yaw)
+    yaw_deg = yaw[0] / _DEG
     return {"items": items, "time_system": imp.time_system, "zupt_intervals": zupt,
-            "initial_yaw_deg": yaw_deg}
+            "initial_yaw_deg": yaw_deg, "yaw": yaw}

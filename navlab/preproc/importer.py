@@ -36,7 +36,8 @@ the solution (navlab.preproc.rtklib), and writes the D.2 files of ``data/`` in o
   test scores against the fixes only, see below).
 * The suggested initial yaw: the GNSS course at the first epoch faster than
   ``yaw_init_speed_mps`` (default 1 m/s: a walking person, a slow boat), minus the heading change
-  the (bias-corrected) gyros measured from the estimation start to that epoch.  The course is
+  the (bias-corrected) gyros measured from the estimation start to that epoch (averaged over the
+  epochs above that speed in the next 2 s, :func:`initial_yaw`).  The course is
   ``atan2(v_E, v_N)`` of the ``.pos`` velocity columns vn/ve, or, when the file has none, of the
   velocity from central differences of the positions (:func:`velocity_from_positions`; the
   ZUPT detection then uses that speed too).  It is logged and returned
@@ -76,12 +77,16 @@ __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_incremen
            "run_import", "LOG_NAME", "Q_FILE", "make_outage_workdir", "OutageScore",
            "score_outages", "horizontal_errors", "innovation_rms", "velocity_from_positions",
            "initial_yaw", "static_level_and_gyro_bias", "level", "gnss_velocity",
-           "zupt_from_speed"]
+           "zupt_from_speed", "initial_yaw_item", "log_initial_yaw", "remove_stale_yaw",
+           "YAW_FILE"]
 
 LOG_NAME = "preproc_log.txt"
 Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
 IMPORT_FORMATS = ("rtklib",)
 COURSE_MIN_SPEED = 1.0     # m/s: course used for the lever-arm attitude above this speed
+YAW_INIT_AVERAGE_S = 2.0   # s: the initial-yaw courses averaged after the first fast epoch
+YAW_INIT_STD_FLOOR_DEG = 1.0   # deg: course vs heading (side-slip, IMU yaw misalignment)
+YAW_FILE = "initial_yaw.txt"   # data/: the suggested initial yaw for navlab-init
 _DEG = math.pi / 180.0
 
 
@@ -202,20 +207,57 @@ def _heading_change(t, dtheta, t0, t1, roll, pitch, lat) -> float:
 
 
 def initial_yaw(t_g, v_NEU, t_imu, dtheta, t_start, roll, pitch, lat,
-                min_speed: float) -> tuple[float, float]:
-    """(yaw [rad] at ``t_start``, time [s] of the epoch used): the GNSS course ``atan2(v_E,
-    v_N)`` at the first epoch of t_g (K,) at or after t_start with horizontal speed of v_NEU
-    (K, 3) [m/s] above ``min_speed`` [m/s], minus the heading change of the IMU increments
-    (tv t_imu, dtheta (N, 3) [rad], B) from t_start to that epoch (fixed roll, pitch [rad]; Earth
-    rate at latitude ``lat`` [rad] removed).  (NaN, NaN) when the speed never exceeds it."""
+                min_speed: float) -> tuple[float, float, float]:
+    """(yaw [rad] at ``t_start``, time [s] of the first epoch used, std [rad]) from the GNSS
+    course ``atan2(v_E, v_N)`` of v_NEU (K, 3) [m/s] at the epochs t_g (K,): from the first epoch
+    at or after t_start with horizontal speed above ``min_speed`` [m/s], every epoch above it
+    within :data:`YAW_INIT_AVERAGE_S` gives ``course - (heading change of the IMU increments from
+    t_start to the epoch)`` (tv t_imu, dtheta (N, 3) [rad] in B, fixed roll, pitch [rad], Earth
+    rate at latitude ``lat`` [rad] removed); their circular mean weighted by speed^2 (the
+    course's error variance is ~ (velocity noise / speed)^2).  std: the weighted spread over
+    sqrt(n), with :data:`YAW_INIT_STD_FLOOR_DEG` added in quadrature (side-slip, the IMU's yaw
+    misalignment).  (NaN, NaN, NaN) when the speed never exceeds min_speed."""
+    t_g = np.asarray(t_g, float)
     sp = np.hypot(v_NEU[:, 0], v_NEU[:, 1])
-    fast = np.flatnonzero((sp > min_speed) & (np.asarray(t_g) >= t_start))
+    fast = np.flatnonzero((sp > min_speed) & (t_g >= t_start))
     if fast.size == 0:
-        return math.nan, math.nan
-    k = int(fast[0])
-    course = math.atan2(v_NEU[k, 1], v_NEU[k, 0])
-    dpsi = _heading_change(t_imu, dtheta, t_start, t_g[k], roll, pitch, lat)
-    return math.remainder(course - dpsi, 2 * math.pi), float(t_g[k])
+        return math.nan, math.nan, math.nan
+    k0 = int(fast[0])
+    use = fast[t_g[fast] <= t_g[k0] + YAW_INIT_AVERAGE_S]
+    yaw = np.array([math.atan2(v_NEU[k, 1], v_NEU[k, 0])
+                    - _heading_change(t_imu, dtheta, t_start, t_g[k], roll, pitch, lat)
+                    for k in use])
+    w = sp[use] ** 2
+    mean = math.atan2(float(np.sum(w * np.sin(yaw))), float(np.sum(w * np.cos(yaw))))
+    dev = np.remainder(yaw - mean + math.pi, 2 * math.pi) - math.pi
+    spread = math.sqrt(float(np.sum(w * dev ** 2) / np.sum(w)) / use.size)
+    std = math.hypot(spread, YAW_INIT_STD_FLOOR_DEG * _DEG)
+    return math.remainder(mean, 2 * math.pi), float(t_g[k0]), std
+
+
+def log_initial_yaw(log, yaw: tuple) -> None:
+    """Log an :func:`initial_yaw` result (nothing when it is NaN)."""
+    if not math.isnan(yaw[0]):
+        log.info(f"suggested initial yaw (estimator.ini yaw_deg) = {yaw[0] / _DEG:.2f} deg "
+                 f"(std {yaw[2] / _DEG:.2g} deg): GNSS course from t = {yaw[1]:.2f} s minus the "
+                 f"gyro heading change since the start; in data/{YAW_FILE} for navlab-init")
+
+
+def remove_stale_yaw(ddir, yaw: tuple, log) -> None:
+    """Without a suggestion now, an earlier ``data/initial_yaw.txt`` would mislead navlab-init:
+    it is removed (after the run's files were written)."""
+    old = Path(ddir) / YAW_FILE
+    if math.isnan(yaw[0]) and old.exists():
+        old.unlink()
+        log.info(f"data/{YAW_FILE} of an earlier run removed (no suggestion now)")
+
+
+def initial_yaw_item(ddir, t_start: float, yaw: tuple) -> list:
+    """The ``data/initial_yaw.txt`` item (one row ``t yaw std`` [s rad rad], the yaw at the
+    estimation start for navlab-init) of an :func:`initial_yaw` result; none when it is NaN."""
+    if math.isnan(yaw[0]):
+        return []
+    return [(Path(ddir) / YAW_FILE, np.array([[t_start, yaw[0], yaw[2]]]))]
 
 
 def velocity_from_positions(t, lat, lon, height) -> np.ndarray:
@@ -319,13 +361,13 @@ def _imu_increments(cfg, t_imu, omg_B, f_B, zupt, t_g, v_NEU, lat, log):
                  f"{np.array2string(f_B[sel].mean(axis=0), precision=3)} m/s^2, roll "
                  f"{roll / _DEG:.2f} deg, pitch {pitch / _DEG:.2f} deg")
     tv, dtheta, dv = rates_to_increments(t_imu, omg_B, f_B)
-    yaw = initial_yaw(t_g, v_NEU, tv, dtheta, tv[0], roll, pitch, lat, cfg.yaw_init_speed_mps)
+    t0 = 2.0 * tv[0] - tv[1]           # the estimation start (the first interval's start)
+    yaw = initial_yaw(t_g, v_NEU, tv, dtheta, t0, roll, pitch, lat, cfg.yaw_init_speed_mps)
     if len(zupt) and cfg.IMU_gyro_bias_from_static == 1:
         yaw_guess = 0.0 if math.isnan(yaw[0]) else yaw[0]
         _, _, bias = static_level_and_gyro_bias(t_imu, omg_B, f_B, zupt[0], yaw_guess, lat)
         tv, dtheta, dv = rates_to_increments(t_imu, omg_B - bias, f_B)
-        yaw = initial_yaw(t_g, v_NEU, tv, dtheta, tv[0], roll, pitch, lat,
-                          cfg.yaw_init_speed_mps)
+        yaw = initial_yaw(t_g, v_NEU, tv, dtheta, t0, roll, pitch, lat, cfg.yaw_init_speed_mps)
         log.info("gyro bias from the static start removed: "
                  f"{np.array2string(bias / _DEG * 3600, precision=1)} deg/h (B)")
     if math.isnan(yaw[0]):
@@ -373,14 +415,12 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         speed = np.linalg.norm(v, axis=1)
         zupt = zupt_from_speed(cfg, t_g, speed, t_imu, log)
         lat = float(np.median(sol.lat_deg)) * _DEG
-        tv, dtheta, dv, bias, (yaw0, t_yaw0) = _imu_increments(cfg, t_imu, omg_B, f_B, zupt,
-                                                              t_g, v, lat, log)
+        tv, dtheta, dv, bias, yaw = _imu_increments(cfg, t_imu, omg_B, f_B, zupt, t_g, v, lat,
+                                                    log)
+        yaw0, t_yaw0 = yaw[0], yaw[1]
         Domg, Df = LA.imu_constant_errors(cfg)
         dtheta, dv = LA.compensate_IMU(tv, dtheta, dv, Domg, Df)
-        if not math.isnan(yaw0):
-            log.info(f"suggested initial yaw (estimator.ini yaw_deg) = {yaw0 / _DEG:.2f} deg: "
-                     f"GNSS course at t = {t_yaw0:.2f} s minus the gyro heading change since "
-                     "the start")
+        log_initial_yaw(log, yaw)
         n_imu, z_imu, std_w, std_b, T = _gnss_at_imu(cfg, sol, t_g, v, log)
         inside = (t_g >= tv[0] - 0.5 * dt0) & (t_g <= tv[-1] + 0.5 * dt0)
         ddir = data_dir(workdir)
@@ -396,7 +436,9 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         items.append((ddir / Q_FILE, np.column_stack([sol.Q, sol.ns])[inside].astype(float)))
         if len(zupt):
             items.append((workdir / D.ZUPT_FILE, zupt))
+        items += initial_yaw_item(ddir, 2.0 * tv[0] - tv[1], yaw)
         written = D.write_many(items)
+        remove_stale_yaw(ddir, yaw, log)
         _warn_stale(workdir, zupt, log)
         counts = {"IMU": int(tv.size), "posm": int(inside.sum()), "depthm": int(inside.sum())}
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items())

@@ -449,6 +449,9 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
             extra = csv_outputs(workdir, cfg, imp, s, ed, start, log)
             items += extra.pop("items")
         written = D.write_many(items)
+        if imp is not None:
+            from navlab.preproc.importer import remove_stale_yaw
+            remove_stale_yaw(data_dir(workdir), extra.pop("yaw"), log)
         counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
         _warn_stale(workdir, s, set(counts), log)
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))

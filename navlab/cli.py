@@ -226,12 +226,16 @@ def main_init(argv: Sequence[str] | None = None) -> int:
                    help="initialisation time, s after start_time (default: the estimator's start)")
     p.add_argument("--write", action="store_true",
                    help="put the values into estimator.ini (keeps estimator.ini.bak)")
+    p.add_argument("--gyrocompass-max-std", type=float, default=10.0, metavar="DEG",
+                   help="at rest, take no gyrocompass heading when its expected std is larger "
+                        "(default 10 deg)")
     args = p.parse_args(argv)
 
     def action():
         wd = _workdir(args)
         get = _load("navlab.estimator.init", "get_sensor_values_for_init")
-        text = get(wd, t=args.time, write=args.write)
+        text = get(wd, t=args.time, write=args.write,
+                   max_gyrocompass_std_deg=args.gyrocompass_max_std)
         if not args.quiet:
             print(text)
     return _run(p.prog, args, action)

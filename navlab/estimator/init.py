@@ -7,8 +7,17 @@ specific force over 1.5 s of IMU data from t when the vehicle is near-stationary
 (``|mean f| - gamma`` below 0.05 m/s^2 and the std of the 0.1-s means of the force below
 0.05 m/s^2, so that engine vibration does not count as motion): then
 ``roll = atan2(-f_y, -f_z)``, ``pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))``; otherwise the
-estimator.ini values stay.  Printed in estimator.ini syntax; ``write=True`` changes only the
-value texts of those keys in estimator.ini (comments and layout survive), keeping a ``.bak``.
+estimator.ini values stay.
+
+Heading, when there is no compass: at rest (same test) the IMU gyrocompasses
+(navlab.estimator.gyrocompass: the static interval of ZUPT_intervals.txt holding t, or the static
+start detected from the IMU; levelling, then the horizontal Earth rate), and the expected heading
+std from estimator.ini's gyro and accelerometer models, the latitude and the averaging time is
+printed with the formula; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not
+good enough and no heading is taken from them.  Otherwise (moving, or refused) the yaw
+navlab-preproc suggested from the GNSS course (``data/initial_yaw.txt``) is used when it refers to
+t.  Printed in estimator.ini syntax; ``write=True`` changes only the value texts of those keys in
+estimator.ini (comments and layout survive), keeping a ``.bak``.
 """
 
 from __future__ import annotations
@@ -23,6 +32,7 @@ import numpy as np
 from navlab import datafiles
 from navlab.config import EstimatorConfig, load_config
 from navlab.errors import DataFileError
+from navlab.estimator import gyrocompass as GC
 from navlab.estimator import naveq
 from navlab.kernels import normal_gravity_jit
 from navlab.workdir import data_dir, find_file_ci
@@ -30,6 +40,7 @@ from navlab.workdir import data_dir, find_file_ci
 STATIONARY_WINDOW_S = 1.5
 STATIONARY_TOL = 0.05      # m/s^2
 STILL_BLOCK_S = 0.1        # s: block length of the means in the stillness test
+YAW_FILE = "initial_yaw.txt"   # data/: navlab-preproc's suggested yaw (navlab.preproc.importer)
 
 
 def _interp(tv, vals, t):
@@ -43,8 +54,11 @@ def _fmt(key, value, unit, note):
     return f"{key} = {value:.10g}   % {unit}, {note}"
 
 
-def sensor_values_for_init(workdir, t=None) -> tuple[dict, dict, float]:
-    """(values {key: value in ini units}, notes {key: text}, t) at time t (module docstring)."""
+def sensor_values_for_init(workdir, t=None,
+                           max_gyrocompass_std_deg: float = GC.MAX_STD_DEG
+                           ) -> tuple[dict, dict, float]:
+    """(values {key: value in ini units}, notes {key: text}, t) at time t (module docstring);
+    ``notes["_comments"]``: extra lines (gyrocompass figures and verdict)."""
     workdir = Path(workdir)
     cfg = load_config(EstimatorConfig, workdir)
     d = data_dir(workdir)
@@ -109,7 +123,61 @@ def sensor_values_for_init(workdir, t=None) -> tuple[dict, dict, float]:
                 notes["roll_deg"] = notes["pitch_deg"] = (
                     f"from the mean specific force over {STATIONARY_WINDOW_S:g} s of IMU data "
                     "(near-stationary)")
+                _heading_at_rest(workdir, cfg, imu, t, vals, notes, max_gyrocompass_std_deg)
+    if "yaw_deg" not in vals:
+        _course_yaw(d, imu, t, vals, notes)
     return vals, notes, t
+
+
+def _heading_at_rest(workdir, cfg, imu, t, vals, notes, max_std_deg) -> None:
+    """Gyrocompass (navlab.estimator.gyrocompass) when the IMU is at rest at t; its yaw
+    replaces none from a compass.  Comment lines go to notes["_comments"]."""
+    zpath = find_file_ci(workdir, datafiles.ZUPT_FILE)
+    zupt = datafiles.read_intervals(zpath) if zpath is not None else None
+    dth = np.asarray(imu.values["sav_delta_theta_gyro_m"])
+    dvv = np.asarray(imu.values["sav_delta_v_acc_m"])
+    iv = GC.static_interval(imu.tv, dth, dvv, t, zupt)
+    if iv is None:
+        _comment(notes, f"no gyrocompass: the IMU is not at rest for {GC.MIN_STATIC_S:g} s "
+                 "from t")
+        return
+    lat = math.radians(vals.get("Latitude_deg", cfg.Latitude_deg))
+    r = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], iv[1], lat, iv[2],
+                       z=vals.get("z", cfg.z), max_std_deg=max_std_deg)
+    for line in r.lines():
+        _comment(notes, line)
+    if r.accepted and "yaw_deg" not in vals:
+        vals["yaw_deg"] = math.degrees(r.yaw)
+        notes["yaw_deg"] = (f"gyrocompass over {r.t1 - r.t0:.4g} s, expected std "
+                            f"{math.degrees(r.std):.3g} deg")
+
+
+def _course_yaw(d, imu, t, vals, notes) -> None:
+    """The yaw navlab-preproc suggested from the GNSS course (data/initial_yaw.txt: ``t yaw
+    std``), when it holds the yaw at t (within one IMU step) and is not older than the IMU
+    files."""
+    path = find_file_ci(d, YAW_FILE)
+    if path is None or imu is None:
+        return
+    row = datafiles.read_matrix(path).reshape(-1)
+    if row.size < 2:
+        return
+    step = float(np.median(np.diff(imu.tv))) if imu.tv.size > 1 else 0.0
+    tv_file = find_file_ci(d, datafiles.SENSOR_FILES["IMU"][0])
+    if tv_file is not None and path.stat().st_mtime < tv_file.stat().st_mtime - 2.0:
+        _comment(notes, f"data/{YAW_FILE} is older than the IMU data: not used")
+        return
+    if abs(row[0] - t) > max(step, 1e-9):
+        _comment(notes, f"data/{YAW_FILE} holds the yaw at t = {row[0]:.6g} s, not at "
+                 f"t = {t:.6g} s: not used")
+        return
+    vals["yaw_deg"] = math.degrees(math.remainder(float(row[1]), 2 * math.pi))
+    std = f", std {math.degrees(row[2]):.2g} deg" if row.size > 2 else ""
+    notes["yaw_deg"] = f"GNSS course at the start (navlab-preproc, data/{YAW_FILE}{std})"
+
+
+def _comment(notes, line: str) -> None:
+    notes["_comments"] = (notes.get("_comments", "") + "\n" + line).lstrip("\n")
 
 
 UNITS = {"Latitude_deg": "deg", "Longitude_deg": "deg", "z": "m", "roll_deg": "deg",
@@ -117,12 +185,15 @@ UNITS = {"Latitude_deg": "deg", "Longitude_deg": "deg", "z": "m", "roll_deg": "d
          "v_EB_B_z": "m/s"}
 
 
-def get_sensor_values_for_init(workdir, t=None, write=False) -> str:
+def get_sensor_values_for_init(workdir, t=None, write=False,
+                               max_gyrocompass_std_deg: float = GC.MAX_STD_DEG) -> str:
     """Initial values at t (default: the estimation start time) in estimator.ini syntax.
 
-    write: put them into estimator.ini (value texts only, a copy in estimator.ini.bak)."""
-    vals, notes, t = sensor_values_for_init(workdir, t)
+    write: put them into estimator.ini (value texts only, a copy in estimator.ini.bak).
+    max_gyrocompass_std_deg: no gyrocompass heading when its expected std is larger [deg]."""
+    vals, notes, t = sensor_values_for_init(workdir, t, max_gyrocompass_std_deg)
     lines = [f"% initial values at t = {t:.9g} s (navlab-init)"]
+    lines += [f"% {c}" for c in notes.get("_comments", "").splitlines()]
     for key in UNITS:
         if key in vals:
             lines.append(_fmt(key, vals[key], UNITS[key], notes[key]))

@@ -1,0 +1,192 @@
+"""Gyrocompassing: the heading of a vehicle at rest from the Earth rate (used by navlab-init).
+
+At rest the gyros measure only the Earth rate, ``omg_IB_B = R_BN omg_IE_N`` with
+``omg_IE_N = Omega [cos(lat), 0, -sin(lat)]`` (north-east-down), and the accelerometers only
+``f_B = -R_BN g_N``.  Over a static interval [t0, t1] of the IMU increments (D.2 files):
+
+1. **levelling**: mean specific force ``f = sum(dv) / T`` -> ``roll = atan2(-f_y, -f_z)``,
+   ``pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))`` (as navlab-init's levelling);
+2. **heading**: mean rate ``w = sum(dtheta) / T`` rotated into the levelled frame H (B turned
+   back by roll and pitch, ``R_HB = zyx2R(0, pitch, roll)``): ``w_H = Rz(yaw)^T omg_IE_N =
+   Omega [cos(lat) cos(yaw), -cos(lat) sin(yaw), -sin(lat)]``, so
+   ``yaw = atan2(-w_H,y, w_H,x)``.
+
+**Expected accuracy** (first order, derived here as in Titterton & Weston, *Strapdown Inertial
+Navigation Technology*, 2nd ed. 2004, ch. 10, alignment on a stationary platform, and Groves,
+*Principles of GNSS, Inertial, and Multisensor Integrated Navigation Systems*, 2nd ed. 2013,
+sec. 5.6, attitude initialization; tests/test_gyrocompass.py checks it by Monte Carlo with the
+simulator): an error ``d_w_E`` of the
+east component of the mean rate turns the horizontal Earth rate by ``d_w_E / (Omega cos(lat))``,
+and a levelling error about north, ``d_f_E / g`` from an east accelerometer error, puts
+``Omega sin(lat)`` of the vertical Earth rate into east, so
+
+    std_yaw^2 = sigma_w_E^2 / (Omega cos(lat))^2 + (sigma_f_E tan(lat) / g)^2
+
+with the errors of the **means over the averaging time T** from estimator.ini's models (the
+Kalman filter's, guide 3.6), per body axis ``a`` and projected on east with the yaw found
+(``e = [sin(yaw), cos(yaw)]`` in H for x, y):
+
+* white noise: ``pd_mn_gyro_a^2 / T`` (``pd_mn_acc_a^2 / T``);
+* first-order Markov bias (std ``s``, time constant ``Tc``; inf: random constant): the variance
+  of its mean over T is ``s^2 f(T / Tc)``, ``f(x) = 2 (x - 1 + exp(-x)) / x^2`` (-> 1 for
+  ``Tc >> T``: a bias the interval cannot average out).
+
+Gyrocompassing is refused (``accepted = False``, no heading) when ``std_yaw`` exceeds
+``max_std_deg`` (default :data:`MAX_STD_DEG`): a MEMS gyro's bias (hundreds of deg/h) is many times
+the horizontal Earth rate (15 deg/h cos(lat)).  The increments must hold the Earth rate: preproc's
+``IMU_gyro_bias_from_static = 1`` removes the static mean and with it the heading information.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from navlab.earth import OMEGA_IE
+from navlab.kernels import normal_gravity_jit
+from navlab.rotation import zyx2R
+
+__all__ = ["GyrocompassResult", "MAX_STD_DEG", "markov_mean_factor", "expected_yaw_std",
+           "static_interval", "gyrocompass"]
+
+MAX_STD_DEG = 10.0         # deg: no gyrocompass heading when its expected std is larger
+MIN_STATIC_S = 5.0         # s: shortest averaging interval
+BLOCK_S = 1.0              # s: block length of the static-start detection
+STILL_F = 0.05             # m/s^2: block mean force within this of the first block's
+STILL_W = 0.01             # rad/s: block mean rate within this of the first block's
+_DEG = math.pi / 180.0
+
+
+@dataclass
+class GyrocompassResult:
+    """Heading from the Earth rate over [t0, t1] [s] (``source``: where the interval came from).
+
+    yaw [rad] relative to north (the value also when refused), std [rad] expected, roll, pitch
+    [rad] (levelling), lat [rad] used, accepted (std <= max_std), max_std [rad], parts
+    {name: std [rad]} of the contributions (gyro noise, gyro bias, accelerometer)."""
+    t0: float
+    t1: float
+    source: str
+    yaw: float
+    std: float
+    roll: float
+    pitch: float
+    lat: float
+    accepted: bool
+    max_std: float
+    parts: dict = field(default_factory=dict)
+
+    def lines(self) -> list[str]:
+        """Comment lines for navlab-init's output (formula, figures, verdict)."""
+        T = self.t1 - self.t0
+        parts = ", ".join(f"{k} {v / _DEG:.3g} deg" for k, v in self.parts.items())
+        std = (f"{self.std / _DEG:.3g} deg" if self.std < math.pi else
+               f"beyond 180 deg (first order {self.std / _DEG:.3g} deg: the gyro errors exceed "
+               f"the horizontal Earth rate, {OMEGA_IE * math.cos(self.lat) / _DEG * 3600:.3g} "
+               "deg/h here)")
+        head = (f"gyrocompass over {self.t0:.6g}..{self.t1:.6g} s ({T:.4g} s, {self.source}) at "
+                f"latitude {math.degrees(self.lat):.4g} deg: expected heading std "
+                f"{std} = sqrt(sigma_w_E^2 / (omega_ie cos lat)^2 + "
+                f"(sigma_f_E tan lat / g)^2) from estimator.ini's gyro/accelerometer noise "
+                f"and bias models over T (Titterton & Weston 2004 ch. 10); parts: {parts}")
+        if self.accepted:
+            return [head, f"gyrocompass heading {math.degrees(self.yaw):.4f} deg; put "
+                    f"cov_matrix.ini std_e_LB_L_z_deg >= {self.std / _DEG:.3g}"]
+        return [head, f"the gyros are NOT good enough for gyrocompassing (expected heading std "
+                f"{min(self.std / _DEG, 180.0):.3g} deg > {self.max_std / _DEG:g} deg): no "
+                "gyrocompass heading; use the GNSS course (navlab-preproc's "
+                "data/initial_yaw.txt) or a compass"]
+
+
+def markov_mean_factor(T: float, Tc: float) -> float:
+    """Var(mean over T) / std^2 of a stationary first-order Markov process with time constant
+    Tc [s] (inf: random constant): ``2 (x - 1 + exp(-x)) / x^2``, x = T / Tc."""
+    if not math.isfinite(Tc):
+        return 1.0
+    x = T / Tc
+    if x < 1e-4:
+        return 1.0 - x / 3.0
+    return 2.0 * (x - 1.0 + math.exp(-x)) / (x * x)
+
+
+def _mean_error_var(cfg, kind: str, T: float) -> np.ndarray:
+    """(3,) variance of the error of a mean over T [s] per body axis: white + Markov bias."""
+    pd = cfg.vec(f"pd_mn_{kind}")
+    name = "Domg_gyro" if kind == "gyro" else "Df_acc"
+    s, Tc = cfg.vec(f"std_{name}_bias"), cfg.vec(f"T_{name}_bias")
+    return pd ** 2 / T + s ** 2 * np.array([markov_mean_factor(T, t) for t in Tc])
+
+
+def expected_yaw_std(cfg, lat: float, T: float, yaw: float,
+                     z: float = 0.0) -> tuple[float, dict]:
+    """(std [rad], parts {name: std [rad]}) of the gyrocompass heading over T [s] at latitude
+    ``lat`` [rad] for heading ``yaw`` [rad] (module docstring; cfg: EstimatorConfig)."""
+    e2 = np.array([math.sin(yaw) ** 2, math.cos(yaw) ** 2])
+    w_h = OMEGA_IE * math.cos(lat)
+    g = normal_gravity_jit(math.sin(lat) ** 2, z)
+    pd_g = cfg.vec("pd_mn_gyro")[:2] ** 2 / T
+    var_g = _mean_error_var(cfg, "gyro", T)[:2]
+    var_a = _mean_error_var(cfg, "acc", T)[:2]
+    parts = {"gyro noise": math.sqrt(float(e2 @ pd_g)) / w_h,
+             "gyro bias": math.sqrt(float(e2 @ (var_g - pd_g))) / w_h,
+             "accelerometer": math.sqrt(float(e2 @ var_a)) * abs(math.tan(lat)) / g}
+    return math.sqrt(sum(v * v for v in parts.values())), parts
+
+
+def _means(tv, dtheta, dv, t0, t1):
+    sel = (tv > t0) & (tv <= t1)
+    dt = np.diff(tv, prepend=2 * tv[0] - tv[1])[sel]
+    T = float(dt.sum())
+    return np.asarray(dtheta)[sel].sum(axis=0) / T, np.asarray(dv)[sel].sum(axis=0) / T, T
+
+
+def static_interval(tv, dtheta, dv, t: float, zupt=None) -> tuple[float, float, str] | None:
+    """(t0, t1, source) of the static interval to average from t [s]: the ZUPT interval (M, 2)
+    holding t (or starting within one second after it), else the static start detected from the
+    IMU (1-s block means of force and rate within :data:`STILL_F` / :data:`STILL_W` of the first
+    block's).  None when shorter than :data:`MIN_STATIC_S`."""
+    tv = np.asarray(tv, float)
+    if zupt is not None:
+        for a, b in np.asarray(zupt, float).reshape(-1, 2):
+            if a - 1.0 <= t < b:
+                a = max(a, t)
+                return (a, b, "ZUPT_intervals.txt") if b - a >= MIN_STATIC_S else None
+    dt = np.diff(tv, prepend=2 * tv[0] - tv[1])
+    blocks = np.floor((tv - t) / BLOCK_S).astype(np.int64)
+    ok = (tv > t) & (blocks >= 0)
+    if not ok.any():
+        return None
+    b = blocks[ok]
+    n = int(b.max()) + 1
+    T = np.bincount(b, weights=dt[ok], minlength=n)
+    full = T > 0.5 * BLOCK_S
+    w = np.column_stack([np.bincount(b, weights=np.asarray(dtheta)[ok, j], minlength=n)
+                         for j in range(3)])
+    f = np.column_stack([np.bincount(b, weights=np.asarray(dv)[ok, j], minlength=n)
+                         for j in range(3)])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w, f = w / T[:, None], f / T[:, None]
+    still = full & (np.abs(f - f[0]).max(axis=1) < STILL_F) & (np.abs(w - w[0]).max(axis=1)
+                                                               < STILL_W)
+    moving = np.flatnonzero(~still)
+    k_end = int(moving[0]) if moving.size else n
+    t1 = min(t + k_end * BLOCK_S, float(tv[-1]))
+    return (t, t1, "static start detected from the IMU") if t1 - t >= MIN_STATIC_S else None
+
+
+def gyrocompass(cfg, tv, dtheta, dv, t0: float, t1: float, lat: float, source: str = "",
+                z: float = 0.0, max_std_deg: float = MAX_STD_DEG) -> GyrocompassResult:
+    """Gyrocompass over [t0, t1] [s] from the IMU increments tv (N,), dtheta, dv (N, 3) [rad,
+    m/s, B] at latitude ``lat`` [rad] (module docstring); cfg: EstimatorConfig (noise and bias
+    models for the expected std)."""
+    w, f, T = _means(np.asarray(tv, float), dtheta, dv, t0, t1)
+    roll = math.atan2(-f[1], -f[2])
+    pitch = math.atan2(f[0], math.hypot(f[1], f[2]))
+    w_H = np.asarray(zyx2R(0.0, pitch, roll)) @ w
+    yaw = math.atan2(-w_H[1], w_H[0])
+    std, parts = expected_yaw_std(cfg, lat, T, yaw, z)
+    max_std = max_std_deg * _DEG
+    return GyrocompassResult(t0, t1, source, yaw, std, roll, pitch, lat, std <= max_std,
+                             max_std, parts)

@@ -132,11 +132,24 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                    help="with --import rtklib: RTKLIB .pos solution (GPST)")
     p.add_argument("--tag", metavar="FILE",
                    help="with --import rtklib: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+    p.add_argument("--scan-lag", nargs=3, type=float, metavar=("FROM", "TO", "STEP"),
+                   help="with --import: import and estimate once per IMU time lag FROM..TO [s] "
+                        "in scratch copies and report the lag with the smallest posm "
+                        "innovations (imu_lag_scan.txt); data/ is not changed")
     args = p.parse_args(argv)
 
     def action():
         from navlab.session import is_interactive
         wd = _workdir(args)
+        if args.scan_lag is not None:
+            from navlab.errors import NavlabError
+            if args.import_format is None:
+                raise NavlabError("--scan-lag needs --import rtklib or --import csv")
+            lag = _load("navlab.lagscan", "lag_grid")
+            scan = _load("navlab.lagscan", "scan_imu_lag")
+            scan(wd, lag(*args.scan_lag), import_format=args.import_format,
+                 imu_file=args.imu, pos_file=args.pos, tag_file=args.tag, quiet=args.quiet)
+            return
         run = _load("navlab.preproc.run", "run_preproc")
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
             import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,

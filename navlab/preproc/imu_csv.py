@@ -76,7 +76,8 @@ def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list, *,
     and the line numbers (M,); when ``texts`` is a list, the fields ``textcols`` of every kept row
     are appended to it (a tuple of stripped strings per row)."""
     cols = range(ncols) if usecols is None else list(usecols)
-    rows, nums = [], []
+    rows, nums, kept_texts = [], [], []
+    n0 = len(issues)
     for lineno, raw in enumerate(lines, start=first_line):
         s = raw.strip()
         if not s or s[0] in "%#":
@@ -93,14 +94,22 @@ def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list, *,
         except ValueError:
             issues.append(Issue("garbage", path.name, lineno, s[:40]))
             continue
-        if not all(math.isfinite(x) for x in v):
-            issues.append(Issue("garbage", path.name, lineno, "NaN/inf"))
-            continue
         rows.append(v)
         nums.append(lineno)
         if texts is not None:
-            texts.append(tuple(toks[i].strip() for i in textcols))
-    return np.array(rows, float).reshape(-1, len(cols)), np.array(nums, int)
+            kept_texts.append(tuple(toks[i].strip() for i in textcols))
+    A = np.array(rows, float).reshape(-1, len(cols))
+    nums = np.array(nums, int)
+    finite = np.isfinite(A).all(axis=1)          # NaN/inf tokens: checked once, vectorised
+    if not finite.all():
+        issues.extend(Issue("garbage", path.name, int(n), "NaN/inf") for n in nums[~finite])
+        issues[n0:] = sorted(issues[n0:], key=lambda i: i.line)
+        A, nums = A[finite], nums[finite]
+        kept_texts = [tx for tx, ok in zip(kept_texts, finite) if ok] if texts is not None \
+            else kept_texts
+    if texts is not None:
+        texts.extend(kept_texts)
+    return A, nums
 
 
 def _increasing(path: Path, t, lines, issues: list) -> np.ndarray:

@@ -285,3 +285,12 @@ def test_csv_run_estimates_the_truth(auv):
     from navlab.preproc.importer import innovation_rms
     for sensor, val in innovation_rms(res).items():
         assert 0.7 < val < 1.3, sensor
+
+
+def test_no_imu_log_is_one_error(tmp_path, capsys):
+    from navlab.cli import main_preproc
+    wd = _workdir(tmp_path)
+    assert main_preproc(["-C", str(wd), "--import", "csv", "--batch"]) == 2
+    err = capsys.readouterr().err
+    assert "csv_IMU_file" in err and "preproc.ini" in err
+    assert not any((wd / "data").iterdir())

@@ -137,6 +137,10 @@ def scan_imu_lag(workdir, lags, *, import_format: str = "rtklib", imu_file=None,
     lags = np.asarray(lags, float).reshape(-1)
     kw = {"import_format": import_format}
     if import_format != "csv":
+        if imu_file is None or pos_file is None:
+            from navlab.errors import NavlabError
+            raise NavlabError(f"--import {import_format} --scan-lag needs --imu FILE and "
+                              "--pos FILE")
         kw.update(imu_file=Path(imu_file).resolve() if imu_file else None,
                   pos_file=Path(pos_file).resolve() if pos_file else None,
                   tag_file=Path(tag_file).resolve() if tag_file else None)

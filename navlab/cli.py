@@ -62,9 +62,10 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 def _run(prog: str, args, action: Callable[[], object]) -> int:
     """Run ``action`` turning user errors into one line and exit code 2."""
     from navlab.core.errors import NavlabError
-    warnings.showwarning = _show_warning
     try:
-        action()
+        with warnings.catch_warnings():     # restores warnings.showwarning afterwards
+            warnings.showwarning = _show_warning
+            action()
     except NavlabError as err:
         if args.debug:
             raise
@@ -120,19 +121,36 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                 plot_option=False)
     p.add_argument("--batch", action="store_true",
                    help="never ask: use the automation values of preproc.ini or the defaults")
-    p.add_argument("--import", dest="import_format", choices=("rtklib",), metavar="FORMAT",
-                   help="import a CSV IMU log and an RTKLIB .pos solution instead of HUGIN's "
-                        "sequential logs (docs/real-data.md); needs --imu and --pos")
+    p.add_argument("--import", dest="import_format", choices=("rtklib", "csv"),
+                   metavar="FORMAT",
+                   help="rtklib: a CSV IMU log and an RTKLIB .pos solution (--imu, --pos; "
+                        "docs/real-data.md); csv: the sensor CSV logs of preproc.ini's csv_* "
+                        "column map (docs/preproc.md), instead of HUGIN's sequential logs")
     p.add_argument("--imu", metavar="FILE",
-                   help="with --import: IMU log (SI CSV with header, or raw CSV + FILE.tag)")
-    p.add_argument("--pos", metavar="FILE", help="with --import: RTKLIB .pos solution (GPST)")
+                   help="with --import rtklib: IMU log (SI CSV with header, or raw CSV + "
+                        "FILE.tag)")
+    p.add_argument("--pos", metavar="FILE",
+                   help="with --import rtklib: RTKLIB .pos solution (GPST)")
     p.add_argument("--tag", metavar="FILE",
-                   help="with --import: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+                   help="with --import rtklib: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+    p.add_argument("--scan-lag", nargs=3, type=float, metavar=("FROM", "TO", "STEP"),
+                   help="with --import: import and estimate once per IMU time lag FROM..TO [s] "
+                        "in scratch copies and report the lag with the smallest posm "
+                        "innovations (imu_lag_scan.txt); data/ is not changed")
     args = p.parse_args(argv)
 
     def action():
         from navlab.core.terminal import is_interactive
         wd = _workdir(args)
+        if args.scan_lag is not None:
+            from navlab.core.errors import NavlabError
+            if args.import_format is None:
+                raise NavlabError("--scan-lag needs --import rtklib or --import csv")
+            lag = _load("navlab.lagscan", "lag_grid")
+            scan = _load("navlab.lagscan", "scan_imu_lag")
+            scan(wd, lag(*args.scan_lag), import_format=args.import_format,
+                 imu_file=args.imu, pos_file=args.pos, tag_file=args.tag, quiet=args.quiet)
+            return
         run = _load("navlab.preproc.run", "run_preproc")
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
             import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,
@@ -225,12 +243,16 @@ def main_init(argv: Sequence[str] | None = None) -> int:
                    help="initialisation time, s after start_time (default: the estimator's start)")
     p.add_argument("--write", action="store_true",
                    help="put the values into estimator.ini (keeps estimator.ini.bak)")
+    p.add_argument("--gyrocompass-max-std", type=float, default=10.0, metavar="DEG",
+                   help="at rest, take no gyrocompass heading when its expected std is larger "
+                        "(default 10 deg)")
     args = p.parse_args(argv)
 
     def action():
         wd = _workdir(args)
         get = _load("navlab.estimator.init", "get_sensor_values_for_init")
-        text = get(wd, t=args.time, write=args.write)
+        text = get(wd, t=args.time, write=args.write,
+                   max_gyrocompass_std_deg=args.gyrocompass_max_std)
         if not args.quiet:
             print(text)
     return _run(p.prog, args, action)

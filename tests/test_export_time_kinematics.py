@@ -10,7 +10,7 @@ import pytest
 from navlab.core.earth import omg_IE_E
 from navlab.export import gpstime as G
 from navlab.export.sbet import body_rates_and_accelerations
-from navlab.export.solution import Solution, decimate_indices
+from navlab.export.solution import Solution, every_s_indices
 from navlab.core.nvector import lat_long2n_E, n_E2R_EN, n_EB_E2p_EB_E, n_E2lat_long, p_EB_E2n_EB_E
 from navlab.core.rotation import R2zyx, zyx2R
 
@@ -95,7 +95,7 @@ def test_acceleration_of_a_straight_line_in_E_is_zero_and_of_a_constant_push_is_
 
 def test_decimation_bins():
     t = np.arange(0.0, 10.0, 0.3)
-    idx = decimate_indices(t, 1.0)
+    idx = every_s_indices(t, 1.0)
     assert idx[0] == 0 and idx[-1] == t.size - 1
     assert np.all(np.floor(t[idx[1:-1]]) == np.arange(1, 10))
-    np.testing.assert_array_equal(decimate_indices(t, None), np.arange(t.size))
+    np.testing.assert_array_equal(every_s_indices(t, None), np.arange(t.size))

@@ -13,6 +13,8 @@ from navlab.core.errorstate import yaw_pitch_north
 from navlab.estimator import dynamics as dyn
 from navlab.estimator.blocks import LIN_N, coupling_functions
 from navlab.estimator.layout import StateLayout
+from navlab.estimator.naveq import NavArrays
+from navlab.estimator.records import Events, Models
 from navlab.estimator.update import stack_measurements
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_PARAMS, MAX_VALUES
@@ -49,8 +51,14 @@ def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
     offsets = np.array([lay.offset(m.name) for m in ms], dtype=np.int64)
     dims = np.array([m.dim for m in ms], dtype=np.int64)
     models = tuple(m.compiled_model() for m in ms)
-    return stack_measurements(models, codes, vals, sw, params, offsets, dims, c.R_EL, c.z,
-                              c.R_LB, c.v_EB_L, np.zeros(3), x, b, lay.n_nav, relin)
+    E = len(meas)
+    ev = Events(codes, vals, sw, np.zeros((E, 3)), np.zeros((E, 3)))
+    mdl = Models(params, offsets, dims, np.zeros(len(ms), dtype=np.int64),
+                 np.zeros(len(ms), dtype=np.bool_), np.full(len(ms), np.nan))
+    nav = NavArrays(np.ascontiguousarray(c.R_EL), np.ascontiguousarray(c.z, dtype=float),
+                    np.ascontiguousarray(c.R_LB), np.ascontiguousarray(c.v_EB_L), np.zeros(3),
+                    np.zeros(3))
+    return stack_measurements(models, ev, 0, E, mdl, nav, np.zeros(3), x, b, lay.n_nav, relin)
 
 
 def _measurement(sensor, lay, state, b, vals=None, std_w=None, std_zupt=0.01):

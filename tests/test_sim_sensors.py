@@ -101,7 +101,7 @@ def test_markov_with_varying_quality_keeps_stationary_std():
 def test_aiding_errors_statistics():
     K = 200_000
     tv = 0.5 * np.arange(K)
-    q = S.Quality.constant(K, [0.02, 0.05, 0.1], [0.15, 0.3, 0.01], [5.0, 10.0, 2.0])
+    q = S.ErrorModel.constant(K, [0.02, 0.05, 0.1], [0.15, 0.3, 0.01], [5.0, 10.0, 2.0])
     e = S.simulate_aiding_errors(tv, q, [0.0, 0.0, 0.0], np.random.default_rng(9))
     np.testing.assert_allclose(np.sqrt(np.mean(e.white ** 2, 0)), [0.02, 0.05, 0.1], rtol=0.05)
     np.testing.assert_allclose(np.sqrt(np.mean(e.bias ** 2, 0)), [0.15, 0.3, 0.01], rtol=0.05)
@@ -141,17 +141,17 @@ def test_depth_dvl_compass_equations():
     K = 1000
     rng = np.random.default_rng(4)
     tv = np.arange(K, dtype=float)
-    e1 = S.simulate_aiding_errors(tv, S.Quality.constant(K, [0.02], [0.15], [100.0]), [0.5], rng)
+    e1 = S.simulate_aiding_errors(tv, S.ErrorModel.constant(K, [0.02], [0.15], [100.0]), [0.5], rng)
     z = rng.uniform(0, 100, K)
     np.testing.assert_allclose(DEPTHM.measure(SimpleNamespace(z=z), np.arange(K), e1) - z,
                                e1.bias[:, 0] + e1.const[0] + e1.white[:, 0], atol=1e-12)
-    q3 = S.Quality.constant(K, [0.0] * 3, [0.0] * 3, [800.0] * 3)
+    q3 = S.ErrorModel.constant(K, [0.0] * 3, [0.0] * 3, [800.0] * 3)
     e3 = S.simulate_aiding_errors(tv, q3, [0.0] * 3, rng, std_sf=[1e-2] * 3,
                                   std_misalign=[0.0] * 3)
     v = rng.normal(0, 2, (K, 3))
     np.testing.assert_allclose(DVL.measure(SimpleNamespace(v_EB_B=v), np.arange(K), e3),
                                v * (1 + e3.sf), rtol=1e-15)
-    ec = S.simulate_aiding_errors(tv, S.Quality.constant(K, [2 * D], [0.0], [600.0]), [0.0], rng)
+    ec = S.simulate_aiding_errors(tv, S.ErrorModel.constant(K, [2 * D], [0.0], [600.0]), [0.0], rng)
     yaw = np.concatenate([np.zeros(K // 2), np.full(K - K // 2, 2 * np.pi - 1e-12)])
     y = CMPS.measure(SimpleNamespace(yaw_north=yaw), np.arange(K), ec)
     assert np.all((y >= 0) & (y < 2 * np.pi))

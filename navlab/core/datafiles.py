@@ -36,6 +36,8 @@ from navlab.core.workdir import find_file_ci
 START_TIME_FILE = "start_time.txt"      # data/: UNIX time of t = 0
 ZUPT_FILE = "ZUPT_intervals.txt"        # working directory, guide 5.3
 COVARIANCE_FILE = "initial_P_KF_u.txt"  # working directory, guide D.2.6
+INITIAL_YAW_FILE = "initial_yaw.txt"    # data/: ``t yaw std`` [s, rad, rad], preproc's suggested
+                                        # initial yaw (GNSS course) for navlab-init
 
 
 def sim_quality_intervals_name(sensor: str) -> str:

@@ -132,14 +132,14 @@ def apply_error_jit(R_EL, z, R_LB, v_L, dx):
     Rr = np.empty((3, 3))
     expm_skew_jit(rho, Rr)
     Re = np.empty((3, 3))
-    expm_skew_jit(dx[6:9].copy(), Re)
+    expm_skew_jit(dx[I_EPS:I_EPS + 3].copy(), Re)
     newR = R_EL @ Rr
     R_EL[:, :] = newR
     z[0] += dx[2]
     M = Rr.T @ Re
     newB = M @ R_LB
     R_LB[:, :] = newB
-    vv = Rr.T @ (v_L + dx[3:6])
+    vv = Rr.T @ (v_L + dx[I_DV:I_DV + 3])
     v_L[:] = vv
 
 
@@ -185,7 +185,7 @@ def nav_error_many(R_EL_c, z_c, R_LB_c, v_L_c, n_E_t, z_t, R_EB_t, v_E_t):
         out[k, 3:6] = R.T @ (v_E_t[k] - R @ v_L_c[k])
         M = R.T @ R_EB_t[k] @ R_EB_c.T @ R
         R2rotvec_jit(M, r)
-        out[k, 6:9] = r
+        out[k, I_EPS:I_EPS + 3] = r
     return out
 
 

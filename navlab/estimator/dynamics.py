@@ -171,14 +171,19 @@ def discretize(F, Q, dt, Phi, Qd):
 
 
 @jit
-def time_update(lin, fns, kinds, offs, bpar, b_off, nc, b_std, b_T, dt, x, P, Phi, P_p, b_hat,
-                F, Q, Qd, tmp):
-    """Covariance and error propagation over ``dt`` [s] at the linearisation point ``lin``:
-    F, Q (:func:`build_F_Q`), exact discretisation of the coupled states ``[0, nc)`` and of the
-    independent scalar Markov states after them, ``x <- Phi x``, ``P_p = Phi P Phi^T + Qd``; the
-    bias estimates (``b_hat[b_off:]``) decay with their Markov coefficient (``b_hat <- a b_hat``),
-    consistent with the error-state model."""
-    build_F_Q(lin, fns, kinds, offs, bpar, b_off, b_std, b_T, F, Q)
+def time_update(lin, fns, blk, st, dt):
+    """Covariance and error propagation over ``dt`` [s] at the linearisation point ``lin``.
+
+    ``fns``, ``blk`` (:class:`~navlab.estimator.records.Blocks`): the coupled state blocks;
+    ``st`` (:class:`~navlab.estimator.records.FilterState`): F, Q (:func:`build_F_Q`) into
+    ``st.F``, ``st.Q``; exact discretisation of the coupled states ``[0, blk.nc)`` and of the
+    independent scalar Markov states after them into ``st.Phi``, ``st.Qd``; ``x <- Phi x``,
+    ``P_p = Phi P Phi^T + Qd`` into ``st.Pp``; the bias estimates (``b_hat[b_off:]``) decay with
+    their Markov coefficient (``b_hat <- a b_hat``), consistent with the error-state model."""
+    F, Q, Phi, Qd, tmp = st.F, st.Q, st.Phi, st.Qd, st.tmp
+    x, P, P_p, b_hat = st.x, st.P, st.Pp, st.b_hat
+    b_off, nc = blk.b_off, blk.nc
+    build_F_Q(lin, fns, blk.kinds, blk.offs, blk.params, b_off, st.b_std, st.b_T, F, Q)
     n = P.shape[0]
     Phi[:, :] = 0.0
     Qd[:, :] = 0.0

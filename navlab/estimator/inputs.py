@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core import datafiles
+from navlab.core.config.initial import initial_state
 from navlab.core.errors import DataFileError, NavlabError
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.estimator import naveq
@@ -83,11 +84,7 @@ def initial_nav_state(cfg) -> naveq.NavState:
     """The initial navigation state of estimator.ini (or simulator.ini): ``Latitude_deg``,
     ``Longitude_deg``, ``Wander_azimuth_deg``, ``z`` [m], ``roll_deg``, ``pitch_deg``,
     ``yaw_deg``, ``v_EB_B_x/y/z`` [m/s]."""
-    d = np.pi / 180.0
-    return naveq.init_nav_state(cfg.Latitude_deg * d, cfg.Longitude_deg * d,
-                                cfg.Wander_azimuth_deg * d, cfg.z, cfg.roll_deg * d,
-                                cfg.pitch_deg * d, cfg.yaw_deg * d,
-                                np.array([cfg.v_EB_B_x, cfg.v_EB_B_y, cfg.v_EB_B_z]))
+    return naveq.init_nav_state(*initial_state(cfg))
 
 
 def bias_model(cfg, layout: StateLayout, z0: float | None = None):

@@ -46,6 +46,7 @@ import numpy as np
 
 from navlab.core.errors import NavlabError
 from navlab.estimator import kalman_loop as K
+from navlab.estimator import records as RC
 from navlab.estimator.blocks import coupling_functions
 from navlab.estimator.layout import StateLayout
 from navlab.estimator.naveq import ImuArrays, NavState, propagate
@@ -226,7 +227,7 @@ def _alloc(shape, limit, temp_files):
 
 
 def _events(sch: Schedule, series: dict, codes: dict):
-    """The measurement events of ``sch`` as :class:`~navlab.estimator.kalman_loop.Events` and
+    """The measurement events of ``sch`` as :class:`~navlab.estimator.records.Events` and
     their times (E,) [s]: values, white-noise std and bias model of the measurement rows (SI,
     zero padded), the pseudo-measurements' at their step times."""
     E = sch.ev_step.size
@@ -248,11 +249,11 @@ def _events(sch: Schedule, series: dict, codes: dict):
             a = np.asarray(src, dtype=float).reshape(n, -1)
             dst[sel, :a.shape[1]] = a[rows]
         t[sel] = ser.tv[rows]
-    return K.Events(code, vals, sw, std_b, T_b), t
+    return RC.Events(code, vals, sw, std_b, T_b), t
 
 
 def _models(layout: StateLayout, series: dict, cfg):
-    """:class:`~navlab.estimator.kalman_loop.Models` of every registered measurement (code order)
+    """:class:`~navlab.estimator.records.Models` of every registered measurement (code order)
     and the compiled models."""
     ms = registry.measurements()
     C = len(ms)
@@ -274,7 +275,7 @@ def _models(layout: StateLayout, series: dict, cfg):
             varies[c] = bool(ser.quality_varies)
             if ser.bias_depth_coef is not None:
                 depth[c] = float(ser.bias_depth_coef)
-    return K.Models(params, offsets, dims, bias_dims, varies, depth), \
+    return RC.Models(params, offsets, dims, bias_dims, varies, depth), \
         tuple(m.compiled_model() for m in ms)
 
 
@@ -321,7 +322,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     mdl, models = _models(layout, series, getattr(inp, "cfg", None))
     E = ev.code.size
     maxd = int(max([m.dim for m in registry.measurements()] + [1]))
-    rec = K.Records(
+    rec = RC.Records(
         R_EL_u=np.empty((N, 3, 3)), z_u=np.empty(N), R_LB_u=np.empty((N, 3, 3)),
         v_L_u=np.empty((N, 3)), R_EL_c=np.empty((N, 3, 3)), z_c=np.empty(N),
         R_LB_c=np.empty((N, 3, 3)), v_L_c=np.empty((N, 3)), b_u=np.empty((N, nb)),
@@ -335,7 +336,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     b_hat = np.zeros(n)
     if b0 is not None:
         b_hat[b_off:] = b0
-    st = K.FilterState(
+    st = RC.FilterState(
         x=np.zeros(n), P=np.array(P0, dtype=float).copy(), Pp=np.zeros((n, n)),
         Pn=np.zeros((n, n)), Phi=np.eye(n), F=np.zeros((n, n)), Q=np.zeros((n, n)),
         Qd=np.zeros((n, n)), tmp=np.zeros((n, n)), b_hat=b_hat,
@@ -345,14 +346,14 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     kinds, offs, bpar = layout.coupling_tables(
         {"nav": np.concatenate([np.asarray(inp.pd_gyro, dtype=float),
                                 np.asarray(inp.pd_acc, dtype=float)])})
-    blk = K.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
+    blk = RC.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
                    layout.coupling_offset("force"))
-    opt = K.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),
+    opt = RC.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),
                         float(opts.iterate_tol), keep)
     imu = ImuArrays(np.ascontiguousarray(inp.imu_tv, dtype=float),
                     np.ascontiguousarray(inp.dtheta, dtype=float),
                     np.ascontiguousarray(inp.dv, dtype=float))
-    steps = K.Steps(np.ascontiguousarray(sch.pos, dtype=np.int64), np.asarray(sch.t, dtype=float),
+    steps = RC.Steps(np.ascontiguousarray(sch.pos, dtype=np.int64), np.asarray(sch.t, dtype=float),
                     np.ascontiguousarray(sch.ev_ptr, dtype=np.int64))
     fns = coupling_functions()
     nav = state.arrays()

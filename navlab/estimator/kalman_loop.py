@@ -4,8 +4,8 @@
 update with iteration, feedback, records) without returning to Python; the driver
 (:func:`navlab.estimator.kalman.run_filter`) calls it block by block, so a progress bar moves and
 Ctrl-C is answered between blocks.  Everything it needs crosses the compiled boundary as a few
-named records (:class:`Steps`, :class:`Events`, :class:`Models`, :class:`Blocks`,
-:class:`FilterState`, :class:`LoopOptions`, :class:`Records`) and the two tuples of compiled
+named records (:mod:`navlab.estimator.records`: ``Steps``, ``Events``, ``Models``, ``Blocks``,
+``FilterState``, ``LoopOptions``, ``Records``) and the two tuples of compiled
 functions (the measurement models of :mod:`navlab.sensors.context`, the state blocks' fill
 functions of :mod:`navlab.estimator.blocks`).
 """
@@ -13,8 +13,6 @@ functions of :mod:`navlab.estimator.blocks`).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
-
 import numba
 import numpy as np
 
@@ -23,124 +21,12 @@ from navlab.estimator.blocks import LIN_F_L, LIN_N, LIN_R_EL, LIN_R_LB, LIN_V, L
 from navlab.estimator.dynamics import time_update
 from navlab.estimator.naveq import (N_SUMS, SUM_DT, SUM_DTHETA, SUM_R_LB, SUM_U_L, _nav_kernel,
                                     no_record_jit)
+from navlab.estimator.records import (Blocks, Events, FilterState, LoopOptions, Models, Records,
+                                      Steps)
 from navlab.estimator.update import jacobian_change, meas_update, stack_measurements
 
 __all__ = ["Steps", "Events", "Models", "Blocks", "FilterState", "LoopOptions", "Records",
-           "run_steps"]
-
-
-class Steps(NamedTuple):
-    """The KF steps: ``pos`` (N,) IMU index of each step (-1: before the first sample), ``t`` (N,)
-    [s], ``ev_ptr`` (N+1,) the first event of each step (events sorted by step)."""
-
-    pos: np.ndarray
-    t: np.ndarray
-    ev_ptr: np.ndarray
-
-
-class Events(NamedTuple):
-    """The measurement events, in step order (E of them): ``code`` (E,) measurement code;
-    ``vals``, ``sw`` (E, MAX_VALUES) values (SI) and white-noise std; ``std_b``, ``T_b`` (E, 3)
-    the bias model given with the measurement (quality files)."""
-
-    code: np.ndarray
-    vals: np.ndarray
-    sw: np.ndarray
-    std_b: np.ndarray
-    T_b: np.ndarray
-
-
-class Models(NamedTuple):
-    """Per measurement code (C): ``params`` (C, MAX_PARAMS), ``offsets`` (C,) first state of its
-    bias block (-1 none), ``dims`` (C,) rows at most, ``bias_dims`` (C,), ``varies`` (C,) its
-    bias model comes with each measurement, ``depth_coef`` (C,) bias std growing with depth
-    (``max(z, 0) c + 1 mm``; NaN: constant)."""
-
-    params: np.ndarray
-    offsets: np.ndarray
-    dims: np.ndarray
-    bias_dims: np.ndarray
-    varies: np.ndarray
-    depth_coef: np.ndarray
-
-
-class Blocks(NamedTuple):
-    """The coupled state blocks (:meth:`navlab.estimator.layout.StateLayout.coupling_tables`):
-    ``kinds``, ``offs``, ``params``; ``b_off`` first bias state, ``nc`` coupled states,
-    ``o_gyro``/``o_acc`` the IMU bias blocks' first states."""
-
-    kinds: np.ndarray
-    offs: np.ndarray
-    params: np.ndarray
-    b_off: int
-    nc: int
-    o_gyro: int
-    o_acc: int
-
-
-class FilterState(NamedTuple):
-    """The filter's working arrays, carried from block to block: error estimate ``x`` (n,), the
-    covariances ``P`` (posterior), ``Pp`` (prior), ``Pn`` (update), ``Phi``, scratch ``F``, ``Q``,
-    ``Qd``, ``tmp`` (n, n), the bias estimates ``b_hat`` (n,; from ``b_off``), the bias model in
-    force ``b_std``, ``b_T`` (n - b_off,), the mean body rate of the last interval ``omg_B`` (3,)
-    [rad/s] and ``counter`` (1,) KF steps since the last reset."""
-
-    x: np.ndarray
-    P: np.ndarray
-    Pp: np.ndarray
-    Pn: np.ndarray
-    Phi: np.ndarray
-    F: np.ndarray
-    Q: np.ndarray
-    Qd: np.ndarray
-    tmp: np.ndarray
-    b_hat: np.ndarray
-    b_std: np.ndarray
-    b_T: np.ndarray
-    omg_B: np.ndarray
-    counter: np.ndarray
-
-
-class LoopOptions(NamedTuple):
-    """``n_reset`` steps per navigation reset, ``relin`` evaluate at ``c (+) x``, ``n_iter``
-    update passes at most, ``iterate_tol`` (jacobian change), ``keep`` store P-, P+, Phi."""
-
-    n_reset: int
-    relin: bool
-    n_iter: int
-    iterate_tol: float
-    keep: bool
-
-
-class Records(NamedTuple):
-    """What each step records (N steps, E events): the corrected (``_u``) and computed (``_c``)
-    navigation states, the bias estimates ``b_u`` and models ``bstd``/``bT`` (N, n - b_off), the
-    update corrections ``Delta`` (N, n), ``n_meas``/``no_meas`` (N,), the histories ``P_u``,
-    ``P_p``, ``Phi`` (N, n, n; one dummy matrix when not kept) and per event the innovation
-    ``inn_nu``, standardized ``inn_std``, predicted std ``inn_sig`` (E, MAXD) and its rows
-    ``inn_rows`` (E,)."""
-
-    R_EL_u: np.ndarray
-    z_u: np.ndarray
-    R_LB_u: np.ndarray
-    v_L_u: np.ndarray
-    R_EL_c: np.ndarray
-    z_c: np.ndarray
-    R_LB_c: np.ndarray
-    v_L_c: np.ndarray
-    b_u: np.ndarray
-    bstd: np.ndarray
-    bT: np.ndarray
-    Delta: np.ndarray
-    n_meas: np.ndarray
-    no_meas: np.ndarray
-    P_u: np.ndarray
-    P_p: np.ndarray
-    Phi: np.ndarray
-    inn_nu: np.ndarray
-    inn_std: np.ndarray
-    inn_sig: np.ndarray
-    inn_rows: np.ndarray
+           "run_steps"]     # the records are navlab.estimator.records', re-exported
 
 
 @numba.njit(cache=True)
@@ -210,9 +96,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                 lin[LIN_F_L + i] = sums[SUM_U_L + i] / dt_sum if dt_sum > 0 else 0.0
                 st.omg_B[i] = sums[SUM_DTHETA + i] / dt_sum if dt_sum > 0 else 0.0
             lin[LIN_Z] = z[0]
-            time_update(lin, fns, blk.kinds, blk.offs, blk.params, b_off, blk.nc, b_std, b_T,
-                        steps.t[s] - steps.t[s - 1], x, P, st.Phi, Pp, b_hat, st.F, st.Q, st.Qd,
-                        st.tmp)
+            time_update(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
         rec.bstd[s] = b_std
         rec.bT[s] = b_T
         if opt.keep:
@@ -232,10 +116,8 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             nu_sig = np.empty(0)
             blocks = np.zeros(e1 - e0 + 1, dtype=np.int64)
             for _ in range(max(1, opt.n_iter)):
-                zv, Hm, Rm, blocks = stack_measurements(
-                    models, ev.code[e0:e1], ev.vals[e0:e1], ev.sw[e0:e1], mdl.params,
-                    mdl.offsets, mdl.dims, R_EL, z, R_LB, v, st.omg_B, x_lin, b_hat, b_off,
-                    opt.relin)
+                zv, Hm, Rm, blocks = stack_measurements(models, ev, e0, e1, mdl, nav, st.omg_B,
+                                                        x_lin, b_hat, b_off, opt.relin)
                 x[:] = x_prior
                 m = zv.size
                 nu = np.empty(m)

@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.core.errorstate import N_NAV, transport_matrix, wander_and_tanlat
+from navlab.core.errorstate import (DP, DV, EPS, I_DP, N_NAV, transport_matrix,
+                                    wander_and_tanlat)
 from navlab.estimator import naveq
 from navlab.sensors import registry
 
@@ -43,7 +44,7 @@ def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
     Rz[:, 0, 0] = ca; Rz[:, 0, 1] = -sa; Rz[:, 1, 0] = sa; Rz[:, 1, 1] = ca; Rz[:, 2, 2] = 1.0
     Pn = P[:, :N_NAV, :N_NAV]
     G = np.zeros((N, 6, 9))           # rows: north, east, roll, pitch, yaw, (spare)
-    G[:, 0:2, 0:2] = Rz[:, 0:2, 0:2]
+    G[:, 0:2, I_DP:I_DP + 2] = Rz[:, 0:2, 0:2]
     # Euler-angle Jacobian: omega_N = W [droll, dpitch, dyaw]
     cp, sp = np.cos(pitch), np.sin(pitch)
     cy, sy = np.cos(yaw), np.sin(yaw)
@@ -57,22 +58,22 @@ def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
     C3[:, 0:2, :] = C
     dbeta = np.einsum("nij,njk->nik", Rz, C3)
     dbeta[:, 2, :] -= tl[:, None] * dbeta[:, 0, :]
-    G[:, 2:5, 6:9] = np.einsum("nij,njk->nik", J, Rz)
-    G[:, 2:5, 0:2] = -np.einsum("nij,njk->nik", J, dbeta)
+    G[:, 2:5, EPS] = np.einsum("nij,njk->nik", J, Rz)
+    G[:, 2:5, I_DP:I_DP + 2] = -np.einsum("nij,njk->nik", J, dbeta)
     var = np.einsum("nij,njk,nik->ni", G, Pn, G)
     Hv = np.zeros((N, 3, 9))
     R_BL = np.transpose(R_LB, (0, 2, 1))
-    Hv[:, :, 3:6] = R_BL
+    Hv[:, :, DV] = R_BL
     vx = np.zeros((N, 3, 3))
     vx[:, 0, 1] = -v_L[:, 2]; vx[:, 0, 2] = v_L[:, 1]; vx[:, 1, 0] = v_L[:, 2]
     vx[:, 1, 2] = -v_L[:, 0]; vx[:, 2, 0] = -v_L[:, 1]; vx[:, 2, 1] = v_L[:, 0]
-    Hv[:, :, 6:9] = np.einsum("nij,njk->nik", R_BL, vx)
+    Hv[:, :, EPS] = np.einsum("nij,njk->nik", R_BL, vx)
     var_v = np.einsum("nij,njk,nik->ni", Hv, Pn, Hv)
     d = np.sqrt(np.maximum(np.einsum("nii->ni", P), 0.0))
     sq = lambda a: np.sqrt(np.maximum(a, 0.0))
-    out = {"north": sq(var[:, 0]), "east": sq(var[:, 1]), "z": d[:, 2], "roll": sq(var[:, 2]),
-           "pitch": sq(var[:, 3]), "yaw": sq(var[:, 4]), "v_EB_B": sq(var_v),
-           "dp_L": d[:, 0:3], "dv_L": d[:, 3:6], "eps_L": d[:, 6:9]}
+    out = {"north": sq(var[:, 0]), "east": sq(var[:, 1]), "z": d[:, I_DP + 2],
+           "roll": sq(var[:, 2]), "pitch": sq(var[:, 3]), "yaw": sq(var[:, 4]), "v_EB_B": sq(var_v),
+           "dp_L": d[:, DP], "dv_L": d[:, DV], "eps_L": d[:, EPS]}
     for blk in layout.bias_blocks:
         a = d[:, blk.slice]
         out[blk.bias.state] = a[:, 0] if a.shape[1] == 1 else a
@@ -97,7 +98,7 @@ def nav_vars(src, R_EL, z, R_LB, v_L, V, U):
 
 def bias_vars(src, b, layout, V, U):
     """``sav_<bias state>_<src>`` of every bias block into V (and units into U) from the bias
-    estimates b (N, n - 9)."""
+    estimates b (N, n - N_NAV)."""
     for blk in layout.bias_blocks:
         a = b[:, layout.bias_slice(blk.name)]
         name = f"sav_{blk.bias.state}_{src}"

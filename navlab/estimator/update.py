@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from navlab.core.errorstate import apply_error_jit, left_jacobian_so3_jit
+from navlab.core.errorstate import I_DV, I_EPS, apply_error_jit, left_jacobian_so3_jit
 from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
 from navlab.estimator.dynamics import sandwich
 from navlab.sensors.context import NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L, NAV_Z
@@ -25,20 +25,26 @@ jit = numba.njit(cache=True)
 
 
 @jit
-def stack_measurements(models, codes, vals, sw, params, offsets, dims, R_EL, z, R_LB, v_L,
-                       omg_B, x, b_hat, b_off, relin):
-    """``(z, H, R, blocks)`` of all measurements of one KF step, stacked.
+def stack_measurements(models, ev, e0, e1, mdl, nav, omg_B, x, b_hat, b_off, relin):
+    """``(z, H, R, blocks)`` of the measurement events ``e0 .. e1-1`` of one KF step, stacked.
 
-    models: the compiled model of each measurement code; codes (E,): the events' codes; vals,
-    sw (E, MAX_VALUES): measured values (SI) and white-noise std; params (C, MAX_PARAMS),
-    offsets (C,), dims (C,): each code's parameters, first bias-state index (-1 none) and row
-    count at most.  Computed state R_EL, z (1,) [m], R_LB, v_L [m/s], mean body rate omg_B
-    [rad/s]; x (n,) the current error estimate; b_hat (n,) the bias estimates (from ``b_off``).
-    ``relin``: evaluate at ``c (+) x`` with the biases ``b_hat + x`` and return ``z + H x`` with
-    H times the composition Jacobian (docs/estimator.md section 4), so that ``z - H x`` is the
-    innovation there; otherwise at c (``z - H x`` the linearised innovation).  ``blocks`` (E+1,)
-    are the row offsets of the events (a model that does not apply now writes no row).
+    models: the compiled model of each measurement code; ev
+    (:class:`~navlab.estimator.records.Events`): the events' codes, measured values (SI) and
+    white-noise std; mdl (:class:`~navlab.estimator.records.Models`): each code's parameters,
+    first bias-state index (-1 none) and row count at most.  nav
+    (:class:`~navlab.estimator.naveq.NavArrays`): the computed state ``R_EL``, ``z`` (1,) [m],
+    ``R_LB``, ``v_EB_L`` [m/s]; omg_B (3,) the mean body rate [rad/s]; x (n,) the current error
+    estimate; b_hat (n,) the bias estimates (from ``b_off``).  ``relin``: evaluate at
+    ``c (+) x`` with the biases ``b_hat + x`` and return ``z + H x`` with H times the composition
+    Jacobian (docs/estimator.md section 4), so that ``z - H x`` is the innovation there;
+    otherwise at c (``z - H x`` the linearised innovation).  ``blocks`` (E+1,) are the row
+    offsets of the events (a model that does not apply now writes no row).
     """
+    codes = ev.code[e0:e1]
+    vals = ev.vals[e0:e1]
+    sw = ev.sw[e0:e1]
+    params, offsets, dims = mdl.params, mdl.offsets, mdl.dims
+    R_EL, z, R_LB, v_L = nav.R_EL, nav.z, nav.R_LB, nav.v_EB_L
     E = codes.shape[0]
     n = x.shape[0]
     mmax = 0
@@ -77,11 +83,11 @@ def stack_measurements(models, codes, vals, sw, params, offsets, dims, R_EL, z, 
         R = np.ascontiguousarray(R[:m, :m])
     if relin:
         J = np.empty((3, 3))
-        left_jacobian_so3_jit(x[6:9].copy(), J)
+        left_jacobian_so3_jit(x[I_EPS:I_EPS + 3].copy(), J)
         for r in range(m):
-            h0, h1, h2 = H[r, 6], H[r, 7], H[r, 8]
+            h0, h1, h2 = H[r, I_EPS], H[r, I_EPS + 1], H[r, I_EPS + 2]
             for j in range(3):
-                H[r, 6 + j] = h0 * J[0, j] + h1 * J[1, j] + h2 * J[2, j]
+                H[r, I_EPS + j] = h0 * J[0, j] + h1 * J[1, j] + h2 * J[2, j]
         for r in range(m):
             s = 0.0
             for j in range(n):
@@ -197,7 +203,7 @@ def jacobian_change(x_new, x_lin, v_L):
     de = 0.0
     dv = 0.0
     for i in range(3):
-        de = max(de, abs(x_new[6 + i] - x_lin[6 + i]))
-        dv = max(dv, abs(x_new[3 + i] - x_lin[3 + i]))
+        de = max(de, abs(x_new[I_EPS + i] - x_lin[I_EPS + i]))
+        dv = max(dv, abs(x_new[I_DV + i] - x_lin[I_DV + i]))
     speed = math.sqrt(v_L[0] * v_L[0] + v_L[1] * v_L[1] + v_L[2] * v_L[2])
     return max(de, dv / max(speed, 0.1))

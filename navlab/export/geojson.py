@@ -19,7 +19,7 @@ import numpy as np
 from navlab.core.datafiles import format_matrix, write_many
 from navlab.export.csv import csv_table
 from navlab.export.gpstime import iso_utc
-from navlab.export.solution import Solution, decimate_indices
+from navlab.export.solution import Solution, every_s_indices
 
 
 def _numbers(table: np.ndarray) -> list[list[str]]:
@@ -52,7 +52,7 @@ def split_antimeridian(lon_deg: np.ndarray, lat_deg: np.ndarray, h: np.ndarray) 
 
 def geojson_text(sol: Solution, kind: str, every: float | None = None) -> str:
     """The GeoJSON document of ``sol`` decimated to one point per ``every`` s (None: all)."""
-    sel = sol.select(decimate_indices(sol.t, every))
+    sel = sol.select(every_s_indices(sol.t, every))
     names, table = csv_table(sel)
     lon, lat, h = np.degrees(sel.long), np.degrees(sel.lat), -np.asarray(sel.z, dtype=float)
     parts = split_antimeridian(lon, lat, h)

@@ -18,7 +18,7 @@ import numpy as np
 
 from navlab.core.datafiles import format_matrix, write_many
 from navlab.export.gpstime import iso_utc, parse_iso_utc
-from navlab.export.solution import Solution, decimate_indices
+from navlab.export.solution import Solution, every_s_indices
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 GX_NS = "http://www.google.com/kml/ext/2.2"
@@ -26,7 +26,7 @@ GX_NS = "http://www.google.com/kml/ext/2.2"
 
 def kml_text(sol: Solution, kind: str, every: float | None = None) -> str:
     """The KML document of ``sol`` decimated to one point per ``every`` s (None: all)."""
-    sel = sol.select(decimate_indices(sol.t, every))
+    sel = sol.select(every_s_indices(sol.t, every))
     xyz = np.column_stack([np.degrees(sel.long), np.degrees(sel.lat), -np.asarray(sel.z, float)])
     lines = format_matrix(xyz).decode("ascii").split("\n")[:-1]
     coords = "\n".join(ln.replace(" ", ",") for ln in lines)

@@ -173,7 +173,7 @@ def load_solution(workdir: str | Path, realtime: bool = False,
     return sol
 
 
-def decimate_indices(t: np.ndarray, every: float | None) -> np.ndarray:
+def every_s_indices(t: np.ndarray, every: float | None) -> np.ndarray:
     """Indices of the first epoch in each ``every``-second bin from ``t[0]``, plus the last epoch.
 
     ``every`` None or 0: all epochs.  t : (N,) increasing, s.

@@ -12,14 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FIG_DIR", "SensorSeries", "use_backend", "plot_sensor", "draw_positions",
+__all__ = ["FIG_DIR", "SensorPanels", "plot_sensor", "draw_positions",
            "plot_positions", "plot_all"]
 
 FIG_DIR = "preproc_figures"
 
 
 @dataclass
-class SensorSeries:
+class SensorPanels:
     """What one sensor figure shows: times ``t`` (K,) [s after start_time]; ``panels`` title ->
     (K, n) array in display units; ``raw`` title -> (K, n) before compensation (dotted), same
     titles; ``labels`` per panel column names; ``unit`` per panel."""
@@ -31,21 +31,18 @@ class SensorSeries:
     raw: dict = field(default_factory=dict)
 
 
-def use_backend(show: bool) -> bool:
-    """Select Agg unless windows are wanted and possible; returns whether windows are shown."""
-    import matplotlib
-    if not show:
-        matplotlib.use("Agg", force=True)
-        return False
-    return True
-
-
-def plot_sensor(fig_dir: Path, s: SensorSeries, show: bool = False) -> Path:
+def plot_sensor(fig_dir: Path, s: SensorPanels, show: bool = False) -> Path:
     """One figure per sensor, a panel per quantity, saved as ``<fig_dir>/<name>.png``."""
-    import matplotlib.pyplot as plt
     n = len(s.panels)
-    fig, axes = plt.subplots(n, 1, figsize=(10, 2.6 * n + 0.8), sharex=True, squeeze=False,
-                             num=f"preproc: {s.name}", clear=True)
+    size = (10, 2.6 * n + 0.8)
+    if show:
+        import matplotlib.pyplot as plt
+        fig, axes = plt.subplots(n, 1, figsize=size, sharex=True, squeeze=False,
+                                 num=f"preproc: {s.name}", clear=True)
+    else:                               # off-screen: no pyplot figure, the backend untouched
+        from matplotlib.figure import Figure
+        fig = Figure(figsize=size)
+        axes = fig.subplots(n, 1, sharex=True, squeeze=False)
     for ax, (title, y) in zip(axes[:, 0], s.panels.items()):
         y = np.asarray(y).reshape(len(s.t), -1)
         labels = s.labels.get(title) or [None] * y.shape[1]
@@ -66,14 +63,12 @@ def plot_sensor(fig_dir: Path, s: SensorSeries, show: bool = False) -> Path:
 
 
 def _finish(fig, path: Path, show: bool) -> Path:
-    import matplotlib.pyplot as plt
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     if show:
+        import matplotlib.pyplot as plt
         plt.show(block=False)
         plt.pause(0.05)
-    else:
-        plt.close(fig)
     return path
 
 

@@ -68,29 +68,48 @@ def _split_time(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return sec, t - sec
 
 
-def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list):
-    """Rows of ``ncols`` finite floats, skipping bad lines (Issue per line); (M, ncols), lines."""
-    rows, nums = [], []
+def _parse_rows(path: Path, lines, ncols: int, first_line: int, issues: list, *,
+                delimiter: str | None = ",", usecols=None, textcols=(), texts=None):
+    """Rows of ``ncols`` fields split at ``delimiter`` (None: runs of blanks), skipping bad lines
+    (Issue per line).  The fields ``usecols`` (default all) must be finite floats; other fields
+    may hold anything; double quotes around fields are removed.  Returns (M, len(usecols)) floats
+    and the line numbers (M,); when ``texts`` is a list, the fields ``textcols`` of every kept row
+    are appended to it (a tuple of stripped strings per row)."""
+    cols = range(ncols) if usecols is None else list(usecols)
+    rows, nums, kept_texts = [], [], []
+    n0 = len(issues)
     for lineno, raw in enumerate(lines, start=first_line):
         s = raw.strip()
         if not s or s[0] in "%#":
             continue
-        toks = s.split(",")
+        toks = s.split(delimiter)
         if len(toks) != ncols:
             issues.append(Issue("columns", path.name, lineno, f"{len(toks)} fields, "
                                 f"expected {ncols}"))
             continue
+        if '"' in s:
+            toks = [t.strip().strip('"') for t in toks]
         try:
-            v = [float(x) for x in toks]
+            v = [float(toks[i]) for i in cols]
         except ValueError:
             issues.append(Issue("garbage", path.name, lineno, s[:40]))
             continue
-        if not all(math.isfinite(x) for x in v):
-            issues.append(Issue("garbage", path.name, lineno, "NaN/inf"))
-            continue
         rows.append(v)
         nums.append(lineno)
-    return np.array(rows, float).reshape(-1, ncols), np.array(nums, int)
+        if texts is not None:
+            kept_texts.append(tuple(toks[i].strip() for i in textcols))
+    A = np.array(rows, float).reshape(-1, len(cols))
+    nums = np.array(nums, int)
+    finite = np.isfinite(A).all(axis=1)          # NaN/inf tokens: checked once, vectorised
+    if not finite.all():
+        issues.extend(Issue("garbage", path.name, int(n), "NaN/inf") for n in nums[~finite])
+        issues[n0:] = sorted(issues[n0:], key=lambda i: i.line)
+        A, nums = A[finite], nums[finite]
+        kept_texts = [tx for tx, ok in zip(kept_texts, finite) if ok] if texts is not None \
+            else kept_texts
+    if texts is not None:
+        texts.extend(kept_texts)
+    return A, nums
 
 
 def _increasing(path: Path, t, lines, issues: list) -> np.ndarray:

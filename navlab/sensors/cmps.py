@@ -15,7 +15,8 @@ import numpy as np
 
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
-from navlab.core.errorstate import transport_matrix, wander_and_tanlat, yaw_pitch_north
+from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
+                                    yaw_pitch_north)
 from navlab.core.rotation import wrap_2pi, wrap_pi
 from navlab.sensors.base import DEG, AidingSensor, BiasFigures, BiasModel, interp_at
 from navlab.sensors.context import NAV_R_EL, NAV_R_LB, NAV_Z
@@ -69,14 +70,14 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     for j in range(3):
         aT[j] = a[0] * T[0, j] + a[1] * T[1, j] + a[2] * T[2, j]
     for j in range(3):
-        H[r0, 6 + j] = aT[j]
+        H[r0, I_EPS + j] = aT[j]
     # position: (-a T + tan(lat) e1^T T)[:, 0:2] C
     C = np.zeros((2, 2))
     transport_matrix(R_EL, ctx[NAV_Z], C)
     g0 = -aT[0] + tanlat * T[0, 0]
     g1 = -aT[1] + tanlat * T[0, 1]
-    H[r0, 0] = g0 * C[0, 0] + g1 * C[1, 0]
-    H[r0, 1] = g0 * C[0, 1] + g1 * C[1, 1]
+    H[r0, I_DP] = g0 * C[0, 0] + g1 * C[1, 0]
+    H[r0, I_DP + 1] = g0 * C[0, 1] + g1 * C[1, 1]
     if o >= 0:
         H[r0, o] = 1.0
     d = val[0] - bo - yaw                 # wrapped to (-pi, pi] as math.remainder

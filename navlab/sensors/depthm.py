@@ -13,6 +13,7 @@ import numpy as np
 
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
+from navlab.core.errorstate import I_DP
 from navlab.sensors.base import AidingSensor, BiasFigures, BiasModel, interp_at
 from navlab.sensors.context import NAV_Z
 
@@ -49,7 +50,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     R[r0, r0] = sw[0] * sw[0]
     bo = b[o] if o >= 0 else 0.0
     zv[r0] = val[0] - ctx[NAV_Z] - bo
-    H[r0, 2] = 1.0
+    H[r0, I_DP + 2] = 1.0
     if o >= 0:
         H[r0, o] = 1.0
     return 1

@@ -14,6 +14,7 @@ import numpy as np
 
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
+from navlab.core.errorstate import I_DV, I_EPS
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, interp_at,
                                  misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_R_LB, NAV_V_L
@@ -82,11 +83,11 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     vx = np.array([[0.0, -v_L[2], v_L[1]], [v_L[2], 0.0, -v_L[0]], [-v_L[1], v_L[0], 0.0]])
     for i in range(3):
         for j in range(3):
-            H[r0 + i, 3 + j] = R_LB[j, i]
+            H[r0 + i, I_DV + j] = R_LB[j, i]
             s = 0.0
             for k in range(3):
                 s += R_LB[k, i] * vx[k, j]
-            H[r0 + i, 6 + j] = s
+            H[r0 + i, I_EPS + j] = s
         if o >= 0:
             H[r0 + i, o + i] = 1.0
     for i in range(3):

@@ -12,7 +12,8 @@ from navlab.core import datafiles
 from navlab.core.datafiles import SensorData
 from navlab.sensors import registry
 
-__all__ = ["present_sensors", "read_sensor", "write_sensor", "sensor_file_names", "SensorData"]
+__all__ = ["present_sensors", "read_sensor", "write_sensor", "sensor_file_names", "stale_sensors",
+           "SensorData"]
 
 
 def _files(sensor: str):
@@ -47,3 +48,16 @@ def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
     sav_delta_v_acc_m=...)``), (N, k) or (N,), units as in D.2."""
     name, (tvf, meas) = _files(sensor)
     return datafiles.write_group(data_dir, name, tvf, meas, tv, arrays)
+
+
+def stale_sensors(data_dir, written) -> list[tuple[str, list[str]]]:
+    """``[(sensor, [its file names present]), ...]``: the sensors whose D.2 files are in
+    ``data_dir`` although the run that just wrote it did not write them (``written``: names).
+    The Estimator uses every sensor whose files are present (guide 4.1.2), so a command warns
+    about these; they are kept."""
+    folder = Path(data_dir)
+    out = []
+    for sensor in present_sensors(folder):
+        if sensor not in written:
+            out.append((sensor, [n for n in sensor_file_names(sensor) if (folder / n).exists()]))
+    return out

@@ -18,7 +18,7 @@ import numpy as np
 
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
-from navlab.core.errorstate import dp_xy_from_n_jit
+from navlab.core.errorstate import I_DP, dp_xy_from_n_jit
 from navlab.core.errors import DataFileError
 from navlab.core.geo import p_AB_N
 from navlab.sensors.base import DEG, AidingSensor, BiasFigures, BiasModel, interp_at
@@ -73,7 +73,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     for i in range(2):
         R[r0 + i, r0 + i] = sw[i] * sw[i]
     for i in range(2):
-        H[r0 + i, i] = 1.0
+        H[r0 + i, I_DP + i] = 1.0
         zv[r0 + i] = dp[i]
         if o >= 0:
             zv[r0 + i] -= b[o + i]

@@ -11,6 +11,7 @@ import numpy as np
 
 from navlab.core import datafiles
 from navlab.core.config.base import Section, key_fields
+from navlab.core.errorstate import I_DV
 from navlab.sensors.base import Measurement
 from navlab.sensors.context import NAV_V_L
 
@@ -25,7 +26,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
         R[r0 + i, r0 + i] = par[0] * par[0]
     for i in range(3):
         zv[r0 + i] = -ctx[NAV_V_L + i]
-        H[r0 + i, 3 + i] = 1.0
+        H[r0 + i, I_DV + i] = 1.0
     return 3
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core.errors import DataFileError
-from navlab.simulator.sensors import Quality
+from navlab.simulator.sensors import ErrorModel
 
 __all__ = ["intervals_path", "sim_quality_path", "quality_from_intervals", "load_sim_quality",
            "write_sim_quality"]
@@ -48,18 +48,18 @@ def _as_rows(q) -> list[np.ndarray]:
 
 
 def quality_from_intervals(tv, rows, n_dim: int, std_w, std_bias, T, *, scale=1.0,
-                           path=None) -> Quality:
+                           path=None) -> ErrorModel:
     """Per-measurement quality at times ``tv`` (K,) from interval rows (guide 5.2.1).
 
     rows : iterable of ``[t0, t1, std_w(n) [, std_bias(n) [, T(n)]]]`` (ini units);
     std_w, std_bias, T : (n,) or (K, n) ini values (ini units); scale : factor from ini units to SI applied
-    to the stds (pi/180 for the compass, else 1).  Returns :class:`Quality` in SI units with
+    to the stds (pi/180 for the compass, else 1).  Returns :class:`ErrorModel` in SI units with
     ``n_groups`` = most groups given by any row.  A row with a number of values that is not
     2 + n, 2 + 2n or 2 + 3n raises DataFileError (file and line).
     """
     tv = np.asarray(tv, float)
     K = len(tv)
-    q = Quality.constant(K, std_w, std_bias, T)
+    q = ErrorModel.constant(K, std_w, std_bias, T)
     groups = 0
     for i, r in enumerate(rows, 1):
         r = np.asarray(r, float)
@@ -83,13 +83,13 @@ def quality_from_intervals(tv, rows, n_dim: int, std_w, std_bias, T, *, scale=1.
 
 
 def load_sim_quality(workdir, sensor: str, tv, n_dim: int, std_w, std_bias, T, *,
-                     scale=1.0) -> Quality:
-    """Quality of ``sensor``'s K measurements at ``tv`` [s]: from the intervals file when present
+                     scale=1.0) -> ErrorModel:
+    """The error model (ErrorModel) of ``sensor``'s K measurements at ``tv`` [s]: from the intervals file when present
     (see :func:`quality_from_intervals`), else constant from the ini values (ini units, converted
     to SI with ``scale``)."""
     path = intervals_path(workdir, sensor)
     if path is None:
-        q = Quality.constant(len(tv), std_w, std_bias, T)
+        q = ErrorModel.constant(len(tv), std_w, std_bias, T)
         q.std_w *= scale
         q.std_bias *= scale
         return q
@@ -98,7 +98,7 @@ def load_sim_quality(workdir, sensor: str, tv, n_dim: int, std_w, std_bias, T, *
     return quality_from_intervals(tv, rows, n_dim, std_w, std_bias, T, scale=scale, path=path)
 
 
-def write_sim_quality(workdir, sensor: str, quality: Quality, *, scale=1.0) -> Path | None:
+def write_sim_quality(workdir, sensor: str, quality: ErrorModel, *, scale=1.0) -> Path | None:
     """Write ``<sensor>_sim_quality.txt`` (one row per measurement, ini units: the stds are
     divided by ``scale``) with the groups the intervals file gave; None when it gave none."""
     if quality.n_groups == 0:

@@ -43,7 +43,7 @@ class SensorOutput:
     tv: np.ndarray
     measurements: dict
     errors: object
-    quality: S.Quality | None = None
+    quality: S.ErrorModel | None = None
     steps: np.ndarray | None = None
     true_values: dict = field(default_factory=dict)
 
@@ -305,12 +305,8 @@ def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
 def _warn_stale(workdir: Path, enabled: set, log) -> None:
     """Warn about D.2 files of disabled sensors left in data/ (guide 4.1.2); they are kept."""
     from navlab.core.workdir import data_dir
-    from navlab.sensors import files as sensor_files
-    ddir = data_dir(workdir)
-    for sensor in sensor_files.present_sensors(ddir):
-        if sensor in enabled:
-            continue
-        names = [n for n in sensor_files.sensor_file_names(sensor) if (ddir / n).exists()]
+    from navlab.sensors.files import stale_sensors
+    for sensor, names in stale_sensors(data_dir(workdir), enabled):
         log.warning(f"{sensor} is not simulated ({sensor}_available = 0) but data/ still holds "
                     f"{', '.join(names)} from an earlier run; the Estimator will use them "
                     "(guide 4.1.2): rename or delete them")
@@ -325,6 +321,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
     into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
     User errors raise :class:`navlab.core.errors.NavlabError`.
     """
+    from navlab.core.config.initial import initial_state
     from navlab.sensors.configs import load_simulator_configs
     from navlab.core.log import RunLog
     workdir = Path(workdir)
@@ -346,11 +343,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         omg, vd, desc = evaluate_rates(workdir, t[:-1], sim.h, progress=not quiet)
         log.info(f"trajectory: {desc}")
         timing["trajrate"] = time.perf_counter() - t0
-        init = TrajectoryInit(
-            lat=sim.Latitude_deg * _DEG, lon=sim.Longitude_deg * _DEG,
-            wa=sim.Wander_azimuth_deg * _DEG, z=sim.z, roll=sim.roll_deg * _DEG,
-            pitch=sim.pitch_deg * _DEG, yaw_north=sim.yaw_deg * _DEG,
-            v_EB_B=(sim.v_EB_B_x, sim.v_EB_B_y, sim.v_EB_B_z))
+        init = TrajectoryInit(*initial_state(sim))
         t0 = time.perf_counter()
         truth = simulate_trajectory(init, t, omg, vd)
         timing["trajectory"] = time.perf_counter() - t0

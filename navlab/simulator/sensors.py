@@ -37,12 +37,12 @@ import numpy as np
 
 from navlab.sensors.base import misalignment_R_SB, scale_and_misalign
 
-__all__ = ["Quality", "IMUParams", "IMUErrors", "AidingErrors", "markov_series", "simulate_imu",
+__all__ = ["ErrorModel", "IMUParams", "IMUErrors", "AidingErrors", "markov_series", "simulate_imu",
            "simulate_aiding_errors"]
 
 
 @dataclass
-class Quality:
+class ErrorModel:
     """Per-measurement error parameters of one aiding sensor with n axes (K measurements).
 
     std_w (K, n): white-noise std; std_bias (K, n): Markov bias std; T (K, n): bias time constant
@@ -56,8 +56,8 @@ class Quality:
     n_groups: int = 0
 
     @classmethod
-    def constant(cls, K: int, std_w, std_bias, T) -> "Quality":
-        """Quality from ini values for K measurements: each (n,), (K, n) or scalar."""
+    def constant(cls, K: int, std_w, std_bias, T) -> "ErrorModel":
+        """The error model from ini values for K measurements: each (n,), (K, n) or scalar."""
         n = np.atleast_1d(np.asarray(std_w, float)).shape[-1]
         f = lambda v: np.array(np.broadcast_to(np.asarray(v, float), (K, n)))
         return cls(std_w=f(std_w), std_bias=f(std_bias), T=f(T), n_groups=0)
@@ -211,7 +211,7 @@ class AidingErrors:
         return self.bias + self.const + self.white
 
 
-def simulate_aiding_errors(tv, quality: Quality, std_const, rng: np.random.Generator, *,
+def simulate_aiding_errors(tv, quality: ErrorModel, std_const, rng: np.random.Generator, *,
                            std_sf=None, std_misalign=None) -> AidingErrors:
     """Draw the errors of one aiding sensor at its measurement times ``tv`` (K,).
 

@@ -11,11 +11,11 @@ initial uncertainty used by navlab-cov to make ``initial_P_KF_u.txt``) is :data:
 from __future__ import annotations
 
 from navlab.core.config.base import KeyFields, Section, key_fields
+from navlab.core.config.initial import initial_state_keys
 
 __all__ = ["EST_HEAD", "est_cross_check", "COV_HEAD", "was_used_for_init_key"]
 
 _G = Section("General parameters")
-_N = Section("Naveq initialization")
 
 EST_HEAD: KeyFields = key_fields(
     use_entire_IMU_interval=_G.key(
@@ -44,17 +44,7 @@ EST_HEAD: KeyFields = key_fields(
     max_KF_interval_s=_G.key(
         "s", "longest time the Kalman filter goes without a step (it then predicts without "
         "measurements)", "positive", default=1.0, ext=True),
-    Latitude_deg=_N.key("deg", "initial latitude", "latitude", ex=60),
-    Longitude_deg=_N.key("deg", "initial longitude", ex=10),
-    Wander_azimuth_deg=_N.key("deg", "initial wander azimuth angle", ex=0),
-    z=_N.key("m", "initial depth (z = p_LB_L_z), positive below sea level", ex=50),
-    roll_deg=_N.key("deg", "initial roll", ex=0),
-    pitch_deg=_N.key("deg", "initial pitch", ex=0),
-    yaw_deg=_N.key("deg", "initial yaw", ex=90),
-    v_EB_B_x=_N.key("m/s", "initial velocity v_EB_B, x (forward)", ex=2),
-    v_EB_B_y=_N.key("m/s", "initial velocity v_EB_B, y (starboard)", ex=0),
-    v_EB_B_z=_N.key("m/s", "initial velocity v_EB_B, z (down)", ex=0),
-)
+) + initial_state_keys("Naveq initialization")
 
 
 def est_cross_check(self) -> None:

@@ -10,12 +10,12 @@ guide's two rate keys.  navlab extensions (UNIX start time, raw position wild po
 from __future__ import annotations
 
 from navlab.core.config.base import KeyFields, Section, key_fields
+from navlab.core.config.initial import initial_state_keys
 
 __all__ = ["SIM_HEAD", "SIM_TAIL", "sim_cross_check", "rate_keys", "available_key"]
 
 _G = Section("General parameters")
 _X = Section("navlab extensions (optional)")
-_T = Section("Trajectory initialization")
 
 SIM_HEAD: KeyFields = key_fields(
     sim_starttime=_G.key("s", "start of the simulated interval", ex=0),
@@ -38,17 +38,7 @@ SIM_TAIL: KeyFields = key_fields(
     raw_posm_wildpoint_size_m=_X.key(
         "m", "std of the horizontal offset of a raw position wild point", "nonneg", default=25.0,
         ext=True),
-    Latitude_deg=_T.key("deg", "initial latitude", "latitude", ex=60),
-    Longitude_deg=_T.key("deg", "initial longitude", ex=10),
-    Wander_azimuth_deg=_T.key("deg", "initial wander azimuth angle", ex=0),
-    z=_T.key("m", "initial depth (z = p_LB_L_z), positive below sea level", ex=50),
-    roll_deg=_T.key("deg", "initial roll", ex=0),
-    pitch_deg=_T.key("deg", "initial pitch", ex=0),
-    yaw_deg=_T.key("deg", "initial yaw", ex=90),
-    v_EB_B_x=_T.key("m/s", "initial velocity v_EB_B, x (forward)", ex=2),
-    v_EB_B_y=_T.key("m/s", "initial velocity v_EB_B, y (starboard)", ex=0),
-    v_EB_B_z=_T.key("m/s", "initial velocity v_EB_B, z (down)", ex=0),
-)
+) + initial_state_keys("Trajectory initialization")
 
 
 def available_key(sensor: str, meaning: str) -> KeyFields:

@@ -1,0 +1,71 @@
+"""A new aiding sensor is one definition plus one registration line (docs/architecture.md).
+
+The toy speed-over-ground sensor of tests/toy_sensor.py is registered here and nothing else of
+navlab is changed: navlab-new writes its ini file and keys, the simulator simulates it, the
+estimator gives it a bias state and processes it with its compiled model, and the plot menu draws
+its bias, quality-control, true-error and innovation figures.
+"""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+
+from navlab.core.results import load_results  # noqa: E402
+from navlab.estimator.run import run_estimator  # noqa: E402
+from navlab.plot.menu import run_plot  # noqa: E402
+from navlab.sensors import configs, registry  # noqa: E402
+from navlab.simulator.run import run_simulator  # noqa: E402
+from navlab.templates import new_workdir  # noqa: E402
+from toy_sensor import SOG  # noqa: E402
+
+
+def _set(path, key, value):
+    text = path.read_text()
+    lines = [f"{key} = {value}" if ln.split("=")[0].strip() == key else ln
+             for ln in text.splitlines()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
+    base = tmp_path / "without"
+    new_workdir("sim", base)
+    run_simulator(base, quiet=True, plot=False)
+    with registry.registered(SOG):                      # the registration line
+        wd = tmp_path / "with"
+        new_workdir("sim", wd)
+        assert (wd / "sog_sim.ini").is_file()
+        assert "std_w_sog" in (wd / "estimator.ini").read_text()
+        assert "sog_available" in (wd / "simulator.ini").read_text()
+        sim = run_simulator(wd, quiet=True, plot=False)
+        assert sim.counts["sog"] == 241                  # 0..240 s at 1 Hz
+        # the other sensors' random streams are unchanged by the new sensor
+        for name in ("IMU_tv.txt", "sav_delta_theta_gyro_m.txt", "sav_n_E_posm_m.txt",
+                     "sav_v_EB_B_DVL_m.txt"):
+            assert (wd / "data" / name).read_bytes() == (base / "data" / name).read_bytes()
+        est = run_estimator(wd, quiet=True, plot=False)
+        s = est.summary
+        assert "sog" in s["sensors_used"] and s["n_states"] == 23
+        assert s["n_measurements_used"]["sog"] >= 230    # all but the slow start
+        rms = s["innovation_rms_standardized"]["sog"][0]
+        assert 0.7 < rms < 1.3, rms                       # the model fits the simulated sensor
+        store = load_results(wd)
+        simstore = load_results(wd, store="sim")
+        b = np.asarray(store["sav_Dv_sog_bias_smooth"])
+        b_std = np.asarray(store["sav_std_Dv_sog_bias_smooth"])
+        kf_t = np.asarray(store["KF_tv"])
+        b_true = np.interp(kf_t, np.asarray(simstore["sog_tv"]),
+                           np.asarray(simstore["sav_Dv_sog_bias"]))
+        assert np.mean(np.abs(b - b_true) <= 3 * b_std) > 0.95
+        files = run_plot(wd, save=tmp_path / "figs", all_figures=True)
+        names = {p.name for p in files}
+        for f in ("fig43_bias_sog.png", "fig44_bias_err_sog.png", "fig59_QC_sog.png",
+                  "fig67_true_err_sog.png", "fig76_innov_sog.png"):
+            assert f in names, f
+        assert "sog" in configs.estimator_config().__dataclass_fields__["std_w_sog"].name
+    # unregistered again: navlab is as before
+    assert "sog" not in registry.aiding_names()
+    assert "std_w_sog" not in configs.estimator_config().__dataclass_fields__

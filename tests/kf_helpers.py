@@ -3,43 +3,18 @@ and true errors of the estimator against the simulator's truth (data/results/sim
 
 from __future__ import annotations
 
-import re
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-SHARED = Path(__file__).parents[1] / ".." / "shared"
-LEGACY = SHARED / "legacy-ini"
-
-TRAJRATE_M = """omg_LB_B_a_deg = [0 , 7*sin(0.17*2*pi*t) , 0 ]'; % oscillate in pitch
-v_EB_B_d_a = [0,0,0]';
-if t >= 100 & t < 110, v_EB_B_d_a = [0.21,0,0]'; end; % accelerate
-% Converts the angular rate in deg/s to radians/s
-omg_LB_B_a=rad(omg_LB_B_a_deg);
-"""
+from legacy_fixtures import legacy_workdir, set_key  # noqa: F401  (set_key: for the tests)
 
 
-def set_key(path: Path, key: str, value) -> None:
-    """Replace the value text of ``key = value`` in an ini file (first occurrence)."""
-    text = path.read_text()
-    new, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%\s;]+)", rf"\g<1>{value}", text,
-                     count=1)
-    if n == 0:
-        new = text + f"\n{key} = {value}\n"
-    path.write_text(new)
-
-
-def example_workdir(tmp: Path, trajrate: str = TRAJRATE_M) -> Path:
-    """The guide's example working directory (legacy ini files + compass keys + Trajrate.m)."""
-    wd = Path(tmp)
-    wd.mkdir(parents=True, exist_ok=True)
-    for f in LEGACY.glob("*.ini"):
-        shutil.copy(f, wd / f.name)
-    with open(wd / "cmps_sim.ini", "a") as fh:
-        fh.write("\nstd_w_cmps_deg = 0.01\nstd_Dyaw_cmps_bias_deg = 0.9\nT_Dyaw_cmps_bias = 600\n")
-    (wd / "Trajrate.m").write_text(trajrate)
-    return wd
+def example_workdir(tmp: Path, trajrate: str | None = None) -> Path:
+    """The guide's example working directory: the 2003 legacy working directory of
+    tests/data/legacy/workdir-2003 (Appendix E values, the compass keys the guide lost,
+    Trajrate.m); ``trajrate`` replaces its Trajrate.m."""
+    return legacy_workdir(tmp, trajrate=trajrate)
 
 
 def truth_at(sim, t):

@@ -19,8 +19,10 @@ from navlab.config import (CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSi
 from navlab.errors import ConfigError, NavlabWarning
 from navlab.ini import read_ini
 
+from legacy_fixtures import APPENDIX_E, WORKDIR_2003, set_key
+
 ROOT = Path(__file__).parents[1]
-LEGACY = ROOT / ".." / "shared" / "legacy-ini"
+
 CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg\n"
                 "T_Dyaw_cmps_bias = 600 % s\n")
 #: the navlab extension keys with their defaults, as specified for navlab (not in the 2003 guide)
@@ -43,17 +45,19 @@ EXTENSIONS = {
 }
 
 
-@pytest.fixture
-def legacy_dir(tmp_path):
-    """A working directory holding the legacy ini files (cmps_sim.ini completed)."""
-    if not LEGACY.is_dir():
-        pytest.skip(f"legacy ini files not available at {LEGACY}")
+@pytest.fixture(params=["appendix-e", "workdir-2003"])
+def legacy_dir(tmp_path, request):
+    """A working directory holding the legacy ini files: the guide's Appendix E as printed
+    (LF, ASCII) with the three lost compass keys appended, or the 2003 working directory
+    (CRLF, latin-1 comments, the keys restored in its cmps_sim.ini)."""
     wd = tmp_path / "wd"
     wd.mkdir()
-    for p in LEGACY.glob("*.ini"):
+    src = APPENDIX_E if request.param == "appendix-e" else WORKDIR_2003
+    for p in src.glob("*.ini"):
         shutil.copy(p, wd / p.name)
-    with open(wd / "cmps_sim.ini", "a") as fh:
-        fh.write("\n" + CMPS_MISSING)
+    if src == APPENDIX_E:
+        with open(wd / "cmps_sim.ini", "a") as fh:
+            fh.write("\n" + CMPS_MISSING)
     return wd
 
 
@@ -62,14 +66,10 @@ def legacy_path(wd: Path, cls) -> Path:
 
 
 def set_line(path: Path, key: str, value: str) -> int:
-    """Replace the value of ``key`` in an ini file; return its line number."""
-    lines = path.read_text().splitlines()
-    for i, line in enumerate(lines):
-        if re.match(rf"\s*{key}\s*=", line):
-            lines[i] = f"{key} = {value}"
-            path.write_text("\n".join(lines) + "\n")
-            return i + 1
-    raise AssertionError(f"{key} not in {path}")
+    """Replace the value of ``key`` in an ini file (every other byte kept); return its line
+    number."""
+    assert re.search(rf"(?m)^\s*{key}\s*=", path.read_bytes().decode("latin-1")), (key, path)
+    return set_key(path, key, value)
 
 
 def test_legacy_set_loads_with_guide_values(legacy_dir, recwarn):
@@ -103,9 +103,7 @@ def test_extension_keys_optional_with_defaults():
 
 
 def test_cmps_without_the_lost_keys_lists_all_three(tmp_path):
-    if not LEGACY.is_dir():
-        pytest.skip(f"legacy ini files not available at {LEGACY}")
-    shutil.copy(LEGACY / "cmps_sim.ini", tmp_path / "cmps_sim.ini")
+    shutil.copy(APPENDIX_E / "cmps_sim.ini", tmp_path / "cmps_sim.ini")
     with pytest.raises(ConfigError) as exc:
         load_config(CmpsSimConfig, tmp_path)
     msg = str(exc.value)
@@ -130,7 +128,7 @@ def test_missing_file(tmp_path):
 
 def test_unknown_key_suggests(legacy_dir):
     path = legacy_dir / "DVL_sim.ini"
-    n = len(path.read_text().splitlines())
+    n = len(path.read_bytes().splitlines())
     with open(path, "a") as fh:
         fh.write("std_w_DLV_x = 0.1 % typo\n")
     with pytest.warns(NavlabWarning) as rec:
@@ -143,7 +141,7 @@ def test_unknown_key_suggests(legacy_dir):
 def test_duplicate_key_last_wins(legacy_dir):
     path = legacy_dir / "DVL_sim.ini"
     first = set_line(path, "h_DVL", "1")
-    n = len(path.read_text().splitlines())
+    n = len(path.read_bytes().splitlines())
     with open(path, "a") as fh:
         fh.write("h_DVL = 2\n")
     with pytest.warns(NavlabWarning, match=rf"{path}:{first}.*{path}:{n + 1}"):

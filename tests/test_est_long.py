@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kf_helpers import LEGACY, example_workdir, set_key, sim_data
+from kf_helpers import example_workdir, set_key, sim_data
 
 T_END = 86_400.0
 TEMPLATE_TRAJRATE = Path(__file__).parents[1] / "navlab" / "templates" / "trajrate.py"
@@ -19,8 +19,6 @@ TEMPLATE_TRAJRATE = Path(__file__).parents[1] / "navlab" / "templates" / "trajra
 
 @pytest.mark.slow
 def test_24_hours_covariance_stays_symmetric_positive_definite(tmp_path):
-    if not LEGACY.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
     from navlab.config import CovMatrixConfig, load_config
     from navlab.estimator.covariance import make_cov_matrix
     from navlab.estimator.inputs import read_inputs

@@ -52,7 +52,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from kf_helpers import (LEGACY, aiding_bias_truth, example_workdir, imu_bias_truth, set_key,
+from kf_helpers import (aiding_bias_truth, example_workdir, imu_bias_truth, set_key,
                         sim_data, sim_store, truth_at)
 
 T_END = 30.0
@@ -150,8 +150,6 @@ def _stack(runs, src):
 
 @pytest.mark.slow
 def test_monte_carlo_consistency(tmp_path):
-    if not LEGACY.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
     wd = _setup(tmp_path)
     rng = np.random.default_rng(20240613)
     runs = [_one_run(wd, 100 + s, rng) for s in range(N_SEEDS)]
@@ -192,8 +190,6 @@ def test_initial_values_from_the_sensors(tmp_path):
     300 seeds.  Measured: ANEES 21.96 at t = 0 and 21.91 at 0.4 s (bounds 21.26-22.76,
     22 states); processing the first measurements again gave 29.2 and 26.3, and navlab-cov's
     former ``max(std^2, P_bias)`` made P0 singular (dp + b_posm exactly 0)."""
-    if not LEGACY.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
     wd = _setup(tmp_path, yaw_std_deg=0, used_for_init=1)
     for k in ("x", "y", "z"):
         set_key(wd / "cov_matrix.ini", f"std_dp_L_{k}", 0)
@@ -239,8 +235,6 @@ def test_guide_initial_yaw_2_deg(tmp_path):
     uncorrected computed state, one update pass): (e/s)^2 of eps_z, dv_L_x and the compass
     bias 1.75, coverage 0.978; with the L-frame force only 1.73; with z and H at the corrected
     state too 1.31 (0.990); with the second update pass 0.98."""
-    if not LEGACY.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
     wd = _setup(tmp_path, yaw_std_deg=2.0)
     rng = np.random.default_rng(11)
     M = N_SEEDS
@@ -265,8 +259,6 @@ def test_guide_initial_yaw_2_deg(tmp_path):
 def test_in_memory_run_equals_the_files(tmp_path):
     """The Monte Carlo seeds run in memory: the estimator inputs from the simulator's result
     equal those read back from data/, and the truth used equals data/results/sim."""
-    if not LEGACY.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
     from navlab.estimator.inputs import read_inputs
     from navlab.results import load_results
     from navlab.simulator.run import run_simulator

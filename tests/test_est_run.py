@@ -3,14 +3,14 @@ sensor dropouts, IMU + depth only, wrong models, naveq only, ZUPT, quality files
 
 from __future__ import annotations
 
+import re
 import shutil
 
 import numpy as np
 import pytest
 
-from kf_helpers import LEGACY, example_workdir, set_key, truth_at
+from kf_helpers import example_workdir, set_key, truth_at
 
-pytestmark = pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent")
 
 
 @pytest.fixture(scope="module")
@@ -195,14 +195,21 @@ def test_sensor_values_for_init_writes_values_only(example, tmp_path):
     from navlab.estimator.init import get_sensor_values_for_init
     from navlab.config import EstimatorConfig, load_config
     wd = _copy(example, tmp_path)
-    before = (wd / "Estimator.ini").read_text()
+    before = (wd / "Estimator.ini").read_bytes()            # CRLF, latin-1 comments
     text = get_sensor_values_for_init(wd, t=50.0, write=True)
     assert "Latitude_deg = 60.0000" in text and "yaw_deg = 90." in text
-    after = (wd / "Estimator.ini").read_text()
-    assert (wd / "Estimator.ini.bak").read_text() == before
-    # comments survive, only values changed
-    assert after.count("\n") == before.count("\n")
-    assert "% Initial depth (note: z = p_LB_L_z) (meters)" in after
+    after = (wd / "Estimator.ini").read_bytes()
+    assert (wd / "Estimator.ini.bak").read_bytes() == before
+    # only the value texts of the initial-value keys changed: every other line, its comment
+    # and its line end (CRLF) are byte for byte the same
+    a, b = before.splitlines(keepends=True), after.splitlines(keepends=True)
+    assert len(a) == len(b)
+    changed = {re.match(rb"\s*(\w+)", y).group(1).decode() for x, y in zip(a, b) if x != y}
+    assert changed and changed <= {"Latitude_deg", "Longitude_deg", "z", "roll_deg", "pitch_deg",
+                                   "yaw_deg", "v_EB_B_x", "v_EB_B_y", "v_EB_B_z"}, changed
+    for x, y in zip(a, b):
+        if x != y:
+            assert x.split(b"%")[1:] == y.split(b"%")[1:] and y.endswith(b"\r\n"), (x, y)
     cfg = load_config(EstimatorConfig, wd)
     from navlab.results import load_results
     sim = load_results(wd, "sim")

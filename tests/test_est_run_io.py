@@ -13,10 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from kf_helpers import LEGACY, example_workdir, set_key
+from kf_helpers import example_workdir, set_key
 
 ROOT = Path(__file__).parents[1]
-pytestmark = pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent")
 
 
 @pytest.fixture(scope="module")

@@ -3,9 +3,8 @@
 import numpy as np
 import pytest
 
-from kf_helpers import LEGACY, example_workdir, set_key
+from kf_helpers import example_workdir, set_key
 
-pytestmark = pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent")
 
 STILL = "omg_LB_B_a = [0, 0, 0]';\nv_EB_B_d_a = [0, 0, 0]';\n"
 

@@ -1,4 +1,5 @@
-"""navlab.ini: the legacy ini syntax (guide Appendix E files byte for byte) and the writer."""
+"""navlab.ini: the legacy ini syntax (the guide's Appendix E files as printed, and the same files as a
+2003 Windows working directory: CRLF, latin-1 comments; tests/data/legacy/) and the writer."""
 
 from __future__ import annotations
 
@@ -16,14 +17,13 @@ from hypothesis import strategies as st
 from navlab.errors import IniError, NavlabWarning
 from navlab.ini import IniItem, IniSection, format_value, parse_ini_text, read_ini, write_ini
 
-LEGACY = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
-LEGACY_FILES = sorted(LEGACY.glob("*.ini")) if LEGACY.is_dir() else []
+from legacy_fixtures import APPENDIX_E, CMPS_LOST_KEYS, WORKDIR_2003
+
+LEGACY_FILES = sorted(APPENDIX_E.glob("*.ini")) + sorted(WORKDIR_2003.glob("*.ini"))
 
 
 def legacy(name: str) -> Path:
-    if not LEGACY.is_dir():
-        pytest.skip(f"legacy ini files not available at {LEGACY}")
-    return LEGACY / name
+    return APPENDIX_E / name
 
 
 def key_lines(path: Path) -> dict[str, int]:
@@ -38,9 +38,16 @@ def key_lines(path: Path) -> dict[str, int]:
 
 # ------------------------------------------------------------------------------ legacy files
 
-@pytest.mark.parametrize("name", [p.name for p in LEGACY_FILES] or ["(absent)"])
-def test_every_legacy_file_parses(name, recwarn):
-    path = legacy(name)
+def test_the_fixtures_are_there():
+    """Nine ini files in each fixture folder (the guide's E.1.1-E.3); the 2003 copies CRLF."""
+    assert len(LEGACY_FILES) == 18
+    for p in WORKDIR_2003.glob("*.ini"):
+        data = p.read_bytes()
+        assert data.count(b"\r\n") == data.count(b"\n") > 0, p.name
+
+
+@pytest.mark.parametrize("path", LEGACY_FILES, ids=lambda p: f"{p.parent.name}/{p.name}")
+def test_every_legacy_file_parses(path, recwarn):
     ini = read_ini(path)
     assert ini.warnings == []
     assert not [w for w in recwarn if issubclass(w.category, NavlabWarning)]
@@ -72,6 +79,24 @@ def test_legacy_spot_values():
     sim = read_ini(legacy("Simulator.ini"))
     assert sim["random_seed"] == 1977 and sim["h"] == 0.1
     assert len(read_ini(legacy("cmps_sim.ini")).entries) == 2
+
+
+@pytest.mark.parametrize("name", [p.name for p in sorted(APPENDIX_E.glob("*.ini"))])
+def test_2003_workdir_reads_as_the_guide(name):
+    """CRLF and latin-1 comments change nothing: every key of the 2003 copy has the value, the
+    raw text and the comment of the guide's file; cmps_sim.ini has the three lost keys more."""
+    guide, old = read_ini(APPENDIX_E / name), read_ini(WORKDIR_2003 / name)
+    extra = set(CMPS_LOST_KEYS) if name == "cmps_sim.ini" else set()
+    assert set(old.entries) == set(guide.entries) | extra
+    for key, e in guide.entries.items():
+        o = old.entries[key]
+        assert (o.raw, o.comment) == (e.raw, e.comment), key
+        assert type(o.value) is type(e.value) and o.value == e.value, key
+    for key, value in CMPS_LOST_KEYS.items() if extra else ():
+        assert old[key] == value
+    if name in ("Simulator.ini", "Estimator.ini", "IMU_sim.ini", "preproc.ini"):
+        assert b"\r\n% " in (WORKDIR_2003 / name).read_bytes()
+        assert any(b > 127 for b in (WORKDIR_2003 / name).read_bytes())   # latin-1 comment
 
 
 # ------------------------------------------------------------------------------ syntax

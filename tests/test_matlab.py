@@ -8,7 +8,6 @@ mod, rem, round, colon and concatenation.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +18,7 @@ from navlab.errors import NavlabError
 from navlab.simulator.matlab import (MatlabRuntimeError, MatlabSyntaxError, compile_matlab,
                                      load_matlab, run_matlab)
 
-SHARED = Path(__file__).parents[1] / ".." / "shared"
+from legacy_fixtures import APPENDIX_E, WORKDIR_2003
 
 GUIDE_LINES = """\
 omg_LB_B_a_deg = [0 , 7*sin(0.17*2*pi*t) , 0 ]'; % oscillate in pitch
@@ -237,12 +236,22 @@ def test_guide_example(header, t):
     np.testing.assert_array_equal(vd, vd_ref)
 
 
-def test_guide_fragment_file_from_shared():
-    path = SHARED / "legacy-ini" / "Trajrate_fragment.m"
-    if not path.exists():
-        pytest.skip("shared legacy-ini folder is absent")
-    mf = load_matlab(path)
+def test_guide_fragment_file():
+    """The E.1.7 fragment as the guide prints it (its first lines lost): no omg_LB_B_a_deg is
+    assigned, so both outputs keep their zero defaults."""
+    mf = load_matlab(APPENDIX_E / "Trajrate_fragment.m")
     assert mf(5.0, 0.01) == ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("t", [0.0, 50.0, 105.0, 120.0])
+def test_2003_trajrate_file(t):
+    """The 2003 working directory's Trajrate.m (function header, CRLF, a latin-1 comment, the
+    guide's constructs) gives what the guide's lines written in numpy give."""
+    mf = load_matlab(WORKDIR_2003 / "Trajrate.m")
+    omg, vd = mf(t, 0.1)
+    omg_ref, vd_ref = guide_numpy(t)
+    np.testing.assert_allclose(omg, omg_ref, rtol=1e-15, atol=1e-18)
+    np.testing.assert_array_equal(vd, vd_ref)
 
 
 def test_omg_deg_only_is_converted_at_the_end():

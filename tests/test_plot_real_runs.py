@@ -12,13 +12,12 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from kf_helpers import LEGACY, example_workdir, set_key  # noqa: E402
+from kf_helpers import example_workdir, set_key  # noqa: E402
 from navlab.plot.data import load_plot_data  # noqa: E402
 from navlab.plot.figures_summary import bias_rows  # noqa: E402
 from navlab.plot.registry import available_numbers, load_all  # noqa: E402
 
-pytestmark = [pytest.mark.skipif(not LEGACY.is_dir(), reason="shared/legacy-ini is absent"),
-              pytest.mark.slow]
+pytestmark = pytest.mark.slow
 
 GUIDE_FIGS = {1, 2, 3, 4, 11, 21, 23, 25, 45, 46, 53, 54, 55, 56, 57, 58}
 

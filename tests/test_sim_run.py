@@ -3,7 +3,6 @@ sensor switching, time-vector and quality files, stale files, bad input."""
 
 import filecmp
 import math
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -13,15 +12,9 @@ from navlab.errors import ConfigError, NavlabError
 from navlab.simulator.run import run_simulator
 from navlab.simulator.timevectors import make_and_save_sensor_tv, parse_tv_intervals
 
-SHARED = Path(__file__).parents[1] / ".." / "shared"
-LEGACY = SHARED / "legacy-ini"
+from legacy_fixtures import SIM_FILES, legacy_workdir
+
 CMPS_KEYS = "std_w_cmps_deg = 0.01\nstd_Dyaw_cmps_bias_deg = 0.9\nT_Dyaw_cmps_bias = 600\n"
-TRAJRATE_M = """function [omg_LB_B_a, v_EB_B_d_a] = Trajrate(t, h)
-omg_LB_B_a_deg = [0 , 7*sin(0.17*2*pi*t) , 0 ]'; % oscillate in pitch
-if t >= 100 & t < 110, v_EB_B_d_a = [0.21,0,0]'; end; % accelerate
-% Converts the angular rate in deg/s to radians/s
-omg_LB_B_a=rad(omg_LB_B_a_deg);
-"""
 
 SIM_INI = """sim_starttime = 0
 sim_stoptime = {stop}
@@ -96,16 +89,9 @@ def _data_files(d: Path):
 
 
 def test_guide_example_workdir_runs_as_is(tmp_path):
-    if not LEGACY.is_dir():
-        pytest.skip("the shared legacy ini files are not available")
-    wd = tmp_path / "guide"
-    wd.mkdir()
-    for name in ("Simulator.ini", "IMU_sim.ini", "posm_sim.ini", "depthm_sim.ini", "DVL_sim.ini",
-                 "cmps_sim.ini"):
-        shutil.copy(LEGACY / name, wd / name)
-    with open(wd / "cmps_sim.ini", "a") as fh:
-        fh.write("\n" + CMPS_KEYS)
-    (wd / "Trajrate.m").write_text(TRAJRATE_M)
+    """The 2003 legacy working directory (tests/data/legacy/workdir-2003: the guide's Simulator.ini
+    and sensor files, CRLF, latin-1 comments, Trajrate.m with a function header) runs as it is."""
+    wd = legacy_workdir(tmp_path / "guide", names=SIM_FILES + ("Trajrate.m",))
     r = run_simulator(wd, quiet=True, plot=False)
     assert r.seed == 1977
     assert r.counts == {"IMU": 2400, "posm": 49, "depthm": 481, "DVL": 241, "cmps": 601}

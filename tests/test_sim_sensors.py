@@ -2,9 +2,6 @@
 posm conversion checked with FFI's nvector package."""
 
 import math
-import re
-import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,15 +9,9 @@ import pytest
 from navlab.simulator import sensors as S
 from navlab.simulator.quality import quality_from_intervals
 
+from legacy_fixtures import legacy_workdir, set_key
+
 D = math.pi / 180
-
-
-def _set(path: Path, key: str, value) -> None:
-    """Set ``key = value`` in an ini file (first occurrence replaced, else appended)."""
-    text = path.read_text()
-    new, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%\s;]+)", rf"\g<1>{value}", text,
-                     count=1)
-    path.write_text(new if n else text + f"\n{key} = {value}\n")
 
 
 def _imu_params(**kw):
@@ -175,11 +166,7 @@ def test_depth_dependent_posm_bias_std_follows_depth_times_tan_angle(tmp_path):
     (RMS within 10 %), i.e. the std grows in proportion to the depth."""
     from scipy import stats
     from navlab.simulator.run import run_simulator
-    legacy = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
-    if not legacy.is_dir():
-        pytest.skip("shared/legacy-ini is absent")
-    for f in ("Simulator.ini", "posm_sim.ini"):
-        shutil.copy(legacy / f, tmp_path / f)
+    legacy_workdir(tmp_path, names=("Simulator.ini", "posm_sim.ini"))
     (tmp_path / "trajrate.py").write_text(
         "def trajrate(t, h):\n    return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)\n")
     sim = tmp_path / "Simulator.ini"
@@ -187,12 +174,12 @@ def test_depth_dependent_posm_bias_std_follows_depth_times_tan_angle(tmp_path):
                        ("depthm_available", 0), ("DVL_available", 0), ("cmps_available", 0),
                        ("save_sim_data_to_files", 0), ("skip_simulation_plot", 1),
                        ("random_seed", 31)):
-        _set(sim, key, value)
+        set_key(sim, key, value)
     posm = tmp_path / "posm_sim.ini"
     for key, value in (("h_posm", 1), ("std_posm_bias_is_depth_dependent", 1),
                        ("std_Dp_posm_bias_angle_deg", 0.3), ("T_Dp_posm_bias_x", 0.5),
                        ("T_Dp_posm_bias_y", 0.5)):
-        _set(posm, key, value)
+        set_key(posm, key, value)
     res = run_simulator(tmp_path, quiet=True, plot=False)
     out = res.sensors["posm"]
     z = res.truth.z[out.steps]

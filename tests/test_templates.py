@@ -16,7 +16,7 @@ from navlab.errors import ConfigError
 from navlab.ini import read_ini
 from navlab.templates import TEMPLATE_KINDS, new_workdir
 
-LEGACY = Path(__file__).parents[1] / ".." / "shared" / "legacy-ini"
+from legacy_fixtures import APPENDIX_E
 
 
 def load_trajrate(wd: Path):
@@ -62,12 +62,10 @@ def test_every_key_with_a_unit_comment(tmp_path):
 
 
 def test_template_values_are_the_guides(tmp_path):
-    if not LEGACY.is_dir():
-        pytest.skip(f"legacy ini files not available at {LEGACY}")
     new_workdir("sim", tmp_path / "s")
     new_workdir("real", tmp_path / "r")
     checked = 0
-    for legacy in LEGACY.glob("*.ini"):
+    for legacy in APPENDIX_E.glob("*.ini"):
         folder = tmp_path / ("r" if legacy.name == "preproc.ini" else "s")
         ours = read_ini(folder / legacy.name.lower().replace("imu_sim", "IMU_sim")
                         .replace("dvl_sim", "DVL_sim"))

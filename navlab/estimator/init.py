@@ -132,7 +132,7 @@ def get_sensor_values_for_init(workdir, t=None, write=False) -> str:
     if write and vals:
         path = find_file_ci(workdir, EstimatorConfig.FILENAME)
         shutil.copy2(path, path.with_name(path.name + ".bak"))
-        src = path.read_text(encoding="utf-8", errors="surrogateescape")
+        src = path.read_bytes().decode("utf-8", errors="surrogateescape")   # CRLF kept
         for key, v in vals.items():
             src, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%#;\s]+)",
                              lambda m: m.group(1) + f"{v:.10g}", src, count=1)

@@ -122,12 +122,14 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                    help="never ask: use the automation values of preproc.ini or the defaults")
     p.add_argument("--import", dest="import_format", choices=("rtklib",), metavar="FORMAT",
                    help="import a CSV IMU log and an RTKLIB .pos solution instead of HUGIN's "
-                        "sequential logs (docs/real-data.md); needs --imu and --pos")
+                        "sequential logs (docs/real-data.md); needs --imu and --pos (plain or "
+                        ".gz files)")
     p.add_argument("--imu", metavar="FILE",
                    help="with --import: IMU log (SI CSV with header, or raw CSV + FILE.tag)")
     p.add_argument("--pos", metavar="FILE", help="with --import: RTKLIB .pos solution (GPST)")
     p.add_argument("--tag", metavar="FILE",
-                   help="with --import: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+                   help="with --import: RTKLIB .tag of a raw IMU CSV (default: FILE.tag, with "
+                        "or without .gz)")
     args = p.parse_args(argv)
 
     def action():

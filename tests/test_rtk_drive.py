@@ -1,13 +1,25 @@
-"""The real-data case: /work/shared/datasets/rtk-drive (car, consumer MEMS IMU, RTK GNSS).
+"""The real-data case: the rtk-drive data set (car, consumer MEMS IMU, RTK GNSS; BSD-3-Clause).
 
-Runs import -> navlab-init -> estimator on the whole 549 s drive and the standard test (GNSS
-blanked in five 30 s windows), with the example working directory examples/rtk-drive/.  The
-bounds are the figures of docs/real-data.md with margin.  Skipped when the dataset is absent.
+Runs import -> navlab-init -> estimator and the standard test (GNSS blanked in 30 s windows,
+scored against the RTK fixes) with the example working directory examples/rtk-drive/, on
+
+* **the cut in the repository**, always: examples/rtk-drive/cut/ (the first 296.7 s of the drive:
+  the static start, the residential streets; gzip-compressed files read as they are; CUT.md);
+* **the whole 549 s drive**, in addition, when the environment variable ``NAVLAB_RTK_DRIVE``
+  names the folder of the full data set (docs/real-data.md); otherwise that case is not
+  collected (nothing is skipped).
+
+Each case has its own bounds: the figures measured on it (given beside each bound, the full
+drive's are those of docs/real-data.md) with margin.
 """
 
+from __future__ import annotations
+
 import math
+import os
 import re
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -17,12 +29,39 @@ from navlab import datafiles as D
 from navlab.earth import normal_gravity
 from navlab.preproc import importer as IM
 
-DATASET = Path(__file__).parents[1] / ".." / "shared" / "datasets" / "rtk-drive"
 EXAMPLE = Path(__file__).parents[1] / "examples" / "rtk-drive"
-WINDOWS_30 = [(a, a + 30.0) for a in (50, 130, 230, 330, 430)]
+FULL_ENV = "NAVLAB_RTK_DRIVE"
 
-pytestmark = pytest.mark.skipif(not (DATASET / "gnss_1934_sf.pos").exists(),
-                                reason="dataset rtk-drive not found (../shared/datasets)")
+
+@dataclass(frozen=True)
+class Case:
+    """One copy of the data set and what it must give (measured values in the comments)."""
+    name: str
+    folder: Path
+    suffix: str                 # "" (plain files) or ".gz"
+    n_imu: int                  # IMU samples
+    windows: tuple              # the 30 s GNSS outages [s after start_time]
+    smooth_rms: float           # smoothed error in the outages, RMS and max [m]
+    smooth_max: float
+    kf_rms: float               # real-time (KF) error in the outages, RMS and max [m]
+    kf_max: float
+    kf_ratio: tuple             # bounds of the KF error RMS / its own std in the outages
+
+    def file(self, name: str) -> Path:
+        return self.folder / (name + self.suffix)
+
+
+# The cut: smoothed 0.53 / 1.03 m, KF 15.1 / 49.9 m (bounds 1.5x); KF error / std 0.58: four
+# windows are about 8 independent draws (2 axes each), and sqrt(chi2(8)/8) lies in [0.30, 1.87]
+# with 99.9 % probability.
+CUT = Case("cut", EXAMPLE / "cut", ".gz", 29579, tuple((a, a + 30.0) for a in (50, 110, 170, 230)),
+           smooth_rms=0.8, smooth_max=1.6, kf_rms=23.0, kf_max=75.0, kf_ratio=(0.30, 1.87))
+# The whole drive (docs/real-data.md): smoothed 1.05 / 3.01 m, KF 28.9 / 86.7 m, KF error / std
+# 1.17 (five windows, 10 draws: [0.36, 1.77] at 99.9 %; the former bounds 0.5-2 kept).
+FULL = Case("full", Path(os.environ.get(FULL_ENV, "")), "", 54860,
+            tuple((a, a + 30.0) for a in (50, 130, 230, 330, 430)),
+            smooth_rms=1.6, smooth_max=4.5, kf_rms=45.0, kf_max=130.0, kf_ratio=(0.5, 2.0))
+CASES = [CUT] + ([FULL] if os.environ.get(FULL_ENV) else [])
 
 
 def _set(path: Path, **values) -> None:
@@ -33,13 +72,13 @@ def _set(path: Path, **values) -> None:
     path.write_text(s)
 
 
-def _prepare(wd: Path, **pre) -> IM.ImportResult:
+def _prepare(case: Case, wd: Path, **pre) -> IM.ImportResult:
     wd.mkdir(parents=True, exist_ok=True)
     for n in ("preproc.ini", "estimator.ini", "cov_matrix.ini"):
         shutil.copy(EXAMPLE / n, wd / n)
     if pre:
         _set(wd / "preproc.ini", **pre)
-    r = IM.run_import(wd, DATASET / "imu_gpst_si.csv", DATASET / "gnss_1934_sf.pos",
+    r = IM.run_import(wd, case.file("imu_gpst_si.csv"), case.file("gnss_1934_sf.pos"),
                       quiet=True)
     from navlab.estimator.init import get_sensor_values_for_init
     get_sensor_values_for_init(wd, write=True)
@@ -54,24 +93,44 @@ def _estimate(wd: Path):
     return load_results(wd)
 
 
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: c.name)
+def case(request) -> Case:
+    c = request.param
+    missing = [n for n in ("imu_gpst_si.csv", "imu_1934.csv", "imu_1934.csv.tag",
+                           "gnss_1934_sf.pos") if not c.file(n).is_file()]
+    assert not missing, f"{c.name}: {', '.join(missing)} not in {c.folder}" + (
+        f" (set {FULL_ENV} to the folder of the rtk-drive data set)" if c is FULL else "")
+    return c
+
+
 @pytest.fixture(scope="module")
-def full(tmp_path_factory):
-    wd = tmp_path_factory.mktemp("rtk") / "full"
-    r = _prepare(wd)
+def full(case, tmp_path_factory):
+    wd = tmp_path_factory.mktemp(f"rtk-{case.name}") / "full"
+    r = _prepare(case, wd)
     return wd, r, _estimate(wd)
 
 
-def test_readers_agree_and_gpst_week_seconds():
+def test_the_cut_is_in_the_repository():
+    """The cut, its licence and notes are committed and small: < 2 MB in total."""
+    files = sorted(p for p in CUT.folder.iterdir() if p.is_file())
+    names = {p.name for p in files}
+    assert {"LICENSE", "README.md", "CUT.md", "imu_gpst_si.csv.gz", "imu_1934.csv.gz",
+            "imu_1934.csv.tag.gz", "gnss_1934_sf.pos.gz"} <= names
+    assert sum(p.stat().st_size for p in files) < 2_000_000
+    assert "BSD 3-Clause" in (CUT.folder / "LICENSE").read_text()
+
+
+def test_readers_agree_and_gpst_week_seconds(case):
     from navlab.preproc.imu_csv import read_imu_raw_csv, read_imu_si_csv
     from navlab.preproc.rtklib import GPS_EPOCH_UNIX
-    si = read_imu_si_csv(DATASET / "imu_gpst_si.csv")
-    raw = read_imu_raw_csv(DATASET / "imu_1934.csv")
-    assert len(si) == len(raw) == 54860
+    si = read_imu_si_csv(case.file("imu_gpst_si.csv"))
+    raw = read_imu_raw_csv(case.file("imu_1934.csv"))             # finds its .tag(.gz)
+    assert len(si) == len(raw) == case.n_imu
     s0 = int(si.sec[0])
     assert np.abs(si.t_after(s0) - raw.t_after(s0)).max() < 1e-4     # SI file: 4 decimals
     assert np.abs(si.f_S - raw.f_S).max() < 1e-6 and np.abs(si.omg_S - raw.omg_S).max() < 1e-6
     # the SI file's own GPS seconds-of-week column: GPST calendar seconds - GPS epoch - weeks
-    sow = np.loadtxt(DATASET / "imu_gpst_si.csv", delimiter=",", skiprows=1, usecols=1,
+    sow = np.loadtxt(case.file("imu_gpst_si.csv"), delimiter=",", skiprows=1, usecols=1,
                      max_rows=5)
     t = si.sec[:5] + si.frac[:5] - GPS_EPOCH_UNIX
     assert np.allclose(np.mod(t, 604800), sow, atol=1e-4)
@@ -88,11 +147,11 @@ def test_import_static_start(full):
     sel = (I.tv > z[0, 0]) & (I.tv < z[0, 1])
     f = (I.values["sav_delta_v_acc_m"][sel] / np.diff(I.tv, prepend=0)[sel, None]).mean(0)
     g = normal_gravity(math.sin(math.radians(40.0966)) ** 2, -1601.5)
-    # mounting: gravity along -z of B, level to 2 deg (the street's slope), magnitude after
-    # the documented -13.98 mg z accelerometer constant = normal gravity
+    # mounting: gravity along -z of B, level to 2 deg (the street's slope; 1.81 measured), the
+    # magnitude after the documented -13.98 mg z accelerometer constant = normal gravity
     assert f[2] < 0 and math.degrees(math.atan2(math.hypot(f[0], f[1]), -f[2])) < 2.0
     assert abs(np.linalg.norm(f) - g) < 0.005
-    assert -8 < r.initial_yaw_deg < -2
+    assert -8 < r.initial_yaw_deg < -2                                 # -4.74 deg
 
 
 def test_full_run_agrees_with_rtk_and_is_consistent(full):
@@ -102,36 +161,43 @@ def test_full_run_agrees_with_rtk_and_is_consistent(full):
     e = IM.horizontal_errors(res, "smooth", posm.tv[Q == 1],
                              np.asarray(posm.values["sav_n_E_posm_m"])[Q == 1])
     h = np.hypot(*e.T)
-    assert math.sqrt(np.mean(h ** 2)) < 0.05 and h.max() < 0.25      # measured 0.028 / 0.10 m
+    # measured: cut 0.027 / 0.098 m, full drive 0.028 / 0.10 m
+    assert math.sqrt(np.mean(h ** 2)) < 0.05 and h.max() < 0.25
     rms = IM.innovation_rms(res)
-    assert 0.6 < rms["posm"] < 1.3 and 0.5 < rms["depthm"] < 1.3     # 0.87, 0.78
-    # mounting check: a car moves along its x axis (side-slip ~0); the other order of the
-    # residual misalignment gives -10.7 deg
+    # measured: posm 0.74 (cut) / 0.87 (full), depthm 0.82 / 0.78
+    assert 0.6 < rms["posm"] < 1.3 and 0.5 < rms["depthm"] < 1.3
+    # mounting check: a car moves along its x axis (side-slip ~0: -0.14 / -0.10 deg measured);
+    # the other order of the residual misalignment gives -10.7 deg
     v = np.asarray(res["sav_v_EB_B_smooth"])
     mv = np.linalg.norm(v, axis=1) > 3
     assert abs(np.degrees(np.median(np.arctan2(v[mv, 1], v[mv, 0])))) < 1.0
 
 
-def test_time_lag_sign(tmp_path, full):
-    """Removing the 0.125 s lag (true = stamp - lag) fits the GNSS better than no removal."""
+def test_time_lag_sign(case, tmp_path, full):
+    """Removing the 0.125 s lag (true = stamp - lag) fits the GNSS better than no removal:
+    posm innovations RMS 1.18 vs 0.74 on the cut (x1.59), 1.50 vs 0.87 on the full drive
+    (x1.72)."""
     wd = tmp_path / "nolag"
-    _prepare(wd, IMU_time_lag_s=0)
-    assert IM.innovation_rms(_estimate(wd))["posm"] > IM.innovation_rms(full[2])["posm"] + 0.3  # 1.50 vs 0.87
+    _prepare(case, wd, IMU_time_lag_s=0)
+    assert IM.innovation_rms(_estimate(wd))["posm"] > 1.25 * IM.innovation_rms(full[2])["posm"]
 
 
-def test_standard_test_30s_outages(tmp_path, full):
+def test_standard_test_30s_outages(case, tmp_path, full):
     wd = tmp_path / "out30"
-    removed = IM.make_outage_workdir(full[0], wd, WINDOWS_30)
-    assert removed["posm"] == 5 * 120
+    removed = IM.make_outage_workdir(full[0], wd, case.windows)
+    n = len(case.windows) * 120                                      # 4 Hz fixes, 30 s each
+    assert removed["posm"] == n
     res = _estimate(wd)
-    s = IM.score_outages(res, full[0], WINDOWS_30, "smooth")
-    k = IM.score_outages(res, full[0], WINDOWS_30, "KF_u")
-    assert s.n == 5 * 120
-    assert s.rms < 1.6 and s.max < 4.5          # measured 1.05 / 3.01 m
-    assert k.rms < 45 and k.max < 130           # measured 28.9 / 86.7 m
+    s = IM.score_outages(res, full[0], case.windows, "smooth")
+    k = IM.score_outages(res, full[0], case.windows, "KF_u")
+    assert s.n == n and k.n == n
+    assert s.rms < case.smooth_rms and s.max < case.smooth_max
+    assert k.rms < case.kf_rms and k.max < case.kf_max
+    assert s.rms < 0.1 * k.rms                       # what the smoother is for: 29x, 28x
     # the filter's own horizontal std inside the windows is of the size of the real error
     tv = np.asarray(res["KF_tv"])
-    m = IM._in_windows(tv, WINDOWS_30)
+    m = IM._in_windows(tv, case.windows)
     std = math.sqrt(np.mean(np.asarray(res["sav_std_north_KF_u"])[m] ** 2
                             + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
-    assert 0.5 < k.rms / std < 2.0              # measured 1.17
+    lo, hi = case.kf_ratio
+    assert lo < k.rms / std < hi

@@ -4,12 +4,16 @@ Independent references: Python's datetime for GPST calendar seconds, scipy's Rot
 mounting, analytic integrals for the increments, a flat-Earth metre-per-degree for the lever arm.
 """
 
+import gzip
 import math
+import shutil
 import struct
 from datetime import datetime, timezone
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from navlab import datafiles as D
@@ -259,3 +263,94 @@ def test_outage_workdir_and_cut_intervals(tmp_path):
     assert D.read_intervals(tmp_path / "b" / "ZUPT_intervals.txt").tolist() == [[1.5, 5.0]]
     cut = IM._cut_intervals([[0, 10], [20, 30]], [[5, 6], [25, 40]])
     assert cut.tolist() == [[0, 5], [6, 10], [20, 25]]
+
+
+# ------------------------------------------------------------------ gzip-compressed logs ----
+def _gz(path, data: bytes, **kw):
+    out = path.with_name(path.name + ".gz")
+    out.write_bytes(gzip.compress(data, **kw))
+    return out
+
+
+def test_gzip_read_bytes_and_damage(tmp_path):
+    from navlab.preproc.gzipped import read_bytes, read_first_line
+    data = b"".join(b"line %d,1.5,2.5\n" % i for i in range(20000))
+    plain = tmp_path / "x.csv"
+    plain.write_bytes(data)
+    gz = _gz(plain, data)
+    assert read_bytes(plain) == data and read_bytes(gz) == data
+    assert read_first_line(gz) == read_first_line(plain) == "line 0,1.5,2.5"
+    # several members (``cat a.gz b.gz``) and the zero padding some tools leave
+    two = tmp_path / "two.gz"
+    two.write_bytes(gzip.compress(data[:1000]) + gzip.compress(data[1000:]) + b"\0" * 7)
+    assert read_bytes(two) == data
+    blob = gz.read_bytes()
+    bad = tmp_path / "bad.gz"
+    for damaged, what in ((blob[:len(blob) // 2], "truncated"),
+                          (blob[:20] + bytes(b ^ 0x55 for b in blob[20:40]) + blob[40:], "damaged"),
+                          (blob + b"PK\x03\x04 more", "trailing")):
+        bad.write_bytes(damaged)
+        with pytest.raises(DataFileError, match=what) as exc:
+            read_bytes(bad)
+        assert exc.value.file == str(bad) or str(bad) in str(exc.value)
+    with pytest.raises(DataFileError, match="more than 1000 bytes"):
+        read_bytes(gz, limit=1000)
+    with pytest.raises(DataFileError, match="cannot read"):
+        read_bytes(tmp_path / "missing.gz")
+
+
+@settings(max_examples=150, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(min_size=1, max_size=300), st.integers(0, 10 ** 6), st.integers(0, 255))
+def test_gzip_any_damage_is_an_error_or_the_data(tmp_path, data, where, xor):
+    """One byte changed anywhere (or the file cut there): the reader returns the original bytes
+    (the change was in a field gzip does not check) or raises DataFileError, nothing else."""
+    from navlab.preproc.gzipped import read_bytes
+    blob = bytearray(gzip.compress(data))
+    i = where % len(blob)
+    p = tmp_path / "h.gz"
+    for variant in (bytes(blob[:i]), bytes(blob[:i]) + bytes([blob[i] ^ xor]) + bytes(blob[i + 1:])):
+        p.write_bytes(variant)
+        try:
+            out = read_bytes(p)
+        except DataFileError:
+            continue
+        assert out == data or variant[:2] != b"\x1f\x8b"
+
+
+def test_gzip_logs_import_like_the_plain_ones(tmp_path):
+    """The same synthetic drive from plain and from gzip-compressed files: the same data/ files,
+    byte for byte; the raw CSV finds its .tag with or without .gz."""
+    from navlab.preproc.run import run_preproc
+    a, b = tmp_path / "plain", tmp_path / "gz"
+    a.mkdir()
+    b.mkdir()
+    imu, pos, _ = _synthetic(a)
+    shutil.copy(a / "preproc.ini", b / "preproc.ini")
+    run_preproc(a, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    run_preproc(b, import_format="rtklib", imu_file=_gz(b / "imu.csv", imu.read_bytes()),
+                pos_file=_gz(b / "sol.pos", pos.read_bytes(), mtime=0), quiet=True)
+    names = sorted(p.name for p in (a / "data").glob("*.txt"))
+    assert names and names == sorted(p.name for p in (b / "data").glob("*.txt"))
+    for n in names:
+        assert (a / "data" / n).read_bytes() == (b / "data" / n).read_bytes(), n
+    # raw g / deg/s CSV: raw.csv.gz with raw.csv.tag, then with raw.csv.tag.gz, then with none
+    rows = b"0.0,0.0,1.0,0.0,0.0,90.0,1000\n0.0,0.0,1.0,0.0,0.0,90.0,1010\n0.0,0.0,1.0,0,0,90,2000\n"
+    raw = tmp_path / "raw.csv"
+    raw.write_bytes(rows)
+    _write_tag(tmp_path / "raw.csv.tag", 1752003261.5, [3, 500, 1001])
+    ref = read_imu_raw_csv(raw)
+    raw_gz = _gz(raw, rows)
+    raw.unlink()
+    r1 = read_imu_raw_csv(raw_gz)
+    tag = tmp_path / "raw.csv.tag"
+    _gz(tag, tag.read_bytes())
+    tag.unlink()
+    r2 = read_imu_raw_csv(raw_gz)
+    r3 = IM.read_imu(raw_gz)                             # the importer's SI/raw choice
+    for r in (r1, r2, r3):
+        assert np.array_equal(r.sec, ref.sec) and np.array_equal(r.frac, ref.frac)
+        assert np.array_equal(r.f_S, ref.f_S) and np.array_equal(r.omg_S, ref.omg_S)
+    (tmp_path / "raw.csv.tag.gz").unlink()
+    with pytest.raises(DataFileError, match=r"raw.csv.gz.tag, raw.csv.tag, .*--tag"):
+        read_imu_raw_csv(raw_gz)

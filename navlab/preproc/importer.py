@@ -61,6 +61,7 @@ from navlab.earth import OMEGA_IE
 from navlab.errors import NavlabError
 from navlab.log import RunLog
 from navlab.preproc import leverarms as LA
+from navlab.preproc.gzipped import read_first_line
 from navlab.preproc.imu_csv import ImuRates, read_imu_raw_csv, read_imu_si_csv
 from navlab.preproc.quality import STD_FLOOR
 from navlab.preproc.rtklib import Q_NAMES, read_pos
@@ -162,11 +163,7 @@ def posm_quality_from_sd(cfg, sdn, sde) -> tuple[np.ndarray, np.ndarray, np.ndar
 def read_imu(path, tag=None) -> ImuRates:
     """The IMU log: the SI CSV when its first line is a header, else raw CSV + ``.tag``."""
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            first = fh.readline().decode("utf-8", errors="replace")
-    except OSError as exc:
-        raise NavlabError(f"cannot read the IMU log: {exc.strerror}", file=path) from exc
+    first = read_first_line(path)                        # plain or gzip
     if any(c.isalpha() for c in first.split(",")[0]):
         return read_imu_si_csv(path)
     return read_imu_raw_csv(path, tag)

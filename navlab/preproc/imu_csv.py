@@ -18,7 +18,8 @@ Values are in the **sensor's own axes** S (here z up: about +1 g when level); th
 body frame is applied by navlab.preproc.importer.  Robustness (as docs/raw-logs.md): truncated
 lines, wrong field counts and non-finite or non-numeric tokens are skipped; time stamps that are
 not strictly increasing are dropped; every case is an :class:`navlab.preproc.rtklib.Issue`
-naming file:line.
+naming file:line.  Gzip-compressed files (``imu.csv.gz``, ``imu.csv.tag.gz``) are read as they
+are (navlab.preproc.gzipped).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.errors import DataFileError
+from navlab.preproc.gzipped import companion_candidates, companion_file, read_bytes
 from navlab.preproc.rtklib import Issue
 
 __all__ = ["ImuRates", "read_imu_si_csv", "read_imu_raw_csv", "read_tag", "G0"]
@@ -108,10 +110,7 @@ def _increasing(path: Path, t, lines, issues: list) -> np.ndarray:
 
 
 def _read_text(path: Path) -> list[str]:
-    try:
-        return path.read_bytes().decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
-    except OSError as exc:
-        raise DataFileError(f"cannot read: {exc.strerror}", file=path) from exc
+    return read_bytes(path).decode("utf-8", errors="replace").lstrip("\ufeff").splitlines()
 
 
 def read_imu_si_csv(path) -> ImuRates:
@@ -145,10 +144,7 @@ def read_tag(path) -> tuple[float, np.ndarray]:
     """RTKLIB time-tag file: (log start [GPST calendar s], records (M, 2) uint32 tick_ms,
     file_pos).  DataFileError for a file that is too short or has no RTKLIB header."""
     path = Path(path)
-    try:
-        b = path.read_bytes()
-    except OSError as exc:
-        raise DataFileError(f"cannot read: {exc.strerror}", file=path) from exc
+    b = read_bytes(path)
     if len(b) < 76 or not b[:7] == b"TIMETAG":
         raise DataFileError("not an RTKLIB time-tag file (60-byte 'TIMETAG' header)", file=path)
     _tick_f, time_s, sec = struct.unpack("<IId", b[60:76])
@@ -158,10 +154,17 @@ def read_tag(path) -> tuple[float, np.ndarray]:
 
 
 def read_imu_raw_csv(path, tag_path=None) -> ImuRates:
-    """Read the raw g / deg/s CSV and its ``.tag`` file (default: ``path + '.tag'``)
-    -> :class:`ImuRates` in S axes, SI units, GPST calendar seconds (module docstring)."""
+    """Read the raw g / deg/s CSV and its ``.tag`` file (default: ``path + '.tag'``, with or
+    without ``.gz``: navlab.preproc.gzipped.companion_file) -> :class:`ImuRates` in S axes, SI
+    units, GPST calendar seconds (module docstring)."""
     path = Path(path)
-    tag_path = Path(tag_path) if tag_path is not None else path.with_name(path.name + ".tag")
+    if tag_path is None:
+        tag_path = companion_file(path, ".tag")
+        if tag_path is None:
+            tried = ", ".join(p.name for p in companion_candidates(path, ".tag"))
+            raise DataFileError(f"no RTKLIB time-tag file next to the raw IMU log (tried {tried}; "
+                                "or name it with --tag)", file=path)
+    tag_path = Path(tag_path)
     t0, rec = read_tag(tag_path)
     if len(rec) == 0:
         raise DataFileError("time-tag file has no records", file=tag_path)

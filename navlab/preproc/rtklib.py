@@ -20,7 +20,8 @@ date and time (``calendar.timegm``), with no leap seconds, as whole seconds ``se
 Robustness: a truncated line, a line with the wrong number of tokens or one with a token that is
 not a finite number is skipped and recorded as an :class:`Issue` naming file and line; epochs not
 strictly later than the previous kept epoch are dropped (``backwards``/``duplicate``).  A file with
-no usable epoch raises :class:`navlab.errors.DataFileError`.
+no usable epoch raises :class:`navlab.errors.DataFileError`.  A gzip-compressed file
+(``.pos.gz``) is read as it is (navlab.preproc.gzipped).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.errors import DataFileError
+from navlab.preproc.gzipped import read_bytes
 
 __all__ = ["Issue", "RtkSolution", "read_pos", "gpst_calendar_seconds", "GPS_EPOCH_UNIX",
            "Q_NAMES"]
@@ -136,10 +138,7 @@ def read_pos(path) -> RtkSolution:
     Returns :class:`RtkSolution`; time system must be GPST (DataFileError otherwise, naming the
     header line).  Bad lines are skipped and listed in ``.issues`` (file:line)."""
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8", errors="replace")
-    except OSError as exc:
-        raise DataFileError(f"cannot read: {exc.strerror}", file=path) from exc
+    text = read_bytes(path).decode("utf-8", errors="replace")      # plain or gzip
     system, names, header_line = None, None, 0
     rows, issues = [], []
     ncols = None

@@ -100,17 +100,82 @@ def test_dropouts_and_ignored_measurements(example, tmp_path):
     assert np.diff(t).max() <= 1.0 + 0.05 + 1e-9
 
 
+#: |f^L| on the guide's trajectory (gravity 9.819 m/s^2 at 60 deg N, +-13 deg pitch oscillation,
+#: 0.21 m/s^2 forward acceleration): below 10 m/s^2
+F_MAX = 10.0
+
+
+def free_inertial_std(wd, t):
+    """Analytic 1-sigma horizontal position error per axis [m] of free inertial navigation with
+    the IMU of ``IMU_sim.ini`` at times t [s] (N,), from an error-free start.
+
+    Short-time (t << Schuler period 84 min, t <= T of the biases) error model in L: attitude
+    error psi' = -R_LB eps_gyro, velocity error dv' = R_LB eps_acc - psi x f^L, position error
+    dp' = dv.  Per horizontal axis the contributions are independent and their variances add:
+
+    * accelerometer bias (Markov std sigma_a): |dp| <= sigma_a t^2 / 2 (a random constant is the
+      upper bound of a Markov process over t; the Schuler feedback, 1 - cos(w_s t) <= (w_s t)^2
+      / 2, only lowers it);
+    * gyro bias (std sigma_g) through the tilt: sigma_g F t^3 / 6;
+    * gyro white noise (power density N_g, angle random walk) through the tilt:
+      N_g F t^(5/2) / sqrt(20);
+    * accelerometer white noise (N_a, velocity random walk): N_a t^(3/2) / sqrt(3).
+
+    The largest std of the three axes is used for each (a rotated isotropic vector keeps its
+    per-axis std, and |R_LB e| = 1 bounds the time-varying mapping); F = F_MAX bounds |f^L|.
+    Scale factors (1e-4, 2e-4) times the trajectory's rates and forces add < 1 mm here.
+    """
+    from navlab.config import IMUSimConfig, load_config
+    imu = load_config(IMUSimConfig, wd)
+    sa, sg = imu.vec("std_Df_acc_bias").max(), imu.vec("std_Domg_gyro_bias").max()
+    Ng, Na = imu.vec("pd_mn_gyro").max(), imu.vec("pd_mn_acc").max()
+    t = np.asarray(t, float)
+    return np.sqrt((sa * t ** 2 / 2) ** 2 + (sg * F_MAX * t ** 3 / 6) ** 2
+                   + (Ng * F_MAX * t ** 2.5 / np.sqrt(20)) ** 2 + (Na * t ** 1.5 / np.sqrt(3)) ** 2)
+
+
 def test_imu_and_depth_only(example, tmp_path):
+    """IMU + depth only (posm, DVL and compass files removed).  Bounds from the models:
+
+    * depth: only the depth sensor measures it, so the estimated depth is the measured one up to
+      the sensor's error, std sqrt(std_Dz_depthm_bias^2 + std_w_depthm^2) = 0.151 m from
+      depthm_sim.ini; every KF and smoothed depth error within 4.5 of that (measured max 0.29 m),
+      and the smoothed depth std within [0.8, 1.01] of it (measured 0.147-0.1517 m: the bias is
+      not observable, the white noise averages out; 0.3 % above at t = 0, where the first depth
+      measurement gave the initial depth and is not processed again);
+    * horizontal: nothing aids it, so it is free inertial navigation from the true start
+      (estimator.ini's initial values are the simulator's): within 4.5 x
+      :func:`free_inertial_std` (340 m at 240 s; measured 233 m) and within 4.5 x the filter's
+      own north/east std (measured ratio at most 0.53: the filter's P0 allows a 0.2 deg tilt).
+    """
+    from navlab.config import DepthmSimConfig, load_config
+    from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N
+    from navlab.results import load_results
     wd = _copy(example, tmp_path)
     for f in ("posm_tv", "sav_n_E_posm_m", "DVL_tv", "sav_v_EB_B_DVL_m", "cmps_tv",
               "sav_yaw_north_cmps_m"):
         (wd / "data" / f"{f}.txt").unlink()
     r = _run(wd)
     assert r.summary["sensors_used"] == ["depthm"] and r.summary["n_states"] == 16
-    from navlab.results import load_results
-    est = load_results(wd, "est")
+    est, sim = load_results(wd, "est"), load_results(wd, "sim")
     assert "sav_Dz_depthm_bias_smooth" in est and "sav_Dv_DVL_bias_smooth" not in est
-    assert np.all(np.isfinite(est["sav_std_north_smooth"]))
+    dm = load_config(DepthmSimConfig, wd)
+    s_depth = np.hypot(dm.std_Dz_depthm_bias, dm.std_w_depthm)
+    t = np.asarray(est["KF_tv"])
+    assert t[-1] == pytest.approx(240.0)
+    n_t, z_t, _, _, _ = truth_at(sim, t)
+    s_h = free_inertial_std(wd, t)
+    for src in ("KF_u", "smooth"):
+        dz = np.asarray(est[f"sav_z_{src}"]) - z_t
+        assert np.abs(dz).max() <= 4.5 * s_depth, (src, np.abs(dz).max())
+        d = n_EA_E_and_n_EB_E2p_AB_N(n_t, np.asarray(est[f"sav_n_E_{src}"]))[:, :2]
+        std = np.column_stack([est[f"sav_std_north_{src}"], est[f"sav_std_east_{src}"]])
+        assert np.all(np.isfinite(d)) and np.all(np.abs(d) <= 4.5 * s_h[:, None] + 0.01), src
+        assert np.all(np.abs(d) <= 4.5 * std), src
+    sz = np.asarray(est["sav_std_z_smooth"])
+    assert 0.8 * s_depth <= sz.min() and sz.max() <= 1.01 * s_depth, (sz.min(), sz.max())
+    w = np.asarray(est["sav_innov_std_depthm"])
+    assert 0.6 < np.sqrt(np.mean(w ** 2)) < 1.4
 
 
 def test_wrong_model_is_reported(example, tmp_path):
@@ -121,16 +186,64 @@ def test_wrong_model_is_reported(example, tmp_path):
     assert any("DVL" in w and "worse than modelled" in w for w in r.summary["warnings"])
 
 
+def _free_inertial_prediction(sim, t):
+    """Position error [m] (N, 3: north, east, down) that the simulator's realized IMU errors
+    (Markov biases, scale factors, from data/results/sim) cause in free inertial navigation at
+    the IMU times t (N,), by the short-time error model of :func:`free_inertial_std` integrated
+    over each IMU interval (true increments and attitude of the simulator; Schuler, Coriolis
+    and Earth-rate couplings left out: below 5 % of the error over 240 s)."""
+    tv = np.asarray(sim["IMU_tv"])
+    assert np.allclose(tv, t, atol=1e-9)
+    h = np.diff(tv, prepend=0.0)
+    i = np.clip(np.searchsorted(np.asarray(sim["t"]), t - 1e-9), 0, None)
+    R_LB = np.asarray(sim["R_LB"])[i]
+    f_B = np.asarray(sim["sav_delta_v_true"]) / h[:, None]
+    w_B = np.asarray(sim["sav_delta_theta_true"]) / h[:, None]
+    e_acc = np.asarray(sim["sav_Df_acc_bias"]) + np.asarray(sim["Df_acc_sf"]) * f_B
+    e_gyro = np.asarray(sim["sav_Domg_gyro_bias"]) + np.asarray(sim["Domg_gyro_sf"]) * w_B
+    rot = lambda v: np.einsum("nij,nj->ni", R_LB, v)                    # noqa: E731
+    psi = -np.cumsum(rot(e_gyro) * h[:, None], axis=0)
+    dv = np.cumsum((rot(e_acc) - np.cross(psi, rot(f_B))) * h[:, None], axis=0)
+    return np.cumsum(dv * h[:, None], axis=0)
+
+
 def test_naveq_only(example, tmp_path):
+    """naveq_only = 1: free inertial navigation, checked against the truth two ways.
+
+    1. Statistically, from IMU_sim.ini alone: the horizontal error within 4.5 x
+       :func:`free_inertial_std` at every step (340 m at 240 s; measured 206 / 365 m N / E).
+    2. Deterministically, from the realized IMU errors of this run: the error equals
+       :func:`_free_inertial_prediction` up to what that leaves out, the white noise (its
+       random walks, the last two terms of free_inertial_std: 56 m at 240 s) within 4.5 sigma
+       plus 5 % of the predicted error (Schuler, Coriolis), plus 0.5 m.  Measured: 46 / 16 m
+       N / E of (-252, 380) m predicted; vertical 135.1 m predicted, 134.6 m found.
+    """
+    from navlab.config import IMUSimConfig, load_config
+    from navlab.nvector import n_EA_E_and_n_EB_E2p_AB_N
     from navlab.results import load_results
     wd = _copy(example, tmp_path)
     set_key(wd / "Estimator.ini", "naveq_only", 1)
-    r = _run(wd)
-    est = load_results(wd, "est")
+    _run(wd)
+    est, sim = load_results(wd, "est"), load_results(wd, "sim")
     assert "KF_tv" not in est
     t = np.asarray(est["naveq_tv"])
-    assert np.allclose(np.diff(t), 0.1) and t[0] == 0.0
+    assert np.allclose(np.diff(t), 0.1) and t[0] == 0.0 and t[-1] == pytest.approx(240.0)
     assert est["sav_n_E_naveq_c"].shape == (t.size, 3)
+    t = t[1:]                                       # after each IMU interval (0 is the start)
+    n_t, z_t, _, _, _ = truth_at(sim, t)
+    e = n_EA_E_and_n_EB_E2p_AB_N(n_t, np.asarray(est["sav_n_E_naveq_c"])[1:])[:, :2]
+    e_z = np.asarray(est["sav_z_naveq_c"])[1:] - z_t
+    s_h = free_inertial_std(wd, t)
+    assert np.all(np.abs(e) <= 4.5 * s_h[:, None] + 0.01)
+    assert np.abs(e[-1]).max() > 1.0                # the IMU errors do act (not the truth)
+    imu = load_config(IMUSimConfig, wd)
+    Ng, Na = imu.vec("pd_mn_gyro").max(), imu.vec("pd_mn_acc").max()
+    s_noise = np.hypot(Ng * F_MAX * t ** 2.5 / np.sqrt(20), Na * t ** 1.5 / np.sqrt(3))
+    p = _free_inertial_prediction(sim, t)
+    tol = 4.5 * s_noise[:, None] + 0.05 * np.abs(p[:, :2]) + 0.5
+    assert np.all(np.abs(e - p[:, :2]) <= tol), np.max(np.abs(e - p[:, :2]) / tol)
+    s_vert = 4.5 * Na * t ** 1.5 / np.sqrt(3) + 0.05 * np.abs(p[:, 2]) + 0.5
+    assert np.all(np.abs(e_z - p[:, 2]) <= s_vert)
 
 
 def test_quality_file_and_perfect_init(example, tmp_path):

@@ -9,12 +9,16 @@ from pathlib import Path
 
 import pytest
 
+#: how a display test's skip reason starts when no Xvfb is installed: the one skip that
+#: tests/conftest.py (and so .ci/run) accepts
+NO_XVFB = "display test: no X server (Xvfb is not installed"
+
 
 def start_xvfb(first: int = 140, last: int = 220):
     """An Xvfb on a free display number: (process, ":n"); skips saying why where impossible."""
     exe = shutil.which("Xvfb")
     if exe is None:
-        pytest.skip("no X server: Xvfb is not installed (Debian package xvfb)")
+        pytest.skip(f"{NO_XVFB}; Debian package xvfb)")
     for n in range(first, last):
         if Path(f"/tmp/.X11-unix/X{n}").exists() or Path(f"/tmp/.X{n}-lock").exists():
             continue
@@ -28,7 +32,8 @@ def start_xvfb(first: int = 140, last: int = 220):
             time.sleep(0.1)
         proc.kill()
         proc.wait()
-    pytest.skip("no X server: Xvfb could not be started")
+    pytest.skip("display test: Xvfb is installed but could not be started on displays "
+                f":{first}-:{last - 1}")
 
 
 def run_tk_script(tmp_path, script: str, arg, displays: tuple[int, int]) -> dict:

@@ -295,6 +295,12 @@ def test_gzip_read_bytes_and_damage(tmp_path):
         assert exc.value.file == str(bad) or str(bad) in str(exc.value)
     with pytest.raises(DataFileError, match="more than 1000 bytes"):
         read_bytes(gz, limit=1000)
+    # output of exactly one and two decompression chunks, and an empty member
+    from navlab.preproc.gzipped import _CHUNK
+    for n in (_CHUNK, 2 * _CHUNK, 0):
+        big = bytes(range(256)) * (n // 256)
+        bad.write_bytes(gzip.compress(big))
+        assert read_bytes(bad) == big
     with pytest.raises(DataFileError, match="cannot read"):
         read_bytes(tmp_path / "missing.gz")
 

@@ -9,6 +9,7 @@ file.
 
 from __future__ import annotations
 
+import gzip
 import zlib
 from pathlib import Path
 
@@ -23,33 +24,25 @@ MAX_BYTES = 8 << 30
 _CHUNK = 1 << 20
 
 
-def _gunzip(path: Path, data: bytes, limit: int, partial: bool = False) -> bytes:
-    """Decompress gzip ``data`` (several members allowed); at most ``limit`` bytes out.
-    ``partial``: return what the first ``limit`` bytes are instead of failing on more."""
+def _gunzip(path: Path, data: bytes, limit: int) -> bytes:
+    """Decompress gzip ``data`` (several members allowed); at most ``limit`` bytes out."""
     out, total = [], 0
     while data:
         d = zlib.decompressobj(wbits=16 + zlib.MAX_WBITS)
         buf = data
-        while buf:
+        while not d.eof:        # each pass consumes input or gives output: bounded by both
             try:
                 chunk = d.decompress(buf, _CHUNK)
             except zlib.error as exc:
                 raise DataFileError(f"damaged gzip file: {exc}", file=path) from exc
             total += len(chunk)
             if total > limit:
-                if partial:
-                    out.append(chunk)
-                    return b"".join(out)[:limit]
                 raise DataFileError(f"gzip file expands to more than {limit} bytes", file=path)
             out.append(chunk)
             buf = d.unconsumed_tail
-            if d.eof:
-                break
-        if not d.eof:
-            if partial:
-                break
-            raise DataFileError("truncated gzip file (the compressed stream ends early)",
-                                file=path)
+            if not chunk and not buf and not d.eof:
+                raise DataFileError("truncated gzip file (the compressed stream ends early)",
+                                    file=path)
         data = d.unused_data.lstrip(b"\x00")      # another member, or the padding after one
         if data and not data.startswith(GZIP_MAGIC):
             raise DataFileError("trailing bytes after the gzip data", file=path)
@@ -75,12 +68,18 @@ def read_first_line(path, limit: int = 1 << 16) -> str:
     at most ``limit`` bytes are read.  DataFileError when the file cannot be read."""
     path = Path(path)
     try:
-        with open(path, "rb") as fh:
-            head = fh.read(limit)
-            if head[:2] == GZIP_MAGIC:
-                head = _gunzip(path, head + fh.read(), limit, partial=True)
+        fh = open(path, "rb")
     except OSError as exc:
         raise DataFileError(f"cannot read: {exc.strerror}", file=path) from exc
+    with fh:
+        head = fh.read(limit)
+        if head[:2] == GZIP_MAGIC:
+            fh.seek(0)
+            try:
+                with gzip.GzipFile(fileobj=fh) as gz:       # reads only what it needs
+                    head = gz.read(limit)
+            except (OSError, EOFError, zlib.error) as exc:
+                raise DataFileError(f"damaged gzip file: {exc}", file=path) from exc
     return head.split(b"\n", 1)[0].decode("utf-8", errors="replace")
 
 

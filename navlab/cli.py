@@ -123,16 +123,18 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
                    help="never ask: use the automation values of preproc.ini or the defaults")
     p.add_argument("--import", dest="import_format", choices=("rtklib", "csv"),
                    metavar="FORMAT",
-                   help="rtklib: a CSV IMU log and an RTKLIB .pos solution (--imu, --pos; "
-                        "docs/real-data.md); csv: the sensor CSV logs of preproc.ini's csv_* "
-                        "column map (docs/preproc.md), instead of HUGIN's sequential logs")
+                   help="rtklib: a CSV IMU log and an RTKLIB .pos solution (--imu, --pos; plain "
+                        "or .gz files; docs/real-data.md); csv: the sensor CSV logs of "
+                        "preproc.ini's csv_* column map (docs/preproc.md), instead of HUGIN's "
+                        "sequential logs")
     p.add_argument("--imu", metavar="FILE",
                    help="with --import rtklib: IMU log (SI CSV with header, or raw CSV + "
                         "FILE.tag)")
     p.add_argument("--pos", metavar="FILE",
                    help="with --import rtklib: RTKLIB .pos solution (GPST)")
     p.add_argument("--tag", metavar="FILE",
-                   help="with --import rtklib: RTKLIB .tag of a raw IMU CSV (default: FILE.tag)")
+                   help="with --import rtklib: RTKLIB .tag of a raw IMU CSV (default: FILE.tag, "
+                        "with or without .gz)")
     p.add_argument("--scan-lag", nargs=3, type=float, metavar=("FROM", "TO", "STEP"),
                    help="with --import: import and estimate once per IMU time lag FROM..TO [s] "
                         "in scratch copies and report the lag with the smallest posm "

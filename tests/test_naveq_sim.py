@@ -78,7 +78,7 @@ def manoeuvres(tm, roll=False):
 
 
 def test_stationary_one_hour_against_simulator():
-    init = traj_mod.TrajectoryInit(lat=59.9 * D, lon=10.7 * D, wa=0.3, z=120.0, roll=1 * D,
+    init = traj_mod.InitialState(lat=59.9 * D, lon=10.7 * D, wa=0.3, z=120.0, roll=1 * D,
                                    pitch=-2 * D, yaw_north=200 * D, v_EB_B=(0.0, 0.0, 0.0))
     truth, tv, dth, dv, m = simulate(init, 3600.0, 0.01, 0.01,
                                      lambda tm: (np.zeros((len(tm), 3)), np.zeros((len(tm), 3))))
@@ -92,7 +92,7 @@ def test_stationary_one_hour_against_simulator():
 
 
 def test_manoeuvring_one_hour_horizontal_drift():
-    init = traj_mod.TrajectoryInit(lat=60 * D, lon=10 * D, wa=0.0, z=50.0, roll=0.0, pitch=0.0,
+    init = traj_mod.InitialState(lat=60 * D, lon=10 * D, wa=0.0, z=50.0, roll=0.0, pitch=0.0,
                                    yaw_north=0.3, v_EB_B=(2.0, 0.0, 0.0))
     truth, tv, dth, dv, m = simulate(init, 3600.0, 0.01, 0.01, manoeuvres)
     assert len(tv) == 360000
@@ -113,7 +113,7 @@ def test_turning_with_roll_oscillation_converges_with_simulator_step():
     piecewise-constant rates the truth itself differs from a smooth motion by O(h_sim^2): the
     navigation error must shrink as h_sim^2 (ratio ~4 per halving) and be small at h_sim = 2.5 ms,
     i.e. what remains is the truth model, not the strapdown algorithm."""
-    init = traj_mod.TrajectoryInit(lat=60 * D, lon=10 * D, wa=0.0, z=50.0, roll=0.0, pitch=0.0,
+    init = traj_mod.InitialState(lat=60 * D, lon=10 * D, wa=0.0, z=50.0, roll=0.0, pitch=0.0,
                                    yaw_north=0.3, v_EB_B=(2.0, 0.0, 0.0))
     errs = []
     for h_sim in (0.005, 0.0025):
@@ -137,7 +137,7 @@ def test_over_north_pole_and_across_date_line():
         w[:, 1] = 1 * D * (2 * np.pi / 13) * np.cos(2 * np.pi * tm / 13)
         vd[:, 0] = 0.02 * np.sin(2 * np.pi * tm / 100)
         return w, vd
-    init = traj_mod.TrajectoryInit(lat=89.8 * D, lon=0.5 * D, wa=0.2, z=10.0, roll=0.0,
+    init = traj_mod.InitialState(lat=89.8 * D, lon=0.5 * D, wa=0.2, z=10.0, roll=0.0,
                                    pitch=0.0, yaw_north=0.0, v_EB_B=(40.0, 0.0, 0.0))
     truth, tv, dth, dv, m = simulate(init, 1200.0, 0.005, 0.01, rates)
     idx, hist = navigate(init, truth, tv, dth, dv, m, block=100)

@@ -11,7 +11,7 @@ from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
 
 from navlab.core.errors import ConfigError
-from navlab.simulator.trajectory import (TrajectoryInit, imu_increments, simulate_trajectory,
+from navlab.simulator.trajectory import (InitialState, imu_increments, simulate_trajectory,
                                          time_grid)
 
 A = 6378137.0
@@ -23,7 +23,7 @@ D = math.pi / 180
 
 def run(lat=0.0, lon=0.0, wa=0.0, z=0.0, rpy=(0, 0, 0), v=(0, 0, 0), T=10.0, h=0.1, w=None,
         vd=None):
-    init = TrajectoryInit(lat * D, lon * D, wa * D, z, rpy[0] * D, rpy[1] * D, rpy[2] * D, v)
+    init = InitialState(lat * D, lon * D, wa * D, z, rpy[0] * D, rpy[1] * D, rpy[2] * D, v)
     t = time_grid(0.0, T, h)
     n = len(t) - 1
     w = np.zeros((n, 3)) if w is None else np.broadcast_to(w, (n, 3))
@@ -138,7 +138,7 @@ def test_steps_match_an_independent_fine_integration():
     n = 8
     w = rng.normal(0, 0.3, (n, 3))        # strong manoeuvres, rad/s
     vd = rng.normal(0, 2.0, (n, 3))
-    init = TrajectoryInit(70 * D, -20 * D, 40 * D, 100.0, 0.2, -0.3, 1.0, (250.0, 10.0, -5.0))
+    init = InitialState(70 * D, -20 * D, 40 * D, 100.0, 0.2, -0.3, 1.0, (250.0, 10.0, -5.0))
     t = time_grid(0.0, n * h, h)
     tr = simulate_trajectory(init, t, w, vd)
     for k in range(n):
@@ -162,7 +162,7 @@ def test_bad_grid_and_imu_step_are_clear_errors():
     assert tv[0] == pytest.approx(0.2) and len(tv) == 5
     np.testing.assert_array_equal(dth[0], tr.delta_theta[0] + tr.delta_theta[1])
     with pytest.raises(ConfigError, match="shape"):
-        simulate_trajectory(TrajectoryInit(0, 0, 0, 0, 0, 0, 0, (0, 0, 0)), tr.t,
+        simulate_trajectory(InitialState(0, 0, 0, 0, 0, 0, 0, (0, 0, 0)), tr.t,
                             np.zeros((3, 3)), np.zeros((10, 3)))
 
 

@@ -22,7 +22,7 @@ from navlab.core.errors import ConfigError, NavlabError
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
-from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
+from navlab.simulator.trajectory import (Trajectory, InitialState, imu_increments,
                                          simulate_trajectory, time_grid)
 
 __all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_generators",
@@ -343,7 +343,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         omg, vd, desc = evaluate_rates(workdir, t[:-1], sim.h, progress=not quiet)
         log.info(f"trajectory: {desc}")
         timing["trajrate"] = time.perf_counter() - t0
-        init = TrajectoryInit(*initial_state(sim))
+        init = initial_state(sim)
         t0 = time.perf_counter()
         truth = simulate_trajectory(init, t, omg, vd)
         timing["trajectory"] = time.perf_counter() - t0

@@ -37,12 +37,13 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from navlab.core.config.initial import InitialState
 from navlab.core.errors import ConfigError
 from navlab.core.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg_EL_L_jit,
                             orthonormalize_jit)
 from navlab.core.earth import OMEGA_IE
 
-__all__ = ["TrajectoryInit", "Trajectory", "time_grid", "simulate_trajectory",
+__all__ = ["InitialState", "Trajectory", "time_grid", "simulate_trajectory",
            "imu_increments", "initial_state"]
 
 # 3-stage Gauss-Legendre (order 6): nodes c, weights b, collocation matrix A.
@@ -56,26 +57,6 @@ GL_A = np.array([[5.0 / 36.0, 2.0 / 9.0 - _S15 / 15.0, 5.0 / 36.0 - _S15 / 30.0]
 ORTHO_EVERY = 16
 #: Magnus commutator coefficient sqrt(15)/36 for the Gauss nodes (linear trend of w between nodes)
 MAGNUS_C = _S15 / 36.0
-
-
-@dataclass(frozen=True)
-class TrajectoryInit:
-    """Initial state of the trajectory (simulator.ini, guide E.1.1), SI units.
-
-    lat, lon : geodetic latitude / longitude [rad]; wa : wander azimuth angle [rad] (north to L x,
-    about L z); z : depth [m] (positive down, ``p_LB_L_z``); roll, pitch, yaw_north : Euler angles
-    of B relative to north-east-down (yaw relative north = yaw relative L + wa) [rad];
-    v_EB_B : (3,) initial velocity of B relative to E, in B [m/s].
-    """
-
-    lat: float
-    lon: float
-    wa: float
-    z: float
-    roll: float
-    pitch: float
-    yaw_north: float
-    v_EB_B: tuple
 
 
 @dataclass
@@ -132,7 +113,7 @@ def time_grid(t_start: float, t_stop: float, h: float, *, file=None) -> np.ndarr
     return t_start + h * np.arange(n + 1, dtype=float)
 
 
-def initial_state(init: TrajectoryInit):
+def initial_frames(init: InitialState):
     """(R_EL, z, R_LB, v_EB_B) at the start from lat/long/wander azimuth, depth, roll/pitch/yaw.
 
     ``R_EL = R_EN Rz(wa)`` (navigation-reference section 2); ``R_LB = Rz(-wa) R_NB`` with
@@ -300,13 +281,13 @@ def _check_rates(name: str, arr, n: int) -> np.ndarray:
     return a
 
 
-def simulate_trajectory(init: TrajectoryInit, t: np.ndarray, omg_LB_B_a, v_EB_B_d_a,
+def simulate_trajectory(init: InitialState, t: np.ndarray, omg_LB_B_a, v_EB_B_d_a,
                         ) -> Trajectory:
     """Integrate the true trajectory over the grid ``t`` (N+1 epochs, constant step h).
 
     Parameters
     ----------
-    init : initial position, attitude and velocity (see :class:`TrajectoryInit`).
+    init : initial position, attitude and velocity (see :class:`InitialState`).
     t : (N+1,) simulator epochs [s] (from :func:`time_grid`).
     omg_LB_B_a : (N, 3) angular velocity of B relative to L in B, constant over step k [rad/s].
     v_EB_B_d_a : (N, 3) time derivative of v_EB_B, constant over step k [m/s^2].
@@ -322,7 +303,7 @@ def simulate_trajectory(init: TrajectoryInit, t: np.ndarray, omg_LB_B_a, v_EB_B_
     h = float(t[1] - t[0])
     w = _check_rates("omg_LB_B_a", omg_LB_B_a, n)
     vd = _check_rates("v_EB_B_d_a", v_EB_B_d_a, n)
-    R_EL0, z0, R_LB0, v0 = initial_state(init)
+    R_EL0, z0, R_LB0, v0 = initial_frames(init)
     R_EL = np.empty((n + 1, 3, 3))
     R_LB = np.empty((n + 1, 3, 3))
     z = np.empty(n + 1)

@@ -44,7 +44,7 @@ from navlab.core.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg
 from navlab.core.earth import OMEGA_IE
 
 __all__ = ["InitialState", "Trajectory", "time_grid", "simulate_trajectory",
-           "imu_increments", "initial_state"]
+           "imu_increments", "initial_frames"]
 
 # 3-stage Gauss-Legendre (order 6): nodes c, weights b, collocation matrix A.
 _S15 = math.sqrt(15.0)

@@ -77,10 +77,34 @@ def _naveq_only(inp, V, U, log):
 
 
 def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
-    """Run the Estimator on ``workdir`` (module docstring); returns an :class:`EstResult`.
+    """Run the Estimator on ``workdir`` (module docstring; guide 3.6).
 
-    plot: None = as estimator.ini says (skip_estimation_plot) when a display exists; False never.
-    User errors raise NavlabError before anything is written.
+    Parameters
+    ----------
+    workdir : str or Path
+        The working directory: estimator.ini, cov_matrix.ini / initial_P_KF_u.txt, the D.2 files
+        in ``data/`` (IMU required; every registered aiding sensor whose files are present),
+        ``<sensor>_est_quality.txt`` and the pseudo-measurements' interval files
+        (``ZUPT_intervals.txt``).
+    quiet : bool
+        No progress output (warnings still go to stderr and the log).
+    plot : bool or None
+        None = as estimator.ini says (``skip_estimation_plot``) when a person at a terminal with a
+        display can answer; False never; True whenever a display exists.
+
+    Returns
+    -------
+    EstResult
+        ``summary`` (times [s], counts, innovation statistics, wall times [s]), ``store`` (the
+        results store ``data/results/est``, docs/results.md: every history with the guide's
+        name, SI units), and in memory the inputs, the :class:`~navlab.estimator.kalman.FilterResult`
+        and the smoothed estimates (None when not made).
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        A user error (bad ini value, missing or bad data file, a filter state that stops being
+        finite), before anything is written.
     """
     workdir = Path(workdir)
     t_wall = time.perf_counter()

@@ -107,11 +107,22 @@ def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
 
 
 def smooth(fr, overwrite=True):
-    """Smooth a :class:`navlab.estimator.kalman.FilterResult`.
+    """The Rauch-Tung-Striebel smoother over a Kalman filter run (module docstring).
 
-    Returns dict with the smoothed navigation state arrays ``R_EL``, ``z``, ``R_LB``, ``v_L``,
-    the bias estimates ``b`` (N, n-9), the correction ``dxs`` (N, n) and the covariances ``P``
-    (N, n, n) (the filter's P_u storage reused when ``overwrite``).
+    Parameters
+    ----------
+    fr : navlab.estimator.kalman.FilterResult
+        A forward pass with its history (``P_u``, ``P_p``, ``Phi`` (N, n, n), ``Delta`` (N, n)).
+    overwrite : bool
+        Reuse the filter's ``P_u`` storage for the smoothed covariances (saves N n^2 doubles).
+
+    Returns
+    -------
+    dict
+        The smoothed navigation states ``R_EL`` (N, 3, 3), ``z`` (N,) [m], ``R_LB`` (N, 3, 3),
+        ``v_L`` (N, 3) [m/s, v_EB_L], the bias estimates ``b`` (N, n - 9) [state units], the
+        correction ``dxs`` (N, n) relative to the filtered states and the covariances ``P``
+        (N, n, n) of the error state at each KF step.
     """
     dxs, Ps = rts_feedback(fr.P_u, fr.P_p, fr.Phi, fr.Delta, overwrite)
     R_EL, z, R_LB, v_L = apply_error_many(fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, dxs)

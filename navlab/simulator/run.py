@@ -316,10 +316,34 @@ def _warn_stale(workdir: Path, enabled: set, log) -> None:
 def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> SimResult:
     """Run the Simulator in ``workdir`` (guide 3.5): truth, sensors, files (docs/simulator.md).
 
-    quiet: no progress output (warnings still go to stderr); plot: True/False forces the plot menu
-    on/off, None lets ``skip_simulation_plot`` decide; raw_logs: a folder to write the simulation
-    into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
-    User errors raise :class:`navlab.core.errors.NavlabError`.
+    Parameters
+    ----------
+    workdir : str or Path
+        The working directory: simulator.ini, the ``<sensor>_sim.ini`` of every available sensor
+        (the sensor registry, navlab.sensors), ``trajrate.py`` or ``Trajrate.m``; optional
+        ``<sensor>_tv_desired.txt`` and ``<sensor>_sim_quality_intervals.txt``.
+    quiet : bool
+        No progress output (warnings still go to stderr).
+    plot : bool or None
+        True/False forces the plot menu on/off; None lets ``skip_simulation_plot`` decide (the
+        menu opens only for a person at a terminal with a display).
+    raw_logs : str or Path or None
+        A folder to write the simulation into as raw sensor logs as well (docs/raw-logs.md), for
+        testing ``navlab-preproc``.
+
+    Returns
+    -------
+    SimResult
+        The seed used, the measurement count per sensor, the files written, the truth
+        (:class:`~navlab.simulator.trajectory.Trajectory`: times [s], ``R_EL``, ``z`` [m],
+        ``R_LB``, ``v_EB_B`` [m/s], ... per simulator step) and every sensor's output (its time
+        vector [s], measurements in D.2 units, true errors).
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        A user error (bad ini value, missing file, failing trajectory function), before data/ is
+        changed.
     """
     from navlab.core.config.initial import initial_state
     from navlab.sensors.configs import load_simulator_configs

@@ -52,9 +52,10 @@ def _load(module: str, name: str) -> Callable:
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
     from navlab.core.errors import NavlabWarning
+    from navlab.core.log import format_warning
     stream = sys.stderr if file is None else file
     if issubclass(category, NavlabWarning):
-        print(f"warning: {message}", file=stream)
+        print(format_warning(message), file=stream)
     else:
         print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=stream)
 

@@ -35,7 +35,8 @@ def test_round_trip_index_and_one_liner(tmp_path, monkeypatch):
             "path": tmp_path}
     root = save_results(tmp_path, v, units={"KF_tv": "s", "sav_z_smooth": "m"}, meta=meta)
     assert root == tmp_path / "data" / "results" / "est"
-    assert sorted(os.listdir(root)) == sorted([f"{k}.npy" for k in v] + ["index.json"])
+    assert sorted(os.listdir(root)) == sorted([f"{k}.npy" for k in v] + ["index.json",
+                                                                         "navlab_run.json"])
     index = json.loads((root / "index.json").read_text())
     assert index["variables"]["sav_R_EL_c"] == {"shape": [50, 3, 3], "dtype": "<f8", "unit": ""}
     assert index["variables"]["KF_tv"]["unit"] == "s" and index["created"]
@@ -109,26 +110,43 @@ def test_crash_while_writing_keeps_old_store(tmp_path, monkeypatch):
     assert np.array_equal(r["sav_n_E_smooth"], _vars(seed=1)["sav_n_E_smooth"])
 
 
-def test_crash_between_the_renames_recovers_old_store(tmp_path, monkeypatch):
+def test_error_between_the_renames_puts_the_old_store_back(tmp_path, monkeypatch):
+    """Where the system has no atomic exchange of two folders (two renames instead), an error
+    after the first rename puts the old store back at once; a SIGKILL there (no clean-up) is
+    rolled forward by the next reader (tests/test_reliability_interrupt.py)."""
+    import navlab.core.staging as staging
     save_results(tmp_path, _vars(seed=1))
+    monkeypatch.setattr(staging, "_exchange", lambda a, b: False)
     real = os.replace
     calls = []
 
     def dying_replace(src, dst):
         calls.append(src)
         if len(calls) == 2:          # old store moved aside, new one not yet in place
-            raise SystemExit("power cut")
+            raise OSError("disk gone")
         real(src, dst)
     monkeypatch.setattr(os, "replace", dying_replace)
-    with pytest.raises(SystemExit):
+    with pytest.raises(OSError):
         save_results(tmp_path, _vars(seed=2))
     monkeypatch.undo()
-    assert not (tmp_path / "data" / "results" / "est").exists()
-    assert results_exist(tmp_path)                                    # recovered
     r = load_results(tmp_path)
     assert np.array_equal(r["sav_n_E_smooth"], _vars(seed=1)["sav_n_E_smooth"])
+    assert sorted(os.listdir(tmp_path / "data" / "results")) == ["est"]
     save_results(tmp_path, _vars(seed=3))                             # and the next save is clean
     assert sorted(os.listdir(tmp_path / "data" / "results")) == ["est"]
+
+
+def test_kill_between_the_renames_is_rolled_forward_by_the_reader(tmp_path):
+    """The state a SIGKILL between the two renames leaves: no store, the complete staged one
+    (with its marker) and the old one beside it.  The reader takes the new one."""
+    save_results(tmp_path, _vars(seed=1))
+    res = tmp_path / "data" / "results"
+    os.replace(res / "est", res / ".est.old-aaaa")
+    save_results(tmp_path, _vars(seed=2))
+    os.replace(res / "est", res / ".est.tmp-bbbb")
+    assert results_exist(tmp_path)
+    assert np.array_equal(load_results(tmp_path)["sav_n_E_smooth"], _vars(seed=2)["sav_n_E_smooth"])
+    assert sorted(os.listdir(res)) == ["est"]
 
 
 def test_crash_after_the_swap_leaves_new_store_and_is_cleaned(tmp_path, monkeypatch):
@@ -136,7 +154,7 @@ def test_crash_after_the_swap_leaves_new_store_and_is_cleaned(tmp_path, monkeypa
 
     def dying_rmtree(path, ignore_errors=False):
         raise SystemExit("power cut")
-    monkeypatch.setattr(navlab.core.results.shutil, "rmtree", dying_rmtree)
+    monkeypatch.setattr(navlab.core.staging.shutil, "rmtree", dying_rmtree)
     with pytest.raises(SystemExit):
         save_results(tmp_path, {"b": np.zeros(2)})
     monkeypatch.undo()

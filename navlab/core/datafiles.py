@@ -18,13 +18,13 @@ Single-column files read as 1-D arrays ``(N,)``, multi-column files as ``(N, k)`
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from navlab.core.errors import DataFileError
+from navlab.core.staging import checkpoint, fsync_dir, write_temp  # noqa: F401 (fsync_dir: API)
 from navlab.core.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
 from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this module's API)
 from navlab.core.workdir import find_file_ci
@@ -106,46 +106,13 @@ EXPORT_FILES: dict[str, FileSpec] = dict(
         ("velocity", ("v_EB_B_x", "v_EB_B_y", "v_EB_B_z"), ("m/s",) * 3, "v_EB^B")))
 
 
-def fsync_dir(folder: Path) -> None:
-    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:          # not possible on Windows; the rename is durable enough there
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+_write_temp = write_temp          # the one temporary-file writer (navlab.core.staging)
 
 
 def _target(path) -> Path:
     """``path``, or the existing file in its folder spelt with another case (NavLab on Windows)."""
     path = Path(path)
     return find_file_ci(path.parent, path.name) or path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _write_temp(path: Path, data: bytes) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp makes the file 0600; give it the mode an ordinary open() would (0666 & ~umask)
-        os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return Path(tmp)
 
 
 #: Threads that format and write the files of one ``write_many`` group in parallel (the numba
@@ -202,6 +169,7 @@ def write_many(items) -> list[Path]:
             tmp.unlink(missing_ok=True)
         raise
     for tmp, target in temps:
+        checkpoint(f"replace {target.name}")
         os.replace(tmp, target)
     for folder in {t.parent for _, t in temps}:
         fsync_dir(folder)

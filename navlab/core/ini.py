@@ -28,7 +28,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -36,6 +35,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from navlab.core.errors import IniError, warn
+from navlab.core.staging import atomic_write
 
 __all__ = ["IniEntry", "IniFile", "IniItem", "IniSection", "read_ini", "parse_ini_text",
            "write_ini", "format_value", "format_float", "KEY_RE"]
@@ -301,6 +301,8 @@ def write_ini(path: str | os.PathLike, items: Iterable[Any],
               header: Iterable[str] | str | None = None) -> Path:
     """Write ``items`` as an ini file at ``path``, atomically (temporary file + ``os.replace``).
 
+    The file gets the mode an ordinary ``open`` gives (0666 & ~umask), as every navlab output
+    (navlab.core.staging.atomic_write).
     ``items``: :class:`IniItem` (or a tuple ``(key, value[, unit[, comment]])``) for a line
     ``key = value % unit: comment``, :class:`IniSection` (or a str) for a ``%`` banner.
     ``header``: lines written in a banner at the top.  Floats are written so that they read back
@@ -308,17 +310,4 @@ def write_ini(path: str | os.PathLike, items: Iterable[Any],
     """
     path = Path(path)
     text = _render([_as_item(it) for it in items], header)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return atomic_write(path, text.encode("utf-8"))

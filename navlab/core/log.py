@@ -1,18 +1,36 @@
-"""Run logs: every line a command prints also goes to its log file in the working directory."""
+"""Run logs: every line a command prints also goes to its log file in the working directory.
+
+While a :class:`RunLog` is open, every :class:`navlab.core.errors.NavlabWarning` (an unknown ini key
+with its did-you-mean, a key given twice, a data-file repair, ...) is printed and logged through
+:meth:`RunLog.warning`, once per message; a run that fails writes its one-line error into the log
+too.  Outside a log (navlab-export, navlab-cov, ...) the command line prints warnings with the same
+:func:`format_warning`.
+"""
 
 from __future__ import annotations
 
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
+
+WARNING_PREFIX = "WARNING: "
+
+
+def format_warning(msg: str) -> str:
+    """The one way navlab shows a warning line: ``WARNING: <msg>``."""
+    return WARNING_PREFIX + str(msg)
 
 
 class RunLog:
     """Print to stdout (unless ``quiet``) and append to ``path``.
 
     Use as a context manager; the file is opened in append mode, so a log keeps the history of runs,
-    each starting with a time-stamped banner.
+    each starting with a time-stamped banner.  Inside the block NavlabWarnings go to
+    :meth:`warning`; leaving it with an exception logs ``ERROR: <message>`` (a user error),
+    ``INTERRUPTED`` (Ctrl-C) or ``ERROR: internal error ...`` (anything else) without printing it
+    (the command line prints the error itself).
     """
 
     def __init__(self, path: str | os.PathLike | None, quiet: bool = False, title: str = "navlab"):
@@ -20,6 +38,8 @@ class RunLog:
         self.quiet = quiet
         self.title = title
         self._fh = None
+        self._catch = None
+        self._seen: set[str] = set()
         self.lines: list[str] = []
 
     def __enter__(self) -> "RunLog":
@@ -27,12 +47,32 @@ class RunLog:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._fh = open(self.path, "a", encoding="utf-8")
             self._write(f"===== {self.title} {time.strftime('%Y-%m-%d %H:%M:%S')} =====")
+        self._capture_warnings()
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self._catch is not None:
+            self._catch.__exit__(None, None, None)
+            self._catch = None
+        if exc_type is not None:
+            self._write(failure_line(exc))
         if self._fh is not None:
             self._fh.close()
             self._fh = None
+
+    def _capture_warnings(self) -> None:
+        from navlab.core.errors import NavlabWarning
+        self._catch = warnings.catch_warnings()
+        self._catch.__enter__()
+        previous = warnings.showwarning
+        warnings.simplefilter("always", NavlabWarning)
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, NavlabWarning):
+                self.warning(str(message))
+            else:
+                previous(message, category, filename, lineno, file, line)
+        warnings.showwarning = show
 
     def _write(self, line: str) -> None:
         self.lines.append(line)
@@ -48,7 +88,30 @@ class RunLog:
                 print(line)
 
     def warning(self, msg: str) -> None:
-        """A warning: always printed (to stderr), also when quiet, and logged with 'WARNING:'."""
-        for line in str(msg).splitlines():
-            self._write("WARNING: " + line)
-            print("WARNING: " + line, file=sys.stderr)
+        """A warning: always printed (to stderr), also when quiet, and logged with 'WARNING:'.
+        A message already given in this run is not repeated."""
+        msg = str(msg)
+        if msg in self._seen:
+            return
+        self._seen.add(msg)
+        for line in msg.splitlines():
+            self._write(format_warning(line))
+            print(format_warning(line), file=sys.stderr)
+
+    @property
+    def warnings(self) -> list[str]:
+        """The warnings of this run (without the prefix), in order."""
+        n = len(WARNING_PREFIX)
+        return [ln[n:] for ln in self.lines if ln.startswith(WARNING_PREFIX)]
+
+
+def failure_line(exc: BaseException) -> str:
+    """The log line for a run that ended with ``exc`` (one line)."""
+    from navlab.core.errors import NavlabError
+    if isinstance(exc, KeyboardInterrupt):
+        return "INTERRUPTED (Ctrl-C)"
+    if isinstance(exc, NavlabError):
+        return "ERROR: " + " ".join(str(exc).split("\n"))
+    text = " ".join(str(exc).split("\n"))
+    return f"ERROR: internal error {type(exc).__name__}: {text} (a bug in navlab: run the " \
+           "command with --debug and report the traceback)"

@@ -8,9 +8,9 @@ is used::
     >>> from navlab.core.results import load_results
     >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E, no unit
 
-Saving is atomic for the store as a whole: everything is written into a temporary sibling folder
-and swapped in by renames, so a crash leaves either the old or the new store, never a mix.  One
-writer per store at a time.
+Saving replaces the store as one unit (navlab.core.staging.replace_folder): everything is written
+into a temporary sibling folder and swapped in, so a crash leaves either the old or the new store,
+never a mix.  One writer per store at a time.
 """
 
 from __future__ import annotations
@@ -19,16 +19,15 @@ import datetime as _dt
 import json
 import os
 import re
-import shutil
-import uuid
 from collections.abc import Mapping
 from pathlib import Path
 from types import MappingProxyType
 
 import numpy as np
 
-from navlab.core.datafiles import format_matrix, fsync_dir, write_many
+from navlab.core.datafiles import format_matrix, write_many
 from navlab.core.errors import DataFileError
+from navlab.core.staging import checkpoint, fsync_dir, recover, replace_folder
 from navlab.core.workdir import results_dir
 
 INDEX = "index.json"
@@ -56,31 +55,9 @@ def _fsync_file(path: Path) -> None:
         os.fsync(fh.fileno())
 
 
-def _siblings(root: Path, kind: str) -> list[Path]:
-    parent = root.parent
-    if not parent.is_dir():
-        return []
-    return sorted(p for p in parent.iterdir() if p.is_dir() and p.name.startswith(f".{root.name}.{kind}-"))
-
-
-def _recover(root: Path) -> None:
-    """After a crash between the two renames of a save, put the previous store back."""
-    if root.exists():
-        return
-    olds = _siblings(root, "old")
-    if olds:
-        os.replace(olds[-1], root)
-
-
-def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
-                 meta: Mapping | None = None, store: str = "est") -> Path:
-    """Replace the results store ``data/results/<store>/`` of ``workdir`` by ``variables``.
-
-    ``variables``: name -> array (any shape and numeric/bool dtype, time along axis 0; names are
-    Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
-    ``meta``: JSON-serialisable extras (numpy values and paths are converted).  Returns the store path.
-    """
-    root = results_dir(workdir, store)
+def _prepare(variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None,
+             meta: Mapping | None, store: str) -> tuple[dict, str]:
+    """Checked arrays and the index text of a store (errors before anything is written)."""
     units = dict(units or {})
     unknown = set(units) - set(variables)
     if unknown:
@@ -100,39 +77,50 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
                       for n, a in arrays.items()},
         "meta": dict(meta or {}),
     }
-    index_text = json.dumps(index, indent=1, default=_json_default)
+    return arrays, json.dumps(index, indent=1, default=_json_default)
 
-    root.parent.mkdir(parents=True, exist_ok=True)
-    _recover(root)
-    for stale in _siblings(root, "tmp") + _siblings(root, "old"):  # leftovers of interrupted saves
-        shutil.rmtree(stale, ignore_errors=True)
-    tag = uuid.uuid4().hex[:12]
-    tmp = root.parent / f".{root.name}.tmp-{tag}"
-    tmp.mkdir()
-    try:
-        for name, a in arrays.items():
-            path = tmp / f"{name}.npy"
-            np.save(path, a, allow_pickle=False)
-            _fsync_file(path)
-        (tmp / INDEX).write_text(index_text, encoding="utf-8")
-        _fsync_file(tmp / INDEX)
-        fsync_dir(tmp)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = root.parent / f".{root.name}.old-{tag}"
-    if root.exists():
-        os.replace(root, old)
-    os.replace(tmp, root)
-    fsync_dir(root.parent)
-    shutil.rmtree(old, ignore_errors=True)
+
+def write_store(folder, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
+                meta: Mapping | None = None, store: str = "est") -> Path:
+    """Write a results store (``.npy`` per variable + ``index.json``, fsynced) into the new or
+    empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).  Arguments
+    as :func:`save_results`.  Returns ``folder``."""
+    arrays, index_text = _prepare(variables, units, meta, store)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, a in arrays.items():
+        path = folder / f"{name}.npy"
+        checkpoint(f"save {path.name}")
+        np.save(path, a, allow_pickle=False)
+        _fsync_file(path)
+    checkpoint(f"save {INDEX}")
+    (folder / INDEX).write_text(index_text, encoding="utf-8")
+    _fsync_file(folder / INDEX)
+    fsync_dir(folder)
+    return folder
+
+
+def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
+                 meta: Mapping | None = None, store: str = "est") -> Path:
+    """Replace the results store ``data/results/<store>/`` of ``workdir`` by ``variables``.
+
+    ``variables``: name -> array (any shape and numeric/bool dtype, time along axis 0; names are
+    Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
+    ``meta``: JSON-serialisable extras (numpy values and paths are converted).  The store is
+    replaced as one unit (navlab.core.staging.replace_folder).  Returns the store path.
+    """
+    root = results_dir(workdir, store)
+    _prepare(variables, units, meta, store)            # refuse bad input before touching disk
+    with replace_folder(root) as stage:
+        write_store(stage.path, variables, units, meta, store)
+        stage.commit({"store": store})
     return root
 
 
 def results_exist(workdir, store: str = "est") -> bool:
     """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save)."""
     root = results_dir(workdir, store)
-    _recover(root)
+    recover(root)
     return (root / INDEX).is_file()
 
 
@@ -196,7 +184,14 @@ def load_results(workdir, store: str = "est") -> Results:
     """Open ``data/results/<store>/`` of ``workdir``.  DataFileError when the store is missing, the
     index is unreadable, or index and ``.npy`` files disagree (a file missing or unlisted)."""
     root = results_dir(workdir, store)
-    _recover(root)
+    recover(root)
+    return open_store(root, store)
+
+
+def open_store(root, store: str = "est") -> Results:
+    """Open the results store in the folder ``root`` (as :func:`load_results`, which finds it in a
+    working directory; this also opens a staged store before it is swapped in)."""
+    root = Path(root)
     index_path = root / INDEX
     if not index_path.is_file():
         who = "navlab-sim" if store == "sim" else "navlab-est"
@@ -227,7 +222,12 @@ def export_text(workdir, store: str = "est") -> list[Path]:
     columns (an (N, 3, 3) R_EL history becomes 9 columns R11 R12 R13 R21 ...), 0-d to one number.
     Units and original shapes go to ``txt/index.txt``.  Returns the files written.
     """
-    res = load_results(workdir, store)
+    return export_store_text(load_results(workdir, store).path, store)
+
+
+def export_store_text(root, store: str = "est") -> list[Path]:
+    """:func:`export_text` of the store in the folder ``root`` (e.g. a staged one)."""
+    res = open_store(root, store)
     folder = res.path / "txt"
     items, lines = [], ["# name  shape  unit  (text columns = the shape after axis 0, row-major)"]
     for name in res:

@@ -10,19 +10,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import shutil
 import sys
 import time
-import uuid
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from navlab.core import datafiles
-from navlab.core.errors import NavlabWarning
 from navlab.estimator import naveq
 from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
@@ -31,7 +27,8 @@ from navlab.estimator.measurements import wander_and_tanlat
 from navlab.estimator.smoother import smooth
 from navlab.estimator.states import BIAS_NAMES, BIAS_UNITS, transport_matrix
 from navlab.core.log import RunLog
-from navlab.core.results import export_text, save_results
+from navlab.core.results import export_store_text, write_store
+from navlab.core.staging import checkpoint, recover, replace_folder
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.core.workdir import data_dir, find_file_ci, results_dir
 
@@ -209,9 +206,8 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
     """
     workdir = Path(workdir)
     t_wall = time.perf_counter()
-    with warnings.catch_warnings(record=True) as caught, \
-            RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
-        warnings.simplefilter("always", NavlabWarning)
+    recover(data_dir(workdir))              # finish what a killed navlab-sim left (staging)
+    with RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
         inp = read_inputs(workdir)
         cfg = inp.cfg
         for s, files in inp.files.items():
@@ -302,19 +298,15 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                 "the sensor is worse than modelled in estimator.ini (or a "
                                 "quality file)")
         summary["wall_time_s"] = time.perf_counter() - t_wall
-        summary["warnings"] = [str(w.message) for w in caught] + \
-            [ln[9:] for ln in log.lines if ln.startswith("WARNING: ")]
+        summary["warnings"] = log.warnings
         meta = {"summary": summary}
         if not cfg.naveq_only:
             meta["models"] = _models_meta(inp, fr, V, U)
         meta["inputs_used"] = {name: {"source": str(src), "bytes": len(data),
                                       "sha256": hashlib.sha256(data).hexdigest()}
                                for name, (src, data) in copies.items()}
-        staged = _stage_inputs_used(workdir, copies)
-        store = save_results(workdir, V, U, meta, store="est")
-        os.replace(staged, store / INI_COPY_DIR)
+        store = _save_store(workdir, V, U, meta, copies, text=bool(cfg.save_est_data_to_files))
         if cfg.save_est_data_to_files:
-            export_text(workdir, "est")
             log.info("results also written as text to data/results/est/txt")
         log.info(_summary_text(summary))
         if fr is not None:
@@ -402,19 +394,22 @@ def _read_inputs_used(workdir, inp) -> dict:
     return {p.name: (p, p.read_bytes()) for p in _inputs_used_paths(workdir, inp)}
 
 
-def _stage_inputs_used(workdir, copies: dict) -> Path:
-    """Write the copies into a fresh hidden folder beside the store; moved into the new store
-    (data/results/est/ini) by one rename right after the store's own atomic swap."""
+def _save_store(workdir, V, U, meta, copies: dict, *, text: bool) -> Path:
+    """Replace data/results/est as one unit (navlab.core.staging.replace_folder): the store, the
+    copies of the inputs used (``ini/``), the text export (``txt/``, when ``text``) and the marker
+    ``navlab_run.json`` are written into a staged folder and swapped in together."""
     root = results_dir(workdir, "est")
-    root.parent.mkdir(parents=True, exist_ok=True)
-    for old in root.parent.glob(f".{root.name}-{INI_COPY_DIR}.tmp-*"):
-        shutil.rmtree(old, ignore_errors=True)
-    tmp = root.parent / f".{root.name}-{INI_COPY_DIR}.tmp-{uuid.uuid4().hex[:12]}"
-    tmp.mkdir()
-    for name, (src, data) in copies.items():
-        (tmp / name).write_bytes(data)
-        shutil.copystat(src, tmp / name)
-    return tmp
+    with replace_folder(root) as stage:
+        write_store(stage.path, V, U, meta, store="est")
+        ini = stage.own(INI_COPY_DIR)
+        for name, (src, data) in copies.items():
+            checkpoint(f"copy {name}")
+            (ini / name).write_bytes(data)
+            shutil.copystat(src, ini / name)
+        if text:
+            export_store_text(stage.path, "est")
+        stage.commit({"command": "navlab-est", "store": "est"})
+    return root
 
 
 class _ProgressBar:

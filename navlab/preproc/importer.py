@@ -262,8 +262,8 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
     if fmt not in IMPORT_FORMATS:
         raise NavlabError(f"unknown import format {fmt!r}; known: {', '.join(IMPORT_FORMATS)}")
     workdir = Path(workdir)
-    cfg = load_config(PreprocConfig, workdir)
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc --import rtklib") as log:
+        cfg = load_config(PreprocConfig, workdir)
         imu = read_imu(imu_file, tag_file)
         sol = read_pos(pos_file)
         _report(log, f"IMU {Path(imu_file).name}", imu.issues)

@@ -386,8 +386,8 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         return run_import(workdir, imu_file, pos_file, fmt=import_format, tag_file=tag_file,
                           quiet=quiet)
     # ---- HUGIN sequential logs
-    cfg = load_config(PreprocConfig, workdir)
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc") as log:
+        cfg = load_config(PreprocConfig, workdir)
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
             log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "

@@ -98,13 +98,15 @@ def load_sim_quality(workdir, sensor: str, tv, n_dim: int, std_w, std_bias, T, *
     return quality_from_intervals(tv, rows, n_dim, std_w, std_bias, T, scale=scale, path=path)
 
 
-def write_sim_quality(workdir, sensor: str, quality: Quality, *, scale=1.0) -> Path | None:
+def write_sim_quality(workdir, sensor: str, quality: Quality, *, scale=1.0,
+                      path=None) -> Path | None:
     """Write ``<sensor>_sim_quality.txt`` (one row per measurement, ini units: the stds are
-    divided by ``scale``) with the groups the intervals file gave; None when it gave none."""
+    divided by ``scale``) with the groups the intervals file gave; None when it gave none.
+    ``path``: write there instead (a staged file that becomes the workdir's file)."""
     if quality.n_groups == 0:
         return None
     from navlab.core.datafiles import write_quality
-    path = sim_quality_path(workdir, sensor)
+    path = sim_quality_path(workdir, sensor) if path is None else Path(path)
     g = quality.n_groups
     write_quality(path, quality.std_w / scale,
                   std_bias=quality.std_bias / scale if g > 1 else None,

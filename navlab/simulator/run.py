@@ -10,7 +10,6 @@ of the inputs), ``<sensor>_sim_quality.txt`` for sensors with varying quality, a
 
 from __future__ import annotations
 
-import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -29,6 +28,7 @@ __all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_ge
 
 LOG_NAME = "simulator_log.txt"
 INI_COPY_DIR = "sim_ini_used"          # under data/
+MARKER_NAME = "navlab_run.json"        # data/: which run data/ holds (navlab.core.staging.MARKER)
 SENSOR_ORDER = ("IMU", "posm", "depthm", "DVL", "cmps")
 _DEG = np.pi / 180.0
 
@@ -279,57 +279,69 @@ def _start_truth_text(truth: Trajectory):
 
 def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int, log,
                    truth_text=None) -> list:
-    """Write data/ (D.2 files, truth files, start time), the quality files and the results store
-    ``sim``; ``truth_text`` a Future from _start_truth_text (None: format here).  The results store
-    is saved in a second thread while the text files are written (both mostly wait for the disk)."""
+    """Write data/ (D.2 files, truth files, start time, the results store ``sim``,
+    ``sim_ini_used/``) and the quality files of the working directory as one unit
+    (navlab.core.staging.replace_folder: staged beside data/, swapped in, marker
+    ``data/navlab_run.json``); files in data/ the simulator does not write this run are kept.
+    ``truth_text`` a Future from _start_truth_text (None: format here).  The results store is
+    written in a second thread while the text files are written (both mostly wait for the disk).
+    Returns the paths written (final names)."""
     from concurrent.futures import ThreadPoolExecutor
     from navlab.core import datafiles as D
-    from navlab.core.results import save_results
-    from navlab.simulator.quality import write_sim_quality
+    from navlab.core.results import write_store
+    from navlab.core.staging import replace_folder
+    from navlab.simulator.quality import sim_quality_path, write_sim_quality
     from navlab.core.workdir import data_dir
     ddir = data_dir(workdir)
-    ddir.mkdir(parents=True, exist_ok=True)
     variables, units = _store_variables(truth, outs)
     meta = {"random_seed": seed, "h": truth.h, "sim_starttime": float(truth.t[0]),
             "sim_stoptime": float(truth.t[-1]), "sensors": sorted(outs),
             "start_time_unix": float(cfgs.simulator.start_time_unix)}
-    paths = []
-    with ThreadPoolExecutor(1) as ex:
-        store = ex.submit(save_results, workdir, variables, units=units, meta=meta, store="sim")
-        for sensor, o in outs.items():
-            paths += D.write_sensor(ddir, sensor, o.tv, **o.measurements)
-        tables = truth_text.result() if truth_text is not None else _truth_tables(truth)
-        paths += D.write_many([(ddir / name, content) for name, content in tables])
-        paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
-        for sensor, o in outs.items():
-            if o.quality is not None:
-                p = write_sim_quality(workdir, sensor, o.quality,
-                                      scale=_DEG if sensor == "cmps" else 1.0)
-                if p is not None:
-                    paths.append(p)
-                    log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
-                             f"{sensor}_est_quality.txt to give the Estimator the same model)")
-        paths.append(store.result())
-    paths.append(_copy_inputs(workdir, cfgs, ddir))
-    return paths
+    outside = []
+    with replace_folder(ddir, carry_over=True) as stage:
+        sdir = stage.path
+        with ThreadPoolExecutor(1) as ex:
+            store = ex.submit(write_store, stage.own("results/sim"), variables, units, meta, "sim")
+            for sensor, o in outs.items():
+                D.write_sensor(sdir, sensor, o.tv, **o.measurements)
+            tables = truth_text.result() if truth_text is not None else _truth_tables(truth)
+            D.write_many([(sdir / name, content) for name, content in tables])
+            D.write_start_time(sdir, float(cfgs.simulator.start_time_unix))
+            for sensor, o in outs.items():
+                if o.quality is not None:
+                    dest = sim_quality_path(workdir, sensor)
+                    if write_sim_quality(workdir, sensor, o.quality, path=stage.outside(dest),
+                                         scale=_DEG if sensor == "cmps" else 1.0) is not None:
+                        outside.append(dest)
+            store.result()
+        _copy_inputs(workdir, cfgs, stage.own(INI_COPY_DIR))
+        stage.commit({"command": "navlab-sim", "random_seed": seed, "sensors": sorted(outs),
+                      "sim_starttime": float(truth.t[0]), "sim_stoptime": float(truth.t[-1])})
+    info = stage.marker
+    for dest in outside:
+        log.info(f"{dest.name}: varying quality written (copy it to "
+                 f"{dest.name.replace('_sim_', '_est_')} to give the Estimator the same model)")
+    if stage.carried:
+        log.info(f"data/ kept from before (not written by this run): "
+                 f"{', '.join(stage.carried[:8])}{' ...' if len(stage.carried) > 8 else ''}")
+    log.info(f"data/ holds run {info['run_id']} (data/{MARKER_NAME})")
+    return [ddir / f for f in info["files"] if not f.startswith(INI_COPY_DIR + "/")] + \
+        [ddir / INI_COPY_DIR] + outside
 
 
-def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
-    """Copy the ini files and the trajectory file used into ``data/sim_ini_used/``."""
-    dest = ddir / INI_COPY_DIR
-    if dest.exists():
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True)
+def _copy_inputs(workdir: Path, cfgs, dest: Path) -> Path:
+    """Copy the ini files and the trajectory file used into ``dest`` (``data/sim_ini_used/``)."""
+    from navlab.core.staging import copy_file
+    from navlab.core.workdir import find_file_ci
     srcs = [cfgs.simulator.source] + [getattr(cfgs, s).source for s in SENSOR_ORDER
                                       if getattr(cfgs, s) is not None]
     srcs.append(_trajrate_file(workdir))
-    from navlab.core.workdir import find_file_ci
     for sensor in SENSOR_ORDER:
         for name in (f"{sensor}_sim_quality_intervals.txt", f"{sensor}_tv_desired.txt"):
             srcs.append(find_file_ci(workdir, name))
     for src in srcs:
         if src is not None and Path(src).is_file():
-            shutil.copy2(src, dest / Path(src).name)
+            copy_file(src, dest / Path(src).name)
     return dest
 
 
@@ -360,10 +372,10 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
     from navlab.core.config import load_simulator_configs
     from navlab.core.log import RunLog
     workdir = Path(workdir)
-    cfgs = load_simulator_configs(workdir)
-    sim = cfgs.simulator
     timing = {}
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-sim") as log:
+        cfgs = load_simulator_configs(workdir)
+        sim = cfgs.simulator
         seed = int(sim.random_seed)
         if seed == 0:
             seed = draw_seed()

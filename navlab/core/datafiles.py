@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.core.errors import DataFileError
+from navlab.core.errors import DataFileError, num
 from navlab.core.staging import checkpoint, fsync_dir, write_temp  # noqa: F401 (fsync_dir: API)
 from navlab.core.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
 from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this module's API)
@@ -39,6 +39,54 @@ SENSOR_FILES: dict[str, tuple[str, tuple[tuple[str, int], ...]]] = {
     "depthm": ("depthm_tv.txt", (("sav_z_depthm_m.txt", 1),)),
     "DVL": ("DVL_tv.txt", (("sav_v_EB_B_DVL_m.txt", 3),)),
     "cmps": ("cmps_tv.txt", (("sav_yaw_north_cmps_m.txt", 1),)),
+}
+
+
+
+@dataclass(frozen=True)
+class Limit:
+    """The physical range of one D.2 measurement file, checked by :func:`read_sensor`.
+
+    ``quantity`` what is checked (per row): ``rate`` the largest axis of the increment divided by
+    the nominal sample interval (median of the time steps), ``norm`` the 3-vector's length,
+    ``unit`` how far the length is from 1, ``value`` the value itself; it must lie in
+    ``[low, high]`` (``unit`` of the check).  ``why`` says where the limit comes from.
+    """
+    quantity: str
+    what: str
+    low: float
+    high: float
+    unit: str
+    why: str
+
+
+_DEG = np.pi / 180.0
+G0 = 9.80665                       # m/s^2, standard gravity
+#: Times in D.2 time vectors: |t| <= TIME_LIMIT_S (s after start_time; 317 years, so even UNIX
+#: times pass, and 1e300 does not).
+TIME_LIMIT_S = 1e10
+#: measurement file -> Limit (docs/data-files.md, "Physical ranges").  A value outside is refused
+#: naming file:line: it is a corrupt number or a wrong unit, and it would make the filter diverge.
+SENSOR_LIMITS: dict[str, Limit] = {
+    "sav_delta_theta_gyro_m.txt": Limit(
+        "rate", "angular rate (increment / sample interval, per axis)", 0.0, 2000 * _DEG, "rad/s",
+        "2000 deg/s: the largest measurement range of common gyros (MEMS +-2000 deg/s; "
+        "navigation and tactical grade +-400..1000 deg/s)"),
+    "sav_delta_v_acc_m.txt": Limit(
+        "rate", "specific force (increment / sample interval, per axis)", 0.0, 50 * G0, "m/s^2",
+        "50 g: above the range of navigation-grade (+-40 g) and MEMS (+-16..24 g) accelerometers"),
+    "sav_n_E_posm_m.txt": Limit(
+        "unit", "n-vector length minus 1", 0.0, 1e-6, "-",
+        "an n-vector is a unit vector; 1e-6 allows files written with 7 significant digits"),
+    "sav_z_depthm_m.txt": Limit(
+        "value", "depth", -1.0e4, 1.2e4, "m",
+        "10 km above the surface (aircraft) to 12 km below it (the deepest ocean is 10.9 km)"),
+    "sav_v_EB_B_DVL_m.txt": Limit(
+        "norm", "speed", 0.0, 20.0, "m/s",
+        "20 m/s (39 knots): above the bottom-track velocity range of DVLs"),
+    "sav_yaw_north_cmps_m.txt": Limit(
+        "value", "yaw", -2 * np.pi, 4 * np.pi, "rad",
+        "(-pi, pi] or [0, 2 pi) and one more turn either way; a file in degrees fails here"),
 }
 
 #: Dimension n of an aiding sensor's quality parameters (guide 5.2: "DVL is 3D, posm is 2D").
@@ -186,12 +234,15 @@ def write_matrix(path, array) -> Path:
     return write_many([(path, format_matrix_buffer(array))])[0]
 
 
-def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.ndarray:
+def read_matrix(path, ncols: int | None = None, *, finite: bool = True,
+                complete: bool = True) -> np.ndarray:
     """Read a text table: (N,) when it has one column, else (N, k) float64.
 
     ``ncols`` is the required number of columns (None: all rows as many as the first).  Errors
     (DataFileError naming file and line): missing file, empty file, wrong column count, a token that
-    is not a number, NaN/inf (unless ``finite=False``).
+    is not a number, NaN/inf (unless ``finite=False``), and (``complete``, the default) a last data
+    line without a line break after it: the file may be cut off inside its last number.  Files a
+    person types (ZUPT, quality intervals, desired times) are read with ``complete=False``.
     """
     path = Path(path)
     try:
@@ -200,7 +251,7 @@ def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.nd
         raise DataFileError("file not found", file=path) from None
     except OSError as exc:
         raise DataFileError(f"cannot read the file: {exc.strerror}", file=path) from None
-    m = parse_matrix(data, path, ncols, finite)
+    m = parse_matrix(data, path, ncols, finite, complete=complete)
     return m[:, 0] if m.shape[1] == 1 else m
 
 
@@ -208,14 +259,17 @@ def _check_increasing(t: np.ndarray, path) -> None:
     bad = np.flatnonzero(~(np.diff(t) > 0))
     if bad.size:
         k = int(bad[0]) + 1
-        raise DataFileError(f"time vector not strictly increasing: t = {t[k]!r} follows "
-                            f"t = {t[k - 1]!r}", file=path, line=_line_of_row(Path(path).read_bytes(), k))
+        raise DataFileError(f"time vector not strictly increasing: t = {num(t[k])} follows "
+                            f"t = {num(t[k - 1])}", file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k))
 
 
-def read_tv(path) -> np.ndarray:
-    """A time vector (one column, s after start_time), checked strictly increasing."""
-    t = read_matrix(path, 1)
+def read_tv(path, *, complete: bool = True) -> np.ndarray:
+    """A time vector (one column, s after start_time), checked strictly increasing and within
+    ``|t| <= TIME_LIMIT_S``; ``complete`` as in :func:`read_matrix`."""
+    t = read_matrix(path, 1, complete=complete)
     _check_increasing(t, path)
+    _check_time_range(t, path)
     return t
 
 
@@ -285,15 +339,61 @@ def read_sensor(data_dir, sensor: str) -> SensorData | None:
                                 "is missing", file=tv_path)
     tv = read_tv(tv_path)
     values, files = {}, {Path(tv_name).stem: tv_path}
-    for stem, (p, _, k) in paths.items():
+    for stem, (p, name, k) in paths.items():
         m = read_matrix(p, k)
         if m.shape[0] != tv.size:
             longer, row = (p, tv.size) if m.shape[0] > tv.size else (tv_path, m.shape[0])
             raise DataFileError(f"{p.name} has {m.shape[0]} rows but {tv_path.name} has {tv.size}",
                                 file=longer, line=_line_of_row(longer.read_bytes(), row))
+        _check_limit(m, tv, p, name)
         values[stem] = m
         files[stem] = p
     return SensorData(sensor, tv, values, files)
+
+
+def limit_quantity(m: np.ndarray, tv: np.ndarray, limit: Limit) -> np.ndarray:
+    """(N,) the quantity ``limit`` checks, per row of the measurement array ``m`` (N, k) or (N,)
+    with times ``tv`` (N,) [s] (module table SENSOR_LIMITS)."""
+    m2 = m.reshape(m.shape[0], -1)
+    if limit.quantity == "rate":
+        dt = np.diff(tv)
+        h = float(np.median(dt)) if dt.size else np.inf
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.abs(m2).max(axis=1) / h
+    if limit.quantity in ("norm", "unit"):
+        big = np.abs(m2).max(axis=1)               # scaled: 1e300 gives 1e300, not inf
+        scale = np.where(big > 0, big, 1.0)
+        norm = big * np.sqrt(np.sum((m2 / scale[:, None]) ** 2, axis=1))
+        return norm if limit.quantity == "norm" else np.abs(norm - 1.0)
+    return m2[:, 0]
+
+
+def _check_limit(m: np.ndarray, tv: np.ndarray, path: Path, name: str, *,
+                 reading: bool = True) -> None:
+    """DataFileError at the first row of ``m`` (the file ``name`` of SENSOR_LIMITS, read from
+    ``path``, or about to be written to it when not ``reading``) outside its physical range."""
+    limit = SENSOR_LIMITS.get(name)
+    if limit is None:
+        return
+    q = limit_quantity(m, tv, limit)
+    bad = np.flatnonzero(~((q >= limit.low) & (q <= limit.high)))
+    if bad.size:
+        k = int(bad[0])
+        where = "" if reading else f"row {k + 1} (t = {num(tv[k])} s) not written: "
+        raise DataFileError(f"{where}{limit.what} {q[k]:.6g} {limit.unit} is outside the physical "
+                            f"range [{limit.low:.6g}, {limit.high:.6g}] {limit.unit} ({limit.why}); "
+                            "a corrupt value or a wrong unit? (docs/data-files.md, Physical ranges)",
+                            file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k) if reading else None)
+
+
+def _check_time_range(t: np.ndarray, path) -> None:
+    bad = np.flatnonzero(np.abs(t) > TIME_LIMIT_S)
+    if bad.size:
+        k = int(bad[0])
+        raise DataFileError(f"time {num(t[k])} s is beyond {TIME_LIMIT_S:g} s (times are seconds "
+                            "after start_time): a corrupt value?", file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k))
 
 
 def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
@@ -313,16 +413,26 @@ def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
         raise ValueError(f"{sensor}: no measurements; leave its files out instead of writing them")
     if not np.isfinite(tv).all():
         raise DataFileError("NaN or infinite time", file=folder / tv_name)
+    if np.abs(tv).max() > TIME_LIMIT_S:
+        raise DataFileError(f"time {num(tv[np.argmax(np.abs(tv))])} s is beyond {TIME_LIMIT_S:g} s "
+                            "(times are seconds after start_time)", file=folder / tv_name)
     bad = np.flatnonzero(~(np.diff(tv) > 0))
     if bad.size:
-        raise DataFileError(f"time vector not strictly increasing at row {bad[0] + 2}",
-                            file=folder / tv_name, line=int(bad[0]) + 2)
+        k = int(bad[0]) + 1
+        raise DataFileError(f"time vector not strictly increasing: t = {num(tv[k])} follows "
+                            f"t = {num(tv[k - 1])} (row {k + 1})", file=folder / tv_name,
+                            line=k + 1)
     items = [(folder / tv_name, tv)]
     for stem, a in arrays.items():
         name, k = expected[stem]
         a = np.asarray(a, dtype=float)
         if a.ndim == 0 or a.shape[0] != tv.size or a.reshape(tv.size, -1).shape[1] != k:
             raise ValueError(f"{name}: shape {a.shape}, expected ({tv.size}, {k})")
+        if not np.isfinite(a).all():
+            k_bad = int(np.flatnonzero(~np.isfinite(a.reshape(tv.size, -1)).all(axis=1))[0])
+            raise DataFileError(f"row {k_bad + 1} (t = {num(tv[k_bad])} s) not written: NaN or "
+                                "infinite value", file=folder / name)
+        _check_limit(a, tv, folder / name, name, reading=False)
         items.append((folder / name, a))
     return write_many(items)
 
@@ -380,15 +490,15 @@ def _split_quality(m: np.ndarray, path, n_dim: int, first: int) -> Quality:
     return Quality(parts[0], parts[1], parts[2])
 
 
-def _read_2d(path, ncols=None) -> np.ndarray:
-    m = read_matrix(path, ncols)
+def _read_2d(path, ncols=None, *, complete: bool = True) -> np.ndarray:
+    m = read_matrix(path, ncols, complete=complete)
     return m.reshape(m.shape[0], -1) if m.ndim == 1 else m
 
 
 def read_quality_intervals(path, n_dim: int) -> Quality:
     """``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1`` [s], then n_dim noise
     stds, optionally n_dim bias stds, optionally n_dim bias time constants [s]; t1 > t0."""
-    m = _read_2d(path)
+    m = _read_2d(path, complete=False)
     if m.shape[1] < 2:
         raise DataFileError("expected t0 t1 and the parameters on each row", file=path,
                             line=_line_of_row(Path(path).read_bytes(), 0))
@@ -436,13 +546,13 @@ def _check_intervals(m: np.ndarray, path) -> None:
     bad = np.flatnonzero(~(m[:, 1] > m[:, 0]))
     if bad.size:
         k = int(bad[0])
-        raise DataFileError(f"interval end {m[k, 1]!r} is not after its start {m[k, 0]!r}",
+        raise DataFileError(f"interval end {num(m[k, 1])} is not after its start {num(m[k, 0])}",
                             file=path, line=_line_of_row(Path(path).read_bytes(), k))
 
 
 def read_intervals(path) -> np.ndarray:
     """``ZUPT_intervals.txt`` (guide 5.3): (M, 2) rows ``t0 t1`` [s after start_time], t1 > t0."""
-    m = _read_2d(path, 2)
+    m = _read_2d(path, 2, complete=False)
     _check_intervals(m, path)
     return m
 
@@ -467,8 +577,9 @@ def read_covariance(path) -> np.ndarray:
     asym = np.argwhere(np.abs(P - P.T) > 1e-12 * scale)
     if asym.size:
         i, j = (int(v) for v in asym[0])
-        raise DataFileError(f"not symmetric: P[{i + 1},{j + 1}] = {P[i, j]!r} but P[{j + 1},{i + 1}] "
-                            f"= {P[j, i]!r}", file=path, line=_line_of_row(data, i))
+        raise DataFileError(f"not symmetric: P[{i + 1},{j + 1}] = {num(P[i, j])} but "
+                            f"P[{j + 1},{i + 1}] = {num(P[j, i])}", file=path,
+                            line=_line_of_row(data, i))
     neg = np.flatnonzero(np.diag(P) < 0)
     if neg.size:
         raise DataFileError(f"negative variance on the diagonal, column {neg[0] + 1}", file=path,
@@ -489,8 +600,9 @@ def write_covariance(path, P) -> Path:
 
 
 def read_tv_desired(path) -> np.ndarray:
-    """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing."""
-    return read_tv(path)
+    """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing
+    (typed by hand or written by navlab-tv: the last line may lack its line break)."""
+    return read_tv(path, complete=False)
 
 
 def write_tv_desired(path, tv) -> Path:

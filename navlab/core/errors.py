@@ -64,3 +64,12 @@ def warn(message: str, *, file=None, line=None, key=None, stacklevel: int = 2) -
     """Issue a :class:`NavlabWarning` whose text names file, line and key like an error."""
     loc = format_location(None if file is None else os.fspath(file), line, key)
     warnings.warn(loc + message, NavlabWarning, stacklevel=stacklevel + 1)
+
+
+def num(x) -> str:
+    """A number for a message, as Python writes a float (``9.0``, ``1e+300``, ``nan``), never a
+    numpy repr such as ``np.float64(9.0)``."""
+    try:
+        return repr(float(x))
+    except (TypeError, ValueError):
+        return str(x)

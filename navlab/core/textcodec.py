@@ -419,6 +419,8 @@ def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
         vals = []
         for tok in tokens:
             try:
+                if b"_" in tok:                  # Python's float reads 1_000; a data file does not
+                    raise ValueError
                 vals.append(float(tok))
             except ValueError:
                 raise DataFileError(f"not a number: {tok.decode('utf-8', 'replace')!r}",
@@ -439,16 +441,37 @@ _SMALL_BYTES = 1 << 16
 _SMALL_VALUES = 4096
 
 
+def check_complete(data: bytes, path="<text>") -> None:
+    """DataFileError naming the last line when numbers follow the last line break of ``data``:
+    such a file may have been cut off inside its last number (an interrupted write or copy), and
+    ``-1.970700610`` of ``-1.970700610e-05`` reads as a valid, wrong, number."""
+    if not data or data.endswith(b"\n"):
+        return
+    cut = data.rfind(b"\n") + 1
+    if not _strip_comment(data[cut:]).split():
+        return                                  # the tail is blank or a comment
+    line = data.count(b"\n", 0, cut) + 1
+    if cut == 0 and b"\r" in data:
+        raise DataFileError("the lines end with CR only (old Mac text): save the file with LF or "
+                            "CRLF line ends", file=path, line=1)
+    raise DataFileError("the file does not end with a line break, so its last line may be cut "
+                        "off inside a number (an interrupted write or copy?); if the line is "
+                        "complete, end it with a line break, else delete it", file=path, line=line)
+
+
 def parse_matrix(data: bytes, path="<text>", ncols: int | None = None,
-                 finite: bool = True) -> np.ndarray:
+                 finite: bool = True, *, complete: bool = False) -> np.ndarray:
     """The numbers of a text table (``bytes``) as an (N, k) float64 array.
 
     ``ncols`` None: taken from the first data row.  Raises DataFileError naming ``path`` and the line
     for a wrong number of columns, a token that is not a number, NaN/inf (unless ``finite=False``),
-    and for a file without numbers.
+    for a file without numbers, and (``complete``) for numbers after the last line break
+    (:func:`check_complete`).
     """
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
+    if complete:
+        check_complete(data, path)
     m = _slow_parse(data, path, ncols, finite) if len(data) < _SMALL_BYTES else \
         _parse_fast(data, path, ncols, finite)
     if m.size == 0:

@@ -38,7 +38,7 @@ from navlab.core.errors import IniError, warn
 from navlab.core.staging import atomic_write
 
 __all__ = ["IniEntry", "IniFile", "IniItem", "IniSection", "read_ini", "parse_ini_text",
-           "write_ini", "format_value", "format_float", "KEY_RE"]
+           "write_ini", "format_ini", "format_value", "format_float", "KEY_RE"]
 
 #: What an ini key must look like (an ASCII Matlab/Python identifier).
 KEY_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -308,6 +308,9 @@ def write_ini(path: str | os.PathLike, items: Iterable[Any],
     ``header``: lines written in a banner at the top.  Floats are written so that they read back
     exactly (``repr``), vectors as ``[a b c]``, strings quoted.  Returns the path.
     """
-    path = Path(path)
-    text = _render([_as_item(it) for it in items], header)
-    return atomic_write(path, text.encode("utf-8"))
+    return atomic_write(Path(path), format_ini(items, header).encode("utf-8"))
+
+
+def format_ini(items: Iterable[Any], header: Iterable[str] | str | None = None) -> str:
+    """The text :func:`write_ini` writes for ``items`` and ``header``."""
+    return _render([_as_item(it) for it in items], header)

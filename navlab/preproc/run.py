@@ -34,7 +34,8 @@ from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorSeries, plot_all, use_backend
 from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
                                         edit_in_window, is_batch)
-from navlab.preproc.merge import load_all_logs
+from navlab.preproc.merge import load_all_logs, sequential_folder
+from navlab.preproc.rawlog_ini import apply_rawlog_preproc
 from navlab.preproc.quality import SOURCE_NAMES, posm_quality
 from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
 from navlab.preproc.wildpoints import local_north_east
@@ -388,6 +389,7 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
     # ---- HUGIN sequential logs
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc") as log:
         cfg = load_config(PreprocConfig, workdir)
+        cfg = apply_rawlog_preproc(cfg, sequential_folder(workdir, cfg), log)
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
             log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "

@@ -5,7 +5,8 @@ is repeated here because the simulator does not import preproc, and tests/test_r
 that the two agree).  What the simulator computed (truth at the IMU = B origin, measurements with
 their errors) is turned into what the sensors themselves would log, by applying the
 ``preproc.ini`` of the working directory in reverse (none: no lever arms, misalignment or
-constant errors):
+constant errors); the one used is written to ``DIR/rawlogs_preproc.ini``, which navlab-preproc
+uses for these logs (navlab.preproc.rawlog_ini):
 
 * IMU: ``dtheta + Domg dt``, ``dv + Df dt`` (known constant gyro [deg/h] / accelerometer [mg]
   errors added);
@@ -43,7 +44,7 @@ from navlab.core.earth import omg_EL_L
 from navlab.core.rotation import R2zyx, zyx2R
 
 __all__ = ["RAW_LAYOUT", "write_raw_logs", "quality_numbers", "format_unix_times",
-           "WILDPOINT_TRUTH_FILE"]
+           "WILDPOINT_TRUTH_FILE", "RAWLOG_PREPROC"]
 
 #: key -> (file prefix or file name, number of columns incl. time); docs/raw-logs.md
 RAW_LAYOUT = {"IMU": ("IMUInertialData", 7), "DVL": ("DVLData", 5), "depthm": ("DepthData", 2),
@@ -56,6 +57,8 @@ _HEADERS = {"IMU": "t dtheta_x dtheta_y dtheta_z [rad] dv_x dv_y dv_z [m/s]",
             "GPS": "t lat lon [deg] GPS_qlty [m]",
             "ship": "t lat lon [deg] source qlty1 qlty2 [m]"}
 WILDPOINT_TRUTH_FILE = "true_wildpoints.txt"
+#: The preproc.ini a raw-log folder was made with (navlab.preproc.rawlog_ini reads it; same name).
+RAWLOG_PREPROC = "rawlogs_preproc.ini"
 DVL_INVALID_FRACTION = 0.005
 SURFACE_DEPTH = 1.0        # m: shallower fixes are the vehicle's own GPS
 _DEG = np.pi / 180.0
@@ -183,13 +186,38 @@ def _split(key, start, t, lines, L, raw_dir):
     return out
 
 
-def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0) -> list:
+def _preproc_used(workdir) -> tuple:
+    """(PreprocConfig, its ini text for RAWLOG_PREPROC, one line saying which it is)."""
+    from navlab.core.config import PreprocConfig, load_config
+    from navlab.core.config.base import ini_items
+    from navlab.core.ini import format_ini
+    pcfg = load_config(PreprocConfig, workdir, required=False)
+    if pcfg is not None:
+        banner = (f"% {RAWLOG_PREPROC}: written by navlab-sim --raw-logs, a copy of {pcfg.source}\n"
+                  "% (the lever arms, misalignments, constant IMU errors and position quality\n"
+                  "% models the raw logs were made with; navlab-preproc uses these)\n")
+        text = banner + pcfg.source.read_bytes().decode("utf-8", errors="replace")
+        return pcfg, text, f"made with the lever arms etc. of {pcfg.source}"
+    pcfg = _neutral_preproc()
+    head = [RAWLOG_PREPROC, "", "Written by navlab-sim --raw-logs in a working directory without",
+            "preproc.ini: the raw logs have no lever arms, misalignments or constant IMU errors",
+            "(all 0 below); navlab-preproc uses these values for the logs of this folder."]
+    text = format_ini(ini_items(pcfg), head)
+    return pcfg, text, ("made without a preproc.ini (no lever arms, misalignments or constant "
+                        "IMU errors)")
+
+
+def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0, log=None) -> list:
     """Write the simulation ``sim`` (a navlab.simulator.run.SimResult) as raw logs into
-    ``raw_dir`` (module docstring).  Returns the paths written."""
-    from navlab.core.config import PreprocConfig, load_config, load_simulator_configs
+    ``raw_dir`` (module docstring), with ``raw_dir/rawlogs_preproc.ini``: the preproc.ini they
+    were made with (a copy, or the neutral values when the working directory has none), which
+    navlab-preproc then uses for them.  ``log``: a RunLog told which.  Returns the paths written."""
+    from navlab.core.config import load_simulator_configs
     workdir, raw_dir = Path(workdir), Path(raw_dir)
     scfg = load_simulator_configs(workdir).simulator
-    pcfg = load_config(PreprocConfig, workdir, required=False) or _neutral_preproc()
+    pcfg, pre_text, pre_note = _preproc_used(workdir)
+    if log is not None:
+        log.info(f"raw logs {pre_note}; written to {raw_dir / RAWLOG_PREPROC} for navlab-preproc")
     start = float(scfg.start_time_unix)
     truth, outs = sim.truth, sim.sensors
     rng = np.random.default_rng(np.random.SeedSequence([int(sim.seed), 0x7261776C]))
@@ -234,6 +262,7 @@ def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0) -> li
                        ("true_attitude.txt", (truth.roll, truth.pitch, truth.yaw_north)),
                        ("true_velocity.txt", tuple(truth.v_EB_B.T))):
         items.append((raw_dir / name, np.column_stack((start + truth.t,) + cols)))
+    items.append((raw_dir / RAWLOG_PREPROC, pre_text))
     return D.write_many(items)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from navlab.core.errors import ConfigError, NavlabError
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.simulator import sensors as S
+from navlab.simulator.checks import warn_above_surface
 from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
                                          simulate_trajectory, time_grid)
 
@@ -135,12 +136,13 @@ def _progress(total: int, desc: str, enabled: bool):
 def _sensor_steps(workdir, sensor: str, cfg, t: np.ndarray) -> np.ndarray:
     """Simulator-step indices of ``sensor``'s measurements (guide 5.1)."""
     from navlab.simulator.timevectors import (constant_rate_times, desired_tv_path,
-                                              nearest_steps, read_desired_tv)
+                                              read_desired_tv, sensor_steps)
     if getattr(cfg, f"{sensor}_tv_from_file") == 1:
-        desired = read_desired_tv(desired_tv_path(workdir, sensor))
-    else:
-        desired = constant_rate_times(t[0], t[-1], getattr(cfg, f"h_{sensor}"))
-    return nearest_steps(t, desired)
+        path = desired_tv_path(workdir, sensor)
+        return sensor_steps(t, read_desired_tv(path), sensor, file=path)
+    h_s = getattr(cfg, f"h_{sensor}")
+    return sensor_steps(t, constant_rate_times(t[0], t[-1], h_s), sensor, h_sensor=h_s,
+                        where=cfg.where(f"h_{sensor}"))
 
 
 def _imu_params(cfg) -> S.IMUParams:
@@ -398,6 +400,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         t0 = time.perf_counter()
         truth = simulate_trajectory(init, t, omg, vd)
         timing["trajectory"] = time.perf_counter() - t0
+        warn_above_surface(truth.t, truth.z)
         truth_text = _start_truth_text(truth) if sim.save_sim_data_to_files == 1 else None
         t0 = time.perf_counter()
         rngs = sensor_generators(seed)
@@ -433,7 +436,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         if raw_logs:
             from navlab.simulator.rawlogs import write_raw_logs
             t0 = time.perf_counter()
-            raw_paths = write_raw_logs(workdir, Path(raw_logs), result)
+            raw_paths = write_raw_logs(workdir, Path(raw_logs), result, log=log)
             timing["raw_logs"] = time.perf_counter() - t0
             log.info(f"raw logs: {len(raw_paths)} files written to {raw_logs}")
         log.info("timing [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))

@@ -17,7 +17,7 @@ import numpy as np
 
 from navlab.core.errors import ConfigError, DataFileError
 
-__all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps",
+__all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps", "sensor_steps",
            "make_sensor_tv", "make_and_save_sensor_tv", "parse_tv_intervals"]
 
 AIDING_SENSORS = ("posm", "depthm", "DVL", "cmps")
@@ -42,6 +42,55 @@ def nearest_steps(t_grid: np.ndarray, desired) -> np.ndarray:
     k = np.rint((d - t_grid[0]) / h)
     k = k[(k >= 0) & (k <= len(t_grid) - 1)].astype(np.int64)
     return np.unique(k)
+
+
+def sensor_steps(t_grid: np.ndarray, desired, sensor: str, *, h_sensor: float | None = None,
+                 file=None, where=(None, None)) -> np.ndarray:
+    """:func:`nearest_steps`, warning (NavlabWarning) when the measurements do not come at the
+    desired times: desired times between simulator epochs are rounded to the nearest one (a
+    constant ``h_sensor`` that is not a whole multiple of h gives irregular steps: h = 0.1 s,
+    h_DVL = 0.25 s measures at 0, 0.2, 0.5, 0.8, 1.0 s), several on one epoch give one
+    measurement, times outside the run are ignored.  ``h_sensor``: the constant step
+    (``h_<sensor>`` at ``where`` = (ini file, line)), else the times came from ``file``
+    (``<sensor>_tv_desired.txt``).
+    """
+    from navlab.core.errors import warn
+    k = nearest_steps(t_grid, desired)
+    t_grid = np.asarray(t_grid, float)
+    d = np.asarray(desired, float).ravel()
+    d = d[np.isfinite(d)]
+    h = float(t_grid[1] - t_grid[0])
+    kf = (d - t_grid[0]) / h
+    inside = (np.rint(kf) >= 0) & (np.rint(kf) <= len(t_grid) - 1)
+    off = np.abs(kf[inside] - np.rint(kf[inside])) * h
+    rounded = int((off > 1e-9 * max(h, 1.0)).sum())
+    merged = int(inside.sum()) - k.size
+    if h_sensor is not None:
+        key = f"h_{sensor}"
+        if rounded:
+            steps = np.unique(np.round(np.diff(t_grid[k]), 9)) if k.size > 1 else np.zeros(0)
+            listing = " and ".join(f"{v:g}" for v in steps[:4]) + (" ..." if steps.size > 4 else "")
+            warn(f"{key} = {h_sensor:g} s is not a whole multiple of the simulator step h = {h:g} s: "
+                 f"the {sensor} times are rounded to the nearest simulator step, so its time steps "
+                 f"are {listing} s instead of {h_sensor:g} s (irregular); choose {key} as a "
+                 "multiple of h", file=where[0], line=where[1], key=key)
+        elif merged:
+            warn(f"{key} = {h_sensor:g} s is shorter than the simulator step h = {h:g} s: one "
+                 f"{sensor} measurement per simulator step ({1 / h:g} Hz, not {1 / h_sensor:g} Hz)",
+                 file=where[0], line=where[1], key=key)
+        return k
+    name = Path(file).name if file is not None else f"{sensor}_tv_desired.txt"
+    if rounded:
+        warn(f"{rounded} of the {d.size} desired {sensor} times in {name} are not simulator "
+             f"epochs (step h = {h:g} s): rounded to the nearest one, by up to {off.max():.3g} s",
+             file=file)
+    if merged:
+        warn(f"{merged} desired {sensor} times fall on a simulator epoch that already has one: "
+             f"{k.size} measurements instead of {int(inside.sum())} (h = {h:g} s)", file=file)
+    if (~inside).sum():
+        warn(f"{int((~inside).sum())} desired {sensor} times are outside the run "
+             f"({t_grid[0]:g} to {t_grid[-1]:g} s): ignored (guide 5.1.1)", file=file)
+    return k
 
 
 def desired_tv_path(workdir, sensor: str) -> Path:

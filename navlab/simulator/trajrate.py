@@ -24,6 +24,7 @@ from typing import Callable
 
 import numpy as np
 
+from navlab.core.datafiles import SENSOR_LIMITS
 from navlab.core.errors import ConfigError, NavlabError
 from navlab.simulator.matlab import load_matlab
 from navlab.core.workdir import find_file_ci
@@ -73,11 +74,12 @@ def load_trajrate_py(path: str | os.PathLike) -> TrajrateFunc:
     sys.path.insert(0, str(path.parent))    # helper modules next to trajrate.py
     try:
         exec(code, module.__dict__)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:      # not KeyboardInterrupt: Ctrl-C stays Ctrl-C
         del sys.modules[name]
         line = _user_line(exc, path)
-        raise NavlabError(f"error while loading the module: {type(exc).__name__}: {exc}",
-                          file=path, line=line) from exc
+        what = (f"the module {_exc_text(exc)}" if isinstance(exc, SystemExit) else
+                f"error while loading the module: {_exc_text(exc)}")
+        raise NavlabError(what, file=path, line=line) from exc
     finally:
         sys.path.remove(str(path.parent))
     namespace = module.__dict__
@@ -115,6 +117,14 @@ def load_trajrate(workdir: str | os.PathLike) -> TrajrateFunc:
         f"a legacy {M_NAME} here; 'navlab-new sim DIR' writes an example", file=workdir / PY_NAME)
 
 
+def _exc_text(exc: BaseException) -> str:
+    """``Type: message``; for SystemExit what the user's code did (sys.exit/exit/quit)."""
+    if isinstance(exc, SystemExit):
+        return (f"called sys.exit({exc.code!r}) (SystemExit); a trajectory description must "
+                "return its values, not end the program")
+    return f"{type(exc).__name__}: {exc}"
+
+
 def _user_line(exc: BaseException, path) -> int | None:
     """Line of the innermost traceback frame in the user's file ``path``."""
     line = None
@@ -144,8 +154,9 @@ def _call_error(tf: TrajrateFunc, exc: Exception, t: float, h: float, own_frame:
             return err
         return None
     line = _user_line(exc, tf.path) if tf.path is not None else None
-    return NavlabError(f"at t = {t:.12g} s, h = {h:.6g} s: trajrate(t, h) raised "
-                       f"{type(exc).__name__}: {exc}", file=_where(tf), line=line)
+    what = _exc_text(exc) if isinstance(exc, SystemExit) else f"raised {_exc_text(exc)}"
+    return NavlabError(f"at t = {t:.12g} s, h = {h:.6g} s: trajrate(t, h) {what}",
+                       file=_where(tf), line=line)
 
 
 def _check3(x) -> str | None:
@@ -180,13 +191,30 @@ def _stack(tf: TrajrateFunc, values: list, name: str, t: list, h: list) -> np.nd
     return _check_finite(tf, arr, name, t, h)
 
 
+#: Largest |component| of the rates a trajectory may have: what the simulated IMU can measure
+#: (navlab.core.datafiles.SENSOR_LIMITS: 2000 deg/s, 50 g); (limit, unit, text).
+RATE_LIMITS = {
+    "omg_LB_B_a": (SENSOR_LIMITS["sav_delta_theta_gyro_m.txt"].high, "rad/s", "2000 deg/s"),
+    "v_EB_B_d_a": (SENSOR_LIMITS["sav_delta_v_acc_m.txt"].high, "m/s^2", "50 g"),
+}
+
+
 def _check_finite(tf: TrajrateFunc, arr: np.ndarray, name: str, t: list, h: list) -> np.ndarray:
-    """``arr`` (N, 3) if all finite, else a NavlabError at the first NaN/Inf row."""
+    """``arr`` (N, 3) if all finite and within RATE_LIMITS, else a NavlabError at the first bad
+    row naming the time and the value."""
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         k = int(np.argmax(bad))
         raise NavlabError(f"at t = {t[k]:.12g} s, h = {h[k]:.6g} s: {name} is not finite: "
                           f"{arr[k].tolist()}", file=_where(tf))
+    limit, unit, text = RATE_LIMITS[name]
+    big = np.abs(arr).max(axis=1) > limit
+    if big.any():
+        k = int(np.argmax(big))
+        raise NavlabError(f"at t = {t[k]:.12g} s, h = {h[k]:.6g} s: {name} = {arr[k].tolist()} "
+                          f"{unit} is beyond {text} ({limit:.4g} {unit}) on an axis, more than the "
+                          "IMU could measure (docs/data-files.md, Physical ranges): a wrong unit "
+                          "(degrees instead of radians?) or a bug in the function", file=_where(tf))
     return arr
 
 
@@ -235,7 +263,7 @@ def evaluate_trajrate(func, t, h) -> tuple[np.ndarray, np.ndarray]:
                     v = v.tolist() if type(v) is nd else list(v)
                 add_o(o)
                 add_v(v)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:      # not KeyboardInterrupt: Ctrl-C stays Ctrl-C
         err = _call_error(tf, exc, ti, hi, own_frame=exc.__traceback__.tb_next is None)
         if err is None:
             raise

@@ -209,7 +209,7 @@ def test_format_value_exact():
 
 keys = st.from_regex(r"[A-Za-z_][A-Za-z0-9_]{0,24}", fullmatch=True)
 text_no_newline = st.text(st.characters(blacklist_characters="\r\n",
-                                        blacklist_categories=("Cs",)), max_size=30)
+                                        blacklist_categories=("Cs", "Cc")), max_size=30)
 values = st.one_of(
     st.floats(allow_nan=False),
     st.lists(st.floats(allow_nan=False), max_size=6).map(lambda v: np.array(v, dtype=float)),

@@ -16,7 +16,8 @@ Values (``IniEntry.value``):
 A trailing ``;`` is allowed.  Lines that are empty, start with ``%`` or ``#`` (banners) or contain no
 ``=`` before any ``%`` (free text such as ``Current values: Honeywell HG 1700``) are ignored, and so
 is the example line ``variable = value`` that every legacy file carries under ``% Syntax:``.  Files
-may use CRLF, tabs and latin-1 bytes (decoded as UTF-8, falling back to latin-1).
+may use CRLF, tabs and latin-1 bytes (decoded as UTF-8, falling back to latin-1), and UTF-16
+(Notepad's "Unicode"); a file that is not text (control characters) is an IniError.
 
 Errors: ``key =`` without a value, a key that is not an identifier, or a malformed vector/quoted
 string raise :class:`navlab.core.errors.IniError` with file and line.  A key given twice gives a
@@ -38,7 +39,8 @@ from navlab.core.errors import IniError, warn
 from navlab.core.staging import atomic_write
 
 __all__ = ["IniEntry", "IniFile", "IniItem", "IniSection", "read_ini", "parse_ini_text",
-           "write_ini", "format_ini", "format_value", "format_float", "KEY_RE"]
+           "write_ini", "format_ini", "format_value", "format_float", "decode_ini_bytes",
+           "KEY_RE"]
 
 #: What an ini key must look like (an ASCII Matlab/Python identifier).
 KEY_RE = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -111,11 +113,63 @@ def read_ini(path: str | os.PathLike) -> IniFile:
         data = path.read_bytes()
     except OSError as exc:
         raise IniError(f"cannot read the ini file: {exc.strerror or exc}", file=path) from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = data.decode("latin-1")
-    return parse_ini_text(text, path)
+    return parse_ini_text(decode_ini_bytes(data, path)[0], path)
+
+
+#: C0 control characters a text file never holds (tab, line feed, vertical tab, form feed and
+#: carriage return are text; Ctrl-Z ends old DOS files and is allowed at the very end).
+_CONTROL_RE = re.compile("[\x00-\x08\x0e-\x1f\x7f]")
+
+
+def _utf16_without_bom(data: bytes) -> str | None:
+    """'utf-16-le' or 'utf-16-be' when ``data`` looks like UTF-16 text without a byte-order mark
+    (mostly ASCII: every other byte zero), else None."""
+    n = len(data) // 2
+    if n < 2 or len(data) % 2:
+        return None
+    zero_odd = data[1::2].count(0)
+    zero_even = data[0::2].count(0)
+    if zero_odd >= 0.9 * n and zero_even <= 0.1 * n:
+        return "utf-16-le"
+    if zero_even >= 0.9 * n and zero_odd <= 0.1 * n:
+        return "utf-16-be"
+    return None
+
+
+def decode_ini_bytes(data: bytes, path: str | os.PathLike = "<bytes>") -> tuple[str, str]:
+    """(text, encoding) of an ini file's bytes.
+
+    UTF-8 (with or without a byte-order mark) and latin-1 (legacy Windows files) as before; UTF-16
+    (Windows Notepad's "Unicode", with a byte-order mark, or without one when the text is mostly
+    ASCII) is decoded too.  Bytes that are no text (control characters other than tab, line breaks
+    and form feed, e.g. a binary or random file) raise IniError "not a text file" naming the line.
+    """
+    enc = None
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        enc = "utf-16"
+    else:
+        enc = _utf16_without_bom(data)
+    if enc is not None:
+        try:
+            text = data.decode(enc)
+        except UnicodeDecodeError:
+            raise IniError("a UTF-16 file that does not decode: save it as ANSI or UTF-8 "
+                           "(in Notepad: Save as, Encoding)", file=path) from None
+        if enc == "utf-16":
+            enc = "utf-16-be" if data.startswith(b"\xfe\xff") else "utf-16-le"
+    else:
+        try:
+            text, enc = data.decode("utf-8-sig"), "utf-8"
+        except UnicodeDecodeError:
+            text, enc = data.decode("latin-1"), "latin-1"
+    if text.endswith("\x1a"):
+        text = text[:-1]
+    bad = _CONTROL_RE.search(text)
+    if bad is not None:
+        line = text.count("\n", 0, bad.start()) + 1
+        raise IniError(f"not a text file (control character 0x{ord(bad.group()):02x} on this line): "
+                       "an ini file is plain text; is this the right file?", file=path, line=line)
+    return text, enc
 
 
 def parse_ini_text(text: str, path: str | os.PathLike = "<string>") -> IniFile:
@@ -241,6 +295,8 @@ def format_value(value: Any) -> str:
     if isinstance(value, str):
         if "\n" in value or "\r" in value:
             raise ValueError("an ini string value cannot contain a line break")
+        if _CONTROL_RE.search(value):
+            raise ValueError("an ini string value cannot contain control characters")
         return "'" + value.replace("'", "''") + "'"
     if isinstance(value, (int, float, np.integer, np.floating)):
         return format_float(value)
@@ -264,6 +320,8 @@ def _as_item(item: Any) -> IniItem | IniSection:
 
 
 def _banner(title: str) -> list[str]:
+    if _CONTROL_RE.search(title):
+        raise ValueError("a header or section title cannot contain control characters")
     rule = "%" * _BANNER_WIDTH
     return [rule, *(("% " + t).rstrip() for t in title.splitlines()), rule]
 
@@ -289,8 +347,9 @@ def _render(items: list[IniItem | IniSection], header: Iterable[str] | str | Non
             continue
         line = f"{it.key:<{kw}} = {next(values)}"
         note = ": ".join(p for p in (it.unit, it.comment) if p)
-        if "\n" in note or "\r" in note:
-            raise ValueError(f"a comment cannot contain a line break ({it.key})")
+        if "\n" in note or "\r" in note or _CONTROL_RE.search(note):
+            raise ValueError(f"a comment cannot contain a line break or a control character "
+                             f"({it.key})")
         if note:
             line = f"{line:<{kw + 3 + vw}}  % {note}"
         out.append(line.rstrip())

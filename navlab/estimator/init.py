@@ -23,6 +23,7 @@ import numpy as np
 from navlab.core import datafiles
 from navlab.core.config import EstimatorConfig, load_config
 from navlab.core.errors import DataFileError
+from navlab.core.ini import decode_ini_bytes
 from navlab.estimator import naveq
 from navlab.core.kernels import normal_gravity_jit
 from navlab.core.workdir import data_dir, find_file_ci
@@ -132,11 +133,16 @@ def get_sensor_values_for_init(workdir, t=None, write=False) -> str:
     if write and vals:
         path = find_file_ci(workdir, EstimatorConfig.FILENAME)
         shutil.copy2(path, path.with_name(path.name + ".bak"))
-        src = path.read_text(encoding="utf-8", errors="surrogateescape")
+        raw = path.read_bytes()
+        enc = decode_ini_bytes(raw, path)[1]
+        utf16 = enc.startswith("utf-16")          # written back in its own encoding, with a BOM
+        src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
         for key, v in vals.items():
             src, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%#;\s]+)",
                              lambda m: m.group(1) + f"{v:.10g}", src, count=1)
             if n == 0:
                 src += f"\n{key} = {v:.10g}   % {UNITS[key]} (navlab-init)\n"
-        datafiles.write_text_atomic(path, src.encode("utf-8", errors="surrogateescape"))
+        out = ("\ufeff" + src.lstrip("\ufeff")).encode(enc) if utf16 else \
+            src.encode("utf-8", errors="surrogateescape")
+        datafiles.write_text_atomic(path, out)
     return text

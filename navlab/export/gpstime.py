@@ -72,6 +72,18 @@ def check_leap_table(t_unix) -> None:
              f"= {int(_LEAP_N[-1])} s assumed (check IERS Bulletin C)", key="leap seconds")
 
 
+def check_gps_epoch(t_unix) -> None:
+    """Warn when times lie before the GPS epoch 1980-01-06: GPS week and seconds of week of such
+    times are not real GPS times (a simulation with ``start_time_unix = 0`` starts in 1970)."""
+    t = np.asarray(t_unix, dtype=float)
+    if t.size and float(np.nanmin(t)) < GPS_EPOCH_UNIX:
+        day = _dt.datetime.fromtimestamp(float(np.nanmin(t)), _dt.timezone.utc).date()
+        warn(f"the exported times start {day}, before the GPS epoch 1980-01-06: the GPS times "
+             "(seconds of week) written are not real GPS times; data/start_time.txt is the UNIX "
+             "time of t = 0 (start_time_unix in simulator.ini for a simulation)",
+             key="gps_time")
+
+
 def to_unix_utc(t_abs, time_system: str = "utc"):
     """UNIX time (UTC) [s] of absolute times ``t_abs`` given in ``time_system`` ('utc' or 'gpst')."""
     t = np.asarray(t_abs, dtype=float)

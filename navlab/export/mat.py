@@ -177,6 +177,12 @@ def mat_variables(workdir: str | Path, interval: tuple[float, float] | None = No
              f"(size limit): {', '.join(omitted)}", file=workdir / MAT_FILE)
     if "start_time" in out:
         raise ConfigError("the results store holds a variable named start_time")
+    for n, a in out.items():                       # no export holds nan (a diverged estimate)
+        a = np.asarray(a)
+        if a.dtype.kind in "fc" and a.size and not np.isfinite(a).all():
+            k = int(np.argmax(~np.isfinite(a.reshape(a.shape[0], -1) if a.ndim else a.reshape(1, 1)).all(axis=1)))
+            raise ConfigError(f"{n} is NaN or infinite from epoch {k}: the estimate is not "
+                              f"valid there and {MAT_FILE} is not written (see estimator_log.txt)")
     out = {n: column_per_time(a) for n, a in out.items()}
     out["start_time"] = np.array([[read_start_time(ddir)[0]]])
     return out

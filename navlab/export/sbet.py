@@ -29,7 +29,7 @@ import numpy as np
 from navlab.core.datafiles import write_many
 from navlab.core.earth import omg_IE_E
 from navlab.core.errors import DataFileError, warn
-from navlab.export.gpstime import check_leap_table, gps_week_and_seconds
+from navlab.export.gpstime import check_gps_epoch, check_leap_table, gps_week_and_seconds
 from navlab.export.solution import Solution
 from navlab.core.nvector import lat_long2n_E, n_E2R_EN
 from navlab.core.rotation import R2rotvec, wrap_pi, zyx2R
@@ -137,6 +137,7 @@ def write_sbet(workdir: str | Path, sol: Solution, kind: str) -> list[Path]:
     """Write ``sbet_<kind>.out`` and (when the std devs exist) ``smrmsg_<kind>.out`` into
     ``workdir`` atomically; returns the paths written."""
     wd = Path(workdir)
+    check_gps_epoch(sol.t_unix)
     items = [(wd / f"sbet_{kind}.out", sbet_records(sol).tobytes())]
     rms = smrmsg_records(sol)
     if rms is None:

@@ -161,6 +161,7 @@ def load_solution(workdir: str | Path, realtime: bool = False,
                    roll=get("roll").reshape(-1), pitch=get("pitch").reshape(-1),
                    yaw=get("yaw").reshape(-1), v_EB_B=get("v_EB_B").reshape(-1, 3),
                    wander_azimuth=wa, std=read_stds(res, src, wa), time_system=time_system)
+    check_finite(sol, tv_name, src)
     if interval is not None:
         t0, t1 = (float(v) for v in interval)
         if t1 <= t0:
@@ -171,6 +172,28 @@ def load_solution(workdir: str | Path, realtime: bool = False,
                               f"{sol.t[0]:.3f} to {sol.t[-1]:.3f} s)", key="--interval")
         sol = sol.select(mask)
     return sol
+
+
+def check_finite(sol: Solution, tv_name: str, src: str) -> None:
+    """ConfigError naming the store variable and the first epoch where the solution is NaN or
+    infinite: no export format may hold ``nan`` (a diverged estimation; see estimator_log.txt)."""
+    fields = [(tv_name, sol.t), (f"sav_n_E_{src}", np.column_stack([sol.lat, sol.long])),
+              (f"sav_z_{src}", sol.z), (f"sav_roll_{src}", sol.roll),
+              (f"sav_pitch_{src}", sol.pitch), (f"sav_yaw_{src}", sol.yaw),
+              (f"sav_v_EB_B_{src}", sol.v_EB_B), (f"sav_wander_azimuth_{src}", sol.wander_azimuth),
+              ("data/start_time.txt", np.asarray([sol.start_time]))]
+    fields += [(f"the {g} std devs of {src}", a) for g, a in sol.std.items()]
+    for name, a in fields:
+        a = np.asarray(a, dtype=float)
+        bad = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1) if a.size else np.zeros(0, bool)
+        if bad.any():
+            k = int(np.argmax(bad))
+            at = f"t = {sol.t[k]:.6f} s, " if name != tv_name and k < sol.t.size \
+                and np.isfinite(sol.t[k]) else ""
+            raise ConfigError(f"{name} is NaN or infinite from epoch {k} ({at}{int(bad.sum())} of "
+                              f"{bad.size} epochs): the estimate is not valid there and nothing "
+                              "is exported (see estimator_log.txt; run navlab-est again after "
+                              "fixing the input)")
 
 
 def decimate_indices(t: np.ndarray, every: float | None) -> np.ndarray:

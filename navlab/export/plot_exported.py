@@ -4,10 +4,10 @@
 text, SBET/smrmsg, CSV, GeoJSON, KML, matlab.mat; smooth and realtime) and draws, all exports
 overlaid: the track on a map in metres (north/east of the first point of the first export, the
 guide's M frame), position (north, east, depth) vs time, attitude vs time and velocity (north, east,
-down) vs time, each with +-1 std bands where the export has std devs.  With ``compare=OTHER_DIR`` it
+down) vs time, each with +-1 sigma bands where the export has std devs.  With ``compare=OTHER_DIR`` it
 also draws the difference of each export to the export of the same file name in OTHER_DIR
 (interpolated onto this one's epochs): position in metres north/east/down, attitude in degrees
-(wrapped), velocity in m/s, with the +-1 std band of the two combined (root sum of squares).
+(wrapped), velocity in m/s, with the +-1 sigma band of the two combined (root sum of squares).
 """
 
 from __future__ import annotations
@@ -51,8 +51,9 @@ def _band(ax, t, y, s, color):
         ax.fill_between(t, y - s, y + s, color=color, alpha=0.2, linewidth=0)
 
 
-def _draw_series(fig, exports, t0, xlabel, rows, ylabels):
-    """One subplot per row; rows(e) -> list of (y, std or None) per subplot, or None to skip e."""
+def _draw_series(fig, exports, t0, xlabel, rows, ylabels, group):
+    """One subplot per row; rows(e) -> list of (y, std or None) per subplot, or None to skip e;
+    the legend names each export's file of ``group`` ('position', 'attitude', 'velocity')."""
     axs = fig.subplots(len(ylabels), 1, sharex=True)
     for i, e in enumerate(exports):
         vals = rows(e)
@@ -61,7 +62,7 @@ def _draw_series(fig, exports, t0, xlabel, rows, ylabels):
         color = f"C{i % 10}"
         for ax, (y, s) in zip(axs, vals):
             _band(ax, e.t - t0, y, s, color)
-            ax.plot(e.t - t0, y, color=color, label=e.label, linewidth=1)
+            ax.plot(e.t - t0, y, color=color, label=e.label_for(group), linewidth=1)
     for ax, lab in zip(axs, ylabels):
         ax.set_ylabel(lab)
         ax.grid(True, alpha=0.3)
@@ -95,8 +96,9 @@ def exported_figures(exports: list[Exported], show: bool = False) -> dict:
     def pos(e):
         p, s = _M(e, n_M0), e.std.get("position")
         return [(p[:, k], None if s is None else s[:, k]) for k in range(3)]
-    figs["position"] = _draw_series(_new_figure(show, "Exported position (+-1 std)"), exports, t0,
-                                    xlabel, pos, ("north [m]", "east [m]", "depth [m]"))
+    figs["position"] = _draw_series(_new_figure(show, "Exported position (band: +-1 sigma)"), exports, t0,
+                                    xlabel, pos, ("north [m]", "east [m]", "depth [m]"),
+                                    "position")
 
     def att(e):
         if e.roll is None:
@@ -105,16 +107,17 @@ def exported_figures(exports: list[Exported], show: bool = False) -> dict:
         ys = (e.roll * DEG, e.pitch * DEG, np.mod(e.yaw * DEG, 360.0))
         return [(y, None if s is None else s[:, k] * DEG) for k, y in enumerate(ys)]
     if any(e.roll is not None for e in exports):
-        figs["attitude"] = _draw_series(_new_figure(show, "Exported attitude (+-1 std)"), exports,
+        figs["attitude"] = _draw_series(_new_figure(show, "Exported attitude (band: +-1 sigma)"), exports,
                                         t0, xlabel, att,
-                                        ("roll [deg]", "pitch [deg]", "yaw rel. north [deg]"))
+                                        ("roll [deg]", "pitch [deg]", "yaw rel. north [deg]"),
+                                        "attitude")
 
     def vel(e):
         return None if e.v_EB_N is None else [(e.v_EB_N[:, k], None) for k in range(3)]
     if any(e.v_EB_N is not None for e in exports):
         figs["velocity"] = _draw_series(_new_figure(show, "Exported velocity v_EB in N"), exports,
                                         t0, xlabel, vel, ("north [m/s]", "east [m/s]",
-                                                          "down [m/s]"))
+                                                          "down [m/s]"), "velocity")
     return figs
 
 
@@ -159,7 +162,7 @@ def compare_figures(mine: list[Exported], other: list[Exported], show: bool = Fa
     figs = {}
     for a, b in pairs:
         d = difference(a, b)
-        fig = _new_figure(show, f"Difference {a.label}: this - other (+-1 std, both)")
+        fig = _new_figure(show, f"Difference {a.label}: this - other (band: +-1 sigma of both)")
         axs = fig.subplots(3, 3, sharex=True)
         groups = (("pos", "std_pos", 1.0, ("north [m]", "east [m]", "down [m]")),
                   ("att", "std_att", DEG, ("roll [deg]", "pitch [deg]", "yaw [deg]")),

@@ -33,7 +33,8 @@ class Exported:
     """One exported trajectory: ``label`` (file name), ``t`` (N,) s (UNIX UTC when
     ``time_label == 'unix'``, else GPS seconds of week), lat, long [rad], z [m down], roll, pitch,
     yaw [rad] (None when the format has no attitude), v_EB_N (N,3) [m/s] or None, ``std``:
-    'position' (N,3) N/E/D m, 'attitude' (N,3) rad."""
+    'position' (N,3) N/E/D m, 'attitude' (N,3) rad; ``files``: group ('position', 'attitude',
+    'velocity') -> the file it came from, where that is not ``label`` (the D.1 files)."""
     label: str
     t: np.ndarray
     time_label: str
@@ -45,6 +46,11 @@ class Exported:
     yaw: np.ndarray | None = None
     v_EB_N: np.ndarray | None = None
     std: dict = field(default_factory=dict)
+    files: dict = field(default_factory=dict)
+
+    def label_for(self, group: str) -> str:
+        """The legend label of this export in a figure of ``group`` (the file of that group)."""
+        return self.files.get(group, self.label)
 
 
 def _v_N(roll, pitch, yaw, v_B):
@@ -68,6 +74,7 @@ def read_d1_export(folder, kind) -> Exported | None:
         return None
     p = tabs["position"]
     ex = Exported(f"position_{kind}.txt", p[:, 0], "unix", p[:, 1], p[:, 2], p[:, 3])
+    ex.files = {g: f"{g}_{kind}.txt" for g in tabs}
     if "attitude" in tabs:
         a = tabs["attitude"]
         ex.roll, ex.pitch = _on(ex.t, a[:, 0], a[:, 1]), _on(ex.t, a[:, 0], a[:, 2])

@@ -63,11 +63,18 @@ def plot_line(ax, t, y, role: str, label: str | None = None, *, with_std: bool =
     return line
 
 
+def sigma_label(base: str, k: float) -> str:
+    """Legend text of a +-k sigma band: ``KF std +-1 sigma``, ``KF std +-3 sigma``."""
+    return f"{base} +-{k:g} sigma"
+
+
 def plot_band(ax, t, s, role: str, label: str | None = None, *, scale: float = 1.0,
               sigmas=(1.0,), center=None):
     """Draw ``center +- k s(t)`` for each k in ``sigmas`` (first solid/dashed per style, the rest
-    dotted).  ``s`` is a 1-D std history (same unit as the plotted quantity before ``scale``) or a
-    scalar (a constant model); ``center`` defaults to zero."""
+    dotted), each band with its own legend entry ``<label> +-k sigma`` (:func:`sigma_label`;
+    ``label`` defaults to the role's, e.g. ``KF std``).  ``s`` is a 1-D std history (same unit as
+    the plotted quantity before ``scale``) or a scalar (a constant model); ``center`` defaults to
+    zero."""
     t = np.asarray(t, dtype=float)
     if t.size == 0:
         return
@@ -79,7 +86,7 @@ def plot_band(ax, t, s, role: str, label: str | None = None, *, scale: float = 1
         args = st.kwargs()
         if i > 0:
             args["linestyle"] = ":"
-        lab = (st.label if label is None else label) if i == 0 else None
+        lab = sigma_label(st.label if label is None else label, k)
         cc = c if np.ndim(c) == 0 else c[idx]
         ax.plot(t[idx], cc + k * s[idx], label=lab, **args)
         ax.plot(t[idx], cc - k * s[idx], **args)

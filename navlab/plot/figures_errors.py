@@ -79,7 +79,7 @@ def _register_err(group: str):
                 plot_line(ax, st.tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
                           unit=unit, scale=scale)
                 if std is not None:
-                    plot_band(ax, st.tv, std[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                    plot_band(ax, st.tv, std[:, j], "std_" + SOURCE_ROLE[src], f"{src} std",
                               scale=scale, sigmas=(1.0, 3.0))
         for j, ax in enumerate(axs):
             finish_axes(ax, f"{labels[j]} [{unit}]", xlabel="time [s]" if j == 2 else None)
@@ -125,7 +125,7 @@ def _register_bias_err(sensor: str, number: int):
                 plot_line(ax, tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
                           unit=spec.unit, scale=spec.scale)
                 if s is not None:
-                    plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                    plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} std",
                               scale=spec.scale, sigmas=(1.0, 3.0))
         for j, ax in enumerate(axs):
             finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)

@@ -133,7 +133,7 @@ def _draw_bias(data, fig, sensor: str):
                       scale=spec.scale)
             s = data.bias_std(sensor, src)
             if s is not None:
-                plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1 std",
+                plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} std",
                           scale=spec.scale, center=b[:, j])
         finish_axes(ax, f"{spec.axes[j]} [{spec.unit}]", xlabel="time [s]" if j == n - 1 else None)
 

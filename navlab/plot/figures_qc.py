@@ -88,7 +88,7 @@ def _register_qc(sensor: str, number: int):
             plot_line(ax, tv, b[:, j], "bias_est", f"{src} bias estimate", with_std=True,
                       unit=spec.unit, scale=spec.scale)
             if model is not None:
-                plot_band(ax, tv, model[:, j], "model", "KF model +-1/3 sigma", scale=spec.scale,
+                plot_band(ax, tv, model[:, j], "model", "KF model", scale=spec.scale,
                           sigmas=(1.0, 3.0))
                 inside = np.mean(np.abs(b[:, j]) <= model[:, j])
                 ax.set_title(f"{spec.axes[j]}: {100 * inside:.0f} % inside 1 sigma",

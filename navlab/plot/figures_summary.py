@@ -10,6 +10,7 @@ in **bold red** when the std is more than 3 times the model.  A model given per 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -64,6 +65,16 @@ def bias_rows(data, sensor: str) -> list[BiasRow]:
     return rows
 
 
+_CELL = 12                       # characters per column of the bias tables
+
+
+def _workdir_text(workdir) -> str:
+    """The working directory for a title: its absolute path (``.`` says nothing), shortened
+    from the left to 60 characters."""
+    text = str(Path(workdir).resolve())
+    return text if len(text) <= 60 else "..." + text[-57:]
+
+
 def _fmt(x) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.3g}"
 
@@ -99,10 +110,11 @@ class _TextPage:
             self.nl()
             return
         srcs = list(dict.fromkeys(r.src for r in rows))
+        # every cell of a column has the same width and is right-aligned (monospace), header too
         self.line("  axis")
         for i, src in enumerate(srcs):
-            self.line(f"std {src:>7}", x=0.30 + 0.17 * i)
-        self.line("model", x=0.30 + 0.17 * len(srcs))
+            self.line(f"{'std ' + src:>{_CELL}}", x=0.30 + 0.17 * i)
+        self.line(f"{'KF model':>{_CELL}}", x=0.30 + 0.17 * len(srcs))
         self.nl()
         for axis in spec.axes:
             mine = {r.src: r for r in rows if r.axis == axis}
@@ -110,10 +122,11 @@ class _TextPage:
             for i, src in enumerate(srcs):
                 r = mine.get(src)
                 if r is not None:
-                    self.line(f"{_fmt(r.std):>11}", x=0.30 + 0.17 * i,
+                    self.line(f"{_fmt(r.std):>{_CELL}}", x=0.30 + 0.17 * i,
                               color=ALARM_COLOR if r.alarm else "black", bold=r.alarm)
             r = next(iter(mine.values()))
-            self.line("varying" if r.varying else f"{_fmt(r.model):>9}", x=0.30 + 0.17 * len(srcs))
+            self.line(f"{'varying' if r.varying else _fmt(r.model):>{_CELL}}",
+                      x=0.30 + 0.17 * len(srcs))
             self.nl()
 
 
@@ -138,7 +151,7 @@ def fig_summary_general(data, fig):
     """Figure 45: run facts, true estimation error std (simulations) and IMU bias summary."""
     page = _TextPage(fig)
     t0, t1 = data.t_span
-    page.line(f"Fig. 45: general summary   {data.workdir}", bold=True, size=11)
+    page.line(f"Fig. 45: general summary   {_workdir_text(data.workdir)}", bold=True, size=11)
     page.nl(0.04)
     page.line(f"kind of run: {data.kind}    time {t0:.6g} .. {t1:.6g} s ({t1 - t0:.6g} s)")
     page.nl()

@@ -48,13 +48,13 @@ STYLES: dict[str, LineStyle] = {
     "KF": LineStyle("green", "-", 1.0, label="real-time KF"),
     "true": LineStyle("black", "-", 1.0, label="true (simulator)"),
     "naveq": LineStyle("magenta", "-", 1.0, label="navigation equations"),
-    "std_KF": LineStyle("green", "--", 0.8, label="KF std (+-1 sigma)"),
-    "std_smooth": LineStyle("red", "--", 0.8, label="smoother std (+-1 sigma)"),
-    "model": LineStyle("green", "-", 0.8, label="KF model +-1, +-3 sigma"),
+    "std_KF": LineStyle("green", "--", 0.8, label="KF std"),
+    "std_smooth": LineStyle("red", "--", 0.8, label="smoother std"),
+    "model": LineStyle("green", "-", 0.8, label="KF model"),
     "bias_est": LineStyle("red", "-", 2.5, label="bias estimate (QC)"),
     "meas_minus_est": LineStyle("red", ":", 0.8, label="measurement minus estimate"),
     "innov": LineStyle("tab:blue", "-", 0.8, label="innovation"),
-    "innov_std": LineStyle("cyan", "--", 0.8, label="innovation std (+-1 sigma)"),
+    "innov_std": LineStyle("cyan", "--", 0.8, label="innovation std"),
 }
 
 #: colour of a bias std that exceeds 3 times the model in the numerical summary (guide 4.2.1)

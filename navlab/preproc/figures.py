@@ -44,8 +44,10 @@ def plot_sensor(fig_dir: Path, s: SensorSeries, show: bool = False) -> Path:
     """One figure per sensor, a panel per quantity, saved as ``<fig_dir>/<name>.png``."""
     import matplotlib.pyplot as plt
     n = len(s.panels)
+    # constrained layout keeps the x-axis label and the title inside the saved figure (a
+    # one-panel figure such as DVL.png or depthm.png clipped its label with the default layout)
     fig, axes = plt.subplots(n, 1, figsize=(10, 2.6 * n + 0.8), sharex=True, squeeze=False,
-                             num=f"preproc: {s.name}", clear=True)
+                             num=f"preproc: {s.name}", clear=True, layout="constrained")
     for ax, (title, y) in zip(axes[:, 0], s.panels.items()):
         y = np.asarray(y).reshape(len(s.t), -1)
         labels = s.labels.get(title) or [None] * y.shape[1]

@@ -18,13 +18,18 @@ Syntax (all files, `navlab.core.ini`): one `key = value` per line; `%` starts a 
 value; not inside a quoted string); lines starting with `%` or `#` and free-text lines without `=`
 are ignored; numbers (`2.91e-5`), Matlab vectors (`[1 2 3]`, `[1;2;3]`, `[1 2 3]'`), quoted strings
 (`'text'`) and bare text (`G:\\data\\`) are accepted; a trailing `;` is allowed. File names are
-matched ignoring case (`Simulator.ini` = `simulator.ini`; both present is an error).
+matched ignoring case (`Simulator.ini` = `simulator.ini`; both present is an error). Encodings:
+UTF-8 (with or without a byte-order mark), latin-1 (legacy Windows files) and UTF-16 (Windows
+Notepad's "Unicode", with or without a byte-order mark); a file with control characters (a
+binary file, random bytes) is refused as "not a text file", naming the line.
 
 Every key listed as **required** must be given (a missing key is an error that lists all missing
 keys with their units). Keys with a default are optional; those marked *navlab extension* are not in
 the 2003 NavLab. A key that is not listed gives a warning with a did-you-mean suggestion; a key given
-twice gives a warning and the last value is used. Values are checked (column *check*); an impossible
-value is an error naming file, line and key. Unit `-`: no unit.
+twice gives a warning and the last value is used (every command prints these warnings as
+`WARNING: file:line: key: ...` and writes them to its log, e.g. `estimator_log.txt`). Values
+are checked (column *check*); an impossible value is an error naming file, line and key. Unit
+`-`: no unit.
 """
 
 

@@ -76,7 +76,7 @@ SENSOR_LIMITS: dict[str, Limit] = {
         "rate", "specific force (increment / sample interval, per axis)", 0.0, 50 * G0, "m/s^2",
         "50 g: above the range of navigation-grade (+-40 g) and MEMS (+-16..24 g) accelerometers"),
     "sav_n_E_posm_m.txt": Limit(
-        "unit", "n-vector length minus 1", 0.0, 1e-6, "-",
+        "unit", "|n-vector length - 1|", 0.0, 1e-6, "-",
         "an n-vector is a unit vector; 1e-6 allows files written with 7 significant digits"),
     "sav_z_depthm_m.txt": Limit(
         "value", "depth", -1.0e4, 1.2e4, "m",
@@ -380,8 +380,9 @@ def _check_limit(m: np.ndarray, tv: np.ndarray, path: Path, name: str, *,
     if bad.size:
         k = int(bad[0])
         where = "" if reading else f"row {k + 1} (t = {num(tv[k])} s) not written: "
-        raise DataFileError(f"{where}{limit.what} {q[k]:.6g} {limit.unit} is outside the physical "
-                            f"range [{limit.low:.6g}, {limit.high:.6g}] {limit.unit} ({limit.why}); "
+        unit = "" if limit.unit == "-" else " " + limit.unit
+        raise DataFileError(f"{where}{limit.what} {q[k]:.6g}{unit} is outside the physical "
+                            f"range [{limit.low:.6g}, {limit.high:.6g}]{unit} ({limit.why}); "
                             "a corrupt value or a wrong unit? (docs/data-files.md, Physical ranges)",
                             file=path,
                             line=_line_of_row(Path(path).read_bytes(), k) if reading else None)

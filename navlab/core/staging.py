@@ -435,25 +435,28 @@ class Stage:
             os.fsync(fh.fileno())
         fsync_dir(self.path)
         old = real.parent / f".{real.name}.old-{uuid.uuid4().hex[:12]}"
-        with _sigint_held():
-            checkpoint("swap")
-            if not real.exists():
-                os.replace(self.path, real)
-                self.committed = True
-            elif _exchange(self.path, real):
-                self.committed = True
-                checkpoint("exchanged")
-                os.replace(self.path, old)       # the old folder now has the staging name
-            else:
-                os.replace(real, old)
-                checkpoint("old aside")
-                os.replace(self.path, real)
-                self.committed = True
-            fsync_dir(real.parent)
-            _finish_outside(self.target, real)
-        checkpoint("delete old")
-        shutil.rmtree(old, ignore_errors=True)
         self.marker = info
+        try:
+            with _sigint_held():
+                checkpoint("swap")
+                if not real.exists():
+                    os.replace(self.path, real)
+                    self.committed = True
+                elif _exchange(self.path, real):
+                    self.committed = True
+                    checkpoint("exchanged")
+                    os.replace(self.path, old)       # the old folder now has the staging name
+                else:
+                    os.replace(real, old)
+                    checkpoint("old aside")
+                    os.replace(self.path, real)
+                    self.committed = True
+                fsync_dir(real.parent)
+                _finish_outside(self.target, real)
+        finally:                                     # also when a held Ctrl-C is raised now
+            if self.committed:
+                checkpoint("delete old")
+                shutil.rmtree(old, ignore_errors=True)
         return self.target
 
     def abort(self) -> None:

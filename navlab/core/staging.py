@@ -90,11 +90,11 @@ def _umask() -> int:
     return mask
 
 
-def fsync_dir(folder) -> None:
-    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
+def _fsync_path(path) -> None:
+    """fsync a file or a folder by name (a no-op where that is impossible: folders on Windows)."""
     try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:          # not possible on Windows; the rename is durable enough there
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
         return
     try:
         os.fsync(fd)
@@ -102,6 +102,11 @@ def fsync_dir(folder) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def fsync_dir(folder) -> None:
+    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
+    _fsync_path(folder)
 
 
 def write_temp(path, data) -> Path:
@@ -341,18 +346,8 @@ def _fsync_tree(folder: Path, files_too: bool = True) -> None:
     for root, dirs, files in os.walk(folder):
         for f in files if files_too else ():
             p = os.path.join(root, f)
-            if os.path.islink(p):
-                continue
-            try:
-                fd = os.open(p, os.O_RDONLY)
-            except OSError:
-                continue
-            try:
-                os.fsync(fd)
-            except OSError:
-                pass
-            finally:
-                os.close(fd)
+            if not os.path.islink(p):
+                _fsync_path(p)
         fsync_dir(root)
 
 

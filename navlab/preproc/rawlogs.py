@@ -6,6 +6,9 @@ never stops on a bad line: it returns the good rows and a list of :class:`Issue`
 line, kind, text) for everything it skipped or repaired:
 
 * ``columns``: a line with another number of values (a truncated last line, a merged line);
+* ``truncated``: the last line of a file without a line break after it (cut off inside a number
+  by an interrupted copy? ``-1.970700610`` of ``-1.970700610e-05`` has the right number of values):
+  skipped;
 * ``garbage``: a token that is not a number, or a non-finite value;
 * ``duplicate``: the time stamp of an earlier row, adjacent or not (a record re-sent later): the
   first row with that time is kept, the later one dropped, whether its values are the same (a
@@ -159,9 +162,15 @@ def parse_raw_text(text: str, fmt: RawFormat, file: str, src: int = 0):
     ncols = fmt.ncols
     sec, frac, vals, lines, texts = [], [], [], [], []
     issues: list[Issue] = []
-    for lineno, raw in enumerate(text.splitlines(), 1):
+    all_lines = text.splitlines()
+    cut = len(all_lines) if text and not text.endswith(("\n", "\r")) else 0
+    for lineno, raw in enumerate(all_lines, 1):
         s = raw.strip()
         if not s or s[0] in "%#":
+            continue
+        if lineno == cut:
+            issues.append(Issue(file, lineno, "truncated",
+                                f"no line break after the last line, which may be cut off: {s[:60]!r}"))
             continue
         toks = s.split()
         if len(toks) != ncols:

@@ -48,6 +48,7 @@ WILDPOINT_FILE = "posm_wildpoints.txt"     # data/: status of every position in 
 MAX_LISTED = 20                            # issues listed per sensor and kind
 _DEG = np.pi / 180.0
 _KIND_TEXT = {"columns": "line(s) with a wrong number of values (skipped)",
+              "truncated": "last line(s) without a line break, possibly cut off (skipped)",
               "garbage": "line(s) that are not numbers (skipped)",
               "duplicate": "duplicated line(s) or time stamp(s) (dropped)",
               "backwards": "time stamp(s) out of order (dropped)",

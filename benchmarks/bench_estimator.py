@@ -37,7 +37,7 @@ def timed(name):
         finally:
             phase[name] = phase.get(name, 0.0) + time.perf_counter() - t0
     setattr(ER, name, g)
-for name in ("read_inputs", "run_filter", "smooth", "physical_stds", "save_results"):
+for name in ("read_inputs", "run_filter", "smooth", "physical_stds", "_save_store"):
     timed(name)
 out = []
 for i in range(2):
@@ -89,7 +89,7 @@ def main() -> None:
               f"filter {r['filter_s']:.2f} s, filter+smoother+save {r['run_estimator_s']:.2f} s")
         p = r["phases"]
         print("    read inputs {read_inputs:.3f} s, KF {run_filter:.3f} s, smoother {smooth:.3f} s, "
-              "std devs {physical_stds:.3f} s, results store {save_results:.3f} s".format(**p)
+              "std devs {physical_stds:.3f} s, results store {_save_store:.3f} s".format(**p)
               + f"; read + KF + smoother {p['read_inputs'] + p['run_filter'] + p['smooth']:.2f} s")
     print(f"peak resident memory of the estimator process: {res['peak_rss_MB']:.0f} MB")
     if tmp is not None:

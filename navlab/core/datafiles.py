@@ -368,12 +368,29 @@ def limit_quantity(m: np.ndarray, tv: np.ndarray, limit: Limit) -> np.ndarray:
     return m2[:, 0]
 
 
+def _surely_inside(m: np.ndarray, tv: np.ndarray, limit: Limit) -> bool:
+    """A cheap whole-array bound (one flat reduction): True when no row can be outside ``limit``
+    (the per-row quantities are computed only otherwise)."""
+    lo, hi = float(np.min(m)), float(np.max(m))
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return False
+    big = max(abs(lo), abs(hi))
+    if limit.quantity == "rate":
+        dt = np.diff(tv)
+        return dt.size == 0 or big / float(np.median(dt)) <= limit.high
+    if limit.quantity == "norm":
+        return big * np.sqrt(m.reshape(m.shape[0], -1).shape[1]) <= limit.high
+    if limit.quantity == "value":
+        return limit.low <= lo and hi <= limit.high
+    return False                                  # unit: |length - 1| needs every row
+
+
 def _check_limit(m: np.ndarray, tv: np.ndarray, path: Path, name: str, *,
                  reading: bool = True) -> None:
     """DataFileError at the first row of ``m`` (the file ``name`` of SENSOR_LIMITS, read from
     ``path``, or about to be written to it when not ``reading``) outside its physical range."""
     limit = SENSOR_LIMITS.get(name)
-    if limit is None:
+    if limit is None or _surely_inside(m, tv, limit):
         return
     q = limit_quantity(m, tv, limit)
     bad = np.flatnonzero(~((q >= limit.low) & (q <= limit.high)))

@@ -371,3 +371,19 @@ def test_raw_log_last_line_without_line_break_is_skipped_and_reported():
     assert [(i.kind, i.line) for i in issues] == [("truncated", 3)]
     table, issues = parse_raw_text(rows + "e-05\n", RAW_FORMATS["IMU"], "IMUInertialData0001.txt")
     assert len(table.sec) == 3 and issues == []
+
+
+def test_navlab_init_write_keeps_a_utf16_estimator_ini_utf16(wd, capsys):
+    from navlab.core.ini import read_ini
+    p = wd / "estimator.ini"
+    p.write_bytes(p.read_text().encode("utf-16"))
+    assert cli.main_init(["-C", str(wd), "-q", "--write"]) == 0
+    raw = p.read_bytes()
+    assert raw.startswith(b"\xff\xfe") and raw.decode("utf-16").count("\ufeff") == 0
+    assert (wd / "estimator.ini.bak").read_bytes()[:2] == b"\xff\xfe"
+    from navlab.estimator.init import sensor_values_for_init
+    vals = sensor_values_for_init(wd)[0]
+    ini = read_ini(p)                               # the values went into the UTF-16 file
+    for key in ("Latitude_deg", "yaw_deg", "z"):
+        assert float(ini[key]) == pytest.approx(vals[key], rel=1e-9), key
+    assert len(ini.entries) == len(read_ini(wd / "estimator.ini.bak").entries)  # none appended

@@ -143,6 +143,38 @@ def test_damaged_D2_files_give_a_clear_error_or_valid_data(case, data):
         _check_valid(sd)
 
 
+def _other_bases() -> dict:
+    """start_time.txt (D.2 with the sensors in data/) and initial_P_KF_u.txt (D.2.6)."""
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(9, 9))
+    with tempfile.TemporaryDirectory() as d:
+        D.write_start_time(d, 1.7e9 + 0.25)
+        D.write_covariance(Path(d) / D.COVARIANCE_FILE, a @ a.T + 9 * np.eye(9))
+        return {p.name: p.read_bytes() for p in Path(d).iterdir()}
+
+
+OTHER = _other_bases()
+
+
+@pytest.mark.parametrize("name", sorted(OTHER))
+@_SETTINGS
+@given(data=st.data())
+def test_damaged_start_time_and_covariance_give_a_clear_error_or_valid_data(name, data):
+    raw = data.draw(damage(OTHER[name]), label="damaged")
+    with tempfile.TemporaryDirectory() as d:
+        (Path(d) / name).write_bytes(raw)
+        with time_limit(TIME_LIMIT_S):
+            try:
+                if name == D.START_TIME_FILE:
+                    t, found = D.read_start_time(d)
+                    assert found and np.isfinite(t)
+                else:
+                    P = D.read_covariance(Path(d) / name)
+                    assert np.isfinite(P).all() and (np.abs(P - P.T) <= 1e-12 * np.abs(P).max()).all()
+            except NavlabError as err:
+                assert err.file is not None and Path(err.file).name == name, err
+
+
 # ----------------------------------------------------------------------------- ini files ----
 def _ini_base() -> bytes:
     from navlab.core.config import SimulatorConfig

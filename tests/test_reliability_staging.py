@@ -204,3 +204,11 @@ def test_marker_is_json_with_a_run_id(tmp_path):
         stage.commit({"random_seed": 7})
     m = json.loads((d / staging.MARKER).read_text())
     assert m["random_seed"] == 7 and len(m["run_id"]) == 25 and m["run_id"][8] == "T"
+
+
+def test_drop_marker(tmp_path):
+    from navlab.core.staging import drop_marker
+    d = tmp_path / "data"
+    with replace_folder(d) as stage:
+        stage.commit()
+    assert drop_marker(d) and read_marker(d) is None and not drop_marker(d)

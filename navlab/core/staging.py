@@ -46,7 +46,7 @@ from pathlib import Path
 from navlab.core.errors import NavlabError
 
 __all__ = ["MARKER", "atomic_write", "write_temp", "replace_folder", "Stage", "recover",
-           "read_marker", "new_run_id", "checkpoint", "copy_file", "fsync_dir"]
+           "read_marker", "drop_marker", "new_run_id", "checkpoint", "copy_file", "fsync_dir"]
 
 #: The file in a replaced folder that says which run it holds (JSON; written last).
 MARKER = "navlab_run.json"
@@ -182,6 +182,17 @@ def read_marker(folder) -> dict | None:
     except (OSError, ValueError):
         return None
     return data if isinstance(data, dict) else None
+
+
+def drop_marker(folder) -> bool:
+    """Delete ``folder``'s marker (another command wrote files into it, so the marker no longer
+    says what it holds); True when there was one."""
+    path = Path(folder) / MARKER
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        return False
+    return True
 
 
 def _real(target: Path) -> Path:

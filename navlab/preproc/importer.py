@@ -60,6 +60,7 @@ from navlab.core.config import PreprocConfig, load_config
 from navlab.core.earth import OMEGA_IE
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
+from navlab.core.staging import drop_marker
 from navlab.preproc import leverarms as LA
 from navlab.preproc.imu_csv import ImuRates, read_imu_raw_csv, read_imu_si_csv
 from navlab.preproc.quality import STD_FLOOR
@@ -339,6 +340,9 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         if len(zupt):
             items.append((workdir / D.ZUPT_FILE, zupt))
         written = D.write_many(items)
+        if drop_marker(data_dir(workdir)):
+            log.info("data/navlab_run.json (the simulation data/ held) removed: data/ now "
+                     "holds this preproc output")
         _warn_stale(workdir, zupt, log)
         counts = {"IMU": int(tv.size), "posm": int(inside.sum()), "depthm": int(inside.sum())}
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items())

@@ -30,6 +30,7 @@ from navlab.core import nvector
 from navlab.core.config import PreprocConfig, load_config
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
+from navlab.core.staging import drop_marker
 from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorSeries, plot_all, use_backend
 from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
@@ -426,6 +427,9 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         paths = plot_all(workdir, [], ed, getattr(ed, "raw_ne", None), show=False)
         items = _outputs(workdir, cfg, logs, ship_backup, s, start, ed)
         written = D.write_many(items)
+        if drop_marker(data_dir(workdir)):
+            log.info("data/navlab_run.json (the simulation data/ held) removed: data/ now "
+                     "holds this preproc output")
         counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
         _warn_stale(workdir, s, set(counts), log)
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))

@@ -212,3 +212,10 @@ def test_drop_marker(tmp_path):
     with replace_folder(d) as stage:
         stage.commit()
     assert drop_marker(d) and read_marker(d) is None and not drop_marker(d)
+
+
+def test_recover_deletes_what_a_first_run_killed_while_staging_left(tmp_path):
+    (tmp_path / ".data.tmp-1").mkdir()
+    (tmp_path / ".data.tmp-1" / "IMU_tv.txt").write_text("half\n")     # no marker: incomplete
+    recover(tmp_path / "data")
+    assert os.listdir(tmp_path) == []

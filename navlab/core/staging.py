@@ -240,8 +240,8 @@ def _recover_unlocked(target: Path) -> None:
         fsync_dir(real.parent)
     if real.is_dir():
         _finish_outside(target, real)
-        for stale in _siblings(real, "tmp") + _siblings(real, "old"):
-            shutil.rmtree(stale, ignore_errors=True)
+    for stale in _siblings(real, "tmp") + _siblings(real, "old"):   # what is left is garbage
+        shutil.rmtree(stale, ignore_errors=True)
 
 
 def recover(target) -> None:

@@ -363,13 +363,16 @@ def test_preproc_figures_keep_their_x_label_inside(tmp_path, monkeypatch):
         assert box.y0 >= 0 and box.x0 >= 0 and box.x1 <= fig.bbox.width, (name, box)
 
 
-def test_raw_log_last_line_without_line_break_is_skipped_and_reported():
-    from navlab.preproc.rawlogs import RAW_FORMATS, parse_raw_text
+def test_raw_log_last_line_without_line_break_is_skipped_and_reported(tmp_path):
+    from navlab.preproc.rawlogs import RAW_FORMATS, read_raw_file
     rows = "1000.0 0 0 0 0 0 -0.0981\n1000.01 0 0 0 0 0 -0.0981\n1000.02 0 0 0 0 0 -1.970700610"
-    table, issues = parse_raw_text(rows, RAW_FORMATS["IMU"], "IMUInertialData0001.txt")
+    p = tmp_path / "IMUInertialData0001.txt"
+    p.write_text(rows)
+    table, issues = read_raw_file(p, RAW_FORMATS["IMU"])
     assert len(table.sec) == 2
     assert [(i.kind, i.line) for i in issues] == [("truncated", 3)]
-    table, issues = parse_raw_text(rows + "e-05\n", RAW_FORMATS["IMU"], "IMUInertialData0001.txt")
+    p.write_text(rows + "e-05\n")
+    table, issues = read_raw_file(p, RAW_FORMATS["IMU"])
     assert len(table.sec) == 3 and issues == []
 
 

@@ -157,13 +157,16 @@ def _parse_time(tok: str) -> tuple[int, float]:
     return int(s), x - s
 
 
-def parse_raw_text(text: str, fmt: RawFormat, file: str, src: int = 0):
-    """Parse one raw log's text.  Returns (RawTable, issues); bad lines are skipped and listed."""
+def parse_raw_text(text: str, fmt: RawFormat, file: str, src: int = 0, *,
+                   whole_file: bool = False):
+    """Parse one raw log's text.  Returns (RawTable, issues); bad lines are skipped and listed.
+    ``whole_file``: ``text`` is a file's whole content, so a last line without a line break
+    after it may be cut off (``truncated``, skipped)."""
     ncols = fmt.ncols
     sec, frac, vals, lines, texts = [], [], [], [], []
     issues: list[Issue] = []
     all_lines = text.splitlines()
-    cut = len(all_lines) if text and not text.endswith(("\n", "\r")) else 0
+    cut = len(all_lines) if whole_file and text and not text.endswith(("\n", "\r")) else 0
     for lineno, raw in enumerate(all_lines, 1):
         s = raw.strip()
         if not s or s[0] in "%#":
@@ -204,7 +207,7 @@ def read_raw_file(path, fmt: RawFormat, src: int = 0):
     """Read one raw log file (undecodable bytes are replaced, then skipped as garbage)."""
     path = Path(path)
     text = path.read_bytes().decode("utf-8", errors="replace")
-    return parse_raw_text(text, fmt, str(path), src)
+    return parse_raw_text(text, fmt, str(path), src, whole_file=True)
 
 
 def find_sequential_files(folder, prefix: str, first: int | None = None,

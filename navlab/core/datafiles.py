@@ -18,13 +18,13 @@ Single-column files read as 1-D arrays ``(N,)``, multi-column files as ``(N, k)`
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from navlab.core.errors import DataFileError
+from navlab.core.errors import DataFileError, num
+from navlab.core.staging import checkpoint, fsync_dir, write_temp  # noqa: F401 (fsync_dir: API)
 from navlab.core.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
 from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this module's API)
 from navlab.core.workdir import find_file_ci
@@ -32,6 +32,30 @@ from navlab.core.workdir import find_file_ci
 # --------------------------------------------------------------------------------------- names ----
 # The sensors' own file names (guide D.2) are part of each sensor's definition (navlab.sensors);
 # the functions here read and write any such group of files given its names.
+
+
+@dataclass(frozen=True)
+class Limit:
+    """The physical range of one D.2 measurement file (each sensor's definition gives its own,
+    navlab.sensors), checked by :func:`read_group` and :func:`write_group`.
+
+    ``quantity`` what is checked (per row): ``rate`` the largest axis of the increment divided by
+    the nominal sample interval (median of the time steps), ``norm`` the 3-vector's length,
+    ``unit`` how far the length is from 1, ``value`` the value itself; it must lie in
+    ``[low, high]`` (``unit`` of the check).  ``why`` says where the limit comes from.
+    """
+    quantity: str
+    what: str
+    low: float
+    high: float
+    unit: str
+    why: str
+
+
+G0 = 9.80665                       # m/s^2, standard gravity
+#: Times in D.2 time vectors: |t| <= TIME_LIMIT_S (s after start_time; 317 years, so even UNIX
+#: times pass, and 1e300 does not).
+TIME_LIMIT_S = 1e10
 
 START_TIME_FILE = "start_time.txt"      # data/: UNIX time of t = 0
 ZUPT_FILE = "ZUPT_intervals.txt"        # working directory, guide 5.3
@@ -97,46 +121,13 @@ EXPORT_FILES: dict[str, FileSpec] = dict(
         ("velocity", ("v_EB_B_x", "v_EB_B_y", "v_EB_B_z"), ("m/s",) * 3, "v_EB^B")))
 
 
-def fsync_dir(folder: Path) -> None:
-    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:          # not possible on Windows; the rename is durable enough there
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
+_write_temp = write_temp          # the one temporary-file writer (navlab.core.staging)
 
 
 def _target(path) -> Path:
     """``path``, or the existing file in its folder spelt with another case (NavLab on Windows)."""
     path = Path(path)
     return find_file_ci(path.parent, path.name) or path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _write_temp(path: Path, data: bytes) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        # mkstemp makes the file 0600; give it the mode an ordinary open() would (0666 & ~umask)
-        os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return Path(tmp)
 
 
 #: Threads that format and write the files of one ``write_many`` group in parallel (the numba
@@ -193,6 +184,7 @@ def write_many(items) -> list[Path]:
             tmp.unlink(missing_ok=True)
         raise
     for tmp, target in temps:
+        checkpoint(f"replace {target.name}")
         os.replace(tmp, target)
     for folder in {t.parent for _, t in temps}:
         fsync_dir(folder)
@@ -209,12 +201,15 @@ def write_matrix(path, array) -> Path:
     return write_many([(path, format_matrix_buffer(array))])[0]
 
 
-def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.ndarray:
+def read_matrix(path, ncols: int | None = None, *, finite: bool = True,
+                complete: bool = True) -> np.ndarray:
     """Read a text table: (N,) when it has one column, else (N, k) float64.
 
     ``ncols`` is the required number of columns (None: all rows as many as the first).  Errors
     (DataFileError naming file and line): missing file, empty file, wrong column count, a token that
-    is not a number, NaN/inf (unless ``finite=False``).
+    is not a number, NaN/inf (unless ``finite=False``), and (``complete``, the default) a last data
+    line without a line break after it: the file may be cut off inside its last number.  Files a
+    person types (ZUPT, quality intervals, desired times) are read with ``complete=False``.
     """
     path = Path(path)
     try:
@@ -223,7 +218,7 @@ def read_matrix(path, ncols: int | None = None, *, finite: bool = True) -> np.nd
         raise DataFileError("file not found", file=path) from None
     except OSError as exc:
         raise DataFileError(f"cannot read the file: {exc.strerror}", file=path) from None
-    m = parse_matrix(data, path, ncols, finite)
+    m = parse_matrix(data, path, ncols, finite, complete=complete)
     return m[:, 0] if m.shape[1] == 1 else m
 
 
@@ -231,14 +226,17 @@ def _check_increasing(t: np.ndarray, path) -> None:
     bad = np.flatnonzero(~(np.diff(t) > 0))
     if bad.size:
         k = int(bad[0]) + 1
-        raise DataFileError(f"time vector not strictly increasing: t = {t[k]!r} follows "
-                            f"t = {t[k - 1]!r}", file=path, line=_line_of_row(Path(path).read_bytes(), k))
+        raise DataFileError(f"time vector not strictly increasing: t = {num(t[k])} follows "
+                            f"t = {num(t[k - 1])}", file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k))
 
 
-def read_tv(path) -> np.ndarray:
-    """A time vector (one column, s after start_time), checked strictly increasing."""
-    t = read_matrix(path, 1)
+def read_tv(path, *, complete: bool = True) -> np.ndarray:
+    """A time vector (one column, s after start_time), checked strictly increasing and within
+    ``|t| <= TIME_LIMIT_S``; ``complete`` as in :func:`read_matrix`."""
+    t = read_matrix(path, 1, complete=complete)
     _check_increasing(t, path)
+    _check_time_range(t, path)
     return t
 
 
@@ -277,10 +275,12 @@ def present(data_dir, tv_files: dict[str, str]) -> list[str]:
     return [s for s, tv in tv_files.items() if find_file_ci(data_dir, tv) is not None]
 
 
-def read_group(data_dir, sensor: str, tv_name: str, meas) -> SensorData | None:
+def read_group(data_dir, sensor: str, tv_name: str, meas, limits: dict | None = None
+               ) -> SensorData | None:
     """Read and cross-check one sensor's files in ``data_dir`` (guide D.2); None when absent.
 
-    ``tv_name``: its time-vector file; ``meas``: ``((measurement file, columns), ...)``.  Raises
+    ``tv_name``: its time-vector file; ``meas``: ``((measurement file, columns), ...)``;
+    ``limits``: measurement file name -> :class:`Limit` (its physical range).  Raises
     DataFileError when the time vector or a measurement file is present without the other (naming
     both), when the time vector is not strictly increasing, or when a measurement file has another
     number of rows than the time vector (naming the first line that has no partner).
@@ -300,21 +300,87 @@ def read_group(data_dir, sensor: str, tv_name: str, meas) -> SensorData | None:
                                 "is missing", file=tv_path)
     tv = read_tv(tv_path)
     values, files = {}, {Path(tv_name).stem: tv_path}
-    for stem, (p, _, k) in paths.items():
+    for stem, (p, name, k) in paths.items():
         m = read_matrix(p, k)
         if m.shape[0] != tv.size:
             longer, row = (p, tv.size) if m.shape[0] > tv.size else (tv_path, m.shape[0])
             raise DataFileError(f"{p.name} has {m.shape[0]} rows but {tv_path.name} has {tv.size}",
                                 file=longer, line=_line_of_row(longer.read_bytes(), row))
+        check_limit(m, tv, p, (limits or {}).get(name))
         values[stem] = m
         files[stem] = p
     return SensorData(sensor, tv, values, files)
 
 
-def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> list[Path]:
+def limit_quantity(m: np.ndarray, tv: np.ndarray, limit: Limit) -> np.ndarray:
+    """(N,) the quantity ``limit`` checks, per row of the measurement array ``m`` (N, k) or (N,)
+    with times ``tv`` (N,) [s]."""
+    m2 = m.reshape(m.shape[0], -1)
+    if limit.quantity == "rate":
+        dt = np.diff(tv)
+        h = float(np.median(dt)) if dt.size else np.inf
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.abs(m2).max(axis=1) / h
+    if limit.quantity in ("norm", "unit"):
+        big = np.abs(m2).max(axis=1)               # scaled: 1e300 gives 1e300, not inf
+        scale = np.where(big > 0, big, 1.0)
+        norm = big * np.sqrt(np.sum((m2 / scale[:, None]) ** 2, axis=1))
+        return norm if limit.quantity == "norm" else np.abs(norm - 1.0)
+    return m2[:, 0]
+
+
+def _surely_inside(m: np.ndarray, tv: np.ndarray, limit: Limit) -> bool:
+    """A cheap whole-array bound (one flat reduction): True when no row can be outside ``limit``
+    (the per-row quantities are computed only otherwise)."""
+    lo, hi = float(np.min(m)), float(np.max(m))
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        return False
+    big = max(abs(lo), abs(hi))
+    if limit.quantity == "rate":
+        dt = np.diff(tv)
+        return dt.size == 0 or big / float(np.median(dt)) <= limit.high
+    if limit.quantity == "norm":
+        return big * np.sqrt(m.reshape(m.shape[0], -1).shape[1]) <= limit.high
+    if limit.quantity == "value":
+        return limit.low <= lo and hi <= limit.high
+    return False                                  # unit: |length - 1| needs every row
+
+
+def check_limit(m: np.ndarray, tv: np.ndarray, path: Path, limit: Limit | None, *,
+                reading: bool = True) -> None:
+    """DataFileError at the first row of ``m`` (N, k) at times ``tv`` (N,) [s] (read from
+    ``path``, or about to be written to it when not ``reading``) outside the physical range
+    ``limit`` (None: no check)."""
+    if limit is None or _surely_inside(m, tv, limit):
+        return
+    q = limit_quantity(m, tv, limit)
+    bad = np.flatnonzero(~((q >= limit.low) & (q <= limit.high)))
+    if bad.size:
+        k = int(bad[0])
+        where = "" if reading else f"row {k + 1} (t = {num(tv[k])} s) not written: "
+        unit = "" if limit.unit == "-" else " " + limit.unit
+        raise DataFileError(f"{where}{limit.what} {q[k]:.6g}{unit} is outside the physical "
+                            f"range [{limit.low:.6g}, {limit.high:.6g}]{unit} ({limit.why}); "
+                            "a corrupt value or a wrong unit? (docs/data-files.md, Physical ranges)",
+                            file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k) if reading else None)
+
+
+def _check_time_range(t: np.ndarray, path) -> None:
+    bad = np.flatnonzero(np.abs(t) > TIME_LIMIT_S)
+    if bad.size:
+        k = int(bad[0])
+        raise DataFileError(f"time {num(t[k])} s is beyond {TIME_LIMIT_S:g} s (times are seconds "
+                            "after start_time): a corrupt value?", file=path,
+                            line=_line_of_row(Path(path).read_bytes(), k))
+
+
+def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
+                limits: dict | None = None) -> list[Path]:
     """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
 
-    ``meas``: ``((measurement file, columns), ...)``; ``arrays`` keyed by file stem
+    ``meas``: ``((measurement file, columns), ...)``; ``limits`` as for :func:`read_group` (a
+    value outside is refused before anything is written); ``arrays`` keyed by file stem
     (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
     D.2.
     """
@@ -327,16 +393,26 @@ def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> 
         raise ValueError(f"{sensor}: no measurements; leave its files out instead of writing them")
     if not np.isfinite(tv).all():
         raise DataFileError("NaN or infinite time", file=folder / tv_name)
+    if np.abs(tv).max() > TIME_LIMIT_S:
+        raise DataFileError(f"time {num(tv[np.argmax(np.abs(tv))])} s is beyond {TIME_LIMIT_S:g} s "
+                            "(times are seconds after start_time)", file=folder / tv_name)
     bad = np.flatnonzero(~(np.diff(tv) > 0))
     if bad.size:
-        raise DataFileError(f"time vector not strictly increasing at row {bad[0] + 2}",
-                            file=folder / tv_name, line=int(bad[0]) + 2)
+        k = int(bad[0]) + 1
+        raise DataFileError(f"time vector not strictly increasing: t = {num(tv[k])} follows "
+                            f"t = {num(tv[k - 1])} (row {k + 1})", file=folder / tv_name,
+                            line=k + 1)
     items = [(folder / tv_name, tv)]
     for stem, a in arrays.items():
         name, k = expected[stem]
         a = np.asarray(a, dtype=float)
         if a.ndim == 0 or a.shape[0] != tv.size or a.reshape(tv.size, -1).shape[1] != k:
             raise ValueError(f"{name}: shape {a.shape}, expected ({tv.size}, {k})")
+        if not np.isfinite(a).all():
+            k_bad = int(np.flatnonzero(~np.isfinite(a.reshape(tv.size, -1)).all(axis=1))[0])
+            raise DataFileError(f"row {k_bad + 1} (t = {num(tv[k_bad])} s) not written: NaN or "
+                                "infinite value", file=folder / name)
+        check_limit(a, tv, folder / name, (limits or {}).get(name), reading=False)
         items.append((folder / name, a))
     return write_many(items)
 
@@ -394,15 +470,15 @@ def _split_quality(m: np.ndarray, path, n_dim: int, first: int) -> Quality:
     return Quality(parts[0], parts[1], parts[2])
 
 
-def _read_2d(path, ncols=None) -> np.ndarray:
-    m = read_matrix(path, ncols)
+def _read_2d(path, ncols=None, *, complete: bool = True) -> np.ndarray:
+    m = read_matrix(path, ncols, complete=complete)
     return m.reshape(m.shape[0], -1) if m.ndim == 1 else m
 
 
 def read_quality_intervals(path, n_dim: int) -> Quality:
     """``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1`` [s], then n_dim noise
     stds, optionally n_dim bias stds, optionally n_dim bias time constants [s]; t1 > t0."""
-    m = _read_2d(path)
+    m = _read_2d(path, complete=False)
     if m.shape[1] < 2:
         raise DataFileError("expected t0 t1 and the parameters on each row", file=path,
                             line=_line_of_row(Path(path).read_bytes(), 0))
@@ -450,13 +526,13 @@ def _check_intervals(m: np.ndarray, path) -> None:
     bad = np.flatnonzero(~(m[:, 1] > m[:, 0]))
     if bad.size:
         k = int(bad[0])
-        raise DataFileError(f"interval end {m[k, 1]!r} is not after its start {m[k, 0]!r}",
+        raise DataFileError(f"interval end {num(m[k, 1])} is not after its start {num(m[k, 0])}",
                             file=path, line=_line_of_row(Path(path).read_bytes(), k))
 
 
 def read_intervals(path) -> np.ndarray:
     """``ZUPT_intervals.txt`` (guide 5.3): (M, 2) rows ``t0 t1`` [s after start_time], t1 > t0."""
-    m = _read_2d(path, 2)
+    m = _read_2d(path, 2, complete=False)
     _check_intervals(m, path)
     return m
 
@@ -481,8 +557,9 @@ def read_covariance(path) -> np.ndarray:
     asym = np.argwhere(np.abs(P - P.T) > 1e-12 * scale)
     if asym.size:
         i, j = (int(v) for v in asym[0])
-        raise DataFileError(f"not symmetric: P[{i + 1},{j + 1}] = {P[i, j]!r} but P[{j + 1},{i + 1}] "
-                            f"= {P[j, i]!r}", file=path, line=_line_of_row(data, i))
+        raise DataFileError(f"not symmetric: P[{i + 1},{j + 1}] = {num(P[i, j])} but "
+                            f"P[{j + 1},{i + 1}] = {num(P[j, i])}", file=path,
+                            line=_line_of_row(data, i))
     neg = np.flatnonzero(np.diag(P) < 0)
     if neg.size:
         raise DataFileError(f"negative variance on the diagonal, column {neg[0] + 1}", file=path,
@@ -503,8 +580,9 @@ def write_covariance(path, P) -> Path:
 
 
 def read_tv_desired(path) -> np.ndarray:
-    """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing."""
-    return read_tv(path)
+    """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing
+    (typed by hand or written by navlab-tv: the last line may lack its line break)."""
+    return read_tv(path, complete=False)
 
 
 def write_tv_desired(path, tv) -> Path:

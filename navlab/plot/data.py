@@ -5,7 +5,7 @@
 * the truth written by the simulator: ``data/true_position.txt`` (t, lat, long, depth [rad, m]),
   ``data/true_attitude.txt`` (t, roll, pitch, yaw north [rad]), ``data/true_velocity.txt``
   (t, v_EB_B [m/s]) and the simulator's results store ``data/results/sim`` (true sensor errors);
-* the D.2 measurement files in ``data/`` (:func:`navlab.core.datafiles.read_sensor`);
+* the D.2 measurement files in ``data/`` (:func:`navlab.sensors.files.read_sensor`);
 * the estimator's results store ``data/results/est`` (naveq, KF, smoother, std devs, timing,
   innovations; the KF sensor models in its meta);
 * ``<sensor>_est_quality.txt`` files (parameters given per measurement: "varying" in the summary).

@@ -80,7 +80,7 @@ def _register_err(group: str):
                 plot_line(ax, st.tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
                           unit=unit, scale=scale)
                 if std is not None:
-                    plot_band(ax, st.tv, std[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                    plot_band(ax, st.tv, std[:, j], "std_" + SOURCE_ROLE[src], f"{src} std",
                               scale=scale, sigmas=(1.0, 3.0))
         for j, ax in enumerate(axs):
             finish_axes(ax, f"{labels[j]} [{unit}]", xlabel="time [s]" if j == 2 else None)
@@ -126,7 +126,7 @@ def _bias_err_figure(figs, sensor: str, number: int):
                 plot_line(ax, tv, err[:, j], SOURCE_ROLE[src], f"{src} error", with_std=True,
                           unit=spec.display_unit, scale=spec.display_scale)
                 if s is not None:
-                    plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} +-1/3 std",
+                    plot_band(ax, tv, s[:, j], "std_" + SOURCE_ROLE[src], f"{src} std",
                               scale=spec.display_scale, sigmas=(1.0, 3.0))
         for j, ax in enumerate(axs):
             finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",

@@ -35,13 +35,15 @@ def plot_sensor(fig_dir: Path, s: SensorPanels, show: bool = False) -> Path:
     """One figure per sensor, a panel per quantity, saved as ``<fig_dir>/<name>.png``."""
     n = len(s.panels)
     size = (10, 2.6 * n + 0.8)
+    # constrained layout keeps the x-axis label and the title inside the saved figure (a
+    # one-panel figure such as DVL.png or depthm.png clipped its label with the default layout)
     if show:
         import matplotlib.pyplot as plt
         fig, axes = plt.subplots(n, 1, figsize=size, sharex=True, squeeze=False,
-                                 num=f"preproc: {s.name}", clear=True)
+                                 num=f"preproc: {s.name}", clear=True, layout="constrained")
     else:                               # off-screen: no pyplot figure, the backend untouched
         from matplotlib.figure import Figure
-        fig = Figure(figsize=size)
+        fig = Figure(figsize=size, layout="constrained")
         axes = fig.subplots(n, 1, sharex=True, squeeze=False)
     for ax, (title, y) in zip(axes[:, 0], s.panels.items()):
         y = np.asarray(y).reshape(len(s.t), -1)

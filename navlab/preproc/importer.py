@@ -65,6 +65,7 @@ from navlab.core.config import PreprocConfig, load_config
 from navlab.core.earth import OMEGA_IE
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
+from navlab.core.staging import drop_marker
 from navlab.preproc import leverarms as LA
 from navlab.preproc.gzipped import read_first_line
 from navlab.preproc.imu_csv import ImuRates, read_imu_raw_csv, read_imu_si_csv
@@ -384,8 +385,8 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
     if fmt not in IMPORT_FORMATS:
         raise NavlabError(f"unknown import format {fmt!r}; known: {', '.join(IMPORT_FORMATS)}")
     workdir = Path(workdir)
-    cfg = load_config(PreprocConfig, workdir)
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc --import rtklib") as log:
+        cfg = load_config(PreprocConfig, workdir)
         imu = read_imu(imu_file, tag_file)
         sol = read_pos(pos_file)
         _report(log, f"IMU {Path(imu_file).name}", imu.issues)
@@ -439,6 +440,9 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         items += initial_yaw_item(ddir, 2.0 * tv[0] - tv[1], yaw)
         written = D.write_many(items)
         remove_stale_yaw(ddir, yaw, log)
+        if drop_marker(data_dir(workdir)):
+            log.info("data/navlab_run.json (the simulation data/ held) removed: data/ now "
+                     "holds this preproc output")
         _warn_stale(workdir, zupt, log)
         counts = {"IMU": int(tv.size), "posm": int(inside.sum()), "depthm": int(inside.sum())}
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items())

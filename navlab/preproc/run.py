@@ -30,11 +30,13 @@ from navlab.core import nvector
 from navlab.core.config import PreprocConfig, load_config
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
+from navlab.core.staging import drop_marker
 from navlab.preproc import leverarms as LA
 from navlab.preproc.figures import SensorPanels, plot_all
 from navlab.preproc.interactive import (Prompter, WildpointEditor, edit_in_terminal,
                                         edit_in_window, is_batch)
-from navlab.preproc.merge import load_all_logs
+from navlab.preproc.merge import load_all_logs, sequential_folder
+from navlab.preproc.rawlog_ini import apply_rawlog_preproc
 from navlab.preproc.quality import SOURCE_NAMES, posm_quality
 from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
 from navlab.preproc.wildpoints import local_north_east
@@ -48,6 +50,7 @@ WILDPOINT_FILE = "posm_wildpoints.txt"     # data/: status of every position in 
 MAX_LISTED = 20                            # issues listed per sensor and kind
 _DEG = np.pi / 180.0
 _KIND_TEXT = {"columns": "line(s) with a wrong number of values (skipped)",
+              "truncated": "last line(s) without a line break, possibly cut off (skipped)",
               "garbage": "line(s) that are not numbers (skipped)",
               "duplicate": "duplicated line(s) or time stamp(s) (dropped)",
               "backwards": "time stamp(s) out of order (dropped)",
@@ -394,9 +397,11 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         return run_import(workdir, imu_file, pos_file, fmt=import_format, tag_file=tag_file,
                           quiet=quiet)
     # ---- HUGIN sequential logs, or CSV logs (--import csv)
-    cfg = load_config(PreprocConfig, workdir)
     title = "navlab-preproc" + (" --import csv" if import_format else "")
     with RunLog(workdir / LOG_NAME, quiet=quiet, title=title) as log:
+        cfg = load_config(PreprocConfig, workdir)
+        if import_format is None:
+            cfg = apply_rawlog_preproc(cfg, sequential_folder(workdir, cfg), log)
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
             log.info(f"batch mode ({why}): no questions; preproc.ini automation values or "
@@ -451,6 +456,9 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         if imp is not None:
             from navlab.preproc.importer import remove_stale_yaw
             remove_stale_yaw(data_dir(workdir), extra.pop("yaw"), log)
+        if drop_marker(data_dir(workdir)):
+            log.info("data/navlab_run.json (the simulation data/ held) removed: data/ now "
+                     "holds this preproc output")
         counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
         _warn_stale(workdir, s, set(counts), log)
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))

@@ -148,8 +148,9 @@ class AidingSensor(Measurement):
     :meth:`residual` needs), ``init_rows`` (the initial-error coordinates ``[dp_L, dv_B, eps_L]``
     a measurement used for the initial value initialises, for navlab-cov), ``available_meaning``
     and ``init_meaning`` (texts of its simulator.ini and cov_matrix.ini keys), ``sim_white``
-    (sim-store name of its simulated white noise), ``value_limits`` (physical range of the
-    values, :meth:`check_values`).
+    (sim-store name of its simulated white noise), ``value_limit`` (the physical range of its
+    values, a :class:`navlab.core.datafiles.Limit`: a value outside is refused naming file:line,
+    docs/data-files.md "Physical ranges").
     """
 
     has_files: ClassVar[bool] = True
@@ -168,6 +169,7 @@ class AidingSensor(Measurement):
     available_meaning: ClassVar[str] = ""
     init_meaning: ClassVar[str] = ""
     sim_white: ClassVar[str] = ""
+    value_limit: ClassVar[object] = None
 
     # ---- files ----------------------------------------------------------------------------
     @property
@@ -183,6 +185,11 @@ class AidingSensor(Measurement):
     def files(self) -> tuple[str, tuple[tuple[str, int], ...]]:
         """``(time-vector file, ((measurement file, columns),))`` as in guide D.2."""
         return self.tv_file, ((self.value_file, self.value_cols),)
+
+    @property
+    def limits(self) -> dict:
+        """measurement file -> its physical range (:class:`navlab.core.datafiles.Limit`)."""
+        return {} if self.value_limit is None else {self.value_file: self.value_limit}
 
     def read_values(self, values: np.ndarray, path) -> np.ndarray:
         """The measured values (N, value_cols) in SI as the model reads them, from the D.2 file's

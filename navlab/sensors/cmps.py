@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navlab.core.datafiles import Limit
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
@@ -114,6 +115,9 @@ class Cmps(AidingSensor):
     available_meaning = "simulate compass measurements (0 or 1)"
     init_meaning = "cmps gave the initial heading (0 or 1)"
     sim_white = "w_cmps"
+    value_limit = Limit("value", "yaw", -2 * np.pi, 4 * np.pi, "rad",
+                        "(-pi, pi] or [0, 2 pi) and one more turn either way; a file in degrees "
+                        "fails here")
     model = _model
     est_keys = key_fields(
         std_w_cmps_deg=_EW.key("deg", "white noise std", "std", ex=0.01),

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navlab.core.datafiles import Limit
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP
@@ -81,6 +82,9 @@ class Depthm(AidingSensor):
     available_meaning = "simulate depth measurements (0 or 1)"
     init_meaning = "depthm gave the initial depth (0 or 1)"
     sim_white = "w_depthm"
+    value_limit = Limit("value", "depth", -1.0e4, 1.2e4, "m",
+                        "10 km above the surface (aircraft) to 12 km below it (the deepest "
+                        "ocean is 10.9 km)")
     model = _model
     est_keys = key_fields(
         std_w_depthm=_EW.key("m", "white noise std", "std", ex=0.02),

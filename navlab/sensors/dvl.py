@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navlab.core.datafiles import Limit
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS
@@ -121,6 +122,8 @@ class Dvl(AidingSensor):
     available_meaning = "simulate DVL measurements (0 or 1)"
     init_meaning = "DVL gave the initial velocity (0 or 1)"
     sim_white = "w_DVL"
+    value_limit = Limit("norm", "speed", 0.0, 20.0, "m/s",
+                        "20 m/s (39 knots): above the bottom-track velocity range of DVLs")
     model = _model
     est_keys = key_fields(
         std_w_DVL_x=_EW.key("m/s", "white noise std, x", "std", ex=6e-3),

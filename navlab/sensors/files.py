@@ -13,7 +13,7 @@ from navlab.core.datafiles import SensorData
 from navlab.sensors import registry
 
 __all__ = ["present_sensors", "read_sensor", "write_sensor", "sensor_file_names", "stale_sensors",
-           "SensorData"]
+           "sensor_limits", "SensorData"]
 
 
 def _files(sensor: str):
@@ -21,6 +21,11 @@ def _files(sensor: str):
     if not hasattr(d, "files"):
         raise ValueError(f"{d.name} has no data files")
     return d.name, d.files
+
+
+def sensor_limits(sensor: str) -> dict:
+    """measurement file -> physical range (:class:`navlab.core.datafiles.Limit`) of ``sensor``."""
+    return dict(registry.get(sensor).limits)
 
 
 def sensor_file_names(sensor: str) -> list[str]:
@@ -39,7 +44,7 @@ def read_sensor(data_dir, sensor: str) -> SensorData | None:
     """One sensor's D.2 files from ``data_dir``, cross-checked (:func:`navlab.core.datafiles.read_group`);
     None when absent.  ``sensor`` is a registered name (any case)."""
     name, (tv, meas) = _files(sensor)
-    return datafiles.read_group(data_dir, name, tv, meas)
+    return datafiles.read_group(data_dir, name, tv, meas, sensor_limits(name))
 
 
 def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
@@ -47,7 +52,7 @@ def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
     keyed by file stem (``write_sensor(d, "IMU", tv, sav_delta_theta_gyro_m=...,
     sav_delta_v_acc_m=...)``), (N, k) or (N,), units as in D.2."""
     name, (tvf, meas) = _files(sensor)
-    return datafiles.write_group(data_dir, name, tvf, meas, tv, arrays)
+    return datafiles.write_group(data_dir, name, tvf, meas, tv, arrays, sensor_limits(name))
 
 
 def stale_sensors(data_dir, written) -> list[tuple[str, list[str]]]:

@@ -11,9 +11,11 @@ misalignment and random constants (simulated, navlab.simulator.sensors).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.datafiles import G0, Limit
 from navlab.core.config.simulator import rate_keys
 from navlab.sensors.base import BiasFigures, BiasModel
 
@@ -110,6 +112,18 @@ class Imu:
     name = "IMU"
     tv_file = "IMU_tv.txt"
     value_files = (("sav_delta_theta_gyro_m.txt", 3), ("sav_delta_v_acc_m.txt", 3))
+    #: the physical range of each measurement file (increment / sample interval, per axis)
+    limits = {
+        "sav_delta_theta_gyro_m.txt": Limit(
+            "rate", "angular rate (increment / sample interval, per axis)", 0.0,
+            2000 * math.pi / 180.0, "rad/s",
+            "2000 deg/s: the largest measurement range of common gyros (MEMS +-2000 deg/s; "
+            "navigation and tactical grade +-400..1000 deg/s)"),
+        "sav_delta_v_acc_m.txt": Limit(
+            "rate", "specific force (increment / sample interval, per axis)", 0.0, 50 * G0,
+            "m/s^2", "50 g: above the range of navigation-grade (+-40 g) and MEMS (+-16..24 g) "
+            "accelerometers"),
+    }
     sim_config = IMUSimConfig
     available_meaning = "simulate IMU errors and measurements (0 or 1)"
     gyro = BiasModel("gyro", "Domg_gyro_bias", ("x", "y", "z"), ("x", "y", "z"), "rad/s", "deg/h",
@@ -159,6 +173,11 @@ class Imu:
     @property
     def bias_models(self) -> tuple[BiasModel, BiasModel]:
         return (self.gyro, self.acc)
+
+    def part_limit(self, group: str):
+        """The physical range (:class:`navlab.core.datafiles.Limit`) of the measurement file of
+        the IMU part ``group`` (``gyro``, ``acc``)."""
+        return self.limits[self.parts[group][1] + ".txt"]
 
     @property
     def gyro_stem(self) -> str:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navlab.core.datafiles import Limit
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP, dp_xy_from_n_jit
@@ -107,6 +108,9 @@ class Posm(AidingSensor):
     available_meaning = "simulate position measurements (0 or 1)"
     init_meaning = "posm gave the initial position (0 or 1)"
     sim_white = "w_posm_dp"
+    value_limit = Limit("unit", "|n-vector length - 1|", 0.0, 1e-6, "-",
+                        "an n-vector is a unit vector; 1e-6 allows files written with 7 "
+                        "significant digits")
     model = _model
     est_keys = key_fields(
         std_w_posm_dp_x=_EW.key("m", "white noise std, L x", "std", ex=1.5),

@@ -151,6 +151,14 @@ def _std_vars(src, stds, V, U):
                                          if bn == k), ""))
 
 
+def _cov_block_vars(src, P, V, U):
+    """3x3 covariance blocks of the position (dp_L, m^2) and attitude (eps_L, rad^2) error
+    states, (N, 3, 3), for NEES (navlab.batch.metrics)."""
+    for name, sl, unit in (("pos", slice(0, 3), "m^2"), ("att", slice(6, 9), "rad^2")):
+        V[f"sav_P_{name}_{src}"] = np.array(np.asarray(P)[:, sl, sl])
+        U[f"sav_P_{name}_{src}"] = unit
+
+
 def _models_meta(inp: EstimatorInputs, fr: FilterResult | None, V, U):
     lay = inp.layout
     models = {"pd_mn_gyro": inp.pd_gyro.tolist(), "pd_mn_acc": inp.pd_acc.tolist(),
@@ -257,6 +265,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 _std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
                                                 fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
                                                 inp.layout), V, U)
+                _cov_block_vars("KF_u", P_kf, V, U)
             V["naveq_tv"] = fr.schedule.t
             U["naveq_tv"] = "s"
             _nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
@@ -277,6 +286,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 _std_vars("smooth", physical_stds(np.asarray(sm["P"]), sm["R_EL"], sm["z"],
                                                   sm["R_LB"], sm["v_L"], os_["roll"],
                                                   os_["pitch"], os_["yaw"], inp.layout), V, U)
+                _cov_block_vars("smooth", sm["P"], V, U)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),
                 "n_KF_steps_without_measurements": int(fr.no_meas.sum()),

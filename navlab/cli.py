@@ -305,5 +305,59 @@ def main_tv(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action)
 
 
+def main_batch(argv: Sequence[str] | None = None) -> int:
+    """``navlab-batch study.ini`` (run a study) or ``navlab-batch plot study.ini`` (its figures)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["plot"]:
+        p = argparse.ArgumentParser(prog="navlab-batch plot", description="Figures of a study "
+                                    "(docs/batch.md): accuracy against each varied key with the "
+                                    "spread over the seeds and the predicted std, ANEES with "
+                                    "its bounds, one figure per window.")
+        p.add_argument("study", metavar="STUDY_INI")
+        p.add_argument("--save", metavar="DIR", help="save the figures as PNG into DIR, headless")
+        p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+        p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+        args = p.parse_args(argv[1:])
+
+        def plot_action():
+            plot = _load("navlab.batch.plot", "plot_study")
+            for path in plot(Path(args.study), save=args.save) or ():
+                if not args.quiet:
+                    print(f"wrote {path}")
+        return _run(p.prog, args, plot_action)
+    p = argparse.ArgumentParser(prog="navlab-batch", description="Sensor trade studies and Monte "
+                                "Carlo (docs/batch.md): run the cases of STUDY_INI (vary/link "
+                                "lines, seeds) as working directories runs/<case>/<seed>/ and "
+                                "write study_results.csv and study_summary.csv. "
+                                "'navlab-batch plot STUDY_INI' draws the figures.")
+    p.add_argument("study", metavar="STUDY_INI")
+    p.add_argument("-j", "--jobs", type=int, metavar="N",
+                   help="local worker processes (default: all cores; 1: in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="submit the runs to this Dask scheduler (needs navlab[cluster])")
+    p.add_argument("--dask-local", type=int, metavar="N",
+                   help="start a Dask LocalCluster of N worker processes and use it")
+    p.add_argument("--no-shared-fs", action="store_true",
+                   help="with a cluster: the workers send the run folders back to this machine")
+    p.add_argument("--retry-failed", action="store_true", help="run the failed runs again")
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print only warnings and errors (no progress bar)")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    args = p.parse_args(argv)
+
+    def action():
+        if args.scheduler and args.dask_local:
+            from navlab.errors import ConfigError
+            raise ConfigError("give --scheduler or --dask-local, not both")
+        run = _load("navlab.batch.runner", "run_study")
+        res = run(Path(args.study), jobs=args.jobs, scheduler=args.scheduler,
+                  dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
+                  quiet=args.quiet, retry_failed=args.retry_failed)
+        if res.n_failed:
+            print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
+                  f"{res.results_csv})", file=sys.stderr)
+    return _run(p.prog, args, action)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main_sim())

@@ -1,0 +1,123 @@
+"""Where the runs of a study execute: in this process, a local process pool
+(``concurrent.futures``) or a Dask distributed cluster (docs/batch.md, "Execution").
+
+Each executor is a generator: it takes the tasks and yields ``(task, record)`` as runs finish,
+``record`` None when the worker itself died (the run is then not finished and a re-run redoes
+it).  Nothing here schedules: the pool and Dask do.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from typing import Iterable, Iterator
+
+from navlab.batch.worker import SINGLE_THREAD_ENV, RunTask, init_worker, run_task
+from navlab.errors import ConfigError
+
+__all__ = ["run_serial", "run_pool", "run_dask", "default_jobs"]
+
+
+def default_jobs() -> int:
+    """All cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:                         # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_serial(tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict | None]]:
+    """One run after the other in this process."""
+    for task in tasks:
+        yield task, run_task(task)
+
+
+@contextlib.contextmanager
+def _worker_environment():
+    """The single-thread variables in os.environ while the pool starts its processes (they
+    inherit it), restored afterwards."""
+    old = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def run_pool(tasks: list[RunTask], jobs: int) -> Iterator[tuple[RunTask, dict | None]]:
+    """A ``ProcessPoolExecutor`` of ``jobs`` fresh (spawned) processes with one BLAS/numba
+    thread each; every run is submitted at once, results arrive as they finish."""
+    ctx = multiprocessing.get_context("spawn")
+    with _worker_environment():
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=init_worker)
+        futures = {pool.submit(run_task, t): t for t in tasks}
+    try:
+        for fut in as_completed(futures):
+            task = futures[fut]
+            try:
+                yield task, fut.result()
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:            # noqa: BLE001 - a dead worker process
+                yield task, {"status": f"error: worker failed: {type(exc).__name__}: {exc}",
+                             "dead_worker": True}
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask():
+    try:
+        import distributed
+    except ImportError:
+        raise ConfigError("--scheduler and --dask-local need dask.distributed: "
+                          "pip install 'navlab[cluster]'") from None
+    return distributed
+
+
+def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
+             local_workers: int | None = None) -> Iterator[tuple[RunTask, dict | None]]:
+    """Submit every run to a Dask cluster: the one at ``scheduler`` (an address such as
+    ``tcp://host:8786``), or a ``LocalCluster`` of ``local_workers`` worker processes (one
+    thread and single-threaded BLAS/numba each) started here and closed at the end."""
+    distributed = _dask()
+    cluster = None
+    if scheduler is None:
+        cluster = distributed.LocalCluster(n_workers=int(local_workers), threads_per_worker=1,
+                                           processes=True, dashboard_address=None,
+                                           env=dict(SINGLE_THREAD_ENV))
+        address = cluster
+    else:
+        address = scheduler
+    try:
+        client = distributed.Client(address, timeout="30s")
+    except OSError as exc:
+        if cluster is not None:
+            cluster.close()
+        raise ConfigError(f"cannot reach the Dask scheduler: {exc}", key="--scheduler") from None
+    try:
+        futures = {}
+        for t in tasks:
+            fut = client.submit(run_task, t, pure=False, retries=0,
+                                key=f"navlab-batch-{t.case_id}-{t.seed}-{t.fingerprint[:12]}")
+            futures[fut] = t
+        for fut in distributed.as_completed(list(futures)):
+            task = futures[fut]
+            try:
+                yield task, fut.result()
+            except KeyboardInterrupt:
+                raise
+            except Exception as exc:            # noqa: BLE001 - KilledWorker, lost worker, ...
+                yield task, {"status": f"error: worker failed: {type(exc).__name__}: {exc}",
+                             "dead_worker": True}
+    finally:
+        for fut in futures:
+            fut.cancel()
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,298 @@
+"""``navlab-batch study.ini``: expand a study into runs, skip the finished ones, execute the rest,
+and write study_results.csv and study_summary.csv (docs/batch.md)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import navlab
+from navlab.batch.rundir import base_inputs, input_hashes
+from navlab.batch.study import Study, expand_cases, read_study
+from navlab.batch.tables import (RESULTS_FILE, SUMMARY_FILE, result_columns, results_rows,
+                                 summary_columns, summary_rows, write_csv)
+from navlab.batch.worker import PARTIAL, RunTask, read_result, unpack_in_place
+from navlab.config import EstimatorConfig, CovMatrixConfig
+from navlab.config.base import config_from_ini
+from navlab.errors import ConfigError
+from navlab.ini import IniEntry, read_ini
+from navlab.log import RunLog
+from navlab.workdir import find_file_ci
+
+__all__ = ["run_study", "StudyRun", "RUNS_DIR", "LOG_NAME", "plan_study", "Plan"]
+
+RUNS_DIR = "runs"
+LOG_NAME = "batch_log.txt"
+
+
+@dataclass
+class Plan:
+    """The runs of a study: all (case, seed) pairs, the tasks still to run, and why."""
+
+    study: Study
+    cases: list
+    tasks: list
+    fingerprints: dict = field(default_factory=dict)   # (case_id, seed) -> fingerprint
+    finished: list = field(default_factory=list)   # (case_id, seed) skipped
+    stale: dict = field(default_factory=dict)      # case_id -> reason text
+    interrupted: int = 0
+
+
+@dataclass
+class StudyRun:
+    """What :func:`run_study` did: files written, number of runs skipped / run / failed."""
+
+    results_csv: Path
+    summary_csv: Path
+    n_runs: int
+    n_skipped: int
+    n_run: int
+    n_failed: int
+    stale: dict
+    interrupted: bool = False
+
+
+def _options(study: Study) -> dict:
+    c = study.config
+    return {"keep": c.keep, "initial_error": c.initial_error, "estimate": c.estimate,
+            "windows": [list(w) for w in study.windows]}
+
+
+def _fingerprint(case, seed: int, hashes: dict, options: dict) -> str:
+    """What a finished run must match to be skipped: the case's settings, the seed, the base
+    inputs, the options that change the result (keep does not) and the navlab version."""
+    opts = {k: v for k, v in options.items() if k != "keep"}
+    blob = json.dumps([case.fingerprint(), int(seed), hashes, opts, navlab.__version__],
+                      sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _stale_reason(rec: dict, case, hashes: dict, options: dict) -> str:
+    from navlab.batch.study import _text
+    parts = []
+    old = rec.get("values", {})
+    for name, v in case.values.items():
+        if name in old and _text(old[name]) != _text(v):
+            parts.append(f"{name} {_text(old[name])} -> {_text(v)}")
+    old_h = rec.get("inputs", {})
+    changed = sorted(n for n in set(old_h) | set(hashes) if old_h.get(n) != hashes.get(n))
+    if changed:
+        parts.append("changed in the base working directory: " + ", ".join(changed))
+    old_o = {k: v for k, v in rec.get("options", {}).items() if k != "keep"}
+    new_o = {k: v for k, v in options.items() if k != "keep"}
+    parts += [f"{k} {old_o.get(k)} -> {new_o.get(k)}" for k in sorted(new_o)
+              if old_o.get(k) != new_o.get(k)]
+    if set(old) != set(case.values):
+        parts.append("the varied keys changed")
+    return "; ".join(parts) or "navlab version or settings changed"
+
+
+def _check_base(study: Study, cases) -> None:
+    """Before any run: every file the study sets exists in the base working directory, and the
+    study keys that need particular estimator settings get them."""
+    base = study.base
+    for v in study.varies:
+        if find_file_ci(base, v.file) is None:
+            raise ConfigError(f"the base working directory {base} has no {v.file}",
+                              file=study.path, line=v.line, key=v.name)
+    for ln in study.links:
+        for t in ln.targets:
+            if find_file_ci(base, t[0]) is None:
+                raise ConfigError(f"the base working directory {base} has no {t[0]}",
+                                  file=study.path, line=ln.line, key=":".join(t))
+    for cls, check in ((EstimatorConfig, _check_estimator), (CovMatrixConfig, _check_cov)):
+        path = find_file_ci(base, cls.FILENAME)
+        if path is None:
+            continue
+        ini = read_ini(path)
+        for case in cases:
+            for (f, key), value in case.settings.items():
+                if f == cls.FILENAME:
+                    ini.entries[key] = IniEntry(key, value, str(value), 0)
+            try:
+                cfg = config_from_ini(cls, ini)
+            except ConfigError:
+                continue            # a bad combination: that case's run reports it
+            check(study, cfg, case)
+
+
+def _check_estimator(study: Study, cfg: EstimatorConfig, case) -> None:
+    if study.config.estimate == "smooth" and not cfg.make_smoothed_estimates:
+        file, line = study.config.where("estimate")
+        raise ConfigError(f"estimate = smooth but {case.case_id} has make_smoothed_estimates "
+                          "= 0 in estimator.ini", file=file, line=line, key="estimate")
+
+
+def _check_cov(study: Study, cov: CovMatrixConfig, case) -> None:
+    if study.config.initial_error != "drawn":
+        return
+    used = [s for s in ("posm", "depthm", "DVL", "cmps")
+            if getattr(cov, f"{s}_was_used_for_init") == 1]
+    if used:
+        file, line = study.config.where("initial_error")
+        raise ConfigError("initial_error = drawn draws the initial error independently of the "
+                          f"sensors, but cov_matrix.ini ({case.case_id}) has "
+                          f"{', '.join(f'{s}_was_used_for_init' for s in used)} = 1: set them "
+                          "to 0", file=file, line=line, key="initial_error")
+
+
+def plan_study(study: Study, *, shared_fs: bool = True, retry_failed: bool = False) -> Plan:
+    """Every run of ``study`` and which of them still have to run (module docstring)."""
+    cases = expand_cases(study)
+    _check_base(study, cases)
+    inputs = base_inputs(study.base, study.path)
+    hashes = input_hashes(inputs)
+    options = _options(study)
+    plan = Plan(study=study, cases=cases, tasks=[])
+    runs = study.base / RUNS_DIR
+    for case in cases:
+        for seed in study.seeds:
+            run_dir = runs / case.case_id / str(seed)
+            fp = _fingerprint(case, seed, hashes, options)
+            plan.fingerprints[(case.case_id, seed)] = fp
+            rec = read_result(run_dir)
+            if rec is not None and rec.get("fingerprint") == fp and \
+                    (rec["status"] == "ok" or not retry_failed):
+                plan.finished.append((case.case_id, seed))
+                continue
+            if rec is not None and rec.get("fingerprint") != fp:
+                plan.stale.setdefault(case.case_id, _stale_reason(rec, case, hashes, options))
+            elif rec is None and (run_dir.exists() or any(
+                    run_dir.parent.glob(f".{seed}{PARTIAL}*"))):
+                plan.interrupted += 1
+            plan.tasks.append(RunTask(
+                case_id=case.case_id, seed=seed, settings=dict(case.settings),
+                values=dict(case.values), inputs=inputs, fingerprint=fp, options=options,
+                run_dir=str(run_dir.resolve()) if shared_fs else None, input_hashes=hashes))
+    return plan
+
+
+def _remove_partials(plan: Plan) -> None:
+    """Folders of runs that were interrupted (a worker killed, Ctrl-C): never counted, removed."""
+    for case in plan.cases:
+        folder = plan.study.base / RUNS_DIR / case.case_id
+        if folder.is_dir():
+            for p in folder.glob(f".*{PARTIAL}*"):
+                shutil.rmtree(p, ignore_errors=True)
+            for p in folder.glob(".*.old-*"):
+                shutil.rmtree(p, ignore_errors=True)
+
+
+def _plan_text(plan: Plan) -> list[str]:
+    n = len(plan.cases) * len(plan.study.seeds)
+    lines = [f"{plan.study.path.name}: {len(plan.cases)} case(s) x {len(plan.study.seeds)} "
+             f"seed(s) = {n} run(s): {len(plan.finished)} finished (skipped), "
+             f"{len(plan.tasks)} to run"]
+    if plan.stale:
+        lines.append(f"{len(plan.stale)} case(s) stale, run again:")
+        lines += [f"  {cid}: {why}" for cid, why in sorted(plan.stale.items())]
+    if plan.interrupted:
+        lines.append(f"{plan.interrupted} interrupted run(s) redone")
+    return lines
+
+
+def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
+    from navlab.batch import execute
+    if scheduler is not None or dask_local is not None:
+        return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local)
+    jobs = execute.default_jobs() if jobs is None else jobs
+    if jobs <= 1 or len(plan.tasks) <= 1:
+        return execute.run_serial(plan.tasks)
+    return execute.run_pool(plan.tasks, min(jobs, len(plan.tasks)))
+
+
+def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = None,
+              dask_local: int | None = None, shared_fs: bool = True, quiet: bool = False,
+              retry_failed: bool = False) -> StudyRun:
+    """Run the study described by ``study_file`` (docs/batch.md).
+
+    jobs: local worker processes (None: all cores; 1: in this process); scheduler: address of
+    a Dask scheduler; dask_local: start a Dask LocalCluster of that many workers; shared_fs:
+    the workers write the run folders under runs/ themselves (False: they send them back);
+    retry_failed: run again the runs that failed.  Finished runs (same settings, seed and base
+    inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
+    recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
+    re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.
+    """
+    study = read_study(study_file)
+    if jobs is not None and jobs < 1:
+        raise ConfigError(f"-j must be at least 1, got {jobs}", key="-j")
+    if dask_local is not None and dask_local < 1:
+        raise ConfigError(f"--dask-local must be at least 1, got {dask_local}",
+                          key="--dask-local")
+    if scheduler is None and dask_local is None and not shared_fs:
+        raise ConfigError("--no-shared-fs needs --scheduler or --dask-local",
+                          key="--no-shared-fs")
+    plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed)
+    runs = study.base / RUNS_DIR
+    runs.mkdir(exist_ok=True)
+    _remove_partials(plan)
+    n_failed = n_run = 0
+    interrupted = False
+    with RunLog(study.base / LOG_NAME, quiet=quiet, title="navlab-batch") as log:
+        for line in _plan_text(plan):
+            log.info(line)
+        bar = _bar(len(plan.tasks), quiet)
+        try:
+            for task, rec in _execute(plan, jobs, scheduler, dask_local):
+                n_run += 1
+                if rec.get("archive") is not None:
+                    unpack_in_place(rec.pop("archive"), runs / task.case_id / str(task.seed))
+                if rec["status"] != "ok":
+                    n_failed += 1
+                    _note(bar, log, f"{task.case_id}/{task.seed}: {rec['status']}")
+                if bar is not None:
+                    bar.update(1)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+            res, summ = _write_tables(plan)
+            log.info(f"{n_run} run(s) done now ({n_failed} failed), {len(plan.finished)} "
+                     f"skipped{'; interrupted' if interrupted else ''}: wrote {res.name}, "
+                     f"{summ.name}")
+    return StudyRun(results_csv=res, summary_csv=summ, n_runs=len(plan.cases) * len(study.seeds),
+                    n_skipped=len(plan.finished), n_run=n_run, n_failed=n_failed,
+                    stale=plan.stale, interrupted=interrupted)
+
+
+def _bar(total: int, quiet: bool):
+    """tqdm over the runs with time remaining, on a terminal unless quiet."""
+    if quiet or total == 0 or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc="navlab-batch", unit="run", file=sys.stderr,
+                dynamic_ncols=True)
+
+
+def _note(bar, log, text: str) -> None:
+    if bar is not None:
+        bar.clear()
+    log.warning(text)
+    if bar is not None:
+        bar.refresh()
+
+
+def _write_tables(plan: Plan) -> tuple[Path, Path]:
+    """Both CSV files from the finished runs' records (the current cases and seeds, and only
+    records of the current settings: a stale run not yet redone counts as not finished)."""
+    study = plan.study
+    records = {}
+    for case in plan.cases:
+        for seed in study.seeds:
+            rec = read_result(study.base / RUNS_DIR / case.case_id / str(seed))
+            if rec is not None and rec.get("fingerprint") == plan.fingerprints[(case.case_id,
+                                                                                seed)]:
+                records[(case.case_id, seed)] = rec
+    varied, windows = study.varied_names, study.windows
+    rows = results_rows(plan.cases, study.seeds, records, windows)
+    res = write_csv(study.base / RESULTS_FILE, result_columns(varied, windows), rows)
+    summ = write_csv(study.base / SUMMARY_FILE, summary_columns(varied, windows),
+                     summary_rows(plan.cases, rows, windows))
+    return res, summ

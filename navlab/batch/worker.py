@@ -19,6 +19,7 @@ import io
 import json
 import os
 import shutil
+import socket
 import tarfile
 import tempfile
 import time
@@ -129,7 +130,7 @@ def run_task(task: RunTask) -> dict:
     stage.mkdir(parents=True)
     record = {"case": task.case_id, "seed": int(task.seed), "values": task.values,
               "fingerprint": task.fingerprint, "inputs": task.input_hashes,
-              "options": task.options}
+              "options": task.options, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         with open(stage / LOG_FILE, "w", encoding="utf-8") as log, \
                 contextlib.redirect_stdout(io.StringIO()) as out, \

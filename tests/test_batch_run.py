@@ -18,6 +18,7 @@ from batch_helpers import base_workdir, rows_without_wall
 from navlab.batch.runner import run_study
 from navlab.batch.tables import NOT_FINISHED, read_csv
 from navlab.cli import main_batch
+from navlab.errors import ConfigError
 
 
 def _copy(src: Path, dst: Path) -> Path:
@@ -39,6 +40,12 @@ def test_serial_pool_and_dask_give_identical_rows(tmp_path):
     assert rows_without_wall(pool.results_csv) == serial
     dask = run_study(_copy(base, tmp_path / "dask") / "study.ini", dask_local=2, quiet=True)
     assert rows_without_wall(dask.results_csv) == serial
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    built = run_study(_copy(base, tmp_path / "scratch_pool") / "study.ini", jobs=2, quiet=True,
+                      scratch=scratch)
+    assert rows_without_wall(built.results_csv) == serial
+    assert list(scratch.iterdir()) == []                    # nothing left behind
     nofs = run_study(_copy(base, tmp_path / "nofs") / "study.ini", dask_local=2,
                      shared_fs=False, quiet=True)
     assert rows_without_wall(nofs.results_csv) == serial
@@ -102,14 +109,15 @@ def _results(base: Path) -> dict:
     return out
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
-def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig):
+@pytest.mark.parametrize("sig, jobs", [(signal.SIGKILL, 1), (signal.SIGINT, 1),
+                                       (signal.SIGKILL, 2), (signal.SIGINT, 2)])
+def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig, jobs):
     # every run sleeps 0.6 s in trajrate.py's import: 6 runs last >= 3.6 s
     study = "vary DVL_sim.ini:std_w_DVL_x = 3e-3 6e-3 1.2e-2\nseeds = 2\n"
     base = base_workdir(tmp_path / "k", stop=20, study=study,
                         trajrate_extra="import time\ntime.sleep(0.6)")
     cmd = [sys.executable, "-c", "import sys; from navlab.cli import main_batch; "
-           "sys.exit(main_batch())", str(base / "study.ini"), "-j", "1", "-q"]
+           "sys.exit(main_batch())", str(base / "study.ini"), "-j", str(jobs), "-q"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     deadline = time.monotonic() + 240
@@ -180,6 +188,13 @@ def test_keep_results_deletes_the_measurement_files_only(tmp_path):
     assert ini["std_w_DVL_x"] == 0.003 and ini["std_w_DVL_y"] == 6e-3    # not linked here
     assert ini.entries["std_w_DVL_x"].comment.startswith("m/s")         # comment kept
     assert read_ini(run / "simulator.ini")["random_seed"] == 1
+
+
+def test_a_study_outside_a_simulation_working_directory_is_refused(tmp_path):
+    (tmp_path / "study.ini").write_text("seeds = 2\n")
+    with pytest.raises(ConfigError, match="has no simulator.ini"):
+        run_study(tmp_path / "study.ini", jobs=1, quiet=True)
+    assert not (tmp_path / "runs").exists()
 
 
 def test_mistyped_key_is_refused_before_any_run(tmp_path, capsys):

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import navlab
 from navlab.batch.rundir import base_inputs, input_hashes
-from navlab.batch.study import Study, expand_cases, read_study
+from navlab.batch.study import Study, expand_cases, read_study, value_text
 from navlab.batch.tables import (RESULTS_FILE, SUMMARY_FILE, result_columns, results_rows,
                                  summary_columns, summary_rows, write_csv)
 from navlab.batch.worker import PARTIAL, RunTask, read_result, unpack_in_place
-from navlab.config import EstimatorConfig, CovMatrixConfig
+from navlab.config import CovMatrixConfig, EstimatorConfig, SimulatorConfig
 from navlab.config.base import config_from_ini
 from navlab.errors import ConfigError
 from navlab.ini import IniEntry, read_ini
@@ -72,12 +72,11 @@ def _fingerprint(case, seed: int, hashes: dict, options: dict) -> str:
 
 
 def _stale_reason(rec: dict, case, hashes: dict, options: dict) -> str:
-    from navlab.batch.study import _text
     parts = []
     old = rec.get("values", {})
     for name, v in case.values.items():
-        if name in old and _text(old[name]) != _text(v):
-            parts.append(f"{name} {_text(old[name])} -> {_text(v)}")
+        if name in old and value_text(old[name]) != value_text(v):
+            parts.append(f"{name} {value_text(old[name])} -> {value_text(v)}")
     old_h = rec.get("inputs", {})
     changed = sorted(n for n in set(old_h) | set(hashes) if old_h.get(n) != hashes.get(n))
     if changed:
@@ -95,6 +94,11 @@ def _check_base(study: Study, cases) -> None:
     """Before any run: every file the study sets exists in the base working directory, and the
     study keys that need particular estimator settings get them."""
     base = study.base
+    for cls in (SimulatorConfig, EstimatorConfig):
+        if find_file_ci(base, cls.FILENAME) is None:
+            raise ConfigError(f"the base working directory {base} has no {cls.FILENAME}: a "
+                              "study runs in a simulation working directory (navlab-new sim "
+                              "DIR)", file=study.path)
     for v in study.varies:
         if find_file_ci(base, v.file) is None:
             raise ConfigError(f"the base working directory {base} has no {v.file}",
@@ -140,7 +144,8 @@ def _check_cov(study: Study, cov: CovMatrixConfig, case) -> None:
                           "to 0", file=file, line=line, key="initial_error")
 
 
-def plan_study(study: Study, *, shared_fs: bool = True, retry_failed: bool = False) -> Plan:
+def plan_study(study: Study, *, shared_fs: bool = True, retry_failed: bool = False,
+               scratch: str | None = None) -> Plan:
     """Every run of ``study`` and which of them still have to run (module docstring)."""
     cases = expand_cases(study)
     _check_base(study, cases)
@@ -167,7 +172,8 @@ def plan_study(study: Study, *, shared_fs: bool = True, retry_failed: bool = Fal
             plan.tasks.append(RunTask(
                 case_id=case.case_id, seed=seed, settings=dict(case.settings),
                 values=dict(case.values), inputs=inputs, fingerprint=fp, options=options,
-                run_dir=str(run_dir.resolve()) if shared_fs else None, input_hashes=hashes))
+                run_dir=str(run_dir.resolve()) if shared_fs else None, input_hashes=hashes,
+                scratch=scratch))
     return plan
 
 
@@ -207,13 +213,15 @@ def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
 
 def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, shared_fs: bool = True, quiet: bool = False,
-              retry_failed: bool = False) -> StudyRun:
+              retry_failed: bool = False, scratch=None) -> StudyRun:
     """Run the study described by ``study_file`` (docs/batch.md).
 
     jobs: local worker processes (None: all cores; 1: in this process); scheduler: address of
     a Dask scheduler; dask_local: start a Dask LocalCluster of that many workers; shared_fs:
     the workers write the run folders under runs/ themselves (False: they send them back);
-    retry_failed: run again the runs that failed.  Finished runs (same settings, seed and base
+    retry_failed: run again the runs that failed; scratch: a folder (on every worker, e.g. a
+    tmpfs such as /dev/shm) to build the runs in, only what they keep is then written under
+    runs/.  Finished runs (same settings, seed and base
     inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
     recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
     re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.
@@ -227,7 +235,12 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     if scheduler is None and dask_local is None and not shared_fs:
         raise ConfigError("--no-shared-fs needs --scheduler or --dask-local",
                           key="--no-shared-fs")
-    plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed)
+    if scratch is not None:
+        scratch = str(Path(scratch).resolve())
+        if scheduler is None and not Path(scratch).is_dir():   # a cluster's is not here
+            raise ConfigError("the scratch folder does not exist", file=scratch,
+                              key="--scratch")
+    plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed, scratch=scratch)
     runs = study.base / RUNS_DIR
     runs.mkdir(exist_ok=True)
     _remove_partials(plan)

@@ -37,7 +37,7 @@ from navlab.errors import ConfigError
 from navlab.ini import KEY_RE, format_float, parse_ini_text
 
 __all__ = ["StudyConfig", "Vary", "Link", "Study", "Case", "VARIABLE_FILES", "read_study",
-           "parse_study_text", "expand_cases", "STUDY_KEYWORDS"]
+           "value_text", "parse_study_text", "expand_cases", "STUDY_KEYWORDS"]
 
 #: the ini files a study may vary (file name -> dataclass)
 VARIABLE_FILES: dict[str, type[IniConfig]] = {
@@ -129,7 +129,7 @@ class Case:
 
     def fingerprint(self) -> str:
         """SHA-256 of the settings (what makes two cases the same)."""
-        items = sorted((f"{f}:{k}", _text(v)) for (f, k), v in self.settings.items())
+        items = sorted((f"{f}:{k}", value_text(v)) for (f, k), v in self.settings.items())
         return hashlib.sha256(json.dumps(items).encode()).hexdigest()
 
 
@@ -157,7 +157,7 @@ class Study:
         return [v.name for v in self.varies]
 
 
-def _text(value: Any) -> str:
+def value_text(value: Any) -> str:
     return format_float(value) if isinstance(value, (int, float)) else str(value)
 
 
@@ -204,7 +204,8 @@ def _parse_vary(rest: str, path, line) -> Vary:
         if not _NUMBER_RE.match(tok):
             raise _err(f"value {tok!r} is not a number", path, line, key=f"{fname}:{key}")
         values.append(check_value(spec, f"{fname}:{key}", float(tok), path, line))
-    dup = sorted({_text(v) for v in values if sum(_text(w) == _text(v) for w in values) > 1})
+    texts = [value_text(v) for v in values]
+    dup = sorted({t for t in texts if texts.count(t) > 1})
     if dup:
         raise _err(f"value given twice: {', '.join(dup)}", path, line, key=f"{fname}:{key}")
     return Vary(file=fname, key=key, values=tuple(values), line=line)

@@ -4,9 +4,10 @@ or Dask worker (docs/batch.md).
 :func:`run_task` builds the run's working directory in a hidden staging folder, simulates,
 estimates (``run_simulator`` / ``run_estimator`` with ``plot=False``), scores, tidies what the
 study does not keep, writes ``batch_result.json`` and then puts the whole folder in place with
-one rename: a run counts as finished only when its folder (with that file) is there.  Without
-a shared file system (``run_dir`` None) the folder is built in a temporary directory and sent
-back as a tar archive, which the client puts in place the same way.
+one rename: a run counts as finished only when its folder (with that file) is there.  With a
+scratch folder the run is built there and what it keeps is copied into place; without a
+shared file system (``run_dir`` None) it is built in a temporary directory and sent back as a
+tar archive, which the client puts in place the same way.
 
 This module imports nothing heavy at the top, so a pool process can set single-threaded BLAS
 and numba (:func:`init_worker`) before numpy is loaded.
@@ -29,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["RunTask", "run_task", "init_worker", "SINGLE_THREAD_ENV", "RESULT_FILE", "LOG_FILE",
-           "put_in_place", "unpack_in_place", "read_result"]
+           "put_in_place", "copy_in_place", "unpack_in_place", "read_result"]
 
 RESULT_FILE = "batch_result.json"
 LOG_FILE = "batch_log.txt"
@@ -48,7 +49,9 @@ class RunTask:
     value} of the varied keys; inputs: {file name: bytes} of the base working directory;
     fingerprint: what the finished run is checked against on a re-run; options: study keys
     (keep, initial_error, estimate, windows); run_dir: the final folder on a shared file system,
-    or None to return the folder as an archive."""
+    or None to return the folder as an archive; scratch: a folder of the worker's own (e.g. a
+    tmpfs) to build the run in, the kept files then copied to run_dir (None: build next to
+    run_dir)."""
 
     case_id: str
     seed: int
@@ -59,6 +62,7 @@ class RunTask:
     options: dict
     run_dir: str | None = None
     input_hashes: dict = field(default_factory=dict)
+    scratch: str | None = None
 
 
 def init_worker() -> None:
@@ -119,11 +123,11 @@ def run_task(task: RunTask) -> dict:
     traceback in the run's batch_log.txt), never raised; KeyboardInterrupt is raised."""
     import warnings
     t_start = time.perf_counter()
-    if task.run_dir is None:
-        tmp_root = Path(tempfile.mkdtemp(prefix="navlab-batch-"))
+    final = None if task.run_dir is None else Path(task.run_dir)
+    if final is None or task.scratch is not None:
+        tmp_root = Path(tempfile.mkdtemp(prefix="navlab-batch-", dir=task.scratch))
         stage = tmp_root / str(task.seed)
     else:
-        final = Path(task.run_dir)
         final.parent.mkdir(parents=True, exist_ok=True)
         tmp_root = None
         stage = final.parent / f".{final.name}{PARTIAL}{uuid.uuid4().hex[:10]}"
@@ -157,6 +161,9 @@ def run_task(task: RunTask) -> dict:
         if tmp_root is None:
             put_in_place(stage, final)
             return record
+        if final is not None:                  # built in scratch: copy what is kept
+            copy_in_place(stage, final)
+            return record
         buf = io.BytesIO()
         with tarfile.open(fileobj=buf, mode="w:gz", compresslevel=1) as tar:
             tar.add(stage, arcname=".")
@@ -186,6 +193,18 @@ def put_in_place(stage: Path, final: Path) -> None:
         os.rename(final, old)
         shutil.rmtree(old, ignore_errors=True)
     os.rename(stage, final)
+
+
+def copy_in_place(stage: Path, final: Path) -> None:
+    """A run built in a scratch folder: copy it next to ``final`` and put it in place."""
+    final.parent.mkdir(parents=True, exist_ok=True)
+    part = final.parent / f".{final.name}{PARTIAL}{uuid.uuid4().hex[:10]}"
+    try:
+        shutil.copytree(stage, part)
+        put_in_place(part, final)
+    except BaseException:
+        shutil.rmtree(part, ignore_errors=True)
+        raise
 
 
 def unpack_in_place(archive: bytes, final: Path) -> None:

@@ -209,3 +209,38 @@ def test_mistyped_key_is_refused_before_any_run(tmp_path, capsys):
     assert f"{base / 'study.ini'}:3:" in err and "DVL_sim.ini:std_w_DLV_y" in err
     assert "did you mean 'DVL_sim.ini:std_w_DVL_y'" in err
     assert not (base / "runs").exists() and not (base / "study_results.csv").exists()
+
+
+@pytest.mark.slow
+def test_plot_writes_every_figure_and_refuses_stale_tables(tmp_path):
+    from navlab.batch.plot import plot_study
+    study = ("vary DVL_sim.ini:std_w_DVL_x = 3e-3 1.2e-2\nvary posm_sim.ini:h_posm = 5 10\n"
+             "seeds = 1\nwindow = 2 8\nestimate = smooth\nkeep = none\n")
+    base = base_workdir(tmp_path / "p", stop=10, study=study)
+    with pytest.raises(ConfigError, match="run 'navlab-batch study.ini' first"):
+        plot_study(base / "study.ini", save=tmp_path / "figs")
+    assert main_batch(["plot", str(base / "study.ini"), "--save", str(tmp_path / "f2"),
+                       "-q"]) == 2
+    run_study(base / "study.ini", jobs=1, quiet=True)
+    written = plot_study(base / "study.ini", save=tmp_path / "figs")
+    assert sorted(p.name for p in written) == sorted([
+        "batch_accuracy_DVL_sim.ini_std_w_DVL_x.png", "batch_accuracy_posm_sim.ini_h_posm.png",
+        "batch_anees.png", "batch_accuracy_DVL_sim.ini_std_w_DVL_x_2-8.png",
+        "batch_accuracy_posm_sim.ini_h_posm_2-8.png", "batch_anees_2-8.png"])
+    assert all(p.stat().st_size > 10_000 for p in written)
+    (base / "study.ini").write_text(study.replace("h_posm = 5 10", "h_posm = 5 20"))
+    with pytest.raises(ConfigError, match="not from the cases of study.ini"):
+        plot_study(base / "study.ini", save=tmp_path / "figs")
+
+
+@pytest.mark.slow
+def test_keep_figures_saves_the_plot_menu_figures_and_drops_data(tmp_path):
+    base = base_workdir(tmp_path / "f", stop=10,
+                        study="vary DVL_sim.ini:std_w_DVL_x = 3e-3\nseeds = 1\nkeep = figures\n")
+    res = run_study(base / "study.ini", jobs=1, quiet=True)
+    assert res.n_failed == 0
+    run = base / "runs" / "case000" / "1"
+    assert not (run / "data").exists()
+    names = {p.name for p in (run / "figures").glob("*.png")}
+    assert {"fig26_err_position.png", "fig25_std_position.png", "fig45_summary_general.png"} \
+        <= names

@@ -18,9 +18,10 @@ Prints the sums, the ratio of the batch wall time to (sum of the single runs / J
 kinds of single run, and the per-case overhead: inside the workers the part of each run that is
 not the simulator or the estimator (setup, scoring, tidying, placing; ``batch_result.json``
 timing), plus outside the runs ``(JOBS * batch wall - sum of the runs' walls) / cases`` (worker
-process start, expansion, collection).  Step 4 is repeated with ``--scratch /dev/shm`` (the
-runs built on a tmpfs, only what they keep written to disk).  The workers run with one
-BLAS/numba thread each.
+process start, expansion, collection), and in CPU time ``(batch CPU - warm CPU) / cases``.
+Step 4 runs twice: as navlab-batch does by default (the runs built on /dev/shm when it has
+room, only what they keep written to disk) and with ``--no-scratch`` (built in place under
+runs/, every file fsynced on the disk).  The workers run with one BLAS/numba thread each.
 
     python benchmarks/bench_batch.py [--cases 40] [--stop 600] [--jobs 2] [--h 0.01] [--dir DIR]
 """
@@ -80,8 +81,6 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--h", type=float, help="simulator and IMU step, s (default: the "
                     "template's 0.1 s)")
-    ap.add_argument("--scratch", default="/dev/shm",
-                    help="also time navlab-batch --scratch DIR ('' to skip; default /dev/shm)")
     ap.add_argument("--rounds", type=int, default=3,
                     help="repetitions of the warm single runs and the batch, alternated")
     ap.add_argument("--dir", help="work folder (default: a temporary one, removed)")
@@ -119,9 +118,7 @@ def main() -> None:
         run_simulator(singles[0], quiet=True, plot=False)        # imports, numba load
         run_estimator(singles[0], quiet=True, plot=False)
         j, n = args.jobs, len(singles)
-        variants = [("", [])]
-        if args.scratch and Path(args.scratch).is_dir():
-            variants.append((f" --scratch {args.scratch}", ["--scratch", args.scratch]))
+        variants = [("", []), (" --no-scratch", ["--no-scratch"])]
         for rnd in range(1, args.rounds + 1):
             w0, c0 = time.perf_counter(), time.process_time()
             for wd in singles:

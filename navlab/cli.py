@@ -340,9 +340,12 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--no-shared-fs", action="store_true",
                    help="with a cluster: the workers send the run folders back to this machine")
     p.add_argument("--retry-failed", action="store_true", help="run the failed runs again")
-    p.add_argument("--scratch", metavar="DIR",
+    p.add_argument("--scratch", metavar="DIR", default="auto",
                    help="build every run in DIR (fast and local to each worker, e.g. /dev/shm) "
-                        "and write only what it keeps under runs/")
+                        "and write only what it keeps under runs/ (default: /dev/shm for the "
+                        "local pool when it has room)")
+    p.add_argument("--no-scratch", action="store_true",
+                   help="build every run in place under runs/")
     p.add_argument("-q", "--quiet", action="store_true",
                    help="print only warnings and errors (no progress bar)")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
@@ -355,7 +358,8 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
         run = _load("navlab.batch.runner", "run_study")
         res = run(Path(args.study), jobs=args.jobs, scheduler=args.scheduler,
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
-                  quiet=args.quiet, retry_failed=args.retry_failed, scratch=args.scratch)
+                  quiet=args.quiet, retry_failed=args.retry_failed,
+                  scratch=None if args.no_scratch else args.scratch)
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)

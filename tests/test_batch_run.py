@@ -36,7 +36,8 @@ def test_serial_pool_and_dask_give_identical_rows(tmp_path):
     assert [(r["case"], r["DVL_sim.ini:std_w_DVL_x"], r["seed"]) for r in serial] == [
         ("case000", "0.003", "1"), ("case000", "0.003", "2"),
         ("case001", "0.012", "1"), ("case001", "0.012", "2")]
-    pool = run_study(_copy(base, tmp_path / "pool") / "study.ini", jobs=2, quiet=True)
+    pool = run_study(_copy(base, tmp_path / "pool") / "study.ini", jobs=2, quiet=True,
+                     scratch=None)                          # built in place under runs/
     assert rows_without_wall(pool.results_csv) == serial
     dask = run_study(_copy(base, tmp_path / "dask") / "study.ini", dask_local=2, quiet=True)
     assert rows_without_wall(dask.results_csv) == serial
@@ -46,8 +47,12 @@ def test_serial_pool_and_dask_give_identical_rows(tmp_path):
                       scratch=scratch)
     assert rows_without_wall(built.results_csv) == serial
     assert list(scratch.iterdir()) == []                    # nothing left behind
-    nofs = run_study(_copy(base, tmp_path / "nofs") / "study.ini", dask_local=2,
-                     shared_fs=False, quiet=True)
+    # an existing cluster (--scheduler ADDRESS) without a shared file system
+    import distributed
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        nofs = run_study(_copy(base, tmp_path / "nofs") / "study.ini",
+                         scheduler=cluster.scheduler_address, shared_fs=False, quiet=True)
     assert rows_without_wall(nofs.results_csv) == serial
     # the runs sent back are ordinary working directories with both results stores
     run = tmp_path / "nofs" / "runs" / "case001" / "2"
@@ -104,6 +109,8 @@ def test_bad_value_is_reported_and_the_others_finish(tmp_path, capsys):
 def _results(base: Path) -> dict:
     out = {}
     for p in (base / "runs").glob("*/*/batch_result.json"):
+        if p.parent.name.startswith("."):       # a run being copied into place
+            continue
         st = p.stat()
         out[(p.parent.parent.name, p.parent.name)] = (st.st_ino, st.st_mtime_ns)
     return out
@@ -125,6 +132,12 @@ def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig, jobs):
         time.sleep(0.02)
     os.killpg(proc.pid, sig)
     out, err = proc.communicate(timeout=60)
+    for _ in range(500):                       # the pool's workers die too (bounded wait)
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.02)
     done = _results(base)
     assert 2 <= len(done) < 6, (len(done), err)
     if sig == signal.SIGINT:
@@ -139,6 +152,8 @@ def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig, jobs):
     assert len(after) == 6
     assert all(after[k] == v for k, v in done.items())      # finished runs untouched
     assert not list((base / "runs").glob("*/.*"))           # no partial folder left
+    from navlab.batch import scratch
+    assert scratch.remove_orphans(scratch.auto_scratch(jobs)) == 0   # the re-run removed them
     rows = read_csv(base / "study_results.csv")
     assert [r["status"] for r in rows] == ["ok"] * 6
 
@@ -188,6 +203,20 @@ def test_keep_results_deletes_the_measurement_files_only(tmp_path):
     assert ini["std_w_DVL_x"] == 0.003 and ini["std_w_DVL_y"] == 6e-3    # not linked here
     assert ini.entries["std_w_DVL_x"].comment.startswith("m/s")         # comment kept
     assert read_ini(run / "simulator.ini")["random_seed"] == 1
+
+
+@pytest.mark.parametrize("args, text", [
+    (["--no-shared-fs"], "--no-shared-fs needs --scheduler or --dask-local"),
+    (["-j", "0"], "-j must be at least 1"),
+    (["--dask-local", "2", "--scheduler", "tcp://127.0.0.1:1"], "not both"),
+    (["--scratch", "/nonexistent/scratch"], "the scratch folder does not exist"),
+])
+def test_bad_options_are_one_line_errors(tmp_path, capsys, args, text):
+    base = base_workdir(tmp_path / "o", study="seeds = 1\n")
+    assert main_batch([str(base / "study.ini"), "-q", *args]) == 2
+    err = capsys.readouterr().err
+    assert text in err and len(err.strip().splitlines()) == 1
+    assert not (base / "runs").exists()
 
 
 def test_a_study_outside_a_simulation_working_directory_is_refused(tmp_path):
@@ -244,3 +273,17 @@ def test_keep_figures_saves_the_plot_menu_figures_and_drops_data(tmp_path):
     names = {p.name for p in (run / "figures").glob("*.png")}
     assert {"fig26_err_position.png", "fig25_std_position.png", "fig45_summary_general.png"} \
         <= names
+
+
+def test_scratch_roots_of_dead_workers_are_removed(tmp_path):
+    from navlab.batch import scratch
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    (tmp_path / f"navlab-batch-{dead}-abc").mkdir()
+    (tmp_path / f"navlab-batch-{os.getpid()}-def").mkdir()      # alive: kept
+    (tmp_path / "navlab-batch-notapid-x").mkdir()               # not ours: kept
+    assert scratch.remove_orphans(str(tmp_path)) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        f"navlab-batch-{os.getpid()}-def", "navlab-batch-notapid-x"]
+    assert scratch.auto_scratch(1, tmp_path / "missing") is None
+    assert scratch.auto_scratch(10 ** 9, tmp_path) is None              # not that much room

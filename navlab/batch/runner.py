@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import navlab
+from navlab.batch import execute
 from navlab.batch.rundir import base_inputs, input_hashes
+from navlab.batch.scratch import AUTO, auto_scratch, remove_orphans
 from navlab.batch.study import Study, expand_cases, read_study, value_text
 from navlab.batch.tables import (RESULTS_FILE, SUMMARY_FILE, result_columns, results_rows,
                                  summary_columns, summary_rows, write_csv)
@@ -202,7 +204,6 @@ def _plan_text(plan: Plan) -> list[str]:
 
 
 def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
-    from navlab.batch import execute
     if scheduler is not None or dask_local is not None:
         return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local)
     jobs = execute.default_jobs() if jobs is None else jobs
@@ -213,7 +214,7 @@ def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
 
 def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, shared_fs: bool = True, quiet: bool = False,
-              retry_failed: bool = False, scratch=None) -> StudyRun:
+              retry_failed: bool = False, scratch: str | None = AUTO) -> StudyRun:
     """Run the study described by ``study_file`` (docs/batch.md).
 
     jobs: local worker processes (None: all cores; 1: in this process); scheduler: address of
@@ -221,7 +222,8 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     the workers write the run folders under runs/ themselves (False: they send them back);
     retry_failed: run again the runs that failed; scratch: a folder (on every worker, e.g. a
     tmpfs such as /dev/shm) to build the runs in, only what they keep is then written under
-    runs/.  Finished runs (same settings, seed and base
+    runs/; ``"auto"``: /dev/shm for a local execution when it has room
+    (navlab.batch.scratch), None: build every run next to its final place.  Finished runs (same settings, seed and base
     inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
     recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
     re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.
@@ -235,11 +237,17 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     if scheduler is None and dask_local is None and not shared_fs:
         raise ConfigError("--no-shared-fs needs --scheduler or --dask-local",
                           key="--no-shared-fs")
-    if scratch is not None:
+    local = scheduler is None and dask_local is None
+    if scratch == AUTO:
+        n = (jobs or execute.default_jobs()) if local else 0
+        scratch = auto_scratch(n) if local else None
+    elif scratch is not None:
         scratch = str(Path(scratch).resolve())
         if scheduler is None and not Path(scratch).is_dir():   # a cluster's is not here
             raise ConfigError("the scratch folder does not exist", file=scratch,
                               key="--scratch")
+    if local or dask_local is not None:
+        remove_orphans(scratch)                  # run roots of killed workers
     plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed, scratch=scratch)
     runs = study.base / RUNS_DIR
     runs.mkdir(exist_ok=True)

@@ -22,7 +22,6 @@ import os
 import shutil
 import socket
 import tarfile
-import tempfile
 import time
 import traceback
 import uuid
@@ -122,10 +121,11 @@ def run_task(task: RunTask) -> dict:
     run folder as tar.gz).  A failure of the run is recorded (``status = "error: ..."``, the
     traceback in the run's batch_log.txt), never raised; KeyboardInterrupt is raised."""
     import warnings
+    from navlab.batch.scratch import make_root
     t_start = time.perf_counter()
     final = None if task.run_dir is None else Path(task.run_dir)
     if final is None or task.scratch is not None:
-        tmp_root = Path(tempfile.mkdtemp(prefix="navlab-batch-", dir=task.scratch))
+        tmp_root = make_root(task.scratch)
         stage = tmp_root / str(task.seed)
     else:
         final.parent.mkdir(parents=True, exist_ok=True)

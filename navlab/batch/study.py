@@ -34,10 +34,10 @@ from navlab.config import (CmpsSimConfig, CovMatrixConfig, DepthmSimConfig, DVLS
                            EstimatorConfig, IMUSimConfig, PosmSimConfig, SimulatorConfig)
 from navlab.config.base import IniConfig, KeySpec, Section, check_value, config_from_ini, key_specs
 from navlab.errors import ConfigError
-from navlab.ini import KEY_RE, format_float, parse_ini_text
+from navlab.ini import format_float, parse_ini_text
 
 __all__ = ["StudyConfig", "Vary", "Link", "Study", "Case", "VARIABLE_FILES", "read_study",
-           "value_text", "parse_study_text", "expand_cases", "STUDY_KEYWORDS"]
+           "value_text", "parse_study_text", "expand_cases"]
 
 #: the ini files a study may vary (file name -> dataclass)
 VARIABLE_FILES: dict[str, type[IniConfig]] = {
@@ -46,7 +46,6 @@ VARIABLE_FILES: dict[str, type[IniConfig]] = {
 #: keys the batch sets itself in every run (the seed) and that a study therefore cannot vary
 RESERVED = {("simulator.ini", "random_seed"): "the seeds are the study's own (seeds, first_seed)",
             ("simulator.ini", "save_sim_data_to_files"): "navlab-batch always saves the data"}
-STUDY_KEYWORDS = ("vary", "link")
 GRIDS = ("full", "zip")
 KEEPS = ("results", "figures", "none", "all")
 INITIAL_ERRORS = ("ini", "drawn")

@@ -166,6 +166,7 @@ def test_changed_value_makes_only_its_cases_stale(tmp_path):
     assert first.n_run == 4
     before = _results(base)
     (base / "study.ini").write_text(study.replace("h_posm = 5 10", "h_posm = 5 2"))
+    (base / "notes.txt").write_text("not an input\n")          # does not make anything stale
     res = run_study(base / "study.ini", jobs=1, quiet=True)
     # full grid, first vary line slowest: case001 and case003 use h_posm's second value
     assert res.stale == {"case001": "posm_sim.ini:h_posm 10 -> 2",

@@ -14,11 +14,14 @@ from navlab.errors import ConfigError
 from navlab.ini import format_value, read_ini
 from navlab.workdir import DATA_DIR, find_file_ci
 
-__all__ = ["base_inputs", "write_inputs", "set_ini_values", "draw_initial_error", "tidy_run",
-           "INPUT_SUFFIXES", "DRAWN_KEYS"]
+__all__ = ["base_inputs", "input_hashes", "write_inputs", "set_ini_values", "apply_settings",
+           "draw_initial_error", "tidy_run", "INPUT_NAMES", "INPUT_ENDINGS", "DRAWN_KEYS"]
 
-#: the files of a base working directory that every run gets (the study file excepted)
-INPUT_SUFFIXES = (".ini", ".txt", ".py", ".m")
+#: the files of a base working directory that every run gets (the study file excepted):
+#: ini files, the trajectory, and the text inputs of the simulator and the estimator
+#: (quality and quality-interval files, desired time vectors, ZUPT intervals, initial P)
+INPUT_NAMES = ("trajrate.py", "trajrate.m", "zupt_intervals.txt", "initial_p_kf_u.txt")
+INPUT_ENDINGS = (".ini", "_quality.txt", "_quality_intervals.txt", "_tv_desired.txt")
 #: estimator.ini keys written by ``initial_error = drawn``
 DRAWN_KEYS = ("Latitude_deg", "Longitude_deg", "Wander_azimuth_deg", "z", "roll_deg",
               "pitch_deg", "yaw_deg", "v_EB_B_x", "v_EB_B_y", "v_EB_B_z")
@@ -28,12 +31,15 @@ _DRAW_STREAM = 14
 
 def base_inputs(base: Path, study_file: Path) -> dict[str, bytes]:
     """{file name: bytes} of the base working directory's input files: the ini files, the
-    trajectory (trajrate.py, Trajrate.m) and the text inputs (quality, tv_desired, ZUPT,
-    initial_P_KF_u.txt) at its top level; not the study file, not the run logs."""
+    trajectory (trajrate.py, Trajrate.m) and the text inputs (``*_quality.txt``,
+    ``*_quality_intervals.txt``, ``*_tv_desired.txt``, ZUPT_intervals.txt,
+    initial_P_KF_u.txt) at its top level (names in any case); not the study file, nothing
+    else (notes, logs, CSV files do not make a study stale)."""
     out = {}
     for p in sorted(Path(base).iterdir()):
-        if (p.is_file() and p.suffix.lower() in INPUT_SUFFIXES and p.name != study_file.name
-                and not p.name.lower().endswith("_log.txt")):
+        low = p.name.lower()
+        if p.is_file() and p.name != study_file.name and (
+                low in INPUT_NAMES or low.endswith(INPUT_ENDINGS)):
             out[p.name] = p.read_bytes()
     return out
 

@@ -288,3 +288,19 @@ def test_scratch_roots_of_dead_workers_are_removed(tmp_path):
         f"navlab-batch-{os.getpid()}-def", "navlab-batch-notapid-x"]
     assert scratch.auto_scratch(1, tmp_path / "missing") is None
     assert scratch.auto_scratch(10 ** 9, tmp_path) is None              # not that much room
+
+
+def test_a_second_batch_on_the_same_study_is_refused(tmp_path):
+    import fcntl
+    base = base_workdir(tmp_path / "l", stop=5,
+                        study="vary DVL_sim.ini:std_w_DVL_x = 3e-3\nseeds = 1\n")
+    (base / "runs").mkdir()
+    with open(base / "runs" / ".navlab-batch.lock", "a+") as fh:
+        fh.write("4242\n")
+        fh.flush()
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)          # as a running navlab-batch
+        with pytest.raises(ConfigError, match=r"another navlab-batch is running this study "
+                                              r"\(pid 4242\)"):
+            run_study(base / "study.ini", jobs=1, quiet=True)
+    res = run_study(base / "study.ini", jobs=1, quiet=True)     # released: runs
+    assert res.n_run == 1 and res.n_failed == 0

@@ -3,8 +3,10 @@ and write study_results.csv and study_summary.csv (docs/batch.md)."""
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import os
 import shutil
 import sys
 from dataclasses import dataclass, field
@@ -29,6 +31,7 @@ __all__ = ["run_study", "StudyRun", "RUNS_DIR", "LOG_NAME", "plan_study", "Plan"
 
 RUNS_DIR = "runs"
 LOG_NAME = "batch_log.txt"
+LOCK_NAME = ".navlab-batch.lock"
 
 
 @dataclass
@@ -251,6 +254,41 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed, scratch=scratch)
     runs = study.base / RUNS_DIR
     runs.mkdir(exist_ok=True)
+    with _study_lock(runs):
+        # planned again under the lock: another navlab-batch may have finished runs meanwhile
+        plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed,
+                          scratch=scratch)
+        return _run_plan(plan, jobs, scheduler, dask_local, quiet)
+
+
+@contextlib.contextmanager
+def _study_lock(runs: Path):
+    """One navlab-batch at a time per study folder (a second one would remove the first one's
+    runs in progress): an exclusive lock on runs/.navlab-batch.lock, else ConfigError."""
+    import fcntl
+    path = runs / LOCK_NAME
+    with open(path, "a+", encoding="utf-8") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.seek(0)
+            who = fh.read().strip() or "?"
+            raise ConfigError(f"another navlab-batch is running this study (pid {who}); "
+                              "wait for it or stop it", file=path) from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()}\n")
+        fh.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool) -> StudyRun:
+    """Execute the plan's tasks, then write both CSV files (module docstring)."""
+    study = plan.study
+    runs = study.base / RUNS_DIR
     _remove_partials(plan)
     n_failed = n_run = 0
     interrupted = False

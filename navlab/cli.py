@@ -352,9 +352,6 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
 
     def action():
-        if args.scheduler and args.dask_local:
-            from navlab.errors import ConfigError
-            raise ConfigError("give --scheduler or --dask-local, not both")
         run = _load("navlab.batch.runner", "run_study")
         res = run(Path(args.study), jobs=args.jobs, scheduler=args.scheduler,
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,

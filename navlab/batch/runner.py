@@ -237,6 +237,8 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     if dask_local is not None and dask_local < 1:
         raise ConfigError(f"--dask-local must be at least 1, got {dask_local}",
                           key="--dask-local")
+    if scheduler is not None and dask_local is not None:
+        raise ConfigError("give --scheduler or --dask-local, not both", key="--scheduler")
     if scheduler is None and dask_local is None and not shared_fs:
         raise ConfigError("--no-shared-fs needs --scheduler or --dask-local",
                           key="--no-shared-fs")

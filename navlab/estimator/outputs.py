@@ -12,7 +12,7 @@ from navlab.estimator import naveq
 from navlab.sensors import registry
 
 __all__ = ["physical_stds", "STD_UNITS", "nav_vars", "bias_vars", "std_vars", "models_meta",
-           "innovation_vars"]
+           "innovation_vars", "cov_block_vars"]
 
 
 def _geometry(R_EL, z):
@@ -114,6 +114,15 @@ def std_vars(src, stds, layout, V, U):
         name = f"sav_std_{k}_{src}"
         V[name] = a
         U[name] = units.get(k, "")
+
+
+def cov_block_vars(src, P, V, U):
+    """``sav_P_pos_<src>`` and ``sav_P_att_<src>`` into V (and units into U): the (N, 3, 3)
+    covariance blocks of the position (dp_L, m^2) and attitude (eps_L, rad^2) error states of
+    P (N, n, n), for NEES (:mod:`navlab.batch.metrics`)."""
+    for name, sl, unit in (("pos", DP, "m^2"), ("att", EPS, "rad^2")):
+        V[f"sav_P_{name}_{src}"] = np.array(np.asarray(P)[:, sl, sl])
+        U[f"sav_P_{name}_{src}"] = unit
 
 
 def models_meta(inp, fr, V, U):

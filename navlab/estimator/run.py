@@ -27,8 +27,8 @@ from navlab.estimator import naveq
 from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
-from navlab.estimator.outputs import (bias_vars, innovation_vars, models_meta, nav_vars,
-                                      physical_stds, std_vars)
+from navlab.estimator.outputs import (bias_vars, cov_block_vars, innovation_vars, models_meta,
+                                      nav_vars, physical_stds, std_vars)
 from navlab.estimator.smoother import smooth
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.sensors import files as sensor_files, registry
@@ -153,6 +153,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
                                                fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
                                                inp.layout), inp.layout, V, U)
+                cov_block_vars("KF_u", P_kf, V, U)
             V["naveq_tv"] = fr.schedule.t
             U["naveq_tv"] = "s"
             nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
@@ -167,6 +168,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                                  sm["R_LB"], sm["v_L"], os_["roll"],
                                                  os_["pitch"], os_["yaw"], inp.layout),
                          inp.layout, V, U)
+                cov_block_vars("smooth", sm["P"], V, U)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),
                 "n_KF_steps_without_measurements": int(fr.no_meas.sum()),

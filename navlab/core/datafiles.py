@@ -311,13 +311,9 @@ def read_group(data_dir, sensor: str, tv_name: str, meas) -> SensorData | None:
     return SensorData(sensor, tv, values, files)
 
 
-def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> list[Path]:
-    """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
-
-    ``meas``: ``((measurement file, columns), ...)``; ``arrays`` keyed by file stem
-    (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
-    D.2.
-    """
+def check_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> list:
+    """Check one sensor's time vector and measurement arrays (:func:`write_group`'s rules) and
+    return the ``[(path, array), ...]`` to write."""
     folder = Path(data_dir)
     tv = np.asarray(tv, dtype=float).reshape(-1)
     expected = {Path(name).stem: (name, k) for name, k in meas}
@@ -338,7 +334,17 @@ def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> 
         if a.ndim == 0 or a.shape[0] != tv.size or a.reshape(tv.size, -1).shape[1] != k:
             raise ValueError(f"{name}: shape {a.shape}, expected ({tv.size}, {k})")
         items.append((folder / name, a))
-    return write_many(items)
+    return items
+
+
+def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict) -> list[Path]:
+    """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
+
+    ``meas``: ``((measurement file, columns), ...)``; ``arrays`` keyed by file stem
+    (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
+    D.2 (checked by :func:`check_group`).
+    """
+    return write_many(check_group(data_dir, sensor, tv_name, meas, tv, arrays))
 
 
 # ------------------------------------------------------------------------------- start time ----

@@ -72,6 +72,93 @@ def _recover(root: Path) -> None:
         os.replace(olds[-1], root)
 
 
+def _check_variable(name, value) -> np.ndarray:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ValueError(f"variable name {name!r} is not an identifier")
+    a = np.asarray(value)
+    if a.dtype.hasobject or a.dtype.kind not in "biufc":
+        raise ValueError(f"{name}: dtype {a.dtype} cannot be stored (numbers and booleans only)")
+    return a
+
+
+class StoreWriter:
+    """A new results store ``data/results/<store>/`` written variable by variable, swapped in
+    whole by :meth:`commit` (the old store stays until then; :meth:`discard`, or leaving a
+    ``with`` block by an exception, leaves it untouched).
+
+    ``add(name, array, unit)`` saves an array at once; ``stream(name, shape, unit, dtype)``
+    returns a :class:`navlab.core.streams.NpyStream` to fill with row blocks (for histories
+    that never exist whole in memory).  ``commit(meta)`` writes index.json and returns the path.
+    """
+
+    def __init__(self, workdir, store: str = "est"):
+        self.store = store
+        self.root = results_dir(workdir, store)
+        self.root.parent.mkdir(parents=True, exist_ok=True)
+        _recover(self.root)
+        for stale in _siblings(self.root, "tmp") + _siblings(self.root, "old"):
+            shutil.rmtree(stale, ignore_errors=True)      # leftovers of interrupted saves
+        self.tag = uuid.uuid4().hex[:12]
+        self.tmp = self.root.parent / f".{self.root.name}.tmp-{self.tag}"
+        self.tmp.mkdir()
+        self._vars: dict[str, dict] = {}
+        self._streams: dict = {}
+
+    def _claim(self, name, shape, dtype, unit) -> Path:
+        if name in self._vars:
+            raise ValueError(f"variable {name!r} saved twice")
+        self._vars[name] = {"shape": list(shape), "dtype": np.dtype(dtype).str, "unit": str(unit)}
+        return self.tmp / f"{name}.npy"
+
+    def add(self, name: str, value, unit: str = "") -> None:
+        a = _check_variable(name, value)
+        path = self._claim(name, a.shape, a.dtype, unit)
+        np.save(path, a, allow_pickle=False)
+        _fsync_file(path)
+
+    def stream(self, name: str, shape, unit: str = "", dtype=np.float64):
+        from navlab.core.streams import NpyStream
+        _check_variable(name, np.zeros(0, dtype))
+        s = NpyStream(self._claim(name, shape, dtype, unit), shape, dtype)
+        self._streams[name] = s
+        return s
+
+    def commit(self, meta: Mapping | None = None) -> Path:
+        for s in self._streams.values():
+            s.finish()
+        self._streams = {}
+        index = {
+            "format": FORMAT, "version": VERSION, "store": self.store,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "variables": self._vars, "meta": dict(meta or {}),
+        }
+        (self.tmp / INDEX).write_text(json.dumps(index, indent=1, default=_json_default),
+                                      encoding="utf-8")
+        _fsync_file(self.tmp / INDEX)
+        fsync_dir(self.tmp)
+        old = self.root.parent / f".{self.root.name}.old-{self.tag}"
+        if self.root.exists():
+            os.replace(self.root, old)
+        os.replace(self.tmp, self.root)
+        fsync_dir(self.root.parent)
+        shutil.rmtree(old, ignore_errors=True)
+        return self.root
+
+    def discard(self) -> None:
+        for s in self._streams.values():
+            s.discard()
+        self._streams = {}
+        shutil.rmtree(self.tmp, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.discard()
+        return False
+
+
 def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
                  meta: Mapping | None = None, store: str = "est") -> Path:
     """Replace the results store ``data/results/<store>/`` of ``workdir`` by ``variables``.
@@ -80,53 +167,16 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
     Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
     ``meta``: JSON-serialisable extras (numpy values and paths are converted).  Returns the store path.
     """
-    root = results_dir(workdir, store)
     units = dict(units or {})
     unknown = set(units) - set(variables)
     if unknown:
         raise ValueError(f"units for variables that are not saved: {sorted(unknown)}")
-    arrays = {}
-    for name, value in variables.items():
-        if not isinstance(name, str) or not _NAME.match(name):
-            raise ValueError(f"variable name {name!r} is not an identifier")
-        a = np.asarray(value)
-        if a.dtype.hasobject or a.dtype.kind not in "biufc":
-            raise ValueError(f"{name}: dtype {a.dtype} cannot be stored (numbers and booleans only)")
-        arrays[name] = a
-    index = {
-        "format": FORMAT, "version": VERSION, "store": store,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "variables": {n: {"shape": list(a.shape), "dtype": a.dtype.str, "unit": str(units.get(n, ""))}
-                      for n, a in arrays.items()},
-        "meta": dict(meta or {}),
-    }
-    index_text = json.dumps(index, indent=1, default=_json_default)
-
-    root.parent.mkdir(parents=True, exist_ok=True)
-    _recover(root)
-    for stale in _siblings(root, "tmp") + _siblings(root, "old"):  # leftovers of interrupted saves
-        shutil.rmtree(stale, ignore_errors=True)
-    tag = uuid.uuid4().hex[:12]
-    tmp = root.parent / f".{root.name}.tmp-{tag}"
-    tmp.mkdir()
-    try:
+    arrays = {name: _check_variable(name, value) for name, value in variables.items()}
+    json.dumps(dict(meta or {}), default=_json_default)      # fail before writing anything
+    with StoreWriter(workdir, store) as w:
         for name, a in arrays.items():
-            path = tmp / f"{name}.npy"
-            np.save(path, a, allow_pickle=False)
-            _fsync_file(path)
-        (tmp / INDEX).write_text(index_text, encoding="utf-8")
-        _fsync_file(tmp / INDEX)
-        fsync_dir(tmp)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = root.parent / f".{root.name}.old-{tag}"
-    if root.exists():
-        os.replace(root, old)
-    os.replace(tmp, root)
-    fsync_dir(root.parent)
-    shutil.rmtree(old, ignore_errors=True)
-    return root
+            w.add(name, a, units.get(name, ""))
+        return w.commit(meta)
 
 
 def results_exist(workdir, store: str = "est") -> bool:

@@ -22,11 +22,10 @@ from navlab.core.errors import ConfigError, NavlabError
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
-from navlab.simulator.trajectory import (Trajectory, TrajectoryInit, imu_increments,
-                                         simulate_trajectory, time_grid)
+from navlab.simulator.trajectory import Trajectory, TrajectoryInit
 
 __all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_generators",
-           "evaluate_rates", "LOG_NAME", "INI_COPY_DIR"]
+           "LOG_NAME", "INI_COPY_DIR"]
 
 LOG_NAME = "simulator_log.txt"
 INI_COPY_DIR = "sim_ini_used"          # under data/
@@ -81,68 +80,27 @@ def _trajrate_file(workdir) -> Path | None:
     return find_file_ci(workdir, "trajrate.py") or find_file_ci(workdir, "Trajrate.m")
 
 
-def evaluate_rates(workdir, t_steps: np.ndarray, h: float, *, progress: bool = False):
-    """``(omg_LB_B_a, v_EB_B_d_a, description)``: the rates, each (N, 3) [rad/s, m/s^2], from the
-    workdir's trajectory description evaluated at the step start times ``t_steps`` (N,) [s] with
-    step ``h`` [s] (Trajrate's interval averages over ``[t, t + h]``, guide 4.1.3).
-
-    Uses ``navlab.simulator.trajrate.load_trajrate`` / ``evaluate_trajrate`` in chunks (for the
-    progress bar).  An exception in the user's code or a wrong shape is a ConfigError naming the
-    file.
-    """
-    from navlab.simulator.trajrate import evaluate_trajrate, load_trajrate
-    func = load_trajrate(workdir)
-    file = _trajrate_file(workdir)
-    n = len(t_steps)
-    omg = np.empty((n, 3))
-    vd = np.empty((n, 3))
-    chunk = 20000
-    bar = _progress(n, "trajectory", progress)
-    try:
-        for i in range(0, n, chunk):
-            tt = t_steps[i:i + chunk]
-            try:
-                o, v = evaluate_trajrate(func, tt, h)
-            except NavlabError:
-                raise
-            except Exception as exc:  # noqa: BLE001 - the user's code: report it as a user error
-                raise ConfigError(f"the trajectory function failed: {type(exc).__name__}: {exc}",
-                                  file=file) from exc
-            o = np.asarray(o, float)
-            v = np.asarray(v, float)
-            for name, a in (("omg_LB_B_a", o), ("v_EB_B_d_a", v)):
-                if a.shape != (len(tt), 3):
-                    raise ConfigError(f"the trajectory function returned {name} of shape "
-                                      f"{a.shape}, expected a 3-vector per step", file=file,
-                                      key=name)
-            omg[i:i + len(tt)] = o
-            vd[i:i + len(tt)] = v
-            if bar is not None:
-                bar.update(len(tt))
-    finally:
-        if bar is not None:
-            bar.close()
-    return omg, vd, getattr(func, "description", str(file))
-
-
 def _progress(total: int, desc: str, enabled: bool):
-    """A tqdm bar on stderr (shown after 2 s) when enabled and stderr is a terminal, else None."""
+    """A tqdm bar on stderr with the time remaining (shown after 2 s) when enabled and stderr is
+    a terminal, else None."""
     if not enabled or not sys.stderr.isatty():
         return None
     from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="step", delay=2.0, file=sys.stderr, leave=False)
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, delay=2.0,
+                file=sys.stderr, leave=False)
 
 
 # --- sensor set-up ----------------------------------------------------------------------------
-def _sensor_steps(workdir, sensor: str, cfg, t: np.ndarray) -> np.ndarray:
-    """Simulator-step indices of ``sensor``'s measurements (guide 5.1)."""
+def _sensor_steps(workdir, sensor: str, cfg, grid) -> np.ndarray:
+    """Simulator-step indices of ``sensor``'s measurements (guide 5.1) on the RunGrid ``grid``."""
     from navlab.simulator.timevectors import (constant_rate_times, desired_tv_path,
-                                              nearest_steps, read_desired_tv)
+                                              nearest_grid_steps, read_desired_tv)
+    t0, t_end = grid.epochs(0, 1), grid.epochs(grid.n, grid.n)[0]
     if getattr(cfg, f"{sensor}_tv_from_file") == 1:
         desired = read_desired_tv(desired_tv_path(workdir, sensor))
     else:
-        desired = constant_rate_times(t[0], t[-1], getattr(cfg, f"h_{sensor}"))
-    return nearest_steps(t, desired)
+        desired = constant_rate_times(t0[0], t_end, getattr(cfg, f"h_{sensor}"))
+    return nearest_grid_steps(t0[0], t0[1] - t0[0], grid.n + 1, desired)
 
 
 def _imu_params(cfg) -> S.IMUParams:
@@ -158,58 +116,45 @@ def _imu_params(cfg) -> S.IMUParams:
         std_Df_acc_const=v("std_Df_acc_const"))
 
 
-def _simulate_IMU(cfg, truth: Trajectory, rng) -> SensorOutput:
-    if cfg.IMU_tv_from_file == 1:
-        raise cfg.error("IMU_tv_from_file", "only constant IMU time steps are supported "
-                        "(guide E.1.2): set IMU_tv_from_file = 0")
-    tv, dth, dv = imu_increments(truth, cfg.h_IMU, file=cfg.where("h_IMU")[0])
-    dth_m, dv_m, err = S.simulate_imu(tv, dth, dv, cfg.h_IMU, _imu_params(cfg), rng)
-    return SensorOutput(tv=tv, measurements={"sav_delta_theta_gyro_m": dth_m,
-                                             "sav_delta_v_acc_m": dv_m}, errors=err,
-                        true_values={"sav_delta_theta_true": dth, "sav_delta_v_true": dv})
-
-
-def _simulate_aiding(workdir, sensor, cfg, truth: Trajectory, rng) -> SensorOutput:
-    """One aiding sensor (its definition in navlab.sensors): its times, its per-measurement
-    quality (ini values, or a quality-intervals file), the drawn errors and the measurement."""
+def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng) -> SensorOutput:
+    """One aiding sensor (its definition in navlab.sensors) at its steps ``k``, given the truth
+    ``truth`` at those steps (row j at step k[j]): its per-measurement quality (ini values, or a
+    quality-intervals file), the drawn errors and the measurement."""
     from navlab.simulator.quality import load_sim_quality
-    k = _sensor_steps(workdir, sensor.name, cfg, truth.t)
-    tv = truth.t[k]
-    std_w, std_b, T = sensor.sim_model(cfg, truth.z[k])
+    tv = truth.t
+    std_w, std_b, T = sensor.sim_model(cfg, truth.z)
     q = load_sim_quality(workdir, sensor.name, tv, sensor.dim, std_w, std_b, T,
                          scale=sensor.ini_scale)
     p = sensor.sim_errors(cfg)
     err = S.simulate_aiding_errors(tv, q, p["std_const"], rng, std_sf=p.get("std_sf"),
                                    std_misalign=p.get("std_misalign"))
-    meas = {sensor.value_stem: sensor.measure(truth, k, err)}
+    meas = {sensor.value_stem: sensor.measure(truth, np.arange(len(tv)), err)}
     return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)
 
 
+def _rows_at(traj: Trajectory, idx: np.ndarray) -> Trajectory:
+    """The epoch rows ``idx`` of ``traj`` (step fields None)."""
+    kw = {f: (None if getattr(traj, f) is None or f in _STEP_FIELDS else getattr(traj, f)[idx])
+          for f in Trajectory.__dataclass_fields__}
+    return Trajectory(**kw)
+
+
+_STEP_FIELDS = ("omg_LB_B_a", "v_EB_B_d_a", "delta_theta", "delta_v")
+
+
 # --- output -----------------------------------------------------------------------------------
-def _store_variables(truth: Trajectory, outs: dict):
-    """Results-store variables (name -> array) and units (docs/simulator.md lists them)."""
-    v = {"t": truth.t, "n_EB_E": truth.n_EB_E, "z": truth.z, "R_EL": truth.R_EL,
-         "R_LB": truth.R_LB, "v_EB_B": truth.v_EB_B, "v_EB_L": truth.v_EB_L, "lat": truth.lat,
-         "long": truth.lon, "wa": truth.wa, "roll": truth.roll, "pitch": truth.pitch,
-         "yaw_north": truth.yaw_north, "trajrate_tv": truth.t[:-1],
-         "omg_LB_B_a": truth.omg_LB_B_a, "v_EB_B_d_a": truth.v_EB_B_d_a}
-    u = {"t": "s", "n_EB_E": "-", "z": "m", "R_EL": "-", "R_LB": "-", "v_EB_B": "m/s",
-         "v_EB_L": "m/s", "lat": "rad", "long": "rad", "wa": "rad", "roll": "rad",
-         "pitch": "rad", "yaw_north": "rad", "trajrate_tv": "s", "omg_LB_B_a": "rad/s",
-         "v_EB_B_d_a": "m/s^2"}
-    imu_name = registry.imu().name
-    if imu_name in outs:
-        o = outs[imu_name]
-        e = o.errors
-        v.update(IMU_tv=o.tv, Domg_gyro_sf=e.Domg_gyro_sf, Df_acc_sf=e.Df_acc_sf,
-                 gyro_misalign=e.gyro_misalign, acc_misalign=e.acc_misalign,
-                 Domg_gyro_const=e.Domg_gyro_const, Df_acc_const=e.Df_acc_const,
-                 sav_Domg_gyro_bias=e.sav_Domg_gyro_bias, sav_Df_acc_bias=e.sav_Df_acc_bias,
-                 **o.true_values)
-        u.update(sav_delta_theta_true="rad", sav_delta_v_true="m/s")
-        u.update(IMU_tv="s", Domg_gyro_sf="-", Df_acc_sf="-", gyro_misalign="rad",
-                 acc_misalign="rad", Domg_gyro_const="rad/s", Df_acc_const="m/s^2",
-                 sav_Domg_gyro_bias="rad/s", sav_Df_acc_bias="m/s^2")
+def _imu_constants(stream) -> tuple[dict, dict]:
+    """The IMU's drawn constants as store variables and units (docs/simulator.md)."""
+    v = dict(Domg_gyro_sf=stream.sf_g, Df_acc_sf=stream.sf_a, gyro_misalign=stream.mis_g,
+             acc_misalign=stream.mis_a, Domg_gyro_const=stream.c_g, Df_acc_const=stream.c_a)
+    u = dict(Domg_gyro_sf="-", Df_acc_sf="-", gyro_misalign="rad", acc_misalign="rad",
+             Domg_gyro_const="rad/s", Df_acc_const="m/s^2")
+    return v, u
+
+
+def _aiding_variables(outs: dict) -> tuple[dict, dict]:
+    """Results-store variables of the aiding sensors (name -> array) and units."""
+    v, u = {}, {}
     for defn in registry.aiding_sensors():
         if defn.name not in outs:
             continue
@@ -226,62 +171,54 @@ def _store_variables(truth: Trajectory, outs: dict):
     return v, u
 
 
-def _truth_tables(truth: Trajectory) -> list:
-    """(file name, (N, 4) table) of the three truth files in data/ (docs/simulator.md)."""
-    return [("true_position.txt", np.column_stack((truth.t, truth.lat, truth.lon, truth.z))),
-            ("true_attitude.txt",
-             np.column_stack((truth.t, truth.roll, truth.pitch, truth.yaw_north))),
-            ("true_velocity.txt", np.column_stack((truth.t, truth.v_EB_B)))]
-
-
-def _start_truth_text(truth: Trajectory):
-    """Format the truth files' text in a background thread (the numba formatter releases the
-    GIL), overlapping the sensor simulation; returns a Future of [(name, text buffer)].  Nothing
-    is written to disk before _write_outputs, so an error in the sensor set-up writes no file."""
-    from concurrent.futures import ThreadPoolExecutor
-    from navlab.core.textcodec import format_matrix_buffer
-    ex = ThreadPoolExecutor(1)
-    fut = ex.submit(lambda: [(n, format_matrix_buffer(a)) for n, a in _truth_tables(truth)])
-    ex.shutdown(wait=False)
-    return fut
-
-
-def _write_outputs(workdir: Path, cfgs, truth: Trajectory, outs: dict, seed: int, log,
-                   truth_text=None) -> list:
-    """Write data/ (D.2 files, truth files, start time), the quality files and the results store
-    ``sim``; ``truth_text`` a Future from _start_truth_text (None: format here).  The results store
-    is saved in a second thread while the text files are written (both mostly wait for the disk)."""
-    from concurrent.futures import ThreadPoolExecutor
-    from navlab.core import datafiles as D
-    from navlab.sensors.files import write_sensor
-    from navlab.core.results import save_results
-    from navlab.simulator.quality import write_sim_quality
+def _finish_outputs(workdir: Path, cfgs, group, store, imu_stream, outs: dict, meta: dict,
+                    log) -> list:
+    """Add the aiding sensors' D.2 files, start_time.txt, the quality files and the small store
+    variables, then replace data/'s files and the results store ``sim`` (all or none of data/'s
+    files; the store after them)."""
     from navlab.core.workdir import data_dir
+    from navlab.core import datafiles as D
+    from navlab.simulator.quality import write_sim_quality
     ddir = data_dir(workdir)
-    ddir.mkdir(parents=True, exist_ok=True)
-    variables, units = _store_variables(truth, outs)
-    meta = {"random_seed": seed, "h": truth.h, "sim_starttime": float(truth.t[0]),
-            "sim_stoptime": float(truth.t[-1]), "sensors": sorted(outs),
-            "start_time_unix": float(cfgs.simulator.start_time_unix)}
-    paths = []
-    with ThreadPoolExecutor(1) as ex:
-        store = ex.submit(save_results, workdir, variables, units=units, meta=meta, store="sim")
-        for sensor, o in outs.items():
-            paths += write_sensor(ddir, sensor, o.tv, **o.measurements)
-        tables = truth_text.result() if truth_text is not None else _truth_tables(truth)
-        paths += D.write_many([(ddir / name, content) for name, content in tables])
-        paths.append(D.write_start_time(ddir, float(cfgs.simulator.start_time_unix)))
-        for sensor, o in outs.items():
-            if o.quality is not None:
-                p = write_sim_quality(workdir, sensor, o.quality,
-                                      scale=registry.get(sensor).ini_scale)
-                if p is not None:
-                    paths.append(p)
-                    log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
-                             f"{sensor}_est_quality.txt to give the Estimator the same model)")
-        paths.append(store.result())
+    imu_name = registry.imu().name
+    for sensor, o in outs.items():
+        if sensor == imu_name:
+            continue
+        tv_name, meas = registry.get(sensor).files
+        D.check_group(ddir, sensor, tv_name, meas, o.tv, o.measurements)
+        group.add(ddir / tv_name, np.asarray(o.tv, float))
+        for name, k in meas:
+            group.add(ddir / name, np.asarray(o.measurements[Path(name).stem], float))
+    group.add(ddir / D.START_TIME_FILE, np.array([float(cfgs.simulator.start_time_unix)]))
+    if imu_stream is not None:
+        v, u = _imu_constants(imu_stream)
+        for name, a in v.items():
+            store.add(name, a, u[name])
+    v, u = _aiding_variables(outs)
+    for name, a in v.items():
+        store.add(name, a, u[name])
+    paths = group.commit()
+    for sensor, o in outs.items():
+        if o is not None and o.quality is not None:
+            p = write_sim_quality(workdir, sensor, o.quality, scale=registry.get(sensor).ini_scale)
+            if p is not None:
+                paths.append(p)
+                log.info(f"{sensor}: varying quality written to {p.name} (copy it to "
+                         f"{sensor}_est_quality.txt to give the Estimator the same model)")
+    paths.append(store.commit(meta))
     paths.append(_copy_inputs(workdir, cfgs, ddir))
     return paths
+
+
+def _truth_from_store(workdir) -> Trajectory:
+    """The run's truth memory-mapped from the results store ``sim`` (step increments None)."""
+    from navlab.core.results import load_results
+    from navlab.simulator.sinks import STEP_UNITS, TRUTH_UNITS
+    r = load_results(workdir, store="sim")
+    kw = {f: r[name] for name, (f, _, _) in TRUTH_UNITS.items()}
+    kw.update({f: r[name] for name, (f, _, _) in STEP_UNITS.items() if name != "trajrate_tv"})
+    kw.update(delta_theta=None, delta_v=None)
+    return Trajectory(**kw)
 
 
 def _copy_inputs(workdir: Path, cfgs, ddir: Path) -> Path:
@@ -313,17 +250,28 @@ def _warn_stale(workdir: Path, enabled: set, log) -> None:
 
 
 # --- the run ----------------------------------------------------------------------------------
-def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> SimResult:
+def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
+                  keep: bool | None = None) -> SimResult:
     """Run the Simulator in ``workdir`` (guide 3.5): truth, sensors, files (docs/simulator.md).
 
     quiet: no progress output (warnings still go to stderr); plot: True/False forces the plot menu
     on/off, None lets ``skip_simulation_plot`` decide; raw_logs: a folder to write the simulation
     into as raw sensor logs as well (docs/raw-logs.md), for testing ``navlab-preproc``.
-    User errors raise :class:`navlab.core.errors.NavlabError`.
+    keep: keep the whole run in memory for the returned SimResult (True), or not (False: its
+    ``truth`` is then memory-mapped from the results store, without the step increments, and the
+    IMU's measurements are only in data/); None keeps runs whose histories take less than a
+    quarter of ``max_memory_MB`` (always kept without files, or with ``raw_logs``).
+    The run is simulated in pieces (:mod:`navlab.simulator.stream`).  User errors raise
+    :class:`navlab.core.errors.NavlabError`; nothing in data/ is replaced unless the whole run
+    succeeded.
     """
     from navlab.core.config.initial import initial_state
     from navlab.sensors.configs import load_simulator_configs
     from navlab.core.log import RunLog
+    from navlab.simulator import stream as ST
+    from navlab.simulator.sinks import RunSink
+    from navlab.simulator.trajectory import grid_steps
+    from navlab.simulator.trajrate import load_trajrate
     workdir = Path(workdir)
     cfgs = load_simulator_configs(workdir)
     sim = cfgs.simulator
@@ -336,45 +284,98 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
                      "simulator.ini to repeat this run)")
         else:
             log.info(f"random_seed = {seed}")
-        t = time_grid(sim.sim_starttime, sim.sim_stoptime, sim.h, file=sim.where("h")[0])
-        log.info(f"simulating {t[0]:g} s to {t[-1]:g} s with h = {sim.h:g} s "
-                 f"({len(t) - 1} steps)")
+        n = grid_steps(sim.sim_starttime, sim.sim_stoptime, sim.h, file=sim.where("h")[0])
+        grid = ST.RunGrid(float(sim.sim_starttime), float(sim.h), n)
+        t_end = float(grid.epochs(n, n)[0])
+        log.info(f"simulating {grid.t0:g} s to {t_end:g} s with h = {sim.h:g} s ({n} steps)")
         t0 = time.perf_counter()
-        omg, vd, desc = evaluate_rates(workdir, t[:-1], sim.h, progress=not quiet)
-        log.info(f"trajectory: {desc}")
-        timing["trajrate"] = time.perf_counter() - t0
+        func = load_trajrate(workdir)
+        log.info(f"trajectory: {getattr(func, 'description', str(_trajrate_file(workdir)))}")
         init = TrajectoryInit(*initial_state(sim))
-        t0 = time.perf_counter()
-        truth = simulate_trajectory(init, t, omg, vd)
-        timing["trajectory"] = time.perf_counter() - t0
-        truth_text = _start_truth_text(truth) if sim.save_sim_data_to_files == 1 else None
-        t0 = time.perf_counter()
         rngs = sensor_generators(seed)
-        outs = {}
-        for sensor, cfg in cfgs.sensors.items():
-            if cfg is None:
-                continue
-            if sensor == registry.imu().name:
-                out = _simulate_IMU(cfg, truth, rngs[sensor])
-            else:
-                out = _simulate_aiding(workdir, registry.get(sensor), cfg, truth, rngs[sensor])
-            if len(out.tv) == 0:
-                log.warning(f"{sensor}: no measurement falls inside the run; nothing written")
-                continue
-            outs[sensor] = out
-        if cfgs.IMU is None:
-            log.info("IMU not simulated (IMU_available = 0): the Estimator needs IMU data")
-        timing["sensors"] = time.perf_counter() - t0
-        counts = {s: len(o.tv) for s, o in outs.items()}
-        log.info("measurements: " + ", ".join(f"{s} {n}" for s, n in counts.items()))
-        paths = []
-        t0 = time.perf_counter()
-        if sim.save_sim_data_to_files == 1:
-            paths = _write_outputs(workdir, cfgs, truth, outs, seed, log, truth_text)
-            log.info(f"wrote {len(paths)} files/folders to {workdir / 'data'}")
+        imu_name = registry.imu().name
+        imu_cfg = cfgs.sensors.get(imu_name)
+        imu = None
+        if imu_cfg is not None:
+            if imu_cfg.IMU_tv_from_file == 1:
+                raise imu_cfg.error("IMU_tv_from_file", "only constant IMU time steps are "
+                                    "supported (guide E.1.2): set IMU_tv_from_file = 0")
+            m, M = ST.imu_multiple(float(sim.h), float(imu_cfg.h_IMU), n,
+                                   file=imu_cfg.where("h_IMU")[0])
+            imu = (m, S.IMUStream(M, float(imu_cfg.h_IMU), _imu_params(imu_cfg), rngs[imu_name]))
         else:
-            log.info("save_sim_data_to_files = 0: nothing written to data/")
-        timing["write"] = time.perf_counter() - t0
+            log.info("IMU not simulated (IMU_available = 0): the Estimator needs IMU data")
+        steps = {s: _sensor_steps(workdir, s, cfg, grid) for s, cfg in cfgs.sensors.items()
+                 if cfg is not None and s != imu_name}
+        gathered = ST.Gathered(np.unique(np.concatenate([np.zeros(0, np.int64)]
+                                                        + list(steps.values()))))
+        budget = ST.default_budget(sim)
+        write = sim.save_sim_data_to_files == 1
+        if not write or raw_logs:
+            keep = True
+        elif keep is None:
+            keep = (n + 1) * ST.BYTES_PER_STEP / 2 <= budget * 1e6 / 4
+        piece = ST.piece_steps(budget, imu[0] if imu else 1)
+        timing["setup"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        group = store = None
+        if write:
+            from navlab.core.results import StoreWriter
+            from navlab.core.streams import OutputGroup
+            from navlab.core.workdir import data_dir
+            group, store = OutputGroup(), StoreWriter(workdir, "sim")
+        sink = RunSink(n, imu[1].M if imu else 0, ddir=data_dir(workdir) if write else None,
+                       group=group, store=store, keep=keep)
+        bar = _progress(n, "navlab-sim", not quiet)
+        try:
+            ST.simulate_pieces(func, _trajrate_file(workdir), init, grid, imu, sink, gathered,
+                               piece, bar)
+            timing["trajectory+IMU"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            outs = {}
+            if imu is not None:
+                if keep:
+                    tv, meas, err, true_values = sink.imu(imu[1])
+                    outs[imu_name] = SensorOutput(tv=tv, measurements=meas, errors=err,
+                                                  true_values=true_values)
+                else:
+                    outs[imu_name] = None           # filled from the store below
+            for sensor, k in steps.items():
+                if len(k) == 0:
+                    log.warning(f"{sensor}: no measurement falls inside the run; nothing "
+                                "written")
+                    continue
+                rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
+                outs[sensor] = _aiding_output(workdir, registry.get(sensor),
+                                              cfgs.sensors[sensor], rows, k, rngs[sensor])
+            counts = {s: (imu[1].M if s == imu_name else len(o.tv)) for s, o in outs.items()}
+            log.info("measurements: " + ", ".join(f"{s} {c}" for s, c in counts.items()))
+            timing["aiding"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            paths = []
+            if write:
+                meta = {"random_seed": seed, "h": float(sim.h),
+                        "sim_starttime": grid.t0, "sim_stoptime": t_end,
+                        "sensors": sorted(outs), "max_memory_MB": budget,
+                        "start_time_unix": float(sim.start_time_unix)}
+                paths = _finish_outputs(workdir, cfgs, group, store,
+                                        imu[1] if imu else None, outs, meta, log)
+                log.info(f"wrote {len(paths)} files/folders to {workdir / 'data'}")
+            else:
+                log.info("save_sim_data_to_files = 0: nothing written to data/")
+            timing["write"] = time.perf_counter() - t0
+        except BaseException:
+            sink.abort()
+            if write:
+                group.discard()
+                store.discard()
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        truth = sink.trajectory() if keep else _truth_from_store(workdir)
+        if imu is not None and not keep:
+            outs[imu_name] = _imu_from_store(workdir, imu[1])
         _warn_stale(workdir, set(outs), log)
         result = SimResult(workdir=workdir, seed=seed, counts=counts, paths=paths, truth=truth,
                            sensors=outs, timing=timing)
@@ -387,3 +388,18 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None) -> 
         log.info("timing [s]: " + ", ".join(f"{k} {v:.3f}" for k, v in timing.items()))
         open_plot_menu_after_run(workdir, sim.skip_simulation_plot, plot, log)
     return result
+
+
+def _imu_from_store(workdir, stream) -> SensorOutput:
+    """The IMU's SensorOutput of a run not kept in memory: times, biases and true increments
+    memory-mapped from the store ``sim`` (the measurements are in data/, white noise not kept)."""
+    from navlab.core.results import load_results
+    r = load_results(workdir, store="sim")
+    err = S.IMUErrors(Domg_gyro_sf=stream.sf_g, Df_acc_sf=stream.sf_a,
+                      gyro_misalign=stream.mis_g, acc_misalign=stream.mis_a,
+                      Domg_gyro_const=stream.c_g, Df_acc_const=stream.c_a,
+                      sav_Domg_gyro_bias=r["sav_Domg_gyro_bias"],
+                      sav_Df_acc_bias=r["sav_Df_acc_bias"], sav_w_gyro=None, sav_w_acc=None)
+    return SensorOutput(tv=r["IMU_tv"], measurements={}, errors=err,
+                        true_values={"sav_delta_theta_true": r["sav_delta_theta_true"],
+                                     "sav_delta_v_true": r["sav_delta_v_true"]})

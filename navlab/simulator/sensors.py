@@ -38,7 +38,7 @@ import numpy as np
 from navlab.sensors.base import misalignment_R_SB, scale_and_misalign
 
 __all__ = ["ErrorModel", "IMUParams", "IMUErrors", "AidingErrors", "markov_series", "simulate_imu",
-           "simulate_aiding_errors"]
+           "IMUStream", "IMUPiece", "simulate_aiding_errors"]
 
 
 @dataclass
@@ -164,31 +164,137 @@ def simulate_imu(IMU_tv, delta_theta, delta_v, h_IMU: float, p: IMUParams,
     -------
     (delta_theta_gyro_m (M, 3) [rad], delta_v_acc_m (M, 3) [m/s], IMUErrors).
     Draw order: sf_g, sf_a, misalign_g, misalign_a, const_g, const_a (3 each), Markov normals
-    gyro then acc (M, 3 each), white normals gyro then acc (M, 3 each).
+    gyro then acc (M, 3 each), white normals gyro then acc (M, 3 each).  The same as
+    :class:`IMUStream` over one piece.
     """
-    M = len(IMU_tv)
-    sf_g = rng.standard_normal(3) * p.std_Domg_gyro_sf
-    sf_a = rng.standard_normal(3) * p.std_Df_acc_sf
-    mis_g = rng.standard_normal(3) * p.std_gyro_misalign
-    mis_a = rng.standard_normal(3) * p.std_acc_misalign
-    c_g = rng.standard_normal(3) * p.std_Domg_gyro_const
-    c_a = rng.standard_normal(3) * p.std_Df_acc_const
-    nb_g = rng.standard_normal((M, 3))
-    nb_a = rng.standard_normal((M, 3))
-    nw_g = rng.standard_normal((M, 3))
-    nw_a = rng.standard_normal((M, 3))
-    ones = np.ones((M, 1))
-    b_g = markov_series(IMU_tv, ones * p.std_Domg_gyro_bias, ones * p.T_Domg_gyro_bias, nb_g)
-    b_a = markov_series(IMU_tv, ones * p.std_Df_acc_bias, ones * p.T_Df_acc_bias, nb_a)
-    sq = np.sqrt(h_IMU)
-    w_g = nw_g * (p.pd_mn_gyro * sq)
-    w_a = nw_a * (p.pd_mn_acc * sq)
-    dth_m = scale_and_misalign(delta_theta, sf_g, misalignment_R_SB(mis_g)) + (b_g + c_g) * h_IMU + w_g
-    dv_m = scale_and_misalign(delta_v, sf_a, misalignment_R_SB(mis_a)) + (b_a + c_a) * h_IMU + w_a
-    err = IMUErrors(Domg_gyro_sf=sf_g, Df_acc_sf=sf_a, gyro_misalign=mis_g, acc_misalign=mis_a,
-                    Domg_gyro_const=c_g, Df_acc_const=c_a, sav_Domg_gyro_bias=b_g,
-                    sav_Df_acc_bias=b_a, sav_w_gyro=w_g, sav_w_acc=w_a)
-    return dth_m, dv_m, err
+    stream = IMUStream(len(IMU_tv), h_IMU, p, rng)
+    piece = stream.piece(np.asarray(IMU_tv, float), delta_theta, delta_v)
+    err = IMUErrors(Domg_gyro_sf=stream.sf_g, Df_acc_sf=stream.sf_a,
+                    gyro_misalign=stream.mis_g, acc_misalign=stream.mis_a,
+                    Domg_gyro_const=stream.c_g, Df_acc_const=stream.c_a,
+                    sav_Domg_gyro_bias=piece.b_g, sav_Df_acc_bias=piece.b_a,
+                    sav_w_gyro=piece.w_g, sav_w_acc=piece.w_a)
+    return piece.dth_m, piece.dv_m, err
+
+
+@numba.njit(cache=True)
+def _markov_continue(a, drive, x_prev, normals, out):
+    """out_k = a_k out_{k-1} + drive_k n_k with out_{-1} = x_prev (n,); all else (K, n).  The
+    same arithmetic as :func:`_markov_recursion` after its first row."""
+    K, n = normals.shape
+    for j in range(n):
+        out[0, j] = a[0, j] * x_prev[j] + drive[0, j] * normals[0, j]
+    for k in range(1, K):
+        for j in range(n):
+            out[k, j] = a[k, j] * out[k - 1, j] + drive[k, j] * normals[k, j]
+
+
+#: normals drawn per call when a stream is skipped ahead (bounded memory)
+_SKIP_ROWS = 1 << 16
+
+
+def _skip_normals(rng: np.random.Generator, rows: int) -> None:
+    """Advance ``rng`` past ``rows`` x 3 standard normals (drawn and dropped in pieces)."""
+    for i in range(0, rows, _SKIP_ROWS):
+        rng.standard_normal((min(_SKIP_ROWS, rows - i), 3))
+
+
+def _copy_rng(rng: np.random.Generator) -> np.random.Generator:
+    bg = type(rng.bit_generator)()
+    bg.state = rng.bit_generator.state
+    return np.random.Generator(bg)
+
+
+@dataclass
+class IMUPiece:
+    """The simulated IMU over a piece of the run (m samples): measured increments ``dth_m``,
+    ``dv_m`` (m, 3) [rad, m/s], Markov biases ``b_g`` [rad/s], ``b_a`` [m/s^2] and white
+    increment noise ``w_g`` [rad], ``w_a`` [m/s] (m, 3)."""
+
+    dth_m: np.ndarray
+    dv_m: np.ndarray
+    b_g: np.ndarray
+    b_a: np.ndarray
+    w_g: np.ndarray
+    w_a: np.ndarray
+
+
+class IMUStream:
+    """The IMU's errors over a run of M samples, simulated piece by piece in time order.
+
+    The random numbers are those of :func:`simulate_imu` for the whole run, in its draw order
+    (constants, Markov normals gyro then acc, white normals gyro then acc, M x 3 each): at the
+    start the generator is copied and skipped ahead to where each of the four (M, 3) blocks
+    begins (drawing and dropping the normals before it), so each block is then drawn piece by
+    piece from its own copy.  A run simulated in pieces is bit for bit the run simulated at
+    once, whatever the pieces (numpy fills arrays of normals in order).
+
+    Parameters
+    ----------
+    M : number of IMU samples of the run; h_IMU : IMU interval [s]; p : error parameters;
+    rng : the IMU's generator (its constants are drawn at once; it is left after them).
+    """
+
+    def __init__(self, M: int, h_IMU: float, p: IMUParams, rng: np.random.Generator):
+        self.M, self.h, self.p = int(M), float(h_IMU), p
+        self.sf_g = rng.standard_normal(3) * p.std_Domg_gyro_sf
+        self.sf_a = rng.standard_normal(3) * p.std_Df_acc_sf
+        self.mis_g = rng.standard_normal(3) * p.std_gyro_misalign
+        self.mis_a = rng.standard_normal(3) * p.std_acc_misalign
+        self.c_g = rng.standard_normal(3) * p.std_Domg_gyro_const
+        self.c_a = rng.standard_normal(3) * p.std_Df_acc_const
+        self.R_SB_g = misalignment_R_SB(self.mis_g)
+        self.R_SB_a = misalignment_R_SB(self.mis_a)
+        streams = []
+        g = _copy_rng(rng)
+        for i in range(4):
+            streams.append(_copy_rng(g))
+            if i < 3:
+                _skip_normals(g, self.M)
+        self._nb_g, self._nb_a, self._nw_g, self._nw_a = streams
+        self.done = 0
+        self._tv_prev = None
+        self._x_g = None
+        self._x_a = None
+
+    def _markov(self, tv, std, T, normals, x_prev):
+        from navlab.core.stochastic import markov_coefficients
+        ones = np.ones((len(tv), 1))
+        if x_prev is None:
+            return markov_series(tv, ones * std, ones * T, normals)
+        dt = np.diff(tv, prepend=self._tv_prev)[:, None] * np.ones((1, 3))
+        a, drive = markov_coefficients(ones * std, ones * T, dt)
+        out = np.empty((len(tv), 3))
+        _markov_continue(np.ascontiguousarray(np.broadcast_to(a, out.shape), dtype=float),
+                         np.ascontiguousarray(np.broadcast_to(drive, out.shape), dtype=float),
+                         np.ascontiguousarray(x_prev), normals, out)
+        return out
+
+    def piece(self, tv, delta_theta, delta_v) -> IMUPiece:
+        """The next m samples: times ``tv`` (m,) [s] and true increments (m, 3) [rad, m/s]."""
+        m = len(tv)
+        if self.done + m > self.M:
+            raise ValueError(f"IMUStream: {self.done + m} samples asked of a run of {self.M}")
+        p = self.p
+        nb_g = self._nb_g.standard_normal((m, 3))
+        nb_a = self._nb_a.standard_normal((m, 3))
+        nw_g = self._nw_g.standard_normal((m, 3))
+        nw_a = self._nw_a.standard_normal((m, 3))
+        if m == 0:
+            z = np.zeros((0, 3))
+            return IMUPiece(z, z, z, z, z, z)
+        b_g = self._markov(tv, p.std_Domg_gyro_bias, p.T_Domg_gyro_bias, nb_g, self._x_g)
+        b_a = self._markov(tv, p.std_Df_acc_bias, p.T_Df_acc_bias, nb_a, self._x_a)
+        sq = np.sqrt(self.h)
+        w_g = nw_g * (p.pd_mn_gyro * sq)
+        w_a = nw_a * (p.pd_mn_acc * sq)
+        h = self.h
+        dth_m = scale_and_misalign(delta_theta, self.sf_g, self.R_SB_g) + (b_g + self.c_g) * h + w_g
+        dv_m = scale_and_misalign(delta_v, self.sf_a, self.R_SB_a) + (b_a + self.c_a) * h + w_a
+        self.done += m
+        self._tv_prev = float(tv[-1])
+        self._x_g, self._x_a = b_g[-1].copy(), b_a[-1].copy()
+        return IMUPiece(dth_m, dv_m, b_g, b_a, w_g, w_a)
 
 
 @dataclass

@@ -18,6 +18,7 @@ import numpy as np
 from navlab.core.errors import ConfigError, DataFileError
 
 __all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps",
+           "nearest_grid_steps",
            "make_sensor_tv", "make_and_save_sensor_tv", "parse_tv_intervals"]
 
 
@@ -35,11 +36,15 @@ def nearest_steps(t_grid: np.ndarray, desired) -> np.ndarray:
     t_N + h/2]`` are ignored (guide 5.1.1).
     """
     t_grid = np.asarray(t_grid, float)
+    return nearest_grid_steps(t_grid[0], t_grid[1] - t_grid[0], len(t_grid), desired)
+
+
+def nearest_grid_steps(t0: float, h: float, n_epochs: int, desired) -> np.ndarray:
+    """:func:`nearest_steps` on the grid ``t0 + k h`` (k = 0..n_epochs-1) without the grid."""
     d = np.asarray(desired, float).ravel()
-    h = t_grid[1] - t_grid[0]
     d = d[np.isfinite(d)]
-    k = np.rint((d - t_grid[0]) / h)
-    k = k[(k >= 0) & (k <= len(t_grid) - 1)].astype(np.int64)
+    k = np.rint((d - t0) / h)
+    k = k[(k >= 0) & (k <= n_epochs - 1)].astype(np.int64)
     return np.unique(k)
 
 

@@ -42,8 +42,8 @@ from navlab.core.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg
                             orthonormalize_jit)
 from navlab.core.earth import OMEGA_IE
 
-__all__ = ["TrajectoryInit", "Trajectory", "time_grid", "simulate_trajectory",
-           "imu_increments", "initial_state"]
+__all__ = ["TrajectoryInit", "Trajectory", "TrajectoryCarry", "time_grid", "simulate_trajectory",
+           "integrate_piece", "check_rates", "grid_steps", "imu_increments", "initial_state"]
 
 # 3-stage Gauss-Legendre (order 6): nodes c, weights b, collocation matrix A.
 _S15 = math.sqrt(15.0)
@@ -120,6 +120,12 @@ def time_grid(t_start: float, t_stop: float, h: float, *, file=None) -> np.ndarr
     A stop time that is not on the grid (beyond a relative 1e-9 of h) is rounded down to the last
     whole step.  Raises ConfigError for h <= 0 or t_stop <= t_start (naming ``file``).
     """
+    n = grid_steps(t_start, t_stop, h, file=file)
+    return t_start + h * np.arange(n + 1, dtype=float)
+
+
+def grid_steps(t_start: float, t_stop: float, h: float, *, file=None) -> int:
+    """N, the number of steps of :func:`time_grid` (same checks), without the grid."""
     if not (np.isfinite(h) and h > 0):
         raise ConfigError(f"the simulator step must be positive, got {h!r}", file=file, key="h")
     if not (np.isfinite(t_start) and np.isfinite(t_stop) and t_stop > t_start):
@@ -129,7 +135,7 @@ def time_grid(t_start: float, t_stop: float, h: float, *, file=None) -> np.ndarr
     if n < 1:
         raise ConfigError(f"the run ({t_stop - t_start!r} s) is shorter than one step h = {h!r} s",
                           file=file, key="h")
-    return t_start + h * np.arange(n + 1, dtype=float)
+    return n
 
 
 def initial_state(init: TrajectoryInit):
@@ -180,10 +186,13 @@ def _imu_rates(R_EL, z, R_LB, v_B, vd, w, omg_EL, omg_IB_B, f_IB_B, tmp):
     f_IB_B[2] = vd[2] + tmp[0] * v_B[1] - tmp[1] * v_B[0] - R_LB[2, 2] * gamma
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _integrate(R_EL0, z0, R_LB0, v0, h, omg_a, vd_a, gl_c, gl_b, gl_a,
-               R_EL, z, R_LB, v_B, v_L, dtheta, dv):
-    """Propagate the trajectory over all N steps (see module docstring); fills the out arrays.
+               R_EL, z, R_LB, v_B, v_L, dtheta, dv, k_first, n_total):
+    """Propagate the trajectory over the n steps of omg_a (see module docstring); fills the out
+    arrays (epoch arrays n+1 rows, row 0 the given start).  The steps are the run's steps
+    ``k_first .. k_first + n - 1`` of ``n_total`` (the re-orthonormalisation schedule counts the
+    run's steps, so a run integrated in pieces is bit-identical to one integrated at once).
 
     Per step: exact R_LB and v_EB_B at the 3 Gauss nodes; omg_EL_L at the nodes with R_EL, z at
     t_k (predictor), then R_EL, z at the nodes from the collocation sums (corrector; the
@@ -280,7 +289,7 @@ def _integrate(R_EL0, z0, R_LB0, v0, h, omg_a, vd_a, gl_c, gl_b, gl_a,
         for j in range(3):
             v_B[k + 1, j] = v_B[k, j] + vd[j] * h
         mat3mul(RLBi[1], Eh, R_LB[k + 1])
-        if (k + 1) % ORTHO_EVERY == 0 or k + 1 == n:
+        if (k_first + k + 1) % ORTHO_EVERY == 0 or k_first + k + 1 == n_total:
             orthonormalize_jit(R_EL[k + 1])
             orthonormalize_jit(R_LB[k + 1])
     # v_EB_L at the epochs
@@ -290,13 +299,15 @@ def _integrate(R_EL0, z0, R_LB0, v0, h, omg_a, vd_a, gl_c, gl_b, gl_a,
                          + R_LB[k, i, 2] * v_B[k, 2])
 
 
-def _check_rates(name: str, arr, n: int) -> np.ndarray:
+def check_rates(name: str, arr, n: int, k_first: int = 0) -> np.ndarray:
+    """``arr`` as a contiguous (n, 3) float array of finite values (else ConfigError naming the
+    run's step, ``k_first`` + the row)."""
     a = np.ascontiguousarray(arr, dtype=float)
     if a.shape != (n, 3):
         raise ConfigError(f"{name} must have shape ({n}, 3), got {a.shape}", key=name)
     if not np.all(np.isfinite(a)):
         k = int(np.argmax(~np.all(np.isfinite(a), axis=1)))
-        raise ConfigError(f"{name} is not finite at step {k}", key=name)
+        raise ConfigError(f"{name} is not finite at step {k_first + k}", key=name)
     return a
 
 
@@ -316,13 +327,47 @@ def simulate_trajectory(init: TrajectoryInit, t: np.ndarray, omg_LB_B_a, v_EB_B_
     Trajectory with the epoch and step histories (frames and units in its docstring).  Method:
     module docstring (exact body motion, Gauss-Legendre collocation/quadrature of order 6).
     """
-    from navlab.core import nvector, rotation
     t = np.asarray(t, dtype=float)
     n = len(t) - 1
-    h = float(t[1] - t[0])
-    w = _check_rates("omg_LB_B_a", omg_LB_B_a, n)
-    vd = _check_rates("v_EB_B_d_a", v_EB_B_d_a, n)
+    w = check_rates("omg_LB_B_a", omg_LB_B_a, n)
+    vd = check_rates("v_EB_B_d_a", v_EB_B_d_a, n)
     R_EL0, z0, R_LB0, v0 = initial_state(init)
+    return integrate_piece(TrajectoryCarry(R_EL0, z0, R_LB0, v0, 0), t, w, vd, n,
+                           float(t[1] - t[0]))
+
+
+@dataclass
+class TrajectoryCarry:
+    """The true state at the start of a piece of the run: ``R_EL``, ``R_LB`` (3, 3), ``z`` [m],
+    ``v_EB_B`` (3,) [m/s], at the run's epoch ``k`` (what :func:`integrate_piece` continues from)."""
+
+    R_EL: np.ndarray
+    z: float
+    R_LB: np.ndarray
+    v_EB_B: np.ndarray
+    k: int
+
+
+def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np.ndarray,
+                    n_total: int, h: float) -> Trajectory:
+    """Integrate the steps ``carry.k .. carry.k + n - 1`` of a run of ``n_total`` steps.
+
+    Parameters
+    ----------
+    carry : the state at epoch ``carry.k`` (updated in place to the piece's last epoch).
+    t : (n+1,) the piece's epochs [s]; w, vd : (n, 3) the checked trajectory rates of its steps
+        [rad/s, m/s^2] (:func:`simulate_trajectory`).
+    n_total : the number of steps of the whole run; h : its step [s] (``t_1 - t_0`` of the whole
+        run's grid: the difference of a piece's epochs may differ from it in the last bit).
+
+    Returns
+    -------
+    Trajectory of the piece (epoch histories n+1 rows, the first the carried epoch; step
+    histories n rows).  Pieces integrated one after the other give bit for bit the histories of
+    the whole run integrated at once.
+    """
+    from navlab.core import nvector, rotation
+    n = len(t) - 1
     R_EL = np.empty((n + 1, 3, 3))
     R_LB = np.empty((n + 1, 3, 3))
     z = np.empty(n + 1)
@@ -330,8 +375,10 @@ def simulate_trajectory(init: TrajectoryInit, t: np.ndarray, omg_LB_B_a, v_EB_B_
     v_L = np.empty((n + 1, 3))
     dtheta = np.empty((n, 3))
     dv = np.empty((n, 3))
-    _integrate(R_EL0, z0, R_LB0, v0, h, w, vd, GL_C, GL_B, GL_A,
-               R_EL, z, R_LB, v_B, v_L, dtheta, dv)
+    _integrate(carry.R_EL, carry.z, carry.R_LB, carry.v_EB_B, h, w, vd, GL_C, GL_B, GL_A,
+               R_EL, z, R_LB, v_B, v_L, dtheta, dv, carry.k, n_total)
+    carry.R_EL, carry.z, carry.R_LB = R_EL[-1].copy(), float(z[-1]), R_LB[-1].copy()
+    carry.v_EB_B, carry.k = v_B[-1].copy(), carry.k + n
     n_EB_E = np.ascontiguousarray(-R_EL[:, :, 2])
     lat, lon = nvector.n_E2lat_long(n_EB_E)
     wa = np.asarray(nvector.R_EL2n_E_and_wa(R_EL)[1], dtype=float)

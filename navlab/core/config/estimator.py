@@ -11,6 +11,7 @@ initial uncertainty used by navlab-cov to make ``initial_P_KF_u.txt``) is :data:
 from __future__ import annotations
 
 from navlab.core.config.base import KeyFields, Section, key_fields
+from navlab.core.config.simulator import DEFAULT_MAX_MEMORY_MB
 from navlab.core.config.initial import initial_state_keys
 
 __all__ = ["EST_HEAD", "est_cross_check", "COV_HEAD", "was_used_for_init_key"]
@@ -44,6 +45,10 @@ EST_HEAD: KeyFields = key_fields(
     max_KF_interval_s=_G.key(
         "s", "longest time the Kalman filter goes without a step (it then predicts without "
         "measurements)", "positive", default=1.0, ext=True),
+    max_memory_MB=_G.key(
+        "MB", "memory the filter's history for the smoother may take; beyond it the history "
+        "is kept in a temporary file (docs/performance.md)", "positive",
+        default=DEFAULT_MAX_MEMORY_MB, ext=True),
 ) + initial_state_keys("Naveq initialization")
 
 

@@ -12,10 +12,13 @@ from __future__ import annotations
 from navlab.core.config.base import KeyFields, Section, key_fields
 from navlab.core.config.initial import initial_state_keys
 
-__all__ = ["SIM_HEAD", "SIM_TAIL", "sim_cross_check", "rate_keys", "available_key"]
+__all__ = ["SIM_HEAD", "SIM_TAIL", "DEFAULT_MAX_MEMORY_MB", "sim_cross_check", "rate_keys", "available_key"]
 
 _G = Section("General parameters")
 _X = Section("navlab extensions (optional)")
+
+#: default of ``max_memory_MB`` (simulator.ini and estimator.ini) [MB]
+DEFAULT_MAX_MEMORY_MB = 1000.0
 
 SIM_HEAD: KeyFields = key_fields(
     sim_starttime=_G.key("s", "start of the simulated interval", ex=0),
@@ -38,6 +41,9 @@ SIM_TAIL: KeyFields = key_fields(
     raw_posm_wildpoint_size_m=_X.key(
         "m", "std of the horizontal offset of a raw position wild point", "nonneg", default=25.0,
         ext=True),
+    max_memory_MB=_X.key(
+        "MB", "memory the run's histories may take; longer runs are simulated in pieces that "
+        "fit (docs/performance.md)", "positive", default=DEFAULT_MAX_MEMORY_MB, ext=True),
 ) + initial_state_keys("Trajectory initialization")
 
 

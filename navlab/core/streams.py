@@ -1,0 +1,148 @@
+"""Files written piece by piece: a long run's data files and ``.npy`` histories in bounded memory.
+
+A :class:`TextStream` is one data file (``%.17g`` text, :mod:`navlab.core.textcodec`) and a
+:class:`NpyStream` one ``.npy`` array of known shape, each filled with row blocks in time order
+into a temporary file beside its target.  :class:`OutputGroup` collects finished temporaries (and
+small files written whole) and replaces all their targets at the end, or none when anything
+failed: the all-or-nothing rule of :func:`navlab.core.datafiles.write_many`, for files that never
+exist whole in memory.  Text written in pieces is byte for byte the text of the whole array.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from navlab.core.datafiles import _prepare_and_write, _target, _umask, fsync_dir
+from navlab.core.textcodec import format_matrix_buffer
+
+__all__ = ["TextStream", "NpyStream", "OutputGroup"]
+
+
+def _open_temp(target: Path):
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + target.name + ".", suffix=".tmp", dir=target.parent)
+    os.chmod(tmp, 0o666 & ~_umask())
+    return os.fdopen(fd, "wb"), Path(tmp)
+
+
+class TextStream:
+    """A data file (``path``) written as text rows, block by block, into a temporary beside it.
+
+    ``append(rows)``: (m,) or (m, k) numbers (any unit; k fixed per file); ``finish()`` flushes,
+    fsyncs and closes, returning ``(temporary, target)``; ``discard()`` removes the temporary.
+    """
+
+    def __init__(self, path):
+        self.target = _target(path)
+        self._fh, self.temp = _open_temp(self.target)
+        self.rows = 0
+
+    def append(self, rows) -> None:
+        a = np.asarray(rows, dtype=float)
+        if a.shape[0]:
+            self._fh.write(format_matrix_buffer(a))
+        self.rows += a.shape[0]
+
+    def finish(self) -> tuple[Path, Path]:
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+        return self.temp, self.target
+
+    def discard(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+        self.temp.unlink(missing_ok=True)
+
+
+class NpyStream:
+    """A ``.npy`` file of a known ``shape`` (time along axis 0) filled with row blocks in order.
+
+    The header is written first, then each block's bytes (no memory map, so the pages written
+    are the page cache's, not the process's).  ``finish()`` checks that every row was given.
+    The file is created at ``path`` itself (inside a results store's temporary folder).
+    """
+
+    def __init__(self, path, shape, dtype=np.float64):
+        self.path = Path(path)
+        self.shape = tuple(int(s) for s in shape)
+        self.dtype = np.dtype(dtype)
+        self.rows = 0
+        self._fh = open(self.path, "wb")
+        np.lib.format.write_array_header_2_0(
+            self._fh, {"descr": np.lib.format.dtype_to_descr(self.dtype),
+                       "fortran_order": False, "shape": self.shape})
+
+    def append(self, rows) -> None:
+        a = np.ascontiguousarray(rows, dtype=self.dtype)
+        if a.shape[1:] != self.shape[1:] or self.rows + a.shape[0] > self.shape[0]:
+            raise ValueError(f"{self.path.name}: block of shape {a.shape} does not continue "
+                             f"an array of shape {self.shape} at row {self.rows}")
+        self._fh.write(a.data)
+        self.rows += a.shape[0]
+
+    def finish(self) -> Path:
+        if self.rows != self.shape[0]:
+            raise ValueError(f"{self.path.name}: {self.rows} rows written of {self.shape[0]}")
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+        return self.path
+
+    def discard(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+        self.path.unlink(missing_ok=True)
+
+
+class OutputGroup:
+    """Files that replace their targets together: streams and whole files (``add``).
+
+    ``commit()`` renames every temporary over its target (after all were written and fsynced)
+    and returns the targets; ``discard()`` (also on leaving a ``with`` block by an exception)
+    removes every temporary and replaces nothing.
+    """
+
+    def __init__(self):
+        self._streams: list[TextStream] = []
+        self._done: list[tuple[Path, Path]] = []
+
+    def text(self, path) -> TextStream:
+        s = TextStream(path)
+        self._streams.append(s)
+        return s
+
+    def add(self, path, content) -> None:
+        """A whole file: an array (``%.17g`` text), ``bytes`` or ``str``."""
+        self._done.append(_prepare_and_write(path, content))
+
+    def commit(self) -> list[Path]:
+        for s in self._streams:
+            self._done.append(s.finish())
+        self._streams = []
+        for tmp, target in self._done:
+            os.replace(tmp, target)
+        for folder in {t.parent for _, t in self._done}:
+            fsync_dir(folder)
+        out = [t for _, t in self._done]
+        self._done = []
+        return out
+
+    def discard(self) -> None:
+        for s in self._streams:
+            s.discard()
+        for tmp, _ in self._done:
+            tmp.unlink(missing_ok=True)
+        self._streams, self._done = [], []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.discard()
+        return False

@@ -30,14 +30,13 @@ The steps run in compiled blocks (:func:`navlab.estimator.kalman_loop.run_steps`
 stops being finite ends the run with an error naming the time and the measurements there.
 
 Storage for the smoother (reference section 6): P-, P+ and Phi per KF step in preallocated float64
-arrays, memory-mapped temporary files when larger than ``memmap_limit_bytes``.
+arrays, memory-mapped temporary files when larger than ``memmap_limit_bytes``
+(:class:`navlab.estimator.history.History`; the pages of each finished block are released).
 """
 
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 
@@ -48,6 +47,7 @@ from navlab.core.errors import NavlabError
 from navlab.estimator import kalman_loop as K
 from navlab.estimator import records as RC
 from navlab.estimator.blocks import coupling_functions
+from navlab.estimator.history import History
 from navlab.estimator.layout import StateLayout
 from navlab.estimator.naveq import ImuArrays, NavState, propagate
 from navlab.sensors import registry
@@ -63,7 +63,7 @@ class FilterOptions:
     max_KF_interval_s: float = 1.0      # [max_KF_interval_s]
     interval_rate_hz: float = 1.0       # interval pseudo-measurements at least this often
     intervals: dict = field(default_factory=dict)   # pseudo-measurement name -> (M, 2) [s]
-    memmap_limit_bytes: float = 300e6
+    memmap_limit_bytes: float = 300e6   # [max_memory_MB] 1e6: the history above it on disk
     keep_history: bool = True           # store P-, P+, Phi for the smoother
     relinearize: bool = True            # z, H at the computed state corrected by x (module doc)
     n_iter: int = 2                     # at most this many update passes (1: extended KF)
@@ -119,18 +119,14 @@ class FilterResult:
     bias_std_model: np.ndarray
     bias_T_model: np.ndarray
     temp_files: list = field(default_factory=list)
+    history: History | None = None
 
     def close(self):
         """Delete memory-mapped temporary files, if any (the history arrays then go too)."""
-        if not self.temp_files:
-            return
-        for name in ("P_u", "P_p", "Phi"):
-            setattr(self, name, None)
-        for p in self.temp_files:
-            try:
-                os.unlink(p)
-            except OSError:
-                pass
+        if self.history is not None and self.history.temp_files:
+            for name in ("P_u", "P_p", "Phi"):
+                setattr(self, name, None)
+            self.history.close()
         self.temp_files = []
 
 
@@ -216,16 +212,6 @@ def make_schedule(imu_tv, k_start, k_stop, t_start, series: dict, opts: FilterOp
     return Schedule(pos, t, sensors, step_of, es, er, ptr, ignored)
 
 
-def _alloc(shape, limit, temp_files):
-    nbytes = 8 * int(np.prod(shape))
-    if nbytes <= limit:
-        return np.empty(shape)
-    fd, path = tempfile.mkstemp(prefix="navlab_kf_", suffix=".dat")
-    os.close(fd)
-    temp_files.append(path)
-    return np.memmap(path, dtype=np.float64, mode="w+", shape=shape)
-
-
 def _events(sch: Schedule, series: dict, codes: dict):
     """The measurement events of ``sch`` as :class:`~navlab.estimator.records.Events` and
     their times (E,) [s]: values, white-noise std and bias model of the measurement rows (SI,
@@ -308,13 +294,10 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     series = inp.series
     sch = make_schedule(inp.imu_tv, inp.k_start, inp.k_stop, inp.t_start, series, opts)
     N = sch.t.size
-    temp = []
-    lim = opts.memmap_limit_bytes / 3
     keep = bool(opts.keep_history)
+    hist = History(N, n, opts.memmap_limit_bytes) if keep else None
     if keep:
-        P_u = _alloc((N, n, n), lim, temp)
-        P_p = _alloc((N, n, n), lim, temp)
-        Phi_h = _alloc((N, n, n), lim, temp)
+        P_u, P_p, Phi_h = hist.P_u, hist.P_p, hist.Phi
     else:
         P_u = P_p = Phi_h = np.zeros((1, n, n))
     codes = {m.name: c for c, m in enumerate(registry.measurements())}
@@ -366,6 +349,8 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
             done = K.run_steps(s, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec)
         if done < s1:
             _diverged(sch, done, ev, ev_t)
+        if hist is not None:
+            hist.release(s, s1)
         s = s1
         if progress is not None:
             progress(s, N)
@@ -380,7 +365,8 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         v_L_u=rec.v_L_u, b_u=rec.b_u, R_EL_c=rec.R_EL_c, z_c=rec.z_c, R_LB_c=rec.R_LB_c,
         v_L_c=rec.v_L_c, P_u=P_u if keep else None, P_p=P_p if keep else None,
         Phi=Phi_h if keep else None, Delta=rec.Delta, n_meas=rec.n_meas, no_meas=rec.no_meas,
-        innov=innov, bias_std_model=rec.bstd, bias_T_model=rec.bT, temp_files=temp)
+        innov=innov, bias_std_model=rec.bstd, bias_T_model=rec.bT,
+        temp_files=list(hist.temp_files) if hist is not None else [], history=hist)
 
 
 def _diverged(sch: Schedule, s: int, ev, ev_t) -> None:

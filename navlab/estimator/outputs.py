@@ -29,14 +29,38 @@ def _geometry(R_EL, z):
     return alpha, tl, C
 
 
-def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
+#: KF steps per block of :func:`physical_stds` (bounded temporaries, released history pages)
+STD_BLOCK = 8192
+
+
+def physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout, release=None) -> dict:
     """Standard deviations with physical names from the error covariances P (N, n, n).
+
+    Computed in blocks of STD_BLOCK steps (every value depends on its own step only);
+    ``release(k0, k1)`` is called after each block (a memory-mapped history's pages).
 
     north/east [m] (L x/y rotated by the wander azimuth), z [m], roll/pitch/yaw [rad] (yaw
     relative north; Jacobian of the zyx Euler angles to the attitude error relative to the true
     north frame, which includes the rotation of north by the position error), v_EB_B [m/s]
     (dv_B = R_BL dv_L + R_BL [v_L]x eps), the raw states dp_L, dv_L, eps_L, and every bias.
     """
+    N = P.shape[0]
+    out = None
+    for k0 in range(0, max(N, 1), STD_BLOCK):
+        k1 = min(N, k0 + STD_BLOCK)
+        part = _physical_stds(np.asarray(P[k0:k1]), R_EL[k0:k1], z[k0:k1], R_LB[k0:k1],
+                              v_L[k0:k1], roll[k0:k1], pitch[k0:k1], yaw[k0:k1], layout)
+        if out is None:
+            out = {k: np.empty((N,) + a.shape[1:]) for k, a in part.items()}
+        for k, a in part.items():
+            out[k][k0:k1] = a
+        if release is not None:
+            release(k0, k1)
+    return out
+
+
+def _physical_stds(P, R_EL, z, R_LB, v_L, roll, pitch, yaw, layout) -> dict:
+    """:func:`physical_stds` of one block."""
     N = P.shape[0]
     alpha, tl, C = _geometry(R_EL, z)
     ca, sa = np.cos(alpha), np.sin(alpha)

@@ -117,7 +117,8 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
                                  intervals=inp.intervals,
-                                 keep_history=bool(cfg.make_smoothed_estimates))
+                                 keep_history=bool(cfg.make_smoothed_estimates),
+                                 memmap_limit_bytes=float(cfg.max_memory_MB) * 1e6)
             bar = _ProgressBar("navlab-est KF", enabled=not quiet)
             try:
                 fr = run_filter(inp, inp.nav0(), P0, opts, progress=bar)
@@ -128,11 +129,11 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             U["KF_tv"] = "s"
             o = nav_vars("KF_u", fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, V, U)
             bias_vars("KF_u", fr.b_u, inp.layout, V, U)
-            P_kf = fr.P_u if fr.P_u is not None else None
-            if P_kf is not None:
-                std_vars("KF_u", physical_stds(np.asarray(P_kf), fr.R_EL_u, fr.z_u, fr.R_LB_u,
+            release = fr.history.release if fr.history is not None else None
+            if fr.P_u is not None:
+                std_vars("KF_u", physical_stds(fr.P_u, fr.R_EL_u, fr.z_u, fr.R_LB_u,
                                                fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
-                                               inp.layout), inp.layout, V, U)
+                                               inp.layout, release), inp.layout, V, U)
             V["naveq_tv"] = fr.schedule.t
             U["naveq_tv"] = "s"
             nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
@@ -143,9 +144,9 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 sm = smooth(fr, overwrite=True)
                 os_ = nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
                 bias_vars("smooth", sm["b"], inp.layout, V, U)
-                std_vars("smooth", physical_stds(np.asarray(sm["P"]), sm["R_EL"], sm["z"],
+                std_vars("smooth", physical_stds(sm["P"], sm["R_EL"], sm["z"],
                                                  sm["R_LB"], sm["v_L"], os_["roll"],
-                                                 os_["pitch"], os_["yaw"], inp.layout),
+                                                 os_["pitch"], os_["yaw"], inp.layout, release),
                          inp.layout, V, U)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),

@@ -31,21 +31,45 @@ def jit(fn=None, **kw):
     return numba.njit(cache=True)(fn)
 
 
-@jit(nogil=True)
-def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
+#: KF steps per call of the compiled backward pass (the memory-mapped history's pages of each
+#: finished block are released between calls)
+BLOCK_STEPS = 4096
+
+
+def rts_feedback(P_u, P_p, Phi, Delta, overwrite, release=None):
     """Backward pass.  P_u, P_p, Phi: (N, n, n); Delta: (N, n).
 
-    Returns dxs (N, n), the smoothed correction relative to the filtered states.  The smoothed
-    covariances overwrite P_u in place when ``overwrite`` (saves N n^2 doubles); otherwise a new
-    (N, n, n) array is returned as the second value.  Per step: ``C = P_k Phi_{k+1}^T
+    Returns dxs (N, n), the smoothed correction relative to the filtered states, and the
+    smoothed covariances Ps (N, n, n): P_u itself, overwritten in place, when ``overwrite``
+    (saves N n^2 doubles), else a new array.  Runs in blocks of BLOCK_STEPS steps from the end;
+    ``release(k0, k1)``, when given, is called after each block with the steps no longer needed
+    (:meth:`navlab.estimator.history.History.release`).  Each step: :func:`_rts_steps`.
+    """
+    N, n, _ = P_u.shape
+    dxs = np.zeros((N, n))
+    Ps = P_u if overwrite else P_u.copy()
+    hi = N - 2
+    while hi >= 0:
+        lo = max(0, hi - BLOCK_STEPS + 1)
+        _rts_steps(Ps, P_p, Phi, Delta, dxs, hi, lo)
+        if release is not None:
+            release(lo + 1, hi + 2)
+        hi = lo - 1
+    if release is not None:
+        release(0, 1)
+    return dxs, Ps
+
+
+@jit(nogil=True)
+def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
+    """RTS steps k = k_hi down to k_lo (Ps[k+1] and dxs[k+1] already smoothed; Ps[k] holds P_k
+    and is overwritten by the smoothed covariance; dxs[k] is added to).  Per step: ``C = P_k Phi_{k+1}^T
     (P-_{k+1})^-1`` by Cholesky ``P- = L L^T`` (pseudo-inverse if P- is singular),
     ``dxs_k = C (dxs_{k+1} + Delta_{k+1})``, ``Ps_k = P_k + C (Ps_{k+1} - P-_{k+1}) C^T`` (the
     added term symmetrised).  Explicit loops on preallocated work arrays, every inner loop a
     contiguous ``row += scalar * row`` (vectorised by LLVM); C is kept transposed (Ct = C^T).
     """
-    N, n, _ = P_u.shape
-    dxs = np.zeros((N, n))
-    Ps = P_u if overwrite else P_u.copy()
+    n = Ps.shape[1]
     Pk = np.empty((n, n))
     PkT = np.empty((n, n))
     Ct = np.empty((n, n))
@@ -55,7 +79,7 @@ def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
     O = np.empty((n, n))
     Pp = np.empty((n, n))
     y = np.empty(n)
-    for k in range(N - 2, -1, -1):
+    for k in range(k_hi, k_lo - 1, -1):
         Pk[:, :] = Ps[k]
         Pp[:, :] = P_p[k + 1]
         F = Phi[k + 1]
@@ -103,7 +127,6 @@ def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
                 Pk[i, j] += s
                 Pk[j, i] += s
         Ps[k] = Pk
-    return dxs, Ps
 
 
 def smooth(fr, overwrite=True):
@@ -113,7 +136,9 @@ def smooth(fr, overwrite=True):
     the bias estimates ``b`` (N, n-9), the correction ``dxs`` (N, n) and the covariances ``P``
     (N, n, n) (the filter's P_u storage reused when ``overwrite``).
     """
-    dxs, Ps = rts_feedback(fr.P_u, fr.P_p, fr.Phi, fr.Delta, overwrite)
+    hist = getattr(fr, "history", None)
+    dxs, Ps = rts_feedback(fr.P_u, fr.P_p, fr.Phi, fr.Delta, overwrite,
+                           release=hist.release if hist is not None else None)
     R_EL, z, R_LB, v_L = apply_error_many(fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, dxs)
     b = fr.layout.n_nav
     return {"R_EL": R_EL, "z": z, "R_LB": R_LB, "v_L": v_L, "b": fr.b_u + dxs[:, b:],

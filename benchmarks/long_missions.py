@@ -1,0 +1,140 @@
+"""The issue-15 benchmark: whole processes for missions of 0.25 h to 24 h (docs/performance.md).
+
+Usage::
+
+    python benchmarks/long_missions.py [--hours 0.25 1 4 24] [--threads default 1]
+        [--root DIR] [--steps sim est plot export] [--keep]
+
+For each length it makes a working directory with the guide's example (tests/data/legacy
+workdir-2003: Trajrate.m, Appendix E values) and the guide's sensor set (IMU 100 Hz, DVL 1 Hz,
+depth 1 Hz, compass 2 Hz, posm every 5 s), then runs each step as its own process under
+``/usr/bin/time -v`` and prints its wall time and peak resident memory (whole process, start-up
+included): ``navlab-sim``, ``navlab-est`` (filter + smoother), ``navlab-plot --save DIR --all``
+(each figure's time from the figures' file times) and ``navlab-export --format txt sbet csv
+geojson kml mat``.  ``--threads 1`` runs them with one BLAS/numba thread
+(OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1).  The numba
+cache is warm when a step is run a second time (run the script twice, or once with
+``--repeat 2``: the figures of the last repetition are printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent / "tests"))
+
+ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1",
+              "MKL_NUM_THREADS": "1"}
+KEYS = (("Simulator.ini", "h", 0.01), ("Simulator.ini", "skip_simulation_plot", 1),
+        ("IMU_sim.ini", "h_IMU", 0.01), ("DVL_sim.ini", "h_DVL", 1),
+        ("depthm_sim.ini", "h_depthm", 1), ("cmps_sim.ini", "h_cmps", 0.5),
+        ("posm_sim.ini", "h_posm", 5), ("Estimator.ini", "skip_estimation_plot", 1))
+
+
+def make_workdir(wd: Path, hours: float) -> Path:
+    """The guide's example working directory for ``hours`` of the guide's sensor set."""
+    from kf_helpers import example_workdir, set_key
+    if wd.exists():
+        shutil.rmtree(wd)
+    example_workdir(wd)
+    set_key(wd / "Simulator.ini", "sim_stoptime", 3600 * hours)
+    for f, k, v in KEYS:
+        set_key(wd / f, k, v)
+    return wd
+
+
+def timed(cmd: list[str], env: dict) -> dict:
+    """Run ``cmd`` under /usr/bin/time -v: wall [s], peak RSS [MB], exit code."""
+    t0 = time.perf_counter()
+    p = subprocess.run(["/usr/bin/time", "-v"] + cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr)
+    w = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): ([\d:.]+)", p.stderr)
+    if w:
+        parts = [float(x) for x in w.group(1).split(":")]
+        wall = sum(v * 60 ** i for i, v in enumerate(reversed(parts)))
+    if p.returncode != 0:
+        print(p.stdout[-2000:], p.stderr[-4000:], file=sys.stderr)
+    return {"wall": wall, "rss_MB": int(m.group(1)) / 1024 if m else float("nan"),
+            "rc": p.returncode}
+
+
+def figure_times(folder: Path) -> tuple[int, float]:
+    """Number of figures and the longest time between two consecutive figure files [s]."""
+    files = sorted(folder.glob("fig*"), key=lambda p: p.stat().st_mtime)
+    if len(files) < 2:
+        return len(files), float("nan")
+    t = [p.stat().st_mtime for p in files]
+    return len(files), max(b - a for a, b in zip(t, t[1:]))
+
+
+def du(path: Path) -> float:
+    """Size of the files under ``path`` [GB]."""
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) / 1e9
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hours", type=float, nargs="+", default=[0.25, 1, 4, 24])
+    ap.add_argument("--threads", nargs="+", default=["default", "1"])
+    ap.add_argument("--steps", nargs="+", default=["sim", "est", "plot", "export"])
+    ap.add_argument("--root", type=Path, default=None)
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--keep", action="store_true", help="keep the working directories")
+    a = ap.parse_args(argv)
+    root = a.root or Path(tempfile.mkdtemp(prefix="navlab-long-"))
+    root.mkdir(parents=True, exist_ok=True)
+    bindir = Path(sys.executable).parent
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
+          f"{time.strftime('%Y-%m-%d %H:%M %Z')}")
+    print(f"{'hours':>6} {'threads':>7} {'step':>7} {'wall s':>8} {'peak MB':>8}  notes")
+    try:
+        for hours in a.hours:
+            wd = make_workdir(root / f"wd-{hours:g}h", hours)
+            for threads in a.threads:
+                env = dict(os.environ)
+                if threads == "1":
+                    env.update(ONE_THREAD)
+                for step in a.steps:
+                    for _ in range(a.repeat):
+                        note = ""
+                        if step == "sim":
+                            r = timed([str(bindir / "navlab-sim"), "-C", str(wd), "-q",
+                                       "--no-plot"], env)
+                            note = f"data/ {du(wd / 'data'):.2f} GB"
+                        elif step == "est":
+                            r = timed([str(bindir / "navlab-est"), "-C", str(wd), "-q",
+                                       "--no-plot"], env)
+                            note = f"store est {du(wd / 'data' / 'results' / 'est'):.2f} GB"
+                        elif step == "plot":
+                            figs = wd / "figs"
+                            shutil.rmtree(figs, ignore_errors=True)
+                            r = timed([str(bindir / "navlab-plot"), "-C", str(wd), "--save",
+                                       str(figs), "--all"], env)
+                            nf, worst = figure_times(figs)
+                            note = f"{nf} figures, slowest {worst:.2f} s"
+                        elif step == "export":
+                            r = timed([str(bindir / "navlab-export"), "-C", str(wd), "-q",
+                                       "--format", "txt", "sbet", "csv", "geojson", "kml",
+                                       "mat"], env)
+                        if r["rc"]:
+                            note += f" EXIT {r['rc']}"
+                    print(f"{hours:6g} {threads:>7} {step:>7} {r['wall']:8.2f} "
+                          f"{r['rss_MB']:8.0f}  {note}", flush=True)
+    finally:
+        if not a.keep and a.root is None:
+            shutil.rmtree(root, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,72 @@
+"""The filter's history for the smoother: P-, P+ and Phi per KF step, in memory or on disk.
+
+Each is an (N, n, n) float64 array.  When the three together exceed the budget (estimator.ini's
+``max_memory_MB``) they are memory-mapped temporary files, and :meth:`History.release` hands the
+pages of steps already written (forward pass) or already smoothed (backward pass) back to the
+operating system, so the process holds about one block of steps of them at a time whatever the
+mission's length (the data stay in the file; a page read again comes back from it).  The
+arithmetic is the same either way: results are bit for bit those of the in-memory history.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import tempfile
+
+import numpy as np
+
+__all__ = ["History", "release_rows"]
+
+
+def release_rows(a, s0: int, s1: int) -> None:
+    """Drop rows ``s0 .. s1-1`` of the memory-mapped array ``a`` from the process's memory
+    (``madvise(MADV_DONTNEED)`` on the file's shared mapping: nothing is lost); no-op for an
+    in-memory array or where the platform has no madvise."""
+    mm = getattr(a, "_mmap", None)
+    if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
+        return
+    row = int(np.prod(a.shape[1:])) * a.itemsize
+    page = mmap.PAGESIZE
+    start = (s0 * row) // page * page
+    stop = min(len(mm), -(-(s1 * row) // page) * page)
+    if stop > start:
+        mm.madvise(mmap.MADV_DONTNEED, start, stop - start)
+
+
+class History:
+    """P- (``P_p``), P+ (``P_u``) and Phi (``Phi``) of N KF steps of an n-state filter.
+
+    limit_bytes : the budget for the three; above it they are temporary files in ``folder``
+    (the system's temporary folder by default), deleted by :meth:`close`.
+    """
+
+    def __init__(self, N: int, n: int, limit_bytes: float, folder=None):
+        self.shape = (int(N), int(n), int(n))
+        self.temp_files: list[str] = []
+        self.on_disk = 3 * 8 * int(np.prod(self.shape)) > limit_bytes
+        self.P_u, self.P_p, self.Phi = (self._alloc(folder) for _ in range(3))
+
+    def _alloc(self, folder):
+        if not self.on_disk:
+            return np.empty(self.shape)
+        fd, path = tempfile.mkstemp(prefix="navlab_kf_", suffix=".dat", dir=folder)
+        os.close(fd)
+        self.temp_files.append(path)
+        return np.memmap(path, dtype=np.float64, mode="w+", shape=self.shape)
+
+    def release(self, s0: int, s1: int) -> None:
+        """Steps ``s0 .. s1-1`` are not needed in memory now (see the module docstring)."""
+        if self.on_disk:
+            for a in (self.P_u, self.P_p, self.Phi):
+                release_rows(a, s0, s1)
+
+    def close(self) -> None:
+        """Delete the temporary files (the arrays go with them)."""
+        self.P_u = self.P_p = self.Phi = None
+        for p in self.temp_files:
+            try:
+                os.unlink(p)
+            except OSError:
+                pass
+        self.temp_files = []

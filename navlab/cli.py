@@ -182,7 +182,8 @@ def main_export(argv: Sequence[str] | None = None) -> int:
         run = _load("navlab.export.run", "run_export")
         written = run(wd, formats=tuple(args.format), realtime=args.realtime,
                       interval=None if args.interval is None else tuple(args.interval),
-                      every=args.every, time_system=args.time_system)
+                      every=args.every, time_system=args.time_system,
+                      progress=not args.quiet)
         if not args.quiet:
             for path in written:
                 print(f"wrote {path}")
@@ -213,7 +214,8 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         else:
             run = _load("navlab.plot.menu", "run_plot")
             written = run(wd, select=[list(s) for s in args.select], save=args.save,
-                          all_figures=args.all, text=args.text, fmt=args.format)
+                          all_figures=args.all, text=args.text, fmt=args.format,
+                          progress=not args.quiet)
         if not args.quiet:
             for path in written or ():
                 print(f"wrote {path}")

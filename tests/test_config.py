@@ -26,6 +26,7 @@ CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg
 #: the navlab extension keys with their defaults, as specified for navlab (not in the 2003 guide)
 EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
+                      "max_memory_MB": 1000.0,
                       "raw_posm_wildpoint_size_m": 25},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
@@ -35,7 +36,7 @@ EXTENSIONS = {
     DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
-    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01},
+    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "max_memory_MB": 1000.0},
     CovMatrixConfig: {},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,

@@ -141,7 +141,11 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             V["sav_KF_no_meas"] = fr.no_meas
             innovation_vars(fr.innov, V, U)
             if cfg.make_smoothed_estimates:
-                sm = smooth(fr, overwrite=True)
+                bar = _ProgressBar("navlab-est smoother", enabled=not quiet)
+                try:
+                    sm = smooth(fr, overwrite=True, progress=bar)
+                finally:
+                    bar.close()
                 os_ = nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
                 bias_vars("smooth", sm["b"], inp.layout, V, U)
                 std_vars("smooth", physical_stds(sm["P"], sm["R_EL"], sm["z"],

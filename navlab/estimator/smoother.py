@@ -36,14 +36,15 @@ def jit(fn=None, **kw):
 BLOCK_STEPS = 4096
 
 
-def rts_feedback(P_u, P_p, Phi, Delta, overwrite, release=None):
+def rts_feedback(P_u, P_p, Phi, Delta, overwrite, release=None, progress=None):
     """Backward pass.  P_u, P_p, Phi: (N, n, n); Delta: (N, n).
 
     Returns dxs (N, n), the smoothed correction relative to the filtered states, and the
     smoothed covariances Ps (N, n, n): P_u itself, overwritten in place, when ``overwrite``
     (saves N n^2 doubles), else a new array.  Runs in blocks of BLOCK_STEPS steps from the end;
     ``release(k0, k1)``, when given, is called after each block with the steps no longer needed
-    (:meth:`navlab.estimator.history.History.release`).  Each step: :func:`_rts_steps`.
+    (:meth:`navlab.estimator.history.History.release`); ``progress(done, N)`` too.  Each step:
+    :func:`_rts_steps`.
     """
     N, n, _ = P_u.shape
     dxs = np.zeros((N, n))
@@ -54,6 +55,8 @@ def rts_feedback(P_u, P_p, Phi, Delta, overwrite, release=None):
         _rts_steps(Ps, P_p, Phi, Delta, dxs, hi, lo)
         if release is not None:
             release(lo + 1, hi + 2)
+        if progress is not None:
+            progress(N - 1 - lo, N)
         hi = lo - 1
     if release is not None:
         release(0, 1)
@@ -129,16 +132,18 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
         Ps[k] = Pk
 
 
-def smooth(fr, overwrite=True):
+def smooth(fr, overwrite=True, progress=None):
     """Smooth a :class:`navlab.estimator.kalman.FilterResult`.
 
     Returns dict with the smoothed navigation state arrays ``R_EL``, ``z``, ``R_LB``, ``v_L``,
     the bias estimates ``b`` (N, n-9), the correction ``dxs`` (N, n) and the covariances ``P``
-    (N, n, n) (the filter's P_u storage reused when ``overwrite``).
+    (N, n, n) (the filter's P_u storage reused when ``overwrite``).  ``progress(done, N)``:
+    called between the compiled blocks.
     """
     hist = getattr(fr, "history", None)
     dxs, Ps = rts_feedback(fr.P_u, fr.P_p, fr.Phi, fr.Delta, overwrite,
-                           release=hist.release if hist is not None else None)
+                           release=hist.release if hist is not None else None,
+                           progress=progress)
     R_EL, z, R_LB, v_L = apply_error_many(fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, dxs)
     b = fr.layout.n_nav
     return {"R_EL": R_EL, "z": z, "R_LB": R_LB, "v_L": v_L, "b": fr.b_u + dxs[:, b:],

@@ -55,12 +55,13 @@ WRITERS: dict[str, Callable[[ExportJob], list[Path]]] = {
 
 def run_export(workdir: str | Path, formats: Iterable[str] = ("txt",), realtime: bool = False,
                interval: tuple[float, float] | None = None, every: float | None = None, *,
-               time_system: str = "utc") -> list[Path]:
+               time_system: str = "utc", progress: bool = False) -> list[Path]:
     """Export the results of ``workdir`` in each of ``formats``; returns the files written.
 
     ``interval`` = (t0, t1) s after start_time exports a part; ``every`` (s) decimates the track
     formats (geojson, kml); ``time_system`` is what data/start_time.txt counts: 'utc' (UNIX time,
-    default) or 'gpst' (GPST as UNIX-style seconds, e.g. RTKLIB data).  Errors (ConfigError) before
+    default) or 'gpst' (GPST as UNIX-style seconds, e.g. RTKLIB data).  ``progress``: a bar
+    with the time remaining (per format) on a terminal.  Errors (ConfigError) before
     anything is written: unknown format, bad ``every``/``interval``, no results.
     """
     formats = [str(f).lower() for f in formats]
@@ -83,7 +84,17 @@ def run_export(workdir: str | Path, formats: Iterable[str] = ("txt",), realtime:
                     "realtime" if realtime else "smooth", every, interval)
     if any(f != "mat" for f in formats):
         job.sol                                  # load (and validate) before writing anything
+    from navlab.plot.progress import progress_bar
+    bar = progress_bar(len(formats), "navlab-export", progress, unit="format", delay=1.0)
     written: list[Path] = []
-    for fmt in formats:
-        written += WRITERS[fmt](job)
+    try:
+        for fmt in formats:
+            if bar is not None:
+                bar.set_postfix_str(fmt)
+            written += WRITERS[fmt](job)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
     return written

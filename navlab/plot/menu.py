@@ -118,9 +118,13 @@ def render(spec, data, fig=None):
     return fig
 
 
-def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png") -> list[Path]:
+def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png",
+                 progress: bool = False) -> list[Path]:
     """Write figures ``numbers`` of ``data`` to ``directory/figNN_<short>.<fmt>`` headless (no
-    pyplot, no display).  Figures without data are skipped with a warning.  Returns the paths."""
+    pyplot, no display).  Figures without data are skipped with a warning.  ``progress``: a
+    bar with the time remaining on a terminal (:func:`navlab.plot.progress.progress_bar`).
+    Returns the paths."""
+    from navlab.plot.progress import progress_bar
     from navlab.plot import catalog
     if fmt not in ("png", "pdf", "svg"):
         raise ConfigError(f"unknown figure format '{fmt}' (use png, pdf or svg)", key="--format")
@@ -128,16 +132,24 @@ def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png") -> l
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
     written = []
-    for n in dict.fromkeys(numbers):
-        spec = figs[n]
-        if not spec.available(data):
-            warn(f"figure {n} ({spec.title}) has no data in {data.workdir}: not written",
-                 key="--select")
-            continue
-        fig = render(spec, data)
-        path = directory / spec.file_name(fmt)
-        fig.savefig(path, format=fmt, dpi=100)
-        written.append(path)
+    todo = list(dict.fromkeys(numbers))
+    bar = progress_bar(len(todo), "navlab-plot", progress, unit="figure", delay=1.0)
+    try:
+        for n in todo:
+            spec = figs[n]
+            if bar is not None:
+                bar.update(1)
+            if not spec.available(data):
+                warn(f"figure {n} ({spec.title}) has no data in {data.workdir}: not written",
+                     key="--select")
+                continue
+            fig = render(spec, data)
+            path = directory / spec.file_name(fmt)
+            fig.savefig(path, format=fmt, dpi=100)
+            written.append(path)
+    finally:
+        if bar is not None:
+            bar.close()
     return written
 
 
@@ -318,7 +330,7 @@ NO_DISPLAY_NOTE = "navlab-plot: no display to show {what} on; use --save DIR to 
 
 
 def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
-             fmt="png") -> list[Path]:
+             fmt="png", progress=False) -> list[Path]:
     """``navlab-plot``: load ``workdir`` and show its figures (guide 2.6, 5.4, C.2.1).
 
     ``select``: list of button-number paths (``--select 6 4 5``, may repeat) shown without the
@@ -326,7 +338,8 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
     that has data) as ``figNN_<short>.<fmt>`` headless; ``text``: the terminal menu (also used
     when there is no display).  Never blocks without a terminal or display: without a display,
     ``select``/``all_figures`` without ``save`` print a one-line note and return [].
-    Returns the files written.  (``navlab-plot --exported`` is
+    ``progress``: a progress bar for ``save`` on a terminal.  Returns the files written.
+    (``navlab-plot --exported`` is
     :func:`navlab.export.plot_exported.plot_exported`.)
     """
     from navlab.plot.data import load_plot_data
@@ -339,7 +352,7 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
             numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
         if not numbers:
             raise ConfigError("--save needs --select or --all", key="--save")
-        return save_figures(data, numbers, save, fmt)
+        return save_figures(data, numbers, save, fmt, progress)
     if all_figures:
         numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
     display = can_show_windows()

@@ -11,15 +11,14 @@ of the inputs), ``<sensor>_sim_quality.txt`` for sensors with varying quality, a
 from __future__ import annotations
 
 import shutil
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from navlab.core.errors import ConfigError, NavlabError
 from navlab.plot.menu import open_plot_menu_after_run
+from navlab.plot.progress import progress_bar
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
 from navlab.simulator.trajectory import Trajectory, TrajectoryInit
@@ -78,16 +77,6 @@ def sensor_generators(seed: int) -> dict:
 def _trajrate_file(workdir) -> Path | None:
     from navlab.core.workdir import find_file_ci
     return find_file_ci(workdir, "trajrate.py") or find_file_ci(workdir, "Trajrate.m")
-
-
-def _progress(total: int, desc: str, enabled: bool):
-    """A tqdm bar on stderr with the time remaining (shown after 2 s) when enabled and stderr is
-    a terminal, else None."""
-    if not enabled or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, delay=2.0,
-                file=sys.stderr, leave=False)
 
 
 # --- sensor set-up ----------------------------------------------------------------------------
@@ -326,7 +315,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
             group, store = OutputGroup(), StoreWriter(workdir, "sim")
         sink = RunSink(n, imu[1].M if imu else 0, ddir=data_dir(workdir) if write else None,
                        group=group, store=store, keep=keep)
-        bar = _progress(n, "navlab-sim", not quiet)
+        bar = progress_bar(n, "navlab-sim", not quiet)
         try:
             ST.simulate_pieces(func, _trajrate_file(workdir), init, grid, imu, sink, gathered,
                                piece, bar)

@@ -29,6 +29,7 @@ import numpy as np
 
 from navlab.core.datafiles import format_matrix, fsync_dir, write_many
 from navlab.core.errors import DataFileError
+from navlab.core.streams import DiscardOnError
 from navlab.core.workdir import results_dir
 
 INDEX = "index.json"
@@ -81,7 +82,7 @@ def _check_variable(name, value) -> np.ndarray:
     return a
 
 
-class StoreWriter:
+class StoreWriter(DiscardOnError):
     """A new results store ``data/results/<store>/`` written variable by variable, swapped in
     whole by :meth:`commit` (the old store stays until then; :meth:`discard`, or leaving a
     ``with`` block by an exception, leaves it untouched).
@@ -149,14 +150,6 @@ class StoreWriter:
             s.discard()
         self._streams = {}
         shutil.rmtree(self.tmp, ignore_errors=True)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            self.discard()
-        return False
 
 
 def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,

@@ -19,7 +19,23 @@ import numpy as np
 from navlab.core.datafiles import _prepare_and_write, _target, _umask, fsync_dir
 from navlab.core.textcodec import format_matrix_buffer
 
-__all__ = ["TextStream", "NpyStream", "OutputGroup"]
+__all__ = ["TextStream", "NpyStream", "OutputGroup", "DiscardOnError"]
+
+
+class DiscardOnError:
+    """A writer used as a context manager: leaving the ``with`` block by an exception calls
+    ``self.discard()`` (nothing it wrote replaces anything)."""
+
+    def discard(self) -> None:  # pragma: no cover - every subclass has its own
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.discard()
+        return False
 
 
 def _open_temp(target: Path):
@@ -99,7 +115,7 @@ class NpyStream:
         self.path.unlink(missing_ok=True)
 
 
-class OutputGroup:
+class OutputGroup(DiscardOnError):
     """Files that replace their targets together: streams and whole files (``add``).
 
     ``commit()`` renames every temporary over its target (after all were written and fsynced)
@@ -138,11 +154,3 @@ class OutputGroup:
         for tmp, _ in self._done:
             tmp.unlink(missing_ok=True)
         self._streams, self._done = [], []
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            self.discard()
-        return False

@@ -375,15 +375,11 @@ def _check_time_range(t: np.ndarray, path) -> None:
                             line=_line_of_row(Path(path).read_bytes(), k))
 
 
-def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
-                limits: dict | None = None) -> list[Path]:
-    """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
-
-    ``meas``: ``((measurement file, columns), ...)``; ``limits`` as for :func:`read_group` (a
-    value outside is refused before anything is written); ``arrays`` keyed by file stem
-    (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
-    D.2.
-    """
+def check_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
+                limits: dict | None = None) -> list:
+    """Check one sensor's time vector and measurement arrays (:func:`write_group`'s rules,
+    ``limits`` the physical ranges as for :func:`read_group`) and return the
+    ``[(path, array), ...]`` to write."""
     folder = Path(data_dir)
     tv = np.asarray(tv, dtype=float).reshape(-1)
     expected = {Path(name).stem: (name, k) for name, k in meas}
@@ -414,7 +410,19 @@ def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
                                 "infinite value", file=folder / name)
         check_limit(a, tv, folder / name, (limits or {}).get(name), reading=False)
         items.append((folder / name, a))
-    return write_many(items)
+    return items
+
+
+def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
+                limits: dict | None = None) -> list[Path]:
+    """Write one sensor's time vector and measurement files into ``data_dir`` as a group.
+
+    ``meas``: ``((measurement file, columns), ...)``; ``limits`` as for :func:`read_group` (a
+    value outside is refused before anything is written); ``arrays`` keyed by file stem
+    (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
+    D.2 (checked by :func:`check_group`).
+    """
+    return write_many(check_group(data_dir, sensor, tv_name, meas, tv, arrays, limits))
 
 
 # ------------------------------------------------------------------------------- start time ----

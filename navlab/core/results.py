@@ -28,6 +28,7 @@ import numpy as np
 from navlab.core.datafiles import format_matrix, write_many
 from navlab.core.errors import DataFileError
 from navlab.core.staging import checkpoint, fsync_dir, recover, replace_folder
+from navlab.core.streams import DiscardOnError
 from navlab.core.workdir import results_dir
 
 INDEX = "index.json"
@@ -55,29 +56,90 @@ def _fsync_file(path: Path) -> None:
         os.fsync(fh.fileno())
 
 
+def _check_variable(name, value) -> np.ndarray:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ValueError(f"variable name {name!r} is not an identifier")
+    a = np.asarray(value)
+    if a.dtype.hasobject or a.dtype.kind not in "biufc":
+        raise ValueError(f"{name}: dtype {a.dtype} cannot be stored (numbers and booleans only)")
+    return a
+
+
+class StoreWriter(DiscardOnError):
+    """A results store written variable by variable into the new or empty ``folder`` (a staged
+    folder of :func:`navlab.core.staging.replace_folder`: the stage's own ``results/<store>``, or
+    the stage itself), for histories that never exist whole in memory.
+
+    ``add(name, array, unit)`` saves an array at once; ``stream(name, shape, unit, dtype)``
+    returns a :class:`navlab.core.streams.NpyStream` to fill with row blocks.  ``commit(meta)``
+    finishes the streams, writes ``index.json`` (everything fsynced) and returns ``folder``;
+    the stage's commit then swaps it in.  :meth:`discard` (or leaving a ``with`` block by an
+    exception) closes the streams; the stage's abort deletes what was written.
+    """
+
+    def __init__(self, folder, store: str = "est"):
+        self.store = store
+        self.root = Path(folder)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self._vars: dict[str, dict] = {}
+        self._streams: dict = {}
+
+    def _claim(self, name, shape, dtype, unit) -> Path:
+        if name in self._vars:
+            raise ValueError(f"variable {name!r} saved twice")
+        self._vars[name] = {"shape": list(shape), "dtype": np.dtype(dtype).str, "unit": str(unit)}
+        return self.root / f"{name}.npy"
+
+    def add(self, name: str, value, unit: str = "") -> None:
+        """Save the whole array ``value`` as the variable ``name`` (unit ``unit``)."""
+        a = _check_variable(name, value)
+        path = self._claim(name, a.shape, a.dtype, unit)
+        checkpoint(f"save {path.name}")
+        np.save(path, a, allow_pickle=False)
+        _fsync_file(path)
+
+    def stream(self, name: str, shape, unit: str = "", dtype=np.float64):
+        """A :class:`navlab.core.streams.NpyStream` for the variable ``name`` of ``shape``."""
+        from navlab.core.streams import NpyStream
+        _check_variable(name, np.zeros(0, dtype))
+        checkpoint(f"stream {name}.npy")
+        s = NpyStream(self._claim(name, shape, dtype, unit), shape, dtype)
+        self._streams[name] = s
+        return s
+
+    def commit(self, meta: Mapping | None = None) -> Path:
+        """Finish every stream and write ``index.json``; returns the store folder."""
+        for s in self._streams.values():
+            s.finish()
+        self._streams = {}
+        index = {
+            "format": FORMAT, "version": VERSION, "store": self.store,
+            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "variables": self._vars, "meta": dict(meta or {}),
+        }
+        checkpoint(f"save {INDEX}")
+        (self.root / INDEX).write_text(json.dumps(index, indent=1, default=_json_default),
+                                       encoding="utf-8")
+        _fsync_file(self.root / INDEX)
+        fsync_dir(self.root)
+        return self.root
+
+    def discard(self) -> None:
+        for s in self._streams.values():
+            s.discard()
+        self._streams = {}
+
+
 def _prepare(variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None,
-             meta: Mapping | None, store: str) -> tuple[dict, str]:
-    """Checked arrays and the index text of a store (errors before anything is written)."""
+             meta: Mapping | None) -> tuple[dict, dict]:
+    """Checked arrays and units of a store (errors before anything is written)."""
     units = dict(units or {})
     unknown = set(units) - set(variables)
     if unknown:
         raise ValueError(f"units for variables that are not saved: {sorted(unknown)}")
-    arrays = {}
-    for name, value in variables.items():
-        if not isinstance(name, str) or not _NAME.match(name):
-            raise ValueError(f"variable name {name!r} is not an identifier")
-        a = np.asarray(value)
-        if a.dtype.hasobject or a.dtype.kind not in "biufc":
-            raise ValueError(f"{name}: dtype {a.dtype} cannot be stored (numbers and booleans only)")
-        arrays[name] = a
-    index = {
-        "format": FORMAT, "version": VERSION, "store": store,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "variables": {n: {"shape": list(a.shape), "dtype": a.dtype.str, "unit": str(units.get(n, ""))}
-                      for n, a in arrays.items()},
-        "meta": dict(meta or {}),
-    }
-    return arrays, json.dumps(index, indent=1, default=_json_default)
+    arrays = {name: _check_variable(name, value) for name, value in variables.items()}
+    json.dumps(dict(meta or {}), default=_json_default)      # fail before writing anything
+    return arrays, units
 
 
 def write_store(folder, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
@@ -85,19 +147,11 @@ def write_store(folder, variables: Mapping[str, np.ndarray], units: Mapping[str,
     """Write a results store (``.npy`` per variable + ``index.json``, fsynced) into the new or
     empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).  Arguments
     as :func:`save_results`.  Returns ``folder``."""
-    arrays, index_text = _prepare(variables, units, meta, store)
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    for name, a in arrays.items():
-        path = folder / f"{name}.npy"
-        checkpoint(f"save {path.name}")
-        np.save(path, a, allow_pickle=False)
-        _fsync_file(path)
-    checkpoint(f"save {INDEX}")
-    (folder / INDEX).write_text(index_text, encoding="utf-8")
-    _fsync_file(folder / INDEX)
-    fsync_dir(folder)
-    return folder
+    arrays, units = _prepare(variables, units, meta)
+    with StoreWriter(folder, store) as w:
+        for name, a in arrays.items():
+            w.add(name, a, units.get(name, ""))
+        return w.commit(meta)
 
 
 def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
@@ -110,7 +164,7 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
     replaced as one unit (navlab.core.staging.replace_folder).  Returns the store path.
     """
     root = results_dir(workdir, store)
-    _prepare(variables, units, meta, store)            # refuse bad input before touching disk
+    _prepare(variables, units, meta)                   # refuse bad input before touching disk
     with replace_folder(root) as stage:
         write_store(stage.path, variables, units, meta, store)
         stage.commit({"store": store})

@@ -45,7 +45,7 @@ from pathlib import Path
 
 from navlab.core.errors import NavlabError
 
-__all__ = ["MARKER", "atomic_write", "write_temp", "replace_folder", "Stage", "recover",
+__all__ = ["MARKER", "atomic_write", "write_temp", "open_temp", "replace_folder", "Stage", "recover",
            "read_marker", "drop_marker", "new_run_id", "checkpoint", "copy_file", "fsync_dir"]
 
 #: The file in a replaced folder that says which run it holds (JSON; written last).
@@ -107,6 +107,23 @@ def _fsync_path(path) -> None:
 def fsync_dir(folder) -> None:
     """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
     _fsync_path(folder)
+
+
+def open_temp(path):
+    """A new temporary file beside ``path`` opened for binary writing, with the mode
+    ``open(path, 'w')`` would give (0666 & ~umask): returns ``(file object, temporary path)``
+    (a file written in pieces; the caller fsyncs, closes and renames it, or deletes it)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    checkpoint(f"open {path.name}")
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        os.chmod(tmp, 0o666 & ~_umask())
+    except BaseException:
+        os.close(fd)
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return os.fdopen(fd, "wb"), Path(tmp)
 
 
 def write_temp(path, data) -> Path:

@@ -12,8 +12,8 @@ from navlab.core import datafiles
 from navlab.core.datafiles import SensorData
 from navlab.sensors import registry
 
-__all__ = ["present_sensors", "read_sensor", "write_sensor", "sensor_file_names", "stale_sensors",
-           "sensor_limits", "SensorData"]
+__all__ = ["present_sensors", "read_sensor", "write_sensor", "check_sensor", "sensor_file_names",
+           "stale_sensors", "sensor_limits", "SensorData"]
 
 
 def _files(sensor: str):
@@ -53,6 +53,13 @@ def write_sensor(data_dir, sensor: str, tv, **arrays) -> list[Path]:
     sav_delta_v_acc_m=...)``), (N, k) or (N,), units as in D.2."""
     name, (tvf, meas) = _files(sensor)
     return datafiles.write_group(data_dir, name, tvf, meas, tv, arrays, sensor_limits(name))
+
+
+def check_sensor(data_dir, sensor: str, tv, **arrays) -> list[tuple[Path, object]]:
+    """:func:`write_sensor`'s checks (shapes, finite values, the physical ranges) without writing:
+    the ``[(path in data_dir, array), ...]`` to write (a run that writes its files in pieces)."""
+    name, (tvf, meas) = _files(sensor)
+    return datafiles.check_group(data_dir, name, tvf, meas, tv, arrays, sensor_limits(name))
 
 
 def stale_sensors(data_dir, written) -> list[tuple[str, list[str]]]:

@@ -17,7 +17,8 @@ import numpy as np
 
 from navlab.core.errors import ConfigError, DataFileError
 
-__all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps", "sensor_steps",
+__all__ = ["constant_rate_times", "desired_tv_path", "read_desired_tv", "nearest_steps",
+           "nearest_grid_steps", "sensor_steps",
            "make_sensor_tv", "make_and_save_sensor_tv", "parse_tv_intervals"]
 
 
@@ -35,17 +36,22 @@ def nearest_steps(t_grid: np.ndarray, desired) -> np.ndarray:
     t_N + h/2]`` are ignored (guide 5.1.1).
     """
     t_grid = np.asarray(t_grid, float)
+    return nearest_grid_steps(t_grid[0], t_grid[1] - t_grid[0], len(t_grid), desired)
+
+
+def nearest_grid_steps(t0: float, h: float, n_epochs: int, desired) -> np.ndarray:
+    """:func:`nearest_steps` on the grid ``t0 + k h`` (k = 0..n_epochs-1) without the grid."""
     d = np.asarray(desired, float).ravel()
-    h = t_grid[1] - t_grid[0]
     d = d[np.isfinite(d)]
-    k = np.rint((d - t_grid[0]) / h)
-    k = k[(k >= 0) & (k <= len(t_grid) - 1)].astype(np.int64)
+    k = np.rint((d - t0) / h)
+    k = k[(k >= 0) & (k <= n_epochs - 1)].astype(np.int64)
     return np.unique(k)
 
 
-def sensor_steps(t_grid: np.ndarray, desired, sensor: str, *, h_sensor: float | None = None,
-                 file=None, where=(None, None)) -> np.ndarray:
-    """:func:`nearest_steps`, warning (NavlabWarning) when the measurements do not come at the
+def sensor_steps(t0: float, h: float, n_epochs: int, desired, sensor: str, *,
+                 h_sensor: float | None = None, file=None, where=(None, None)) -> np.ndarray:
+    """:func:`nearest_grid_steps` on the simulator grid ``t0 + k h`` [s] (k = 0..n_epochs-1),
+    warning (NavlabWarning) when the measurements do not come at the
     desired times: desired times between simulator epochs are rounded to the nearest one (a
     constant ``h_sensor`` that is not a whole multiple of h gives irregular steps: h = 0.1 s,
     h_DVL = 0.25 s measures at 0, 0.2, 0.5, 0.8, 1.0 s), several on one epoch give one
@@ -54,20 +60,19 @@ def sensor_steps(t_grid: np.ndarray, desired, sensor: str, *, h_sensor: float | 
     (``<sensor>_tv_desired.txt``).
     """
     from navlab.core.errors import warn
-    k = nearest_steps(t_grid, desired)
-    t_grid = np.asarray(t_grid, float)
+    h = float(h)
+    k = nearest_grid_steps(t0, h, n_epochs, desired)
     d = np.asarray(desired, float).ravel()
     d = d[np.isfinite(d)]
-    h = float(t_grid[1] - t_grid[0])
-    kf = (d - t_grid[0]) / h
-    inside = (np.rint(kf) >= 0) & (np.rint(kf) <= len(t_grid) - 1)
+    kf = (d - t0) / h
+    inside = (np.rint(kf) >= 0) & (np.rint(kf) <= n_epochs - 1)
     off = np.abs(kf[inside] - np.rint(kf[inside])) * h
     rounded = int((off > 1e-9 * max(h, 1.0)).sum())
     merged = int(inside.sum()) - k.size
     if h_sensor is not None:
         key = f"h_{sensor}"
         if rounded:
-            steps = np.unique(np.round(np.diff(t_grid[k]), 9)) if k.size > 1 else np.zeros(0)
+            steps = np.unique(np.round(np.diff(t0 + h * k), 9)) if k.size > 1 else np.zeros(0)
             listing = " and ".join(f"{v:g}" for v in steps[:4]) + (" ..." if steps.size > 4 else "")
             warn(f"{key} = {h_sensor:g} s is not a whole multiple of the simulator step h = {h:g} s: "
                  f"the {sensor} times are rounded to the nearest simulator step, so its time steps "
@@ -88,7 +93,7 @@ def sensor_steps(t_grid: np.ndarray, desired, sensor: str, *, h_sensor: float | 
              f"{k.size} measurements instead of {int(inside.sum())} (h = {h:g} s)", file=file)
     if (~inside).sum():
         warn(f"{int((~inside).sum())} desired {sensor} times are outside the run "
-             f"({t_grid[0]:g} to {t_grid[-1]:g} s): ignored (guide 5.1.1)", file=file)
+             f"({t0:g} to {t0 + h * (n_epochs - 1):g} s): ignored (guide 5.1.1)", file=file)
     return k
 
 

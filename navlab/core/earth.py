@@ -7,6 +7,9 @@ in the angular velocity of L relative to E).  Units: metres, seconds, radians.
 Sources: NIMA TR8350.2 (3rd ed., 2000) for the constants, Somigliana's closed formula and the
 height series of normal gravity; navigation-reference.md sections 3 (table of test values).
 The numba versions used in the per-sample loops are in :mod:`navlab.core.kernels`.
+
+The examples' values are analytic (``R_N = a`` at the equator, ``R_M = R_N = a^2/b`` at the poles,
+the transport rate ``v/R``) or TR8350.2's (normal gravity, navigation-reference.md table).
 """
 
 from __future__ import annotations
@@ -37,13 +40,25 @@ def radii_of_curvature(sin2_lat):
 
     Parameters
     ----------
-    sin2_lat : sin^2 of the geodetic latitude, scalar or array (for an n-vector in NavLab E axes
-        this is ``n_E[..., 0]**2``) [-].
+    sin2_lat : float or array_like
+        sin^2 of the geodetic latitude [-] (for an n-vector in NavLab E axes this is
+        ``n_E[..., 0]**2``).
 
     Returns
     -------
-    (R_M, R_N) : meridian radius (north direction) ``a(1-e2)/(1-e2 sin^2 lat)^1.5`` and prime
-        vertical radius (east direction) ``a/sqrt(1-e2 sin^2 lat)``, same shape as the input [m].
+    R_M : float or ndarray
+        Meridian radius of curvature (north direction) ``a(1-e2)/(1-e2 sin^2 lat)^1.5`` [m], the
+        shape of ``sin2_lat``.
+    R_N : float or ndarray
+        Prime-vertical radius of curvature (east direction) ``a/sqrt(1-e2 sin^2 lat)`` [m].
+
+    Examples
+    --------
+    At the equator ``R_N = a`` and ``R_M = a(1 - e2)``; at the poles both are ``a^2/b``:
+
+    >>> R_M, R_N = radii_of_curvature(np.array([0.0, 1.0]))
+    >>> print(R_M.round(4), R_N.round(4))
+    [6335439.3273 6399593.6258] [6378137.     6399593.6258]
     """
     s2 = np.asarray(sin2_lat, dtype=float)
     W2 = 1.0 - WGS84_E2 * s2
@@ -66,12 +81,26 @@ def normal_gravity(sin2_lat, z):
 
     Parameters
     ----------
-    sin2_lat : sin^2 of the geodetic latitude, scalar or array [-].
-    z : depth below the ellipsoid (positive down), broadcast with ``sin2_lat`` [m].
+    sin2_lat : float or array_like
+        sin^2 of the geodetic latitude [-].
+    z : float or array_like
+        Depth below the ellipsoid (positive down) [m], broadcast with ``sin2_lat``.
 
     Returns
     -------
-    gamma : normal gravity magnitude, broadcast shape [m/s^2].
+    gamma : float or ndarray
+        Normal gravity magnitude [m/s^2], the broadcast shape.
+
+    Examples
+    --------
+    TR8350.2's values at latitudes 0, 30, 45, 60 and 90 deg, on the ellipsoid and 1000 m above
+    it:
+
+    >>> sin2_lat = np.sin(np.deg2rad([0.0, 30.0, 45.0, 60.0, 90.0])) ** 2
+    >>> print(" ".join(f"{g:.10f}" for g in normal_gravity(sin2_lat, 0.0)))
+    9.7803253359 9.7932472692 9.8061977694 9.8191769531 9.8321849379
+    >>> print(" ".join(f"{g:.10f}" for g in normal_gravity(sin2_lat, -1000.0)))
+    9.7772383665 9.7901613693 9.8031129436 9.8160932060 9.8291022740
     """
     s2 = np.asarray(sin2_lat, dtype=float)
     h = -np.asarray(z, dtype=float)
@@ -97,13 +126,27 @@ def omg_EL_L(R_EL, v_EB_L, z):
 
     Parameters
     ----------
-    R_EL : (N, 3, 3) or (3, 3) rotation matrix from L to E (NavLab E axes) [-].
-    v_EB_L : (N, 3) or (3,) velocity of B relative to E, decomposed in L [m/s].
-    z : (N,) or scalar depth (positive down) [m].
+    R_EL : (N, 3, 3) or (3, 3) array_like
+        Rotation matrix from L to E (NavLab E axes) [-].
+    v_EB_L : (N, 3) or (3,) array_like
+        Velocity of B relative to E, decomposed in L [m/s].
+    z : (N,) array_like or float
+        Depth (positive down) [m].
 
     Returns
     -------
-    omg_EL_L : (N, 3) or (3,) angular velocity of L relative to E, in L [rad/s]; z component 0.
+    omg_EL_L : (N, 3) or (3,) ndarray
+        Angular velocity of L relative to E, decomposed in L [rad/s]; z component 0.
+
+    Examples
+    --------
+    At lat = lon = 0 with wander azimuth 0 (``R_EL = I``), 100 m/s north and 100 m/s east on the
+    ellipsoid: ``[v_E/R_N, -v_N/R_M, 0]`` with the equator's radii:
+
+    >>> omg_EL_L(np.eye(3), [100.0, 100.0, 0.0], 0.0)
+    array([ 1.56785594e-05, -1.57842250e-05,  0.00000000e+00])
+    >>> print(f"{100.0 / WGS84_A:.8e} {-100.0 / (WGS84_A * (1.0 - WGS84_E2)):.8e}")
+    1.56785594e-05 -1.57842250e-05
     """
     R = np.asarray(R_EL, dtype=float)
     v = np.asarray(v_EB_L, dtype=float)
@@ -132,13 +175,19 @@ def omg_EL_L_from_wa(v_EB_L, lat, wa, z):
 
     Parameters
     ----------
-    v_EB_L : (N, 3) or (3,) velocity relative to E in L [m/s].
-    lat : geodetic latitude [rad]; wa : wander azimuth angle (north to L x, about L z) [rad];
-    z : depth [m]; all broadcast over N.
+    v_EB_L : (N, 3) or (3,) array_like
+        Velocity of B relative to E, decomposed in L [m/s].
+    lat : (N,) array_like or float
+        Geodetic latitude [rad].
+    wa : (N,) array_like or float
+        Wander azimuth angle (north to L x, about L z) [rad].
+    z : (N,) array_like or float
+        Depth (positive down) [m].  ``lat``, ``wa`` and ``z`` broadcast over N.
 
     Returns
     -------
-    omg_EL_L : (N, 3) or (3,) [rad/s].
+    omg_EL_L : (N, 3) or (3,) ndarray
+        Angular velocity of L relative to E, decomposed in L [rad/s]; z component 0.
     """
     v = np.asarray(v_EB_L, dtype=float)
     lat = np.asarray(lat, dtype=float)

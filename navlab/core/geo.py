@@ -8,6 +8,9 @@ conversions are the core's (:mod:`navlab.core.nvector`, Gade 2010), re-exported 
 Long runs (5 h at 100 Hz: 1.8 million samples) are interpolated with :class:`Interpolator`: the
 bracketing samples and weights are found once (one ``searchsorted``) and reused for every column
 of every quantity, instead of one binary search per column.
+
+The examples' values are Gade (2010) example 1 (``nvector`` 1.2.0 gives the same) and exact
+linear interpolation.
 """
 
 from __future__ import annotations
@@ -51,8 +54,33 @@ def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
     ``p_AB_N = R_EN(n_EA_E)^T (p_EB_E - p_EA_E)`` exactly as
     :func:`navlab.core.nvector.n_EA_E_and_n_EB_E2p_AB_N` (Gade 2010 example 1, WGS-84), as a numba
     loop so that millions of epochs cost milliseconds: ``N_y = (0, -n_z, n_y)/hypot(n_y, n_z)``
-    (``(0, 1, 0)`` at a pole), ``N_z = -n_EA_E``, ``N_x = N_y x N_z``.  ``n_EA_E`` (N, 3) or (3,),
-    ``n_EB_E`` (N, 3) or (3,); depths [m] scalars or (N,).
+    (``(0, 1, 0)`` at a pole), ``N_z = -n_EA_E``, ``N_x = N_y x N_z``.
+
+    Parameters
+    ----------
+    n_EA_E : (N, 3) or (3,) array_like
+        Unit n-vector(s) of A in E [-].
+    n_EB_E : (N, 3) or (3,) array_like
+        Unit n-vector(s) of B in E [-]; a single vector is used for every epoch.
+    z_A : (N,) array_like or float
+        Depth(s) of A [m] (positive down).
+    z_B : (N,) array_like or float
+        Depth(s) of B [m] (positive down).
+
+    Returns
+    -------
+    p_AB_N : (N, 3) ndarray
+        Vector from A to B decomposed in N at A (north, east, down) [m]; (1, 3) when both
+        n-vectors are single.
+
+    Examples
+    --------
+    Gade (2010) example 1: A at lat 1 deg, lon 2 deg, depth 3 m; B at lat 4 deg, lon 5 deg,
+    depth 6 m:
+
+    >>> from navlab.core.nvector import rad
+    >>> p_AB_N(lat_long2n_E(rad(1.0), rad(2.0)), lat_long2n_E(rad(4.0), rad(5.0)), 3.0, 6.0)
+    array([[331730.23478089, 332997.87498927,  17404.27136194]])
     """
     nb = np.atleast_2d(np.asarray(n_EB_E, dtype=float))
     na = np.atleast_2d(np.asarray(n_EA_E, dtype=float))
@@ -67,8 +95,31 @@ def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
 
 
 def n_E2M(n_E, z, n_M0_E):
-    """Position in the M frame (north, east, down) [m] (N, 3): origin at the Earth's surface
-    below ``n_M0_E`` (the first position of the run), axes NED there (guide Table A.1)."""
+    """Position in the M frame (north, east, down): origin at the Earth's surface below
+    ``n_M0_E`` (the first position of the run), axes NED there (guide Table A.1).
+
+    Parameters
+    ----------
+    n_E : (N, 3) or (3,) array_like
+        Unit n-vector(s) of the positions in E [-].
+    z : (N,) array_like or float
+        Their depths [m] (positive down).
+    n_M0_E : (3,) array_like
+        Unit n-vector of M's origin in E [-] (its depth is 0: on the ellipsoid).
+
+    Returns
+    -------
+    p_MB_M : (N, 3) ndarray
+        Positions relative to M's origin, decomposed in M (north, east, down) [m].
+
+    Examples
+    --------
+    The first position itself, at 50 m depth, is 50 m straight below M's origin:
+
+    >>> n_M0_E = lat_long2n_E(np.deg2rad(60.0), np.deg2rad(10.0))
+    >>> n_E2M(n_M0_E, 50.0, n_M0_E).round(6)
+    array([[ 0.,  0., 50.]])
+    """
     return p_AB_N(n_M0_E, n_E, 0.0, z)
 
 
@@ -121,6 +172,19 @@ class Interpolator:
     The bracketing samples and weights are found once (a forward walk for sorted queries); each
     call then costs one pass per column.  A query equal to a sample time returns that sample
     exactly.  Outside ``[t[0], t[-1]]`` the result is NaN (no extrapolation).
+
+    Parameters
+    ----------
+    t_new : array_like
+        Query times [s], any shape (sorted queries are fastest).
+    t : (N,) array_like
+        Sample times [s], strictly increasing.
+
+    Examples
+    --------
+    >>> f = Interpolator([0.5, 2.5], [0.0, 1.0, 2.0])
+    >>> f([0.0, 10.0, 30.0])
+    array([ 5., nan])
     """
 
     def __init__(self, t_new, t):
@@ -135,7 +199,18 @@ class Interpolator:
             _bracket(t, tq, self.i0, self.i1, self.w)
 
     def __call__(self, y):
-        """``y`` (N,) or (N, k) at ``t`` -> values at ``t_new`` (NaN outside)."""
+        """The values of ``y`` at ``t_new`` (NaN outside ``[t[0], t[-1]]``).
+
+    Parameters
+    ----------
+    y : (N,) or (N, ...) array_like
+        Samples at ``t``, any unit.
+
+    Returns
+    -------
+    ndarray
+        ``t_new.shape + y.shape[1:]``, unit of ``y``.
+    """
         y = np.asarray(y, dtype=float)
         tail = y.shape[1:]
         y2 = np.ascontiguousarray(y.reshape(y.shape[0], -1))
@@ -148,19 +223,83 @@ class Interpolator:
 
 
 def interp(t_new, t, y):
-    """Linear interpolation of ``y`` (N,) or (N, k) given at ``t`` to the times ``t_new``.
-    Outside ``[t[0], t[-1]]`` the result is NaN (no extrapolation)."""
+    """Linear interpolation of ``y`` given at ``t`` to the times ``t_new`` (:class:`Interpolator`).
+
+    Outside ``[t[0], t[-1]]`` the result is NaN (no extrapolation).
+
+    Parameters
+    ----------
+    t_new : array_like
+        Query times [s], any shape.
+    t : (N,) array_like
+        Sample times [s], strictly increasing.
+    y : (N,) or (N, k) array_like
+        Samples at ``t``, any unit.
+
+    Returns
+    -------
+    ndarray
+        ``t_new.shape + y.shape[1:]``, unit of ``y``.
+
+    Examples
+    --------
+    >>> interp([0.5, 1.5, 3.0], [0.0, 1.0, 2.0], [0.0, 10.0, 30.0])
+    array([ 5., 20., nan])
+    """
     return Interpolator(t_new, t)(y)
 
 
 def interp_angle(t_new, t, a, *, unwrapped=False):
-    """Interpolate angles [rad] (unwrapped first, so 359 deg -> 1 deg passes through 0);
-    result wrapped to (-pi, pi].  ``unwrapped``: ``a`` is already unwrapped."""
+    """Interpolate angles (unwrapped first, so 359 deg -> 1 deg passes through 0).
+
+    Parameters
+    ----------
+    t_new : array_like
+        Query times [s].
+    t : (N,) array_like
+        Sample times [s], strictly increasing.
+    a : (N,) or (N, k) array_like
+        Angles at ``t`` [rad] (unwrapped along axis 0 with ``numpy.unwrap``).
+    unwrapped : bool
+        ``a`` is already unwrapped: interpolate it as it is.
+
+    Returns
+    -------
+    ndarray
+        Interpolated angles wrapped to (-pi, pi] [rad]; NaN outside ``[t[0], t[-1]]``.
+
+    Examples
+    --------
+    >>> np.rad2deg(interp_angle([0.25, 0.5], [0.0, 1.0], np.deg2rad([358.0, 2.0])))
+    array([-1.,  0.])
+    """
     a = np.asarray(a, dtype=float)
     return wrap_pi(interp(t_new, t, a if unwrapped else np.unwrap(a)))
 
 
 def interp_n_E(t_new, t, n_E):
-    """Interpolate n-vectors componentwise and renormalise (singular free)."""
+    """Interpolate n-vectors componentwise and renormalise (singular free).
+
+    Parameters
+    ----------
+    t_new : (M,) array_like
+        Query times [s].
+    t : (N,) array_like
+        Sample times [s], strictly increasing.
+    n_E : (N, 3) array_like
+        Unit n-vectors in E at ``t`` [-].
+
+    Returns
+    -------
+    n_E : (M, 3) ndarray
+        Unit n-vectors in E at ``t_new`` [-]; NaN outside ``[t[0], t[-1]]``.
+
+    Examples
+    --------
+    Halfway between (lat 0, lon 0) and (lat 0, lon 90 deg) is (lat 0, lon 45 deg):
+
+    >>> interp_n_E([0.5], [0.0, 1.0], lat_long2n_E(0.0, np.deg2rad([0.0, 90.0])))
+    array([[ 0.        ,  0.70710678, -0.70710678]])
+    """
     n = interp(t_new, t, n_E)
     return n / np.linalg.norm(n, axis=1, keepdims=True)

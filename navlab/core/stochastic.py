@@ -4,6 +4,10 @@ First-order Markov process (guide eq. 4.1): ``x_dot = -x/T + w`` with stationary
 deviation ``std`` and time constant ``T`` [s]; exact discretisation over ``dt`` (reference
 section 5): ``x_{k+1} = a x_k + std sqrt(1 - a^2) n_k``, ``a = exp(-dt/T)``, ``n_k ~ N(0, 1)``.
 ``T = inf`` is a random constant, ``T = 0`` white noise.  Units are those of ``std``; times in s.
+
+The examples' values are analytic: ``exp(-dt/T)``, ``std sqrt(1 - exp(-2 dt/T))``, the Van Loan
+result of a double integrator ``q [[dt^3/3, dt^2/2], [dt^2/2, dt]]``, the stationary std and
+autocorrelation ``exp(-tau/T)`` of a simulated process.
 """
 
 from __future__ import annotations
@@ -18,13 +22,33 @@ def markov_coefficients(std, T, dt):
 
     Parameters
     ----------
-    std : stationary standard deviation (any unit); T : time constant [s] (``inf``: random
-        constant, ``0``: white noise); dt : time step [s].  All broadcast.
+    std : float or array_like
+        Stationary standard deviation (any unit).
+    T : float or array_like
+        Time constant [s] (``inf``: random constant, ``0``: white noise).
+    dt : float or array_like
+        Time step [s].  ``std``, ``T`` and ``dt`` broadcast.
 
     Returns
     -------
-    (a, std_drive) : ``a = exp(-dt/T)``, ``std_drive = std sqrt(1 - a^2)`` (computed as
-        ``std sqrt(-expm1(-2 dt/T))``, accurate also for dt << T).
+    a : float or ndarray
+        Transition coefficient ``exp(-dt/T)`` [-] (float when all inputs are scalars).
+    std_drive : float or ndarray
+        Driving-noise std ``std sqrt(1 - a^2)``, computed as ``std sqrt(-expm1(-2 dt/T))``
+        (accurate also for dt << T), unit of ``std``.
+
+    Examples
+    --------
+    >>> a, std_drive = markov_coefficients(2.0, 100.0, 1.0)
+    >>> print(f"{a:.12f} {std_drive:.12f}")
+    0.990049833749 0.281434373830
+    >>> print(f"{np.exp(-0.01):.12f} {2.0 * np.sqrt(1.0 - np.exp(-0.02)):.12f}")
+    0.990049833749 0.281434373830
+
+    A random constant (T = inf) and white noise (T = 0):
+
+    >>> markov_coefficients(2.0, np.inf, 1.0), markov_coefficients(2.0, 0.0, 1.0)
+    ((1.0, 0.0), (0.0, 2.0))
     """
     std = np.asarray(std, dtype=float)
     T = np.asarray(T, dtype=float)
@@ -57,17 +81,43 @@ def simulate_markov(std, T, dt, rng, n, x0=None):
 
     Parameters
     ----------
-    std : stationary std, scalar or (m,) for m independent columns (any unit).
-    T : time constant(s) [s], scalar or (m,); ``inf`` gives a random constant, 0 white noise.
-    dt : sample interval [s], scalar, or (n,) with ``dt[k] = t[k] - t[k-1]`` (``dt[0]`` unused),
-        e.g. ``np.diff(tv, prepend=tv[0])``.
-    rng : numpy.random.Generator.
-    n : number of samples.
-    x0 : start value(s), scalar or (m,); default a stationary draw ``N(0, std^2)``.
+    std : float or (m,) array_like
+        Stationary std of each of m independent columns (any unit).
+    T : float or (m,) array_like
+        Time constant(s) [s]; ``inf`` gives a random constant, 0 white noise.
+    dt : float or (n,) array_like
+        Sample interval [s]: a scalar, or ``dt[k] = t[k] - t[k-1]`` (``dt[0]`` unused), e.g.
+        ``np.diff(tv, prepend=tv[0])``.
+    rng : numpy.random.Generator
+        Source of the normal draws.
+    n : int
+        Number of samples.
+    x0 : float or (m,) array_like, optional
+        Start value(s); default a stationary draw ``N(0, std^2)``.
 
     Returns
     -------
-    x : (n,) if std and T are scalars, else (n, m); unit of ``std``.
+    x : (n,) or (n, m) ndarray
+        The process, (n,) if ``std`` and ``T`` are scalars; unit of ``std``.
+
+    Raises
+    ------
+    ValueError
+        ``dt`` is an array whose length is not ``n``.
+
+    Examples
+    --------
+    A random constant keeps its start value:
+
+    >>> simulate_markov(1.0, np.inf, 0.1, np.random.default_rng(1), 4, x0=2.5)
+    array([2.5, 2.5, 2.5, 2.5])
+
+    A long run has the stationary std and the autocorrelation ``exp(-tau/T)`` (here tau = T):
+
+    >>> x = simulate_markov(1.0, 1.0, 0.1, np.random.default_rng(1), 200000)
+    >>> print(round(float(np.std(x)), 1), round(float(np.corrcoef(x[:-10], x[10:])[0, 1]), 1),
+    ...       round(float(np.exp(-1.0)), 1))
+    1.0 0.4 0.4
     """
     std = np.asarray(std, dtype=float)
     T = np.asarray(T, dtype=float)
@@ -104,12 +154,41 @@ def van_loan(F, G, Qc, dt):
 
     Parameters
     ----------
-    F : (n, n) system matrix [1/s]; G : (n, p) noise input matrix; Qc : (p, p) spectral density,
-        or (p,) its diagonal, or a scalar; dt : time step [s].
+    F : (n, n) array_like or float
+        System matrix [1/s].
+    G : (n, p) array_like
+        Noise input matrix (reshaped to n rows).
+    Qc : (p, p) or (p,) array_like or float
+        Spectral density of w (a (p,) vector or a scalar is the diagonal), units of w^2 s.
+    dt : float
+        Time step [s].
 
     Returns
     -------
-    (Phi, Qd) : (n, n) transition matrix and (n, n) symmetric discrete process noise covariance.
+    Phi : (n, n) ndarray
+        Transition matrix ``expm(F dt)`` [-].
+    Qd : (n, n) ndarray
+        Discrete process noise covariance, symmetrised, units of x^2.
+
+    Examples
+    --------
+    A double integrator driven by white noise of density q (exact: ``Qd = q [[dt^3/3, dt^2/2],
+    [dt^2/2, dt]]``), here q = 0.5, dt = 2 s:
+
+    >>> Phi, Qd = van_loan([[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0], 0.5, 2.0)
+    >>> Phi
+    array([[1., 2.],
+           [0., 1.]])
+    >>> Qd
+    array([[1.33333333, 1.        ],
+           [1.        , 1.        ]])
+
+    A Markov state agrees with :func:`markov_coefficients`:
+
+    >>> Phi, Qd = van_loan(-1.0 / 100.0, 1.0, 2.0 * 2.0 ** 2 / 100.0, 1.0)
+    >>> a, std_drive = markov_coefficients(2.0, 100.0, 1.0)
+    >>> np.allclose([Phi[0, 0], Qd[0, 0]], [a, std_drive ** 2], rtol=1e-12, atol=0.0)
+    True
     """
     F = np.atleast_2d(np.asarray(F, dtype=float))
     n = F.shape[0]
@@ -131,6 +210,23 @@ def rms(x, axis=0):
     """Root mean square about zero, ignoring NaN: the guide's "std" (Appendix B, eq. B.2).
 
     ``sqrt(mean(x^2))`` over ``axis``; all-NaN (or empty) slices give NaN without a warning.
+
+    Parameters
+    ----------
+    x : array_like
+        Values (errors), any unit; NaN entries are left out.
+    axis : int or None
+        The axis to reduce (time, 0 by default); None for all elements.
+
+    Returns
+    -------
+    float or ndarray
+        The root mean square, unit of ``x``; ``x``'s shape without ``axis``.
+
+    Examples
+    --------
+    >>> print(rms([3.0, 4.0, np.nan]), np.sqrt((9.0 + 16.0) / 2.0))
+    3.5355339059327378 3.5355339059327378
     """
     x = np.asarray(x, dtype=float)
     sq = x * x

@@ -15,6 +15,8 @@ estimator's first nine states; docs/estimator.md derives everything):
 
 Compiled kernels (numba, cached) used by the estimator, the measurement models of the sensor
 registry, the plots and the batch statistics alike, so every part measures errors the same way.
+The examples check analytic values (the transport rate ``v/R`` at the equator) and that
+:func:`nav_error_many` inverts the feedback operator :func:`apply_error_jit` exactly.
 """
 
 from __future__ import annotations
@@ -45,10 +47,35 @@ EPS = slice(I_EPS, I_EPS + 3)
 
 @jit
 def transport_matrix(R_EL, z, C):
-    """C (2x2, 1/m): ``omg_EL_L_xy = C v_EB_L_xy`` (rad/s per m/s); also ``rho_xy = C dp_xy``.
+    """The transport-rate matrix C: ``omg_EL_L_xy = C v_EB_L_xy``; also ``rho_xy = C dp_xy``.
 
     Built from the singular-free transport rate (navlab.core.kernels.omg_EL_L_jit), which is linear
-    in the velocity.
+    in the velocity: column j is ``omg_EL_L_xy`` for a unit velocity along L's axis j.
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E (NavLab E axes) [-].
+    z : float
+        Depth [m] (positive down).
+    C : (2, 2) ndarray
+        Output, overwritten.
+
+    Returns
+    -------
+    C : (2, 2) ndarray
+        The same array, ``[[0, rho_N], [-rho_M, 0]]`` rotated by the wander azimuth,
+        ``rho = 1/(R + h)`` [1/m] (rad/s per m/s; rad per m).
+
+    Examples
+    --------
+    At lat = lon = 0, wander azimuth 0 (``R_EL = I``), on the ellipsoid:
+
+    >>> from navlab.core.earth import radii_of_curvature
+    >>> R_M, R_N = radii_of_curvature(0.0)
+    >>> C = transport_matrix(np.eye(3), 0.0, np.zeros((2, 2)))
+    >>> np.allclose(C, [[0.0, 1.0 / R_N], [-1.0 / R_M, 0.0]], rtol=1e-15, atol=0.0)
+    True
     """
     e = np.zeros(3)
     w = np.zeros(3)
@@ -63,8 +90,31 @@ def transport_matrix(R_EL, z, C):
 
 @jit
 def wander_and_tanlat(R_EL):
-    """(wander azimuth alpha [rad], tan(lat)) from R_EL (NavLab E axes), non-singular in alpha
-    except exactly at the poles (where north is undefined and alpha is taken relative to E y)."""
+    """Wander azimuth angle and tan(latitude) from R_EL (NavLab E axes).
+
+    Non-singular in alpha except exactly at the poles (``cos(lat) < 1e-15``: north is undefined
+    and alpha is taken relative to E y, as :func:`navlab.core.nvector.n_E2R_EN`).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-].
+
+    Returns
+    -------
+    alpha : float
+        Wander azimuth angle in (-pi, pi] [rad].
+    tanlat : float
+        tan of the geodetic latitude [-] (1e300 within 1e-300 of a pole).
+
+    Examples
+    --------
+    >>> from navlab.core.nvector import lat_long2n_E, n_E_and_wa2R_EL
+    >>> R_EL = n_E_and_wa2R_EL(lat_long2n_E(np.deg2rad(45.0), np.deg2rad(10.0)), np.deg2rad(30.0))
+    >>> alpha, tanlat = wander_and_tanlat(R_EL)
+    >>> print(f"{np.rad2deg(alpha):.10f} {tanlat:.10f}")
+    30.0000000000 1.0000000000
+    """
     nx = -R_EL[0, 2]
     ny = -R_EL[1, 2]
     nz = -R_EL[2, 2]
@@ -86,7 +136,22 @@ def wander_and_tanlat(R_EL):
 
 @jit
 def yaw_pitch_north(R_EL, R_LB):
-    """(yaw relative north, pitch) [rad] of the computed state; R_NB = Rz(alpha) R_LB."""
+    """Yaw relative north and pitch of a (computed) state: ``R_NB = Rz(alpha) R_LB``.
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-] (gives the wander azimuth alpha).
+    R_LB : (3, 3) ndarray
+        Rotation matrix from B to L [-].
+
+    Returns
+    -------
+    yaw_north : float
+        zyx yaw of B relative to north-east-down, in (-pi, pi] [rad].
+    pitch : float
+        zyx pitch [rad].
+    """
     alpha, _ = wander_and_tanlat(R_EL)
     ca, sa = math.cos(alpha), math.sin(alpha)
     r00 = ca * R_LB[0, 0] - sa * R_LB[1, 0]
@@ -97,9 +162,26 @@ def yaw_pitch_north(R_EL, R_LB):
 
 @jit
 def dp_xy_from_n_jit(R_EL, z, n_m):
-    """Horizontal position of the n-vector ``n_m`` relative to the computed position ``R_EL``, ``z``
-    [m, along L x/y]: exact inversion of ``n_m = R_EL exp([rho]x) (-e_z)``, ``rho = [C dp_xy, 0]``
-    (non-singular; (3,3), float [m], (3,) -> (2,))."""
+    """Horizontal position of the n-vector ``n_m`` relative to the computed position.
+
+    Exact inversion of ``n_m = R_EL exp([rho]x) (-e_z)``, ``rho = [C dp_xy, 0]`` with C the
+    :func:`transport_matrix` at ``R_EL``, ``z`` (non-singular, also at the poles).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Computed rotation matrix from L to E [-].
+    z : float
+        Computed depth [m] (positive down).
+    n_m : (3,) ndarray
+        Unit n-vector in E [-] (e.g. a position measurement ``n_EB_E``).
+
+    Returns
+    -------
+    dp_xy : (2,) ndarray
+        Horizontal position of ``n_m`` minus the computed one, along L x/y [m] (north/east when
+        the wander azimuth is 0).
+    """
     dn = R_EL.T @ n_m
     s = math.sqrt(dn[0] * dn[0] + dn[1] * dn[1])
     th = math.atan2(s, -dn[2])
@@ -121,8 +203,21 @@ def apply_error_jit(R_EL, z, R_LB, v_L, dx):
     """Correct one computed state in place with the error estimate dx[0:9] (true = computed + dx).
 
     ``R_EL <- R_EL exp([rho]x)``, ``rho = [C dp_xy, 0]``; ``z <- z + dz``;
-    ``R_LB <- exp(-[rho]x) exp([eps]x) R_LB``; ``v_L <- exp(-[rho]x) (v_L + dv)``.
-    z is a (1,) array.
+    ``R_LB <- exp(-[rho]x) exp([eps]x) R_LB``; ``v_L <- exp(-[rho]x) (v_L + dv)``
+    (the error-state definitions of the module docstring; docs/estimator.md).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-], corrected in place.
+    z : (1,) ndarray
+        Depth [m] (positive down), corrected in place.
+    R_LB : (3, 3) ndarray
+        Rotation matrix from B to L [-], corrected in place.
+    v_L : (3,) ndarray
+        Velocity v_EB_L [m/s], corrected in place.
+    dx : (>= 9,) ndarray
+        Error estimate; entries 0:9 are used: ``dp`` [m], ``dv`` [m/s], ``eps`` [rad], all in L.
     """
     C = np.zeros((2, 2))
     transport_matrix(R_EL, z[0], C)
@@ -145,8 +240,26 @@ def apply_error_jit(R_EL, z, R_LB, v_L, dx):
 
 @jit
 def apply_error_many(R_EL, z, R_LB, v_L, dx):
-    """Vectorised :func:`apply_error_jit` over N epochs ((N,3,3), (N,), (N,3,3), (N,3), (N,>=9));
-    returns corrected copies."""
+    """:func:`apply_error_jit` over N epochs; the inputs are not changed.
+
+    Parameters
+    ----------
+    R_EL : (N, 3, 3) ndarray
+        Rotation matrices from L to E [-].
+    z : (N,) ndarray
+        Depths [m] (positive down).
+    R_LB : (N, 3, 3) ndarray
+        Rotation matrices from B to L [-].
+    v_L : (N, 3) ndarray
+        Velocities v_EB_L [m/s].
+    dx : (N, >= 9) ndarray
+        Error estimates per epoch (columns 0:9: ``dp`` [m], ``dv`` [m/s], ``eps`` [rad], in L).
+
+    Returns
+    -------
+    R_EL, z, R_LB, v_L : ndarray
+        Corrected copies, shapes as the inputs.
+    """
     N = R_EL.shape[0]
     R1 = R_EL.copy()
     z1 = z.copy()
@@ -170,9 +283,49 @@ def apply_error_many(R_EL, z, R_LB, v_L, dx):
 def nav_error_many(R_EL_c, z_c, R_LB_c, v_L_c, n_E_t, z_t, R_EB_t, v_E_t):
     """True navigation error dx[0:9] (module docstring) of computed states against the truth.
 
-    Truth: n-vector n_E_t (N,3), depth z_t (N,), attitude R_EB_t (N,3,3), velocity v_E_t (N,3)
-    (v_EB_E).  Horizontal: exact inversion of ``n_t = R_EL_c exp([rho]x) (-e_z)``; the rest from
-    the definitions.  Returns (N, 9).
+    Horizontal: exact inversion of ``n_t = R_EL_c exp([rho]x) (-e_z)``
+    (:func:`dp_xy_from_n_jit`); the rest from the definitions.
+
+    Parameters
+    ----------
+    R_EL_c : (N, 3, 3) ndarray
+        Computed rotation matrices from L to E [-].
+    z_c : (N,) ndarray
+        Computed depths [m].
+    R_LB_c : (N, 3, 3) ndarray
+        Computed rotation matrices from B to L [-].
+    v_L_c : (N, 3) ndarray
+        Computed velocities v_EB_L [m/s].
+    n_E_t : (N, 3) ndarray
+        True n-vectors n_EB_E [-].
+    z_t : (N,) ndarray
+        True depths [m].
+    R_EB_t : (N, 3, 3) ndarray
+        True attitudes, rotation matrices from B to E [-].
+    v_E_t : (N, 3) ndarray
+        True velocities v_EB_E [m/s].
+
+    Returns
+    -------
+    dx : (N, 9) ndarray
+        True minus computed: ``dp`` [m], ``dv`` [m/s], ``eps`` [rad], decomposed in L_c.
+
+    Examples
+    --------
+    The inverse of the feedback operator: correcting a state by ``dx`` and measuring the error
+    of the original state against the result gives ``dx`` back:
+
+    >>> from navlab.core.nvector import lat_long2n_E, n_E_and_wa2R_EL
+    >>> from navlab.core.rotation import zyx2R
+    >>> n_E = lat_long2n_E(np.deg2rad([45.0]), np.deg2rad([10.0]))
+    >>> R_EL, z = n_E_and_wa2R_EL(n_E, np.deg2rad(30.0)), np.array([50.0])
+    >>> R_LB, v_L = zyx2R(np.deg2rad([70.0]), 0.1, -0.05), np.array([[2.0, 0.1, 0.0]])
+    >>> dx = np.array([[3.0, -4.0, 0.5, 0.1, -0.2, 0.05, 1e-3, -2e-3, 5e-3]])
+    >>> R_EL_t, z_t, R_LB_t, v_L_t = apply_error_many(R_EL, z, R_LB, v_L, dx)
+    >>> d = nav_error_many(R_EL, z, R_LB, v_L, -R_EL_t[:, :, 2], z_t, R_EL_t @ R_LB_t,
+    ...                    np.einsum("nij,nj->ni", R_EL_t, v_L_t))
+    >>> np.allclose(d, dx, rtol=0.0, atol=1e-9)
+    True
     """
     N = R_EL_c.shape[0]
     out = np.zeros((N, 9))
@@ -190,10 +343,23 @@ def nav_error_many(R_EL_c, z_c, R_LB_c, v_L_c, n_E_t, z_t, R_EB_t, v_E_t):
 
 
 def horizontal_dp_from_n(R_EL_c, z_c, n_E):
-    """Horizontal position difference [m, L_c x/y] of n-vector n_E from the computed position.
+    """Horizontal position difference of n-vectors n_E from the computed positions.
 
-    Non-singular (exact inversion of the horizontal rotation, module docstring); (N,3,3), (N,),
-    (N,3) -> (N,2).
+    Non-singular (exact inversion of the horizontal rotation, module docstring).
+
+    Parameters
+    ----------
+    R_EL_c : (N, 3, 3) ndarray
+        Computed rotation matrices from L to E [-].
+    z_c : (N,) ndarray
+        Computed depths [m].
+    n_E : (N, 3) ndarray
+        Unit n-vectors in E [-].
+
+    Returns
+    -------
+    dp_xy : (N, 2) ndarray
+        ``n_E``'s horizontal position minus the computed one, along L_c x/y [m].
     """
     N = R_EL_c.shape[0]
     eye = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
@@ -205,10 +371,19 @@ def horizontal_dp_from_n(R_EL_c, z_c, n_E):
 
 @jit
 def left_jacobian_so3_jit(phi, J):
-    """Left Jacobian of SO(3) at the rotation vector phi [rad]: ``exp([phi + d]x) =
-    exp([J d]x) exp([phi]x)`` to first order in d;
+    """Left Jacobian of SO(3) at the rotation vector phi.
+
+    ``exp([phi + d]x) = exp([J d]x) exp([phi]x)`` to first order in d;
     ``J = I + (1 - cos a)/a^2 [phi]x + (a - sin a)/a^3 [phi]x^2``, ``a = |phi|`` (series
-    below a = 1e-4)."""
+    below a = 1e-4).
+
+    Parameters
+    ----------
+    phi : (3,) ndarray
+        Rotation vector [rad].
+    J : (3, 3) ndarray
+        Output [-], overwritten with the Jacobian.
+    """
     a2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
     if a2 < 1e-8:
         c1 = 0.5 - a2 / 24.0

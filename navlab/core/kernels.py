@@ -30,7 +30,20 @@ jit = numba.njit(cache=True)
 # --- 3-vectors --------------------------------------------------------------------------------
 @jit
 def cross3(a, b, out):
-    """out = a x b (3-vectors, any unit)."""
+    """out = a x b (3-vectors, any unit).
+
+    Parameters
+    ----------
+    a, b : (3,) ndarray
+        The factors, any units.
+    out : (3,) ndarray
+        Output; may alias ``a`` or ``b`` (all components are computed before writing).
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``a x b`` (unit of a times unit of b).
+    """
     x = a[1] * b[2] - a[2] * b[1]
     y = a[2] * b[0] - a[0] * b[2]
     z = a[0] * b[1] - a[1] * b[0]
@@ -42,19 +55,54 @@ def cross3(a, b, out):
 
 @jit
 def dot3(a, b):
-    """Scalar product a . b of two 3-vectors."""
+    """Scalar product a . b of two 3-vectors.
+
+    Parameters
+    ----------
+    a, b : (3,) ndarray
+        The factors, any units.
+
+    Returns
+    -------
+    float
+        ``a . b`` (unit of a times unit of b).
+    """
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @jit
 def norm3(a):
-    """Euclidean norm |a| of a 3-vector."""
+    """Euclidean norm |a| of a 3-vector.
+
+    Parameters
+    ----------
+    a : (3,) ndarray
+        Any unit.
+
+    Returns
+    -------
+    float
+        ``|a|``, unit of ``a``.
+    """
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 
 @jit
 def add3(a, b, out):
-    """out = a + b (3-vectors; out may alias a or b)."""
+    """out = a + b (3-vectors; out may alias a or b).
+
+    Parameters
+    ----------
+    a, b : (3,) ndarray
+        The terms, one unit.
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``a + b``.
+    """
     out[0] = a[0] + b[0]
     out[1] = a[1] + b[1]
     out[2] = a[2] + b[2]
@@ -63,7 +111,20 @@ def add3(a, b, out):
 
 @jit
 def sub3(a, b, out):
-    """out = a - b (3-vectors; out may alias a or b)."""
+    """out = a - b (3-vectors; out may alias a or b).
+
+    Parameters
+    ----------
+    a, b : (3,) ndarray
+        The terms, one unit.
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``a - b``.
+    """
     out[0] = a[0] - b[0]
     out[1] = a[1] - b[1]
     out[2] = a[2] - b[2]
@@ -72,7 +133,22 @@ def sub3(a, b, out):
 
 @jit
 def axpy3(alpha, x, y, out):
-    """out = alpha * x + y (3-vectors, scalar alpha; out may alias x or y)."""
+    """out = alpha * x + y (3-vectors, scalar alpha; out may alias x or y).
+
+    Parameters
+    ----------
+    alpha : float
+        Scale factor (e.g. a time step [s]).
+    x, y : (3,) ndarray
+        Vectors; ``alpha x`` and ``y`` share a unit.
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``alpha x + y``.
+    """
     out[0] = alpha * x[0] + y[0]
     out[1] = alpha * x[1] + y[1]
     out[2] = alpha * x[2] + y[2]
@@ -82,7 +158,22 @@ def axpy3(alpha, x, y, out):
 # --- 3x3 matrices -----------------------------------------------------------------------------
 @jit
 def matvec3(R, v, out):
-    """out = R v (3x3 matrix times 3-vector, e.g. v_E = R_EL v_L)."""
+    """out = R v (3x3 matrix times 3-vector, e.g. v_E = R_EL v_L).
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Matrix (e.g. a rotation matrix R_AB [-]).
+    v : (3,) ndarray
+        Vector (e.g. decomposed in B), any unit.
+    out : (3,) ndarray
+        Output; may alias ``v``.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``R v``.
+    """
     x = R[0, 0] * v[0] + R[0, 1] * v[1] + R[0, 2] * v[2]
     y = R[1, 0] * v[0] + R[1, 1] * v[1] + R[1, 2] * v[2]
     z = R[2, 0] * v[0] + R[2, 1] * v[1] + R[2, 2] * v[2]
@@ -94,7 +185,22 @@ def matvec3(R, v, out):
 
 @jit
 def mattvec3(R, v, out):
-    """out = R^T v (transpose of a 3x3 matrix times 3-vector, e.g. v_L = R_EL^T v_E)."""
+    """out = R^T v (transpose of a 3x3 matrix times 3-vector, e.g. v_L = R_EL^T v_E).
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Matrix (e.g. a rotation matrix R_AB [-]).
+    v : (3,) ndarray
+        Vector (e.g. decomposed in A), any unit.
+    out : (3,) ndarray
+        Output; may alias ``v``.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, ``R^T v``.
+    """
     x = R[0, 0] * v[0] + R[1, 0] * v[1] + R[2, 0] * v[2]
     y = R[0, 1] * v[0] + R[1, 1] * v[1] + R[2, 1] * v[2]
     z = R[0, 2] * v[0] + R[1, 2] * v[1] + R[2, 2] * v[2]
@@ -106,7 +212,20 @@ def mattvec3(R, v, out):
 
 @jit
 def mat3mul(A, B, out):
-    """out = A B (3x3 matrices; out must not alias A or B)."""
+    """out = A B (3x3 matrices; out must not alias A or B).
+
+    Parameters
+    ----------
+    A, B : (3, 3) ndarray
+        The factors (e.g. R_EL and R_LB [-]).
+    out : (3, 3) ndarray
+        Output, distinct from ``A`` and ``B``.
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, ``A B``.
+    """
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
@@ -115,7 +234,20 @@ def mat3mul(A, B, out):
 
 @jit
 def mat3tmul(A, B, out):
-    """out = A^T B (3x3 matrices; out must not alias A or B)."""
+    """out = A^T B (3x3 matrices; out must not alias A or B).
+
+    Parameters
+    ----------
+    A, B : (3, 3) ndarray
+        The factors.
+    out : (3, 3) ndarray
+        Output, distinct from ``A`` and ``B``.
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, ``A^T B``.
+    """
     for i in range(3):
         for j in range(3):
             out[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
@@ -124,7 +256,20 @@ def mat3tmul(A, B, out):
 
 @jit
 def skew_jit(a, out):
-    """out = [a]x, the 3x3 skew-symmetric matrix with [a]x b = a x b."""
+    """out = [a]x, the 3x3 skew-symmetric matrix with [a]x b = a x b.
+
+    Parameters
+    ----------
+    a : (3,) ndarray
+        Vector, any unit (e.g. ``omg_IB_B`` [rad/s]).
+    out : (3, 3) ndarray
+        Output, overwritten (all nine entries).
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, unit of ``a``.
+    """
     out[0, 0] = 0.0
     out[0, 1] = -a[2]
     out[0, 2] = a[1]
@@ -145,6 +290,18 @@ def expm_skew_jit(phi, out):
     ``R = I + sin(t)/t [phi]x + (1-cos t)/t^2 [phi]x^2`` with ``t = |phi|``; the second coefficient
     is computed as ``0.5 (sin(t/2)/(t/2))^2`` (no cancellation) and both use Taylor series below
     t = 1e-4, so the result is accurate to round-off for any angle, including 0.
+
+    Parameters
+    ----------
+    phi : (3,) ndarray
+        Rotation vector [rad].
+    out : (3, 3) ndarray
+        Output, overwritten (all nine entries).
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, the rotation matrix [-].
     """
     x, y, z = phi[0], phi[1], phi[2]
     t2 = x * x + y * y + z * z
@@ -173,7 +330,20 @@ def expm_skew_jit(phi, out):
 
 @jit
 def rotvec2R_jit(phi, out):
-    """out = R(phi) = exp([phi]x): rotation vector [rad] to rotation matrix (same as expm_skew_jit)."""
+    """out = R(phi) = exp([phi]x): rotation vector to rotation matrix (same as expm_skew_jit).
+
+    Parameters
+    ----------
+    phi : (3,) ndarray
+        Rotation vector [rad].
+    out : (3, 3) ndarray
+        Output, overwritten.
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, the rotation matrix [-].
+    """
     return expm_skew_jit(phi, out)
 
 
@@ -185,6 +355,18 @@ def R2rotvec_jit(R, out):
     (well conditioned for small angles); for t > 2 pi/3 the axis comes from the symmetric part
     ``(R + R^T)/2 - cos(t) I = (1 - cos t) u u^T`` (well conditioned near pi), with the sign of
     ``u`` taken from ``v``.  At exactly t = pi the sign is arbitrary (both are valid).
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Rotation matrix [-].
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, the rotation vector phi [rad].
     """
     vx = 0.5 * (R[2, 1] - R[1, 2])
     vy = 0.5 * (R[0, 2] - R[2, 0])
@@ -229,6 +411,16 @@ def orthonormalize_jit(R):
     ``R (R^T R)^(-1/2)`` (the nearest rotation matrix).  The error ``e = |R^T R - I|`` falls as
     ``~0.75 e^2`` per step, so for the round-off drift of a strapdown loop (e < 1e-6) the result is
     orthonormal to round-off.  Cost about 60 flops.
+
+    Parameters
+    ----------
+    R : (3, 3) ndarray
+        Nearly orthonormal matrix [-], overwritten.
+
+    Returns
+    -------
+    R : (3, 3) ndarray
+        The same array, re-orthonormalised.
     """
     for _ in range(2):
         s00 = R[0, 0] * R[0, 0] + R[1, 0] * R[1, 0] + R[2, 0] * R[2, 0]
@@ -253,7 +445,20 @@ def orthonormalize_jit(R):
 
 @jit
 def zyx2R_jit(z, y, x, out):
-    """out = Rz(z) Ry(y) Rx(x): Euler angles yaw z, pitch y, roll x [rad] to R_NB (guide zyx2R)."""
+    """out = Rz(z) Ry(y) Rx(x): Euler angles yaw z, pitch y, roll x to R_NB (guide zyx2R).
+
+    Parameters
+    ----------
+    z, y, x : float
+        Yaw, pitch and roll [rad] (zyx order, as :func:`navlab.core.rotation.zyx2R`).
+    out : (3, 3) ndarray
+        Output, overwritten.
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, the rotation matrix R_AB (R_NB for yaw relative north) [-].
+    """
     cz, sz = math.cos(z), math.sin(z)
     cy, sy = math.cos(y), math.sin(y)
     cx, sx = math.cos(x), math.sin(x)
@@ -275,6 +480,18 @@ def radii_jit(sin2_lat):
     """(R_M, R_N) [m]: meridian (north) and prime-vertical (east) radii of curvature, WGS-84.
 
     Same as :func:`navlab.core.earth.radii_of_curvature`; ``sin2_lat = n_E[0]**2`` in NavLab E axes.
+
+    Parameters
+    ----------
+    sin2_lat : float
+        sin^2 of the geodetic latitude [-].
+
+    Returns
+    -------
+    R_M : float
+        Meridian radius of curvature [m].
+    R_N : float
+        Prime-vertical radius of curvature [m].
     """
     W2 = 1.0 - _E2 * sin2_lat
     R_N = _A / math.sqrt(W2)
@@ -287,6 +504,18 @@ def normal_gravity_jit(sin2_lat, z):
 
     Somigliana + TR8350.2 height series with h = -z (reference section 3); below the surface the
     series extrapolates the free-air gradient.  Same as :func:`navlab.core.earth.normal_gravity`.
+
+    Parameters
+    ----------
+    sin2_lat : float
+        sin^2 of the geodetic latitude [-].
+    z : float
+        Depth below the ellipsoid [m] (positive down).
+
+    Returns
+    -------
+    float
+        Normal gravity magnitude [m/s^2] (along the ellipsoid normal, down).
     """
     h = -z
     gamma0 = _GE * (1.0 + _K * sin2_lat) / math.sqrt(1.0 - _E2 * sin2_lat)
@@ -298,9 +527,24 @@ def normal_gravity_jit(sin2_lat, z):
 def omg_EL_L_jit(R_EL, v_EB_L, z, out):
     """out = omg_EL_L [rad/s], the wander-azimuth transport rate (z component 0), singular free.
 
-    R_EL (3x3, L to E, NavLab E axes), v_EB_L [m/s] velocity relative to E in L, z depth [m].
     Formula in :func:`navlab.core.earth.omg_EL_L` (no latitude / wander angle extraction; exact at the
     poles).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E (NavLab E axes) [-].
+    v_EB_L : (3,) ndarray
+        Velocity of B relative to E, decomposed in L [m/s].
+    z : float
+        Depth [m] (positive down).
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, omg_EL_L [rad/s] (z component 0).
     """
     px = R_EL[0, 0]
     py = R_EL[0, 1]
@@ -323,7 +567,20 @@ def omg_EL_L_jit(R_EL, v_EB_L, z, out):
 
 @jit
 def omg_IE_L_jit(R_EL, out):
-    """out = omg_IE_L = R_EL^T [omega_ie, 0, 0] [rad/s]: Earth rate in L (NavLab E axes)."""
+    """out = omg_IE_L = R_EL^T [omega_ie, 0, 0]: Earth rate in L (NavLab E axes).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-].
+    out : (3,) ndarray
+        Output.
+
+    Returns
+    -------
+    out : (3,) ndarray
+        The same array, angular velocity of E relative to inertial space, decomposed in L [rad/s].
+    """
     out[0] = _OMEGA * R_EL[0, 0]
     out[1] = _OMEGA * R_EL[0, 1]
     out[2] = _OMEGA * R_EL[0, 2]
@@ -337,6 +594,20 @@ def cholesky_lower_jit(A, L, tiny=0.0):
 
     Returns False (L then incomplete) when a pivot is not finite or not above ``tiny``, i.e. A is
     not (numerically) positive definite; the caller decides what to do then.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        Symmetric matrix (only its lower triangle and diagonal are read), e.g. a covariance.
+    L : (n, n) ndarray
+        Output: the lower triangular factor (upper triangle set to 0); must not alias ``A``.
+    tiny : float
+        A pivot ``L[j, j]^2`` must be above this (units of A).
+
+    Returns
+    -------
+    bool
+        True when ``L`` is complete, False when a pivot failed.
     """
     n = A.shape[0]
     for j in range(n):
@@ -359,9 +630,18 @@ def cholesky_lower_jit(A, L, tiny=0.0):
 
 @numba.njit(cache=True, inline="always")
 def chol_solve_rows_jit(L, X):
-    """Solve (L L^T) Y = X in place (X: n x c, one right-hand side per column, overwritten by Y):
-    forward substitution L W = X, then back substitution L^T Y = W, each step a whole-row update
-    ``row -= l * row`` (contiguous, vectorised by LLVM)."""
+    """Solve (L L^T) Y = X in place, one right-hand side per column of X.
+
+    Forward substitution L W = X, then back substitution L^T Y = W, each step a whole-row update
+    ``row -= l * row`` (contiguous, vectorised by LLVM).
+
+    Parameters
+    ----------
+    L : (n, n) ndarray
+        Lower triangular Cholesky factor (:func:`cholesky_lower_jit`), non-zero diagonal.
+    X : (n, c) ndarray
+        Right-hand sides, overwritten by the solution Y.
+    """
     n = L.shape[0]
     c = X.shape[1]
     for r in range(n):

@@ -16,10 +16,20 @@ class NavlabError(Exception):
 
     Parameters
     ----------
-    message : what is wrong and, where possible, what to do about it.
-    file : path of the offending file (optional).
-    line : 1-based line number in ``file`` (optional).
-    key : ini key, column or option name (optional).
+    message : str
+        What is wrong and, where possible, what to do about it.
+    file : str or os.PathLike, optional
+        Path of the offending file.
+    line : int, optional
+        1-based line number in ``file``.
+    key : str, optional
+        Ini key, column or option name.
+
+    Examples
+    --------
+    >>> print(NavlabError("must be a time step, > 0, got -1 s", file="simulator.ini", line=12,
+    ...                   key="h"))
+    simulator.ini:12: h: must be a time step, > 0, got -1 s
     """
 
     def __init__(self, message: str, *, file: str | os.PathLike | None = None,
@@ -51,7 +61,29 @@ class NavlabWarning(UserWarning):
 
 
 def format_location(file: str | None, line: int | None, key: str | None) -> str:
-    """``'file:line: key: '`` with the parts that are known ('' when none is)."""
+    """``'file:line: key: '`` with the parts that are known ('' when none is).
+
+    Parameters
+    ----------
+    file : str or None
+        File name or path; the line number is shown only with it.
+    line : int or None
+        1-based line number in ``file``.
+    key : str or None
+        Ini key, column or option name.
+
+    Returns
+    -------
+    str
+        The location prefix of a message, each known part followed by ``': '``.
+
+    Examples
+    --------
+    >>> format_location("estimator.ini", 7, "n_of_k_KF_per_reset")
+    'estimator.ini:7: n_of_k_KF_per_reset: '
+    >>> format_location(None, None, None)
+    ''
+    """
     parts = []
     if file is not None:
         parts.append(file if line is None else f"{file}:{line}")
@@ -61,14 +93,45 @@ def format_location(file: str | None, line: int | None, key: str | None) -> str:
 
 
 def warn(message: str, *, file=None, line=None, key=None, stacklevel: int = 2) -> None:
-    """Issue a :class:`NavlabWarning` whose text names file, line and key like an error."""
+    """Issue a :class:`NavlabWarning` whose text names file, line and key like an error.
+
+    Parameters
+    ----------
+    message : str
+        What is odd, and what navlab did about it.
+    file : str or os.PathLike, optional
+        The file concerned.
+    line : int, optional
+        1-based line number in ``file``.
+    key : str, optional
+        Ini key, column or option name.
+    stacklevel : int
+        As for :func:`warnings.warn`, counted from the caller of ``warn``.
+    """
     loc = format_location(None if file is None else os.fspath(file), line, key)
     warnings.warn(loc + message, NavlabWarning, stacklevel=stacklevel + 1)
 
 
 def num(x) -> str:
     """A number for a message, as Python writes a float (``9.0``, ``1e+300``, ``nan``), never a
-    numpy repr such as ``np.float64(9.0)``."""
+    numpy repr such as ``np.float64(9.0)``.
+
+    Parameters
+    ----------
+    x : object
+        A number (Python or numpy); anything ``float()`` refuses is shown with ``str()``.
+
+    Returns
+    -------
+    str
+        ``repr(float(x))``, else ``str(x)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> num(np.float64(9.0)), num(1e300), num("abc")
+    ('9.0', '1e+300', 'abc')
+    """
     try:
         return repr(float(x))
     except (TypeError, ValueError):

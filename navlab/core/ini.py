@@ -78,7 +78,20 @@ class IniFile:
         return key in self.entries
 
     def get(self, key: str, default: Any = None) -> Any:
-        """The value of ``key``, or ``default`` when the file does not give it."""
+        """The value of ``key``, or ``default`` when the file does not give it.
+
+        Parameters
+        ----------
+        key : str
+            The ini key (case-sensitive, as written in the file).
+        default : object
+            Returned when the file has no such key.
+
+        Returns
+        -------
+        float or ndarray or str or object
+            The parsed value (module docstring), or ``default``.
+        """
         entry = self.entries.get(key)
         return default if entry is None else entry.value
 
@@ -105,8 +118,23 @@ class IniSection:
 def read_ini(path: str | os.PathLike) -> IniFile:
     """Parse the ini file at ``path`` (see the module docstring for the syntax).
 
-    Raises IniError (with file and line) for syntax errors and when the file cannot be read;
-    warns (NavlabWarning) for duplicate keys.
+    Duplicate keys give a NavlabWarning (the last one is used).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ini file.
+
+    Returns
+    -------
+    IniFile
+        Its entries in file order (``.entries[key].value``, ``.raw``, ``.line``).
+
+    Raises
+    ------
+    navlab.core.errors.IniError
+        The file cannot be read, is not text (:func:`decode_ini_bytes`), or has a syntax error
+        (naming file and line).
     """
     path = Path(path)
     try:
@@ -143,6 +171,34 @@ def decode_ini_bytes(data: bytes, path: str | os.PathLike = "<bytes>") -> tuple[
     (Windows Notepad's "Unicode", with a byte-order mark, or without one when the text is mostly
     ASCII) is decoded too.  Bytes that are no text (control characters other than tab, line breaks
     and form feed, e.g. a binary or random file) raise IniError "not a text file" naming the line.
+    A Ctrl-Z at the very end (old DOS files) is dropped; line ends are kept as they are.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content.
+    path : str or os.PathLike
+        Its path, for messages.
+
+    Returns
+    -------
+    text : str
+        The decoded text.
+    encoding : str
+        ``'utf-8'``, ``'latin-1'``, ``'utf-16-le'`` or ``'utf-16-be'``.
+
+    Raises
+    ------
+    navlab.core.errors.IniError
+        UTF-16 that does not decode, or control characters (not a text file).
+
+    Examples
+    --------
+    >>> decode_ini_bytes("h = 0.1\\n".encode("utf-16"))
+    ('h = 0.1\\n', 'utf-16-le')
+    >>> text, encoding = decode_ini_bytes(b"z = 50 % \\xb0C\\n")
+    >>> encoding, text == "z = 50 % \\u00b0C\\n"
+    ('latin-1', True)
     """
     enc = None
     if data.startswith((b"\xff\xfe", b"\xfe\xff")):
@@ -173,7 +229,33 @@ def decode_ini_bytes(data: bytes, path: str | os.PathLike = "<bytes>") -> tuple[
 
 
 def parse_ini_text(text: str, path: str | os.PathLike = "<string>") -> IniFile:
-    """Parse ini text as if read from ``path`` (used for messages only)."""
+    """Parse ini text as if read from ``path`` (used for messages only).
+
+    Parameters
+    ----------
+    text : str
+        The file's text (LF or CRLF line ends).
+    path : str or os.PathLike
+        The file name used in messages and ``IniFile.path``.
+
+    Returns
+    -------
+    IniFile
+        Its entries in file order; a key given twice keeps the last value (and warns).
+
+    Raises
+    ------
+    navlab.core.errors.IniError
+        ``key =`` without a value, a key that is not an identifier, a malformed vector or
+        quoted string (naming file, line and key).
+
+    Examples
+    --------
+    >>> ini = parse_ini_text("% General parameters\\nh = 0.1  % s: time step\\n"
+    ...                      "p = [1 2 3]'\\nname = 'Run 7'\\n", "simulator.ini")
+    >>> ini["h"], ini["p"], ini["name"], ini.entries["h"].line, ini.entries["h"].comment
+    (0.1, array([1., 2., 3.]), 'Run 7', 2, 's: time step')
+    """
     path = Path(path)
     ini = IniFile(path=path)
     for lineno, line in enumerate(text.split("\n"), start=1):
@@ -282,7 +364,23 @@ def _parse_vector(raw: str, path: Path, lineno: int, key: str) -> np.ndarray:
 # ----------------------------------------------------------------------------------------- writing
 
 def format_float(x: float) -> str:
-    """Text for a float that reads back exactly: integers without '.0', otherwise ``repr``."""
+    """Text for a float that reads back exactly: integers without '.0', otherwise ``repr``.
+
+    Parameters
+    ----------
+    x : float
+        Any float (or int).
+
+    Returns
+    -------
+    str
+        ``str(int(x))`` for integral values below 1e15 (not -0.0), else ``repr(float(x))``.
+
+    Examples
+    --------
+    >>> format_float(2.0), format_float(0.1), format_float(-0.0), format_float(float("inf"))
+    ('2', '0.1', '-0.0', 'inf')
+    """
     x = float(x)
     if math.isfinite(x) and x.is_integer() and abs(x) < 1e15 and not (x == 0 and
                                                                       math.copysign(1, x) < 0):
@@ -291,7 +389,31 @@ def format_float(x: float) -> str:
 
 
 def format_value(value: Any) -> str:
-    """Ini text for a value: number, 1-D vector ``[a b c]`` or quoted string."""
+    """Ini text for a value: number, 1-D vector ``[a b c]`` or quoted string.
+
+    Parameters
+    ----------
+    value : float or int or str or (n,) array_like
+        A number, a 1-D vector (list, tuple or ndarray) or a string.
+
+    Returns
+    -------
+    str
+        The value as it reads back exactly (:func:`format_float`; strings in single quotes with
+        a doubled quote inside).
+
+    Raises
+    ------
+    ValueError
+        A string with a line break or a control character, an array that is not 1-D.
+    TypeError
+        Any other type.
+
+    Examples
+    --------
+    >>> format_value(2.91e-5), format_value([1.0, 2.0, 3.5]), format_value("it's")
+    ('2.91e-05', '[1 2 3.5]', "'it''s'")
+    """
     if isinstance(value, str):
         if "\n" in value or "\r" in value:
             raise ValueError("an ini string value cannot contain a line break")
@@ -365,11 +487,51 @@ def write_ini(path: str | os.PathLike, items: Iterable[Any],
     ``items``: :class:`IniItem` (or a tuple ``(key, value[, unit[, comment]])``) for a line
     ``key = value % unit: comment``, :class:`IniSection` (or a str) for a ``%`` banner.
     ``header``: lines written in a banner at the top.  Floats are written so that they read back
-    exactly (``repr``), vectors as ``[a b c]``, strings quoted.  Returns the path.
+    exactly (``repr``), vectors as ``[a b c]``, strings quoted.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to write (replaced as a whole).
+    items : iterable
+        :class:`IniItem` / ``(key, value[, unit[, comment]])`` tuples and :class:`IniSection` /
+        str banners, in file order.
+    header : iterable of str or str or None
+        The lines of the top banner; None for none.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    ValueError
+        A key that is not an identifier, a value that cannot be written (:func:`format_value`),
+        or a comment or title with a line break or a control character.
     """
     return atomic_write(Path(path), format_ini(items, header).encode("utf-8"))
 
 
 def format_ini(items: Iterable[Any], header: Iterable[str] | str | None = None) -> str:
-    """The text :func:`write_ini` writes for ``items`` and ``header``."""
+    """The text :func:`write_ini` writes for ``items`` and ``header``.
+
+    Parameters
+    ----------
+    items : iterable
+        As for :func:`write_ini`.
+    header : iterable of str or str or None
+        As for :func:`write_ini`.
+
+    Returns
+    -------
+    str
+        The ini text, ending with a line break.
+
+    Examples
+    --------
+    >>> print(format_ini([("h", 0.1, "s", "time step"), ("random_seed", 1977)]), end="")
+    h           = 0.1  % s: time step
+    random_seed = 1977
+    """
     return _render([_as_item(it) for it in items], header)

@@ -19,7 +19,23 @@ WARNING_PREFIX = "WARNING: "
 
 
 def format_warning(msg: str) -> str:
-    """The one way navlab shows a warning line: ``WARNING: <msg>``."""
+    """The one way navlab shows a warning line: ``WARNING: <msg>``.
+
+    Parameters
+    ----------
+    msg : object
+        The warning text (``str()`` of it).
+
+    Returns
+    -------
+    str
+        ``'WARNING: ' + str(msg)``.
+
+    Examples
+    --------
+    >>> format_warning("posm_sim.ini:3: h_posm: unknown key")
+    'WARNING: posm_sim.ini:3: h_posm: unknown key'
+    """
     return WARNING_PREFIX + str(msg)
 
 
@@ -31,6 +47,15 @@ class RunLog:
     :meth:`warning`; leaving it with an exception logs ``ERROR: <message>`` (a user error),
     ``INTERRUPTED`` (Ctrl-C) or ``ERROR: internal error ...`` (anything else) without printing it
     (the command line prints the error itself).
+
+    Parameters
+    ----------
+    path : str or os.PathLike or None
+        The log file (appended to; its folder is made); None logs in memory only (``lines``).
+    quiet : bool
+        Do not print :meth:`info` lines (warnings are printed all the same).
+    title : str
+        The name in the banner line ``===== <title> <local time> =====``.
     """
 
     def __init__(self, path: str | os.PathLike | None, quiet: bool = False, title: str = "navlab"):
@@ -81,7 +106,13 @@ class RunLog:
             self._fh.flush()
 
     def info(self, msg: str) -> None:
-        """One line of normal output."""
+        """Normal output: printed to stdout (unless quiet) and logged, line by line.
+
+        Parameters
+        ----------
+        msg : object
+            The text (``str()`` of it; several lines are logged as several lines).
+        """
         for line in str(msg).splitlines() or [""]:
             self._write(line)
             if not self.quiet:
@@ -89,7 +120,14 @@ class RunLog:
 
     def warning(self, msg: str) -> None:
         """A warning: always printed (to stderr), also when quiet, and logged with 'WARNING:'.
-        A message already given in this run is not repeated."""
+
+        A message already given in this run is not repeated.
+
+        Parameters
+        ----------
+        msg : object
+            The warning text (``str()`` of it), without the ``WARNING:`` prefix.
+        """
         msg = str(msg)
         if msg in self._seen:
             return
@@ -100,13 +138,40 @@ class RunLog:
 
     @property
     def warnings(self) -> list[str]:
-        """The warnings of this run (without the prefix), in order."""
+        """The warnings of this run (without the prefix), in order.
+
+        Returns
+        -------
+        list of str
+            One entry per warning line logged.
+        """
         n = len(WARNING_PREFIX)
         return [ln[n:] for ln in self.lines if ln.startswith(WARNING_PREFIX)]
 
 
 def failure_line(exc: BaseException) -> str:
-    """The log line for a run that ended with ``exc`` (one line)."""
+    """The log line for a run that ended with ``exc`` (one line).
+
+    Parameters
+    ----------
+    exc : BaseException
+        What ended the run.
+
+    Returns
+    -------
+    str
+        ``INTERRUPTED (Ctrl-C)`` for KeyboardInterrupt, ``ERROR: <message>`` for a
+        :class:`~navlab.core.errors.NavlabError`, else ``ERROR: internal error <type>: ...``
+        asking for a bug report.
+
+    Examples
+    --------
+    >>> from navlab.core.errors import DataFileError
+    >>> failure_line(DataFileError("file not found", file="data/IMU_tv.txt"))
+    'ERROR: data/IMU_tv.txt: file not found'
+    >>> failure_line(KeyboardInterrupt())
+    'INTERRUPTED (Ctrl-C)'
+    """
     from navlab.core.errors import NavlabError
     if isinstance(exc, KeyboardInterrupt):
         return "INTERRUPTED (Ctrl-C)"

@@ -20,8 +20,24 @@ RESULTS_DIR = "results"
 def find_file_ci(folder: str | os.PathLike, name: str) -> Path | None:
     """The file in ``folder`` whose name equals ``name`` ignoring case, or None.
 
-    Raises ConfigError when two spellings exist at once (``Simulator.ini`` and ``simulator.ini``),
-    naming both, because navlab cannot know which one the user edited.
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The folder to look in (a missing folder holds nothing).
+    name : str
+        File name, e.g. ``simulator.ini``.
+
+    Returns
+    -------
+    Path or None
+        ``folder / <the spelling on disk>``, or None when there is no such file (folders of
+        that name do not count).
+
+    Raises
+    ------
+    navlab.core.errors.ConfigError
+        Two spellings exist at once (``Simulator.ini`` and ``simulator.ini``), naming both,
+        because navlab cannot know which one the user edited.
     """
     folder = Path(folder)
     exact = folder / name
@@ -39,10 +55,34 @@ def find_file_ci(folder: str | os.PathLike, name: str) -> Path | None:
 
 
 def data_dir(workdir: str | os.PathLike) -> Path:
-    """``<workdir>/data``, where the D.2 data files live."""
+    """``<workdir>/data``, where the D.2 data files live.
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+
+    Returns
+    -------
+    Path
+        The data folder (it need not exist).
+    """
     return Path(workdir) / DATA_DIR
 
 
 def results_dir(workdir: str | os.PathLike, store: str = "est") -> Path:
-    """``<workdir>/data/results/<store>``: the results store of one part (``sim`` or ``est``)."""
+    """``<workdir>/data/results/<store>``: the results store of one part (``sim`` or ``est``).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    store : str
+        The store's name: ``sim`` (simulator) or ``est`` (estimator).
+
+    Returns
+    -------
+    Path
+        The store folder (it need not exist).
+    """
     return data_dir(workdir) / RESULTS_DIR / store

@@ -70,7 +70,13 @@ class KeySpec:
 
     @property
     def template_value(self) -> Any:
-        """The value a new working directory gets: the guide's example, else the default."""
+        """The value a new working directory gets: the guide's example, else the default.
+
+        Returns
+        -------
+        float or int or str or None
+            ``example`` when given, else ``default`` (in the key's ini unit).
+        """
         return self.default if self.example is None else self.example
 
 
@@ -86,6 +92,33 @@ class Section:
 
     def key(self, unit: str, meaning: str, check: str = "number", *, ex: Any = None,
             default: Any = _REQUIRED, ext: bool = False) -> Any:
+        """A dataclass field for one key of this section, its :class:`KeySpec` in the metadata.
+
+        Parameters
+        ----------
+        unit : str
+            The key's unit as written in the ini file (``'s'``, ``'deg/h'``; ``'-'``: none).
+        meaning : str
+            What the key means (templates, docs/ini-reference.md, messages).
+        check : str
+            A key of :data:`CHECKS`: what values are allowed.
+        ex : object, optional
+            The guide's example value (templates); required for a required key.
+        default : object, optional
+            The value when the file does not give the key; without it the key is required.
+        ext : bool
+            A navlab extension (not in the 2003 NavLab).
+
+        Returns
+        -------
+        dataclasses.Field
+            The field (with ``default`` when optional), ``metadata["navlab"]`` its KeySpec.
+
+        Raises
+        ------
+        ValueError
+            An unknown check, or a required key without an example (programming errors).
+        """
         if check not in CHECKS:
             raise ValueError(f"unknown check {check!r}")
         required = default is _REQUIRED
@@ -101,7 +134,18 @@ class Section:
 
 
 def key_specs(cls_or_cfg: Any) -> dict[str, KeySpec]:
-    """``{key: KeySpec}`` of an ini dataclass (or instance), in file order."""
+    """``{key: KeySpec}`` of an ini dataclass (or instance), in file order.
+
+    Parameters
+    ----------
+    cls_or_cfg : type or IniConfig
+        An ini dataclass or an instance of one.
+
+    Returns
+    -------
+    dict of str to KeySpec
+        Every field that carries a KeySpec, in declaration (= file) order.
+    """
     return {f.name: f.metadata["navlab"] for f in dataclasses.fields(cls_or_cfg)
             if "navlab" in f.metadata}
 
@@ -114,8 +158,44 @@ def check_value(spec: KeySpec, key: str, value: Any, file: Any = None, line: int
                 raw: str | None = None) -> Any:
     """The checked value of ``key`` (float, int for flags/counts, str for text and paths).
 
-    ``raw`` is the text as written, used when a text key was parsed as a number.  Raises
-    ConfigError naming file:line and key for a wrong type or an impossible value.
+    Parameters
+    ----------
+    spec : KeySpec
+        The key's definition (its ``check``, ``unit`` for messages).
+    key : str
+        The key's name (messages).
+    value : object
+        The value as parsed (:mod:`navlab.core.ini`) or given: float, int, 1-element ndarray
+        or str.
+    file : str or os.PathLike, optional
+        The file it came from (messages).
+    line : int, optional
+        Its line there (messages).
+    raw : str, optional
+        The text as written, used when a text key was parsed as a number.
+
+    Returns
+    -------
+    float or int or str
+        The value in the key's ini unit: int for flags, counts and seeds, str for text and
+        paths, float otherwise (``inf`` only for a time constant).
+
+    Raises
+    ------
+    navlab.core.errors.ConfigError
+        A wrong type (text for a number, a vector) or an impossible value (NaN, out of the
+        check's range), naming file:line and key.
+
+    Examples
+    --------
+    >>> h = KeySpec(unit="s", meaning="time step", check="step", required=True, default=None,
+    ...             example=0.1, section="General parameters", extension=False)
+    >>> check_value(h, "h", 0.1)
+    0.1
+    >>> check_value(h, "h", -1.0, "simulator.ini", 12)
+    Traceback (most recent call last):
+    ...
+    navlab.core.errors.ConfigError: simulator.ini:12: h: must be a time step, > 0, got -1 s
     """
     check = spec.check
     if check in _TEXT_CHECKS:
@@ -180,18 +260,61 @@ class IniConfig:
         """Checks between keys of this file (raise ConfigError); none by default."""
 
     def where(self, key: str) -> tuple[Path | str, int | None]:
-        """(file, line) of ``key`` for messages: the loaded file, or the default file name."""
+        """(file, line) of ``key`` for messages: the loaded file, or the default file name.
+
+        Parameters
+        ----------
+        key : str
+            An ini key of this file.
+
+        Returns
+        -------
+        file : Path or str
+            The file the configuration was loaded from, else ``FILENAME``.
+        line : int or None
+            The key's line in that file; None when it was not given there.
+        """
         return (self.source if self.source is not None else self.FILENAME), self.lines.get(key)
 
     def error(self, key: str, message: str) -> ConfigError:
-        """A ConfigError located at ``key`` of this file (for callers' own checks)."""
+        """A ConfigError located at ``key`` of this file (for callers' own checks).
+
+        Parameters
+        ----------
+        key : str
+            The ini key the error is about.
+        message : str
+            What is wrong.
+
+        Returns
+        -------
+        navlab.core.errors.ConfigError
+            The error (to be raised by the caller), located by :meth:`where`.
+        """
         file, line = self.where(key)
         return ConfigError(message, file=file, line=line, key=key)
 
     def vec(self, name: str) -> np.ndarray:
         """The axis triple (or pair) of keys as an array: ``vec('std_w_DVL')`` ->
         ``[std_w_DVL_x, std_w_DVL_y, std_w_DVL_z]``.  ``{}`` marks where the axis letter goes:
-        ``vec('std_e_LB_L_{}_deg')``, ``vec('p_Bref_BIMU_B{}')``.  Units are those of the keys."""
+        ``vec('std_e_LB_L_{}_deg')``, ``vec('p_Bref_BIMU_B{}')``.  Units are those of the keys.
+
+        Parameters
+        ----------
+        name : str
+            The keys' common name: ``{}`` marks the axis letter, else ``_x``/``_y``/``_z`` is
+            appended.
+
+        Returns
+        -------
+        (3,) or (2,) ndarray
+            The x, y (and z, when the file has it) values, float.
+
+        Raises
+        ------
+        KeyError
+            The configuration has no x and y keys of that name (a programming error).
+        """
         pattern = name if "{}" in name else name + "_{}"
         names = [pattern.format(a) for a in "xyz"]
         have = [hasattr(self, n) for n in names]
@@ -200,12 +323,24 @@ class IniConfig:
         return np.array([float(getattr(self, n)) for n, h in zip(names, have) if h])
 
     def values(self) -> dict[str, Any]:
-        """``{key: value}`` for all ini keys, in file order."""
+        """``{key: value}`` for all ini keys, in file order.
+
+        Returns
+        -------
+        dict of str to object
+            The checked values, in the keys' ini units.
+        """
         return {k: getattr(self, k) for k in key_specs(self)}
 
     @classmethod
     def example(cls: type[T_Config]) -> T_Config:
-        """The configuration a new working directory gets (the guide's example values)."""
+        """The configuration a new working directory gets (the guide's example values).
+
+        Returns
+        -------
+        IniConfig
+            An instance of ``cls`` with every key at :attr:`KeySpec.template_value`.
+        """
         return cls(**{k: s.template_value for k, s in key_specs(cls).items()})
 
 
@@ -215,7 +350,19 @@ KeyFields = tuple
 
 def key_fields(**fields: Any) -> KeyFields:
     """The keyword arguments (``name=Section.key(...)``, in order) as ``(name, type, Field)``
-    triples for :func:`assemble_config`; the type follows the key's check."""
+    triples for :func:`assemble_config`; the type follows the key's check.
+
+    Parameters
+    ----------
+    **fields : dataclasses.Field
+        ``key=Section.key(...)`` for every key of the part, in file order.
+
+    Returns
+    -------
+    KeyFields
+        A tuple of ``(key, int | str | float, Field)``: int for flags, counts and seeds, str
+        for text and paths, float otherwise.
+    """
     out = []
     for name, f in fields.items():
         spec = f.metadata["navlab"]
@@ -231,6 +378,44 @@ def assemble_config(name: str, filename: str, description: str, doc: str,
     Used for the files whose keys come from several definitions (estimator.ini: the general keys,
     the IMU's and every sensor's).  Each part's fields are copied, so the same part can serve
     several assembled classes; a key given by two parts is a programming error.
+
+    Parameters
+    ----------
+    name : str
+        The class name (e.g. ``EstimatorConfig``).
+    filename : str
+        The ini file's name (``FILENAME``, e.g. ``estimator.ini``).
+    description : str
+        ``DESCRIPTION``: the header of written files and of its docs section.
+    doc : str
+        The class docstring (its first line goes into docs/ini-reference.md).
+    parts : list of KeyFields
+        The keys, part after part, each from :func:`key_fields`.
+    cross_check : callable, optional
+        ``cross_check(self)``: checks between keys, raising ConfigError (e.g.
+        ``navlab.core.config.simulator.sim_cross_check``).
+
+    Returns
+    -------
+    type
+        A keyword-only dataclass derived from :class:`IniConfig`.
+
+    Raises
+    ------
+    ValueError
+        A key given by two parts.
+
+    Examples
+    --------
+    >>> from navlab.core.ini import parse_ini_text
+    >>> G = Section("General parameters")
+    >>> Demo = assemble_config("DemoConfig", "demo.ini", "A demo file.", "Demo.", [key_fields(
+    ...     h=G.key("s", "time step", "step", ex=0.1),
+    ...     n=G.key("-", "repetitions", "count", default=3))])
+    >>> config_from_ini(Demo, parse_ini_text("h = 0.05\\n", "demo.ini"))
+    DemoConfig(h=0.05, n=3)
+    >>> Demo.example()
+    DemoConfig(h=0.1, n=3)
     """
     fields, seen = [], set()
     for part in parts:
@@ -250,7 +435,18 @@ def assemble_config(name: str, filename: str, description: str, doc: str,
 
 
 def format_default(value: Any) -> str:
-    """A default/example value as it appears in an ini file (for docs and messages)."""
+    """A default/example value as it appears in an ini file (for docs and messages).
+
+    Parameters
+    ----------
+    value : float or int or str or (n,) array_like
+        The value.
+
+    Returns
+    -------
+    str
+        Its ini text (:func:`navlab.core.ini.format_value`).
+    """
     return format_value(value)
 
 
@@ -259,7 +455,28 @@ def _unit_text(spec: KeySpec) -> str:
 
 
 def config_from_ini(cls: type[T_Config], ini: IniFile) -> T_Config:
-    """The checked ``cls`` instance for a parsed ini file (see :func:`load_config`)."""
+    """The checked ``cls`` instance for a parsed ini file (see :func:`load_config`).
+
+    Unknown keys give a NavlabWarning with a did-you-mean suggestion.
+
+    Parameters
+    ----------
+    cls : type
+        An ini dataclass (derived from :class:`IniConfig`).
+    ini : navlab.core.ini.IniFile
+        The parsed file.
+
+    Returns
+    -------
+    IniConfig
+        The configuration, every value checked, ``source`` and ``lines`` set from ``ini``.
+
+    Raises
+    ------
+    navlab.core.errors.ConfigError
+        Required keys missing (all listed with their units in one message), a bad value
+        (file:line and key), or a failed cross check.
+    """
     specs = key_specs(cls)
     for key, entry in ini.entries.items():
         if key not in specs:
@@ -288,6 +505,27 @@ def load_config(cls: type[T_Config], workdir: str | os.PathLike,
     A missing file is a ConfigError (or None when ``required=False``); two spellings of the name
     are a ConfigError naming both.  Missing required keys: one ConfigError listing all of them with
     units; bad values: ConfigError with file:line and key; unknown and duplicate keys: warnings.
+
+    Parameters
+    ----------
+    cls : type
+        An ini dataclass (derived from :class:`IniConfig`) naming its file in ``FILENAME``.
+    workdir : str or os.PathLike
+        The working directory.
+    required : bool
+        A missing file is an error (True) or gives None (False).
+
+    Returns
+    -------
+    IniConfig or None
+        The checked configuration; None for a missing file when not ``required``.
+
+    Raises
+    ------
+    navlab.core.errors.ConfigError
+        As above.
+    navlab.core.errors.IniError
+        The file is unreadable, not text or has a syntax error.
     """
     path = find_file_ci(workdir, cls.FILENAME)
     if path is None:
@@ -314,21 +552,67 @@ def _items(cls_or_cfg: Any, values: dict[str, Any]) -> list[IniItem | IniSection
 
 
 def ini_items(config: IniConfig) -> list[IniItem | IniSection]:
-    """Items (section banners and ``key = value % unit: meaning``) of ``config`` for write_ini."""
+    """Items (section banners and ``key = value % unit: meaning``) of ``config`` for write_ini.
+
+    Parameters
+    ----------
+    config : IniConfig
+        The configuration to write.
+
+    Returns
+    -------
+    list of IniItem and IniSection
+        A banner at each new section, then one item per key with its current value.
+    """
     return _items(config, config.values())
 
 
 def template_items(cls: type[IniConfig]) -> list[IniItem | IniSection]:
-    """Items of a new file of ``cls`` with every key at its example/default value."""
+    """Items of a new file of ``cls`` with every key at its example/default value.
+
+    Parameters
+    ----------
+    cls : type
+        An ini dataclass.
+
+    Returns
+    -------
+    list of IniItem and IniSection
+        As :func:`ini_items`, with :attr:`KeySpec.template_value` for every key.
+    """
     return _items(cls, {k: s.template_value for k, s in key_specs(cls).items()})
 
 
 def header_lines(cls: type[IniConfig]) -> list[str]:
-    """The header banner of an ini file written by navlab."""
+    """The header banner of an ini file written by navlab.
+
+    Parameters
+    ----------
+    cls : type
+        An ini dataclass.
+
+    Returns
+    -------
+    list of str
+        Its file name, its description's lines and a syntax note.
+    """
     return [cls.FILENAME, "", *cls.DESCRIPTION.splitlines(), "",
             "Syntax: key = value % comment   (see docs/ini-reference.md)"]
 
 
 def write_config(config: IniConfig, path: str | os.PathLike) -> Path:
-    """Write ``config`` as an ini file (atomic), readable again by :func:`load_config`."""
+    """Write ``config`` as an ini file (atomic), readable again by :func:`load_config`.
+
+    Parameters
+    ----------
+    config : IniConfig
+        The configuration.
+    path : str or os.PathLike
+        The file to write (replaced as a whole).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     return write_ini(path, ini_items(config), header=header_lines(type(config)))

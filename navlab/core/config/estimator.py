@@ -79,5 +79,19 @@ COV_HEAD: KeyFields = key_fields(
 
 
 def was_used_for_init_key(sensor: str, meaning: str) -> KeyFields:
-    """The ``<sensor>_was_used_for_init`` key of cov_matrix.ini (required, guide E.2.2)."""
+    """The ``<sensor>_was_used_for_init`` key of cov_matrix.ini (required, guide E.2.2).
+
+    Parameters
+    ----------
+    sensor : str
+        The aiding sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
+    meaning : str
+        The key's meaning (templates and docs), from the sensor's definition.
+
+    Returns
+    -------
+    KeyFields
+        The one flag key (0 or 1) in the section "Correlations: aiding sensors used for the
+        initial estimate".
+    """
     return key_fields(**{f"{sensor}_was_used_for_init": _C.key("-", meaning, "flag01", ex=1)})

@@ -31,7 +31,20 @@ class InitialState(NamedTuple):
 
 
 def initial_state_keys(title: str) -> KeyFields:
-    """The ten keys of the initial state, under the section banner ``title``."""
+    """The ten keys of the initial state, under the section banner ``title``.
+
+    Parameters
+    ----------
+    title : str
+        The section title ("Trajectory initialization" in simulator.ini, "Naveq initialization"
+        in estimator.ini).
+
+    Returns
+    -------
+    KeyFields
+        ``Latitude_deg``, ``Longitude_deg``, ``Wander_azimuth_deg`` [deg], ``z`` [m],
+        ``roll_deg``, ``pitch_deg``, ``yaw_deg`` [deg], ``v_EB_B_x/y/z`` [m/s], all required.
+    """
     s = Section(title)
     return key_fields(
         Latitude_deg=s.key("deg", "initial latitude", "latitude", ex=60),
@@ -48,7 +61,19 @@ def initial_state_keys(title: str) -> KeyFields:
 
 
 def initial_state(cfg) -> InitialState:
-    """The initial state of a loaded simulator.ini or estimator.ini, in SI units."""
+    """The initial state of a loaded simulator.ini or estimator.ini, in SI units.
+
+    Parameters
+    ----------
+    cfg : IniConfig
+        A configuration with the keys of :func:`initial_state_keys` (degrees, m, m/s).
+
+    Returns
+    -------
+    InitialState
+        ``lat``, ``lon``, ``wa``, ``roll``, ``pitch``, ``yaw_north`` [rad], ``z`` [m] and
+        ``v_EB_B`` (3,) [m/s].
+    """
     return InitialState(cfg.Latitude_deg * _DEG, cfg.Longitude_deg * _DEG,
                         cfg.Wander_azimuth_deg * _DEG, cfg.z, cfg.roll_deg * _DEG,
                         cfg.pitch_deg * _DEG, cfg.yaw_deg * _DEG,

@@ -37,7 +37,19 @@ def _cell(text: str) -> str:
 
 
 def class_markdown(cls: type[IniConfig]) -> str:
-    """The reference section of one ini file."""
+    """The reference section of one ini file.
+
+    Parameters
+    ----------
+    cls : type
+        An ini dataclass.
+
+    Returns
+    -------
+    str
+        Markdown: a ``## <file> (`<class>`)`` heading, the description, the docstring's first
+        line, and a table (key, unit, default, check, meaning) per section.
+    """
     doc = (cls.__doc__ or "").strip().splitlines()[0]
     out = [f"## {cls.FILENAME} (`{cls.__name__}`)", "", _cell(cls.DESCRIPTION).replace("\n", " "),
            "", doc, ""]
@@ -58,6 +70,16 @@ def class_markdown(cls: type[IniConfig]) -> str:
 
 
 def reference_markdown(classes) -> str:
-    """The full text of ``docs/ini-reference.md``: every key of every ini file of ``classes``
-    (:func:`navlab.sensors.configs.config_classes`)."""
+    """The full text of ``docs/ini-reference.md``: every key of every ini file of ``classes``.
+
+    Parameters
+    ----------
+    classes : iterable of type
+        The ini dataclasses, in order (:func:`navlab.sensors.configs.config_classes`).
+
+    Returns
+    -------
+    str
+        The introduction (syntax, required keys, warnings) and :func:`class_markdown` of each.
+    """
     return _INTRO + "".join("\n" + class_markdown(cls) for cls in classes)

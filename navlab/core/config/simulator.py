@@ -42,7 +42,20 @@ SIM_TAIL: KeyFields = key_fields(
 
 
 def available_key(sensor: str, meaning: str) -> KeyFields:
-    """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1)."""
+    """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1).
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name (``IMU``, ``posm``, ...).
+    meaning : str
+        The key's meaning (templates and docs), from the sensor's definition.
+
+    Returns
+    -------
+    KeyFields
+        The one flag key (0 or 1) in the section "General parameters".
+    """
     return key_fields(**{f"{sensor}_available": _G.key("-", meaning, "flag01", ex=1)})
 
 
@@ -55,7 +68,23 @@ def sim_cross_check(self) -> None:
 
 def rate_keys(sensor: str, h_ex: float, note: str = "") -> tuple:
     """The two rate keys of ``<sensor>_sim.ini``: ``<sensor>_tv_from_file`` and ``h_<sensor>``
-    (guide 5.1), as dataclass fields."""
+    (guide 5.1), as dataclass fields.
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name, used in the keys' meanings.
+    h_ex : float
+        The example time step of ``h_<sensor>`` [s] (the guide's value).
+    note : str
+        Appended to the meaning of ``<sensor>_tv_from_file``.
+
+    Returns
+    -------
+    tuple of dataclasses.Field
+        ``(tv_from_file, h)``: the flag (0 or 1) and the time step [s], in the section
+        "Measurement rate of the sensor"; the caller names them.
+    """
     s = Section("Measurement rate of the sensor")
     return (s.key("-", f"read the {sensor} times from {sensor}_tv_desired.txt (1) or use the "
                   f"constant step h_{sensor} (0){note}", "flag01", ex=0),

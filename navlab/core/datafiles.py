@@ -65,22 +65,71 @@ INITIAL_YAW_FILE = "initial_yaw.txt"    # data/: ``t yaw std`` [s, rad, rad], pr
 
 
 def sim_quality_intervals_name(sensor: str) -> str:
-    """``<sensor>_sim_quality_intervals.txt`` (working directory, guide 5.2.1)."""
+    """``<sensor>_sim_quality_intervals.txt`` (working directory, guide 5.2.1).
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
+
+    Returns
+    -------
+    str
+        The file name.
+
+    Examples
+    --------
+    >>> sim_quality_intervals_name("DVL")
+    'DVL_sim_quality_intervals.txt'
+    """
     return f"{sensor}_sim_quality_intervals.txt"
 
 
 def sim_quality_name(sensor: str) -> str:
-    """``<sensor>_sim_quality.txt`` (written by the simulator, guide 5.2.2.1)."""
+    """``<sensor>_sim_quality.txt`` (written by the simulator, guide 5.2.2.1).
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
+
+    Returns
+    -------
+    str
+        The file name.
+    """
     return f"{sensor}_sim_quality.txt"
 
 
 def est_quality_name(sensor: str) -> str:
-    """``<sensor>_est_quality.txt`` (read by the estimator, guide 5.2.2)."""
+    """``<sensor>_est_quality.txt`` (read by the estimator, guide 5.2.2).
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
+
+    Returns
+    -------
+    str
+        The file name.
+    """
     return f"{sensor}_est_quality.txt"
 
 
 def tv_desired_name(sensor: str) -> str:
-    """``<sensor>_tv_desired.txt`` (working directory, guide 5.1)."""
+    """``<sensor>_tv_desired.txt`` (working directory, guide 5.1).
+
+    Parameters
+    ----------
+    sensor : str
+        The sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
+
+    Returns
+    -------
+    str
+        The file name.
+    """
     return f"{sensor}_tv_desired.txt"
 
 
@@ -159,7 +208,19 @@ def write_many(items) -> list[Path]:
     All contents go to temporary files next to their targets first; only when every one of them was
     written and fsynced are they renamed over the targets, so a failure replaces none of the files.
     Arrays are written as ``format_matrix`` text.  Large groups are formatted and written by
-    WRITE_THREADS threads.  Returns the paths written.
+    WRITE_THREADS threads.  An existing file spelt with another case is replaced under its own
+    name.
+
+    Parameters
+    ----------
+    items : dict or iterable of (path, content) pairs
+        ``path`` (str or os.PathLike) -> ``content``: an array ((N,) or (N, k), any unit, written
+        ``%.17g``), bytes-like or str (written as UTF-8).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order given.
     """
     pairs = list(items.items()) if isinstance(items, dict) else list(items)
     temps: list[tuple[Path, Path]] = []
@@ -192,12 +253,38 @@ def write_many(items) -> list[Path]:
 
 
 def write_text_atomic(path, text: str | bytes) -> Path:
-    """Write ``text`` to ``path`` atomically (temporary file, fsync, os.replace)."""
+    """Write ``text`` to ``path`` atomically (temporary file, fsync, os.replace).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    text : str or bytes
+        Its content (str as UTF-8).
+
+    Returns
+    -------
+    Path
+        The file written (an existing file's spelling when it differs only in case).
+    """
     return write_many([(path, text)])[0]
 
 
 def write_matrix(path, array) -> Path:
-    """Write ``array`` ((N,) or (N, k), any unit) to ``path`` as '%.17g' text, atomically."""
+    """Write ``array`` to ``path`` as '%.17g' text, one row per line, atomically.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    array : (N,) or (N, k) array_like
+        The table (float64), any unit; a 1-D array is one column.
+
+    Returns
+    -------
+    Path
+        The file written (an existing file's spelling when it differs only in case).
+    """
     return write_many([(path, format_matrix_buffer(array))])[0]
 
 
@@ -210,6 +297,42 @@ def read_matrix(path, ncols: int | None = None, *, finite: bool = True,
     is not a number, NaN/inf (unless ``finite=False``), and (``complete``, the default) a last data
     line without a line break after it: the file may be cut off inside its last number.  Files a
     person types (ZUPT, quality intervals, desired times) are read with ``complete=False``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The text file.
+    ncols : int, optional
+        Required number of columns.
+    finite : bool
+        Refuse NaN and infinite values.
+    complete : bool
+        Refuse a last data line without a line break.
+
+    Returns
+    -------
+    (N,) or (N, k) ndarray
+        The numbers, float64 (1-D for a one-column file), units as in the file.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As above, naming the file and the line.
+
+    Examples
+    --------
+    A write/read round trip is bit-exact:
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = write_matrix(Path(folder) / "table.txt", np.array([[0.1, 1 / 3], [2.0, -0.0]]))
+    ...     text, m = path.read_text(), read_matrix(path)
+    >>> print(text, end="")
+    0.10000000000000001 0.33333333333333331
+    2 -0
+    >>> bool(m[0, 1] == 1 / 3), bool(np.signbit(m[1, 1]))
+    (True, True)
     """
     path = Path(path)
     try:
@@ -233,7 +356,36 @@ def _check_increasing(t: np.ndarray, path) -> None:
 
 def read_tv(path, *, complete: bool = True) -> np.ndarray:
     """A time vector (one column, s after start_time), checked strictly increasing and within
-    ``|t| <= TIME_LIMIT_S``; ``complete`` as in :func:`read_matrix`."""
+    ``|t| <= TIME_LIMIT_S``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The time-vector file (e.g. ``data/IMU_tv.txt``).
+    complete : bool
+        As in :func:`read_matrix`.
+
+    Returns
+    -------
+    tv : (N,) ndarray
+        Times [s after start_time].
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error (:func:`read_matrix`), a time not after the one before it, or beyond
+        ``TIME_LIMIT_S``, naming the line.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     read_tv(write_matrix(Path(folder) / "posm_tv.txt", np.array([1.0, 3.0, 2.0])))
+    Traceback (most recent call last):
+    ...
+    navlab.core.errors.DataFileError: .../posm_tv.txt:3: time vector not strictly increasing: ...
+    """
     t = read_matrix(path, 1, complete=complete)
     _check_increasing(t, path)
     _check_time_range(t, path)
@@ -242,7 +394,26 @@ def read_tv(path, *, complete: bool = True) -> np.ndarray:
 
 def read_timed(path, ncols: int | None = None) -> np.ndarray:
     """A table whose first column is time (truth files, D.1 exports), checked strictly increasing.
-    ``ncols`` defaults to the TRUTH_FILES / EXPORT_FILES entry for the file's name."""
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (e.g. ``data/true_position.txt``, ``position_smooth.txt``).
+    ncols : int, optional
+        Required number of columns; by default the TRUTH_FILES / EXPORT_FILES entry for the
+        file's name (case-insensitive), else any.
+
+    Returns
+    -------
+    (N, k) ndarray
+        The table, always 2-D; column 0 the time [s] (s after start_time for the truth, UNIX
+        time for the exports), the others in the units of the file's specification.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error (:func:`read_matrix`) or a time not after the one before it.
+    """
     path = Path(path)
     if ncols is None:
         specs = {n.lower(): f for n, f in {**TRUTH_FILES, **EXPORT_FILES}.items()}
@@ -271,7 +442,20 @@ class SensorData:
 
 def present(data_dir, tv_files: dict[str, str]) -> list[str]:
     """The names (keys of ``tv_files``: name -> time-vector file name, in that order) whose
-    time-vector file exists in ``data_dir``."""
+    time-vector file exists in ``data_dir``.
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike
+        The data folder.
+    tv_files : dict of str to str
+        Sensor name -> its time-vector file name (e.g. ``{"posm": "posm_tv.txt"}``).
+
+    Returns
+    -------
+    list of str
+        The sensors whose time-vector file is present (found case-insensitively).
+    """
     return [s for s, tv in tv_files.items() if find_file_ci(data_dir, tv) is not None]
 
 
@@ -284,6 +468,31 @@ def read_group(data_dir, sensor: str, tv_name: str, meas, limits: dict | None = 
     DataFileError when the time vector or a measurement file is present without the other (naming
     both), when the time vector is not strictly increasing, or when a measurement file has another
     number of rows than the time vector (naming the first line that has no partner).
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike
+        The data folder.
+    sensor : str
+        The sensor's name (``SensorData.sensor``).
+    tv_name : str
+        Its time-vector file name (``posm_tv.txt``).
+    meas : iterable of (str, int)
+        Its measurement files and their column counts (``(("sav_n_E_posm_m.txt", 3),)``).
+    limits : dict of str to Limit, optional
+        Measurement file name -> its physical range; None: no range checks.
+
+    Returns
+    -------
+    SensorData or None
+        ``tv`` (N,) [s after start_time], ``values[stem]`` (N,) or (N, k) in D.2 units and the
+        paths read; None when none of the sensor's files is present.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As above, a read error (:func:`read_matrix`) or a value outside its physical range
+        (:func:`check_limit`).
     """
     folder = Path(data_dir)
     tv_path = find_file_ci(folder, tv_name)
@@ -313,8 +522,24 @@ def read_group(data_dir, sensor: str, tv_name: str, meas, limits: dict | None = 
 
 
 def limit_quantity(m: np.ndarray, tv: np.ndarray, limit: Limit) -> np.ndarray:
-    """(N,) the quantity ``limit`` checks, per row of the measurement array ``m`` (N, k) or (N,)
-    with times ``tv`` (N,) [s]."""
+    """The quantity ``limit`` checks, per row of a measurement array (:class:`Limit`).
+
+    Parameters
+    ----------
+    m : (N,) or (N, k) ndarray
+        Measurements, D.2 units.
+    tv : (N,) ndarray
+        Their times [s].
+    limit : Limit
+        The range; its ``quantity`` says what is computed.
+
+    Returns
+    -------
+    (N,) ndarray
+        ``rate``: the largest ``|axis|`` divided by the median time step (inf for one row);
+        ``norm``: the row's length; ``unit``: ``|length - 1|``; ``value``: the first column.
+        In ``limit.unit``.
+    """
     m2 = m.reshape(m.shape[0], -1)
     if limit.quantity == "rate":
         dt = np.diff(tv)
@@ -348,9 +573,27 @@ def _surely_inside(m: np.ndarray, tv: np.ndarray, limit: Limit) -> bool:
 
 def check_limit(m: np.ndarray, tv: np.ndarray, path: Path, limit: Limit | None, *,
                 reading: bool = True) -> None:
-    """DataFileError at the first row of ``m`` (N, k) at times ``tv`` (N,) [s] (read from
-    ``path``, or about to be written to it when not ``reading``) outside the physical range
-    ``limit`` (None: no check)."""
+    """DataFileError at the first row of ``m`` outside the physical range ``limit``.
+
+    Parameters
+    ----------
+    m : (N,) or (N, k) ndarray
+        Measurements, D.2 units.
+    tv : (N,) ndarray
+        Their times [s].
+    path : Path
+        The file they were read from, or are about to be written to.
+    limit : Limit or None
+        The range; None: no check.
+    reading : bool
+        ``m`` was read from ``path`` (the message names the line) rather than about to be
+        written (the message names the row and its time).
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A row's quantity (:func:`limit_quantity`) lies outside ``[limit.low, limit.high]``.
+    """
     if limit is None or _surely_inside(m, tv, limit):
         return
     q = limit_quantity(m, tv, limit)
@@ -383,6 +626,38 @@ def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
     value outside is refused before anything is written); ``arrays`` keyed by file stem
     (``sav_delta_theta_gyro_m``), shapes (N, k) or (N,) for one column, N = len(tv); units as in
     D.2.
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike
+        The data folder.
+    sensor : str
+        The sensor's name (messages).
+    tv_name : str
+        Its time-vector file name.
+    meas : iterable of (str, int)
+        Its measurement files and their column counts.
+    tv : (N,) array_like
+        Times [s after start_time], finite, strictly increasing, ``|t| <= TIME_LIMIT_S``.
+    arrays : dict of str to array_like
+        File stem -> (N, k) or (N,) measurements; exactly the stems of ``meas``.
+    limits : dict of str to Limit, optional
+        Measurement file name -> its physical range.
+
+    Returns
+    -------
+    list of Path
+        The files written: the time vector first, then the measurement files.
+
+    Raises
+    ------
+    TypeError
+        ``arrays`` does not hold exactly the files of ``meas``.
+    ValueError
+        No measurements, or an array of the wrong shape.
+    navlab.core.errors.DataFileError
+        A time that is not finite, beyond the limit or not increasing; a value that is not
+        finite or outside its physical range (nothing is written then).
     """
     folder = Path(data_dir)
     tv = np.asarray(tv, dtype=float).reshape(-1)
@@ -419,7 +694,25 @@ def write_group(data_dir, sensor: str, tv_name: str, meas, tv, arrays: dict,
 
 # ------------------------------------------------------------------------------- start time ----
 def read_start_time(data_dir) -> tuple[float, bool]:
-    """UNIX time [s] of t = 0 from ``data/start_time.txt``: (t, True), or (0.0, False) if absent."""
+    """UNIX time of t = 0 from ``data/start_time.txt``.
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike
+        The data folder.
+
+    Returns
+    -------
+    t : float
+        The UNIX time of t = 0 [s since 1970-01-01]; 0.0 when the file is absent.
+    found : bool
+        The file exists.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        The file does not hold exactly one number (or cannot be read).
+    """
     path = find_file_ci(data_dir, START_TIME_FILE)
     if path is None:
         return 0.0, False
@@ -431,7 +724,20 @@ def read_start_time(data_dir) -> tuple[float, bool]:
 
 
 def write_start_time(data_dir, t: float) -> Path:
-    """Write ``data/start_time.txt``: the UNIX time [s] of t = 0, full precision."""
+    """Write ``data/start_time.txt``: the UNIX time of t = 0, full precision.
+
+    Parameters
+    ----------
+    data_dir : str or os.PathLike
+        The data folder.
+    t : float
+        The UNIX time of t = 0 [s since 1970-01-01].
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     return write_matrix(Path(data_dir) / START_TIME_FILE, np.array([float(t)]))
 
 
@@ -477,7 +783,27 @@ def _read_2d(path, ncols=None, *, complete: bool = True) -> np.ndarray:
 
 def read_quality_intervals(path, n_dim: int) -> Quality:
     """``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1`` [s], then n_dim noise
-    stds, optionally n_dim bias stds, optionally n_dim bias time constants [s]; t1 > t0."""
+    stds, optionally n_dim bias stds, optionally n_dim bias time constants [s]; t1 > t0.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (typed by hand: the last line may lack its line break).
+    n_dim : int
+        The sensor's measurement dimension.
+
+    Returns
+    -------
+    Quality
+        ``t0``, ``t1`` (M,) [s after start_time] and the parameters (M, n_dim) in the units
+        of the sensor's ini file.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error, an interval that does not end after it starts, a wrong column count, a
+        negative std or a time constant <= 0 (naming the line).
+    """
     m = _read_2d(path, complete=False)
     if m.shape[1] < 2:
         raise DataFileError("expected t0 t1 and the parameters on each row", file=path,
@@ -490,7 +816,29 @@ def read_quality_intervals(path, n_dim: int) -> Quality:
 
 def read_est_quality(path, n_rows: int, n_dim: int) -> Quality:
     """``<sensor>_est_quality.txt`` / ``_sim_quality.txt`` (guide 5.2.2): one row per measurement
-    (``n_rows`` of them) with n_dim, 2 n_dim or 3 n_dim columns (stds, bias stds, time constants)."""
+    (``n_rows`` of them) with n_dim, 2 n_dim or 3 n_dim columns (stds, bias stds, time constants).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    n_rows : int
+        The sensor's number of measurements (rows of its time vector).
+    n_dim : int
+        The sensor's measurement dimension.
+
+    Returns
+    -------
+    Quality
+        ``std_w`` (N, n_dim) and, when given, ``std_bias`` (N, n_dim) and ``T`` (N, n_dim) [s];
+        units of the sensor's ini file; ``t0``/``t1`` None.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error, another number of rows than ``n_rows``, a wrong column count, a negative
+        std or a time constant <= 0.
+    """
     m = _read_2d(path)
     if m.shape[0] != n_rows:
         line = _line_of_row(Path(path).read_bytes(), min(m.shape[0], n_rows))
@@ -509,13 +857,55 @@ def _quality_columns(std_w, std_bias, T, n=None):
 
 
 def write_quality(path, std_w, std_bias=None, T=None) -> Path:
-    """Write a per-measurement quality file (guide 5.2.2): rows ``std_w [std_bias [T]]``, each
-    (N, n) or (N,) for n = 1, units as in the sensor's ini file."""
+    """Write a per-measurement quality file (guide 5.2.2): rows ``std_w [std_bias [T]]``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (``<sensor>_sim_quality.txt``, ``<sensor>_est_quality.txt``).
+    std_w : (N, n) or (N,) array_like
+        White-noise stds, units as in the sensor's ini file.
+    std_bias : (N, n) or (N,) array_like, optional
+        Bias stds.
+    T : (N, n) or (N,) array_like, optional
+        Bias time constants [s]; only together with ``std_bias``.
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        ``T`` without ``std_bias``.
+    """
     return write_matrix(path, np.hstack(_quality_columns(std_w, std_bias, T)))
 
 
 def write_quality_intervals(path, t0, t1, std_w, std_bias=None, T=None) -> Path:
-    """Write ``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1): rows ``t0 t1 std_w [std_bias [T]]``."""
+    """Write ``<sensor>_sim_quality_intervals.txt`` (guide 5.2.1).
+
+    Rows ``t0 t1 std_w [std_bias [T]]``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    t0, t1 : (M,) array_like
+        Start and end of each interval [s after start_time].
+    std_w : (M, n) or (M,) array_like
+        White-noise stds, units as in the sensor's ini file.
+    std_bias : (M, n) or (M,) array_like, optional
+        Bias stds.
+    T : (M, n) or (M,) array_like, optional
+        Bias time constants [s]; only together with ``std_bias``.
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     t0 = np.asarray(t0, dtype=float).reshape(-1, 1)
     t1 = np.asarray(t1, dtype=float).reshape(-1, 1)
     return write_matrix(path, np.hstack([t0, t1] + _quality_columns(std_w, std_bias, T, t0.shape[0])))
@@ -531,14 +921,43 @@ def _check_intervals(m: np.ndarray, path) -> None:
 
 
 def read_intervals(path) -> np.ndarray:
-    """``ZUPT_intervals.txt`` (guide 5.3): (M, 2) rows ``t0 t1`` [s after start_time], t1 > t0."""
+    """``ZUPT_intervals.txt`` (guide 5.3): rows ``t0 t1`` [s after start_time], t1 > t0.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (typed by hand: the last line may lack its line break).
+
+    Returns
+    -------
+    (M, 2) ndarray
+        The intervals [s after start_time].
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error, not two columns, or an interval that does not end after it starts.
+    """
     m = _read_2d(path, 2, complete=False)
     _check_intervals(m, path)
     return m
 
 
 def write_intervals(path, intervals) -> Path:
-    """Write (M, 2) ``t0 t1`` rows [s after start_time] (``ZUPT_intervals.txt``)."""
+    """Write (M, 2) ``t0 t1`` rows [s after start_time] (``ZUPT_intervals.txt``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    intervals : (M, 2) array_like
+        Start and end times [s after start_time].
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     m = np.asarray(intervals, dtype=float).reshape(-1, 2)
     return write_matrix(path, m)
 
@@ -546,7 +965,23 @@ def write_intervals(path, intervals) -> Path:
 def read_covariance(path) -> np.ndarray:
     """``initial_P_KF_u.txt`` (guide D.2.6, E.2.2): the (n, n) initial error-state covariance,
     units of the state vector squared.  Checked square, symmetric (to 1e-12 relative), with a
-    non-negative diagonal and no eigenvalue below -1e-9 of the largest."""
+    non-negative diagonal and no eigenvalue below -1e-9 of the largest.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    P : (n, n) ndarray
+        The covariance of the error state (units of the states squared).
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error, or a matrix that is not square, symmetric or positive semi-definite.
+    """
     P = _read_2d(path)
     n = P.shape[1]
     data = Path(path).read_bytes()
@@ -572,7 +1007,25 @@ def read_covariance(path) -> np.ndarray:
 
 
 def write_covariance(path, P) -> Path:
-    """Write the (n, n) covariance matrix ``initial_P_KF_u.txt``, one matrix row per line."""
+    """Write the (n, n) covariance matrix ``initial_P_KF_u.txt``, one matrix row per line.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    P : (n, n) array_like
+        The covariance (units of the states squared).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ValueError
+        ``P`` is not a square matrix.
+    """
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[0] != P.shape[1]:
         raise ValueError(f"covariance must be square, got shape {P.shape}")
@@ -581,10 +1034,39 @@ def write_covariance(path, P) -> Path:
 
 def read_tv_desired(path) -> np.ndarray:
     """``<sensor>_tv_desired.txt`` (guide 5.1): (N,) desired times [s after start_time], increasing
-    (typed by hand or written by navlab-tv: the last line may lack its line break)."""
+    (typed by hand or written by navlab-tv: the last line may lack its line break).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    tv : (N,) ndarray
+        Desired times [s after start_time].
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As :func:`read_tv`.
+    """
     return read_tv(path, complete=False)
 
 
 def write_tv_desired(path, tv) -> Path:
-    """Write ``<sensor>_tv_desired.txt``: one time [s after start_time] per line."""
+    """Write ``<sensor>_tv_desired.txt``: one time [s after start_time] per line.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    tv : array_like
+        The times [s after start_time] (flattened).
+
+    Returns
+    -------
+    Path
+        The file written.
+    """
     return write_matrix(path, np.asarray(tv, dtype=float).reshape(-1))

@@ -6,7 +6,7 @@ creation time).  Loading memory-maps the arrays, so opening a long run costs not
 is used::
 
     >>> from navlab.core.results import load_results
-    >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E, no unit
+    >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E  # doctest: +SKIP
 
 Saving replaces the store as one unit (navlab.core.staging.replace_folder): everything is written
 into a temporary sibling folder and swapped in, so a crash leaves either the old or the new store,
@@ -83,8 +83,28 @@ def _prepare(variables: Mapping[str, np.ndarray], units: Mapping[str, str] | Non
 def write_store(folder, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
                 meta: Mapping | None = None, store: str = "est") -> Path:
     """Write a results store (``.npy`` per variable + ``index.json``, fsynced) into the new or
-    empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).  Arguments
-    as :func:`save_results`.  Returns ``folder``."""
+    empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The store folder (made if missing).
+    variables, units, meta, store
+        As for :func:`save_results`.
+
+    Returns
+    -------
+    Path
+        ``folder``.
+
+    Raises
+    ------
+    ValueError
+        A variable name that is not an identifier, a dtype that is not numeric or bool, units
+        for variables that are not saved.
+    TypeError
+        A ``meta`` value that JSON cannot hold.
+    """
     arrays, index_text = _prepare(variables, units, meta, store)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -107,7 +127,43 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
     ``variables``: name -> array (any shape and numeric/bool dtype, time along axis 0; names are
     Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
     ``meta``: JSON-serialisable extras (numpy values and paths are converted).  The store is
-    replaced as one unit (navlab.core.staging.replace_folder).  Returns the store path.
+    replaced as one unit (navlab.core.staging.replace_folder).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    variables : mapping of str to array_like
+        Name -> history (time along axis 0), SI units.
+    units : mapping of str to str, optional
+        Name -> unit text (``'m'``, ``'rad/s'``); '' for the others.
+    meta : mapping, optional
+        Free metadata (state names, start_time, config values).
+    store : str
+        ``est`` (estimator) or ``sim`` (simulator).
+
+    Returns
+    -------
+    Path
+        The store folder ``data/results/<store>``.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Bad input (as :func:`write_store`), before anything is written.
+    navlab.core.errors.NavlabError
+        Another process is writing the store.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as workdir:
+    ...     store = save_results(workdir, {"KF_tv": np.array([0.0, 1.0, 2.0]),
+    ...                                    "sav_z_KF_u": np.array([50.0, 50.5, 51.0])},
+    ...                          units={"KF_tv": "s", "sav_z_KF_u": "m"})
+    ...     res = load_results(workdir)
+    ...     print(store.relative_to(workdir).as_posix(), res["sav_z_KF_u"], res.units["KF_tv"])
+    data/results/est [50.  50.5 51. ] s
     """
     root = results_dir(workdir, store)
     _prepare(variables, units, meta, store)            # refuse bad input before touching disk
@@ -118,7 +174,20 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
 
 
 def results_exist(workdir, store: str = "est") -> bool:
-    """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save)."""
+    """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    store : str
+        ``est`` or ``sim``.
+
+    Returns
+    -------
+    bool
+        The store has an index.
+    """
     root = results_dir(workdir, store)
     recover(root)
     return (root / INDEX).is_file()
@@ -181,8 +250,26 @@ class Results(Mapping):
 
 
 def load_results(workdir, store: str = "est") -> Results:
-    """Open ``data/results/<store>/`` of ``workdir``.  DataFileError when the store is missing, the
-    index is unreadable, or index and ``.npy`` files disagree (a file missing or unlisted)."""
+    """Open ``data/results/<store>/`` of ``workdir`` (after recovering an interrupted save).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    store : str
+        ``est`` or ``sim``.
+
+    Returns
+    -------
+    Results
+        Name -> read-only memory-mapped array (``.units``, ``.meta``, ``.shapes``).
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        The store is missing, the index is unreadable or newer than this navlab, or index and
+        ``.npy`` files disagree (a file missing or unlisted).
+    """
     root = results_dir(workdir, store)
     recover(root)
     return open_store(root, store)
@@ -190,7 +277,25 @@ def load_results(workdir, store: str = "est") -> Results:
 
 def open_store(root, store: str = "est") -> Results:
     """Open the results store in the folder ``root`` (as :func:`load_results`, which finds it in a
-    working directory; this also opens a staged store before it is swapped in)."""
+    working directory; this also opens a staged store before it is swapped in).
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The store folder (holding ``index.json``).
+    store : str
+        ``est`` or ``sim`` (for the message when there is none).
+
+    Returns
+    -------
+    Results
+        As :func:`load_results`.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As :func:`load_results`.
+    """
     root = Path(root)
     index_path = root / INDEX
     if not index_path.is_file():
@@ -220,13 +325,45 @@ def export_text(workdir, store: str = "est") -> list[Path]:
 
     Rows along axis 0, '%.17g'; (N, a, b, ...) arrays are flattened row-major to (N, a*b*...)
     columns (an (N, 3, 3) R_EL history becomes 9 columns R11 R12 R13 R21 ...), 0-d to one number.
-    Units and original shapes go to ``txt/index.txt``.  Returns the files written.
+    Units and original shapes go to ``txt/index.txt``.
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    store : str
+        ``est`` or ``sim``.
+
+    Returns
+    -------
+    list of Path
+        The files written: one per variable, then ``txt/index.txt``.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        The store cannot be opened (:func:`load_results`).
+    ValueError
+        A complex variable (no text export).
     """
     return export_store_text(load_results(workdir, store).path, store)
 
 
 def export_store_text(root, store: str = "est") -> list[Path]:
-    """:func:`export_text` of the store in the folder ``root`` (e.g. a staged one)."""
+    """:func:`export_text` of the store in the folder ``root`` (e.g. a staged one).
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The store folder.
+    store : str
+        ``est`` or ``sim``.
+
+    Returns
+    -------
+    list of Path
+        As :func:`export_text`.
+    """
     res = open_store(root, store)
     folder = res.path / "txt"
     items, lines = [], ["# name  shape  unit  (text columns = the shape after axis 0, row-major)"]

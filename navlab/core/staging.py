@@ -63,7 +63,13 @@ _FAULT_COUNT = 0
 
 def checkpoint(what: str) -> None:
     """Mark one file operation (a no-op unless ``NAVLAB_FAULT_INJECT``/``NAVLAB_FAULT_LOG`` is set;
-    see the module docstring)."""
+    see the module docstring).
+
+    Parameters
+    ----------
+    what : str
+        The operation, e.g. ``'write IMU_tv.txt'`` (the fault log's text).
+    """
     spec = os.environ.get("NAVLAB_FAULT_INJECT")
     log = os.environ.get("NAVLAB_FAULT_LOG")
     if not spec and not log:
@@ -105,14 +111,34 @@ def _fsync_path(path) -> None:
 
 
 def fsync_dir(folder) -> None:
-    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible)."""
+    """Make a rename in ``folder`` durable (fsync the directory; a no-op where that is impossible).
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The directory.
+    """
     _fsync_path(folder)
 
 
 def write_temp(path, data) -> Path:
     """Write ``data`` (bytes-like) to a new temporary file beside ``path`` and fsync it; returns
     the temporary's path.  Its mode is what ``open(path, 'w')`` would give (0666 & ~umask), not
-    mkstemp's 0600.  The caller renames it over ``path`` (or deletes it)."""
+    mkstemp's 0600.  The caller renames it over ``path`` (or deletes it).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file the temporary is for (its folder is made if missing).
+    data : bytes-like
+        The content.
+
+    Returns
+    -------
+    Path
+        The temporary file ``.<name>.<random>.tmp`` beside ``path`` (deleted again if the
+        write fails).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     checkpoint(f"write {path.name}")
@@ -134,7 +160,20 @@ def write_temp(path, data) -> Path:
 
 def atomic_write(path, data: bytes | str) -> Path:
     """Replace ``path`` by ``data`` atomically (temporary file beside it, fsync, ``os.replace``):
-    a reader sees the old file or the new one, never a part.  ``str`` is written as UTF-8."""
+    a reader sees the old file or the new one, never a part.  ``str`` is written as UTF-8.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+    data : bytes or str
+        Its new content.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     path = Path(path)
     if isinstance(data, str):
         data = data.encode("utf-8")
@@ -150,13 +189,32 @@ def atomic_write(path, data: bytes | str) -> Path:
 
 
 def copy_file(src, dst) -> Path:
-    """``shutil.copy2`` marked as one file operation (for staged folders)."""
+    """``shutil.copy2`` marked as one file operation (for staged folders).
+
+    Parameters
+    ----------
+    src : str or os.PathLike
+        The file to copy.
+    dst : str or os.PathLike
+        The destination file or folder.
+
+    Returns
+    -------
+    Path
+        The copy.
+    """
     checkpoint(f"copy {Path(src).name}")
     return Path(shutil.copy2(src, dst))
 
 
 def new_run_id() -> str:
-    """A run id: UTC time and 8 random hex digits, e.g. ``20250301T101500Z-3f9a0c1b``."""
+    """A run id: UTC time and 8 random hex digits, e.g. ``20250301T101500Z-3f9a0c1b``.
+
+    Returns
+    -------
+    str
+        ``YYYYmmddTHHMMSSZ-<8 hex digits>``.
+    """
     return time.strftime("%Y%m%dT%H%M%SZ", time.gmtime()) + "-" + uuid.uuid4().hex[:8]
 
 
@@ -176,7 +234,18 @@ def _is_temp_name(name: str) -> bool:
 
 
 def read_marker(folder) -> dict | None:
-    """The marker of a replaced folder (``navlab_run.json``) as a dict, or None."""
+    """The marker of a replaced folder (``navlab_run.json``) as a dict, or None.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The folder (``data/``, a results store).
+
+    Returns
+    -------
+    dict or None
+        The marker's JSON object; None when it is missing, unreadable or not an object.
+    """
     try:
         data = json.loads((Path(folder) / MARKER).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -186,7 +255,18 @@ def read_marker(folder) -> dict | None:
 
 def drop_marker(folder) -> bool:
     """Delete ``folder``'s marker (another command wrote files into it, so the marker no longer
-    says what it holds); True when there was one."""
+    says what it holds).
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The folder.
+
+    Returns
+    -------
+    bool
+        True when there was a marker.
+    """
     path = Path(folder) / MARKER
     try:
         path.unlink()
@@ -246,7 +326,14 @@ def _recover_unlocked(target: Path) -> None:
 
 def recover(target) -> None:
     """Finish or undo what an interrupted replacement of ``target`` left (module docstring).
-    Does nothing while another process is writing ``target``."""
+
+    Does nothing while another process is writing ``target``.
+
+    Parameters
+    ----------
+    target : str or os.PathLike
+        The folder that may have been being replaced (``data/``, a results store).
+    """
     target = Path(target)
     parent = _real(target).parent
     if not parent.is_dir():
@@ -378,6 +465,15 @@ class Stage:
     sub-folder that replaces the old one as a whole (not merged with the old one's entries when
     carrying over).  ``outside(dest)``: where to write a file that goes to ``dest`` (beside the
     folder: in its parent or below) after the swap.  ``commit(marker)``: carry over, mark, swap.
+
+    Parameters
+    ----------
+    target : Path
+        The folder the stage replaces.
+    path : Path
+        The staging folder (an empty hidden sibling of the target).
+    carry_over : bool
+        On commit, keep the old folder's entries that the stage lacks.
     """
 
     def __init__(self, target: Path, path: Path, carry_over: bool):
@@ -390,7 +486,19 @@ class Stage:
         self.carried: list[str] = []
 
     def own(self, rel: str) -> Path:
-        """Make (and return) the sub-folder ``rel`` of the stage, replacing the old one whole."""
+        """Make (and return) the sub-folder ``rel`` of the stage, replacing the old one whole.
+
+        Parameters
+        ----------
+        rel : str
+            The sub-folder, relative to the stage (``'/'``-separated, case-insensitive when
+            carrying over).
+
+        Returns
+        -------
+        Path
+            The sub-folder in the stage.
+        """
         p = self.path / rel
         p.mkdir(parents=True, exist_ok=True)
         self._owned.add(Path(rel).as_posix().lower())
@@ -398,7 +506,24 @@ class Stage:
 
     def outside(self, dest) -> Path:
         """The staged path of a file that goes to ``dest`` (in the target's parent folder or below
-        it) when the stage is committed; ``dest`` keeps its existing spelling (case-insensitive)."""
+        it) when the stage is committed; ``dest`` keeps its existing spelling (case-insensitive).
+
+        Parameters
+        ----------
+        dest : str or os.PathLike
+            Where the file goes: in the target's parent folder or below it, not inside the
+            target.
+
+        Returns
+        -------
+        Path
+            The path to write the file to now (inside the stage).
+
+        Raises
+        ------
+        ValueError
+            ``dest`` is not beside the target.
+        """
         base = self.target.parent
         rel = Path(os.path.relpath(os.path.abspath(dest), os.path.abspath(base)))
         if ".." in rel.parts or rel == Path(".") or rel.parts[0] == self.target.name:
@@ -415,12 +540,30 @@ class Stage:
         return pending / key
 
     def written(self) -> list[str]:
-        """The files written into the stage so far (relative, '/'-separated)."""
+        """The files written into the stage so far (relative, '/'-separated).
+
+        Returns
+        -------
+        list of str
+            Sorted per folder; the staged files for outside are left out.
+        """
         return _files_below(self.path)
 
     def commit(self, marker: dict | None = None) -> Path:
         """Carry over (if asked), write the marker, swap the stage in, place the outside files,
-        delete the old folder.  Returns the target."""
+        delete the old folder.
+
+        Parameters
+        ----------
+        marker : dict, optional
+            Extra entries of the marker ``navlab_run.json`` (besides ``run_id``, ``time``,
+            ``files``, ``carried_over`` and ``outside``, which are set here).
+
+        Returns
+        -------
+        Path
+            The target.
+        """
         real = _real(self.target)
         info = {"navlab_run": 1, "run_id": new_run_id(),
                 "time": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
@@ -480,8 +623,36 @@ def replace_folder(target, *, carry_over: bool = False):
     ``carry_over``: entries of the old folder that the new one lacks are kept (hard-linked) in the
     new one (navlab-sim: preproc output, the estimator's results, a user's files in ``data/``);
     without it the new folder replaces the old one whole.  Leaving the block without ``commit``
-    (or with an exception) deletes the staging folder and leaves ``target`` as it was.  Raises
-    NavlabError when another process is writing ``target``.
+    (or with an exception) deletes the staging folder and leaves ``target`` as it was.
+
+    Parameters
+    ----------
+    target : str or os.PathLike
+        The folder to replace (a symlink is followed; the folder need not exist).
+    carry_over : bool
+        Keep the old folder's entries that the new one lacks.
+
+    Yields
+    ------
+    Stage
+        The stage to write into (``stage.path``) and to commit.
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        Another process is writing ``target``, or ``target`` exists and is not a folder.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> with tempfile.TemporaryDirectory() as workdir:
+    ...     data = Path(workdir) / "data"
+    ...     with replace_folder(data) as stage:
+    ...         _ = (stage.path / "posm_tv.txt").write_text("0\\n")
+    ...         _ = stage.commit({"writer": "example"})
+    ...     print(sorted(p.name for p in data.iterdir()), read_marker(data)["files"])
+    ['navlab_run.json', 'posm_tv.txt'] ['posm_tv.txt']
     """
     target = Path(target)
     real = _real(target)

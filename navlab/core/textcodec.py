@@ -444,7 +444,20 @@ _SMALL_VALUES = 4096
 def check_complete(data: bytes, path="<text>") -> None:
     """DataFileError naming the last line when numbers follow the last line break of ``data``:
     such a file may have been cut off inside its last number (an interrupted write or copy), and
-    ``-1.970700610`` of ``-1.970700610e-05`` reads as a valid, wrong, number."""
+    ``-1.970700610`` of ``-1.970700610e-05`` reads as a valid, wrong, number.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content (a tail that is blank or only a comment is fine).
+    path : str or os.PathLike
+        Its path, for the message.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        Numbers after the last line break (or CR-only line ends), naming the last line.
+    """
     if not data or data.endswith(b"\n"):
         return
     cut = data.rfind(b"\n") + 1
@@ -466,7 +479,40 @@ def parse_matrix(data: bytes, path="<text>", ncols: int | None = None,
     ``ncols`` None: taken from the first data row.  Raises DataFileError naming ``path`` and the line
     for a wrong number of columns, a token that is not a number, NaN/inf (unless ``finite=False``),
     for a file without numbers, and (``complete``) for numbers after the last line break
-    (:func:`check_complete`).
+    (:func:`check_complete`).  A UTF-8 byte-order mark is skipped.
+
+    Parameters
+    ----------
+    data : bytes
+        The text: white-space separated numbers, one row per line, ``%`` or ``#`` comments.
+    path : str or os.PathLike
+        The file's path, for messages.
+    ncols : int, optional
+        Required number of columns.
+    finite : bool
+        Refuse NaN and infinite values.
+    complete : bool
+        Refuse numbers after the last line break.
+
+    Returns
+    -------
+    (N, k) ndarray
+        The numbers, float64, exactly as decimal -> binary rounding gives them.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As above, naming ``path`` and the line.
+
+    Examples
+    --------
+    >>> parse_matrix(b"% t  x\\n0 1.5\\n0.1 2.5  # a comment\\n")
+    array([[0. , 1.5],
+           [0.1, 2.5]])
+    >>> parse_matrix(b"0 1\\n0 1 2\\n", "posm_tv.txt")
+    Traceback (most recent call last):
+    ...
+    navlab.core.errors.DataFileError: posm_tv.txt:2: 3 columns, expected 2
     """
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
@@ -506,7 +552,28 @@ def _as_2d(array) -> np.ndarray:
 
 
 def format_matrix(array) -> bytes:
-    """Rows of ``array`` ((N,) or (N, k)) as text: ``'%.17g'`` separated by spaces, one row per line."""
+    """Rows of ``array`` as text: ``'%.17g'`` separated by spaces, one row per line.
+
+    Parameters
+    ----------
+    array : scalar, (N,) or (N, k) array_like
+        The numbers (float64); a 1-D array is one column, a scalar one row of one.
+
+    Returns
+    -------
+    bytes
+        ASCII text, each line ending with a line break; reads back bit-exactly.
+
+    Raises
+    ------
+    ValueError
+        An array of more than two dimensions.
+
+    Examples
+    --------
+    >>> format_matrix(np.array([[0.1, 2.0], [1 / 3, -0.0]]))
+    b'0.10000000000000001 2\\n0.33333333333333331 -0\\n'
+    """
     a = _as_2d(array)
     if a.size < _SMALL_VALUES:
         return _format_small(a)
@@ -516,7 +583,18 @@ def format_matrix(array) -> bytes:
 def format_matrix_buffer(array):
     """``format_matrix`` as a bytes-like object (``bytes``, or a ``memoryview`` of the text buffer
     for large arrays, sparing the copy into ``bytes``) for writing to a file.  Releases the GIL while formatting, so several arrays
-    can be formatted in parallel threads."""
+    can be formatted in parallel threads.
+
+    Parameters
+    ----------
+    array : scalar, (N,) or (N, k) array_like
+        As for :func:`format_matrix`.
+
+    Returns
+    -------
+    bytes or memoryview
+        The text of :func:`format_matrix`.
+    """
     a = _as_2d(array)
     if a.size < _SMALL_VALUES:
         return _format_small(a)

@@ -146,8 +146,27 @@ def _nearest(cand_t, t):
 def make_schedule(imu_tv, k_start, k_stop, t_start, series: dict, opts: FilterOptions) -> Schedule:
     """KF steps and the measurement events of each (module docstring).
 
-    imu_tv (N_imu,) s; the state is valid at t_start (IMU index k_start, -1 before the first
-    sample); samples k_start+1 .. k_stop are used.  series: sensor -> SensorSeries.
+    Parameters
+    ----------
+    imu_tv : (N_imu,) ndarray
+        IMU sample times [s].
+    k_start : int
+        IMU index at which the state is valid (-1: before the first sample).
+    k_stop : int
+        Last IMU index used (samples ``k_start+1 .. k_stop``).
+    t_start : float
+        Time of the initial state [s].
+    series : dict
+        Aiding sensor -> :class:`~navlab.estimator.inputs.SensorSeries` (its ``tv`` [s]).
+    opts : FilterOptions
+        ``max_KF_interval_s``, ``intervals`` and ``interval_rate_hz`` are used.
+
+    Returns
+    -------
+    Schedule
+        The KF steps (IMU index and time [s] of each) and every measurement event mapped to
+        the step at the IMU sample time nearest its own (CSR by step); measurements outside
+        the interval (by more than half an IMU step) are counted in ``ignored``.
     """
     cand_pos = np.arange(k_start, k_stop + 1)
     cand_t = np.concatenate([[t_start], imu_tv[k_start + 1:k_stop + 1]])
@@ -281,25 +300,48 @@ def _models(layout: StateLayout, series: dict, cfg):
 
 def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
                progress=None) -> FilterResult:
-    """Run the KF with feedback over IMU samples ``inp.k_start+1 .. inp.k_stop``.
+    """Run the KF with feedback over IMU samples ``inp.k_start+1 .. inp.k_stop`` (guide 2.5).
 
     Parameters
     ----------
-    inp : :class:`navlab.estimator.inputs.EstimatorInputs` (or any object with its fields):
-        ``imu_tv`` (N,) [s], ``dtheta``/``dv`` (N, 3) [rad, m/s] (naveq convention), ``k_start``,
-        ``k_stop``, ``t_start`` [s], ``layout``, ``pd_gyro``/``pd_acc`` (3,) white-noise power
-        densities [rad/sqrt(s), m/s^(3/2)], ``bias_std``/``bias_T`` (n - 9,) the default (ini)
-        bias model of every bias state, ``series`` (aiding sensor -> SensorSeries; per-row models
-        override the defaults) and ``cfg`` (estimator.ini: the models' parameters).
-    nav0 : NavState valid at ``t_start``.
-    P0 : (n, n) initial covariance of the error state.
-    opts : FilterOptions.
-    b0 : (n - 9,) initial bias estimates (zero by default).
-    progress : callable ``progress(step, N)`` or None, called between compiled blocks.
+    inp : navlab.estimator.inputs.EstimatorInputs
+        Or any object with its fields: ``imu_tv`` (N_imu,) [s]; ``dtheta``, ``dv`` (N_imu, 3)
+        the IMU increments in B, integrals of ``omg_IB_B`` [rad] and ``f_IB_B`` [m/s] over
+        ``(imu_tv[k-1], imu_tv[k]]`` (:func:`navlab.estimator.naveq.propagate`); ``k_start``
+        (-1: before the first sample), ``k_stop`` (IMU indices); ``t_start`` [s]; ``layout``
+        (:class:`~navlab.estimator.layout.StateLayout`, n states); ``pd_gyro``, ``pd_acc`` (3,)
+        white-noise power densities [rad/sqrt(s), m/s^(3/2)]; ``bias_std``, ``bias_T``
+        (n - 9,) the default (ini) bias model of every bias state [state units, s];
+        ``series`` (measurement -> :class:`~navlab.estimator.inputs.SensorSeries`: times [s],
+        values, white-noise std and per-row bias models, SI); ``cfg`` (estimator.ini: the
+        models' parameters; optional).
+    nav0 : navlab.estimator.naveq.NavState
+        The computed navigation state valid at ``t_start`` (not changed).
+    P0 : (n, n) array_like
+        Initial covariance of the error state (units of the states squared: m, m/s, rad, then
+        the bias states').
+    opts : FilterOptions
+        Reset rate, longest KF interval, interval pseudo-measurements, history storage,
+        relinearisation and iteration, block size.
+    b0 : (n - 9,) array_like, optional
+        Initial bias estimates [state units]; zero by default.
+    progress : callable, optional
+        ``progress(step, N)``, called after each compiled block of KF steps.
 
     Returns
     -------
-    FilterResult (built by keyword; docs/results.md for what is saved).
+    FilterResult
+        Per KF step (N of them): the corrected (``_u``) and computed (``_c``) navigation states
+        ``R_EL`` (N, 3, 3), ``z`` (N,) [m], ``R_LB`` (N, 3, 3), ``v_L`` (N, 3) [m/s, v_EB_L];
+        the bias estimates ``b_u`` (N, n - 9); ``P_u``, ``P_p``, ``Phi`` (N, n, n) (None
+        without ``opts.keep_history``); ``Delta`` (N, n); the innovations per measurement;
+        built by keyword (docs/results.md for what is saved).
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        The filter state stops being finite, naming the KF step, its time [s] and the
+        measurements processed there.
     """
     layout = inp.layout
     n = layout.n

@@ -33,15 +33,35 @@ def jit(fn=None, **kw):
 
 @jit(nogil=True)
 def rts_feedback(P_u, P_p, Phi, Delta, overwrite):
-    """Backward pass.  P_u, P_p, Phi: (N, n, n); Delta: (N, n).
+    """Backward pass of the RTS smoother with feedback (module docstring).
 
-    Returns dxs (N, n), the smoothed correction relative to the filtered states.  The smoothed
-    covariances overwrite P_u in place when ``overwrite`` (saves N n^2 doubles); otherwise a new
-    (N, n, n) array is returned as the second value.  Per step: ``C = P_k Phi_{k+1}^T
+    The smoothed covariances overwrite P_u in place when ``overwrite`` (saves N n^2 doubles);
+    otherwise they are a new (N, n, n) array.  Per step: ``C = P_k Phi_{k+1}^T
     (P-_{k+1})^-1`` by Cholesky ``P- = L L^T`` (pseudo-inverse if P- is singular),
     ``dxs_k = C (dxs_{k+1} + Delta_{k+1})``, ``Ps_k = P_k + C (Ps_{k+1} - P-_{k+1}) C^T`` (the
     added term symmetrised).  Explicit loops on preallocated work arrays, every inner loop a
     contiguous ``row += scalar * row`` (vectorised by LLVM); C is kept transposed (Ct = C^T).
+
+    Parameters
+    ----------
+    P_u : (N, n, n) ndarray
+        Posterior covariances of the error state per KF step (units of the states squared).
+    P_p : (N, n, n) ndarray
+        Prior covariances (``P_p[k]`` predicted for step k).
+    Phi : (N, n, n) ndarray
+        Transition matrices, ``Phi[k]`` from step k-1 to k [-].
+    Delta : (N, n) ndarray
+        The update corrections ``K_k nu_k`` fed back at each step [state units].
+    overwrite : bool
+        Write the smoothed covariances into ``P_u``.
+
+    Returns
+    -------
+    dxs : (N, n) ndarray
+        The smoothed correction relative to the filtered (corrected) states [state units];
+        ``dxs[N-1] = 0``.
+    Ps : (N, n, n) ndarray
+        The smoothed covariances (``P_u`` itself when ``overwrite``).
     """
     N, n, _ = P_u.shape
     dxs = np.zeros((N, n))

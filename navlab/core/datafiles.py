@@ -536,7 +536,7 @@ def limit_quantity(m: np.ndarray, tv: np.ndarray, limit: Limit) -> np.ndarray:
     Returns
     -------
     (N,) ndarray
-        ``rate``: the largest ``|axis|`` divided by the median time step (inf for one row);
+        ``rate``: the largest ``|axis|`` divided by the median time step (0 for a single row);
         ``norm``: the row's length; ``unit``: ``|length - 1|``; ``value``: the first column.
         In ``limit.unit``.
     """

@@ -103,7 +103,7 @@ def wander_and_tanlat(R_EL):
     Returns
     -------
     alpha : float
-        Wander azimuth angle in (-pi, pi] [rad].
+        Wander azimuth angle in [-pi, pi] [rad] (``atan2``).
     tanlat : float
         tan of the geodetic latitude [-] (1e300 within 1e-300 of a pole).
 
@@ -148,7 +148,7 @@ def yaw_pitch_north(R_EL, R_LB):
     Returns
     -------
     yaw_north : float
-        zyx yaw of B relative to north-east-down, in (-pi, pi] [rad].
+        zyx yaw of B relative to north-east-down, in [-pi, pi] [rad] (``atan2``).
     pitch : float
         zyx pitch [rad].
     """

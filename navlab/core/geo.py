@@ -258,8 +258,9 @@ def interp_angle(t_new, t, a, *, unwrapped=False):
         Query times [s].
     t : (N,) array_like
         Sample times [s], strictly increasing.
-    a : (N,) or (N, k) array_like
-        Angles at ``t`` [rad] (unwrapped along axis 0 with ``numpy.unwrap``).
+    a : (N,) array_like
+        Angles at ``t`` [rad] (unwrapped with ``numpy.unwrap``, which works along the last
+        axis: one angle per sample).
     unwrapped : bool
         ``a`` is already unwrapped: interpolate it as it is.
 

@@ -509,6 +509,9 @@ def write_ini(path: str | os.PathLike, items: Iterable[Any],
     ValueError
         A key that is not an identifier, a value that cannot be written (:func:`format_value`),
         or a comment or title with a line break or a control character.
+    TypeError
+        An item that is neither an IniItem/IniSection, a str nor a 2- to 4-tuple, or a value
+        of a type :func:`format_value` cannot write.
     """
     return atomic_write(Path(path), format_ini(items, header).encode("utf-8"))
 

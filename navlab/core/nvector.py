@@ -282,7 +282,7 @@ def R_EL2n_E_and_wa(R_EL):
     n_E : (..., 3) ndarray
         n-vector(s) in E [-].
     wa : (...) ndarray or float
-        Wander azimuth angle(s) in (-pi, pi] [rad].
+        Wander azimuth angle(s) in [-pi, pi] [rad] (``atan2``).
 
     Examples
     --------

@@ -266,7 +266,7 @@ def n_E_and_wa2R_EL(n_E, wa):
 def R_EL2n_E_and_wa(R_EL):
     """n-vector and wander azimuth angle from R_EL (exact inverse of :func:`n_E_and_wa2R_EL`).
 
-    ``n_E = -R_EL[:, 2]``; ``wa = atan2(N_y . L_x, N_x . L_x)`` in (-pi, pi] with N from
+    ``n_E = -R_EL[:, 2]``; ``wa = atan2(N_y . L_x, N_x . L_x)`` in [-pi, pi] with N from
     :func:`n_E2R_EN`.  Away from the poles this equals ``atan2(-R_EL[0,1], R_EL[0,0])``.  At a pole
     the wander azimuth is relative to the module's pole convention (N_y = [0,1,0]); close to a pole
     (cos lat ~ 1e-10) wa is ill-conditioned, but ``n_E_and_wa2R_EL(*R_EL2n_E_and_wa(R))``

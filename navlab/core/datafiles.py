@@ -894,17 +894,18 @@ def write_quality_intervals(path, t0, t1, std_w, std_bias=None, T=None) -> Path:
         The file.
     t0, t1 : (M,) array_like
         Start and end of each interval [s after start_time].
-    std_w : (M, n) or (M,) array_like
-        White-noise stds, units as in the sensor's ini file.
-    std_bias : (M, n) or (M,) array_like, optional
-        Bias stds.
-    T : (M, n) or (M,) array_like, optional
-        Bias time constants [s]; only together with ``std_bias``.
+    std_w, std_bias, T
+        As for :func:`write_quality`, one row per interval.
 
     Returns
     -------
     Path
         The file written.
+
+    Raises
+    ------
+    ValueError
+        ``T`` without ``std_bias``.
     """
     t0 = np.asarray(t0, dtype=float).reshape(-1, 1)
     t1 = np.asarray(t1, dtype=float).reshape(-1, 1)

@@ -189,12 +189,8 @@ def mattvec3(R, v, out):
 
     Parameters
     ----------
-    R : (3, 3) ndarray
-        Matrix (e.g. a rotation matrix R_AB [-]).
-    v : (3,) ndarray
-        Vector (e.g. decomposed in A), any unit.
-    out : (3,) ndarray
-        Output; may alias ``v``.
+    R, v, out
+        As for :func:`matvec3` (``v`` decomposed in A for a rotation matrix R_AB).
 
     Returns
     -------

@@ -178,10 +178,8 @@ def results_exist(workdir, store: str = "est") -> bool:
 
     Parameters
     ----------
-    workdir : str or os.PathLike
-        The working directory.
-    store : str
-        ``est`` or ``sim``.
+    workdir, store
+        As for :func:`load_results`.
 
     Returns
     -------
@@ -329,10 +327,8 @@ def export_text(workdir, store: str = "est") -> list[Path]:
 
     Parameters
     ----------
-    workdir : str or os.PathLike
-        The working directory.
-    store : str
-        ``est`` or ``sim``.
+    workdir, store
+        As for :func:`load_results`.
 
     Returns
     -------
@@ -354,10 +350,8 @@ def export_store_text(root, store: str = "est") -> list[Path]:
 
     Parameters
     ----------
-    root : str or os.PathLike
-        The store folder.
-    store : str
-        ``est`` or ``sim``.
+    root, store
+        As for :func:`open_store`.
 
     Returns
     -------

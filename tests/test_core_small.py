@@ -25,6 +25,9 @@ def test_find_file_ci(tmp_path):
     (tmp_path / "Simulator.ini").write_text("h = 0.1\n")
     assert find_file_ci(tmp_path, "simulator.ini").name == "Simulator.ini"
     assert find_file_ci(tmp_path / "missing", "simulator.ini") is None
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(ConfigError, match="not a folder"):
+        find_file_ci(tmp_path / "afile", "simulator.ini")
 
 
 def test_two_spellings_is_an_error(tmp_path):

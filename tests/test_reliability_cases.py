@@ -390,3 +390,18 @@ def test_navlab_init_write_keeps_a_utf16_estimator_ini_utf16(wd, capsys):
     for key in ("Latitude_deg", "yaw_deg", "z"):
         assert float(ini[key]) == pytest.approx(vals[key], rel=1e-9), key
     assert len(ini.entries) == len(read_ini(wd / "estimator.ini.bak").entries)  # none appended
+
+
+@pytest.mark.parametrize("prog", ["navlab-est", "navlab-init"])
+def test_data_that_is_a_file_gives_one_line_and_exit_2(wd, capsys, prog):
+    """A file named ``data`` where the data folder should be: one line naming it, exit 2 (not a
+    NotADirectoryError traceback); the file is left as it was."""
+    import shutil
+    shutil.rmtree(wd / "data")
+    (wd / "data").write_text("not a folder\n")
+    main = {"navlab-est": cli.main_est, "navlab-init": cli.main_init}[prog]
+    code, _, err = _run(main, wd, capsys)
+    assert code == 2, err
+    line = _one_error(err, prog)
+    assert "data" in line and "not a folder" in line, line
+    assert (wd / "data").read_text() == "not a folder\n"

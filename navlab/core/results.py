@@ -6,7 +6,7 @@ creation time).  Loading memory-maps the arrays, so opening a long run costs not
 is used::
 
     >>> from navlab.core.results import load_results
-    >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E, no unit
+    >>> load_results('.')['sav_n_E_smooth']          # (N, 3) n-vectors in E  # doctest: +SKIP
 
 Saving replaces the store as one unit (navlab.core.staging.replace_folder): everything is written
 into a temporary sibling folder and swapped in, so a crash leaves either the old or the new store,
@@ -91,7 +91,17 @@ class StoreWriter(DiscardOnError):
         return self.root / f"{name}.npy"
 
     def add(self, name: str, value, unit: str = "") -> None:
-        """Save the whole array ``value`` as the variable ``name`` (unit ``unit``)."""
+        """Save the whole array ``value`` as the variable ``name``.
+
+        Parameters
+        ----------
+        name : str
+            The variable's name (a Python identifier, the guide's names).
+        value : array_like
+            Its history (numbers or booleans; time along axis 0).
+        unit : str
+            Its unit text ('' for none).
+        """
         a = _check_variable(name, value)
         path = self._claim(name, a.shape, a.dtype, unit)
         checkpoint(f"save {path.name}")
@@ -99,7 +109,24 @@ class StoreWriter(DiscardOnError):
         _fsync_file(path)
 
     def stream(self, name: str, shape, unit: str = "", dtype=np.float64):
-        """A :class:`navlab.core.streams.NpyStream` for the variable ``name`` of ``shape``."""
+        """A variable written in row blocks (a history that never exists whole in memory).
+
+        Parameters
+        ----------
+        name : str
+            The variable's name (a Python identifier).
+        shape : tuple of int
+            Its whole shape (time along axis 0).
+        unit : str
+            Its unit text.
+        dtype : numpy dtype
+            Its element type.
+
+        Returns
+        -------
+        navlab.core.streams.NpyStream
+            Fill it with ``append(rows)`` in time order; :meth:`commit` finishes it.
+        """
         from navlab.core.streams import NpyStream
         _check_variable(name, np.zeros(0, dtype))
         checkpoint(f"stream {name}.npy")
@@ -108,7 +135,18 @@ class StoreWriter(DiscardOnError):
         return s
 
     def commit(self, meta: Mapping | None = None) -> Path:
-        """Finish every stream and write ``index.json``; returns the store folder."""
+        """Finish every stream and write ``index.json`` (fsynced).
+
+        Parameters
+        ----------
+        meta : mapping, optional
+            Free metadata for the index (JSON-serialisable; numpy values and paths converted).
+
+        Returns
+        -------
+        Path
+            The store folder.
+        """
         for s in self._streams.values():
             s.finish()
         self._streams = {}
@@ -145,8 +183,28 @@ def _prepare(variables: Mapping[str, np.ndarray], units: Mapping[str, str] | Non
 def write_store(folder, variables: Mapping[str, np.ndarray], units: Mapping[str, str] | None = None,
                 meta: Mapping | None = None, store: str = "est") -> Path:
     """Write a results store (``.npy`` per variable + ``index.json``, fsynced) into the new or
-    empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).  Arguments
-    as :func:`save_results`.  Returns ``folder``."""
+    empty ``folder`` (a staged folder of :func:`navlab.core.staging.replace_folder`).
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The store folder (made if missing).
+    variables, units, meta, store
+        As for :func:`save_results`.
+
+    Returns
+    -------
+    Path
+        ``folder``.
+
+    Raises
+    ------
+    ValueError
+        A variable name that is not an identifier, a dtype that is not numeric or bool, units
+        for variables that are not saved.
+    TypeError
+        A ``meta`` value that JSON cannot hold.
+    """
     arrays, units = _prepare(variables, units, meta)
     with StoreWriter(folder, store) as w:
         for name, a in arrays.items():
@@ -161,7 +219,43 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
     ``variables``: name -> array (any shape and numeric/bool dtype, time along axis 0; names are
     Python identifiers, the guide's names).  ``units``: name -> unit string ('' when absent).
     ``meta``: JSON-serialisable extras (numpy values and paths are converted).  The store is
-    replaced as one unit (navlab.core.staging.replace_folder).  Returns the store path.
+    replaced as one unit (navlab.core.staging.replace_folder).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    variables : mapping of str to array_like
+        Name -> history (time along axis 0), SI units.
+    units : mapping of str to str, optional
+        Name -> unit text (``'m'``, ``'rad/s'``); '' for the others.
+    meta : mapping, optional
+        Free metadata (state names, start_time, config values).
+    store : str
+        ``est`` (estimator) or ``sim`` (simulator).
+
+    Returns
+    -------
+    Path
+        The store folder ``data/results/<store>``.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Bad input (as :func:`write_store`), before anything is written.
+    navlab.core.errors.NavlabError
+        Another process is writing the store.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as workdir:
+    ...     store = save_results(workdir, {"KF_tv": np.array([0.0, 1.0, 2.0]),
+    ...                                    "sav_z_KF_u": np.array([50.0, 50.5, 51.0])},
+    ...                          units={"KF_tv": "s", "sav_z_KF_u": "m"})
+    ...     res = load_results(workdir)
+    ...     print(store.relative_to(workdir).as_posix(), res["sav_z_KF_u"], res.units["KF_tv"])
+    data/results/est [50.  50.5 51. ] s
     """
     root = results_dir(workdir, store)
     _prepare(variables, units, meta)                   # refuse bad input before touching disk
@@ -172,7 +266,18 @@ def save_results(workdir, variables: Mapping[str, np.ndarray], units: Mapping[st
 
 
 def results_exist(workdir, store: str = "est") -> bool:
-    """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save)."""
+    """True when ``data/results/<store>/index.json`` exists (after recovering an interrupted save).
+
+    Parameters
+    ----------
+    workdir, store
+        As for :func:`load_results`.
+
+    Returns
+    -------
+    bool
+        The store has an index.
+    """
     root = results_dir(workdir, store)
     recover(root)
     return (root / INDEX).is_file()
@@ -235,8 +340,26 @@ class Results(Mapping):
 
 
 def load_results(workdir, store: str = "est") -> Results:
-    """Open ``data/results/<store>/`` of ``workdir``.  DataFileError when the store is missing, the
-    index is unreadable, or index and ``.npy`` files disagree (a file missing or unlisted)."""
+    """Open ``data/results/<store>/`` of ``workdir`` (after recovering an interrupted save).
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory.
+    store : str
+        ``est`` or ``sim``.
+
+    Returns
+    -------
+    Results
+        Name -> read-only memory-mapped array (``.units``, ``.meta``, ``.shapes``).
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        The store is missing, the index is unreadable or newer than this navlab, or index and
+        ``.npy`` files disagree (a file missing or unlisted).
+    """
     root = results_dir(workdir, store)
     recover(root)
     return open_store(root, store)
@@ -244,7 +367,25 @@ def load_results(workdir, store: str = "est") -> Results:
 
 def open_store(root, store: str = "est") -> Results:
     """Open the results store in the folder ``root`` (as :func:`load_results`, which finds it in a
-    working directory; this also opens a staged store before it is swapped in)."""
+    working directory; this also opens a staged store before it is swapped in).
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The store folder (holding ``index.json``).
+    store : str
+        ``est`` or ``sim`` (for the message when there is none).
+
+    Returns
+    -------
+    Results
+        As :func:`load_results`.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        As :func:`load_results`.
+    """
     root = Path(root)
     index_path = root / INDEX
     if not index_path.is_file():
@@ -274,13 +415,41 @@ def export_text(workdir, store: str = "est") -> list[Path]:
 
     Rows along axis 0, '%.17g'; (N, a, b, ...) arrays are flattened row-major to (N, a*b*...)
     columns (an (N, 3, 3) R_EL history becomes 9 columns R11 R12 R13 R21 ...), 0-d to one number.
-    Units and original shapes go to ``txt/index.txt``.  Returns the files written.
+    Units and original shapes go to ``txt/index.txt``.
+
+    Parameters
+    ----------
+    workdir, store
+        As for :func:`load_results`.
+
+    Returns
+    -------
+    list of Path
+        The files written: one per variable, then ``txt/index.txt``.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        The store cannot be opened (:func:`load_results`).
+    ValueError
+        A complex variable (no text export).
     """
     return export_store_text(load_results(workdir, store).path, store)
 
 
 def export_store_text(root, store: str = "est") -> list[Path]:
-    """:func:`export_text` of the store in the folder ``root`` (e.g. a staged one)."""
+    """:func:`export_text` of the store in the folder ``root`` (e.g. a staged one).
+
+    Parameters
+    ----------
+    root, store
+        As for :func:`open_store`.
+
+    Returns
+    -------
+    list of Path
+        As :func:`export_text`.
+    """
     res = open_store(root, store)
     folder = res.path / "txt"
     items, lines = [], ["# name  shape  unit  (text columns = the shape after axis 0, row-major)"]

@@ -51,12 +51,26 @@ class TextStream:
         self.rows = 0
 
     def append(self, rows) -> None:
+        """Append rows to the file.
+
+        Parameters
+        ----------
+        rows : (m,) or (m, k) array_like
+            The next rows (any unit; k fixed per file), written as ``%.17g`` text.
+        """
         a = np.asarray(rows, dtype=float)
         if a.shape[0]:
             self._fh.write(format_matrix_buffer(a))
         self.rows += a.shape[0]
 
     def finish(self) -> tuple[Path, Path]:
+        """Flush, fsync and close the temporary.
+
+        Returns
+        -------
+        temporary, target : Path
+            The finished temporary and the file it is to replace.
+        """
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._fh.close()
@@ -87,6 +101,14 @@ class NpyStream:
                        "fortran_order": False, "shape": self.shape})
 
     def append(self, rows) -> None:
+        """Append rows (the next rows of the array, in order).
+
+        Parameters
+        ----------
+        rows : (m, ...) array_like
+            Rows of the array's row shape; more rows than the shape holds are refused
+            (ValueError).
+        """
         a = np.ascontiguousarray(rows, dtype=self.dtype)
         if a.shape[1:] != self.shape[1:] or self.rows + a.shape[0] > self.shape[0]:
             raise ValueError(f"{self.path.name}: block of shape {a.shape} does not continue "
@@ -95,6 +117,13 @@ class NpyStream:
         self.rows += a.shape[0]
 
     def finish(self) -> Path:
+        """Check that every row was given, flush, fsync and close.
+
+        Returns
+        -------
+        Path
+            The finished ``.npy`` file.
+        """
         if self.rows != self.shape[0]:
             raise ValueError(f"{self.path.name}: {self.rows} rows written of {self.shape[0]}")
         self._fh.flush()
@@ -121,15 +150,42 @@ class OutputGroup(DiscardOnError):
         self._done: list[tuple[Path, Path]] = []
 
     def text(self, path) -> TextStream:
+        """A data file of the group written in pieces.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file it replaces at :meth:`commit` (existing spelling kept, case-insensitive).
+
+        Returns
+        -------
+        TextStream
+            Fill it with ``append(rows)``.
+        """
         s = TextStream(path)
         self._streams.append(s)
         return s
 
     def add(self, path, content) -> None:
-        """A whole file: an array (``%.17g`` text), ``bytes`` or ``str``."""
+        """A whole file of the group, written to its temporary now.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file it replaces at :meth:`commit`.
+        content : array_like, bytes or str
+            An array (``%.17g`` text), ``bytes`` or ``str`` (UTF-8).
+        """
         self._done.append(_prepare_and_write(path, content))
 
     def commit(self) -> list[Path]:
+        """Finish the streams and rename every temporary over its target.
+
+        Returns
+        -------
+        list of Path
+            The files replaced.
+        """
         for s in self._streams:
             self._done.append(s.finish())
         self._streams = []

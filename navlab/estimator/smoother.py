@@ -37,14 +37,35 @@ BLOCK_STEPS = 4096
 
 
 def rts_feedback(P_u, P_p, Phi, Delta, overwrite, release=None, progress=None):
-    """Backward pass.  P_u, P_p, Phi: (N, n, n); Delta: (N, n).
+    """Backward pass of the RTS smoother with feedback (module docstring), in compiled blocks
+    of BLOCK_STEPS steps from the end (each step: :func:`_rts_steps`).
 
-    Returns dxs (N, n), the smoothed correction relative to the filtered states, and the
-    smoothed covariances Ps (N, n, n): P_u itself, overwritten in place, when ``overwrite``
-    (saves N n^2 doubles), else a new array.  Runs in blocks of BLOCK_STEPS steps from the end;
-    ``release(k0, k1)``, when given, is called after each block with the steps no longer needed
-    (:meth:`navlab.estimator.history.History.release`); ``progress(done, N)`` too.  Each step:
-    :func:`_rts_steps`.
+    Parameters
+    ----------
+    P_u : (N, n, n) ndarray
+        Posterior covariances of the error state per KF step (units of the states squared);
+        in memory or memory-mapped (:class:`navlab.estimator.history.History`).
+    P_p : (N, n, n) ndarray
+        Prior covariances (``P_p[k]`` predicted for step k).
+    Phi : (N, n, n) ndarray
+        Transition matrices, ``Phi[k]`` from step k-1 to k [-].
+    Delta : (N, n) ndarray
+        The update corrections ``K_k nu_k`` fed back at each step [state units].
+    overwrite : bool
+        Write the smoothed covariances into ``P_u`` (saves N n^2 doubles).
+    release : callable or None
+        ``release(k0, k1)``, called after each block with the steps no longer needed
+        (:meth:`navlab.estimator.history.History.release`).
+    progress : callable or None
+        ``progress(done, N)``, called after each block (Ctrl-C is answered between blocks).
+
+    Returns
+    -------
+    dxs : (N, n) ndarray
+        The smoothed correction relative to the filtered (corrected) states [state units];
+        ``dxs[N-1] = 0``.
+    Ps : (N, n, n) ndarray
+        The smoothed covariances (``P_u`` itself when ``overwrite``).
     """
     N, n, _ = P_u.shape
     dxs = np.zeros((N, n))
@@ -71,6 +92,20 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
     ``dxs_k = C (dxs_{k+1} + Delta_{k+1})``, ``Ps_k = P_k + C (Ps_{k+1} - P-_{k+1}) C^T`` (the
     added term symmetrised).  Explicit loops on preallocated work arrays, every inner loop a
     contiguous ``row += scalar * row`` (vectorised by LLVM); C is kept transposed (Ct = C^T).
+
+    Parameters
+    ----------
+    Ps : (N, n, n) ndarray
+        The filter's posterior covariances, overwritten from ``k_hi`` down to ``k_lo`` by the
+        smoothed ones (``Ps[k_hi + 1]`` already smoothed).
+    P_p, Phi, Delta : (N, n, n), (N, n, n), (N, n) ndarray
+        Prior covariances, transition matrices, update corrections (as for
+        :func:`rts_feedback`).
+    dxs : (N, n) ndarray
+        The smoothed corrections, filled from ``k_hi`` down to ``k_lo`` (``dxs[k_hi + 1]``
+        given).
+    k_hi, k_lo : int
+        The steps of this block, ``k_hi >= k_lo >= 0``.
     """
     n = Ps.shape[1]
     Pk = np.empty((n, n))

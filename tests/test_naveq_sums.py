@@ -35,6 +35,7 @@ def _block(omega, f_B, T=1.0, h=0.01, lat=60 * D, rpy=(3 * D, -5 * D, 40 * D)):
     dv = np.tile(np.asarray(f_B, float) * h, (n, 1))
     sums = np.zeros(nq.N_SUMS)
     nq._nav_kernel(s.arrays(), nq.ImuArrays(tv, dtheta, dv), 0, n, 0.0, np.zeros(3), np.zeros(3),
+                   nq.no_compensation(),
                    nq.no_record(), sums)
 
     def R_LB(t):

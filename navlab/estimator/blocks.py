@@ -8,6 +8,10 @@ them in order):
   (``apply_error_jit``) every ``n_of_k_KF_per_reset`` steps;
 * the IMU bias blocks (gyro, accelerometer; ``coupling`` ``rate``/``force``): ``-R_LB b`` in the
   attitude / velocity error rate;
+* the IMU scale-factor blocks (``rate_sf``/``force_sf``, when estimator.ini switches them on):
+  ``-R_LB diag(omg_IB_B) s`` / ``-R_LB diag(f_IB_B) s``, and the triad misalignment blocks
+  (``rate_mis``/``force_mis``): ``-R_LB [omg_IB_B]x e`` / ``-R_LB [f_IB_B]x e``, each with the
+  time average over the KF interval of the product (``LIN_R_W``, ``LIN_R_F``);
 * every sensor's bias block (``coupling`` ``none``): seen only through the measurements' H.
 
 Every state after the navigation block is a first-order Markov process (``b_d = -b/T + w_b``,
@@ -40,18 +44,23 @@ from navlab.core.earth import GAMMA_E, SOMIGLIANA_K, WGS84_A, WGS84_E2, WGS84_F,
 from navlab.core.errorstate import transport_matrix
 from navlab.core.kernels import normal_gravity_jit, omg_EL_L_jit, omg_IE_L_jit
 
-__all__ = ["LIN_R_EL", "LIN_Z", "LIN_R_LB", "LIN_V", "LIN_F_L", "LIN_N", "BLOCK_SIG", "Block",
+__all__ = ["LIN_R_EL", "LIN_Z", "LIN_R_LB", "LIN_V", "LIN_F_L", "LIN_R_W", "LIN_R_F", "LIN_N",
+           "BLOCK_SIG", "Block",
            "NAV", "COUPLINGS", "coupling_functions", "gravity_dz"]
 
 #: offsets of the linearisation point ``lin`` of the F/Q functions: ``R_EL`` (row major) and
 #: ``z`` [m] at the end of the interval, the time average of ``R_LB`` over it, the mean velocity
-#: ``v_EB_L`` [m/s] and the time-average L-frame specific force [m/s^2]
+#: ``v_EB_L`` [m/s] and the time-average L-frame specific force [m/s^2]; the time averages of
+#: ``R_LB[a, b] omg_IB_B[c]`` [rad/s] and ``R_LB[a, b] f_IB_B[c]`` [m/s^2] (index ``9 a + 3 b + c``;
+#: filled only when the state has scale-factor or misalignment blocks, zero otherwise)
 LIN_R_EL = 0
 LIN_Z = 9
 LIN_R_LB = 10
 LIN_V = 19
 LIN_F_L = 22
-LIN_N = 25
+LIN_R_W = 25
+LIN_R_F = 52
+LIN_N = 79
 
 _V = types.float64[::1]
 _M = types.float64[:, ::1]
@@ -160,8 +169,51 @@ def _force_bias_fill(lin, par, o, F, Q):
             F[3 + i, o + j] = -R_LB[i, j]
 
 
+@_njit
+def _diag_fill(lin, base, row, o, F):
+    """``F[row + a, o + c] = -mean(R_LB[a, c] x_c)`` from the tensor at ``lin[base:]``: the
+    coupling ``-R_LB diag(x) s`` of a scale-factor block (x the body rate or specific force)."""
+    for a in range(3):
+        for c in range(3):
+            F[row + a, o + c] = -lin[base + 9 * a + 3 * c + c]
+
+
+@_njit
+def _skew_fill(lin, base, row, o, F):
+    """``F[row:row+3, o:o+3] = -mean(R_LB [x]x)`` from the tensor at ``lin[base:]``
+    (``T[a, b, c] = mean(R_LB[a, b] x_c)``): the coupling ``-R_LB [x]x e`` of a misalignment
+    block.  ``(R [x]x)[a, :] = [T[a,1,2] - T[a,2,1], T[a,2,0] - T[a,0,2], T[a,0,1] - T[a,1,0]]``."""
+    for a in range(3):
+        t = base + 9 * a
+        F[row + a, o + 0] = -(lin[t + 5] - lin[t + 7])
+        F[row + a, o + 1] = -(lin[t + 6] - lin[t + 2])
+        F[row + a, o + 2] = -(lin[t + 1] - lin[t + 3])
+
+
+def _rate_sf_fill(lin, par, o, F, Q):
+    """A gyro scale-factor block: ``eps_d += -R_LB diag(omg_IB_B) s`` (docs/estimator.md 2)."""
+    _diag_fill(lin, LIN_R_W, 6, o, F)
+
+
+def _force_sf_fill(lin, par, o, F, Q):
+    """An accelerometer scale-factor block: ``dv_d += -R_LB diag(f_IB_B) s``."""
+    _diag_fill(lin, LIN_R_F, 3, o, F)
+
+
+def _rate_mis_fill(lin, par, o, F, Q):
+    """A gyro triad misalignment block: ``eps_d += -R_LB [omg_IB_B]x e``."""
+    _skew_fill(lin, LIN_R_W, 6, o, F)
+
+
+def _force_mis_fill(lin, par, o, F, Q):
+    """An accelerometer triad misalignment block: ``dv_d += -R_LB [f_IB_B]x e``."""
+    _skew_fill(lin, LIN_R_F, 3, o, F)
+
+
 #: coupling kind -> its fill function (the index is the kind's code in the compiled filter)
-COUPLINGS = {"nav": _nav_fill, "rate": _rate_bias_fill, "force": _force_bias_fill}
+COUPLINGS = {"nav": _nav_fill, "rate": _rate_bias_fill, "force": _force_bias_fill,
+             "rate_sf": _rate_sf_fill, "force_sf": _force_sf_fill,
+             "rate_mis": _rate_mis_fill, "force_mis": _force_mis_fill}
 _COMPILED: dict = {}
 
 

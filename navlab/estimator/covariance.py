@@ -88,6 +88,6 @@ def make_and_save_cov_matrix(workdir) -> Path:
     cfg = configs.load_estimator_config(workdir)
     cov = configs.load_cov_matrix_config(workdir)
     present = sensor_files.present_sensors(data_dir(workdir))
-    layout = StateLayout.for_sensors(present)
+    layout = StateLayout.for_sensors(present, cfg)
     P = make_cov_matrix(cfg, cov, layout)
     return datafiles.write_covariance(workdir / datafiles.COVARIANCE_FILE, P)

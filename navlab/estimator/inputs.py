@@ -198,7 +198,8 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
             raise cfg.error("est_stoptime_desired", "the estimation interval has no IMU samples "
                             f"(IMU data {tv[0]:g}..{tv[-1]:g} s)")
     have = sensor_files.present_sensors(d) if data is None else list(data)
-    layout = StateLayout.for_sensors([s.name for s in registry.aiding_sensors() if s.name in have])
+    layout = StateLayout.for_sensors([s.name for s in registry.aiding_sensors() if s.name in have],
+                                     cfg)
     series, files = {}, {imu_def.name: [str(p) for p in imu.files.values()]}
     for s in layout.sensors:
         ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])

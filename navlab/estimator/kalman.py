@@ -347,7 +347,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         {"nav": np.concatenate([np.asarray(inp.pd_gyro, dtype=float),
                                 np.asarray(inp.pd_acc, dtype=float)])})
     blk = RC.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
-                   layout.coupling_offset("force"))
+                   layout.coupling_offset("force"), layout.imu_offsets())
     opt = RC.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),
                         float(opts.iterate_tol), keep)
     imu = ImuArrays(np.ascontiguousarray(inp.imu_tv, dtype=float),

@@ -17,9 +17,12 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import apply_error_jit
-from navlab.estimator.blocks import LIN_F_L, LIN_N, LIN_R_EL, LIN_R_LB, LIN_V, LIN_Z
+from navlab.core.kernels import expm_skew_jit
+from navlab.estimator.blocks import (LIN_F_L, LIN_N, LIN_R_EL, LIN_R_F, LIN_R_LB, LIN_R_W, LIN_V,
+                                     LIN_Z)
 from navlab.estimator.dynamics import time_update
-from navlab.estimator.naveq import (N_SUMS, SUM_DT, SUM_DTHETA, SUM_R_LB, SUM_U_L, _nav_kernel,
+from navlab.estimator.naveq import (N_SUMS, N_SUMS_IMU, SUM_DT, SUM_DTHETA, SUM_R_F, SUM_R_LB,
+                                    SUM_R_W, SUM_U_L, _nav_kernel, no_compensation_jit,
                                     no_record_jit)
 from navlab.estimator.records import (Blocks, Events, FilterState, LoopOptions, Models, Records,
                                       Steps)
@@ -43,6 +46,26 @@ def _finite_state(nav, st):
 
 
 @numba.njit(cache=True)
+def imu_compensation(b_hat, o_imu, comp):
+    """The navigation equations' correction of the IMU increments from the scale-factor and
+    misalignment estimates in ``b_hat`` (blocks at ``o_imu`` = [gyro_sf, acc_sf, gyro_mis,
+    acc_mis], -1 absent): ``comp[i] = exp([e_hat]x) diag(1 + sf_hat)^-1`` for the gyro (i = 0)
+    and the accelerometer (i = 1), the exact inverse of the simulator's ``diag(1 + sf) R_SB``
+    with ``R_SB = exp([e]x)^T`` (docs/estimator.md section 2)."""
+    R = np.empty((3, 3))
+    e = np.zeros(3)
+    for i in range(2):
+        o_sf, o_mis = o_imu[i], o_imu[2 + i]
+        for a in range(3):
+            e[a] = b_hat[o_mis + a] if o_mis >= 0 else 0.0
+        expm_skew_jit(e, R)
+        for c in range(3):
+            d = 1.0 / (1.0 + b_hat[o_sf + c]) if o_sf >= 0 else 1.0
+            for a in range(3):
+                comp[i, a, c] = R[a, c] * d
+
+
+@numba.njit(cache=True)
 def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
     """Run KF steps ``s0 .. s1-1`` (module docstring; the step is the one of the guide's Figure
     2.3, docs/estimator.md section 4).  Returns ``s1``, or the first step after which the state
@@ -54,6 +77,9 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
     C = mdl.offsets.shape[0]
     empty = no_record_jit()
     lin = np.zeros(LIN_N)
+    imu_states = blk.o_imu.max() >= 0          # scale-factor or misalignment blocks
+    comp = np.zeros((2, 3, 3)) if imu_states else no_compensation_jit()
+    n_sums = N_SUMS_IMU if imu_states else N_SUMS
     for s in range(s0, s1):
         e0, e1 = steps.ev_ptr[s], steps.ev_ptr[s + 1]
         # the bias models given with this step's measurements (guide 5.2.2), then those that
@@ -82,10 +108,12 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             k0 = steps.pos[s - 1] + 1
             k1 = steps.pos[s] + 1
             v0 = v.copy()
-            sums = np.zeros(N_SUMS)
+            sums = np.zeros(n_sums)
+            if imu_states:
+                imu_compensation(b_hat, blk.o_imu, comp)
             _nav_kernel(nav, imu, k0, k1, steps.t[s - 1],
                         b_hat[blk.o_gyro:blk.o_gyro + 3].copy(),
-                        b_hat[blk.o_acc:blk.o_acc + 3].copy(), empty, sums)
+                        b_hat[blk.o_acc:blk.o_acc + 3].copy(), comp, empty, sums)
             dt_sum = sums[SUM_DT]
             for i in range(3):
                 for j in range(3):
@@ -96,6 +124,10 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                 lin[LIN_F_L + i] = sums[SUM_U_L + i] / dt_sum if dt_sum > 0 else 0.0
                 st.omg_B[i] = sums[SUM_DTHETA + i] / dt_sum if dt_sum > 0 else 0.0
             lin[LIN_Z] = z[0]
+            if imu_states:
+                for i in range(27):
+                    lin[LIN_R_W + i] = sums[SUM_R_W + i] / dt_sum if dt_sum > 0 else 0.0
+                    lin[LIN_R_F + i] = sums[SUM_R_F + i] / dt_sum if dt_sum > 0 else 0.0
             time_update(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
         rec.bstd[s] = b_std
         rec.bT[s] = b_T

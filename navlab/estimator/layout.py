@@ -1,7 +1,9 @@
 """The error-state layout: which blocks, in which order, at which indices.
 
 Order (:mod:`navlab.estimator.blocks`): the navigation block (9), the IMU bias blocks (gyro 3,
-accelerometer 3), then the bias block of every aiding sensor present in ``data/``, in registry
+accelerometer 3), the IMU's optional coupled blocks that estimator.ini switches on (gyro and
+accelerometer scale factors 3 + 3, ``estimate_IMU_scale_factors = 1``; triad misalignments 3 + 3,
+``estimate_IMU_misalignment = 1``; :meth:`navlab.sensors.imu.Imu.state_models`), then the bias block of every aiding sensor present in ``data/``, in registry
 order (:mod:`navlab.sensors.registry`).  With the guide's four sensors that is the guide's 22-state
 vector ``dp_L(3) dv_L(3) eps_L(3) gyro(3) acc(3) posm(2) depthm(1) DVL(3) cmps(1)``.  The coupled
 blocks come first, so the series discretisation covers ``[0, n_coupled)`` and the rest are
@@ -34,8 +36,9 @@ class StateLayout:
     sensors: tuple[str, ...]
 
     @classmethod
-    def for_sensors(cls, present) -> "StateLayout":
-        """The layout with bias blocks for the aiding sensors in ``present`` (names)."""
+    def for_sensors(cls, present, cfg=None) -> "StateLayout":
+        """The layout with bias blocks for the aiding sensors in ``present`` (names) and the
+        IMU blocks that estimator.ini ``cfg`` switches on (None: the IMU biases only)."""
         blocks = [NAV]
         start = NAV.size
 
@@ -43,7 +46,7 @@ class StateLayout:
             blocks.append(Block(b.group, start, b.dim, b.state_names, b.unit, b.coupling, b))
             return start + b.dim
 
-        for b in registry.imu().bias_models:
+        for b in registry.imu().state_models(cfg):
             start = add(b)
         sensors = []
         for s in registry.aiding_sensors():
@@ -108,6 +111,13 @@ class StateLayout:
             if b.coupling == coupling:
                 return b.start
         return -1
+
+    def imu_offsets(self):
+        """First state of the gyro and accelerometer scale-factor and misalignment blocks,
+        ``[gyro_sf, acc_sf, gyro_mis, acc_mis]`` (int64, -1 when absent): the corrections the
+        navigation equations apply (naveq ``comp``)."""
+        return np.array([self.coupling_offset(c) for c in
+                         ("rate_sf", "force_sf", "rate_mis", "force_mis")], dtype=np.int64)
 
     def bias_slice(self, group: str) -> slice:
         """The slice of ``group`` within the bias states (index 0 = the first bias state)."""

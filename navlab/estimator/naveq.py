@@ -48,7 +48,8 @@ from navlab.core.rotation import R_LB_and_wa2rpy_north, rpy_north_and_wa2R_LB, x
 
 __all__ = ["NavState", "NavArrays", "ImuArrays", "NavRecord", "init_nav_state", "nav_outputs",
            "propagate", "propagate_record", "first_interval_start", "strapdown_inertial",
-           "SUM_DTHETA", "SUM_DV", "SUM_DT", "SUM_U_L", "SUM_R_LB", "N_SUMS"]
+           "SUM_DTHETA", "SUM_DV", "SUM_DT", "SUM_U_L", "SUM_R_LB", "N_SUMS", "SUM_R_W",
+           "SUM_R_F", "N_SUMS_IMU", "no_compensation"]
 
 #: Re-orthonormalise R_EL and R_LB every this many samples (Newton-Schulz, see kernels).
 _ORTHO_EVERY = 64
@@ -62,6 +63,15 @@ SUM_DT = 6
 SUM_U_L = 7
 SUM_R_LB = 10
 N_SUMS = 19
+#: Further offsets, filled only when ``sums`` has :data:`N_SUMS_IMU` entries (the IMU scale-factor
+#: and misalignment states): the trapezoid integrals ``T_w[a, b, c] = int R_LB[a, b] omg_c dt``
+#: [rad] and ``T_f[a, b, c] = int R_LB[a, b] f_c dt`` [m/s] (27 each, index ``9 a + 3 b + c``,
+#: omg and f the corrected body rate and specific force): ``int R_LB diag(omg) dt`` is
+#: ``T_w[:, c, c]`` and ``int R_LB [omg]x dt`` its contraction with the permutation symbol
+#: (docs/estimator.md section 2).
+SUM_R_W = 19
+SUM_R_F = 46
+N_SUMS_IMU = 73
 
 #: numba options of the kernels here: cached; numpy's floating-point error model (no
 #: zero-division checks: no division in these kernels can have a zero divisor), ~30 % faster.
@@ -143,6 +153,15 @@ def no_record() -> NavRecord:
 
 
 no_record_jit = numba.njit(cache=True)(no_record)
+
+
+def no_compensation() -> np.ndarray:
+    """The ``comp`` argument of :func:`_nav_kernel` without scale-factor or misalignment
+    correction, (0, 3, 3) (also callable in compiled code)."""
+    return np.zeros((0, 3, 3))
+
+
+no_compensation_jit = numba.njit(cache=True)(no_compensation)
 
 
 _STATE_SHAPES = (("R_EL", (3, 3)), ("z", (1,)), ("R_LB", (3, 3)), ("v_EB_L", (3,)),
@@ -369,20 +388,25 @@ def _inertial_kernel(R_IB, v_I, dth_l, dv_l, dtheta, dv):
 
 
 @_njit
-def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, rec, sums):
+def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, comp, rec, sums):
     """Strapdown navigation equations over IMU samples k0..k1-1, state updated in place.
 
     State ``nav`` (:class:`NavArrays`): ``R_EL`` (3x3), ``z`` (1,) [m], ``R_LB`` (3x3), ``v_EB_L``
     [m/s], ``dtheta_l`` [rad], ``dv_l`` [m/s].  Data ``imu`` (:class:`ImuArrays`): ``dtheta``/``dv``
     (N, 3) increments in B [rad, m/s], ``tv`` (N,) [s]; sample k covers (t_prev, tv[k]] for k = k0
     and (tv[k-1], tv[k]] after.  ``b_gyro`` [rad/s] and ``b_acc`` [m/s^2] are subtracted (times
-    dt) from the increments.  When ``rec.every > 0`` the state after every ``every``-th sample is
+    dt) from the increments.  ``comp`` (2, 3, 3) or (0, 3, 3): when given, the bias-corrected
+    increments are multiplied by ``comp[0]`` (gyro) and ``comp[1]`` (accelerometer), the inverse
+    of the estimated scale-factor and misalignment errors (``R_BS diag(1 + sf)^-1``, the
+    inverse of the simulator's ``diag(1 + sf) R_SB``); (0, 3, 3): no such correction.  When ``rec.every > 0`` the state after every ``every``-th sample is
     written into ``rec`` (:class:`NavRecord`).  ``sums`` (N_SUMS,) returns the sums over the block
     of the corrected dtheta (SUM_DTHETA) [rad] and dv (SUM_DV) [m/s] in B, of dt (SUM_DT) [s], of
     the specific-force increments in L, ``u = (I - [zeta]x/2) R_LB dv_sf`` (SUM_U_L) [m/s] (the
     integral of ``R_LB(t) f_IB_B(t)``: the L-frame specific force the error dynamics need,
     docs/estimator.md section 2), and the trapezoid integral of ``R_LB dt`` (SUM_R_LB, row-major)
-    [s] (for the bias couplings and the noise of the error dynamics).
+    [s] (for the bias couplings and the noise of the error dynamics); when ``sums`` has
+    :data:`N_SUMS_IMU` entries also the tensors ``SUM_R_W``, ``SUM_R_F`` (for the scale-factor
+    and misalignment couplings).
 
     Per sample (reference sections 3-4):
     1. phi, dv_sf <- coning/sculling (Savage, exact rotation term);
@@ -413,7 +437,10 @@ def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, rec, sums):
     w_cor = np.zeros(3)
     v_m = np.zeros(3)
     R_ELm = np.zeros((3, 3))
-    for i in range(N_SUMS):
+    R_LB0 = np.zeros((3, 3))
+    use_comp = comp.shape[0] == 2
+    tensors = sums.shape[0] >= N_SUMS_IMU
+    for i in range(sums.shape[0]):
         sums[i] = 0.0
     t_last = t_prev
     g_m = 0.0
@@ -424,6 +451,14 @@ def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, rec, sums):
         for i in range(3):
             dth[i] = dtheta[k, i] - b_gyro[i] * dt
             dvk[i] = dv[k, i] - b_acc[i] * dt
+        if use_comp:
+            for i in range(3):
+                t1[i] = dth[i]
+                t2[i] = dvk[i]
+            for i in range(3):
+                dth[i] = comp[0, i, 0] * t1[0] + comp[0, i, 1] * t1[1] + comp[0, i, 2] * t1[2]
+                dvk[i] = comp[1, i, 0] * t2[0] + comp[1, i, 1] * t2[1] + comp[1, i, 2] * t2[2]
+        for i in range(3):
             sums[SUM_DTHETA + i] += dth[i]
             sums[SUM_DV + i] += dvk[i]
         sums[SUM_DT] += dt
@@ -482,10 +517,21 @@ def _nav_kernel(nav, imu, k0, k1, t_prev, b_gyro, b_acc, rec, sums):
         _rotate_right(R_EL, dt * w_EL[0], dt * w_EL[1], dt * w_EL[2])
         z[0] = zk + dt * v_m[2]
         # 6. attitude
+        if tensors:
+            for a in range(3):
+                for b in range(3):
+                    R_LB0[a, b] = R_LB[a, b]
         _attitude_update(R_LB, phi, zeta)
         for a in range(3):
             for b in range(3):
                 sums[SUM_R_LB + 3 * a + b] += hdt * R_LB[a, b]
+        if tensors:
+            for a in range(3):
+                for b in range(3):
+                    r = 0.5 * (R_LB0[a, b] + R_LB[a, b])
+                    for c in range(3):
+                        sums[SUM_R_W + 9 * a + 3 * b + c] += r * dth[c]
+                        sums[SUM_R_F + 9 * a + 3 * b + c] += r * dvk[c]
         for i in range(3):
             dth_l[i] = dth[i]
             dv_l[i] = dvk[i]
@@ -584,7 +630,7 @@ def propagate(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev=Non
                                                         b_gyro, b_acc, t_prev)
     sums = np.empty(N_SUMS)
     _nav_kernel(state.arrays(), ImuArrays(tv, dtheta, dv), 0, n, t_prev, b_gyro, b_acc,
-                no_record(), sums)
+                no_compensation(), no_record(), sums)
     return _averages(sums)
 
 
@@ -610,7 +656,8 @@ def propagate_record(state: NavState, dtheta, dv, tv, k0, k1, b_gyro, b_acc, eve
     r = NavRecord(every, np.empty((m, 3, 3)), np.empty(m), np.empty((m, 3, 3)), np.empty((m, 3)),
                   np.empty(m))
     sums = np.zeros(N_SUMS)
-    _nav_kernel(state.arrays(), ImuArrays(tv, dtheta, dv), 0, n, t_prev, b_gyro, b_acc, r, sums)
+    _nav_kernel(state.arrays(), ImuArrays(tv, dtheta, dv), 0, n, t_prev, b_gyro, b_acc,
+                no_compensation(), r, sums)
     rec = {"R_EL": r.R_EL, "z": r.z, "R_LB": r.R_LB, "v_EB_L": r.v_EB_L, "t": r.t}
     rec["f_IB_B_a"], rec["omg_IB_B_a"] = _averages(sums)
     return rec

@@ -53,7 +53,9 @@ class Models(NamedTuple):
 class Blocks(NamedTuple):
     """The coupled state blocks (:meth:`navlab.estimator.layout.StateLayout.coupling_tables`):
     ``kinds``, ``offs``, ``params``; ``b_off`` first bias state, ``nc`` coupled states,
-    ``o_gyro``/``o_acc`` the IMU bias blocks' first states."""
+    ``o_gyro``/``o_acc`` the IMU bias blocks' first states, ``o_imu`` (4,) those of the gyro and
+    accelerometer scale-factor and misalignment blocks (-1: absent;
+    :meth:`~navlab.estimator.layout.StateLayout.imu_offsets`)."""
 
     kinds: np.ndarray
     offs: np.ndarray
@@ -62,6 +64,7 @@ class Blocks(NamedTuple):
     nc: int
     o_gyro: int
     o_acc: int
+    o_imu: np.ndarray
 
 
 class FilterState(NamedTuple):

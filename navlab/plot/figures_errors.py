@@ -138,7 +138,8 @@ def _bias_err_figure(figs, sensor: str, number: int):
 # ---- true total measurement errors ----------------------------------------------------------
 def true_err_figures() -> dict:
     """bias group -> the number of its sensor's true-measurement-error figure (61-66)."""
-    return {b.group: b.figures.true_err for b in registry.bias_models()}
+    return {b.group: b.figures.true_err for b in registry.bias_models()
+            if b.figures.true_err is not None}
 
 
 def bias_err_figures() -> dict:

@@ -105,10 +105,12 @@ def _true_bias(data, sensor: str):
     spec = bias_spec(sensor)
     b = data.sim_get(f"sav_{spec.state}")
     tv = data.sim_get(spec.sim_tv)
+    const = data.sim_get(spec.const_name)
+    if b is None and const is not None and tv is not None:      # a constant only (scale factor)
+        b = np.zeros((len(tv), spec.dim))
     if b is None or tv is None or len(tv) != len(b):
         return None
     b = np.asarray(b, dtype=float).reshape(len(b), -1)
-    const = data.sim_get(spec.const_name)
     if const is not None:
         b = b + np.asarray(const, dtype=float).reshape(1, -1)
     return np.asarray(tv, dtype=float), b

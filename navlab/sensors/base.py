@@ -37,12 +37,13 @@ DEG = math.pi / 180.0
 @dataclass(frozen=True)
 class BiasFigures:
     """Figure numbers of a bias group: its estimate, estimate minus truth, quality control and
-    the sensor's true total measurement error (docs/figures.md)."""
+    the sensor's true total measurement error (docs/figures.md; None: the group has no such
+    figure, e.g. the IMU scale factors, whose measurement error is the gyro's/accelerometer's)."""
 
     bias: int
     bias_err: int
     qc: int
-    true_err: int
+    true_err: int | None
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,15 @@ the error state through two bias blocks: the gyro bias (``Domg_gyro_bias``, ``-R
 attitude error rate) and the accelerometer bias (``Df_acc_bias``, ``-R_LB b`` in the velocity error
 rate), each a first-order Markov process per axis.  ``IMU_sim.ini`` also has scale factors,
 misalignment and random constants (simulated, navlab.simulator.sensors).
+
+Optional state blocks (estimator.ini ``estimate_IMU_scale_factors``, ``estimate_IMU_misalignment``,
+off by default): the scale-factor errors ``Domg_gyro_sf``, ``Df_acc_sf`` [-] (couplings
+``rate_sf``/``force_sf``: ``-R_LB diag(omg_IB_B) s`` and ``-R_LB diag(f_IB_B) s``) and the triad
+misalignments ``gyro_misalign``, ``acc_misalign`` [rad] (rotation vectors of the sensor axes
+relative to B; ``-R_LB [omg_IB_B]x e``, ``-R_LB [f_IB_B]x e``), each a first-order Markov process
+per axis (random constant by default), with the names of the simulator's draws
+(``IMU_sim.ini``: ``diag(1 + sf) R_SB``, ``R_SB = exp([e]x)^T``).  The navigation equations
+correct the increments with ``exp([e_hat]x) diag(1 + sf_hat)^-1`` (naveq ``comp``).
 """
 
 from __future__ import annotations
@@ -17,10 +26,12 @@ from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.sensors.base import BiasFigures, BiasModel
 
-__all__ = ["IMUSimConfig", "Imu", "IMU", "DEG_PER_H", "MG"]
+__all__ = ["IMUSimConfig", "Imu", "IMU", "DEG_PER_H", "MG", "PPM"]
 
 DEG_PER_H = 180.0 / 3.141592653589793 * 3600.0      # rad/s -> deg/h
 MG = 1.0 / 9.80665e-3                                # m/s^2 -> milli g
+PPM = 1e6                                            # - -> parts per million
+_DEG = 3.141592653589793 / 180.0
 
 _GN = Section("Gyro continuous measurement noise, angular random walk (mn_gyro)")
 _GB = Section("Gyro bias (Domg_gyro_bias), first-order Markov")
@@ -98,6 +109,13 @@ _EGN = Section("Gyro continuous measurement noise, angular random walk (mn_gyro)
 _EGB = Section("Gyro bias (Domg_gyro_bias)")
 _EAN = Section("Accelerometer continuous measurement noise (mn_acc)")
 _EAB = Section("Accelerometer bias (Df_acc_bias)")
+_ESF = Section("IMU scale-factor and misalignment states (navlab extension, off by default)")
+
+
+def _axes_keys(fmt: str, unit: str, what: str, check: str, default: float) -> dict:
+    """``{fmt.format(a): key}`` for a = x, y, z (estimator.ini keys of an optional block)."""
+    return {fmt.format(a): _ESF.key(unit, what.format(a), check, default=default, ext=True)
+            for a in "xyz"}
 
 
 class Imu:
@@ -122,6 +140,27 @@ class Imu:
                     tuple(f"T_Df_acc_bias_{a}" for a in "xyz"), BiasFigures(32, 38, 54, 62),
                     white_keys=tuple(f"pd_mn_acc_{a}" for a in "xyz"), coupling="force",
                     sim_tv="IMU_tv")
+    gyro_sf = BiasModel("gyro_sf", "Domg_gyro_sf", ("x", "y", "z"), ("x", "y", "z"), "-", "ppm",
+                        PPM, tuple(f"std_Domg_gyro_sf_{a}" for a in "xyz"),
+                        tuple(f"T_Domg_gyro_sf_{a}" for a in "xyz"),
+                        BiasFigures(81, 83, 85, None), coupling="rate_sf", sim_tv="IMU_tv")
+    acc_sf = BiasModel("acc_sf", "Df_acc_sf", ("x", "y", "z"), ("x", "y", "z"), "-", "ppm", PPM,
+                       tuple(f"std_Df_acc_sf_{a}" for a in "xyz"),
+                       tuple(f"T_Df_acc_sf_{a}" for a in "xyz"),
+                       BiasFigures(82, 84, 86, None), coupling="force_sf", sim_tv="IMU_tv")
+    gyro_mis = BiasModel("gyro_mis", "gyro_misalign", ("x", "y", "z"), ("x", "y", "z"), "rad",
+                         "deg", 1.0 / _DEG, tuple(f"std_gyro_misalign_deg_{a}" for a in "xyz"),
+                         tuple(f"T_gyro_misalign_{a}" for a in "xyz"),
+                         BiasFigures(87, 89, 91, None), ini_scale=_DEG, coupling="rate_mis",
+                         sim_tv="IMU_tv")
+    acc_mis = BiasModel("acc_mis", "acc_misalign", ("x", "y", "z"), ("x", "y", "z"), "rad",
+                        "deg", 1.0 / _DEG, tuple(f"std_acc_misalign_deg_{a}" for a in "xyz"),
+                        tuple(f"T_acc_misalign_{a}" for a in "xyz"),
+                        BiasFigures(88, 90, 92, None), ini_scale=_DEG, coupling="force_mis",
+                        sim_tv="IMU_tv")
+    #: the optional blocks and the estimator.ini flag that switches each pair on
+    optional = (("estimate_IMU_scale_factors", (gyro_sf, acc_sf)),
+                ("estimate_IMU_misalignment", (gyro_mis, acc_mis)))
     parts = {"gyro": (gyro, "sav_delta_theta_gyro_m", ("sav_delta_theta_true", "sav_delta_theta")),
              "acc": (acc, "sav_delta_v_acc_m", ("sav_delta_v_true", "sav_delta_v"))}
     est_keys = key_fields(
@@ -149,6 +188,27 @@ class Imu:
         T_Df_acc_bias_x=_EAB.key("s", "accelerometer x bias time constant", "T", ex=600),
         T_Df_acc_bias_y=_EAB.key("s", "accelerometer y bias time constant", "T", ex=600),
         T_Df_acc_bias_z=_EAB.key("s", "accelerometer z bias time constant", "T", ex=600),
+        estimate_IMU_scale_factors=_ESF.key(
+            "-", "estimate the gyro and accelerometer scale-factor errors (1) or not (0)",
+            "flag01", default=0, ext=True),
+        **_axes_keys("std_Domg_gyro_sf_{}", "-", "gyro {} scale factor error std", "std", 1e-4),
+        **_axes_keys("T_Domg_gyro_sf_{}", "s", "gyro {} scale factor time constant (inf: "
+                     "random constant)", "T", float("inf")),
+        **_axes_keys("std_Df_acc_sf_{}", "-", "accelerometer {} scale factor error std", "std",
+                     2e-4),
+        **_axes_keys("T_Df_acc_sf_{}", "s", "accelerometer {} scale factor time constant (inf: "
+                     "random constant)", "T", float("inf")),
+        estimate_IMU_misalignment=_ESF.key(
+            "-", "estimate the gyro and accelerometer triad misalignments (1) or not (0)",
+            "flag01", default=0, ext=True),
+        **_axes_keys("std_gyro_misalign_deg_{}", "deg", "gyro triad misalignment std about {}",
+                     "std", 0.05),
+        **_axes_keys("T_gyro_misalign_{}", "s", "gyro misalignment time constant about {} "
+                     "(inf: random constant)", "T", float("inf")),
+        **_axes_keys("std_acc_misalign_deg_{}", "deg",
+                     "accelerometer triad misalignment std about {}", "std", 0.05),
+        **_axes_keys("T_acc_misalign_{}", "s", "accelerometer misalignment time constant about "
+                     "{} (inf: random constant)", "T", float("inf")),
     )
 
     @property
@@ -158,7 +218,22 @@ class Imu:
 
     @property
     def bias_models(self) -> tuple[BiasModel, BiasModel]:
+        """The gyro and accelerometer bias blocks (always in the state)."""
         return (self.gyro, self.acc)
+
+    @property
+    def optional_models(self) -> tuple[BiasModel, ...]:
+        """The optional blocks (scale factors, misalignments), in state order."""
+        return tuple(b for _, pair in self.optional for b in pair)
+
+    def state_models(self, cfg=None) -> tuple[BiasModel, ...]:
+        """The IMU's blocks of the error state for estimator.ini ``cfg``: the biases, then the
+        optional blocks its flags switch on (None: the biases only)."""
+        out = self.bias_models
+        for flag, pair in self.optional:
+            if cfg is not None and int(getattr(cfg, flag, 0) or 0) == 1:
+                out = out + pair
+        return out
 
     @property
     def gyro_stem(self) -> str:

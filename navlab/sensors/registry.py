@@ -71,8 +71,11 @@ def get(name: str):
 
 
 def bias_models() -> tuple[BiasModel, ...]:
-    """Every bias block, in state order: the IMU's (gyro, acc), then each aiding sensor's."""
-    return IMU.bias_models + tuple(s.bias for s in _AIDING if s.bias is not None)
+    """Every bias block: the IMU's (gyro, acc), each aiding sensor's (state order), then the
+    IMU's optional blocks (scale factors, misalignments; in the state after the IMU biases when
+    switched on, listed last here so the plot menu's buttons of the others keep their numbers)."""
+    return (IMU.bias_models + tuple(s.bias for s in _AIDING if s.bias is not None)
+            + IMU.optional_models)
 
 
 def bias_model(group: str) -> BiasModel:

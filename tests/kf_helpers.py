@@ -69,8 +69,10 @@ def sim_store(result) -> dict:
     v = {"t": tr.t, "n_EB_E": tr.n_EB_E, "z": tr.z, "R_EL": tr.R_EL, "R_LB": tr.R_LB,
          "v_EB_L": tr.v_EB_L}
     imu = result.sensors["IMU"]
-    v.update(IMU_tv=imu.tv, sav_Domg_gyro_bias=imu.errors.sav_Domg_gyro_bias,
-             sav_Df_acc_bias=imu.errors.sav_Df_acc_bias)
+    e = imu.errors
+    v.update(IMU_tv=imu.tv, sav_Domg_gyro_bias=e.sav_Domg_gyro_bias,
+             sav_Df_acc_bias=e.sav_Df_acc_bias, Domg_gyro_sf=e.Domg_gyro_sf,
+             Df_acc_sf=e.Df_acc_sf, gyro_misalign=e.gyro_misalign, acc_misalign=e.acc_misalign)
     for s, name in SIM_BIAS.items():
         if s in result.sensors:
             o = result.sensors[s]
@@ -78,6 +80,25 @@ def sim_store(result) -> dict:
             v[f"{s}_tv"] = o.tv
             v[name] = b[:, 0] if b.shape[1] == 1 else b
     return v
+
+
+def bias_truth(sim, layout, t):
+    """True value (N, n - 9) of every bias state of ``layout`` at KF times t, state order: the
+    IMU biases (:func:`imu_bias_truth`), the IMU's optional blocks (the simulator's constant
+    draws: ``Domg_gyro_sf``, ``Df_acc_sf``, ``gyro_misalign``, ``acc_misalign``), the aiding
+    sensors' (:func:`aiding_bias_truth`)."""
+    g, a = imu_bias_truth(sim, t)
+    cols = []
+    for blk in layout.bias_blocks:
+        if blk.coupling == "rate":
+            cols.append(g)
+        elif blk.coupling == "force":
+            cols.append(a)
+        elif blk.coupling != "none":
+            cols.append(np.tile(np.asarray(sim[blk.bias.state], dtype=float), (len(t), 1)))
+        else:
+            cols.append(aiding_bias_truth(sim, blk.name, t))
+    return np.hstack(cols)
 
 
 def aiding_bias_truth(sim, sensor: str, t):

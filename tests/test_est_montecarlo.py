@@ -52,8 +52,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from kf_helpers import (aiding_bias_truth, example_workdir, imu_bias_truth, set_key,
-                        sim_data, sim_store, truth_at)
+from kf_helpers import bias_truth, example_workdir, set_key, sim_data, sim_store, truth_at
 
 T_END = 30.0
 N_SEEDS = 600
@@ -113,7 +112,8 @@ def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
     from navlab.core.errorstate import nav_error_many
     from navlab.simulator.run import run_simulator
 
-    set_key(wd / "Simulator.ini", "random_seed", seed)
+    from navlab.core.workdir import find_file_ci
+    set_key(find_file_ci(wd, "simulator.ini"), "random_seed", seed)
     res = run_simulator(wd, quiet=True, plot=False)
     data = sim_data(res, wd / "data")
     inp = read_inputs(wd, data)
@@ -124,8 +124,7 @@ def _one_run(wd, seed, rng, from_sensors=False, smooth_too=True):
     sim = sim_store(res)
     t = fr.schedule.t
     n_t, z_t, R_EB_t, v_E_t, _ = truth_at(sim, t)
-    b_true = np.hstack(list(imu_bias_truth(sim, t)) +
-                       [aiding_bias_truth(sim, s, t) for s in inp.layout.sensors])
+    b_true = bias_truth(sim, inp.layout, t)
     srcs = {"KF": (fr.R_EL_u, fr.z_u, fr.R_LB_u, fr.v_L_u, fr.b_u, np.array(fr.P_u))}
     if smooth_too:
         sm = smooth(fr, overwrite=False)
@@ -275,3 +274,69 @@ def test_in_memory_run_equals_the_files(tmp_path):
     stored = load_results(wd, "sim")
     for name, value in sim_store(res).items():
         np.testing.assert_array_equal(np.asarray(stored[name]), value, err_msg=name)
+
+
+#: the IMU-state Monte Carlo: seeds, car run length [s], IMU/simulator step [s], misalignment std
+N_SEEDS_IMU = 200
+T_CAR = 120.0
+H_CAR = 0.05
+MIS_CAR_DEG = 0.2
+
+
+def _coverage_floor(M, alpha=1e-3):
+    """Least 3-sigma coverage of a state over M seeds that a consistent filter falls below with
+    probability < alpha even when the state is unobservable (its error is the seed's initial
+    draw, so the seeds are the independent samples): ``1 - k/M``, ``k`` the binomial
+    ``(M, 0.0027)`` quantile (scipy.stats.binom.isf)."""
+    return 1.0 - stats.binom.isf(alpha, M, 2 * stats.norm.sf(3.0)) / M
+
+
+@pytest.mark.slow
+def test_monte_carlo_imu_scale_factor_and_misalignment_states(tmp_path):
+    """The larger state: the car of tests/data/trajrate_car.py (120 s: standing, accelerating,
+    two turns, braking) with GNSS-like posm and depthm at 1 Hz (the KF steps, so the truth of
+    every bias state is known at every step), a MEMS-class IMU with 5000 ppm scale factors and
+    0.2 deg triad misalignments, simulated and estimated with the same random-constant models:
+    30 states (9 navigation, 6 IMU biases, 6 scale factors, 6 misalignments, 3 aiding biases),
+    200 seeds.  The ANEES of the 9 navigation states, the 12 new states, the 21 bias states and
+    all 30 inside the two-sided 95 % chi-square bounds of the seed count (``M * ANEES ~
+    chi2(M dof)``: ``scipy.stats.chi2.ppf([0.025, 0.975], dof M) / M``) on average over the steps
+    and at >= 80 % of the steps, filter and smoother; the 3-sigma coverage of every state above
+    :func:`_coverage_floor` (0.98 for 200 seeds: an unobservable state, e.g. the x and y gyro
+    scale factors of a car on level ground, fails with probability < 1e-3).  The true values of
+    the new states are the simulator's constant draws.  Measured (200 seeds): filter ANEES
+    9.00 / 11.68 / 20.60 / 29.56, smoother 8.91 / 11.66 / 20.57 / 29.71 (bounds 8.42-9.60,
+    11.33-12.69, 20.11-21.91, 28.94-31.08), every step inside; coverage >= 0.98."""
+    from car_helpers import land_workdir
+    from navlab.core.workdir import find_file_ci
+    wd = land_workdir(tmp_path / "car", t_end=T_CAR, misalign_deg=MIS_CAR_DEG)
+    for name, key in (("simulator.ini", "h"), ("IMU_sim.ini", "h_IMU")):
+        set_key(find_file_ci(wd, name), key, H_CAR)
+    set_key(find_file_ci(wd, "simulator.ini"), "save_sim_data_to_files", 0)
+    rng = np.random.default_rng(5)
+    M = N_SEEDS_IMU
+    runs = [_one_run(wd, 100 + s, rng) for s in range(M)]
+    lay = runs[0][2].layout
+    n = lay.n
+    assert n == 30 and lay.names[15:18] == ("Domg_gyro_sf_x", "Domg_gyro_sf_y", "Domg_gyro_sf_z")
+    new = slice(15, 27)
+    assert [b.coupling for b in lay.blocks if b.start in range(15, 27)] == \
+        ["rate_sf", "force_sf", "rate_mis", "force_mis"]
+    floor = _coverage_floor(M)
+    for src in ("KF", "smooth"):
+        E, P = _stack(runs, src)
+        for sl in (slice(0, 9), new, slice(9, n), slice(0, n)):
+            a = _nees(E, P, sl).mean(axis=0)
+            dof = sl.stop - sl.start
+            lo, hi = stats.chi2.ppf([0.025, 0.975], dof * M) / M
+            inside = np.mean((a >= lo) & (a <= hi))
+            assert lo <= a.mean() <= hi, (src, dof, a.mean(), lo, hi)
+            assert inside >= 0.80, (src, dof, inside, a.mean(), lo, hi)
+        std = np.sqrt(np.einsum("mkii->mki", P))
+        cover = np.mean(np.abs(E) <= 3 * std, axis=(0, 1))
+        assert cover.min() >= floor, (src, floor, dict(zip(lay.names, np.round(cover, 4))))
+    # the observable new states are estimated: gyro z (turns), accelerometer x (accelerating)
+    std = np.sqrt(np.einsum("mkii->mki", _stack(runs, "KF")[1]))
+    ratio = std[:, -1, new] / std[:, 0, new]
+    for name in ("Domg_gyro_sf_z", "Df_acc_sf_x"):
+        assert np.median(ratio[:, lay.names.index(name) - 15]) < 0.7, (name, np.median(ratio, 0))

@@ -118,9 +118,20 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
                                  intervals=inp.intervals,
                                  keep_history=bool(cfg.make_smoothed_estimates))
+            nav0 = inp.nav0()
+            if cfg.yaw_search_hypotheses > 1:
+                from navlab.estimator.alignment import search_initial_yaw, search_text
+                ys = search_initial_yaw(workdir, inp, opts, cfg.yaw_search_hypotheses,
+                                        cfg.yaw_search_window_s)
+                nav0, P0 = ys.nav0, ys.P0
+                log.info(search_text(ys))
+                summary["initial_yaw_search"] = {
+                    "yaw_deg": ys.yaw_deg.tolist(), "log_likelihood": ys.log_L.tolist(),
+                    "weights": ys.weights.tolist(), "best_yaw_deg": float(ys.yaw_deg[ys.best]),
+                    "std_deg": ys.std_deg, "window_end_s": ys.t_end}
             bar = _ProgressBar("navlab-est KF", enabled=not quiet)
             try:
-                fr = run_filter(inp, inp.nav0(), P0, opts, progress=bar)
+                fr = run_filter(inp, nav0, P0, opts, progress=bar)
             finally:
                 bar.close()
             t_kf = time.perf_counter() - t_wall

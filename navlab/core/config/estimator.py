@@ -44,6 +44,13 @@ EST_HEAD: KeyFields = key_fields(
     max_KF_interval_s=_G.key(
         "s", "longest time the Kalman filter goes without a step (it then predicts without "
         "measurements)", "positive", default=1.0, ext=True),
+    yaw_search_hypotheses=_G.key(
+        "-", "initial yaw search: number of filters at initial yaws spaced 360/n deg from "
+        "yaw_deg, the most likely kept (1: off; docs/estimator.md section 6)", "count",
+        default=1, ext=True),
+    yaw_search_window_s=_G.key(
+        "s", "initial yaw search: length of the filters' run from the start", "positive",
+        default=60.0, ext=True),
 ) + initial_state_keys("Naveq initialization")
 
 

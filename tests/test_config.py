@@ -35,7 +35,14 @@ EXTENSIONS = {
     DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
-    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01},
+    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "yaw_search_hypotheses": 1,
+                      "yaw_search_window_s": 60.0, "estimate_IMU_scale_factors": 0,
+                      "estimate_IMU_misalignment": 0,
+                      **{f"{k}_{a}": d for a in "xyz" for k, d in (
+                          ("std_Domg_gyro_sf", 1e-4), ("T_Domg_gyro_sf", float("inf")),
+                          ("std_Df_acc_sf", 2e-4), ("T_Df_acc_sf", float("inf")),
+                          ("std_gyro_misalign_deg", 0.05), ("T_gyro_misalign", float("inf")),
+                          ("std_acc_misalign_deg", 0.05), ("T_acc_misalign", float("inf")))}},
     CovMatrixConfig: {},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,

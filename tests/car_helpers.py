@@ -44,6 +44,7 @@ def land_workdir(tmp: Path, trajrate: Path | None = None, *, t_end: float = 420.
     wd = Path(tmp)
     new_workdir("sim", wd)
     shutil.copy(trajrate or DATA / "trajrate_car.py", wd / "trajrate.py")
+    shutil.copy(DATA / "trajrate_segments.py", wd / "trajrate_segments.py")   # its helper
     sim = wd / "simulator.ini"
     for k, v in {"sim_stoptime": t_end, "h": 0.02, "DVL_available": 0, "cmps_available": 0,
                  "random_seed": seed, "skip_simulation_plot": 1, "z": 0,

@@ -25,7 +25,7 @@ A car's velocity is constant seen from the body in a turn (``v_EB_B_d_a = 0``; t
 acceleration comes from the rotation), so a turn is a yaw rate alone.
 """
 
-import math
+from trajrate_segments import segment_rates
 
 CYCLE_S = 210.0
 #: (start, end [s in the cycle], yaw rate [deg/s], forward acceleration [m/s^2])
@@ -36,9 +36,5 @@ SEGMENTS = ((20.0, 27.0, 0.0, 2.0), (50.0, 56.0, 15.0, 0.0), (80.0, 86.0, 15.0, 
 
 def trajrate(t, h):
     """Angular rate omg_LB_B_a [rad/s] and acceleration v_EB_B_d_a [m/s^2], both in B, for the
-    simulator step [t, t + h] (its midpoint decides the segment)."""
-    tc = math.fmod(t + 0.5 * h, CYCLE_S)
-    for t0, t1, rate_deg, acc in SEGMENTS:
-        if t0 <= tc < t1:
-            return (0.0, 0.0, math.radians(rate_deg)), (acc, 0.0, 0.0)
-    return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    simulator step [t, t + h]."""
+    return segment_rates(t, h, CYCLE_S, SEGMENTS)

@@ -17,7 +17,7 @@ The GNSS course is never faster than the importer's old 3 m/s, so the initial ya
 estimator's yaw search (docs/estimator.md section 6).
 """
 
-import math
+from trajrate_segments import segment_rates
 
 CYCLE_S = 120.0
 #: (start, end [s in the cycle], yaw rate [deg/s], forward acceleration [m/s^2])
@@ -27,9 +27,5 @@ SEGMENTS = ((30.0, 33.0, -30.0, 0.0), (60.0, 62.0, 0.0, -0.7), (70.0, 72.0, 0.0,
 
 def trajrate(t, h):
     """Angular rate omg_LB_B_a [rad/s] and acceleration v_EB_B_d_a [m/s^2], both in B, for the
-    simulator step [t, t + h] (its midpoint decides the segment)."""
-    tc = math.fmod(t + 0.5 * h, CYCLE_S)
-    for t0, t1, rate_deg, acc in SEGMENTS:
-        if t0 <= tc < t1:
-            return (0.0, 0.0, math.radians(rate_deg)), (acc, 0.0, 0.0)
-    return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+    simulator step [t, t + h]."""
+    return segment_rates(t, h, CYCLE_S, SEGMENTS)

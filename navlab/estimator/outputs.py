@@ -149,6 +149,12 @@ def cov_block_vars(src, P, V, U):
         U[f"sav_P_{name}_{src}"] = unit
 
 
+def _varies(a) -> bool:
+    """True when a model history (N, k) is not the same in every row (T = inf is constant)."""
+    a = np.asarray(a)
+    return bool(a.shape[0] and (a != a[:1]).any())
+
+
 def models_meta(inp, fr, V, U):
     """The KF models for the store's meta (the plot menu's summary and QC figures): the IMU white
     noise, every pseudo-measurement's keys, per bias block its std and T (or ``"varying"`` with
@@ -163,8 +169,8 @@ def models_meta(inp, fr, V, U):
         g = blk.name
         sl = lay.bias_slice(g)
         name = blk.bias.state
-        varies = fr is not None and (np.ptp(fr.bias_std_model[:, sl], axis=0).max() > 0
-                                     or np.ptp(fr.bias_T_model[:, sl], axis=0).max() > 0)
+        varies = fr is not None and (_varies(fr.bias_std_model[:, sl])
+                                     or _varies(fr.bias_T_model[:, sl]))
         if varies:
             models[name] = {"std": "varying", "T": "varying"}
             V[f"sav_model_std_{name}"] = fr.bias_std_model[:, sl]
@@ -174,7 +180,7 @@ def models_meta(inp, fr, V, U):
         else:
             models[name] = {"std": inp.bias_std[sl].tolist(), "T": inp.bias_T[sl].tolist()}
     for s, ser in inp.series.items():
-        if ser.quality_varies or np.ptp(ser.std_w, axis=0).max() > 0:
+        if ser.quality_varies or _varies(ser.std_w):
             models[f"std_w_{s}"] = "varying"
             V[f"sav_model_std_w_{s}"] = ser.std_w
             U[f"sav_model_std_w_{s}"] = registry.get(s).unit

@@ -49,6 +49,13 @@ EST_HEAD: KeyFields = key_fields(
         "MB", "memory the filter's history for the smoother may take; beyond it the history "
         "is kept in a temporary file (docs/performance.md)", "positive",
         default=DEFAULT_MAX_MEMORY_MB, ext=True),
+    yaw_search_hypotheses=_G.key(
+        "-", "initial yaw search: number of filters at initial yaws spaced 360/n deg from "
+        "yaw_deg, the most likely kept (1: off; docs/estimator.md section 6)", "count",
+        default=1, ext=True),
+    yaw_search_window_s=_G.key(
+        "s", "initial yaw search: length of the filters' run from the start", "positive",
+        default=60.0, ext=True),
 ) + initial_state_keys("Naveq initialization")
 
 

@@ -15,6 +15,7 @@ import navlab.sensors.configs as cfgmod
 from navlab.core.config import PreprocConfig, ini_items, key_specs, load_config, write_config
 from navlab.sensors.configs import CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig, EstimatorConfig, IMUSimConfig, PosmSimConfig, SimulatorConfig, load_simulator_configs, reference_markdown
 from navlab.core.errors import ConfigError, NavlabWarning
+from navlab.sensors import registry
 from navlab.core.ini import read_ini
 
 from legacy_fixtures import APPENDIX_E, WORKDIR_2003, set_key
@@ -26,7 +27,7 @@ CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg
 #: the navlab extension keys with their defaults, as specified for navlab (not in the 2003 guide)
 EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
-                      "raw_posm_wildpoint_size_m": 25},
+                      "raw_posm_wildpoint_size_m": 25, "velm_available": 0},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
                    for a in "xyz"},
@@ -35,8 +36,19 @@ EXTENSIONS = {
     DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
-    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01},
-    CovMatrixConfig: {},
+    EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01,
+                      # GNSS velocity (navlab/sensors/velm.py)
+                      **{f"std_w_velm_{a}": 0.05 for a in "xyz"},
+                      "std_Dv_velm_bias_x": 0.005, "std_Dv_velm_bias_y": 0.005,
+                      "std_Dv_velm_bias_z": 0.01, **{f"T_Dv_velm_bias_{a}": 60.0 for a in "xyz"},
+                      # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
+                      "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
+                      "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
+                      **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"},
+                      # the innovation gates (navlab/sensors/gating.py): off
+                      **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
+                                                              "velm", "ZUPT", "ZARU", "NHC")}},
+    CovMatrixConfig: {"velm_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
@@ -75,8 +87,13 @@ def set_line(path: Path, key: str, value: str) -> int:
     return set_key(path, key, value)
 
 
+#: the ini classes of the 2003 NavLab (not those of navlab's own extension sensors: velm_sim.ini)
+LEGACY_CLASSES = [c for c in CONFIG_CLASSES
+                  if c not in {s.sim_config for s in registry.aiding_sensors() if s.optional_keys}]
+
+
 def test_legacy_set_loads_with_guide_values(legacy_dir, recwarn):
-    for cls in CONFIG_CLASSES:
+    for cls in LEGACY_CLASSES:
         cfg = load_config(cls, legacy_dir)
         ini = read_ini(legacy_path(legacy_dir, cls))
         specs = key_specs(cls)
@@ -224,7 +241,7 @@ def test_sensor_step_shorter_than_h(legacy_dir):
 def test_write_config_round_trip(legacy_dir, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    for cls in CONFIG_CLASSES:
+    for cls in LEGACY_CLASSES:
         cfg = load_config(cls, legacy_dir)
         cfg = dataclasses.replace(cfg, **{k: (i + 1) / 7 for i, (k, s) in
                                           enumerate(key_specs(cls).items())

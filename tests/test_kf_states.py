@@ -54,7 +54,8 @@ def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
     E = len(meas)
     ev = Events(codes, vals, sw, np.zeros((E, 3)), np.zeros((E, 3)))
     mdl = Models(params, offsets, dims, np.zeros(len(ms), dtype=np.int64),
-                 np.zeros(len(ms), dtype=np.bool_), np.full(len(ms), np.nan))
+                 np.zeros(len(ms), dtype=np.bool_), np.full(len(ms), np.nan),
+                 np.full((len(ms), 4), np.inf))
     nav = NavArrays(np.ascontiguousarray(c.R_EL), np.ascontiguousarray(c.z, dtype=float),
                     np.ascontiguousarray(c.R_LB), np.ascontiguousarray(c.v_EB_L), np.zeros(3),
                     np.zeros(3))

@@ -38,7 +38,7 @@ def test_guide_selections():
     assert M.resolve(menu, [7]) == 48
     assert M.resolve(menu, [6, 1]) == 45 and M.resolve(menu, [6, 2]) == 46
     assert [M.resolve(menu, [6, 4, k]) for k in range(1, 7)] == [53, 54, 55, 56, 57, 58]
-    for bad in ([6], [9], [0], [7, 1], [6, 4, 7]):
+    for bad in ([6], [9], [0], [7, 1], [6, 4, 8]):
         with pytest.raises(ConfigError, match="--select"):
             M.resolve(menu, bad)
 

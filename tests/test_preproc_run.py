@@ -91,7 +91,7 @@ def test_batch_output_matches_the_simulators_clean_files(simdir, real):
            "sav_v_EB_B_DVL_m": 3e-4,        # gyro rate vs the true body rate for omg x l
            "sav_yaw_north_cmps_m": 1e-7,    # 6-decimal raw degrees
            "sav_n_E_posm_m": 3e-9}          # 2 cm: lever arm through the compass attitude
-    for s in sensor_files.registry.sensor_names():
+    for s in [s for s in sensor_files.registry.sensor_names() if a_all[s] is not None]:
         a, b = a_all[s], sensor_files.read_sensor(real / "data", s)
         idx = np.searchsorted(a.tv, b.tv)
         np.testing.assert_allclose(a.tv[idx], b.tv, atol=1e-9)

@@ -62,8 +62,8 @@ def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
         assert np.mean(np.abs(b - b_true) <= 3 * b_std) > 0.95
         files = run_plot(wd, save=tmp_path / "figs", all_figures=True)
         names = {p.name for p in files}
-        for f in ("fig43_bias_sog.png", "fig44_bias_err_sog.png", "fig59_QC_sog.png",
-                  "fig67_true_err_sog.png", "fig76_innov_sog.png"):
+        for f in ("fig91_bias_sog.png", "fig92_bias_err_sog.png", "fig93_QC_sog.png",
+                  "fig94_true_err_sog.png", "fig95_innov_sog.png"):
             assert f in names, f
         assert "sog" in configs.estimator_config().__dataclass_fields__["std_w_sog"].name
     # unregistered again: navlab is as before

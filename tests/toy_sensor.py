@@ -76,14 +76,14 @@ class SpeedOverGround(AidingSensor):
     unit = "m/s"
     axes = ("speed",)
     display_unit = "m/s"
-    innov_figure = 76
+    innov_figure = 95
     tv_file = "sog_tv.txt"
     value_file = "sav_v_sog_m.txt"
     value_cols = 1
     value_unit = "m/s"
     white_keys = ("std_w_sog",)
     bias = BiasModel("sog", "Dv_sog_bias", ("speed",), (), "m/s", "m/s", 1.0,
-                     ("std_Dv_sog_bias",), ("T_Dv_sog_bias",), BiasFigures(43, 44, 59, 67),
+                     ("std_Dv_sog_bias",), ("T_Dv_sog_bias",), BiasFigures(91, 92, 93, 94),
                      white_keys=("std_w_sog",), sim_tv="sog_tv")
     sim_config = SogSimConfig
     state_fields = ("roll", "pitch", "yaw", "v_EB_B")

@@ -18,7 +18,9 @@ present in data/):
   ``-(bias + noise)`` (measurement = truth + bias + noise, error = truth - computed): the
   covariance between the initial error and the bias state is ``-P_bias`` in the initial-error
   coordinates the sensor initialises (its definition's ``init_rows`` in ``[dp_L, dv_B, eps_L]``:
-  posm dp_xy; depthm dz; DVL dv_B, rotated into L; cmps eps_z, exact for zero pitch), and the
+  posm dp_xy; depthm dz; DVL dv_B, rotated into L; cmps eps_z, exact for zero pitch; the
+  sensor's ``init_map`` ``A`` when its axes differ: the error is ``-A (bias + noise)``, velm's
+  ``A = R_BN`` at the initial attitude), and the
   initial error
   variance is raised to at least ``P_bias + std_w^2`` (one measurement's error: bias plus white
   noise, estimator.ini's std_w; keeps P positive definite).  The guide's example has
@@ -35,8 +37,8 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core import datafiles
-from navlab.core.errorstate import DV, EPS, N_NAV
-from navlab.core.rotation import skew
+from navlab.core.errorstate import DV, EPS, N_NAV, wander_and_tanlat
+from navlab.core.rotation import rpy_north_and_wa2R_LB, skew
 from navlab.core.workdir import data_dir
 from navlab.estimator.inputs import bias_model, initial_nav_state
 from navlab.estimator.layout import StateLayout
@@ -60,11 +62,16 @@ def make_cov_matrix(cfg, cov, layout: StateLayout) -> np.ndarray:
                           (cov.vec("std_e_LB_L_{}_deg") * _DEG) ** 2])
     used = [s for s in registry.aiding_sensors()
             if s.name in layout.sensors and getattr(cov, f"{s.name}_was_used_for_init")]
+    alpha, _ = wander_and_tanlat(np.ascontiguousarray(nav0.R_EL))
+    R_NB = np.asarray(rpy_north_and_wa2R_LB(0.0, 0.0, alpha, 0.0)) @ R_LB
+    maps = {s.name: s.init_map(R_NB) for s in used}     # error = -A (bias + noise)
     for s in used:
         b = layout.bias_slice(s.name)
         Rw = s.white_std(cfg) ** 2
-        for k, r in enumerate(s.init_rows):
-            var[r] = max(var[r], Pb[b.start + k] + Rw[k])
+        A = maps[s.name]
+        for i, r in enumerate(s.init_rows):
+            var[r] = max(var[r], sum(A[i, k] ** 2 * (Pb[b.start + k] + Rw[k])
+                                     for k in range(A.shape[1])))
     # covariance of the primitive errors [dp_L, dv_B, eps_L, biases], then dv_B -> dv_L
     Pq = np.zeros((n, n))
     Pq[:N_NAV, :N_NAV] = np.diag(var)
@@ -72,8 +79,11 @@ def make_cov_matrix(cfg, cov, layout: StateLayout) -> np.ndarray:
     for s in used:
         b = layout.bias_slice(s.name)
         o = layout.offset(s.name)
-        for k, r in enumerate(s.init_rows):
-            Pq[r, o + k] = Pq[o + k, r] = -Pb[b.start + k]
+        A = maps[s.name]
+        for i, r in enumerate(s.init_rows):
+            for k in range(A.shape[1]):
+                if A[i, k] != 0.0:
+                    Pq[r, o + k] = Pq[o + k, r] = -A[i, k] * Pb[b.start + k]
     T = np.eye(n)                        # dv_L = R_LB dv_B - [v_L]x eps
     T[DV, DV] = R_LB
     T[DV, EPS] = -skew(v_L)

@@ -1,7 +1,8 @@
 """navlab-init: initial values from the sensor measurements (guide C.2 step 1a, C.2.2).
 
 At the estimation start time (or a given t) the measurements are interpolated linearly (n-vector
-of posm, then normalised; depth; compass yaw unwrapped; DVL v_EB_B); outside a sensor's time
+of posm, then normalised; depth; compass yaw unwrapped; DVL v_EB_B; the GNSS velocity velm in
+north-east-down, rotated into B with the initial attitude found below); outside a sensor's time
 span its nearest measurement is used and the line says so.  Roll and pitch come from the mean
 specific force over 1.5 s of IMU data from t when the vehicle is near-stationary
 (``|mean f| - gamma`` below 0.05 m/s^2 and the std of the 0.1-s means of the force below
@@ -69,9 +70,13 @@ def sensor_values_for_init(workdir, t=None,
         return f"{sensor} interpolated at t = {t:.6g} s" if inside else \
             f"{sensor}: t = {t:.6g} s outside its data, nearest measurement used"
 
+    later = []                  # sensors whose value needs the initial attitude (velm)
     for sensor in registry.aiding_sensors():
         sd = sensor_files.read_sensor(d, sensor.name)
         if sd is None:
+            continue
+        if sensor.init_needs_attitude:
+            later.append((sensor, sd))
             continue
         got, inside = sensor.init_values(sd.tv, sd.values[sensor.value_stem], t)
         for key, value in got.items():
@@ -102,6 +107,14 @@ def sensor_values_for_init(workdir, t=None,
                 _heading_at_rest(workdir, cfg, imu, t, vals, notes, max_gyrocompass_std_deg)
     if "yaw_deg" not in vals:
         _course_yaw(d, imu, t, vals, notes)
+    att = [math.radians(vals.get(k, getattr(cfg, k))) for k in ("roll_deg", "pitch_deg",
+                                                                  "yaw_deg")]
+    for sensor, sd in later:
+        got, inside = sensor.init_values_with_attitude(sd.tv, sd.values[sensor.value_stem], t,
+                                                       *att)
+        for key, value in got.items():
+            vals[key] = value
+            notes[key] = note(inside, sensor.name) + " (rotated with the initial attitude)"
     return vals, notes, t
 
 

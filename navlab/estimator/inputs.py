@@ -55,7 +55,8 @@ class SensorSeries:
 class EstimatorInputs:
     """Everything the estimator needs, in SI units (radians inside).
 
-    ``intervals``: pseudo-measurement name -> (M, 2) intervals [s] (``ZUPT``: ZUPT_intervals.txt).
+    ``intervals``: pseudo-measurement name -> (M, 2) intervals [s] (``ZUPT``: ZUPT_intervals.txt);
+    ``continuous``: continuous pseudo-measurement switched on -> its rate [Hz] (0: every KF step).
     """
     cfg: object
     imu_tv: np.ndarray
@@ -71,6 +72,7 @@ class EstimatorInputs:
     bias_std: np.ndarray          # (n-9,) ini model, state order
     bias_T: np.ndarray
     intervals: dict = field(default_factory=dict)
+    continuous: dict = field(default_factory=dict)
     files: dict = field(default_factory=dict)      # sensor -> list of file names used
     messages: list = field(default_factory=list)
     used_for_init: dict = field(default_factory=dict)  # sensor -> measurements not processed
@@ -204,9 +206,13 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
         ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])
         series[s] = ser
         files[s] = list(ser.files)
-    intervals = {}
+    intervals, continuous = {}, {}
     for m in registry.pseudo_measurements():
-        name = getattr(m, "intervals_file", None)
+        if not m.enabled(cfg):
+            continue
+        if m.continuous:
+            continuous[m.name] = m.rate_hz(cfg)
+        name = m.intervals_file
         path = find_file_ci(workdir, name) if name else None
         if path is not None:
             intervals[m.name] = datafiles.read_intervals(path)
@@ -222,8 +228,8 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
     return EstimatorInputs(cfg=cfg, imu_tv=tv, dtheta=dth, dv=dvv, k_start=k_start,
                            k_stop=k_stop, t_start=t_start, series=series, layout=layout,
                            pd_gyro=cfg.vec("pd_mn_gyro"), pd_acc=cfg.vec("pd_mn_acc"),
-                           bias_std=bstd, bias_T=bT, intervals=intervals, files=files,
-                           used_for_init=used)
+                           bias_std=bstd, bias_T=bT, intervals=intervals,
+                           continuous=continuous, files=files, used_for_init=used)
 
 
 def exclude_init_measurements(series: dict, sensors, t_start: float, h_IMU: float):

@@ -24,6 +24,14 @@ its own time (timing error at most half an IMU step); a KF step without measurem
 when no measurement arrives for longer than ``max_KF_interval_s``.  Interval pseudo-measurements
 (ZUPT: ZUPT_intervals.txt): inside each interval the measurement is processed at every KF step,
 and KF steps are added at ``interval_rate_hz`` (1 Hz) so it is applied at least that often.
+Continuous pseudo-measurements (the NHC): processed at every KF step, or, with a rate, on a grid
+of that rate from the start (KF steps added there) and at those steps only; a model may write no
+row (the NHC below its speed threshold).
+
+Innovation gating (:mod:`navlab.sensors.gating`, docs/estimator.md section 4): with a gate
+key set, each event of that measurement is tested on its innovation at the prior before the
+update (:func:`navlab.estimator.update.gate_events`); a rejected event is not processed in any
+pass of the iterated update and is recorded (``FilterResult.rejected``).
 
 The steps run in compiled blocks (:func:`navlab.estimator.kalman_loop.run_steps`) of
 ``block_steps`` steps; between blocks the progress bar moves and Ctrl-C is answered.  A state that
@@ -51,7 +59,8 @@ from navlab.estimator.blocks import coupling_functions
 from navlab.estimator.layout import StateLayout
 from navlab.estimator.naveq import ImuArrays, NavState, propagate
 from navlab.sensors import registry
-from navlab.sensors.context import MAX_PARAMS, MAX_VALUES
+from navlab.sensors.context import MAX_PARAMS, MAX_VALUES, NAV_IMU
+from navlab.sensors.gating import gate_thresholds
 
 __all__ = ["FilterOptions", "Schedule", "FilterResult", "make_schedule", "run_filter"]
 
@@ -63,6 +72,8 @@ class FilterOptions:
     max_KF_interval_s: float = 1.0      # [max_KF_interval_s]
     interval_rate_hz: float = 1.0       # interval pseudo-measurements at least this often
     intervals: dict = field(default_factory=dict)   # pseudo-measurement name -> (M, 2) [s]
+    continuous: dict = field(default_factory=dict)  # continuous pseudo-measurement -> rate [Hz]
+                                                    # (0: at every KF step)
     memmap_limit_bytes: float = 300e6
     keep_history: bool = True           # store P-, P+, Phi for the smoother
     relinearize: bool = True            # z, H at the computed state corrected by x (module doc)
@@ -97,7 +108,9 @@ class FilterResult:
     ``Delta`` (N, n) the update correction ``K nu``; ``n_meas`` (N,) measurements processed;
     ``no_meas`` (N,) propagated without any; ``innov``: measurement -> (t (M,), innovation (M, d),
     standardized (M, d), predicted std (M, d)); ``bias_std_model``/``bias_T_model`` (N, n - 9)
-    the bias model used in the interval ending at the step."""
+    the bias model used in the interval ending at the step; ``rejected``: measurement with an
+    innovation gate -> (t (K,), innovation (K, d), standardized (K, d), predicted std (K, d),
+    normalised innovation squared (K,)) of the K events the gate rejected (at the prior)."""
     layout: StateLayout
     schedule: Schedule
     R_EL_u: np.ndarray
@@ -118,6 +131,7 @@ class FilterResult:
     innov: dict
     bias_std_model: np.ndarray
     bias_T_model: np.ndarray
+    rejected: dict = field(default_factory=dict)
     temp_files: list = field(default_factory=list)
 
     def close(self):
@@ -172,6 +186,12 @@ def make_schedule(imu_tv, k_start, k_stop, t_start, series: dict, opts: FilterOp
             tz = tz[(tz >= lo) & (tz <= hi)]
             if tz.size:
                 steps.append(_nearest(cand_t, tz))
+    grids = {}                  # continuous pseudo-measurements with a rate: their grid steps
+    for name, rate in opts.continuous.items():
+        if rate > 0:
+            grids[name] = np.unique(_nearest(cand_t, np.arange(cand_t[0], cand_t[-1] + 1e-9,
+                                                               1.0 / rate)))
+            steps.append(grids[name])
     steps.append(np.array([0]))
     sel = np.unique(np.concatenate(steps)) if steps else np.array([0])
     # fill gaps longer than max_KF_interval_s (also from the last step to the end)
@@ -210,6 +230,13 @@ def make_schedule(imu_tv, k_start, k_stop, t_start, series: dict, opts: FilterOp
             step_of = np.concatenate([step_of, zsteps])
             es = np.concatenate([es, np.full(zsteps.size, len(sensors) - 1)])
             er = np.concatenate([er, np.zeros(zsteps.size, dtype=np.int64)])
+    # continuous pseudo-measurement events: every step, or the steps of its grid
+    for name in opts.continuous:
+        csteps = np.searchsorted(sel, grids[name]) if name in grids else np.arange(t.size)
+        sensors = sensors + (name,)
+        step_of = np.concatenate([step_of, csteps])
+        es = np.concatenate([es, np.full(csteps.size, len(sensors) - 1)])
+        er = np.concatenate([er, np.zeros(csteps.size, dtype=np.int64)])
     order = np.lexsort((er, es, step_of))
     step_of, es, er = step_of[order], es[order], er[order]
     ptr = np.searchsorted(step_of, np.arange(t.size + 1))
@@ -252,9 +279,9 @@ def _events(sch: Schedule, series: dict, codes: dict):
     return RC.Events(code, vals, sw, std_b, T_b), t
 
 
-def _models(layout: StateLayout, series: dict, cfg):
+def _models(layout: StateLayout, series: dict, cfg, maxd: int):
     """:class:`~navlab.estimator.records.Models` of every registered measurement (code order)
-    and the compiled models."""
+    and the compiled models; ``maxd`` the most rows of a measurement."""
     ms = registry.measurements()
     C = len(ms)
     params = np.zeros((C, MAX_PARAMS))
@@ -267,15 +294,17 @@ def _models(layout: StateLayout, series: dict, cfg):
         p = np.asarray(m.params(cfg), dtype=float) if cfg is not None else np.zeros(0)
         params[c, :p.size] = p
         dims[c] = m.dim
-        offsets[c] = layout.offset(m.name)
+        group = m.bias_group or m.name
+        offsets[c] = layout.offset(group)
         if offsets[c] >= 0:
-            bias_dims[c] = layout.block(m.name).size
+            bias_dims[c] = layout.block(group).size
         ser = series.get(m.name)
         if ser is not None:
             varies[c] = bool(ser.quality_varies)
             if ser.bias_depth_coef is not None:
                 depth[c] = float(ser.bias_depth_coef)
-    return RC.Models(params, offsets, dims, bias_dims, varies, depth), \
+    gate = gate_thresholds(cfg, ms, maxd)
+    return RC.Models(params, offsets, dims, bias_dims, varies, depth, gate), \
         tuple(m.compiled_model() for m in ms)
 
 
@@ -319,9 +348,11 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         P_u = P_p = Phi_h = np.zeros((1, n, n))
     codes = {m.name: c for c, m in enumerate(registry.measurements())}
     ev, ev_t = _events(sch, series, codes)
-    mdl, models = _models(layout, series, getattr(inp, "cfg", None))
-    E = ev.code.size
     maxd = int(max([m.dim for m in registry.measurements()] + [1]))
+    mdl, models = _models(layout, series, getattr(inp, "cfg", None), maxd)
+    E = ev.code.size
+    gated = tuple(m.name for c, m in enumerate(registry.measurements())
+                  if np.isfinite(mdl.gate[c]).any())
     rec = RC.Records(
         R_EL_u=np.empty((N, 3, 3)), z_u=np.empty(N), R_LB_u=np.empty((N, 3, 3)),
         v_L_u=np.empty((N, 3)), R_EL_c=np.empty((N, 3, 3)), z_c=np.empty(N),
@@ -329,7 +360,8 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         bstd=np.empty((N, nb)), bT=np.empty((N, nb)), Delta=np.zeros((N, n)),
         n_meas=np.zeros(N, dtype=np.int64), no_meas=np.zeros(N, dtype=np.bool_),
         P_u=P_u, P_p=P_p, Phi=Phi_h, inn_nu=np.zeros((E, maxd)), inn_std=np.zeros((E, maxd)),
-        inn_sig=np.zeros((E, maxd)), inn_rows=np.zeros(E, dtype=np.int64))
+        inn_sig=np.zeros((E, maxd)), inn_rows=np.zeros(E, dtype=np.int64),
+        inn_rej=np.zeros(E, dtype=np.int64), inn_d2=np.zeros(E))
 
     state = nav0.copy()
     propagate(state, inp.dtheta, inp.dv, inp.imu_tv, 0, 0, np.zeros(3), np.zeros(3))  # normalise
@@ -341,7 +373,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         Pn=np.zeros((n, n)), Phi=np.eye(n), F=np.zeros((n, n)), Q=np.zeros((n, n)),
         Qd=np.zeros((n, n)), tmp=np.zeros((n, n)), b_hat=b_hat,
         b_std=np.array(inp.bias_std, dtype=float).copy(),
-        b_T=np.array(inp.bias_T, dtype=float).copy(), omg_B=np.zeros(3),
+        b_T=np.array(inp.bias_T, dtype=float).copy(), imu_ctx=np.zeros(NAV_IMU),
         counter=np.zeros(1, dtype=np.int64))
     kinds, offs, bpar = layout.coupling_tables(
         {"nav": np.concatenate([np.asarray(inp.pd_gyro, dtype=float),
@@ -349,7 +381,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     blk = RC.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
                    layout.coupling_offset("force"))
     opt = RC.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),
-                        float(opts.iterate_tol), keep)
+                        float(opts.iterate_tol), keep, bool(gated))
     imu = ImuArrays(np.ascontiguousarray(inp.imu_tv, dtype=float),
                     np.ascontiguousarray(inp.dtheta, dtype=float),
                     np.ascontiguousarray(inp.dv, dtype=float))
@@ -375,12 +407,21 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         d = registry.get(name).dim
         innov[name] = (ev_t[sel], rec.inn_nu[sel, :d].copy(), rec.inn_std[sel, :d].copy(),
                        rec.inn_sig[sel, :d].copy())
+    rejected = {}
+    for i, name in enumerate(sch.sensors):
+        if name not in gated:
+            continue
+        sel = np.flatnonzero((sch.ev_sensor == i) & (rec.inn_rej > 0))
+        d = registry.get(name).dim
+        rejected[name] = (ev_t[sel], rec.inn_nu[sel, :d].copy(), rec.inn_std[sel, :d].copy(),
+                          rec.inn_sig[sel, :d].copy(), rec.inn_d2[sel].copy())
     return FilterResult(
         layout=layout, schedule=sch, R_EL_u=rec.R_EL_u, z_u=rec.z_u, R_LB_u=rec.R_LB_u,
         v_L_u=rec.v_L_u, b_u=rec.b_u, R_EL_c=rec.R_EL_c, z_c=rec.z_c, R_LB_c=rec.R_LB_c,
         v_L_c=rec.v_L_c, P_u=P_u if keep else None, P_p=P_p if keep else None,
         Phi=Phi_h if keep else None, Delta=rec.Delta, n_meas=rec.n_meas, no_meas=rec.no_meas,
-        innov=innov, bias_std_model=rec.bstd, bias_T_model=rec.bT, temp_files=temp)
+        innov=innov, bias_std_model=rec.bstd, bias_T_model=rec.bT, rejected=rejected,
+        temp_files=temp)
 
 
 def _diverged(sch: Schedule, s: int, ev, ev_t) -> None:

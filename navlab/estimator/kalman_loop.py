@@ -23,7 +23,8 @@ from navlab.estimator.naveq import (N_SUMS, SUM_DT, SUM_DTHETA, SUM_R_LB, SUM_U_
                                     no_record_jit)
 from navlab.estimator.records import (Blocks, Events, FilterState, LoopOptions, Models, Records,
                                       Steps)
-from navlab.estimator.update import jacobian_change, meas_update, stack_measurements
+from navlab.estimator.update import (gate_events, jacobian_change, meas_update, select_events,
+                                    stack_measurements)
 
 __all__ = ["Steps", "Events", "Models", "Blocks", "FilterState", "LoopOptions", "Records",
            "run_steps"]     # the records are navlab.estimator.records', re-exported
@@ -83,8 +84,8 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             k1 = steps.pos[s] + 1
             v0 = v.copy()
             sums = np.zeros(N_SUMS)
-            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1],
-                        b_hat[blk.o_gyro:blk.o_gyro + 3].copy(),
+            b_gyro = b_hat[blk.o_gyro:blk.o_gyro + 3].copy()
+            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1], b_gyro,
                         b_hat[blk.o_acc:blk.o_acc + 3].copy(), empty, sums)
             dt_sum = sums[SUM_DT]
             for i in range(3):
@@ -94,7 +95,9 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                                                  if dt_sum > 0 else R_LB[i, j])
                 lin[LIN_V + i] = 0.5 * (v0[i] + v[i])
                 lin[LIN_F_L + i] = sums[SUM_U_L + i] / dt_sum if dt_sum > 0 else 0.0
-                st.omg_B[i] = sums[SUM_DTHETA + i] / dt_sum if dt_sum > 0 else 0.0
+                st.imu_ctx[i] = sums[SUM_DTHETA + i] / dt_sum if dt_sum > 0 else 0.0
+                st.imu_ctx[3 + i] = b_gyro[i]
+            st.imu_ctx[6] = dt_sum
             lin[LIN_Z] = z[0]
             time_update(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
         rec.bstd[s] = b_std
@@ -115,9 +118,31 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             nu_std = np.empty(0)
             nu_sig = np.empty(0)
             blocks = np.zeros(e1 - e0 + 1, dtype=np.int64)
-            for _ in range(max(1, opt.n_iter)):
-                zv, Hm, Rm, blocks = stack_measurements(models, ev, e0, e1, mdl, nav, st.omg_B,
+            keep = np.ones(e1 - e0, dtype=np.bool_)
+            for it in range(max(1, opt.n_iter)):
+                zv, Hm, Rm, blocks = stack_measurements(models, ev, e0, e1, mdl, nav, st.imu_ctx,
                                                         x_lin, b_hat, b_off, opt.relin)
+                if opt.gating:
+                    # the gate decides once, on the innovations at the prior (first pass); the
+                    # iterated passes process the same accepted events
+                    if it == 0:
+                        mg = zv.size
+                        g_nu = np.zeros(mg)
+                        g_std = np.zeros(mg)
+                        g_sig = np.zeros(mg)
+                        g_d2 = np.zeros(e1 - e0)
+                        gate_events(x_prior, Pp, zv, Hm, Rm, blocks, ev.code[e0:e1], mdl.gate,
+                                    keep, g_nu, g_std, g_sig, g_d2)
+                        for i in range(e1 - e0):
+                            rec.inn_d2[e0 + i] = g_d2[i]
+                            if not keep[i]:
+                                a0, a1 = blocks[i], blocks[i + 1]
+                                rec.inn_rej[e0 + i] = a1 - a0
+                                for r in range(a1 - a0):
+                                    rec.inn_nu[e0 + i, r] = g_nu[a0 + r]
+                                    rec.inn_std[e0 + i, r] = g_std[a0 + r]
+                                    rec.inn_sig[e0 + i, r] = g_sig[a0 + r]
+                    zv, Hm, Rm, blocks = select_events(zv, Hm, Rm, blocks, keep)
                 x[:] = x_prior
                 m = zv.size
                 nu = np.empty(m)

@@ -12,7 +12,7 @@ from navlab.estimator import naveq
 from navlab.sensors import registry
 
 __all__ = ["physical_stds", "STD_UNITS", "nav_vars", "bias_vars", "std_vars", "models_meta",
-           "innovation_vars"]
+           "innovation_vars", "rejected_vars"]
 
 
 def _geometry(R_EL, z):
@@ -164,3 +164,20 @@ def innovation_vars(innov: dict, V, U):
         U[f"sav_innov_{s}"] = unit
         U[f"sav_innov_std_{s}"] = ""
         U[f"sav_innov_sigma_{s}"] = unit
+
+
+def rejected_vars(rejected: dict, V, U):
+    """For every measurement with an innovation gate: ``<s>_innov_rejected_tv``,
+    ``sav_innov_rejected_<s>`` (measurement unit), ``sav_innov_std_rejected_<s>``
+    (standardized), ``sav_innov_sigma_rejected_<s>`` (predicted std) and
+    ``sav_innov_d2_rejected_<s>`` (normalised innovation squared) of the events the gate
+    rejected, at the prior (empty when none was)."""
+    for s, (tt, nu, nus, sig, d2) in rejected.items():
+        unit = registry.get(s).unit
+        for name, a, u in ((f"{s}_innov_rejected_tv", tt, "s"),
+                           (f"sav_innov_rejected_{s}", nu, unit),
+                           (f"sav_innov_std_rejected_{s}", nus, ""),
+                           (f"sav_innov_sigma_rejected_{s}", sig, unit),
+                           (f"sav_innov_d2_rejected_{s}", d2, "")):
+            V[name] = a
+            U[name] = u

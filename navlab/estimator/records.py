@@ -40,7 +40,9 @@ class Models(NamedTuple):
     """Per measurement code (C): ``params`` (C, MAX_PARAMS), ``offsets`` (C,) first state of its
     bias block (-1 none), ``dims`` (C,) rows at most, ``bias_dims`` (C,), ``varies`` (C,) its
     bias model comes with each measurement, ``depth_coef`` (C,) bias std growing with depth
-    (``max(z, 0) c + 1 mm``; NaN: constant)."""
+    (``max(z, 0) c + 1 mm``; NaN: constant), ``gate`` (C, MAXD + 1) the innovation gate: the
+    largest normalised innovation squared of an event of m rows accepted (inf: no gate;
+    :func:`navlab.sensors.gating.gate_thresholds`)."""
 
     params: np.ndarray
     offsets: np.ndarray
@@ -48,6 +50,7 @@ class Models(NamedTuple):
     bias_dims: np.ndarray
     varies: np.ndarray
     depth_coef: np.ndarray
+    gate: np.ndarray
 
 
 class Blocks(NamedTuple):
@@ -68,8 +71,10 @@ class FilterState(NamedTuple):
     """The filter's working arrays, carried from block to block: error estimate ``x`` (n,), the
     covariances ``P`` (posterior), ``Pp`` (prior), ``Pn`` (update), ``Phi``, scratch ``F``, ``Q``,
     ``Qd``, ``tmp`` (n, n), the bias estimates ``b_hat`` (n,; from ``b_off``), the bias model in
-    force ``b_std``, ``b_T`` (n - b_off,), the mean body rate of the last interval ``omg_B`` (3,)
-    [rad/s] and ``counter`` (1,) KF steps since the last reset."""
+    force ``b_std``, ``b_T`` (n - b_off,), the IMU part of the measurement context ``imu_ctx``
+    (:data:`~navlab.sensors.context.NAV_IMU`,: the mean body rate of the last interval [rad/s],
+    the gyro bias estimate the navigation equations subtracted [rad/s], the interval [s]) and
+    ``counter`` (1,) KF steps since the last reset."""
 
     x: np.ndarray
     P: np.ndarray
@@ -83,19 +88,21 @@ class FilterState(NamedTuple):
     b_hat: np.ndarray
     b_std: np.ndarray
     b_T: np.ndarray
-    omg_B: np.ndarray
+    imu_ctx: np.ndarray
     counter: np.ndarray
 
 
 class LoopOptions(NamedTuple):
     """``n_reset`` steps per navigation reset, ``relin`` evaluate at ``c (+) x``, ``n_iter``
-    update passes at most, ``iterate_tol`` (jacobian change), ``keep`` store P-, P+, Phi."""
+    update passes at most, ``iterate_tol`` (jacobian change), ``keep`` store P-, P+, Phi,
+    ``gating`` some measurement has an innovation gate (``Models.gate``)."""
 
     n_reset: int
     relin: bool
     n_iter: int
     iterate_tol: float
     keep: bool
+    gating: bool
 
 
 class Records(NamedTuple):
@@ -104,7 +111,9 @@ class Records(NamedTuple):
     update corrections ``Delta`` (N, n), ``n_meas``/``no_meas`` (N,), the histories ``P_u``,
     ``P_p``, ``Phi`` (N, n, n; one dummy matrix when not kept) and per event the innovation
     ``inn_nu``, standardized ``inn_std``, predicted std ``inn_sig`` (E, MAXD) and its rows
-    ``inn_rows`` (E,)."""
+    ``inn_rows`` (E,; 0 when not processed); with gating, ``inn_rej`` (E,) the rows of an event
+    the innovation gate rejected (0: not rejected; its innovation in ``inn_nu`` ... from the
+    prior) and ``inn_d2`` (E,) every gated event's normalised innovation squared."""
 
     R_EL_u: np.ndarray
     z_u: np.ndarray
@@ -127,3 +136,5 @@ class Records(NamedTuple):
     inn_std: np.ndarray
     inn_sig: np.ndarray
     inn_rows: np.ndarray
+    inn_rej: np.ndarray
+    inn_d2: np.ndarray

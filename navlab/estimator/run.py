@@ -31,10 +31,11 @@ from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
 from navlab.estimator.outputs import (bias_vars, innovation_vars, models_meta, nav_vars,
-                                      physical_stds, std_vars)
+                                      physical_stds, rejected_vars, std_vars)
 from navlab.estimator.smoother import smooth
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.sensors import files as sensor_files, registry
+from navlab.sensors.gating import gate_key
 
 NAVEQ_ONLY_RATE_HZ = 10.0
 INI_COPY_DIR = "ini"                # inside data/results/est: copies of the inputs used
@@ -116,7 +117,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             log.info(f"initial covariance: {p0_note}; {inp.layout.n} states")
             opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
-                                 intervals=inp.intervals,
+                                 intervals=inp.intervals, continuous=inp.continuous,
                                  keep_history=bool(cfg.make_smoothed_estimates))
             bar = _ProgressBar("navlab-est KF", enabled=not quiet)
             try:
@@ -139,6 +140,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             V["sav_KF_n_meas"] = fr.n_meas
             V["sav_KF_no_meas"] = fr.no_meas
             innovation_vars(fr.innov, V, U)
+            rejected_vars(fr.rejected, V, U)
             if cfg.make_smoothed_estimates:
                 sm = smooth(fr, overwrite=True)
                 os_ = nav_vars("smooth", sm["R_EL"], sm["z"], sm["R_LB"], sm["v_L"], V, U)
@@ -159,6 +161,13 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 "initial_covariance": p0_note, "smoothed": bool(cfg.make_smoothed_estimates),
                 "n_of_k_KF_per_reset": int(cfg.n_of_k_KF_per_reset),
                 "filter_wall_time_s": t_kf})
+            if fr.rejected:
+                summary["n_measurements_rejected"] = {s: int(a[0].size)
+                                                      for s, a in fr.rejected.items()}
+                for s, a in fr.rejected.items():
+                    log.info(f"{s}: {a[0].size} measurement(s) rejected by the innovation gate "
+                             f"({gate_key(s)} = {getattr(cfg, gate_key(s)):g} %)"
+                             + (f", the first at t = {a[0][0]:.6g} s" if a[0].size else ""))
             for s, nig in fr.schedule.ignored.items():
                 if nig:
                     log.warning(f"{s}: {nig} measurement(s) outside the estimation interval "
@@ -318,5 +327,7 @@ def _summary_text(s: dict) -> str:
         lines.append(f"KF steps {s['n_KF_steps']} ({s['n_KF_steps_without_measurements']} without "
                      f"measurements, {s['n_KF_steps_with_several_measurements']} with several), "
                      f"measurements used {s['n_measurements_used']}, smoothed: {s['smoothed']}")
+    if s.get("n_measurements_rejected"):
+        lines.append(f"rejected by the innovation gate {s['n_measurements_rejected']}")
     lines.append(f"wall time {s['wall_time_s']:.2f} s")
     return "\n".join(lines)

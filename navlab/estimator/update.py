@@ -5,6 +5,9 @@
 functions) at the computed state corrected by the current error estimate, and
 :func:`meas_update` applies the Joseph-form update with the Cholesky factor of S and records the
 innovations, their predicted std and the standardized innovations of each measurement.
+:func:`gate_events` is the innovation gate (:mod:`navlab.sensors.gating`): each event's
+normalised innovation squared against its threshold, before the update; :func:`select_events`
+keeps the rows of the accepted events.
 """
 
 from __future__ import annotations
@@ -19,13 +22,14 @@ from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
 from navlab.estimator.dynamics import sandwich
 from navlab.sensors.context import NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L, NAV_Z
 
-__all__ = ["stack_measurements", "meas_update", "jacobian_change"]
+__all__ = ["stack_measurements", "gate_events", "select_events", "meas_update",
+           "jacobian_change"]
 
 jit = numba.njit(cache=True)
 
 
 @jit
-def stack_measurements(models, ev, e0, e1, mdl, nav, omg_B, x, b_hat, b_off, relin):
+def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, relin):
     """``(z, H, R, blocks)`` of the measurement events ``e0 .. e1-1`` of one KF step, stacked.
 
     models: the compiled model of each measurement code; ev
@@ -33,7 +37,10 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, omg_B, x, b_hat, b_off, rel
     white-noise std; mdl (:class:`~navlab.estimator.records.Models`): each code's parameters,
     first bias-state index (-1 none) and row count at most.  nav
     (:class:`~navlab.estimator.naveq.NavArrays`): the computed state ``R_EL``, ``z`` (1,) [m],
-    ``R_LB``, ``v_EB_L`` [m/s]; omg_B (3,) the mean body rate [rad/s]; x (n,) the current error
+    ``R_LB``, ``v_EB_L`` [m/s]; imu_ctx: the IMU part of the context from
+    :data:`~navlab.sensors.context.NAV_OMG_B` on (the mean body rate [rad/s], the gyro bias
+    estimate used [rad/s], the interval [s]; a shorter array fills its first entries only); x (n,)
+    the current error
     estimate; b_hat (n,) the bias estimates (from ``b_off``).  ``relin``: evaluate at
     ``c (+) x`` with the biases ``b_hat + x`` and return ``z + H x`` with H times the composition
     Jacobian (docs/estimator.md section 4), so that ``z - H x`` is the innovation there;
@@ -68,7 +75,8 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, omg_B, x, b_hat, b_off, rel
             ctx[NAV_R_EL + 3 * i + j] = A[i, j]
             ctx[NAV_R_LB + 3 * i + j] = B[i, j]
         ctx[NAV_V_L + i] = v[i]
-        ctx[NAV_OMG_B + i] = omg_B[i]
+    for i in range(min(imu_ctx.shape[0], NAV_N - NAV_OMG_B)):
+        ctx[NAV_OMG_B + i] = imu_ctx[i]
     ctx[NAV_Z] = zc[0]
     blocks = np.zeros(E + 1, dtype=np.int64)
     r = 0
@@ -94,6 +102,98 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, omg_B, x, b_hat, b_off, rel
                 s += H[r, j] * x[j]
             zv[r] += s
     return zv, H, R, blocks
+
+
+@jit
+def gate_events(x, P, z, H, R, blocks, codes, gate, keep, nu_out, std_out, sig_out, d2_out):
+    """The innovation gate of the stacked events (rows ``blocks[e] .. blocks[e+1]-1`` of z, H, R;
+    measurement codes ``codes`` (E,)): for each event with a finite threshold
+    ``gate[code, rows]``, ``nu = z - H x``, ``S_e = H_e P H_e^T + R_e = L L^T``, the standardized
+    innovation ``w = L^-1 nu`` and ``d2 = |w|^2``; ``keep[e]`` = ``d2 <= threshold`` (kept
+    unchanged for events without a gate).  Fills ``nu_out``, ``std_out`` (w), ``sig_out``
+    (``sqrt(S_rr)``) per row and ``d2_out`` (E,) per event (0 without a gate)."""
+    n = P.shape[0]
+    E = blocks.shape[0] - 1
+    for e in range(E):
+        a0, a1 = blocks[e], blocks[e + 1]
+        m = a1 - a0
+        d2_out[e] = 0.0
+        if m == 0 or m >= gate.shape[1]:
+            continue
+        thr = gate[codes[e], m]
+        if not thr < np.inf:
+            continue
+        nu = np.empty(m)
+        HP = np.zeros((m, n))
+        for r in range(m):
+            s = z[a0 + r]
+            for j in range(n):
+                h = H[a0 + r, j]
+                if h != 0.0:
+                    s -= h * x[j]
+                    for c in range(n):
+                        HP[r, c] += h * P[c, j]
+            nu[r] = s
+        S = np.empty((m, m))
+        for r in range(m):
+            for q in range(m):
+                s = R[a0 + r, a0 + q]
+                for j in range(n):
+                    s += H[a0 + r, j] * HP[q, j]
+                S[r, q] = s
+        for r in range(m):
+            for q in range(r + 1, m):
+                v = 0.5 * (S[r, q] + S[q, r])
+                S[r, q] = v
+                S[q, r] = v
+        L = np.zeros((m, m))
+        if not cholesky_lower_jit(S, L, 0.0):
+            L[:, :] = np.linalg.cholesky(S)
+        d2 = 0.0
+        for r in range(m):
+            s = nu[r]
+            for q in range(r):
+                s -= L[r, q] * std_out[a0 + q]
+            w = s / L[r, r]
+            std_out[a0 + r] = w
+            nu_out[a0 + r] = nu[r]
+            sig_out[a0 + r] = math.sqrt(S[r, r])
+            d2 += w * w
+        d2_out[e] = d2
+        keep[e] = d2 <= thr
+
+
+@jit
+def select_events(z, H, R, blocks, keep):
+    """``(z, H, R, blocks)`` with only the rows of the events with ``keep[e]``; a dropped event's
+    block is empty (the per-event offsets stay aligned with the events)."""
+    E = blocks.shape[0] - 1
+    m = 0
+    for e in range(E):
+        if keep[e]:
+            m += blocks[e + 1] - blocks[e]
+    if m == z.shape[0]:
+        return z, H, R, blocks
+    rows = np.empty(m, dtype=np.int64)
+    nb = np.zeros(E + 1, dtype=np.int64)
+    r = 0
+    for e in range(E):
+        if keep[e]:
+            for a in range(blocks[e], blocks[e + 1]):
+                rows[r] = a
+                r += 1
+        nb[e + 1] = r
+    n = H.shape[1]
+    z2 = np.empty(m)
+    H2 = np.empty((m, n))
+    R2 = np.empty((m, m))
+    for i in range(m):
+        z2[i] = z[rows[i]]
+        for j in range(n):
+            H2[i, j] = H[rows[i], j]
+        for q in range(m):
+            R2[i, q] = R[rows[i], rows[q]]
+    return z2, H2, R2, nb
 
 
 @jit

@@ -174,6 +174,16 @@ def fig_timing(data, fig):
 
 
 # ---- innovations --------------------------------------------------------------------------
+def rejected_innovations(data, sensor: str):
+    """(t (K,), innovation (K, d) SI) of the measurements the innovation gate rejected, or None
+    when the run had no gate for ``sensor``."""
+    name = f"sav_innov_rejected_{sensor}"
+    if not (data.est_has(name) and data.est_has(f"{sensor}_innov_rejected_tv")):
+        return None
+    t = np.asarray(data.est_get(f"{sensor}_innov_rejected_tv"), dtype=float)
+    return t, np.asarray(data.est_get(name), dtype=float).reshape(t.size, -1)
+
+
 def _innov_figure(figs, sensor: str, number: int):
     m = registry.get(sensor)
     labels, unit, scale = m.axes, m.display_unit, m.display_scale
@@ -182,11 +192,14 @@ def _innov_figure(figs, sensor: str, number: int):
                  lambda d: d.est_has(f"sav_innov_{sensor}") and d.est_has(f"{sensor}_innov_tv"))
     def draw(data, fig):
         """Innovations (measurement minus KF prediction, blue) with the filter's predicted
-        innovation std ``sqrt(S_rr)`` (``sav_innov_sigma_<sensor>``) at 1 and 3 sigma."""
+        innovation std ``sqrt(S_rr)`` (``sav_innov_sigma_<sensor>``) at 1 and 3 sigma; the
+        measurements the innovation gate rejected as orange crosses (their innovation at the
+        prior, ``sav_innov_rejected_<sensor>``)."""
         tv = data.est_get(f"{sensor}_innov_tv")
         y = np.asarray(data.est_get(f"sav_innov_{sensor}"), dtype=float).reshape(len(tv), -1)
         s = data.est_get(f"sav_innov_sigma_{sensor}")
         s = None if s is None else np.asarray(s, dtype=float).reshape(len(tv), -1)
+        rej = rejected_innovations(data, sensor)
         k = y.shape[1]
         axs = np.atleast_1d(fig.subplots(k, 1, sharex=True))
         for j, ax in enumerate(axs):
@@ -194,6 +207,10 @@ def _innov_figure(figs, sensor: str, number: int):
                       marker=".", markersize=2)
             if s is not None:
                 plot_band(ax, tv, s[:, j], "innov_std", scale=scale, sigmas=(1.0, 3.0))
+            if rej is not None and rej[0].size:
+                plot_line(ax, rej[0], rej[1][:, j], "rejected",
+                          f"rejected by the innovation gate ({rej[0].size})", scale=scale,
+                          markersize=5)
             lab = labels[j] if j < len(labels) else str(j)
             finish_axes(ax, f"{lab} [{unit}]", xlabel="time [s]" if j == k - 1 else None)
         fig.suptitle(f"Fig. {number}: {sensor} innovations")

@@ -3,7 +3,8 @@
 Each figure shows, per axis, the bias estimate as a thick red line (smoothed, else real-time KF),
 the Kalman filter model as green lines at +-1 and +-3 sigma (constant, per measurement from
 ``<sensor>_est_quality.txt``, or depth-dependent for posm) and, for the aiding sensors, the
-measurement minus the estimate as a dotted red line (bias + white noise: shows wild points).
+measurement minus the estimate as a dotted red line (bias + white noise: shows wild points),
+the measurements the innovation gate rejected marked with orange crosses.
 The bias estimate should be inside +-1 sigma 68 % and inside +-3 sigma 99.7 % of the time.
 """
 
@@ -51,6 +52,21 @@ def _meas_minus_estimate(data, sensor: str, src: str):
     return None if d is None else (tv, d)
 
 
+def _rejected_points(data, sensor: str, mme):
+    """Indices into the measurement-minus-estimate times of the measurements the innovation
+    gate rejected (None without a gate or without that line)."""
+    if mme is None or not data.est_has(f"{sensor}_innov_rejected_tv"):
+        return None
+    tr = np.asarray(data.est_get(f"{sensor}_innov_rejected_tv"), dtype=float)
+    tv = np.asarray(mme[0], dtype=float)
+    if not tr.size or not tv.size:
+        return np.zeros(0, dtype=int)
+    k = np.clip(np.searchsorted(tv, tr), 0, tv.size - 1)
+    k0 = np.clip(k - 1, 0, tv.size - 1)
+    k = np.where(np.abs(tv[k0] - tr) < np.abs(tv[k] - tr), k0, k)
+    return np.unique(k[np.abs(tv[k] - tr) < 1e-6])
+
+
 def qc_source(data, sensor: str):
     """The source whose bias estimate the QC figure shows: smooth, else KF_u, else None."""
     for src in ("smooth", "KF_u"):
@@ -72,10 +88,15 @@ def _qc_figure(figs, sensor: str, number: int):
         mme = meas_minus_estimate(data, sensor, src)
         n = len(spec.axes)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
+        rej = _rejected_points(data, sensor, mme)
         for j, ax in enumerate(axs):
             if mme is not None:
                 plot_line(ax, mme[0], mme[1][:, j], "meas_minus_est", with_std=True,
                           unit=spec.display_unit, scale=spec.display_scale)
+                if rej is not None and rej.size:
+                    plot_line(ax, mme[0][rej], mme[1][rej, j], "rejected",
+                              f"rejected by the innovation gate ({rej.size})",
+                              scale=spec.display_scale, markersize=5)
             plot_line(ax, tv, b[:, j], "bias_est", f"{src} bias estimate", with_std=True,
                       unit=spec.display_unit, scale=spec.display_scale)
             if model is not None:

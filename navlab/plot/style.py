@@ -18,6 +18,7 @@ role                    colour      used for
 ``meas_minus_est``      red :       QC: measurement minus estimate
 ``innov``               blue        innovations (measurement minus prediction)
 ``innov_std``           cyan --     +-1 sigma of the predicted innovation
+``rejected``            orange x    measurements the innovation gate rejected
 ======================  ==========  =========================================================
 """
 
@@ -55,6 +56,8 @@ STYLES: dict[str, LineStyle] = {
     "meas_minus_est": LineStyle("red", ":", 0.8, label="measurement minus estimate"),
     "innov": LineStyle("tab:blue", "-", 0.8, label="innovation"),
     "innov_std": LineStyle("cyan", "--", 0.8, label="innovation std (+-1 sigma)"),
+    "rejected": LineStyle("darkorange", "None", 1.0, marker="x",
+                          label="rejected by the innovation gate"),
 }
 
 #: colour of a bias std that exceeds 3 times the model in the numerical summary (guide 4.2.1)

@@ -107,7 +107,10 @@ class Measurement:
     component), ``display_unit``/``display_scale``, ``innov_figure`` (figure number of the
     innovations or None), ``est_keys`` (its estimator.ini keys,
     :func:`navlab.core.config.base.key_fields`),
-    ``model`` (the numba-compatible model function, :data:`navlab.sensors.context.MODEL_SIG`).
+    ``model`` (the numba-compatible model function, :data:`navlab.sensors.context.MODEL_SIG`);
+    for a pseudo-measurement ``intervals_file``, ``continuous``, ``bias_group`` and the methods
+    :meth:`enabled`, :meth:`rate_hz` (below).  Every measurement has an innovation-gate key in
+    estimator.ini (:mod:`navlab.sensors.gating`).
     """
 
     name: ClassVar[str] = ""
@@ -120,11 +123,28 @@ class Measurement:
     est_keys: ClassVar[KeyFields] = ()
     model: ClassVar[Callable] = None
     has_files: ClassVar[bool] = False
+    intervals_file: ClassVar[str | None] = None
+    continuous: ClassVar[bool] = False
+    bias_group: ClassVar[str | None] = None
 
     def params(self, cfg) -> np.ndarray:
         """Constant parameters of the model from estimator.ini ``cfg`` (read by the model as
         ``par``); none by default."""
         return np.zeros(0)
+
+    # ---- when the filter processes a pseudo-measurement (no files) ---------------------------
+    # ``intervals_file``: an interval pseudo-measurement, processed at every KF step inside the
+    # intervals of this working-directory file (ZUPT_intervals.txt); ``continuous``: processed
+    # over the whole run, at every KF step or at :meth:`rate_hz`.  ``bias_group``: the bias block
+    # the model's ``o`` points at (None: its own; ZARU: the gyro bias).
+    def enabled(self, cfg) -> bool:
+        """Whether estimator.ini ``cfg`` switches this pseudo-measurement on (default: yes)."""
+        return True
+
+    def rate_hz(self, cfg) -> float:
+        """A continuous pseudo-measurement's rate [Hz] from ``cfg``: KF steps are added on a
+        grid of this rate and it is processed at those steps only; 0: at every KF step."""
+        return 0.0
 
     def compiled_model(self):
         """The model compiled with :data:`~navlab.sensors.context.MODEL_SIG` (once per process,
@@ -149,7 +169,10 @@ class AidingSensor(Measurement):
     a measurement used for the initial value initialises, for navlab-cov), ``available_meaning``
     and ``init_meaning`` (texts of its simulator.ini and cov_matrix.ini keys), ``sim_white``
     (sim-store name of its simulated white noise), ``value_limits`` (physical range of the
-    values, :meth:`check_values`).
+    values, :meth:`check_values`), ``init_needs_attitude`` (navlab-init asks :meth:`init_values_with_attitude`),
+    ``optional_keys`` (a navlab extension: its
+    ``<name>_available`` and ``<name>_was_used_for_init`` keys default to 0, so working
+    directories written before it existed still load).
     """
 
     has_files: ClassVar[bool] = True
@@ -168,6 +191,8 @@ class AidingSensor(Measurement):
     available_meaning: ClassVar[str] = ""
     init_meaning: ClassVar[str] = ""
     sim_white: ClassVar[str] = ""
+    optional_keys: ClassVar[bool] = False
+    init_needs_attitude: ClassVar[bool] = False
 
     # ---- files ----------------------------------------------------------------------------
     @property
@@ -204,6 +229,19 @@ class AidingSensor(Measurement):
         this sensor's measurements (``inside``: t within the data, else the nearest used); an
         empty dict when the sensor gives no initial value."""
         return {}, True
+
+    def init_values_with_attitude(self, tv: np.ndarray, values: np.ndarray, t: float,
+                                  roll: float, pitch: float, yaw: float):
+        """Like :meth:`init_values`, for a sensor with ``init_needs_attitude`` whose initial value
+        needs the initial attitude (roll, pitch, yaw relative north [rad], found by navlab-init
+        first), e.g. a velocity in the north-east-down frame given as ``v_EB_B``."""
+        return {}, True
+
+    def init_map(self, R_NB: np.ndarray) -> np.ndarray:
+        """``A`` (len(init_rows), dim): the initial error it gives is ``-A (bias + noise)`` in the
+        ``init_rows`` coordinates (navlab-cov), at the initial attitude ``R_NB`` (B to
+        north-east-down); the identity by default (the measurement is in those coordinates)."""
+        return np.eye(len(self.init_rows), self.dim)
 
     # ---- simulator ------------------------------------------------------------------------
     def sim_model(self, cfg, depth: np.ndarray):

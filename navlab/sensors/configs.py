@@ -3,7 +3,8 @@
 * ``simulator.ini``: :data:`~navlab.core.config.simulator.SIM_HEAD`, one ``<sensor>_available``
   per sensor with files (IMU and the aiding sensors), :data:`~navlab.core.config.simulator.SIM_TAIL`;
 * ``estimator.ini``: :data:`~navlab.core.config.estimator.EST_HEAD`, the IMU's model keys, every
-  aiding sensor's, every pseudo-measurement's (ZUPT);
+  aiding sensor's, every pseudo-measurement's (ZUPT, ...), then one innovation-gate key per
+  measurement (:mod:`navlab.sensors.gating`);
 * ``cov_matrix.ini``: :data:`~navlab.core.config.estimator.COV_HEAD`, one
   ``<sensor>_was_used_for_init`` per aiding sensor;
 * each sensor's own ``<sensor>_sim.ini`` is its definition's ``sim_config`` class.
@@ -25,6 +26,7 @@ from navlab.core.config.reference import reference_markdown as _reference_markdo
 from navlab.core.config.simulator import SIM_HEAD, SIM_TAIL, available_key, sim_cross_check
 from navlab.core.errors import ConfigError
 from navlab.sensors import registry
+from navlab.sensors.gating import gate_keys
 
 __all__ = ["simulator_config", "estimator_config", "cov_matrix_config", "sim_sensor_configs",
            "config_classes", "SimConfigs", "load_simulator_configs", "load_estimator_config",
@@ -44,7 +46,8 @@ def simulator_config() -> type[IniConfig]:
     """The ``simulator.ini`` class (``SimulatorConfig``) for the registered sensors."""
     def build():
         parts = [SIM_HEAD, available_key("IMU", registry.imu().available_meaning)]
-        parts += [available_key(s.name, s.available_meaning) for s in registry.aiding_sensors()]
+        parts += [available_key(s.name, s.available_meaning, s.optional_keys)
+                  for s in registry.aiding_sensors()]
         parts.append(SIM_TAIL)
         return assemble_config(
             "SimulatorConfig", "simulator.ini",
@@ -59,6 +62,7 @@ def estimator_config() -> type[IniConfig]:
     def build():
         parts = [EST_HEAD, registry.imu().est_keys]
         parts += [m.est_keys for m in registry.measurements()]
+        parts.append(gate_keys(registry.measurements()))
         return assemble_config(
             "EstimatorConfig", "estimator.ini",
             "Estimator parameters, read by navlab-est, navlab-cov and navlab-init (guide 3.6, "
@@ -71,7 +75,7 @@ def estimator_config() -> type[IniConfig]:
 def cov_matrix_config() -> type[IniConfig]:
     """The ``cov_matrix.ini`` class (``CovMatrixConfig``) for the registered sensors."""
     def build():
-        parts = [COV_HEAD] + [was_used_for_init_key(s.name, s.init_meaning)
+        parts = [COV_HEAD] + [was_used_for_init_key(s.name, s.init_meaning, s.optional_keys)
                               for s in registry.aiding_sensors()]
         return assemble_config(
             "CovMatrixConfig", "cov_matrix.ini",

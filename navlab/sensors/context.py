@@ -9,7 +9,9 @@ function with the signature :data:`MODEL_SIG`::
   state corrected by the current error estimate), packed at the offsets below: ``R_EL`` (row
   major) at :data:`NAV_R_EL`, depth ``z`` [m] at :data:`NAV_Z`, ``R_LB`` at :data:`NAV_R_LB`,
   ``v_EB_L`` [m/s] at :data:`NAV_V_L`, the mean body angular rate ``omg_IB_B`` over the last KF
-  interval [rad/s] at :data:`NAV_OMG_B`;
+  interval [rad/s] at :data:`NAV_OMG_B` (the gyro increments corrected by the bias estimate the
+  navigation equations subtracted), that gyro bias estimate [rad/s, B] at :data:`NAV_B_GYRO`
+  and the interval's length [s] at :data:`NAV_DT` (0 at the first KF step);
 * ``val``, ``sw`` (:data:`MAX_VALUES`,): the measured values (SI, as the sensor's
   ``read_values`` gives them) and the white-noise std of each component, zero padded;
 * ``par``: the model's constant parameters (``Measurement.params``), zero padded;
@@ -31,15 +33,20 @@ from __future__ import annotations
 import numba
 from numba import types
 
-__all__ = ["NAV_R_EL", "NAV_Z", "NAV_R_LB", "NAV_V_L", "NAV_OMG_B", "NAV_N", "MAX_VALUES",
-           "MAX_PARAMS", "MODEL_SIG", "compile_model"]
+__all__ = ["NAV_R_EL", "NAV_Z", "NAV_R_LB", "NAV_V_L", "NAV_OMG_B", "NAV_B_GYRO", "NAV_DT",
+           "NAV_IMU", "NAV_N", "MAX_VALUES", "MAX_PARAMS", "MODEL_SIG", "compile_model"]
 
 NAV_R_EL = 0
 NAV_Z = 9
 NAV_R_LB = 10
 NAV_V_L = 19
 NAV_OMG_B = 22
-NAV_N = 25
+NAV_B_GYRO = 25
+NAV_DT = 28
+NAV_N = 29
+#: the IMU part of the context (``omg_B``, ``b_gyro``, ``dt``: 7 values from NAV_OMG_B on), as
+#: the filter keeps it (:class:`navlab.estimator.records.FilterState` ``imu_ctx``)
+NAV_IMU = NAV_N - NAV_OMG_B
 
 #: width of the padded value and white-noise rows, and of a model's parameter row
 MAX_VALUES = 4

@@ -15,7 +15,10 @@ from navlab.sensors.cmps import CMPS
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.dvl import DVL
 from navlab.sensors.imu import IMU, Imu
+from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
+from navlab.sensors.velm import VELM
+from navlab.sensors.zaru import ZARU
 from navlab.sensors.zupt import ZUPT
 
 __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get", "sensor_names",
@@ -23,8 +26,8 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
            "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
-_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS]
-_PSEUDO: list[Measurement] = [ZUPT]
+_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM]
+_PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
 
 _version = [0]
 

@@ -78,6 +78,10 @@ COV_HEAD: KeyFields = key_fields(
 )
 
 
-def was_used_for_init_key(sensor: str, meaning: str) -> KeyFields:
-    """The ``<sensor>_was_used_for_init`` key of cov_matrix.ini (required, guide E.2.2)."""
+def was_used_for_init_key(sensor: str, meaning: str, optional: bool = False) -> KeyFields:
+    """The ``<sensor>_was_used_for_init`` key of cov_matrix.ini (required, guide E.2.2;
+    ``optional``: a navlab extension's sensor, default and template value 0)."""
+    if optional:
+        return key_fields(**{f"{sensor}_was_used_for_init": _C.key("-", meaning, "flag01", ex=0,
+                                                                   default=0, ext=True)})
     return key_fields(**{f"{sensor}_was_used_for_init": _C.key("-", meaning, "flag01", ex=1)})

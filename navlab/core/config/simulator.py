@@ -41,8 +41,12 @@ SIM_TAIL: KeyFields = key_fields(
 ) + initial_state_keys("Trajectory initialization")
 
 
-def available_key(sensor: str, meaning: str) -> KeyFields:
-    """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1)."""
+def available_key(sensor: str, meaning: str, optional: bool = False) -> KeyFields:
+    """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1;
+    ``optional``: a navlab extension's sensor, default and template value 0)."""
+    if optional:
+        return key_fields(**{f"{sensor}_available": _G.key("-", meaning, "flag01", ex=0,
+                                                           default=0, ext=True)})
     return key_fields(**{f"{sensor}_available": _G.key("-", meaning, "flag01", ex=1)})
 
 

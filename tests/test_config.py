@@ -44,10 +44,11 @@ EXTENSIONS = {
                       # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
                       "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
                       "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
-                      **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"},
+                      **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"}, "NHC_vertical_dx_m": 0.0,
                       # the innovation gates (navlab/sensors/gating.py): off
                       **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
-                                                              "velm", "ZUPT", "ZARU", "NHC")}},
+                                                              "velm", "ZUPT", "ZARU", "NHC")},
+                      "innov_gate_max_in_row": 0},
     CovMatrixConfig: {"velm_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,

@@ -201,14 +201,19 @@ def test_velm_relinearized_at_the_corrected_state():
 
 # -------------------------------------------------------------------------------- NHC ----
 L_NHC = np.array([-1.2, 0.3, 0.6])
-NHC_PAR = np.concatenate([L_NHC, [0.05, 0.08, 1.0]])
+DX_VERT = 1.3                              # the vertical constraint's point: 1.3 m further ahead
+NHC_PAR = np.concatenate([L_NHC, [0.05, 0.08, 1.0, DX_VERT]])
 OMG = np.array([0.02, -0.05, 0.4])         # a turn
 
 
 def _nhc_exact(t, omg):
+    """[lateral velocity at P, vertical velocity at P + DX_VERT x_B] (with a dummy 0 first)."""
     R_EB = t.R_EL @ t.R_LB
     v_B = R_EB.T @ (t.R_EL @ t.v_EB_L)
-    return v_B + np.cross(omg - R_EB.T @ W_IE_E, L_NHC)
+    w = omg - R_EB.T @ W_IE_E
+    lat = (v_B + np.cross(w, L_NHC))[1]
+    vert = (v_B + np.cross(w, L_NHC + [DX_VERT, 0.0, 0.0]))[2]
+    return np.array([0.0, lat, vert])
 
 
 def test_nhc_H_against_the_exact_function():

@@ -31,7 +31,9 @@ row (the NHC below its speed threshold).
 Innovation gating (:mod:`navlab.sensors.gating`, docs/estimator.md section 4): with a gate
 key set, each event of that measurement is tested on its innovation at the prior before the
 update (:func:`navlab.estimator.update.gate_events`); a rejected event is not processed in any
-pass of the iterated update and is recorded (``FilterResult.rejected``).
+pass of the iterated update and is recorded (``FilterResult.rejected``).  After
+``innov_gate_max_in_row`` rejections of a measurement in a row its next event is processed
+whatever its innovation (the filter, not the sensor, has lost track: no lockout).
 
 The steps run in compiled blocks (:func:`navlab.estimator.kalman_loop.run_steps`) of
 ``block_steps`` steps; between blocks the progress bar moves and Ctrl-C is answered.  A state that
@@ -60,7 +62,7 @@ from navlab.estimator.layout import StateLayout
 from navlab.estimator.naveq import ImuArrays, NavState, propagate
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_PARAMS, MAX_VALUES, NAV_IMU
-from navlab.sensors.gating import gate_thresholds
+from navlab.sensors.gating import gate_max_run, gate_thresholds
 
 __all__ = ["FilterOptions", "Schedule", "FilterResult", "make_schedule", "run_filter"]
 
@@ -374,14 +376,16 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         Qd=np.zeros((n, n)), tmp=np.zeros((n, n)), b_hat=b_hat,
         b_std=np.array(inp.bias_std, dtype=float).copy(),
         b_T=np.array(inp.bias_T, dtype=float).copy(), imu_ctx=np.zeros(NAV_IMU),
-        counter=np.zeros(1, dtype=np.int64))
+        counter=np.zeros(1, dtype=np.int64),
+        gate_run=np.zeros(len(registry.measurements()), dtype=np.int64))
     kinds, offs, bpar = layout.coupling_tables(
         {"nav": np.concatenate([np.asarray(inp.pd_gyro, dtype=float),
                                 np.asarray(inp.pd_acc, dtype=float)])})
     blk = RC.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
                    layout.coupling_offset("force"))
     opt = RC.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),
-                        float(opts.iterate_tol), keep, bool(gated))
+                        float(opts.iterate_tol), keep, bool(gated),
+                        int(gate_max_run(getattr(inp, "cfg", None))))
     imu = ImuArrays(np.ascontiguousarray(inp.imu_tv, dtype=float),
                     np.ascontiguousarray(inp.dtheta, dtype=float),
                     np.ascontiguousarray(inp.dv, dtype=float))

@@ -133,6 +133,19 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                         g_d2 = np.zeros(e1 - e0)
                         gate_events(x_prior, Pp, zv, Hm, Rm, blocks, ev.code[e0:e1], mdl.gate,
                                     keep, g_nu, g_std, g_sig, g_d2)
+                        # after gate_max_run rejections of a measurement in a row the next one
+                        # is taken anyway: the filter has lost it, not the sensor
+                        for i in range(e1 - e0):
+                            c = ev.code[e0 + i]
+                            if g_d2[i] == 0.0 and keep[i]:
+                                continue            # no gate, or no rows
+                            if keep[i]:
+                                st.gate_run[c] = 0
+                            elif opt.gate_max_run > 0 and st.gate_run[c] >= opt.gate_max_run:
+                                keep[i] = True
+                                st.gate_run[c] = 0
+                            else:
+                                st.gate_run[c] += 1
                         for i in range(e1 - e0):
                             rec.inn_d2[e0 + i] = g_d2[i]
                             if not keep[i]:

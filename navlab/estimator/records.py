@@ -74,7 +74,8 @@ class FilterState(NamedTuple):
     force ``b_std``, ``b_T`` (n - b_off,), the IMU part of the measurement context ``imu_ctx``
     (:data:`~navlab.sensors.context.NAV_IMU`,: the mean body rate of the last interval [rad/s],
     the gyro bias estimate the navigation equations subtracted [rad/s], the interval [s]) and
-    ``counter`` (1,) KF steps since the last reset."""
+    ``counter`` (1,) KF steps since the last reset, ``gate_run`` (C,) each measurement's
+    rejections by the innovation gate in a row."""
 
     x: np.ndarray
     P: np.ndarray
@@ -90,12 +91,14 @@ class FilterState(NamedTuple):
     b_T: np.ndarray
     imu_ctx: np.ndarray
     counter: np.ndarray
+    gate_run: np.ndarray
 
 
 class LoopOptions(NamedTuple):
     """``n_reset`` steps per navigation reset, ``relin`` evaluate at ``c (+) x``, ``n_iter``
     update passes at most, ``iterate_tol`` (jacobian change), ``keep`` store P-, P+, Phi,
-    ``gating`` some measurement has an innovation gate (``Models.gate``)."""
+    ``gating`` some measurement has an innovation gate (``Models.gate``), ``gate_max_run`` after
+    this many rejections of a measurement in a row its next event is processed (0: no limit)."""
 
     n_reset: int
     relin: bool
@@ -103,6 +106,7 @@ class LoopOptions(NamedTuple):
     iterate_tol: float
     keep: bool
     gating: bool
+    gate_max_run: int
 
 
 class Records(NamedTuple):

@@ -80,7 +80,7 @@ __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_incremen
            "score_outages", "horizontal_errors", "innovation_rms", "velocity_from_positions",
            "initial_yaw", "static_level_and_gyro_bias", "level", "gnss_velocity",
            "zupt_from_speed", "initial_yaw_item", "log_initial_yaw", "remove_stale_yaw",
-           "YAW_FILE"]
+           "YAW_FILE", "velm_at_imu", "peer_windows"]
 
 LOG_NAME = "preproc_log.txt"
 Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
@@ -325,12 +325,76 @@ def _gnss_at_imu(cfg, sol, t_g, v_NEU, log):
     return n_imu, z_imu, std_w, std_b, T
 
 
-#: the sensors an import writes (IMU; the GNSS position as posm and its height as depthm)
+#: the sensors an import writes (IMU; the GNSS position as posm and its height as depthm; with
+#: ``rtk_velocity = 1`` its velocity as velm)
 WRITES = (registry.imu().name, "posm", "depthm")
+VELOCITY = "velm"
 
 
-def _warn_stale(workdir, zupt, log) -> None:
-    for sensor, _ in sensor_files.stale_sensors(data_dir(workdir), WRITES):
+def velm_at_imu(cfg, sol, t_g, v_NEU, t_imu, omg_B, log):
+    """(t (K,) [s], v_N (K, 3) north-east-down [m/s] of the IMU, std_w (K, 3) [m/s] or None)
+    from the antenna's ``.pos`` velocity ``v_NEU`` (K, 3) north-east-up of the epochs t_g (K,)
+    [s]: its time ``t = t_g - GNSS_vel_lag_s``,
+    ``v_IMU = v_ant - R_NB (omg_B x l)``, l the posm lever arm (IMU to antenna, B), omg_B
+    (N, 3) [rad/s] the IMU's bias-corrected rates at t_imu (N,) interpolated to the epochs (the
+    Earth rate in it is 4e-6 m/s on a 5 cm arm), R_NB with the course as heading (as for posm).
+    std: ``std_w^2 = std_w_GNSS_vel_fxd^2 + (GNSS_vel_qlty2std_fctr sdv)^2`` per axis (sdvu for
+    down), at least 1 mm/s; None when the file has no sdvn sdve sdvu columns."""
+    l = LA.lever_arm(cfg, "posm")
+    lag, rms = velocity_lag(t_g, v_NEU, sol.lat_deg * _DEG, sol.lon_deg * _DEG, sol.height)
+    log.info(f"velm: the .pos velocity fits the position differences best {lag:.3f} s later "
+             f"(RMS {rms:.3g} m/s horizontal, above {VEL_LAG_MIN_SPEED:g} m/s); "
+             f"GNSS_vel_lag_s = {cfg.GNSS_vel_lag_s:g} s used")
+    t = np.asarray(t_g, float) - cfg.GNSS_vel_lag_s
+    zero = np.zeros(len(t))
+    R_NB = np.asarray(zyx2R(course_yaw(t_g, v_NEU, t), zero, zero))
+    w = np.column_stack([np.interp(t, t_imu, omg_B[:, j]) for j in range(3)])
+    v_N = np.asarray(v_NEU, float) * np.array([1.0, 1.0, -1.0])
+    v_N = v_N - np.einsum("kij,kj->ki", R_NB, np.cross(w, l))
+    sd = np.asarray(sol.sd_v, float)
+    std = None
+    if not np.isnan(sd).any():
+        std = np.maximum(np.sqrt(cfg.std_w_GNSS_vel_fxd ** 2
+                                 + (cfg.GNSS_vel_qlty2std_fctr * sd) ** 2), STD_FLOOR)
+        log.info(f"velm: GNSS velocity at the IMU (lever arm {np.array2string(l, precision=3)} "
+                 f"m), white std {np.median(std[:, 0]):.3g} / {np.median(std[:, 2]):.3g} m/s "
+                 "horizontal / down (medians)")
+    else:
+        log.info("velm: the .pos file has no velocity stds (sdvn sdve sdvu): estimator.ini's "
+                 "velm model is used")
+    return t, v_N, std
+
+
+VEL_LAG_SCAN_S = np.arange(-0.3, 0.3001, 0.005)   # s: lags tried by velocity_lag
+VEL_LAG_MIN_SPEED = 2.0                           # m/s: epochs used by velocity_lag
+
+
+def velocity_lag(t, v_NEU, lat, lon, height) -> tuple[float, float]:
+    """(lag [s], RMS [m/s]): the delay of the GNSS velocity ``v_NEU`` (K, 3) behind the
+    positions (latitude, longitude [rad], height [m] at the epochs t (K,) [s]): the shift
+    ``tau`` of :data:`VEL_LAG_SCAN_S` that brings ``v(t + tau)`` closest to the central
+    differences of the positions (:func:`velocity_from_positions`, which have no delay), over
+    the epochs faster than :data:`VEL_LAG_MIN_SPEED`, horizontal components; the vertex of a
+    parabola through the RMS^2 near the best point.  (NaN, NaN) with fewer than 10 such
+    epochs."""
+    t = np.asarray(t, float)
+    v = np.asarray(v_NEU, float)
+    vp = velocity_from_positions(t, lat, lon, height)
+    m = np.hypot(v[:, 0], v[:, 1]) > VEL_LAG_MIN_SPEED
+    if m.sum() < 10:
+        return math.nan, math.nan
+    r2 = np.array([np.mean((np.column_stack([np.interp(t[m] + tau, t, v[:, j])
+                                             for j in range(2)]) - vp[m, :2]) ** 2)
+                   for tau in VEL_LAG_SCAN_S])
+    k = int(np.clip(np.argmin(r2), 3, r2.size - 4))
+    sl = slice(k - 3, k + 4)
+    c = np.polyfit(VEL_LAG_SCAN_S[sl], r2[sl], 2)
+    lag = -c[1] / (2 * c[0]) if c[0] > 0 else float(VEL_LAG_SCAN_S[k])
+    return float(lag), float(math.sqrt(max(np.polyval(c, lag), 0.0)))
+
+
+def _warn_stale(workdir, zupt, log, written=WRITES) -> None:
+    for sensor, _ in sensor_files.stale_sensors(data_dir(workdir), written):
         log.warning(f"{sensor}: data/ still holds its files from an earlier run; the "
                     "Estimator will use them (guide 4.1.2): delete them")
     if not len(zupt) and (Path(workdir) / D.ZUPT_FILE).exists():
@@ -434,13 +498,28 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         items.append((workdir / D.est_quality_name("posm"),
                       np.hstack([std_w, std_b, T])[inside]))
         items.append((ddir / Q_FILE, np.column_stack([sol.Q, sol.ns])[inside].astype(float)))
+        wrote = WRITES
+        if cfg.rtk_velocity == 1:
+            if np.isnan(sol.v_NEU).any():
+                log.warning("rtk_velocity = 1, but the .pos file has no velocity columns (vn ve "
+                            "vu): no GNSS velocity (velm) written")
+            else:
+                t_v, v_N, std_v = velm_at_imu(cfg, sol, t_g, v, t_imu, omg_B - bias, log)
+                iv = (t_v >= tv[0] - 0.5 * dt0) & (t_v <= tv[-1] + 0.5 * dt0)
+                tv_name, ((v_name, _),) = registry.get(VELOCITY).files
+                items += [(ddir / tv_name, t_v[iv]), (ddir / v_name, v_N[iv])]
+                if std_v is not None:
+                    items.append((workdir / D.est_quality_name(VELOCITY), std_v[iv]))
+                wrote = WRITES + (VELOCITY,)
         if len(zupt):
             items.append((workdir / D.ZUPT_FILE, zupt))
         items += initial_yaw_item(ddir, 2.0 * tv[0] - tv[1], yaw)
         written = D.write_many(items)
         remove_stale_yaw(ddir, yaw, log)
-        _warn_stale(workdir, zupt, log)
+        _warn_stale(workdir, zupt, log, wrote)
         counts = {"IMU": int(tv.size), "posm": int(inside.sum()), "depthm": int(inside.sum())}
+        if VELOCITY in wrote:
+            counts[VELOCITY] = int(iv.sum())
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items())
                  + f"; {len(zupt)} ZUPT interval(s)")
     return ImportResult(float(start), counts, written, zupt,
@@ -448,8 +527,35 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
 
 
 # ------------------------------------------------------------------- the standard test ----
-_INI_COPY = ("estimator.ini", "cov_matrix.ini", "preproc.ini", D.est_quality_name("posm"),
-             D.ZUPT_FILE)
+_INI_COPY = ("estimator.ini", "cov_matrix.ini", "preproc.ini")
+#: the GNSS sensors the standard test blanks (with their quality rows)
+_BLANKED = ("posm", "depthm", VELOCITY)
+
+
+#: the peer program's outage test (rtklibexplorer/GNSS_IMU, drive_config.py): first outage this
+#: long after the first GNSS epoch, none later than this before the last one, outages of L
+#: seconds every PEER_PERIOD L seconds
+PEER_START_S = 40.0
+PEER_END_S = 30.0
+PEER_PERIOD = 3
+
+
+def peer_windows(t_first: float, t_last: float, length: float,
+                 imu_lag: float = 0.0) -> np.ndarray:
+    """(W, 2) GNSS outage windows [s] of the peer program's standard test for outages of
+    ``length`` seconds: they start ``PEER_START_S`` after the first GNSS epoch ``t_first`` (any
+    quality, the .pos file's first line) and every ``PEER_PERIOD * length`` seconds after, and
+    end at the latest ``PEER_END_S`` before the last epoch ``t_last`` (the last one cut there).
+    The peer marks them on the IMU's own time stamps, which lag the true time by ``imu_lag``
+    (its ``imu_t_off``, 0.125 s for rtk-drive): in true time they come that much earlier.
+    For rtk-drive: 11 windows of 15 s, 6 of 30 s (the last 29 s), 3 of 60 s."""
+    s, e = t_first + PEER_START_S - imu_lag, t_last - PEER_END_S - imu_lag
+    out = []
+    a = s
+    while a < e:
+        out.append((a, min(a + length, e)))
+        a += PEER_PERIOD * length
+    return np.array(out, float).reshape(-1, 2)
 
 
 def _in_windows(t, windows) -> np.ndarray:
@@ -487,25 +593,26 @@ def make_outage_workdir(src, dst, windows) -> dict:
     items = []
     for name in _INI_COPY:
         p = src / name
-        if p.exists() and name != D.ZUPT_FILE and name != D.est_quality_name("posm"):
+        if p.exists():
             items.append((dst / name, p.read_bytes()))
     t0, _ = D.read_start_time(sd)
     items.append((dd / D.START_TIME_FILE, np.array([t0])))
     removed = {}
-    for sensor in WRITES:
+    for sensor in (registry.imu().name,) + _BLANKED:
         data = sensor_files.read_sensor(sd, sensor)
         if data is None:
             continue
-        keep = np.ones(data.tv.size, bool) if sensor == "IMU" else ~_in_windows(data.tv, windows)
+        keep = ~_in_windows(data.tv, windows) if sensor in _BLANKED else \
+            np.ones(data.tv.size, bool)
         removed[sensor] = int((~keep).sum())
         tv_name, meas = registry.get(sensor).files
         items.append((dd / tv_name, data.tv[keep]))
         items.extend((dd / name, np.asarray(data.values[Path(name).stem])[keep])
                      for name, _ in meas)
+        q = src / D.est_quality_name(sensor)
+        if q.exists():
+            items.append((dst / q.name, D.read_matrix(q)[keep]))
         if sensor == "posm":
-            q = src / D.est_quality_name("posm")
-            if q.exists():
-                items.append((dst / q.name, D.read_matrix(q)[keep]))
             qf = sd / Q_FILE
             if qf.exists():
                 items.append((dd / Q_FILE, D.read_matrix(qf)[keep]))
@@ -568,7 +675,7 @@ def score_outages(res, ref_workdir, windows, src: str = "smooth") -> OutageScore
 def innovation_rms(res) -> dict:
     """RMS of the standardized innovations per sensor (all components): ~1 when consistent."""
     out = {}
-    for s in ("posm", "depthm", "ZUPT", "DVL", "cmps"):
+    for s in (m.name for m in registry.measurements()):
         name = f"sav_innov_std_{s}"
         if name in res:
             x = np.asarray(res[name], float)

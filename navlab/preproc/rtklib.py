@@ -46,6 +46,7 @@ Q_NAMES = {1: "fix", 2: "float", 3: "SBAS", 4: "DGPS", 5: "single", 6: "PPP"}
 
 _STD_NAMES = ("sdn", "sde", "sdu", "sdne", "sdeu", "sdun")
 _VEL_NAMES = ("vn", "ve", "vu")
+_VEL_STD_NAMES = ("sdvn", "sdve", "sdvu")
 _DATE_RE = re.compile(r"^(\d{4})/(\d{1,2})/(\d{1,2})$")
 _TIME_RE = re.compile(r"^(\d{1,2}):(\d{1,2}):(\d{1,2}(?:\.\d*)?)$")
 
@@ -69,7 +70,8 @@ class RtkSolution:
     sec (K,) int64 and frac (K,) float [s]: GPST calendar seconds (module docstring);
     lat_deg, lon_deg (K,) [deg], height (K,) [m, ellipsoidal, up]; Q (K,) int; ns (K,) int;
     sd (K, 6) [m]: sdn sde sdu sdne sdeu sdun (NaN where the file has no such column);
-    v_NEU (K, 3) [m/s] north, east, up velocity (NaN when absent); issues: skipped lines.
+    v_NEU (K, 3) [m/s] north, east, up velocity and sd_v (K, 3) [m/s] its stds sdvn sdve sdvu
+    (NaN when absent); issues: skipped lines.
     """
     path: Path
     sec: np.ndarray
@@ -81,6 +83,7 @@ class RtkSolution:
     ns: np.ndarray
     sd: np.ndarray
     v_NEU: np.ndarray
+    sd_v: np.ndarray
     time_system: str = "GPST"
     issues: list = field(default_factory=list)
 
@@ -100,7 +103,7 @@ class RtkSolution:
         m = np.asarray(mask, bool)
         return RtkSolution(self.path, self.sec[m], self.frac[m], self.lat_deg[m],
                            self.lon_deg[m], self.height[m], self.Q[m], self.ns[m], self.sd[m],
-                           self.v_NEU[m], self.time_system, list(self.issues))
+                           self.v_NEU[m], self.sd_v[m], self.time_system, list(self.issues))
 
 
 def gpst_calendar_seconds(date: str, time: str) -> tuple[int, float]:
@@ -212,4 +215,5 @@ def read_pos(path) -> RtkSolution:
                        ns=np.nan_to_num(get("ns")).astype(int),
                        sd=np.column_stack([get(n) for n in _STD_NAMES]),
                        v_NEU=np.column_stack([get(n) for n in _VEL_NAMES]),
+                       sd_v=np.column_stack([get(n) for n in _VEL_STD_NAMES]),
                        time_system=system, issues=issues)

@@ -8,7 +8,10 @@ the normalised innovation squared ``d2 = nu^T S_s^-1 nu`` (``nu = z - H x`` its 
 many degrees of freedom as the event has rows; above it, the event is rejected: not processed,
 counted in the log and the summary, and stored with the results (docs/results.md,
 docs/estimator.md section 4).  A correct model exceeds the 99.99 % quantile once in 10 000
-events.
+events.  ``innov_gate_max_in_row`` (default 0: no limit) bounds the rejections of one
+measurement in a row: the next one is processed whatever its innovation, so a filter that has
+drifted away (after an outage, a wrong initial heading) is pulled back instead of locking out
+every later measurement.
 """
 
 from __future__ import annotations
@@ -17,7 +20,10 @@ import numpy as np
 
 from navlab.core.config.base import KeyFields, Section, key_fields
 
-__all__ = ["gate_key", "gate_keys", "gate_thresholds"]
+__all__ = ["gate_key", "gate_keys", "gate_thresholds", "gate_max_run", "MAX_IN_ROW"]
+
+#: the estimator.ini key of the limit of rejections in a row
+MAX_IN_ROW = "innov_gate_max_in_row"
 
 _S = Section("Innovation gating (chi-square test of each measurement's innovation, navlab "
              "extension)")
@@ -29,11 +35,21 @@ def gate_key(name: str) -> str:
 
 
 def gate_keys(measurements) -> KeyFields:
-    """One gate key per measurement (module docstring), default 0 (off)."""
-    return key_fields(**{gate_key(m.name): _S.key(
-        "%", f"{m.name}: reject a measurement whose innovation exceeds the chi-square quantile "
-        "of this probability (degrees of freedom = its rows); 0: no gate", "nonneg",
-        default=0.0, ext=True) for m in measurements})
+    """One gate key per measurement (module docstring), default 0 (off), and the limit of
+    rejections in a row."""
+    keys = {gate_key(m.name): _S.key(
+        "%", f"reject a {m.name} measurement whose innovation is beyond the chi-square quantile "
+        "of this probability; 0: no gate", "nonneg", default=0.0, ext=True)
+        for m in measurements}
+    keys[MAX_IN_ROW] = _S.key(
+        "-", "after this many rejections of a measurement in a row its next one is processed "
+        "anyway (0: no limit)", "count0", default=0, ext=True)
+    return key_fields(**keys)
+
+
+def gate_max_run(cfg) -> int:
+    """``innov_gate_max_in_row`` of estimator.ini ``cfg`` (0: no limit; 0 without cfg)."""
+    return int(getattr(cfg, MAX_IN_ROW, 0)) if cfg is not None else 0
 
 
 def gate_thresholds(cfg, measurements, max_rows: int) -> np.ndarray:

@@ -237,6 +237,18 @@ class PreprocConfig(IniConfig):
     yaw_init_speed_mps: float = _I.key(
         "m/s", "the suggested initial yaw is the GNSS course at the first epoch faster than this "
         "(vn/ve columns, else position differences)", "positive", default=1.0, ext=True)
+    rtk_velocity: int = _I.key(
+        "-", "write the .pos velocity columns (vn ve vu, std sdvn sdve sdvu) as GNSS velocity "
+        "measurements velm, moved to the IMU (0 or 1)", "flag01", default=0, ext=True)
+    GNSS_vel_lag_s: float = _I.key(
+        "s", "the .pos velocity lags its positions by this: velm time = epoch - lag (the import "
+        "logs the lag that fits the position differences best)", default=0.0, ext=True)
+    GNSS_vel_qlty2std_fctr: float = _I.key(
+        "-", "factor on the .pos velocity stds sdvn sdve sdvu (velm_est_quality.txt)", "nonneg",
+        default=1.0, ext=True)
+    std_w_GNSS_vel_fxd: float = _I.key(
+        "m/s", "fixed velocity white-noise std added in quadrature (velm_est_quality.txt)",
+        "std", default=0.0, ext=True)
 
     # --- navlab extensions for `navlab-preproc --import csv` (navlab/preproc/csv_logs.py): a
     # column map per sensor.  Columns are names (matched ignoring case and blanks at the ends) or

@@ -47,21 +47,34 @@ class Case:
     kf_rms: float               # real-time (KF) error in the outages, RMS and max [m]
     kf_max: float
     kf_ratio: tuple             # bounds of the KF error RMS / its own std in the outages
+    peer: dict                  # the peer's windows: length -> (smoothed RMS, KF RMS, KF ratio)
 
     def file(self, name: str) -> Path:
         return self.folder / (name + self.suffix)
 
 
-# The cut: smoothed 0.53 / 1.03 m, KF 15.1 / 49.9 m (bounds 1.5x); KF error / std 0.58: four
-# windows are about 8 independent draws (2 axes each), and sqrt(chi2(8)/8) lies in [0.30, 1.87]
-# with 99.9 % probability.
+# The example with GNSS velocity, NHC, ZARU and gates (docs/real-data.md).  The cut: smoothed
+# 0.333 / 0.733 m, KF 3.18 / 7.31 m (bounds 1.5x); KF error / std 0.66: four windows are about
+# 8 independent draws (2 axes each), and sqrt(chi2(8)/8) lies in [0.30, 1.87] with 99.9 %
+# probability.  The peer's windows (importer.peer_windows; 6, 3, 2 of 15, 30, 60 s on the cut):
+# smoothed 0.224 / 0.424 / 2.53 m, KF 2.24 / 2.44 / 5.19 m (bounds 1.5x), KF error / std
+# 1.49 / 0.36 / 0.46 inside sqrt(chi2(2W)/2W) at 99.9 %: [0.40, 1.70], [0.22, 2.0], [0.13, 2.24].
 CUT = Case("cut", EXAMPLE / "cut", ".gz", 29579, tuple((a, a + 30.0) for a in (50, 110, 170, 230)),
-           smooth_rms=0.8, smooth_max=1.6, kf_rms=23.0, kf_max=75.0, kf_ratio=(0.30, 1.87))
-# The whole drive (docs/real-data.md): smoothed 1.05 / 3.01 m, KF 28.9 / 86.7 m, KF error / std
-# 1.17 (five windows, 10 draws: [0.36, 1.77] at 99.9 %; the former bounds 0.5-2 kept).
+           smooth_rms=0.5, smooth_max=1.1, kf_rms=4.8, kf_max=11.0, kf_ratio=(0.30, 1.87),
+           peer={15: (0.34, 3.4, (0.40, 1.70)), 30: (0.64, 3.7, (0.22, 2.0)),
+                 60: (3.8, 7.8, (0.13, 2.24))})
+# The whole drive (docs/real-data.md): smoothed 0.636 / 2.12 m, KF 3.12 / 11.97 m (bounds 1.5x),
+# KF error / std 0.50 (five windows, 10 draws: [0.36, 1.77] at 99.9 %).  The peer's windows: the targets of issue 11 (the peer program's figures: smoothed 0.30 / 2.10 /
+# 14.1 m, real-time 3.09 / 20.6 / 115.5 m; measured 0.230 / 0.365 / 1.745 and 1.92 / 2.62 /
+# 5.18 m) and its consistency band 0.5-2 (measured 1.34 / 0.51 / 0.53).
 FULL = Case("full", Path(os.environ.get(FULL_ENV, "")), "", 54860,
             tuple((a, a + 30.0) for a in (50, 130, 230, 330, 430)),
-            smooth_rms=1.6, smooth_max=4.5, kf_rms=45.0, kf_max=130.0, kf_ratio=(0.5, 2.0))
+            smooth_rms=0.95, smooth_max=3.2, kf_rms=4.7, kf_max=18.0, kf_ratio=(0.36, 1.77),
+            peer={15: (0.30, 3.09, (0.5, 2.0)), 30: (2.10, 20.6, (0.5, 2.0)),
+                  60: (14.1, 115.5, (0.5, 2.0))})
+#: the peer program's IMU time offset (drive_config.py imu_t_off): its windows are marked on the
+#: IMU's own time stamps
+PEER_IMU_LAG_S = 0.125
 CASES = [CUT] + ([FULL] if os.environ.get(FULL_ENV) else [])
 
 
@@ -194,7 +207,7 @@ def test_standard_test_30s_outages(case, tmp_path, full):
     assert s.n == n and k.n == n
     assert s.rms < case.smooth_rms and s.max < case.smooth_max
     assert k.rms < case.kf_rms and k.max < case.kf_max
-    assert s.rms < 0.1 * k.rms                       # what the smoother is for: 29x, 28x
+    assert s.rms < 0.3 * k.rms                       # what the smoother is for: 9.6x, 4.9x
     # the filter's own horizontal std inside the windows is of the size of the real error
     tv = np.asarray(res["KF_tv"])
     m = IM._in_windows(tv, case.windows)
@@ -202,3 +215,31 @@ def test_standard_test_30s_outages(case, tmp_path, full):
                             + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
     lo, hi = case.kf_ratio
     assert lo < k.rms / std < hi
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("length", [15, 30, 60])
+def test_peer_outage_windows(case, tmp_path, full, length):
+    """The peer program's standard test (rtklibexplorer/GNSS_IMU: outages of 15, 30, 60 s from
+    40 s after the first GNSS epoch, every 3 lengths, none in the last 30 s; scored against the
+    withheld RTK fixes): smoothed and real-time RMS below the case's bounds (the issue's targets
+    on the whole drive) and the real-time error of the size of the filter's own std."""
+    from navlab.preproc.rtklib import read_pos
+    wd, r, _ = full
+    tg = read_pos(case.file("gnss_1934_sf.pos")).t_after(int(r.start_time))
+    windows = IM.peer_windows(tg[0], tg[-1], length, PEER_IMU_LAG_S)
+    assert len(windows) == {"cut": {15: 6, 30: 3, 60: 2}, "full": {15: 11, 30: 6, 60: 3}}[
+        case.name][length]
+    removed = IM.make_outage_workdir(wd, tmp_path / "out", windows)
+    assert removed["posm"] > 0 and removed["velm"] > 0
+    res = _estimate(tmp_path / "out")
+    s = IM.score_outages(res, wd, windows, "smooth")
+    k = IM.score_outages(res, wd, windows, "KF_u")
+    smooth_bound, kf_bound, (lo, hi) = case.peer[length]
+    assert s.rms < smooth_bound, s.rms
+    assert k.rms < kf_bound, k.rms
+    tv = np.asarray(res["KF_tv"])
+    m = IM._in_windows(tv, windows)
+    std = math.sqrt(np.mean(np.asarray(res["sav_std_north_KF_u"])[m] ** 2
+                            + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
+    assert lo < k.rms / std < hi, k.rms / std

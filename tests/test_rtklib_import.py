@@ -4,6 +4,7 @@ Independent references: Python's datetime for GPST calendar seconds, scipy's Rot
 mounting, analytic integrals for the increments, a flat-Earth metre-per-degree for the lever arm.
 """
 
+import dataclasses
 import gzip
 import math
 import shutil
@@ -19,7 +20,7 @@ from scipy.spatial.transform import Rotation
 from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core import nvector
-from navlab.core.config import PreprocConfig
+from navlab.core.config import PreprocConfig, load_config
 from navlab.core.config.base import key_specs, write_config
 from navlab.core.errors import DataFileError, NavlabError
 from navlab.preproc import importer as IM
@@ -361,3 +362,82 @@ def test_gzip_logs_import_like_the_plain_ones(tmp_path):
     (tmp_path / "raw.csv.tag.gz").unlink()
     with pytest.raises(DataFileError, match=r"raw.csv.gz.tag, raw.csv.tag, .*--tag"):
         read_imu_raw_csv(raw_gz)
+
+
+# ------------------------------------------------------------------- GNSS velocity (velm) ----
+def test_velm_import_end_to_end_synthetic(tmp_path):
+    """rtk_velocity = 1: the .pos velocity becomes velm (north-east-down, at the IMU, its time
+    the epoch minus GNSS_vel_lag_s), velm_est_quality.txt from sdvn..sdvu; the standard test's
+    outage working directory blanks it with posm."""
+    from navlab.preproc.run import run_preproc
+    imu, pos, _ = _synthetic(tmp_path)
+    cfg = dataclasses.replace(load_config(PreprocConfig, tmp_path), rtk_velocity=1,
+                              GNSS_vel_lag_s=0.1, GNSS_vel_qlty2std_fctr=2.0,
+                              std_w_GNSS_vel_fxd=0.03)
+    write_config(cfg, tmp_path / "preproc.ini")
+    r = run_preproc(tmp_path, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    d = tmp_path / "data"
+    P = sensor_files.read_sensor(d, "posm")
+    V = sensor_files.read_sensor(d, "velm")
+    assert r.counts["velm"] == len(V.tv)
+    # 0.1 s earlier: the same epochs, one more at the end inside the IMU's span
+    assert V.tv.size == P.tv.size + 1
+    np.testing.assert_allclose(V.tv[:-1], P.tv - 0.1, atol=1e-9)
+    v = V.values["sav_v_EB_N_velm_m"]
+    moving = V.tv > 10.0
+    # north at 5 m/s; the lever arm term is the Earth rate's (the gyro bias is removed), < 1e-5
+    np.testing.assert_allclose(v[moving] - [5.0, 0.0, 0.0], 0.0, atol=1e-5)
+    np.testing.assert_allclose(v[~moving], 0.0, atol=1e-5)
+    q = D.read_est_quality(tmp_path / "velm_est_quality.txt", len(V.tv), 3)
+    np.testing.assert_allclose(q.std_w, math.hypot(0.03, 2 * 0.05))
+    log = (tmp_path / "preproc_log.txt").read_text()
+    assert "GNSS_vel_lag_s = 0.1 s used" in log
+    removed = IM.make_outage_workdir(tmp_path, tmp_path / "b", [(5.0, 12.0)])
+    V2 = sensor_files.read_sensor(tmp_path / "b" / "data", "velm")
+    assert removed["velm"] == 28 and not ((V2.tv >= 5) & (V2.tv <= 12)).any()
+    assert len(D.read_matrix(tmp_path / "b" / "velm_est_quality.txt")) == len(V2.tv)
+
+
+def test_velm_lever_arm_and_sign():
+    """Turning right at 0.5 rad/s with the antenna 5 cm to port: the antenna moves 2.5 cm/s
+    faster forward than the IMU, so the IMU's velocity is the antenna's minus that, along the
+    heading (north here; east when heading east); vu (up) becomes -down."""
+    from types import SimpleNamespace
+    cfg = _cfg(p_Bref_BIMU_Bx=0.0, p_Bref_BIMU_By=0.0, p_Bref_BIMU_Bz=-0.65,
+               p_Bref_Bposm_Bx=0.0, p_Bref_Bposm_By=-0.05, p_Bref_Bposm_Bz=-0.65)
+    t = np.arange(0.0, 5.0, 0.25)
+    for v_ant, along in (([10.0, 0.0, 0.2], [1.0, 0.0]), ([0.0, 10.0, 0.2], [0.0, 1.0])):
+        v_NEU = np.tile(v_ant, (t.size, 1))
+        sol = SimpleNamespace(sd_v=np.full((t.size, 3), 0.04), lat_deg=np.full(t.size, 40.0),
+                              lon_deg=np.full(t.size, -105.0), height=np.full(t.size, 1600.0))
+        ti = np.arange(-1.0, 6.0, 0.01)
+        omg = np.tile([0.0, 0.0, 0.5], (ti.size, 1))
+        tv, v_N, std = IM.velm_at_imu(cfg, sol, t, v_NEU, ti, omg, _Log())
+        expect = np.array([v_ant[0] - 0.025 * along[0], v_ant[1] - 0.025 * along[1], -0.2])
+        np.testing.assert_allclose(v_N, np.tile(expect, (t.size, 1)), atol=1e-12)
+        np.testing.assert_allclose(std, 0.04)
+
+
+class _Log:
+    def info(self, msg):
+        pass
+
+    warning = info
+
+
+def test_velocity_lag_found_from_the_position_differences():
+    """Positions of a car weaving at 8 m/s (0.2 Hz, 4 Hz epochs) and a velocity column reported
+    0.13 s late: velocity_lag finds 0.13 s to 3 ms; with no delay, 0 s."""
+    t = np.arange(0.0, 120.0, 0.25)
+    w = 2 * math.pi * 0.2
+    north = 8.0 * t
+    east = 3.0 * np.sin(w * t)
+    lat0, lon0 = math.radians(40.0), math.radians(-105.0)
+    R = 6378137.0
+    lat = lat0 + north / R
+    lon = lon0 + east / (R * math.cos(lat0))
+    for lag in (0.13, 0.0):
+        v = np.column_stack([np.full(t.size, 8.0), 3.0 * w * np.cos(w * (t - lag)),
+                             np.zeros(t.size)])
+        found, rms = IM.velocity_lag(t, v, lat, lon, np.full(t.size, 1600.0))
+        assert abs(found - lag) < 3e-3, (lag, found)

@@ -281,9 +281,11 @@ def _events(sch: Schedule, series: dict, codes: dict):
     return RC.Events(code, vals, sw, std_b, T_b), t
 
 
-def _models(layout: StateLayout, series: dict, cfg, maxd: int):
+def _models(layout: StateLayout, series: dict, cfg, maxd: int, used=None):
     """:class:`~navlab.estimator.records.Models` of every registered measurement (code order)
-    and the compiled models; ``maxd`` the most rows of a measurement."""
+    and the compiled models; ``maxd`` the most rows of a measurement.  Only the models of the
+    codes in ``used`` (all when None) are loaded; the others' places hold one of those (never
+    called: no event has their code), which saves loading unused models from numba's cache."""
     ms = registry.measurements()
     C = len(ms)
     params = np.zeros((C, MAX_PARAMS))
@@ -306,8 +308,10 @@ def _models(layout: StateLayout, series: dict, cfg, maxd: int):
             if ser.bias_depth_coef is not None:
                 depth[c] = float(ser.bias_depth_coef)
     gate = gate_thresholds(cfg, ms, maxd)
+    need = set(range(C)) if used is None else {int(c) for c in used}
+    fill = ms[min(need)].compiled_model() if need else ms[0].compiled_model()
     return RC.Models(params, offsets, dims, bias_dims, varies, depth, gate), \
-        tuple(m.compiled_model() for m in ms)
+        tuple(m.compiled_model() if c in need else fill for c, m in enumerate(ms))
 
 
 def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
@@ -351,7 +355,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
     codes = {m.name: c for c, m in enumerate(registry.measurements())}
     ev, ev_t = _events(sch, series, codes)
     maxd = int(max([m.dim for m in registry.measurements()] + [1]))
-    mdl, models = _models(layout, series, getattr(inp, "cfg", None), maxd)
+    mdl, models = _models(layout, series, getattr(inp, "cfg", None), maxd, np.unique(ev.code))
     E = ev.code.size
     gated = tuple(m.name for c, m in enumerate(registry.measurements())
                   if np.isfinite(mdl.gate[c]).any())

@@ -60,7 +60,7 @@ def gate_thresholds(cfg, measurements, max_rows: int) -> np.ndarray:
     out = np.full((len(measurements), max_rows + 1), np.inf)
     if cfg is None:
         return out
-    from scipy.stats import chi2
+    from scipy.special import chdtri        # chi-square quantile (scipy.stats: +0.6 s import)
     for c, m in enumerate(measurements):
         key = gate_key(m.name)
         p = float(getattr(cfg, key, 0.0))
@@ -70,5 +70,5 @@ def gate_thresholds(cfg, measurements, max_rows: int) -> np.ndarray:
             raise cfg.error(key, f"{key} = {p:g} %: a gate probability must be below 100 % "
                             "(0: no gate)")
         for k in range(1, max_rows + 1):
-            out[c, k] = float(chi2.isf(1.0 - p / 100.0, k))
+            out[c, k] = float(chdtri(k, 1.0 - p / 100.0))
     return out

@@ -27,28 +27,12 @@ from navlab.estimator.records import Events, Models
 from navlab.estimator.update import gate_events, select_events, stack_measurements
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_PARAMS, MAX_VALUES, NAV_IMU
+from test_kf_states import _R_EL, _zyx          # the independent frame constructions
 
 SENSORS = ("posm", "depthm", "DVL", "cmps", "velm")
 LAY = StateLayout.for_sensors(SENSORS)
 N = LAY.n
 W_IE_E = np.array([OMEGA_IE, 0.0, 0.0])          # NavLab E axes: x to the North Pole
-
-
-def _R_EL(lat, lon, wa):
-    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
-    n = np.array([sl, cl * so, -cl * co])
-    Ny = np.array([0.0, co, so])
-    Nx = np.cross(Ny, -n)
-    R_EN = np.column_stack([Nx, Ny, -n])
-    c, s = np.cos(wa), np.sin(wa)
-    return R_EN @ np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
-def _zyx(y, p, r):
-    cz, sz, cy, sy, cx, sx = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
-    return np.array([[cz * cy, -sz * cx + cz * sy * sx, sz * sx + cz * sy * cx],
-                     [sz * cy, cz * cx + sz * sy * sx, -cz * sx + sz * sy * cx],
-                     [-sy, cy * sx, cy * cx]])
 
 
 def _state(lat=0.9, lon=0.3, wa=0.4, z=-120.0, rpy=(0.05, -0.1, 2.0), v_B=(14.0, 0.3, -0.1)):

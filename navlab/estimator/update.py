@@ -105,6 +105,40 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
 
 
 @jit
+def _innovation_cov(H, HP, R, a0, m):
+    """``(S, L)``: ``S = H P H^T + R`` of the rows ``a0 .. a0+m-1`` of H and R, ``HP`` (m, n)
+    those rows of H times P; symmetrised; ``L`` its lower Cholesky factor (numpy's
+    LinAlgError when S is not positive definite)."""
+    n = H.shape[1]
+    S = np.empty((m, m))
+    for r in range(m):
+        for q in range(m):
+            s = R[a0 + r, a0 + q]
+            for j in range(n):
+                s += H[a0 + r, j] * HP[q, j]
+            S[r, q] = s
+    for r in range(m):
+        for q in range(r + 1, m):
+            v = 0.5 * (S[r, q] + S[q, r])
+            S[r, q] = v
+            S[q, r] = v
+    L = np.zeros((m, m))
+    if not cholesky_lower_jit(S, L, 0.0):
+        L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError
+    return S, L
+
+
+@jit
+def _standardize(L, nu, i0, out, o0):
+    """``w = L^-1 nu[i0 : i0+m]`` by forward substitution into ``out[o0 : o0+m]``."""
+    for r in range(L.shape[0]):
+        s = nu[i0 + r]
+        for q in range(r):
+            s -= L[r, q] * out[o0 + q]
+        out[o0 + r] = s / L[r, r]
+
+
+@jit
 def gate_events(x, P, z, H, R, blocks, codes, gate, keep, nu_out, std_out, sig_out, d2_out):
     """The innovation gate of the stacked events (rows ``blocks[e] .. blocks[e+1]-1`` of z, H, R;
     measurement codes ``codes`` (E,)): for each event with a finite threshold
@@ -134,28 +168,11 @@ def gate_events(x, P, z, H, R, blocks, codes, gate, keep, nu_out, std_out, sig_o
                     for c in range(n):
                         HP[r, c] += h * P[c, j]
             nu[r] = s
-        S = np.empty((m, m))
-        for r in range(m):
-            for q in range(m):
-                s = R[a0 + r, a0 + q]
-                for j in range(n):
-                    s += H[a0 + r, j] * HP[q, j]
-                S[r, q] = s
-        for r in range(m):
-            for q in range(r + 1, m):
-                v = 0.5 * (S[r, q] + S[q, r])
-                S[r, q] = v
-                S[q, r] = v
-        L = np.zeros((m, m))
-        if not cholesky_lower_jit(S, L, 0.0):
-            L[:, :] = np.linalg.cholesky(S)
+        S, L = _innovation_cov(H, HP, R, a0, m)
+        _standardize(L, nu, 0, std_out, a0)
         d2 = 0.0
         for r in range(m):
-            s = nu[r]
-            for q in range(r):
-                s -= L[r, q] * std_out[a0 + q]
-            w = s / L[r, r]
-            std_out[a0 + r] = w
+            w = std_out[a0 + r]
             nu_out[a0 + r] = nu[r]
             sig_out[a0 + r] = math.sqrt(S[r, r])
             d2 += w * w
@@ -222,21 +239,7 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
             if h != 0.0:
                 for c in range(n):
                     HP[r, c] += h * P_in[c, j]
-    S = np.empty((m, m))
-    for r in range(m):
-        for q in range(m):
-            s = R[r, q]
-            for j in range(n):
-                s += H[r, j] * HP[q, j]
-            S[r, q] = s
-    for r in range(m):
-        for q in range(r + 1, m):
-            v = 0.5 * (S[r, q] + S[q, r])
-            S[r, q] = v
-            S[q, r] = v
-    L = np.zeros((m, m))
-    if not cholesky_lower_jit(S, L, 0.0):
-        L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError like before
+    S, L = _innovation_cov(H, HP, R, 0, m)
     Kt = HP.copy()                          # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
     chol_solve_rows_jit(L, Kt)
     for i in range(n):
@@ -282,11 +285,7 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
         Lb = np.zeros((mb, mb))
         if not cholesky_lower_jit(Sb, Lb, 0.0):
             Lb[:, :] = np.linalg.cholesky(Sb)
-        for r in range(mb):                 # L_s w = nu_s
-            s = nu[a0 + r]
-            for q in range(r):
-                s -= Lb[r, q] * nu_std_out[a0 + q]
-            nu_std_out[a0 + r] = s / Lb[r, r]
+        _standardize(Lb, nu, a0, nu_std_out, a0)           # L_s w = nu_s
 
 
 @jit

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from navlab.core.config.base import IniConfig, Section, key_fields
@@ -19,7 +20,7 @@ from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, inte
                                  misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_R_LB, NAV_V_L
 
-__all__ = ["DVLSimConfig", "Dvl", "DVL"]
+__all__ = ["DVLSimConfig", "Dvl", "DVL", "body_velocity_row"]
 
 _VW = Section("DVL white measurement noise (w_DVL), in B")
 _VB = Section("DVL bias (Dv_DVL_bias), first-order Markov, in B")
@@ -67,6 +68,19 @@ _EW = Section("DVL white measurement noise (w_DVL), in B")
 _EB = Section("DVL bias (Dv_DVL_bias), in B")
 
 
+@numba.njit(cache=True)
+def body_velocity_row(R_LB, v_L, i, H, r):
+    """Row ``r`` of H for the body velocity component ``i`` (``v_B = R_LB^T exp(-[eps]x)
+    (v_L + dv)``): ``H[dv] = R_BL[i]``, ``H[eps] = (R_BL [v_L]x)[i]`` (shared with the NHC)."""
+    vx = np.array([[0.0, -v_L[2], v_L[1]], [v_L[2], 0.0, -v_L[0]], [-v_L[1], v_L[0], 0.0]])
+    for j in range(3):
+        H[r, I_DV + j] = R_LB[j, i]
+        s = 0.0
+        for k in range(3):
+            s += R_LB[k, i] * vx[k, j]
+        H[r, I_EPS + j] = s
+
+
 def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     """DVL model (module docstring): 3 rows."""
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
@@ -79,15 +93,8 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
         for k in range(3):
             s += R_LB[k, i] * v_L[k]
         vB[i] = s
-    # R_BL [v_L]x
-    vx = np.array([[0.0, -v_L[2], v_L[1]], [v_L[2], 0.0, -v_L[0]], [-v_L[1], v_L[0], 0.0]])
     for i in range(3):
-        for j in range(3):
-            H[r0 + i, I_DV + j] = R_LB[j, i]
-            s = 0.0
-            for k in range(3):
-                s += R_LB[k, i] * vx[k, j]
-            H[r0 + i, I_EPS + j] = s
+        body_velocity_row(R_LB, v_L, i, H, r0 + i)
         if o >= 0:
             H[r0 + i, o + i] = 1.0
     for i in range(3):

@@ -28,9 +28,9 @@ import numpy as np
 
 from navlab.core.config.base import Section, key_fields
 from navlab.core.earth import OMEGA_IE
-from navlab.core.errorstate import I_DV, I_EPS
 from navlab.sensors.base import Measurement
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
+from navlab.sensors.dvl import body_velocity_row
 
 __all__ = ["Nhc", "NHC"]
 
@@ -63,19 +63,13 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     vP[0] += w[1] * l[2] - w[2] * l[1]
     vP[1] += w[2] * l[0] - w[0] * l[2]
     vP[2] += w[0] * l[1] - w[1] * (l[0] + par[6])     # the vertical point: dx further ahead
-    vx = np.array([[0.0, -v_L[2], v_L[1]], [v_L[2], 0.0, -v_L[0]], [-v_L[1], v_L[0], 0.0]])
     r = r0
     for i in (1, 2):
         std = par[2 + i]
         if not std > 0.0:
             continue
         R[r, r] = std * std
-        for j in range(3):
-            H[r, I_DV + j] = R_LB[j, i]
-            s = 0.0
-            for k in range(3):
-                s += R_LB[k, i] * vx[k, j]
-            H[r, I_EPS + j] = s
+        body_velocity_row(R_LB, v_L, i, H, r)
         zv[r] = -vP[i]
         r += 1
     return r - r0

@@ -15,6 +15,7 @@ import navlab.sensors.configs as cfgmod
 from navlab.core.config import PreprocConfig, ini_items, key_specs, load_config, write_config
 from navlab.sensors.configs import CONFIG_CLASSES, CmpsSimConfig, CovMatrixConfig, DVLSimConfig, EstimatorConfig, IMUSimConfig, PosmSimConfig, SimulatorConfig, load_simulator_configs, reference_markdown
 from navlab.core.errors import ConfigError, NavlabWarning
+from navlab.sensors import registry
 from navlab.core.ini import read_ini
 
 from legacy_fixtures import APPENDIX_E, WORKDIR_2003, set_key
@@ -27,7 +28,7 @@ CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg
 EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
                       "max_memory_MB": 1000.0,
-                      "raw_posm_wildpoint_size_m": 25},
+                      "raw_posm_wildpoint_size_m": 25, "velm_available": 0},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
                    for a in "xyz"},
@@ -44,12 +45,25 @@ EXTENSIONS = {
                           ("std_Domg_gyro_sf", 1e-4), ("T_Domg_gyro_sf", float("inf")),
                           ("std_Df_acc_sf", 2e-4), ("T_Df_acc_sf", float("inf")),
                           ("std_gyro_misalign_deg", 0.05), ("T_gyro_misalign", float("inf")),
-                          ("std_acc_misalign_deg", 0.05), ("T_acc_misalign", float("inf")))}},
-    CovMatrixConfig: {},
+                          ("std_acc_misalign_deg", 0.05), ("T_acc_misalign", float("inf")))},
+                      # GNSS velocity (navlab/sensors/velm.py)
+                      **{f"std_w_velm_{a}": 0.05 for a in "xyz"},
+                      "std_Dv_velm_bias_x": 0.005, "std_Dv_velm_bias_y": 0.005,
+                      "std_Dv_velm_bias_z": 0.01, **{f"T_Dv_velm_bias_{a}": 60.0 for a in "xyz"},
+                      # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
+                      "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
+                      "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
+                      **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"}, "NHC_vertical_dx_m": 0.0,
+                      # the innovation gates (navlab/sensors/gating.py): off
+                      **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
+                                                              "velm", "ZUPT", "ZARU", "NHC")},
+                      "innov_gate_max_in_row": 0},
+    CovMatrixConfig: {"velm_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
-                    "yaw_init_speed_mps": 1.0,
+                    "yaw_init_speed_mps": 1.0, "rtk_velocity": 0, "GNSS_vel_lag_s": 0.0,
+                    "GNSS_vel_qlty2std_fctr": 1.0, "std_w_GNSS_vel_fxd": 0.0,
                     # the CSV column map (navlab/preproc/csv_logs.py): every csv_ key optional,
                     # a sensor without a file is not imported
                     **{k: s.default for k, s in key_specs(PreprocConfig).items()
@@ -84,8 +98,13 @@ def set_line(path: Path, key: str, value: str) -> int:
     return set_key(path, key, value)
 
 
+#: the ini classes of the 2003 NavLab (not those of navlab's own extension sensors: velm_sim.ini)
+LEGACY_CLASSES = [c for c in CONFIG_CLASSES
+                  if c not in {s.sim_config for s in registry.aiding_sensors() if s.optional_keys}]
+
+
 def test_legacy_set_loads_with_guide_values(legacy_dir, recwarn):
-    for cls in CONFIG_CLASSES:
+    for cls in LEGACY_CLASSES:
         cfg = load_config(cls, legacy_dir)
         ini = read_ini(legacy_path(legacy_dir, cls))
         specs = key_specs(cls)
@@ -233,7 +252,7 @@ def test_sensor_step_shorter_than_h(legacy_dir):
 def test_write_config_round_trip(legacy_dir, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
-    for cls in CONFIG_CLASSES:
+    for cls in LEGACY_CLASSES:
         cfg = load_config(cls, legacy_dir)
         cfg = dataclasses.replace(cfg, **{k: (i + 1) / 7 for i, (k, s) in
                                           enumerate(key_specs(cls).items())

@@ -90,7 +90,7 @@ COV_HEAD: KeyFields = key_fields(
 )
 
 
-def was_used_for_init_key(sensor: str, meaning: str) -> KeyFields:
+def was_used_for_init_key(sensor: str, meaning: str, optional: bool = False) -> KeyFields:
     """The ``<sensor>_was_used_for_init`` key of cov_matrix.ini (required, guide E.2.2).
 
     Parameters
@@ -99,6 +99,9 @@ def was_used_for_init_key(sensor: str, meaning: str) -> KeyFields:
         The aiding sensor's name (``posm``, ``depthm``, ``DVL``, ``cmps``, ...).
     meaning : str
         The key's meaning (templates and docs), from the sensor's definition.
+    optional : bool
+        A navlab extension's sensor: the key may be absent (default and template value 0), so
+        working directories written before the sensor existed still load.
 
     Returns
     -------
@@ -106,4 +109,7 @@ def was_used_for_init_key(sensor: str, meaning: str) -> KeyFields:
         The one flag key (0 or 1) in the section "Correlations: aiding sensors used for the
         initial estimate".
     """
+    if optional:
+        return key_fields(**{f"{sensor}_was_used_for_init": _C.key("-", meaning, "flag01", ex=0,
+                                                                   default=0, ext=True)})
     return key_fields(**{f"{sensor}_was_used_for_init": _C.key("-", meaning, "flag01", ex=1)})

@@ -47,7 +47,7 @@ SIM_TAIL: KeyFields = key_fields(
 ) + initial_state_keys("Trajectory initialization")
 
 
-def available_key(sensor: str, meaning: str) -> KeyFields:
+def available_key(sensor: str, meaning: str, optional: bool = False) -> KeyFields:
     """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1).
 
     Parameters
@@ -56,12 +56,18 @@ def available_key(sensor: str, meaning: str) -> KeyFields:
         The sensor's name (``IMU``, ``posm``, ...).
     meaning : str
         The key's meaning (templates and docs), from the sensor's definition.
+    optional : bool
+        A navlab extension's sensor: the key may be absent (default and template value 0), so
+        working directories written before the sensor existed still load.
 
     Returns
     -------
     KeyFields
         The one flag key (0 or 1) in the section "General parameters".
     """
+    if optional:
+        return key_fields(**{f"{sensor}_available": _G.key("-", meaning, "flag01", ex=0,
+                                                           default=0, ext=True)})
     return key_fields(**{f"{sensor}_available": _G.key("-", meaning, "flag01", ex=1)})
 
 

@@ -202,3 +202,19 @@ def test_exported_without_display_prints_a_note(tmp_path, monkeypatch, capsys):
     assert "no display" in capsys.readouterr().out
     files = PE.plot_exported(tmp_path, save=tmp_path / "figs")  # --save still works
     assert files and all(p.is_file() for p in files)
+
+
+def test_docs_figures_table_lists_every_figure_with_its_menu_path():
+    """docs/figures.md's table has one row per figure of the catalogue, with the `--select` path
+    the menu really has and the file name it saves (a drift test: a new sensor or state block
+    brings its figures, and the doc must say where they are)."""
+    import re
+    from pathlib import Path
+    from navlab.plot import catalog as C
+    text = (Path(__file__).parents[1] / "docs" / "figures.md").read_text(encoding="utf-8")
+    rows = {int(m.group(1)): (m.group(2), m.group(3)) for m in re.finditer(
+        r"^\| (\d+)(?: \(guide\))? \| `--select ([\d ]+)` \| `([^`]+)` \|", text, re.M)}
+    paths = M.all_paths(M.build_main_menu())
+    assert sorted(rows) == sorted(paths)
+    for n, path in paths.items():
+        assert rows[n] == (" ".join(map(str, path)), C.get(n).file_name()), n

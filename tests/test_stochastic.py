@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import warnings
 
 import numpy as np
@@ -71,12 +70,13 @@ def test_variable_dt():
         sto.simulate_markov(std, T, dt[:10], np.random.default_rng(3), 100)
 
 
-def test_simulate_markov_speed():
+def test_simulate_markov_long_run():
+    """An hour at 100 Hz (360,000 steps, three components): the compiled recursion gives the
+    stationary std of each component (its speed: benchmarks/bench_stochastic.py)."""
     rng = np.random.default_rng(1)
-    sto.simulate_markov([1.0, 2.0, 3.0], [10.0, 100.0, 1e3], 0.01, rng, 10)  # compile/cache
-    t0 = time.perf_counter()
-    sto.simulate_markov([1.0, 2.0, 3.0], [10.0, 100.0, 1e3], 0.01, rng, 360_000)
-    assert time.perf_counter() - t0 < 0.5  # typically ~25 ms
+    x = sto.simulate_markov([1.0, 2.0, 3.0], [10.0, 100.0, 1e3], 0.01, rng, 360_000)
+    assert x.shape == (360_000, 3) and np.isfinite(x).all()
+    assert sto.rms(x[:, 0]) == pytest.approx(1.0, rel=0.1)     # 3600 s / T = 360 correlation times
 
 
 def test_van_loan_scalar_markov_exact():

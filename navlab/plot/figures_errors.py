@@ -110,7 +110,7 @@ def _bias_err_figure(figs, sensor: str, number: int):
         return true_bias(data, sensor) is not None and any(
             data.bias(sensor, s) is not None for s in data.sources)
 
-    @figs.figure(number, f"bias_err_{sensor}", f"{sensor} bias estimation error", available)
+    @figs.figure(number, f"bias_err_{sensor}", f"{spec.label} estimation error", available)
     def draw(data, fig):
         """Bias estimate minus simulated bias (guide 4.2.4.1: other error parts show up here)."""
         n = len(spec.axes)

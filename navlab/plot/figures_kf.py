@@ -227,7 +227,7 @@ def sensor_figures() -> list:
     registry as it is now)."""
     figs = FigureList()
     for group, number in bias_figures().items():
-        figs.figure(number, f"bias_{group}", f"{group} bias estimate",
+        figs.figure(number, f"bias_{group}", f"{bias_spec(group).label} estimate",
                     _bias_available(group))(_bias_drawer(group, number))
     for name, number in innov_figures().items():
         _innov_figure(figs, name, number)

@@ -78,7 +78,8 @@ def qc_source(data, sensor: str):
 def _qc_figure(figs, sensor: str, number: int):
     spec = bias_spec(sensor)
 
-    @figs.figure(number, f"QC_{sensor}", f"QC {sensor}", lambda d: qc_source(d, sensor) is not None)
+    @figs.figure(number, f"QC_{sensor}", f"QC {spec.title or sensor}",
+                 lambda d: qc_source(d, sensor) is not None)
     def draw(data, fig):
         """Quality control of one sensor (see the module docstring)."""
         src = qc_source(data, sensor)

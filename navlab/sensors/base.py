@@ -59,7 +59,9 @@ class BiasModel:
     constant, ``ini_scale`` converting their unit to SI; ``white_keys``/``white_scale``: the
     sensor's white-noise keys (the summary figure's model); ``coupling``: how the error enters
     the navigation errors (``"none"``: only through H; ``"rate"``/``"force"``: an IMU gyro or
-    accelerometer bias, ``-R_LB b`` in the attitude or velocity error rate).
+    accelerometer bias, ``-R_LB b`` in the attitude or velocity error rate); ``title``: what
+    the state is in figure titles (default ``"<group> bias"``; the IMU's scale factors say
+    ``"gyro scale factor"``).
     """
 
     group: str
@@ -77,6 +79,12 @@ class BiasModel:
     white_scale: float = 1.0
     coupling: str = "none"
     sim_tv: str = ""
+    title: str = ""
+
+    @property
+    def label(self) -> str:
+        """The state's name in figure titles (``title``, or ``"<group> bias"``)."""
+        return self.title or f"{self.group} bias"
 
     @property
     def dim(self) -> int:

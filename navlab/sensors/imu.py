@@ -157,21 +157,23 @@ class Imu:
     gyro_sf = BiasModel("gyro_sf", "Domg_gyro_sf", ("x", "y", "z"), ("x", "y", "z"), "-", "ppm",
                         PPM, tuple(f"std_Domg_gyro_sf_{a}" for a in "xyz"),
                         tuple(f"T_Domg_gyro_sf_{a}" for a in "xyz"),
-                        BiasFigures(81, 83, 85, None), coupling="rate_sf", sim_tv="IMU_tv")
+                        BiasFigures(81, 83, 85, None), coupling="rate_sf", sim_tv="IMU_tv",
+                        title="gyro scale factor")
     acc_sf = BiasModel("acc_sf", "Df_acc_sf", ("x", "y", "z"), ("x", "y", "z"), "-", "ppm", PPM,
                        tuple(f"std_Df_acc_sf_{a}" for a in "xyz"),
                        tuple(f"T_Df_acc_sf_{a}" for a in "xyz"),
-                       BiasFigures(82, 84, 86, None), coupling="force_sf", sim_tv="IMU_tv")
+                       BiasFigures(82, 84, 86, None), coupling="force_sf", sim_tv="IMU_tv",
+                       title="accelerometer scale factor")
     gyro_mis = BiasModel("gyro_mis", "gyro_misalign", ("x", "y", "z"), ("x", "y", "z"), "rad",
                          "deg", 1.0 / _DEG, tuple(f"std_gyro_misalign_deg_{a}" for a in "xyz"),
                          tuple(f"T_gyro_misalign_{a}" for a in "xyz"),
                          BiasFigures(87, 89, 91, None), ini_scale=_DEG, coupling="rate_mis",
-                         sim_tv="IMU_tv")
+                         sim_tv="IMU_tv", title="gyro misalignment")
     acc_mis = BiasModel("acc_mis", "acc_misalign", ("x", "y", "z"), ("x", "y", "z"), "rad",
                         "deg", 1.0 / _DEG, tuple(f"std_acc_misalign_deg_{a}" for a in "xyz"),
                         tuple(f"T_acc_misalign_{a}" for a in "xyz"),
                         BiasFigures(88, 90, 92, None), ini_scale=_DEG, coupling="force_mis",
-                        sim_tv="IMU_tv")
+                        sim_tv="IMU_tv", title="accelerometer misalignment")
     #: the optional blocks and the estimator.ini flag that switches each pair on
     optional = (("estimate_IMU_scale_factors", (gyro_sf, acc_sf)),
                 ("estimate_IMU_misalignment", (gyro_mis, acc_mis)))

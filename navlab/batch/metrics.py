@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core.errors import DataFileError
+from navlab.core.errorstate import DP, EPS, I_DP
 
 __all__ = ["QUANTITIES", "STATS", "METRIC_NAMES", "ISSUE_COLUMNS", "RunErrors", "run_errors",
            "nees", "score", "window_name", "anees_bounds"]
@@ -94,7 +95,7 @@ def run_errors(workdir, src: str = "KF_u") -> RunErrors:
     z_t = np.ascontiguousarray(np.asarray(sim["z"], dtype=float)[i])
     e = nav_error_many(R_EL, z, R_LB, v_L, n_t, z_t, R_EB_t, v_E_t)
     P_pos, P_att = g("P_pos"), g("P_att")
-    abs_err = {"h": np.hypot(e[:, 0], e[:, 1]), "depth": np.abs(e[:, 2])}
+    abs_err = {"h": np.hypot(e[:, I_DP], e[:, I_DP + 1]), "depth": np.abs(e[:, I_DP + 2])}
     for q, name in (("roll", "roll"), ("pitch", "pitch"), ("yaw", "yaw_north")):
         abs_err[q] = np.abs(wrap_pi(np.asarray(sim[name])[i] - g(q)))
     abs_err["vel"] = np.linalg.norm(np.asarray(sim["v_EB_B"])[i] - v_B, axis=1)
@@ -127,8 +128,8 @@ def score(err: RunErrors, window: tuple | None = None) -> dict:
         out[f"{q}_p95_{unit}"] = float(f(np.percentile(a, 95)))
         out[f"{q}_final_{unit}"] = float(f(a[-1]))
         out[f"{q}_std_mean_{unit}"] = float(f(np.sqrt(np.mean(s ** 2))))
-    out["nees_pos"] = float(np.mean(nees(err.e[mask, 0:3], err.P_pos[mask])))
-    out["nees_att"] = float(np.mean(nees(err.e[mask, 6:9], err.P_att[mask])))
+    out["nees_pos"] = float(np.mean(nees(err.e[mask, DP], err.P_pos[mask])))
+    out["nees_att"] = float(np.mean(nees(err.e[mask, EPS], err.P_att[mask])))
     return {name: out[name] for name in METRIC_NAMES}
 
 

@@ -123,8 +123,12 @@ def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig, jobs):
     study = "vary DVL_sim.ini:std_w_DVL_x = 3e-3 6e-3 1.2e-2\nseeds = 2\n"
     base = base_workdir(tmp_path / "k", stop=20, study=study,
                         trajrate_extra="import time\ntime.sleep(0.6)")
+    # a scratch folder of this test's own: the shared tmpfs may hold other sessions' runs
+    scratch_dir = tmp_path / "scratch"
+    scratch_dir.mkdir()
     cmd = [sys.executable, "-c", "import sys; from navlab.cli import main_batch; "
-           "sys.exit(main_batch())", str(base / "study.ini"), "-j", str(jobs), "-q"]
+           "sys.exit(main_batch())", str(base / "study.ini"), "-j", str(jobs), "-q",
+           "--scratch", str(scratch_dir)]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     deadline = time.monotonic() + 240
@@ -146,14 +150,13 @@ def test_killed_batch_is_completed_by_a_rerun(tmp_path, sig, jobs):
         rows = read_csv(base / "study_results.csv")        # written for what finished
         assert sum(r["status"] == "ok" for r in rows) == len(done)
         assert sum(r["status"] == NOT_FINISHED for r in rows) == 6 - len(done)
-    res = run_study(base / "study.ini", jobs=1, quiet=True)
+    res = run_study(base / "study.ini", jobs=1, quiet=True, scratch=scratch_dir)
     assert (res.n_skipped, res.n_run, res.n_failed) == (len(done), 6 - len(done), 0)
     after = _results(base)
     assert len(after) == 6
     assert all(after[k] == v for k, v in done.items())      # finished runs untouched
     assert not list((base / "runs").glob("*/.*"))           # no partial folder left
-    from navlab.batch import scratch
-    assert scratch.remove_orphans(scratch.auto_scratch(jobs)) == 0   # the re-run removed them
+    assert list(scratch_dir.iterdir()) == []                # the re-run removed the orphans
     rows = read_csv(base / "study_results.csv")
     assert [r["status"] for r in rows] == ["ok"] * 6
 

@@ -79,3 +79,16 @@ def test_display_skip_is_not_allowed_where_xvfb_is_installed(tmp_path):
     out = _run(tmp_path, CASES["display, no Xvfb"][0], [], True, xvfb_on_path=True)
     assert out.returncode == 1, out.stdout[-3000:]
     assert "NOT ALLOWED in CI" in out.stdout and "could not be started" in out.stdout
+
+
+def test_no_test_reads_the_shared_reference_folder():
+    """The suite is hermetic: no test or fixture names the project's ``../shared`` folder (the
+    guide's ini files and the recorded data sets); its own fixtures are in tests/data/ and the
+    real-data cut in examples/rtk-drive/cut/."""
+    import re
+    here = Path(__file__).resolve().parent
+    pattern = re.compile(r"""(\.\./|/work/)shared\b|["']shared["']\s*[,)/]""")
+    offenders = [f"{p.name}:{i}" for p in sorted(here.rglob("*.py"))
+                 for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+                 if pattern.search(line) and p.name != "test_ci_rules.py"]
+    assert offenders == []

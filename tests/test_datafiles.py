@@ -17,6 +17,7 @@ from hypothesis.extra import numpy as hnp
 
 from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
+from navlab.core import textfiles
 from navlab.core import textcodec as C
 from navlab.core.errors import DataFileError
 
@@ -240,7 +241,7 @@ def test_write_many_replaces_none_unless_all_written(tmp_path, monkeypatch):
     d = tmp_path / "data"
     _write_imu(d)
     before = {p.name: p.read_bytes() for p in d.iterdir()}
-    real = D._write_temp
+    real = textfiles._write_temp
     calls = []
 
     def flaky(path, data):
@@ -248,7 +249,7 @@ def test_write_many_replaces_none_unless_all_written(tmp_path, monkeypatch):
         if len(calls) == 3:
             raise KeyboardInterrupt  # killed while writing the third temporary
         return real(path, data)
-    monkeypatch.setattr(D, "_write_temp", flaky)
+    monkeypatch.setattr(textfiles, "_write_temp", flaky)
     with pytest.raises(KeyboardInterrupt):
         _write_imu(d, n=7)
     assert {p.name: p.read_bytes() for p in d.iterdir()} == before

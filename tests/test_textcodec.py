@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from navlab.core import datafiles as D
+from navlab.core import textfiles
 from navlab.core import textcodec as C
 
 
@@ -66,11 +67,11 @@ def test_parallel_group_write_same_bytes_and_clean_failure(tmp_path, monkeypatch
     rng = np.random.default_rng(5)
     arrays = {tmp_path / f"f{i}.txt": rng.standard_normal((40000, 3)) for i in range(4)}
     paths = D.write_many(arrays)
-    assert paths == [D._target(p) for p in arrays]
+    assert paths == [textfiles._target(p) for p in arrays]
     for p, a in arrays.items():
         assert p.read_bytes() == printf(a, 3)
     before = {p: p.read_bytes() for p in arrays}
-    real = D._write_temp
+    real = textfiles._write_temp
     calls = []
 
     def flaky(path, data):
@@ -78,7 +79,7 @@ def test_parallel_group_write_same_bytes_and_clean_failure(tmp_path, monkeypatch
         if len(calls) == 2:
             raise OSError("disk full")
         return real(path, data)
-    monkeypatch.setattr(D, "_write_temp", flaky)
+    monkeypatch.setattr(textfiles, "_write_temp", flaky)
     with pytest.raises(OSError):
         D.write_many({p: a + 1.0 for p, a in arrays.items()})
     assert {p: p.read_bytes() for p in arrays} == before

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.core.datafiles import _prepare_and_write, _target
+from navlab.core.textfiles import _prepare_and_write, _target
 from navlab.core.staging import checkpoint, fsync_dir, open_temp
 from navlab.core.textcodec import format_matrix_buffer
 

@@ -81,7 +81,7 @@ __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_incremen
            "score_outages", "horizontal_errors", "innovation_rms", "velocity_from_positions",
            "initial_yaw", "static_level_and_gyro_bias", "level", "gnss_velocity",
            "zupt_from_speed", "initial_yaw_item", "log_initial_yaw", "remove_stale_yaw",
-           "YAW_FILE", "velm_at_imu", "peer_windows"]
+           "YAW_FILE", "velm_at_imu", "peer_windows", "PEER_WALK"]
 
 LOG_NAME = "preproc_log.txt"
 Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
@@ -367,7 +367,9 @@ def velm_at_imu(cfg, sol, t_g, v_NEU, t_imu, omg_B, log):
 
 
 VEL_LAG_SCAN_S = np.arange(-0.3, 0.3001, 0.005)   # s: lags tried by velocity_lag
-VEL_LAG_MIN_SPEED = 2.0                           # m/s: epochs used by velocity_lag
+#: m/s: the epochs velocity_lag uses are faster than this (a walk reaches it: the walk
+#: example's 1.1-1.4 m/s give 0.132 s; rtk-drive 0.128 s, as with 2 m/s)
+VEL_LAG_MIN_SPEED = 1.0
 
 
 def velocity_lag(t, v_NEU, lat, lon, height) -> tuple[float, float]:
@@ -542,18 +544,23 @@ _BLANKED = ("posm", "depthm", VELOCITY)
 PEER_START_S = 40.0
 PEER_END_S = 30.0
 PEER_PERIOD = 3
+#: the same test in the peer's walk configuration (walk_config.py start_coast, end_coast,
+#: imu_t_off): keyword arguments of :func:`peer_windows`
+PEER_WALK = {"start": 25.0, "end": 45.0, "imu_lag": 0.0}
 
 
-def peer_windows(t_first: float, t_last: float, length: float,
-                 imu_lag: float = 0.0) -> np.ndarray:
+def peer_windows(t_first: float, t_last: float, length: float, imu_lag: float = 0.0,
+                 start: float = PEER_START_S, end: float = PEER_END_S) -> np.ndarray:
     """(W, 2) GNSS outage windows [s] of the peer program's standard test for outages of
-    ``length`` seconds: they start ``PEER_START_S`` after the first GNSS epoch ``t_first`` (any
-    quality, the .pos file's first line) and every ``PEER_PERIOD * length`` seconds after, and
-    end at the latest ``PEER_END_S`` before the last epoch ``t_last`` (the last one cut there).
-    The peer marks them on the IMU's own time stamps, which lag the true time by ``imu_lag``
-    (its ``imu_t_off``, 0.125 s for rtk-drive): in true time they come that much earlier.
-    For rtk-drive: 11 windows of 15 s, 6 of 30 s (the last 29 s), 3 of 60 s."""
-    s, e = t_first + PEER_START_S - imu_lag, t_last - PEER_END_S - imu_lag
+    ``length`` seconds: they start ``start`` seconds after the first GNSS epoch ``t_first``
+    (any quality, the .pos file's first line) and every ``PEER_PERIOD * length`` seconds after,
+    and end at the latest ``end`` seconds before the last epoch ``t_last`` (the last one cut
+    there).  The peer marks them on the IMU's own time stamps, which lag the true time by
+    ``imu_lag`` (its ``imu_t_off``, 0.125 s for rtk-drive): in true time they come that much
+    earlier.  The defaults are the peer's drive configuration (drive_config.py: 40 s, 30 s; for
+    rtk-drive 11 windows of 15 s, 6 of 30 s (the last 29 s), 3 of 60 s); its walk
+    (walk_config.py) has ``start`` 25 s, ``end`` 45 s and no IMU lag (:data:`PEER_WALK`)."""
+    s, e = t_first + start - imu_lag, t_last - end - imu_lag
     out = []
     a = s
     while a < e:

@@ -76,7 +76,8 @@ class CsvImport:
     'gpst'; base: the whole second the times below count from; zupt (M, 2) [s after base];
     posm_v_NEU (K, 3) [m/s] per row of logs['posm']; posm_quality: a std column was given;
     roll, pitch [rad] of the first zero-velocity interval (0 without); lat [rad] (median of posm,
-    else 0); gyro_bias (3,) [rad/s, B] removed."""
+    else 0); gyro_bias (3,) [rad/s, B] removed; velocity_3d: posm_v_NEU has a vertical column
+    (else 0 or from height differences); posm_sd_v (K, 3) [m/s] its stds or None."""
     logs: dict
     time_system: str
     base: int
@@ -87,6 +88,8 @@ class CsvImport:
     pitch: float = 0.0
     lat: float = 0.0
     gyro_bias: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    velocity_3d: bool = False
+    posm_sd_v: np.ndarray | None = None
 
 
 def _unit(cfg, key: str, table: dict):
@@ -125,9 +128,16 @@ def _read_posm(cfg, workdir, base, log_run):
     log = read_csv_log(cfg, workdir, "posm", {
         "latlon": ("csv_posm_columns", 2, True), "std": ("csv_posm_std_column", 1, False),
         "h": ("csv_posm_height_column", 1, False),
-        "v": ("csv_posm_velocity_columns", 2, False)})
+        "v": ("csv_posm_velocity_columns", 2, False),
+        "vz": ("csv_posm_vertical_velocity_column", 1, False),
+        "sdv": ("csv_posm_velocity_std_columns", 3, False)})
     if log is None:
-        return None, None, None, False
+        return None, None, None, False, None
+    for k, key in (("vz", "csv_posm_vertical_velocity_column"),
+                   ("sdv", "csv_posm_velocity_std_columns")):
+        if k in log.values and "v" not in log.values:
+            raise cfg.error(key, "needs the north, east velocity columns "
+                            "(csv_posm_velocity_columns)")
     f = _unit(cfg, "csv_posm_unit", ANGLE_UNITS)
     ll = log.values["latlon"] * f
     std = log.values["std"][:, 0] if "std" in log.values else np.zeros(len(log))
@@ -139,7 +149,10 @@ def _read_posm(cfg, workdir, base, log_run):
     h = _aligned(log, tb, log.values["h"][:, 0]) if "h" in log.values else np.zeros(len(t))
     if "v" in log.values:
         v2 = _aligned(log, tb, log.values["v"])
-        v = np.column_stack([v2, np.zeros(len(t))])
+        up = (_aligned(log, tb, log.values["vz"][:, 0])
+              * (1.0 if cfg.csv_posm_vertical_velocity_up == 1 else -1.0)
+              if "vz" in log.values else np.zeros(len(t)))
+        v = np.column_stack([v2, up])
     else:
         log_run.info("posm: no velocity columns: course and speed from position differences")
         v = IM.velocity_from_positions(t, tb.values[:, 0] * _DEG, tb.values[:, 1] * _DEG, h)
@@ -148,7 +161,8 @@ def _read_posm(cfg, workdir, base, log_run):
         depth = MergedLog("depthm", RawTable(RAW_FORMATS["depthm"], tb.sec, tb.frac,
                                              -h.reshape(-1, 1), tb.src, tb.line,
                                              list(tb.text), tb.files), [log.path], [], "csv")
-    return m, v, depth, "std" in log.values
+    sd_v = _aligned(log, tb, log.values["sdv"]) if "sdv" in log.values else None
+    return m, v, depth, "std" in log.values, sd_v
 
 
 def _imu_rates(cfg, log: CsvLog):
@@ -262,7 +276,7 @@ def load_csv_logs(workdir, cfg, log) -> CsvImport:
                         "the csv_IMU_* column map)")
     system = out_time_system(cfg)
     base = int(imu_log.sec[0])
-    posm, v_p, depth_h, quality = _read_posm(cfg, workdir, base, log)
+    posm, v_p, depth_h, quality, sd_v = _read_posm(cfg, workdir, base, log)
     t_p = posm.table.t_after(base) if posm is not None else None
     lat = float(np.median(posm.table.values[:, 0])) * _DEG if posm is not None else 0.0
     zupt = np.zeros((0, 2))
@@ -280,7 +294,8 @@ def load_csv_logs(workdir, cfg, log) -> CsvImport:
             "posm": posm if posm is not None else _none("posm", "ship")}
     return CsvImport(logs, system, base, zupt,
                      v_p if v_p is not None else np.zeros((0, 3)), bool(quality), roll, pitch,
-                     lat, bias)
+                     lat, bias, posm is not None and cfg.csv_posm_vertical_velocity_column != "",
+                     sd_v)
 
 
 def course_attitude(t, v_NEU) -> tuple[np.ndarray, np.ndarray]:
@@ -293,8 +308,9 @@ def course_attitude(t, v_NEU) -> tuple[np.ndarray, np.ndarray]:
 def csv_outputs(workdir, cfg, imp: CsvImport, s: dict, ed, start: int, log) -> dict:
     """What a CSV import writes besides preproc's files, after the interval and wild-point
     steps: ``items`` [(path, array)] (ZUPT_intervals.txt, shifted to start_time and clipped to
-    the IMU interval written) and the PreprocResult extras (time system, ZUPT intervals,
-    suggested initial yaw [deg], logged; NaN with a compass or without a fast enough epoch)."""
+    the IMU interval written; velm with ``rtk_velocity = 1``), ``counts`` ({velm: rows} or {})
+    and the PreprocResult extras (time system, ZUPT intervals, suggested initial yaw [deg],
+    logged; NaN with a compass or without a fast enough epoch)."""
     from pathlib import Path
 
     from navlab.core import datafiles as D
@@ -322,6 +338,41 @@ def csv_outputs(workdir, cfg, imp: CsvImport, s: dict, ed, start: int, log) -> d
                      f"yaw_init_speed_mps = {cfg.yaw_init_speed_mps:g} m/s")
         IM.log_initial_yaw(log, yaw)
     items += IM.initial_yaw_item(data_dir(workdir), t0, yaw)
+    velm = _velm_items(workdir, cfg, imp, s, ed, log)
     yaw_deg = yaw[0] / _DEG
-    return {"items": items, "time_system": imp.time_system, "zupt_intervals": zupt,
-            "initial_yaw_deg": yaw_deg, "yaw": yaw}
+    return {"items": items + velm, "time_system": imp.time_system, "zupt_intervals": zupt,
+            "initial_yaw_deg": yaw_deg, "yaw": yaw,
+            "counts": {IM.VELOCITY: len(velm[0][1])} if velm else {}}
+
+
+def _velm_items(workdir, cfg, imp: CsvImport, s: dict, ed, log) -> list:
+    """[(path, array)] of velm (and velm_est_quality.txt with std columns) from the posm
+    velocity columns of the fixes kept, moved to the IMU as ``--import rtklib`` does
+    (navlab.preproc.importer.velm_from_antenna); [] unless ``rtk_velocity = 1``."""
+    from pathlib import Path
+
+    from navlab.core import datafiles as D
+    from navlab.core.workdir import data_dir
+    from navlab.sensors import registry
+    if cfg.rtk_velocity != 1 or "posm" not in s:
+        return []
+    if not imp.velocity_3d:
+        log.warning("rtk_velocity = 1, but the CSV column map has no vertical velocity column "
+                    "(csv_posm_vertical_velocity_column): no GNSS velocity (velm) written")
+        return []
+    from navlab.preproc.leverarms import gyro_rate_at
+    p, imu = s["posm"], s["IMU"]
+    keep = ed.kept
+    t_w = p["t"][keep] - cfg.GNSS_vel_lag_s
+    omg_B = gyro_rate_at(imu["t"], imu["dtheta"], t_w)
+    sd = p["sd_v"][keep] if "sd_v" in p else None
+    t_v, v_N, std = IM.velm_from_antenna(cfg, p["t"][keep], p["v_NEU"][keep], sd, t_w, omg_B,
+                                         log, "CSV column map")
+    tv_name, ((v_name, _),) = registry.get(IM.VELOCITY).files
+    ddir = data_dir(workdir)
+    items = [(ddir / tv_name, t_v), (ddir / v_name, v_N)]
+    if std is not None:
+        items.append((Path(workdir) / D.est_quality_name(IM.VELOCITY), std))
+    log.info(f"velm: {len(t_v)} GNSS velocities written (GNSS_vel_lag_s = "
+             f"{cfg.GNSS_vel_lag_s:g} s)")
+    return items

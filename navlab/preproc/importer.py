@@ -81,7 +81,7 @@ __all__ = ["ImportResult", "IMPORT_FORMATS", "mounting_R_BS", "rates_to_incremen
            "score_outages", "horizontal_errors", "innovation_rms", "velocity_from_positions",
            "initial_yaw", "static_level_and_gyro_bias", "level", "gnss_velocity",
            "zupt_from_speed", "initial_yaw_item", "log_initial_yaw", "remove_stale_yaw",
-           "YAW_FILE", "velm_at_imu", "peer_windows", "PEER_WALK"]
+           "YAW_FILE", "velm_at_imu", "velm_from_antenna", "peer_windows", "PEER_WALK"]
 
 LOG_NAME = "preproc_log.txt"
 Q_FILE = "posm_rtk_Q.txt"  # data/: RTKLIB Q and ns of every written posm row
@@ -335,34 +335,63 @@ VELOCITY = "velm"
 def velm_at_imu(cfg, sol, t_g, v_NEU, t_imu, omg_B, log):
     """(t (K,) [s], v_N (K, 3) north-east-down [m/s] of the IMU, std_w (K, 3) [m/s] or None)
     from the antenna's ``.pos`` velocity ``v_NEU`` (K, 3) north-east-up of the epochs t_g (K,)
-    [s]: its time ``t = t_g - GNSS_vel_lag_s``,
-    ``v_IMU = v_ant - R_NB (omg_B x l)``, l the posm lever arm (IMU to antenna, B), omg_B
-    (N, 3) [rad/s] the IMU's bias-corrected rates at t_imu (N,) interpolated to the epochs (the
-    Earth rate in it is 4e-6 m/s on a 5 cm arm), R_NB with the course as heading (as for posm).
-    std: ``std_w^2 = std_w_GNSS_vel_fxd^2 + (GNSS_vel_qlty2std_fctr sdv)^2`` per axis (sdvu for
-    down), at least 1 mm/s; None when the file has no sdvn sdve sdvu columns."""
-    l = LA.lever_arm(cfg, "posm")
+    [s] (:func:`velm_from_antenna`; the lag that fits the position differences best logged);
+    std None when the file has no sdvn sdve sdvu columns."""
     lag, rms = velocity_lag(t_g, v_NEU, sol.lat_deg * _DEG, sol.lon_deg * _DEG, sol.height)
     log.info(f"velm: the .pos velocity fits the position differences best {lag:.3f} s later "
              f"(RMS {rms:.3g} m/s horizontal, above {VEL_LAG_MIN_SPEED:g} m/s); "
              f"GNSS_vel_lag_s = {cfg.GNSS_vel_lag_s:g} s used")
+    return velm_from_antenna(cfg, t_g, v_NEU, sol.sd_v, t_imu, omg_B, log, ".pos file")
+
+
+def velm_from_antenna(cfg, t_g, v_NEU, sd_v, t_imu, omg_B, log, what: str = "log"):
+    """GNSS velocity of the antenna -> velm of the IMU (``--import rtklib`` and ``csv``).
+
+    Parameters
+    ----------
+    cfg : PreprocConfig
+        ``GNSS_vel_lag_s``, ``GNSS_vel_qlty2std_fctr``, ``std_w_GNSS_vel_fxd``, the posm lever
+        arm (IMU to antenna, B).
+    t_g : (K,) float
+        Epochs [s after start_time].
+    v_NEU : (K, 3) float
+        Antenna velocity over ground, north-east-up [m/s].
+    sd_v : (K, 3) float or None
+        Its stds north, east, up [m/s]; None or NaN: none given.
+    t_imu, omg_B : (N,) float, (N, 3) float
+        The IMU's times [s] and bias-corrected angular rates in B [rad/s].
+    log : RunLog
+    what : str
+        The source named in the log.
+
+    Returns
+    -------
+    t : (K,) float
+        ``t_g - GNSS_vel_lag_s`` [s].
+    v_N : (K, 3) float
+        ``v_IMU = v_ant - R_NB (omg_B x l)`` north-east-down [m/s], omg_B interpolated to t (the
+        Earth rate in it is 4e-6 m/s on a 5 cm arm), R_NB with the course as heading (as posm).
+    std_w : (K, 3) float or None
+        ``sqrt(std_w_GNSS_vel_fxd^2 + (GNSS_vel_qlty2std_fctr sd_v)^2)`` per axis, at least
+        1 mm/s; None without stds.
+    """
+    l = LA.lever_arm(cfg, "posm")
     t = np.asarray(t_g, float) - cfg.GNSS_vel_lag_s
     zero = np.zeros(len(t))
     R_NB = np.asarray(zyx2R(course_yaw(t_g, v_NEU, t), zero, zero))
     w = np.column_stack([np.interp(t, t_imu, omg_B[:, j]) for j in range(3)])
     v_N = np.asarray(v_NEU, float) * np.array([1.0, 1.0, -1.0])
     v_N = v_N - np.einsum("kij,kj->ki", R_NB, np.cross(w, l))
-    sd = np.asarray(sol.sd_v, float)
     std = None
-    if not np.isnan(sd).any():
+    if sd_v is not None and not np.isnan(np.asarray(sd_v, float)).any():
+        sd = np.asarray(sd_v, float)
         std = np.maximum(np.sqrt(cfg.std_w_GNSS_vel_fxd ** 2
                                  + (cfg.GNSS_vel_qlty2std_fctr * sd) ** 2), STD_FLOOR)
         log.info(f"velm: GNSS velocity at the IMU (lever arm {np.array2string(l, precision=3)} "
                  f"m), white std {np.median(std[:, 0]):.3g} / {np.median(std[:, 2]):.3g} m/s "
                  "horizontal / down (medians)")
     else:
-        log.info("velm: the .pos file has no velocity stds (sdvn sdve sdvu): estimator.ini's "
-                 "velm model is used")
+        log.info(f"velm: the {what} has no velocity stds: estimator.ini's velm model is used")
     return t, v_N, std
 
 

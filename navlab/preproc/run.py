@@ -427,6 +427,8 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         s = _convert(cfg, logs, start, log)
         if imp is not None and "posm" in s:
             s["posm"]["v_NEU"] = imp.posm_v_NEU
+            if imp.posm_sd_v is not None:
+                s["posm"]["sd_v"] = imp.posm_sd_v
         s = _interval(prompter, s, cfg.use_entire_interval_first_time, "IMU", log)
         for sensor in ("depthm", "cmps"):
             _ask_decimation(prompter, cfg, s, sensor, log)
@@ -460,6 +462,7 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
             log.info("data/navlab_run.json (the simulation data/ held) removed: data/ now "
                      "holds this preproc output")
         counts = {k: (int(ed.kept.sum()) if k == "posm" else len(d["t"])) for k, d in s.items()}
+        counts.update(extra.pop("counts", {}))
         _warn_stale(workdir, s, set(counts), log)
         log.info("written: " + ", ".join(f"{k} {n}" for k, n in counts.items()))
         log.info(f"{len(written)} files written; figures in preproc_figures/")

@@ -239,7 +239,8 @@ class PreprocConfig(IniConfig):
         "(vn/ve columns, else position differences)", "positive", default=1.0, ext=True)
     rtk_velocity: int = _I.key(
         "-", "write the .pos velocity columns (vn ve vu, std sdvn sdve sdvu) as GNSS velocity "
-        "measurements velm, moved to the IMU (0 or 1)", "flag01", default=0, ext=True)
+        "measurements velm, moved to the IMU (0 or 1); --import csv: the csv_posm velocity "
+        "columns", "flag01", default=0, ext=True)
     GNSS_vel_lag_s: float = _I.key(
         "s", "the .pos velocity lags its positions by this: velm time = epoch - lag (the import "
         "logs the lag that fits the position differences best)", default=0.0, ext=True)
@@ -294,6 +295,17 @@ class PreprocConfig(IniConfig):
     csv_posm_velocity_columns: str = _C.key(
         "-", "posm north, east velocity columns [m/s] for the course and the ZUPT detection "
         "('' = from position differences)", "string", default="", ext=True)
+    csv_posm_vertical_velocity_column: str = _C.key(
+        "-", "posm vertical velocity column [m/s]: with the north, east columns and "
+        "rtk_velocity = 1 the GNSS velocity is written as velm ('' = none)", "string",
+        default="", ext=True)
+    csv_posm_vertical_velocity_up: int = _C.key(
+        "-", "the vertical velocity column counts up (RTKLIB's vu); 0: down (0 or 1)",
+        "flag01", default=1, ext=True)
+    csv_posm_velocity_std_columns: str = _C.key(
+        "-", "posm north, east, vertical velocity std columns [m/s] for velm_est_quality.txt, "
+        "with GNSS_vel_qlty2std_fctr and std_w_GNSS_vel_fxd ('' = none: estimator.ini's velm "
+        "model is used)", "string", default="", ext=True)
     csv_depthm_file: str = _depthm_C[0]
     csv_depthm_delimiter: str = _depthm_C[1]
     csv_depthm_header_lines: int = _depthm_C[2]

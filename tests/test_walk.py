@@ -13,8 +13,8 @@ own std inside sqrt(chi2(2W)/2W) at 99.9 % for W windows (2 axes each).  The pee
 figures for the same windows (run from its repository's facts, docs/real-data.md): forward
 filter 2.26 / 12.1 / 44.7 m, velocity-matched 0.287 / 1.46 / 7.21 m at 15 / 30 / 60 s; navlab's
 smoother beats the latter at every length (asserted), its real-time filter without the NHC does
-not beat the former (documented, not asserted).
-"""
+not beat the former (4.37 / 17.3 / 86.8 m); with the car's NHC switched on it does at 30 and 60 s,
+but the smoother and the consistency get worse (:func:`test_what_the_shared_nhc_switch_gives`)."""
 
 from __future__ import annotations
 
@@ -233,6 +233,53 @@ def test_peer_outage_windows(walk, tmp_path, length):
     assert lo < k.rms / _own_std(res, windows) < hi, k.rms / _own_std(res, windows)
 
 
+def _copy_workdir(wd: Path, dst: Path) -> Path:
+    """A copy of the imported working directory without its results."""
+    dst.mkdir()
+    for p in wd.iterdir():
+        if p.is_file():
+            shutil.copy(p, dst / p.name)
+    shutil.copytree(wd / "data", dst / "data", ignore=shutil.ignore_patterns("results*"))
+    return dst
+
+
+#: use_NHC = 1 (the rtk-drive switch, the NHC lever arms of the walk's fit), measured:
+#: length -> (real-time RMS, smoothed RMS, real-time error / own std)
+NHC_MEASURED = {15: (2.93, 1.08, 2.57), 30: (3.35, 2.29, 3.10), 60: (4.19, 2.77, 2.80)}
+
+
+@pytest.mark.slow
+def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
+    """Why use_NHC = 0 for the walk: with the car's NHC (std 0.07 m/s) a walker's lateral
+    velocity (0.26 m/s RMS at the best body point) gives NHC innovations of RMS 2.2 and gated
+    ones; the real-time filter gets better in outages (3.4 / 4.2 m at 30 / 60 s against 17 / 87
+    m without), but the smoother worse (1.1 / 2.3 m at 15 / 30 s against 0.18 / 0.73 m, above
+    the peer's velocity-matched 0.29 / 1.46 m) and the filter over-confident (error / own std
+    2.6-3.1, outside 0.5-2 and the chi-square band).  The bounds: the measured values x1.5 / 1.5."""
+    wd = _copy_workdir(walk[0], tmp_path / "nhc")
+    _set(wd / "estimator.ini", use_NHC=1)
+    r = walk[1]
+    res = _estimate(wd)
+    rms = IM.innovation_rms(res)
+    assert 1.6 < rms["NHC"] < 3.3                                       # 2.16
+    assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] > 10     # 20
+    assert math.sqrt(np.mean(_fix_errors(wd, res, "smooth", 1) ** 2)) < 0.04   # 0.024 m
+    tg = read_pos(POS).t_after(int(r.start_time))
+    for length, (kf, sm, ratio) in NHC_MEASURED.items():
+        windows = IM.peer_windows(tg[0], tg[-1], length, **IM.PEER_WALK)
+        out = tmp_path / f"out{length}"
+        IM.make_outage_workdir(wd, out, windows)
+        res = _estimate(out)
+        s = IM.score_outages(res, wd, windows, "smooth")
+        k = IM.score_outages(res, wd, windows, "KF_u")
+        assert kf / 1.5 < k.rms < kf * 1.5, (length, k.rms)
+        assert sm / 1.5 < s.rms < sm * 1.5, (length, s.rms)
+        assert k.rms / _own_std(res, windows) > ratio / 1.5 > BOUNDS[length][2][0]
+        if length < 60:
+            assert s.rms > PEER_SMOOTHED[length]                        # worse than without
+        assert k.rms < 0.5 * BOUNDS[length][1] / 1.5 or length == 15    # better than without
+
+
 @pytest.mark.slow
 def test_yaw_search_from_any_initial_yaw(walk, tmp_path):
     """With yaw_deg 150 deg off, the ordinary filter fails (decimetres against the fixes, fixes
@@ -241,12 +288,7 @@ def test_yaw_search_from_any_initial_yaw(walk, tmp_path):
     yaw0 = math.degrees(float(np.asarray(res0["sav_yaw_smooth"])[0]))
     out = {}
     for K in (1, 8):
-        w = tmp_path / f"K{K}"
-        w.mkdir()
-        for p in wd.iterdir():
-            if p.is_file():
-                shutil.copy(p, w / p.name)
-        shutil.copytree(wd / "data", w / "data", ignore=shutil.ignore_patterns("results*"))
+        w = _copy_workdir(wd, tmp_path / f"K{K}")
         s = (w / "estimator.ini").read_text() + f"\nyaw_search_hypotheses = {K}\n"
         (w / "estimator.ini").write_text(s)
         _set(w / "estimator.ini", yaw_deg=f"{yaw0 - 150.0:.4f}")

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from car_helpers import set_keys
 
 from navlab.core import datafiles as D
 from navlab.core.earth import normal_gravity
@@ -49,14 +50,6 @@ BOUNDS = {15: (0.27, 6.6, (0.13, 2.24)), 30: (1.1, 26.0, (0.02, 2.76)),
           60: (3.7, 130.0, (0.02, 2.76))}
 #: the peer program's velocity-matched (retroactively corrected) result on the same windows
 PEER_SMOOTHED = {15: 0.287, 30: 1.463, 60: 7.205}
-
-
-def _set(path: Path, **values) -> None:
-    s = path.read_text()
-    for k, v in values.items():
-        s, n = re.subn(rf"(?m)^({k}\s*=\s*)(\S+)", lambda m, v=v: m.group(1) + str(v), s)
-        assert n == 1, k
-    path.write_text(s)
 
 
 def _estimate(wd: Path):
@@ -257,7 +250,7 @@ def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
     the peer's velocity-matched 0.29 / 1.46 m) and the filter over-confident (error / own std
     2.6-3.1, outside 0.5-2 and the chi-square band).  The bounds: the measured values x1.5 / 1.5."""
     wd = _copy_workdir(walk[0], tmp_path / "nhc")
-    _set(wd / "estimator.ini", use_NHC=1)
+    set_keys(wd / "estimator.ini", use_NHC=1)
     r = walk[1]
     res = _estimate(wd)
     rms = IM.innovation_rms(res)
@@ -291,7 +284,7 @@ def test_yaw_search_from_any_initial_yaw(walk, tmp_path):
         w = _copy_workdir(wd, tmp_path / f"K{K}")
         s = (w / "estimator.ini").read_text() + f"\nyaw_search_hypotheses = {K}\n"
         (w / "estimator.ini").write_text(s)
-        _set(w / "estimator.ini", yaw_deg=f"{yaw0 - 150.0:.4f}")
+        set_keys(w / "estimator.ini", yaw_deg=f"{yaw0 - 150.0:.4f}")
         res = _estimate(w)
         h = _fix_errors(w, res, "smooth", 1)
         out[K] = (math.sqrt(np.mean(h ** 2)), np.asarray(res["sav_innov_rejected_posm"]).shape[0])

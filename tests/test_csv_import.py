@@ -283,7 +283,7 @@ def test_csv_run_estimates_the_truth(auv):
     rms, rms_ref = math.sqrt(np.mean(e ** 2)), math.sqrt(np.mean(e_ref ** 2))
     assert rms < 3.0 and abs(rms - rms_ref) < 0.1          # measured 1.61 vs 1.60 m
     assert np.mean(e < 3 * std) > 0.99
-    from navlab.preproc.importer import innovation_rms
+    from navlab.preproc.outages import innovation_rms
     for sensor, val in innovation_rms(res).items():
         assert 0.7 < val < 1.3, sensor
 

@@ -29,6 +29,7 @@ from navlab.sensors import files as sensor_files
 from navlab.core import datafiles as D
 from navlab.core.earth import normal_gravity
 from navlab.preproc import importer as IM
+from navlab.preproc import outages as OU
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "rtk-drive"
 FULL_ENV = "NAVLAB_RTK_DRIVE"
@@ -56,7 +57,7 @@ class Case:
 # The example with GNSS velocity, NHC, ZARU and gates (docs/real-data.md).  The cut: smoothed
 # 0.333 / 0.733 m, KF 3.18 / 7.31 m (bounds 1.5x); KF error / std 0.66: four windows are about
 # 8 independent draws (2 axes each), and sqrt(chi2(8)/8) lies in [0.30, 1.87] with 99.9 %
-# probability.  The peer's windows (importer.peer_windows; 6, 3, 2 of 15, 30, 60 s on the cut):
+# probability.  The peer's windows (outages.peer_windows; 6, 3, 2 of 15, 30, 60 s on the cut):
 # smoothed 0.224 / 0.424 / 2.53 m, KF 2.24 / 2.44 / 5.19 m (bounds 1.5x), KF error / std
 # 1.49 / 0.36 / 0.46 inside sqrt(chi2(2W)/2W) at 99.9 %: [0.40, 1.70], [0.22, 2.0], [0.13, 2.24].
 CUT = Case("cut", EXAMPLE / "cut", ".gz", 29579, tuple((a, a + 30.0) for a in (50, 110, 170, 230)),
@@ -172,12 +173,12 @@ def test_full_run_agrees_with_rtk_and_is_consistent(full):
     wd, _, res = full
     posm = sensor_files.read_sensor(wd / "data", "posm")
     Q = D.read_matrix(wd / "data" / IM.Q_FILE)[:, 0]
-    e = IM.horizontal_errors(res, "smooth", posm.tv[Q == 1],
+    e = OU.horizontal_errors_at_fixes(res, "smooth", posm.tv[Q == 1],
                              np.asarray(posm.values["sav_n_E_posm_m"])[Q == 1])
     h = np.hypot(*e.T)
     # measured: cut 0.027 / 0.098 m, full drive 0.028 / 0.10 m
     assert math.sqrt(np.mean(h ** 2)) < 0.05 and h.max() < 0.25
-    rms = IM.innovation_rms(res)
+    rms = OU.innovation_rms(res)
     # measured: posm 0.74 (cut) / 0.87 (full), depthm 0.82 / 0.78
     assert 0.6 < rms["posm"] < 1.3 and 0.5 < rms["depthm"] < 1.3
     # mounting check: a car moves along its x axis (side-slip ~0: -0.14 / -0.10 deg measured);
@@ -193,24 +194,24 @@ def test_time_lag_sign(case, tmp_path, full):
     (x1.72)."""
     wd = tmp_path / "nolag"
     _prepare(case, wd, IMU_time_lag_s=0)
-    assert IM.innovation_rms(_estimate(wd))["posm"] > 1.25 * IM.innovation_rms(full[2])["posm"]
+    assert OU.innovation_rms(_estimate(wd))["posm"] > 1.25 * OU.innovation_rms(full[2])["posm"]
 
 
 def test_standard_test_30s_outages(case, tmp_path, full):
     wd = tmp_path / "out30"
-    removed = IM.make_outage_workdir(full[0], wd, case.windows)
+    removed = OU.make_outage_workdir(full[0], wd, case.windows)
     n = len(case.windows) * 120                                      # 4 Hz fixes, 30 s each
     assert removed["posm"] == n
     res = _estimate(wd)
-    s = IM.score_outages(res, full[0], case.windows, "smooth")
-    k = IM.score_outages(res, full[0], case.windows, "KF_u")
+    s = OU.score_outages(res, full[0], case.windows, "smooth")
+    k = OU.score_outages(res, full[0], case.windows, "KF_u")
     assert s.n == n and k.n == n
     assert s.rms < case.smooth_rms and s.max < case.smooth_max
     assert k.rms < case.kf_rms and k.max < case.kf_max
     assert s.rms < 0.3 * k.rms                       # what the smoother is for: 9.6x, 4.9x
     # the filter's own horizontal std inside the windows is of the size of the real error
     tv = np.asarray(res["KF_tv"])
-    m = IM._in_windows(tv, case.windows)
+    m = OU._in_windows(tv, case.windows)
     std = math.sqrt(np.mean(np.asarray(res["sav_std_north_KF_u"])[m] ** 2
                             + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
     lo, hi = case.kf_ratio
@@ -227,19 +228,19 @@ def test_peer_outage_windows(case, tmp_path, full, length):
     from navlab.preproc.rtklib import read_pos
     wd, r, _ = full
     tg = read_pos(case.file("gnss_1934_sf.pos")).t_after(int(r.start_time))
-    windows = IM.peer_windows(tg[0], tg[-1], length, PEER_IMU_LAG_S)
+    windows = OU.peer_windows(tg[0], tg[-1], length, PEER_IMU_LAG_S)
     assert len(windows) == {"cut": {15: 6, 30: 3, 60: 2}, "full": {15: 11, 30: 6, 60: 3}}[
         case.name][length]
-    removed = IM.make_outage_workdir(wd, tmp_path / "out", windows)
+    removed = OU.make_outage_workdir(wd, tmp_path / "out", windows)
     assert removed["posm"] > 0 and removed["velm"] > 0
     res = _estimate(tmp_path / "out")
-    s = IM.score_outages(res, wd, windows, "smooth")
-    k = IM.score_outages(res, wd, windows, "KF_u")
+    s = OU.score_outages(res, wd, windows, "smooth")
+    k = OU.score_outages(res, wd, windows, "KF_u")
     smooth_bound, kf_bound, (lo, hi) = case.peer[length]
     assert s.rms < smooth_bound, s.rms
     assert k.rms < kf_bound, k.rms
     tv = np.asarray(res["KF_tv"])
-    m = IM._in_windows(tv, windows)
+    m = OU._in_windows(tv, windows)
     std = math.sqrt(np.mean(np.asarray(res["sav_std_north_KF_u"])[m] ** 2
                             + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
     assert lo < k.rms / std < hi, k.rms / std

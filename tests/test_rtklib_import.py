@@ -24,6 +24,7 @@ from navlab.core.config import PreprocConfig, load_config
 from navlab.core.config.base import key_specs, write_config
 from navlab.core.errors import DataFileError, NavlabError
 from navlab.preproc import importer as IM
+from navlab.preproc import outages as OU
 from navlab.preproc.imu_csv import G0, read_imu_raw_csv, read_imu_si_csv
 from navlab.preproc.rtklib import gpst_calendar_seconds, read_pos
 
@@ -257,13 +258,13 @@ def test_outage_workdir_and_cut_intervals(tmp_path):
     (tmp_path / "a").mkdir()
     imu, pos, _ = _synthetic(tmp_path / "a")
     run_preproc(tmp_path / "a", import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
-    removed = IM.make_outage_workdir(tmp_path / "a", tmp_path / "b", [(5.0, 12.0)])
+    removed = OU.make_outage_workdir(tmp_path / "a", tmp_path / "b", [(5.0, 12.0)])
     P = sensor_files.read_sensor(tmp_path / "b" / "data", "posm")
     assert removed["posm"] == 29 and removed["depthm"] == 29 and removed["IMU"] == 0
     assert not ((P.tv >= 5) & (P.tv <= 12)).any()
     assert len(D.read_matrix(tmp_path / "b" / "posm_est_quality.txt")) == len(P.tv)
     assert D.read_intervals(tmp_path / "b" / "ZUPT_intervals.txt").tolist() == [[1.5, 5.0]]
-    cut = IM._cut_intervals([[0, 10], [20, 30]], [[5, 6], [25, 40]])
+    cut = OU._cut_intervals([[0, 10], [20, 30]], [[5, 6], [25, 40]])
     assert cut.tolist() == [[0, 5], [6, 10], [20, 25]]
 
 
@@ -392,7 +393,7 @@ def test_velm_import_end_to_end_synthetic(tmp_path):
     np.testing.assert_allclose(q.std_w, math.hypot(0.03, 2 * 0.05))
     log = (tmp_path / "preproc_log.txt").read_text()
     assert "GNSS_vel_lag_s = 0.1 s used" in log
-    removed = IM.make_outage_workdir(tmp_path, tmp_path / "b", [(5.0, 12.0)])
+    removed = OU.make_outage_workdir(tmp_path, tmp_path / "b", [(5.0, 12.0)])
     V2 = sensor_files.read_sensor(tmp_path / "b" / "data", "velm")
     assert removed["velm"] == 28 and not ((V2.tv >= 5) & (V2.tv <= 12)).any()
     assert len(D.read_matrix(tmp_path / "b" / "velm_est_quality.txt")) == len(V2.tv)

@@ -31,6 +31,7 @@ from navlab.core import datafiles as D
 from navlab.core.earth import normal_gravity
 from navlab.core.ini import read_ini
 from navlab.preproc import importer as IM
+from navlab.preproc import outages as OU
 from navlab.preproc.rtklib import read_pos
 from navlab.sensors import files as sensor_files
 
@@ -62,7 +63,7 @@ def _estimate(wd: Path):
 def _own_std(res, windows) -> float:
     """The filter's horizontal std, RMS over its steps inside the windows [m]."""
     tv = np.asarray(res["KF_tv"])
-    m = IM._in_windows(tv, windows)
+    m = OU._in_windows(tv, windows)
     return math.sqrt(np.mean(np.asarray(res["sav_std_north_KF_u"])[m] ** 2
                              + np.asarray(res["sav_std_east_KF_u"])[m] ** 2))
 
@@ -71,7 +72,7 @@ def _fix_errors(wd: Path, res, src: str, q: int) -> np.ndarray:
     """Horizontal distance [m] of estimate ``src`` to the posm rows of RTKLIB quality q."""
     posm = sensor_files.read_sensor(wd / "data", "posm")
     Q = D.read_matrix(wd / "data" / IM.Q_FILE)[:, 0]
-    e = IM.horizontal_errors(res, src, posm.tv[Q == q],
+    e = OU.horizontal_errors_at_fixes(res, src, posm.tv[Q == q],
                              np.asarray(posm.values["sav_n_E_posm_m"])[Q == q])
     return np.hypot(*e.T)
 
@@ -182,7 +183,7 @@ def test_full_run_agrees_with_the_fixes(walk):
     fl = _fix_errors(wd, res, "smooth", 2)
     assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.017 m
     assert np.asarray(res["sav_innov_rejected_posm"]).shape[0] == 0
-    rms = IM.innovation_rms(res)
+    rms = OU.innovation_rms(res)
     # measured posm 0.68, depthm 1.16, velm 1.08, ZUPT 0.37, ZARU 0.56
     assert 0.5 < rms["posm"] < 1.3 and 0.6 < rms["depthm"] < 1.6 and 0.7 < rms["velm"] < 1.5
     assert "NHC" not in rms
@@ -210,14 +211,14 @@ def test_peer_outage_windows(walk, tmp_path, length):
     filter's error of the size of its own std."""
     wd, r, _ = walk
     tg = read_pos(POS).t_after(int(r.start_time))
-    windows = IM.peer_windows(tg[0], tg[-1], length, **IM.PEER_WALK)
+    windows = OU.peer_windows(tg[0], tg[-1], length, **OU.PEER_WALK)
     assert len(windows) == N_WINDOWS[length]
     assert windows[0, 0] == pytest.approx(24.749)                      # 25 s after 17:30:39.749
-    removed = IM.make_outage_workdir(wd, tmp_path / "out", windows)
+    removed = OU.make_outage_workdir(wd, tmp_path / "out", windows)
     assert removed["posm"] > 0 and removed["velm"] > 0
     res = _estimate(tmp_path / "out")
-    s = IM.score_outages(res, wd, windows, "smooth")
-    k = IM.score_outages(res, wd, windows, "KF_u")
+    s = OU.score_outages(res, wd, windows, "smooth")
+    k = OU.score_outages(res, wd, windows, "KF_u")
     assert s.n == {15: 121, 30: 120, 60: 240}[length]                  # all fixes (Q = 1)
     smooth_bound, kf_bound, (lo, hi) = BOUNDS[length]
     assert s.rms < smooth_bound and s.rms < PEER_SMOOTHED[length], s.rms
@@ -253,18 +254,18 @@ def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
     set_keys(wd / "estimator.ini", use_NHC=1)
     r = walk[1]
     res = _estimate(wd)
-    rms = IM.innovation_rms(res)
+    rms = OU.innovation_rms(res)
     assert 1.6 < rms["NHC"] < 3.3                                       # 2.16
     assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] > 10     # 20
     assert math.sqrt(np.mean(_fix_errors(wd, res, "smooth", 1) ** 2)) < 0.04   # 0.024 m
     tg = read_pos(POS).t_after(int(r.start_time))
     for length, (kf, sm, ratio) in NHC_MEASURED.items():
-        windows = IM.peer_windows(tg[0], tg[-1], length, **IM.PEER_WALK)
+        windows = OU.peer_windows(tg[0], tg[-1], length, **OU.PEER_WALK)
         out = tmp_path / f"out{length}"
-        IM.make_outage_workdir(wd, out, windows)
+        OU.make_outage_workdir(wd, out, windows)
         res = _estimate(out)
-        s = IM.score_outages(res, wd, windows, "smooth")
-        k = IM.score_outages(res, wd, windows, "KF_u")
+        s = OU.score_outages(res, wd, windows, "smooth")
+        k = OU.score_outages(res, wd, windows, "KF_u")
         assert kf / 1.5 < k.rms < kf * 1.5, (length, k.rms)
         assert sm / 1.5 < s.rms < sm * 1.5, (length, s.rms)
         assert k.rms / _own_std(res, windows) > ratio / 1.5 > BOUNDS[length][2][0]

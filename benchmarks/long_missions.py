@@ -37,7 +37,11 @@ ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_TH
 KEYS = (("Simulator.ini", "h", 0.01), ("Simulator.ini", "skip_simulation_plot", 1),
         ("IMU_sim.ini", "h_IMU", 0.01), ("DVL_sim.ini", "h_DVL", 1),
         ("depthm_sim.ini", "h_depthm", 1), ("cmps_sim.ini", "h_cmps", 0.5),
-        ("posm_sim.ini", "h_posm", 5), ("Estimator.ini", "skip_estimation_plot", 1))
+        ("posm_sim.ini", "h_posm", 5), ("Estimator.ini", "skip_estimation_plot", 1),
+        # the guide's pitch oscillation (Trajrate.m: 7 sin(0.17 2 pi t) deg/s) starts at its
+        # lowest pitch, so the vehicle climbs 0.46 m/s on average and leaves the depth range
+        # of depthm (10 km above the surface) after 6 h: start it at its mean instead
+        ("Simulator.ini", "pitch_deg", -7 / (0.17 * 2 * 3.141592653589793)))
 
 
 def make_workdir(wd: Path, hours: float) -> Path:

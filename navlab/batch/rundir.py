@@ -145,11 +145,11 @@ def draw_initial_error(run_dir: Path, seed: int) -> np.ndarray:
 
 def tidy_run(run_dir: Path, keep: str) -> None:
     """Delete what a finished run does not keep: ``results`` the measurement and truth text
-    files in data/ (the results stores, start_time.txt, sim_ini_used/ and the run marker
+    files in data/ and their read cache (the results stores, start_time.txt, sim_ini_used/ and the run marker
     navlab_run.json stay); ``figures``
     and ``none`` all of data/ (``figures`` after saving every figure into figures/); ``all``
     nothing."""
-    from navlab.core import datafiles
+    from navlab.core import datafiles, textcache
     from navlab.sensors import files as sensor_files, registry
     data = run_dir / DATA_DIR
     if keep == "all" or not data.is_dir():
@@ -167,3 +167,4 @@ def tidy_run(run_dir: Path, keep: str) -> None:
         p = find_file_ci(data, name)
         if p is not None:
             p.unlink()
+    textcache.remove(data)                     # the cache of the text files just deleted

@@ -18,6 +18,7 @@ Single-column files read as 1-D arrays ``(N,)``, multi-column files as ``(N, k)`
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,7 +26,8 @@ import numpy as np
 
 from navlab.core.errors import DataFileError, num
 from navlab.core.staging import checkpoint, fsync_dir, write_temp  # noqa: F401 (fsync_dir: API)
-from navlab.core.textcodec import _line_of_row, format_matrix_buffer, parse_matrix
+from navlab.core import textcache
+from navlab.core.textcodec import _line_of_row, check_complete, format_matrix_buffer, parse_matrix
 from navlab.core.textcodec import format_matrix  # noqa: F401  (part of this module's API)
 from navlab.core.workdir import find_file_ci
 
@@ -335,14 +337,34 @@ def read_matrix(path, ncols: int | None = None, *, finite: bool = True,
     (True, True)
     """
     path = Path(path)
+    m = textcache.lookup(path, ncols, finite, complete)
+    if m is None:
+        m = _read_text_matrix(path, ncols, finite, complete)
+    return m[:, 0] if m.shape[1] == 1 else m
+
+
+def _read_text_matrix(path: Path, ncols, finite, complete) -> np.ndarray:
+    """Parse the text file ``path`` (read_matrix's checks) and write its cache entry."""
     try:
+        read_ns = time.time_ns()
+        st = os.stat(path)
         data = path.read_bytes()
     except FileNotFoundError:
         raise DataFileError("file not found", file=path) from None
     except OSError as exc:
         raise DataFileError(f"cannot read the file: {exc.strerror}", file=path) from None
     m = parse_matrix(data, path, ncols, finite, complete=complete)
-    return m[:, 0] if m.shape[1] == 1 else m
+    if st.st_size >= textcache.MIN_BYTES:
+        textcache.remember(path, st, read_ns, data, m, complete or _is_complete(data))
+    return m
+
+
+def _is_complete(data: bytes) -> bool:
+    try:
+        check_complete(data)
+    except DataFileError:
+        return False
+    return True
 
 
 def _check_increasing(t: np.ndarray, path) -> None:

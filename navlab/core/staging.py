@@ -8,7 +8,8 @@ results store) is written completely into a hidden sibling ``.<name>.tmp-<tag>``
 1. the caller writes everything into ``stage.path``; files that belong beside the folder (the
    simulator's ``<sensor>_sim_quality.txt`` in the working directory) go to ``stage.outside(dest)``;
 2. ``commit(marker)``: the entries of the old folder that the new run did not write are carried over
-   (hard links, or copies where the file system has none) when ``carry_over`` is set; the marker
+   (hard links, or copies where the file system has none) when ``carry_over`` is set (not the
+   text cache ``.navlab-cache``: its entries describe the old files, navlab.core.textcache); the marker
    ``navlab_run.json`` (which run the folder holds) is written last, so a staged folder with a
    marker is complete;
 3. the swap: one ``renameat2(RENAME_EXCHANGE)`` on Linux (the old and the new folder trade places
@@ -44,6 +45,7 @@ import uuid
 from pathlib import Path
 
 from navlab.core.errors import NavlabError
+from navlab.core.textcache import CACHE_DIR
 
 __all__ = ["MARKER", "atomic_write", "write_temp", "open_temp", "replace_folder", "Stage", "recover",
            "read_marker", "drop_marker", "new_run_id", "checkpoint", "copy_file", "fsync_dir"]
@@ -448,8 +450,8 @@ def _carry(old: Path, new: Path, owned: set, rel: str = "") -> list[str]:
     have = {e.lower() for e in os.listdir(new)}
     for entry in sorted(os.scandir(old), key=lambda e: e.name):
         name, r = entry.name, rel + entry.name
-        if _is_temp_name(name) or (not rel and name in (MARKER, _PENDING)):
-            continue
+        if _is_temp_name(name) or (not rel and name in (MARKER, _PENDING)) or name == CACHE_DIR:
+            continue                           # the text cache belongs to the old folder's files
         dst = new / name
         if entry.is_dir(follow_symlinks=False):
             if r.lower() in owned:

@@ -34,6 +34,7 @@ import numpy as np
 
 from navlab.core import geo
 from navlab.core.workdir import data_dir, find_file_ci
+from navlab.plot import reduce
 from navlab.plot.lazy import LazySensors
 from navlab.sensors import registry
 
@@ -79,10 +80,16 @@ class State:
     v_EB_B: np.ndarray | None = None
     _unwrapped: dict = field(default_factory=dict, repr=False, compare=False)
 
-    @cached_property
-    def lat_long(self):
-        """(lat, long) [rad]."""
-        return geo.n_E2lat_long(self.n_E)
+    def __len__(self) -> int:
+        return len(self.tv)
+
+    def rows(self, s0: int, s1: int, fields=STATE_FIELDS) -> "State":
+        """Samples ``s0 .. s1-1`` of this state (copies; the pages of a memory-mapped history
+        are handed back, :func:`navlab.plot.reduce.read_rows`); only ``fields`` (the others
+        None)."""
+        vals = {f: (None if f not in fields or getattr(self, f) is None
+                    else reduce.read_rows(getattr(self, f), s0, s1)) for f in STATE_FIELDS}
+        return State(reduce.read_rows(self.tv, s0, s1), **vals)
 
     def unwrapped(self, name: str) -> np.ndarray:
         """The angle history ``name`` (roll, pitch, yaw) [rad] unwrapped (computed once)."""
@@ -112,6 +119,36 @@ class State:
         ip = geo.Interpolator(t, self.tv)
         vals = {f: (self.interp_field(f, ip) if f in fields else None) for f in STATE_FIELDS}
         return State(t, **vals)
+
+
+def state_at_long(st: State, t, fields) -> dict:
+    """``fields`` of a long State interpolated linearly to the times ``t``, reading only the
+    samples around each time (:class:`navlab.plot.reduce.Bracket`; angles through the pair of
+    samples unwrapped, then wrapped to (-pi, pi]; n-vectors renormalised): name -> array or
+    None."""
+    bracket = reduce.Bracket(t, st.tv)
+    out = {}
+    for f in fields:
+        a = getattr(st, f)
+        if a is None:
+            out[f] = None
+            continue
+        v = bracket(lambda s0, s1, a=a: reduce.read_rows(a, s0, s1), angle=f in _ANGLES)
+        if f in _ANGLES:
+            v = geo.wrap_pi(v)
+        elif f == "n_E":
+            v /= np.linalg.norm(v, axis=1, keepdims=True)
+        out[f] = v
+    return out
+
+
+def interp_state(st: State, t, fields) -> dict:
+    """``fields`` of ``st`` at the times ``t`` (:func:`state_at_long` when ``st`` is long):
+    name -> array or None."""
+    if len(st) > reduce.CHUNK_ROWS:
+        return state_at_long(st, t, fields)
+    ip = geo.Interpolator(np.asarray(t, dtype=float), st.tv)
+    return {f: st.interp_field(f, ip) for f in fields}
 
 
 #: sim-store names of the truth (docs/simulator.md) -> State fields
@@ -237,13 +274,41 @@ class PlotData:
         NaN outside its span; each field is computed once and kept (only ``fields`` now)."""
         entry = self._cache.setdefault(("at", src, times), {})
         st = self.state(src)
-        if "_ip" not in entry:
+        if "_tv" not in entry:
             entry["_tv"] = self.times(times)
-            entry["_ip"] = geo.Interpolator(entry["_tv"], st.tv)
-        for f in fields:
-            if f not in entry:
+        todo = [f for f in fields if f not in entry]
+        if todo and len(st) > reduce.CHUNK_ROWS:
+            entry.update(state_at_long(st, entry["_tv"], todo))       # only the samples needed
+        elif todo:
+            if "_ip" not in entry:
+                entry["_ip"] = geo.Interpolator(entry["_tv"], st.tv)
+            for f in todo:
                 entry[f] = st.interp_field(f, entry["_ip"])
         return State(entry["_tv"], **{f: entry.get(f) for f in STATE_FIELDS})
+
+    def state_envelopes(self, src: str, key: str, fn: Callable, ncols: int, fields,
+                        overlap: int = 0) -> list:
+        """The drawn points of ``fn`` of the State of ``src`` (one
+        :class:`navlab.plot.reduce.Envelope` per column), computed once.
+
+        ``fn(state) -> (x (m,), Y (m, ncols))`` is evaluated on the whole State when it has at
+        most ``reduce.CHUNK_ROWS`` samples, else block by block on copies of ``fields``
+        (``overlap`` samples before each block are included and their rows dropped, for
+        quantities that look at the sample before)."""
+        def compute():
+            st = self.state(src)
+            n = len(st)
+            if n <= reduce.CHUNK_ROWS:
+                x, Y = fn(st)
+                return reduce.reduce_rows(n, lambda s0, s1: (x, Y), ncols)
+
+            def rows(s0, s1):
+                a = max(0, s0 - overlap)
+                x, Y = fn(st.rows(a, s1, fields))
+                x = [v[s0 - a:] for v in x] if isinstance(x, (list, tuple)) else x[s0 - a:]
+                return x, np.asarray(Y)[s0 - a:]
+            return reduce.reduce_rows(n, rows, ncols)
+        return self.cached(("envelopes", src, key), compute)
 
     def meas_tv(self, sensor: str) -> np.ndarray:
         """Time vector [s] of a sensor's D.2 files (only that file is parsed when needed)."""
@@ -485,6 +550,18 @@ class PlotData:
         if name not in vals:
             return None
         return np.asarray(m.tv, dtype=float), np.asarray(vals[name], dtype=float)
+
+
+def meas_part(data, sensor: str):
+    """(tv, values) of a measurement of ``sensor`` as :meth:`PlotData.meas_values`, reading
+    only its own file when the sensor's files are not loaded yet (an IMU part: ``gyro`` or
+    ``acc``, one of the IMU's two 100 Hz files)."""
+    imu = registry.imu()
+    if sensor in imu.parts and isinstance(data.meas, LazySensors) and imu.name in data.meas \
+            and not data.meas.is_loaded(imu.name):
+        got = data.meas.values(imu.name, imu.parts[sensor][1])
+        return None if got is None else (got[0], np.asarray(got[1], dtype=float))
+    return data.meas_values(sensor)
 
 
 class _Keys:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from navlab.plot.reduce import envelope
 from navlab.plot.style import MAX_DRAWN_POINTS, style
 from navlab.core.stochastic import rms  # noqa: F401  (the guide's "std", re-exported)
 
@@ -52,14 +53,26 @@ def plot_line(ax, t, y, role: str, label: str | None = None, *, with_std: bool =
     y = np.asarray(y, dtype=float) * scale
     if t.size == 0:
         return None
+    return plot_envelope(ax, envelope(t, y), role, label, with_std=with_std, unit=unit, **kw)
+
+
+def plot_envelope(ax, env, role: str, label: str | None = None, *, with_std: bool = False,
+                  unit: str = "", **kw):
+    """Draw a series reduced for drawing (:class:`navlab.plot.reduce.Envelope`, drawing units)
+    on ``ax`` in the colour of ``role``, as :func:`plot_line` draws a series held in memory.
+
+    With ``with_std`` the legend label ends with the guide's "std" of the full series.  Returns
+    the Line2D (or None when the series is empty).
+    """
+    if env.n == 0:
+        return None
     st = style(role)
     text = st.label if label is None else label
     if with_std:
-        text = f"{text}, std {rms(y):.3g} {unit}".rstrip()
-    idx = decimate_indices(y)
+        text = f"{text}, std {env.rms:.3g} {unit}".rstrip()
     args = st.kwargs()
     args.update(kw)
-    (line,) = ax.plot(t[idx], y[idx], label=text, **args)
+    (line,) = ax.plot(env.x, env.y, label=text, **args)
     return line
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from navlab.core import geo
-from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec
-from navlab.plot.draw import finish_axes, plot_band, plot_line
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, meas_part
+from navlab.plot import reduce
+from navlab.plot.draw import finish_axes, plot_band, plot_envelope, plot_line
 from navlab.plot.figures_kf import state_std, true_bias
 from navlab.plot.registry import FigureList
 from navlab.sensors import registry
@@ -97,8 +98,7 @@ def bias_error(data, sensor: str, src: str):
     """Bias estimate of ``src`` minus the simulated bias (interpolated to KF_tv), (N, k) SI
     (cmps wrapped to (-pi, pi]); computed once."""
     def compute():
-        tb = true_bias(data, sensor)
-        err = data.bias(sensor, src) - geo.interp(data.times("KF"), tb[0], tb[1])
+        err = data.bias(sensor, src) - true_bias(data, sensor).at(data.times("KF"))
         return geo.wrap_pi(err) if bias_spec(sensor).unit == "rad" else err
     return data.cached(("bias_err", sensor, src), compute)
 
@@ -195,6 +195,55 @@ def _measurement_error(data, sensor: str):
     return None if r is None else (tv, r)
 
 
+def _imu_error_rows(data, sensor: str, scale: float):
+    """(n, columns, rows) of :func:`measurement_error` of an IMU part (``gyro``/``acc``) times ``scale``
+    for :func:`navlab.plot.reduce.reduce_rows`, block by block (the true increments read from
+    the memory-mapped sim store a block at a time), or None."""
+    imu_def = registry.imu()
+    m = meas_part(data, sensor)
+    if m is None:
+        return None
+    tv, vals = m
+    vals = vals.reshape(len(tv), -1)
+    for name in imu_def.parts[sensor][2]:
+        if data.sim_has(name) and len(data.sim[name]) == len(tv):
+            tru = data.sim[name]
+            break
+    else:
+        return None
+
+    def rows(s0, s1):
+        if s0 == 0:
+            h = np.diff(tv[:s1], prepend=tv[0] - (tv[1] - tv[0] if len(tv) > 1 else 1.0))
+        else:
+            h = np.diff(tv[s0 - 1:s1])
+        err = (vals[s0:s1] - reduce.read_rows(tru, s0, s1).reshape(s1 - s0, -1)) / h[:, None]
+        return tv[s0:s1], err * scale
+    return len(tv), vals.shape[1], rows
+
+
+def measurement_error_lines(data, sensor: str, scale: float) -> list | None:
+    """The drawn points (one :class:`navlab.plot.reduce.Envelope` per axis, with the std of
+    every sample) of :func:`measurement_error` times ``scale``, computed once; a long IMU
+    history block by block (never the whole error history in memory).  None without data."""
+    def compute():
+        imu = registry.imu()
+        if sensor in imu.parts and data.meas_count(imu.name) > reduce.CHUNK_ROWS:
+            made = _imu_error_rows(data, sensor, scale)
+            if made is None:
+                return None
+            n, k, rows = made
+            return reduce.reduce_rows(n, rows, k)
+        me = measurement_error(data, sensor)
+        if me is None:
+            return None
+        tv, err = me
+        err = np.asarray(err, dtype=float).reshape(len(tv), -1)
+        return reduce.reduce_rows(len(tv), lambda s0, s1: (tv[s0:s1], err[s0:s1] * scale),
+                                  err.shape[1])
+    return data.cached(("meas_err_lines", sensor, scale), compute)
+
+
 def _true_err_figure(figs, sensor: str, number: int):
     spec = bias_spec(sensor)
 
@@ -202,16 +251,17 @@ def _true_err_figure(figs, sensor: str, number: int):
                  lambda d: measurement_error_available(d, sensor))
     def draw(data, fig):
         """Measured minus true (blue) with the simulated bias part (black) when stored."""
-        tv, err = measurement_error(data, sensor)
+        lines = measurement_error_lines(data, sensor, spec.display_scale)
         tb = true_bias(data, sensor)
-        n = err.shape[1]
+        tb_lines = None if tb is None else tb.lines(data, sensor, spec.display_scale)
+        n = len(lines)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         for j, ax in enumerate(axs):
-            plot_line(ax, tv, err[:, j], "meas", "measured - true", with_std=True, unit=spec.display_unit,
-                      scale=spec.display_scale)
-            if tb is not None and tb[1].shape[1] > j:
-                plot_line(ax, tb[0], tb[1][:, j], "true", "true bias part", with_std=True,
-                          unit=spec.display_unit, scale=spec.display_scale)
+            plot_envelope(ax, lines[j], "meas", "measured - true", with_std=True,
+                          unit=spec.display_unit)
+            if tb_lines is not None and len(tb_lines) > j:
+                plot_envelope(ax, tb_lines[j], "true", "true bias part", with_std=True,
+                              unit=spec.display_unit)
             finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
                         xlabel="time [s]" if j == n - 1 else None)
         fig.suptitle(f"Fig. {number}: {sensor} total measurement error (simulated)")

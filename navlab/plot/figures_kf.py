@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec
-from navlab.plot.draw import finish_axes, plot_band, plot_line
+from navlab.plot import reduce
+from navlab.plot.draw import finish_axes, plot_band, plot_envelope, plot_line
 from navlab.plot.registry import FigureList
 from navlab.sensors import registry
 
@@ -93,11 +94,41 @@ def innov_figures() -> dict:
     return {m.name: m.innov_figure for m in registry.measurements() if m.innov_figure}
 
 
+class TrueBias:
+    """The simulated colored error of a sensor, read block by block (the IMU's is at 100 Hz):
+    ``tv`` (N,) [s] (memory-mapped), ``ncols``; ``read(s0, s1)`` its rows ``s0 .. s1-1``
+    (SI): the Markov bias plus the random constant."""
+
+    def __init__(self, tv, bias, const):
+        self.tv, self._bias, self._const = tv, bias, const
+        self.ncols = int(np.prod(bias.shape[1:], dtype=int))
+
+    def __len__(self) -> int:
+        return len(self.tv)
+
+    def read(self, s0: int, s1: int) -> np.ndarray:
+        """Rows ``s0 .. s1-1`` (SI)."""
+        b = reduce.read_rows(self._bias, s0, s1).reshape(s1 - s0, -1)
+        return b if self._const is None else b + self._const
+
+    def lines(self, data, sensor: str, scale: float) -> list:
+        """The drawn points of each axis times ``scale`` (Envelopes), computed once."""
+        def rows(s0, s1):
+            return reduce.read_rows(self.tv, s0, s1), self.read(s0, s1) * scale
+        return data.cached(("true_bias_lines", sensor, scale),
+                           lambda: reduce.reduce_rows(len(self), rows, self.ncols))
+
+    def at(self, t) -> np.ndarray:
+        """The bias (M, k) SI interpolated linearly to the increasing times ``t`` (NaN
+        outside)."""
+        return reduce.Bracket(t, self.tv)(self.read)
+
+
 def true_bias(data, sensor: str):
-    """(tv, bias (N, k) SI) of the simulated colored error of ``sensor`` from the sim store
-    (docs/simulator.md): the Markov bias ``sav_<state>`` at ``<sensor>_tv`` (``IMU_tv`` for
+    """The simulated colored error of ``sensor`` from the sim store (docs/simulator.md), a
+    :class:`TrueBias`: the Markov bias ``sav_<state>`` at ``<sensor>_tv`` (``IMU_tv`` for
     gyro/acc) plus the random constant ``<state without _bias>_const`` when stored; None when
-    the sim store has no such bias.  Computed once."""
+    the sim store has no such bias."""
     return data.cached(("true_bias", sensor), lambda: _true_bias(data, sensor))
 
 
@@ -107,11 +138,10 @@ def _true_bias(data, sensor: str):
     tv = data.sim_get(spec.sim_tv)
     if b is None or tv is None or len(tv) != len(b):
         return None
-    b = np.asarray(b, dtype=float).reshape(len(b), -1)
     const = data.sim_get(spec.const_name)
     if const is not None:
-        b = b + np.asarray(const, dtype=float).reshape(1, -1)
-    return np.asarray(tv, dtype=float), b
+        const = np.asarray(const, dtype=float).reshape(1, -1)
+    return TrueBias(tv, b, const)
 
 
 def _bias_available(sensor):
@@ -124,9 +154,10 @@ def _draw_bias(data, fig, sensor: str):
     axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
     tv = data.est_get("KF_tv")
     tb = true_bias(data, sensor)
+    tb_lines = None if tb is None else tb.lines(data, sensor, spec.display_scale)
     for j, ax in enumerate(axs):
-        if tb is not None:
-            plot_line(ax, tb[0], tb[1][:, j], "true", scale=spec.display_scale)
+        if tb_lines is not None:
+            plot_envelope(ax, tb_lines[j], "true")
         for src in data.sources:
             b = data.bias(sensor, src)
             if b is None:

@@ -72,3 +72,31 @@ class LazySensors(MutableMapping):
             from navlab.sensors import registry
             self._tv[sensor] = read_tv(find_file_ci(self.data_dir, registry.get(sensor).files[0]))
         return self._tv[sensor]
+
+    def values(self, sensor, stem):
+        """(tv [s], values) of one measurement file of ``sensor`` (``stem``: its file's stem, e.g.
+        ``sav_delta_theta_gyro_m``), read with the checks of the full read (its row count and
+        physical range, :mod:`navlab.core.datafiles`) but not kept: a figure of one part of a
+        24 h IMU holds that part only.  None when the sensor has no such file."""
+        if sensor in self._data:
+            m = self._data[sensor]
+            return (np.asarray(m.tv, dtype=float), m.values[stem]) if stem in m.values else None
+        if sensor not in self._names or self.data_dir is None:
+            raise KeyError(sensor)
+        from navlab.core import datafiles
+        from navlab.core.errors import DataFileError
+        from navlab.sensors import registry
+        from navlab.sensors.files import sensor_limits
+        defn = registry.get(sensor)
+        _, meas = defn.files
+        name, k = next(((n, k) for n, k in meas if Path(n).stem == stem), (None, None))
+        path = None if name is None else find_file_ci(self.data_dir, name)
+        if path is None:
+            return None
+        tv = self.tv(sensor)
+        m = datafiles.read_matrix(path, k)
+        if m.shape[0] != tv.size:
+            raise DataFileError(f"{path.name} has {m.shape[0]} rows but the time vector has "
+                                f"{tv.size}", file=path)
+        datafiles.check_limit(m, tv, path, sensor_limits(sensor).get(name))
+        return tv, m

@@ -10,7 +10,7 @@ workdir-2003: Trajrate.m, Appendix E values) and the guide's sensor set (IMU 100
 depth 1 Hz, compass 2 Hz, posm every 5 s), then runs each step as its own process under
 ``/usr/bin/time -v`` and prints its wall time and peak resident memory (whole process, start-up
 included): ``navlab-sim``, ``navlab-est`` (filter + smoother), ``navlab-plot --save DIR --all``
-(each figure's time from the figures' file times) and ``navlab-export --format txt sbet csv
+(each figure's time from the figures' file times, printed) and ``navlab-export --format txt sbet csv
 geojson kml mat``.  ``--threads 1`` runs them with one BLAS/numba thread
 (OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1).  The numba
 cache is warm when a step is run a second time (run the script twice, or once with
@@ -57,7 +57,8 @@ def make_workdir(wd: Path, hours: float) -> Path:
 
 
 def timed(cmd: list[str], env: dict) -> dict:
-    """Run ``cmd`` under /usr/bin/time -v: wall [s], peak RSS [MB], exit code."""
+    """Run ``cmd`` under /usr/bin/time -v: wall [s], peak RSS [MB], exit code, start time."""
+    started = time.time()
     t0 = time.perf_counter()
     p = subprocess.run(["/usr/bin/time", "-v"] + cmd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -68,17 +69,18 @@ def timed(cmd: list[str], env: dict) -> dict:
         wall = sum(v * 60 ** i for i, v in enumerate(reversed(parts)))
     if p.returncode != 0:
         print(p.stdout[-2000:], p.stderr[-4000:], file=sys.stderr)
+    cpu = sum(float(x) for x in re.findall(r"(?:User|System) time \(seconds\): ([\d.]+)", p.stderr))
     return {"wall": wall, "rss_MB": int(m.group(1)) / 1024 if m else float("nan"),
-            "rc": p.returncode}
+            "rc": p.returncode, "started": started, "cpu": cpu}
 
 
-def figure_times(folder: Path) -> tuple[int, float]:
-    """Number of figures and the longest time between two consecutive figure files [s]."""
-    files = sorted(folder.glob("fig*"), key=lambda p: p.stat().st_mtime)
-    if len(files) < 2:
-        return len(files), float("nan")
-    t = [p.stat().st_mtime for p in files]
-    return len(files), max(b - a for a, b in zip(t, t[1:]))
+def figure_times(folder: Path, started: float) -> dict[str, float]:
+    """Each figure's time [s] from the figure files' modification times: a figure's file is
+    written when it is done, so its time is the gap to the file before it; the first figure's
+    gap also holds the process start-up (``started``: its wall-clock start) and loading."""
+    files = sorted(folder.glob("fig*"), key=lambda p: p.stat().st_mtime_ns)
+    t = [started] + [p.stat().st_mtime_ns / 1e9 for p in files]
+    return {p.name.split("_")[0][3:]: b - a for p, a, b in zip(files, t, t[1:])}
 
 
 def du(path: Path) -> float:
@@ -100,7 +102,8 @@ def main(argv=None) -> int:
     bindir = Path(sys.executable).parent
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
           f"{time.strftime('%Y-%m-%d %H:%M %Z')}")
-    print(f"{'hours':>6} {'threads':>7} {'step':>7} {'wall s':>8} {'peak MB':>8}  notes")
+    print(f"{'hours':>6} {'threads':>7} {'step':>7} {'wall s':>8} {'CPU s':>7} {'peak MB':>8}  "
+          "notes")
     try:
         for hours in a.hours:
             wd = make_workdir(root / f"wd-{hours:g}h", hours)
@@ -124,16 +127,24 @@ def main(argv=None) -> int:
                             shutil.rmtree(figs, ignore_errors=True)
                             r = timed([str(bindir / "navlab-plot"), "-C", str(wd), "--save",
                                        str(figs), "--all"], env)
-                            nf, worst = figure_times(figs)
-                            note = f"{nf} figures, slowest {worst:.2f} s"
+                            ft = figure_times(figs, r["started"])
+                            first = next(iter(ft), None)
+                            rest = {k: v for k, v in ft.items() if k != first}
+                            worst = max(rest, key=rest.get) if rest else None
+                            note = (f"{len(ft)} figures; start-up + fig {first} "
+                                    f"{ft.get(first, float('nan')):.2f} s; slowest other: fig "
+                                    f"{worst} {rest.get(worst, float('nan')):.2f} s\n"
+                                    "        per figure [s]: "
+                                    + " ".join(f"{k}:{v:.2f}" for k, v in ft.items()))
                         elif step == "export":
                             r = timed([str(bindir / "navlab-export"), "-C", str(wd), "-q",
                                        "--format", "txt", "sbet", "csv", "geojson", "kml",
                                        "mat"], env)
                         if r["rc"]:
                             note += f" EXIT {r['rc']}"
-                    print(f"{hours:6g} {threads:>7} {step:>7} {r['wall']:8.2f} "
-                          f"{r['rss_MB']:8.0f}  {note}", flush=True)
+                    print(f"{hours:6g} {threads:>7} {step:>7} {r['wall']:8.2f} {r['cpu']:7.2f} "
+                          f"{r['rss_MB']:8.0f}  {note}  (load {os.getloadavg()[0]:.1f})",
+                          flush=True)
     finally:
         if not a.keep and a.root is None:
             shutil.rmtree(root, ignore_errors=True)

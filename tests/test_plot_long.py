@@ -184,12 +184,12 @@ def test_sparse_interpolation_equals_the_interpolator(tmp_path_factory, n, m, ch
     q = np.sort(np.concatenate([rng.uniform(tv[0] - 1, tv[-1] + 1, m),
                                 tv[rng.integers(0, n, m // 3 + 1)], [tv[0], tv[-1]]]))
     bracket = reduce.Bracket(q, tv_m, chunk_rows=chunk)
-    assert all(r1 - r0 <= chunk + 1 for r0, r1, *_ in bracket.blocks)
-    got = bracket(lambda s0, s1: reduce.read_rows(y_m, s0, s1))
+    assert all(np.ptp(idx) <= chunk + 1 for idx, *_ in bracket.blocks)
+    got = bracket(lambda idx: reduce.take_rows(y_m, idx))
     want = geo.Interpolator(q, tv)(y)
     assert got.tobytes() == want.tobytes()
     ang = rng.uniform(-np.pi, np.pi, n) + np.cumsum(rng.normal(0, 0.5, n))
-    a = geo.wrap_pi(bracket(lambda s0, s1: ang[s0:s1], angle=True))
+    a = geo.wrap_pi(bracket(lambda idx: ang[idx], angle=True))
     b = geo.wrap_pi(geo.Interpolator(q, tv)(np.unwrap(ang)))
     assert np.nanmax(np.abs(geo.wrap_pi(a - b)), initial=0.0) < 1e-12
     assert np.array_equal(np.isnan(a), np.isnan(b))

@@ -133,7 +133,7 @@ def state_at_long(st: State, t, fields) -> dict:
         if a is None:
             out[f] = None
             continue
-        v = bracket(lambda s0, s1, a=a: reduce.read_rows(a, s0, s1), angle=f in _ANGLES)
+        v = bracket(lambda idx, a=a: reduce.take_rows(a, idx), angle=f in _ANGLES)
         if f in _ANGLES:
             v = geo.wrap_pi(v)
         elif f == "n_E":

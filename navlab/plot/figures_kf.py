@@ -111,6 +111,11 @@ class TrueBias:
         b = reduce.read_rows(self._bias, s0, s1).reshape(s1 - s0, -1)
         return b if self._const is None else b + self._const
 
+    def take(self, idx) -> np.ndarray:
+        """The rows ``idx`` (SI)."""
+        b = reduce.take_rows(self._bias, idx).reshape(len(idx), -1)
+        return b if self._const is None else b + self._const
+
     def lines(self, data, sensor: str, scale: float) -> list:
         """The drawn points of each axis times ``scale`` (Envelopes), computed once."""
         def rows(s0, s1):
@@ -121,7 +126,7 @@ class TrueBias:
     def at(self, t) -> np.ndarray:
         """The bias (M, k) SI interpolated linearly to the increasing times ``t`` (NaN
         outside)."""
-        return reduce.Bracket(t, self.tv)(self.read)
+        return reduce.Bracket(t, self.tv)(self.take)
 
 
 def true_bias(data, sensor: str):

@@ -310,23 +310,22 @@ class Bracket:
             inside = (j >= 0) & (x <= last)
             j = np.clip(j, 0, n - 1)
             i1 = np.minimum(j + 1, n - 1)
-            r0, r1 = int(j.min()), int(i1.max()) + 1
-            t_blk = read_rows(tv, r0, r1)
-            tj, t1 = t_blk[j - r0], t_blk[i1 - r0]
+            both = take_rows(tv, np.concatenate([j, i1]))
+            tj, t1 = both[:j.size], both[j.size:]
             exact = (tj == x) | (j + 1 >= n)
             i1 = np.where(exact, j, i1)
             with np.errstate(invalid="ignore", divide="ignore"):
                 w = np.where(exact, 0.0, (x - tj) / np.where(exact, 1.0, t1 - tj))
-            self.blocks.append((r0, r1, j - r0, i1 - r0, w, inside))
+            self.blocks.append((np.concatenate([j, i1]), w, inside))
 
-    def __call__(self, read: Callable, angle: bool = False) -> np.ndarray:
-        """The history ``read`` at the query times.
+    def __call__(self, take: Callable, angle: bool = False) -> np.ndarray:
+        """The history ``take`` at the query times.
 
         Parameters
         ----------
-        read : callable
-            ``read(s0, s1) -> (s1-s0, ...)`` the samples ``s0 .. s1-1`` (e.g.
-            ``lambda s0, s1: read_rows(a, s0, s1)``).
+        take : callable
+            ``take(idx) -> (len(idx), ...)`` the samples at the indices ``idx`` (e.g.
+            ``lambda idx: take_rows(a, idx)``).
         angle : bool
             The samples are angles [rad]: the second sample of each pair is first moved by whole
             turns to within pi of the first (the history unwrapped locally); wrap the result.
@@ -337,9 +336,9 @@ class Bracket:
             ``(M,) + samples.shape[1:]``.
         """
         parts = []
-        for r0, r1, k0, k1, w, inside in self.blocks:
-            blk = np.asarray(read(r0, r1), dtype=float)
-            y0, y1 = blk[k0], blk[k1]
+        for idx, w, inside in self.blocks:
+            both = np.asarray(take(idx), dtype=float)
+            y0, y1 = both[:w.size], both[w.size:]
             if angle:
                 y1 = _unwrap_pair(y0, y1)
             wb = w.reshape((-1,) + (1,) * (y0.ndim - 1))
@@ -347,6 +346,28 @@ class Bracket:
             out[~inside] = np.nan
             parts.append(out)
         if not parts:
-            tail = np.asarray(read(0, min(self.n, 1)), dtype=float).shape[1:]
+            tail = np.asarray(take(np.zeros(min(self.n, 1), np.int64)), dtype=float).shape[1:]
             return np.full((self.size,) + tail, np.nan)
         return np.concatenate(parts)
+
+
+def take_rows(a, idx) -> np.ndarray:
+    """The rows ``idx`` of ``a`` as a new float64 array; the pages of a memory-mapped ``a`` are
+    handed back after (:func:`release_rows`).
+
+    Parameters
+    ----------
+    a : array_like
+        A history, time along axis 0.
+    idx : (M,) ndarray of int
+        Row indices.
+
+    Returns
+    -------
+    ndarray
+        ``a[idx]``, float64.
+    """
+    out = np.asarray(a[idx], dtype=float)
+    if len(idx):
+        release_rows(a, int(np.min(idx)), int(np.max(idx)) + 1)
+    return out

@@ -6,9 +6,11 @@ needs ``omg_LB_B_a`` (rad/s): the average angular rate of B relative to L, decom
 Zero for both means: attitude follows L, velocity constant seen from B.
 
 ``load_trajrate(workdir)`` finds the description in the working directory; ``evaluate_trajrate``
-calls it for every step and returns (N, 3) arrays, turning any problem (an exception in the user's
-function, a wrong shape, a NaN) into one NavlabError naming the file, the line and the time t.
-See docs/trajrate.md.
+evaluates it for every step and returns (N, 3) arrays, turning any problem (an exception in the
+user's function, a wrong shape, a NaN) into one NavlabError naming the file, the line and the time
+t.  A Trajrate.m, and a trajrate.py inside a small pure subset of Python, are evaluated for many
+steps at once (:mod:`navlab.simulator.lanes`), bit for bit the per-step results; anything the
+lanes cannot reproduce is evaluated step by step.  See docs/trajrate.md.
 """
 
 from __future__ import annotations
@@ -43,12 +45,15 @@ class TrajrateFunc:
     kind : 'python', 'matlab' or 'callable'.
     description : one line for the run log, e.g. ``trajrate.py (Trajrate.m also present: ignored)``.
     map_error : for 'matlab', maps an exception of ``func`` to a NavlabError naming the .m line.
+    lanes : the lane evaluator (t (n,), h) -> (omg (n, 3), vd (n, 3)) of ``func`` (None: step by
+        step only); it raises :class:`navlab.simulator.lanes.Fallback` where it cannot.
     """
     func: Callable
     path: Path | None
     kind: str
     description: str
     map_error: Callable | None = None
+    lanes: Callable | None = None
 
     def __call__(self, t: float, h: float) -> tuple[np.ndarray, np.ndarray]:
         """One step: (omg_LB_B_a (3,) rad/s, v_EB_B_d_a (3,) m/s^2), validated like a run."""
@@ -89,7 +94,8 @@ def load_trajrate_py(path: str | os.PathLike) -> TrajrateFunc:
                           "(omg_LB_B_a, v_EB_B_d_a)", file=path)
     if not callable(func):
         raise ConfigError("'trajrate' in trajrate.py is not a function", file=path)
-    return TrajrateFunc(func, path, "python", path.name)
+    from navlab.simulator.pyvector import python_lanes
+    return TrajrateFunc(func, path, "python", path.name, lanes=python_lanes(func, source, path))
 
 
 def load_trajrate(workdir: str | os.PathLike) -> TrajrateFunc:
@@ -108,9 +114,10 @@ def load_trajrate(workdir: str | os.PathLike) -> TrajrateFunc:
             tf.description = f"{py.name} ({m.name} is also present and is ignored)"
         return tf
     if m is not None:
+        from navlab.simulator.matlab.vector import MatlabLanes
         mf = load_matlab(m)
         return TrajrateFunc(mf.raw, m, "matlab", f"{m.name} (legacy Matlab, compiled by navlab)",
-                            mf.map_error)
+                            mf.map_error, MatlabLanes(mf.program, mf.compiler))
     raise ConfigError(
         f"no trajectory description in {workdir}: create {PY_NAME} with "
         "'def trajrate(t, h):' returning (omg_LB_B_a, v_EB_B_d_a) (rad/s and m/s^2, in B), or copy "
@@ -219,8 +226,14 @@ def _check_finite(tf: TrajrateFunc, arr: np.ndarray, name: str, t: list, h: list
     return arr
 
 
+#: chunks shorter than this are evaluated step by step (the lanes cost ~0.1 ms per chunk)
+LANES_MIN_STEPS = 64
+#: steps of every chunk whose lane results are compared with a per-step call, bit for bit
+CHECK_STEPS = 8
+
+
 def evaluate_trajrate(func, t, h) -> tuple[np.ndarray, np.ndarray]:
-    """Call the trajectory function for every step.
+    """Evaluate the trajectory function for every step.
 
     Parameters
     ----------
@@ -235,13 +248,52 @@ def evaluate_trajrate(func, t, h) -> tuple[np.ndarray, np.ndarray]:
 
     Each result must be a 3-vector (shape (3,), (3, 1) or a list/tuple of 3) of finite numbers;
     an exception in the function, a wrong shape or a NaN is one NavlabError naming the file (and
-    line), the time t and the problem.
+    line), the time t and the problem.  A function with a lane evaluator (``func.lanes``) is
+    evaluated for all steps at once, with the same results bit for bit (a few steps of every
+    call are compared with per-step calls); where the lanes cannot, step by step.
     """
     tf = func if isinstance(func, TrajrateFunc) else TrajrateFunc(
         func, None, "callable", getattr(func, "__name__", "trajrate"))
     t_arr = np.asarray(t, dtype=float).reshape(-1)
-    tl = t_arr.tolist()
-    hl = np.broadcast_to(np.asarray(h, dtype=float), t_arr.shape).tolist()
+    h_arr = np.broadcast_to(np.asarray(h, dtype=float), t_arr.shape)
+    if tf.lanes is not None and len(t_arr) >= LANES_MIN_STEPS:
+        res = _by_lanes(tf, t_arr, h if np.ndim(h) == 0 else h_arr)
+        if res is not None:
+            return tuple(_check_finite(tf, arr, name, t_arr, h_arr)
+                         for arr, name in zip(res, OUTPUT_NAMES))
+    return _step_by_step(tf, t_arr.tolist(), h_arr.tolist())
+
+
+def _by_lanes(tf: TrajrateFunc, t: np.ndarray, h):
+    """The lane evaluation of all steps, checked at CHECK_STEPS steps against the per-step
+    call; None where the lanes cannot (Fallback), or when a per-step call of the checked steps
+    fails (the step-by-step evaluation then reports it).  A check that disagrees is a bug in
+    navlab: a warning, and this function is evaluated step by step from then on."""
+    from navlab.simulator.lanes import Fallback
+    try:
+        omg, vd = tf.lanes(t, h)
+    except Fallback:
+        return None
+    k = np.unique(np.linspace(0, len(t) - 1, CHECK_STEPS).round().astype(np.int64))
+    hk = np.broadcast_to(np.asarray(h, dtype=float), t.shape)[k]
+    try:
+        ref = _step_by_step(tf, t[k].tolist(), hk.tolist())
+    except Exception:  # noqa: BLE001 - the step-by-step evaluation reports it
+        return None
+    for got, want, name in zip((omg, vd), ref, OUTPUT_NAMES):
+        if not np.array_equal(got[k].view(np.uint64), np.ascontiguousarray(want).view(np.uint64)):
+            from navlab.core.errors import warn
+            tf.lanes = None
+            warn(f"{_where(tf)}: the evaluation of {name} for many steps at once differs from "
+                 "the per-step call (a navlab bug, please report it); evaluating step by step",
+                 file=tf.path)
+            return None
+    return omg, vd
+
+
+def _step_by_step(tf: TrajrateFunc, tl: list, hl: list) -> tuple[np.ndarray, np.ndarray]:
+    """The function called once per step at the times ``tl`` with the steps ``hl`` (lists of
+    floats [s]): checked (N, 3) arrays (evaluate_trajrate's errors)."""
     f = tf.func
     omg, vd = [], []
     add_o, add_v = omg.append, vd.append

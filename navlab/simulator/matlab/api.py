@@ -34,6 +34,8 @@ class MatlabFunction:
     linemap: list
     codename: str
     outputs: tuple
+    program: object = None          # the parsed Program (for the lane evaluator)
+    compiler: object = None         # its _Compiler after generate() (variables, kinds, outputs)
 
     def __call__(self, t, h):
         try:
@@ -85,7 +87,7 @@ def compile_matlab(text: str, filename: str = "<string>", *, workspace: bool = F
     ns = comp.ns
     exec(compile(source, codename, "exec"), ns)
     fn = ns["_matlab_fn"]
-    return MatlabFunction(str(filename), source, fn, linemap, codename, comp.outputs)
+    return MatlabFunction(str(filename), source, fn, linemap, codename, comp.outputs, prog, comp)
 
 
 def read_m_file(path: str | os.PathLike) -> str:

@@ -3,18 +3,25 @@
 Usage::
 
     python benchmarks/long_missions.py [--hours 0.25 1 4 24] [--threads default 1]
-        [--root DIR] [--steps sim est plot export] [--keep]
+        [--root DIR] [--steps sim est plot export] [--keep] [--repeat N] [--baseline SRC]
 
 For each length it makes a working directory with the guide's example (tests/data/legacy
 workdir-2003: Trajrate.m, Appendix E values) and the guide's sensor set (IMU 100 Hz, DVL 1 Hz,
-depth 1 Hz, compass 2 Hz, posm every 5 s), then runs each step as its own process under
+depth 1 Hz, compass 2 Hz, posm every 5 s; the initial pitch set to -6.5534 deg, the mean of the
+guide's 7 deg/s pitch oscillation with the opposite sign, so that the vehicle oscillates about a
+level path instead of climbing 0.5 m/s: a day of the guide's trajectory would end 40 km above
+the sea, beyond the depth file's physical range), then runs each step as its own process under
 ``/usr/bin/time -v`` and prints its wall time and peak resident memory (whole process, start-up
 included): ``navlab-sim``, ``navlab-est`` (filter + smoother), ``navlab-plot --save DIR --all``
 (each figure's time from the figures' file times) and ``navlab-export --format txt sbet csv
 geojson kml mat``.  ``--threads 1`` runs them with one BLAS/numba thread
 (OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 NUMBA_NUM_THREADS=1 MKL_NUM_THREADS=1).  The numba
-cache is warm when a step is run a second time (run the script twice, or once with
-``--repeat 2``: the figures of the last repetition are printed).
+cache is warm when a step is run a second time: ``--warmup 1`` runs each step once before it is
+measured; ``--repeat N`` measures it N times and prints the median (and each run).
+
+``--baseline SRC`` runs every step also with the navlab source tree SRC (e.g. ``git archive
+3f695df | tar -x -C SRC``; run once before to fill its numba cache), alternating new and
+baseline, and prints both medians and the median of the pairwise ratios new / baseline.
 """
 
 from __future__ import annotations
@@ -37,7 +44,12 @@ ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "NUMBA_NUM_TH
 KEYS = (("Simulator.ini", "h", 0.01), ("Simulator.ini", "skip_simulation_plot", 1),
         ("IMU_sim.ini", "h_IMU", 0.01), ("DVL_sim.ini", "h_DVL", 1),
         ("depthm_sim.ini", "h_depthm", 1), ("cmps_sim.ini", "h_cmps", 0.5),
-        ("posm_sim.ini", "h_posm", 5), ("Estimator.ini", "skip_estimation_plot", 1))
+        ("posm_sim.ini", "h_posm", 5), ("Estimator.ini", "skip_estimation_plot", 1),
+        ("Simulator.ini", "pitch_deg", -7.0 / (0.17 * 2 * 3.141592653589793)))
+#: run a command of a navlab source tree given as the first argument (the --baseline)
+BASELINE = ("import sys; sys.path.insert(0, sys.argv.pop(1)); import navlab.cli as c; "
+            "name = sys.argv.pop(1); sys.argv[0] = 'navlab-' + name; "
+            "sys.exit(getattr(c, 'main_' + name)())")
 
 
 def make_workdir(wd: Path, hours: float) -> Path:
@@ -68,6 +80,21 @@ def timed(cmd: list[str], env: dict) -> dict:
             "rc": p.returncode}
 
 
+def command(step: str, wd: Path, bindir: Path, baseline: Path | None) -> list[str]:
+    """The process of one step (``navlab-<step> ...``, or the baseline tree's)."""
+    args = {"sim": ["-q", "--no-plot"], "est": ["-q", "--no-plot"],
+            "plot": ["--save", str(wd / "figs"), "--all"],
+            "export": ["-q", "--format", "txt", "sbet", "csv", "geojson", "kml", "mat"]}[step]
+    head = [str(bindir / f"navlab-{step}")] if baseline is None else \
+        [str(bindir / "python"), "-c", BASELINE, str(baseline), step]
+    return head + ["-C", str(wd)] + args
+
+
+def median(values: list) -> float:
+    v = sorted(values)
+    return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+
+
 def figure_times(folder: Path) -> tuple[int, float]:
     """Number of figures and the longest time between two consecutive figure files [s]."""
     files = sorted(folder.glob("fig*"), key=lambda p: p.stat().st_mtime)
@@ -82,21 +109,57 @@ def du(path: Path) -> float:
     return sum(p.stat().st_size for p in path.rglob("*") if p.is_file()) / 1e9
 
 
+def notes(step: str, wd: Path, r: dict) -> str:
+    """What a step's row says besides time and memory."""
+    note = ""
+    if step == "sim":
+        note = f"data/ {du(wd / 'data'):.2f} GB"
+    elif step == "est":
+        note = f"store est {du(wd / 'data' / 'results' / 'est'):.2f} GB"
+    elif step == "plot":
+        nf, worst = figure_times(wd / "figs")
+        note = f"{nf} figures, slowest {worst:.2f} s"
+    if r["rc"]:
+        note += f" EXIT {r['rc']}"
+    return note
+
+
+def report(hours, threads, step, runs: dict, ab: bool) -> None:
+    """One row: the last run (one repetition) or the medians; with a baseline its medians and
+    the median of the pairwise wall ratios.  Load averages at the end of the row."""
+    new = runs["new"]
+    wall = median([r["wall"] for r in new]) if len(new) > 1 else new[-1]["wall"]
+    rss = median([r["rss_MB"] for r in new]) if len(new) > 1 else new[-1]["rss_MB"]
+    line = f"{hours:6g} {threads:>7} {step:>7} {wall:8.2f} {rss:8.0f}  {new[-1]['note']}"
+    if ab:
+        base = runs["base"]
+        ratio = median([n["wall"] / b["wall"] for n, b in zip(new, base)])
+        line += (f"  | {median([r['wall'] for r in base]):.2f} s, "
+                 f"{median([r['rss_MB'] for r in base]):.0f} MB, ratio {ratio:.2f}")
+    if len(new) > 1:
+        line += f"  (median of {len(new)}: " + ", ".join(f"{r['wall']:.2f}" for r in new) + ")"
+    print(line + f"  load {os.getloadavg()[0]:.1f}", flush=True)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, nargs="+", default=[0.25, 1, 4, 24])
     ap.add_argument("--threads", nargs="+", default=["default", "1"])
     ap.add_argument("--steps", nargs="+", default=["sim", "est", "plot", "export"])
     ap.add_argument("--root", type=Path, default=None)
-    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=1, help="measured runs per step (median)")
+    ap.add_argument("--warmup", type=int, default=0, help="unmeasured runs per step before")
     ap.add_argument("--keep", action="store_true", help="keep the working directories")
+    ap.add_argument("--baseline", type=Path, default=None,
+                    help="a navlab source tree to compare with (A/B, alternating)")
     a = ap.parse_args(argv)
     root = a.root or Path(tempfile.mkdtemp(prefix="navlab-long-"))
     root.mkdir(parents=True, exist_ok=True)
     bindir = Path(sys.executable).parent
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}; "
           f"{time.strftime('%Y-%m-%d %H:%M %Z')}")
-    print(f"{'hours':>6} {'threads':>7} {'step':>7} {'wall s':>8} {'peak MB':>8}  notes")
+    print(f"{'hours':>6} {'threads':>7} {'step':>7} {'wall s':>8} {'peak MB':>8}  notes"
+          + ("  | baseline wall s, peak MB, median ratio of pairs new/base" if a.baseline else ""))
     try:
         for hours in a.hours:
             wd = make_workdir(root / f"wd-{hours:g}h", hours)
@@ -105,31 +168,17 @@ def main(argv=None) -> int:
                 if threads == "1":
                     env.update(ONE_THREAD)
                 for step in a.steps:
-                    for _ in range(a.repeat):
-                        note = ""
-                        if step == "sim":
-                            r = timed([str(bindir / "navlab-sim"), "-C", str(wd), "-q",
-                                       "--no-plot"], env)
-                            note = f"data/ {du(wd / 'data'):.2f} GB"
-                        elif step == "est":
-                            r = timed([str(bindir / "navlab-est"), "-C", str(wd), "-q",
-                                       "--no-plot"], env)
-                            note = f"store est {du(wd / 'data' / 'results' / 'est'):.2f} GB"
-                        elif step == "plot":
-                            figs = wd / "figs"
-                            shutil.rmtree(figs, ignore_errors=True)
-                            r = timed([str(bindir / "navlab-plot"), "-C", str(wd), "--save",
-                                       str(figs), "--all"], env)
-                            nf, worst = figure_times(figs)
-                            note = f"{nf} figures, slowest {worst:.2f} s"
-                        elif step == "export":
-                            r = timed([str(bindir / "navlab-export"), "-C", str(wd), "-q",
-                                       "--format", "txt", "sbet", "csv", "geojson", "kml",
-                                       "mat"], env)
-                        if r["rc"]:
-                            note += f" EXIT {r['rc']}"
-                    print(f"{hours:6g} {threads:>7} {step:>7} {r['wall']:8.2f} "
-                          f"{r['rss_MB']:8.0f}  {note}", flush=True)
+                    runs = {"new": [], "base": []}
+                    for k in range(a.warmup + a.repeat):
+                        for who in (("new", "base") if a.baseline else ("new",)):
+                            if step == "plot":
+                                shutil.rmtree(wd / "figs", ignore_errors=True)
+                            r = timed(command(step, wd, bindir, a.baseline if who == "base"
+                                              else None), env)
+                            r["note"] = notes(step, wd, r)
+                            if k >= a.warmup:
+                                runs[who].append(r)
+                    report(hours, threads, step, runs, a.baseline is not None)
     finally:
         if not a.keep and a.root is None:
             shutil.rmtree(root, ignore_errors=True)

@@ -6,6 +6,11 @@ into a temporary file beside its target.  :class:`OutputGroup` collects finished
 small files written whole) and replaces all their targets at the end, or none when anything
 failed: the all-or-nothing rule of :func:`navlab.core.datafiles.write_many`, for files that never
 exist whole in memory.  Text written in pieces is byte for byte the text of the whole array.
+
+Every block appended is handed to the disk at once (:func:`start_writeback`: Linux's
+``sync_file_range``, which starts the write-out without waiting for it), so the disk writes while
+the next block is computed and the one ``fsync`` per file at the end waits only for the last
+blocks; durability is still that fsync's, before anything is renamed.
 """
 
 from __future__ import annotations
@@ -19,7 +24,45 @@ from navlab.core.datafiles import _prepare_and_write, _target
 from navlab.core.staging import checkpoint, fsync_dir, open_temp
 from navlab.core.textcodec import format_matrix_buffer
 
-__all__ = ["TextStream", "NpyStream", "OutputGroup", "DiscardOnError"]
+__all__ = ["TextStream", "NpyStream", "OutputGroup", "DiscardOnError", "start_writeback"]
+
+_SYNC_FILE_RANGE_WRITE = 2
+_sync_file_range = None
+
+
+def _writeback_call():
+    """libc's sync_file_range (Linux), or False where there is none."""
+    global _sync_file_range
+    if _sync_file_range is None:
+        _sync_file_range = False
+        try:
+            import ctypes
+            f = ctypes.CDLL(None, use_errno=True).sync_file_range
+            f.argtypes = [ctypes.c_int, ctypes.c_int64, ctypes.c_int64, ctypes.c_uint]
+            f.restype = ctypes.c_int
+            _sync_file_range = f
+        except (OSError, AttributeError):
+            pass
+    return _sync_file_range
+
+
+def start_writeback(fh, offset: int, nbytes: int) -> None:
+    """Start writing ``nbytes`` of the open file ``fh`` from ``offset`` to the disk, without
+    waiting (the data are flushed from Python's buffer first).  A hint: nothing happens where
+    the system has no such call, and an fsync is still needed for durability.
+
+    Parameters
+    ----------
+    fh : binary file object
+        Open for writing.
+    offset, nbytes : int
+        The byte range just written.
+    """
+    f = _writeback_call()
+    if not f or nbytes <= 0:
+        return
+    fh.flush()
+    f(fh.fileno(), offset, nbytes, _SYNC_FILE_RANGE_WRITE)    # errors ignored: only a hint
 
 
 class DiscardOnError:
@@ -49,6 +92,7 @@ class TextStream:
         self.target = _target(path)
         self._fh, self.temp = open_temp(self.target)
         self.rows = 0
+        self.bytes = 0
 
     def append(self, rows) -> None:
         """Append rows to the file.
@@ -60,7 +104,9 @@ class TextStream:
         """
         a = np.asarray(rows, dtype=float)
         if a.shape[0]:
-            self._fh.write(format_matrix_buffer(a))
+            n = self._fh.write(format_matrix_buffer(a))
+            start_writeback(self._fh, self.bytes, n)
+            self.bytes += n
         self.rows += a.shape[0]
 
     def finish(self) -> tuple[Path, Path]:
@@ -99,6 +145,7 @@ class NpyStream:
         np.lib.format.write_array_header_2_0(
             self._fh, {"descr": np.lib.format.dtype_to_descr(self.dtype),
                        "fortran_order": False, "shape": self.shape})
+        self.bytes = self._fh.tell()
 
     def append(self, rows) -> None:
         """Append rows (the next rows of the array, in order).
@@ -113,7 +160,9 @@ class NpyStream:
         if a.shape[1:] != self.shape[1:] or self.rows + a.shape[0] > self.shape[0]:
             raise ValueError(f"{self.path.name}: block of shape {a.shape} does not continue "
                              f"an array of shape {self.shape} at row {self.rows}")
-        self._fh.write(a.data)
+        n = self._fh.write(a.data)
+        start_writeback(self._fh, self.bytes, n)
+        self.bytes += n
         self.rows += a.shape[0]
 
     def finish(self) -> Path:

@@ -45,6 +45,13 @@ _CMPOPS = {ast.Eq: operator.eq, ast.NotEq: operator.ne, ast.Lt: operator.lt,
            ast.LtE: operator.le, ast.Gt: operator.gt, ast.GtE: operator.ge}
 _BUILTINS = {getattr(builtins, n) for n in ("abs", "min", "max", "float", "int", "round", "sum",
                                             "len", "tuple", "list", "range", "pow", "bool")}
+#: functions that return a float for float arguments (or raise)
+_FLOAT_FUNCS = [getattr(math, n) for n in (
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh",
+    "acosh", "atanh", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "sqrt", "cbrt",
+    "pow", "hypot", "degrees", "radians", "fabs", "fmod", "copysign", "erf", "erfc", "gamma",
+    "lgamma", "remainder") if hasattr(math, n)] + [abs, float, min, max, operator.mod,
+                                                    operator.floordiv]
 _FUTURE_FLAGS = 0
 for _f in __future__.all_feature_names:
     _FUTURE_FLAGS |= getattr(__future__, _f).compiler_flag
@@ -133,6 +140,10 @@ def _per_lane(f, args, n: int | None):
     the results (Python numbers, all of one type)."""
     if n is None:
         return f(*[_as_python(a) for a in args])
+    if any(f is g for g in _FLOAT_FUNCS) and all(
+            x.dtype == np.float64 if is_lane(x) else type(x) is float for x in args):
+        cols = [a.tolist() if is_lane(a) else repeat(a, n) for a in args]
+        return np.fromiter(map(f, *cols), np.float64, n)       # floats in, a float out
     cols = []
     for a in args:
         if is_lane(a):

@@ -199,6 +199,35 @@ def _skip_normals(rng: np.random.Generator, rows: int) -> None:
         rng.standard_normal((min(_SKIP_ROWS, rows - i), 3))
 
 
+class _Skipper:
+    """The four generators of an IMUStream's (M, 3) blocks of normals: copies of ``g`` skipped
+    ahead by 0, M, 2M and 3M rows, computed in a daemon thread (:meth:`result` waits)."""
+
+    def __init__(self, g: np.random.Generator, M: int):
+        import threading
+        self._out, self._err = None, None
+        self._thread = threading.Thread(target=self._run, args=(g, M), daemon=True,
+                                        name="navlab-imu-skip")
+        self._thread.start()
+
+    def _run(self, g, M):
+        try:
+            out = []
+            for i in range(4):
+                out.append(_copy_rng(g))
+                if i < 3:
+                    _skip_normals(g, M)
+            self._out = out
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller of result()
+            self._err = exc
+
+    def result(self) -> list:
+        self._thread.join()
+        if self._err is not None:
+            raise self._err
+        return self._out
+
+
 def _copy_rng(rng: np.random.Generator) -> np.random.Generator:
     bg = type(rng.bit_generator)()
     bg.state = rng.bit_generator.state
@@ -225,8 +254,9 @@ class IMUStream:
     The random numbers are those of :func:`simulate_imu` for the whole run, in its draw order
     (constants, Markov normals gyro then acc, white normals gyro then acc, M x 3 each): at the
     start the generator is copied and skipped ahead to where each of the four (M, 3) blocks
-    begins (drawing and dropping the normals before it), so each block is then drawn piece by
-    piece from its own copy.  A run simulated in pieces is bit for bit the run simulated at
+    begins (drawing and dropping the normals before it, in a background thread: numpy draws
+    without the GIL, so the skipping overlaps the trajectory's first pieces; the first
+    :meth:`piece` waits for it), so each block is then drawn piece by piece from its own copy.  A run simulated in pieces is bit for bit the run simulated at
     once, whatever the pieces (numpy fills arrays of normals in order).
 
     Parameters
@@ -245,13 +275,8 @@ class IMUStream:
         self.c_a = rng.standard_normal(3) * p.std_Df_acc_const
         self.R_SB_g = misalignment_R_SB(self.mis_g)
         self.R_SB_a = misalignment_R_SB(self.mis_a)
-        streams = []
-        g = _copy_rng(rng)
-        for i in range(4):
-            streams.append(_copy_rng(g))
-            if i < 3:
-                _skip_normals(g, self.M)
-        self._nb_g, self._nb_a, self._nw_g, self._nw_a = streams
+        self._streams = None
+        self._skipper = _Skipper(_copy_rng(rng), self.M)
         self.done = 0
         self._tv_prev = None
         self._x_g = None
@@ -276,10 +301,9 @@ class IMUStream:
         if self.done + m > self.M:
             raise ValueError(f"IMUStream: {self.done + m} samples asked of a run of {self.M}")
         p = self.p
-        nb_g = self._nb_g.standard_normal((m, 3))
-        nb_a = self._nb_a.standard_normal((m, 3))
-        nw_g = self._nw_g.standard_normal((m, 3))
-        nw_a = self._nw_a.standard_normal((m, 3))
+        if self._streams is None:
+            self._streams = self._skipper.result()
+        nb_g, nb_a, nw_g, nw_a = (g.standard_normal((m, 3)) for g in self._streams)
         if m == 0:
             z = np.zeros((0, 3))
             return IMUPiece(z, z, z, z, z, z)

@@ -1,5 +1,6 @@
 """Where the simulator's pieces go: the data files and the results store (written while the next
-piece is computed), and optionally memory (the whole run, for short runs and the tests).
+piece is computed, by two threads: the truth, and the IMU with the step histories), and
+optionally memory (the whole run, for short runs and the tests).
 
 The truth and IMU histories written piece by piece are listed in :data:`TRUTH_UNITS` and
 :data:`IMU_UNITS` (docs/simulator.md, results store ``sim``).
@@ -13,7 +14,7 @@ import numpy as np
 
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
-from navlab.simulator.stream import PieceSink, WriterThread, truth_rows
+from navlab.simulator.stream import Piece, PieceSink, WriterThread, truth_rows
 from navlab.simulator.trajectory import Trajectory
 
 __all__ = ["TRUTH_UNITS", "IMU_UNITS", "IMU_MEASUREMENTS", "RunSink"]
@@ -68,7 +69,7 @@ class RunSink(PieceSink):
         self._w = None
         if group is None:
             return
-        self._w = WriterThread()
+        self._w = (WriterThread(), WriterThread())          # the truth; the IMU and the steps
         self._truth = {name: group.text(ddir / name) for name, _ in truth_rows_names()}
         self._store = {}
         for name, (_, unit, shape) in TRUTH_UNITS.items():
@@ -85,23 +86,33 @@ class RunSink(PieceSink):
                 shape = (M,) if name == "IMU_tv" else (M, 3)
                 self._store[name] = store.stream(name, shape, unit)
 
-    def piece(self, traj: Trajectory, rows: int, imu) -> None:
-        if imu is not None and len(imu.tv):
-            _check_imu_piece(imu)
-        if self.keep:
-            self._keep(traj, rows, imu)
+    def piece(self, p: Piece) -> None:
+        if self.keep or self._w is None:
+            traj, imu = p.truth(), p.imu()
+            if imu is not None and len(imu.tv):
+                _check_imu_piece(imu)
+            if self.keep:
+                self._keep(traj, p.rows, imu)
         if self._w is not None:
-            self._w.submit(lambda: self._write(traj, rows, imu))
+            self._w[0].submit(lambda: self._write_truth(p))
+            self._w[1].submit(lambda: self._write_imu(p))
 
-    def _write(self, traj, rows, imu) -> None:
+    def _write_truth(self, p: Piece) -> None:
+        traj, rows = p.truth(), p.rows
         for name, table in truth_rows(traj, rows):
             self._truth[name].append(table)
         for name, (f, _, _) in TRUTH_UNITS.items():
             self._store[name].append(getattr(traj, f)[:rows])
+
+    def _write_imu(self, p: Piece) -> None:
+        traj = p.traj
         steps = len(traj.t) - 1
         for name, (f, _, _) in STEP_UNITS.items():
             self._store[name].append(getattr(traj, f)[:steps])
+        imu = p.imu()
         if imu is not None and len(imu.tv):
+            if not self.keep:
+                _check_imu_piece(imu)
             self._imu["tv"].append(imu.tv)
             for attr in IMU_MEASUREMENTS.values():
                 self._imu[attr].append(getattr(imu.sim, attr))
@@ -123,14 +134,18 @@ class RunSink(PieceSink):
 
     def close(self) -> None:
         if self._w is not None:
-            self._w.shutdown()
+            try:
+                self._w[0].shutdown()
+            finally:
+                self._w[1].shutdown()
 
     def abort(self) -> None:
         if self._w is not None:
-            try:
-                self._w.shutdown()
-            except BaseException:  # noqa: BLE001 - the first error is the one reported
-                pass
+            for w in self._w:
+                try:
+                    w.shutdown()
+                except BaseException:  # noqa: BLE001 - the first error is the one reported
+                    pass
 
     def trajectory(self) -> Trajectory:
         """The whole run kept in memory (``keep``)."""

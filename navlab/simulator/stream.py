@@ -5,10 +5,13 @@ fewer when simulator.ini's ``max_memory_MB`` is small): the trajectory function,
 trajectory integration (:func:`navlab.simulator.trajectory.integrate_piece`, which continues the
 state bit for bit), the true IMU increments and the IMU's errors
 (:class:`navlab.simulator.sensors.IMUStream`, the random numbers of the whole run in the order of
-earlier versions).  Each piece's rows go to the IMU and truth data files and to the results
-store ``sim`` (:mod:`navlab.core.streams`, :class:`navlab.core.results.StoreWriter`) in a writer
-thread while the next piece is computed; the aiding sensors (a few measurements per second) keep
-the truth at their own steps and are simulated at the end.  Every file replaces its old version
+earlier versions).  The main thread evaluates the trajectory function and integrates; each
+:class:`Piece` is then finished and written by two writer threads while the next one is
+computed (:class:`navlab.simulator.sinks.RunSink`): one derives the angles and writes the truth
+files and truth histories, the other simulates the IMU's errors and writes its files and
+histories (:mod:`navlab.core.streams`, :class:`navlab.core.results.StoreWriter`); the aiding
+sensors (a few measurements per second) keep the truth at their own steps and are simulated at
+the end.  Every file replaces its old version
 only when the whole run succeeded.  Memory: two pieces and the aiding sensors' rows, whatever
 the run's length.
 """
@@ -26,9 +29,9 @@ from navlab.core.errors import ConfigError
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
 from navlab.simulator.trajectory import (Trajectory, TrajectoryCarry, check_rates,
-                                         initial_frames, integrate_piece)
+                                         complete_angles, initial_frames, integrate_piece)
 
-__all__ = ["piece_steps", "imu_multiple", "RunGrid", "PieceSink", "simulate_pieces",
+__all__ = ["piece_steps", "imu_multiple", "RunGrid", "Piece", "PieceSink", "simulate_pieces",
            "BYTES_PER_STEP", "MAX_PIECE_STEPS", "TRAJRATE_CALL_STEPS"]
 
 #: steps per call of the trajectory function (calls start at multiples of this, as before)
@@ -83,14 +86,48 @@ class RunGrid:
         return self.t0 + self.h * np.asarray(k, dtype=np.int64).astype(float)
 
 
-class PieceSink:
-    """Where the pieces go (the base keeps nothing): ``piece(traj, rows, imu)`` per piece with
-    the piece's Trajectory, the number of its epoch rows that are new (all but the last, except
-    in the run's last piece) and the IMU's :class:`IMUOut` (None without IMU); ``close()`` at
-    the end (waits for pending writes)."""
+class Piece:
+    """One piece of the run as integrated: its Trajectory ``traj`` (angles not yet derived),
+    the number of its epoch rows that are new (``rows``: all but the last, except in the run's
+    last piece), its first step ``a``.  :meth:`truth` and :meth:`imu` finish it (each once, in
+    whichever thread calls it first; the pieces must be finished in order)."""
 
-    def piece(self, traj: Trajectory, rows: int, imu) -> None:
-        pass
+    def __init__(self, traj: Trajectory, rows: int, a: int, imu, gathered: "Gathered"):
+        self.traj, self.rows, self.a = traj, rows, a
+        self._imu, self._gathered = imu, gathered
+        self._truth_done = False
+        self._imu_out = None
+
+    def truth(self) -> Trajectory:
+        """The Trajectory with its angles, its rows at the aiding sensors' steps gathered."""
+        if not self._truth_done:
+            complete_angles(self.traj)
+            self._gathered.take(self.traj, self.a, self.rows)
+            self._truth_done = True
+        return self.traj
+
+    def imu(self):
+        """The IMU over the piece (:class:`IMUOut`, its errors simulated), or None."""
+        if self._imu is None or self._imu_out is not None:
+            return self._imu_out
+        m, stream = self._imu
+        traj = self.traj
+        n = len(traj.t) - 1
+        M_p = min(n // m, stream.M - stream.done)
+        dth = traj.delta_theta[:M_p * m].reshape(M_p, m, 3).sum(axis=1)
+        dv = traj.delta_v[:M_p * m].reshape(M_p, m, 3).sum(axis=1)
+        tv = traj.t[m::m][:M_p]
+        self._imu_out = IMUOut(tv, dth, dv, stream.piece(tv, dth, dv))
+        return self._imu_out
+
+
+class PieceSink:
+    """Where the pieces go: ``piece(p)`` per :class:`Piece` (the base finishes it and keeps
+    nothing); ``close()`` at the end (waits for pending work)."""
+
+    def piece(self, p: Piece) -> None:
+        p.truth()
+        p.imu()
 
     def close(self) -> None:
         pass
@@ -179,18 +216,8 @@ def simulate_pieces(func, file, init, grid: RunGrid, imu, sink: PieceSink, gathe
     for a in range(0, n, piece):
         b = min(n, a + piece)
         omg, vd = _rates(func, file, grid, a, b)
-        traj = integrate_piece(carry, grid.epochs(a, b), omg, vd, n, grid.step)
-        rows = b - a + (1 if b == n else 0)
-        out = None
-        if imu is not None:
-            m, stream = imu
-            M_p = min((b - a) // m, stream.M - stream.done)
-            dth = traj.delta_theta[:M_p * m].reshape(M_p, m, 3).sum(axis=1)
-            dv = traj.delta_v[:M_p * m].reshape(M_p, m, 3).sum(axis=1)
-            tv = traj.t[m::m][:M_p]
-            out = IMUOut(tv, dth, dv, stream.piece(tv, dth, dv))
-        gathered.take(traj, a, rows)
-        sink.piece(traj, rows, out)
+        traj = integrate_piece(carry, grid.epochs(a, b), omg, vd, n, grid.step, angles=False)
+        sink.piece(Piece(traj, b - a + (1 if b == n else 0), a, imu, gathered))
         if bar is not None:
             bar.update(b - a)
     sink.close()

@@ -44,7 +44,8 @@ from navlab.core.kernels import (expm_skew_jit, mat3mul, normal_gravity_jit, omg
 from navlab.core.earth import OMEGA_IE
 
 __all__ = ["InitialState", "Trajectory", "TrajectoryCarry", "time_grid", "simulate_trajectory",
-           "integrate_piece", "check_rates", "grid_steps", "imu_increments", "initial_frames"]
+           "integrate_piece", "complete_angles", "check_rates", "grid_steps", "imu_increments",
+           "initial_frames"]
 
 # 3-stage Gauss-Legendre (order 6): nodes c, weights b, collocation matrix A.
 _S15 = math.sqrt(15.0)
@@ -330,7 +331,7 @@ class TrajectoryCarry:
 
 
 def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np.ndarray,
-                    n_total: int, h: float) -> Trajectory:
+                    n_total: int, h: float, *, angles: bool = True) -> Trajectory:
     """Integrate the steps ``carry.k .. carry.k + n - 1`` of a run of ``n_total`` steps.
 
     Parameters
@@ -340,6 +341,8 @@ def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np
         [rad/s, m/s^2] (:func:`simulate_trajectory`).
     n_total : the number of steps of the whole run; h : its step [s] (``t_1 - t_0`` of the whole
         run's grid: the difference of a piece's epochs may differ from it in the last bit).
+    angles : False leaves ``n_EB_E``, ``lat``, ``lon``, ``wa``, ``roll``, ``pitch`` and
+        ``yaw_north`` None, for :func:`complete_angles` (in another thread).
 
     Returns
     -------
@@ -347,7 +350,6 @@ def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np
     histories n rows).  Pieces integrated one after the other give bit for bit the histories of
     the whole run integrated at once.
     """
-    from navlab.core import nvector, rotation
     n = len(t) - 1
     R_EL = np.empty((n + 1, 3, 3))
     R_LB = np.empty((n + 1, 3, 3))
@@ -360,15 +362,38 @@ def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np
                R_EL, z, R_LB, v_B, v_L, dtheta, dv, carry.k, n_total)
     carry.R_EL, carry.z, carry.R_LB = R_EL[-1].copy(), float(z[-1]), R_LB[-1].copy()
     carry.v_EB_B, carry.k = v_B[-1].copy(), carry.k + n
-    n_EB_E = np.ascontiguousarray(-R_EL[:, :, 2])
+    traj = Trajectory(t=t, n_EB_E=None, z=z, R_EL=R_EL, R_LB=R_LB, v_EB_B=v_B, v_EB_L=v_L,
+                      omg_LB_B_a=w, v_EB_B_d_a=vd, delta_theta=dtheta, delta_v=dv, lat=None,
+                      lon=None, wa=None, roll=None, pitch=None, yaw_north=None)
+    return complete_angles(traj) if angles else traj
+
+
+def complete_angles(traj: Trajectory) -> Trajectory:
+    """Fill (in place, once) the epoch fields derived from ``R_EL`` and ``R_LB``: ``n_EB_E``,
+    ``lat``, ``lon``, ``wa``, ``roll``, ``pitch``, ``yaw_north`` (yaw in [0, 2 pi)) [rad].
+
+    Parameters
+    ----------
+    traj : Trajectory
+        From :func:`integrate_piece` with ``angles=False`` (or complete: unchanged).
+
+    Returns
+    -------
+    Trajectory
+        ``traj``.
+    """
+    if traj.yaw_north is not None:
+        return traj
+    from navlab.core import nvector, rotation
+    n_EB_E = np.ascontiguousarray(-traj.R_EL[:, :, 2])
     lat, lon = nvector.n_E2lat_long(n_EB_E)
-    wa = np.asarray(nvector.R_EL2n_E_and_wa(R_EL)[1], dtype=float)
-    roll, pitch, yaw = rotation.R_LB_and_wa2rpy_north(R_LB, wa)
-    return Trajectory(t=t, n_EB_E=n_EB_E, z=z, R_EL=R_EL, R_LB=R_LB, v_EB_B=v_B, v_EB_L=v_L,
-                      omg_LB_B_a=w, v_EB_B_d_a=vd, delta_theta=dtheta, delta_v=dv,
-                      lat=np.asarray(lat, float), lon=np.asarray(lon, float), wa=wa,
-                      roll=np.asarray(roll, float), pitch=np.asarray(pitch, float),
-                      yaw_north=np.asarray(rotation.wrap_2pi(yaw), float))
+    wa = np.asarray(nvector.R_EL2n_E_and_wa(traj.R_EL)[1], dtype=float)
+    roll, pitch, yaw = rotation.R_LB_and_wa2rpy_north(traj.R_LB, wa)
+    traj.n_EB_E, traj.lat, traj.lon, traj.wa = n_EB_E, np.asarray(lat, float), \
+        np.asarray(lon, float), wa
+    traj.roll, traj.pitch = np.asarray(roll, float), np.asarray(pitch, float)
+    traj.yaw_north = np.asarray(rotation.wrap_2pi(yaw), float)
+    return traj
 
 
 def imu_increments(traj: Trajectory, h_IMU: float, *, file=None):

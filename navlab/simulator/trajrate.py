@@ -210,12 +210,14 @@ RATE_LIMITS = {
 def _check_finite(tf: TrajrateFunc, arr: np.ndarray, name: str, t: list, h: list) -> np.ndarray:
     """``arr`` (N, 3) if all finite and within RATE_LIMITS, else a NavlabError at the first bad
     row naming the time and the value."""
+    limit, unit, text = RATE_LIMITS[name]
+    if np.isfinite(arr).all() and (arr.size == 0 or np.abs(arr).max() <= limit):
+        return arr                          # the common case, checked over the whole array
     bad = ~np.isfinite(arr).all(axis=1)
     if bad.any():
         k = int(np.argmax(bad))
         raise NavlabError(f"at t = {t[k]:.12g} s, h = {h[k]:.6g} s: {name} is not finite: "
                           f"{arr[k].tolist()}", file=_where(tf))
-    limit, unit, text = RATE_LIMITS[name]
     big = np.abs(arr).max(axis=1) > limit
     if big.any():
         k = int(np.argmax(big))

@@ -68,10 +68,18 @@ def _compare(op, a, b):
     return op(_num(a), _num(b))
 
 
+def _floats(*xs) -> bool:
+    """Every argument a float64 lane array or a Python float: then every scalar function of the
+    runtime (math's, _sign, _floor, _mod, _min2, ...) returns a float on every lane."""
+    return all(x.dtype == np.float64 if is_lane(x) else type(x) is float for x in xs)
+
+
 def _map1(f, x):
     """f per lane (on the Python numbers the per-step code sees)."""
     if not is_lane(x):
         return f(x)
+    if x.dtype == np.float64:
+        return np.fromiter(map(f, x.tolist()), np.float64, len(x))
     return LN.from_list(list(map(f, x.tolist())), True)
 
 
@@ -81,6 +89,8 @@ def _map2(f, a, b):
     n = len(a) if is_lane(a) else len(b)
     la = a.tolist() if is_lane(a) else repeat(a, n)
     lb = b.tolist() if is_lane(b) else repeat(b, n)
+    if _floats(a, b):
+        return np.fromiter(map(f, la, lb), np.float64, n)
     return LN.from_list(list(map(f, la, lb)), True)
 
 

@@ -124,6 +124,18 @@ def int_arith(op, x, y):
     return op(x, y)
 
 
+def number_arith(op, x, y):
+    """``x op y`` for + - * / of numbers or lanes of numbers (one of them a lane array), as
+    Python gives it on each lane; a division by zero anywhere: Fallback."""
+    if op is operator.truediv:
+        if (y == 0).any() if is_lane(y) else y == 0:
+            raise Fallback
+        return op(x, y)
+    if is_int(x) and is_int(y):
+        return int_arith(op, x, y)
+    return op(x, y)
+
+
 def _dtype_of(x):
     if is_lane(x):
         return x.dtype
@@ -205,6 +217,33 @@ class Outputs:
         if not self.filled.all():
             raise Fallback
         return self.arrays
+
+
+class Walker:
+    """What the Matlab and the Python evaluators share: a statement list on lanes, and the
+    guard that turns any error of a chunk into :class:`Fallback` (the per-step path then runs
+    the chunk and reports the error as before).  A subclass defines ``statement(st, lanes,
+    loop) -> lanes that go on``."""
+
+    def block(self, body, lanes: Lanes, loop) -> Lanes:
+        """Run the statements ``body`` on ``lanes``; returns the lanes that go on after it."""
+        for st in body:
+            if lanes.empty:
+                break
+            lanes = self.statement(st, lanes, loop)
+        return lanes
+
+    @staticmethod
+    def guarded(run):
+        """``run()`` with numpy's floating-point warnings off; any error but Fallback raised
+        as Fallback."""
+        with np.errstate(all="ignore"):
+            try:
+                return run()
+            except Fallback:
+                raise
+            except Exception as exc:   # noqa: BLE001 - any error: the per-step path reports it
+                raise Fallback from exc
 
 
 def run_if(clauses, orelse, lanes: Lanes, truth, block, n: int) -> Lanes:

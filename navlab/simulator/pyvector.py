@@ -222,13 +222,7 @@ def _arith(op, a, b):
     if op in (operator.add, operator.sub, operator.mul, operator.truediv):
         x = int(a) if type(a) is bool else a
         y = int(b) if type(b) is bool else b
-        if op is operator.truediv:
-            if (y == 0).any() if is_lane(y) else y == 0:
-                raise Fallback
-            return op(x, y)
-        if LN.is_int(x) and LN.is_int(y):
-            return LN.int_arith(op, x, y)
-        return op(x, y)
+        return LN.number_arith(op, x, y)
     return _per_lane(op, (a, b), len(a) if is_lane(a) else len(b))
 
 
@@ -367,7 +361,7 @@ def _compiled_codes(module_code, code) -> bool:
     return found == 1
 
 
-class PythonLanes:
+class PythonLanes(LN.Walker):
     """``(t, h) -> (omg_LB_B_a (n, 3), v_EB_B_d_a (n, 3))`` of a ``trajrate(t, h)`` inside the
     subset, for n steps (``t`` (n,) [s], ``h`` [s] scalar or (n,)), bit for bit the per-step
     results, or :class:`~navlab.simulator.lanes.Fallback`.
@@ -396,24 +390,15 @@ class PythonLanes:
         h = np.ascontiguousarray(h, dtype=np.float64) if np.ndim(h) else float(h)
         self.scope.write(self.args[0], t, lanes)
         self.scope.write(self.args[1], h, lanes)
-        with np.errstate(all="ignore"):
-            try:
-                rest = self.block(self.node.body, lanes, None)
-                if not rest.empty:
-                    raise Fallback              # the function returns None there
-                return self.out.result()
-            except Fallback:
-                raise
-            except Exception as exc:   # noqa: BLE001 - any error: the per-step path reports it
-                raise Fallback from exc
+        return self.guarded(lambda: self._run(lanes))
+
+    def _run(self, lanes: Lanes):
+        rest = self.block(self.node.body, lanes, None)
+        if not rest.empty:
+            raise Fallback                      # the function returns None there
+        return self.out.result()
 
     # -- statements
-    def block(self, body, lanes: Lanes, loop) -> Lanes:
-        for st in body:
-            if lanes.empty:
-                break
-            lanes = self.statement(st, lanes, loop)
-        return lanes
 
     def statement(self, st, lanes: Lanes, loop) -> Lanes:
         none = Lanes(lanes.n, np.zeros(0, np.int64))

@@ -52,14 +52,7 @@ def _arith(op, a, b):
     """``a op b`` for + - * /, as Python does it on each lane (division by zero: Fallback)."""
     if not is_lane(a) and not is_lane(b):
         return op(a, b)
-    x, y = _num(a), _num(b)
-    if op is operator.truediv:
-        if (y == 0).any() if is_lane(y) else y == 0:
-            raise Fallback
-        return op(x, y)
-    if LN.is_int(x) and LN.is_int(y):
-        return LN.int_arith(op, x, y)
-    return op(x, y)
+    return LN.number_arith(op, _num(a), _num(b))
 
 
 def _compare(op, a, b):
@@ -182,7 +175,7 @@ def _reindex(value, pos):
     return _build(tpl, [LN.take(x, pos) for x in leaves])
 
 
-class MatlabLanes:
+class MatlabLanes(LN.Walker):
     """``(t, h) -> (omg_LB_B_a (n, 3), v_EB_B_d_a (n, 3))`` of a compiled Trajrate.m for n
     steps (``t`` (n,) [s], ``h`` [s] scalar or (n,)), bit for bit the per-step results, or
     :class:`~navlab.simulator.lanes.Fallback`.
@@ -215,23 +208,14 @@ class MatlabLanes:
             self.scope.write(name, value, lanes)
         for name in self.defaults:
             self.scope.write(name, _Z31, lanes)
-        with np.errstate(all="ignore"):
-            try:
-                rest = self.block(self.prog.body, lanes, None)
-                self.out.add(rest, self.final(rest))
-                return self.out.result()
-            except Fallback:
-                raise
-            except Exception as exc:   # noqa: BLE001 - any error: the per-step path reports it
-                raise Fallback from exc
+        return self.guarded(lambda: self._run(lanes))
+
+    def _run(self, lanes: Lanes):
+        rest = self.block(self.prog.body, lanes, None)
+        self.out.add(rest, self.final(rest))
+        return self.out.result()
 
     # -- statements
-    def block(self, body, lanes: Lanes, loop) -> Lanes:
-        for st in body:
-            if lanes.empty:
-                break
-            lanes = self.statement(st, lanes, loop)
-        return lanes
 
     def statement(self, st, lanes: Lanes, loop) -> Lanes:
         if isinstance(st, Assign):

@@ -26,7 +26,8 @@ import math
 import numba
 import numpy as np
 
-from navlab.core.kernels import R2rotvec_jit, expm_skew_jit, omg_EL_L_jit
+from navlab.core.kernels import (R2rotvec_jit, expm_skew_jit, mat3mul, mat3tmul, matvec3,
+                                 mattvec3, omg_EL_L_jit, skew_jit)
 
 __all__ = ["I_DP", "I_DV", "I_EPS", "DP", "DV", "EPS", "N_NAV", "transport_matrix", "wander_and_tanlat", "yaw_pitch_north",
            "dp_xy_from_n_jit", "apply_error_jit", "apply_error_many", "nav_error_many",
@@ -80,7 +81,7 @@ def transport_matrix(R_EL, z, C):
     e = np.zeros(3)
     w = np.zeros(3)
     for j in range(2):
-        e[:] = 0.0
+        e[1 - j] = 0.0
         e[j] = 1.0
         omg_EL_L_jit(R_EL, e, z, w)
         C[0, j] = w[0]
@@ -182,7 +183,8 @@ def dp_xy_from_n_jit(R_EL, z, n_m):
         Horizontal position of ``n_m`` minus the computed one, along L x/y [m] (north/east when
         the wander azimuth is 0).
     """
-    dn = R_EL.T @ n_m
+    dn = np.empty(3)
+    mattvec3(R_EL, n_m, dn)
     s = math.sqrt(dn[0] * dn[0] + dn[1] * dn[1])
     th = math.atan2(s, -dn[2])
     f = th / s if s > 1e-300 else 1.0
@@ -227,15 +229,25 @@ def apply_error_jit(R_EL, z, R_LB, v_L, dx):
     Rr = np.empty((3, 3))
     expm_skew_jit(rho, Rr)
     Re = np.empty((3, 3))
-    expm_skew_jit(dx[I_EPS:I_EPS + 3].copy(), Re)
-    newR = R_EL @ Rr
-    R_EL[:, :] = newR
+    w = np.empty(3)
+    for i in range(3):
+        w[i] = dx[I_EPS + i]
+    expm_skew_jit(w, Re)
+    T = np.empty((3, 3))
+    mat3mul(R_EL, Rr, T)
+    M = np.empty((3, 3))
+    mat3tmul(Rr, Re, M)
+    for i in range(3):
+        for j in range(3):
+            R_EL[i, j] = T[i, j]
+    mat3mul(M, R_LB, T)
+    for i in range(3):
+        for j in range(3):
+            R_LB[i, j] = T[i, j]
     z[0] += dx[2]
-    M = Rr.T @ Re
-    newB = M @ R_LB
-    R_LB[:, :] = newB
-    vv = Rr.T @ (v_L + dx[I_DV:I_DV + 3])
-    v_L[:] = vv
+    for i in range(3):
+        w[i] = v_L[i] + dx[I_DV + i]
+    mattvec3(Rr, w, v_L)
 
 
 @jit
@@ -266,15 +278,12 @@ def apply_error_many(R_EL, z, R_LB, v_L, dx):
     B1 = R_LB.copy()
     v1 = v_L.copy()
     zz = np.zeros(1)
+    d = np.empty(N_NAV)
     for k in range(N):
         zz[0] = z1[k]
-        Ra = R1[k].copy()
-        Ba = B1[k].copy()
-        va = v1[k].copy()
-        apply_error_jit(Ra, zz, Ba, va, dx[k].copy())
-        R1[k] = Ra
-        B1[k] = Ba
-        v1[k] = va
+        for i in range(N_NAV):
+            d[i] = dx[k, i]
+        apply_error_jit(R1[k], zz, B1[k], v1[k], d)
         z1[k] = zz[0]
     return R1, z1, B1, v1
 
@@ -330,15 +339,33 @@ def nav_error_many(R_EL_c, z_c, R_LB_c, v_L_c, n_E_t, z_t, R_EB_t, v_E_t):
     N = R_EL_c.shape[0]
     out = np.zeros((N, 9))
     r = np.zeros(3)
+    t = np.empty(3)
+    u = np.empty(3)
+    R_EB_c = np.empty((3, 3))
+    M1 = np.empty((3, 3))
+    M2 = np.empty((3, 3))
+    M = np.empty((3, 3))
     for k in range(N):
         R = R_EL_c[k]
-        out[k, 0:2] = dp_xy_from_n_jit(R, z_c[k], n_E_t[k])
+        dp = dp_xy_from_n_jit(R, z_c[k], n_E_t[k])
+        out[k, 0] = dp[0]
+        out[k, 1] = dp[1]
         out[k, 2] = z_t[k] - z_c[k]
-        R_EB_c = R @ R_LB_c[k]
-        out[k, 3:6] = R.T @ (v_E_t[k] - R @ v_L_c[k])
-        M = R.T @ R_EB_t[k] @ R_EB_c.T @ R
+        mat3mul(R, R_LB_c[k], R_EB_c)
+        matvec3(R, v_L_c[k], t)                 # dv = R^T (v_E_t - R v_L_c)
+        for i in range(3):
+            t[i] = v_E_t[k, i] - t[i]
+        mattvec3(R, t, u)
+        mat3tmul(R, R_EB_t[k], M1)              # M = R^T R_EB_t R_EB_c^T R
+        for i in range(3):
+            for j in range(3):
+                M2[i, j] = (M1[i, 0] * R_EB_c[j, 0] + M1[i, 1] * R_EB_c[j, 1]
+                            + M1[i, 2] * R_EB_c[j, 2])
+        mat3mul(M2, R, M)
         R2rotvec_jit(M, r)
-        out[k, I_EPS:I_EPS + 3] = r
+        for i in range(3):
+            out[k, I_DV + i] = u[i]
+            out[k, I_EPS + i] = r[i]
     return out
 
 
@@ -392,8 +419,10 @@ def left_jacobian_so3_jit(phi, J):
         a = math.sqrt(a2)
         c1 = (1.0 - math.cos(a)) / a2
         c2 = (a - math.sin(a)) / (a2 * a)
-    S = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
-    S2 = S @ S
+    S = np.empty((3, 3))
+    skew_jit(phi, S)
+    S2 = np.empty((3, 3))
+    mat3mul(S, S, S2)
     for i in range(3):
         for j in range(3):
             J[i, j] = (1.0 if i == j else 0.0) + c1 * S[i, j] + c2 * S2[i, j]

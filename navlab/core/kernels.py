@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 from navlab.core.earth import (GAMMA_E, OMEGA_IE, SOMIGLIANA_K, WGS84_A, WGS84_E2, WGS84_F,
                           WGS84_M)
@@ -656,3 +657,96 @@ def chol_solve_rows_jit(L, X):
         d = 1.0 / L[r, r]
         for j in range(c):
             X[r, j] *= d
+
+
+#: cyclic Jacobi sweeps of :func:`pinv_sym_jit` at most (it converges quadratically: a few
+#: sweeps for n = 22)
+_MAX_SWEEPS = 60
+
+
+@jit
+def pinv_sym_jit(A, out):
+    """Moore-Penrose pseudo-inverse of the symmetric n x n ``A`` into ``out``.
+
+    Eigen-decomposition ``A = V diag(lam) V^T`` by cyclic Jacobi rotations (at most
+    ``_MAX_SWEEPS`` sweeps, until the off-diagonal part is below round-off), then
+    ``out = V diag(1/lam) V^T`` over the eigenvalues with ``|lam| > 1e-15 max|lam|`` (numpy's
+    ``pinv`` cut-off; for a symmetric matrix the singular values are the ``|lam|``).  Used
+    where a covariance is singular (a state with zero variance), e.g. by the smoother.
+
+    Parameters
+    ----------
+    A : (n, n) ndarray
+        Symmetric matrix (the mean of A and A^T is used), e.g. a covariance.
+    out : (n, n) ndarray
+        Output, overwritten; must not alias ``A``.
+
+    Returns
+    -------
+    out : (n, n) ndarray
+        The same array, the pseudo-inverse (units of A to the power -1).
+
+    Examples
+    --------
+    >>> A = np.array([[4.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 0.0]])   # rank 1
+    >>> X = pinv_sym_jit(A, np.empty((3, 3)))
+    >>> bool(np.allclose(X, np.linalg.pinv(A), rtol=0.0, atol=1e-15))
+    True
+    """
+    n = A.shape[0]
+    B = np.empty((n, n))
+    V = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            B[i, j] = 0.5 * (A[i, j] + A[j, i])
+            V[i, j] = 1.0 if i == j else 0.0
+    for _ in range(_MAX_SWEEPS):
+        off = 0.0
+        dia = 0.0
+        for i in range(n):
+            dia += B[i, i] * B[i, i]
+            for j in range(i + 1, n):
+                off += B[i, j] * B[i, j]
+        if not off > 1e-34 * dia:            # converged (also: all zero, or not finite)
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = B[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (B[q, q] - B[p, p]) / (2.0 * apq)
+                t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                if theta < 0.0:
+                    t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):           # B <- B J, V <- V J
+                    bp = B[k, p]
+                    bq = B[k, q]
+                    B[k, p] = c * bp - s * bq
+                    B[k, q] = s * bp + c * bq
+                    vp = V[k, p]
+                    vq = V[k, q]
+                    V[k, p] = c * vp - s * vq
+                    V[k, q] = s * vp + c * vq
+                for k in range(n):           # B <- J^T B
+                    bp = B[p, k]
+                    bq = B[q, k]
+                    B[p, k] = c * bp - s * bq
+                    B[q, k] = s * bp + c * bq
+    big = 0.0
+    for i in range(n):
+        big = max(big, abs(B[i, i]))
+    cut = 1e-15 * big
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.0
+    for m in range(n):
+        lam = B[m, m]
+        if abs(lam) > cut:
+            w = 1.0 / lam
+            for i in range(n):
+                a = V[i, m] * w
+                for j in range(n):
+                    out[i, j] += a * V[j, m]
+    return out

@@ -126,21 +126,21 @@ def _nav_fill(lin, par, o, F, Q):
     F[5, 6] = f_L[1]
     F[5, 7] = -f_L[0]
     # -[2 wie + wel]x dv
-    a = 2.0 * wie + wel
-    F[3, 4] = a[2]
-    F[3, 5] = -a[1]
-    F[4, 3] = -a[2]
-    F[4, 5] = a[0]
-    F[5, 3] = a[1]
-    F[5, 4] = -a[0]
+    a0, a1, a2 = 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1], 2.0 * wie[2] + wel[2]
+    F[3, 4] = a2
+    F[3, 5] = -a1
+    F[4, 3] = -a2
+    F[4, 5] = a0
+    F[5, 3] = a1
+    F[5, 4] = -a0
     # eps_d = -[wie + wel]x eps
-    w = wie + wel
-    F[6, 7] = w[2]
-    F[6, 8] = -w[1]
-    F[7, 6] = -w[2]
-    F[7, 8] = w[0]
-    F[8, 6] = w[1]
-    F[8, 7] = -w[0]
+    w0, w1, w2 = wie[0] + wel[0], wie[1] + wel[1], wie[2] + wel[2]
+    F[6, 7] = w2
+    F[6, 8] = -w1
+    F[7, 6] = -w2
+    F[7, 8] = w0
+    F[8, 6] = w1
+    F[8, 7] = -w0
     # IMU white noise (through -R_LB)
     for i in range(3):
         for j in range(3):

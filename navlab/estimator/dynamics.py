@@ -23,26 +23,42 @@ _MAX_HALVINGS = 1100
 
 
 # --- small dense helpers (numba) -------------------------------------------------------------
+# Explicit loops, no ``@``/slice assignment of arrays: numba compiles its BLAS binding and the
+# shape checks of array assignments (with their error messages) at the first run, ~10 s
+# (docs/performance.md, "The first run").
 @jit
 def _mm(A, B, out):
-    """out = A B (BLAS through numba)."""
-    out[:, :] = A @ B
-    return out
-
-
-@jit
-def _mmt(A, B, out):
-    """out = A B^T."""
-    out[:, :] = A @ B.T
+    """out = A B (n x n, ``out`` not aliasing A or B), row by row, the zeros of A skipped."""
+    n = A.shape[0]
+    for i in range(n):
+        for c in range(n):
+            out[i, c] = 0.0
+        for k in range(n):
+            a = A[i, k]
+            if a != 0.0:
+                for c in range(n):
+                    out[i, c] += a * B[k, c]
     return out
 
 
 @jit
 def sandwich(A, X, out, tmp):
-    """out = A X A^T (symmetrised); tmp is scratch of the same shape."""
-    tmp[:, :] = A @ X
-    out[:, :] = tmp @ A.T
+    """out = A X A^T (symmetrised); tmp is scratch of the same shape.
+
+    ``tmp = A X`` row by row (contiguous ``row += a row``), then ``out = tmp A^T`` column by
+    column; both products skip the zeros of A (the transition matrix's bias part is diagonal,
+    ``I - K H`` is the identity but for the columns the measurements see)."""
     n = out.shape[0]
+    _mm(A, X, tmp)
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = 0.0
+    for j in range(n):
+        for k in range(n):
+            a = A[j, k]
+            if a != 0.0:
+                for i in range(n):
+                    out[i, j] += tmp[i, k] * a
     for i in range(n):
         for j in range(i + 1, n):
             s = 0.5 * (out[i, j] + out[j, i])
@@ -62,8 +78,10 @@ def build_F_Q(lin, fns, kinds, offs, bpar, b_off, b_std, b_T, F, Q):
     on (T = inf or <= 0: random constant): ``F[k,k] = -1/T``, ``Q[k,k] = 2 std^2 / T``.
     """
     n = F.shape[0]
-    F[:, :] = 0.0
-    Q[:, :] = 0.0
+    for i in range(n):
+        for j in range(n):
+            F[i, j] = 0.0
+            Q[i, j] = 0.0
     for b in range(kinds.shape[0]):
         fns[kinds[b]](lin, bpar[b], offs[b], F, Q)
     for i in range(b_std.shape[0]):
@@ -115,14 +133,16 @@ def discretize(F, Q, dt, Phi, Qd):
                 val[nz] = F[i, j]
                 nz += 1
         ptr[i + 1] = nz
-    term = np.eye(n)
+    term = np.empty((n, n))
     nxt = np.empty((n, n))
     tmp = np.empty((n, n))
     Y = np.empty((n, n))
-    X = Q.copy()
+    X = np.empty((n, n))
     for i in range(n):
         for j in range(n):
-            Phi[i, j] = 1.0 if i == j else 0.0
+            term[i, j] = 1.0 if i == j else 0.0
+            Phi[i, j] = term[i, j]
+            X[i, j] = Q[i, j]
             Qd[i, j] = Q[i, j] * h
     coef = h
     for k in range(1, 60):
@@ -166,7 +186,9 @@ def discretize(F, Q, dt, Phi, Qd):
             for j in range(n):
                 Qd[i, j] += tmp[i, j]
         _mm(Phi, Phi, tmp)
-        Phi[:, :] = tmp
+        for i in range(n):
+            for j in range(n):
+                Phi[i, j] = tmp[i, j]
     return Phi, Qd
 
 
@@ -185,20 +207,33 @@ def time_update(lin, fns, blk, st, dt):
     b_off, nc = blk.b_off, blk.nc
     build_F_Q(lin, fns, blk.kinds, blk.offs, blk.params, b_off, st.b_std, st.b_T, F, Q)
     n = P.shape[0]
-    Phi[:, :] = 0.0
-    Qd[:, :] = 0.0
-    Pc = np.empty((nc, nc))
+    Fc = np.empty((nc, nc))
     Qc = np.empty((nc, nc))
-    discretize(F[:nc, :nc].copy(), Q[:nc, :nc].copy(), dt, Pc, Qc)
-    Phi[:nc, :nc] = Pc
-    Qd[:nc, :nc] = Qc
+    Pc = np.empty((nc, nc))
+    Qdc = np.empty((nc, nc))
+    for i in range(nc):
+        for j in range(nc):
+            Fc[i, j] = F[i, j]
+            Qc[i, j] = Q[i, j]
+    discretize(Fc, Qc, dt, Pc, Qdc)
+    for i in range(n):
+        for j in range(n):
+            inside = i < nc and j < nc
+            Phi[i, j] = Pc[i, j] if inside else 0.0
+            Qd[i, j] = Qdc[i, j] if inside else 0.0
     for i in range(nc, n):
         f = F[i, i]
         a = math.exp(f * dt)
         Phi[i, i] = a
         Qd[i, i] = Q[i, i] * dt if f == 0.0 else Q[i, i] * (a * a - 1.0) / (2.0 * f)
-    xn = Phi @ x
-    x[:] = xn
+    xn = np.empty(n)
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += Phi[i, j] * x[j]
+        xn[i] = s
+    for i in range(n):
+        x[i] = xn[i]
     sandwich(Phi, P, P_p, tmp)
     for i in range(n):
         for j in range(n):

@@ -34,6 +34,21 @@ __all__ = ["Steps", "Events", "Models", "Blocks", "FilterState", "LoopOptions", 
 
 
 @numba.njit(cache=True)
+def _copy1(src, dst):
+    """``dst[i] = src[i]`` for the entries of the 1-D ``dst``."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
+@numba.njit(cache=True)
+def _copy2(src, dst):
+    """``dst[i, j] = src[i, j]`` for the entries of the 2-D ``dst``."""
+    for i in range(dst.shape[0]):
+        for j in range(dst.shape[1]):
+            dst[i, j] = src[i, j]
+
+
+@numba.njit(cache=True)
 def _finite_state(nav, st):
     """True when the navigation state, the error estimate and the covariance diagonal are finite."""
     s = nav.z[0] + st.x.sum()
@@ -78,6 +93,15 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
     C = mdl.offsets.shape[0]
     empty = no_record_jit()
     lin = np.zeros(LIN_N)
+    v0 = np.empty(3)
+    b_gyro = np.empty(3)
+    b_acc = np.empty(3)
+    x_prior = np.empty(n)
+    x_lin = np.empty(n)
+    R1 = np.empty((3, 3))
+    z1 = np.empty(1)
+    B1 = np.empty((3, 3))
+    v1 = np.empty(3)
     imu_states = blk.o_imu.max() >= 0          # scale-factor or misalignment blocks
     comp = np.zeros((2, 3, 3)) if imu_states else no_compensation_jit()
     n_sums = N_SUMS_IMU if imu_states else N_SUMS
@@ -101,20 +125,21 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                     b_std[o + i] = val
         # navigation equations and time update up to this step
         if s == 0:
-            Pp[:, :] = P
+            _copy2(P, Pp)
             for i in range(n):
                 for j in range(n):
                     st.Phi[i, j] = 1.0 if i == j else 0.0
         else:
             k0 = steps.pos[s - 1] + 1
             k1 = steps.pos[s] + 1
-            v0 = v.copy()
+            _copy1(v, v0)
             sums = np.zeros(n_sums)
             if imu_states:
                 imu_compensation(b_hat, blk.o_imu, comp)
-            b_gyro = b_hat[blk.o_gyro:blk.o_gyro + 3].copy()
-            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1], b_gyro,
-                        b_hat[blk.o_acc:blk.o_acc + 3].copy(), comp, empty, sums)
+            for i in range(3):
+                b_gyro[i] = b_hat[blk.o_gyro + i]
+                b_acc[i] = b_hat[blk.o_acc + i]
+            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1], b_gyro, b_acc, comp, empty, sums)
             dt_sum = sums[SUM_DT]
             for i in range(3):
                 for j in range(3):
@@ -132,20 +157,20 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                     lin[LIN_R_W + i] = sums[SUM_R_W + i] / dt_sum if dt_sum > 0 else 0.0
                     lin[LIN_R_F + i] = sums[SUM_R_F + i] / dt_sum if dt_sum > 0 else 0.0
             time_update(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
-        rec.bstd[s] = b_std
-        rec.bT[s] = b_T
+        _copy1(b_std, rec.bstd[s])
+        _copy1(b_T, rec.bT[s])
         if opt.keep:
-            rec.P_p[s] = Pp
-            rec.Phi[s] = st.Phi
-        rec.R_EL_c[s] = R_EL
+            _copy2(Pp, rec.P_p[s])
+            _copy2(st.Phi, rec.Phi[s])
+        _copy2(R_EL, rec.R_EL_c[s])
         rec.z_c[s] = z[0]
-        rec.R_LB_c[s] = R_LB
-        rec.v_L_c[s] = v
+        _copy2(R_LB, rec.R_LB_c[s])
+        _copy1(v, rec.v_L_c[s])
         # measurement update, iterated when it moves the linearisation point
         used = 0
         if e1 > e0:
-            x_prior = x.copy()
-            x_lin = x_prior
+            _copy1(x, x_prior)
+            _copy1(x, x_lin)
             nu = np.empty(0)
             nu_std = np.empty(0)
             nu_sig = np.empty(0)
@@ -188,7 +213,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                                     rec.inn_std[e0 + i, r] = g_std[a0 + r]
                                     rec.inn_sig[e0 + i, r] = g_sig[a0 + r]
                     zv, Hm, Rm, blocks = select_events(zv, Hm, Rm, blocks, keep)
-                x[:] = x_prior
+                _copy1(x_prior, x)
                 m = zv.size
                 nu = np.empty(m)
                 nu_std = np.empty(m)
@@ -196,11 +221,11 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                 if m > 0:
                     meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu, nu_std, nu_sig)
                 else:
-                    Pn[:, :] = Pp
+                    _copy2(Pp, Pn)
                 if not opt.relin or jacobian_change(x, x_lin, v) <= opt.iterate_tol:
                     break
-                x_lin = x.copy()
-            P[:, :] = Pn
+                _copy1(x, x_lin)
+            _copy2(Pn, P)
             for i in range(e1 - e0):
                 a0, a1 = blocks[i], blocks[i + 1]
                 rec.inn_rows[e0 + i] = a1 - a0
@@ -212,7 +237,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                     rec.inn_sig[e0 + i, r] = nu_sig[a0 + r]
             rec.n_meas[s] = used
         else:
-            P[:, :] = Pp
+            _copy2(Pp, P)
         rec.no_meas[s] = s > 0 and used == 0
         # feedback: the biases at every step, the navigation state every n_reset steps
         st.counter[0] += 1
@@ -223,22 +248,23 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             b_hat[i] += x[i]
             x[i] = 0.0
         if opt.keep:
-            rec.P_u[s] = P
-        rec.b_u[s] = b_hat[b_off:]
-        R1 = R_EL.copy()
-        z1 = z.copy()
-        B1 = R_LB.copy()
-        v1 = v.copy()
+            _copy2(P, rec.P_u[s])
+        for i in range(b_off, n):
+            rec.b_u[s, i - b_off] = b_hat[i]
+        _copy2(R_EL, R1)
+        z1[0] = z[0]
+        _copy2(R_LB, B1)
+        _copy1(v, v1)
         apply_error_jit(R1, z1, B1, v1, x)
-        rec.R_EL_u[s] = R1
+        _copy2(R1, rec.R_EL_u[s])
         rec.z_u[s] = z1[0]
-        rec.R_LB_u[s] = B1
-        rec.v_L_u[s] = v1
+        _copy2(B1, rec.R_LB_u[s])
+        _copy1(v1, rec.v_L_u[s])
         if reset:
-            R_EL[:, :] = R1
-            z[:] = z1
-            R_LB[:, :] = B1
-            v[:] = v1
+            _copy2(R1, R_EL)
+            z[0] = z1[0]
+            _copy2(B1, R_LB)
+            _copy1(v1, v)
             for i in range(b_off):
                 x[i] = 0.0
         if not _finite_state(nav, st):

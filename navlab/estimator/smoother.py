@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import apply_error_many
-from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit, pinv_sym_jit
 
 
 def jit(fn=None, **kw):
@@ -118,8 +118,12 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
     Pp = np.empty((n, n))
     y = np.empty(n)
     for k in range(k_hi, k_lo - 1, -1):
-        Pk[:, :] = Ps[k]
-        Pp[:, :] = P_p[k + 1]
+        Pa = Ps[k]
+        Pb = P_p[k + 1]
+        for i in range(n):
+            for j in range(n):
+                Pk[i, j] = Pa[i, j]
+                Pp[i, j] = Pb[i, j]
         F = Phi[k + 1]
         for i in range(n):
             for j in range(n):
@@ -134,8 +138,19 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
                         Ct[j, c] += f * PkT[m, c]
         if cholesky_lower_jit(Pp, L, 1e-300):
             chol_solve_rows_jit(L, Ct)     # C L L^T = A  <=>  (L L^T) C^T = A^T, rows in place
-        else:
-            Ct[:, :] = (Ct.T @ np.linalg.pinv(Pp)).T
+        else:                              # C^T = pinv(P-) A^T (pinv symmetric)
+            pinv_sym_jit(Pp, D)
+            for i in range(n):
+                for c in range(n):
+                    T[i, c] = 0.0
+                for m in range(n):
+                    d = D[i, m]
+                    if d != 0.0:
+                        for c in range(n):
+                            T[i, c] += d * Ct[m, c]
+            for i in range(n):
+                for c in range(n):
+                    Ct[i, c] = T[i, c]
         for i in range(n):
             y[i] = dxs[k + 1, i] + Delta[k + 1, i]
         for m in range(n):                 # dxs_k = C y = sum_m y_m Ct[m, :]
@@ -164,7 +179,9 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
                 s = 0.5 * (O[i, j] + O[j, i])
                 Pk[i, j] += s
                 Pk[j, i] += s
-        Ps[k] = Pk
+        for i in range(n):
+            for j in range(n):
+                Pa[i, j] = Pk[i, j]
 
 
 def smooth(fr, overwrite=True, progress=None):

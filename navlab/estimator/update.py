@@ -60,11 +60,19 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
     zv = np.zeros(mmax)
     H = np.zeros((mmax, n))
     R = np.zeros((mmax, mmax))
-    A = R_EL.copy()
-    zc = z.copy()
-    B = R_LB.copy()
-    v = v_L.copy()
-    b = b_hat.copy()
+    A = np.empty((3, 3))
+    zc = np.empty(1)
+    B = np.empty((3, 3))
+    v = np.empty(3)
+    b = np.empty(n)
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = R_EL[i, j]
+            B[i, j] = R_LB[i, j]
+        v[i] = v_L[i]
+    zc[0] = z[0]
+    for i in range(n):
+        b[i] = b_hat[i]
     if relin:
         apply_error_jit(A, zc, B, v, x)
         for i in range(b_off, n):
@@ -86,12 +94,13 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
         blocks[e + 1] = r
     m = r
     if m < mmax:
-        zv = zv[:m].copy()
-        H = H[:m].copy()
-        R = np.ascontiguousarray(R[:m, :m])
+        zv, H, R = _first_rows(zv, H, R, m)
     if relin:
         J = np.empty((3, 3))
-        left_jacobian_so3_jit(x[I_EPS:I_EPS + 3].copy(), J)
+        eps = np.empty(3)
+        for i in range(3):
+            eps[i] = x[I_EPS + i]
+        left_jacobian_so3_jit(eps, J)
         for r in range(m):
             h0, h1, h2 = H[r, I_EPS], H[r, I_EPS + 1], H[r, I_EPS + 2]
             for j in range(3):
@@ -105,10 +114,29 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
 
 
 @jit
+def _first_rows(zv, H, R, m):
+    """Copies of the first ``m`` rows of ``zv`` (M,), ``H`` (M, n) and the leading m x m block
+    of ``R`` (M, M)."""
+    n = H.shape[1]
+    z2 = np.empty(m)
+    H2 = np.empty((m, n))
+    R2 = np.empty((m, m))
+    for i in range(m):
+        z2[i] = zv[i]
+        for j in range(n):
+            H2[i, j] = H[i, j]
+        for j in range(m):
+            R2[i, j] = R[i, j]
+    return z2, H2, R2
+
+
+@jit
 def _innovation_cov(H, HP, R, a0, m):
     """``(S, L)``: ``S = H P H^T + R`` of the rows ``a0 .. a0+m-1`` of H and R, ``HP`` (m, n)
-    those rows of H times P; symmetrised; ``L`` its lower Cholesky factor (numpy's
-    LinAlgError when S is not positive definite)."""
+    those rows of H times P; symmetrised; ``L`` its lower Cholesky factor, all NaN when S is not
+    positive definite (the update then makes the state NaN and the filter stops with an error
+    naming the step and its measurements, :func:`navlab.estimator.kalman.run_filter`; the
+    innovation gate rejects such an event)."""
     n = H.shape[1]
     S = np.empty((m, m))
     for r in range(m):
@@ -124,8 +152,16 @@ def _innovation_cov(H, HP, R, a0, m):
             S[q, r] = v
     L = np.zeros((m, m))
     if not cholesky_lower_jit(S, L, 0.0):
-        L[:, :] = np.linalg.cholesky(S)     # raises numpy's LinAlgError
+        _fill(L, np.nan)
     return S, L
+
+
+@jit
+def _fill(A, value):
+    """Every entry of the 2-D array ``A`` set to ``value``."""
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            A[i, j] = value
 
 
 @jit
@@ -223,7 +259,8 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
 
     ``S = H P H^T + R`` (symmetrised) ``= L L^T``; ``K^T = L^-T L^-1 (P H^T)^T`` by forward and
     back substitution; ``P+ = (I - K H) P (I - K H)^T + K R K^T`` (symmetrised).  Explicit loops
-    (m is a few rows), the zeros of H skipped; the n x n sandwich through BLAS."""
+    (m is a few rows), the zeros of H skipped; the n x n sandwich skips the zeros of
+    ``I - K H`` (:func:`navlab.estimator.dynamics.sandwich`)."""
     n = P_in.shape[0]
     m = z.shape[0]
     nu = np.empty(m)
@@ -240,7 +277,10 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
                 for c in range(n):
                     HP[r, c] += h * P_in[c, j]
     S, L = _innovation_cov(H, HP, R, 0, m)
-    Kt = HP.copy()                          # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
+    Kt = np.empty((m, n))                   # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
+    for r in range(m):
+        for c in range(n):
+            Kt[r, c] = HP[r, c]
     chol_solve_rows_jit(L, Kt)
     for i in range(n):
         s = 0.0
@@ -273,18 +313,21 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
     for i in range(n):
         for j in range(n):
             P_out[i, j] += 0.5 * (KRK[i, j] + KRK[j, i])
-    nu_out[:] = nu
     for r in range(m):
+        nu_out[r] = nu[r]
         nu_sig_out[r] = math.sqrt(S[r, r])
     for b in range(blocks.shape[0] - 1):
         a0, a1 = blocks[b], blocks[b + 1]
         mb = a1 - a0
         if mb == 0:
             continue
-        Sb = S[a0:a1, a0:a1].copy()
+        Sb = np.empty((mb, mb))
+        for r in range(mb):
+            for q in range(mb):
+                Sb[r, q] = S[a0 + r, a0 + q]
         Lb = np.zeros((mb, mb))
         if not cholesky_lower_jit(Sb, Lb, 0.0):
-            Lb[:, :] = np.linalg.cholesky(Sb)
+            _fill(Lb, np.nan)
         _standardize(Lb, nu, a0, nu_std_out, a0)           # L_s w = nu_s
 
 

@@ -26,8 +26,8 @@ import math
 import numba
 import numpy as np
 
-from navlab.core.kernels import (R2rotvec_jit, expm_skew_jit, mat3mul, mat3tmul, matvec3,
-                                 mattvec3, omg_EL_L_jit, skew_jit)
+from navlab.core.kernels import (R2rotvec_jit, expm_skew_jit, mat3copy, mat3mul, mat3tmul,
+                                 matvec3, mattvec3, omg_EL_L_jit, skew_jit)
 
 __all__ = ["I_DP", "I_DV", "I_EPS", "DP", "DV", "EPS", "N_NAV", "transport_matrix", "wander_and_tanlat", "yaw_pitch_north",
            "dp_xy_from_n_jit", "apply_error_jit", "apply_error_many", "nav_error_many",
@@ -234,16 +234,10 @@ def apply_error_jit(R_EL, z, R_LB, v_L, dx):
         w[i] = dx[I_EPS + i]
     expm_skew_jit(w, Re)
     T = np.empty((3, 3))
-    mat3mul(R_EL, Rr, T)
+    mat3copy(mat3mul(R_EL, Rr, T), R_EL)
     M = np.empty((3, 3))
     mat3tmul(Rr, Re, M)
-    for i in range(3):
-        for j in range(3):
-            R_EL[i, j] = T[i, j]
-    mat3mul(M, R_LB, T)
-    for i in range(3):
-        for j in range(3):
-            R_LB[i, j] = T[i, j]
+    mat3copy(mat3mul(M, R_LB, T), R_LB)
     z[0] += dx[2]
     for i in range(3):
         w[i] = v_L[i] + dx[I_DV + i]

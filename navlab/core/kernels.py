@@ -230,6 +230,71 @@ def mat3mul(A, B, out):
 
 
 @jit
+def matmul_jit(A, B, out):
+    """out = A B by explicit loops, row by row, the zeros of ``A`` skipped.
+
+    ``out[i, :] = sum_k A[i, k] B[k, :]`` over the non-zero ``A[i, k]`` in increasing ``k``
+    (contiguous ``row += a row``).  Used by the compiled filter and smoother instead of ``@``,
+    whose numba BLAS binding costs seconds of compilation at the first run.
+
+    Parameters
+    ----------
+    A : (n, p) ndarray
+        Left factor, e.g. a transition matrix Phi [-] (its zeros cost nothing).
+    B : (p, m) ndarray
+        Right factor, e.g. a covariance.
+    out : (n, m) ndarray
+        Output, overwritten; must not alias ``A`` or ``B``.
+
+    Returns
+    -------
+    out : (n, m) ndarray
+        The same array, ``A B`` (units of A times those of B).
+
+    Examples
+    --------
+    >>> A = np.array([[1.0, 0.0, 2.0], [0.0, 3.0, 0.0]])
+    >>> B = np.arange(6.0).reshape(3, 2)
+    >>> bool(np.array_equal(matmul_jit(A, B, np.empty((2, 2))), A @ B))
+    True
+    """
+    n = A.shape[0]
+    p = A.shape[1]
+    m = B.shape[1]
+    for i in range(n):
+        for c in range(m):
+            out[i, c] = 0.0
+        for k in range(p):
+            a = A[i, k]
+            if a != 0.0:
+                for c in range(m):
+                    out[i, c] += a * B[k, c]
+    return out
+
+
+@jit
+def mat3copy(src, out):
+    """out = src for 3x3 matrices, entry by entry (no array assignment compiled).
+
+    Parameters
+    ----------
+    src : (3, 3) ndarray
+        The matrix to copy, e.g. R_EL [-].
+    out : (3, 3) ndarray
+        Output, overwritten.
+
+    Returns
+    -------
+    out : (3, 3) ndarray
+        The same array, equal to ``src``.
+    """
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = src[i, j]
+    return out
+
+
+@jit
 def mat3tmul(A, B, out):
     """out = A^T B (3x3 matrices; out must not alias A or B).
 

@@ -71,6 +71,17 @@ _njit = numba.njit(cache=True)
 
 
 @_njit
+def _neg_skew_block(F, r0, c0, a0, a1, a2):
+    """``F[r0:r0+3, c0:c0+3] = -[a]x`` off its diagonal (the diagonal is left alone), for
+    ``a = (a0, a1, a2)``: ``-[a]x e = e x a``."""
+    F[r0, c0 + 1] = a2
+    F[r0, c0 + 2] = -a1
+    F[r0 + 1, c0] = -a2
+    F[r0 + 1, c0 + 2] = a0
+    F[r0 + 2, c0] = a1
+    F[r0 + 2, c0 + 1] = -a0
+
+@_njit
 def gravity_dz(sin2_lat, z):
     """d gamma / d z [1/s^2]: vertical gradient of normal gravity (TR8350.2 height series)."""
     h = -z
@@ -98,13 +109,7 @@ def _nav_fill(lin, par, o, F, Q):
     wel = np.zeros(3)
     omg_IE_L_jit(R_EL, wie)
     omg_EL_L_jit(R_EL, v_L, z, wel)
-    # dp_d = -[wel]x dp + dv
-    F[0, 1] = wel[2]
-    F[0, 2] = -wel[1]
-    F[1, 0] = -wel[2]
-    F[1, 2] = wel[0]
-    F[2, 0] = wel[1]
-    F[2, 1] = -wel[0]
+    _neg_skew_block(F, 0, 0, wel[0], wel[1], wel[2])                # dp_d = -[wel]x dp + dv
     for i in range(3):
         F[i, 3 + i] = 1.0
     # dv_d: gravity gradient
@@ -118,29 +123,11 @@ def _nav_fill(lin, par, o, F, Q):
     F[4, 0] = -gam * C[0, 0]
     F[4, 1] = -gam * C[0, 1]
     F[5, 2] = gravity_dz(sin2, z)
-    # -[f_L]x eps
-    F[3, 7] = f_L[2]
-    F[3, 8] = -f_L[1]
-    F[4, 6] = -f_L[2]
-    F[4, 8] = f_L[0]
-    F[5, 6] = f_L[1]
-    F[5, 7] = -f_L[0]
-    # -[2 wie + wel]x dv
-    a0, a1, a2 = 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1], 2.0 * wie[2] + wel[2]
-    F[3, 4] = a2
-    F[3, 5] = -a1
-    F[4, 3] = -a2
-    F[4, 5] = a0
-    F[5, 3] = a1
-    F[5, 4] = -a0
-    # eps_d = -[wie + wel]x eps
-    w0, w1, w2 = wie[0] + wel[0], wie[1] + wel[1], wie[2] + wel[2]
-    F[6, 7] = w2
-    F[6, 8] = -w1
-    F[7, 6] = -w2
-    F[7, 8] = w0
-    F[8, 6] = w1
-    F[8, 7] = -w0
+    _neg_skew_block(F, 3, 6, f_L[0], f_L[1], f_L[2])                # dv_d: -[f_L]x eps
+    _neg_skew_block(F, 3, 3, 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1],
+                    2.0 * wie[2] + wel[2])                          # -[2 wie + wel]x dv
+    _neg_skew_block(F, 6, 6, wie[0] + wel[0], wie[1] + wel[1],
+                    wie[2] + wel[2])                                # eps_d = -[wie + wel]x eps
     # IMU white noise (through -R_LB)
     for i in range(3):
         for j in range(3):

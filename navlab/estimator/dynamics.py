@@ -14,6 +14,8 @@ import math
 import numba
 import numpy as np
 
+from navlab.core.kernels import matmul_jit
+
 __all__ = ["build_F_Q", "discretize", "sandwich", "time_update"]
 
 jit = numba.njit(cache=True)
@@ -24,23 +26,8 @@ _MAX_HALVINGS = 1100
 
 # --- small dense helpers (numba) -------------------------------------------------------------
 # Explicit loops, no ``@``/slice assignment of arrays: numba compiles its BLAS binding and the
-# shape checks of array assignments (with their error messages) at the first run, ~10 s
-# (docs/performance.md, "The first run").
-@jit
-def _mm(A, B, out):
-    """out = A B (n x n, ``out`` not aliasing A or B), row by row, the zeros of A skipped."""
-    n = A.shape[0]
-    for i in range(n):
-        for c in range(n):
-            out[i, c] = 0.0
-        for k in range(n):
-            a = A[i, k]
-            if a != 0.0:
-                for c in range(n):
-                    out[i, c] += a * B[k, c]
-    return out
-
-
+# shape checks of array assignments (with their error messages) at the first run
+# (docs/performance.md, "Part 2: the estimator's first run").
 @jit
 def sandwich(A, X, out, tmp):
     """out = A X A^T (symmetrised); tmp is scratch of the same shape.
@@ -49,7 +36,7 @@ def sandwich(A, X, out, tmp):
     column; both products skip the zeros of A (the transition matrix's bias part is diagonal,
     ``I - K H`` is the identity but for the columns the measurements see)."""
     n = out.shape[0]
-    _mm(A, X, tmp)
+    matmul_jit(A, X, tmp)
     for i in range(n):
         for j in range(n):
             out[i, j] = 0.0
@@ -185,7 +172,7 @@ def discretize(F, Q, dt, Phi, Qd):
         for i in range(n):
             for j in range(n):
                 Qd[i, j] += tmp[i, j]
-        _mm(Phi, Phi, tmp)
+        matmul_jit(Phi, Phi, tmp)
         for i in range(n):
             for j in range(n):
                 Phi[i, j] = tmp[i, j]

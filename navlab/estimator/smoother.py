@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import apply_error_many
-from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit, pinv_sym_jit
+from navlab.core.kernels import (chol_solve_rows_jit, cholesky_lower_jit, matmul_jit,
+                                 pinv_sym_jit)
 
 
 def jit(fn=None, **kw):
@@ -128,26 +129,11 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
         for i in range(n):
             for j in range(n):
                 PkT[i, j] = Pk[j, i]
-        for j in range(n):                 # Ct = A^T = Phi P_k^T
-            for c in range(n):
-                Ct[j, c] = 0.0
-            for m in range(n):
-                f = F[j, m]
-                if f != 0.0:
-                    for c in range(n):
-                        Ct[j, c] += f * PkT[m, c]
+        matmul_jit(F, PkT, Ct)             # Ct = A^T = Phi P_k^T
         if cholesky_lower_jit(Pp, L, 1e-300):
             chol_solve_rows_jit(L, Ct)     # C L L^T = A  <=>  (L L^T) C^T = A^T, rows in place
         else:                              # C^T = pinv(P-) A^T (pinv symmetric)
-            pinv_sym_jit(Pp, D)
-            for i in range(n):
-                for c in range(n):
-                    T[i, c] = 0.0
-                for m in range(n):
-                    d = D[i, m]
-                    if d != 0.0:
-                        for c in range(n):
-                            T[i, c] += d * Ct[m, c]
+            matmul_jit(pinv_sym_jit(Pp, D), Ct, T)
             for i in range(n):
                 for c in range(n):
                     Ct[i, c] = T[i, c]

@@ -134,3 +134,37 @@ def test_cholesky_and_row_solve_against_numpy():
     assert not cholesky_lower_jit(bad, np.zeros((3, 3)), 0.0)
     assert not cholesky_lower_jit(np.diag([1.0, 1e-310]), np.zeros((2, 2)), 1e-300)
     assert not cholesky_lower_jit(np.diag([1.0, np.inf]), np.zeros((2, 2)), 0.0)
+
+
+def test_matmul_and_mat3copy_against_numpy():
+    """matmul_jit equals numpy's product (zeros of A skipped) for square and rectangular shapes;
+    mat3copy copies."""
+    for n, p, m in ((22, 22, 22), (5, 3, 4), (1, 1, 1)):
+        A = RNG.normal(size=(n, p))
+        A[RNG.random(size=(n, p)) < 0.5] = 0.0          # the sparsity of Phi and I - K H
+        B = RNG.normal(size=(p, m))
+        out = np.full((n, m), np.nan)
+        assert np.allclose(k.matmul_jit(A, B, out), A @ B, rtol=1e-14, atol=1e-14)
+    R = RNG.normal(size=(3, 3))
+    assert np.array_equal(k.mat3copy(R, np.empty((3, 3))), R)
+
+
+@pytest.mark.parametrize("rank", [22, 21, 15, 1, 0])
+def test_pinv_sym_against_numpy(rank):
+    """pinv_sym_jit equals numpy.linalg.pinv for symmetric positive semi-definite matrices of
+    full and deficient rank (a covariance with states of zero variance) and for an indefinite
+    one; the four Moore-Penrose conditions hold."""
+    n = 22
+    G = RNG.normal(size=(n, rank)) * np.logspace(-1, 1, max(rank, 1))[:rank]   # cond ~1e6
+    A = G @ G.T
+    X = k.pinv_sym_jit(A, np.empty((n, n)))
+    ref = np.linalg.pinv(A, hermitian=True)
+    scale = np.abs(ref).max() if rank else 1.0
+    assert np.abs(X - ref).max() <= 1e-9 * scale
+    assert np.allclose(A @ X @ A, A, rtol=0, atol=1e-9 * np.abs(A).max() + 1e-300)
+    assert np.allclose(X @ A @ X, X, rtol=0, atol=1e-9 * scale)
+    assert np.allclose(A @ X, (A @ X).T, atol=1e-9)
+    S = RNG.normal(size=(6, 6))
+    S = S + S.T                                         # indefinite, full rank
+    assert np.allclose(k.pinv_sym_jit(S, np.empty((6, 6))), np.linalg.inv(S), rtol=1e-10,
+                       atol=1e-10)

@@ -21,7 +21,8 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import apply_error_many
-from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.core.kernels import (chol_solve_rows_jit, cholesky_lower_jit, matmul_jit,
+                                 pinv_sym_jit)
 
 
 def jit(fn=None, **kw):
@@ -118,24 +119,24 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
     Pp = np.empty((n, n))
     y = np.empty(n)
     for k in range(k_hi, k_lo - 1, -1):
-        Pk[:, :] = Ps[k]
-        Pp[:, :] = P_p[k + 1]
+        Pa = Ps[k]
+        Pb = P_p[k + 1]
+        for i in range(n):
+            for j in range(n):
+                Pk[i, j] = Pa[i, j]
+                Pp[i, j] = Pb[i, j]
         F = Phi[k + 1]
         for i in range(n):
             for j in range(n):
                 PkT[i, j] = Pk[j, i]
-        for j in range(n):                 # Ct = A^T = Phi P_k^T
-            for c in range(n):
-                Ct[j, c] = 0.0
-            for m in range(n):
-                f = F[j, m]
-                if f != 0.0:
-                    for c in range(n):
-                        Ct[j, c] += f * PkT[m, c]
+        matmul_jit(F, PkT, Ct)             # Ct = A^T = Phi P_k^T
         if cholesky_lower_jit(Pp, L, 1e-300):
             chol_solve_rows_jit(L, Ct)     # C L L^T = A  <=>  (L L^T) C^T = A^T, rows in place
-        else:
-            Ct[:, :] = (Ct.T @ np.linalg.pinv(Pp)).T
+        else:                              # C^T = pinv(P-) A^T (pinv symmetric)
+            matmul_jit(pinv_sym_jit(Pp, D), Ct, T)
+            for i in range(n):
+                for c in range(n):
+                    Ct[i, c] = T[i, c]
         for i in range(n):
             y[i] = dxs[k + 1, i] + Delta[k + 1, i]
         for m in range(n):                 # dxs_k = C y = sum_m y_m Ct[m, :]
@@ -164,7 +165,9 @@ def _rts_steps(Ps, P_p, Phi, Delta, dxs, k_hi, k_lo):
                 s = 0.5 * (O[i, j] + O[j, i])
                 Pk[i, j] += s
                 Pk[j, i] += s
-        Ps[k] = Pk
+        for i in range(n):
+            for j in range(n):
+                Pa[i, j] = Pk[i, j]
 
 
 def smooth(fr, overwrite=True, progress=None):

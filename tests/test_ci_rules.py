@@ -82,13 +82,14 @@ def test_display_skip_is_not_allowed_where_xvfb_is_installed(tmp_path):
 
 
 def test_no_test_reads_the_shared_reference_folder():
-    """The suite is hermetic: no test or fixture names the project's ``../shared`` folder (the
-    guide's ini files and the recorded data sets); its own fixtures are in tests/data/ and the
-    real-data cut in examples/rtk-drive/cut/."""
+    """The suite is hermetic: no test or fixture names the reference folder beside the repository
+    (the guide's ini files and the recorded data sets: ``..`` + ``/`` + its name); its own
+    fixtures are in tests/data/ and the real-data cut in examples/rtk-drive/cut/."""
     import re
     here = Path(__file__).resolve().parent
-    pattern = re.compile(r"""(\.\./|/work/)shared\b|["']shared["']\s*[,)/]""")
+    name = "sha" "red"                  # spelt in two parts so that this file does not match
+    pattern = re.compile(r"(\.\./|/work/)" + name + r"\b|[\"']" + name + r"[\"']\s*[,)/]")
     offenders = [f"{p.name}:{i}" for p in sorted(here.rglob("*.py"))
                  for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
-                 if pattern.search(line) and p.name != "test_ci_rules.py"]
+                 if pattern.search(line)]
     assert offenders == []

@@ -33,6 +33,8 @@ def run(tmp_path_factory):
     templates.new_workdir("sim", wd)
     _set(wd, "simulator.ini", "sim_stoptime", "60")
     _set(wd, "IMU_sim.ini", "h_IMU", "0.1")
+    # a real date (2020-09-13): the SBET's GPS seconds of week are real GPS times (no warning)
+    _set(wd, "simulator.ini", "start_time_unix", "1.6e9")
     sim.run_simulator(wd, quiet=True, plot=False)
     est.run_estimator(wd, quiet=True, plot=False)
     run_export(wd, formats=ALL, every=1.0)

@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 from scipy.spatial.transform import Rotation
 
-from navlab.core import earth, kernels as k, nvector as nl, rotation as rot
+from navlab.core import earth, kernels as k, linalg_jit as la, nvector as nl, rotation as rot
 
 RNG = np.random.default_rng(21)
 
@@ -118,7 +118,7 @@ def test_cholesky_and_row_solve_against_numpy():
     """The filter's and smoother's shared kernels: L equals numpy's factor, the in-place solve
     equals numpy.linalg.solve, and a matrix that is not positive definite is refused."""
     import numpy as np
-    from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
+    from navlab.core.linalg_jit import chol_solve_rows_jit, cholesky_lower_jit
     rng = np.random.default_rng(3)
     for n, c in ((1, 1), (3, 5), (22, 22), (7, 2)):
         A = rng.standard_normal((n, n))
@@ -144,7 +144,7 @@ def test_matmul_and_mat3copy_against_numpy():
         A[RNG.random(size=(n, p)) < 0.5] = 0.0          # the sparsity of Phi and I - K H
         B = RNG.normal(size=(p, m))
         out = np.full((n, m), np.nan)
-        assert np.allclose(k.matmul_jit(A, B, out), A @ B, rtol=1e-14, atol=1e-14)
+        assert np.allclose(la.matmul_jit(A, B, out), A @ B, rtol=1e-14, atol=1e-14)
     R = RNG.normal(size=(3, 3))
     assert np.array_equal(k.mat3copy(R, np.empty((3, 3))), R)
 
@@ -157,7 +157,7 @@ def test_pinv_sym_against_numpy(rank):
     n = 22
     G = RNG.normal(size=(n, rank)) * np.logspace(-1, 1, max(rank, 1))[:rank]   # cond ~1e6
     A = G @ G.T
-    X = k.pinv_sym_jit(A, np.empty((n, n)))
+    X = la.pinv_sym_jit(A, np.empty((n, n)))
     ref = np.linalg.pinv(A, hermitian=True)
     scale = np.abs(ref).max() if rank else 1.0
     assert np.abs(X - ref).max() <= 1e-9 * scale
@@ -166,5 +166,5 @@ def test_pinv_sym_against_numpy(rank):
     assert np.allclose(A @ X, (A @ X).T, atol=1e-9)
     S = RNG.normal(size=(6, 6))
     S = S + S.T                                         # indefinite, full rank
-    assert np.allclose(k.pinv_sym_jit(S, np.empty((6, 6))), np.linalg.inv(S), rtol=1e-10,
+    assert np.allclose(la.pinv_sym_jit(S, np.empty((6, 6))), np.linalg.inv(S), rtol=1e-10,
                        atol=1e-10)

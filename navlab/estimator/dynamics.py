@@ -14,7 +14,7 @@ import math
 import numba
 import numpy as np
 
-from navlab.core.kernels import matmul_jit
+from navlab.core.linalg_jit import matmul_jit
 
 __all__ = ["build_F_Q", "discretize", "sandwich", "time_update"]
 

@@ -21,8 +21,7 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import apply_error_many
-from navlab.core.kernels import (chol_solve_rows_jit, cholesky_lower_jit, matmul_jit,
-                                 pinv_sym_jit)
+from navlab.core.linalg_jit import chol_solve_rows_jit, cholesky_lower_jit, matmul_jit, pinv_sym_jit
 
 
 def jit(fn=None, **kw):

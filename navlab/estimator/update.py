@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from navlab.core.errorstate import I_DV, I_EPS, apply_error_jit, left_jacobian_so3_jit
-from navlab.core.kernels import chol_solve_rows_jit, cholesky_lower_jit
+from navlab.core.linalg_jit import chol_solve_rows_jit, cholesky_lower_jit
 from navlab.estimator.dynamics import sandwich
 from navlab.sensors.context import NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L, NAV_Z
 

@@ -140,12 +140,26 @@ def std_vars(src, stds, layout, V, U):
         U[name] = units.get(k, "")
 
 
-def cov_block_vars(src, P, V, U):
+def cov_block_vars(src, P, V, U, release=None):
     """``sav_P_pos_<src>`` and ``sav_P_att_<src>`` into V (and units into U): the (N, 3, 3)
     covariance blocks of the position (dp_L, m^2) and attitude (eps_L, rad^2) error states of
-    P (N, n, n), for NEES (:mod:`navlab.batch.metrics`)."""
-    for name, sl, unit in (("pos", DP, "m^2"), ("att", EPS, "rad^2")):
-        V[f"sav_P_{name}_{src}"] = np.array(np.asarray(P)[:, sl, sl])
+    P (N, n, n), for NEES (:mod:`navlab.batch.metrics`).
+
+    Copied in blocks of STD_BLOCK steps; ``release(k0, k1)`` is called after each block (a
+    memory-mapped history's pages, as in :func:`physical_stds`), so a history on disk is never
+    in memory whole."""
+    N = P.shape[0]
+    blocks = [(name, sl, unit, np.empty((N, 3, 3), dtype=P.dtype))
+              for name, sl, unit in (("pos", DP, "m^2"), ("att", EPS, "rad^2"))]
+    for k0 in range(0, N, STD_BLOCK):
+        k1 = min(N, k0 + STD_BLOCK)
+        part = np.asarray(P[k0:k1])
+        for _, sl, _, out in blocks:
+            out[k0:k1] = part[:, sl, sl]
+        if release is not None:
+            release(k0, k1)
+    for name, _, unit, out in blocks:
+        V[f"sav_P_{name}_{src}"] = out
         U[f"sav_P_{name}_{src}"] = unit
 
 

@@ -166,7 +166,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                 std_vars("KF_u", physical_stds(fr.P_u, fr.R_EL_u, fr.z_u, fr.R_LB_u,
                                                fr.v_L_u, o["roll"], o["pitch"], o["yaw"],
                                                inp.layout, release), inp.layout, V, U)
-                cov_block_vars("KF_u", fr.P_u, V, U)
+                cov_block_vars("KF_u", fr.P_u, V, U, release)
             V["naveq_tv"] = fr.schedule.t
             U["naveq_tv"] = "s"
             nav_vars("naveq_c", fr.R_EL_c, fr.z_c, fr.R_LB_c, fr.v_L_c, V, U)
@@ -186,7 +186,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                                  sm["R_LB"], sm["v_L"], os_["roll"],
                                                  os_["pitch"], os_["yaw"], inp.layout, release),
                          inp.layout, V, U)
-                cov_block_vars("smooth", sm["P"], V, U)
+                cov_block_vars("smooth", sm["P"], V, U, release)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),
                 "n_KF_steps_without_measurements": int(fr.no_meas.sum()),

@@ -19,17 +19,26 @@ import numpy as np
 __all__ = ["History", "release_rows"]
 
 
+#: bytes released beyond both ends of a block of rows: a page fault maps the neighbouring
+#: pages already in the page cache too (fault-around, whole large folios: Linux 6.x maps up to
+#: a 2 MiB page-table block), i.e. rows of the blocks released before, which would otherwise
+#: stay resident and add up over the mission (measured: 12 MB after 9600 steps of 3.9 kB in
+#: blocks of 50 without this margin, 5.8 MB with 64 KiB, none with 2 MiB)
+RELEASE_MARGIN = 2 << 20
+
+
 def release_rows(a, s0: int, s1: int) -> None:
-    """Drop rows ``s0 .. s1-1`` of the memory-mapped array ``a`` from the process's memory
-    (``madvise(MADV_DONTNEED)`` on the file's shared mapping: nothing is lost); no-op for an
-    in-memory array or where the platform has no madvise."""
+    """Drop rows ``s0 .. s1-1`` of the memory-mapped array ``a`` (and RELEASE_MARGIN bytes on
+    either side) from the process's memory (``madvise(MADV_DONTNEED)`` on the file's shared
+    mapping: nothing is lost, a row used again is mapped again from the page cache); no-op for
+    an in-memory array or where the platform has no madvise."""
     mm = getattr(a, "_mmap", None)
     if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
         return
     row = int(np.prod(a.shape[1:])) * a.itemsize
     page = mmap.PAGESIZE
-    start = (s0 * row) // page * page
-    stop = min(len(mm), -(-(s1 * row) // page) * page)
+    start = max(0, s0 * row - RELEASE_MARGIN) // page * page
+    stop = min(len(mm), -(-(s1 * row + RELEASE_MARGIN) // page) * page)
     if stop > start:
         mm.madvise(mmap.MADV_DONTNEED, start, stop - start)
 

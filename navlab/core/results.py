@@ -28,7 +28,7 @@ import numpy as np
 from navlab.core.datafiles import format_matrix, write_many
 from navlab.core.errors import DataFileError
 from navlab.core.staging import checkpoint, fsync_dir, recover, replace_folder
-from navlab.core.streams import DiscardOnError
+from navlab.core.streams import DiscardOnError, start_writeback
 from navlab.core.workdir import results_dir
 
 INDEX = "index.json"
@@ -70,9 +70,11 @@ class StoreWriter(DiscardOnError):
     folder of :func:`navlab.core.staging.replace_folder`: the stage's own ``results/<store>``, or
     the stage itself), for histories that never exist whole in memory.
 
-    ``add(name, array, unit)`` saves an array at once; ``stream(name, shape, unit, dtype)``
-    returns a :class:`navlab.core.streams.NpyStream` to fill with row blocks.  ``commit(meta)``
-    finishes the streams, writes ``index.json`` (everything fsynced) and returns ``folder``;
+    ``add(name, array, unit)`` saves an array at once (its writeback to the disk started, the
+    fsync left to ``commit``, so the disk writes the files while the next are made);
+    ``stream(name, shape, unit, dtype)`` returns a :class:`navlab.core.streams.NpyStream` to
+    fill with row blocks.  ``commit(meta)`` finishes the streams, fsyncs the added files,
+    writes ``index.json`` (everything fsynced) and returns ``folder``;
     the stage's commit then swaps it in.  :meth:`discard` (or leaving a ``with`` block by an
     exception) closes the streams; the stage's abort deletes what was written.
     """
@@ -83,6 +85,7 @@ class StoreWriter(DiscardOnError):
         self.root.mkdir(parents=True, exist_ok=True)
         self._vars: dict[str, dict] = {}
         self._streams: dict = {}
+        self._unsynced: list[Path] = []
 
     def _claim(self, name, shape, dtype, unit) -> Path:
         if name in self._vars:
@@ -105,8 +108,10 @@ class StoreWriter(DiscardOnError):
         a = _check_variable(name, value)
         path = self._claim(name, a.shape, a.dtype, unit)
         checkpoint(f"save {path.name}")
-        np.save(path, a, allow_pickle=False)
-        _fsync_file(path)
+        with open(path, "wb") as fh:
+            np.save(fh, a, allow_pickle=False)
+            start_writeback(fh, 0, fh.tell())       # to the disk now; fsynced in commit
+        self._unsynced.append(path)
 
     def stream(self, name: str, shape, unit: str = "", dtype=np.float64):
         """A variable written in row blocks (a history that never exists whole in memory).
@@ -150,6 +155,9 @@ class StoreWriter(DiscardOnError):
         for s in self._streams.values():
             s.finish()
         self._streams = {}
+        for path in self._unsynced:             # their writeback started in add()
+            _fsync_file(path)
+        self._unsynced = []
         index = {
             "format": FORMAT, "version": VERSION, "store": self.store,
             "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),

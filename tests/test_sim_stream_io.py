@@ -22,8 +22,8 @@ def _run_files(wd):
 
 def test_blocks_are_handed_to_the_disk_as_they_are_written(tmp_path, monkeypatch):
     """With the hint recorded: each streamed file gets one call per block, the ranges follow
-    each other from the header to the end of the file; the files are those written without
-    the hint."""
+    each other from the header to the end of the file (a variable saved whole gets one call
+    from its start); the files are those written without the hint."""
     wd = make_workdir(tmp_path / "a", stop=60, h=0.02, h_IMU=0.1)
     set_key(wd / "simulator.ini", "max_memory_MB", 2.0)         # pieces of 275 steps
     monkeypatch.setattr(streams, "_sync_file_range", False)      # no hint
@@ -42,11 +42,14 @@ def test_blocks_are_handed_to_the_disk_as_they_are_written(tmp_path, monkeypatch
     for path, off, n, flags in calls:
         assert flags == streams._SYNC_FILE_RANGE_WRITE
         by_file.setdefault(path, []).append((off, n))
-    names = {p.rsplit("/", 1)[-1] for p in by_file}
+    streamed = {p: r for p, r in by_file.items() if len(r) > 1}
+    whole = [r for r in by_file.values() if len(r) == 1]
+    assert all(r[0][0] == 0 for r in whole)      # saved at once (StoreWriter.add): one call
+    names = {p.rsplit("/", 1)[-1] for p in streamed}
     assert any(n.startswith(".sav_delta_theta_gyro_m.txt.") for n in names)
     assert any(n.startswith(".true_position.txt.") for n in names)
     assert sum(n.endswith(".npy") for n in names) >= 20
-    for ranges in by_file.values():
+    for ranges in streamed.values():
         assert len(ranges) >= 10                                  # one per block (11 pieces)
         for (o1, n1), (o2, _) in zip(ranges, ranges[1:]):
             assert o2 == o1 + n1

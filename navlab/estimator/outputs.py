@@ -4,6 +4,7 @@ estimates, physical standard deviations and the KF models, under the guide's nam
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from navlab.core.errorstate import (DP, DV, EPS, I_DP, N_NAV, transport_matrix,
@@ -21,12 +22,25 @@ def _geometry(R_EL, z):
     alpha = np.empty(N)
     tl = np.empty(N)
     C = np.empty((N, 2, 2))
-    c = np.zeros((2, 2))
-    for k in range(N):
-        alpha[k], tl[k] = wander_and_tanlat(np.ascontiguousarray(R_EL[k]))
-        transport_matrix(np.ascontiguousarray(R_EL[k]), float(z[k]), c)
-        C[k] = c
+    _geometry_steps(np.ascontiguousarray(R_EL, dtype=np.float64),
+                    np.ascontiguousarray(z, dtype=np.float64), alpha, tl, C)
     return alpha, tl, C
+
+
+@numba.njit(cache=True)
+def _geometry_steps(R_EL, z, alpha, tl, C):
+    """:func:`_geometry`'s loop, compiled: the same functions per epoch (R_EL (N, 3, 3) [-],
+    z (N,) [m]; alpha, tl, C filled)."""
+    c = np.zeros((2, 2))
+    for k in range(R_EL.shape[0]):
+        R = R_EL[k]
+        a, t = wander_and_tanlat(R)
+        alpha[k] = a
+        tl[k] = t
+        transport_matrix(R, z[k], c)
+        for i in range(2):
+            for j in range(2):
+                C[k, i, j] = c[i, j]
 
 
 #: KF steps per block of :func:`physical_stds` (bounded temporaries, released history pages)

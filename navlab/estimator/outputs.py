@@ -4,6 +4,7 @@ estimates, physical standard deviations and the KF models, under the guide's nam
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from navlab.core.errorstate import (DP, DV, EPS, I_DP, N_NAV, transport_matrix,
@@ -21,12 +22,25 @@ def _geometry(R_EL, z):
     alpha = np.empty(N)
     tl = np.empty(N)
     C = np.empty((N, 2, 2))
-    c = np.zeros((2, 2))
-    for k in range(N):
-        alpha[k], tl[k] = wander_and_tanlat(np.ascontiguousarray(R_EL[k]))
-        transport_matrix(np.ascontiguousarray(R_EL[k]), float(z[k]), c)
-        C[k] = c
+    _geometry_steps(np.ascontiguousarray(R_EL, dtype=np.float64),
+                    np.ascontiguousarray(z, dtype=np.float64), alpha, tl, C)
     return alpha, tl, C
+
+
+@numba.njit(cache=True)
+def _geometry_steps(R_EL, z, alpha, tl, C):
+    """:func:`_geometry`'s loop, compiled: the same functions per epoch (R_EL (N, 3, 3) [-],
+    z (N,) [m]; alpha, tl, C filled)."""
+    c = np.zeros((2, 2))
+    for k in range(R_EL.shape[0]):
+        R = R_EL[k]
+        a, t = wander_and_tanlat(R)
+        alpha[k] = a
+        tl[k] = t
+        transport_matrix(R, z[k], c)
+        for i in range(2):
+            for j in range(2):
+                C[k, i, j] = c[i, j]
 
 
 #: KF steps per block of :func:`physical_stds` (bounded temporaries, released history pages)
@@ -140,12 +154,26 @@ def std_vars(src, stds, layout, V, U):
         U[name] = units.get(k, "")
 
 
-def cov_block_vars(src, P, V, U):
+def cov_block_vars(src, P, V, U, release=None):
     """``sav_P_pos_<src>`` and ``sav_P_att_<src>`` into V (and units into U): the (N, 3, 3)
     covariance blocks of the position (dp_L, m^2) and attitude (eps_L, rad^2) error states of
-    P (N, n, n), for NEES (:mod:`navlab.batch.metrics`)."""
-    for name, sl, unit in (("pos", DP, "m^2"), ("att", EPS, "rad^2")):
-        V[f"sav_P_{name}_{src}"] = np.array(np.asarray(P)[:, sl, sl])
+    P (N, n, n), for NEES (:mod:`navlab.batch.metrics`).
+
+    Copied in blocks of STD_BLOCK steps; ``release(k0, k1)`` is called after each block (a
+    memory-mapped history's pages, as in :func:`physical_stds`), so a history on disk is never
+    in memory whole."""
+    N = P.shape[0]
+    blocks = [(name, sl, unit, np.empty((N, 3, 3), dtype=P.dtype))
+              for name, sl, unit in (("pos", DP, "m^2"), ("att", EPS, "rad^2"))]
+    for k0 in range(0, N, STD_BLOCK):
+        k1 = min(N, k0 + STD_BLOCK)
+        part = np.asarray(P[k0:k1])
+        for _, sl, _, out in blocks:
+            out[k0:k1] = part[:, sl, sl]
+        if release is not None:
+            release(k0, k1)
+    for name, _, unit, out in blocks:
+        V[f"sav_P_{name}_{src}"] = out
         U[f"sav_P_{name}_{src}"] = unit
 
 

@@ -307,3 +307,18 @@ def test_a_second_batch_on_the_same_study_is_refused(tmp_path):
             run_study(base / "study.ini", jobs=1, quiet=True)
     res = run_study(base / "study.ini", jobs=1, quiet=True)     # released: runs
     assert res.n_run == 1 and res.n_failed == 0
+
+
+def test_a_ctrl_c_ends_the_pool_worker_instead_of_its_next_run():
+    """In a pool worker an interrupted run ends the worker process (exit 130) once the run has
+    cleaned up, so it cannot go on to a run queued for it; other errors stay the run's record."""
+    code = ("import navlab.batch.execute as e\n"
+            "def interrupted(task):\n"
+            "    raise KeyboardInterrupt\n"
+            "e.run_task = interrupted\n"
+            "e._pool_task(None)\n"
+            "print('went on')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 130 and "went on" not in out.stdout, out.stderr[-2000:]
+    from navlab.batch import execute
+    assert execute._pool_task.__module__ == "navlab.batch.execute"     # picklable by reference

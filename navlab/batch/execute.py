@@ -34,6 +34,17 @@ def run_serial(tasks: Iterable[RunTask]) -> Iterator[tuple[RunTask, dict | None]
         yield task, run_task(task)
 
 
+def _pool_task(task: RunTask) -> dict:
+    """:func:`run_task` in a pool worker.  A Ctrl-C (the terminal's SIGINT reaches the whole
+    process group) ends the worker process once the run has cleaned up after itself: the pool's
+    worker would otherwise return the interrupt as the run's result and go on to a run already
+    queued for it, so that the batch outlived the Ctrl-C by a whole run."""
+    try:
+        return run_task(task)
+    except KeyboardInterrupt:
+        os._exit(130)
+
+
 @contextlib.contextmanager
 def _worker_environment():
     """The single-thread variables in os.environ while the pool starts its processes (they
@@ -56,7 +67,7 @@ def run_pool(tasks: list[RunTask], jobs: int) -> Iterator[tuple[RunTask, dict | 
     ctx = multiprocessing.get_context("spawn")
     with _worker_environment():
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=init_worker)
-        futures = {pool.submit(run_task, t): t for t in tasks}
+        futures = {pool.submit(_pool_task, t): t for t in tasks}
     try:
         for fut in as_completed(futures):
             task = futures[fut]

@@ -17,6 +17,7 @@ from navlab.core.datafiles import Limit
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS
+from navlab.core.kernels import mattvec3
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, interp_at,
                                  misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_R_LB, NAV_V_L
@@ -88,12 +89,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     v_L = ctx[NAV_V_L:NAV_V_L + 3]
     for i in range(3):
         R[r0 + i, r0 + i] = sw[i] * sw[i]
-    vB = np.zeros(3)
-    for i in range(3):
-        s = 0.0
-        for k in range(3):
-            s += R_LB[k, i] * v_L[k]
-        vB[i] = s
+    vB = mattvec3(R_LB, v_L, np.zeros(3))         # v_B = R_BL v_L
     for i in range(3):
         body_velocity_row(R_LB, v_L, i, H, r0 + i)
         if o >= 0:

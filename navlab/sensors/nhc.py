@@ -28,6 +28,7 @@ import numpy as np
 
 from navlab.core.config.base import Section, key_fields
 from navlab.core.earth import OMEGA_IE
+from navlab.core.kernels import mattvec3
 from navlab.sensors.base import Measurement
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
 from navlab.sensors.dvl import body_velocity_row
@@ -54,12 +55,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
             s += R_LB[k, i] * OMEGA_IE * R_EL[0, k]     # omg_IE_E = [OMEGA_IE, 0, 0]
         w[i] = ctx[NAV_OMG_B + i] - s
     l = par[0:3]
-    vP = np.zeros(3)
-    for i in range(3):
-        s = 0.0
-        for k in range(3):
-            s += R_LB[k, i] * v_L[k]
-        vP[i] = s
+    vP = mattvec3(R_LB, v_L, np.zeros(3))         # R_BL v_L, then the lever arm's w x l
     vP[0] += w[1] * l[2] - w[2] * l[1]
     vP[1] += w[2] * l[0] - w[0] * l[2]
     vP[2] += w[0] * l[1] - w[1] * (l[0] + par[6])     # the vertical point: dx further ahead

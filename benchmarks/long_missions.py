@@ -30,6 +30,7 @@ import argparse
 import os
 import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -92,11 +93,6 @@ def command(step: str, wd: Path, bindir: Path, baseline: Path | None) -> list[st
     return head + ["-C", str(wd)] + args
 
 
-def median(values: list) -> float:
-    v = sorted(values)
-    return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
-
-
 def figure_times(folder: Path, started: float) -> dict[str, float]:
     """Each figure's time [s] from the figure files' modification times: a figure's file is
     written when it is done, so its time is the gap to the file before it; the first figure's
@@ -135,15 +131,15 @@ def report(hours, threads, step, runs: dict, ab: bool) -> None:
     """One row: the last run (one repetition) or the medians; with a baseline its medians and
     the median of the pairwise wall ratios.  Load averages at the end of the row."""
     new = runs["new"]
-    wall = median([r["wall"] for r in new]) if len(new) > 1 else new[-1]["wall"]
-    rss = median([r["rss_MB"] for r in new]) if len(new) > 1 else new[-1]["rss_MB"]
-    cpu = median([r["cpu"] for r in new]) if len(new) > 1 else new[-1]["cpu"]
+    wall = statistics.median([r["wall"] for r in new])
+    rss = statistics.median([r["rss_MB"] for r in new])
+    cpu = statistics.median([r["cpu"] for r in new])
     line = f"{hours:6g} {threads:>7} {step:>7} {wall:8.2f} {cpu:7.2f} {rss:8.0f}  {new[-1]['note']}"
     if ab:
         base = runs["base"]
-        ratio = median([n["wall"] / b["wall"] for n, b in zip(new, base)])
-        line += (f"  | {median([r['wall'] for r in base]):.2f} s, "
-                 f"{median([r['rss_MB'] for r in base]):.0f} MB, ratio {ratio:.2f}")
+        ratio = statistics.median([n["wall"] / b["wall"] for n, b in zip(new, base)])
+        line += (f"  | {statistics.median([r['wall'] for r in base]):.2f} s, "
+                 f"{statistics.median([r['rss_MB'] for r in base]):.0f} MB, ratio {ratio:.2f}")
     if len(new) > 1:
         line += f"  (median of {len(new)}: " + ", ".join(f"{r['wall']:.2f}" for r in new) + ")"
     print(line + f"  load {os.getloadavg()[0]:.1f}", flush=True)

@@ -93,6 +93,47 @@ def test_comments_blank_lines_crlf_bom_tabs(tmp_path):
     assert np.array_equal(C._parse_fast(p.read_bytes()[3:], p, 3, True), [[1, 2, 3], [4, 5, 6]])
 
 
+LINE = st.one_of(
+    st.lists(FINITE | st.sampled_from(SPECIAL), min_size=1, max_size=3).map(
+        lambda r: " ".join("%.17g" % v for v in r)),
+    st.sampled_from(["", "% a comment 1 2 3", "# 4 5", "  \t", "1 x2", "nan 1", "7 8 9 10"]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(LINE, min_size=1, max_size=40), st.integers(2, 7), st.sampled_from([None, 1, 2, 3]))
+def test_parsing_in_pieces_gives_the_whole_text_parse(lines, pieces, ncols):
+    """The text cut into pieces of whole lines, parsed by threads into one array: the same
+    numbers, or the same error (file and line), as the text parsed in one piece and in Python."""
+    data = "\n".join(lines).encode() + b"\n"
+
+    def outcome(parse):
+        try:
+            return "ok", bits(parse())
+        except DataFileError as e:
+            return "error", str(e)
+
+    whole = outcome(lambda: C._slow_parse(data, "p.txt", ncols, True))
+    for k in (1, pieces):
+        got = outcome(lambda: C._parse_fast(data, "p.txt", ncols, True, pieces=k))
+        assert got[0] == whole[0]
+        if got[0] == "ok":
+            assert np.array_equal(got[1], whole[1])
+        else:
+            assert got[1] == whole[1]
+
+
+def test_a_large_text_is_parsed_in_pieces_by_threads(monkeypatch):
+    rng = np.random.default_rng(3)
+    a = rng.standard_normal((30000, 3)) * [1e-4, 1.0, 1e3]
+    text = b"% t x y\n" + D.format_matrix(a)
+    monkeypatch.setattr(C, "PARSE_PIECE_BYTES", len(text) // 5)
+    monkeypatch.setattr(C.numba.config, "NUMBA_NUM_THREADS", 3)
+    assert C._parse_threads(len(text)) == 3
+    assert len(C._pieces(text, 3)) == 3
+    assert all(text[b - 1:b] == b"\n" for _, b in C._pieces(text, 3))
+    assert np.array_equal(bits(D.parse_matrix(text, ncols=3)), bits(a))
+
+
 # ---------------------------------------------------------------------- bad input -> file:line ----
 def _err(path, fn=None, **kw):
     with pytest.raises(DataFileError) as ei:

@@ -152,21 +152,28 @@ def _parse_token(buf, i, n):
     return v, i, (0 if ok else 1)
 
 
-@numba.njit(cache=True)
-def _parse_buffer(buf, ncols):
-    """Scan a whole file.  Returns (values, nvals, ncols, status, hard, nhard): status 0 ok, 1 a
-    token that is not a plain decimal or a row with another number of columns (the caller re-reads
-    in Python for the exact message); ``hard[k] = (value index, start, end)`` of tokens that Python's
-    float must convert (more than 18 digits, out of the fast range, a near tie)."""
-    n = buf.size
-    ntok = 0  # upper bound on the number of values: tokens outside comments are counted exactly
+@numba.njit(cache=True, nogil=True)
+def _count_tokens(buf):
+    """An upper bound on the number of values in ``buf``: its white-space separated tokens (those
+    inside comments counted too)."""
+    ntok = 0
     prev_sep = True
-    for k in range(n):
+    for k in range(buf.size):
         s = _is_sep(buf[k])
         if prev_sep and not s:
             ntok += 1
         prev_sep = s
-    out = np.empty(ntok)
+    return ntok
+
+
+@numba.njit(cache=True, nogil=True)
+def _parse_into(buf, ncols, out):
+    """Scan whole lines ``buf`` into ``out`` (at least ``_count_tokens(buf)`` long).  Returns
+    (nvals, ncols, status, hard, nhard): status 0 ok, 1 a token that is not a plain decimal or a row
+    with another number of columns (the caller re-reads in Python for the exact message);
+    ``hard[k] = (value index, start, end)`` of tokens that Python's float must convert (more than
+    18 digits, out of the fast range, a near tie).  ``ncols`` -1: the first row's."""
+    n = buf.size
     hard = np.empty((4096, 3), np.int64)  # more than that: status 1, Python reads the file
     nv = 0
     nh = 0
@@ -179,7 +186,7 @@ def _parse_buffer(buf, ncols):
                 if ncols < 0:
                     ncols = in_line
                 elif in_line != ncols:
-                    return out, nv, ncols, 1, hard, nh
+                    return nv, ncols, 1, hard, nh
             in_line = 0
             i += 1
         elif c == 37 or c == 35:
@@ -190,10 +197,10 @@ def _parse_buffer(buf, ncols):
         else:
             v, j, st = _parse_token(buf, i, n)
             if st == 2:
-                return out, nv, ncols, 1, hard, nh
+                return nv, ncols, 1, hard, nh
             if st == 1:
                 if nh == hard.shape[0]:
-                    return out, nv, ncols, 1, hard, nh
+                    return nv, ncols, 1, hard, nh
                 hard[nh, 0] = nv
                 hard[nh, 1] = i
                 hard[nh, 2] = j
@@ -206,8 +213,8 @@ def _parse_buffer(buf, ncols):
         if ncols < 0:
             ncols = in_line
         elif in_line != ncols:
-            return out, nv, ncols, 1, hard, nh
-    return out, nv, ncols, 0, hard, nh
+            return nv, ncols, 1, hard, nh
+    return nv, ncols, 0, hard, nh
 
 
 #: "00" .. "99": two decimal digits per table look-up when writing.
@@ -439,6 +446,8 @@ def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
 #: numba's one-time start-up (about half a second) for start_time.txt, ZUPT or quality files.
 _SMALL_BYTES = 1 << 16
 _SMALL_VALUES = 4096
+#: A text of at least twice this size [bytes] is parsed by several threads at once, one piece each.
+PARSE_PIECE_BYTES = 16 << 20
 
 
 def check_complete(data: bytes, path="<text>") -> None:
@@ -525,16 +534,63 @@ def parse_matrix(data: bytes, path="<text>", ncols: int | None = None,
     return m
 
 
-def _parse_fast(data: bytes, path, ncols, finite) -> np.ndarray:
-    """parse_matrix in the numba kernel; any doubt (a bad row or token) goes to ``_slow_parse``."""
+def _parse_threads(nbytes: int) -> int:
+    """Threads for parsing ``nbytes`` of text: one per ``PARSE_PIECE_BYTES``, at most numba's
+    thread count (``NUMBA_NUM_THREADS``, by default the number of cores)."""
+    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), nbytes // PARSE_PIECE_BYTES))
+
+
+def _pieces(data: bytes, n: int) -> list[tuple[int, int]]:
+    """``data`` cut into at most ``n`` (start, end) pieces of whole lines (each cut after a line
+    break, so that no number or comment is split)."""
+    bounds = [0]
+    for k in range(1, n):
+        cut = data.find(b"\n", max(bounds[-1], len(data) * k // n))
+        if cut < 0:
+            break
+        bounds.append(cut + 1)
+    bounds.append(len(data))
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _map(fn, args: list):
+    """``[fn(*a) for a in args]``, in threads when there is more than one (the kernels release
+    the GIL)."""
+    if len(args) == 1:
+        return [fn(*args[0])]
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(len(args)) as ex:
+        return list(ex.map(lambda a: fn(*a), args))
+
+
+def _parse_fast(data: bytes, path, ncols, finite, pieces: int | None = None) -> np.ndarray:
+    """parse_matrix in the numba kernels, a large text in pieces of whole lines parsed at once by
+    several threads into one array (``pieces``: how many, by default :func:`_parse_threads`); any
+    doubt (a bad row or token) goes to ``_slow_parse``."""
     buf = np.frombuffer(data, np.uint8)
-    vals, nv, nc, status, hard, nh = _parse_buffer(buf, -1 if ncols is None else int(ncols))
-    m = vals[:nv]
-    if status == 0:
-        for k, start, end in hard[:nh]:
-            m[k] = float(data[start:end])
-        if finite and not np.isfinite(m).all():
+    pieces = _pieces(data, _parse_threads(len(data)) if pieces is None else pieces)
+    counts = _map(_count_tokens, [(buf[a:b],) for a, b in pieces])
+    offsets = np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
+    out = np.empty(int(offsets[-1]))
+    want = -1 if ncols is None else int(ncols)
+    done = _map(_parse_into, [(buf[a:b], want, out[offsets[k]:offsets[k + 1]])
+                              for k, (a, b) in enumerate(pieces)])
+    status, nc, nv = 0, -1, 0
+    for k, ((a, _), (nvk, nck, stk, hard, nh)) in enumerate(zip(pieces, done)):
+        if stk != 0 or (nvk > 0 and nc >= 0 and nck != nc):
             status = 1
+            break
+        for j, start, end in hard[:nh]:
+            out[offsets[k] + j] = float(data[a + start:a + end])
+        if nvk == 0:
+            continue
+        nc = nck
+        if offsets[k] != nv:            # comments in an earlier piece: close the gap
+            out[nv:nv + nvk] = out[offsets[k]:offsets[k] + nvk]
+        nv += nvk
+    m = out[:nv]
+    if status == 0 and finite and not np.isfinite(m).all():
+        status = 1
     if status != 0 or nv == 0:
         return _slow_parse(data, path, ncols, finite)
     return m.reshape(-1, nc)

@@ -202,6 +202,9 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--format", default="png", choices=("png", "pdf", "svg"),
                    help="file format for --save (default png)")
     p.add_argument("--text", action="store_true", help="menu in the terminal instead of a window")
+    p.add_argument("-j", "--jobs", type=int, metavar="N",
+                   help="with --save: draw N figures at a time in worker processes (default: one "
+                        "per core within a memory budget, docs/figures.md; 1: one after the other)")
     p.add_argument("--exported", action="store_true",
                    help="plot the exported files found in the working directory")
     p.add_argument("--compare", metavar="OTHER_DIR", help="with --exported: plot the difference")
@@ -216,7 +219,7 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
             run = _load("navlab.plot.menu", "run_plot")
             written = run(wd, select=[list(s) for s in args.select], save=args.save,
                           all_figures=args.all, text=args.text, fmt=args.format,
-                          progress=not args.quiet)
+                          progress=not args.quiet, jobs=args.jobs)
         if not args.quiet:
             for path in written or ():
                 print(f"wrote {path}")

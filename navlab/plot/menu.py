@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
-from navlab.core.errors import ConfigError, warn
+from navlab.core.errors import ConfigError, NavlabError, warn
 
 
 @dataclass(frozen=True)
@@ -119,38 +119,59 @@ def render(spec, data, fig=None):
 
 
 def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png",
-                 progress: bool = False) -> list[Path]:
+                 progress: bool = False, jobs: int | None = None) -> list[Path]:
     """Write figures ``numbers`` of ``data`` to ``directory/figNN_<short>.<fmt>`` headless (no
-    pyplot, no display).  Figures without data are skipped with a warning.  ``progress``: a
-    bar with the time remaining on a terminal (:func:`navlab.plot.progress.progress_bar`).
-    Returns the paths."""
+    pyplot, no display), each through a temporary file renamed when complete.  Figures without
+    data are skipped with a warning.  ``progress``: a bar with the time remaining on a terminal
+    (:func:`navlab.plot.progress.progress_bar`).  ``jobs``: worker processes drawing figures at
+    the same time (:mod:`navlab.plot.parallel`; the same files byte for byte); None: automatic
+    (one per core within the memory budget, :func:`navlab.plot.parallel.auto_jobs`), 1: one
+    after the other in this process.  Returns the paths, in the order of ``numbers``."""
+    from navlab.core.workdir import data_dir
     from navlab.plot.progress import progress_bar
-    from navlab.plot import catalog
+    from navlab.plot import catalog, parallel
     if fmt not in ("png", "pdf", "svg"):
         raise ConfigError(f"unknown figure format '{fmt}' (use png, pdf or svg)", key="--format")
+    if jobs is not None and int(jobs) < 1:
+        raise ConfigError(f"--jobs must be >= 1, got {jobs}", key="--jobs")
     figs = catalog.all_figures()
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    written = []
-    todo = list(dict.fromkeys(numbers))
-    bar = progress_bar(len(todo), "navlab-plot", progress, unit="figure", delay=1.0)
+    specs = []
+    for n in dict.fromkeys(numbers):
+        spec = figs[n]
+        if spec.available(data):
+            specs.append(spec)
+        else:
+            warn(f"figure {n} ({spec.title}) has no data in {data.workdir}: not written",
+                 key="--select")
+    if jobs is None:
+        per_worker = (parallel.worker_bytes_estimate(data_dir(data.workdir))
+                      if data.workdir is not None else parallel.WORKER_BASE_BYTES)
+        jobs = parallel.auto_jobs(len(specs), per_worker, cpus=parallel.cpu_count())
+    jobs = min(int(jobs), len(specs))
+    if jobs > 1 and not parallel.fork_is_safe()[0]:
+        jobs = 1
+    bar = progress_bar(len(specs), "navlab-plot", progress, unit="figure", delay=1.0)
     try:
-        for n in todo:
-            spec = figs[n]
+        if jobs > 1:
+            return parallel.save_parallel(data, specs, directory, fmt, jobs, bar)
+        written = []
+        for spec in specs:
+            try:
+                fig = render(spec, data)
+            except NavlabError as exc:
+                raise parallel.figure_error(spec, exc) from exc
+            except Exception as exc:
+                exc.add_note(f"while drawing figure {spec.number} ({spec.title})")
+                raise
+            written.append(parallel.write_figure(fig, directory / spec.file_name(fmt), fmt))
             if bar is not None:
                 bar.update(1)
-            if not spec.available(data):
-                warn(f"figure {n} ({spec.title}) has no data in {data.workdir}: not written",
-                     key="--select")
-                continue
-            fig = render(spec, data)
-            path = directory / spec.file_name(fmt)
-            fig.savefig(path, format=fmt, dpi=100)
-            written.append(path)
+        return written
     finally:
         if bar is not None:
             bar.close()
-    return written
 
 
 def can_show_windows() -> bool:
@@ -330,7 +351,7 @@ NO_DISPLAY_NOTE = "navlab-plot: no display to show {what} on; use --save DIR to 
 
 
 def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
-             fmt="png", progress=False) -> list[Path]:
+             fmt="png", progress=False, jobs=None) -> list[Path]:
     """``navlab-plot``: load ``workdir`` and show its figures (guide 2.6, 5.4, C.2.1).
 
     ``select``: list of button-number paths (``--select 6 4 5``, may repeat) shown without the
@@ -338,7 +359,8 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
     that has data) as ``figNN_<short>.<fmt>`` headless; ``text``: the terminal menu (also used
     when there is no display).  Never blocks without a terminal or display: without a display,
     ``select``/``all_figures`` without ``save`` print a one-line note and return [].
-    ``progress``: a progress bar for ``save`` on a terminal.  Returns the files written.
+    ``progress``: a progress bar for ``save`` on a terminal; ``jobs``: worker processes for
+    ``save`` (:func:`save_figures`; None automatic, 1 serial).  Returns the files written.
     (``navlab-plot --exported`` is
     :func:`navlab.export.plot_exported.plot_exported`.)
     """
@@ -352,7 +374,7 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
             numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
         if not numbers:
             raise ConfigError("--save needs --select or --all", key="--save")
-        return save_figures(data, numbers, save, fmt, progress)
+        return save_figures(data, numbers, save, fmt, progress, jobs)
     if all_figures:
         numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
     display = can_show_windows()
@@ -383,7 +405,7 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
                 show_figure(catalog.all_figures()[n], data)
                 plt.pause(0.1)
             else:
-                written.extend(save_figures(data, [n], out_dir, fmt))
+                written.extend(save_figures(data, [n], out_dir, fmt, jobs=1))
                 print(f"written {written[-1]}")
         text_menu(data, menu, on_figure=on_figure)
         return written

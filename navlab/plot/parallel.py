@@ -46,7 +46,7 @@ WORKER_BASE_BYTES = 250e6
 #: (measured: 24 h run, 8.64 million rows, 0.97 GB)
 WORKER_BYTES_PER_ROW = 85.0
 #: zlib level of the PNG files (PIL's ``compress_level``; None: PIL's default, 6), docs/figures.md
-PNG_COMPRESS_LEVEL = None
+PNG_COMPRESS_LEVEL = 1
 #: longest wait for one worker's result before looking again (Ctrl-C is seen at once anyway) [s]
 _POLL_S = 1.0
 #: longest wait for a terminated worker to end before it is killed [s]

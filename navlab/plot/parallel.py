@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 import threading
 import traceback
 import warnings
@@ -87,19 +88,23 @@ def auto_jobs(n_figures: int, worker_bytes: float, *, cpus: int,
     return max(1, min(int(cpus), int(n_figures), fit))
 
 
-def _rows_estimate(path: Path, sample: int = 1 << 16) -> int:
-    """Rows of text file ``path`` from its size and the line length of its first ``sample``
-    bytes (0 for an empty or unreadable file)."""
+def _rows_estimate(path: Path, sample: int = 1 << 15) -> int:
+    """Rows of text file ``path`` from its size and the mean line length of three ``sample``
+    byte pieces (its start, middle and end: times grow longer as they grow), 0 for an empty or
+    unreadable file."""
     try:
         size = path.stat().st_size
         with open(path, "rb") as fh:
-            head = fh.read(sample)
+            pieces = []
+            for at in (0, max(0, size // 2 - sample // 2), max(0, size - sample)):
+                fh.seek(at)
+                pieces.append(fh.read(sample))
     except OSError:
         return 0
-    lines = head.count(b"\n")
+    lines = sum(p.count(b"\n") for p in pieces)
     if size == 0 or lines == 0:
         return 1 if size else 0
-    return int(round(size * lines / len(head)))
+    return int(round(size * lines / sum(len(p) for p in pieces)))
 
 
 def worker_bytes_estimate(data_dir) -> float:
@@ -285,6 +290,7 @@ def save_parallel(data, specs, directory: Path, fmt: str, jobs: int, bar=None) -
     done_ok = False
     try:
         pending = {pool.submit(_draw_one, n, str(paths[n]), fmt): n for n in order}
+        procs = list((getattr(pool, "_processes", None) or {}).values())
         finished: dict = {}
         emitted = 0
         while pending:
@@ -294,6 +300,8 @@ def save_parallel(data, specs, directory: Path, fmt: str, jobs: int, bar=None) -
                 try:
                     number, caught, error = fut.result()
                 except BrokenProcessPool as exc:       # a worker killed (out of memory, signal)
+                    if any(p.exitcode in (130, -signal.SIGINT) for p in procs):
+                        raise KeyboardInterrupt from None  # Ctrl-C seen by a worker first
                     raise RuntimeError(f"figure {n} ({_SHARED[1][n].title}): a worker process "
                                        f"ended without a result ({exc})") from None
                 if error is not None:

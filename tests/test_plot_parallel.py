@@ -225,6 +225,7 @@ def test_ctrl_c_ends_workers_and_leaves_complete_files(wd, tmp_path, to_group):
         _, err = proc.communicate(timeout=20.0)
         assert time.monotonic() - t0 < 20.0
         assert proc.returncode in (130, 2), err.decode()
+        assert "Traceback" not in err.decode(), err.decode()
         deadline = time.monotonic() + 10.0
         while _group_alive(proc.pid) and time.monotonic() < deadline:
             time.sleep(0.05)

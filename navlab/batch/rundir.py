@@ -156,7 +156,7 @@ def tidy_run(run_dir: Path, keep: str) -> None:
         return
     if keep == "figures":
         from navlab.plot.menu import run_plot
-        run_plot(run_dir, save=run_dir / "figures", all_figures=True)
+        run_plot(run_dir, save=run_dir / "figures", all_figures=True, jobs=1)  # 1 run a core
     if keep in ("figures", "none"):
         shutil.rmtree(data)
         return

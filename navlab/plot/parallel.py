@@ -26,6 +26,7 @@ import multiprocessing
 import os
 import signal
 import threading
+import time
 import traceback
 import warnings
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -52,6 +53,9 @@ PNG_COMPRESS_LEVEL = 1
 _POLL_S = 1.0
 #: longest wait for a terminated worker to end before it is killed [s]
 _JOIN_S = 5.0
+#: longest time without any figure finishing before the workers are ended as stuck [s] (the
+#: slowest figure of a 24 h run takes 3 s)
+_STALL_S = 600.0
 
 
 # ---- the automatic number of workers --------------------------------------------------------
@@ -193,6 +197,21 @@ def figure_error(spec, exc: BaseException, worker_traceback: str | None = None) 
 # ---- the workers ----------------------------------------------------------------------------
 #: what the forked workers inherit: (PlotData, {number: FigureSpec})
 _SHARED: tuple | None = None
+#: in a worker: True while it draws a figure
+_BUSY = False
+
+
+def _on_sigint(signum, frame):
+    """A worker's Ctrl-C: while drawing, a KeyboardInterrupt (the figure's temporary file is
+    removed, then :func:`_draw_one` ends the process); between figures the process ends at once
+    (no traceback from the pool's wait for the next task)."""
+    if _BUSY:
+        raise KeyboardInterrupt
+    os._exit(130)
+
+
+def _init_worker() -> None:
+    signal.signal(signal.SIGINT, _on_sigint)
 
 
 def _draw_one(number: int, path: str, fmt: str):
@@ -201,6 +220,7 @@ def _draw_one(number: int, path: str, fmt: str):
     does not pickle, its text, the traceback).  Ctrl-C ends the worker at once (os._exit(130),
     as the batch pool's tasks do) after its temporary file is gone."""
     import pickle
+    global _BUSY
     data, figs = _SHARED
     spec = figs[number]
     caught: list = []
@@ -209,6 +229,7 @@ def _draw_one(number: int, path: str, fmt: str):
         caught.append((str(message), category, filename, lineno))
     old = warnings.showwarning
     warnings.showwarning = show
+    _BUSY = True
     try:
         from navlab.plot.menu import render
         write_figure(render(spec, data), Path(path), fmt)
@@ -223,6 +244,7 @@ def _draw_one(number: int, path: str, fmt: str):
             sent = None
         return number, caught, (sent, f"{type(exc).__name__}: {exc}", traceback.format_exc())
     finally:
+        _BUSY = False
         warnings.showwarning = old
 
 
@@ -249,6 +271,21 @@ def _reissue(caught) -> None:
     place once (the ``default`` action), as drawing in this process would."""
     for text, category, filename, lineno in caught:
         warnings.warn_explicit(text, category, filename, lineno, registry=_REISSUED)
+
+
+def _prepare_parent() -> None:
+    """Import matplotlib's figure, Agg and PNG modules and draw a small figure with text and a
+    legend off screen, so that the workers inherit them with the fonts loaded instead of each
+    importing them again (about 1 s of CPU a worker)."""
+    import matplotlib.backends.backend_agg as agg
+    import matplotlib.figure
+    import PIL.PngImagePlugin  # noqa: F401
+    fig = matplotlib.figure.Figure(figsize=(1, 1))
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot([0, 1], [0, 1], label="x")
+    ax.legend(loc="best")
+    ax.set_title("x")
+    agg.FigureCanvasAgg(fig).draw()
 
 
 def save_parallel(data, specs, directory: Path, fmt: str, jobs: int, bar=None) -> list[Path]:
@@ -285,16 +322,24 @@ def save_parallel(data, specs, directory: Path, fmt: str, jobs: int, bar=None) -
     paths = {s.number: directory / s.file_name(fmt) for s in specs}
     order = [s.number for s in specs]
     _SHARED = (data, {s.number: s for s in specs})
+    _prepare_parent()
     ctx = multiprocessing.get_context("fork")
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker)
     done_ok = False
     try:
         pending = {pool.submit(_draw_one, n, str(paths[n]), fmt): n for n in order}
         procs = list((getattr(pool, "_processes", None) or {}).values())
         finished: dict = {}
         emitted = 0
+        progress_at = time.monotonic()
         while pending:
             done, _ = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
+            if done:
+                progress_at = time.monotonic()
+            elif time.monotonic() - progress_at > _STALL_S:
+                flight = sorted(pending[f] for f in pending if f.running())
+                raise RuntimeError(f"no figure finished in {_STALL_S:.0f} s (figures being "
+                                   f"drawn: {flight}): the workers were ended")
             for fut in done:
                 n = pending.pop(fut)
                 try:

@@ -110,12 +110,9 @@ def all_paths(menu: Menu, prefix=()) -> dict[int, tuple[int, ...]]:
 
 # ---- rendering ------------------------------------------------------------------------------
 def render(spec, data, fig=None):
-    """Draw figure ``spec`` of ``data`` into ``fig`` (a new off-screen Figure when None)."""
-    if fig is None:
-        from matplotlib.figure import Figure
-        fig = Figure(figsize=spec.size)
-    spec.draw(data, fig)
-    return fig
+    """Draw figure ``spec`` of ``data`` into ``fig`` (a new off-screen Figure when None):
+    :meth:`navlab.plot.registry.FigureSpec.render`."""
+    return spec.render(data, fig)
 
 
 def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png",

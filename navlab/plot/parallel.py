@@ -25,6 +25,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 import traceback
@@ -135,15 +136,22 @@ def worker_bytes_estimate(data_dir) -> float:
     return WORKER_BASE_BYTES + WORKER_BYTES_PER_ROW * rows
 
 
+def _harmless(thread: threading.Thread) -> bool:
+    """tqdm's monitor thread (a progress bar's, left running by a bar not closed): it sleeps or
+    takes only tqdm's own lock, which the workers never use (the bar is the parent's)."""
+    mon = sys.modules.get("tqdm._monitor")
+    return mon is not None and isinstance(thread, mon.TMonitor)
+
+
 def fork_is_safe() -> tuple[bool, str]:
     """Whether this process may fork figure workers now, and why not: the ``fork`` start method
     must exist and no other Python thread may run (a thread holding a lock at the fork would
-    leave that lock held forever in the child).  Native BLAS thread pools register their own
+    leave that lock held forever in the child), tqdm's monitor excepted (:func:`_harmless`).  Native BLAS thread pools register their own
     fork handlers and are not counted."""
     if "fork" not in multiprocessing.get_all_start_methods():
         return False, "no fork start method on this system"
     others = [t.name for t in threading.enumerate()
-              if t is not threading.main_thread() and t.is_alive()]
+              if t is not threading.main_thread() and t.is_alive() and not _harmless(t)]
     if others:
         return False, f"other threads run in this process ({', '.join(others)})"
     return True, ""
@@ -231,8 +239,7 @@ def _draw_one(number: int, path: str, fmt: str):
     warnings.showwarning = show
     _BUSY = True
     try:
-        from navlab.plot.menu import render
-        write_figure(render(spec, data), Path(path), fmt)
+        write_figure(spec.render(data), Path(path), fmt)
         return number, caught, None
     except KeyboardInterrupt:
         os._exit(130)

@@ -30,6 +30,15 @@ class FigureSpec:
     available: Callable
     size: tuple = FIG_SIZE
 
+    def render(self, data, fig=None):
+        """Draw this figure of ``data`` (a PlotData) into ``fig`` (a new off-screen
+        matplotlib Figure of :attr:`size` when None) and return it."""
+        if fig is None:
+            from matplotlib.figure import Figure
+            fig = Figure(figsize=self.size)
+        self.draw(data, fig)
+        return fig
+
     def file_name(self, fmt: str = "png") -> str:
         """``figNN_<short>.<fmt>``."""
         return f"fig{self.number:02d}_{self.short}.{fmt}"

@@ -105,6 +105,27 @@ def test_parallel_bytes_equal_serial_selection(wd, tmp_path):
     assert _no_children()
 
 
+class _Bar:
+    """A progress bar that records its updates and how many figure files exist at each."""
+
+    def __init__(self, folder):
+        self.folder, self.updates, self.files = folder, [], []
+
+    def update(self, k):
+        self.updates.append(k)
+        self.files.append(len(list(self.folder.glob("fig*.png"))))
+
+
+@needs_fork
+def test_the_bar_counts_finished_figures(wd, tmp_path):
+    data = load_plot_data(wd)
+    specs = [catalog.get(n) for n in (1, 48, 3)]
+    bar = _Bar(tmp_path)
+    files = parallel.save_parallel(data, specs, tmp_path, "png", 2, bar)
+    assert bar.updates == [1, 1, 1] and all(f.exists() for f in files)
+    assert all(n >= i + 1 for i, n in enumerate(bar.files)), bar.files   # after each file
+
+
 @needs_fork
 @pytest.mark.slow
 def test_parallel_bytes_equal_serial_every_figure(wd, tmp_path):

@@ -156,13 +156,13 @@ def save_figures(data, numbers: Sequence[int], directory, fmt: str = "png",
         written = []
         for spec in specs:
             try:
-                fig = render(spec, data)
+                written.append(parallel.write_figure(render(spec, data),
+                                                     directory / spec.file_name(fmt), fmt))
             except NavlabError as exc:
                 raise parallel.figure_error(spec, exc) from exc
             except Exception as exc:
                 exc.add_note(f"while drawing figure {spec.number} ({spec.title})")
                 raise
-            written.append(parallel.write_figure(fig, directory / spec.file_name(fmt), fmt))
             if bar is not None:
                 bar.update(1)
         return written

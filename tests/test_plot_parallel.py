@@ -89,7 +89,7 @@ def test_fork_is_unsafe_while_a_thread_runs(wd, tmp_path):
     finally:
         stop.set()
         t.join(5)
-    assert parallel.fork_is_safe()[0] == FORK
+    assert parallel.fork_is_safe()[0] == FORK, parallel.fork_is_safe()
 
 
 # ---- the same files ---------------------------------------------------------------------------
@@ -158,6 +158,7 @@ def _bad_file(data, fig):
 @needs_fork
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_error_names_the_figure_and_ends_the_workers(wd, tmp_path, monkeypatch, jobs):
+    assert parallel.fork_is_safe() == (True, "")
     _patched(monkeypatch, 48, _boom)
     data = load_plot_data(wd)
     with pytest.raises((RuntimeError, ZeroDivisionError)) as info:

@@ -30,6 +30,20 @@ needs_fork = pytest.mark.skipif(not FORK, reason="no fork start method (serial p
 
 
 @pytest.fixture(scope="module")
+def _earlier_threads():
+    """Threads that earlier tests of this pytest process left running (dask's idle offload
+    pool after the batch tests): a command has none of them, so the fork check here counts only
+    threads started by this module's tests."""
+    return set(threading.enumerate())
+
+
+@pytest.fixture(autouse=True)
+def _only_our_threads(_earlier_threads, monkeypatch):
+    harmless = parallel._harmless
+    monkeypatch.setattr(parallel, "_harmless", lambda t: harmless(t) or t in _earlier_threads)
+
+
+@pytest.fixture(scope="module")
 def wd(tmp_path_factory):
     return make_synthetic_workdir(tmp_path_factory.mktemp("par") / "wd", "sim+est",
                                   duration=60.0).workdir

@@ -3,8 +3,9 @@
 Data files are plain text, one row per epoch, ``%.17g`` numbers separated by white space; ``%`` and
 ``#`` start comments. Large files go through compiled numba kernels whose decimal <-> binary
 conversions are exact (double-double arithmetic with an error bound, handing the rare near-tie cases
-to Python's correctly rounded ``float``/``%``); small files use Python directly, which avoids numba's
-start-up time. A write/read round trip is bit-exact for every finite double, subnormals and negative
+to Python's correctly rounded ``float``/``%``); a text of tens of MB is parsed in pieces of whole
+lines by several threads at once (``PARSE_PIECE_BYTES``, numba's thread count); small files use
+Python directly, which avoids numba's start-up time. A write/read round trip is bit-exact for every finite double, subnormals and negative
 zero included.
 """
 

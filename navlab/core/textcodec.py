@@ -5,8 +5,8 @@ Data files are plain text, one row per epoch, ``%.17g`` numbers separated by whi
 conversions are exact (double-double arithmetic with an error bound, handing the rare near-tie cases
 to Python's correctly rounded ``float``/``%``); a text of tens of MB is parsed in pieces of whole
 lines by several threads at once (``PARSE_PIECE_BYTES``, numba's thread count); small files use
-Python directly, which avoids numba's start-up time. A write/read round trip is bit-exact for every finite double, subnormals and negative
-zero included.
+Python directly, which avoids numba's start-up time. A write/read round trip is bit-exact for every
+finite double, subnormals and negative zero included.
 """
 
 from __future__ import annotations

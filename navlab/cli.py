@@ -20,8 +20,16 @@ EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
 
 
+def _argument_parser(**kwargs) -> argparse.ArgumentParser:
+    """An ``argparse`` parser with ``--version`` (every command has it)."""
+    from navlab import __version__
+    p = argparse.ArgumentParser(**kwargs)
+    p.add_argument("--version", action="version", version=f"%(prog)s (navlab) {__version__}")
+    return p
+
+
 def _parser(prog: str, description: str, *, plot_option: bool = True) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=description)
+    p = _argument_parser(prog=prog, description=description)
     p.add_argument("-C", "--workdir", default=".", metavar="DIR",
                    help="working directory (default: the current directory)")
     if plot_option:
@@ -268,7 +276,7 @@ def main_init(argv: Sequence[str] | None = None) -> int:
 
 def main_new(argv: Sequence[str] | None = None) -> int:
     """``navlab-new sim|real DIR``: make a working directory from a bundled template."""
-    p = argparse.ArgumentParser(prog="navlab-new", description="Make a working directory from a "
+    p = _argument_parser(prog="navlab-new", description="Make a working directory from a "
                                 "template: 'sim' (simulator + estimator ini files, data/, trajrate.py) "
                                 "or 'real' (preproc, estimator and cov_matrix ini files, data/).")
     p.add_argument("kind", choices=("sim", "real"))
@@ -289,7 +297,7 @@ def main_new(argv: Sequence[str] | None = None) -> int:
 
 def main_demo(argv: Sequence[str] | None = None) -> int:
     """``navlab-demo [DIR]``: simulate, estimate with smoothing, export and save figures, headless."""
-    p = argparse.ArgumentParser(prog="navlab-demo", description="Make a simulation working directory, "
+    p = _argument_parser(prog="navlab-demo", description="Make a simulation working directory, "
                                 "simulate, estimate with smoothing, export, and save the standard "
                                 "figures as PNG (works with no display).")
     p.add_argument("directory", nargs="?", default="navlab-demo",
@@ -306,7 +314,7 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
 
 def main_tv(argv: Sequence[str] | None = None) -> int:
     """``navlab-tv``: make_and_save_sensor_tv: write <sensor>_tv_desired.txt from intervals and rates."""
-    p = argparse.ArgumentParser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
+    p = _argument_parser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
                                 "from intervals with a rate each, for <sensor>_tv_from_file = 1.")
     p.add_argument("sensor", metavar="SENSOR",
                    help="an aiding sensor (posm, depthm, DVL, cmps, ...: navlab.sensors)")
@@ -343,7 +351,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
     """``navlab-batch study.ini`` (run a study) or ``navlab-batch plot study.ini`` (its figures)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["plot"]:
-        p = argparse.ArgumentParser(prog="navlab-batch plot", description="Figures of a study "
+        p = _argument_parser(prog="navlab-batch plot", description="Figures of a study "
                                     "(docs/batch.md): accuracy against each varied key with the "
                                     "spread over the seeds and the predicted std, ANEES with "
                                     "its bounds, one figure per window.")
@@ -359,7 +367,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                 if not args.quiet:
                     print(f"wrote {path}")
         return _run(p.prog, args, plot_action)
-    p = argparse.ArgumentParser(prog="navlab-batch", description="Sensor trade studies and Monte "
+    p = _argument_parser(prog="navlab-batch", description="Sensor trade studies and Monte "
                                 "Carlo (docs/batch.md): run the cases of STUDY_INI (vary/link "
                                 "lines, seeds) as working directories runs/<case>/<seed>/ and "
                                 "write study_results.csv and study_summary.csv. "

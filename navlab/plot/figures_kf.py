@@ -219,7 +219,8 @@ def rejected_innovations(data, sensor: str):
     if not (data.est_has(name) and data.est_has(f"{sensor}_innov_rejected_tv")):
         return None
     t = np.asarray(data.est_get(f"{sensor}_innov_rejected_tv"), dtype=float)
-    return t, np.asarray(data.est_get(name), dtype=float).reshape(t.size, -1)
+    dim = registry.get(sensor).dim            # (K, d) also when the gate rejected nothing
+    return t, np.asarray(data.est_get(name), dtype=float).reshape(t.size, dim)
 
 
 def _innov_figure(figs, sensor: str, number: int):

@@ -281,15 +281,19 @@ def main_new(argv: Sequence[str] | None = None) -> int:
                                 "or 'real' (preproc, estimator and cov_matrix ini files, data/).")
     p.add_argument("kind", choices=("sim", "real"))
     p.add_argument("directory")
+    p.add_argument("--vehicle", choices=("car", "walker", "auv", "ship"), default=None,
+                   help="with 'real': template values for this vehicle, each with its reason "
+                        "(default auv: the guide's HUGIN example)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     args = p.parse_args(argv)
 
     def action():
         new = _load("navlab.templates", "new_workdir")
-        written = new(args.kind, Path(args.directory))
+        written = new(args.kind, Path(args.directory), args.vehicle)
         if not args.quiet:
-            print(f"made {args.kind} working directory {args.directory}")
+            what = f" for a {args.vehicle}" if args.vehicle else ""
+            print(f"made {args.kind} working directory {args.directory}{what}")
             for path in written or ():
                 print(f"  {path}")
     return _run(p.prog, args, action)

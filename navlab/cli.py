@@ -299,6 +299,25 @@ def main_new(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action)
 
 
+def main_set(argv: Sequence[str] | None = None) -> int:
+    """``navlab-set FILE key=value ...``: change keys of an ini file of a working directory."""
+    p = _parser("navlab-set", "Change keys of an ini file of the working directory (only their "
+                "values: comments and other lines stay; the old file is kept as FILE.bak), "
+                "e.g. navlab-set estimator.ini use_NHC=0 std_w_NHC_y=0.2", plot_option=False)
+    p.add_argument("file", metavar="FILE", help="estimator.ini, preproc.ini, cov_matrix.ini, ...")
+    p.add_argument("assignments", nargs="+", metavar="KEY=VALUE")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        path = _load("navlab.templates.setvalues", "set_values")(wd, args.file,
+                                                                  args.assignments)
+        if not args.quiet:
+            print(f"{path}: set {', '.join(a.partition('=')[0] for a in args.assignments)} "
+                  f"(old file: {path.name}.bak)")
+    return _run(p.prog, args, action)
+
+
 def main_demo(argv: Sequence[str] | None = None) -> int:
     """``navlab-demo [DIR]``: simulate, estimate with smoothing, export and save figures, headless."""
     p = _argument_parser(prog="navlab-demo", description="Make a simulation working directory, "

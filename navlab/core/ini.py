@@ -538,3 +538,89 @@ def format_ini(items: Iterable[Any], header: Iterable[str] | str | None = None) 
     random_seed = 1977
     """
     return _render([_as_item(it) for it in items], header)
+
+
+# ------------------------------------------------------------------------------ changing values
+def replace_values(text: str, values: dict[str, str]) -> tuple[str, list[str]]:
+    """``text`` of an ini file with the value texts of ``values`` replaced, all else as it was.
+
+    Only the value of each ``key = value`` line changes (its spacing and its ``%`` comment stay);
+    key names match ignoring case, as the reader does.  A key given twice in the file gets the new
+    value on its last line (the one the reader uses).
+
+    Parameters
+    ----------
+    text : str
+        The file's text.
+    values : dict of str to str
+        ``{key: value text}``; the text is written as given (``'1'``, ``'[1 2 3]'``,
+        ``"'imu.csv'"``).
+
+    Returns
+    -------
+    text : str
+        The new text.
+    missing : list of str
+        The keys of ``values`` that are not in ``text`` (nothing is added for them).
+    """
+    missing = []
+    for key, value in values.items():
+        pattern = re.compile(rf"(?im)^([ \t]*{re.escape(key)}[ \t]*=[ \t]*)"
+                             r"('(?:[^']|'')*'|\"(?:[^\"]|\"\")*\"|\[[^\]\n]*\]'?|[^%#;\s]+)")
+        found = list(pattern.finditer(text))
+        if not found:
+            missing.append(key)
+            continue
+        m = found[-1]
+        text = text[:m.start(2)] + value + text[m.end(2):]
+    return text, missing
+
+
+def update_values(path: str | os.PathLike, values: dict[str, str], *, backup: bool = True,
+                  append_note: str = "") -> Path:
+    """Change value texts of an ini file in place (:func:`replace_values`), atomically.
+
+    The file keeps its encoding (UTF-16 with its byte-order mark; UTF-8 or latin-1 bytes outside
+    the changed values byte for byte).  Keys not in the file are appended as ``key = value``
+    lines (with ``% append_note``).  With ``backup`` the old file is copied to ``<name>.bak``
+    first.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ini file.
+    values : dict of str to str
+        ``{key: value text}``.
+    backup : bool
+        Keep the old file as ``<name>.bak``.
+    append_note : str
+        The comment of appended lines.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    navlab.core.errors.IniError
+        The file is not a text file.
+    """
+    import shutil
+    path = Path(path)
+    raw = path.read_bytes()
+    enc = decode_ini_bytes(raw, path)[1]
+    utf16 = enc.startswith("utf-16")
+    src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
+    bom = src.startswith("\ufeff")
+    src, missing = replace_values(src.lstrip("\ufeff"), values)
+    if missing:
+        note = f"   % {append_note}" if append_note else ""
+        src = src + ("" if src.endswith("\n") else "\n") + "".join(
+            f"{k} = {values[k]}{note}\n" for k in missing)
+    if bom or utf16:
+        src = "\ufeff" + src
+    out = src.encode(enc) if utf16 else src.encode("utf-8", errors="surrogateescape")
+    if backup:
+        shutil.copy2(path, path.with_name(path.name + ".bak"))
+    return atomic_write(path, out)

@@ -345,6 +345,21 @@ def csv_outputs(workdir, cfg, imp: CsvImport, s: dict, ed, start: int, log) -> d
             "counts": {IM.VELOCITY: len(velm[0][1])} if velm else {}}
 
 
+def _log_velocity_lag(cfg, p: dict, keep, log) -> None:
+    """Log the delay of the velocity columns behind the positions that fits best
+    (navlab.preproc.importer.velocity_lag, as ``--import rtklib`` does), against the
+    ``GNSS_vel_lag_s`` used.  The antenna heights are taken as 0: they change the metres per
+    degree by h / R (2.5e-4 at 1600 m), not the lag."""
+    from navlab.core.nvector import n_E2lat_long
+    lat, lon = n_E2lat_long(p["n_raw"][keep])
+    lag, rms = IM.velocity_lag(p["t"][keep], p["v_NEU"][keep], lat, lon,
+                               np.zeros(len(lat)))
+    if np.isfinite(lag):
+        log.info(f"velm: the velocity columns fit the position differences best {lag:.3f} s "
+                 f"later (RMS {rms:.3g} m/s horizontal, above {IM.VEL_LAG_MIN_SPEED:g} m/s); "
+                 f"GNSS_vel_lag_s = {cfg.GNSS_vel_lag_s:g} s used")
+
+
 def _velm_items(workdir, cfg, imp: CsvImport, s: dict, ed, log) -> list:
     """[(path, array)] of velm (and velm_est_quality.txt with std columns) from the posm
     velocity columns of the fixes kept, moved to the IMU as ``--import rtklib`` does
@@ -366,6 +381,7 @@ def _velm_items(workdir, cfg, imp: CsvImport, s: dict, ed, log) -> list:
     t_w = p["t"][keep] - cfg.GNSS_vel_lag_s
     omg_B = gyro_rate_at(imu["t"], imu["dtheta"], t_w)
     sd = p["sd_v"][keep] if "sd_v" in p else None
+    _log_velocity_lag(cfg, p, keep, log)
     t_v, v_N, std = IM.velm_from_antenna(cfg, p["t"][keep], p["v_NEU"][keep], sd, t_w, omg_B,
                                          log, "CSV column map")
     tv_name, ((v_name, _),) = registry.get(IM.VELOCITY).files

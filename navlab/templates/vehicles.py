@@ -66,7 +66,18 @@ _MEMS_IMU = {
                                      "(the filter, not the sensor, may be off)"),
 }
 
+#: the guide's lever arms are HUGIN's (metres): another vehicle starts from zero, to be measured
+_LEVER_ARMS = {f"p_Bref_B{part}_B{a}": Setting(0.0, "m: MEASURE it on your vehicle (x forward, "
+                                               "y right, z down from the reference point)")
+               for part in ("IMU", "posm", "depthm", "DVL") for a in "xyz"}
+
 _GNSS_IMPORT = {
+    **_LEVER_ARMS,
+    **_xyz("std_w_GPS_fxd_", 0.02, "m: added in quadrature to the receiver's per-epoch std, which "
+           "leaves out multipath and the antenna phase centre (the rtk-drive example)", "xy"),
+    "wht_part_GPS": Setting(1.0, "the receiver's per-epoch std is taken as white noise"),
+    **_xyz("std_GPS_bias_fxd_", 0.02, "m: a slowly varying GNSS error (multipath)", "xy"),
+    "col_part_GPS": Setting(0.0, "no part of the per-epoch std is a bias"),
     "use_entire_interval_first_time": Setting(1, "an imported log is used whole (no interactive "
                                               "interval choice)"),
     "use_entire_interval_second_time": Setting(1, "likewise after the figures"),
@@ -105,7 +116,9 @@ _CAR = VehicleProfile(
         "NHC_vertical_dx_m": Setting(1.3, "m: no vertical velocity half a passenger car's "
                                      "wheelbase ahead of the rear axle; put your vehicle's"),
     }, "preproc.ini": {**_GNSS_IMPORT, "yaw_init_speed_mps": Setting(
-        3.0, "m/s: the GNSS course of a car is reliable above walking speed")},
+        3.0, "m/s: the GNSS course of a car is reliable above walking speed"),
+        "wp_posm_velocity_limit": Setting(70.0, "m/s: a position implying more than a car's "
+                                          "top speed from its neighbours is a wild point")},
         "cov_matrix.ini": dict(_LAND_COV)})
 
 _WALKER = VehicleProfile(
@@ -135,6 +148,7 @@ _SHIP = VehicleProfile(
         "innov_gate_max_in_row": Setting(4, "after 4 rejections in a row take the next one "
                                          "anyway"),
     }, "preproc.ini": {
+        **_LEVER_ARMS,
         "wp_posm_velocity_limit": Setting(15.0, "m/s: a position implying more than 15 m/s "
                                           "(29 kn) from its neighbours is a wild point"),
         "rtk_velocity": Setting(1, "use the receiver's Doppler velocity (velm) where the log "

@@ -34,7 +34,7 @@ def _parser(prog: str, description: str, *, plot_option: bool = True) -> argpars
                    help="working directory (default: the current directory)")
     if plot_option:
         p.add_argument("--no-plot", action="store_true",
-                       help="do not open the plot menu at the end")
+                       help="open no plot window (the plot menu at the end; navlab-preproc's figure windows)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     return p
@@ -126,8 +126,7 @@ def main_est(argv: Sequence[str] | None = None) -> int:
 def main_preproc(argv: Sequence[str] | None = None) -> int:
     """``navlab-preproc``: real sensor logs to estimator input (guide C.1)."""
     p = _parser("navlab-preproc", "Preprocess real sensor logs into the estimator's data files "
-                "(guide C.1): merge, select interval, remove wild points, compensate lever arms.",
-                plot_option=False)
+                "(guide C.1): merge, select interval, remove wild points, compensate lever arms.")
     p.add_argument("--batch", action="store_true",
                    help="never ask: use the automation values of preproc.ini or the defaults")
     p.add_argument("--import", dest="import_format", choices=("rtklib", "csv"),
@@ -165,7 +164,7 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
         run = _load("navlab.preproc.run", "run_preproc")
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
             import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,
-            tag_file=args.tag)
+            tag_file=args.tag, plot=_plot_flag(args))
     return _run(p.prog, args, action)
 
 

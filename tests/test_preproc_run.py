@@ -219,6 +219,23 @@ def test_interactive_answers(simdir, real, monkeypatch):
     assert log.count("wild-point detection (velocity limit 5 m/s") == 2
 
 
+def test_no_plot_opens_no_window_where_windows_could_open(simdir, real, monkeypatch):
+    """--no-plot (plot=False): the questions are asked, the figures only saved, no window."""
+    import navlab.plot.menu as menu
+    from navlab.preproc import run as R
+    monkeypatch.setattr(menu, "can_show_windows", lambda: True)
+    shown, original = [], R.plot_all
+
+    def recording(*args, show=False, **kwargs):
+        shown.append(show)
+        return original(*args, show=False, **kwargs)
+    monkeypatch.setattr(R, "plot_all", recording)
+    answers = iter(["4"] * 20)                   # the wild-point menu: done
+    R.run_preproc(real, batch=False, input_fn=lambda prompt: next(answers), plot=False)
+    assert shown and not any(shown)
+    assert (real / "preproc_figures").is_dir()
+
+
 def test_file_selection_alternative_location_and_vehicle_positions(simdir, real, tmp_path):
     alt = tmp_path / "recorded"
     alt.mkdir()

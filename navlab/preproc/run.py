@@ -373,13 +373,16 @@ def _warn_stale(workdir, s, written, log) -> None:
 
 def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
                 input_fn=None, import_format: str | None = None, imu_file=None, pos_file=None,
-                tag_file=None):
+                tag_file=None, plot: bool | None = None):
     """Run preproc in ``workdir`` (module docstring; docs/preproc.md).
 
     batch: never ask (also when stdin is no terminal or ``CI`` is set): the automation values of
     preproc.ini or the defaults are used.  quiet: no output except warnings.  input_fn: reads
     answers (default ``input``); when given, ``batch`` is taken as passed (no terminal or CI
-    detection), for tests.  User errors raise navlab.core.errors.NavlabError.
+    detection), for tests.  plot: False never opens a figure window (``--no-plot``; the
+    questions, if any, are asked in the terminal and the figures are only saved under
+    preproc_figures/); None opens them where a display and an interactive backend exist.
+    User errors raise navlab.core.errors.NavlabError.
 
     import_format ``"rtklib"``: instead of HUGIN's sequential logs, import a CSV IMU log
     ``imu_file`` (``tag_file``: its RTKLIB .tag, default imu_file + ".tag") and an RTKLIB
@@ -409,7 +412,7 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         # windows only where matplotlib can show them (a display AND an interactive backend:
         # with MPLBACKEND=Agg the editor could not wait for the user, so the terminal menu is used)
         from navlab.plot.menu import can_show_windows as windows_possible
-        show = not batch and windows_possible()
+        show = not batch and plot is not False and windows_possible()
         prompter = Prompter(log, batch, input_fn)
         imp = None
         if import_format == "csv":

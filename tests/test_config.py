@@ -28,7 +28,16 @@ CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg
 EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
                       "max_memory_MB": 1000.0,
-                      "raw_posm_wildpoint_size_m": 25, "velm_available": 0},
+                      "raw_posm_wildpoint_size_m": 25, "velm_available": 0,
+                      # base motion (navlab/simulator/basemotion.py): off by default
+                      **{f"base_{n}_{k}": d for n, u, T in (
+                          ("roll", "deg", 8.0), ("pitch", "deg", 6.0), ("yaw", "deg", 20.0),
+                          ("heave", "m", 7.0))
+                         for k, d in ((f"amplitude_{u}", 0.0), ("period_s", T),
+                                      ("phase_deg", 0.0))},
+                      "base_random_phase": 0, "vib_std_rate_deg_s": 0.0,
+                      "vib_std_acc_horizontal": 0.0, "vib_std_acc_vertical": 0.0,
+                      "vib_freq_low_Hz": 5.0, "vib_freq_high_Hz": 30.0, "vib_components": 16},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
                    for a in "xyz"},

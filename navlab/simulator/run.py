@@ -21,6 +21,7 @@ from navlab.plot.menu import open_plot_menu_after_run
 from navlab.plot.progress import progress_bar
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
+from navlab.simulator.basemotion import base_motion_from_config
 from navlab.simulator.checks import warn_above_surface
 from navlab.simulator.trajectory import Trajectory
 
@@ -321,6 +322,11 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
         func = load_trajrate(workdir)
         log.info(f"trajectory: {getattr(func, 'description', str(_trajrate_file(workdir)))}")
         init = initial_state(sim)
+        motion = base_motion_from_config(sim, seed)
+        if motion is not None:
+            log.info(f"base motion: {len(motion.ang_amp)} angular and {len(motion.lin_amp)} "
+                     f"linear sinusoids, {motion.substeps(grid.step)} quadrature sub-steps per "
+                     "simulator step")
         rngs = sensor_generators(seed)
         imu_name = registry.imu().name
         imu_cfg = cfgs.sensors.get(imu_name)
@@ -361,9 +367,10 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
                                             {"random_seed": seed, "h": float(sim.h),
                                              "sim_starttime": grid.t0, "sim_stoptime": t_end,
                                              "max_memory_MB": budget,
-                                             "start_time_unix": float(sim.start_time_unix)})
+                                             "start_time_unix": float(sim.start_time_unix)},
+                                            motion)
         truth = outs.pop("_truth") if keep else _truth_from_store(workdir)
-        warn_above_surface(truth.t, truth.z)
+        warn_above_surface(truth.t, _mean_depth(truth, motion))
         if imu is not None and not keep:
             outs[imu_name] = _imu_from_store(workdir, imu[1])
         _warn_stale(workdir, set(outs), log)
@@ -381,7 +388,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
 
 
 def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep, rngs, stage,
-              group, store, timing, quiet, log, meta) -> tuple[list, dict, dict]:
+              group, store, timing, quiet, log, meta, motion=None) -> tuple[list, dict, dict]:
     """The pieces, the aiding sensors and the outputs of :func:`run_simulator` (``stage`` None:
     nothing written).  Returns (paths, counts, outs); ``outs["_truth"]`` the kept truth."""
     from navlab.simulator import stream as ST
@@ -393,7 +400,7 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
     bar = progress_bar(grid.n, "navlab-sim", not quiet)
     try:
         ST.simulate_pieces(func, _trajrate_file(workdir), init, grid, imu, sink, gathered,
-                           piece, bar)
+                           piece, bar, motion)
         timing["trajectory+IMU"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         outs = {}
@@ -436,6 +443,18 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
     if keep:
         outs["_truth"] = sink.trajectory()
     return paths, counts, outs
+
+
+def _mean_depth(truth: Trajectory, motion) -> np.ndarray:
+    """The depth without the base motion's vertical displacement (heave, vertical vibration):
+    a vessel at the surface heaving is not leaving the water."""
+    if motion is None or not np.any(motion.lin_axis == 2):
+        return truth.z
+    out = np.empty(len(truth.t))
+    for a in range(0, len(out), 100000):
+        t = np.asarray(truth.t[a:a + 100000])
+        out[a:a + len(t)] = np.asarray(truth.z[a:a + len(t)]) - motion.displacement(t)[0][:, 2]
+    return out
 
 
 def _imu_from_store(workdir, stream) -> SensorOutput:

@@ -203,12 +203,13 @@ def _rates(func, file, grid: RunGrid, a: int, b: int):
 
 
 def simulate_pieces(func, file, init, grid: RunGrid, imu, sink: PieceSink, gathered: Gathered,
-                    piece: int, bar=None) -> None:
+                    piece: int, bar=None, motion=None) -> None:
     """Simulate the run piece by piece into ``sink`` (module docstring).
 
     func, file : the trajectory function and its file; init : InitialState; grid : RunGrid;
     imu : None or (m, IMUStream); gathered : the aiding sensors' steps (filled); piece : steps
-    per piece (a multiple of m); bar : a tqdm bar counting steps, or None.
+    per piece (a multiple of m); bar : a tqdm bar counting steps, or None; motion : the base
+    motion (navlab.simulator.basemotion.BaseMotion) or None.
     """
     R_EL0, z0, R_LB0, v0 = initial_frames(init)
     carry = TrajectoryCarry(R_EL0, z0, R_LB0, v0, 0)
@@ -216,7 +217,8 @@ def simulate_pieces(func, file, init, grid: RunGrid, imu, sink: PieceSink, gathe
     for a in range(0, n, piece):
         b = min(n, a + piece)
         omg, vd = _rates(func, file, grid, a, b)
-        traj = integrate_piece(carry, grid.epochs(a, b), omg, vd, n, grid.step, angles=False)
+        traj = integrate_piece(carry, grid.epochs(a, b), omg, vd, n, grid.step, angles=False,
+                               motion=motion)
         sink.piece(Piece(traj, b - a + (1 if b == n else 0), a, imu, gathered))
         if bar is not None:
             bar.update(b - a)

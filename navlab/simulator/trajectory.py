@@ -294,7 +294,7 @@ def check_rates(name: str, arr, n: int, k_first: int = 0) -> np.ndarray:
 
 
 def simulate_trajectory(init: InitialState, t: np.ndarray, omg_LB_B_a, v_EB_B_d_a,
-                        ) -> Trajectory:
+                        motion=None) -> Trajectory:
     """Integrate the true trajectory over the grid ``t`` (N+1 epochs, constant step h).
 
     Parameters
@@ -303,6 +303,8 @@ def simulate_trajectory(init: InitialState, t: np.ndarray, omg_LB_B_a, v_EB_B_d_
     t : (N+1,) simulator epochs [s] (from :func:`time_grid`).
     omg_LB_B_a : (N, 3) angular velocity of B relative to L in B, constant over step k [rad/s].
     v_EB_B_d_a : (N, 3) time derivative of v_EB_B, constant over step k [m/s^2].
+    motion : optional base motion superposed on the trajectory
+        (:class:`navlab.simulator.basemotion.BaseMotion`, its phases counted from ``t[0]``).
 
     Returns
     -------
@@ -315,7 +317,7 @@ def simulate_trajectory(init: InitialState, t: np.ndarray, omg_LB_B_a, v_EB_B_d_
     vd = check_rates("v_EB_B_d_a", v_EB_B_d_a, n)
     R_EL0, z0, R_LB0, v0 = initial_frames(init)
     return integrate_piece(TrajectoryCarry(R_EL0, z0, R_LB0, v0, 0), t, w, vd, n,
-                           float(t[1] - t[0]))
+                           float(t[1] - t[0]), motion=motion)
 
 
 @dataclass
@@ -331,7 +333,7 @@ class TrajectoryCarry:
 
 
 def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np.ndarray,
-                    n_total: int, h: float, *, angles: bool = True) -> Trajectory:
+                    n_total: int, h: float, *, angles: bool = True, motion=None) -> Trajectory:
     """Integrate the steps ``carry.k .. carry.k + n - 1`` of a run of ``n_total`` steps.
 
     Parameters
@@ -343,6 +345,10 @@ def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np
         run's grid: the difference of a piece's epochs may differ from it in the last bit).
     angles : False leaves ``n_EB_E``, ``lat``, ``lon``, ``wa``, ``roll``, ``pitch`` and
         ``yaw_north`` None, for :func:`complete_angles` (in another thread).
+    motion : navlab.simulator.basemotion.BaseMotion or None
+        A base motion superposed on the trajectory (its epoch and step histories are then the
+        true, disturbed ones; ``carry`` keeps continuing the undisturbed trajectory); None:
+        the trajectory alone, exactly as without it.
 
     Returns
     -------
@@ -360,12 +366,29 @@ def integrate_piece(carry: TrajectoryCarry, t: np.ndarray, w: np.ndarray, vd: np
     dv = np.empty((n, 3))
     _integrate(carry.R_EL, carry.z, carry.R_LB, carry.v_EB_B, h, w, vd, GL_C, GL_B, GL_A,
                R_EL, z, R_LB, v_B, v_L, dtheta, dv, carry.k, n_total)
+    k0 = carry.k
     carry.R_EL, carry.z, carry.R_LB = R_EL[-1].copy(), float(z[-1]), R_LB[-1].copy()
     carry.v_EB_B, carry.k = v_B[-1].copy(), carry.k + n
+    if motion is not None:
+        R_EL, z, R_LB, v_B, v_L = _disturb(motion, k0, h, R_EL, z, R_LB, v_B, v_L, w, vd,
+                                           dtheta, dv)
     traj = Trajectory(t=t, n_EB_E=None, z=z, R_EL=R_EL, R_LB=R_LB, v_EB_B=v_B, v_EB_L=v_L,
                       omg_LB_B_a=w, v_EB_B_d_a=vd, delta_theta=dtheta, delta_v=dv, lat=None,
                       lon=None, wa=None, roll=None, pitch=None, yaw_north=None)
     return complete_angles(traj) if angles else traj
+
+
+def _disturb(motion, k0, h, R_EL, z, R_LT, v_T, v_L, w, vd, dtheta, dv):
+    """The true epoch histories with the base motion ``motion`` (new arrays) and its true
+    increments (into ``dtheta``, ``dv``), from the trajectory's (navlab.simulator.basemotion)."""
+    from navlab.simulator import basemotion as BM
+    comps = motion.arrays()
+    BM.true_increments(k0, h, motion.substeps(h), GL_C, GL_B, R_EL, z, R_LT, v_T, v_L, w, vd,
+                       *comps, dtheta, dv)
+    out = (np.empty_like(R_EL), np.empty_like(z), np.empty_like(R_LT), np.empty_like(v_T),
+           np.empty_like(v_L))
+    BM.true_epochs(k0, h, R_EL, z, R_LT, v_T, *comps, motion.horizontal, *out)
+    return out
 
 
 def complete_angles(traj: Trajectory) -> Trajectory:

@@ -12,10 +12,13 @@ from __future__ import annotations
 from navlab.core.config.base import KeyFields, Section, key_fields
 from navlab.core.config.initial import initial_state_keys
 
-__all__ = ["SIM_HEAD", "SIM_TAIL", "DEFAULT_MAX_MEMORY_MB", "sim_cross_check", "rate_keys", "available_key"]
+__all__ = ["SIM_HEAD", "SIM_TAIL", "BASE_MOTION_KEYS", "DEFAULT_MAX_MEMORY_MB", "sim_cross_check",
+           "rate_keys", "available_key"]
 
 _G = Section("General parameters")
 _X = Section("navlab extensions (optional)")
+_M = Section("Base motion: oscillation and vibration superposed on the trajectory (optional, "
+             "docs/simulator.md)")
 
 #: default of ``max_memory_MB`` (simulator.ini and estimator.ini) [MB]
 DEFAULT_MAX_MEMORY_MB = 1000.0
@@ -47,6 +50,52 @@ SIM_TAIL: KeyFields = key_fields(
 ) + initial_state_keys("Trajectory initialization")
 
 
+def _oscillation_keys(name: str, what: str, unit: str, period: float) -> KeyFields:
+    """``base_<name>_amplitude_<unit>``, ``base_<name>_period_s``, ``base_<name>_phase_deg``."""
+    return key_fields(**{
+        f"base_{name}_amplitude_{unit}": _M.key(
+            unit, f"amplitude of the {what} oscillation added to the trajectory's (0: none)",
+            "nonneg", default=0.0, ext=True),
+        f"base_{name}_period_s": _M.key(
+            "s", f"period of the {what} oscillation", "positive", default=period, ext=True),
+        f"base_{name}_phase_deg": _M.key(
+            "deg", f"phase of the {what} oscillation at sim_starttime (A sin(2 pi (t - "
+            "sim_starttime) / period + phase))", default=0.0, ext=True),
+    })
+
+
+#: the base-motion keys of simulator.ini (all off by default: navlab.simulator.basemotion)
+BASE_MOTION_KEYS: KeyFields = (
+    _oscillation_keys("roll", "roll", "deg", 8.0) + _oscillation_keys("pitch", "pitch", "deg", 6.0)
+    + _oscillation_keys("yaw", "yaw", "deg", 20.0) + _oscillation_keys("heave", "heave (depth)",
+                                                                       "m", 7.0)
+    + key_fields(
+        base_random_phase=_M.key(
+            "-", "draw the four phases uniformly in [0, 360) deg from random_seed instead of "
+            "the base_*_phase_deg keys (0 or 1)", "flag01", default=0, ext=True),
+        vib_std_rate_deg_s=_M.key(
+            "deg/s", "random angular vibration: std of each roll, pitch, yaw rate (band-limited, "
+            "flat spectrum between vib_freq_low_Hz and vib_freq_high_Hz; 0: none)", "std",
+            default=0.0, ext=True),
+        vib_std_acc_horizontal=_M.key(
+            "m/s^2", "random linear vibration: std of the acceleration along each horizontal L "
+            "axis (0: none)", "std", default=0.0, ext=True),
+        vib_std_acc_vertical=_M.key(
+            "m/s^2", "random linear vibration: std of the vertical acceleration (0: none)", "std",
+            default=0.0, ext=True),
+        vib_freq_low_Hz=_M.key(
+            "Hz", "lower edge of the vibration band", "positive", default=5.0, ext=True),
+        vib_freq_high_Hz=_M.key(
+            "Hz", "upper edge of the vibration band (> vib_freq_low_Hz)", "positive",
+            default=30.0, ext=True),
+        vib_components=_M.key(
+            "-", "sinusoids per vibration axis (random frequencies in the band, random phases)",
+            "count", default=16, ext=True),
+    ))
+
+SIM_TAIL = SIM_TAIL + BASE_MOTION_KEYS
+
+
 def available_key(sensor: str, meaning: str, optional: bool = False) -> KeyFields:
     """The ``<sensor>_available`` key of simulator.ini (required, as in the guide's E.1.1).
 
@@ -76,6 +125,10 @@ def sim_cross_check(self) -> None:
     if not self.sim_stoptime > self.sim_starttime:
         raise self.error("sim_stoptime", f"sim_stoptime = {self.sim_stoptime:g} s must be "
                          f"later than sim_starttime = {self.sim_starttime:g} s")
+    vib = (self.vib_std_rate_deg_s, self.vib_std_acc_horizontal, self.vib_std_acc_vertical)
+    if any(v > 0 for v in vib) and not self.vib_freq_high_Hz > self.vib_freq_low_Hz:
+        raise self.error("vib_freq_high_Hz", f"vib_freq_high_Hz = {self.vib_freq_high_Hz:g} Hz "
+                         f"must be above vib_freq_low_Hz = {self.vib_freq_low_Hz:g} Hz")
 
 
 def rate_keys(sensor: str, h_ex: float, note: str = "") -> tuple:

@@ -31,8 +31,8 @@ def motion(seed=7, **keys):
     return base_motion_from_config(cfg, seed)
 
 
-def at_rest(lat=60.0, yaw=30.0, z=5.0, v=(0.0, 0.0, 0.0)):
-    return T.InitialState(lat=lat * D, lon=10 * D, wa=0.3, z=z, roll=0.0, pitch=0.0,
+def at_rest(lat=60.0, yaw=30.0, z=5.0, v=(0.0, 0.0, 0.0), wa=0.3):
+    return T.InitialState(lat=lat * D, lon=10 * D, wa=wa, z=z, roll=0.0, pitch=0.0,
                           yaw_north=yaw * D, v_EB_B=v)
 
 
@@ -226,3 +226,64 @@ def test_base_motion_is_a_frozen_dataclass():
     assert isinstance(m, BaseMotion) and not m.horizontal and len(m.ang_amp) == 0
     with pytest.raises(dataclasses.FrozenInstanceError):
         m.t0 = 1.0
+
+
+def test_body_rate_is_the_derivative_of_the_oscillation_scipy():
+    """omg_TB_B from the Euler rates against scipy's rotations differentiated numerically:
+    [omg]x = R_osc^T dR_osc/dt, R_osc = Rotation.from_euler('ZYX', [yaw, pitch, roll])."""
+    from scipy.spatial.transform import Rotation
+    m = motion(base_roll_amplitude_deg=25.0, base_roll_period_s=3.0, base_pitch_amplitude_deg=40.0,
+               base_pitch_period_s=5.0, base_yaw_amplitude_deg=60.0, base_yaw_period_s=4.0,
+               base_random_phase=1)
+    t = np.linspace(0.0, 10.0, 41)
+    dt = 1e-5
+
+    def R(tt):
+        e, _ = m.euler(tt)
+        return Rotation.from_euler("ZYX", e[:, ::-1]).as_matrix()
+    Rdot = (R(t + dt) - R(t - dt)) / (2 * dt)
+    W = np.einsum("nji,njk->nik", R(t), Rdot)
+    omg_ref = np.stack([W[:, 2, 1], W[:, 0, 2], W[:, 1, 0]], axis=-1)
+    # at rest on the equator, wander azimuth 0: R_LB = R_NB = R_osc, omg_IE_N = [OMEGA, 0, 0]
+    tr = simulate(at_rest(lat=0.0, yaw=0.0, z=0.0, wa=0.0), m, 10.0, 0.002)
+    assert np.max(np.abs(tr.R_LB[::125] - R(t))) < 1e-12
+    e, ed = m.euler(t)
+    cr, sr, cp, sp = np.cos(e[:, 0]), np.sin(e[:, 0]), np.cos(e[:, 1]), np.sin(e[:, 1])
+    omg = np.stack([ed[:, 0] - ed[:, 2] * sp, ed[:, 1] * cr + ed[:, 2] * cp * sr,
+                    -ed[:, 1] * sr + ed[:, 2] * cp * cr], axis=-1)
+    assert np.max(np.abs(omg - omg_ref)) < 1e-8
+    # the kernel's increments minus the Earth rate seen in B: the integral of this rate
+    dth = tr.delta_theta.reshape(40, 125, 3).sum(axis=1)
+    tm = np.linspace(0.0, 10.0, 40 * 1000 + 1)
+    Rm = R(tm)
+    e_m, ed_m = m.euler(tm)
+    c0, s0, c1, s1 = np.cos(e_m[:, 0]), np.sin(e_m[:, 0]), np.cos(e_m[:, 1]), np.sin(e_m[:, 1])
+    om_m = np.stack([ed_m[:, 0] - ed_m[:, 2] * s1, ed_m[:, 1] * c0 + ed_m[:, 2] * c1 * s0,
+                     -ed_m[:, 1] * s0 + ed_m[:, 2] * c1 * c0], axis=-1)
+    from navlab.core.earth import OMEGA_IE
+    om_m += OMEGA_IE * Rm[:, 0, :]              # omg_IE_B = R_LB^T [OMEGA, 0, 0] (L = N here)
+    from scipy.integrate import simpson
+    ref_dth = np.array([simpson(om_m[i * 1000:(i + 1) * 1000 + 1],
+                                x=tm[i * 1000:(i + 1) * 1000 + 1], axis=0) for i in range(40)])
+    assert np.max(np.abs(dth - ref_dth)) < 1e-11
+
+
+def test_heave_specific_force_is_analytic_at_the_equator():
+    """Heave alone at rest on the equator, B = N (level, yaw 0): f_IB_B = [0, -2 OMEGA z', z'' - gamma(z)]
+    (Coriolis of the vertical velocity; gamma: WGS-84 normal gravity at the true depth)."""
+    from navlab.core.earth import OMEGA_IE, normal_gravity
+    x, wq = np.polynomial.legendre.leggauss(12)
+    A, P, ph = 0.5, 7.0, 0.3
+    m = motion(base_heave_amplitude_m=A, base_heave_period_s=P, base_heave_phase_deg=ph / D)
+    tr = simulate(at_rest(lat=0.0, yaw=0.0, z=2.0), m, 20.0, 0.1)
+    w = 2 * np.pi / P
+    z = lambda t: 2.0 + A * np.sin(w * t + ph)             # noqa: E731
+    zd = lambda t: A * w * np.cos(w * t + ph)              # noqa: E731
+    for k in (0, 37, 123, 199):
+        t0, t1 = tr.t[k], tr.t[k + 1]
+        tq = 0.5 * (t0 + t1) + 0.5 * (t1 - t0) * x
+        g = 0.5 * (t1 - t0) * np.sum(wq * normal_gravity(0.0, z(tq)))
+        assert tr.delta_v[k, 2] == pytest.approx(zd(t1) - zd(t0) - g, abs=1e-12)
+        assert tr.delta_v[k, 1] == pytest.approx(-2 * OMEGA_IE * (z(t1) - z(t0)), abs=1e-15)
+        assert abs(tr.delta_v[k, 0]) < 1e-15
+        assert tr.delta_theta[k] == pytest.approx([OMEGA_IE * 0.1, 0.0, 0.0], abs=1e-18)

@@ -229,6 +229,44 @@ def _eval(s, axis, amp, w, ph, e, ed, edd):
 
 
 @numba.njit(cache=True, inline="always")
+def _start_nodes(s0, hs, gl_c, w, ph, sn, cs):
+    """sn, cs (K, 3) = sin, cos of w (s0 + c_i hs) + ph at the three Gauss nodes of the first
+    sub-step of a step starting at phase time s0."""
+    for j in range(w.shape[0]):
+        for i in range(3):
+            arg = w[j] * (s0 + gl_c[i] * hs) + ph[j]
+            sn[j, i] = math.sin(arg)
+            cs[j, i] = math.cos(arg)
+
+
+@numba.njit(cache=True, inline="always")
+def _advance(sn, cs, cd, sd):
+    """Advance sn, cs (K, 3) by one sub-step: the angle-addition formulas with cd, sd (K,) =
+    cos, sin of w hs (a rotation: round-off only, a few 1e-16 per sub-step)."""
+    for j in range(cd.shape[0]):
+        for i in range(3):
+            a = sn[j, i]
+            b = cs[j, i]
+            sn[j, i] = a * cd[j] + b * sd[j]
+            cs[j, i] = b * cd[j] - a * sd[j]
+
+
+@numba.njit(cache=True, inline="always")
+def _eval_node(i, sn, cs, axis, amp, w, e, ed, edd):
+    """e, ed, edd (3,) at node i from the stored sines and cosines (as :func:`_eval`)."""
+    for a in range(3):
+        e[a] = 0.0
+        ed[a] = 0.0
+        edd[a] = 0.0
+    for j in range(amp.shape[0]):
+        a = axis[j]
+        v = amp[j] * sn[j, i]
+        e[a] += v
+        ed[a] += amp[j] * w[j] * cs[j, i]
+        edd[a] -= w[j] * w[j] * v
+
+
+@numba.njit(cache=True, inline="always")
 def _osc(e, ed, R, om):
     """R = zyx2R(e[2], e[1], e[0]) and om = omg_TB_B [rad/s] from the Euler rates ed."""
     cr, sr = math.cos(e[0]), math.sin(e[0])
@@ -310,6 +348,16 @@ def true_increments(k0, h, S, gl_c, gl_b, R_EL, z, R_LT, v_T, v_L, omg_a, vd_a,
     fL = np.empty(3)
     tmp = np.empty(3)
     hs = h / S
+    Ka = ang_amp.shape[0]
+    Kl = lin_amp.shape[0]
+    snA = np.empty((Ka, 3))
+    csA = np.empty((Ka, 3))
+    snL = np.empty((Kl, 3))
+    csL = np.empty((Kl, 3))
+    cdA = np.cos(ang_w * hs)
+    sdA = np.sin(ang_w * hs)
+    cdL = np.cos(lin_w * hs)
+    sdL = np.sin(lin_w * hs)
     for k in range(n):
         w = omg_a[k]
         vd = vd_a[k]
@@ -319,7 +367,12 @@ def true_increments(k0, h, S, gl_c, gl_b, R_EL, z, R_LT, v_T, v_L, omg_a, vd_a,
             dv[k, j] = 0.0
         z0, z1 = z[k], z[k + 1]
         m0, m1 = h * v_L[k, 2], h * v_L[k + 1, 2]
+        _start_nodes(sk, hs, gl_c, ang_w, ang_ph, snA, csA)
+        _start_nodes(sk, hs, gl_c, lin_w, lin_ph, snL, csL)
         for sub in range(S):
+            if sub > 0:
+                _advance(snA, csA, cdA, sdA)
+                _advance(snL, csL, cdL, sdL)
             for i in range(3):
                 tau = (sub + gl_c[i]) * hs
                 x = tau / h
@@ -336,10 +389,10 @@ def true_increments(k0, h, S, gl_c, gl_b, R_EL, z, R_LT, v_T, v_L, omg_a, vd_a,
                 zt = ((2 * x3 - 3 * x2 + 1) * z0 + (x3 - 2 * x2 + x) * m0
                       + (-2 * x3 + 3 * x2) * z1 + (x3 - x2) * m1)
                 # the disturbance at tau
-                _eval(sk + tau, ang_axis, ang_amp, ang_w, ang_ph, e, ed, edd)
+                _eval_node(i, snA, csA, ang_axis, ang_amp, ang_w, e, ed, edd)
                 _osc(e, ed, Ro, om)
                 mat3mul(RT, Ro, RB)
-                _eval(sk + tau, lin_axis, lin_amp, lin_w, lin_ph, d, dd, ddd)
+                _eval_node(i, snL, csL, lin_axis, lin_amp, lin_w, d, dd, ddd)
                 _mat_vec(RT, vT, vLt)
                 for j in range(3):
                     vL[j] = vLt[j] + dd[j]

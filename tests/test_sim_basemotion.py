@@ -287,3 +287,19 @@ def test_heave_specific_force_is_analytic_at_the_equator():
         assert tr.delta_v[k, 1] == pytest.approx(-2 * OMEGA_IE * (z(t1) - z(t0)), abs=1e-15)
         assert abs(tr.delta_v[k, 0]) < 1e-15
         assert tr.delta_theta[k] == pytest.approx([OMEGA_IE * 0.1, 0.0, 0.0], abs=1e-18)
+
+
+def test_navlab_sim_in_pieces_gives_the_same_files(tmp_path):
+    """The moored vessel with a vibration through run_simulator: pieces of 277 steps
+    (max_memory_MB = 2) write the same bytes as one piece."""
+    mo = dict(MOORED_VESSEL, vib_std_rate_deg_s=0.1, vib_std_acc_vertical=0.1,
+              vib_components=4)
+    runs = [moored_workdir(tmp_path / str(mb), duration_s=20.0, h=0.01, seed=11, motion=mo,
+                           simulator={"max_memory_MB": mb}) for mb in (1000.0, 2.0)]
+    for d in runs:
+        run_simulator(d, quiet=True)
+    from navlab.simulator.stream import piece_steps
+    assert piece_steps(2.0, 1) == 277                 # 2000 steps: 8 pieces
+    for name in ("true_attitude.txt", "true_position.txt", "true_velocity.txt",
+                 "sav_delta_theta_gyro_m.txt", "sav_delta_v_acc_m.txt"):
+        assert (runs[0] / "data" / name).read_bytes() == (runs[1] / "data" / name).read_bytes()

@@ -269,7 +269,8 @@ def test_body_rate_is_the_derivative_of_the_oscillation_scipy():
 
 
 def test_heave_specific_force_is_analytic_at_the_equator():
-    """Heave alone at rest on the equator, B = N (level, yaw 0): f_IB_B = [0, -2 OMEGA z', z'' - gamma(z)]
+    """Heave alone at rest on the equator, B = N (level, yaw 0):
+    f_IB_B = [0, -2 OMEGA z', z'' - gamma(z)]
     (Coriolis of the vertical velocity; gamma: WGS-84 normal gravity at the true depth)."""
     from navlab.core.earth import OMEGA_IE, normal_gravity
     x, wq = np.polynomial.legendre.leggauss(12)

@@ -17,7 +17,8 @@ L: the trajectory's wander-azimuth frame; ``s = t - sim_starttime``):
   the rotation vector ``omg_EL_L(R_EL, [d_x, d_y, 0], z) * 1 s`` (exact to first order in
   ``d / R``, a few 1e-17 for millimetre vibration);
 * IMU: ``omg_IB_B = R_osc^T (R_LT^T (omg_IE_L + omg_EL_L) + omg_LT_T) + omg_TB_B`` and
-  ``f_IB_B = R_LB^T (R_LT (v_T' + omg_LT_T x v_T) + d_L'' + (2 omg_IE_L + omg_EL_L) x v_EB_L - g_L)``,
+  ``f_IB_B = R_LB^T (R_LT (v_T' + omg_LT_T x v_T) + d_L''
+  + (2 omg_IE_L + omg_EL_L) x v_EB_L - g_L)``,
   integrated over each simulator step by 3-node Gauss-Legendre quadrature on ``S`` equal
   sub-steps, ``S = ceil(w_max h / 0.2)`` (relative quadrature error below 5e-7 (w delta)^6 =
   3e-11), components in B(t) as the strapdown convention says.

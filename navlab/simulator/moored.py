@@ -41,6 +41,9 @@ def moored_workdir(directory, *, lat_deg: float = 60.0, lon_deg: float = 10.0,
 
     Only the IMU is simulated (the aiding sensors' ``<sensor>_available`` are 0); the vehicle
     rests at the surface (z = 0, level, heading ``yaw_deg``) with the base motion ``motion``.
+    Other files are left alone: called on a working directory made by navlab-new
+    (``navlab.templates.new_workdir("sim", directory)``) it keeps that one's estimator.ini and
+    cov_matrix.ini, so navlab-init and navlab-est run on the record.
 
     Parameters
     ----------

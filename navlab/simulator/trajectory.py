@@ -70,6 +70,8 @@ class Trajectory:
     Step histories, (N, 3), step k covers ``[t_k, t_k+1]``: ``omg_LB_B_a`` [rad/s],
     ``v_EB_B_d_a`` [m/s^2] (the Trajrate output), ``delta_theta`` [rad] and ``delta_v`` [m/s]
     (exact integrals of ``omg_IB_B`` and ``f_IB_B`` over the step, components in B(t)).
+    With a base motion (:mod:`navlab.simulator.basemotion`) every history is the true,
+    disturbed one except ``omg_LB_B_a`` and ``v_EB_B_d_a`` (still the Trajrate output).
     """
 
     t: np.ndarray

@@ -2,9 +2,10 @@
 
 simulator.ini is assembled by :mod:`navlab.sensors.configs`: :data:`SIM_HEAD` (interval and step),
 then one ``<sensor>_available`` key per registered sensor, then :data:`SIM_TAIL` (files, seed, plot,
-navlab extensions, the initial state).  The sensors' own files (``IMU_sim.ini``, ``posm_sim.ini``, ...)
-are defined with each sensor (navlab/sensors/); :func:`rate_keys` gives every one of them the
-guide's two rate keys.  navlab extensions (UNIX start time, raw position wild points) are optional.
+navlab extensions, the initial state, :data:`BASE_MOTION_KEYS`).  The sensors' own files
+(``IMU_sim.ini``, ``posm_sim.ini``, ...) are defined with each sensor (navlab/sensors/);
+:func:`rate_keys` gives every one of them the guide's two rate keys.  navlab extensions (UNIX
+start time, raw position wild points, the base motion) are optional.
 """
 
 from __future__ import annotations

@@ -120,6 +120,24 @@ def test_moored_vessel_strapdown_reproduces_the_truth():
     assert att2 < att / 6.0 and vel2 < vel / 6.0
 
 
+def test_manoeuvring_trajectory_with_base_motion_strapdown():
+    """A 180 deg turn at 3 deg/s with a 2 deg pitch oscillation at 2 m/s (test_naveq_sim's
+    manoeuvres) under the moored vessel's motion: the strapdown errors are those of the
+    manoeuvre alone (its rates jump at every simulator step: O(h_sim^2), ratio 4 per halving),
+    measured 2.4e-9 rad, 2.3e-5 m, 6.2e-7 m/s with or without the base motion."""
+    from test_naveq_sim import manoeuvres
+    m = motion(**MOORED_VESSEL)
+    errs = []
+    for h_sim in (0.005, 0.0025):
+        tr = simulate(at_rest(v=(2.0, 0.0, 0.0)), m, 60.0, h_sim,
+                      w=lambda tm: manoeuvres(tm + 100.0)[0])
+        errs.append(strapdown_errors(tr, 2 * h_sim))
+    assert np.ptp(np.unwrap(tr.yaw_north)) > 3.1 and np.ptp(tr.pitch) > 7.9 * D
+    for e1, e2 in zip(*errs):
+        assert 3.0 < e1 / e2 < 5.0, errs
+    assert errs[0][0] < 5e-9 and errs[0][1] < 5e-5 and errs[0][2] < 1.3e-6, errs
+
+
 def test_vibration_strapdown_error_vanishes_with_the_imu_step():
     """Moored vessel + 1-10 Hz angular and linear vibration while moving at 2 m/s: the strapdown
     of the true increments differs from the truth only by its own coning/sculling truncation,

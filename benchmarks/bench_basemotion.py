@@ -6,7 +6,8 @@
    position [m] and velocity [m/s] errors and their ratios per halving of h_IMU (the truth is
    consistent when the errors fall at the strapdown algorithm's own order).
 2. Cost: the trajectory integration (integrate_piece) per simulator step without base motion,
-   with the moored vessel, and with vibrations of several bands and sizes.
+   with the moored vessel, and with vibrations of several bands and sizes (CPU time of the
+   process, best of 3: the machine may be shared).
 
     python benchmarks/bench_basemotion.py [--T 300] [--quick]
 """
@@ -77,9 +78,9 @@ def cost(T_end: float) -> None:
     for name, m in cases:
         best = math.inf
         for _ in range(3):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             T.simulate_trajectory(init, t, z, z, motion=m)
-            best = min(best, time.perf_counter() - t0)
+            best = min(best, time.process_time() - t0)
         base = best if base is None else base
         S = 1 if m is None else m.substeps(h)
         k = 0 if m is None else len(m.ang_amp) + len(m.lin_amp)

@@ -253,8 +253,9 @@ def _advance(sn, cs, cd, sd):
 
 
 @numba.njit(cache=True, inline="always")
-def _eval_node(i, sn, cs, axis, amp, w, e, ed, edd):
-    """e, ed, edd (3,) at node i from the stored sines and cosines (as :func:`_eval`)."""
+def _eval_node(i, sn, cs, axis, amp, aw, w2, e, ed, edd):
+    """e, ed, edd (3,) at node i from the stored sines and cosines (as :func:`_eval`; aw =
+    amp w, w2 = w^2 per component)."""
     for a in range(3):
         e[a] = 0.0
         ed[a] = 0.0
@@ -263,8 +264,8 @@ def _eval_node(i, sn, cs, axis, amp, w, e, ed, edd):
         a = axis[j]
         v = amp[j] * sn[j, i]
         e[a] += v
-        ed[a] += amp[j] * w[j] * cs[j, i]
-        edd[a] -= w[j] * w[j] * v
+        ed[a] += aw[j] * cs[j, i]
+        edd[a] -= w2[j] * v
 
 
 @numba.njit(cache=True, inline="always")
@@ -301,6 +302,60 @@ def _mat_vec(R, v, out):
         out[i] = R[i, 0] * v[0] + R[i, 1] * v[1] + R[i, 2] * v[2]
 
 
+@numba.njit(cache=True)
+def _traj_at(k, tau, h, w, vd, R_EL, z, R_LT, v_T, v_L, phi, E, RT, vT, REL):
+    """The trajectory at ``tau`` [s] into step k: RT = R_LT (exact body motion), vT = v_T,
+    row 0 of REL = R_EL (linear interpolation; only that row is used); returns the depth
+    (cubic Hermite from the epochs' depth and vertical velocity) [m]."""
+    for j in range(3):
+        phi[j] = w[j] * tau
+    expm_skew_jit(phi, E)
+    mat3mul(R_LT[k], E, RT)
+    x = tau / h
+    for j in range(3):
+        vT[j] = v_T[k, j] + vd[j] * tau
+        REL[0, j] = (1.0 - x) * R_EL[k, 0, j] + x * R_EL[k + 1, 0, j]
+    x2 = x * x
+    x3 = x2 * x
+    return ((2 * x3 - 3 * x2 + 1) * z[k] + (x3 - 2 * x2 + x) * h * v_L[k, 2]
+            + (-2 * x3 + 3 * x2) * z[k + 1] + (x3 - x2) * h * v_L[k + 1, 2])
+
+
+@numba.njit(cache=True)
+def _imu_at(REL, zt, RT, Ro, om_TB, w, vd, vT, dd, ddd, dz, wk, omg, f):
+    """omg_IB_B [rad/s] and f_IB_B [m/s^2] at one instant (module docstring) from the
+    trajectory (REL row 0, depth zt, RT, rates w, vd, velocity vT), the oscillation (Ro,
+    omg_TB_B om_TB) and the displacement's velocity dd, acceleration ddd and depth dz; ``wk``
+    a tuple of seven (3,) work arrays."""
+    vLt, vL, wEL, q, oT, fL, a = wk
+    _mat_vec(RT, vT, vLt)
+    for j in range(3):
+        vL[j] = vLt[j] + dd[j]
+    omg_EL_L_jit(REL, vLt, zt, wEL)
+    # omg_IB_B = R_osc^T (R_LT^T (omg_IE_L + omg_EL_L) + w) + omg_TB_B
+    for j in range(3):
+        q[j] = OMEGA_IE * REL[0, j] + wEL[j]
+    _mat_t_vec(RT, q, oT)
+    for j in range(3):
+        oT[j] += w[j]
+    _mat_t_vec(Ro, oT, omg)
+    for j in range(3):
+        omg[j] += om_TB[j]
+    # f_L = R_LT (vd + w x v_T) + d'' + (2 omg_IE_L + omg_EL_L) x v_L - g_L;  f_B = R_LB^T f_L
+    a[0] = vd[0] + w[1] * vT[2] - w[2] * vT[1]
+    a[1] = vd[1] + w[2] * vT[0] - w[0] * vT[2]
+    a[2] = vd[2] + w[0] * vT[1] - w[1] * vT[0]
+    _mat_vec(RT, a, fL)
+    for j in range(3):
+        q[j] += OMEGA_IE * REL[0, j]
+    gamma = normal_gravity_jit(REL[0, 2] * REL[0, 2], zt + dz)
+    fL[0] += ddd[0] + q[1] * vL[2] - q[2] * vL[1]
+    fL[1] += ddd[1] + q[2] * vL[0] - q[0] * vL[2]
+    fL[2] += ddd[2] + q[0] * vL[1] - q[1] * vL[0] - gamma
+    _mat_t_vec(RT, fL, a)
+    _mat_t_vec(Ro, a, f)
+
+
 @numba.njit(cache=True, nogil=True)
 def true_increments(k0, h, S, gl_c, gl_b, R_EL, z, R_LT, v_T, v_L, omg_a, vd_a,
                     ang_axis, ang_amp, ang_w, ang_ph, lin_axis, lin_amp, lin_w, lin_ph,
@@ -326,101 +381,41 @@ def true_increments(k0, h, S, gl_c, gl_b, R_EL, z, R_LT, v_T, v_L, omg_a, vd_a,
     dtheta, dv : (n, 3) ndarrays
         Output: integrals of omg_IB_B [rad] and f_IB_B [m/s] over each step, in B(t).
     """
-    n = omg_a.shape[0]
-    e = np.empty(3)
-    ed = np.empty(3)
-    edd = np.empty(3)
-    d = np.empty(3)
-    dd = np.empty(3)
-    ddd = np.empty(3)
-    E = np.empty((3, 3))
-    RT = np.empty((3, 3))
-    Ro = np.empty((3, 3))
-    RB = np.empty((3, 3))
-    REL = np.zeros((3, 3))
-    phi = np.empty(3)
-    om = np.empty(3)
-    vT = np.empty(3)
-    vLt = np.empty(3)
-    vL = np.empty(3)
-    wEL = np.empty(3)
-    q = np.empty(3)
-    oT = np.empty(3)
-    fL = np.empty(3)
-    tmp = np.empty(3)
+    e, ed, edd = np.empty(3), np.empty(3), np.empty(3)
+    d, dd, ddd = np.empty(3), np.empty(3), np.empty(3)
+    E, RT, Ro, REL = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.zeros((3, 3))
+    phi, om_TB, vT, omg, f = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    wk = (np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3),
+          np.empty(3))
     hs = h / S
-    Ka = ang_amp.shape[0]
-    Kl = lin_amp.shape[0]
-    snA = np.empty((Ka, 3))
-    csA = np.empty((Ka, 3))
-    snL = np.empty((Kl, 3))
-    csL = np.empty((Kl, 3))
-    cdA = np.cos(ang_w * hs)
-    sdA = np.sin(ang_w * hs)
-    cdL = np.cos(lin_w * hs)
-    sdL = np.sin(lin_w * hs)
-    for k in range(n):
+    snA, csA = np.empty((ang_amp.shape[0], 3)), np.empty((ang_amp.shape[0], 3))
+    snL, csL = np.empty((lin_amp.shape[0], 3)), np.empty((lin_amp.shape[0], 3))
+    cdA, sdA = np.cos(ang_w * hs), np.sin(ang_w * hs)
+    cdL, sdL = np.cos(lin_w * hs), np.sin(lin_w * hs)
+    awA, w2A, awL, w2L = ang_amp * ang_w, ang_w * ang_w, lin_amp * lin_w, lin_w * lin_w
+    for k in range(omg_a.shape[0]):
         w = omg_a[k]
         vd = vd_a[k]
-        sk = (k0 + k) * h
         for j in range(3):
             dtheta[k, j] = 0.0
             dv[k, j] = 0.0
-        z0, z1 = z[k], z[k + 1]
-        m0, m1 = h * v_L[k, 2], h * v_L[k + 1, 2]
-        _start_nodes(sk, hs, gl_c, ang_w, ang_ph, snA, csA)
-        _start_nodes(sk, hs, gl_c, lin_w, lin_ph, snL, csL)
+        _start_nodes((k0 + k) * h, hs, gl_c, ang_w, ang_ph, snA, csA)
+        _start_nodes((k0 + k) * h, hs, gl_c, lin_w, lin_ph, snL, csL)
         for sub in range(S):
             if sub > 0:
                 _advance(snA, csA, cdA, sdA)
                 _advance(snL, csL, cdL, sdL)
             for i in range(3):
-                tau = (sub + gl_c[i]) * hs
-                x = tau / h
-                # the trajectory at tau: exact body motion, R_EL (row 0) and z interpolated
-                for j in range(3):
-                    phi[j] = w[j] * tau
-                expm_skew_jit(phi, E)
-                mat3mul(R_LT[k], E, RT)
-                for j in range(3):
-                    vT[j] = v_T[k, j] + vd[j] * tau
-                    REL[0, j] = (1.0 - x) * R_EL[k, 0, j] + x * R_EL[k + 1, 0, j]
-                x2 = x * x
-                x3 = x2 * x
-                zt = ((2 * x3 - 3 * x2 + 1) * z0 + (x3 - 2 * x2 + x) * m0
-                      + (-2 * x3 + 3 * x2) * z1 + (x3 - x2) * m1)
-                # the disturbance at tau
-                _eval_node(i, snA, csA, ang_axis, ang_amp, ang_w, e, ed, edd)
-                _osc(e, ed, Ro, om)
-                mat3mul(RT, Ro, RB)
-                _eval_node(i, snL, csL, lin_axis, lin_amp, lin_w, d, dd, ddd)
-                _mat_vec(RT, vT, vLt)
-                for j in range(3):
-                    vL[j] = vLt[j] + dd[j]
-                omg_EL_L_jit(REL, vLt, zt, wEL)
-                # omg_IB_B = R_osc^T (R_LT^T (omg_IE_L + omg_EL_L) + w) + omg_TB_B
-                for j in range(3):
-                    q[j] = OMEGA_IE * REL[0, j] + wEL[j]
-                _mat_t_vec(RT, q, oT)
-                for j in range(3):
-                    oT[j] += w[j]
-                _mat_t_vec(Ro, oT, tmp)
-                # f_L = R_LT (vd + w x v_T) + d'' + (2 omg_IE_L + omg_EL_L) x v_L - g_L
-                phi[0] = vd[0] + w[1] * vT[2] - w[2] * vT[1]
-                phi[1] = vd[1] + w[2] * vT[0] - w[0] * vT[2]
-                phi[2] = vd[2] + w[0] * vT[1] - w[1] * vT[0]
-                _mat_vec(RT, phi, fL)
-                for j in range(3):
-                    q[j] += OMEGA_IE * REL[0, j]
-                gamma = normal_gravity_jit(REL[0, 2] * REL[0, 2], zt + d[2])
-                fL[0] += ddd[0] + q[1] * vL[2] - q[2] * vL[1]
-                fL[1] += ddd[1] + q[2] * vL[0] - q[0] * vL[2]
-                fL[2] += ddd[2] + q[0] * vL[1] - q[1] * vL[0] - gamma
-                _mat_t_vec(RB, fL, phi)
+                zt = _traj_at(k, (sub + gl_c[i]) * hs, h, w, vd, R_EL, z, R_LT, v_T, v_L, phi,
+                              E, RT, vT, REL)
+                _eval_node(i, snA, csA, ang_axis, ang_amp, awA, w2A, e, ed, edd)
+                _osc(e, ed, Ro, om_TB)
+                _eval_node(i, snL, csL, lin_axis, lin_amp, awL, w2L, d, dd, ddd)
+                _imu_at(REL, zt, RT, Ro, om_TB, w, vd, vT, dd, ddd, d[2], wk, omg, f)
                 bh = gl_b[i] * hs
                 for j in range(3):
-                    dtheta[k, j] += bh * (tmp[j] + om[j])
-                    dv[k, j] += bh * phi[j]
+                    dtheta[k, j] += bh * omg[j]
+                    dv[k, j] += bh * f[j]
 
 
 @numba.njit(cache=True, nogil=True)

@@ -322,3 +322,15 @@ def test_navlab_sim_in_pieces_gives_the_same_files(tmp_path):
     for name in ("true_attitude.txt", "true_position.txt", "true_velocity.txt",
                  "sav_delta_theta_gyro_m.txt", "sav_delta_v_acc_m.txt"):
         assert (runs[0] / "data" / name).read_bytes() == (runs[1] / "data" / name).read_bytes()
+
+
+def test_heaving_at_the_surface_is_not_leaving_the_water(tmp_path):
+    from navlab.core.errors import NavlabWarning
+    from navlab.simulator.checks import warn_above_surface
+    d = moored_workdir(tmp_path, duration_s=10.0, h=0.05,
+                       motion={"base_heave_amplitude_m": 0.5, "base_heave_period_s": 7.0})
+    r = run_simulator(d, quiet=True)
+    assert r.truth.z[0] == 0.0 and np.min(r.truth.z) < -0.49
+    with pytest.warns(NavlabWarning, match="leaves the water"):
+        warn_above_surface(r.truth.t, r.truth.z)            # the true depth alone would warn
+    assert "leaves the water" not in (d / "simulator_log.txt").read_text()

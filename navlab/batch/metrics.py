@@ -1,10 +1,11 @@
 """Scores of one simulated-and-estimated run: true errors, predicted std and NEES (docs/batch.md).
 
-The true navigation errors are computed in exactly the estimator's error-state definitions
-(``dp_L``, ``eps_L`` in L_c, docs/estimator.md section 1) by
-:func:`navlab.core.errorstate.nav_error_many` from the simulator's truth
-(``data/results/sim``) and the saved estimate (``data/results/est``); the NEES uses the saved
-covariance blocks ``sav_P_pos_<src>`` / ``sav_P_att_<src>`` of the same states.
+The true navigation errors (:mod:`navlab.core.trueerrors`, shared with the estimator's
+consistency check) are computed in exactly the estimator's error-state definitions (``dp_L``,
+``eps_L`` in L_c, docs/estimator.md section 1) by :func:`navlab.core.errorstate.nav_error_many`
+from the simulator's truth (``data/results/sim``) and the saved estimate (``data/results/est``);
+the NEES uses the saved covariance blocks ``sav_P_pos_<src>`` / ``sav_P_att_<src>`` of the same
+states.
 
 Quantities (true minus estimated, at every KF step): ``h`` horizontal position error |dp_L x/y|
 [m], ``depth`` |dz| [m], ``roll``/``pitch``/``yaw`` (yaw relative north) Euler-angle errors
@@ -17,13 +18,10 @@ comparable with ``rms``.  ``nees_pos`` / ``nees_att``: the mean over the steps o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 
-from navlab.core.errors import DataFileError
-from navlab.core.errorstate import DP, EPS, I_DP
+from navlab.core.errorstate import DP, EPS
+from navlab.core.trueerrors import TIME_TOL_S, RunErrors, nees, run_errors  # noqa: F401
 
 __all__ = ["QUANTITIES", "STATS", "METRIC_NAMES", "ISSUE_COLUMNS", "RunErrors", "run_errors",
            "nees", "score", "window_name", "anees_bounds"]
@@ -39,76 +37,6 @@ ISSUE_COLUMNS = ("h_rms_m", "h_p95_m", "h_final_m", "depth_rms_m", "roll_rms_deg
 METRIC_NAMES = ISSUE_COLUMNS + tuple(
     f"{q}_{s}_{u}" for q, u in QUANTITIES.items() for s in STATS
     if f"{q}_{s}_{u}" not in ISSUE_COLUMNS)
-TIME_TOL_S = 1e-6
-
-
-@dataclass
-class RunErrors:
-    """Per KF step: times t (N,) [s], the true 9 navigation error states e (N, 9) (dp_L m,
-    dv_L m/s, eps_L rad), absolute errors (N,) per quantity in ``abs_err`` (metres, radians,
-    m/s), predicted std (N,) per quantity in ``std`` (same units), and the covariance blocks
-    P_pos (N, 3, 3) [m^2] and P_att (N, 3, 3) [rad^2]."""
-
-    t: np.ndarray
-    e: np.ndarray
-    abs_err: dict
-    std: dict
-    P_pos: np.ndarray
-    P_att: np.ndarray
-
-
-def _truth_index(t_sim: np.ndarray, t: np.ndarray, store: Path) -> np.ndarray:
-    i = np.clip(np.searchsorted(t_sim, t - TIME_TOL_S), 0, t_sim.size - 1)
-    bad = np.abs(t_sim[i] - t) > TIME_TOL_S
-    if bad.any():
-        raise DataFileError(f"KF time {t[bad][0]:.9g} s is not a simulator time step: the "
-                            "truth cannot be compared (was data/ rewritten after navlab-sim?)",
-                            file=store)
-    return i
-
-
-def run_errors(workdir, src: str = "KF_u") -> RunErrors:
-    """True errors, predicted std and covariance blocks of estimate ``src`` (``KF_u`` or
-    ``smooth``) in ``workdir`` (which holds both results stores)."""
-    from navlab.core.errorstate import nav_error_many
-    from navlab.core.nvector import n_E_and_wa2R_EL
-    from navlab.core.results import load_results
-    from navlab.core.rotation import rpy_north_and_wa2R_LB, wrap_pi
-    est = load_results(workdir, "est")
-    sim = load_results(workdir, "sim")
-    g = lambda name: np.asarray(est[f"sav_{name}_{src}"], dtype=float)
-    if f"sav_P_pos_{src}" not in est:
-        raise DataFileError(f"the estimator results have no sav_P_pos_{src} (no {src} estimate, "
-                            "or made by an older navlab-est)", file=Path(workdir) / "data")
-    t = np.asarray(est["KF_tv"], dtype=float)
-    i = _truth_index(np.asarray(sim["t"], dtype=float), t, Path(workdir) / "data/results/sim")
-    wa = g("wander_azimuth")
-    R_EL = np.ascontiguousarray(n_E_and_wa2R_EL(g("n_E"), wa))
-    R_LB = np.ascontiguousarray(rpy_north_and_wa2R_LB(g("roll"), g("pitch"), g("yaw"), wa))
-    v_B = g("v_EB_B")
-    v_L = np.ascontiguousarray(np.einsum("nij,nj->ni", R_LB, v_B))
-    z = np.ascontiguousarray(g("z"))
-    R_EL_t = np.asarray(sim["R_EL"])[i]
-    R_EB_t = np.ascontiguousarray(R_EL_t @ np.asarray(sim["R_LB"])[i])
-    v_E_t = np.ascontiguousarray(np.einsum("nij,nj->ni", R_EL_t, np.asarray(sim["v_EB_L"])[i]))
-    n_t = np.ascontiguousarray(np.asarray(sim["n_EB_E"])[i])
-    z_t = np.ascontiguousarray(np.asarray(sim["z"], dtype=float)[i])
-    e = nav_error_many(R_EL, z, R_LB, v_L, n_t, z_t, R_EB_t, v_E_t)
-    P_pos, P_att = g("P_pos"), g("P_att")
-    abs_err = {"h": np.hypot(e[:, I_DP], e[:, I_DP + 1]), "depth": np.abs(e[:, I_DP + 2])}
-    for q, name in (("roll", "roll"), ("pitch", "pitch"), ("yaw", "yaw_north")):
-        abs_err[q] = np.abs(wrap_pi(np.asarray(sim[name])[i] - g(q)))
-    abs_err["vel"] = np.linalg.norm(np.asarray(sim["v_EB_B"])[i] - v_B, axis=1)
-    std = {"h": np.sqrt(P_pos[:, 0, 0] + P_pos[:, 1, 1]), "depth": np.sqrt(P_pos[:, 2, 2]),
-           "roll": g("std_roll"), "pitch": g("std_pitch"), "yaw": g("std_yaw"),
-           "vel": np.linalg.norm(g("std_v_EB_B"), axis=1)}
-    return RunErrors(t=t, e=e, abs_err=abs_err, std=std, P_pos=P_pos, P_att=P_att)
-
-
-def nees(e: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Normalised estimation error squared ``e_k^T P_k^-1 e_k`` per step: e (N, d), P (N, d, d)
-    -> (N,)."""
-    return np.einsum("ni,ni->n", e, np.linalg.solve(P, e[..., None])[..., 0])
 
 
 def score(err: RunErrors, window: tuple | None = None) -> dict:

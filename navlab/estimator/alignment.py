@@ -58,7 +58,8 @@ def log_likelihood(innov: dict) -> float:
     run (:attr:`navlab.estimator.kalman.FilterResult.innov`: standardized innovations and the
     predicted std per row)."""
     out = 0.0
-    for _, (_, _, nus, sig) in innov.items():
+    for a in innov.values():
+        nus, sig = a[2], a[3]
         if nus.size == 0:
             continue
         ok = sig > 0

@@ -109,7 +109,8 @@ class FilterResult:
     prior (``P_p[0] = P0``) and transition from step k-1 (``Phi[0] = I``), None without history;
     ``Delta`` (N, n) the update correction ``K nu``; ``n_meas`` (N,) measurements processed;
     ``no_meas`` (N,) propagated without any; ``innov``: measurement -> (t (M,), innovation (M, d),
-    standardized (M, d), predicted std (M, d)); ``bias_std_model``/``bias_T_model`` (N, n - 9)
+    standardized (M, d), predicted std sqrt(S_rr) (M, d), measurement noise std sqrt(R_rr)
+    (M, d)); ``bias_std_model``/``bias_T_model`` (N, n - 9)
     the bias model used in the interval ending at the step; ``rejected``: measurement with an
     innovation gate -> (t (K,), innovation (K, d), standardized (K, d), predicted std (K, d),
     normalised innovation squared (K,)) of the K events the gate rejected (at the prior)."""
@@ -392,7 +393,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         n_meas=np.zeros(N, dtype=np.int64), no_meas=np.zeros(N, dtype=np.bool_),
         P_u=P_u, P_p=P_p, Phi=Phi_h, inn_nu=np.zeros((E, maxd)), inn_std=np.zeros((E, maxd)),
         inn_sig=np.zeros((E, maxd)), inn_rows=np.zeros(E, dtype=np.int64),
-        inn_rej=np.zeros(E, dtype=np.int64), inn_d2=np.zeros(E))
+        inn_rej=np.zeros(E, dtype=np.int64), inn_d2=np.zeros(E), inn_rsig=np.zeros((E, maxd)))
 
     state = nav0.copy()
     propagate(state, inp.dtheta, inp.dv, inp.imu_tv, 0, 0, np.zeros(3), np.zeros(3))  # normalise
@@ -441,7 +442,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         sel = np.flatnonzero((sch.ev_sensor == i) & (rec.inn_rows > 0))
         d = registry.get(name).dim
         innov[name] = (ev_t[sel], rec.inn_nu[sel, :d].copy(), rec.inn_std[sel, :d].copy(),
-                       rec.inn_sig[sel, :d].copy())
+                       rec.inn_sig[sel, :d].copy(), rec.inn_rsig[sel, :d].copy())
     rejected = {}
     for i, name in enumerate(sch.sensors):
         if name not in gated:

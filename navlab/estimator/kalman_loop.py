@@ -235,6 +235,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                     rec.inn_nu[e0 + i, r] = nu[a0 + r]
                     rec.inn_std[e0 + i, r] = nu_std[a0 + r]
                     rec.inn_sig[e0 + i, r] = nu_sig[a0 + r]
+                    rec.inn_rsig[e0 + i, r] = math.sqrt(max(Rm[a0 + r, a0 + r], 0.0))
             rec.n_meas[s] = used
         else:
             _copy2(Pp, P)

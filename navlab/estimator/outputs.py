@@ -219,18 +219,22 @@ def models_meta(inp, fr, V, U):
 
 def innovation_vars(innov: dict, V, U):
     """``<s>_innov_tv``, ``sav_innov_<s>`` (measurement unit), ``sav_innov_std_<s>``
-    (standardized, dimensionless) and ``sav_innov_sigma_<s>`` (predicted std ``sqrt(S_rr)``,
-    measurement unit) of every measurement processed."""
-    for s, (tt, nu, nus, sig) in innov.items():
+    (standardized, dimensionless), ``sav_innov_sigma_<s>`` (predicted std ``sqrt(S_rr)``,
+    measurement unit) and ``sav_innov_rsigma_<s>`` (the measurement noise std ``sqrt(R_rr)``
+    used, measurement unit; when the record has it) of every measurement processed."""
+    for s, a in innov.items():
         unit = registry.get(s).unit
-        V[f"{s}_innov_tv"] = tt
-        V[f"sav_innov_{s}"] = nu
-        V[f"sav_innov_std_{s}"] = nus
-        V[f"sav_innov_sigma_{s}"] = sig
+        V[f"{s}_innov_tv"] = a[0]
+        V[f"sav_innov_{s}"] = a[1]
+        V[f"sav_innov_std_{s}"] = a[2]
+        V[f"sav_innov_sigma_{s}"] = a[3]
         U[f"{s}_innov_tv"] = "s"
         U[f"sav_innov_{s}"] = unit
         U[f"sav_innov_std_{s}"] = ""
         U[f"sav_innov_sigma_{s}"] = unit
+        if len(a) > 4:
+            V[f"sav_innov_rsigma_{s}"] = a[4]
+            U[f"sav_innov_rsigma_{s}"] = unit
 
 
 def rejected_vars(rejected: dict, V, U):

@@ -120,7 +120,8 @@ class Records(NamedTuple):
     ``inn_nu``, standardized ``inn_std``, predicted std ``inn_sig`` (E, MAXD) and its rows
     ``inn_rows`` (E,; 0 when not processed); with gating, ``inn_rej`` (E,) the rows of an event
     the innovation gate rejected (0: not rejected; its innovation in ``inn_nu`` ... from the
-    prior) and ``inn_d2`` (E,) every gated event's normalised innovation squared."""
+    prior) and ``inn_d2`` (E,) every gated event's normalised innovation squared; ``inn_rsig``
+    (E, MAXD) the measurement noise std ``sqrt(R_rr)`` of each processed row (its unit)."""
 
     R_EL_u: np.ndarray
     z_u: np.ndarray
@@ -145,3 +146,4 @@ class Records(NamedTuple):
     inn_rows: np.ndarray
     inn_rej: np.ndarray
     inn_d2: np.ndarray
+    inn_rsig: np.ndarray

@@ -187,6 +187,8 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                                  os_["pitch"], os_["yaw"], inp.layout, release),
                          inp.layout, V, U)
                 cov_block_vars("smooth", sm["P"], V, U, release)
+            from navlab.estimator.consistency import check_run
+            consistency = check_run(workdir, fr.innov, V, U, cfg, log)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),
                 "n_KF_steps_without_measurements": int(fr.no_meas.sum()),
@@ -220,6 +222,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         meta = {"summary": summary}
         if not cfg.naveq_only:
             meta["models"] = models_meta(inp, fr, V, U)
+            meta["consistency"] = consistency
         meta["inputs_used"] = {name: {"source": str(src), "bytes": len(data),
                                       "sha256": hashlib.sha256(data).hexdigest()}
                                for name, (src, data) in copies.items()}

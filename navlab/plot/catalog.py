@@ -9,13 +9,15 @@ twice.
 
 from __future__ import annotations
 
-from navlab.plot import figures_errors, figures_kf, figures_qc, figures_states, figures_summary
+from navlab.plot import (figures_consistency, figures_errors, figures_kf, figures_qc,
+                         figures_states, figures_summary)
 from navlab.plot.registry import FigureSpec
 from navlab.sensors import registry
 
 __all__ = ["all_figures", "get", "available_numbers"]
 
-_MODULES = (figures_states, figures_kf, figures_errors, figures_qc, figures_summary)
+_MODULES = (figures_states, figures_kf, figures_errors, figures_qc, figures_summary,
+            figures_consistency)
 
 
 _CACHE: dict = {}

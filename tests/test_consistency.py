@@ -130,7 +130,7 @@ def test_true_models_are_consistent(example, tmp_path):
     fig = Figure()
     catalog.get(93).draw(data, fig)
     assert len(fig.axes) == len(SENSORS) + 2                          # + NEES KF_u, smooth
-    assert fig.axes[0].get_title(loc="left") == "posm: consistent"
+    assert fig.axes[0].texts[0].get_text() == "posm: consistent"
 
 
 #: sensor -> its white-noise keys and the simulator's std (estimator.ini units)
@@ -195,3 +195,29 @@ def test_the_car_nhc_on_a_walker_is_named(tmp_path):
     assert m["suggested"]["std_w_NHC_y"]["suggested"] > 2 * m["suggested"]["std_w_NHC_y"]["value"]
     assert any(w.startswith("consistency NHC: ") for w in r.warnings)
     assert "NIS/d" in (wd / "estimator_log.txt").read_text()
+
+
+# ----------------------------------------------------------------------- navlab-batch ----
+def test_study_tables_have_the_consistency_columns(tmp_path):
+    """A two-run study of the template: per run and measurement the mean NIS / d, the share
+    of windows in band and the verdict (study_results.csv); per case their means and the number
+    of seeds called consistent (study_summary.csv)."""
+    from batch_helpers import base_workdir
+    from navlab.batch.runner import run_study
+    from navlab.batch.tables import read_csv
+    study = ("vary DVL_sim.ini:std_w_DVL_x = 6e-3\nlink DVL_sim.ini:std_w_DVL_x = "
+             "estimator.ini:std_w_DVL_x\nseeds = 2\n")
+    base = base_workdir(tmp_path / "study", stop=30.0, study=study)
+    res = run_study(base / "study.ini", jobs=1, quiet=True)
+    assert res.n_failed == 0
+    rows = read_csv(res.results_csv)
+    summ = read_csv(res.summary_csv)
+    for s in ("posm", "DVL"):
+        for r in rows:
+            assert float(r[f"nis_ratio_{s}"]) > 0 and 0 <= float(r[f"nis_share_{s}"]) <= 1
+            assert r[f"verdict_{s}"] in ("consistent", "too optimistic", "too pessimistic",
+                                         "not white", "too few events")
+        mean = sum(float(r[f"nis_ratio_{s}"]) for r in rows) / len(rows)
+        assert float(summ[0][f"nis_ratio_{s}"]) == pytest.approx(mean)
+        assert int(summ[0][f"n_consistent_{s}"]) == sum(r[f"verdict_{s}"] == "consistent"
+                                                        for r in rows)

@@ -24,7 +24,8 @@ from navlab.core.errorstate import DP, EPS
 from navlab.core.trueerrors import TIME_TOL_S, RunErrors, nees, run_errors  # noqa: F401
 
 __all__ = ["QUANTITIES", "STATS", "METRIC_NAMES", "ISSUE_COLUMNS", "RunErrors", "run_errors",
-           "nees", "score", "window_name", "anees_bounds"]
+           "nees", "score", "window_name", "anees_bounds", "CONSISTENCY_STATS",
+           "consistency_columns", "consistency_name"]
 
 #: quantity -> column unit suffix
 QUANTITIES = {"h": "m", "depth": "m", "roll": "deg", "pitch": "deg", "yaw": "deg",
@@ -72,3 +73,27 @@ def anees_bounds(n_seeds: int, dof: int = 3, p: float = 0.95) -> tuple[float, fl
     from scipy import stats
     lo, hi = stats.chi2.ppf([(1 - p) / 2, (1 + p) / 2], dof * n_seeds) / n_seeds
     return float(lo), float(hi)
+
+
+#: the per-measurement consistency columns of a run (navlab-est's verdict, docs/consistency.md):
+#: the mean NIS / d, the share of the sliding windows inside their 95 % band, the verdict
+CONSISTENCY_STATS = ("nis_ratio", "nis_share", "verdict")
+
+
+def consistency_name(stat: str, measurement: str) -> str:
+    """Column name of a consistency statistic: ``nis_ratio_DVL``."""
+    return f"{stat}_{measurement}"
+
+
+def consistency_columns(workdir) -> dict:
+    """{column: value} of the consistency record navlab-est saved in the store's meta
+    (``consistency``): per measurement the mean NIS / d, the share of windows in band, the
+    verdict; empty when the store has none (an older navlab-est)."""
+    from navlab.core.results import load_results
+    meta = load_results(workdir, "est").meta.get("consistency") or {}
+    out = {}
+    for s, m in (meta.get("measurements") or {}).items():
+        out[consistency_name("nis_ratio", s)] = m.get("nis_ratio")
+        out[consistency_name("nis_share", s)] = m.get("share_in_band")
+        out[consistency_name("verdict", s)] = m.get("verdict")
+    return out

@@ -17,8 +17,8 @@ from navlab.batch import execute
 from navlab.batch.rundir import base_inputs, input_hashes
 from navlab.batch.scratch import AUTO, auto_scratch, remove_orphans
 from navlab.batch.study import Study, expand_cases, read_study, value_text
-from navlab.batch.tables import (RESULTS_FILE, SUMMARY_FILE, result_columns, results_rows,
-                                 summary_columns, summary_rows, write_csv)
+from navlab.batch.tables import (RESULTS_FILE, SUMMARY_FILE, measurements_of, result_columns,
+                                 results_rows, summary_columns, summary_rows, write_csv)
 from navlab.batch.worker import PARTIAL, RunTask, read_result, unpack_in_place
 from navlab.sensors.configs import CovMatrixConfig, EstimatorConfig, SimulatorConfig
 from navlab.core.config.base import config_from_ini
@@ -354,7 +354,8 @@ def _write_tables(plan: Plan) -> tuple[Path, Path]:
                 records[(case.case_id, seed)] = rec
     varied, windows = study.varied_names, study.windows
     rows = results_rows(plan.cases, study.seeds, records, windows)
-    res = write_csv(study.base / RESULTS_FILE, result_columns(varied, windows), rows)
-    summ = write_csv(study.base / SUMMARY_FILE, summary_columns(varied, windows),
-                     summary_rows(plan.cases, rows, windows))
+    meas = measurements_of(rows)
+    res = write_csv(study.base / RESULTS_FILE, result_columns(varied, windows, meas), rows)
+    summ = write_csv(study.base / SUMMARY_FILE, summary_columns(varied, windows, meas),
+                     summary_rows(plan.cases, rows, windows, meas))
     return res, summ

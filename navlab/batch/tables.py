@@ -10,11 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.batch.metrics import ISSUE_COLUMNS, METRIC_NAMES, anees_bounds, window_name
+from navlab.batch.metrics import (CONSISTENCY_STATS, ISSUE_COLUMNS, METRIC_NAMES, anees_bounds,
+                                  consistency_name, window_name)
 from navlab.core.ini import format_float
 
 __all__ = ["RESULTS_FILE", "SUMMARY_FILE", "NOT_FINISHED", "result_columns", "summary_columns",
-           "results_rows", "summary_rows", "write_csv", "read_csv"]
+           "results_rows", "summary_rows", "write_csv", "read_csv", "measurements_of"]
 
 RESULTS_FILE = "study_results.csv"
 SUMMARY_FILE = "study_summary.csv"
@@ -29,19 +30,34 @@ def _scored(windows) -> list[tuple[str, tuple | None]]:
     return [("", None)] + [(window_name("", w), tuple(w)) for w in windows]
 
 
-def result_columns(varied: list[str], windows) -> list[str]:
-    """case, the varied keys, seed, the issue's metrics, wall_s, status, the other metrics, then
-    every metric per window (``name@t0-t1``)."""
+def measurements_of(rows: list[dict]) -> list[str]:
+    """The measurements with consistency columns (``nis_ratio_<s>``) in any row, in order of
+    first appearance."""
+    out = []
+    pre = consistency_name("nis_ratio", "")
+    for r in rows:
+        for k in r:
+            if k.startswith(pre) and "@" not in k and k[len(pre):] not in out:
+                out.append(k[len(pre):])
+    return out
+
+
+def result_columns(varied: list[str], windows, measurements=()) -> list[str]:
+    """case, the varied keys, seed, the issue's metrics, wall_s, status, the other metrics, the
+    consistency columns of each measurement (``nis_ratio_<s>``, ``nis_share_<s>``,
+    ``verdict_<s>``), then every metric per window (``name@t0-t1``)."""
     cols = ["case", *varied, "seed", *ISSUE_COLUMNS, "wall_s", "status", *EXTRA]
+    cols += [consistency_name(st, s) for s in measurements for st in CONSISTENCY_STATS]
     for _, w in _scored(windows)[1:]:
         cols += [window_name(m, w) for m in METRIC_NAMES]
     return cols
 
 
-def summary_columns(varied: list[str], windows) -> list[str]:
+def summary_columns(varied: list[str], windows, measurements=()) -> list[str]:
     """case, the varied keys, n_seeds, n_ok, then per metric its mean over the ok seeds and
     ``<name>_std``, the ANEES of position and attitude with bounds and inside flag, the mean
-    wall time, and the same per window."""
+    wall time, per measurement the mean NIS / d and share of windows in band over the ok seeds
+    and ``n_consistent_<s>`` (seeds called consistent), and the metrics per window."""
     cols = ["case", *varied, "n_seeds", "n_ok"]
     for suffix, w in _scored(windows):
         name = (lambda m: m) if w is None else (lambda m, w=w: window_name(m, w))
@@ -52,6 +68,9 @@ def summary_columns(varied: list[str], windows) -> list[str]:
                      name(f"anees_{q}_inside")]
         if w is None:
             cols.append("wall_s")
+            for s in measurements:
+                cols += [consistency_name("nis_ratio", s), consistency_name("nis_share", s),
+                         consistency_name("n_consistent", s)]
     return cols
 
 
@@ -73,8 +92,10 @@ def results_rows(cases, seeds, records: dict, windows) -> list[dict]:
     return rows
 
 
-def summary_rows(cases, rows: list[dict], windows) -> list[dict]:
-    """One row per case from the result rows (means and sample std over the ok seeds)."""
+def summary_rows(cases, rows: list[dict], windows, measurements=()) -> list[dict]:
+    """One row per case from the result rows (means and sample std over the ok seeds; the
+    consistency of each of ``measurements``: mean NIS / d, mean share in band, seeds called
+    consistent)."""
     out = []
     for case in cases:
         mine = [r for r in rows if r["case"] == case.case_id]
@@ -98,7 +119,20 @@ def summary_rows(cases, rows: list[dict], windows) -> list[dict]:
             if w is None:
                 wall = [_num(r.get("wall_s")) for r in mine if r.get("wall_s") is not None]
                 srow["wall_s"] = float(np.mean(wall)) if wall else math.nan
+                srow.update(_consistency_summary(ok, measurements))
         out.append(srow)
+    return out
+
+
+def _consistency_summary(ok: list[dict], measurements) -> dict:
+    out = {}
+    for s in measurements:
+        for st in ("nis_ratio", "nis_share"):
+            a = np.array([_num(r.get(consistency_name(st, s))) for r in ok], dtype=float)
+            a = a[np.isfinite(a)]
+            out[consistency_name(st, s)] = float(np.mean(a)) if a.size else math.nan
+        out[consistency_name("n_consistent", s)] = sum(
+            r.get(consistency_name("verdict", s)) == "consistent" for r in ok)
     return out
 
 

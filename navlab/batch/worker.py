@@ -79,7 +79,7 @@ def _one_line(exc: BaseException, stage: Path) -> str:
 
 def _execute(stage: Path, task: RunTask, log) -> tuple[dict, dict]:
     """Simulate, estimate and score in ``stage``: (metrics row, timing of the phases [s])."""
-    from navlab.batch.metrics import run_errors, score, window_name
+    from navlab.batch.metrics import consistency_columns, run_errors, score, window_name
     from navlab.batch.rundir import apply_settings, draw_initial_error, tidy_run, write_inputs
     from navlab.estimator.run import run_estimator
     from navlab.simulator.run import run_simulator
@@ -106,6 +106,7 @@ def _execute(stage: Path, task: RunTask, log) -> tuple[dict, dict]:
     t0 = time.perf_counter()
     err = run_errors(stage, "smooth" if task.options["estimate"] == "smooth" else "KF_u")
     row = score(err)
+    row.update(consistency_columns(stage))
     for w in task.options["windows"]:
         row.update({window_name(k, w): v for k, v in score(err, tuple(w)).items()})
     timing["metrics_s"] = time.perf_counter() - t0

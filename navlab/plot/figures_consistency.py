@@ -46,6 +46,12 @@ def _meta(data) -> dict:
     return out if hasattr(out, "get") else {}
 
 
+def _label(ax, text: str) -> None:
+    """The panel's name and verdict inside its top left corner."""
+    ax.text(0.01, 0.96, text, transform=ax.transAxes, va="top", ha="left", fontsize=9,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
+
+
 @_FIGS.figure(NUMBER, "consistency", "consistency: windowed NIS and NEES", _available,
               size=(9.0, 9.0))
 def draw_consistency(data, fig):
@@ -68,7 +74,7 @@ def draw_consistency(data, fig):
         ax.set_yscale("log")
         m = meta.get("measurements", {}).get(s, {})
         verdict = m.get("verdict", "")
-        ax.set_title(f"{s}: {verdict}" if verdict else s, fontsize=9, loc="left")
+        _label(ax, f"{s}: {verdict}" if verdict else s)
         finish_axes(ax, "NIS / d", xlabel=None)
     band = meta.get("nees", {})
     for ax, src in zip(axs[len(names):], srcs):
@@ -79,7 +85,7 @@ def draw_consistency(data, fig):
             v = np.asarray(data.est_get(f"sav_nees_{q}_{src}"), dtype=float)
             ax.plot(t, np.maximum(v, 1e-6), color=col, lw=0.8, label=f"NEES {q}")
         ax.set_yscale("log")
-        ax.set_title(f"NEES {src}", fontsize=9, loc="left")
+        _label(ax, f"NEES {src}")
         finish_axes(ax, "NEES", xlabel=None)
     axs[-1].set_xlabel("time [s]")
     fig.suptitle(f"Fig. {NUMBER}: consistency (windowed NIS, NEES)")

@@ -55,7 +55,8 @@ def build_main_menu() -> Menu:
         Entry(s, figure=n) for s, n in qc_figures().items()))
     summary = Menu("Summary", _figs(45, 46, 47) + (
         Entry("Real Data Quality Control", submenu=qc),
-        Entry("Innovations", submenu=_sensor_menu("Innovations", innov_figures()))))
+        Entry("Innovations", submenu=_sensor_menu("Innovations", innov_figures())),
+        Entry("Consistency (windowed NIS, NEES)", figure=93)))
     return Menu("NavLab plot menu", (
         Entry("Position", submenu=Menu("Position", _figs(1, 2, 5, 13))),
         Entry("Attitude and velocity", submenu=Menu("Attitude and velocity", _figs(3, 4, 11))),

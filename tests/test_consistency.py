@@ -142,22 +142,25 @@ WHITE = {"posm": (("std_w_posm_dp_x", "std_w_posm_dp_y"), 1.5),
 @pytest.mark.parametrize("sensor,std_factor", [("posm", 0.5), ("DVL", 0.5), ("depthm", 0.5),
                                                 ("posm", 2.0), ("DVL", 2.0)])
 def test_wrong_R_is_named_with_a_factor(example, tmp_path, sensor, std_factor):
-    """R shrunk 4x (std / 2) in estimator.ini only: too optimistic, R factor measured 4.2
-    (posm), 5.6 (DVL), 5.8 (depthm): within [3, 8] (std within -13 %/+41 % of the right 2x).
-    R inflated 4x: too pessimistic, factor measured 0.12 (posm) and 0.05 (DVL), asserted
-    below 0.5: the direction is right but it overshoots, because the pessimistic filter's own
-    H P H' is too large too (docs/consistency.md: apply, run again).  The other sensors stay
-    consistent; the suggestion names the keys."""
+    """R shrunk 4x (std / 2) in estimator.ini only: too optimistic, R factor (right: 4)
+    measured 2.44 (posm, 49 events), 4.88 (DVL), 3.67 (depthm); R inflated 4x: too
+    pessimistic, factor (right: 0.25) 0.098 (posm), 0.145 (DVL).  The tolerance is what
+    benchmarks/consistency_cases.py measured over 10 seeds (docs/consistency.md): within a
+    factor 2 of the right one for R / 4 (2.38 - 5.14), 3.2 for R x 4 (0.078 - 0.36), always
+    between its two bounding estimates.  The compass stays consistent; the suggestion names
+    the keys."""
     keys, std = WHITE[sensor]
     _, r, est = _estimate(example, tmp_path, **{k: std * std_factor for k in keys})
     meas = est.meta["consistency"]["measurements"]
     m = meas[sensor]
+    right = 1.0 / std_factor ** 2
     if std_factor < 1:
         assert m["verdict"] == "too optimistic", m
-        assert 3.0 < m["r_factor_mean"] < 8.0, m["r_factor_mean"]
+        assert right / 2 < m["r_factor_mean"] < 2 * right, m["r_factor_mean"]
     else:
         assert m["verdict"] == "too pessimistic", m
-        assert m["r_factor_mean"] < 0.5, m["r_factor_mean"]
+        assert right / 3.2 < m["r_factor_mean"] < 2 * right, m["r_factor_mean"]
+    assert m["r_factor_lo"] < m["r_factor_mean"] < m["r_factor_hi"]
     assert set(m["suggested"]) == set(keys)
     for k in keys:
         s = m["suggested"][k]

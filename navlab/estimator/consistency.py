@@ -16,16 +16,18 @@ From them:
   of an AR(1) sequence with the measured lag-1 autocorrelation rho (rho > 0; else N);
 * ``lag1`` the lag-1 autocorrelation of each component of w over the event sequence; for a white
   sequence it is N(0, 1/N), so ``|rho| > 3.29 / sqrt(N)`` is significant at 99.9 %;
-* ``r_factor`` the measurement-noise variance factor f that makes the innovations' mean square
-  what the filter predicts: ``S_rr = (H P H')_rr + R_rr``, so with ``R_rr' = f R_rr`` the
-  normalised mean ``mean(nu_r^2 / ((H P H')_rr + f R_rr))`` is 1 (:func:`r_factors`;
-  ``sqrt(f)`` for the std keys).
+* ``r_factor`` the suggested measurement-noise variance factor: ``S_rr = (H P H')_rr + R_rr``,
+  and the factor f that brings the innovations' normalised mean square to 1 lies between the
+  one that holds H P H' fixed (``mean(nu_r^2 / ((H P H')_rr + f R_rr)) = 1``) and the one that
+  scales all of S (``mean(nu_r^2 / S_rr)``); the suggestion is their geometric mean
+  (:func:`r_factors`; ``sqrt(f)`` for the std keys).
 
-The verdict (thresholds: module constants, reasons in docs/consistency.md): "not white" when a
-component's ``|lag1|`` is both significant and above RHO_MIN (a correlated error the model
-lacks, e.g. the NHC on a walker); else "too optimistic" / "too pessimistic" when the mean NIS / d
-is beyond its 99.9 % band above / below *and* fewer than SHARE_MIN of the windows are inside
-their 95 % band; else "consistent".
+The verdict (thresholds: module constants, reasons in docs/consistency.md): "too optimistic" /
+"too pessimistic" when the mean NIS / d is beyond its 99.9 % band above / below *and* fewer than
+SHARE_MIN of the windows are inside their 95 % band; else "not white" when a component's
+``|lag1|`` is both significant and above RHO_MIN (a correlated error the model lacks); else
+"consistent".  ``white`` says the whiteness test alone (the line adds "also not white" to a
+too optimistic / pessimistic verdict).
 
 With the simulator's truth (``data/results/sim`` of the same time steps) the NEES of position
 and attitude (3 degrees of freedom each, :func:`navlab.core.trueerrors.nees`) of the real-time
@@ -139,14 +141,23 @@ def lag1_autocorrelation(w) -> np.ndarray:
         return np.where(den > 0, np.sum(x[1:] * x[:-1], axis=0) / den, np.nan)
 
 
-def r_factors(nu, sig, rsig) -> np.ndarray:
-    """Measurement-noise variance factor per component that would make the innovations'
-    normalised mean square what the filter predicts (module docstring).
+def r_factors(nu, sig, rsig):
+    """The measurement-noise variance factor per component that would make the innovations'
+    normalised mean square what the filter predicts, between its two bounding estimates.
 
-    With ``S_rr = (H P H')_rr + R_rr`` per event, the factor f solves
-    ``mean_k(nu_r^2 / ((H P H')_rr + f R_rr)) = 1`` (H P H' held as the run had it; the mean of
-    ``nu^2 / S`` rather than ``mean(nu^2) - mean(H P H')``, so that the large S of the first
-    events, before the filter has forgotten P0, do not dominate).
+    With ``S_rr = (H P H')_rr + R_rr`` per event, changing R to ``f R`` changes the filter's
+    own ``H P H'`` too, by an amount the record cannot tell.  The two extremes:
+
+    * ``f_fixed``: H P H' unchanged (the innovation-based estimate ``R' = E[nu^2] - H P H'``):
+      f solves ``mean_k(nu_r^2 / ((H P H')_rr + f R_rr)) = 1`` (the mean of ``nu^2 / S`` rather
+      than ``mean(nu^2) - mean(H P H')``, so that the large S of the first events, before the
+      filter has forgotten P0, do not dominate);
+    * ``f_scaled``: H P H' scales with R (the whole S does): ``f = mean_k(nu_r^2 / S_rr)``.
+
+    The first overshoots (a filter with too small an R also has too small an H P H'), the
+    second falls short when H P H' is partly the other sensors' and Q's; the suggestion is
+    their geometric mean ``f = sqrt(f_fixed f_scaled)`` (docs/consistency.md: the right factor
+    was between the two in 70-100 % of the seeds).
 
     Parameters
     ----------
@@ -159,25 +170,29 @@ def r_factors(nu, sig, rsig) -> np.ndarray:
 
     Returns
     -------
-    (d,) ndarray
-        f per component in [FACTOR_FLOOR, FACTOR_CAP] (NaN where R is 0)."""
+    f, f_fixed, f_scaled : (d,) ndarray
+        Per component, each in [FACTOR_FLOOR, FACTOR_CAP] (NaN where R is 0)."""
     from scipy.optimize import brentq
     nu, sig, rsig = (np.asarray(a, dtype=float) for a in (nu, sig, rsig))
     R = rsig ** 2
-    HPH = np.maximum(sig ** 2 - R, 0.0)
-    out = np.full(nu.shape[1], np.nan)
+    S = sig ** 2
+    HPH = np.maximum(S - R, 0.0)
+    fixed = np.full(nu.shape[1], np.nan)
+    scaled = np.full(nu.shape[1], np.nan)
     for r in range(nu.shape[1]):
         if not np.any(R[:, r] > 0):
             continue
         n2, h, q = nu[:, r] ** 2, HPH[:, r], R[:, r]
         g = lambda f: float(np.mean(n2 / np.maximum(h + f * q, 1e-300))) - 1.0  # noqa: E731
         if g(FACTOR_FLOOR) <= 0.0:
-            out[r] = FACTOR_FLOOR
+            fixed[r] = FACTOR_FLOOR
         elif g(FACTOR_CAP) >= 0.0:
-            out[r] = FACTOR_CAP
+            fixed[r] = FACTOR_CAP
         else:
-            out[r] = brentq(g, FACTOR_FLOOR, FACTOR_CAP, xtol=1e-6, rtol=1e-6)
-    return out
+            fixed[r] = brentq(g, FACTOR_FLOOR, FACTOR_CAP, xtol=1e-6, rtol=1e-6)
+        scaled[r] = float(np.clip(np.mean(n2 / np.maximum(S[:, r], 1e-300)), FACTOR_FLOOR,
+                                  FACTOR_CAP))
+    return np.sqrt(fixed * scaled), fixed, scaled
 
 
 def white_keys(name: str) -> tuple[str, ...]:
@@ -195,7 +210,9 @@ class MeasurementConsistency:
     """The consistency of one measurement (module docstring for each figure): ``n_events``,
     ``dim``, ``window_s``, ``n_windows`` (window positions), ``share_in_band``, ``nis_ratio``
     (mean NIS / d) with its band ``ratio_band``, ``n_eff``, ``lag1`` (d,) and ``lag1_bound``,
-    ``r_factor`` (d,; NaN without the R record), ``verdict``, ``keys`` [(key, value, suggested)]
+    ``r_factor`` (d,; NaN without the R record) and ``r_factor_range`` (its two bounding
+    estimates, (d,) each: H P H' fixed, S scaled), ``verdict``, ``white`` (the whiteness test
+    passed), ``keys`` [(key, value, suggested)]
     in estimator.ini units; ``windows`` (tw, ratio, lo, hi) for the figure."""
 
     name: str
@@ -211,25 +228,37 @@ class MeasurementConsistency:
     lag1_bound: float
     r_factor: np.ndarray
     verdict: str
+    white: bool = True
+    r_factor_range: tuple = ()
     keys: list = field(default_factory=list)
     windows: tuple = ()
 
     @property
     def factor(self) -> float:
         """The R factor of the whole measurement (the mean over its components)."""
-        f = self.r_factor[np.isfinite(self.r_factor)]
-        return float(np.mean(f)) if f.size else math.nan
+        return _mean(self.r_factor)
+
+    @property
+    def factor_range(self) -> tuple[float, float]:
+        """The two bounding estimates of :attr:`factor` (means over the components), low first."""
+        if not self.r_factor_range:
+            return math.nan, math.nan
+        a, b = (_mean(x) for x in self.r_factor_range)
+        return (min(a, b), max(a, b))
 
     def line(self) -> str:
         """``consistency <name>: <verdict>, ...`` for the log (one line)."""
         lag = np.nanmax(np.abs(self.lag1)) if np.isfinite(self.lag1).any() else math.nan
-        text = (f"consistency {self.name}: {self.verdict}, {100 * self.share_in_band:.0f} % of "
+        also = "" if self.white or self.verdict == "not white" else " (also not white)"
+        text = (f"consistency {self.name}: {self.verdict}{also}, {100 * self.share_in_band:.0f} % of "
                 f"{self.window_s:g}-s windows in the {100 * BAND_P:.0f} % band, NIS/d "
                 f"{self.nis_ratio:.3g} (band {self.ratio_band[0]:.3g}-{self.ratio_band[1]:.3g}),"
                 f" lag-1 {lag:.2f} (bound {max(self.lag1_bound, RHO_MIN):.2f}), "
                 f"{self.n_events} events")
         if self.verdict != "consistent" and math.isfinite(self.factor):
-            text += (f"; R x {self.factor:.3g} suggested (std x {math.sqrt(self.factor):.3g}"
+            lo, hi = self.factor_range
+            text += (f"; R x {self.factor:.3g} suggested (between {lo:.3g} and {hi:.3g}; std x "
+                     f"{math.sqrt(self.factor):.3g}"
                      + "".join(f", {k} {v:.4g} -> {s:.4g}" for k, v, s in self.keys) + ")")
         return text
 
@@ -242,7 +271,15 @@ class MeasurementConsistency:
                 "nis_ratio_hi": float(self.ratio_band[1]), "n_eff": self.n_eff,
                 "lag1": _floats(self.lag1), "lag1_bound": self.lag1_bound,
                 "r_factor": _floats(self.r_factor), "r_factor_mean": _float(self.factor),
+                "r_factor_lo": _float(self.factor_range[0]),
+                "r_factor_hi": _float(self.factor_range[1]), "white": bool(self.white),
                 "suggested": {k: {"value": v, "suggested": s} for k, v, s in self.keys}}
+
+
+def _mean(a) -> float:
+    a = np.asarray(a, dtype=float)
+    a = a[np.isfinite(a)]
+    return float(np.mean(a)) if a.size else math.nan
 
 
 def _float(x) -> float | None:
@@ -253,15 +290,17 @@ def _floats(a) -> list:
     return [_float(x) for x in np.asarray(a, dtype=float).ravel()]
 
 
-def _verdict(ratio, band, share, lag1, lag1_bound) -> str:
+def _is_white(lag1, lag1_bound) -> bool:
     lag = np.abs(lag1[np.isfinite(lag1)])
-    if lag.size and lag.max() > max(lag1_bound, RHO_MIN):
-        return "not white"
+    return not (lag.size and lag.max() > max(lag1_bound, RHO_MIN))
+
+
+def _verdict(ratio, band, share, white: bool) -> str:
     if share < SHARE_MIN and ratio > band[1]:
         return "too optimistic"
     if share < SHARE_MIN and ratio < band[0]:
         return "too pessimistic"
-    return "consistent"
+    return "consistent" if white else "not white"
 
 
 def _suggest(name: str, factors: np.ndarray, cfg) -> list:
@@ -320,17 +359,21 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
     share = float(np.mean(inside)) if inside.size else math.nan
     bound = WHITE_Z / math.sqrt(M) if M else math.inf
     if len(rec) > 4 and M:
-        f = r_factors(np.asarray(rec[1], dtype=float).reshape(ok.size, -1)[ok],
-                      np.asarray(rec[3], dtype=float).reshape(ok.size, -1)[ok],
-                      np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok])
+        f, f_fixed, f_scaled = r_factors(
+            np.asarray(rec[1], dtype=float).reshape(ok.size, -1)[ok],
+            np.asarray(rec[3], dtype=float).reshape(ok.size, -1)[ok],
+            np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok])
+        f_range = (f_fixed, f_scaled)
     else:
-        f = np.full(d, np.nan)
-    verdict = _verdict(ratio, band, share, lag1, bound) if M >= 3 else "too few events"
+        f, f_range = np.full(d, np.nan), ()
+    white = bool(_is_white(lag1, bound))
+    verdict = _verdict(ratio, band, share, white) if M >= 3 else "too few events"
     mc = MeasurementConsistency(name=name, dim=d, n_events=M, window_s=float(window_s),
                                 n_windows=int(inside.size), share_in_band=share,
                                 nis_ratio=ratio, ratio_band=band, n_eff=float(n_eff),
                                 lag1=lag1, lag1_bound=float(bound), r_factor=f,
-                                verdict=verdict, windows=win)
+                                verdict=verdict, white=white, r_factor_range=f_range,
+                                windows=win)
     mc.keys = _suggest(name, f, cfg)
     return mc
 
@@ -338,7 +381,7 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
 @dataclass
 class NeesConsistency:
     """The NEES of estimate ``src`` (``KF_u`` or ``smooth``): per quantity (``pos``, ``att``)
-    the NEES per KF step ``values[q]`` (N,), the share of steps inside the chi2(3) BAND_P band
+    the NEES per KF step ``values[q]`` (N,; NaN where P is not positive definite), the share of steps inside the chi2(3) BAND_P band
     ``share[q]``, the mean NEES / 3 ``ratio[q]``, and a verdict per quantity."""
 
     src: str
@@ -381,7 +424,10 @@ def assess_nees(err) -> NeesConsistency:
     band = (float(lo * NEES_DOF), float(hi * NEES_DOF))
     values, share, ratio, verdict = {}, {}, {}, {}
     for q, sl, P in (("pos", DP, err.P_pos), ("att", EPS, err.P_att)):
-        v = nees(err.e[:, sl], P)
+        P = np.asarray(P, dtype=float)
+        v = np.full(P.shape[0], np.nan)
+        pd = np.all(np.linalg.eigvalsh(P) > 0.0, axis=1)      # e.g. a perfect initial state
+        v[pd] = nees(err.e[pd][:, sl], P[pd])
         values[q] = v
         ok = np.isfinite(v)
         share[q] = float(np.mean((v[ok] >= band[0]) & (v[ok] <= band[1]))) if ok.any() \

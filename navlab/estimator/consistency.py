@@ -212,7 +212,8 @@ class MeasurementConsistency:
     (mean NIS / d) with its band ``ratio_band``, ``n_eff``, ``lag1`` (d,) and ``lag1_bound``,
     ``r_factor`` (d,; NaN without the R record) and ``r_factor_range`` (its two bounding
     estimates, (d,) each: H P H' fixed, S scaled), ``verdict``, ``white`` (the whiteness test
-    passed), ``keys`` [(key, value, suggested)]
+    passed), ``r_varies`` (the R used changed from event to event: a quality file or a
+    rate-dependent model, so no single ini key sets it), ``keys`` [(key, value, suggested)]
     in estimator.ini units; ``windows`` (tw, ratio, lo, hi) for the figure."""
 
     name: str
@@ -230,6 +231,7 @@ class MeasurementConsistency:
     verdict: str
     white: bool = True
     r_factor_range: tuple = ()
+    r_varies: bool = False
     keys: list = field(default_factory=list)
     windows: tuple = ()
 
@@ -259,7 +261,9 @@ class MeasurementConsistency:
             lo, hi = self.factor_range
             text += (f"; R x {self.factor:.3g} suggested (between {lo:.3g} and {hi:.3g}; std x "
                      f"{math.sqrt(self.factor):.3g}"
-                     + "".join(f", {k} {v:.4g} -> {s:.4g}" for k, v, s in self.keys) + ")")
+                     + "".join(f", {k} {v:.4g} -> {s:.4g}" for k, v, s in self.keys)
+                     + (f", R varies per event ({self.name}_est_quality.txt or its model): "
+                        "scale it" if self.r_varies else "") + ")")
         return text
 
     def record(self) -> dict:
@@ -273,6 +277,7 @@ class MeasurementConsistency:
                 "r_factor": _floats(self.r_factor), "r_factor_mean": _float(self.factor),
                 "r_factor_lo": _float(self.factor_range[0]),
                 "r_factor_hi": _float(self.factor_range[1]), "white": bool(self.white),
+                "r_varies": bool(self.r_varies),
                 "suggested": {k: {"value": v, "suggested": s} for k, v, s in self.keys}}
 
 
@@ -364,8 +369,10 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
             np.asarray(rec[3], dtype=float).reshape(ok.size, -1)[ok],
             np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok])
         f_range = (f_fixed, f_scaled)
+        rs = np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok]
+        varies = bool(np.any(np.ptp(rs, axis=0) > 1e-9 * np.max(np.abs(rs), axis=0)))
     else:
-        f, f_range = np.full(d, np.nan), ()
+        f, f_range, varies = np.full(d, np.nan), (), False
     white = bool(_is_white(lag1, bound))
     verdict = _verdict(ratio, band, share, white) if M >= 3 else "too few events"
     mc = MeasurementConsistency(name=name, dim=d, n_events=M, window_s=float(window_s),
@@ -373,8 +380,8 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
                                 nis_ratio=ratio, ratio_band=band, n_eff=float(n_eff),
                                 lag1=lag1, lag1_bound=float(bound), r_factor=f,
                                 verdict=verdict, white=white, r_factor_range=f_range,
-                                windows=win)
-    mc.keys = _suggest(name, f, cfg)
+                                r_varies=varies, windows=win)
+    mc.keys = [] if varies else _suggest(name, f, cfg)
     return mc
 
 

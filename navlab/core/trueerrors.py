@@ -159,4 +159,5 @@ def nees(e: np.ndarray, P: np.ndarray) -> np.ndarray:
     2.0
     """
     e = np.asarray(e, dtype=float)
-    return np.einsum("ni,ni->n", e, np.linalg.solve(np.asarray(P, dtype=float), e[..., None])[..., 0])
+    x = np.linalg.solve(np.asarray(P, dtype=float), e[..., None])[..., 0]
+    return np.einsum("ni,ni->n", e, x)

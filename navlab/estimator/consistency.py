@@ -252,11 +252,11 @@ class MeasurementConsistency:
         """``consistency <name>: <verdict>, ...`` for the log (one line)."""
         lag = np.nanmax(np.abs(self.lag1)) if np.isfinite(self.lag1).any() else math.nan
         also = "" if self.white or self.verdict == "not white" else " (also not white)"
-        text = (f"consistency {self.name}: {self.verdict}{also}, {100 * self.share_in_band:.0f} % of "
-                f"{self.window_s:g}-s windows in the {100 * BAND_P:.0f} % band, NIS/d "
-                f"{self.nis_ratio:.3g} (band {self.ratio_band[0]:.3g}-{self.ratio_band[1]:.3g}),"
-                f" lag-1 {lag:.2f} (bound {max(self.lag1_bound, RHO_MIN):.2f}), "
-                f"{self.n_events} events")
+        text = (f"consistency {self.name}: {self.verdict}{also}, "
+                f"{100 * self.share_in_band:.0f} % of {self.window_s:g}-s windows in the "
+                f"{100 * BAND_P:.0f} % band, NIS/d {self.nis_ratio:.3g} "
+                f"(band {self.ratio_band[0]:.3g}-{self.ratio_band[1]:.3g}), lag-1 {lag:.2f} "
+                f"(bound {max(self.lag1_bound, RHO_MIN):.2f}), {self.n_events} events")
         if self.verdict != "consistent" and math.isfinite(self.factor):
             lo, hi = self.factor_range
             text += (f"; R x {self.factor:.3g} suggested (between {lo:.3g} and {hi:.3g}; std x "
@@ -388,8 +388,9 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
 @dataclass
 class NeesConsistency:
     """The NEES of estimate ``src`` (``KF_u`` or ``smooth``): per quantity (``pos``, ``att``)
-    the NEES per KF step ``values[q]`` (N,; NaN where P is not positive definite), the share of steps inside the chi2(3) BAND_P band
-    ``share[q]``, the mean NEES / 3 ``ratio[q]``, and a verdict per quantity."""
+    the NEES per KF step ``values[q]`` (N,; NaN where P is not positive definite), the share
+    of steps inside the chi2(3) BAND_P band ``share[q]``, the mean NEES / 3 ``ratio[q]``, and
+    a verdict per quantity."""
 
     src: str
     t: np.ndarray

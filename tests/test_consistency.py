@@ -224,3 +224,25 @@ def test_study_tables_have_the_consistency_columns(tmp_path):
         assert float(summ[0][f"nis_ratio_{s}"]) == pytest.approx(mean)
         assert int(summ[0][f"n_consistent_{s}"]) == sum(r[f"verdict_{s}"] == "consistent"
                                                         for r in rows)
+
+
+def test_nees_in_blocks_is_navlab_batch_s(example, tmp_path, monkeypatch):
+    """The NEES computed in blocks of KF steps (here 7) is the one of the whole run, and the
+    same numbers as navlab-batch's (core.trueerrors.run_errors + nees); its mean is the
+    record's."""
+    from navlab.batch.metrics import nees, run_errors
+    from navlab.core.results import load_results
+    from navlab.estimator import nees as N
+    from navlab.core.errorstate import DP
+    wd, _, est = _estimate(example, tmp_path)
+    sim = load_results(wd, "sim")
+    whole = N.nees_of_run(est, sim, "smooth", wd / "data")
+    monkeypatch.setattr(N, "NEES_BLOCK", 7)
+    blocks = N.nees_of_run(est, sim, "smooth", wd / "data")
+    err = run_errors(wd, "smooth")
+    ref = nees(err.e[1:, DP], err.P_pos[1:])
+    for q in ("pos", "att"):
+        assert np.array_equal(whole.values[q], blocks.values[q], equal_nan=True)
+    assert np.allclose(whole.values["pos"][1:], ref, rtol=1e-9)
+    assert whole.ratio["pos"] == pytest.approx(
+        est.meta["consistency"]["nees"]["smooth"]["pos"]["nees_ratio"])

@@ -31,7 +31,8 @@ too optimistic / pessimistic verdict).
 
 With the simulator's truth (``data/results/sim`` of the same time steps) the NEES of position
 and attitude (3 degrees of freedom each, :func:`navlab.core.trueerrors.nees`) of the real-time
-and the smoothed estimate at every KF step against the chi2(3) 95 % band.
+and the smoothed estimate at every KF step against the chi2(3) 95 % band
+(:mod:`navlab.estimator.nees`).
 """
 
 from __future__ import annotations
@@ -42,22 +43,20 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
-from navlab.core.errorstate import DP, EPS
+from navlab.estimator.nees import (BAND_P, SHARE_MIN, NeesConsistency, chi2_band, json_float,
+                                   json_floats, nees_of_run, nees_summary, nees_values)
 from navlab.sensors import registry
 
 __all__ = ["WINDOW_S", "BAND_P", "RATIO_P", "SHARE_MIN", "RHO_MIN", "WHITE_Z", "FACTOR_FLOOR",
            "MeasurementConsistency", "NeesConsistency", "ConsistencyReport", "windowed_nis",
-           "lag1_autocorrelation", "r_factors", "assess_measurement", "assess_nees",
+           "lag1_autocorrelation", "r_factors", "assess_measurement", "nees_values",
+           "nees_summary", "chi2_band",
            "assess_run", "white_keys", "check_run"]
 
 #: sliding-window length [s] of the windowed NIS
 WINDOW_S = 60.0
-#: two-sided probability of a window's band
-BAND_P = 0.95
 #: two-sided probability of the band of the mean NIS / d over the run
 RATIO_P = 0.999
-#: a verdict other than "consistent" needs fewer windows than this inside their band
-SHARE_MIN = 0.80
 #: "not white" needs a lag-1 autocorrelation above this (and significant)
 RHO_MIN = 0.3
 #: the 99.9 % two-sided normal quantile: a white sequence's lag-1 bound is WHITE_Z / sqrt(N)
@@ -66,15 +65,6 @@ WHITE_Z = float(stats.norm.ppf(0.9995))
 FACTOR_FLOOR = 0.01
 #: the largest R factor suggested
 FACTOR_CAP = 1e4
-#: the NEES's degrees of freedom (position or attitude error, 3 components)
-NEES_DOF = 3
-
-
-def chi2_band(dof, p: float = BAND_P):
-    """Two-sided ``p`` band of ``chi2(dof) / dof`` (dof scalar or array): (lo, hi)."""
-    dof = np.asarray(dof, dtype=float)
-    a = (1.0 - p) / 2.0
-    return stats.chi2.ppf(a, dof) / dof, stats.chi2.ppf(1.0 - a, dof) / dof
 
 
 def windowed_nis(t, nis, dim: int, window_s: float = WINDOW_S, n_eff_scale: float = 1.0):
@@ -212,7 +202,7 @@ class MeasurementConsistency:
     (mean NIS / d) with its band ``ratio_band``, ``n_eff``, ``lag1`` (d,) and ``lag1_bound``,
     ``r_factor`` (d,; NaN without the R record) and ``r_factor_range`` (its two bounding
     estimates, (d,) each: H P H' fixed, S scaled), ``verdict``, ``white`` (the whiteness test
-    passed), ``r_varies`` (the R used changed from event to event: a quality file or a
+    passed), ``nis_rows`` (d,) the mean ``w_r^2`` of each row, ``r_varies`` (the R used changed from event to event: a quality file or a
     rate-dependent model, so no single ini key sets it), ``keys`` [(key, value, suggested)]
     in estimator.ini units; ``windows`` (tw, ratio, lo, hi) for the figure."""
 
@@ -232,6 +222,7 @@ class MeasurementConsistency:
     white: bool = True
     r_factor_range: tuple = ()
     r_varies: bool = False
+    nis_rows: np.ndarray | None = None
     keys: list = field(default_factory=list)
     windows: tuple = ()
 
@@ -273,11 +264,13 @@ class MeasurementConsistency:
                 "share_in_band": self.share_in_band, "nis_ratio": self.nis_ratio,
                 "nis_ratio_lo": float(self.ratio_band[0]),
                 "nis_ratio_hi": float(self.ratio_band[1]), "n_eff": self.n_eff,
-                "lag1": _floats(self.lag1), "lag1_bound": self.lag1_bound,
-                "r_factor": _floats(self.r_factor), "r_factor_mean": _float(self.factor),
-                "r_factor_lo": _float(self.factor_range[0]),
-                "r_factor_hi": _float(self.factor_range[1]), "white": bool(self.white),
+                "lag1": json_floats(self.lag1), "lag1_bound": self.lag1_bound,
+                "r_factor": json_floats(self.r_factor), "r_factor_mean": json_float(self.factor),
+                "r_factor_lo": json_float(self.factor_range[0]),
+                "r_factor_hi": json_float(self.factor_range[1]), "white": bool(self.white),
                 "r_varies": bool(self.r_varies),
+                "nis_ratio_rows": json_floats(self.nis_rows if self.nis_rows is not None
+                                              else []),
                 "suggested": {k: {"value": v, "suggested": s} for k, v, s in self.keys}}
 
 
@@ -285,14 +278,6 @@ def _mean(a) -> float:
     a = np.asarray(a, dtype=float)
     a = a[np.isfinite(a)]
     return float(np.mean(a)) if a.size else math.nan
-
-
-def _float(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(float(x)) else None
-
-
-def _floats(a) -> list:
-    return [_float(x) for x in np.asarray(a, dtype=float).ravel()]
 
 
 def _is_white(lag1, lag1_bound) -> bool:
@@ -380,70 +365,10 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
                                 nis_ratio=ratio, ratio_band=band, n_eff=float(n_eff),
                                 lag1=lag1, lag1_bound=float(bound), r_factor=f,
                                 verdict=verdict, white=white, r_factor_range=f_range,
-                                r_varies=varies, windows=win)
+                                r_varies=varies, windows=win,
+                                nis_rows=np.mean(w * w, axis=0) if M else np.full(d, np.nan))
     mc.keys = [] if varies else _suggest(name, f, cfg)
     return mc
-
-
-@dataclass
-class NeesConsistency:
-    """The NEES of estimate ``src`` (``KF_u`` or ``smooth``): per quantity (``pos``, ``att``)
-    the NEES per KF step ``values[q]`` (N,; NaN where P is not positive definite), the share
-    of steps inside the chi2(3) BAND_P band ``share[q]``, the mean NEES / 3 ``ratio[q]``, and
-    a verdict per quantity."""
-
-    src: str
-    t: np.ndarray
-    values: dict
-    share: dict
-    ratio: dict
-    verdict: dict
-    band: tuple
-
-    def line(self) -> str:
-        """``consistency NEES <src>: position ..., attitude ...`` for the log."""
-        part = {"pos": "position", "att": "attitude"}
-        return f"consistency NEES {self.src}: " + ", ".join(
-            f"{part[q]} {self.verdict[q]}, {100 * self.share[q]:.0f} % of KF steps in the "
-            f"{100 * BAND_P:.0f} % band, NEES/3 {self.ratio[q]:.3g}" for q in self.values)
-
-    def record(self) -> dict:
-        """Plain JSON types for the store's meta."""
-        return {q: {"verdict": self.verdict[q], "share_in_band": _float(self.share[q]),
-                    "nees_ratio": _float(self.ratio[q])} for q in self.values} | {
-            "band": [float(b) for b in self.band]}
-
-
-def assess_nees(err) -> NeesConsistency:
-    """The NEES check of one estimate.
-
-    Parameters
-    ----------
-    err : navlab.core.trueerrors.RunErrors
-        True errors and covariance blocks of the estimate, with ``err.src`` set or not.
-
-    Returns
-    -------
-    NeesConsistency
-        (``src`` empty; :func:`assess_run` names it.)
-    """
-    from navlab.core.trueerrors import nees
-    lo, hi = chi2_band(NEES_DOF)
-    band = (float(lo * NEES_DOF), float(hi * NEES_DOF))
-    values, share, ratio, verdict = {}, {}, {}, {}
-    for q, sl, P in (("pos", DP, err.P_pos), ("att", EPS, err.P_att)):
-        P = np.asarray(P, dtype=float)
-        v = np.full(P.shape[0], np.nan)
-        pd = np.all(np.linalg.eigvalsh(P) > 0.0, axis=1)      # e.g. a perfect initial state
-        v[pd] = nees(err.e[pd][:, sl], P[pd])
-        values[q] = v
-        ok = np.isfinite(v)
-        share[q] = float(np.mean((v[ok] >= band[0]) & (v[ok] <= band[1]))) if ok.any() \
-            else math.nan
-        ratio[q] = float(np.mean(v[ok]) / NEES_DOF) if ok.any() else math.nan
-        verdict[q] = ("consistent" if not share[q] < SHARE_MIN else
-                      "too optimistic" if ratio[q] > 1.0 else "too pessimistic")
-    return NeesConsistency("", err.t, values, share, ratio, verdict, band)
 
 
 @dataclass
@@ -516,7 +441,6 @@ def assess_run(innov: dict, *, est=None, sim=None, cfg=None, window_s: float = W
     ConsistencyReport
     """
     from navlab.core.errors import NavlabError
-    from navlab.core.trueerrors import true_errors
     meas = {s: assess_measurement(s, rec, window_s, cfg) for s, rec in innov.items()
             if np.asarray(rec[0]).size}
     nees_out, why = {}, ""
@@ -527,12 +451,10 @@ def assess_run(innov: dict, *, est=None, sim=None, cfg=None, window_s: float = W
             if f"sav_P_pos_{src}" not in est:
                 continue
             try:
-                n = assess_nees(true_errors(est, sim, src, where))
+                nees_out[src] = nees_of_run(est, sim, src, where)
             except (NavlabError, KeyError) as exc:
                 why = f"the truth does not fit this run ({exc})"
                 break
-            n.src = src
-            nees_out[src] = n
         if not nees_out and not why:
             why = "no covariance history (make_smoothed_estimates = 0)"
     return ConsistencyReport(meas, nees_out, float(window_s), why)

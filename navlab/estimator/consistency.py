@@ -48,10 +48,9 @@ from navlab.estimator.nees import (BAND_P, SHARE_MIN, NeesConsistency, chi2_band
 from navlab.sensors import registry
 
 __all__ = ["WINDOW_S", "BAND_P", "RATIO_P", "SHARE_MIN", "RHO_MIN", "WHITE_Z", "FACTOR_FLOOR",
-           "MeasurementConsistency", "NeesConsistency", "ConsistencyReport", "windowed_nis",
-           "lag1_autocorrelation", "r_factors", "assess_measurement", "nees_values",
-           "nees_summary", "chi2_band",
-           "assess_run", "white_keys", "check_run"]
+           "FACTOR_CAP", "MeasurementConsistency", "NeesConsistency", "ConsistencyReport",
+           "windowed_nis", "lag1_autocorrelation", "r_factors", "assess_measurement",
+           "nees_values", "nees_summary", "chi2_band", "assess_run", "white_keys", "check_run"]
 
 #: sliding-window length [s] of the windowed NIS
 WINDOW_S = 60.0
@@ -310,6 +309,17 @@ def _suggest(name: str, factors: np.ndarray, cfg) -> list:
     return out
 
 
+def _r_part(rec, ok, d: int):
+    """(suggested factor (d,), its two bounds, R varied per event) of an innovation record
+    with the R column (NaN and no bounds without it)."""
+    if len(rec) <= 4 or not ok.any():
+        return np.full(d, np.nan), (), False
+    nu, sig, rs = (np.asarray(rec[i], dtype=float).reshape(ok.size, -1)[ok] for i in (1, 3, 4))
+    f, f_fixed, f_scaled = r_factors(nu, sig, rs)
+    varies = bool(np.any(np.ptp(rs, axis=0) > 1e-9 * np.max(np.abs(rs), axis=0)))
+    return f, (f_fixed, f_scaled), varies
+
+
 def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
                        cfg=None) -> MeasurementConsistency:
     """The consistency of measurement ``name`` from its innovation record.
@@ -348,16 +358,7 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
     inside = (win[1] >= win[2]) & (win[1] <= win[3])
     share = float(np.mean(inside)) if inside.size else math.nan
     bound = WHITE_Z / math.sqrt(M) if M else math.inf
-    if len(rec) > 4 and M:
-        f, f_fixed, f_scaled = r_factors(
-            np.asarray(rec[1], dtype=float).reshape(ok.size, -1)[ok],
-            np.asarray(rec[3], dtype=float).reshape(ok.size, -1)[ok],
-            np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok])
-        f_range = (f_fixed, f_scaled)
-        rs = np.asarray(rec[4], dtype=float).reshape(ok.size, -1)[ok]
-        varies = bool(np.any(np.ptp(rs, axis=0) > 1e-9 * np.max(np.abs(rs), axis=0)))
-    else:
-        f, f_range, varies = np.full(d, np.nan), (), False
+    f, f_range, varies = _r_part(rec, ok, d)
     white = bool(_is_white(lag1, bound))
     verdict = _verdict(ratio, band, share, white) if M >= 3 else "too few events"
     mc = MeasurementConsistency(name=name, dim=d, n_events=M, window_s=float(window_s),

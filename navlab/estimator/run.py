@@ -24,6 +24,7 @@ from navlab.core.results import export_store_text, write_store
 from navlab.core.staging import checkpoint, recover, replace_folder
 from navlab.core.workdir import data_dir, find_file_ci, results_dir
 from navlab.estimator import naveq
+from navlab.estimator.consistency import check_run
 from navlab.estimator.covariance import make_and_save_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
@@ -187,7 +188,6 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                                  os_["pitch"], os_["yaw"], inp.layout, release),
                          inp.layout, V, U)
                 cov_block_vars("smooth", sm["P"], V, U, release)
-            from navlab.estimator.consistency import check_run
             consistency = check_run(workdir, fr.innov, V, U, cfg, log)
             summary.update({
                 "n_KF_steps": int(fr.schedule.t.size),

@@ -36,7 +36,9 @@ def chi2_band(dof, p: float = BAND_P):
     """Two-sided ``p`` band of ``chi2(dof) / dof`` (dof scalar or array): (lo, hi)."""
     dof = np.asarray(dof, dtype=float)
     a = (1.0 - p) / 2.0
-    return stats.chi2.ppf(a, dof) / dof, stats.chi2.ppf(1.0 - a, dof) / dof
+    u, inv = np.unique(dof, return_inverse=True)      # windows share few counts: ppf once each
+    lo, hi = stats.chi2.ppf(a, u) / u, stats.chi2.ppf(1.0 - a, u) / u
+    return lo[inv].reshape(dof.shape), hi[inv].reshape(dof.shape)
 
 
 def json_float(x) -> float | None:

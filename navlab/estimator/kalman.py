@@ -112,7 +112,10 @@ class FilterResult:
     standardized (M, d), predicted std (M, d)); ``bias_std_model``/``bias_T_model`` (N, n - 9)
     the bias model used in the interval ending at the step; ``rejected``: measurement with an
     innovation gate -> (t (K,), innovation (K, d), standardized (K, d), predicted std (K, d),
-    normalised innovation squared (K,)) of the K events the gate rejected (at the prior)."""
+    normalised innovation squared (K,)) of the K events the gate rejected (at the prior);
+    ``nll`` (N,) each step's term ``0.5 (ln det S + nu^T S^-1 nu + m ln 2 pi)`` of the negative
+    log-likelihood of the measurements it processed (0 without any; the gate's rejected events
+    are not in it; docs/tuning.md)."""
     layout: StateLayout
     schedule: Schedule
     R_EL_u: np.ndarray
@@ -134,6 +137,7 @@ class FilterResult:
     bias_std_model: np.ndarray
     bias_T_model: np.ndarray
     rejected: dict = field(default_factory=dict)
+    nll: np.ndarray | None = None
     temp_files: list = field(default_factory=list)
     history: History | None = None
 
@@ -392,7 +396,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         n_meas=np.zeros(N, dtype=np.int64), no_meas=np.zeros(N, dtype=np.bool_),
         P_u=P_u, P_p=P_p, Phi=Phi_h, inn_nu=np.zeros((E, maxd)), inn_std=np.zeros((E, maxd)),
         inn_sig=np.zeros((E, maxd)), inn_rows=np.zeros(E, dtype=np.int64),
-        inn_rej=np.zeros(E, dtype=np.int64), inn_d2=np.zeros(E))
+        inn_rej=np.zeros(E, dtype=np.int64), inn_d2=np.zeros(E), nll=np.zeros(N))
 
     state = nav0.copy()
     propagate(state, inp.dtheta, inp.dv, inp.imu_tv, 0, 0, np.zeros(3), np.zeros(3))  # normalise
@@ -456,6 +460,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         v_L_c=rec.v_L_c, P_u=P_u if keep else None, P_p=P_p if keep else None,
         Phi=Phi_h if keep else None, Delta=rec.Delta, n_meas=rec.n_meas, no_meas=rec.no_meas,
         innov=innov, bias_std_model=rec.bstd, bias_T_model=rec.bT, rejected=rejected,
+        nll=rec.nll,
         temp_files=list(hist.temp_files) if hist is not None else [], history=hist)
 
 

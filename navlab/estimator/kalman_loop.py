@@ -218,9 +218,11 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                 nu = np.empty(m)
                 nu_std = np.empty(m)
                 nu_sig = np.empty(m)
-                if m > 0:
-                    meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu, nu_std, nu_sig)
+                if m > 0:           # the last pass's likelihood term is the one kept
+                    rec.nll[s] = meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu,
+                                             nu_std, nu_sig)
                 else:
+                    rec.nll[s] = 0.0
                     _copy2(Pp, Pn)
                 if not opt.relin or jacobian_change(x, x_lin, v) <= opt.iterate_tol:
                     break

@@ -120,7 +120,9 @@ class Records(NamedTuple):
     ``inn_nu``, standardized ``inn_std``, predicted std ``inn_sig`` (E, MAXD) and its rows
     ``inn_rows`` (E,; 0 when not processed); with gating, ``inn_rej`` (E,) the rows of an event
     the innovation gate rejected (0: not rejected; its innovation in ``inn_nu`` ... from the
-    prior) and ``inn_d2`` (E,) every gated event's normalised innovation squared."""
+    prior) and ``inn_d2`` (E,) every gated event's normalised innovation squared; ``nll``
+    (N,) each step's term of the negative log-likelihood of the processed measurements
+    (:func:`navlab.estimator.update.meas_update`; 0 without any)."""
 
     R_EL_u: np.ndarray
     z_u: np.ndarray
@@ -145,3 +147,4 @@ class Records(NamedTuple):
     inn_rows: np.ndarray
     inn_rej: np.ndarray
     inn_d2: np.ndarray
+    nll: np.ndarray

@@ -251,7 +251,9 @@ def select_events(z, H, R, blocks, keep):
 
 @jit
 def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_sig_out):
-    """Joseph-form update with all stacked measurements; returns nothing, fills:
+    """Joseph-form update with all stacked measurements; returns the step's term of the
+    negative log-likelihood (the prediction-error decomposition, docs/tuning.md)
+    ``0.5 (ln det S + nu^T S^-1 nu + m ln 2 pi)`` (NaN when S is not positive definite), fills:
     P_out, x (updated in place), delta = K nu, nu_out = z - H x_prior, nu_std_out = per-sensor
     standardized innovations ``L_s^-1 nu_s`` (L_s Cholesky of that sensor's block of S; blocks
     holds the row offsets of the sensors, len = n_sensors + 1; an empty block is skipped),
@@ -329,6 +331,12 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
         if not cholesky_lower_jit(Sb, Lb, 0.0):
             _fill(Lb, np.nan)
         _standardize(Lb, nu, a0, nu_std_out, a0)           # L_s w = nu_s
+    w = np.empty(m)                         # the whole step's L w = nu: nu^T S^-1 nu = |w|^2
+    _standardize(L, nu, 0, w, 0)
+    nll = m * math.log(2.0 * math.pi)
+    for r in range(m):
+        nll += 2.0 * math.log(L[r, r]) + w[r] * w[r]
+    return 0.5 * nll
 
 
 @jit

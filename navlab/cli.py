@@ -266,6 +266,35 @@ def main_init(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action)
 
 
+def main_tune(argv: Sequence[str] | None = None) -> int:
+    """``navlab-tune KEY ...``: maximum-likelihood noise parameters from the run's innovations."""
+    p = _parser("navlab-tune", "Estimate the named estimator.ini noise parameters (stds, power "
+                "densities, time constants; an axis triple by its common name, e.g. pd_mn_gyro) "
+                "by maximum likelihood from the Kalman filter's innovations, with 95 %% "
+                "intervals (docs/tuning.md).", plot_option=False)
+    p.add_argument("keys", nargs="+", metavar="KEY", help="estimator.ini key or axis-triple name")
+    p.add_argument("--max-evals", type=int, default=100, metavar="N",
+                   help="filter passes of the search at most (default 100; the intervals take "
+                        "2 p^2 + 1 more for p parameters)")
+    p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"),
+                   help="use only the measurements between T0 and T1 s")
+    p.add_argument("--gate", choices=("freeze", "off"), default="freeze",
+                   help="innovation gate while tuning: freeze the first pass's rejections "
+                        "(default) or off")
+    p.add_argument("--write", action="store_true",
+                   help="put the estimates into estimator.ini (keeps estimator.ini.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.estimator.tune", "run_tune")
+        _, text = run(wd, args.keys, max_evals=args.max_evals, window=args.window,
+                      gate=args.gate, write=args.write, quiet=args.quiet)
+        if not args.quiet:
+            print(text)
+    return _run(p.prog, args, action)
+
+
 def main_new(argv: Sequence[str] | None = None) -> int:
     """``navlab-new sim|real DIR``: make a working directory from a bundled template."""
     p = argparse.ArgumentParser(prog="navlab-new", description="Make a working directory from a "

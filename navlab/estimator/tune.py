@@ -42,6 +42,8 @@ from navlab.core.workdir import find_file_ci
 from navlab.estimator.covariance import make_cov_matrix
 from navlab.estimator.inputs import EstimatorInputs, bias_model, read_inputs
 from navlab.estimator.kalman import FilterOptions, run_filter
+from navlab.estimator.tune_search import (GRAD_STEP, HESS_STEP, MAX_FACTOR, hessian_ci,
+                                          minimise)
 from navlab.sensors import configs, registry
 from navlab.sensors.gating import gate_key
 
@@ -49,11 +51,7 @@ __all__ = ["TuneParam", "Evaluation", "TuneResult", "Tuner", "resolve_params", "
            "result_table", "write_estimates", "run_tune", "MAX_FACTOR", "GRAD_STEP",
            "HESS_STEP", "TUNABLE_CHECKS"]
 
-MAX_FACTOR = 100.0          # each parameter within [start / 100, start * 100]
-GRAD_STEP = 1e-4            # forward-difference step of the gradient in ln(parameter)
-HESS_STEP = 0.05            # central-difference step of the Hessian in ln(parameter)
 TUNABLE_CHECKS = ("std", "T", "positive", "nonneg")     # ini checks of a noise parameter
-Z95 = 1.959963984540054     # the standard normal's 97.5 % quantile
 
 
 @dataclass(frozen=True)
@@ -387,7 +385,6 @@ def tune(workdir, names, *, max_evals: int = 100, window=None, gate: str = "free
     navlab.core.errors.NavlabError
         Bad names, inputs or window (before any filter pass of the search).
     """
-    from navlab.estimator.tune_search import minimise, hessian_ci
     if int(max_evals) < 1:
         raise ConfigError(f"--max-evals must be >= 1, not {max_evals}", key="--max-evals")
     tuner = Tuner(workdir, names, window=window, gate=gate)

@@ -12,7 +12,12 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-__all__ = ["minimise", "hessian_ci"]
+__all__ = ["minimise", "hessian_ci", "MAX_FACTOR", "GRAD_STEP", "HESS_STEP"]
+
+MAX_FACTOR = 100.0          # each parameter within [start / 100, start * 100]
+GRAD_STEP = 1e-4            # forward-difference step of the gradient in ln(parameter)
+HESS_STEP = 0.05            # central-difference step of the Hessian in ln(parameter)
+Z95 = 1.959963984540054     # the standard normal's 97.5 % quantile
 
 
 class _Budget(Exception):
@@ -27,7 +32,7 @@ def minimise(tuner, p: int, max_evals: int, progress=None):
     Parameters
     ----------
     tuner : navlab.estimator.tune.Tuner
-        The likelihood.
+        The likelihood (anything with ``evaluate(theta).nll`` and ``n_evals``).
     p : int
         Number of parameters.
     max_evals : int
@@ -35,7 +40,6 @@ def minimise(tuner, p: int, max_evals: int, progress=None):
     progress : callable, optional
         ``progress(n_evals, nll)`` after each pass.
     """
-    from navlab.estimator.tune import GRAD_STEP, MAX_FACTOR
     best = {"f": math.inf, "x": np.zeros(p)}
     used = [0]
     big = [None]
@@ -91,7 +95,6 @@ def hessian_ci(tuner, theta, f0: float, progress=None):
     progress : callable, optional
         ``progress(n_evals, nll)`` after each pass.
     """
-    from navlab.estimator.tune import HESS_STEP, Z95
     theta = np.asarray(theta, dtype=float)
     p = theta.size
     h = HESS_STEP

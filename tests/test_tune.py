@@ -210,3 +210,23 @@ def test_run_tune_table(sim_runs):
     res, text = run_tune(sim_runs[1], ["std_w_posm_dp"], max_evals=20, quiet=True)
     assert "std_w_posm_dp" in text and "-ln L" in text and "NIS/d posm" in text
     assert res.n_evals <= 1 + 20 + 1 + 2
+
+
+def test_ctrl_c_writes_nothing(sim_runs, tmp_path, monkeypatch, capsys):
+    """Ctrl-C during the search: exit 130, estimator.ini untouched, no backup made."""
+    wd = tmp_path / "wd"
+    shutil.copytree(sim_runs[1], wd)
+    old = (wd / "Estimator.ini").read_bytes()
+    calls = []
+    real = Tuner.evaluate
+
+    def evaluate(self, theta):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(self, theta)
+    monkeypatch.setattr(Tuner, "evaluate", evaluate)
+    assert main_tune(["-C", str(wd), "--write", "std_w_DVL"]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert (wd / "Estimator.ini").read_bytes() == old
+    assert not (wd / "Estimator.ini.bak").exists()

@@ -84,11 +84,11 @@ class Evaluation:
 
 @dataclass
 class TuneResult:
-    """Result of :func:`tune`: the ``params``; ``theta0`` (zeros), ``theta`` (p,) the estimates as
-    ln(value / start); ``hessian`` (p, p) of -ln L in theta (NaN when not made); ``ci`` (p, 2)
-    the 95 % interval of each scale (NaN: not determined); ``before``/``after``
-    (:class:`Evaluation`); ``n_evals`` filter passes; ``converged`` (the optimiser's stop
-    message otherwise); ``notes`` (gate, window)."""
+    """Result of :func:`tune`: the ``params``; ``theta`` (p,) the estimates as ln(value /
+    start); ``hessian`` (p, p) of -ln L in theta (NaN when not made); ``ci`` (p, 2) the 95 %
+    interval of each scale (NaN: not determined); ``before``/``after`` (:class:`Evaluation`
+    at the start values and at the estimates); ``n_evals`` filter passes; ``converged`` and
+    the optimiser's ``message``; ``notes`` (gate, window)."""
 
     params: list
     theta: np.ndarray
@@ -350,8 +350,8 @@ class Tuner:
             if k:
                 rows[s] = k
                 nis[s] = float(np.sum(w[sel][ok] ** 2) / k)
-        n_rows = int(np.sum(fr.n_meas[inwin] > 0))
-        return Evaluation(nll if math.isfinite(nll) else math.inf, n_rows, nis, rows)
+        return Evaluation(nll if math.isfinite(nll) else math.inf, sum(rows.values()), nis,
+                          rows)
 
 
 def tune(workdir, names, *, max_evals: int = 100, window=None, gate: str = "freeze",

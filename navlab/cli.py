@@ -270,7 +270,7 @@ def main_tune(argv: Sequence[str] | None = None) -> int:
     """``navlab-tune KEY ...``: maximum-likelihood noise parameters from the run's innovations."""
     p = _parser("navlab-tune", "Estimate the named estimator.ini noise parameters (stds, power "
                 "densities, time constants; an axis triple by its common name, e.g. pd_mn_gyro) "
-                "by maximum likelihood from the Kalman filter's innovations, with 95 %% "
+                "by maximum likelihood from the Kalman filter's innovations, with 95 % "
                 "intervals (docs/tuning.md).", plot_option=False)
     p.add_argument("keys", nargs="+", metavar="KEY", help="estimator.ini key or axis-triple name")
     p.add_argument("--max-evals", type=int, default=100, metavar="N",

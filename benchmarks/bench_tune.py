@@ -12,6 +12,8 @@ them.  Printed: per seed the estimates, their intervals and whether each contain
 simulated value; then per parameter the coverage (how many intervals contain the truth; 95 %
 nominal, 85-100 % expected for 20 seeds), the median error of ln(estimate) and the median
 half-width of the interval in ln; the filter passes and the wall time per seed.
+``--exact-model`` simulates without the IMU and DVL scale-factor errors that the estimator does
+not model (UNMODELLED), so that the filter's model is exactly the simulator's.
 """
 
 from __future__ import annotations
@@ -33,8 +35,16 @@ OFF = {"pd_mn_gyro": 2.5, "std_w_posm_dp": 0.5, "std_w_DVL": 3.0}
 AXES = {"pd_mn_gyro": "xyz", "std_w_posm_dp": "xy", "std_w_DVL": "xyz"}
 
 
-def make_workdir(wd: Path, hours: float, imu_hz: float, seed: int) -> float:
-    """Simulate one run into ``wd``; returns the simulator's wall time [s]."""
+#: the simulator's errors the estimator does not model in the guide's example (scale factors;
+#: ``--exact-model`` sets them to zero so the filter's model is the simulator's)
+UNMODELLED = (("IMU_sim.ini", "std_Domg_gyro_sf"), ("IMU_sim.ini", "std_Df_acc_sf"),
+              ("DVL_sim.ini", "std_Dv_DVL_sf"))
+
+
+def make_workdir(wd: Path, hours: float, imu_hz: float, seed: int,
+                 exact: bool = False) -> float:
+    """Simulate one run into ``wd`` (``exact``: without the unmodelled errors); returns the
+    simulator's wall time [s]."""
     from kf_helpers import example_workdir, set_key
     from navlab.simulator.run import run_simulator
     example_workdir(wd)
@@ -49,6 +59,10 @@ def make_workdir(wd: Path, hours: float, imu_hz: float, seed: int) -> float:
     for name, fac in OFF.items():
         for a in AXES[name]:
             set_key(wd / "Estimator.ini", f"{name}_{a}", TRUE[name] * fac)
+    if exact:
+        for f, k in UNMODELLED:
+            for a in "xyz":
+                set_key(wd / f, f"{k}_{a}", 0)
     t0 = time.perf_counter()
     run_simulator(wd, quiet=True, plot=False)
     return time.perf_counter() - t0
@@ -62,13 +76,18 @@ def main() -> None:
     ap.add_argument("--max-evals", type=int, default=100)
     ap.add_argument("--workdir", type=Path, default=None, help="folder for the runs (temporary)")
     ap.add_argument("--keep", action="store_true", help="keep the runs' working directories")
+    ap.add_argument("--exact-model", action="store_true",
+                    help="simulate without the IMU and DVL scale-factor errors the estimator "
+                         "does not model")
     a = ap.parse_args()
     from navlab.estimator.tune import tune
     root = a.workdir or Path(tempfile.mkdtemp(prefix="navlab_bench_tune_"))
     root.mkdir(parents=True, exist_ok=True)
     names = list(TRUE)
     rows = []
-    print(f"{a.seeds} seeds, {a.hours:g} h, IMU {a.imu_hz:g} Hz; start factors "
+    print(f"{a.seeds} seeds, {a.hours:g} h, IMU {a.imu_hz:g} Hz"
+          + (", no scale-factor errors in the simulation" if a.exact_model else "")
+          + "; start factors "
           + ", ".join(f"{k} x{v:g}" for k, v in OFF.items()))
     print("seed  " + "  ".join(f"{n:>34}" for n in names) + "  passes  tune s")
     for i in range(a.seeds):
@@ -76,7 +95,7 @@ def main() -> None:
         wd = root / f"seed{seed}"
         if wd.exists():
             shutil.rmtree(wd)
-        make_workdir(wd, a.hours, a.imu_hz, seed)
+        make_workdir(wd, a.hours, a.imu_hz, seed, a.exact_model)
         t0 = time.perf_counter()
         res = tune(wd, names, max_evals=a.max_evals)
         wall = time.perf_counter() - t0

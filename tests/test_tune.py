@@ -3,6 +3,7 @@ computations, and the maximum-likelihood estimates against the simulator's true 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shutil
 
@@ -230,3 +231,25 @@ def test_ctrl_c_writes_nothing(sim_runs, tmp_path, monkeypatch, capsys):
     assert "interrupted" in capsys.readouterr().err
     assert (wd / "Estimator.ini").read_bytes() == old
     assert not (wd / "Estimator.ini.bak").exists()
+
+
+def test_gate_frozen_after_the_first_pass(sim_runs, tmp_path):
+    """--gate freeze: the posm fixes a 90 % gate rejects at the start values are left out of the
+    tuning passes (exactly those of a gated filter run), the gates are then off; --gate off
+    keeps every fix."""
+    wd = tmp_path / "wd"
+    shutil.copytree(sim_runs[1], wd)
+    set_key(wd / "Estimator.ini", "innov_gate_posm_pct", 90)
+    frozen = Tuner(wd, ["std_w_posm_dp"])
+    off = Tuner(wd, ["std_w_posm_dp"], gate="off")
+    inp = off.inputs(dataclasses.replace(off.base.cfg, innov_gate_posm_pct=90.0))
+    fr = run_filter(inp, inp.nav0(), off._P0(inp.cfg, inp), off.opts)
+    rejected = fr.rejected["posm"][0]
+    assert 3 <= rejected.size < 40
+    n_all = off.base.series["posm"].tv.size
+    kept = frozen.base.series["posm"].tv
+    assert kept.size == n_all - rejected.size and not np.isin(rejected, kept).any()
+    assert any(f"the {rejected.size} measurement(s)" in n for n in frozen.notes)
+    assert frozen.base.cfg.innov_gate_posm_pct == 0 and off.base.cfg.innov_gate_posm_pct == 0
+    ev = frozen.evaluate(np.zeros(1))
+    assert ev.rows["posm"] == 2 * kept.size

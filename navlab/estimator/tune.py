@@ -199,6 +199,10 @@ class Tuner:
         self.params = resolve_params(cfg, names)
         self.window = None if window is None else (float(window[0]), float(window[1]))
         self.notes = []
+        if int(getattr(cfg, "yaw_search_hypotheses", 1)) > 1:
+            self.notes.append(f"yaw_search_hypotheses = {int(cfg.yaw_search_hypotheses)}: the "
+                              "filter starts at estimator.ini's yaw_deg (no initial-yaw search "
+                              "while tuning)")
         if self.window is not None:
             inp = self._cut(inp)
         self._check_quality_files(inp)
@@ -263,9 +267,11 @@ class Tuner:
         """The first pass with the gates; its rejected aiding-sensor measurements left out."""
         fr = self._run(inp, self._P0(inp.cfg, inp))
         series = dict(inp.series)
+        n_rej = 0
         for name, rej in fr.rejected.items():
             if rej[0].size == 0:
                 continue
+            n_rej += rej[0].size
             ser = series.get(name)
             if ser is None:
                 self.notes.append(f"{name}: {rej[0].size} event(s) rejected at the start values; "
@@ -277,7 +283,7 @@ class Tuner:
                                                T_b=ser.T_b[keep])
             self.notes.append(f"{name}: the {int((~keep).sum())} measurement(s) its gate "
                               "rejected at the start values are left out while tuning")
-        if not self.notes or all("rejected" not in n for n in self.notes):
+        if n_rej == 0:
             self.notes.append(f"gates of {', '.join(gated)}: nothing rejected at the start "
                               "values; off while tuning")
         return dataclasses.replace(inp, series=series)

@@ -253,3 +253,21 @@ def test_gate_frozen_after_the_first_pass(sim_runs, tmp_path):
     assert frozen.base.cfg.innov_gate_posm_pct == 0 and off.base.cfg.innov_gate_posm_pct == 0
     ev = frozen.evaluate(np.zeros(1))
     assert ev.rows["posm"] == 2 * kept.size
+
+
+def test_write_appends_a_key_the_file_lacks(sim_runs, tmp_path):
+    """A tuned key with a default that the (2003) estimator.ini does not hold is appended in the
+    file's line ends; the keys it holds change in place; the file loads with both values."""
+    from types import SimpleNamespace
+    from navlab.estimator.tune import write_estimates
+    wd = tmp_path / "wd"
+    shutil.copytree(sim_runs[1], wd)
+    path = wd / "Estimator.ini"
+    assert b"std_w_ZUPT" not in path.read_bytes()
+    res = SimpleNamespace(estimates=lambda: {"std_w_ZUPT": 0.0042, "std_w_DVL_y": 0.0071})
+    write_estimates(wd, res)
+    new = path.read_bytes()
+    assert new.endswith(b"std_w_ZUPT = 0.0042   % (navlab-tune)\r\n") and new.count(b"\n") == \
+        new.count(b"\r\n")
+    cfg = read_inputs(wd).cfg
+    assert cfg.std_w_ZUPT == 0.0042 and cfg.std_w_DVL_y == 0.0071

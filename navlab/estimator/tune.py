@@ -460,12 +460,13 @@ def write_estimates(workdir, res: TuneResult) -> Path:
     enc = decode_ini_bytes(raw, path)[1]
     utf16 = enc.startswith("utf-16")          # written back in its own encoding, with a BOM
     src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
-    for key, v in res.estimates().items():
-        src, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%#;\s]+)",
-                         lambda m: m.group(1) + f"{v:.6g}", src, count=1)
+    nl = "\r\n" if "\r\n" in src else "\n"
+    for key, v in res.estimates().items():      # every occurrence (the last one counts)
+        src, n = re.subn(rf"(?m)^([ \t]*{re.escape(key)}[ \t]*=[ \t]*)([^%#;\s]+)",
+                         lambda m, v=v: m.group(1) + f"{v:.6g}", src)
         if n == 0:
-            nl = "\r\n" if "\r\n" in src else "\n"
-            src += f"{nl if src and not src.endswith(nl) else ''}{key} = {v:.6g}   % (navlab-tune){nl}"
+            sep = nl if src and not src.endswith(("\n", "\r")) else ""
+            src += f"{sep}{key} = {v:.6g}   % (navlab-tune){nl}"
     out = ("\ufeff" + src.lstrip("\ufeff")).encode(enc) if utf16 else \
         src.encode("utf-8", errors="surrogateescape")
     shutil.copy2(path, path.with_name(path.name + ".bak"))

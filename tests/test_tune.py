@@ -118,7 +118,7 @@ def test_recorded_nll_of_single_row_steps(sim_runs):
         n_reset=int(inp.cfg.n_of_k_KF_per_reset), keep_history=False))
     sch = fr.schedule
     assert np.all(np.isfinite(fr.nll)) and np.all(fr.nll[fr.n_meas == 0] == 0.0)
-    t, _, w, sig = fr.innov["cmps"]
+    t, _, w, sig = fr.innov["cmps"][:4]
     ic = sch.sensors.index("cmps")
     steps = sch.ev_step[sch.ev_sensor == ic]
     alone = (fr.n_meas[steps] == 1) & (np.diff(sch.ev_ptr)[steps] == 1)

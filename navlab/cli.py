@@ -397,5 +397,48 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action)
 
 
+def main_allan(argv: Sequence[str] | None = None) -> int:
+    """``navlab-allan``: IMU noise parameters from the Allan deviation of a static record."""
+    p = _parser("navlab-allan", "Overlapping Allan deviation of a static IMU record (data/ or an "
+                "IMU CSV file), the fitted noise terms (ARW/VRW, bias instability, RRW, Markov "
+                "bias) and the matching estimator.ini / IMU_sim.ini lines (docs/noise-parameters.md).",
+                plot_option=False)
+    p.add_argument("--imu-csv", metavar="FILE", help="analyse this IMU CSV file instead of data/")
+    p.add_argument("--columns", metavar="COLS",
+                   help="with --imu-csv: the 7 columns time, gyro x y z, acc x y z (names or "
+                        "1-based numbers; default navlab's SI header t_gpst_unix_s, gyro_x_radps "
+                        "... acc_z_mps2)")
+    p.add_argument("--delimiter", default="auto", help="with --imu-csv: , ; tab | space or auto")
+    p.add_argument("--time-unit", default="s", help="with --imu-csv: s, ms, us or ns")
+    p.add_argument("--gyro-unit", default="rad/s", help="with --imu-csv: rad/s, deg/s or deg/h")
+    p.add_argument("--acc-unit", default="m/s^2", help="with --imu-csv: m/s^2, g or mg")
+    p.add_argument("--axes", metavar="AXES",
+                   help="axes to analyse: gyro_x gyro_y gyro_z acc_x acc_y acc_z (or gx .. az, "
+                        "gyro, acc; default all)")
+    p.add_argument("--save", metavar="DIR", help="save the figures into DIR, headless")
+    p.add_argument("--write", action="store_true",
+                   help="put the values into estimator.ini and IMU_sim.ini (keeps <file>.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.preproc.allan_run", "run_allan")
+        opts = None
+        if args.imu_csv is not None:
+            cols = _load("navlab.preproc.allan_run", "parse_columns")
+            opts = dict(columns=None if args.columns is None else cols(args.columns),
+                        delimiter=args.delimiter, time_unit=args.time_unit,
+                        gyro_unit=args.gyro_unit, acc_unit=args.acc_unit)
+        res = run(wd, imu_csv=args.imu_csv, csv_options=opts, axes=args.axes, save=args.save,
+                  write=args.write)
+        if not args.quiet:
+            print(res.report)
+            for path in res.figures:
+                print(f"wrote {path}")
+            for path, backup in res.written:
+                print(f"wrote {path} (old file: {backup})")
+    return _run(p.prog, args, action)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main_sim())

@@ -1,0 +1,208 @@
+"""navlab-allan: the Allan-variance model (analytic), the noise fit on synthetic static records
+(tolerances from the fit's claimed uncertainty, which comes from the Allan confidence intervals),
+the command on a working directory (--write keeps every other byte), the errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from navlab.cli import main_allan
+from navlab.core.errors import NavlabError
+from navlab.core.ini import read_ini
+from navlab.core.stochastic import simulate_markov
+from navlab.preproc.allan import (AllanCurve, MARKOV_PEAK_RATIO, MARKOV_PEAK_X, allan_curve,
+                                  fit_noise, markov_adev, model_adev)
+from navlab.preproc.allan_run import ImuRecord, check_record, parse_axes
+from navlab.sensors import files as sensor_files
+
+H = 0.1                    # s: 10 Hz keeps the records cheap
+GYRO = (5.8e-5, 2.6e-5, 20.0)        # N rad/sqrt(s), q rad/s, T s (MEMS, docs/noise-parameters)
+ACC = (8.3e-4, 5.3e-4, 20.0)         # N m/s^(3/2), q m/s^2, T s
+
+
+def _series(rng, n, N, q, T):
+    return simulate_markov(q, T, H, rng, n) + rng.standard_normal(n) * N / math.sqrt(H)
+
+
+def _static_rates(seed: int, hours: float):
+    rng = np.random.default_rng(seed)
+    n = int(hours * 3600 / H)
+    omg = np.column_stack([_series(rng, n, *GYRO) for _ in range(3)])
+    omg += np.array([3.6e-5, 0.0, -6.3e-5])               # earth rate at 60 deg N
+    f = np.column_stack([_series(rng, n, *ACC) for _ in range(3)])
+    f[:, 2] -= 9.82
+    return omg, f
+
+
+# ------------------------------------------------------------------------------------------------
+def test_markov_adev_limits_are_analytic():
+    q, T = 2.0, 50.0
+    tau = np.array([1e-4, 1e-3]) * T                     # short: K^2 tau / 3, K^2 = 2 q^2 / T
+    np.testing.assert_allclose(markov_adev(tau, q, T)**2, 2 * q**2 / T * tau / 3, rtol=1e-3)
+    tau = np.array([1e3, 1e4]) * T                       # long: white noise of density 2 q^2 T
+    np.testing.assert_allclose(markov_adev(tau, q, T)**2, 2 * q**2 * T / tau, rtol=2e-3)
+    x = np.linspace(1.5, 2.3, 8001)                      # the maximum
+    d = markov_adev(x * T, q, T)
+    assert abs(x[np.argmax(d)] - MARKOV_PEAK_X) < 1e-3
+    assert abs(d.max() / q - MARKOV_PEAK_RATIO) < 1e-4
+    # both branches (Taylor below x = 0.01) against the direct formula in extended precision
+    x = np.array([1e-3, 0.00999, 0.01001, 0.5], dtype=np.longdouble)
+    ref = q * np.sqrt(2 * x - 3 + 4 * np.exp(-x) - np.exp(-2 * x)) / x
+    np.testing.assert_allclose(markov_adev(x.astype(float) * T, q, T), ref.astype(float),
+                               rtol=1e-8)
+
+
+def test_fit_recovers_an_exact_model_curve():
+    """A noise-free curve of white + Markov + RRW: the joint fit and the slope lines return the
+    parameters (the fit machinery without sampling noise)."""
+    tau = np.logspace(-1, 4.5, 60)
+    N, q, T, K = 1e-4, 3e-5, 40.0, 1e-7
+    d = model_adev(tau, N, q, T, K)
+    c = AllanCurve(tau, d, d * 0.9, d / 0.9, np.full(60, 50.0), np.zeros(60, int),
+                   np.full(60, 1000), 0.1, 4e5)
+    f = fit_noise(c)
+    assert f.N_fit == pytest.approx(N, rel=1e-4)
+    assert f.q == pytest.approx(q, rel=1e-3) and f.T == pytest.approx(T, rel=1e-3)
+    assert f.K_fit == pytest.approx(K, rel=1e-2)
+    assert f.N == pytest.approx(N, rel=0.02)             # the -1/2 line through the short taus
+    assert f.K == pytest.approx(K, rel=0.1)              # the +1/2 line at the longest taus
+    assert f.B == pytest.approx(d.min() / 0.664, rel=1e-3) and not f.B_at_end
+
+
+@pytest.mark.parametrize("seed", [3, 11])
+def test_fit_recovers_simulated_white_and_markov_within_claimed_uncertainty(seed):
+    """4 h at 10 Hz of white noise + a first-order Markov bias drawn by the core's exact
+    discretisation: N, q and T within 3 claimed sigma (the claimed sigma is the fit's, from the
+    confidence intervals of the Allan deviation; benchmarks/bench_allan.py measures its coverage)."""
+    rng = np.random.default_rng(seed)
+    n = int(4 * 3600 / H)
+    for N, q, T in (GYRO, ACC):
+        y = _series(rng, n, N, q, T)
+        c = allan_curve(y, H)
+        assert np.all(c.lo < c.adev) and np.all(c.adev < c.hi)
+        f = fit_noise(c)
+        r = f.rel_std
+        assert r["N"] < 0.02 and r["q"] < 0.15 and r["T"] < 0.3      # informative bounds
+        assert abs(math.log(f.N_fit / N)) < 3 * r["N"]
+        assert abs(math.log(f.q / q)) < 3 * r["q"]
+        assert abs(math.log(f.T / T)) < 3 * r["T"]
+        assert f.N == pytest.approx(N, rel=0.03)
+        assert f.notes == ()
+
+
+# ------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def static_workdir(tmp_path_factory):
+    from navlab.templates import new_workdir
+    wd = tmp_path_factory.mktemp("allan") / "wd"
+    new_workdir("sim", wd)
+    omg, f = _static_rates(5, 2.0)
+    n = omg.shape[0] + 1
+    tv = np.arange(n) * H
+    first = np.zeros((1, 3))
+    sensor_files.write_sensor(wd / "data", "IMU", tv,
+                              sav_delta_theta_gyro_m=np.vstack([first, omg * H]),
+                              sav_delta_v_acc_m=np.vstack([first, f * H]))
+    return wd
+
+
+def test_command_prints_writes_and_keeps_the_rest_of_the_ini_files(static_workdir, tmp_path,
+                                                                    capsys):
+    wd = static_workdir
+    before = {name: (wd / name).read_bytes() for name in ("estimator.ini", "IMU_sim.ini")}
+    assert main_allan(["-C", str(wd), "--save", str(tmp_path / "figs"), "--write"]) == 0
+    out = capsys.readouterr().out
+    assert (tmp_path / "figs" / "allan_gyro.png").stat().st_size > 10_000
+    assert (tmp_path / "figs" / "allan_acc.png").stat().st_size > 10_000
+    printed = {}
+    for line in out.splitlines():
+        if "=" in line and not line.startswith("%"):
+            key, rest = line.split("=", 1)
+            printed[key.strip()] = float(rest.split("%")[0])
+    assert len(printed) == 18
+    assert "pd_mn_gyro_x" in printed and "T_Df_acc_bias_z" in printed
+    for name, old in before.items():
+        path = wd / name
+        assert (wd / (name + ".bak")).read_bytes() == old
+        ini = read_ini(path)
+        for key, v in printed.items():
+            assert ini[key] == pytest.approx(v, rel=1e-12)
+        new_lines = path.read_bytes().split(b"\n")
+        old_lines = old.split(b"\n")
+        assert len(new_lines) == len(old_lines)
+        changed = [i for i, (a, b) in enumerate(zip(old_lines, new_lines)) if a != b]
+        keys = {ini.entries[k].line - 1 for k in printed}
+        assert set(changed) <= keys
+        for i in changed:                 # only the value text differs
+            assert old_lines[i].split(b"%")[1:] == new_lines[i].split(b"%")[1:]
+    # the values are the simulated model's (2 h of 10 Hz: N to a few %, q and T coarser)
+    for a in "xyz":
+        assert printed[f"pd_mn_gyro_{a}"] == pytest.approx(GYRO[0], rel=0.03)
+        assert printed[f"pd_mn_acc_{a}"] == pytest.approx(ACC[0], rel=0.03)
+        assert printed[f"std_Domg_gyro_bias_{a}"] == pytest.approx(GYRO[1], rel=0.4)
+        assert printed[f"T_Df_acc_bias_{a}"] == pytest.approx(ACC[2], rel=0.6)
+
+
+def test_command_axes_subset(static_workdir, capsys):
+    assert main_allan(["-C", str(static_workdir), "--axes", "gz,acc_x", "--save",
+                       str(static_workdir / "f2")]) == 0
+    keys = [ln.split("=")[0].strip() for ln in capsys.readouterr().out.splitlines()
+            if "=" in ln and not ln.startswith("%")]
+    assert keys == ["pd_mn_gyro_z", "std_Domg_gyro_bias_z", "T_Domg_gyro_bias_z",
+                    "pd_mn_acc_x", "std_Df_acc_bias_x", "T_Df_acc_bias_x"]
+
+
+# ------------------------------------------------------------------------------------------------
+def _rec(omg, f, h=H):
+    return ImuRecord(h, omg, f, "test")
+
+
+def test_record_too_short_and_not_static():
+    omg, f = _static_rates(1, 0.02)                      # 72 s, 720 samples
+    with pytest.raises(NavlabError, match="record too short"):
+        check_record(_rec(omg, f))
+    omg, f = _static_rates(2, 0.2)
+    check_record(_rec(omg, f))
+    omg[3000:3100, 2] += math.radians(5.0)               # a 10 s turn at 5 deg/s
+    with pytest.raises(NavlabError, match="not static: the gyro_z 1-s mean at t = 30"):
+        check_record(_rec(omg, f))
+    omg, f = _static_rates(2, 0.2)
+    f[5000:5200, 0] += 2.0                               # pushed
+    with pytest.raises(NavlabError, match="not static: the acc_x"):
+        check_record(_rec(omg, f))
+
+
+def test_command_errors(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    (empty / "data").mkdir(parents=True)
+    assert main_allan(["-C", str(empty), "-q"]) == 2
+    assert "IMU_tv.txt is missing" in capsys.readouterr().err
+    assert main_allan(["-C", str(empty), "--imu-csv", str(tmp_path / "no.csv")]) == 2
+    assert "IMU CSV file not found" in capsys.readouterr().err
+    assert main_allan(["-C", str(empty), "--axes", "gyro_w"]) == 2
+    assert "unknown axis 'gyro_w'" in capsys.readouterr().err
+
+
+def test_write_needs_estimator_ini(tmp_path, capsys):
+    omg, f = _static_rates(4, 0.05)
+    t = np.arange(omg.shape[0]) * H
+    path = tmp_path / "imu.csv"
+    rows = np.column_stack([t, omg, f])
+    path.write_text("t_gpst_unix_s,gyro_x_radps,gyro_y_radps,gyro_z_radps,acc_x_mps2,"
+                    "acc_y_mps2,acc_z_mps2\n" + "\n".join(",".join(f"{v:.17g}" for v in r)
+                                                       for r in rows) + "\n")
+    assert main_allan(["-C", str(tmp_path), "--imu-csv", str(path), "--write", "-q"]) == 2
+    assert "no estimator.ini" in capsys.readouterr().err
+    assert main_allan(["-C", str(tmp_path), "--imu-csv", str(path), "--axes", "gyro",
+                       "--save", str(tmp_path / "f")]) == 0
+    assert (tmp_path / "f" / "allan_gyro.png").is_file()
+    assert not (tmp_path / "f" / "allan_acc.png").exists()
+
+
+def test_parse_axes():
+    assert parse_axes(None) == ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
+    assert parse_axes("az gx") == ["gyro_x", "acc_z"]
+    assert parse_axes("acc,GYRO_Y") == ["gyro_y", "acc_x", "acc_y", "acc_z"]

@@ -206,3 +206,18 @@ def test_parse_axes():
     assert parse_axes(None) == ["gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z"]
     assert parse_axes("az gx") == ["gyro_x", "acc_z"]
     assert parse_axes("acc,GYRO_Y") == ["gyro_y", "acc_x", "acc_y", "acc_z"]
+
+
+def test_set_ini_values_keeps_crlf_comments_and_appends_missing_keys(tmp_path):
+    from navlab.preproc.allan_run import set_ini_values
+    path = tmp_path / "estimator.ini"
+    old = (b"% head \xe9\r\npd_mn_gyro_x = 2.91e-05 ; % rad/sqrt(s): keep this\r\n"
+           b"T_Domg_gyro_bias_x=600\r\n")
+    path.write_bytes(old)
+    backup = set_ini_values(path, {"pd_mn_gyro_x": 5.8e-5, "T_Domg_gyro_bias_x": 19.5,
+                                   "std_Domg_gyro_bias_x": 2.6e-5})
+    assert backup.read_bytes() == old
+    assert path.read_bytes() == (b"% head \xe9\r\npd_mn_gyro_x = 5.8e-05 ; % rad/sqrt(s): keep "
+                                 b"this\r\nT_Domg_gyro_bias_x=19.5\r\n"
+                                 b"std_Domg_gyro_bias_x = 2.6e-05   % set by navlab-allan\r\n")
+    assert read_ini(path)["std_Domg_gyro_bias_x"] == 2.6e-5

@@ -401,7 +401,8 @@ def main_allan(argv: Sequence[str] | None = None) -> int:
     """``navlab-allan``: IMU noise parameters from the Allan deviation of a static record."""
     p = _parser("navlab-allan", "Overlapping Allan deviation of a static IMU record (data/ or an "
                 "IMU CSV file), the fitted noise terms (ARW/VRW, bias instability, RRW, Markov "
-                "bias) and the matching estimator.ini / IMU_sim.ini lines (docs/noise-parameters.md).",
+                "bias) and the matching estimator.ini / IMU_sim.ini lines "
+                "(docs/noise-parameters.md).",
                 plot_option=False)
     p.add_argument("--imu-csv", metavar="FILE", help="analyse this IMU CSV file instead of data/")
     p.add_argument("--columns", metavar="COLS",

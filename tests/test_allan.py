@@ -76,7 +76,8 @@ def test_fit_recovers_an_exact_model_curve():
 def test_fit_recovers_simulated_white_and_markov_within_claimed_uncertainty(seed):
     """4 h at 10 Hz of white noise + a first-order Markov bias drawn by the core's exact
     discretisation: N, q and T within 3 claimed sigma (the claimed sigma is the fit's, from the
-    confidence intervals of the Allan deviation; benchmarks/bench_allan.py measures its coverage)."""
+    confidence intervals of the Allan deviation; benchmarks/bench_allan.py measures its
+    coverage)."""
     rng = np.random.default_rng(seed)
     n = int(4 * 3600 / H)
     for N, q, T in (GYRO, ACC):

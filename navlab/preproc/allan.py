@@ -159,7 +159,8 @@ def tau_grid(h: float, n: int, per_decade: int = 10, max_fraction: float = 0.125
 
 def _alpha_from_slope(log_tau, log_adev) -> np.ndarray:
     """Power-law noise type per point for Greenhall's edf: ``alpha = -mu - 1``, ``mu`` the local
-    slope of ``log sigma^2``, rounded and clamped to white (0) .. random walk (-2) frequency noise."""
+    slope of ``log sigma^2``, rounded and clamped to white (0) .. random walk (-2) frequency
+    noise."""
     if log_tau.size < 3:
         return np.zeros(log_tau.size, int)
     mu = 2.0 * np.gradient(log_adev, log_tau)

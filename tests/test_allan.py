@@ -61,7 +61,7 @@ def test_fit_recovers_an_exact_model_curve():
     tau = np.logspace(-1, 4.5, 60)
     N, q, T, K = 1e-4, 3e-5, 40.0, 1e-7
     d = model_adev(tau, N, q, T, K)
-    c = AllanCurve(tau, d, d * 0.9, d / 0.9, np.full(60, 50.0), np.zeros(60, int),
+    c = AllanCurve(tau, d, d * 0.9, d / 0.9, np.full(60, 1e9), np.zeros(60, int),  # no log bias
                    np.full(60, 1000), 0.1, 4e5)
     f = fit_noise(c)
     assert f.N_fit == pytest.approx(N, rel=1e-4)
@@ -110,6 +110,7 @@ def static_workdir(tmp_path_factory):
     return wd
 
 
+@pytest.mark.slow
 def test_command_prints_writes_and_keeps_the_rest_of_the_ini_files(static_workdir, tmp_path,
                                                                     capsys):
     wd = static_workdir

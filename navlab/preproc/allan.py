@@ -150,7 +150,24 @@ def model_adev(tau, N, q, T, K=0.0):
 
 
 def tau_grid(h: float, n: int, per_decade: int = 10, max_fraction: float = 0.125) -> np.ndarray:
-    """Averaging-sample counts ``m`` (int, unique), log-spaced from 1 to ``max_fraction * n``."""
+    """The averaging grid of :func:`allan_curve`.
+
+    Parameters
+    ----------
+    h : float
+        Sample step [s] (the grid is in samples; ``tau = m h``).
+    n : int
+        Number of samples.
+    per_decade : int, optional
+        Points per decade.
+    max_fraction : float, optional
+        Longest averaging time as a fraction of the record.
+
+    Returns
+    -------
+    numpy.ndarray of int64, shape (M,)
+        Sample counts ``m``, unique, log-spaced from 1 to ``max_fraction * n``.
+    """
     top = max(2.0, max_fraction * n)
     m = np.unique(np.round(np.logspace(0.0, math.log10(top), int(per_decade *
                                                              math.log10(top)) + 1)))

@@ -39,8 +39,23 @@ def _draw_axis(ax, a, scale: float, unit: str) -> None:
 
 
 def draw_sensor(group: str, axes: list, path=None, show: bool = False):
-    """The figure of one sensor group (``gyro``/``acc``) from its axes' results
-    (navlab.preproc.allan_run.AxisResult); saved to ``path`` when given.  Returns the figure."""
+    """The log-log figure of one sensor (module docstring).
+
+    Parameters
+    ----------
+    group : str
+        ``gyro`` or ``acc``.
+    axes : list of navlab.preproc.allan_run.AxisResult
+        That sensor's analysed axes.
+    path : str or os.PathLike, optional
+        Save the figure there (PNG).
+    show : bool, optional
+        A pyplot figure (for a window) instead of an off-screen one.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     bias = registry.imu().parts[group][0]
     title = "gyro" if group == "gyro" else "accelerometer"
     if show:
@@ -66,9 +81,23 @@ def draw_sensor(group: str, axes: list, path=None, show: bool = False):
 
 
 def draw_all(axes: list, save=None, show: bool | None = None) -> list:
-    """Draw the figure of each sensor group present in ``axes``; returns the files written.
-    ``show=None``: show when nothing is saved and a window may open
-    (navlab.core.terminal.may_open_window)."""
+    """Draw the figure of each sensor present in ``axes``.
+
+    Parameters
+    ----------
+    axes : list of navlab.preproc.allan_run.AxisResult
+        The analysed axes.
+    save : str or os.PathLike, optional
+        Folder for ``allan_gyro.png`` and ``allan_acc.png``.
+    show : bool, optional
+        Open windows; None: when nothing is saved and a window may open
+        (navlab.core.terminal.may_open_window).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files written.
+    """
     if show is None:
         from navlab.core.terminal import may_open_window
         show = save is None and may_open_window()

@@ -282,8 +282,23 @@ def read_csv_record(path, columns=None, *, delimiter: str = "auto", time_unit: s
 
 
 def parse_axes(spec: str | None) -> list[str]:
-    """Axis names of :data:`AXES` from ``--axes`` (``gyro_x,acc_z``, ``gx az``, ``gyro``,
-    ``acc``; None: all six), in :data:`AXES` order.  NavlabError for an unknown name."""
+    """Axis names of :data:`AXES` from ``--axes``, in :data:`AXES` order.
+
+    Parameters
+    ----------
+    spec : str or None
+        Names separated by commas or blanks: ``gyro_x`` .. ``acc_z``, ``gx`` .. ``az``, ``gyro``,
+        ``acc`` (any case); None or blank: all six.
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    NavlabError
+        An unknown name (key ``--axes``).
+    """
     if spec is None or not str(spec).strip():
         return [a[0] for a in AXES]
     names = set()
@@ -297,7 +312,20 @@ def parse_axes(spec: str | None) -> list[str]:
 
 
 def check_record(rec: ImuRecord) -> None:
-    """NavlabError when the record is too short or not static (module docstring)."""
+    """Check that the record can be analysed (module docstring).
+
+    Parameters
+    ----------
+    rec : ImuRecord
+        The record (``omg_IB_B`` rad/s, ``f_IB_B`` m/s^2, (K, 3) each).
+
+    Raises
+    ------
+    NavlabError
+        Fewer than :data:`MIN_SAMPLES` samples or :data:`MIN_DURATION_S`; a 1-s mean of an axis
+        farther than :data:`MAX_RATE_DEV` (gyro) or :data:`MAX_FORCE_DEV` (accelerometer) from
+        its median (naming the axis and the time).
+    """
     k = rec.omg_IB_B.shape[0]
     if k < MIN_SAMPLES or rec.duration < MIN_DURATION_S:
         raise NavlabError(f"record too short: {k} samples, {rec.duration:.4g} s (navlab-allan "
@@ -322,9 +350,20 @@ def check_record(rec: ImuRecord) -> None:
 
 
 def ini_values(axes: list) -> dict:
-    """{ini key: value in ini units} of the fitted axes (the same keys in estimator.ini and
-    IMU_sim.ini): the joint fit's white-noise density ``N_fit``, Markov std ``q`` and time
-    constant ``T`` (one consistent model; the slope-line ``N`` is printed for datasheets)."""
+    """The ini values of the fitted axes (the same keys in estimator.ini and IMU_sim.ini).
+
+    Parameters
+    ----------
+    axes : list of AxisResult
+        The analysed axes.
+
+    Returns
+    -------
+    dict of str to float
+        Per axis the joint fit's white-noise density ``N_fit`` (``pd_mn_*``, rad/sqrt(s) or
+        m/s^(3/2)), Markov std ``q`` (``std_*_bias``, rad/s or m/s^2) and time constant ``T``
+        (``T_*_bias``, s): one consistent model (the slope-line ``N`` is printed for datasheets).
+    """
     out = {}
     imu = registry.imu()
     for a in axes:
@@ -358,7 +397,23 @@ def _axis_lines(a: AxisResult) -> list[str]:
 
 
 def format_report(rec: ImuRecord, axes: list, values: dict) -> str:
-    """The printed report: a comment block per axis, then the ini lines with their units."""
+    """The printed report.
+
+    Parameters
+    ----------
+    rec : ImuRecord
+        The record analysed.
+    axes : list of AxisResult
+        The analysed axes.
+    values : dict of str to float
+        :func:`ini_values` of them.
+
+    Returns
+    -------
+    str
+        A comment block per axis (IEEE readings in ini and datasheet units, the joint fit with
+        its relative stds, notes), then the ini lines with their units.
+    """
     from navlab.sensors import configs
     specs = {**_key_units(registry.imu().sim_config), **_key_units(configs.estimator_config())}
     lines = [f"% navlab-allan: {rec.source}, {rec.duration:.6g} s at {1.0 / rec.h:.6g} Hz "
@@ -392,9 +447,23 @@ def _key_units(cls) -> dict:
 
 
 def set_ini_values(path: Path, values: dict, note: str = "navlab-allan") -> Path:
-    """Replace the value text of each key in the ini file ``path`` (every other byte kept; a key
-    the file lacks is appended with a comment naming ``note``), after copying the file to
-    ``<name>.bak``; atomic.  Returns the backup's path."""
+    """Replace the value text of each key in an ini file, keeping every other byte.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The ini file (UTF-8, latin-1 or UTF-16; LF or CRLF line ends are kept).
+    values : dict of str to float
+        Key -> new value (ini units), written with 4 significant digits; a key the file lacks
+        is appended with a comment naming ``note``.
+    note : str, optional
+        Who set the appended keys.
+
+    Returns
+    -------
+    pathlib.Path
+        The backup ``<name>.bak`` (the old file, copied before the atomic replacement).
+    """
     path = Path(path)
     ini = read_ini(path)
     raw = path.read_bytes()

@@ -149,8 +149,7 @@ def test_command_prints_writes_and_keeps_the_rest_of_the_ini_files(static_workdi
 
 
 def test_command_axes_subset(static_workdir, capsys):
-    assert main_allan(["-C", str(static_workdir), "--axes", "gz,acc_x", "--save",
-                       str(static_workdir / "f2")]) == 0
+    assert main_allan(["-C", str(static_workdir), "--axes", "gz,acc_x"]) == 0
     keys = [ln.split("=")[0].strip() for ln in capsys.readouterr().out.splitlines()
             if "=" in ln and not ln.startswith("%")]
     assert keys == ["pd_mn_gyro_z", "std_Domg_gyro_bias_z", "T_Domg_gyro_bias_z",
@@ -223,3 +222,39 @@ def test_set_ini_values_keeps_crlf_comments_and_appends_missing_keys(tmp_path):
                                  b"this\r\nT_Domg_gyro_bias_x=19.5\r\n"
                                  b"std_Domg_gyro_bias_x = 2.6e-05   % set by navlab-allan\r\n")
     assert read_ini(path)["std_Domg_gyro_bias_x"] == 2.6e-5
+
+
+def test_navlab_sim_static_record_white_noise_convention(tmp_path):
+    """navlab-sim's IMU noise keys and navlab-allan's ini lines mean the same thing: a 10-min
+    static run at 10 Hz (white noise dominant) gives back pd_mn_gyro / pd_mn_acc within 3
+    claimed sigma, and its simulated Markov bias std within a factor 2."""
+    import re
+    from navlab.preproc.allan_run import run_allan
+    from navlab.simulator.run import run_simulator
+    from navlab.templates import new_workdir
+    wd = tmp_path / "wd"
+    new_workdir("sim", wd)
+
+    def put(name, values):
+        text = (wd / name).read_text()
+        for k, v in values.items():
+            text, n = re.subn(rf"(?m)^({k}\s*=\s*)(\S+)", lambda m: m.group(1) + repr(v), text)
+            assert n == 1
+        (wd / name).write_text(text)
+    put("simulator.ini", {"sim_stoptime": 600.0, "h": H, "posm_available": 0,
+                          "depthm_available": 0, "DVL_available": 0, "cmps_available": 0,
+                          "v_EB_B_x": 0.0, "skip_simulation_plot": 1})
+    imu = {"h_IMU": H}
+    for a in "xyz":
+        imu.update({f"pd_mn_gyro_{a}": GYRO[0], f"std_Domg_gyro_bias_{a}": GYRO[1],
+                    f"T_Domg_gyro_bias_{a}": 5.0, f"pd_mn_acc_{a}": ACC[0],
+                    f"std_Df_acc_bias_{a}": ACC[1], f"T_Df_acc_bias_{a}": 5.0})
+    put("IMU_sim.ini", imu)
+    (wd / "trajrate.py").write_text("def trajrate(t, h):\n    return (0, 0, 0), (0, 0, 0)\n")
+    run_simulator(wd, quiet=True, plot=False)
+    res = run_allan(wd, show=False)
+    assert res.figures == []
+    for a in res.axes:
+        N, q = (GYRO if a.group == "gyro" else ACC)[:2]
+        assert abs(math.log(a.fit.N_fit / N)) < 3 * a.fit.rel_std["N"] < 0.1, a.name
+        assert 0.5 < a.fit.q / q < 2.0, a.name

@@ -102,6 +102,8 @@ def draw_all(axes: list, save=None, show: bool | None = None) -> list:
         from navlab.core.terminal import may_open_window
         show = save is None and may_open_window()
     written = []
+    if save is None and not show:
+        return written
     for group in ("gyro", "acc"):
         mine = [a for a in axes if a.group == group]
         if not mine:

@@ -70,6 +70,14 @@ def test_fit_recovers_an_exact_model_curve():
     assert f.N == pytest.approx(N, rel=0.02)             # the -1/2 line through the short taus
     assert f.K == pytest.approx(K, rel=0.1)              # the +1/2 line at the longest taus
     assert f.B == pytest.approx(d.min() / 0.664, rel=1e-3) and not f.B_at_end
+    # white + a dominant Markov bias: the floor is the Markov plateau, 0.6174 q = 0.664 B,
+    # the datasheet conversion q = 1.0755 B of docs/noise-parameters.md
+    d = model_adev(tau, 1e-5, 3e-5, 40.0)
+    c = AllanCurve(tau, d, d * 0.9, d / 0.9, np.full(60, 1e9), np.zeros(60, int),
+                   np.full(60, 1000), 0.1, 4e5)
+    f = fit_noise(c)
+    assert f.q / f.B == pytest.approx(1.0755, rel=0.03) and not f.B_at_end
+    assert f.tau_B == pytest.approx(1.893 * 40.0, rel=0.5)
 
 
 @pytest.mark.parametrize("seed", [3, 11])

@@ -12,7 +12,8 @@ Noise terms of the Allan variance ``sigma^2(tau)`` (IEEE Std 952-1997 Annex C; E
 
 * white rate noise (angle / velocity random walk) ``N^2 / tau``: slope -1/2 of ``sigma``; ``N`` is
   the value of that line at ``tau = 1 s`` [rad/sqrt(s), m/s^(3/2)];
-* bias instability (flicker) ``(2 ln2 / pi) B^2``: the flat floor; ``B = sigma_min / 0.664``;
+* bias instability (flicker) ``(2 ln2 / pi) B^2``: the flat floor; ``B = sigma_floor / 0.664``,
+  read where the slope is flattest in the first run of slopes >= -0.1;
 * rate random walk ``K^2 tau / 3``: slope +1/2; ``K`` is the line's value at ``tau = 3 s``;
 * first-order Markov bias of stationary std ``q`` and time constant ``T`` (navlab's bias model,
   ``b' = -b/T + w``): with ``x = tau / T``,
@@ -74,8 +75,8 @@ class NoiseFit:
     """The noise terms of one axis (units of the rate: rad/s or m/s^2).
 
     N: white-noise coefficient (slope -1/2 line at 1 s) [unit sqrt(s)], NaN without such a region;
-    B: bias instability ``sigma_min / 0.664`` [unit] at ``tau_B`` [s] (``B_at_end``: the minimum
-    is the longest tau, so B is only an upper bound); K: rate random walk (slope +1/2 line at 3 s)
+    B: bias instability ``sigma_floor / 0.664`` [unit] at ``tau_B`` [s] (``B_at_end``: no floor
+    and the lowest point is the longest tau, so B is only an upper bound); K: rate random walk (slope +1/2 line at 3 s)
     [unit / sqrt(s)], NaN without such a region.  Joint fit: ``N_fit`` [unit sqrt(s)], Markov
     ``q`` [unit] and ``T`` [s], ``K_fit`` (0 when the fit left rate random walk out), their
     relative 1-sigma uncertainties ``rel_std`` {name: value} and ``chi2`` per point; ``notes``:
@@ -261,6 +262,28 @@ def _log_bias(edf) -> np.ndarray:
     return 0.5 * (digamma(e / 2.0) - np.log(e / 2.0))
 
 
+def _floor_index(c: AllanCurve) -> tuple[int, bool]:
+    """Index of the bias-instability reading and whether it is only the curve's end.
+
+    The floor is the first run (two points or more) where the local log-log slope is >= -0.1;
+    the reading is its point of the flattest slope (a flicker floor; the plateau of a Markov
+    bias; the bottom between white noise and rate random walk).  Without such a run: the lowest
+    point of the curve, an upper bound when it is the longest tau."""
+    lt, la = np.log(c.tau), np.log(c.adev)
+    slope = np.gradient(la, lt) if lt.size >= 3 else np.full(lt.size, -1.0)
+    flat = np.append(slope >= -_SLOPE_TOL, False)
+    start = None
+    for i, f in enumerate(flat):
+        if f and start is None:
+            start = i
+        elif not f and start is not None:
+            if i - start >= 2:
+                return start + int(np.argmin(np.abs(slope[start:i]))), False
+            start = None
+    i_min = int(np.argmin(la))
+    return i_min, i_min == lt.size - 1
+
+
 def _residuals(p, lt, la, s, with_k):
     N, q, T = np.exp(p[:3])
     K = math.exp(p[3]) if with_k else 0.0
@@ -323,7 +346,7 @@ def fit_noise(c: AllanCurve) -> NoiseFit:
                           "a noise model")
     N = _slope_line(c, -0.5, ARW_TAU_S)
     K = _slope_line(c, 0.5, RRW_TAU_S)
-    i_min = int(np.argmin(c.adev))
+    i_min, at_end = _floor_index(c)
     B, tau_B = float(c.adev[i_min] / BI_FACTOR), float(c.tau[i_min])
     n0 = N if math.isfinite(N) else float(c.adev[0] * math.sqrt(c.tau[0]))
     fits = [_fit_one(c, False, n0), _fit_one(c, True, n0)]
@@ -347,7 +370,7 @@ def fit_noise(c: AllanCurve) -> NoiseFit:
             notes.append(f"Markov {name} uncertain (+-{100 * rel[names.index(name)]:.0f} %): "
                          "record longer")
             break
-    return NoiseFit(N=N, B=B, tau_B=tau_B, B_at_end=i_min == c.tau.size - 1, K=K,
+    return NoiseFit(N=N, B=B, tau_B=tau_B, B_at_end=at_end, K=K,
                     N_fit=float(vals[0]), q=float(vals[1]), T=T,
                     K_fit=float(vals[3]) if len(vals) > 3 else 0.0,
                     rel_std=dict(zip(names, map(float, rel))), chi2=chi2 / c.tau.size,

@@ -387,7 +387,7 @@ def _axis_lines(a: AxisResult) -> list[str]:
         b = f"bias instability B = {f.B:.4g} m/s^2 = {f.B / 9.80665e-3:.4g} mg"
         k = f"RRW K = {f.K:.4g} m/s^(5/2)"
         q = f"q = {f.q:.4g} m/s^2 = {f.q / 9.80665e-3:.4g} mg"
-    bound = " (minimum at the longest tau: an upper bound)" if f.B_at_end else ""
+    bound = " (no floor; the longest tau: an upper bound)" if f.B_at_end else ""
     lines = [f"% {a.name}: {n}; {b} at tau = {f.tau_B:.4g} s{bound}; "
              + (k if math.isfinite(f.K) else "no +1/2 slope (RRW) region"),
              f"%   fit white + Markov{' + RRW' if f.K_fit > 0 else ''}: N = {f.N_fit:.4g} "

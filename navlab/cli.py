@@ -20,8 +20,16 @@ EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
 
 
+def _argument_parser(**kwargs) -> argparse.ArgumentParser:
+    """An ``argparse`` parser with ``--version`` (every command has it)."""
+    from navlab import __version__
+    p = argparse.ArgumentParser(**kwargs)
+    p.add_argument("--version", action="version", version=f"%(prog)s (navlab) {__version__}")
+    return p
+
+
 def _parser(prog: str, description: str, *, plot_option: bool = True) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=description)
+    p = _argument_parser(prog=prog, description=description)
     p.add_argument("-C", "--workdir", default=".", metavar="DIR",
                    help="working directory (default: the current directory)")
     if plot_option:
@@ -268,28 +276,51 @@ def main_init(argv: Sequence[str] | None = None) -> int:
 
 def main_new(argv: Sequence[str] | None = None) -> int:
     """``navlab-new sim|real DIR``: make a working directory from a bundled template."""
-    p = argparse.ArgumentParser(prog="navlab-new", description="Make a working directory from a "
+    p = _argument_parser(prog="navlab-new", description="Make a working directory from a "
                                 "template: 'sim' (simulator + estimator ini files, data/, trajrate.py) "
                                 "or 'real' (preproc, estimator and cov_matrix ini files, data/).")
     p.add_argument("kind", choices=("sim", "real"))
     p.add_argument("directory")
+    p.add_argument("--vehicle", choices=("car", "walker", "auv", "ship"), default=None,
+                   help="with 'real': template values for this vehicle, each with its reason "
+                        "(default auv: the guide's HUGIN example)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     args = p.parse_args(argv)
 
     def action():
         new = _load("navlab.templates", "new_workdir")
-        written = new(args.kind, Path(args.directory))
+        written = new(args.kind, Path(args.directory), args.vehicle)
         if not args.quiet:
-            print(f"made {args.kind} working directory {args.directory}")
+            what = f" for a {args.vehicle}" if args.vehicle else ""
+            print(f"made {args.kind} working directory {args.directory}{what}")
             for path in written or ():
                 print(f"  {path}")
     return _run(p.prog, args, action)
 
 
+def main_set(argv: Sequence[str] | None = None) -> int:
+    """``navlab-set FILE key=value ...``: change keys of an ini file of a working directory."""
+    p = _parser("navlab-set", "Change keys of an ini file of the working directory (only their "
+                "values: comments and other lines stay; the old file is kept as FILE.bak), "
+                "e.g. navlab-set estimator.ini use_NHC=0 std_w_NHC_y=0.2", plot_option=False)
+    p.add_argument("file", metavar="FILE", help="estimator.ini, preproc.ini, cov_matrix.ini, ...")
+    p.add_argument("assignments", nargs="+", metavar="KEY=VALUE")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        path = _load("navlab.templates.setvalues", "set_values")(wd, args.file,
+                                                                  args.assignments)
+        if not args.quiet:
+            print(f"{path}: set {', '.join(a.partition('=')[0] for a in args.assignments)} "
+                  f"(old file: {path.name}.bak)")
+    return _run(p.prog, args, action)
+
+
 def main_demo(argv: Sequence[str] | None = None) -> int:
     """``navlab-demo [DIR]``: simulate, estimate with smoothing, export and save figures, headless."""
-    p = argparse.ArgumentParser(prog="navlab-demo", description="Make a simulation working directory, "
+    p = _argument_parser(prog="navlab-demo", description="Make a simulation working directory, "
                                 "simulate, estimate with smoothing, export, and save the standard "
                                 "figures as PNG (works with no display).")
     p.add_argument("directory", nargs="?", default="navlab-demo",
@@ -306,7 +337,7 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
 
 def main_tv(argv: Sequence[str] | None = None) -> int:
     """``navlab-tv``: make_and_save_sensor_tv: write <sensor>_tv_desired.txt from intervals and rates."""
-    p = argparse.ArgumentParser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
+    p = _argument_parser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
                                 "from intervals with a rate each, for <sensor>_tv_from_file = 1.")
     p.add_argument("sensor", metavar="SENSOR",
                    help="an aiding sensor (posm, depthm, DVL, cmps, ...: navlab.sensors)")
@@ -343,7 +374,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
     """``navlab-batch study.ini`` (run a study) or ``navlab-batch plot study.ini`` (its figures)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["plot"]:
-        p = argparse.ArgumentParser(prog="navlab-batch plot", description="Figures of a study "
+        p = _argument_parser(prog="navlab-batch plot", description="Figures of a study "
                                     "(docs/batch.md): accuracy against each varied key with the "
                                     "spread over the seeds and the predicted std, ANEES with "
                                     "its bounds, one figure per window.")
@@ -359,7 +390,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                 if not args.quiet:
                     print(f"wrote {path}")
         return _run(p.prog, args, plot_action)
-    p = argparse.ArgumentParser(prog="navlab-batch", description="Sensor trade studies and Monte "
+    p = _argument_parser(prog="navlab-batch", description="Sensor trade studies and Monte "
                                 "Carlo (docs/batch.md): run the cases of STUDY_INI (vary/link "
                                 "lines, seeds) as working directories runs/<case>/<seed>/ and "
                                 "write study_results.csv and study_summary.csv. "

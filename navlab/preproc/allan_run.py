@@ -16,21 +16,20 @@ accelerometer's ``N`` (m/s/sqrt(h) = m/s^(3/2) * 60); ``std_Domg_gyro_bias_<a>``
 ``std_Df_acc_bias_<a>`` [m/s^2] = the fitted Markov std ``q`` and ``T_Domg_gyro_bias_<a>``,
 ``T_Df_acc_bias_<a>`` [s] = its time constant ``T`` (the joint fit's values).  ``write=True`` puts
 them into estimator.ini, and into IMU_sim.ini when the directory has one, replacing only the value
-texts (every other byte stays; keys the file lacks are appended) after a copy to ``<file>.bak``.
+texts (navlab.core.ini.update_values: every other byte stays; keys the file lacks are appended)
+after a copy to ``<file>.bak``.
 """
 
 from __future__ import annotations
 
 import math
-import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from navlab.core.errors import DataFileError, NavlabError, warn
-from navlab.core.ini import decode_ini_bytes, read_ini
-from navlab.core.staging import atomic_write
+from navlab.core.ini import update_values
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.preproc.allan import AllanCurve, NoiseFit, allan_curve, fit_noise
 from navlab.preproc.csv_table import DELIMITERS, detect_delimiter, split_columns
@@ -447,12 +446,13 @@ def _key_units(cls) -> dict:
 
 
 def set_ini_values(path: Path, values: dict, note: str = "navlab-allan") -> Path:
-    """Replace the value text of each key in an ini file, keeping every other byte.
+    """Replace the value text of each key in an ini file, keeping every other byte
+    (:func:`navlab.core.ini.update_values`: atomic, the encoding kept).
 
     Parameters
     ----------
     path : pathlib.Path
-        The ini file (UTF-8, latin-1 or UTF-16; LF or CRLF line ends are kept).
+        The ini file.
     values : dict of str to float
         Key -> new value (ini units), written with 4 significant digits; a key the file lacks
         is appended with a comment naming ``note``.
@@ -462,37 +462,12 @@ def set_ini_values(path: Path, values: dict, note: str = "navlab-allan") -> Path
     Returns
     -------
     pathlib.Path
-        The backup ``<name>.bak`` (the old file, copied before the atomic replacement).
+        The backup ``<name>.bak`` (the old file, copied before the replacement).
     """
     path = Path(path)
-    ini = read_ini(path)
-    raw = path.read_bytes()
-    enc = decode_ini_bytes(raw, path)[1]
-    utf16 = enc.startswith("utf-16")
-    src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
-    lines = src.split("\n")
-    tail = []
-    for key, value in values.items():
-        text = f"{value:.4g}"
-        entry = ini.entries.get(key)
-        if entry is None:
-            tail.append(f"{key} = {text}   % set by {note}")
-            continue
-        line = lines[entry.line - 1]
-        at = line.index(entry.raw, line.index("=") + 1)
-        lines[entry.line - 1] = line[:at] + text + line[at + len(entry.raw):]
-    if tail:
-        cr = "\r" if src.endswith("\r\n") or "\r\n" in src else ""
-        if lines[-1] == "":
-            lines.pop()
-        lines += [t + cr for t in tail] + [""]
-    src = "\n".join(lines)
-    backup = path.with_name(path.name + ".bak")
-    shutil.copy2(path, backup)
-    out = ("\ufeff" + src.lstrip("\ufeff")).encode(enc) if utf16 else \
-        src.encode("utf-8", errors="surrogateescape")
-    atomic_write(path, out)
-    return backup
+    update_values(path, {k: f"{v:.4g}" for k, v in values.items()}, backup=True,
+                  append_note=f"set by {note}")
+    return path.with_name(path.name + ".bak")
 
 
 def run_allan(workdir=".", *, imu_csv=None, csv_options=None, axes=None, save=None,

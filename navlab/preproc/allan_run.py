@@ -23,6 +23,7 @@ after a copy to ``<file>.bak``.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -214,6 +215,26 @@ def _resolve(cols: list, names: list | None, nfields: int, path: Path) -> list[i
     return idx
 
 
+def _fast_rows(lines: list, d, idx: list, first_line: int):
+    """All data lines at once with numpy's C reader (``(A, line numbers)``), or ``(None, None)``
+    when a line is not clean (quotes, a bad field, a field count that differs): then
+    navlab.preproc.imu_csv's line-by-line reader names each skipped line."""
+    body = [ln for ln in lines if ln.strip() and ln.strip()[0] not in "%#"]
+    if any('"' in ln for ln in body[:10]):
+        return None, None
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            A = np.loadtxt(body, delimiter=d, usecols=idx, ndmin=2, dtype=float)
+    except (ValueError, UserWarning):
+        return None, None
+    if A.shape[0] != len(body) or not np.isfinite(A).all():
+        return None, None
+    nums = np.array([i for i, ln in enumerate(lines, start=first_line)
+                     if ln.strip() and ln.strip()[0] not in "%#"], int)
+    return A, nums
+
+
 def read_csv_record(path, columns=None, *, delimiter: str = "auto", time_unit: str = "s",
                     gyro_unit: str = "rad/s", acc_unit: str = "m/s^2") -> ImuRecord:
     """The IMU record of a CSV file, one sample per line.
@@ -265,8 +286,10 @@ def read_csv_record(path, columns=None, *, delimiter: str = "auto", time_unit: s
     nfields = len(names) if names else len(sample.strip().split(d))
     idx = _resolve(list(columns), names, nfields, path)
     issues: list = []
-    A, nums = _parse_rows(path, lines[first:], nfields, first + 1, issues, delimiter=d,
-                          usecols=idx)
+    A, nums = _fast_rows(lines[first:], d, idx, first + 1)
+    if A is None:                       # a bad line somewhere: line by line, each one named
+        A, nums = _parse_rows(path, lines[first:], nfields, first + 1, issues, delimiter=d,
+                              usecols=idx)
     if issues:
         warn(f"{len(issues)} lines skipped (first: line {issues[0].line}: {issues[0].kind})",
              file=path)

@@ -76,8 +76,8 @@ class NoiseFit:
 
     N: white-noise coefficient (slope -1/2 line at 1 s) [unit sqrt(s)], NaN without such a region;
     B: bias instability ``sigma_floor / 0.664`` [unit] at ``tau_B`` [s] (``B_at_end``: no floor
-    and the lowest point is the longest tau, so B is only an upper bound); K: rate random walk (slope +1/2 line at 3 s)
-    [unit / sqrt(s)], NaN without such a region.  Joint fit: ``N_fit`` [unit sqrt(s)], Markov
+    and the lowest point is the longest tau, so B is only an upper bound); K: rate random walk
+    (slope +1/2 line at 3 s) [unit / sqrt(s)], NaN without such a region.  Joint fit: ``N_fit`` [unit sqrt(s)], Markov
     ``q`` [unit] and ``T`` [s], ``K_fit`` (0 when the fit left rate random walk out), their
     relative 1-sigma uncertainties ``rel_std`` {name: value} and ``chi2`` per point; ``notes``:
     what makes the fit doubtful (time constant near the record length, ...)."""

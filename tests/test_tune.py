@@ -211,6 +211,11 @@ def test_run_tune_table(sim_runs):
     res, text = run_tune(sim_runs[1], ["std_w_posm_dp"], max_evals=20, quiet=True)
     assert "std_w_posm_dp" in text and "-ln L" in text and "NIS/d posm" in text
     assert res.n_evals <= 1 + 20 + 1 + 2
+    # the consistency verdict of each measurement before and after, in the table too
+    assert set(res.before.verdicts) == set(res.after.verdicts) >= {"posm"}
+    verdicts = {"consistent", "too optimistic", "too pessimistic", "not white"}
+    assert set(res.after.verdicts.values()) <= verdicts
+    assert "verdict posm" in text and res.after.verdicts["posm"] in text
 
 
 def test_ctrl_c_writes_nothing(sim_runs, tmp_path, monkeypatch, capsys):

@@ -74,12 +74,15 @@ class TuneParam:
 class Evaluation:
     """-ln L at one parameter vector: ``nll`` (the sum over the steps in the window), ``n_rows``
     measurement rows in it, per measurement ``nis`` (mean normalised innovation squared per
-    row, from the standardized innovations: 1 when the model fits) and ``rows``."""
+    row, from the standardized innovations: 1 when the model fits) and ``rows``; with
+    ``verdict=True`` also ``verdicts`` {measurement: the consistency verdict of
+    navlab.estimator.consistency, e.g. "consistent"} of the pass (over the whole run)."""
 
     nll: float
     n_rows: int
     nis: dict
     rows: dict
+    verdicts: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclass
@@ -332,9 +335,10 @@ class Tuner:
         self.n_evals += 1
         return run_filter(inp, inp.nav0(), P0, self.opts)
 
-    def evaluate(self, theta) -> Evaluation:
+    def evaluate(self, theta, verdict: bool = False) -> Evaluation:
         """-ln L and the mean NIS per measurement at ``theta`` (one filter pass); a filter
-        whose state stops being finite gives ``nll = inf``."""
+        whose state stops being finite gives ``nll = inf``; ``verdict``: also each
+        measurement's consistency verdict."""
         cfg = self.config(theta)
         inp = self.inputs(cfg)
         try:
@@ -357,8 +361,13 @@ class Tuner:
             if k:
                 rows[s] = k
                 nis[s] = float(np.sum(w[sel][ok] ** 2) / k)
+        verdicts = {}
+        if verdict:
+            from navlab.estimator.consistency import assess_measurement
+            verdicts = {m: assess_measurement(m, rec, cfg=cfg).verdict
+                        for m, rec in fr.innov.items() if rec[0].size}
         return Evaluation(nll if math.isfinite(nll) else math.inf, sum(rows.values()), nis,
-                          rows)
+                          rows, verdicts)
 
 
 def tune(workdir, names, *, max_evals: int = 100, window=None, gate: str = "freeze",
@@ -396,14 +405,14 @@ def tune(workdir, names, *, max_evals: int = 100, window=None, gate: str = "free
         raise ConfigError(f"--max-evals must be >= 1, not {max_evals}", key="--max-evals")
     tuner = Tuner(workdir, names, window=window, gate=gate)
     p = len(tuner.params)
-    before = tuner.evaluate(np.zeros(p))
+    before = tuner.evaluate(np.zeros(p), verdict=True)
     if not math.isfinite(before.nll):
         raise NavlabError("the filter diverges at the start values of estimator.ini: make it "
                           "run with navlab-est first")
     if progress is not None:
         progress(tuner.n_evals, before.nll)
     theta, ok, message = minimise(tuner, p, int(max_evals), progress)
-    after = tuner.evaluate(theta)
+    after = tuner.evaluate(theta, verdict=True)
     H = np.full((p, p), np.nan)
     ci = np.full((p, 2), np.nan)
     if hessian:
@@ -439,6 +448,9 @@ def result_table(res: TuneResult) -> str:
         name = f"NIS/d {s}"
         lines.append(f"{name:<{w}}  {f'{b.rows.get(s, 0)} rows':<12} "
                      f"{b.nis.get(s, math.nan):>10.3f}  {a.nis.get(s, math.nan):>10.3f}")
+    for s in sorted(set(b.verdicts) | set(a.verdicts)):
+        lines.append(f"{'verdict ' + s:<{w}}  {'':<12} {b.verdicts.get(s, '-'):>10}  "
+                     f"{a.verdicts.get(s, '-'):>10}")
     lines.append("")
     lines.append(f"{res.n_evals} filter passes; "
                  + ("converged" if res.converged else f"not converged: {res.message}"))

@@ -10,6 +10,7 @@ traceback instead. Subpackages are imported only when their command runs, so ``-
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import warnings
@@ -60,13 +61,38 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=stream)
 
 
-def _run(prog: str, args, action: Callable[[], object]) -> int:
-    """Run ``action`` turning user errors into one line and exit code 2."""
+def _late_sigint(prog: str) -> None:
+    """After the command's work: a Ctrl-C that arrives while the process ends (interpreter
+    shutdown, threads joining) exits cleanly with 130 and says so, instead of a traceback or a
+    death by SIGINT (exit -2)."""
+    import os
+    import signal
+
+    def handler(signum, frame):
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            print(f"{prog}: interrupted", file=sys.stderr, flush=True)
+        os._exit(EXIT_INTERRUPTED)
+    with contextlib.suppress(ValueError, OSError):      # not the main thread: leave it
+        signal.signal(signal.SIGINT, handler)
+
+
+def _run(prog: str, args, action: Callable[[], object], console: bool = False) -> int:
+    """Run ``action`` turning user errors, and the machine's refusals (a full disk, a folder that
+    may not be written: navlab.core.space.plain_os_error), into one line and exit code 2.
+    ``console``: called as a console script (no argv given): a late Ctrl-C exits 130."""
     from navlab.core.errors import NavlabError
     try:
-        with warnings.catch_warnings():     # restores warnings.showwarning afterwards
-            warnings.showwarning = _show_warning
-            action()
+        try:
+            with warnings.catch_warnings():     # restores warnings.showwarning afterwards
+                warnings.showwarning = _show_warning
+                action()
+        except OSError as exc:
+            from navlab.core.space import plain_os_error
+            err = plain_os_error(exc)
+            if err is None:
+                raise
+            raise err from exc
     except NavlabError as err:
         if args.debug:
             raise
@@ -75,6 +101,9 @@ def _run(prog: str, args, action: Callable[[], object]) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if console:
+            _late_sigint(prog)
     return 0
 
 
@@ -99,7 +128,7 @@ def main_sim(argv: Sequence[str] | None = None) -> int:
         wd = _workdir(args)
         run = _load("navlab.simulator.run", "run_simulator")
         run(wd, quiet=args.quiet, plot=_plot_flag(args), raw_logs=args.raw_logs)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_est(argv: Sequence[str] | None = None) -> int:
@@ -112,7 +141,7 @@ def main_est(argv: Sequence[str] | None = None) -> int:
         wd = _workdir(args)
         run = _load("navlab.estimator.run", "run_estimator")
         run(wd, quiet=args.quiet, plot=_plot_flag(args))
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_preproc(argv: Sequence[str] | None = None) -> int:
@@ -158,7 +187,7 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
             import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,
             tag_file=args.tag)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_export(argv: Sequence[str] | None = None) -> int:
@@ -173,6 +202,9 @@ def main_export(argv: Sequence[str] | None = None) -> int:
                    help="export only this interval (s after start_time)")
     p.add_argument("--every", type=float, metavar="S",
                    help="decimate track formats to one point every S seconds")
+    p.add_argument("--stale", action="store_true",
+                   help="export results computed from other data than data/ holds now "
+                        "(refused otherwise; docs/guarantees.md)")
     p.add_argument("--time-system", choices=("utc", "gpst"), default="utc",
                    help="what data/start_time.txt counts: utc = UNIX time (default), gpst = GPST "
                         "calendar seconds (RTKLIB, rtk-drive)")
@@ -184,11 +216,11 @@ def main_export(argv: Sequence[str] | None = None) -> int:
         written = run(wd, formats=tuple(args.format), realtime=args.realtime,
                       interval=None if args.interval is None else tuple(args.interval),
                       every=args.every, time_system=args.time_system,
-                      progress=not args.quiet)
+                      progress=not args.quiet, stale=args.stale)
         if not args.quiet:
             for path in written:
                 print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_plot(argv: Sequence[str] | None = None) -> int:
@@ -208,6 +240,9 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--exported", action="store_true",
                    help="plot the exported files found in the working directory")
     p.add_argument("--compare", metavar="OTHER_DIR", help="with --exported: plot the difference")
+    p.add_argument("--stale", action="store_true",
+                   help="plot estimator results computed from other data than data/ holds now "
+                        "(refused otherwise; docs/guarantees.md)")
     args = p.parse_args(argv)
 
     def action():
@@ -219,11 +254,11 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
             run = _load("navlab.plot.menu", "run_plot")
             written = run(wd, select=[list(s) for s in args.select], save=args.save,
                           all_figures=args.all, text=args.text, fmt=args.format,
-                          progress=not args.quiet, jobs=args.jobs)
+                          progress=not args.quiet, jobs=args.jobs, stale=args.stale)
         if not args.quiet:
             for path in written or ():
                 print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_cov(argv: Sequence[str] | None = None) -> int:
@@ -239,7 +274,7 @@ def main_cov(argv: Sequence[str] | None = None) -> int:
         path = make(wd)
         if not args.quiet:
             print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_init(argv: Sequence[str] | None = None) -> int:
@@ -263,7 +298,7 @@ def main_init(argv: Sequence[str] | None = None) -> int:
                    max_gyrocompass_std_deg=args.gyrocompass_max_std)
         if not args.quiet:
             print(text)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_new(argv: Sequence[str] | None = None) -> int:
@@ -284,7 +319,7 @@ def main_new(argv: Sequence[str] | None = None) -> int:
             print(f"made {args.kind} working directory {args.directory}")
             for path in written or ():
                 print(f"  {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_demo(argv: Sequence[str] | None = None) -> int:
@@ -301,7 +336,7 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
     def action():
         demo = _load("navlab.demo", "run_demo")
         demo(Path(args.directory), quiet=args.quiet)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_tv(argv: Sequence[str] | None = None) -> int:
@@ -336,11 +371,12 @@ def main_tv(argv: Sequence[str] | None = None) -> int:
         path = make(_workdir(args), args.sensor, intervals)
         if not args.quiet:
             print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_batch(argv: Sequence[str] | None = None) -> int:
     """``navlab-batch study.ini`` (run a study) or ``navlab-batch plot study.ini`` (its figures)."""
+    console = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["plot"]:
         p = argparse.ArgumentParser(prog="navlab-batch plot", description="Figures of a study "
@@ -358,7 +394,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
             for path in plot(Path(args.study), save=args.save) or ():
                 if not args.quiet:
                     print(f"wrote {path}")
-        return _run(p.prog, args, plot_action)
+        return _run(p.prog, args, plot_action, console=console)
     p = argparse.ArgumentParser(prog="navlab-batch", description="Sensor trade studies and Monte "
                                 "Carlo (docs/batch.md): run the cases of STUDY_INI (vary/link "
                                 "lines, seeds) as working directories runs/<case>/<seed>/ and "
@@ -394,7 +430,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=console)
 
 
 if __name__ == "__main__":  # pragma: no cover

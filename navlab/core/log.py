@@ -69,8 +69,10 @@ class RunLog:
 
     def __enter__(self) -> "RunLog":
         if self.path is not None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "a", encoding="utf-8")
+            from navlab.core.space import plain_os_errors
+            with plain_os_errors(self.path.parent, f"append to the run log {self.path.name}"):
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self._fh = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o666)
             self._write(f"===== {self.title} {time.strftime('%Y-%m-%d %H:%M:%S')} =====")
         self._capture_warnings()
         return self
@@ -82,7 +84,7 @@ class RunLog:
         if exc_type is not None:
             self._write(failure_line(exc))
         if self._fh is not None:
-            self._fh.close()
+            os.close(self._fh)
             self._fh = None
 
     def _capture_warnings(self) -> None:
@@ -102,8 +104,7 @@ class RunLog:
     def _write(self, line: str) -> None:
         self.lines.append(line)
         if self._fh is not None:
-            self._fh.write(line + "\n")
-            self._fh.flush()
+            _append_line(self._fh, line)
 
     def info(self, msg: str) -> None:
         """Normal output: printed to stdout (unless quiet) and logged, line by line.
@@ -149,6 +150,29 @@ class RunLog:
         return [ln[n:] for ln in self.lines if ln.startswith(WARNING_PREFIX)]
 
 
+def _append_line(fd: int, line: str) -> None:
+    """Append one line with one ``write`` on the O_APPEND descriptor ``fd`` under an exclusive
+    flock: two runs logging into the same file at once never mix the bytes of their lines.  A
+    log line the disk cannot take is dropped (the run's own error says why)."""
+    data = (line + "\n").encode("utf-8")
+    try:
+        import fcntl
+    except ImportError:                         # Windows: O_APPEND alone
+        fcntl = None
+    try:
+        if fcntl is not None:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        try:
+            view = memoryview(data)
+            while view:                         # a regular file takes it whole in one write
+                view = view[os.write(fd, view):]
+        finally:
+            if fcntl is not None:
+                fcntl.flock(fd, fcntl.LOCK_UN)
+    except OSError:
+        pass
+
+
 def failure_line(exc: BaseException) -> str:
     """The log line for a run that ended with ``exc`` (one line).
 
@@ -161,7 +185,8 @@ def failure_line(exc: BaseException) -> str:
     -------
     str
         ``INTERRUPTED (Ctrl-C)`` for KeyboardInterrupt, ``ERROR: <message>`` for a
-        :class:`~navlab.core.errors.NavlabError`, else ``ERROR: internal error <type>: ...``
+        :class:`~navlab.core.errors.NavlabError` or a refusal of the machine (a full disk, a
+        folder that may not be written: :func:`navlab.core.space.plain_os_error`), else ``ERROR: internal error <type>: ...``
         asking for a bug report.
 
     Examples
@@ -177,6 +202,10 @@ def failure_line(exc: BaseException) -> str:
         return "INTERRUPTED (Ctrl-C)"
     if isinstance(exc, NavlabError):
         return "ERROR: " + " ".join(str(exc).split("\n"))
+    from navlab.core.space import plain_os_error
+    plain = plain_os_error(exc)
+    if plain is not None:                       # the machine said no: not a bug
+        return "ERROR: " + " ".join(str(plain).split("\n"))
     text = " ".join(str(exc).split("\n"))
     return f"ERROR: internal error {type(exc).__name__}: {text} (a bug in navlab: run the " \
            "command with --debug and report the traceback)"

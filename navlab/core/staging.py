@@ -45,6 +45,7 @@ import uuid
 from pathlib import Path
 
 from navlab.core.errors import NavlabError
+from navlab.core.space import plain_os_errors
 from navlab.core.textcache import CACHE_DIR
 
 __all__ = ["MARKER", "atomic_write", "write_temp", "open_temp", "replace_folder", "Stage", "recover",
@@ -670,7 +671,10 @@ def replace_folder(target, *, carry_over: bool = False):
     Raises
     ------
     navlab.core.errors.NavlabError
-        Another process is writing ``target``, or ``target`` exists and is not a folder.
+        Another process is writing ``target``, or ``target`` exists and is not a folder; a
+        full disk, a quota or a folder that may not be written (during the block too) as
+        :class:`navlab.core.space.NoRoomError` / ``NotWritableError`` (one line; the stage
+        is deleted and ``target`` is as it was).
 
     Examples
     --------
@@ -686,19 +690,21 @@ def replace_folder(target, *, carry_over: bool = False):
     """
     target = Path(target)
     real = _real(target)
-    real.parent.mkdir(parents=True, exist_ok=True)
-    with _locked(real.parent, wait=False) as mine:
-        if not mine:
-            raise NavlabError("another navlab command is writing this folder now; wait for it "
-                              "to finish (one writer at a time)", file=target)
-        _recover_unlocked(target)
-        if real.exists() and not real.is_dir():
-            raise NavlabError("exists and is not a folder", file=target)
-        path = real.parent / f".{real.name}.tmp-{uuid.uuid4().hex[:12]}"
-        path.mkdir()
-        stage = Stage(target, path, carry_over)
-        try:
-            yield stage
-        finally:
-            if not stage.committed:
-                stage.abort()
+    with plain_os_errors(real.parent, f"write {target.name}/ (staged beside it in "
+                         f"{real.parent}, then swapped in)"):
+        real.parent.mkdir(parents=True, exist_ok=True)
+        with _locked(real.parent, wait=False) as mine:
+            if not mine:
+                raise NavlabError("another navlab command is writing this folder now; wait for "
+                                  "it to finish (one writer at a time)", file=target)
+            _recover_unlocked(target)
+            if real.exists() and not real.is_dir():
+                raise NavlabError("exists and is not a folder", file=target)
+            path = real.parent / f".{real.name}.tmp-{uuid.uuid4().hex[:12]}"
+            path.mkdir()
+            stage = Stage(target, path, carry_over)
+            try:
+                yield stage
+            finally:
+                if not stage.committed:
+                    stage.abort()

@@ -21,6 +21,7 @@ import numpy as np
 from navlab.core import datafiles
 from navlab.core.log import RunLog
 from navlab.core.results import export_store_text, write_store
+from navlab.core.lineage import LINEAGE_KEY, data_lineage
 from navlab.core.staging import checkpoint, recover, replace_folder
 from navlab.core.workdir import data_dir, find_file_ci, results_dir
 from navlab.estimator import naveq
@@ -108,6 +109,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
     t_wall = time.perf_counter()
     recover(data_dir(workdir))              # finish what a killed navlab-sim left (staging)
     with RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
+        lineage = data_lineage(workdir)     # what data/ holds as it is read (core/lineage.py)
         inp = read_inputs(workdir)
         cfg = inp.cfg
         for s, files in inp.files.items():
@@ -217,7 +219,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                 "quality file)")
         summary["wall_time_s"] = time.perf_counter() - t_wall
         summary["warnings"] = log.warnings
-        meta = {"summary": summary}
+        meta = {"summary": summary, LINEAGE_KEY: lineage}
         if not cfg.naveq_only:
             meta["models"] = models_meta(inp, fr, V, U)
         meta["inputs_used"] = {name: {"source": str(src), "bytes": len(data),

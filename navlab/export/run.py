@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from navlab.core.errors import ConfigError
+from navlab.core.lineage import EXPORT_LINEAGE_FILE, check_lineage, write_lineage_file
 from navlab.export.csv import write_csv
 from navlab.export.geojson import write_geojson
 from navlab.export.gpstime import check_time_system
@@ -55,14 +56,19 @@ WRITERS: dict[str, Callable[[ExportJob], list[Path]]] = {
 
 def run_export(workdir: str | Path, formats: Iterable[str] = ("txt",), realtime: bool = False,
                interval: tuple[float, float] | None = None, every: float | None = None, *,
-               time_system: str = "utc", progress: bool = False) -> list[Path]:
+               time_system: str = "utc", progress: bool = False,
+               stale: bool = False) -> list[Path]:
     """Export the results of ``workdir`` in each of ``formats``; returns the files written.
 
     ``interval`` = (t0, t1) s after start_time exports a part; ``every`` (s) decimates the track
     formats (geojson, kml); ``time_system`` is what data/start_time.txt counts: 'utc' (UNIX time,
     default) or 'gpst' (GPST as UNIX-style seconds, e.g. RTKLIB data).  ``progress``: a bar
     with the time remaining (per format) on a terminal.  Errors (ConfigError) before
-    anything is written: unknown format, bad ``every``/``interval``, no results.
+    anything is written: unknown format, bad ``every``/``interval``, no results; results
+    computed from other data than ``data/`` holds now (StaleResultsError of
+    :func:`navlab.core.lineage.check_lineage`; a warning with ``stale``).  The files written
+    are listed with their lineage in ``navlab_lineage.json`` beside them
+    (``export_lineage.json``).
     """
     formats = [str(f).lower() for f in formats]
     formats = list(dict.fromkeys(formats))
@@ -79,6 +85,7 @@ def run_export(workdir: str | Path, formats: Iterable[str] = ("txt",), realtime:
                               key="--interval")
     time_system = check_time_system(time_system)
     workdir = Path(workdir)
+    check_lineage(workdir, "est", stale=stale)
     job = ExportJob(workdir, lambda: load_solution(workdir, realtime=realtime, interval=interval,
                                                    time_system=time_system),
                     "realtime" if realtime else "smooth", every, interval)
@@ -97,4 +104,8 @@ def run_export(workdir: str | Path, formats: Iterable[str] = ("txt",), realtime:
     finally:
         if bar is not None:
             bar.close()
+    write_lineage_file(workdir, workdir, "est",
+                       {"command": "navlab-export", "stale": bool(stale), "realtime": realtime,
+                        "files": [str(Path(p).relative_to(workdir)) if Path(p).is_relative_to(
+                            workdir) else str(p) for p in written]}, name=EXPORT_LINEAGE_FILE)
     return written

@@ -348,7 +348,7 @@ NO_DISPLAY_NOTE = "navlab-plot: no display to show {what} on; use --save DIR to 
 
 
 def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
-             fmt="png", progress=False, jobs=None) -> list[Path]:
+             fmt="png", progress=False, jobs=None, stale=False) -> list[Path]:
     """``navlab-plot``: load ``workdir`` and show its figures (guide 2.6, 5.4, C.2.1).
 
     ``select``: list of button-number paths (``--select 6 4 5``, may repeat) shown without the
@@ -358,11 +358,17 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
     ``select``/``all_figures`` without ``save`` print a one-line note and return [].
     ``progress``: a progress bar for ``save`` on a terminal; ``jobs``: worker processes for
     ``save`` (:func:`save_figures`; None automatic, 1 serial).  Returns the files written.
+    The estimator's results must belong to the data in ``data/``
+    (:func:`navlab.core.lineage.check_lineage`: StaleResultsError otherwise, a warning with
+    ``stale``); ``save`` also writes ``navlab_lineage.json`` into the folder (which store and
+    data the figures show).
     (``navlab-plot --exported`` is
     :func:`navlab.export.plot_exported.plot_exported`.)
     """
+    from navlab.core.lineage import check_lineage, write_lineage_file
     from navlab.plot.data import load_plot_data
     from navlab.plot import catalog
+    check_lineage(workdir, "est", stale=stale)
     data = load_plot_data(workdir)
     menu = build_main_menu()
     numbers = [resolve(menu, p) for p in (select or ())]
@@ -371,7 +377,10 @@ def run_plot(workdir, select=(), save=None, all_figures=False, text=False,
             numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
         if not numbers:
             raise ConfigError("--save needs --select or --all", key="--save")
-        return save_figures(data, numbers, save, fmt, progress, jobs)
+        written = save_figures(data, numbers, save, fmt, progress, jobs)
+        write_lineage_file(save, workdir, "est", {"command": "navlab-plot", "stale": bool(stale),
+                                                  "files": [p.name for p in written]})
+        return written
     if all_figures:
         numbers = numbers + [n for n in catalog.available_numbers(data) if n not in numbers]
     display = can_show_windows()
@@ -419,13 +428,20 @@ def open_plot_menu_after_run(workdir, skip_ini: int, plot: bool | None, log) -> 
     the ini decide, False never opens, True opens whenever a window can be shown. The menu opens only
     with a display and a person at a terminal; otherwise the log says how to plot later.
     """
+    import shlex
+    from navlab.core.lineage import StaleResultsError, check_lineage
     from navlab.core.terminal import has_display, may_open_window
     want = (int(skip_ini) != 1) if plot is None else bool(plot)
     if want and (may_open_window() or (plot is True and has_display())):
+        try:
+            check_lineage(workdir, "est")
+        except StaleResultsError as err:       # after navlab-sim: the old estimate is stale
+            log.info(f"plot menu not opened: {err}")
+            return
         run_plot(workdir)
         return
     if not want:
         why = "--no-plot" if plot is False else "skipped in the ini file"
     else:
         why = "no display" if not has_display() else "not run from a terminal"
-    log.info(f"plot later with: navlab-plot -C {workdir}  ({why})")
+    log.info(f"plot later with: navlab-plot -C {shlex.quote(str(workdir))}  ({why})")

@@ -22,6 +22,7 @@ from navlab.plot.progress import progress_bar
 from navlab.sensors import registry
 from navlab.simulator import sensors as S
 from navlab.simulator.checks import warn_above_surface
+from navlab.simulator.size import check_run
 from navlab.simulator.trajectory import Trajectory
 
 __all__ = ["SimResult", "SensorOutput", "run_simulator", "draw_seed", "sensor_generators",
@@ -211,8 +212,25 @@ def _finish_outputs(workdir: Path, cfgs, stage, group, store, imu_stream, outs: 
         log.info(f"data/ kept from before (not written by this run): "
                  f"{', '.join(stage.carried[:8])}{' ...' if len(stage.carried) > 8 else ''}")
     log.info(f"data/ holds run {info['run_id']} (data/{MARKER_NAME})")
+    _note_stale_results(workdir, log)
     return [ddir / f for f in info["files"] if not f.startswith(INI_COPY_DIR + "/")] + \
         [ddir / INI_COPY_DIR] + outside
+
+
+def _note_stale_results(workdir, log) -> None:
+    """Say that the estimator's results kept in data/ belong to an earlier run: they stay (marked
+    stale by their lineage, navlab.core.lineage), and navlab-plot and navlab-export refuse them
+    until navlab-est runs again (or with --stale)."""
+    from navlab.core.lineage import compare, data_lineage, store_lineage
+    from navlab.core.results import results_exist
+    if not results_exist(workdir, "est"):
+        return
+    rec = store_lineage(workdir, "est")
+    why = "data/results/est records no lineage (older navlab)" if rec is None else \
+        compare(rec, data_lineage(workdir), "data/results/est")
+    if why:
+        log.info(f"{why}: stale now; navlab-plot and navlab-export refuse it until navlab-est "
+                 "runs again (or with --stale)")
 
 
 def _truth_from_store(workdir) -> Trajectory:
@@ -334,6 +352,8 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
             imu = (m, S.IMUStream(M, float(imu_cfg.h_IMU), _imu_params(imu_cfg), rngs[imu_name]))
         else:
             log.info("IMU not simulated (IMU_available = 0): the Estimator needs IMU data")
+        check_run(workdir, cfgs, n, imu[0] if imu else None, log,
+                  keep=bool(keep) or bool(raw_logs))          # refused before any work
         steps = {s: _sensor_steps(workdir, s, cfg, grid) for s, cfg in cfgs.sensors.items()
                  if cfg is not None and s != imu_name}
         gathered = ST.Gathered(np.unique(np.concatenate([np.zeros(0, np.int64)]

@@ -12,13 +12,15 @@ from __future__ import annotations
 from navlab.core.config.base import KeyFields, Section, key_fields
 from navlab.core.config.initial import initial_state_keys
 
-__all__ = ["SIM_HEAD", "SIM_TAIL", "DEFAULT_MAX_MEMORY_MB", "sim_cross_check", "rate_keys", "available_key"]
+__all__ = ["SIM_HEAD", "SIM_TAIL", "DEFAULT_MAX_MEMORY_MB", "DEFAULT_MAX_SIM_STEPS", "sim_cross_check", "rate_keys", "available_key"]
 
 _G = Section("General parameters")
 _X = Section("navlab extensions (optional)")
 
 #: default of ``max_memory_MB`` (simulator.ini and estimator.ini) [MB]
 DEFAULT_MAX_MEMORY_MB = 1000.0
+#: default of ``max_sim_steps`` (simulator.ini): 2e8 steps = 23 days at 100 Hz, about 160 GB
+DEFAULT_MAX_SIM_STEPS = 2e8
 
 SIM_HEAD: KeyFields = key_fields(
     sim_starttime=_G.key("s", "start of the simulated interval", ex=0),
@@ -44,6 +46,10 @@ SIM_TAIL: KeyFields = key_fields(
     max_memory_MB=_X.key(
         "MB", "memory the run's histories may take; longer runs are simulated in pieces that "
         "fit (docs/performance.md)", "positive", default=DEFAULT_MAX_MEMORY_MB, ext=True),
+    max_sim_steps=_X.key(
+        "-", "most simulator steps a run may have ((sim_stoptime - sim_starttime) / h): a "
+        "guard against a mistyped h or sim_stoptime; raise it for a longer run on purpose "
+        "(docs/guarantees.md)", "positive", default=DEFAULT_MAX_SIM_STEPS, ext=True),
 ) + initial_state_keys("Trajectory initialization")
 
 

@@ -405,6 +405,9 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                    help="local worker processes (default: all cores; 1: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="submit the runs to this Dask scheduler (needs navlab[cluster])")
+    p.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
+                   help="with --scheduler: seconds to wait for the scheduler (default 30; a "
+                        "refused connection fails at once)")
     p.add_argument("--dask-local", type=int, metavar="N",
                    help="start a Dask LocalCluster of N worker processes and use it")
     p.add_argument("--no-shared-fs", action="store_true",
@@ -426,7 +429,8 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
         res = run(Path(args.study), jobs=args.jobs, scheduler=args.scheduler,
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
                   quiet=args.quiet, retry_failed=args.retry_failed,
-                  scratch=None if args.no_scratch else args.scratch)
+                  scratch=None if args.no_scratch else args.scratch,
+                  connect_timeout=args.connect_timeout)
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)

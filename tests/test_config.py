@@ -27,7 +27,7 @@ CMPS_MISSING = ("std_w_cmps_deg = 0.01 % deg\nstd_Dyaw_cmps_bias_deg = 0.9 % deg
 #: the navlab extension keys with their defaults, as specified for navlab (not in the 2003 guide)
 EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
-                      "max_memory_MB": 1000.0,
+                      "max_memory_MB": 1000.0, "max_sim_steps": 2e8,
                       "raw_posm_wildpoint_size_m": 25, "velm_available": 0},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")

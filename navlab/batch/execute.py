@@ -17,7 +17,8 @@ from typing import Iterable, Iterator
 from navlab.batch.worker import SINGLE_THREAD_ENV, RunTask, init_worker, run_task
 from navlab.core.errors import ConfigError
 
-__all__ = ["run_serial", "run_pool", "run_dask", "default_jobs"]
+__all__ = ["run_serial", "run_pool", "run_dask", "default_jobs", "probe_scheduler",
+           "DEFAULT_CONNECT_TIMEOUT_S"]
 
 
 def default_jobs() -> int:
@@ -91,11 +92,65 @@ def _dask():
     return distributed
 
 
+#: Seconds to wait for a Dask scheduler to answer (``--connect-timeout``).
+DEFAULT_CONNECT_TIMEOUT_S = 30.0
+
+
+def probe_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT_S) -> None:
+    """Open (and close) a TCP connection to the scheduler at ``address`` (``tcp://host:port``,
+    ``tls://host:port`` or ``host:port``) before Dask connects: a refused connection or an
+    unknown host fails at once, not after Dask's connect timeout.  Other protocols (``inproc``,
+    ``ucx``) are left to Dask.
+
+    Parameters
+    ----------
+    address : str
+        The scheduler's address.
+    timeout : float
+        Seconds to wait for the connection [s].
+
+    Raises
+    ------
+    ConfigError
+        The host is unknown, the connection is refused or not answered within ``timeout``.
+    """
+    import socket
+    from urllib.parse import urlsplit
+    proto, sep, rest = address.partition("://")
+    if not sep:
+        proto, rest = "tcp", address
+    if proto not in ("tcp", "tls"):
+        return
+    try:
+        parts = urlsplit("//" + rest)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or port is None:
+        raise ConfigError(f"not a scheduler address {address!r}: give tcp://HOST:PORT",
+                          key="--scheduler")
+    try:
+        with socket.create_connection((host, port), timeout=timeout):
+            pass
+    except socket.timeout:
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: no answer within "
+                          f"{timeout:g} s (--connect-timeout)", key="--scheduler") from None
+    except OSError as exc:
+        why = exc.strerror or type(exc).__name__
+        raise ConfigError(f"cannot reach the Dask scheduler at {address}: {why}",
+                          key="--scheduler") from None
+
+
 def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
-             local_workers: int | None = None) -> Iterator[tuple[RunTask, dict | None]]:
+             local_workers: int | None = None,
+             connect_timeout: float = DEFAULT_CONNECT_TIMEOUT_S
+             ) -> Iterator[tuple[RunTask, dict | None]]:
     """Submit every run to a Dask cluster: the one at ``scheduler`` (an address such as
-    ``tcp://host:8786``), or a ``LocalCluster`` of ``local_workers`` worker processes (one
+    ``tcp://host:8786``; probed first by :func:`probe_scheduler`, Dask then waits at most
+    ``connect_timeout`` s), or a ``LocalCluster`` of ``local_workers`` worker processes (one
     thread and single-threaded BLAS/numba each) started here and closed at the end."""
+    if scheduler is not None:
+        probe_scheduler(scheduler, connect_timeout)
     distributed = _dask()
     cluster = None
     if scheduler is None:
@@ -106,7 +161,7 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
     else:
         address = scheduler
     try:
-        client = distributed.Client(address, timeout="30s")
+        client = distributed.Client(address, timeout=f"{float(connect_timeout):g}s")
     except OSError as exc:
         if cluster is not None:
             cluster.close()

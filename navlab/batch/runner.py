@@ -207,9 +207,11 @@ def _plan_text(plan: Plan) -> list[str]:
     return lines
 
 
-def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
+def _execute(plan: Plan, jobs: int | None, scheduler, dask_local,
+             connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S):
     if scheduler is not None or dask_local is not None:
-        return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local)
+        return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local,
+                                connect_timeout=connect_timeout)
     jobs = execute.default_jobs() if jobs is None else jobs
     if jobs <= 1 or len(plan.tasks) <= 1:
         return execute.run_serial(plan.tasks)
@@ -218,7 +220,8 @@ def _execute(plan: Plan, jobs: int | None, scheduler, dask_local):
 
 def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, shared_fs: bool = True, quiet: bool = False,
-              retry_failed: bool = False, scratch: str | None = AUTO) -> StudyRun:
+              retry_failed: bool = False, scratch: str | None = AUTO,
+              connect_timeout: float = execute.DEFAULT_CONNECT_TIMEOUT_S) -> StudyRun:
     """Run the study described by ``study_file`` (docs/batch.md).
 
     jobs: local worker processes (None: all cores; 1: in this process); scheduler: address of
@@ -227,7 +230,8 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     retry_failed: run again the runs that failed; scratch: a folder (on every worker, e.g. a
     tmpfs such as /dev/shm) to build the runs in, only what they keep is then written under
     runs/; ``"auto"``: /dev/shm for a local execution when it has room
-    (navlab.batch.scratch), None: build every run next to its final place.  Finished runs (same settings, seed and base
+    (navlab.batch.scratch), None: build every run next to its final place; connect_timeout:
+    seconds to wait for the scheduler (probed at once: a refused connection fails at once).  Finished runs (same settings, seed and base
     inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
     recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
     re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.
@@ -243,6 +247,11 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     if scheduler is None and dask_local is None and not shared_fs:
         raise ConfigError("--no-shared-fs needs --scheduler or --dask-local",
                           key="--no-shared-fs")
+    if not connect_timeout > 0:
+        raise ConfigError(f"--connect-timeout must be positive, got {connect_timeout}",
+                          key="--connect-timeout")
+    if scheduler is not None:
+        execute.probe_scheduler(scheduler, connect_timeout)    # before planning anything
     local = scheduler is None and dask_local is None
     if scratch == AUTO:
         n = (jobs or execute.default_jobs()) if local else 0
@@ -261,7 +270,7 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
         # planned again under the lock: another navlab-batch may have finished runs meanwhile
         plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed,
                           scratch=scratch)
-        return _run_plan(plan, jobs, scheduler, dask_local, quiet)
+        return _run_plan(plan, jobs, scheduler, dask_local, quiet, connect_timeout)
 
 
 @contextlib.contextmanager
@@ -288,7 +297,8 @@ def _study_lock(runs: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool) -> StudyRun:
+def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool,
+              connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S) -> StudyRun:
     """Execute the plan's tasks, then write both CSV files (module docstring)."""
     study = plan.study
     runs = study.base / RUNS_DIR
@@ -300,7 +310,7 @@ def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool) -> StudyRun:
             log.info(line)
         bar = _bar(len(plan.tasks), quiet)
         try:
-            for task, rec in _execute(plan, jobs, scheduler, dask_local):
+            for task, rec in _execute(plan, jobs, scheduler, dask_local, connect_timeout):
                 n_run += 1
                 if rec.get("archive") is not None:
                     unpack_in_place(rec.pop("archive"), runs / task.case_id / str(task.seed))

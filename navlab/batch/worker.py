@@ -81,6 +81,7 @@ def _execute(stage: Path, task: RunTask, log) -> tuple[dict, dict]:
     """Simulate, estimate and score in ``stage``: (metrics row, timing of the phases [s])."""
     from navlab.batch.metrics import run_errors, score, window_name
     from navlab.batch.rundir import apply_settings, draw_initial_error, tidy_run, write_inputs
+    from navlab.core.lineage import check_lineage
     from navlab.estimator.run import run_estimator
     from navlab.simulator.run import run_simulator
     timing = {}
@@ -104,6 +105,7 @@ def _execute(stage: Path, task: RunTask, log) -> tuple[dict, dict]:
     run_estimator(stage, quiet=True, plot=False)
     timing["est_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    check_lineage(stage, "est")          # the estimate scored belongs to this run's simulation
     err = run_errors(stage, "smooth" if task.options["estimate"] == "smooth" else "KF_u")
     row = score(err)
     for w in task.options["windows"]:

@@ -181,7 +181,8 @@ def check_room(folder, need_bytes: float, *, what: str, key: str | None = None,
                           file=file, key=key)
 
 
-def plain_os_error(exc: BaseException, folder=None, action: str = "write") -> NavlabError | None:
+def plain_os_error(exc: BaseException, folder=None, action: str | None = None
+                   ) -> NavlabError | None:
     """The one-line user error for an error of the operating system that is the machine's
     answer, not a bug: a full disk, a quota, a folder that may not be written; None for others.
 
@@ -191,8 +192,8 @@ def plain_os_error(exc: BaseException, folder=None, action: str = "write") -> Na
         The error (an ``OSError``; anything else gives None).
     folder : str or os.PathLike, optional
         The folder being written (default: the folder of the error's file).
-    action : str
-        What was attempted (``'write data/'``).
+    action : str, optional
+        What was attempted (``'write data/'``; default: write the error's file).
 
     Returns
     -------
@@ -205,9 +206,16 @@ def plain_os_error(exc: BaseException, folder=None, action: str = "write") -> Na
     where = Path(os.fsdecode(folder)) if folder is not None else \
         (Path(os.fsdecode(name)).parent if name else None)
     shown = where if where is not None else "the working directory"
+    if action is None:
+        action = f"write {Path(os.fsdecode(name)).name}" if name else "write"
     short = _SHORT_WRITE.search(str(exc)) if exc.errno is None else None
     if exc.errno in ROOM_ERRNOS or short:
-        reason = ROOM_ERRNOS.get(exc.errno, "the disk took only part of a write")
+        reason = ROOM_ERRNOS.get(exc.errno, "the disk took only part of a write (a full "
+                                 "disk, a quota or a file-size limit)")
+        if exc.errno == errno.EFBIG:
+            return NoRoomError(f"cannot {action}: {reason} ({shown}: a file-size limit, ulimit "
+                               "-f, or the file system's largest file); nothing was replaced: "
+                               "the old results are as they were")
         free = ""
         with contextlib.suppress(OSError):
             free = f", {format_bytes(free_bytes(where if where is not None else '.'))} free now"
@@ -222,14 +230,14 @@ def plain_os_error(exc: BaseException, folder=None, action: str = "write") -> Na
 
 
 @contextlib.contextmanager
-def plain_os_errors(folder=None, action: str = "write"):
+def plain_os_errors(folder=None, action: str | None = None):
     """Turn the machine's refusals inside the block into :func:`plain_os_error`'s user errors.
 
     Parameters
     ----------
     folder : str or os.PathLike, optional
         The folder being written.
-    action : str
+    action : str, optional
         What is attempted (for the message).
 
     Yields

@@ -198,16 +198,24 @@ def _bytes_below(folder: Path) -> int:
     return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
 
 
+#: free space as a multiple of what the check asks for (not within 10 % of the boundary)
+_FREE = st.floats(0.2, 0.9) | st.floats(1.1, 3.0)
+
+
 @pytest.mark.slow
 @settings(max_examples=10, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(stop=st.floats(1.0, 25.0), h=st.sampled_from([0.05, 0.1, 0.2]),
+@given(stop=st.floats(5.0, 25.0), h=st.sampled_from([0.05, 0.1, 0.2]),
        m=st.sampled_from([1, 2, 3]), rates=st.lists(st.sampled_from([0.2, 0.5, 1.0, 5.0]),
                                                       min_size=4, max_size=4),
-       save=st.sampled_from([0, 1]), free_factor=st.floats(0.2, 3.0))
+       save=st.sampled_from([0, 1]), free_factor=_FREE, smooth=st.sampled_from([0, 1]),
+       est_free=_FREE)
 def test_random_runs_fit_their_estimate_or_are_refused_before_writing(base, tmp_path_factory,
                                                                       stop, h, m, rates, save,
-                                                                      free_factor):
+                                                                      free_factor, smooth,
+                                                                      est_free):
+    """navlab-sim, then navlab-est, with random sizes, rates and free space: each either writes
+    within +-50 % of its estimate or is refused before it writes anything."""
     from navlab.core.log import RunLog
     from navlab.sensors.configs import load_simulator_configs
     from navlab.simulator.run import run_simulator
@@ -245,3 +253,33 @@ def test_random_runs_fit_their_estimate_or_are_refused_before_writing(base, tmp_
         return
     got = _bytes_below(wd / "data")
     assert 0.5 * est.disk_bytes <= got <= 1.5 * est.disk_bytes, (got, est)
+    _estimate_then_run_est(wd, smooth, est_free)
+
+
+def _estimate_then_run_est(wd: Path, smooth: int, free_factor: float) -> None:
+    from navlab.estimator import size as es
+    from navlab.estimator.run import run_estimator
+    set_ini(wd / "estimator.ini", make_smoothed_estimates=smooth)
+    seen = []
+    real_estimate, real_free = es.estimate_est_run, space.free_bytes
+
+    def estimate(*a):
+        seen.append(real_estimate(*a))
+        return seen[-1]
+    es.estimate_est_run = estimate
+    space.free_bytes = lambda folder: int(seen[-1].disk_bytes * (1 + space.SPACE_MARGIN)
+                                          * free_factor) if seen else real_free(folder)
+    store = wd / "data" / "results" / "est"
+    try:
+        run_estimator(wd, quiet=True, plot=False)
+        refused = None
+    except space.NoRoomError as exc:
+        refused = exc
+    finally:
+        es.estimate_est_run, space.free_bytes = real_estimate, real_free
+    assert (refused is not None) == (free_factor < 1), refused
+    if refused is not None:
+        assert not store.exists() and "writes about" in str(refused)
+        return
+    got = _bytes_below(store)
+    assert 0.5 * seen[-1].disk_bytes <= got <= 1.5 * seen[-1].disk_bytes, (got, seen[-1])

@@ -26,6 +26,7 @@ from navlab.core.staging import checkpoint, recover, replace_folder
 from navlab.core.workdir import data_dir, find_file_ci, results_dir
 from navlab.estimator import naveq
 from navlab.estimator.covariance import make_and_save_cov_matrix
+from navlab.estimator.size import check_est_run
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
 from navlab.estimator.outputs import (bias_vars, cov_block_vars, innovation_vars, models_meta,
@@ -142,6 +143,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                  intervals=inp.intervals, continuous=inp.continuous,
                                  keep_history=bool(cfg.make_smoothed_estimates),
                                  memmap_limit_bytes=float(cfg.max_memory_MB) * 1e6)
+            check_est_run(workdir, inp, opts, cfg, log)       # refused before any work
             nav0 = inp.nav0()
             if cfg.yaw_search_hypotheses > 1:
                 from navlab.estimator.alignment import search_initial_yaw, search_text

@@ -100,6 +100,16 @@ def test_data_files_changed_without_a_simulation_are_named(wd, capsys):
                          "use it anyway")
 
 
+def test_deleted_data_files_do_not_make_the_store_stale(wd, capsys):
+    """navlab-batch keeps a run's stores but deletes its text files: plotting it still works."""
+    for name in ("true_position.txt", "sav_delta_v_acc_m.txt"):
+        (wd / "data" / name).unlink()
+    assert lineage.compare(lineage.store_lineage(wd), lineage.data_lineage(wd), "x") is None
+    (wd / "data" / "extra_tv.txt").write_text("0\n")        # a new file: other data
+    assert "files changed since: extra_tv.txt" in lineage.compare(
+        lineage.store_lineage(wd), lineage.data_lineage(wd), "x")
+
+
 def test_copied_workdir_keeps_its_lineage(wd, tmp_path, capsys):
     """File times are not part of the fingerprint: cp -r (new times) still belongs."""
     dst = tmp_path / "copy"

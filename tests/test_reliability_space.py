@@ -79,6 +79,7 @@ def test_numpy_short_write_is_a_full_disk():
     assert space.plain_os_error(OSError(errno.EIO, "I/O error")) is None    # a real fault
 
 
+@pytest.mark.slow
 def test_kernel_file_size_limit_in_a_subprocess(wd):
     """RLIMIT_FSIZE: the kernel itself refuses the write (EFBIG) part way through data/."""
     before = snapshot(wd)

@@ -18,6 +18,8 @@ saved figures records the *lineage* of its inputs: a small JSON object (:func:`d
 File times are not part of it: a copied working directory (``cp -r``) keeps its lineage.  A file
 rewritten with the same size and the same bytes at the sampled places is not noticed above
 FULL_HASH_BYTES (a new simulation or preprocessing changes the first bytes of every file).
+Files deleted from ``data/`` since (navlab-batch keeps only the stores of a run) do not make a
+store stale; a file new or changed does.
 
 :func:`check_lineage` compares a store's record with what ``data/`` holds now and raises
 :class:`StaleResultsError` (one line, exit 2 on the command line) when they differ, unless
@@ -125,7 +127,9 @@ def store_lineage(workdir, store: str = "est") -> dict | None:
 
 def compare(recorded: dict, now: dict, what: str) -> str | None:
     """Why ``recorded`` (a lineage record of ``what``) does not belong to ``now``; None when it
-    does.
+    does: the same simulation run (or no run id on one side) and no file of ``now`` new or
+    different (files deleted since, e.g. the text files navlab-batch does not keep, are no
+    contradiction).
 
     Parameters
     ----------
@@ -145,7 +149,9 @@ def compare(recorded: dict, now: dict, what: str) -> str | None:
     if recorded.get("data_hash") == now.get("data_hash"):
         return None
     old, new = recorded.get("files") or {}, now.get("files") or {}
-    changed = sorted(n for n in set(old) | set(new) if old.get(n) != new.get(n))
+    changed = sorted(n for n in new if old.get(n) != new[n])
+    if not changed:                  # files deleted since (navlab-batch keeps only the stores)
+        return None
     names = ", ".join(changed[:4]) + (" ..." if len(changed) > 4 else "")
     src = f"simulation run {r_id}" if r_id else "other data"
     held = f"data/ now holds run {n_id}, " if n_id else ""

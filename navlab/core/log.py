@@ -5,6 +5,10 @@ with its did-you-mean, a key given twice, a data-file repair, ...) is printed an
 :meth:`RunLog.warning`, once per message; a run that fails writes its one-line error into the log
 too.  Outside a log (navlab-export, navlab-cov, ...) the command line prints warnings with the same
 :func:`format_warning`.
+
+Each line is appended with one ``write`` on an ``O_APPEND`` descriptor under an exclusive
+``flock``, so two runs logging into the same file at once interleave whole lines, never the bytes
+of their lines (docs/guarantees.md).
 """
 
 from __future__ import annotations

@@ -23,6 +23,10 @@ a missing folder is put back from its complete staged copy (or else the old one)
 outside the folder are moved to their places, and left-over temporaries are deleted.  One writer
 per folder at a time: the folder's parent is locked (``flock``) while a writer runs.
 
+A full disk, a quota or a folder that may not be written (``ENOSPC``, ``EDQUOT``, ``EACCES``,
+``EPERM``, ``EROFS``, ...) anywhere in :func:`replace_folder`'s block becomes one user error naming
+the folder (:func:`navlab.core.space.plain_os_error`), after the staging folder is deleted.
+
 For tests, :func:`checkpoint` marks every file operation; the environment variable
 ``NAVLAB_FAULT_INJECT`` (``kill:N`` or ``sigint:N``) sends that signal to the process at the N-th,
 and ``NAVLAB_FAULT_LOG=path`` appends one line per operation to ``path``.

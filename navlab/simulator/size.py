@@ -35,8 +35,9 @@ STORE_NUMBERS_EPOCH, STORE_NUMBERS_STEP, STORE_NUMBERS_IMU = 35, 7, 13
 IMU_TEXT_NUMBERS = 7
 #: Everything else a run writes: index.json, the marker, sim_ini_used/, constants [bytes].
 FIXED_BYTES = 60e3
-#: Memory per aiding measurement while the run holds it (truth rows, errors, output) [bytes].
-MEMORY_PER_MEASUREMENT = 700.0
+#: Memory per aiding measurement while the run holds it (truth rows, errors, output) [bytes]
+#: (measured 316 bytes when the sensors share their steps: 800 000 measurements, +253 MB).
+MEMORY_PER_MEASUREMENT = 500.0
 #: Memory of the process before the run's histories (Python, numpy, numba) [bytes].
 BASE_MEMORY = 250e6
 #: Seconds per step (trajectory and IMU), written bytes per second and the start (imports,

@@ -74,6 +74,8 @@ def make_synthetic_est_store(workdir: str | Path, duration: float = 600.0, rate_
         V[f"sav_std_yaw_{src}"] = s * np.radians(0.1) * grow
         V[f"sav_std_v_EB_B_{src}"] = s * np.column_stack([0.01 * grow, 0.02 * grow, 0.005 * grow])
         V[f"sav_std_dv_L_{src}"] = s * np.column_stack([0.015 * grow, 0.012 * grow, 0.005 * grow])
-    save_results(workdir, V, meta={"synthetic": True, "e2": WGS84_E2}, store="est")
+    from navlab.core.lineage import LINEAGE_KEY, data_lineage
     write_start_time(data_dir(workdir), start_time)
+    save_results(workdir, V, meta={"synthetic": True, "e2": WGS84_E2,
+                                   LINEAGE_KEY: data_lineage(workdir)}, store="est")
     return V

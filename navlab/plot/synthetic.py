@@ -212,7 +212,8 @@ def make_synthetic_workdir(path, kind: str = "sim+est", *, duration: float = 300
             est[f"{sensor}_innov_tv"] = ta
             est[f"sav_innov_{sensor}"] = rng.normal(0, s, (na, dim))
             est[f"sav_innov_std_{sensor}"] = np.full((na, dim), s)
-    meta = {"summary": {"naveq_only": kind == "naveq_only"}}
+    from navlab.core.lineage import LINEAGE_KEY, data_lineage
+    meta = {"summary": {"naveq_only": kind == "naveq_only"}, LINEAGE_KEY: data_lineage(workdir)}
     if kind != "naveq_only":
         meta["models"] = estimator_models()
     results.save_results(workdir, est, meta=meta, store="est")

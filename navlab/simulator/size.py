@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from navlab.core.space import check_room, format_bytes, format_seconds
 from navlab.sensors import registry
@@ -183,7 +184,9 @@ def check_run(workdir, cfgs, n: int, imu_m: int | None, log, keep: bool = False)
                           "shorter, or raise max_sim_steps (simulator.ini) if you mean it",
                           file=file, key="sim_stoptime")
     est = estimate_run(workdir, cfgs, n, imu_m, keep)
-    check_room(data_dir(workdir).parent, est.disk_bytes, what=f"this simulation ({n} steps)",
+    import os
+    where = Path(os.path.realpath(data_dir(workdir))).parent     # data/ may be a symlink
+    check_room(where, est.disk_bytes, what=f"this simulation ({n} steps)",
                file=file, key="sim_stoptime", memory_bytes=est.memory_bytes,
                advice=" (sim_stoptime, h, the sensors' h_<sensor>)")
     if est.disk_bytes > ANNOUNCE_BYTES or est.seconds > ANNOUNCE_SECONDS:

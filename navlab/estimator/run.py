@@ -21,11 +21,13 @@ import numpy as np
 from navlab.core import datafiles
 from navlab.core.log import RunLog
 from navlab.core.results import export_store_text, write_store
+from navlab.core.lineage import LINEAGE_KEY, data_lineage
 from navlab.core.staging import checkpoint, recover, replace_folder
 from navlab.core.workdir import data_dir, find_file_ci, results_dir
 from navlab.estimator import naveq
 from navlab.estimator.consistency import check_run
 from navlab.estimator.covariance import make_and_save_cov_matrix
+from navlab.estimator.size import check_est_run
 from navlab.estimator.inputs import EstimatorInputs, initial_covariance, read_inputs
 from navlab.estimator.kalman import FilterOptions, FilterResult, run_filter
 from navlab.estimator.outputs import (bias_vars, cov_block_vars, innovation_vars, models_meta,
@@ -109,6 +111,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
     t_wall = time.perf_counter()
     recover(data_dir(workdir))              # finish what a killed navlab-sim left (staging)
     with RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
+        lineage = data_lineage(workdir)     # what data/ holds as it is read (core/lineage.py)
         inp = read_inputs(workdir)
         cfg = inp.cfg
         for s, files in inp.files.items():
@@ -141,6 +144,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                  intervals=inp.intervals, continuous=inp.continuous,
                                  keep_history=bool(cfg.make_smoothed_estimates),
                                  memmap_limit_bytes=float(cfg.max_memory_MB) * 1e6)
+            check_est_run(workdir, inp, opts, cfg, log)       # refused before any work
             nav0 = inp.nav0()
             if cfg.yaw_search_hypotheses > 1:
                 from navlab.estimator.alignment import search_initial_yaw, search_text
@@ -219,7 +223,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
                                 "quality file)")
         summary["wall_time_s"] = time.perf_counter() - t_wall
         summary["warnings"] = log.warnings
-        meta = {"summary": summary}
+        meta = {"summary": summary, LINEAGE_KEY: lineage}
         if not cfg.naveq_only:
             meta["models"] = models_meta(inp, fr, V, U)
             meta["consistency"] = consistency

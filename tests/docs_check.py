@@ -203,6 +203,10 @@ def _check_command(no: int, segment: str, name: str) -> list[str]:
     out = []
     for m in _COMMAND_RE.finditer(segment):
         cmd = m.group(1)
+        if cmd == "navlab-xxx":                     # "any command", as in an error format
+            continue
+        if segment[m.end():m.end() + 1] in (",", ":", ")", ";"):
+            continue                                # the name in prose or a message, no options
         if cmd not in scripts:
             out.append(f"command {cmd} does not exist (pyproject.toml [project.scripts])")
             continue

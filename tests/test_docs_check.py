@@ -45,6 +45,11 @@ def test_a_subcommand_option_is_known():
     assert _messages("```\nnavlab-batch plot study.ini --save figures\n```") == []
 
 
+def test_a_command_named_in_a_message_is_not_checked_for_options():
+    assert _messages("```\ndata/ now holds run Y: run navlab-est, or pass --stale\n```") == []
+    assert _messages("`navlab-xxx: error: ...`") == []
+
+
 def test_a_command_that_does_not_exist_fails():
     assert _messages("Run `navlab-frobnicate -C run`.") == [
         "command navlab-frobnicate does not exist (pyproject.toml [project.scripts])"]

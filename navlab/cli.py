@@ -252,15 +252,23 @@ def main_init(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--write", action="store_true",
                    help="put the values into estimator.ini (keeps estimator.ini.bak)")
     p.add_argument("--gyrocompass-max-std", type=float, default=10.0, metavar="DEG",
-                   help="at rest, take no gyrocompass heading when its expected std is larger "
-                        "(default 10 deg)")
+                   help="take no IMU heading (gyrocompass / alignment) when its expected std is "
+                        "larger (default 10 deg)")
+    p.add_argument("--align-method", choices=("inertial", "body"), default="inertial",
+                   help="heading from the IMU: 'inertial' (inertial-frame coarse alignment, "
+                        "static or swaying base; default) or 'body' (body-frame averaging, "
+                        "static only)")
+    p.add_argument("--align-window", type=float, metavar="S",
+                   help="longest alignment interval from t, s (default: a static interval to "
+                        "its end, a swaying one 600 s)")
     args = p.parse_args(argv)
 
     def action():
         wd = _workdir(args)
         get = _load("navlab.estimator.init", "get_sensor_values_for_init")
         text = get(wd, t=args.time, write=args.write,
-                   max_gyrocompass_std_deg=args.gyrocompass_max_std)
+                   max_gyrocompass_std_deg=args.gyrocompass_max_std,
+                   align_method=args.align_method, align_window_s=args.align_window)
         if not args.quiet:
             print(text)
     return _run(p.prog, args, action)

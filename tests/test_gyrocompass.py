@@ -56,12 +56,12 @@ def _make(tmp_path, *, gyro_bias, pd_mn_gyro, acc_bias, pd_mn_acc, T_gyro="inf",
     return wd
 
 
-def _run(wd, seed, yaw_deg):
+def _run(wd, seed, yaw_deg, **kw):
     from navlab.simulator.run import run_simulator
     set_keys(wd / "simulator.ini", random_seed=seed, yaw_deg=yaw_deg)
     set_keys(wd / "estimator.ini", yaw_deg=0)
     run_simulator(wd, quiet=True, plot=False)
-    return sensor_values_for_init(wd)
+    return sensor_values_for_init(wd, **kw)
 
 
 def test_markov_mean_factor_against_quadrature():
@@ -75,16 +75,22 @@ def test_markov_mean_factor_against_quadrature():
 
 def test_navigation_grade_heading_within_its_predicted_std(tmp_path):
     wd = _make(tmp_path, **NAV)
-    ratios, stds = [], []
+    ratios, stds, ratios_i, stds_i = [], [], [], []
     for seed in range(1, 31):
         yaw_true = (37.0 + 47.0 * seed) % 360.0 - 180.0
-        vals, notes, _ = _run(wd, seed, yaw_true)
-        assert "gyrocompass over" in notes["yaw_deg"], notes
-        err = math.remainder(math.radians(vals["yaw_deg"] - yaw_true), 2 * math.pi)
-        std = float(notes["yaw_deg"].split("expected std ")[1].split()[0])
-        ratios.append(math.degrees(err) / std)
-        stds.append(std)
-    ratios = np.array(ratios)
+        vals, notes, _ = _run(wd, seed, yaw_true, align_method="body")
+        assert "gyrocompass (body-frame averaging) over" in notes["yaw_deg"], notes
+        for m, r, s in ((vals, ratios, stds), (sensor_values_for_init(wd)[:2], ratios_i,
+                                                stds_i)):
+            v, n = m if isinstance(m, tuple) else (vals, notes)
+            err = math.remainder(math.radians(v["yaw_deg"] - yaw_true), 2 * math.pi)
+            std = float(n["yaw_deg"].split("expected std ")[1].split()[0])
+            r.append(math.degrees(err) / std)
+            s.append(std)
+        print(stds[-1], stds_i[-1], ratios[-1], ratios_i[-1], notes["_comments"])
+    ratios, ratios_i = np.array(ratios), np.array(ratios_i)
+    print("inertial: error/std RMS", math.sqrt(np.mean(ratios_i ** 2)), "max",
+          np.abs(ratios_i).max(), "std", np.mean(stds_i))
     # the predicted std: 0.01 deg/h over 7.52 deg/h (omega_ie cos 60) = 0.076 deg, noise 0.052
     # deg over 300 s, accelerometer 0.005 deg: 0.093 deg
     assert np.allclose(stds, 0.093, atol=0.002)

@@ -49,7 +49,7 @@ from navlab.core.kernels import normal_gravity_jit
 from navlab.core.rotation import zyx2R
 from navlab.sensors import registry
 
-__all__ = ["GyrocompassResult", "MAX_STD_DEG", "markov_mean_factor", "expected_yaw_std",
+__all__ = ["GyrocompassResult", "ImuErrorModel", "BODY_METHOD", "MAX_STD_DEG", "markov_mean_factor", "expected_yaw_std",
            "static_interval", "gyrocompass"]
 
 MAX_STD_DEG = 10.0         # deg: no gyrocompass heading when its expected std is larger
@@ -60,13 +60,44 @@ STILL_W = 0.01             # rad/s: block mean rate within this of the first blo
 _DEG = math.pi / 180.0
 
 
+BODY_METHOD = "gyrocompass (body-frame averaging)"
+
+
+@dataclass(frozen=True)
+class ImuErrorModel:
+    """IMU error model (SI, per body axis, (3,) arrays): white noise ``gyro_white`` [rad/sqrt(s)],
+    ``acc_white`` [m/s^1.5]; first-order Markov bias std ``gyro_bias`` [rad/s], ``acc_bias``
+    [m/s^2] with time constants ``gyro_T``, ``acc_T`` [s] (inf: random constant)."""
+    gyro_white: np.ndarray
+    gyro_bias: np.ndarray
+    gyro_T: np.ndarray
+    acc_white: np.ndarray
+    acc_bias: np.ndarray
+    acc_T: np.ndarray
+
+    @classmethod
+    def from_config(cls, cfg) -> "ImuErrorModel":
+        """The model of estimator.ini ``cfg`` (EstimatorConfig): the IMU's bias blocks."""
+        if isinstance(cfg, cls):
+            return cfg
+        imu = registry.imu()
+        out = []
+        for bias in (imu.gyro, imu.acc):
+            out.append(np.array([float(getattr(cfg, k)) for k in bias.white_keys]))
+            out.extend(bias.std_T(cfg))
+        return cls(*out)
+
+
 @dataclass
 class GyrocompassResult:
-    """Heading from the Earth rate over [t0, t1] [s] (``source``: where the interval came from).
+    """Heading over [t0, t1] [s] (``source``: where the interval came from), at t0.
 
     yaw [rad] relative to north (the value also when refused), std [rad] expected, roll, pitch
-    [rad] (levelling), lat [rad] used, accepted (std <= max_std), max_std [rad], parts
-    {name: std [rad]} of the contributions (gyro noise, gyro bias, accelerometer)."""
+    [rad] (levelling), lat [rad] used, accepted (std <= max_std and no other refusal), max_std
+    [rad], parts {name: std [rad]} of the contributions (gyro noise, gyro bias, accelerometer;
+    residual motion for the inertial-frame method), method (its name in the output lines),
+    formula (how std was found), notes (extra output lines), reason (why refused, when not
+    the std), roll_std, pitch_std [rad] (inertial-frame method; nan: not estimated)."""
     t0: float
     t1: float
     source: str
@@ -78,27 +109,38 @@ class GyrocompassResult:
     accepted: bool
     max_std: float
     parts: dict = field(default_factory=dict)
+    method: str = BODY_METHOD
+    formula: str = ("sqrt(sigma_w_E^2 / (omega_ie cos lat)^2 + (sigma_f_E tan lat / g)^2) from "
+                    "estimator.ini's gyro/accelerometer noise and bias models over T "
+                    "(Titterton & Weston 2004 ch. 10)")
+    notes: list = field(default_factory=list)
+    reason: str = ""
+    roll_std: float = math.nan
+    pitch_std: float = math.nan
 
     def lines(self) -> list[str]:
-        """Comment lines for navlab-init's output (formula, figures, verdict)."""
+        """Comment lines for navlab-init's output (method, formula, figures, verdict)."""
         T = self.t1 - self.t0
         parts = ", ".join(f"{k} {v / _DEG:.3g} deg" for k, v in self.parts.items())
         std = (f"{self.std / _DEG:.3g} deg" if self.std < math.pi else
                f"beyond 180 deg (first order {self.std / _DEG:.3g} deg: the gyro errors exceed "
                f"the horizontal Earth rate, {OMEGA_IE * math.cos(self.lat) / _DEG * 3600:.3g} "
                "deg/h here)")
-        head = (f"gyrocompass over {self.t0:.6g}..{self.t1:.6g} s ({T:.4g} s, {self.source}) at "
-                f"latitude {math.degrees(self.lat):.4g} deg: expected heading std "
-                f"{std} = sqrt(sigma_w_E^2 / (omega_ie cos lat)^2 + "
-                f"(sigma_f_E tan lat / g)^2) from estimator.ini's gyro/accelerometer noise "
-                f"and bias models over T (Titterton & Weston 2004 ch. 10); parts: {parts}")
+        head = (f"{self.method} over {self.t0:.6g}..{self.t1:.6g} s ({T:.4g} s, {self.source}) "
+                f"at latitude {math.degrees(self.lat):.4g} deg: expected heading std "
+                f"{std} = {self.formula}; parts: {parts}")
+        out = [head] + list(self.notes)
         if self.accepted:
-            return [head, f"gyrocompass heading {math.degrees(self.yaw):.4f} deg; put "
-                    f"cov_matrix.ini std_e_LB_L_z_deg >= {self.std / _DEG:.3g}"]
-        return [head, f"the gyros are NOT good enough for gyrocompassing (expected heading std "
-                f"{min(self.std / _DEG, 180.0):.3g} deg > {self.max_std / _DEG:g} deg): no "
-                "gyrocompass heading; use the GNSS course (navlab-preproc's "
-                "data/initial_yaw.txt) or a compass"]
+            return out + [f"{self.method}: heading {math.degrees(self.yaw):.4f} deg at "
+                          f"t = {self.t0:.6g} s; put cov_matrix.ini std_e_LB_L_z_deg >= "
+                          f"{self.std / _DEG:.3g}"]
+        if self.reason:
+            return out + [f"{self.method} refused: {self.reason}; no heading from the IMU; use "
+                          "the GNSS course (navlab-preproc's data/initial_yaw.txt) or a compass"]
+        return out + [f"the gyros are NOT good enough for gyrocompassing (expected heading std "
+                      f"{min(self.std / _DEG, 180.0):.3g} deg > {self.max_std / _DEG:g} deg): "
+                      "no gyrocompass heading; use the GNSS course (navlab-preproc's "
+                      "data/initial_yaw.txt) or a compass"]
 
 
 def markov_mean_factor(T: float, Tc: float) -> float:
@@ -112,27 +154,27 @@ def markov_mean_factor(T: float, Tc: float) -> float:
     return 2.0 * (x - 1.0 + math.exp(-x)) / (x * x)
 
 
-def _mean_error_var(cfg, bias, T: float) -> np.ndarray:
-    """(3,) variance of the error of a mean over T [s] per body axis: white + Markov bias, from
-    the estimator.ini model of the IMU part whose bias block is ``bias`` (navlab.sensors.imu)."""
-    pd = np.array([float(getattr(cfg, k)) for k in bias.white_keys])
-    s, Tc = bias.std_T(cfg)
-    return pd ** 2 / T + s ** 2 * np.array([markov_mean_factor(T, t) for t in Tc])
+def _mean_error_var(white, std, Tc, T: float) -> np.ndarray:
+    """(3,) variance of the error of a mean over T [s] per body axis: white noise intensity
+    ``white`` (3,) + Markov bias of std ``std`` (3,) and time constant ``Tc`` (3,) [s]."""
+    return np.asarray(white) ** 2 / T + np.asarray(std) ** 2 * np.array(
+        [markov_mean_factor(T, t) for t in Tc])
 
 
 def expected_yaw_std(cfg, lat: float, T: float, yaw: float,
                      z: float = 0.0) -> tuple[float, dict]:
     """(std [rad], parts {name: std [rad]}) of the gyrocompass heading over T [s] at latitude
-    ``lat`` [rad] for heading ``yaw`` [rad] (module docstring; cfg: EstimatorConfig)."""
+    ``lat`` [rad] for heading ``yaw`` [rad] (module docstring; cfg: EstimatorConfig or
+    :class:`ImuErrorModel`)."""
+    m = ImuErrorModel.from_config(cfg)
     e2 = np.array([math.sin(yaw) ** 2, math.cos(yaw) ** 2])
     w_h = OMEGA_IE * math.cos(lat)
     g = normal_gravity_jit(math.sin(lat) ** 2, z)
-    imu = registry.imu()
-    pd_g = np.array([float(getattr(cfg, k)) for k in imu.gyro.white_keys])[:2] ** 2 / T
-    var_g = _mean_error_var(cfg, imu.gyro, T)[:2]
-    var_a = _mean_error_var(cfg, imu.acc, T)[:2]
+    pd_g = np.asarray(m.gyro_white)[:2] ** 2 / T
+    var_g = _mean_error_var(m.gyro_white, m.gyro_bias, m.gyro_T, T)[:2]
+    var_a = _mean_error_var(m.acc_white, m.acc_bias, m.acc_T, T)[:2]
     parts = {"gyro noise": math.sqrt(float(e2 @ pd_g)) / w_h,
-             "gyro bias": math.sqrt(float(e2 @ (var_g - pd_g))) / w_h,
+             "gyro bias": math.sqrt(max(float(e2 @ (var_g - pd_g)), 0.0)) / w_h,
              "accelerometer": math.sqrt(float(e2 @ var_a)) * abs(math.tan(lat)) / g}
     return math.sqrt(sum(v * v for v in parts.values())), parts
 
@@ -180,9 +222,32 @@ def static_interval(tv, dtheta, dv, t: float, zupt=None) -> tuple[float, float, 
 
 def gyrocompass(cfg, tv, dtheta, dv, t0: float, t1: float, lat: float, source: str = "",
                 z: float = 0.0, max_std_deg: float = MAX_STD_DEG) -> GyrocompassResult:
-    """Gyrocompass over [t0, t1] [s] from the IMU increments tv (N,), dtheta, dv (N, 3) [rad,
-    m/s, B] at latitude ``lat`` [rad] (module docstring); cfg: EstimatorConfig (noise and bias
-    models for the expected std)."""
+    """Gyrocompass by body-frame averaging over [t0, t1] [s] (right only when the body does not
+    rotate: :mod:`navlab.estimator.coarse_align` for a swaying base).
+
+    Parameters
+    ----------
+    cfg : EstimatorConfig or ImuErrorModel
+        Noise and bias models for the expected std.
+    tv : (N,) array_like
+        IMU time vector [s].
+    dtheta, dv : (N, 3) array_like
+        Gyro [rad] and accelerometer [m/s] increments in B.
+    t0, t1 : float
+        Averaging interval [s].
+    lat : float
+        Latitude [rad].
+    source : str
+        Where the interval came from (for the output lines).
+    z : float
+        Depth [m] (gravity).
+    max_std_deg : float
+        Refused above this expected heading std [deg].
+
+    Returns
+    -------
+    GyrocompassResult
+    """
     w, f, T = _means(np.asarray(tv, float), dtheta, dv, t0, t1)
     roll = math.atan2(-f[1], -f[2])
     pitch = math.atan2(f[0], math.hypot(f[1], f[2]))

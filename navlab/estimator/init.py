@@ -31,8 +31,9 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core import datafiles
-from navlab.core.errors import DataFileError
+from navlab.core.errors import DataFileError, NavlabError, num
 from navlab.core.ini import decode_ini_bytes
+from navlab.estimator import coarse_align as CA
 from navlab.estimator import gyrocompass as GC
 from navlab.estimator import naveq
 from navlab.core.kernels import normal_gravity_jit
@@ -43,6 +44,7 @@ STATIONARY_WINDOW_S = 1.5
 STATIONARY_TOL = 0.05      # m/s^2
 STILL_BLOCK_S = 0.1        # s: block length of the means in the stillness test
 YAW_FILE = datafiles.INITIAL_YAW_FILE
+ALIGN_METHODS = ("inertial", "body")
 
 
 def _fmt(key, value, unit, note):
@@ -50,10 +52,19 @@ def _fmt(key, value, unit, note):
 
 
 def sensor_values_for_init(workdir, t=None,
-                           max_gyrocompass_std_deg: float = GC.MAX_STD_DEG
+                           max_gyrocompass_std_deg: float = GC.MAX_STD_DEG,
+                           align_method: str = "inertial", align_window_s: float | None = None
                            ) -> tuple[dict, dict, float]:
     """(values {key: value in ini units}, notes {key: text}, t) at time t (module docstring);
-    ``notes["_comments"]``: extra lines (gyrocompass figures and verdict)."""
+    ``notes["_comments"]``: extra lines (alignment figures and verdict).  align_method:
+    "inertial" (:mod:`navlab.estimator.coarse_align`, default) or "body" (today's body-frame
+    averaging, static intervals only); align_window_s: longest alignment interval [s] (None: a
+    static interval to its end, a swaying one :data:`coarse_align.ALIGN_WINDOW_S`)."""
+    if align_method not in ALIGN_METHODS:
+        raise NavlabError(f"unknown alignment method {align_method!r}: "
+                          f"{' or '.join(ALIGN_METHODS)}")
+    if align_window_s is not None and not align_window_s > 0:
+        raise NavlabError(f"the alignment window must be positive, not {num(align_window_s)} s")
     workdir = Path(workdir)
     cfg = configs.load_estimator_config(workdir)
     d = data_dir(workdir)
@@ -105,7 +116,8 @@ def sensor_values_for_init(workdir, t=None,
                 notes["roll_deg"] = notes["pitch_deg"] = (
                     f"from the mean specific force over {STATIONARY_WINDOW_S:g} s of IMU data "
                     "(near-stationary)")
-                _heading_at_rest(workdir, cfg, imu, t, vals, notes, max_gyrocompass_std_deg)
+            _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_gyrocompass_std_deg,
+                         align_method, align_window_s)
     if "yaw_deg" not in vals:
         _course_yaw(d, imu, t, vals, notes)
     att = [math.radians(vals.get(k, getattr(cfg, k))) for k in ("roll_deg", "pitch_deg",
@@ -119,27 +131,67 @@ def sensor_values_for_init(workdir, t=None,
     return vals, notes, t
 
 
-def _heading_at_rest(workdir, cfg, imu, t, vals, notes, max_std_deg) -> None:
-    """Gyrocompass (navlab.estimator.gyrocompass) when the IMU is at rest at t; its yaw
-    replaces none from a compass.  Comment lines go to notes["_comments"]."""
+def _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_std_deg, method,
+                 window_s) -> None:
+    """Heading (and, on a swaying base, roll and pitch) from the IMU at t: the inertial-frame
+    coarse alignment (or the body-frame gyrocompass, ``method = "body"``, at rest only) over the
+    static interval from t, else over the moored / parked interval from t; a compass yaw is not
+    replaced.  Comment lines go to notes["_comments"]."""
     zpath = find_file_ci(workdir, datafiles.ZUPT_FILE)
     zupt = datafiles.read_intervals(zpath) if zpath is not None else None
     dth = np.asarray(imu.values[registry.imu().gyro_stem])
     dvv = np.asarray(imu.values[registry.imu().acc_stem])
-    iv = GC.static_interval(imu.tv, dth, dvv, t, zupt)
-    if iv is None:
-        _comment(notes, f"no gyrocompass: the IMU is not at rest for {GC.MIN_STATIC_S:g} s "
-                 "from t")
-        return
+    iv = GC.static_interval(imu.tv, dth, dvv, t, zupt) if still else None
     lat = math.radians(vals.get("Latitude_deg", cfg.Latitude_deg))
-    r = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], iv[1], lat, iv[2],
-                       z=vals.get("z", cfg.z), max_std_deg=max_std_deg)
+    z = vals.get("z", cfg.z)
+    if method == "body":
+        if iv is None:
+            _comment(notes, f"no gyrocompass: the IMU is not at rest for {GC.MIN_STATIC_S:g} s "
+                     "from t")
+            return
+        r = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], _end(iv[1], t, window_s), lat, iv[2],
+                           z=z, max_std_deg=max_std_deg)
+    else:
+        min_s = GC.MIN_STATIC_S if iv is not None else CA.MIN_ALIGN_S
+        static = iv is not None
+        if not static:
+            iv = _moored_interval(imu.tv, t, zupt)
+        t1 = _end(iv[1], t, window_s, None if static else CA.ALIGN_WINDOW_S)
+        r = CA.inertial_align(cfg, imu.tv, dth, dvv, iv[0], t1, lat, iv[2], z=z,
+                              max_std_deg=max_std_deg, min_s=min_s)
+        if static:
+            rb = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], t1, lat, iv[2], z=z,
+                                max_std_deg=max_std_deg)
+            for line in rb.lines()[:1]:
+                _comment(notes, line)
+            r, why = CA.hausman_choice(rb, r)
+            _comment(notes, why)
     for line in r.lines():
         _comment(notes, line)
-    if r.accepted and "yaw_deg" not in vals:
+    if not r.accepted:
+        return
+    what = (f"{r.method} over {r.t1 - r.t0:.4g} s")
+    if r.method == CA.METHOD:
+        vals["roll_deg"], vals["pitch_deg"] = math.degrees(r.roll), math.degrees(r.pitch)
+        notes["roll_deg"] = notes["pitch_deg"] = f"{what}, at t"
+    if "yaw_deg" not in vals:
         vals["yaw_deg"] = math.degrees(r.yaw)
-        notes["yaw_deg"] = (f"gyrocompass over {r.t1 - r.t0:.4g} s, expected std "
-                            f"{math.degrees(r.std):.3g} deg")
+        notes["yaw_deg"] = f"{what}, expected std {math.degrees(r.std):.3g} deg"
+
+
+def _end(t1, t, window_s, default=None) -> float:
+    w = window_s if window_s is not None else default
+    return t1 if w is None else min(t1, t + w)
+
+
+def _moored_interval(tv, t, zupt) -> tuple[float, float, str]:
+    """The interval of a swaying base from t: the ZUPT interval holding t, else t to the end of
+    the IMU data (cut by the alignment where the vehicle turns or moves)."""
+    if zupt is not None:
+        for a, b in np.asarray(zupt, float).reshape(-1, 2):
+            if a - 1.0 <= t < b:
+                return max(a, t), b, "ZUPT_intervals.txt"
+    return t, float(tv[-1]), "moored / parked interval from t, IMU not still"
 
 
 def _course_yaw(d, imu, t, vals, notes) -> None:
@@ -176,12 +228,16 @@ UNITS = {"Latitude_deg": "deg", "Longitude_deg": "deg", "z": "m", "roll_deg": "d
 
 
 def get_sensor_values_for_init(workdir, t=None, write=False,
-                               max_gyrocompass_std_deg: float = GC.MAX_STD_DEG) -> str:
+                               max_gyrocompass_std_deg: float = GC.MAX_STD_DEG,
+                               align_method: str = "inertial",
+                               align_window_s: float | None = None) -> str:
     """Initial values at t (default: the estimation start time) in estimator.ini syntax.
 
     write: put them into estimator.ini (value texts only, a copy in estimator.ini.bak).
-    max_gyrocompass_std_deg: no gyrocompass heading when its expected std is larger [deg]."""
-    vals, notes, t = sensor_values_for_init(workdir, t, max_gyrocompass_std_deg)
+    max_gyrocompass_std_deg: no IMU heading when its expected std is larger [deg].
+    align_method, align_window_s: as :func:`sensor_values_for_init`."""
+    vals, notes, t = sensor_values_for_init(workdir, t, max_gyrocompass_std_deg, align_method,
+                                            align_window_s)
     lines = [f"% initial values at t = {t:.9g} s (navlab-init)"]
     lines += [f"% {c}" for c in notes.get("_comments", "").splitlines()]
     for key in UNITS:

@@ -19,6 +19,7 @@ import pytest
 from ini_helpers import set_keys
 from scipy import integrate
 
+from navlab.estimator import coarse_align as CA
 from navlab.estimator import gyrocompass as GC
 from navlab.estimator.init import get_sensor_values_for_init, sensor_values_for_init
 
@@ -73,31 +74,50 @@ def test_markov_mean_factor_against_quadrature():
     assert GC.markov_mean_factor(300.0, math.inf) == 1.0
 
 
+def _inertial(wd, lat_deg=60.0, z=10.0):
+    """The inertial-frame alignment over the whole run, from the working directory's files."""
+    from navlab.core.workdir import data_dir
+    from navlab.sensors import configs, files, registry
+    cfg = configs.load_estimator_config(wd)
+    imu = files.read_sensor(data_dir(wd), registry.imu().name)
+    return CA.inertial_align(cfg, imu.tv, imu.values[registry.imu().gyro_stem],
+                             imu.values[registry.imu().acc_stem], 0.0, float(imu.tv[-1]),
+                             math.radians(lat_deg), z=z)
+
+
 def test_navigation_grade_heading_within_its_predicted_std(tmp_path):
     wd = _make(tmp_path, **NAV)
-    ratios, stds, ratios_i, stds_i = [], [], [], []
+    ratios, stds, ratios_i, stds_i, chosen = [], [], [], [], []
     for seed in range(1, 31):
         yaw_true = (37.0 + 47.0 * seed) % 360.0 - 180.0
         vals, notes, _ = _run(wd, seed, yaw_true, align_method="body")
         assert "gyrocompass (body-frame averaging) over" in notes["yaw_deg"], notes
-        for m, r, s in ((vals, ratios, stds), (sensor_values_for_init(wd)[:2], ratios_i,
-                                                stds_i)):
-            v, n = m if isinstance(m, tuple) else (vals, notes)
-            err = math.remainder(math.radians(v["yaw_deg"] - yaw_true), 2 * math.pi)
-            std = float(n["yaw_deg"].split("expected std ")[1].split()[0])
-            r.append(math.degrees(err) / std)
-            s.append(std)
-        print(stds[-1], stds_i[-1], ratios[-1], ratios_i[-1], notes["_comments"])
+        err = math.remainder(math.radians(vals["yaw_deg"] - yaw_true), 2 * math.pi)
+        std = float(notes["yaw_deg"].split("expected std ")[1].split()[0])
+        ratios.append(math.degrees(err) / std)
+        stds.append(std)
+        r = _inertial(wd)
+        ratios_i.append(math.remainder(r.yaw - math.radians(yaw_true), 2 * math.pi) / r.std)
+        stds_i.append(math.degrees(r.std))
+        # the default (inertial-frame alignment, the Hausman choice on a static interval)
+        vals_d, notes_d, _ = sensor_values_for_init(wd)
+        assert "Hausman test" in notes_d["_comments"], notes_d
+        chosen.append("body-frame" in notes_d["yaw_deg"])
     ratios, ratios_i = np.array(ratios), np.array(ratios_i)
-    print("inertial: error/std RMS", math.sqrt(np.mean(ratios_i ** 2)), "max",
-          np.abs(ratios_i).max(), "std", np.mean(stds_i))
     # the predicted std: 0.01 deg/h over 7.52 deg/h (omega_ie cos 60) = 0.076 deg, noise 0.052
     # deg over 300 s, accelerometer 0.005 deg: 0.093 deg
     assert np.allclose(stds, 0.093, atol=0.002)
-    assert np.abs(ratios).max() < 3.5
-    assert 0.7 < math.sqrt(np.mean(ratios ** 2)) < 1.3
-    print("error/std RMS", math.sqrt(np.mean(ratios ** 2)), "max", np.abs(ratios).max())
-    text = get_sensor_values_for_init(wd)
+    for z in (ratios, ratios_i):
+        assert np.abs(z).max() < 3.5
+        assert 0.7 < math.sqrt(np.mean(z ** 2)) < 1.3
+    # the inertial-frame alignment does not assume rest: a little less precise at rest
+    assert 0.093 < np.mean(stds_i) < 0.11
+    # at rest the efficient body-frame average is kept (the test rejects ~0.3 % of seeds)
+    assert sum(chosen) >= 28
+    print("body: error/std RMS", math.sqrt(np.mean(ratios ** 2)), "max", np.abs(ratios).max(),
+          "inertial:", math.sqrt(np.mean(ratios_i ** 2)), np.abs(ratios_i).max(),
+          np.mean(stds_i))
+    text = get_sensor_values_for_init(wd, align_method="body")
     assert "expected heading std 0.09" in text and "omega_ie cos lat" in text
 
 

@@ -7,8 +7,9 @@ equator, a navigation-grade IMU (gyro 0.003 deg/h random constant, 0.001 deg/sqr
 accelerometer 25 ug, 10 ug/sqrt(Hz)) and a tactical one (1 deg/h, 0.1 deg/sqrt(h); 1 mg,
 100 ug/sqrt(Hz)), 30 seeds each: the heading error / claimed std has an RMS in 0.7-1.3 (for 30
 seeds the RMS of N(0, 1) has a std of 0.13) and every |error / std| < 3.5 (P = 4.7e-4 per
-seed); navigation grade within 0.1 deg (claimed std below 0.05 deg, RMS error below 0.06 deg).  Today's body-frame averaging on the same data is off
-by hundreds of its claimed std (so the check can fail).  Refusals: MEMS gyros, a short
+seed); navigation grade within 0.1 deg (claimed std below 0.05 deg, RMS error below
+0.06 deg).  Today's body-frame averaging on the same data is off by hundreds of its claimed std
+(so the check can fail).  Refusals: MEMS gyros, a short
 interval, a turning or moving vehicle; the interval is cut where the vehicle moves off.
 The frozen-Earth-frame integral against scipy quadrature of ``expm``, the Markov kernel against
 ``dblquad``; navlab-init on a swaying working directory.

@@ -55,7 +55,7 @@ exceeds the limit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg import cho_factor, cho_solve
@@ -404,7 +404,14 @@ def inertial_align(cfg, tv, dtheta, dv, t0: float, t1: float, lat: float, source
     if fit is None:
         res.reason = f"the vehicle turns or moves ({cut}): not a moored or parked vehicle"
         return res
-    res.t1 = float(t_start + tau[-1])
+    _fill(res, fit, float(t_start + tau[-1]), model, z, cut)
+    return res
+
+
+def _fill(res: GC.GyrocompassResult, fit: FitResult, t1: float, model, z: float,
+          cut) -> None:
+    """The result of an accepted fit over [res.t0, t1]: angles, stds, parts, notes, verdict."""
+    res.t1 = t1
     yaw, pitch, roll = (float(a) for a in R2zyx(fit.R_N0B0))
     Jd = _angles_jacobian(fit.R_N0B0)
     Pa = Jd @ fit.P[:3, :3] @ Jd.T
@@ -413,18 +420,17 @@ def inertial_align(cfg, tv, dtheta, dv, t0: float, t1: float, lat: float, source
     res.pitch_std, res.roll_std = math.sqrt(Pa[1, 1]), math.sqrt(Pa[2, 2])
     res.parts = {k: math.sqrt(max((Jd @ v[:3, :3] @ Jd.T)[0, 0], 0.0))
                  for k, v in fit.parts.items()}
-    grade, _ = GC.expected_yaw_std(model, lat, res.t1 - t0, yaw, z)
+    grade, _ = GC.expected_yaw_std(model, res.lat, t1 - res.t0, yaw, z)
     rms = math.sqrt(float(np.mean(np.sum(fit.resid ** 2, axis=1))))
-    res.notes = [f"{METHOD}: Wahba (SVD) then GLS over {tau.size} epochs in the frames frozen at "
-                 f"t0; roll {math.degrees(roll):.4f} deg, pitch {math.degrees(pitch):.4f} deg "
-                 f"(std {math.degrees(math.sqrt(Pa[2, 2])):.2g}, "
-                 f"{math.degrees(math.sqrt(Pa[1, 1])):.2g} deg) at t0; residual velocity rms "
+    res.notes = [f"{METHOD}: Wahba (SVD) then GLS over {fit.resid.shape[0]} epochs in the "
+                 f"frames frozen at t0; roll {math.degrees(roll):.4f} deg, pitch "
+                 f"{math.degrees(pitch):.4f} deg (std {math.degrees(res.roll_std):.2g}, "
+                 f"{math.degrees(res.pitch_std):.2g} deg) at t0; residual velocity rms "
                  f"{rms:.3g} m/s, offset {np.linalg.norm(fit.c):.3g} m/s"
                  + (f"; interval cut where the {cut}" if cut else "")]
-    res.accepted = grade <= max_std and res.std <= max_std
-    if grade > max_std:
+    res.accepted = grade <= res.max_std and res.std <= res.max_std
+    if grade > res.max_std:
         res.std = max(res.std, grade)
-    return res
 
 
 def hausman_choice(body: GC.GyrocompassResult, inertial: GC.GyrocompassResult,

@@ -49,7 +49,8 @@ from navlab.core.kernels import normal_gravity_jit
 from navlab.core.rotation import zyx2R
 from navlab.sensors import registry
 
-__all__ = ["GyrocompassResult", "ImuErrorModel", "BODY_METHOD", "MAX_STD_DEG", "markov_mean_factor", "expected_yaw_std",
+__all__ = ["GyrocompassResult", "ImuErrorModel", "BODY_METHOD", "MAX_STD_DEG",
+           "markov_mean_factor", "expected_yaw_std",
            "static_interval", "gyrocompass"]
 
 MAX_STD_DEG = 10.0         # deg: no gyrocompass heading when its expected std is larger
@@ -122,7 +123,8 @@ class GyrocompassResult:
         """Comment lines for navlab-init's output (method, formula, figures, verdict)."""
         T = self.t1 - self.t0
         parts = ", ".join(f"{k} {v / _DEG:.3g} deg" for k, v in self.parts.items())
-        std = (f"{self.std / _DEG:.3g} deg" if self.std < math.pi else
+        std = ("not estimated" if not math.isfinite(self.std) else
+               f"{self.std / _DEG:.3g} deg" if self.std < math.pi else
                f"beyond 180 deg (first order {self.std / _DEG:.3g} deg: the gyro errors exceed "
                f"the horizontal Earth rate, {OMEGA_IE * math.cos(self.lat) / _DEG * 3600:.3g} "
                "deg/h here)")

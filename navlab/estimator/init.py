@@ -4,21 +4,28 @@ At the estimation start time (or a given t) the measurements are interpolated li
 of posm, then normalised; depth; compass yaw unwrapped; DVL v_EB_B; the GNSS velocity velm in
 north-east-down, rotated into B with the initial attitude found below); outside a sensor's time
 span its nearest measurement is used and the line says so.  Roll and pitch come from the mean
-specific force over 1.5 s of IMU data from t when the vehicle is near-stationary
+specific force over 1.5 s of IMU data from t when the vehicle is near-stationary (on a swaying
+base, or when the Hausman test below finds sway, from the inertial-frame alignment)
 (``|mean f| - gamma`` below 0.05 m/s^2 and the std of the 0.1-s means of the force below
 0.05 m/s^2, so that engine vibration does not count as motion): then
 ``roll = atan2(-f_y, -f_z)``, ``pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))``; otherwise the
 estimator.ini values stay.
 
-Heading, when there is no compass: at rest (same test) the IMU gyrocompasses
-(navlab.estimator.gyrocompass: the static interval of ZUPT_intervals.txt holding t, or the static
-start detected from the IMU; levelling, then the horizontal Earth rate), and the expected heading
-std from estimator.ini's gyro and accelerometer models, the latitude and the averaging time is
-printed with the formula; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not
-good enough and no heading is taken from them.  Otherwise (moving, or refused) the yaw
-navlab-preproc suggested from the GNSS course (``data/initial_yaw.txt``) is used when it refers to
-t.  Printed in estimator.ini syntax; ``write=True`` changes only the value texts of those keys in
-estimator.ini (comments and layout survive), keeping a ``.bak``.
+Heading, when there is no compass, from the IMU (docs/estimator.md section 6): when the IMU is
+still at t and a static interval is found (the ZUPT_intervals.txt interval holding t, or the
+static start detected from the IMU), both the body-frame gyrocompass
+(navlab.estimator.gyrocompass) and the inertial-frame coarse alignment
+(navlab.estimator.coarse_align) run over it and the Hausman test chooses (the body-frame
+average when rest is confirmed, it is the more precise); when it is not still (a moored vessel,
+a parked car with its engine running) the inertial-frame alignment runs over the interval from t
+(up to 600 s, ``align_window_s``), cut where the vehicle turns or moves, and gives roll, pitch
+and heading at t.  The claimed heading std (sensor models and the residual motion seen) and the
+method are printed; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not good
+enough, and a turning or moving vehicle or a short interval is refused with the reason.
+``align_method = "body"``: the body-frame gyrocompass only, at rest only.  Otherwise (refused)
+the yaw navlab-preproc suggested from the GNSS course (``data/initial_yaw.txt``) is used when it
+refers to t.  Printed in estimator.ini syntax; ``write=True`` changes only the value texts of
+those keys in estimator.ini (comments and layout survive), keeping a ``.bak``.
 """
 
 from __future__ import annotations

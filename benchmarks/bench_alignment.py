@@ -1,10 +1,12 @@
 """Monte Carlo of the inertial-frame coarse alignment (navlab.estimator.coarse_align).
 
-    python benchmarks/bench_alignment.py [--seeds 100] [--sim-seeds 30] [--no-sim]
+    python benchmarks/bench_alignment.py [--seeds 100] [--sim-seeds 30] [--no-sim | --no-gen]
 
 Per case prints, over the seeds: the RMS and the largest |error / claimed std| of the heading,
 the mean |error| and the mean claimed std [deg], and the same RMS for today's body-frame
-averaging (navlab.estimator.gyrocompass) on the same data.  Cases: the moored vessel (roll
+averaging (navlab.estimator.gyrocompass) on the same data, and (simulator cases) navlab-init's
+default choice (the Hausman test on a static interval: how many seeds kept the body-frame
+heading).  Cases: the moored vessel (roll
 +-5 deg / 8 s, pitch +-2 deg / 6 s, yaw +-1 deg / 20 s, heave +-0.5 m / 7 s), 300 s at 100 Hz,
 at 60 deg and at the equator, a navigation-grade IMU (0.003 deg/h, 0.001 deg/sqrt(h); 25 ug,
 10 ug/sqrt(Hz), random constants) and a tactical one (1 deg/h, 0.1 deg/sqrt(h); 1 mg,
@@ -34,9 +36,13 @@ CAR = {"vib_std_rate_deg_s": 0.2, "vib_std_acc_vertical": 0.3, "vib_std_acc_hori
 def _row(name, res, secs):
     z = res[:, 0] / res[:, 1]
     zb = res[:, 2] / res[:, 3]
+    init = "-"
+    if res.shape[1] > 6:                  # navlab-init's default: RMS err/std, body-frame kept
+        zi = res[:, 4] / res[:, 5]
+        init = f"{math.sqrt(np.mean(zi ** 2)):.2f} ({int(res[:, 6].sum())} body)"
     print(f"| {name} | {len(res)} | {math.sqrt(np.mean(z ** 2)):.2f} | {np.abs(z).max():.2f} | "
           f"{np.degrees(np.abs(res[:, 0])).mean():.4g} | {np.degrees(res[:, 1]).mean():.4g} | "
-          f"{math.sqrt(np.mean(zb ** 2)):.3g} | {secs / len(res):.2f} |", flush=True)
+          f"{math.sqrt(np.mean(zb ** 2)):.3g} | {init} | {secs / len(res):.2f} |", flush=True)
 
 
 def generator_cases(seeds):
@@ -55,6 +61,7 @@ def _sim_case(root, lat, grade, seeds, motion):
     from navlab.core.results import load_results
     from navlab.estimator import coarse_align as CA
     from navlab.estimator import gyrocompass as GC
+    from navlab.estimator.init import sensor_values_for_init
     from navlab.sensors import configs, files, registry
     from navlab.simulator.moored import moored_workdir
     from navlab.simulator.run import run_simulator
@@ -75,8 +82,13 @@ def _sim_case(root, lat, grade, seeds, motion):
         r = CA.inertial_align(cfg, imu.tv, dth, dv, 0.0, 300.0, la)
         b = GC.gyrocompass(cfg, imu.tv, dth, dv, 0.0, 300.0, la)
         y = float(np.asarray(sim["yaw_north"])[0])
+        vals, notes, _ = sensor_values_for_init(wd)
+        yi = math.radians(vals.get("yaw_deg", math.nan))
+        si = float(notes.get("yaw_deg", "expected std nan ").split("expected std ")[1].split()[0])
         out.append((math.remainder(r.yaw - y, 2 * math.pi), r.std,
-                    math.remainder(b.yaw - y, 2 * math.pi), b.std))
+                    math.remainder(b.yaw - y, 2 * math.pi), b.std,
+                    math.remainder(yi - y, 2 * math.pi), math.radians(si),
+                    "body-frame" in notes.get("yaw_deg", "")))
     shutil.rmtree(root)
     return np.array(out)
 
@@ -100,11 +112,13 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=100, help="seeds per generator case")
     ap.add_argument("--sim-seeds", type=int, default=30, help="seeds per simulator case")
     ap.add_argument("--no-sim", action="store_true", help="generator cases only")
+    ap.add_argument("--no-gen", action="store_true", help="simulator cases only")
     a = ap.parse_args()
     print("| case | seeds | RMS err/std | max abs err/std | mean abs err [deg] | mean std [deg] "
-          "| body-frame RMS err/std | s per seed |")
-    print("|---|---|---|---|---|---|---|---|")
-    generator_cases(a.seeds)
+          "| body-frame RMS err/std | navlab-init RMS err/std | s per seed |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    if not a.no_gen:
+        generator_cases(a.seeds)
     if not a.no_sim:
         sim_cases(a.sim_seeds)
 

@@ -9,7 +9,8 @@ constant, 0.001 deg/sqrt(h); 25 ug, 10 ug/sqrt(Hz)) at 60 deg latitude and tacti
 navlab-init writes against the simulator's true heading at the start, error / claimed std RMS
 in 0.7-1.3 and each below 3.5; navigation grade: claimed std below 0.05 deg and RMS error
 below 0.06 deg, roll and pitch within 0.01 deg.
-The output names the method; ``--align-method body`` refuses (the IMU is not at rest).
+The output names the method; ``--align-method body`` refuses (the IMU is not at rest), and so
+does the default when a GNSS velocity shows 2 m/s at t.
 """
 
 from __future__ import annotations
@@ -112,3 +113,11 @@ def test_navlab_init_names_the_method_and_body_frame_refuses(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "too short (30 s < 60 s)" in out and "yaw_deg = " not in out
     assert main_init(["-C", str(wd), "--align-window", "-1"]) == 2
+    # a GNSS velocity of 2 m/s at t: a straight motion the specific force cannot show, refused
+    from navlab.sensors.files import write_sensor
+    tv = np.arange(0.0, 301.0)
+    write_sensor(wd / "data", "velm", tv, sav_v_EB_N_velm_m=np.tile([2.0, 0.0, 0.0], (301, 1)))
+    assert main_init(["-C", str(wd)]) == 0
+    out = capsys.readouterr().out
+    assert "the aiding sensors show the vehicle moving at t (2" in out and "> 1 m/s)" in out
+    assert "inertial-frame coarse alignment" not in out and "yaw_deg = " not in out

@@ -70,7 +70,7 @@ from navlab.estimator.gyrocompass import ImuErrorModel
 
 __all__ = ["ImuErrorModel", "frozen_frame_integrals", "earth_frame_velocity", "inertial_align",
            "sensor_covariance", "MAX_ROTATION_DEG", "MAX_SPEED", "MAX_DISPLACEMENT",
-           "MIN_ALIGN_S", "ALIGN_WINDOW_S", "N_EPOCHS", "METHOD", "fit_attitude"]
+           "MIN_ALIGN_S", "ALIGN_WINDOW_S", "MAX_AIDED_SPEED", "N_EPOCHS", "METHOD", "fit_attitude"]
 
 METHOD = "inertial-frame coarse alignment (velocity loci)"
 N_EPOCHS = 150              # epochs of the vector fit (at most; fewer samples: fewer epochs)
@@ -79,6 +79,7 @@ MIN_ALIGN_S = 60.0          # s: shortest swaying interval (a static one: gyroco
 MAX_ROTATION_DEG = 30.0     # deg: net rotation from t0 a moored / parked vehicle stays within
 MAX_SPEED = 2.0             # m/s: residual velocity a moored / parked vehicle stays within
 MAX_DISPLACEMENT = 20.0     # m: displacement (integral of the residual velocity) limit
+MAX_AIDED_SPEED = 1.0       # m/s: navlab-init aligns on no vehicle faster at t (DVL, GNSS)
 FLOOR_V = 1e-5              # m/s: white floor added to the error covariance (regularisation)
 _N_GRID = 600               # quadrature points of the Markov kernels over the interval
 _DEG = math.pi / 180.0

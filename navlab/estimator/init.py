@@ -19,7 +19,8 @@ static start detected from the IMU), both the body-frame gyrocompass
 average when rest is confirmed, it is the more precise); when it is not still (a moored vessel,
 a parked car with its engine running) the inertial-frame alignment runs over the interval from t
 (up to 600 s, ``align_window_s``), cut where the vehicle turns or moves, and gives roll, pitch
-and heading at t.  The claimed heading std (sensor models and the residual motion seen) and the
+and heading at t, unless the aiding sensors show more than 1 m/s at t (a straight motion
+the specific force cannot show).  The claimed heading std (sensor models and the residual motion seen) and the
 method are printed; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not good
 enough, and a turning or moving vehicle or a short interval is refused with the reason.
 ``align_method = "body"``: the body-frame gyrocompass only, at rest only.  Otherwise (refused)
@@ -52,6 +53,7 @@ STATIONARY_TOL = 0.05      # m/s^2
 STILL_BLOCK_S = 0.1        # s: block length of the means in the stillness test
 YAW_FILE = datafiles.INITIAL_YAW_FILE
 ALIGN_METHODS = ("inertial", "body")
+VEL_KEYS = ("v_EB_B_x", "v_EB_B_y", "v_EB_B_z")
 
 
 def _fmt(key, value, unit, note):
@@ -124,7 +126,7 @@ def sensor_values_for_init(workdir, t=None,
                     f"from the mean specific force over {STATIONARY_WINDOW_S:g} s of IMU data "
                     "(near-stationary)")
             _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_gyrocompass_std_deg,
-                         align_method, align_window_s)
+                         align_method, align_window_s, _aided_speed(vals, later, t))
     if "yaw_deg" not in vals:
         _course_yaw(d, imu, t, vals, notes)
     att = [math.radians(vals.get(k, getattr(cfg, k))) for k in ("roll_deg", "pitch_deg",
@@ -138,8 +140,21 @@ def sensor_values_for_init(workdir, t=None,
     return vals, notes, t
 
 
+def _aided_speed(vals, later, t) -> float:
+    """Speed [m/s] at t from the aiding sensors' initial velocity values (DVL's v_EB_B; the
+    norm of those needing the attitude, e.g. velm, with any attitude); 0 when none."""
+    v = [vals.get(k, 0.0) for k in VEL_KEYS]
+    speed = math.sqrt(sum(x * x for x in v))
+    for sensor, sd in later:
+        got, _ = sensor.init_values_with_attitude(sd.tv, sd.values[sensor.value_stem], t,
+                                                  0.0, 0.0, 0.0)
+        w = [got.get(k, 0.0) for k in VEL_KEYS]
+        speed = max(speed, math.sqrt(sum(x * x for x in w)))
+    return speed
+
+
 def _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_std_deg, method,
-                 window_s) -> None:
+                 window_s, speed=0.0) -> None:
     """Heading (and, on a swaying base, roll and pitch) from the IMU at t: the inertial-frame
     coarse alignment (or the body-frame gyrocompass, ``method = "body"``, at rest only) over the
     static interval from t, else over the moored / parked interval from t; a compass yaw is not
@@ -158,6 +173,16 @@ def _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_std_deg, method,
             return
         r = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], _end(iv[1], t, window_s), lat, iv[2],
                            z=z, max_std_deg=max_std_deg)
+    elif speed > CA.MAX_AIDED_SPEED and iv is None:
+        _comment(notes, f"no alignment from the IMU: the aiding sensors show the vehicle moving "
+                 f"at t ({num(speed)} m/s > {CA.MAX_AIDED_SPEED:g} m/s): not a moored or "
+                 "parked vehicle")
+        return
+    elif speed > CA.MAX_AIDED_SPEED:
+        r = GC.gyrocompass(cfg, imu.tv, dth, dvv, iv[0], _end(iv[1], t, window_s), lat, iv[2],
+                           z=z, max_std_deg=max_std_deg)
+        _comment(notes, f"the aiding sensors show {num(speed)} m/s at t: a straight motion the "
+                 "specific force cannot show; the body-frame gyrocompass only")
     else:
         min_s = GC.MIN_STATIC_S if iv is not None else CA.MIN_ALIGN_S
         static = iv is not None

@@ -58,11 +58,33 @@ def _move(t, move):
     return speed[:, None] * u, (acc * on)[:, None] * u
 
 
-def true_rates(t, lat, yaw0, sway: Sway, phases, z0=0.0, roll0=0.0, pitch0=0.0, move=None):
+def _lever(t, lat, yaw0, sway, phases, roll0, pitch0, lever, move):
+    """(v_N, a_N) (n, 3) of the IMU at ``lever`` (3,) [m, B] from the swaying body's fixed
+    point: ``p_N = R_NB l``, differentiated by central differences (step 1 ms: error ~1e-9)."""
+    d = 1e-3
+    p = [zyx2R(*_angles(t + k * d, yaw0, sway, phases, roll0, pitch0, move)[::-1]) @ lever
+         for k in (-1, 0, 1)]
+    return (p[2] - p[0]) / (2 * d), (p[2] - 2 * p[1] + p[0]) / (d * d)
+
+
+def _angles(t, yaw0, sway, phases, roll0, pitch0, move):
+    r = _osc(sway.roll, sway.roll_T, phases[0], t)[0] + roll0
+    p = _osc(sway.pitch, sway.pitch_T, phases[1], t)[0] + pitch0
+    y = _osc(sway.yaw, sway.yaw_T, phases[2], t)[0] + yaw0
+    if move is not None:
+        y = y + move[4] * np.clip(t - move[0], 0.0, None)
+    return r, p, y
+
+
+def true_rates(t, lat, yaw0, sway: Sway, phases, z0=0.0, roll0=0.0, pitch0=0.0, move=None,
+               lever=None):
     """(omg_IB_B, f_IB_B) (n, 3) [rad/s, m/s^2] and (roll, pitch, yaw) at times t (n,).
 
     move: None, or a horizontal move-off and a steady turn (:func:`_move`; yaw_rate [rad/s]
-    from t_start): the latitude is kept (not exact: for the refusal tests only)."""
+    from t_start): the latitude is kept (not exact: for the refusal tests only).  lever: None,
+    or the IMU's position (3,) [m, B] from the point held fixed (its sway velocity and
+    acceleration enter the specific force; the transport rate and the gravity change of the
+    ~0.3 m excursion are left out)."""
     r, rd, _ = _osc(sway.roll, sway.roll_T, phases[0], t)
     p, pd, _ = _osc(sway.pitch, sway.pitch_T, phases[1], t)
     y, yd, _ = _osc(sway.yaw, sway.yaw_T, phases[2], t)
@@ -82,6 +104,10 @@ def true_rates(t, lat, yaw0, sway: Sway, phases, z0=0.0, roll0=0.0, pitch0=0.0, 
     if move is not None:
         vm, am = _move(t, move)
         v_N, a_N = v_N + vm, a_N + am
+    if lever is not None:
+        vl, al = _lever(t, lat, yaw0, sway, phases, roll0, pitch0, np.asarray(lever, float),
+                        move)
+        v_N, a_N = v_N + vl, a_N + al
     f_N = a_N + 2 * np.cross(w_N, v_N) - np.column_stack([0 * t, 0 * t, g])
     omg = omg_NB_B + np.einsum("nji,j->ni", R_NB, w_N)
     f = np.einsum("nji,nj->ni", R_NB, f_N)
@@ -89,11 +115,11 @@ def true_rates(t, lat, yaw0, sway: Sway, phases, z0=0.0, roll0=0.0, pitch0=0.0, 
 
 
 def imu_increments(T, dt, lat, yaw0, sway: Sway, rng, *, gyro_bias, gyro_white, acc_bias,
-                   acc_white, z0=0.0, roll0=0.0, pitch0=0.0, move=None):
+                   acc_white, z0=0.0, roll0=0.0, pitch0=0.0, move=None, lever=None):
     """(tv (n,), dtheta, dv (n, 3), truth dict) of a swaying IMU over (0, T] at step dt [s]; the
     phases of the oscillations are drawn from rng, then the sensor errors (random constants of
     std gyro_bias [rad/s] / acc_bias [m/s^2], white noise gyro_white [rad/sqrt(s)] / acc_white
-    [m/s^1.5]); move: see :func:`true_rates`.  truth: roll, pitch, yaw at t = 0 [rad], the
+    [m/s^1.5]); move, lever: see :func:`true_rates`.  truth: roll, pitch, yaw at t = 0 [rad], the
     biases."""
     phases = rng.uniform(0, 2 * math.pi, 4)
     n = int(round(T / dt))
@@ -103,7 +129,7 @@ def imu_increments(T, dt, lat, yaw0, sway: Sway, rng, *, gyro_bias, gyro_white, 
     dv = np.zeros((n, 3))
     for x, w in zip(xg, wg):
         ts = tv - dt + 0.5 * dt * (x + 1.0)
-        omg, f, _ = true_rates(ts, lat, yaw0, sway, phases, z0, roll0, pitch0, move)
+        omg, f, _ = true_rates(ts, lat, yaw0, sway, phases, z0, roll0, pitch0, move, lever)
         dth += 0.5 * dt * w * omg
         dv += 0.5 * dt * w * f
     bg = gyro_bias * rng.standard_normal(3)

@@ -48,14 +48,15 @@ def _wrap(a):
     return math.remainder(a, 2 * math.pi)
 
 
-def monte_carlo(lat_deg, grade, seeds=range(30), sway=Sway(), T=300.0, dt=0.01):
+def monte_carlo(lat_deg, grade, seeds=range(30), sway=Sway(), T=300.0, dt=0.01, lever=None):
     """Per seed: (error, claimed std, body-frame error, body-frame std, roll error, roll std)."""
     lat = math.radians(lat_deg)
     out = []
     for seed in seeds:
         rng = np.random.default_rng(1000 * int(lat_deg) + seed)
         yaw0 = math.radians((37.0 + 47.0 * seed) % 360.0 - 180.0)
-        tv, dth, dv, tr = imu_increments(T, dt, lat, yaw0, sway, rng, **grade, z0=-5.0)
+        tv, dth, dv, tr = imu_increments(T, dt, lat, yaw0, sway, rng, **grade, z0=-5.0,
+                                         lever=lever)
         r = CA.inertial_align(model(grade), tv, dth, dv, 0.0, T, lat, "test", z=-5.0)
         assert r.accepted, r.lines()
         b = GC.gyrocompass(model(grade), tv, dth, dv, 0.0, T, lat, "test", z=-5.0)
@@ -72,7 +73,8 @@ def test_moored_vessel_heading_within_its_claimed_std(lat_deg, grade):
     z = res[:, 0] / res[:, 1]
     rms = math.sqrt(np.mean(z ** 2))
     print(f"{grade} {lat_deg}: RMS {rms:.3f} max {np.abs(z).max():.3f} mean |err| "
-          f"{np.degrees(np.abs(res[:, 0])).mean():.4f} deg, std {np.degrees(res[:, 1]).mean():.4f}")
+          f"{np.degrees(np.abs(res[:, 0])).mean():.4f} deg, "
+          f"std {np.degrees(res[:, 1]).mean():.4f}")
     assert 0.7 < rms < 1.3
     assert np.abs(z).max() < 3.5
     if grade == "nav":            # within 0.1 deg: std < 0.05 deg, RMS error < 0.06 deg
@@ -152,8 +154,8 @@ def test_hausman_choice():
     b = GC.GyrocompassResult(yaw=0.100, std=0.010, **base)
     i = GC.GyrocompassResult(yaw=0.105, std=0.0125, method=CA.METHOD, **base)
     assert CA.hausman_choice(b, i)[0] is b                          # 0.005 / 0.0075: static
-    i.yaw = 0.130
+    i.yaw = 0.118
     r, why = CA.hausman_choice(b, i)
-    assert r is i and "sways" in why                                # 4 x its std
+    assert r is i and "sways" in why                                # 2.4 x its std
     i.accepted = False
     assert CA.hausman_choice(b, i)[0] is i

@@ -112,8 +112,8 @@ def test_navigation_grade_heading_within_its_predicted_std(tmp_path):
         assert 0.7 < math.sqrt(np.mean(z ** 2)) < 1.3
     # the inertial-frame alignment does not assume rest: a little less precise at rest
     assert 0.093 < np.mean(stds_i) < 0.11
-    # at rest the efficient body-frame average is kept (the test rejects ~0.3 % of seeds)
-    assert sum(chosen) >= 28
+    # at rest the efficient body-frame average is kept (the 2-sigma test rejects ~5 % of seeds)
+    assert sum(chosen) >= 26
     print("body: error/std RMS", math.sqrt(np.mean(ratios ** 2)), "max", np.abs(ratios).max(),
           "inertial:", math.sqrt(np.mean(ratios_i ** 2)), np.abs(ratios_i).max(),
           np.mean(stds_i))

@@ -41,7 +41,8 @@ terms averages out (Silson 2011).
   exp(-|u - w| / Tc)`` (``s^2 t_i^2 t_j^2 / 4`` for a random constant); an accelerometer error
   gives ``pd^2 min(t_i, t_j)`` and ``s^2 int int exp(-|u - w| / Tc)`` (``s^2 t_i t_j``);
 * residual-motion part, estimated from the data: the residuals of a first (ordinary) fit, per
-  N0 axis, give a stationary autocovariance (Bartlett-tapered, Newey-West) that is added.
+  N0 axis, give a stationary autocovariance (Parzen lag window over M/2 epochs: a kernel HAC
+  estimate) that is added.
 
 The covariance of the estimate is ``(J^T S^-1 J)^-1``; its heading, roll and pitch stds follow
 through the Jacobian of the zyx angles.  The alignment refuses (``accepted = False``) when the
@@ -62,15 +63,16 @@ from scipy.linalg import cho_factor, cho_solve
 from scipy.spatial.transform import Rotation
 
 from navlab.core.earth import OMEGA_IE
-from navlab.core.kernels import jit, mat3mul, mat3copy, matvec3, cross3, normal_gravity_jit, \
-    orthonormalize_jit, rotvec2R_jit
+from navlab.core.kernels import (cross3, jit, mat3copy, mat3mul, matvec3, normal_gravity_jit,
+                                 orthonormalize_jit, rotvec2R_jit)
 from navlab.core.rotation import R2zyx, rotvec2R, skew
 from navlab.estimator import gyrocompass as GC
 from navlab.estimator.gyrocompass import ImuErrorModel
 
-__all__ = ["ImuErrorModel", "frozen_frame_integrals", "earth_frame_velocity", "inertial_align",
-           "sensor_covariance", "MAX_ROTATION_DEG", "MAX_SPEED", "MAX_DISPLACEMENT",
-           "MIN_ALIGN_S", "ALIGN_WINDOW_S", "MAX_AIDED_SPEED", "N_EPOCHS", "METHOD", "fit_attitude"]
+__all__ = ["ImuErrorModel", "FitResult", "frozen_frame_integrals", "earth_frame_velocity",
+           "sensor_covariance", "fit_attitude", "inertial_align", "hausman_choice",
+           "MAX_ROTATION_DEG", "MAX_SPEED", "MAX_DISPLACEMENT", "MAX_AIDED_SPEED", "MIN_ALIGN_S",
+           "ALIGN_WINDOW_S", "N_EPOCHS", "METHOD"]
 
 METHOD = "inertial-frame coarse alignment (velocity loci)"
 N_EPOCHS = 150              # epochs of the vector fit (at most; fewer samples: fewer epochs)
@@ -81,6 +83,7 @@ MAX_SPEED = 2.0             # m/s: residual velocity a moored / parked vehicle s
 MAX_DISPLACEMENT = 20.0     # m: displacement (integral of the residual velocity) limit
 MAX_AIDED_SPEED = 1.0       # m/s: navlab-init aligns on no vehicle faster at t (DVL, GNSS)
 FLOOR_V = 1e-5              # m/s: white floor added to the error covariance (regularisation)
+MOTION_LAG_FRACTION = 0.5  # HAC lag window: M / 2 epochs
 _N_GRID = 600               # quadrature points of the Markov kernels over the interval
 _DEG = math.pi / 180.0
 
@@ -209,21 +212,28 @@ def sensor_covariance(model: ImuErrorModel, tau, R_N0B0, g: float) -> dict:
     return out
 
 
+def _parzen(x: np.ndarray) -> np.ndarray:
+    """Parzen lag window w(|x|), x = lag / L (0 beyond 1): its spectral window is non-negative
+    and its sidelobes fall as f^-4 (a sinusoidal sway leaks little to low frequency)."""
+    a = np.abs(x)
+    return np.where(a <= 0.5, 1 - 6 * a ** 2 + 6 * a ** 3, np.where(a <= 1, 2 * (1 - a) ** 3, 0.0))
+
+
 def _motion_covariance(resid: np.ndarray) -> np.ndarray:
     """(3M, 3M) stationary covariance per N0 axis from the residuals (M, 3) of a fit: the
-    Bartlett-tapered sample autocovariance up to lag M/4 (Newey and West 1987), Toeplitz."""
+    sample autocovariance up to lag M/2 with the Parzen lag window (a kernel HAC estimate,
+    Newey and West 1987, Gallant 1987), Toeplitz."""
     M = resid.shape[0]
-    L = max(1, M // 4)
+    L = max(1, int(MOTION_LAG_FRACTION * M))
     lag = np.abs(np.arange(M)[:, None] - np.arange(M)[None, :])
+    w = _parzen(lag / (L + 1.0))
     out = np.zeros((3 * M, 3 * M))
     for c in range(3):
         r = resid[:, c] - resid[:, c].mean()
-        gam = np.array([r[:M - h] @ r[h:] / M for h in range(L + 1)])
-        w = np.where(lag <= L, 1.0 - lag / (L + 1.0), 0.0)
-        T = w * gam[np.minimum(lag, L)]
+        gam = np.array([r[:M - h] @ r[h:] / M for h in range(M)])
         E = np.zeros((3, 3))
         E[c, c] = 1.0
-        out += np.kron(T, E)
+        out += np.kron(w * gam[lag], E)
     return out
 
 
@@ -435,7 +445,7 @@ def _fill(res: GC.GyrocompassResult, fit: FitResult, t1: float, model, z: float,
 
 
 def hausman_choice(body: GC.GyrocompassResult, inertial: GC.GyrocompassResult,
-                   k: float = 3.0) -> tuple[GC.GyrocompassResult, str]:
+                   k: float = 2.0) -> tuple[GC.GyrocompassResult, str]:
     """(the result to use, why) on an interval detected as static.
 
     The body-frame average is the efficient heading when the body does not rotate relative to
@@ -443,7 +453,10 @@ def hausman_choice(body: GC.GyrocompassResult, inertial: GC.GyrocompassResult,
     difference of an efficient and a consistent estimator has the variance ``std_i^2 - std_b^2``
     (Hausman 1978, the specification test): the body-frame heading is kept when both are
     accepted over the same interval and differ by less than ``k`` times that std; otherwise
-    the inertial-frame one (the body was not static enough for averaging).
+    the inertial-frame one (the body was not static enough for averaging).  k = 2: at rest the
+    body-frame heading is kept for 95 % of the records (the inertial-frame one, used for the
+    rest, is only ~7 % less precise there), a disturbance that biases the average (sway,
+    aliased engine vibration) is caught from 2 stds of the difference.
     """
     if not inertial.accepted:
         return inertial, "inertial-frame alignment refused"

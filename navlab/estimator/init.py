@@ -20,8 +20,8 @@ average when rest is confirmed, it is the more precise); when it is not still (a
 a parked car with its engine running) the inertial-frame alignment runs over the interval from t
 (up to 600 s, ``align_window_s``), cut where the vehicle turns or moves, and gives roll, pitch
 and heading at t, unless the aiding sensors show more than 1 m/s at t (a straight motion
-the specific force cannot show).  The claimed heading std (sensor models and the residual motion seen) and the
-method are printed; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not good
+the specific force cannot show).  The claimed heading std (sensor models and the residual
+motion seen) and the method are printed; above ``max_gyrocompass_std_deg`` (10 deg) the gyros are declared not good
 enough, and a turning or moving vehicle or a short interval is refused with the reason.
 ``align_method = "body"``: the body-frame gyrocompass only, at rest only.  Otherwise (refused)
 the yaw navlab-preproc suggested from the GNSS course (``data/initial_yaw.txt``) is used when it

@@ -10,6 +10,7 @@ traceback instead. Subpackages are imported only when their command runs, so ``-
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 import warnings
@@ -20,13 +21,21 @@ EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
 
 
+def _argument_parser(**kwargs) -> argparse.ArgumentParser:
+    """An ``argparse`` parser with ``--version`` (every command has it)."""
+    from navlab import __version__
+    p = argparse.ArgumentParser(**kwargs)
+    p.add_argument("--version", action="version", version=f"%(prog)s (navlab) {__version__}")
+    return p
+
+
 def _parser(prog: str, description: str, *, plot_option: bool = True) -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog=prog, description=description)
+    p = _argument_parser(prog=prog, description=description)
     p.add_argument("-C", "--workdir", default=".", metavar="DIR",
                    help="working directory (default: the current directory)")
     if plot_option:
         p.add_argument("--no-plot", action="store_true",
-                       help="do not open the plot menu at the end")
+                       help="open no plot window (the plot menu at the end; navlab-preproc's figure windows)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     return p
@@ -60,13 +69,38 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=stream)
 
 
-def _run(prog: str, args, action: Callable[[], object]) -> int:
-    """Run ``action`` turning user errors into one line and exit code 2."""
+def _late_sigint(prog: str) -> None:
+    """After the command's work: a Ctrl-C that arrives while the process ends (interpreter
+    shutdown, threads joining) exits cleanly with 130 and says so, instead of a traceback or a
+    death by SIGINT (exit -2)."""
+    import os
+    import signal
+
+    def handler(signum, frame):
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+            print(f"{prog}: interrupted", file=sys.stderr, flush=True)
+        os._exit(EXIT_INTERRUPTED)
+    with contextlib.suppress(ValueError, OSError):      # not the main thread: leave it
+        signal.signal(signal.SIGINT, handler)
+
+
+def _run(prog: str, args, action: Callable[[], object], console: bool = False) -> int:
+    """Run ``action`` turning user errors, and the machine's refusals (a full disk, a folder that
+    may not be written: navlab.core.space.plain_os_error), into one line and exit code 2.
+    ``console``: called as a console script (no argv given): a late Ctrl-C exits 130."""
     from navlab.core.errors import NavlabError
     try:
-        with warnings.catch_warnings():     # restores warnings.showwarning afterwards
-            warnings.showwarning = _show_warning
-            action()
+        try:
+            with warnings.catch_warnings():     # restores warnings.showwarning afterwards
+                warnings.showwarning = _show_warning
+                action()
+        except OSError as exc:
+            from navlab.core.space import plain_os_error
+            err = plain_os_error(exc)
+            if err is None:
+                raise
+            raise err from exc
     except NavlabError as err:
         if args.debug:
             raise
@@ -75,6 +109,9 @@ def _run(prog: str, args, action: Callable[[], object]) -> int:
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if console:
+            _late_sigint(prog)
     return 0
 
 
@@ -99,7 +136,7 @@ def main_sim(argv: Sequence[str] | None = None) -> int:
         wd = _workdir(args)
         run = _load("navlab.simulator.run", "run_simulator")
         run(wd, quiet=args.quiet, plot=_plot_flag(args), raw_logs=args.raw_logs)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_est(argv: Sequence[str] | None = None) -> int:
@@ -112,14 +149,13 @@ def main_est(argv: Sequence[str] | None = None) -> int:
         wd = _workdir(args)
         run = _load("navlab.estimator.run", "run_estimator")
         run(wd, quiet=args.quiet, plot=_plot_flag(args))
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_preproc(argv: Sequence[str] | None = None) -> int:
     """``navlab-preproc``: real sensor logs to estimator input (guide C.1)."""
     p = _parser("navlab-preproc", "Preprocess real sensor logs into the estimator's data files "
-                "(guide C.1): merge, select interval, remove wild points, compensate lever arms.",
-                plot_option=False)
+                "(guide C.1): merge, select interval, remove wild points, compensate lever arms.")
     p.add_argument("--batch", action="store_true",
                    help="never ask: use the automation values of preproc.ini or the defaults")
     p.add_argument("--import", dest="import_format", choices=("rtklib", "csv"),
@@ -157,8 +193,8 @@ def main_preproc(argv: Sequence[str] | None = None) -> int:
         run = _load("navlab.preproc.run", "run_preproc")
         run(wd, batch=args.batch or not is_interactive(), quiet=args.quiet,
             import_format=args.import_format, imu_file=args.imu, pos_file=args.pos,
-            tag_file=args.tag)
-    return _run(p.prog, args, action)
+            tag_file=args.tag, plot=_plot_flag(args))
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_export(argv: Sequence[str] | None = None) -> int:
@@ -173,6 +209,9 @@ def main_export(argv: Sequence[str] | None = None) -> int:
                    help="export only this interval (s after start_time)")
     p.add_argument("--every", type=float, metavar="S",
                    help="decimate track formats to one point every S seconds")
+    p.add_argument("--stale", action="store_true",
+                   help="export results computed from other data than data/ holds now "
+                        "(refused otherwise; docs/guarantees.md)")
     p.add_argument("--time-system", choices=("utc", "gpst"), default="utc",
                    help="what data/start_time.txt counts: utc = UNIX time (default), gpst = GPST "
                         "calendar seconds (RTKLIB, rtk-drive)")
@@ -184,11 +223,11 @@ def main_export(argv: Sequence[str] | None = None) -> int:
         written = run(wd, formats=tuple(args.format), realtime=args.realtime,
                       interval=None if args.interval is None else tuple(args.interval),
                       every=args.every, time_system=args.time_system,
-                      progress=not args.quiet)
+                      progress=not args.quiet, stale=args.stale)
         if not args.quiet:
             for path in written:
                 print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_plot(argv: Sequence[str] | None = None) -> int:
@@ -208,6 +247,9 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--exported", action="store_true",
                    help="plot the exported files found in the working directory")
     p.add_argument("--compare", metavar="OTHER_DIR", help="with --exported: plot the difference")
+    p.add_argument("--stale", action="store_true",
+                   help="plot estimator results computed from other data than data/ holds now "
+                        "(refused otherwise; docs/guarantees.md)")
     args = p.parse_args(argv)
 
     def action():
@@ -219,11 +261,11 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
             run = _load("navlab.plot.menu", "run_plot")
             written = run(wd, select=[list(s) for s in args.select], save=args.save,
                           all_figures=args.all, text=args.text, fmt=args.format,
-                          progress=not args.quiet, jobs=args.jobs)
+                          progress=not args.quiet, jobs=args.jobs, stale=args.stale)
         if not args.quiet:
             for path in written or ():
                 print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_cov(argv: Sequence[str] | None = None) -> int:
@@ -239,7 +281,7 @@ def main_cov(argv: Sequence[str] | None = None) -> int:
         path = make(wd)
         if not args.quiet:
             print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_init(argv: Sequence[str] | None = None) -> int:
@@ -271,33 +313,85 @@ def main_init(argv: Sequence[str] | None = None) -> int:
                    align_method=args.align_method, align_window_s=args.align_window)
         if not args.quiet:
             print(text)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
+
+
+def main_tune(argv: Sequence[str] | None = None) -> int:
+    """``navlab-tune KEY ...``: maximum-likelihood noise parameters from the run's innovations."""
+    p = _parser("navlab-tune", "Estimate the named estimator.ini noise parameters (stds, power "
+                "densities, time constants; an axis triple by its common name, e.g. pd_mn_gyro) "
+                "by maximum likelihood from the Kalman filter's innovations, with 95 % "
+                "intervals (docs/tuning.md).", plot_option=False)
+    p.add_argument("keys", nargs="+", metavar="KEY", help="estimator.ini key or axis-triple name")
+    p.add_argument("--max-evals", type=int, default=100, metavar="N",
+                   help="filter passes of the search at most (default 100; the intervals take "
+                        "2 p^2 + 1 more for p parameters)")
+    p.add_argument("--window", type=float, nargs=2, metavar=("T0", "T1"),
+                   help="use only the measurements between T0 and T1 s")
+    p.add_argument("--gate", choices=("freeze", "off"), default="freeze",
+                   help="innovation gate while tuning: freeze the first pass's rejections "
+                        "(default) or off")
+    p.add_argument("--write", action="store_true",
+                   help="put the estimates into estimator.ini (keeps estimator.ini.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.estimator.tune", "run_tune")
+        _, text = run(wd, args.keys, max_evals=args.max_evals, window=args.window,
+                      gate=args.gate, write=args.write, quiet=args.quiet)
+        if not args.quiet:
+            print(text)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_new(argv: Sequence[str] | None = None) -> int:
     """``navlab-new sim|real DIR``: make a working directory from a bundled template."""
-    p = argparse.ArgumentParser(prog="navlab-new", description="Make a working directory from a "
+    p = _argument_parser(prog="navlab-new", description="Make a working directory from a "
                                 "template: 'sim' (simulator + estimator ini files, data/, trajrate.py) "
                                 "or 'real' (preproc, estimator and cov_matrix ini files, data/).")
     p.add_argument("kind", choices=("sim", "real"))
     p.add_argument("directory")
+    p.add_argument("--vehicle", choices=("car", "walker", "auv", "ship"), default=None,
+                   help="with 'real': template values for this vehicle, each with its reason "
+                        "(default auv: the guide's HUGIN example)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     args = p.parse_args(argv)
 
     def action():
         new = _load("navlab.templates", "new_workdir")
-        written = new(args.kind, Path(args.directory))
+        written = new(args.kind, Path(args.directory), args.vehicle)
         if not args.quiet:
-            print(f"made {args.kind} working directory {args.directory}")
+            what = f" for a {args.vehicle}" if args.vehicle else ""
+            print(f"made {args.kind} working directory {args.directory}{what}")
             for path in written or ():
                 print(f"  {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
+
+
+def main_set(argv: Sequence[str] | None = None) -> int:
+    """``navlab-set FILE key=value ...``: change keys of an ini file of a working directory."""
+    p = _parser("navlab-set", "Change keys of an ini file of the working directory (only their "
+                "values: comments and other lines stay; the old file is kept as FILE.bak), "
+                "e.g. navlab-set estimator.ini use_NHC=0 std_w_NHC_y=0.2", plot_option=False)
+    p.add_argument("file", metavar="FILE", help="estimator.ini, preproc.ini, cov_matrix.ini, ...")
+    p.add_argument("assignments", nargs="+", metavar="KEY=VALUE")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        path = _load("navlab.templates.setvalues", "set_values")(wd, args.file,
+                                                                  args.assignments)
+        if not args.quiet:
+            print(f"{path}: set {', '.join(a.partition('=')[0] for a in args.assignments)} "
+                  f"(old file: {path.name}.bak)")
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_demo(argv: Sequence[str] | None = None) -> int:
     """``navlab-demo [DIR]``: simulate, estimate with smoothing, export and save figures, headless."""
-    p = argparse.ArgumentParser(prog="navlab-demo", description="Make a simulation working directory, "
+    p = _argument_parser(prog="navlab-demo", description="Make a simulation working directory, "
                                 "simulate, estimate with smoothing, export, and save the standard "
                                 "figures as PNG (works with no display).")
     p.add_argument("directory", nargs="?", default="navlab-demo",
@@ -309,12 +403,12 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
     def action():
         demo = _load("navlab.demo", "run_demo")
         demo(Path(args.directory), quiet=args.quiet)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_tv(argv: Sequence[str] | None = None) -> int:
     """``navlab-tv``: make_and_save_sensor_tv: write <sensor>_tv_desired.txt from intervals and rates."""
-    p = argparse.ArgumentParser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
+    p = _argument_parser(prog="navlab-tv", description="Write <sensor>_tv_desired.txt (guide 5.1) "
                                 "from intervals with a rate each, for <sensor>_tv_from_file = 1.")
     p.add_argument("sensor", metavar="SENSOR",
                    help="an aiding sensor (posm, depthm, DVL, cmps, ...: navlab.sensors)")
@@ -344,14 +438,15 @@ def main_tv(argv: Sequence[str] | None = None) -> int:
         path = make(_workdir(args), args.sensor, intervals)
         if not args.quiet:
             print(f"wrote {path}")
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=argv is None)
 
 
 def main_batch(argv: Sequence[str] | None = None) -> int:
     """``navlab-batch study.ini`` (run a study) or ``navlab-batch plot study.ini`` (its figures)."""
+    console = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["plot"]:
-        p = argparse.ArgumentParser(prog="navlab-batch plot", description="Figures of a study "
+        p = _argument_parser(prog="navlab-batch plot", description="Figures of a study "
                                     "(docs/batch.md): accuracy against each varied key with the "
                                     "spread over the seeds and the predicted std, ANEES with "
                                     "its bounds, one figure per window.")
@@ -366,8 +461,8 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
             for path in plot(Path(args.study), save=args.save) or ():
                 if not args.quiet:
                     print(f"wrote {path}")
-        return _run(p.prog, args, plot_action)
-    p = argparse.ArgumentParser(prog="navlab-batch", description="Sensor trade studies and Monte "
+        return _run(p.prog, args, plot_action, console=console)
+    p = _argument_parser(prog="navlab-batch", description="Sensor trade studies and Monte "
                                 "Carlo (docs/batch.md): run the cases of STUDY_INI (vary/link "
                                 "lines, seeds) as working directories runs/<case>/<seed>/ and "
                                 "write study_results.csv and study_summary.csv. "
@@ -377,6 +472,9 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                    help="local worker processes (default: all cores; 1: in this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="submit the runs to this Dask scheduler (needs navlab[cluster])")
+    p.add_argument("--connect-timeout", type=float, default=30.0, metavar="S",
+                   help="with --scheduler: seconds to wait for the scheduler (default 30; a "
+                        "refused connection fails at once)")
     p.add_argument("--dask-local", type=int, metavar="N",
                    help="start a Dask LocalCluster of N worker processes and use it")
     p.add_argument("--no-shared-fs", action="store_true",
@@ -398,11 +496,56 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
         res = run(Path(args.study), jobs=args.jobs, scheduler=args.scheduler,
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
                   quiet=args.quiet, retry_failed=args.retry_failed,
-                  scratch=None if args.no_scratch else args.scratch)
+                  scratch=None if args.no_scratch else args.scratch,
+                  connect_timeout=args.connect_timeout)
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)
-    return _run(p.prog, args, action)
+    return _run(p.prog, args, action, console=console)
+
+
+def main_allan(argv: Sequence[str] | None = None) -> int:
+    """``navlab-allan``: IMU noise parameters from the Allan deviation of a static record."""
+    p = _parser("navlab-allan", "Overlapping Allan deviation of a static IMU record (data/ or an "
+                "IMU CSV file), the fitted noise terms (ARW/VRW, bias instability, RRW, Markov "
+                "bias) and the matching estimator.ini / IMU_sim.ini lines "
+                "(docs/noise-parameters.md).",
+                plot_option=False)
+    p.add_argument("--imu-csv", metavar="FILE", help="analyse this IMU CSV file instead of data/")
+    p.add_argument("--columns", metavar="COLS",
+                   help="with --imu-csv: the 7 columns time, gyro x y z, acc x y z (names or "
+                        "1-based numbers; default navlab's SI header t_gpst_unix_s, gyro_x_radps "
+                        "... acc_z_mps2)")
+    p.add_argument("--delimiter", default="auto", help="with --imu-csv: , ; tab | space or auto")
+    p.add_argument("--time-unit", default="s", help="with --imu-csv: s, ms, us or ns")
+    p.add_argument("--gyro-unit", default="rad/s", help="with --imu-csv: rad/s, deg/s or deg/h")
+    p.add_argument("--acc-unit", default="m/s^2", help="with --imu-csv: m/s^2, g or mg")
+    p.add_argument("--axes", metavar="AXES",
+                   help="axes to analyse: gyro_x gyro_y gyro_z acc_x acc_y acc_z (or gx .. az, "
+                        "gyro, acc; default all)")
+    p.add_argument("--save", metavar="DIR", help="save the figures into DIR, headless")
+    p.add_argument("--write", action="store_true",
+                   help="put the values into estimator.ini and IMU_sim.ini (keeps <file>.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.preproc.allan_run", "run_allan")
+        opts = None
+        if args.imu_csv is not None:
+            cols = _load("navlab.preproc.allan_run", "parse_columns")
+            opts = dict(columns=None if args.columns is None else cols(args.columns),
+                        delimiter=args.delimiter, time_unit=args.time_unit,
+                        gyro_unit=args.gyro_unit, acc_unit=args.acc_unit)
+        res = run(wd, imu_csv=args.imu_csv, csv_options=opts, axes=args.axes, save=args.save,
+                  write=args.write)
+        if not args.quiet:
+            print(res.report)
+            for path in res.figures:
+                print(f"wrote {path}")
+            for path, backup in res.written:
+                print(f"wrote {path} (old file: {backup})")
+    return _run(p.prog, args, action, console=argv is None)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -120,6 +120,24 @@ def test_moored_vessel_strapdown_reproduces_the_truth():
     assert att2 < att / 6.0 and vel2 < vel / 6.0
 
 
+def test_manoeuvring_trajectory_with_base_motion_strapdown():
+    """A 180 deg turn at 3 deg/s with a 2 deg pitch oscillation at 2 m/s (test_naveq_sim's
+    manoeuvres) under the moored vessel's motion: the strapdown errors are those of the
+    manoeuvre alone (its rates jump at every simulator step: O(h_sim^2), ratio 4 per halving),
+    measured 2.4e-9 rad, 2.3e-5 m, 6.2e-7 m/s with or without the base motion."""
+    from test_naveq_sim import manoeuvres
+    m = motion(**MOORED_VESSEL)
+    errs = []
+    for h_sim in (0.005, 0.0025):
+        tr = simulate(at_rest(v=(2.0, 0.0, 0.0)), m, 60.0, h_sim,
+                      w=lambda tm: manoeuvres(tm + 100.0)[0])
+        errs.append(strapdown_errors(tr, 2 * h_sim))
+    assert np.ptp(np.unwrap(tr.yaw_north)) > 3.1 and np.ptp(tr.pitch) > 7.9 * D
+    for e1, e2 in zip(*errs):
+        assert 3.0 < e1 / e2 < 5.0, errs
+    assert errs[0][0] < 5e-9 and errs[0][1] < 5e-5 and errs[0][2] < 1.3e-6, errs
+
+
 def test_vibration_strapdown_error_vanishes_with_the_imu_step():
     """Moored vessel + 1-10 Hz angular and linear vibration while moving at 2 m/s: the strapdown
     of the true increments differs from the truth only by its own coning/sculling truncation,
@@ -269,7 +287,8 @@ def test_body_rate_is_the_derivative_of_the_oscillation_scipy():
 
 
 def test_heave_specific_force_is_analytic_at_the_equator():
-    """Heave alone at rest on the equator, B = N (level, yaw 0): f_IB_B = [0, -2 OMEGA z', z'' - gamma(z)]
+    """Heave alone at rest on the equator, B = N (level, yaw 0):
+    f_IB_B = [0, -2 OMEGA z', z'' - gamma(z)]
     (Coriolis of the vertical velocity; gamma: WGS-84 normal gravity at the true depth)."""
     from navlab.core.earth import OMEGA_IE, normal_gravity
     x, wq = np.polynomial.legendre.leggauss(12)
@@ -287,3 +306,31 @@ def test_heave_specific_force_is_analytic_at_the_equator():
         assert tr.delta_v[k, 1] == pytest.approx(-2 * OMEGA_IE * (z(t1) - z(t0)), abs=1e-15)
         assert abs(tr.delta_v[k, 0]) < 1e-15
         assert tr.delta_theta[k] == pytest.approx([OMEGA_IE * 0.1, 0.0, 0.0], abs=1e-18)
+
+
+def test_navlab_sim_in_pieces_gives_the_same_files(tmp_path):
+    """The moored vessel with a vibration through run_simulator: pieces of 277 steps
+    (max_memory_MB = 2) write the same bytes as one piece."""
+    mo = dict(MOORED_VESSEL, vib_std_rate_deg_s=0.1, vib_std_acc_vertical=0.1,
+              vib_components=4)
+    runs = [moored_workdir(tmp_path / str(mb), duration_s=20.0, h=0.01, seed=11, motion=mo,
+                           simulator={"max_memory_MB": mb}) for mb in (1000.0, 2.0)]
+    for d in runs:
+        run_simulator(d, quiet=True)
+    from navlab.simulator.stream import piece_steps
+    assert piece_steps(2.0, 1) == 277                 # 2000 steps: 8 pieces
+    for name in ("true_attitude.txt", "true_position.txt", "true_velocity.txt",
+                 "sav_delta_theta_gyro_m.txt", "sav_delta_v_acc_m.txt"):
+        assert (runs[0] / "data" / name).read_bytes() == (runs[1] / "data" / name).read_bytes()
+
+
+def test_heaving_at_the_surface_is_not_leaving_the_water(tmp_path):
+    from navlab.core.errors import NavlabWarning
+    from navlab.simulator.checks import warn_above_surface
+    d = moored_workdir(tmp_path, duration_s=10.0, h=0.05,
+                       motion={"base_heave_amplitude_m": 0.5, "base_heave_period_s": 7.0})
+    r = run_simulator(d, quiet=True)
+    assert r.truth.z[0] == 0.0 and np.min(r.truth.z) < -0.49
+    with pytest.warns(NavlabWarning, match="leaves the water"):
+        warn_above_surface(r.truth.t, r.truth.z)            # the true depth alone would warn
+    assert "leaves the water" not in (d / "simulator_log.txt").read_text()

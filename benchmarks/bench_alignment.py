@@ -12,7 +12,8 @@ at 60 deg and at the equator, a navigation-grade IMU (0.003 deg/h, 0.001 deg/sqr
 10 ug/sqrt(Hz), random constants) and a tactical one (1 deg/h, 0.1 deg/sqrt(h); 1 mg,
 100 ug/sqrt(Hz)); the same at rest; "gen": tests/sway_imu.py's exact generator, "sim": navlab-sim
 with simulator.ini's base motion then the alignment on its data/ files (tactical: 600-s Markov
-biases), and a parked car with engine vibration (0.2 deg/s, 0.3 / 0.1 m/s^2 at 20-60 Hz).
+biases), and a parked car with engine vibration (0.2 deg/s, 0.3 / 0.1 m/s^2 at 20-60 Hz);
+the moored vessel with the IMU 3 m and 5.5 m from the sway centre (generator).
 """
 
 from __future__ import annotations
@@ -54,6 +55,16 @@ def generator_cases(seeds):
                 t = time.perf_counter()
                 res = monte_carlo(lat, g, seeds=range(seeds), sway=sway)
                 _row(f"gen {sname}, {gname}, {lat:g} deg", res, time.perf_counter() - t)
+    lever_cases(seeds)
+
+
+def lever_cases(seeds):
+    """The IMU away from the sway centre (its sway velocity in the specific force)."""
+    from test_coarse_align import NAV, monte_carlo
+    for lever in ((0.0, 0.0, -3.0), (2.0, 1.0, -5.0)):
+        t = time.perf_counter()
+        res = monte_carlo(60.0, NAV, seeds=range(seeds), lever=lever)
+        _row(f"gen moored, nav, 60 deg, IMU at {lever} m", res, time.perf_counter() - t)
 
 
 def _sim_case(root, lat, grade, seeds, motion):

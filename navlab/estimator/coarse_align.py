@@ -393,6 +393,12 @@ def inertial_align(cfg, tv, dtheta, dv, t0: float, t1: float, lat: float, source
     res.formula = ("sqrt(sensor^2 + residual motion^2) through the vector fit, the sensor part "
                    "from estimator.ini's gyro/accelerometer noise and bias models, the motion "
                    "part from the residual velocity of the interval")
+    grade, grade_parts = GC.expected_yaw_std(model, lat, max(t1 - t0, min_s), 0.0, z)
+    if grade > max_std:                      # MEMS: no interval length gives a heading
+        res.std, res.parts = grade, grade_parts
+        res.formula = ("the gyro and accelerometer errors alone (estimator.ini's models, over "
+                       "the interval or the shortest usable one)")
+        return res
     fit = cut = None
     for _ in range(4):                       # bounded: each round cuts the interval
         k0, ends, tau, t_start = _epochs(tv, t0, t1)

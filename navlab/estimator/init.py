@@ -125,6 +125,8 @@ def sensor_values_for_init(workdir, t=None,
                 notes["roll_deg"] = notes["pitch_deg"] = (
                     f"from the mean specific force over {STATIONARY_WINDOW_S:g} s of IMU data "
                     "(near-stationary)")
+            else:
+                _comment(notes, _why_not_level(fm, g, float(fb.std(axis=0).max())))
             _imu_heading(workdir, cfg, imu, t, vals, notes, still, max_gyrocompass_std_deg,
                          align_method, align_window_s, _aided_speed(vals, later, t))
     if "yaw_deg" not in vals:
@@ -248,6 +250,26 @@ def _course_yaw(d, imu, t, vals, notes) -> None:
     vals["yaw_deg"] = math.degrees(math.remainder(float(row[1]), 2 * math.pi))
     std = f", std {math.degrees(row[2]):.2g} deg" if row.size > 2 else ""
     notes["yaw_deg"] = f"GNSS course at the start (navlab-preproc, data/{YAW_FILE}{std})"
+
+
+def _why_not_level(f_B, g: float, block_std: float) -> str:
+    """The comment line saying why roll and pitch were not levelled from the mean specific
+    force ``f_B`` (3,) [m/s^2] at normal gravity ``g`` [m/s^2]; with a magnitude error, the
+    constant accelerometer error along the axis that carries gravity, in preproc.ini's mg."""
+    head = (f"roll_deg, pitch_deg not levelled from the {STATIONARY_WINDOW_S:g} s of IMU data "
+            "at t: ")
+    excess = float(np.linalg.norm(f_B)) - g
+    if abs(excess) < STATIONARY_TOL:
+        return head + (f"the 0.1-s means of the specific force vary by {block_std:.3g} m/s^2 "
+                       f"(> {STATIONARY_TOL:g}): the vehicle moves; start at rest or give "
+                       "roll_deg and pitch_deg")
+    k = int(np.argmax(np.abs(f_B)))
+    mg = excess * math.copysign(1.0, float(f_B[k])) / 9.80665 * 1000.0
+    return head + (f"|mean f| = {np.linalg.norm(f_B):.4f} m/s^2 but normal gravity is {g:.4f} "
+                   f"m/s^2 here (differ by more than {STATIONARY_TOL:g}): if the accelerometers "
+                   f"have a constant error, it is about {mg:+.1f} mg along B {'xyz'[k]}: put "
+                   f"preproc.ini Df_acc_constant_mg_{'xyz'[k]} = {mg:.1f} and import "
+                   "again (or check latitude and height)")
 
 
 def _comment(notes, line: str) -> None:

@@ -60,12 +60,35 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
         print(warnings.formatwarning(message, category, filename, lineno, line), end="", file=stream)
 
 
+def _say_compiling(args) -> Callable[[str], None]:
+    """The printer of the one compile notice: stderr; in quiet mode only to a terminal."""
+    def say(line: str) -> None:
+        if not getattr(args, "quiet", False) or sys.stderr.isatty():
+            print(line, file=sys.stderr, flush=True)
+    return say
+
+
+def _compile_notice(prog: str, args) -> None:
+    """Say once, on stderr, that the command is about to compile numba's kernels (a cold cache,
+    navlab.warmup.compile_notice); nothing when they are in the cache."""
+    if prog == "navlab-demo":
+        return                              # main_demo warms up itself
+    try:
+        from navlab.warmup import COMMAND_TASKS, compile_notice
+        line = compile_notice(prog) if prog in COMMAND_TASKS else None
+    except Exception:                       # a hint only: never in the way of the command
+        return
+    if line:
+        _say_compiling(args)(line)
+
+
 def _run(prog: str, args, action: Callable[[], object]) -> int:
     """Run ``action`` turning user errors into one line and exit code 2."""
     from navlab.core.errors import NavlabError
     try:
         with warnings.catch_warnings():     # restores warnings.showwarning afterwards
             warnings.showwarning = _show_warning
+            _compile_notice(prog, args)
             action()
     except NavlabError as err:
         if args.debug:
@@ -294,13 +317,64 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
                                 "figures as PNG (works with no display).")
     p.add_argument("directory", nargs="?", default="navlab-demo",
                    help="working directory to create or reuse (default: ./navlab-demo)")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="on a cold numba cache, compile in the run itself instead of first in "
+                        "parallel worker processes (navlab-warmup)")
     p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
     p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
     args = p.parse_args(argv)
 
     def action():
+        from navlab.core.errors import NavlabError
+        say = _say_compiling(args)
+        if args.no_warmup:
+            notice = _load("navlab.warmup", "compile_notice")("navlab-demo")
+            if notice:
+                say(notice)
+        else:
+            try:
+                _load("navlab.warmup", "ensure_warm")("navlab-demo", notice=say)
+            except NavlabError as err:      # the run compiles what is missing itself
+                first = str(err).splitlines()[0]
+                print(f"navlab-demo: warning: {first}; compiling in the run", file=sys.stderr)
         demo = _load("navlab.demo", "run_demo")
         demo(Path(args.directory), quiet=args.quiet)
+    return _run(p.prog, args, action)
+
+
+def main_warmup(argv: Sequence[str] | None = None) -> int:
+    """``navlab-warmup``: compile navlab's numba kernels into the cache, in parallel processes."""
+    p = argparse.ArgumentParser(prog="navlab-warmup", description="Compile every numba kernel "
+                                "navlab's commands use into numba's on-disk cache, in parallel "
+                                "worker processes (once per installation; docs/performance.md).")
+    p.add_argument("-j", "--jobs", type=int, metavar="N",
+                   help="worker processes at a time (default: the number of cores)")
+    p.add_argument("--task", action="append", metavar="NAME",
+                   help="only this task (may be repeated; see --list)")
+    p.add_argument("--if-cold", action="store_true",
+                   help="only the tasks whose kernels are not in the cache (nothing when warm)")
+    p.add_argument("--list", action="store_true",
+                   help="list the tasks and whether their kernels are in the cache, then stop")
+    p.add_argument("-q", "--quiet", action="store_true", help="print only warnings and errors")
+    p.add_argument("--debug", action="store_true", help="show full tracebacks for user errors")
+    args = p.parse_args(argv)
+
+    def action():
+        warm = importlib.import_module("navlab.warmup")
+        if args.list:
+            cold = warm.cold_tasks()
+            for name, task in warm.TASKS.items():
+                state = "not in the cache" if name in cold else "in the cache"
+                print(f"{name:<16}{state:<18}about {task.cold_s:.0f} s alone")
+            return
+        res = warm.run_warmup(args.task, args.jobs, only_cold=args.if_cold,
+                              progress=None if args.quiet else print)
+        if not args.quiet:
+            if res.tasks:
+                print(f"navlab-warmup: {len(res.tasks)} task(s) in {res.wall_s:.1f} s with "
+                      f"{res.jobs} worker process(es); numba's cache is warm")
+            else:
+                print("navlab-warmup: every kernel is in the cache already")
     return _run(p.prog, args, action)
 
 

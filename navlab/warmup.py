@@ -1,0 +1,510 @@
+"""``navlab-warmup``: compile navlab's numba kernels into numba's on-disk cache ahead of the work.
+
+The kernels are compiled with ``cache=True``: the first run of a command after an installation
+(or after the sources changed) compiles them, later runs load them (docs/performance.md, "First
+run").  This module does that compilation on its own, so that an install script, a CI job or a
+cluster image can pay it once, and does it **in parallel worker processes**: numba's cache holds
+one index file per function, so separate processes fill it side by side.
+
+Exactly the specialisations of a real run are compiled, because the work is a real run: a
+throwaway copy of navlab-demo's working directory (the ``sim`` template with the demo's sensor
+gap) is simulated once with the JIT switched off (``NUMBA_DISABLE_JIT=1``: pure Python, about
+2 s, nothing compiled), and then each *task* runs navlab's own library functions on its copy of
+that directory in its own process, compiling what they call with the argument types they call it
+with (the measurement models' and the state blocks' first-class function tuples included):
+
+* ``estimator``: :func:`navlab.estimator.run.run_estimator` (text parser, models, the compiled
+  filter loop and its callees, the smoother, the output histories), then
+  :func:`navlab.export.run.run_export` in every format and the plot menu's figures that call
+  compiled geometry (the navigation-equation drift and the true errors) -- the largest task;
+* ``simulator``: :func:`navlab.simulator.run.run_simulator` (trajectory integration, sensor error
+  recursions, the text formatter).
+
+navlab-preproc's two small kernels (the raw logs' time order, the wild-point pass; well under a
+second) are not in a task: they compile on the first navlab-preproc.
+
+``-j N`` runs N tasks at a time (default: the number of cores, at most the number of tasks), the
+largest first.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
+in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
+command can say once that it is about to compile (:func:`compile_notice`) and navlab-demo can run
+the warm-up's parallel path first on a cold cache (:func:`ensure_warm`).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from importlib import import_module
+from pathlib import Path
+from typing import Callable, Sequence
+
+from navlab.core.errors import NavlabError
+
+__all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
+           "ensure_warm", "COMMAND_TASKS", "cache_misses"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """One warm-up task: ``name``; ``run(workdir)`` does the work in a worker process;
+    ``sentinels`` ("module:function" of kernels it compiles, whose cache index files say whether
+    it is needed); ``cold_s`` its measured compile time alone on one core of the 2-core project
+    machine [s] (docs/performance.md), for the notice and the order of the tasks; ``after`` the
+    tasks that must have finished first (their kernels are this one's callees)."""
+
+    name: str
+    run: Callable[[Path], None]
+    sentinels: tuple[str, ...]
+    cold_s: float
+    after: tuple[str, ...] = ()
+
+
+#: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
+#: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
+#: filter in pure Python: few KF steps), but the text files must be as large as navlab-demo's
+#: for the compiled text parser and formatter to be used (from 64 KiB, ``core.textcodec``)
+WARMUP_STOPTIME_S = 40.0
+WARMUP_STEP_S = 0.01
+#: the figures the estimator task draws: those whose data path calls a compiled function with
+#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
+FIGURES = (5, 13, 22, 46, 61)
+#: the modules of the filter loop's compiled callees: pure Python in the ``estimator`` task
+FILTER_MODULES = ("navlab.estimator.kalman_loop", "navlab.estimator.update",
+                  "navlab.estimator.dynamics", "navlab.estimator.naveq",
+                  "navlab.estimator.blocks", "navlab.core.errorstate", "navlab.core.kernels",
+                  "navlab.core.linalg_jit")
+
+
+class _FilterDone(Exception):
+    """Raised after the filter's forward pass where a task needs nothing after it."""
+
+
+def _wrap_run_filter(before=None, after=None, stop=False):
+    """Wrap the estimator's ``run_filter`` (as navlab.estimator.run calls it): ``before()`` and
+    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it."""
+    import navlab.estimator.run as R
+    orig = R.run_filter
+
+    def wrapped(*args, **kw):
+        undo = before() if before else None
+        try:
+            result = orig(*args, **kw)
+        finally:
+            if undo:
+                undo()
+        if stop:
+            raise _FilterDone
+        return result
+    R.run_filter = wrapped
+
+
+def _python_mode(modules, models: bool = True, couplings: bool = True,
+                 everywhere: bool = False) -> Callable[[], None]:
+    """Replace, in the modules ``modules`` (imported; with ``everywhere`` in every navlab
+    module), the compiled functions defined in any of ``modules`` by their Python functions
+    (they are then run by the interpreter: nothing of them is compiled), and with ``models`` /
+    ``couplings`` the measurement models' and the state blocks' fill functions by the plain
+    functions.  Returns the function that puts everything back.  (A compiled function of a
+    patched module cannot be compiled while patched: only the loop's callees are.)"""
+    from numba.core.dispatcher import Dispatcher
+
+    import navlab.estimator.blocks as B
+    import navlab.sensors.context as C
+    saved = []
+    where = [n for n in sys.modules if n.startswith("navlab")] if everywhere else modules
+    for name in where:                   # elsewhere compiled code keeps its compiled callees
+        mod = sys.modules[name]
+        if mod is None:
+            continue
+        for key, val in list(vars(mod).items()):
+            if isinstance(val, Dispatcher) and val.py_func.__module__ in modules:
+                saved.append((mod, key, val))
+                setattr(mod, key, val.py_func)
+    if models:
+        saved.append((C, "compile_model", C.compile_model))
+        C.compile_model = lambda func: func
+    kal = sys.modules.get("navlab.estimator.kalman")
+    if couplings and kal is not None:
+        saved.append((kal, "coupling_functions", kal.coupling_functions))
+        kal.coupling_functions = lambda: tuple(B.COUPLINGS.values())
+
+    def undo():
+        for mod, key, val in reversed(saved):
+            setattr(mod, key, val)
+    return undo
+
+
+def _estimate(wd: Path) -> None:
+    from navlab.estimator.run import run_estimator
+    try:
+        run_estimator(wd, quiet=True, plot=False)
+    except _FilterDone:
+        pass
+
+
+def _filter_callees(wd: Path, modules, models: bool, couplings: bool) -> None:
+    """The filter loop run by the interpreter: the compiled functions it calls compile, with
+    the types of the values it passes, except those of ``modules`` (and with ``models`` /
+    ``couplings`` the measurement models / the state blocks' fill functions), which the
+    interpreter runs too: :func:`_python_mode`."""
+    def before():
+        return _python_mode(("navlab.estimator.kalman_loop",) + tuple(modules), models,
+                            couplings)
+    _wrap_run_filter(before, stop=True)
+    _estimate(wd)
+
+
+def _run_filter_nav_task(wd: Path) -> None:
+    """The filter's time update: navigation equations, F, Q and their discretisation."""
+    _filter_callees(wd, ("navlab.estimator.update",), models=True, couplings=False)
+
+
+def _run_filter_update_task(wd: Path) -> None:
+    """The filter's measurement update: the models, stacking, gate, Joseph update (a position
+    gate switched on in this copy, so that the gate's functions are called too)."""
+    import re
+    ini = wd / "estimator.ini"
+    ini.write_text(re.sub(r"(?m)^(innov_gate_posm_pct\s*=\s*)0\b", r"\g<1>99.9",
+                          ini.read_text()))
+    _filter_callees(wd, ("navlab.estimator.dynamics", "navlab.estimator.naveq",
+                         "navlab.estimator.blocks"), models=False, couplings=True)
+
+
+def _run_filter_task(wd: Path) -> None:
+    """The compiled filter loop itself (after ``filter-nav`` and ``filter-update``: its callees
+    load from the cache)."""
+    _wrap_run_filter(stop=True)
+    _estimate(wd)
+
+
+def _run_estimator_task(wd: Path) -> None:
+    """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
+    pure Python here (the smoother, the output histories, the store, every export format)."""
+    from navlab.export.run import WRITERS, run_export
+    from navlab.plot.data import load_plot_data
+    from navlab.plot.menu import save_figures
+    _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
+    _estimate(wd)
+    run_export(wd, formats=tuple(WRITERS))
+    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
+
+
+def _run_simulator_task(wd: Path) -> None:
+    from navlab.simulator.run import run_simulator
+    run_simulator(wd, quiet=True, plot=False)
+
+
+TASKS: dict[str, Task] = {t.name: t for t in (
+    Task("filter-nav", _run_filter_nav_task,
+         ("navlab.estimator.dynamics:time_update", "navlab.estimator.naveq:_nav_kernel"), 13.0),
+    Task("filter-update", _run_filter_update_task,
+         ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
+         13.0),
+    Task("estimator", _run_estimator_task,
+         ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
+          "navlab.core.geo:_p_AB_N_kernel"), 14.0),
+    Task("simulator", _run_simulator_task,
+         ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"), 6.0),
+    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 10.0,
+         after=("filter-nav", "filter-update")),
+)}
+
+#: the tasks whose kernels each command calls (the notice and navlab-demo's parallel warm-up)
+COMMAND_TASKS: dict[str, tuple[str, ...]] = {
+    "navlab-sim": ("simulator",), "navlab-est": ("filter-nav", "filter-update", "filter", "estimator"),
+    "navlab-demo": tuple(TASKS), "navlab-batch": tuple(TASKS),
+    "navlab-export": ("estimator",), "navlab-plot": ("estimator",),
+}
+
+
+@dataclass(frozen=True)
+class WarmupResult:
+    """What :func:`run_warmup` did: ``tasks`` run (names), ``seconds`` wall per task, ``jobs``
+    worker processes at most at a time, ``wall_s`` in all."""
+
+    tasks: tuple[str, ...]
+    seconds: dict
+    jobs: int
+    wall_s: float
+
+
+def _dispatcher(sentinel: str):
+    mod, name = sentinel.split(":")
+    return getattr(import_module(mod), name)
+
+
+def _is_cached(disp) -> bool | None:
+    """True when numba's cache index of dispatcher ``disp`` is current (this numba version, the
+    source file unchanged) and holds an entry; None when that cannot be told (then nothing is
+    said).  Reads one small index file; compiles nothing."""
+    try:
+        return bool(disp._cache._cache_file._load_index())
+    except Exception:                    # numba internals of another version: do not guess
+        return None
+
+
+def cold_tasks(names: Sequence[str] | None = None) -> list[str]:
+    """The tasks among ``names`` (default all) of which a sentinel kernel is not in numba's cache
+    (the cache directory of ``NUMBA_CACHE_DIR``, or numba's own choice beside the sources)."""
+    out = []
+    for name in (names or list(TASKS)):
+        task = TASKS[name]
+        for s in task.sentinels:
+            if _is_cached(_dispatcher(s)) is False:
+                out.append(name)
+                break
+    return out
+
+
+def _schedule(names: Sequence[str], jobs: int) -> float:
+    """Wall time [s] of ``names`` on ``jobs`` workers by their ``cold_s`` (list scheduling in
+    the order :func:`run_warmup` uses)."""
+    free = [0.0] * max(jobs, 1)
+    end: dict = {}
+    for n in _order(names):
+        start = max([min(free)] + [end[a] for a in TASKS[n].after if a in end])
+        i = free.index(min(free))
+        end[n] = free[i] = start + TASKS[n].cold_s
+    return max(end.values(), default=0.0)
+
+
+def _order(names: Sequence[str]) -> list[str]:
+    """``names``, the largest first, each after the tasks it needs."""
+    todo = sorted(names, key=lambda n: -TASKS[n].cold_s)
+    out: list[str] = []
+    while todo:
+        n = next(n for n in todo if all(a in out or a not in todo for a in TASKS[n].after))
+        todo.remove(n)
+        out.append(n)
+    return out
+
+
+def compile_notice(command: str) -> str | None:
+    """The one line a command prints to stderr before it compiles (its cache is cold), or None
+    when its kernels are in the cache."""
+    names = COMMAND_TASKS.get(command)
+    cold = cold_tasks(names) if names else []
+    if not cold:
+        return None
+    secs = _schedule(cold, _default_jobs(len(cold)) if command == "navlab-demo" else 1)
+    return (f"navlab: compiling navigation kernels, once per install: about {secs:.0f} s "
+            f"(navlab-warmup does it ahead)")
+
+
+def _default_jobs(n_tasks: int) -> int:
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:                # not on Linux
+        cores = os.cpu_count() or 1
+    return max(1, min(cores, n_tasks))
+
+
+def _worker_env() -> dict:
+    env = dict(os.environ)
+    for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        env[k] = "1"
+    env["MPLBACKEND"] = "Agg"
+    # the worker imports this navlab (an uninstalled checkout, a PYTHONPATH) first
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in env.get("PYTHONPATH", "").split(
+        os.pathsep) if p])
+    return env
+
+
+def _python(code: str, env: dict, log: Path) -> subprocess.Popen:
+    out = open(log, "wb")
+    try:
+        return subprocess.Popen([sys.executable, "-c", code], env=env, stdin=subprocess.DEVNULL,
+                                stdout=out, stderr=subprocess.STDOUT)
+    finally:
+        out.close()
+
+
+def _failed(what: str, log: Path, rc: int) -> NavlabError:
+    tail = log.read_text(errors="replace").strip().splitlines()[-12:]
+    return NavlabError(f"warm-up {what} failed (exit code {rc}):\n  " + "\n  ".join(tail))
+
+
+def _prepare(scratch: Path, env: dict, timeout: float) -> Path:
+    """navlab-demo's working directory in ``scratch/base``, simulated with the JIT off."""
+    base = scratch / "base"
+    code = ("import sys; from pathlib import Path; from navlab.warmup import _prepare_workdir; "
+            f"_prepare_workdir(Path({str(base)!r}))")
+    log = scratch / "prepare.log"
+    p = _python(code, dict(env, NUMBA_DISABLE_JIT="1"), log)
+    try:
+        rc = p.wait(timeout=timeout)
+    except BaseException:
+        _stop([p])
+        raise
+    if rc != 0:
+        raise _failed("preparation", log, rc)
+    return base
+
+
+def _prepare_workdir(base: Path) -> None:
+    """(In a process with NUMBA_DISABLE_JIT=1.) navlab-demo's working directory, simulated."""
+    import warnings
+
+    import dataclasses
+
+    from navlab.core.config import load_config, write_config
+    from navlab.demo import _make_demo_workdir
+    from navlab.sensors import configs, registry
+    from navlab.simulator.run import run_simulator
+    _make_demo_workdir(base)
+    cls = configs.simulator_config()
+    sim = load_config(cls, base)
+    write_config(dataclasses.replace(sim, sim_stoptime=sim.sim_starttime + WARMUP_STOPTIME_S,
+                                     h=WARMUP_STEP_S), base / cls.FILENAME)
+    imu = registry.imu().sim_config
+    write_config(dataclasses.replace(load_config(imu, base), h_IMU=WARMUP_STEP_S),
+                 base / imu.FILENAME)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run_simulator(base, quiet=True, plot=False)
+
+
+def _task_main(name: str, wd: str) -> None:
+    """(In a worker process.) Run task ``name`` on the working directory ``wd``."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # the demo vehicle surfaces, the GPS epoch, ...
+        TASKS[name].run(Path(wd))
+
+
+def _stop(procs) -> None:
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
+               only_cold: bool = False, timeout: float = 1800.0,
+               progress: Callable[[str], None] | None = None) -> WarmupResult:
+    """Compile the kernels of ``tasks`` (default all of :data:`TASKS`) into numba's cache.
+
+    Parameters
+    ----------
+    tasks : sequence of str, optional
+        Names of :data:`TASKS`; default all.
+    jobs : int, optional
+        Worker processes at a time (default: the number of cores, at most the number of tasks).
+    only_cold : bool
+        Run only the tasks :func:`cold_tasks` names (nothing at all when the cache is warm).
+    timeout : float
+        Seconds the whole warm-up may take before it is stopped with an error.
+    progress : callable, optional
+        Called with one line per finished task.
+
+    Returns
+    -------
+    WarmupResult
+
+    Raises
+    ------
+    NavlabError
+        An unknown task, ``jobs < 1``, a task that failed (its output's last lines) or the
+        timeout.
+    """
+    t_start = time.perf_counter()
+    names = list(tasks) if tasks else list(TASKS)
+    unknown = [n for n in names if n not in TASKS]
+    if unknown:
+        raise NavlabError(f"unknown warm-up task {', '.join(unknown)} (known: "
+                          f"{', '.join(TASKS)})", key="--task")
+    if jobs is not None and jobs < 1:
+        raise NavlabError(f"-j must be at least 1, not {jobs}", key="-j")
+    if only_cold:
+        names = cold_tasks(names)
+    if not names:
+        return WarmupResult((), {}, 0, time.perf_counter() - t_start)
+    jobs = min(jobs or _default_jobs(len(names)), len(names))
+    env = _worker_env()
+    seconds: dict = {}
+    deadline = time.monotonic() + timeout
+    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
+        scratch = Path(tmp)
+        base = _prepare(scratch, env, timeout)
+        seconds["prepare"] = time.perf_counter() - t_start
+        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress)
+    return WarmupResult(tuple(names), seconds, jobs, time.perf_counter() - t_start)
+
+
+def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> None:
+    waiting = _order(names)
+    running: dict = {}                  # Popen -> (name, log, start)
+    done: set = set()
+    try:
+        while waiting or running:
+            ready = [n for n in waiting
+                     if all(a in done or a not in names for a in TASKS[n].after)]
+            while ready and len(running) < jobs:
+                name = ready.pop(0)
+                waiting.remove(name)
+                wd = scratch / name
+                shutil.copytree(base, wd)
+                log = scratch / f"{name}.log"
+                code = f"from navlab.warmup import _task_main; _task_main({name!r}, {str(wd)!r})"
+                running[_python(code, env, log)] = (name, log, time.perf_counter())
+            if time.monotonic() > deadline:
+                raise NavlabError(f"warm-up stopped: still running after the timeout "
+                                  f"({', '.join(n for n, _, _ in running.values())})")
+            for p in [p for p in running if p.poll() is not None]:
+                name, log, t0 = running.pop(p)
+                if p.returncode != 0:
+                    raise _failed(f"task {name}", log, p.returncode)
+                seconds[name] = time.perf_counter() - t0
+                done.add(name)
+                if progress is not None:
+                    progress(f"navlab-warmup: {name} compiled in {seconds[name]:.1f} s")
+            time.sleep(0.05)
+    finally:
+        _stop(list(running))
+
+
+def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) -> WarmupResult | None:
+    """Run the parallel warm-up of ``command``'s cold tasks when there are more than one (the
+    work is then shorter in wall time than compiling them one after the other in the command);
+    ``notice`` gets :func:`compile_notice`'s line first.  None when nothing was run."""
+    names = COMMAND_TASKS.get(command, ())
+    cold = cold_tasks(names)
+    if not cold:
+        return None
+    line = compile_notice(command)
+    if notice is not None and line:
+        notice(line)
+    if len(cold) < 2 or _default_jobs(len(cold)) < 2:
+        return None                 # one core or one task: compiling in the run is as fast
+    return run_warmup(cold)
+
+
+def cache_misses() -> dict:
+    """Compilations in this process so far: {"module.function": count} for every navlab kernel
+    that compiled (numba's dispatcher statistics: a signature not found in the cache)."""
+    import gc
+
+    from numba.core.dispatcher import Dispatcher
+    out = {}
+    for obj in gc.get_objects():
+        if isinstance(obj, Dispatcher) and obj.py_func.__module__.startswith("navlab"):
+            n = sum(obj.stats.cache_misses.values())
+            if n:
+                key = f"{obj.py_func.__module__}.{obj.py_func.__qualname__}"
+                out[key] = out.get(key, 0) + n
+    return out
+
+
+if __name__ == "__main__":            # ``python -m navlab.warmup``: the command's own parser
+    sys.exit(import_module("navlab.cli").main_warmup(sys.argv[1:]))

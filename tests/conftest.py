@@ -10,16 +10,28 @@ With ``NAVLAB_NO_SKIPS=1`` (set by ``.ci/run``) the session fails (exit code 1) 
   although an ``Xvfb`` is on the PATH;
 * tests were deselected (``-m``, ``-k``, ``--deselect``): CI runs all of them, the ``slow`` ones
   included.
+
+Under pytest-xdist (``-n N``) the rules hold the same way: the workers collect and deselect, and
+send their deselected tests to the controller (``workeroutput``); skips reach the controller as
+reports.  Before the workers start, the controller fills numba's on-disk cache with the
+parallel warm-up (:func:`navlab.warmup.run_warmup`, only the tasks whose kernels are not in the
+cache), so that the workers load the kernels instead of each compiling them
+(``NAVLAB_TEST_WARMUP=0``: no warm-up).
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import sys
+import time
 
+import pytest
 from xvfb_helpers import NO_XVFB
 
 STRICT_ENV = "NAVLAB_NO_SKIPS"
+#: set (for the workers) when this session's warm-up ran every task on a cold cache
+WARMED_ENV = "NAVLAB_TEST_WARMED"
 _skips: list[tuple[str, str]] = []          # (test or module, reason)
 _deselected: list[str] = []
 
@@ -44,6 +56,45 @@ def pytest_collectreport(report):
 
 def pytest_deselected(items):
     _deselected.extend(item.nodeid for item in items)
+    out = getattr(items[0].config, "workeroutput", None) if items else None
+    if out is not None:                     # an xdist worker: tell the controller
+        out.setdefault("navlab_deselected", []).extend(item.nodeid for item in items)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """(xdist controller) the tests a worker deselected."""
+    for nodeid in getattr(node, "workeroutput", {}).get("navlab_deselected", ()):
+        if nodeid not in _deselected:
+            _deselected.append(nodeid)
+
+
+def _xdist_controller(config) -> bool:
+    return (not hasattr(config, "workerinput")
+            and bool(getattr(config.option, "numprocesses", None))
+            and getattr(config.option, "dist", "no") != "no")
+
+
+def pytest_sessionstart(session):
+    """As the xdist controller: warm numba's cache up before the workers start."""
+    if not _xdist_controller(session.config) or os.environ.get("NAVLAB_TEST_WARMUP") == "0":
+        return
+    t0 = time.perf_counter()
+    try:
+        from navlab.warmup import run_warmup
+        res = run_warmup(only_cold=True)
+    except Exception as exc:                # the workers then compile what they need
+        print(f"navlab: numba cache warm-up failed ({str(exc).splitlines()[0]}); the workers "
+              "compile the kernels themselves", file=sys.stderr)
+        return
+    if res.tasks:
+        print(f"navlab: numba cache warmed up before the workers start: {len(res.tasks)} "
+              f"task(s) in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
+    from navlab.warmup import TASKS
+    if set(res.tasks) == set(TASKS):
+        # every kernel of navlab's runs is now in the cache from the warm-up alone (a cold cache,
+        # as in CI): tests/test_demo.py checks that the demo then compiles nothing
+        os.environ[WARMED_ENV] = "1"
 
 
 def allowed_skip(reason: str) -> bool:

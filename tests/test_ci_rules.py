@@ -1,5 +1,6 @@
 """The session rules of tests/conftest.py: with NAVLAB_NO_SKIPS=1 (.ci/run) a skip other than a
-display test without Xvfb, a module skipped at collection, or a deselected test fails the run.
+display test without Xvfb, a module skipped at collection, or a deselected test fails the run,
+in a plain run and under pytest-xdist (``-n 2``).
 
 Each case runs pytest in a subprocess on a scratch folder holding copies of conftest.py and
 xvfb_helpers.py and one small test file; PATH is set so that Xvfb is found or not.
@@ -32,6 +33,16 @@ CASES = {
                          "    start_xvfb()\n", [], {True: 0, False: 0}),
     "deselected": ("import pytest\n@pytest.mark.slow\ndef test_a():\n    pass\n"
                    "def test_b():\n    pass\n", ["-m", "not slow"], {True: 1, False: 0}),
+    # the same rules under pytest-xdist: the workers collect, skip and deselect
+    "xdist deselected": ("import pytest\n@pytest.mark.slow\ndef test_a():\n    pass\n"
+                         "def test_b():\n    pass\n", ["-n", "2", "-m", "not slow"],
+                         {True: 1, False: 0}),
+    "xdist module skip": ({"test_x.py": "import pytest\npytest.importorskip('no_such_module_xyz')"
+                                        "\ndef test_a():\n    pass\n",
+                           "test_y.py": "def test_b():\n    pass\n"}, ["-n", "2"],
+                          {True: 1, False: 0}),
+    "xdist plain": ("def test_a():\n    pass\ndef test_b():\n    pass\n", ["-n", "2"],
+                    {True: 0, False: 0}),
 }
 
 
@@ -51,6 +62,7 @@ def _run(tmp_path, text, args, strict, xvfb_on_path):
         fake.chmod(0o755)
     env = {k: v for k, v in os.environ.items() if k != "NAVLAB_NO_SKIPS"}
     env["PATH"] = str(bin_dir)                 # Xvfb (fake) on the PATH, or none at all
+    env["NAVLAB_TEST_WARMUP"] = "0"            # no numba warm-up in these tiny sessions
     if strict:
         env["NAVLAB_NO_SKIPS"] = "1"
     return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
@@ -66,7 +78,7 @@ def test_session_rules(tmp_path, case, strict):
     text, args, expected = CASES[case]
     out = _run(tmp_path, text, args, strict, xvfb_on_path=False)
     assert out.returncode == expected[strict], out.stdout[-3000:] + out.stderr[-2000:]
-    if case in ("skip", "module skip", "display, no Xvfb"):
+    if case in ("skip", "module skip", "display, no Xvfb", "xdist module skip"):
         assert "skipped tests (navlab: no silent skips)" in out.stdout      # always listed
     if case == "display, no Xvfb":
         assert "allowed: test_x.py::test_a: display test: no X server" in out.stdout

@@ -11,9 +11,18 @@ from navlab.core import datafiles as D
 
 @pytest.mark.slow
 def test_demo_shows_the_smoother_bridging_the_gap(tmp_path):
+    import os
+
     from navlab.demo import DEMO_GAP, run_demo
+    from navlab.warmup import cache_misses
     wd = tmp_path / "navlab-demo"
+    before = cache_misses()
     s = run_demo(wd, quiet=True)
+    compiled = {k: n for k, n in cache_misses().items() if n != before.get(k, 0)}
+    if os.environ.get("NAVLAB_TEST_WARMED") == "1":
+        # this session's warm-up filled an empty numba cache (pytest -n, tests/conftest.py, as
+        # in CI): the demo then compiles nothing (navlab.warmup compiles what a real run uses)
+        assert compiled == {}
     # the demo's directory: the template plus the posm and DVL gap (guide 5.1.2 tv_desired files)
     for sensor in ("posm", "DVL"):
         tv = D.read_tv(wd / "data" / f"{sensor}_tv.txt")

@@ -1,0 +1,153 @@
+"""navlab-warmup (navlab/warmup.py): telling a cold numba cache from a warm one without compiling,
+the compile notice, the order of the tasks, the interpreter-run filter callees, the command.
+
+The warm-up itself (every task on an empty cache, then navlab-demo compiling nothing) is what
+the xdist controller runs before the workers start (tests/conftest.py) and what
+tests/test_demo.py checks after it; its figures are in docs/performance.md
+(benchmarks/bench_first_run.py).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import numba
+import pytest
+
+from navlab import cli, warmup
+from navlab.core.errors import NavlabError
+
+TOY = '''
+import numba
+
+@numba.njit(cache=True)
+def twice(x):
+    return 2.0 * x
+'''
+
+
+def _toy(tmp_path, monkeypatch, name="toy_kernels"):
+    """A module with one cached kernel, in tmp_path, with numba's cache in tmp_path/cache."""
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "cache"))
+    path = tmp_path / f"{name}.py"
+    if not path.exists():
+        path.write_text(TOY)
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    monkeypatch.setitem(sys.modules, name, mod)
+    return mod
+
+
+def test_a_kernel_is_cold_until_compiled_once_and_warm_in_a_new_process_view(tmp_path,
+                                                                            monkeypatch):
+    mod = _toy(tmp_path, monkeypatch)
+    assert warmup._is_cached(mod.twice) is False           # no index file yet
+    assert mod.twice(1.5) == 3.0                            # compiles and saves
+    assert sum(mod.twice.stats.cache_misses.values()) == 1
+    again = _toy(tmp_path, monkeypatch)                     # a fresh dispatcher, same file
+    assert warmup._is_cached(again.twice) is True
+    assert again.twice(2.0) == 4.0 and sum(again.twice.stats.cache_hits.values()) == 1
+    # the source changes (its stamp): the index is stale, the kernel cold again
+    (tmp_path / "toy_kernels.py").write_text(TOY + "\n# changed\n")
+    assert warmup._is_cached(_toy(tmp_path, monkeypatch).twice) is False
+
+
+def test_cold_tasks_and_the_notice_follow_the_sentinels(tmp_path, monkeypatch):
+    mod = _toy(tmp_path, monkeypatch)
+    task = warmup.Task("toy", lambda wd: None, ("toy_kernels:twice",), 7.0)
+    monkeypatch.setattr(warmup, "TASKS", {"toy": task})
+    monkeypatch.setitem(warmup.COMMAND_TASKS, "navlab-toy", ("toy",))
+    assert warmup.cold_tasks() == ["toy"]
+    line = warmup.compile_notice("navlab-toy")
+    assert line == ("navlab: compiling navigation kernels, once per install: about 7 s "
+                    "(navlab-warmup does it ahead)")
+    mod.twice(1.0)
+    _toy(tmp_path, monkeypatch)
+    assert warmup.cold_tasks() == [] and warmup.compile_notice("navlab-toy") is None
+    assert warmup.compile_notice("navlab-new") is None      # compiles nothing
+    # nothing to do: no worker process is started
+    res = warmup.run_warmup(only_cold=True)
+    assert res.tasks == () and res.jobs == 0
+
+
+def test_the_commands_print_the_notice_once_on_stderr_only(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(warmup, "compile_notice", lambda command: f"notice for {command}")
+    assert cli.main_est(["-C", str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == "notice for navlab-est" and err[1].startswith("navlab-est: error:")
+    # quiet, not a terminal: nothing but the error
+    assert cli.main_est(["-q", "-C", str(tmp_path / "missing")]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "notice" not in err
+
+
+def test_the_tasks_run_after_the_tasks_they_need_largest_first():
+    order = warmup._order(list(warmup.TASKS))
+    assert sorted(order) == sorted(warmup.TASKS)
+    for i, name in enumerate(order):
+        assert all(order.index(a) < i for a in warmup.TASKS[name].after)
+    # the filter loop needs both halves of its callees
+    assert set(warmup.TASKS["filter"].after) == {"filter-nav", "filter-update"}
+    # two workers: the critical path (callees then the loop) or half the work, whichever longer
+    total = sum(t.cold_s for t in warmup.TASKS.values())
+    chain = max(warmup.TASKS[a].cold_s for a in warmup.TASKS["filter"].after) + \
+        warmup.TASKS["filter"].cold_s
+    assert max(chain, total / 2) <= warmup._schedule(list(warmup.TASKS), 2) < total
+    assert warmup._schedule(list(warmup.TASKS), 1) == pytest.approx(total)
+
+
+def test_python_mode_swaps_the_callees_and_puts_them_back():
+    import navlab.estimator.dynamics as D
+    import navlab.estimator.kalman_loop as KL
+    import navlab.sensors.context as C
+    from numba.core.dispatcher import Dispatcher
+    before = (KL.run_steps, KL.time_update, D.time_update, C.compile_model)
+    undo = warmup._python_mode(("navlab.estimator.kalman_loop", "navlab.estimator.dynamics"),
+                               models=True, couplings=False)
+    try:
+        assert KL.run_steps is before[0].py_func and KL.time_update is before[1].py_func
+        assert D.time_update is before[2].py_func
+        assert C.compile_model(len) is len                  # models: the plain functions
+        import navlab.estimator.update as U
+        assert isinstance(U.meas_update, Dispatcher)        # not a module of the set
+    finally:
+        undo()
+    assert (KL.run_steps, KL.time_update, D.time_update, C.compile_model) == before
+
+
+def test_bad_arguments_are_one_line_user_errors(capsys):
+    with pytest.raises(NavlabError, match="unknown warm-up task nope"):
+        warmup.run_warmup(["nope"])
+    with pytest.raises(NavlabError, match="-j must be at least 1"):
+        warmup.run_warmup(jobs=0)
+    assert cli.main_warmup(["--task", "nope"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("navlab-warmup: error: --task: unknown warm-up")
+
+
+def test_list_names_every_task(capsys, monkeypatch):
+    monkeypatch.setattr(warmup, "cold_tasks", lambda names=None: ["simulator"])
+    assert cli.main_warmup(["--list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [ln.split()[0] for ln in out] == list(warmup.TASKS)
+    assert "simulator       not in the cache" in "\n".join(out)
+
+
+def test_a_failing_task_names_itself_with_its_output(tmp_path, monkeypatch):
+    """A worker that fails: the error says which task and shows its last output lines; no
+    worker is left running."""
+    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, timeout: tmp_path)
+    monkeypatch.setitem(warmup.TASKS, "simulator", warmup.Task(
+        "simulator", None, (), 1.0))
+    monkeypatch.setattr(warmup, "_python", lambda code, env, log: _fail(log))
+    with pytest.raises(NavlabError, match=r"warm-up task simulator failed \(exit code 3\)"
+                                          r":\n  boom"):
+        warmup.run_warmup(["simulator"])
+
+
+def _fail(log):
+    import subprocess
+    return subprocess.Popen([sys.executable, "-c", "import sys; print('boom'); sys.exit(3)"],
+                            stdout=log.open("wb"), stderr=subprocess.STDOUT)

@@ -53,14 +53,17 @@ __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile
 class Task:
     """One warm-up task: ``name``; ``run(workdir)`` does the work in a worker process;
     ``sentinels`` ("module:function" of kernels it compiles, whose cache index files say whether
-    it is needed); ``cold_s`` its measured compile time alone on one core of the 2-core project
-    machine [s] (docs/performance.md), for the notice and the order of the tasks; ``after`` the
-    tasks that must have finished first (their kernels are this one's callees)."""
+    it is needed); ``cold_s`` its CPU time as a warm-up worker on an empty cache (the 2-core
+    project machine, docs/performance.md "First run") [s], for the order of the tasks and the
+    demo's notice; ``inrun_s`` the compile time of its kernels inside a command's own run (no
+    worker start, nothing run by the interpreter) [s], for the other commands' notice;
+    ``after`` the tasks that must have finished first (their kernels are this one's callees)."""
 
     name: str
     run: Callable[[Path], None]
     sentinels: tuple[str, ...]
     cold_s: float
+    inrun_s: float
     after: tuple[str, ...] = ()
 
 
@@ -201,16 +204,18 @@ def _run_simulator_task(wd: Path) -> None:
 
 TASKS: dict[str, Task] = {t.name: t for t in (
     Task("filter-nav", _run_filter_nav_task,
-         ("navlab.estimator.dynamics:time_update", "navlab.estimator.naveq:_nav_kernel"), 13.0),
+         ("navlab.estimator.dynamics:time_update", "navlab.estimator.naveq:_nav_kernel"),
+         15.0, 9.0),
     Task("filter-update", _run_filter_update_task,
          ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
-         13.0),
+         17.0, 10.0),
     Task("estimator", _run_estimator_task,
          ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
-          "navlab.core.geo:_p_AB_N_kernel"), 14.0),
+          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 7.0),
     Task("simulator", _run_simulator_task,
-         ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"), 6.0),
-    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 10.0,
+         ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
+         5.0, 5.0),
+    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 14.0, 12.0,
          after=("filter-nav", "filter-update")),
 )}
 
@@ -284,14 +289,18 @@ def _order(names: Sequence[str]) -> list[str]:
     return out
 
 
-def compile_notice(command: str) -> str | None:
+def compile_notice(command: str, parallel: bool = False) -> str | None:
     """The one line a command prints to stderr before it compiles (its cache is cold), or None
-    when its kernels are in the cache."""
+    when its kernels are in the cache; ``parallel``: the estimate of the parallel warm-up
+    (:func:`ensure_warm`) instead of the command's own compile."""
     names = COMMAND_TASKS.get(command)
     cold = cold_tasks(names) if names else []
     if not cold:
         return None
-    secs = _schedule(cold, _default_jobs(len(cold)) if command == "navlab-demo" else 1)
+    if parallel:                            # the parallel warm-up first (ensure_warm)
+        secs = _schedule(cold, _default_jobs(len(cold)))
+    else:
+        secs = sum(TASKS[n].inrun_s for n in cold)
     return (f"navlab: compiling navigation kernels, once per install: about {secs:.0f} s "
             f"(navlab-warmup does it ahead)")
 
@@ -475,19 +484,33 @@ def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> 
 
 
 def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) -> WarmupResult | None:
-    """Run the parallel warm-up of ``command``'s cold tasks when there are more than one (the
-    work is then shorter in wall time than compiling them one after the other in the command);
-    ``notice`` gets :func:`compile_notice`'s line first.  None when nothing was run."""
+    """Run the parallel warm-up of ``command``'s cold tasks when there are more than one and
+    at least two idle cores (the work is then shorter in wall time than compiling the kernels
+    one after the other in the command); ``notice`` gets :func:`compile_notice`'s line first
+    (the estimate of the parallel warm-up or, when it is not run, of the run's own compile).
+    None when no warm-up was run."""
     names = COMMAND_TASKS.get(command, ())
     cold = cold_tasks(names)
     if not cold:
         return None
-    line = compile_notice(command)
+    parallel = len(cold) >= 2 and _idle_cores() >= 2
+    line = compile_notice(command, parallel=parallel)
     if notice is not None and line:
         notice(line)
-    if len(cold) < 2 or _default_jobs(len(cold)) < 2:
-        return None                 # one core or one task: compiling in the run is as fast
+    if not parallel:
+        return None     # one task, one core, or the cores busy: compiling in the run is faster
     return run_warmup(cold)
+
+
+def _idle_cores() -> float:
+    """Cores of this process not taken by other work: its cores minus the 1-minute load
+    average (parallel workers only win wall time on idle cores; on a machine already loaded
+    their extra CPU time costs more than they save, docs/performance.md "First run")."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):     # no load average on this system
+        load = 0.0
+    return _default_jobs(1 << 16) - load
 
 
 def cache_misses() -> dict:

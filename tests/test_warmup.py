@@ -56,7 +56,7 @@ def test_a_kernel_is_cold_until_compiled_once_and_warm_in_a_new_process_view(tmp
 
 def test_cold_tasks_and_the_notice_follow_the_sentinels(tmp_path, monkeypatch):
     mod = _toy(tmp_path, monkeypatch)
-    task = warmup.Task("toy", lambda wd: None, ("toy_kernels:twice",), 7.0)
+    task = warmup.Task("toy", lambda wd: None, ("toy_kernels:twice",), 9.0, 7.0)
     monkeypatch.setattr(warmup, "TASKS", {"toy": task})
     monkeypatch.setitem(warmup.COMMAND_TASKS, "navlab-toy", ("toy",))
     assert warmup.cold_tasks() == ["toy"]
@@ -140,7 +140,7 @@ def test_a_failing_task_names_itself_with_its_output(tmp_path, monkeypatch):
     worker is left running."""
     monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, timeout: tmp_path)
     monkeypatch.setitem(warmup.TASKS, "simulator", warmup.Task(
-        "simulator", None, (), 1.0))
+        "simulator", None, (), 1.0, 1.0))
     monkeypatch.setattr(warmup, "_python", lambda code, env, log: _fail(log))
     with pytest.raises(NavlabError, match=r"warm-up task simulator failed \(exit code 3\)"
                                           r":\n  boom"):
@@ -151,3 +151,21 @@ def _fail(log):
     import subprocess
     return subprocess.Popen([sys.executable, "-c", "import sys; print('boom'); sys.exit(3)"],
                             stdout=log.open("wb"), stderr=subprocess.STDOUT)
+
+
+def test_the_demo_warms_up_in_parallel_only_on_idle_cores(monkeypatch):
+    """navlab-demo on a cold cache: the parallel warm-up when two cores are idle, else the run
+    compiles itself; the notice says which estimate it is."""
+    names = ["filter-nav", "simulator"]
+    monkeypatch.setattr(warmup, "cold_tasks", lambda n=None: list(names))
+    ran, said = [], []
+    monkeypatch.setattr(warmup, "run_warmup", lambda tasks: ran.append(tuple(tasks)) or "ran")
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 0.6)
+    assert warmup.ensure_warm("navlab-demo", notice=said.append) is None and ran == []
+    inrun = sum(warmup.TASKS[n].inrun_s for n in names)
+    assert said[-1].endswith(f"about {inrun:.0f} s (navlab-warmup does it ahead)")
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
+    assert warmup.ensure_warm("navlab-demo", notice=said.append) == "ran"
+    assert ran == [tuple(names)]
+    par = warmup._schedule(names, warmup._default_jobs(2))
+    assert said[-1].endswith(f"about {par:.0f} s (navlab-warmup does it ahead)")

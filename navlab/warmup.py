@@ -8,15 +8,22 @@ one index file per function, so separate processes fill it side by side.
 
 Exactly the specialisations of a real run are compiled, because the work is a real run: a
 throwaway copy of navlab-demo's working directory (the ``sim`` template with the demo's sensor
-gap) is simulated once with the JIT switched off (``NUMBA_DISABLE_JIT=1``: pure Python, about
-2 s, nothing compiled), and then each *task* runs navlab's own library functions on its copy of
-that directory in its own process, compiling what they call with the argument types they call it
-with (the measurement models' and the state blocks' first-class function tuples included):
+gap, 40 s at 100 Hz: text files as large as the demo's) is simulated once with the JIT switched
+off (``NUMBA_DISABLE_JIT=1``: pure Python, about 2 s, nothing compiled), and then each *task*
+runs navlab's own library functions on its copy of that directory in its own process,
+compiling what they call with the argument types they call it with (the measurement models' and
+the state blocks' first-class function tuples included):
 
-* ``estimator``: :func:`navlab.estimator.run.run_estimator` (text parser, models, the compiled
-  filter loop and its callees, the smoother, the output histories), then
-  :func:`navlab.export.run.run_export` in every format and the plot menu's figures that call
-  compiled geometry (the navigation-equation drift and the true errors) -- the largest task;
+* ``filter-nav`` and ``filter-update``: the estimator with its filter loop
+  (:func:`navlab.estimator.kalman_loop.run_steps`) run by the interpreter, and with it the
+  measurement update's functions (``filter-nav``) or the time update's (``filter-update``), so
+  that the other half of the loop's callees compiles, with the types the loop passes
+  (:func:`_python_mode`); the two halves compile side by side;
+* ``filter``: the compiled loop itself, once both halves are in the cache (``after``);
+* ``estimator``: everything of navlab-est after the filter (which runs in the interpreter here):
+  the text parser, the smoother, the output histories, the results store; then every
+  navlab-export format and the figures whose data path calls compiled functions with types of
+  their own (:data:`FIGURES`);
 * ``simulator``: :func:`navlab.simulator.run.run_simulator` (trajectory integration, sensor error
   recursions, the text formatter).
 
@@ -24,7 +31,7 @@ navlab-preproc's two small kernels (the raw logs' time order, the wild-point pas
 second) are not in a task: they compile on the first navlab-preproc.
 
 ``-j N`` runs N tasks at a time (default: the number of cores, at most the number of tasks), the
-largest first.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
+largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
 in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
 command can say once that it is about to compile (:func:`compile_notice`) and navlab-demo can run
 the warm-up's parallel path first on a cold cache (:func:`ensure_warm`).

@@ -226,6 +226,10 @@ TASKS: dict[str, Task] = {t.name: t for t in (
          after=("filter-nav", "filter-update")),
 )}
 
+#: navlab-demo runs the parallel warm-up first when at least this many cores are idle (its
+#: workers need ~1.4x the CPU time of compiling in the run: they only win on idle cores)
+IDLE_CORES_FOR_PARALLEL = 1.5
+
 #: the tasks whose kernels each command calls (the notice and navlab-demo's parallel warm-up)
 COMMAND_TASKS: dict[str, tuple[str, ...]] = {
     "navlab-sim": ("simulator",), "navlab-est": ("filter-nav", "filter-update", "filter", "estimator"),
@@ -492,7 +496,7 @@ def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> 
 
 def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) -> WarmupResult | None:
     """Run the parallel warm-up of ``command``'s cold tasks when there are more than one and
-    at least two idle cores (the work is then shorter in wall time than compiling the kernels
+    at least :data:`IDLE_CORES_FOR_PARALLEL` idle cores (the work is then shorter in wall time than compiling the kernels
     one after the other in the command); ``notice`` gets :func:`compile_notice`'s line first
     (the estimate of the parallel warm-up or, when it is not run, of the run's own compile).
     None when no warm-up was run."""
@@ -500,7 +504,7 @@ def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) ->
     cold = cold_tasks(names)
     if not cold:
         return None
-    parallel = len(cold) >= 2 and _idle_cores() >= 2
+    parallel = len(cold) >= 2 and _idle_cores() >= IDLE_CORES_FOR_PARALLEL
     line = compile_notice(command, parallel=parallel)
     if notice is not None and line:
         notice(line)

@@ -73,6 +73,9 @@ def _compile_notice(prog: str, args) -> None:
     navlab.warmup.compile_notice); nothing when they are in the cache."""
     if prog == "navlab-demo":
         return                              # main_demo warms up itself
+    wd = getattr(args, "workdir", None)
+    if wd is not None and not Path(wd).is_dir():
+        return                              # the command stops at once with its error
     try:
         from navlab.warmup import COMMAND_TASKS, compile_notice
         line = compile_notice(prog) if prog in COMMAND_TASKS else None

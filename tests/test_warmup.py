@@ -74,13 +74,16 @@ def test_cold_tasks_and_the_notice_follow_the_sentinels(tmp_path, monkeypatch):
 
 def test_the_commands_print_the_notice_once_on_stderr_only(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(warmup, "compile_notice", lambda command: f"notice for {command}")
-    assert cli.main_est(["-C", str(tmp_path / "missing")]) == 2
+    (tmp_path / "wd").mkdir()                   # no ini files: the command's error follows
+    assert cli.main_est(["-C", str(tmp_path / "wd")]) == 2
     err = capsys.readouterr().err.splitlines()
     assert err[0] == "notice for navlab-est" and err[1].startswith("navlab-est: error:")
-    # quiet, not a terminal: nothing but the error
-    assert cli.main_est(["-q", "-C", str(tmp_path / "missing")]) == 2
-    out, err = capsys.readouterr()
-    assert out == "" and "notice" not in err
+    assert len(err) == 2
+    # quiet, not a terminal: nothing but the error; a missing directory: the error only
+    for args in (["-q", "-C", str(tmp_path / "wd")], ["-C", str(tmp_path / "missing")]):
+        assert cli.main_est(args) == 2
+        out, err = capsys.readouterr()
+        assert out == "" and "notice" not in err and err.startswith("navlab-est: error:")
 
 
 def test_the_tasks_run_after_the_tasks_they_need_largest_first():

@@ -532,7 +532,8 @@ def cache_misses() -> dict:
     from numba.core.dispatcher import Dispatcher
     out = {}
     for obj in gc.get_objects():
-        if isinstance(obj, Dispatcher) and obj.py_func.__module__.startswith("navlab"):
+        # type(), not isinstance(): a dead weak proxy among the objects raises on isinstance
+        if issubclass(type(obj), Dispatcher) and obj.py_func.__module__.startswith("navlab"):
             n = sum(obj.stats.cache_misses.values())
             if n:
                 key = f"{obj.py_func.__module__}.{obj.py_func.__qualname__}"

@@ -449,7 +449,7 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
 
 def main_warmup(argv: Sequence[str] | None = None) -> int:
     """``navlab-warmup``: compile navlab's numba kernels into the cache, in parallel processes."""
-    p = argparse.ArgumentParser(prog="navlab-warmup", description="Compile every numba kernel "
+    p = _argument_parser(prog="navlab-warmup", description="Compile every numba kernel "
                                 "navlab's commands use into numba's on-disk cache, in parallel "
                                 "worker processes (once per installation; docs/performance.md).")
     p.add_argument("-j", "--jobs", type=int, metavar="N",

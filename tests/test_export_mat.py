@@ -24,7 +24,8 @@ def wd(tmp_path_factory):
     d = make_synthetic_workdir(tmp_path_factory.mktemp("mat") / "w", "sim+est", duration=120.0,
                                h=0.1, kf_dt=1.0).workdir
     D.write_start_time(d / "data", 1.7e9)
-    run_export(d, formats=["mat"])
+    # start_time.txt changed after the estimate was made: the lineage check would refuse
+    run_export(d, formats=["mat"], stale=True)
     return d
 
 

@@ -226,11 +226,11 @@ def test_ctrl_c_writes_nothing(sim_runs, tmp_path, monkeypatch, capsys):
     calls = []
     real = Tuner.evaluate
 
-    def evaluate(self, theta):
+    def evaluate(self, theta, verdict=False):
         calls.append(1)
         if len(calls) == 3:
             raise KeyboardInterrupt
-        return real(self, theta)
+        return real(self, theta, verdict)
     monkeypatch.setattr(Tuner, "evaluate", evaluate)
     assert main_tune(["-C", str(wd), "--write", "std_w_DVL"]) == 130
     assert "interrupted" in capsys.readouterr().err

@@ -6,7 +6,8 @@ prints how far the real-time (Kalman filter) and the smoothed positions are from
 with the std the estimator predicted for it.
 
 The demo's own working directory is the ``sim`` template (the guide's example: an AUV at 60 deg N,
-240 s, posm every 5 s, depth, DVL and compass) with one change that shows what the smoother is for:
+240 s, posm every 5 s, depth, DVL and compass; the initial pitch set so that the guide's pitch
+oscillation runs about a level path) with one change that shows what the smoother is for:
 the vehicle loses both its position fixes and its DVL bottom lock from 80 s to 170 s
 (``posm_tv_desired.txt`` and ``DVL_tv_desired.txt``, guide 5.1.2). In that gap the real-time
 solution is IMU + depth + compass only and drifts (about 11 m RMS with the template's seed); the
@@ -32,6 +33,9 @@ from navlab.core.workdir import data_dir
 __all__ = ["run_demo", "horizontal_error_rms", "horizontal_errors", "sensor_gaps", "DEMO_GAP",
            "DEMO_GAP_SENSORS"]
 
+#: the demo's initial pitch [deg]: minus the mean of the guide's pitch oscillation,
+#: -7 / (2 pi 0.17) deg (trajrate.py's 7 deg/s at 0.17 Hz, integrated from pitch 0)
+DEMO_PITCH_DEG = -7.0 / (0.17 * 2.0 * 3.141592653589793)
 #: the demo's sensor outage [s]: no posm and no DVL measurement strictly inside it
 DEMO_GAP = (80.0, 170.0)
 DEMO_GAP_SENSORS = ("posm", "DVL")
@@ -103,6 +107,12 @@ def _make_demo_workdir(wd: Path) -> None:
     from navlab.templates import new_workdir
 
     new_workdir("sim", wd)
+    # the guide's pitch oscillation (7 deg/s at 0.17 Hz) starts at its lowest pitch, so that the
+    # vehicle oscillates about a level path (as the simulator's truth and the estimator's initial
+    # value say) instead of climbing out of the water at 0.5 m/s
+    for cls in (configs.simulator_config(), configs.estimator_config()):
+        cfg = load_config(cls, wd)
+        write_config(dataclasses.replace(cfg, pitch_deg=DEMO_PITCH_DEG), wd / cls.FILENAME)
     sim = load_config(configs.simulator_config(), wd)
     a, b = DEMO_GAP
     for sensor in DEMO_GAP_SENSORS:

@@ -19,13 +19,15 @@ from scipy import stats
 
 from navlab.core.errorstate import DP, EPS
 
-__all__ = ["BAND_P", "SHARE_MIN", "NEES_DOF", "NEES_BLOCK", "chi2_band", "json_float",
+__all__ = ["BAND_P", "SHARE_MIN", "RATIO_P", "NEES_DOF", "mean_ratio_band", "NEES_BLOCK", "chi2_band", "json_float",
            "json_floats", "NeesConsistency", "nees_values", "nees_summary", "nees_of_run"]
 
 #: two-sided probability of a window's band (and of the NEES band)
 BAND_P = 0.95
 #: a verdict other than "consistent" needs fewer windows (KF steps) than this inside their band
 SHARE_MIN = 0.80
+#: two-sided probability of the band of a whole run's mean NEES / 3 (:func:`mean_ratio_band`)
+RATIO_P = 0.999
 #: the NEES's degrees of freedom (position or attitude error, 3 components)
 NEES_DOF = 3
 #: KF steps per block of the NEES computation
@@ -55,8 +57,10 @@ def json_floats(a) -> list:
 class NeesConsistency:
     """The NEES of estimate ``src`` (``KF_u`` or ``smooth``): per quantity (``pos``, ``att``)
     the NEES per KF step ``values[q]`` (N,; NaN where P is not positive definite), the share
-    of steps inside the chi2(3) BAND_P band ``share[q]``, the mean NEES / 3 ``ratio[q]``, and
-    a verdict per quantity."""
+    of steps inside the chi2(3) BAND_P band ``share[q]``, the mean NEES / 3 ``ratio[q]`` with
+    its band ``ratio_band[q]`` (:func:`mean_ratio_band`), and a verdict per quantity: "too
+    optimistic" / "too pessimistic" when the mean is outside its band *and* fewer than
+    SHARE_MIN of the steps are inside theirs, else "consistent"."""
 
     src: str
     t: np.ndarray
@@ -65,18 +69,28 @@ class NeesConsistency:
     ratio: dict
     verdict: dict
     band: tuple
+    ratio_band: dict = None
 
     def line(self) -> str:
         """``consistency NEES <src>: position ..., attitude ...`` for the log."""
         part = {"pos": "position", "att": "attitude"}
+        rb = self.ratio_band or {}
+
+        def band(q):
+            lo, hi = rb.get(q, (math.nan, math.nan))
+            return f" (band {lo:.3g}-{hi:.3g})" if math.isfinite(lo) else ""
         return f"consistency NEES {self.src}: " + ", ".join(
             f"{part[q]} {self.verdict[q]}, {100 * self.share[q]:.0f} % of KF steps in the "
-            f"{100 * BAND_P:.0f} % band, NEES/3 {self.ratio[q]:.3g}" for q in self.values)
+            f"{100 * BAND_P:.0f} % band, NEES/3 {self.ratio[q]:.3g}{band(q)}"
+            for q in self.values)
 
     def record(self) -> dict:
         """Plain JSON types for the store's meta."""
+        rb = self.ratio_band or {}
         return {q: {"verdict": self.verdict[q], "share_in_band": json_float(self.share[q]),
-                    "nees_ratio": json_float(self.ratio[q])} for q in self.values} | {
+                    "nees_ratio": json_float(self.ratio[q]),
+                    "nees_ratio_band": json_floats(rb.get(q, (math.nan, math.nan)))}
+                for q in self.values} | {
             "band": [float(b) for b in self.band]}
 
 
@@ -122,15 +136,49 @@ def nees_summary(src: str, t, values: dict) -> NeesConsistency:
     """
     lo, hi = chi2_band(NEES_DOF)
     band = (float(lo * NEES_DOF), float(hi * NEES_DOF))
-    share, ratio, verdict = {}, {}, {}
+    share, ratio, verdict, ratio_band = {}, {}, {}, {}
     for q, v in values.items():
         ok = np.isfinite(v)
         share[q] = float(np.mean((v[ok] >= band[0]) & (v[ok] <= band[1]))) if ok.any() \
             else math.nan
         ratio[q] = float(np.mean(v[ok]) / NEES_DOF) if ok.any() else math.nan
-        verdict[q] = ("consistent" if not share[q] < SHARE_MIN else
+        ratio_band[q] = mean_ratio_band(v[ok])
+        outside = not (ratio_band[q][0] <= ratio[q] <= ratio_band[q][1])
+        verdict[q] = ("consistent" if not (share[q] < SHARE_MIN and outside) else
                       "too optimistic" if ratio[q] > 1.0 else "too pessimistic")
-    return NeesConsistency(src, np.asarray(t, dtype=float), values, share, ratio, verdict, band)
+    return NeesConsistency(src, np.asarray(t, dtype=float), values, share, ratio, verdict, band,
+                           ratio_band)
+
+
+def mean_ratio_band(v, p: float = RATIO_P) -> tuple[float, float]:
+    """Two-sided ``p`` band of the time average of a consistent run's NEES / 3.
+
+    One run's NEES is correlated from step to step (the errors change slowly), so its average
+    over N steps has the spread of chi2(3 N_eff) / (3 N_eff) with the effective number of steps
+    ``N_eff = N (1 - rho) / (1 + rho)`` (rho the lag-1 autocorrelation of the NEES series, the
+    first-order Markov approximation, as for the innovations' NIS: docs/consistency.md).
+
+    Parameters
+    ----------
+    v : (N,) ndarray
+        The finite NEES values, in time order.
+    p : float
+        Two-sided probability.
+
+    Returns
+    -------
+    (lo, hi) : tuple of float
+        The band of mean(NEES) / 3; (nan, nan) without values.
+    """
+    v = np.asarray(v, dtype=float)
+    if v.size < 2:
+        return (math.nan, math.nan)
+    x = v - v.mean()
+    den = float(np.dot(x, x))
+    rho = float(np.dot(x[1:], x[:-1]) / den) if den > 0 else 0.0
+    n_eff = v.size * ((1.0 - rho) / (1.0 + rho) if rho > 0 else 1.0)
+    lo, hi = chi2_band(max(NEES_DOF * n_eff, 1e-3), p)
+    return (float(lo), float(hi))
 
 
 class _Rows:

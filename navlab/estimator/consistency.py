@@ -252,8 +252,9 @@ class MeasurementConsistency:
             text += (f"; R x {self.factor:.3g} suggested (between {lo:.3g} and {hi:.3g}; std x "
                      f"{math.sqrt(self.factor):.3g}"
                      + "".join(f", {k} {v:.4g} -> {s:.4g}" for k, v, s in self.keys)
-                     + (f", R varies per event ({self.name}_est_quality.txt or its model): "
-                        "scale it" if self.r_varies else "") + ")")
+                     + (", R varies from event to event (a quality file such as "
+                        f"{self.name}_est_quality.txt, or a model of the step length): scale it"
+                        if self.r_varies else "") + ")")
         return text
 
     def record(self) -> dict:

@@ -54,19 +54,68 @@ def class_markdown(cls: type[IniConfig]) -> str:
     out = [f"## {cls.FILENAME} (`{cls.__name__}`)", "", _cell(cls.DESCRIPTION).replace("\n", " "),
            "", doc, ""]
     section = None
-    for key, spec in key_specs(cls).items():
+    for group in _axis_groups(list(key_specs(cls).items())):
+        spec = group[0][1]
         if spec.section != section:
             section = spec.section
             out += ["", f"### {section}", "", "| key | unit | default | check | meaning |",
                     "|---|---|---|---|---|"]
-        if spec.required:
-            default = f"required (example {format_default(spec.example)})"
-        else:
-            default = format_default(spec.default)
-        meaning = spec.meaning + (" *(navlab extension)*" if spec.extension else "")
-        out.append(f"| `{key}` | {_cell(spec.unit)} | {_cell(default)} | {CHECKS[spec.check]} | "
+        keys = ", ".join(f"`{k}`" for k, _ in group)
+        defaults = [format_default(s.example if s.required else s.default) for _, s in group]
+        shown = defaults[0] if len(set(defaults)) == 1 else ", ".join(defaults)
+        default = f"required (example {shown})" if spec.required else shown
+        meaning = spec.meaning if len(group) == 1 else _axes_meaning(group)
+        meaning += " *(navlab extension)*" if spec.extension else ""
+        out.append(f"| {keys} | {_cell(spec.unit)} | {_cell(default)} | {CHECKS[spec.check]} | "
                    f"{_cell(meaning)} |")
     return "\n".join(out) + "\n"
+
+
+def _axis_of(a: str, b: str) -> int:
+    """The position where keys ``a`` and ``b`` differ, when it is the only one, else -1."""
+    if len(a) != len(b):
+        return -1
+    diff = [i for i, (x, y) in enumerate(zip(a, b)) if x != y]
+    return diff[0] if len(diff) == 1 else -1
+
+
+def _axis_groups(items):
+    """The ``(key, spec)`` items in file order, the x, y, z keys of one quantity together: three
+    consecutive keys that differ only in one letter, x, y and z there, with the same unit, check,
+    section and requiredness (one reference row: ``pd_mn_gyro_x``, ``_y``, ``_z``)."""
+    out, i = [], 0
+    while i < len(items):
+        if i + 2 < len(items):
+            (a, sa), (b, sb), (c, sc) = items[i:i + 3]
+            pos = _axis_of(a, b)
+            if (pos >= 0 and _axis_of(a, c) == pos and (a[pos], b[pos], c[pos]) == tuple("xyz")
+                    and all((s.unit, s.check, s.section, s.required, s.extension)
+                            == (sa.unit, sa.check, sa.section, sa.required, sa.extension)
+                            for s in (sb, sc))):
+                out.append(items[i:i + 3])
+                i += 3
+                continue
+        out.append(items[i:i + 1])
+        i += 1
+    return out
+
+
+def _axes_meaning(group) -> str:
+    """One meaning for an x, y, z group: the x key's with its axis words replaced by the three
+    axes' when the others read the same but for the axis; else the three meanings."""
+    meanings = [s.meaning for _, s in group]
+    first = meanings[0]
+    for word in (" x (forward)", " x", "x "):
+        if word in first:
+            trial = [first.replace(word, word.replace("x", ax).replace("(forward)", lab))
+                     for ax, lab in (("x", "(forward)"), ("y", "(starboard)"), ("z", "(down)"))]
+            if trial == meanings:
+                return first.replace(word, word.replace("x", "x, y, z").replace(
+                    " (forward)", " (forward, starboard, down)"))
+            trial = [first.replace(word, word.replace("x", ax)) for ax in "xyz"]
+            if trial == meanings:
+                return first.replace(word, word.replace("x", "x, y, z"))
+    return "; ".join(meanings)
 
 
 def reference_markdown(classes) -> str:

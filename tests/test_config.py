@@ -304,6 +304,10 @@ def test_reference_docs_up_to_date():
     committed = (ROOT / "docs" / "ini-reference.md").read_text(encoding="utf-8")
     assert committed == reference_markdown(), \
         "docs/ini-reference.md is stale: regenerate it with navlab.sensors.configs.reference_markdown()"
+    rows = [line for line in committed.splitlines() if line.startswith("| `")]
+    keys_of_rows = set()
+    for line in rows:                     # one key a row, or the x, y, z keys of one quantity
+        keys_of_rows.update(k.strip(" `") for k in line.split(" | ")[0].strip("| ").split(","))
     for cls in CONFIG_CLASSES:
         for key in key_specs(cls):
-            assert f"| `{key}` |" in committed
+            assert key in keys_of_rows, key

@@ -18,6 +18,7 @@ import numpy as np
 
 from navlab.core.errors import DataFileError
 from navlab.core.errorstate import I_DP, nav_error_many
+from navlab.core.pages import release_rows, take_rows_blocked
 
 __all__ = ["RunErrors", "true_errors", "run_errors", "nees", "TIME_TOL_S"]
 
@@ -88,24 +89,29 @@ def true_errors(est, sim, src: str = "KF_u", where=None) -> RunErrors:
         raise DataFileError(f"the estimator results have no sav_P_pos_{src} (no {src} estimate, "
                             "or made by an older navlab-est)", file=where)
     t = np.asarray(est["KF_tv"], dtype=float)
-    i = _truth_index(np.asarray(sim["t"], dtype=float), t, where / "results" / "sim")
+    t_sim = sim["t"]
+    i = _truth_index(np.asarray(t_sim, dtype=float), t, where / "results" / "sim")
+    release_rows(t_sim, 0, len(t_sim))
+    # the truth at the KF steps, read block by block with the pages handed back: a day at
+    # 100 Hz would otherwise keep most of the simulator store's pages resident
+    truth = lambda name: take_rows_blocked(sim[name], i)  # noqa: E731
     wa = g("wander_azimuth")
     R_EL = np.ascontiguousarray(n_E_and_wa2R_EL(g("n_E"), wa))
     R_LB = np.ascontiguousarray(rpy_north_and_wa2R_LB(g("roll"), g("pitch"), g("yaw"), wa))
     v_B = g("v_EB_B")
     v_L = np.ascontiguousarray(np.einsum("nij,nj->ni", R_LB, v_B))
     z = np.ascontiguousarray(g("z"))
-    R_EL_t = np.asarray(sim["R_EL"])[i]
-    R_EB_t = np.ascontiguousarray(R_EL_t @ np.asarray(sim["R_LB"])[i])
-    v_E_t = np.ascontiguousarray(np.einsum("nij,nj->ni", R_EL_t, np.asarray(sim["v_EB_L"])[i]))
-    n_t = np.ascontiguousarray(np.asarray(sim["n_EB_E"])[i])
-    z_t = np.ascontiguousarray(np.asarray(sim["z"], dtype=float)[i])
+    R_EL_t = truth("R_EL")
+    R_EB_t = np.ascontiguousarray(R_EL_t @ truth("R_LB"))
+    v_E_t = np.ascontiguousarray(np.einsum("nij,nj->ni", R_EL_t, truth("v_EB_L")))
+    n_t = truth("n_EB_E")
+    z_t = truth("z")
     e = nav_error_many(R_EL, z, R_LB, v_L, n_t, z_t, R_EB_t, v_E_t)
     P_pos, P_att = g("P_pos"), g("P_att")
     abs_err = {"h": np.hypot(e[:, I_DP], e[:, I_DP + 1]), "depth": np.abs(e[:, I_DP + 2])}
     for q, name in (("roll", "roll"), ("pitch", "pitch"), ("yaw", "yaw_north")):
-        abs_err[q] = np.abs(wrap_pi(np.asarray(sim[name])[i] - g(q)))
-    abs_err["vel"] = np.linalg.norm(np.asarray(sim["v_EB_B"])[i] - v_B, axis=1)
+        abs_err[q] = np.abs(wrap_pi(truth(name) - g(q)))
+    abs_err["vel"] = np.linalg.norm(truth("v_EB_B") - v_B, axis=1)
     std = {"h": np.sqrt(P_pos[:, 0, 0] + P_pos[:, 1, 1]), "depth": np.sqrt(P_pos[:, 2, 2]),
            "roll": g("std_roll"), "pitch": g("std_pitch"), "yaw": g("std_yaw"),
            "vel": np.linalg.norm(g("std_v_EB_B"), axis=1)}

@@ -15,13 +15,13 @@ one block of a long history at a time.  Series of at most ``CHUNK_ROWS`` samples
 
 from __future__ import annotations
 
-import mmap
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from navlab.core import geo
+from navlab.core.pages import read_rows, release_rows, take_rows  # noqa: F401 (re-exported)
 from navlab.plot.style import MAX_DRAWN_POINTS
 
 #: samples per block of a long series
@@ -193,66 +193,6 @@ def reduce_rows(n: int, rows: Callable, ncols: int, *, max_points: int = MAX_DRA
 
 
 # ------------------------------------------------------------------------------ blocks of rows ----
-def _mapping(a):
-    """The np.memmap ``a`` is a view of (with its mmap), or None."""
-    base = a
-    while base is not None:
-        if isinstance(base, np.memmap) and getattr(base, "_mmap", None) is not None:
-            return base
-        base = getattr(base, "base", None)
-    return None
-
-
-def release_rows(a, s0: int, s1: int) -> None:
-    """Hand the pages of rows ``s0 .. s1-1`` of ``a`` back to the operating system when ``a``
-    is (a view of) a memory-mapped file (``madvise(MADV_DONTNEED)`` on its read-only mapping:
-    a page read again comes back from the file); nothing otherwise.
-
-    Parameters
-    ----------
-    a : ndarray
-        The array (e.g. a results-store variable).
-    s0, s1 : int
-        The rows, ``0 <= s0 <= s1 <= len(a)``.
-    """
-    m = _mapping(a)
-    if m is None or not hasattr(mmap, "MADV_DONTNEED") or a.ndim == 0 or a.strides[0] <= 0:
-        return
-    mm = m._mmap
-    if not hasattr(mm, "madvise"):
-        return
-    base = m.ctypes.data - int(m.offset) % mmap.ALLOCATIONGRANULARITY
-    page = mmap.PAGESIZE
-    lo = a.ctypes.data - base + s0 * a.strides[0]
-    hi = a.ctypes.data - base + s1 * a.strides[0]
-    start, stop = max(0, lo // page * page), min(len(mm), -(-hi // page) * page)
-    if stop > start:
-        try:
-            mm.madvise(mmap.MADV_DONTNEED, start, stop - start)
-        except (OSError, ValueError):
-            pass
-
-
-def read_rows(a, s0: int, s1: int) -> np.ndarray:
-    """Rows ``s0 .. s1-1`` of ``a`` as a new float64 array (:func:`release_rows` after).
-
-    Parameters
-    ----------
-    a : array_like
-        A history, time along axis 0 (a results-store variable, memory-mapped, or in memory).
-    s0, s1 : int
-        The rows.
-
-    Returns
-    -------
-    ndarray
-        ``a[s0:s1]`` copied, float64.
-    """
-    out = np.array(a[s0:s1], dtype=float)
-    release_rows(a, s0, s1)
-    return out
-
-
 def row_blocks(n: int, chunk_rows: int | None = None):
     """``(s0, s1)`` of the blocks of ``n`` rows (``chunk_rows``, default ``CHUNK_ROWS``)."""
     step = chunk_rows or CHUNK_ROWS
@@ -351,23 +291,3 @@ class Bracket:
         return np.concatenate(parts)
 
 
-def take_rows(a, idx) -> np.ndarray:
-    """The rows ``idx`` of ``a`` as a new float64 array; the pages of a memory-mapped ``a`` are
-    handed back after (:func:`release_rows`).
-
-    Parameters
-    ----------
-    a : array_like
-        A history, time along axis 0.
-    idx : (M,) ndarray of int
-        Row indices.
-
-    Returns
-    -------
-    ndarray
-        ``a[idx]``, float64.
-    """
-    out = np.asarray(a[idx], dtype=float)
-    if len(idx):
-        release_rows(a, int(np.min(idx)), int(np.max(idx)) + 1)
-    return out

@@ -78,6 +78,29 @@ def test_ins_export_text_times_and_bad_rows(tmp_path):
     assert lg.values["acc"][0].tolist() == [0.01, 0.02, -9.81]
 
 
+def test_negated_columns_turn_a_left_handed_frame(tmp_path):
+    """``-name`` / ``-number`` read the column negated (a left-handed IMU frame); a header
+    name that itself starts with '-' is still that column; a time column cannot be negated."""
+    cols = {"gyro": ("csv_IMU_gyro_columns", 3, True), "acc": ("csv_IMU_acc_columns", 3, True)}
+    cfg = _cfg(**dict(INS, csv_IMU_gyro_columns="Rot X (deg/s), -Rot Y (deg/s), Rot Z (deg/s)",
+                      csv_IMU_acc_columns="6 -7 8"))
+    lg = read_csv_log(cfg, tmp_path, "IMU", cols)
+    assert lg.values["gyro"][0].tolist() == [0.1, 0.2, 0.3]
+    assert lg.values["acc"][0].tolist() == [0.01, -0.02, -9.81]
+    p = tmp_path / "minus.csv"
+    p.write_text("t,-a,b\n0,1,2\n1,3,4\n")
+    one = {"v": ("csv_DVL_columns", 3, True)}
+    lg = read_csv_log(_cfg(**INS, csv_DVL_file=str(p), csv_DVL_time_columns="t",
+                           csv_DVL_time_system="relative", csv_DVL_columns="-a, -b, b"),
+                      tmp_path, "DVL", one)
+    assert lg.values["v"].tolist() == [[1.0, -2.0, 2.0], [3.0, -4.0, 4.0]]
+    with pytest.raises(ConfigError, match="time column cannot be negated") as e:
+        read_csv_log(_cfg(**INS, csv_DVL_file=str(p), csv_DVL_time_columns="-b",
+                          csv_DVL_time_system="relative", csv_DVL_columns="b,b,b"),
+                     tmp_path, "DVL", one)
+    assert e.value.key == "csv_DVL_time_columns"
+
+
 def test_time_systems_units_and_rows(tmp_path):
     cfg = _cfg(**INS, **GNSS, **DVL, **DEPTH, **HRP)
     g = read_csv_log(cfg, tmp_path, "posm", {"ll": ("csv_posm_columns", 2, True)})

@@ -12,7 +12,9 @@ the caller asks for, and returns the rows as numbers:
 * **columns**: names (matched ignoring case and blanks at the ends) or 1-based numbers; a list is
   separated by commas, or by blanks when it has no comma (``'Rot X, Rot Y, Rot Z'`` or ``gx gy
   gz``); a single column is the whole text (``Good Beams``).  A name not in the header is an
-  error naming the key and listing the header's names.
+  error naming the key and listing the header's names.  A value column written ``-name`` (or
+  ``-3``) is read negated: a logger whose axis points the other way, e.g. a left-handed IMU
+  frame, which no mounting rotation can turn into the body frame.
 * **time**: one column, or two separated by a comma and joined with a blank (``'Date, Time'``).  ``time_format = ''``: a
   number in ``time_unit`` (s, ms, us, ns); else a ``datetime.strptime`` format.  The time system
   (``utc``, ``gpst``, ``gps_sow`` with ``csv_gps_week``, ``relative`` with
@@ -148,16 +150,24 @@ def csv_path(cfg, workdir, sensor: str) -> Path | None:
 
 
 def _resolve(cfg, sensor: str, key: str, spec: str, names: list[str] | None, nfields: int,
-             path: Path, header_line: int, count: int | None) -> list[int]:
-    """0-based field indices of the columns of ``spec`` (ini key ``key``)."""
+             path: Path, header_line: int, count: int | None,
+             signed: bool = False) -> tuple[list[int], list[float]]:
+    """0-based field indices of the columns of ``spec`` (ini key ``key``) and their signs
+    (-1.0 for a column written ``-name`` or ``-3`` when ``signed``, else 1.0)."""
     cols = split_columns(spec, count)
     if not cols:
         raise cfg.error(key, f"no column given (needed for {path.name})")
     if count is not None and len(cols) != count:
         raise cfg.error(key, f"{len(cols)} column(s) given, expected {count}")
-    out = []
+    out, signs = [], []
     low = [n.lower() for n in names] if names is not None else None
     for c in cols:
+        negate = signed and c.startswith("-") and (low is None or c.lower() not in low)
+        if negate:
+            c = c[1:].strip()
+        elif c.startswith("-") and not signed and (low is None or c.lower() not in low):
+            raise cfg.error(key, f"{c!r}: a time column cannot be negated")
+        signs.append(-1.0 if negate else 1.0)
         if c.isdigit():
             i = int(c) - 1
             if not 0 <= i < nfields:
@@ -175,7 +185,7 @@ def _resolve(cfg, sensor: str, key: str, spec: str, names: list[str] | None, nfi
             raise cfg.error(key, f"no column {c!r} in the header of {path.name}:{header_line} "
                             f"(columns: {', '.join(names)}){hint}")
         out.append(low.index(c.lower()))
-    return out
+    return out, signs
 
 
 def _text_seconds(texts, fmt: str, path: Path, lines, issues: list):
@@ -242,14 +252,15 @@ def read_csv_log(cfg, workdir, sensor: str, columns: dict) -> CsvLog | None:
     else:
         nfields = len(sample.strip().split(delim))
     tkey = _key(sensor, "time_columns")
-    tcols = _resolve(cfg, sensor, tkey, getattr(cfg, tkey), names, nfields, path, nh, None)
+    tcols, _ = _resolve(cfg, sensor, tkey, getattr(cfg, tkey), names, nfields, path, nh, None)
     tfmt = getattr(cfg, _key(sensor, "time_format")).strip()
-    idx = {}
+    idx, sign = {}, {}
     for name, (key, count, required) in columns.items():
         spec = getattr(cfg, key)
         if not required and not str(spec).strip():
             continue
-        idx[name] = _resolve(cfg, sensor, key, spec, names, nfields, path, nh, count)
+        idx[name], sign[name] = _resolve(cfg, sensor, key, spec, names, nfields, path, nh,
+                                         count, signed=True)
     usecols = [i for v in idx.values() for i in v]
     if not tfmt:
         usecols = tcols + usecols
@@ -279,7 +290,7 @@ def read_csv_log(cfg, workdir, sensor: str, columns: dict) -> CsvLog | None:
         frac = t - np.floor(t)
     values = {}
     for name, cols in idx.items():
-        values[name] = A[:, off:off + len(cols)]
+        values[name] = A[:, off:off + len(cols)] * np.array(sign[name])
         off += len(cols)
     text = [lines[n - 1].strip() for n in nums]
     return CsvLog(path, sec, frac, values, nums, text, issues)

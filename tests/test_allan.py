@@ -228,7 +228,7 @@ def test_set_ini_values_keeps_the_other_bytes_and_appends_missing_keys(tmp_path)
     assert backup.read_bytes() == old
     assert path.read_bytes() == (b"% head \xe9\r\npd_mn_gyro_x = 5.8e-05 ; % rad/sqrt(s): keep "
                                  b"this\r\nT_Domg_gyro_bias_x=19.5\r\n"
-                                 b"std_Domg_gyro_bias_x = 2.6e-05   % set by navlab-allan\n")
+                                 b"std_Domg_gyro_bias_x = 2.6e-05   % set by navlab-allan\r\n")
     assert read_ini(path)["std_Domg_gyro_bias_x"] == 2.6e-5
 
 

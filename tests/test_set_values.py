@@ -66,6 +66,27 @@ def test_update_keeps_utf16_and_appends_missing(tmp_path):
     assert (tmp_path / "x.ini.bak").read_bytes() == "\ufeffa = 1 % é\n".encode("utf-16-le")
 
 
+def test_a_path_to_the_file_names_its_folder(tmp_path):
+    new_workdir("real", tmp_path / "wd")
+    set_values(tmp_path, "wd/estimator.ini", ["use_NHC=1"])
+    set_values(tmp_path / "elsewhere", str(tmp_path / "wd" / "ESTIMATOR.INI"), ["n_of_k_KF_per_reset=3"])
+    text = (tmp_path / "wd" / "estimator.ini").read_text()
+    assert "use_NHC                          = 1" in text
+    assert "n_of_k_KF_per_reset              = 3" in text
+
+
+def test_update_appends_in_the_file_line_ending_with_a_note_per_key(tmp_path):
+    path = tmp_path / "e.ini"
+    path.write_bytes(b"a = 1   % keep\r\nb = 2")
+    update_values(path, {"b": "3", "c": "4", "d": "5"}, backup=False,
+                  append_note={"c": "m (navlab-init)"})
+    assert path.read_bytes() == (b"a = 1   % keep\r\nb = 3\r\nc = 4   % m (navlab-init)\r\n"
+                                 b"d = 5\r\n")
+    path.write_bytes(b"")
+    update_values(path, {"x": "1"}, backup=False, append_note="n")
+    assert path.read_bytes() == b"x = 1   % n\n"
+
+
 def test_set_values_checks_keys_and_values_and_writes_nothing_when_wrong(tmp_path):
     wd = tmp_path / "wd"
     new_workdir("real", wd, "walker")

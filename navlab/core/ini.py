@@ -577,13 +577,15 @@ def replace_values(text: str, values: dict[str, str]) -> tuple[str, list[str]]:
 
 
 def update_values(path: str | os.PathLike, values: dict[str, str], *, backup: bool = True,
-                  append_note: str = "") -> Path:
+                  append_note: str | dict[str, str] = "") -> Path:
     """Change value texts of an ini file in place (:func:`replace_values`), atomically.
 
     The file keeps its encoding (UTF-16 with its byte-order mark; UTF-8 or latin-1 bytes outside
     the changed values byte for byte).  Keys not in the file are appended as ``key = value``
-    lines (with ``% append_note``).  With ``backup`` the old file is copied to ``<name>.bak``
-    first.
+    lines (with ``% append_note``), ending as the file's lines end (CRLF or LF).  With
+    ``backup`` the old file is copied to ``<name>.bak`` first.  This is the one writer of ini
+    values: navlab-set, navlab-init --write, navlab-tune --write and navlab-allan --write use
+    it.
 
     Parameters
     ----------
@@ -593,8 +595,9 @@ def update_values(path: str | os.PathLike, values: dict[str, str], *, backup: bo
         ``{key: value text}``.
     backup : bool
         Keep the old file as ``<name>.bak``.
-    append_note : str
-        The comment of appended lines.
+    append_note : str or dict of str to str
+        The comment of appended lines, or one per key (``{key: comment}``; a key without one
+        gets none).
 
     Returns
     -------
@@ -615,9 +618,12 @@ def update_values(path: str | os.PathLike, values: dict[str, str], *, backup: bo
     bom = src.startswith("\ufeff")
     src, missing = replace_values(src.lstrip("\ufeff"), values)
     if missing:
-        note = f"   % {append_note}" if append_note else ""
-        src = src + ("" if src.endswith("\n") else "\n") + "".join(
-            f"{k} = {values[k]}{note}\n" for k in missing)
+        nl = "\r\n" if "\r\n" in src else "\n"
+        notes = append_note if isinstance(append_note, dict) else dict.fromkeys(missing,
+                                                                                append_note)
+        src = src + ("" if not src or src.endswith(("\n", "\r")) else nl) + "".join(
+            f"{k} = {values[k]}{'   % ' + notes[k] if notes.get(k) else ''}{nl}"
+            for k in missing)
     if bom or utf16:
         src = "\ufeff" + src
     out = src.encode(enc) if utf16 else src.encode("utf-8", errors="surrogateescape")

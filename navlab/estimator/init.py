@@ -32,15 +32,12 @@ those keys in estimator.ini (comments and layout survive), keeping a ``.bak``.
 from __future__ import annotations
 
 import math
-import re
-import shutil
 from pathlib import Path
 
 import numpy as np
 
 from navlab.core import datafiles
 from navlab.core.errors import DataFileError, NavlabError, num
-from navlab.core.ini import decode_ini_bytes
 from navlab.estimator import coarse_align as CA
 from navlab.estimator import gyrocompass as GC
 from navlab.estimator import naveq
@@ -301,18 +298,8 @@ def get_sensor_values_for_init(workdir, t=None, write=False,
             lines.append(f"% {key}: no sensor value, keep the estimator.ini value")
     text = "\n".join(lines)
     if write and vals:
+        from navlab.core.ini import update_values
         path = find_file_ci(workdir, configs.estimator_config().FILENAME)
-        shutil.copy2(path, path.with_name(path.name + ".bak"))
-        raw = path.read_bytes()
-        enc = decode_ini_bytes(raw, path)[1]
-        utf16 = enc.startswith("utf-16")          # written back in its own encoding, with a BOM
-        src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
-        for key, v in vals.items():
-            src, n = re.subn(rf"(?m)^(\s*{re.escape(key)}\s*=\s*)([^%#;\s]+)",
-                             lambda m: m.group(1) + f"{v:.10g}", src, count=1)
-            if n == 0:
-                src += f"\n{key} = {v:.10g}   % {UNITS[key]} (navlab-init)\n"
-        out = ("\ufeff" + src.lstrip("\ufeff")).encode(enc) if utf16 else \
-            src.encode("utf-8", errors="surrogateescape")
-        datafiles.write_text_atomic(path, out)
+        update_values(path, {key: f"{v:.10g}" for key, v in vals.items()}, backup=True,
+                      append_note={key: f"{UNITS[key]} (navlab-init)" for key in vals})
     return text

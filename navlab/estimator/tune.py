@@ -461,30 +461,14 @@ def result_table(res: TuneResult) -> str:
 def write_estimates(workdir, res: TuneResult) -> Path:
     """Put the estimates into estimator.ini: only the value texts of the tuned keys change (a key
     the file lacks is appended), the old file is kept as ``estimator.ini.bak``; the new file
-    is written atomically (:func:`navlab.core.staging.atomic_write`).  Returns its path."""
-    import re
-    import shutil
-    from navlab.core.ini import decode_ini_bytes
-    from navlab.core.staging import atomic_write
+    is written atomically in its own encoding (:func:`navlab.core.ini.update_values`).
+    Returns its path."""
+    from navlab.core.ini import update_values
     path = find_file_ci(workdir, configs.estimator_config().FILENAME)
     if path is None:
         raise ConfigError("estimator.ini not found", file=Path(workdir) / "estimator.ini")
-    raw = path.read_bytes()
-    enc = decode_ini_bytes(raw, path)[1]
-    utf16 = enc.startswith("utf-16")          # written back in its own encoding, with a BOM
-    src = raw.decode(enc) if utf16 else raw.decode("utf-8", errors="surrogateescape")
-    nl = "\r\n" if "\r\n" in src else "\n"
-    for key, v in res.estimates().items():      # every occurrence (the last one counts)
-        src, n = re.subn(rf"(?m)^([ \t]*{re.escape(key)}[ \t]*=[ \t]*)([^%#;\s]+)",
-                         lambda m, v=v: m.group(1) + f"{v:.6g}", src)
-        if n == 0:
-            sep = nl if src and not src.endswith(("\n", "\r")) else ""
-            src += f"{sep}{key} = {v:.6g}   % (navlab-tune){nl}"
-    out = ("\ufeff" + src.lstrip("\ufeff")).encode(enc) if utf16 else \
-        src.encode("utf-8", errors="surrogateescape")
-    shutil.copy2(path, path.with_name(path.name + ".bak"))
-    atomic_write(path, out)
-    return path
+    values = {key: f"{v:.6g}" for key, v in res.estimates().items()}
+    return update_values(path, values, backup=True, append_note="(navlab-tune)")
 
 
 def run_tune(workdir, names, *, max_evals: int = 100, window=None, gate: str = "freeze",

@@ -72,7 +72,8 @@ def set_values(workdir: str | os.PathLike, filename: str, assignments) -> Path:
     workdir : str or os.PathLike
         The working directory.
     filename : str
-        One of navlab's ini files (any spelling of its name).
+        One of navlab's ini files (any spelling of its name), or a path to one
+        (``run3/estimator.ini``: relative to ``workdir``, or absolute).
     assignments : iterable of str
         ``key=value`` words; keys match ignoring case and are written as the dataclass spells
         them when the file does not have them yet.
@@ -88,6 +89,9 @@ def set_values(workdir: str | os.PathLike, filename: str, assignments) -> Path:
         An unknown file or key, a malformed assignment, a missing file, or a value the key's
         check refuses (the message names the file, the line and the key).
     """
+    given = Path(filename)
+    if given.name != str(filename):
+        workdir, filename = Path(workdir) / given.parent, given.name
     cls = _ini_class(filename)
     values = parse_assignments(assignments)
     specs = {k.lower(): k for k in key_specs(cls)}

@@ -88,47 +88,78 @@ def distance_travelled(s: dict) -> float:
     return float(np.hypot(p[:, 0], p[:, 1]).sum())
 
 
-def write_workdir(wd: Path, s: dict, *, lag: float = 0.0, fix_every: float | None = None,
-                  extra: dict | None = None) -> None:
-    """A real working directory of section ``s``: D.2 files, estimator.ini, cov_matrix.ini.
+#: preproc.ini: the data set's files read as they are, through the CSV column map (the IMU's
+#: y axis negated), Bref at the IMU, every lever arm and misalignment zero (unknown before a
+#: calibration), no interactive steps
+PREPROC_KEYS = {
+    "use_entire_interval_first_time": 1, "use_entire_interval_second_time": 1,
+    "decimate_depthm": 0, "decimate_cmps": 0, "skip_wildpoint_edit": 1,
+    **{f"p_Bref_B{s}_B{a}": 0.0 for s in ("IMU", "posm", "depthm", "DVL", "cmps") for a in "xyz"},
+    "csv_IMU_time_columns": "Time [s]", "csv_IMU_time_system": "relative",
+    "csv_IMU_gyro_columns": "GYRO X [rad/s], -GYRO Y [rad/s], GYRO Z [rad/s]",
+    "csv_IMU_acc_columns": "ACC X [m/s^2], -ACC Y [m/s^2], ACC Z [m/s^2]",
+    "csv_DVL_time_columns": "Time [s]", "csv_DVL_time_system": "relative",
+    "csv_DVL_columns": "DVL X [m/s], DVL Y [m/s], DVL Z [m/s]",
+    "csv_depthm_time_columns": "Time [s]", "csv_depthm_time_system": "relative",
+    "csv_depthm_column": "Altitude [m]", "csv_depthm_positive_up": 1,
+    "csv_posm_time_columns": "Time [s]", "csv_posm_time_system": "relative",
+    "csv_posm_columns": "Latitude [rad], Longitude [rad]", "csv_posm_unit": "rad",
+    "csv_relative_time_origin_unix": 1654646400,        # 2022-06-08 00:00 UTC (the mission day)
+}
 
-    ``lag``: seconds added to the IMU time stamps; ``fix_every``: reference positions as posm
-    fixes at this spacing [s] (a calibration run), None: none; ``extra``: more estimator.ini
-    values (a calibration's)."""
-    from navlab.cli import main_new, main_set
-    from navlab.core import nvector as nv
-    from navlab.sensors.files import write_sensor
+
+def _set(wd: Path, name: str, items: dict) -> None:
+    from navlab.cli import main_set
+    args = [f"{k}={v!r}" if isinstance(v, str) else f"{k}={float(v)!r}"
+            for k, v in items.items()]
+    if main_set(["-C", str(wd), name, "-q", *args]) != 0:
+        raise SystemExit(f"navlab-set {name} failed")
+
+
+def write_workdir(wd: Path, n: int, s: dict, *, lag: float = 0.0,
+                  fix_every: float | None = None, extra: dict | None = None,
+                  preproc: dict | None = None) -> None:
+    """A real working directory of section ``n`` (data ``s``) imported by navlab-preproc
+    --import csv from the data set's own files.
+
+    ``lag``: preproc.ini ``IMU_time_lag_s``; ``fix_every``: reference positions as posm fixes
+    at this spacing [s] (a calibration run; a scratch CSV of those rows), None: none;
+    ``extra``: more estimator.ini values, ``preproc``: more preproc.ini values (a
+    calibration's lines)."""
+    from navlab.cli import main_new, main_preproc
+    from navlab.core.rotation import zyx2R
     if wd.exists():
         shutil.rmtree(wd)
     main_new(["real", str(wd), "--vehicle", "auv", "-q"])
-    dd = wd / "data"
-    t = s["imu_t"] + lag
-    dt = np.diff(t)[:, None]
-    d_theta = 0.5 * (s["omg_IB_B"][1:] + s["omg_IB_B"][:-1]) * dt
-    d_v = 0.5 * (s["f_IB_B"][1:] + s["f_IB_B"][:-1]) * dt
-    write_sensor(dd, "IMU", t[1:], sav_delta_theta_gyro_m=d_theta, sav_delta_v_acc_m=d_v)
-    write_sensor(dd, "DVL", s["dvl_t"], sav_v_EB_B_DVL_m=s["v_EB_B"])
-    write_sensor(dd, "depthm", s["gt_t"], sav_z_depthm_m=s["z"])
+    d = DATA / f"traj{n:02d}"
+    files = {"csv_IMU_file": str(d / "IMU.csv.gz"), "csv_DVL_file": str(d / "DVL.csv.gz"),
+             "csv_depthm_file": str(d / "GT.csv.gz"), "IMU_time_lag_s": lag}
     if fix_every:
-        k = np.unique(np.searchsorted(s["gt_t"], np.arange(s["gt_t"][0], s["gt_t"][-1],
-                                                             fix_every)))
-        write_sensor(dd, "posm", s["gt_t"][k],
-                     sav_n_E_posm_m=nv.lat_long2n_E(s["lat"][k], s["long"][k]))
-    t0 = t[1]
-    k0 = int(np.argmin(np.abs(s["gt_t"] - t0)))
-    from navlab.core.rotation import zyx2R
+        with gzip.open(d / "GT.csv.gz", "rt") as f:
+            lines = f.read().splitlines()
+        t = s["gt_t"]
+        k = np.unique(np.searchsorted(t, np.arange(t[0], t[-1], fix_every)))
+        (wd / "fixes.csv").write_text("\n".join([lines[0]] + [lines[i + 1] for i in k]) + "\n")
+        files["csv_posm_file"] = "fixes.csv"
+    _set(wd, "preproc.ini", {**PREPROC_KEYS, **files, **(preproc or {})})
+    if main_preproc(["-C", str(wd), "--import", "csv", "-q", "--no-plot"]) != 0:
+        raise SystemExit(f"navlab-preproc failed in {wd}")
+    from navlab.core.datafiles import read_start_time
+    t_start = read_start_time(wd / "data")[0] - PREPROC_KEYS["csv_relative_time_origin_unix"]
+    # start at the first reference epoch inside the IMU record (after the lag), where the
+    # reference gives the initial state
+    k0 = int(np.searchsorted(s["gt_t"], t_start + 0.05))
     R_NB = zyx2R(s["yaw"][k0], s["pitch"][k0], s["roll"][k0])
     v_B = R_NB.T @ s["v_EB_N"][k0]
-    init = {"Latitude_deg": math.degrees(s["lat"][k0]),
+    init = {"use_entire_IMU_interval": 0, "est_starttime_desired": s["gt_t"][k0] - t_start,
+            "est_stoptime_desired": 1e6,
+            "Latitude_deg": math.degrees(s["lat"][k0]),
             "Longitude_deg": math.degrees(s["long"][k0]), "z": s["z"][k0],
             "roll_deg": math.degrees(s["roll"][k0]), "pitch_deg": math.degrees(s["pitch"][k0]),
             "yaw_deg": math.degrees(s["yaw"][k0]),
             "v_EB_B_x": v_B[0], "v_EB_B_y": v_B[1], "v_EB_B_z": v_B[2]}
-    values = {**EST_KEYS, **init, **(extra or {})}
-    for name, items in (("estimator.ini", values), ("cov_matrix.ini", COV_KEYS)):
-        args = [f"{k}={float(v)!r}" for k, v in items.items()]
-        if main_set(["-C", str(wd), name, "-q", *args]) != 0:
-            raise SystemExit(f"navlab-set {name} failed")
+    _set(wd, "estimator.ini", {**EST_KEYS, **init, **(extra or {})})
+    _set(wd, "cov_matrix.ini", COV_KEYS)
 
 
 def score(wd: Path, s: dict, dist: float) -> dict:
@@ -137,13 +168,16 @@ def score(wd: Path, s: dict, dist: float) -> dict:
     from navlab.core import nvector as nv
     from navlab.core.results import load_results
     from navlab.preproc.outages import horizontal_errors_at_fixes
+    from navlab.core.datafiles import read_start_time
     res = load_results(wd)
+    t_gt = s["gt_t"] - (read_start_time(wd / "data")[0]
+                        - PREPROC_KEYS["csv_relative_time_origin_unix"])
     tv = np.asarray(res["KF_tv"])
-    m = (s["gt_t"] >= tv[0]) & (s["gt_t"] <= tv[-1])
+    m = (t_gt >= tv[0]) & (t_gt <= tv[-1])
     n_ref = nv.lat_long2n_E(s["lat"][m], s["long"][m])
     out = {}
     for src in ("KF_u", "smooth"):
-        e = np.hypot(*horizontal_errors_at_fixes(res, src, s["gt_t"][m], n_ref).T)
+        e = np.hypot(*horizontal_errors_at_fixes(res, src, t_gt[m], n_ref).T)
         std = math.hypot(float(np.asarray(res[f"sav_std_north_{src}"])[-1]),
                          float(np.asarray(res[f"sav_std_east_{src}"])[-1]))
         out[src] = (100 * e[-1] / dist, 100 * math.sqrt(np.mean(e ** 2)) / dist,
@@ -157,7 +191,7 @@ def run_section(n: int, root: Path, lag: float, extra: dict | None = None,
     s = section_data(n)
     dist = distance_travelled(s)
     wd = root / f"traj{n:02d}{tag}"
-    write_workdir(wd, s, lag=lag, fix_every=fix_every, extra=extra)
+    write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra=extra)
     run_estimator(wd, quiet=True, plot=False)
     out = score(wd, s, dist)
     out["distance_m"] = dist
@@ -172,8 +206,8 @@ def dvl_innovation_rms(wd: Path) -> float:
     return innovation_rms(load_results(wd))["DVL"]
 
 
-def scan_lag(n: int, root: Path, coarse=(-0.6, 1.6, 0.2), fine_half=0.2,
-             fine_step=0.04) -> tuple[float, float]:
+def scan_lag(n: int, root: Path, coarse=(-1.0, 1.0, 0.25), fine_half=0.15,
+             fine_step=0.05) -> tuple[float, float]:
     """The IMU time lag of section ``n`` [s] with the smallest RMS of the DVL's standardized
     innovations (a coarse grid, then a fine one around its minimum, refined by the vertex of
     the parabola through the fine minimum; :mod:`navlab.lagscan` does the same with posm),
@@ -184,7 +218,7 @@ def scan_lag(n: int, root: Path, coarse=(-0.6, 1.6, 0.2), fine_half=0.2,
     wd = root / f"traj{n:02d}-lag"
 
     def rms(lag):
-        write_workdir(wd, s, lag=lag)
+        write_workdir(wd, n, s, lag=lag)
         run_estimator(wd, quiet=True, plot=False)
         return dvl_innovation_rms(wd)
 

@@ -182,7 +182,8 @@ class AidingSensor(Measurement):
     docs/data-files.md "Physical ranges"), ``init_needs_attitude`` (navlab-init asks
     :meth:`init_values_with_attitude`), ``optional_keys`` (a navlab extension: its
     ``<name>_available`` and ``<name>_was_used_for_init`` keys default to 0, so working
-    directories written before it existed still load).
+    directories written before it existed still load), ``availability`` (the rule a mission's
+    geometry applies to it, docs/mission-planning.md).
     """
 
     has_files: ClassVar[bool] = True
@@ -204,6 +205,10 @@ class AidingSensor(Measurement):
     value_limit: ClassVar[object] = None
     optional_keys: ClassVar[bool] = False
     init_needs_attitude: ClassVar[bool] = False
+    #: when a mission (mission.ini) lets it measure: "always", "bottom_lock" (the DVL's
+    #: altitude range), "surface" (GNSS), "range" (an acoustic transponder within range) or
+    #: "usbl" (within the USBL cone and range); navlab.simulator.mission.availability
+    availability: ClassVar[str] = "always"
 
     # ---- files ----------------------------------------------------------------------------
     @property

@@ -122,6 +122,7 @@ class Dvl(AidingSensor):
     overlay = "v_EB_B"
     state_fields = ("v_EB_B",)
     init_rows = (3, 4, 5)
+    availability = "bottom_lock"          # in a mission (mission.ini): bottom lock within the DVL's altitude range
     available_meaning = "simulate DVL measurements (0 or 1)"
     init_meaning = "DVL gave the initial velocity (0 or 1)"
     sim_white = "w_DVL"

@@ -105,6 +105,7 @@ class Posm(AidingSensor):
     overlay = "n_E"
     state_fields = ("n_E",)
     init_rows = (0, 1)
+    availability = "surface"          # in a mission (mission.ini): GNSS: only at the surface
     available_meaning = "simulate position measurements (0 or 1)"
     init_meaning = "posm gave the initial position (0 or 1)"
     sim_white = "w_posm_dp"

@@ -128,6 +128,7 @@ class Velm(AidingSensor):
     sim_config = VelmSimConfig
     state_fields = ("roll", "pitch", "yaw", "v_EB_B")
     init_rows = (3, 4, 5)
+    availability = "surface"          # in a mission (mission.ini): GNSS: only at the surface
     available_meaning = "simulate GNSS velocity measurements (velm, 0 or 1)"
     init_meaning = "velm gave the initial velocity (0 or 1)"
     sim_white = "w_velm"

@@ -80,7 +80,47 @@ def sensor_generators(seed: int) -> dict:
 
 def _trajrate_file(workdir) -> Path | None:
     from navlab.core.workdir import find_file_ci
-    return find_file_ci(workdir, "trajrate.py") or find_file_ci(workdir, "Trajrate.m")
+    return (find_file_ci(workdir, "mission.ini") or find_file_ci(workdir, "trajrate.py")
+            or find_file_ci(workdir, "Trajrate.m"))
+
+
+def _trajectory(workdir, sim, log):
+    """(trajectory function, mission plan or None): mission.ini when present (it wins over
+    trajrate.py / Trajrate.m, with a note), else trajrate.py or Trajrate.m."""
+    from navlab.simulator.mission.run import find_mission, plan_mission, write_transponders
+    from navlab.simulator.trajrate import load_trajrate
+    if find_mission(workdir) is None:
+        func = load_trajrate(workdir)
+        log.info(f"trajectory: {getattr(func, 'description', str(_trajrate_file(workdir)))}")
+        return func, None
+    plan = plan_mission(workdir, sim)
+    func = plan.trajrate()
+    from navlab.core.workdir import find_file_ci
+    other = [f.name for f in (find_file_ci(workdir, "trajrate.py"),
+                              find_file_ci(workdir, "Trajrate.m")) if f is not None]
+    note = f" ({' and '.join(other)} also present and ignored)" if other else ""
+    log.info(f"trajectory: {func.description}{note}")
+    t_end = plan.run.t_end_mission
+    log.info("mission: " + (f"the last leg ends at t = {t_end:g} s" if t_end < float("inf")
+                            else "the run ends before the last leg does")
+             + f", {len(plan.run.surfacings)} surfacing(s)")
+    path = write_transponders(plan, workdir)
+    if path is not None:
+        log.info(f"mission: wrote {path.name} ({len(plan.transponders)} transponders)")
+    return func, plan
+
+
+def _mission_steps(plan, steps: dict, log) -> dict:
+    """The sensors' steps the mission's geometry allows (docs/mission-planning.md)."""
+    out = {}
+    for name, k in steps.items():
+        rule = registry.get(name).availability
+        keep = plan.available(rule, k)[0]
+        out[name] = k[keep]
+        if rule != "always":
+            log.info(f"mission: {name} available at {int(keep.sum())} of {len(k)} times "
+                     f"({rule.replace('_', ' ')})")
+    return out
 
 
 # --- sensor set-up ----------------------------------------------------------------------------
@@ -319,7 +359,6 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
     from navlab.core.log import RunLog
     from navlab.simulator import stream as ST
     from navlab.simulator.trajectory import grid_steps
-    from navlab.simulator.trajrate import load_trajrate
     workdir = Path(workdir)
     timing = {}
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-sim") as log:
@@ -337,8 +376,7 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
         t_end = float(grid.epochs(n, n)[0])
         log.info(f"simulating {grid.t0:g} s to {t_end:g} s with h = {sim.h:g} s ({n} steps)")
         t0 = time.perf_counter()
-        func = load_trajrate(workdir)
-        log.info(f"trajectory: {getattr(func, 'description', str(_trajrate_file(workdir)))}")
+        func, plan = _trajectory(workdir, sim, log)
         init = initial_state(sim)
         motion = base_motion_from_config(sim, seed)
         if motion is not None:
@@ -362,6 +400,8 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
                   keep=bool(keep) or bool(raw_logs))          # refused before any work
         steps = {s: _sensor_steps(workdir, s, cfg, grid) for s, cfg in cfgs.sensors.items()
                  if cfg is not None and s != imu_name}
+        if plan is not None:
+            steps = _mission_steps(plan, steps, log)
         gathered = ST.Gathered(np.unique(np.concatenate([np.zeros(0, np.int64)]
                                                         + list(steps.values()))))
         budget = ST.default_budget(sim)

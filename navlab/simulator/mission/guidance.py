@@ -1,0 +1,207 @@
+"""Closed-loop guidance: the planned track turned into the simulator's trajectory rates.
+
+Every ``control_period_s`` (a whole number m of simulator steps) the guidance reads the true
+state the simulator's own integrator (:func:`navlab.simulator.trajectory.integrate_piece`)
+reached, and commands
+
+* a yaw rate: the track's curvature times the speed (taken a little ahead, so the turn starts
+  as the arc does) plus ``K_PSI`` times the heading error to the line-of-sight heading
+  ``psi_track - atan(cross_track / look_ahead)``: the cross-track correction that keeps the
+  vehicle on the map's straight lines despite Earth curvature and transport rate;
+* a forward acceleration ``K_U (speed_leg - u)`` and a vertical one from the depth error
+  (``K_Z``, ``K_W``), within the vehicle's limits.
+
+Inside the period the body rates move toward the commands step by step at the largest yaw
+acceleration and jerk, so ``omg_LB_B_a`` and ``v_EB_B_d_a`` are continuous and the IMU has no
+steps.  The body stays level (roll and pitch 0); depth changes by a vertical body velocity.
+Because the simulator integrates the same rates with the same integrator from the same state,
+bit for bit, its trajectory is the one steered here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from navlab.simulator.mission.path import Segment, map_from_geodetic, wrap_pi
+from navlab.simulator.trajectory import TrajectoryCarry, initial_frames, integrate_piece
+
+__all__ = ["GuidedRun", "guide", "K_PSI", "K_U", "K_Z", "K_W", "CLIMB", "SURFACED", "NORMAL",
+           "RUN_OUT"]
+
+K_PSI = 0.5         # 1/s: heading error -> yaw rate
+K_U = 0.2           # 1/s: speed error -> forward acceleration
+K_Z = 0.05          # 1/s: depth error -> vertical speed
+K_W = 0.3           # 1/s: vertical speed error -> vertical acceleration
+NORMAL, CLIMB, SURFACED = 0, 1, 2
+#: the leg index of the straight run-out after the last leg (sim_stoptime after the mission)
+RUN_OUT = -1
+_DEG = math.pi / 180.0
+
+
+@dataclass
+class GuidedRun:
+    """The steered run on the simulator grid (N steps, N+1 epochs).
+
+    ``omg_LB_B_a``, ``v_EB_B_d_a`` (N, 3) [rad/s, m/s^2]: the rates per step (the trajectory
+    description the simulator integrates).  Epoch histories (N+1,): ``t`` [s], ``north``,
+    ``east`` [m] (map), ``z`` [m], ``seabed`` [m] (depth under the vehicle).  Control-epoch
+    histories (one per guidance period): ``tc`` [s], ``psi`` [rad], ``cross_track`` [m],
+    ``leg`` (index, RUN_OUT after the mission), ``segment``, ``mode`` (NORMAL, CLIMB,
+    SURFACED), ``on_line`` (True on a straight segment).  ``t_end_mission`` [s]: when the last
+    leg ended (inf: not within the run); ``surfacings`` the times the surface was reached [s].
+    """
+    omg_LB_B_a: np.ndarray
+    v_EB_B_d_a: np.ndarray
+    t: np.ndarray
+    north: np.ndarray
+    east: np.ndarray
+    z: np.ndarray
+    seabed: np.ndarray
+    tc: np.ndarray
+    psi: np.ndarray
+    cross_track: np.ndarray
+    leg: np.ndarray
+    segment: np.ndarray
+    mode: np.ndarray
+    on_line: np.ndarray
+    t_end_mission: float
+    surfacings: list
+
+
+def _ramp(prev: float, cmd: float, step: float, k: int) -> np.ndarray:
+    """``k`` values moving from ``prev`` toward ``cmd`` by at most ``step`` each."""
+    j = np.arange(1, k + 1, dtype=float) * step
+    d = cmd - prev
+    return prev + np.sign(d) * np.minimum(abs(d), j)
+
+
+def _heading(R_EL: np.ndarray, R_LB: np.ndarray) -> float:
+    """Heading of the body x axis from true north [rad] (E axes: x to the North Pole)."""
+    x = R_EL @ R_LB[:, 0]
+    n = -R_EL[:, 2]
+    lat = math.atan2(n[0], math.hypot(n[1], n[2]))
+    lon = math.atan2(n[1], -n[2])
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    north = cl * x[0] - sl * so * x[1] + sl * co * x[2]
+    east = co * x[1] + so * x[2]
+    return math.atan2(east, north)
+
+
+def _map_points(origin, R_EL: np.ndarray):
+    n = -R_EL[:, :, 2]
+    lat = np.arctan2(n[:, 0], np.hypot(n[:, 1], n[:, 2]))
+    lon = np.arctan2(n[:, 1], -n[:, 2])
+    return map_from_geodetic(origin, lat, lon)
+
+
+def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
+    """Steer the vehicle along ``track`` for the ``n`` steps of the simulator grid.
+
+    Parameters
+    ----------
+    spec : MissionSpec; track : Track (its map origin is the start point); seabed :
+        SeabedModel (depth [m] of map north/east [m]).
+    init : InitialState of simulator.ini (the start: level, at ``track.origin``).
+    t0 : sim_starttime [s]; h : the grid's step [s]; n : its number of steps.
+
+    Returns
+    -------
+    GuidedRun
+        The rates per step and the histories (its docstring).
+    """
+    opt, veh, av = spec.options, spec.vehicle, spec.availability
+    m = max(1, int(round(opt.control_period_s / h)))
+    legs = spec.legs
+    last = track.segments[-1]
+    ln, le, lp = last.end()
+    segs = list(track.segments) + [Segment(ln, le, lp, 1e12, 0.0, RUN_OUT)]
+    R_EL0, z0, R_LB0, v0 = initial_frames(init)
+    carry = TrajectoryCarry(R_EL0, z0, R_LB0, v0, 0)
+    omg = np.zeros((n, 3))
+    vd = np.zeros((n, 3))
+    north = np.empty(n + 1)
+    east = np.empty(n + 1)
+    z = np.empty(n + 1)
+    north[0] = east[0] = 0.0
+    z[0] = z0
+    rec = {k: [] for k in ("tc", "psi", "xt", "leg", "seg", "mode")}
+    r = a_u = a_w = 0.0
+    r_max, alpha = veh.max_turn_rate_deg_s * _DEG, veh.max_yaw_accel_deg_s2 * _DEG
+    every = opt.surface_every_min * 60.0
+    next_surf = t0 + every if every > 0 else math.inf
+    mode, t_surf, surfacings, t_end = NORMAL, 0.0, [], math.inf
+    i, s = 0, 0.0
+    for a in range(0, n, m):
+        b = min(n, a + m)
+        k = b - a
+        t = t0 + a * h
+        R_EL, R_LB, v = carry.R_EL, carry.R_LB, carry.v_EB_B
+        N, E, zk = north[a], east[a], carry.z
+        psi, u, w = _heading(R_EL, R_LB), float(v[0]), float(v[2])
+        # progress along the track
+        s, e = segs[i].project(N, E, s)
+        while s >= segs[i].length and i < len(segs) - 1:
+            prev_leg = segs[i].leg
+            s -= segs[i].length
+            i += 1
+            s, e = segs[i].project(N, E, s)
+            if segs[i].leg != prev_leg and legs[prev_leg].surface_at_end == 1 and mode == NORMAL:
+                mode = CLIMB
+            if segs[i].leg == RUN_OUT and t_end == math.inf:
+                t_end = t
+        seg = segs[i]
+        leg = legs[seg.leg] if seg.leg != RUN_OUT else legs[-1]
+        # surfacing schedule
+        if t >= next_surf:
+            next_surf += every * max(1.0, math.floor((t - next_surf) / every) + 1)
+            if mode == NORMAL:
+                mode = CLIMB
+        if mode == CLIMB and zk <= av.gnss_max_depth_m:
+            mode, t_surf = SURFACED, t
+            surfacings.append(t)
+        elif mode == SURFACED and t - t_surf >= opt.surface_duration_s:
+            mode = NORMAL
+        # heading: line of sight to the track, curvature taken ahead
+        delta = max(opt.look_ahead_m, 3.0 * u)
+        psi_t = seg.psi0 + seg.kappa * s
+        k_next = segs[i + 1].kappa if i + 1 < len(segs) else 0.0
+        tau = 0.5 * abs(u * (k_next - seg.kappa)) / alpha + 0.5 * m * h
+        kff = k_next if seg.length - s <= max(u, 0.0) * tau else seg.kappa
+        psi_d = psi_t - math.atan(e / delta)
+        r_cmd = min(r_max, max(-r_max, kff * u + K_PSI * wrap_pi(psi_d - psi)))
+        # speed and depth
+        a_cmd = min(veh.max_accel_mps2, max(-veh.max_accel_mps2, K_U * (leg.speed_mps - u)))
+        if mode != NORMAL:
+            z_t = av.surface_depth_m
+        elif not math.isnan(leg.depth_m):
+            z_t = leg.depth_m
+        else:
+            z_t = float(seabed(N, E)) - leg.altitude_m
+        w_t = min(veh.dive_rate_mps, max(-veh.climb_rate_mps, K_Z * (z_t - zk)))
+        aw_cmd = min(veh.max_vert_accel_mps2, max(-veh.max_vert_accel_mps2, K_W * (w_t - w)))
+        rr = _ramp(r, r_cmd, alpha * h, k)
+        au = _ramp(a_u, a_cmd, veh.max_jerk_mps3 * h, k)
+        aw = _ramp(a_w, aw_cmd, veh.max_jerk_mps3 * h, k)
+        omg[a:b, 2] = rr
+        vd[a:b, 0] = au
+        vd[a:b, 2] = aw
+        r, a_u, a_w = float(rr[-1]), float(au[-1]), float(aw[-1])
+        traj = integrate_piece(carry, t0 + h * np.arange(a, b + 1, dtype=float), omg[a:b],
+                               vd[a:b], n, h, angles=False)
+        nn, ee = _map_points(track.origin, traj.R_EL[1:])
+        north[a + 1:b + 1], east[a + 1:b + 1], z[a + 1:b + 1] = nn, ee, traj.z[1:]
+        for key, val in (("tc", t), ("psi", psi), ("xt", e), ("leg", seg.leg), ("seg", i),
+                         ("mode", mode)):
+            rec[key].append(val)
+    tgrid = t0 + h * np.arange(n + 1, dtype=float)
+    segarr = np.array(rec["seg"], dtype=np.int64)
+    kap = np.array([sg.kappa for sg in segs])
+    return GuidedRun(omg, vd, tgrid, north, east, z, np.asarray(seabed(north, east)),
+                     np.array(rec["tc"]), np.array(rec["psi"]), np.array(rec["xt"]),
+                     np.array(rec["leg"], dtype=np.int64), segarr,
+                     np.array(rec["mode"], dtype=np.int8), kap[segarr] == 0.0, t_end,
+                     surfacings)
+

@@ -625,5 +625,29 @@ def main_allan(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action, console=argv is None)
 
 
+def main_plan(argv: Sequence[str] | None = None) -> int:
+    """``navlab-plan``: the mission of mission.ini: track, depth profile, sensor availability."""
+    p = _parser("navlab-plan", "Plan the mission of mission.ini (docs/mission-planning.md): the "
+                "track steered on the simulator grid of simulator.ini, its depth profile over "
+                "the seabed and when each sensor measures; prints a summary and draws the "
+                "figure.")
+    p.add_argument("--save", metavar="DIR",
+                   help="save the figure as DIR/mission_plan.png, headless")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        run = _load("navlab.simulator.mission.run", "run_plan")
+        save = args.save
+        if save is None and args.no_plot:
+            save = wd
+        res = run(wd, save=save, show=False if args.no_plot or save is not None else None)
+        if not args.quiet:
+            print(res.report)
+            for path in res.figures:
+                print(f"wrote {path}")
+    return _run(p.prog, args, action, console=argv is None)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main_sim())

@@ -24,7 +24,8 @@ from navlab.simulator.mission.path import map_from_geodetic
 from navlab.simulator.mission.plan import Track, build_track
 from navlab.simulator.mission.spec import MISSION_NAME, MissionSpec, read_mission
 
-__all__ = ["MissionPlan", "find_mission", "plan_mission", "plan_from_spec",
+__all__ = ["MissionPlan", "PlanResult", "find_mission", "plan_mission", "plan_from_spec", "run_plan",
+           "plan_report", "plan_sensors",
            "TRANSPONDER_FILE", "write_transponders"]
 
 TRANSPONDER_FILE = "LBL_transponders.txt"
@@ -218,3 +219,92 @@ def write_transponders(plan: MissionPlan, workdir: str | os.PathLike) -> Path | 
     path = Path(workdir) / TRANSPONDER_FILE
     write_matrix(path, table)
     return path
+
+
+@dataclass
+class PlanResult:
+    """What navlab-plan did: the ``plan``, the ``report`` text, the ``figures`` written."""
+    plan: MissionPlan
+    report: str
+    figures: list
+
+
+def plan_sensors(workdir) -> list:
+    """(name, availability rule) of the aiding sensors simulator.ini simulates."""
+    from navlab.core.config import load_config
+    from navlab.sensors import registry
+    from navlab.sensors.configs import simulator_config
+    sim = load_config(simulator_config(), workdir)
+    return [(d.name, d.availability) for d in registry.aiding_sensors()
+            if getattr(sim, f"{d.name}_available", 0) == 1]
+
+
+def run_plan(workdir: str | os.PathLike = ".", *, save=None, show: bool | None = None
+             ) -> PlanResult:
+    """``navlab-plan``: plan the working directory's mission, report it and draw its figure.
+
+    Parameters
+    ----------
+    workdir : str or os.PathLike
+        The working directory (``mission.ini``, ``simulator.ini``).
+    save : str or os.PathLike, optional
+        Folder for ``mission_plan.png`` (headless, Agg).
+    show : bool, optional
+        Open a window; None: when nothing is saved and a window may open.
+
+    Returns
+    -------
+    PlanResult
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        No or a bad mission.ini or simulator.ini.
+    """
+    workdir = Path(workdir)
+    plan = plan_mission(workdir)
+    sensors = plan_sensors(workdir)
+    report = plan_report(plan, sensors)
+    if show is None:
+        from navlab.core.terminal import may_open_window
+        show = save is None and may_open_window()
+    figures = []
+    if save is not None or show:
+        from navlab.simulator.mission.figure import draw_plan
+        path = None if save is None else Path(save) / "mission_plan.png"
+        draw_plan(plan, sensors, path, show)
+        if path is not None:
+            figures.append(path)
+        if show:
+            import matplotlib.pyplot as plt
+            plt.show()
+    return PlanResult(plan, report, figures)
+
+
+def plan_report(plan: MissionPlan, sensors: list) -> str:
+    """The plan as text: legs with their distances, the end of the mission, the surfacings and
+    the share of the run each sensor measures."""
+    r = plan.run
+    lines = [f"{plan.path}: {len(plan.spec.legs)} legs, {plan.track.length / 1000:.3f} km"]
+    for leg, length in zip(plan.track.legs, plan.track.leg_lengths):
+        hold = (f"depth {leg.depth_m:g} m" if not math.isnan(leg.depth_m)
+                else f"altitude {leg.altitude_m:g} m")
+        lines.append(f"  leg {leg.name}: {leg.type}, {length:.1f} m at {leg.speed_mps:g} m/s, "
+                     f"{hold}")
+    end = r.t_end_mission
+    lines.append("mission ends at t = " + (f"{end:g} s" if end < math.inf else
+                                             f"(after the run's end, t = {r.t[-1]:g} s)"))
+    lines.append(f"surfacings: {len(r.surfacings)}"
+                 + (" at t = " + ", ".join(f"{t:g}" for t in r.surfacings) + " s"
+                    if r.surfacings else ""))
+    k = np.arange(0, len(r.t), max(1, int(round(1.0 / plan.h))))
+    for name, rule in sensors:
+        ok = plan.available(rule, k)[0]
+        lines.append(f"  {name}: available {100 * ok.mean():.1f} % of the time ({rule})")
+    if len(plan.transponders):
+        ok = plan.range_mask(k)[0]
+        for j, num in enumerate(plan.numbers):
+            lines.append(f"  LBL transponder {num}: in range {100 * ok[:, j].mean():.1f} %")
+    if plan.usbl is not None:
+        lines.append(f"  USBL: available {100 * plan.available('usbl', k)[0].mean():.1f} %")
+    return "\n".join(lines)

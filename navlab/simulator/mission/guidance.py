@@ -6,7 +6,8 @@ reached, and commands
 
 * a yaw rate: the track's curvature times the speed (taken a little ahead, so the turn starts
   as the arc does) plus ``K_PSI`` times the heading error to the line-of-sight heading
-  ``psi_track - atan(cross_track / look_ahead)``: the cross-track correction that keeps the
+  ``psi_track - atan(cross_track / look_ahead)`` (look-ahead at least ``LOOK_AHEAD_S`` of
+  travel: a damped loop whose yaw acceleration stays within the limit): the cross-track correction that keeps the
   vehicle on the map's straight lines despite Earth curvature and transport rate;
 * a forward acceleration ``K_U (speed_leg - u)`` and a vertical one from the depth error
   (``K_Z``, ``K_W``), within the vehicle's limits.
@@ -31,10 +32,12 @@ from navlab.simulator.trajectory import TrajectoryCarry, initial_frames, integra
 __all__ = ["GuidedRun", "guide", "K_PSI", "K_U", "K_Z", "K_W", "CLIMB", "SURFACED", "NORMAL",
            "RUN_OUT"]
 
-K_PSI = 0.5         # 1/s: heading error -> yaw rate
+K_PSI = 0.3         # 1/s: heading error -> yaw rate
 K_U = 0.2           # 1/s: speed error -> forward acceleration
 K_Z = 0.05          # 1/s: depth error -> vertical speed
 K_W = 0.3           # 1/s: vertical speed error -> vertical acceleration
+#: s: the look-ahead distance is at least this many seconds of travel
+LOOK_AHEAD_S = 10.0
 NORMAL, CLIMB, SURFACED = 0, 1, 2
 #: the leg index of the straight run-out after the last leg (sim_stoptime after the mission)
 RUN_OUT = -1
@@ -49,6 +52,7 @@ class GuidedRun:
     description the simulator integrates).  Epoch histories (N+1,): ``t`` [s], ``north``,
     ``east`` [m] (map), ``z`` [m], ``seabed`` [m] (depth under the vehicle).  Control-epoch
     histories (one per guidance period): ``tc`` [s], ``psi`` [rad], ``cross_track`` [m],
+    ``along`` [m] (arc length along the segment),
     ``leg`` (index, RUN_OUT after the mission), ``segment``, ``mode`` (NORMAL, CLIMB,
     SURFACED), ``on_line`` (True on a straight segment).  ``t_end_mission`` [s]: when the last
     leg ended (inf: not within the run); ``surfacings`` the times the surface was reached [s].
@@ -63,6 +67,7 @@ class GuidedRun:
     tc: np.ndarray
     psi: np.ndarray
     cross_track: np.ndarray
+    along: np.ndarray
     leg: np.ndarray
     segment: np.ndarray
     mode: np.ndarray
@@ -127,7 +132,7 @@ def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
     z = np.empty(n + 1)
     north[0] = east[0] = 0.0
     z[0] = z0
-    rec = {k: [] for k in ("tc", "psi", "xt", "leg", "seg", "mode")}
+    rec = {k: [] for k in ("tc", "psi", "xt", "s", "leg", "seg", "mode")}
     r = a_u = a_w = 0.0
     r_max, alpha = veh.max_turn_rate_deg_s * _DEG, veh.max_yaw_accel_deg_s2 * _DEG
     every = opt.surface_every_min * 60.0
@@ -165,7 +170,7 @@ def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
         elif mode == SURFACED and t - t_surf >= opt.surface_duration_s:
             mode = NORMAL
         # heading: line of sight to the track, curvature taken ahead
-        delta = max(opt.look_ahead_m, 3.0 * u)
+        delta = max(opt.look_ahead_m, LOOK_AHEAD_S * u)
         psi_t = seg.psi0 + seg.kappa * s
         k_next = segs[i + 1].kappa if i + 1 < len(segs) else 0.0
         tau = 0.5 * abs(u * (k_next - seg.kappa)) / alpha + 0.5 * m * h
@@ -193,7 +198,7 @@ def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
                                vd[a:b], n, h, angles=False)
         nn, ee = _map_points(track.origin, traj.R_EL[1:])
         north[a + 1:b + 1], east[a + 1:b + 1], z[a + 1:b + 1] = nn, ee, traj.z[1:]
-        for key, val in (("tc", t), ("psi", psi), ("xt", e), ("leg", seg.leg), ("seg", i),
+        for key, val in (("tc", t), ("psi", psi), ("xt", e), ("s", s), ("leg", seg.leg), ("seg", i),
                          ("mode", mode)):
             rec[key].append(val)
     tgrid = t0 + h * np.arange(n + 1, dtype=float)
@@ -201,6 +206,7 @@ def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
     kap = np.array([sg.kappa for sg in segs])
     return GuidedRun(omg, vd, tgrid, north, east, z, np.asarray(seabed(north, east)),
                      np.array(rec["tc"]), np.array(rec["psi"]), np.array(rec["xt"]),
+                     np.array(rec["s"]),
                      np.array(rec["leg"], dtype=np.int64), segarr,
                      np.array(rec["mode"], dtype=np.int8), kap[segarr] == 0.0, t_end,
                      surfacings)

@@ -28,6 +28,7 @@ __all__ = ["MissionSpec", "MissionOptions", "Vehicle", "Seabed", "Availability",
 
 MISSION_NAME = "mission.ini"
 LEG_TYPES = ("waypoints", "lawnmower", "box", "spiral", "loiter")
+HEADER = "[header]"          # the ``where`` key of a section's header line
 _HEADER_RE = re.compile(r"^\s*\[\s*([^\]]*?)\s*\]\s*(?:[%#].*)?$")
 
 
@@ -174,7 +175,8 @@ class MissionSpec:
     def error(self, message: str, section=None, key: str | None = None) -> ConfigError:
         """A ConfigError naming this file, the line of ``key`` in ``section`` (or the section's
         header line) and the key."""
-        line = self.where.get((id(section), key)) or getattr(section, "line", None) or None
+        line = (self.where.get((id(section), key)) or self.where.get((id(section), HEADER))
+                or getattr(section, "line", None) or None)
         return ConfigError(message, file=self.path, line=line, key=key)
 
 
@@ -235,6 +237,7 @@ def parse_mission(text: str, path: str | os.PathLike = MISSION_NAME) -> MissionS
             sub[i - 1] = lines[i - 1]
         ini = parse_ini_text("\n".join(sub), path)
         obj = cls(name=name, line=hline) if named else cls()
+        where[(id(obj), HEADER)] = hline
         _fill(obj, kind, ini, path, where)
         if not named:
             single[kind] = (obj, hline)

@@ -14,7 +14,8 @@ from a list kept by hand:
   belongs to that file's dataclass), and the ``key = value`` lines of the code blocks that are
   ini text (every line a ``key = value``, a ``[section]`` or a ``%`` / ``;`` / ``#`` comment):
   the key is one of the ini dataclasses of the registry
-  (``navlab.sensors.configs.config_classes``) or of study.ini.
+  (``navlab.sensors.configs.config_classes``), of study.ini or of mission.ini
+  (``navlab.simulator.mission.spec.SECTION_KEYS``).
 
 :func:`check_text` returns the problems of one text; :func:`check_repo` of every page.
 """
@@ -109,6 +110,9 @@ def ini_keys() -> dict[str, frozenset[str]]:
         keys.setdefault(cls.FILENAME.lower(), set()).update(
             f.name.lower() for f in dataclasses.fields(cls))
     keys.setdefault("study.ini", set()).update(_study_keys())
+    from navlab.simulator.mission.spec import SECTION_KEYS
+    keys.setdefault("mission.ini", set()).update(
+        k.lower() for names in SECTION_KEYS.values() for k in names)
     return {k: frozenset(v) for k, v in keys.items()}
 
 

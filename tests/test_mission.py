@@ -346,3 +346,11 @@ def test_damaged_files_give_located_errors_never_tracebacks(edits):
         assert str(exc).startswith("mission.ini")
         return
     assert track.length > 0 and leg_length(track, 0) >= 0
+
+
+def test_the_key_reference_in_the_docs_is_in_sync():
+    from navlab.simulator.mission.spec import reference_markdown
+    doc = (Path(__file__).parent.parent / "docs" / "mission-planning.md").read_text()
+    body = doc.split("<!-- mission-keys: navlab.simulator.mission.spec.reference_markdown() -->\n",
+                     1)[1].split("<!-- /mission-keys -->", 1)[0]
+    assert body == reference_markdown().rstrip() + "\n"

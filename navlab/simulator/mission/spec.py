@@ -24,6 +24,7 @@ from navlab.core.ini import decode_ini_bytes, parse_ini_text
 
 __all__ = ["MissionSpec", "MissionOptions", "Vehicle", "Seabed", "Availability", "Usbl",
            "Transponder", "Leg", "LEG_TYPES", "SECTION_KEYS", "read_mission", "parse_mission",
+           "reference_markdown",
            "MISSION_NAME"]
 
 MISSION_NAME = "mission.ini"
@@ -47,7 +48,7 @@ class MissionOptions:
     control_period_s: float = _k(1.0, "s", "guidance period: steering and speed commands are "
                                  "recomputed this often (a whole number of simulator steps)", ">0")
     look_ahead_m: float = _k(20.0, "m", "line-of-sight look-ahead distance of the cross-track "
-                             "steering (at least 3 s of travel is used)", ">0")
+                             "steering (at least 10 s of travel is used)", ">0")
 
 
 @dataclass
@@ -367,3 +368,27 @@ def _check_seabed(spec: MissionSpec) -> None:
     if sb.type == "grid" and not sb.file:
         raise spec.error("type = 'grid' needs file = 'NAME' (rows north_m east_m depth_m)", sb,
                          "file")
+
+
+def reference_markdown() -> str:
+    """The key reference of mission.ini (docs/mission-planning.md): one table per section
+    with every key's unit, default and meaning, from the dataclasses."""
+    out = []
+    for kind, (cls, named) in SECTIONS.items():
+        title = f"[{kind} NAME]" if named else f"[{kind}]"
+        out += [f"### `{title}`", "", (cls.__doc__ or "").split(":", 1)[-1].strip(), "",
+                "| key | unit | default | meaning |", "|---|---|---|---|"]
+        for f in fields(cls):
+            if not f.metadata:
+                continue
+            d = f.default
+            if isinstance(d, float) and math.isnan(d) or d is None:
+                dtext = "-"
+            elif isinstance(d, str):
+                dtext = f"'{d}'" if d else "''"
+            else:
+                dtext = f"{d:g}"
+            out.append(f"| `{f.name}` | {f.metadata['unit'] or '-'} | {dtext} | "
+                       f"{f.metadata['doc']} |")
+        out.append("")
+    return "\n".join(out)

@@ -1,0 +1,166 @@
+"""The survey-planning example, end to end: python run_example.py [--jobs N] (README.md).
+
+For every surfacing interval (30, 60, 120 min) it writes a base working directory
+``work/surface_NNN/`` (base/*.ini, mission.ini with that ``surface_every_min``, study.ini),
+runs its navlab-batch study (two DVL grades x 10 seeds, 6 h each), then reads every run's
+results stores and writes the decision table (``decision_table.csv``, ``decision_table.md``)
+and the error-growth figure (``figures/error_growth.png``: RMS over the seeds of the
+horizontal error of the real-time filter, and the filter's predicted std, against time).
+Finished runs are skipped on a second call (navlab-batch's fingerprints), so the table is
+rebuilt from the same seeds' results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+INTERVALS_MIN = (30, 60, 120)
+GRADES = {"case000": "600 kHz", "case001": "300 kHz"}
+EVERY_S = 60.0              # the figure and the table sample the runs every minute
+
+
+def write_base(work: Path, interval: int, hours: float | None, seeds: int | None) -> Path:
+    """work/surface_NNN/ with the example's files; returns its study.ini."""
+    base = work / f"surface_{interval:03d}"
+    base.mkdir(parents=True, exist_ok=True)
+    for p in sorted((HERE / "base").glob("*.ini")):
+        _write_if_changed(base / p.name, p.read_text())
+    mission = re.sub(r"^(surface_every_min\s*=\s*)\S+", rf"\g<1>{interval}",
+                     (HERE / "mission.ini").read_text(), count=1, flags=re.M)
+    _write_if_changed(base / "mission.ini", mission)
+    if hours is not None:
+        sim = re.sub(r"^(sim_stoptime\s*=\s*)\S+", rf"\g<1>{hours * 3600:g}",
+                     (base / "simulator.ini").read_text(), count=1, flags=re.M)
+        _write_if_changed(base / "simulator.ini", sim)
+    study = (HERE / "study.ini").read_text()
+    if seeds is not None:
+        study = re.sub(r"^(seeds\s*=\s*)\S+", rf"\g<1>{seeds}", study, count=1, flags=re.M)
+    _write_if_changed(base / "study.ini", study)
+    return base / "study.ini"
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    """Rewrite only a changed file (navlab-batch fingerprints the inputs' contents anyway)."""
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+
+
+def option_curves(base: Path):
+    """{case: (t [s], RMS horizontal error over the seeds [m], mean predicted std [m],
+    per-seed rows of batch's study_results.csv)} of one study."""
+    from navlab.core.trueerrors import run_errors
+    rows = list(csv.DictReader(open(base / "study_results.csv")))
+    out = {}
+    for case in GRADES:
+        mine = [r for r in rows if r["case"] == case and r["status"] == "ok"]
+        errs, stds, t = [], [], None
+        for r in mine:
+            e = run_errors(base / "runs" / case / r["seed"], "KF_u")
+            t_grid = np.arange(e.t[0], e.t[-1] + 1e-9, EVERY_S)
+            k = np.searchsorted(e.t, t_grid - 1e-9)
+            t = e.t[k]
+            errs.append(np.asarray(e.abs_err["h"])[k])
+            stds.append(np.asarray(e.std["h"])[k])
+        if not errs:
+            raise SystemExit(f"{base}: no finished run of {case} (see study_results.csv)")
+        n = min(len(x) for x in errs)
+        E = np.array([x[:n] for x in errs])
+        S = np.array([x[:n] for x in stds])
+        out[case] = (t[:n], np.sqrt((E ** 2).mean(axis=0)), S.mean(axis=0), mine)
+    return out
+
+
+def decision_rows(curves: dict) -> list[dict]:
+    """One row per option (DVL grade x surfacing interval)."""
+    rows = []
+    for interval, per_case in curves.items():
+        for case, (t, rms, std, runs) in per_case.items():
+            h_rms = np.array([float(r["h_rms_m"]) for r in runs])
+            anees = np.mean([float(r["nees_pos"]) for r in runs])
+            rows.append({
+                "DVL": GRADES[case], "surface_every_min": interval, "seeds": len(runs),
+                "h_rms_m": round(float(np.sqrt((h_rms ** 2).mean())), 2),
+                "h_max_rms_m": round(float(rms.max()), 2),
+                "h_std_mean_m": round(float(std.mean()), 2),
+                "h_std_max_m": round(float(std.max()), 2),
+                "h_final_m": round(float(rms[-1]), 2),
+                "anees_pos": round(float(anees), 2)})
+    return rows
+
+
+def write_table(rows: list[dict], folder: Path) -> None:
+    keys = list(rows[0])
+    with open(folder / "decision_table.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, keys)
+        w.writeheader()
+        w.writerows(rows)
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(str(r[k]) for k in keys) + " |" for r in rows]
+    (folder / "decision_table.md").write_text("\n".join(lines) + "\n")
+
+
+def draw(curves: dict, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 4.5), sharey=True,
+                             layout="constrained")
+    for ax, (interval, per_case) in zip(np.atleast_1d(axes), curves.items()):
+        for (case, (t, rms, std, runs)), colour in zip(per_case.items(), ("tab:blue",
+                                                                          "tab:red")):
+            ax.plot(t / 3600, rms, color=colour, label=f"{GRADES[case]}: RMS of "
+                    f"{len(runs)} seeds")
+            ax.plot(t / 3600, std, color=colour, ls="--", label=f"{GRADES[case]}: predicted std")
+        ax.set_title(f"surfacing every {interval} min")
+        ax.set_xlabel("time [h]")
+        ax.grid(True, alpha=0.3)
+    np.atleast_1d(axes)[0].set_ylabel("horizontal error, real-time filter [m]")
+    np.atleast_1d(axes)[0].legend(fontsize=8)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--jobs", type=int, default=None, help="parallel runs (navlab-batch -j)")
+    p.add_argument("--work", default=str(HERE / "work"), help="folder of the studies")
+    p.add_argument("--out", default=str(HERE), help="folder of the table and the figure")
+    p.add_argument("--hours", type=float, default=None, help="shorter runs (a quick check)")
+    p.add_argument("--seeds", type=int, default=None, help="fewer seeds (a quick check)")
+    p.add_argument("--intervals", default=None, help="e.g. 30,60 (default 30,60,120)")
+    args = p.parse_args(argv)
+    from navlab.batch.runner import run_study
+    intervals = (INTERVALS_MIN if args.intervals is None else
+                 tuple(int(x) for x in args.intervals.split(",")))
+    work, out = Path(args.work), Path(args.out)
+    curves, walls = {}, {}
+    for interval in intervals:
+        study = write_base(work, interval, args.hours, args.seeds)
+        t0 = time.perf_counter()
+        res = run_study(study, jobs=args.jobs, quiet=True)
+        walls[interval] = time.perf_counter() - t0
+        print(f"surface every {interval} min: {res.n_run} run(s) done, {res.n_skipped} "
+              f"skipped, {res.n_failed} failed, {walls[interval]:.0f} s", flush=True)
+        if res.n_failed:
+            return 1
+        curves[interval] = option_curves(study.parent)
+    rows = decision_rows(curves)
+    write_table(rows, out)
+    draw(curves, out / "figures" / "error_growth.png")
+    print((out / "decision_table.md").read_text(), end="")
+    print(f"wrote {out / 'decision_table.csv'}, {out / 'figures' / 'error_growth.png'}; "
+          f"wall time {sum(walls.values()):.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

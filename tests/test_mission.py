@@ -1,4 +1,5 @@
-"""mission.ini -> trajectory, availability from the geometry, navlab-plan (docs/mission-planning.md).
+"""mission.ini -> trajectory, availability from the geometry, navlab-plan
+(docs/mission-planning.md).
 
 The references are analytic: a lawn-mower's length is n L + (n - 1)(pi R + s - 2 R), a steered
 track is compared with the planned lines and arcs, the IMU increments' steps with the bounds the
@@ -354,3 +355,14 @@ def test_the_key_reference_in_the_docs_is_in_sync():
     body = doc.split("<!-- mission-keys: navlab.simulator.mission.spec.reference_markdown() -->\n",
                      1)[1].split("<!-- /mission-keys -->", 1)[0]
     assert body == reference_markdown().rstrip() + "\n"
+
+
+def test_a_turn_tighter_than_the_turn_rate_allows_is_refused():
+    spec = _mission("[vehicle]\nmax_turn_rate_deg_s = 6\n[leg a]\ntype = 'loiter'\n"
+                    "depth_m = 5\nspeed_mps = 2\nturn_radius_m = 5\n")
+    with pytest.raises(NavlabError, match=r"mission.ini:7: turn_radius_m: \[leg a\]: a turn of "
+                                          r"radius 5 m at 2 m/s needs 22.9 deg/s"):
+        build_track(spec, LAT0, LON0, 0.0)
+    spec = _mission(LAWN.format(L=100, s=30, n=2, R=20))
+    with pytest.raises(NavlabError, match="line_spacing_m = 30 m is less than 2 turn_radius_m"):
+        build_track(spec, LAT0, LON0, 0.0)

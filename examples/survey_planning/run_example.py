@@ -1,13 +1,14 @@
 """The survey-planning example, end to end: python run_example.py [--jobs N] (README.md).
 
 For every surfacing interval (30, 60, 120 min) it writes a base working directory
-``work/surface_NNN/`` (base/*.ini, mission.ini with that ``surface_every_min``, study.ini),
-runs its navlab-batch study (two DVL grades x 10 seeds, 6 h each), then reads every run's
-results stores and writes the decision table (``decision_table.csv``, ``decision_table.md``)
-and the error-growth figure (``figures/error_growth.png``: RMS over the seeds of the
-horizontal error of the real-time filter, and the filter's predicted std, against time).
-Finished runs are skipped on a second call (navlab-batch's fingerprints), so the table is
-rebuilt from the same seeds' results.
+``work/surface_NNN/`` (base/*.ini, mission.ini with that ``surface_every_min``, study.ini with
+one ``window`` line per 5 minutes of the run), runs its navlab-batch study (two DVL grades x
+10 seeds, 6 h each), then reads the studies' ``study_results.csv`` and writes the decision
+table (``decision_table.csv``, ``decision_table.md``) and the error-growth figure
+(``figures/error_growth.png``: per 5-minute window the RMS over the seeds of the real-time
+filter's horizontal error and the mean of its predicted std).  Finished runs are skipped on a
+second call (navlab-batch's fingerprints), so the table is rebuilt from the same seeds'
+results.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 INTERVALS_MIN = (30, 60, 120)
 GRADES = {"case000": "600 kHz", "case001": "300 kHz"}
-EVERY_S = 60.0              # the figure and the table sample the runs every minute
+WINDOW_S = 300.0            # the error-growth curve: one navlab-batch window per 5 min
 
 
 def write_base(work: Path, interval: int, hours: float | None, seeds: int | None) -> Path:
@@ -42,6 +43,12 @@ def write_base(work: Path, interval: int, hours: float | None, seeds: int | None
                      (base / "simulator.ini").read_text(), count=1, flags=re.M)
         _write_if_changed(base / "simulator.ini", sim)
     study = (HERE / "study.ini").read_text()
+    stop = (hours * 3600 if hours is not None else
+            float(re.search(r"^sim_stoptime\s*=\s*(\S+)", (base / "simulator.ini").read_text(),
+                            flags=re.M).group(1)))
+    edges = np.arange(0.0, stop + 1e-9, WINDOW_S if stop >= 4 * WINDOW_S else stop / 4)
+    study += "\n% the error-growth curve (written by run_example.py)\n" + "".join(
+        f"window = {a:g} {b:g}\n" for a, b in zip(edges[:-1], edges[1:]))
     if seeds is not None:
         study = re.sub(r"^(seeds\s*=\s*)\S+", rf"\g<1>{seeds}", study, count=1, flags=re.M)
     _write_if_changed(base / "study.ini", study)
@@ -55,27 +62,19 @@ def _write_if_changed(path: Path, text: str) -> None:
 
 
 def option_curves(base: Path):
-    """{case: (t [s], RMS horizontal error over the seeds [m], mean predicted std [m],
-    per-seed rows of batch's study_results.csv)} of one study."""
-    from navlab.core.trueerrors import run_errors
+    """{case: (window mid-times [s], RMS over the seeds of the horizontal error per window [m],
+    mean predicted std per window [m], the case's rows of study_results.csv)} of one study."""
     rows = list(csv.DictReader(open(base / "study_results.csv")))
+    windows = [k[len("h_rms_m@"):] for k in rows[0] if k.startswith("h_rms_m@")]
+    t = np.array([np.mean([float(x) for x in w.split("-")]) for w in windows])
     out = {}
     for case in GRADES:
         mine = [r for r in rows if r["case"] == case and r["status"] == "ok"]
-        errs, stds, t = [], [], None
-        for r in mine:
-            e = run_errors(base / "runs" / case / r["seed"], "KF_u")
-            t_grid = np.arange(e.t[0], e.t[-1] + 1e-9, EVERY_S)
-            k = np.searchsorted(e.t, t_grid - 1e-9)
-            t = e.t[k]
-            errs.append(np.asarray(e.abs_err["h"])[k])
-            stds.append(np.asarray(e.std["h"])[k])
-        if not errs:
+        if not mine:
             raise SystemExit(f"{base}: no finished run of {case} (see study_results.csv)")
-        n = min(len(x) for x in errs)
-        E = np.array([x[:n] for x in errs])
-        S = np.array([x[:n] for x in stds])
-        out[case] = (t[:n], np.sqrt((E ** 2).mean(axis=0)), S.mean(axis=0), mine)
+        E = np.array([[float(r[f"h_rms_m@{w}"]) for w in windows] for r in mine])
+        S = np.array([[float(r[f"h_std_mean_m@{w}"]) for w in windows] for r in mine])
+        out[case] = (t, np.sqrt((E ** 2).mean(axis=0)), S.mean(axis=0), mine)
     return out
 
 
@@ -92,7 +91,8 @@ def decision_rows(curves: dict) -> list[dict]:
                 "h_max_rms_m": round(float(rms.max()), 2),
                 "h_std_mean_m": round(float(std.mean()), 2),
                 "h_std_max_m": round(float(std.max()), 2),
-                "h_final_m": round(float(rms[-1]), 2),
+                "h_final_m": round(float(np.sqrt(np.mean([float(r["h_final_m"]) ** 2
+                                                           for r in runs]))), 2),
                 "anees_pos": round(float(anees), 2)})
     return rows
 

@@ -107,7 +107,8 @@ def _draw_depth(ax, plan) -> None:
     t = r.t[::step] / 3600.0
     av = plan.spec.availability
     ax.plot(t, r.seabed[::step], color="saddlebrown", label="seabed")
-    ax.plot(t, r.seabed[::step] - av.DVL_max_altitude_m, color="tab:orange", ls=":",
+    ax.plot(t, np.maximum(r.seabed[::step] - av.DVL_max_altitude_m, 0.0), color="tab:orange",
+            ls=":",
             label=f"DVL range limit ({av.DVL_max_altitude_m:g} m altitude)")
     ax.plot(t, r.z[::step], color="tab:blue", label="vehicle depth")
     ax.invert_yaxis()

@@ -7,8 +7,9 @@ reached, and commands
 * a yaw rate: the track's curvature times the speed (taken a little ahead, so the turn starts
   as the arc does) plus ``K_PSI`` times the heading error to the line-of-sight heading
   ``psi_track - atan(cross_track / look_ahead)`` (look-ahead at least ``LOOK_AHEAD_S`` of
-  travel: a damped loop whose yaw acceleration stays within the limit): the cross-track correction that keeps the
-  vehicle on the map's straight lines despite Earth curvature and transport rate;
+  travel: a damped loop whose yaw acceleration stays within the limit): the cross-track
+  correction that keeps the vehicle on the map's straight lines despite Earth curvature and
+  transport rate;
 * a forward acceleration ``K_U (speed_leg - u)`` and a vertical one from the depth error
   (``K_Z``, ``K_W``), within the vehicle's limits.
 
@@ -117,97 +118,114 @@ def guide(spec, track, seabed, init, t0: float, h: float, n: int) -> GuidedRun:
     GuidedRun
         The rates per step and the histories (its docstring).
     """
-    opt, veh, av = spec.options, spec.vehicle, spec.availability
-    m = max(1, int(round(opt.control_period_s / h)))
-    legs = spec.legs
-    last = track.segments[-1]
-    ln, le, lp = last.end()
+    m = max(1, int(round(spec.options.control_period_s / h)))
+    ln, le, lp = track.segments[-1].end()
     segs = list(track.segments) + [Segment(ln, le, lp, 1e12, 0.0, RUN_OUT)]
+    st = _Steering(spec, segs, seabed, t0, h, m)
     R_EL0, z0, R_LB0, v0 = initial_frames(init)
     carry = TrajectoryCarry(R_EL0, z0, R_LB0, v0, 0)
-    omg = np.zeros((n, 3))
-    vd = np.zeros((n, 3))
-    north = np.empty(n + 1)
-    east = np.empty(n + 1)
-    z = np.empty(n + 1)
-    north[0] = east[0] = 0.0
+    omg, vd = np.zeros((n, 3)), np.zeros((n, 3))
+    north, east, z = np.zeros(n + 1), np.zeros(n + 1), np.empty(n + 1)
     z[0] = z0
     rec = {k: [] for k in ("tc", "psi", "xt", "s", "leg", "seg", "mode")}
-    r = a_u = a_w = 0.0
-    r_max, alpha = veh.max_turn_rate_deg_s * _DEG, veh.max_yaw_accel_deg_s2 * _DEG
-    every = opt.surface_every_min * 60.0
-    next_surf = t0 + every if every > 0 else math.inf
-    mode, t_surf, surfacings, t_end = NORMAL, 0.0, [], math.inf
-    i, s = 0, 0.0
     for a in range(0, n, m):
         b = min(n, a + m)
-        k = b - a
         t = t0 + a * h
-        R_EL, R_LB, v = carry.R_EL, carry.R_LB, carry.v_EB_B
-        N, E, zk = north[a], east[a], carry.z
-        psi, u, w = _heading(R_EL, R_LB), float(v[0]), float(v[2])
-        # progress along the track
-        s, e = segs[i].project(N, E, s)
-        while s >= segs[i].length and i < len(segs) - 1:
-            prev_leg = segs[i].leg
-            s -= segs[i].length
-            i += 1
-            s, e = segs[i].project(N, E, s)
-            if segs[i].leg != prev_leg and legs[prev_leg].surface_at_end == 1 and mode == NORMAL:
-                mode = CLIMB
-            if segs[i].leg == RUN_OUT and t_end == math.inf:
-                t_end = t
-        seg = segs[i]
-        leg = legs[seg.leg] if seg.leg != RUN_OUT else legs[-1]
-        # surfacing schedule
-        if t >= next_surf:
-            next_surf += every * max(1.0, math.floor((t - next_surf) / every) + 1)
-            if mode == NORMAL:
-                mode = CLIMB
-        if mode == CLIMB and zk <= av.gnss_max_depth_m:
-            mode, t_surf = SURFACED, t
-            surfacings.append(t)
-        elif mode == SURFACED and t - t_surf >= opt.surface_duration_s:
-            mode = NORMAL
-        # heading: line of sight to the track, curvature taken ahead
-        delta = max(opt.look_ahead_m, LOOK_AHEAD_S * u)
-        psi_t = seg.psi0 + seg.kappa * s
-        k_next = segs[i + 1].kappa if i + 1 < len(segs) else 0.0
-        tau = 0.5 * abs(u * (k_next - seg.kappa)) / alpha + 0.5 * m * h
-        kff = k_next if seg.length - s <= max(u, 0.0) * tau else seg.kappa
-        psi_d = psi_t - math.atan(e / delta)
-        r_cmd = min(r_max, max(-r_max, kff * u + K_PSI * wrap_pi(psi_d - psi)))
-        # speed and depth
-        a_cmd = min(veh.max_accel_mps2, max(-veh.max_accel_mps2, K_U * (leg.speed_mps - u)))
-        if mode != NORMAL:
-            z_t = av.surface_depth_m
-        elif not math.isnan(leg.depth_m):
-            z_t = leg.depth_m
-        else:
-            z_t = float(seabed(N, E)) - leg.altitude_m
-        w_t = min(veh.dive_rate_mps, max(-veh.climb_rate_mps, K_Z * (z_t - zk)))
-        aw_cmd = min(veh.max_vert_accel_mps2, max(-veh.max_vert_accel_mps2, K_W * (w_t - w)))
-        rr = _ramp(r, r_cmd, alpha * h, k)
-        au = _ramp(a_u, a_cmd, veh.max_jerk_mps3 * h, k)
-        aw = _ramp(a_w, aw_cmd, veh.max_jerk_mps3 * h, k)
-        omg[a:b, 2] = rr
-        vd[a:b, 0] = au
-        vd[a:b, 2] = aw
-        r, a_u, a_w = float(rr[-1]), float(au[-1]), float(aw[-1])
+        seg, e = st.progress(north[a], east[a], t)
+        st.surfacing(t, carry.z)
+        psi = _heading(carry.R_EL, carry.R_LB)
+        omg[a:b, 2], vd[a:b, 0], vd[a:b, 2] = st.commands(seg, e, psi, carry, north[a],
+                                                         east[a], b - a)
         traj = integrate_piece(carry, t0 + h * np.arange(a, b + 1, dtype=float), omg[a:b],
                                vd[a:b], n, h, angles=False)
         nn, ee = _map_points(track.origin, traj.R_EL[1:])
         north[a + 1:b + 1], east[a + 1:b + 1], z[a + 1:b + 1] = nn, ee, traj.z[1:]
-        for key, val in (("tc", t), ("psi", psi), ("xt", e), ("s", s), ("leg", seg.leg), ("seg", i),
-                         ("mode", mode)):
+        for key, val in (("tc", t), ("psi", psi), ("xt", e), ("s", st.s), ("leg", seg.leg),
+                         ("seg", st.i), ("mode", st.mode)):
             rec[key].append(val)
-    tgrid = t0 + h * np.arange(n + 1, dtype=float)
     segarr = np.array(rec["seg"], dtype=np.int64)
     kap = np.array([sg.kappa for sg in segs])
-    return GuidedRun(omg, vd, tgrid, north, east, z, np.asarray(seabed(north, east)),
-                     np.array(rec["tc"]), np.array(rec["psi"]), np.array(rec["xt"]),
-                     np.array(rec["s"]),
+    return GuidedRun(omg, vd, t0 + h * np.arange(n + 1, dtype=float), north, east, z,
+                     np.asarray(seabed(north, east)), np.array(rec["tc"]),
+                     np.array(rec["psi"]), np.array(rec["xt"]), np.array(rec["s"]),
                      np.array(rec["leg"], dtype=np.int64), segarr,
-                     np.array(rec["mode"], dtype=np.int8), kap[segarr] == 0.0, t_end,
-                     surfacings)
+                     np.array(rec["mode"], dtype=np.int8), kap[segarr] == 0.0, st.t_end,
+                     st.surfacings)
 
+
+class _Steering:
+    """The guidance's state between periods: the segment ``i`` and arc length ``s`` reached,
+    the surfacing ``mode``, the last commanded yaw rate ``r`` [rad/s] and accelerations
+    ``a_u``, ``a_w`` [m/s^2]."""
+
+    def __init__(self, spec, segs, seabed, t0: float, h: float, m: int):
+        self.opt, self.veh, self.av, self.legs = (spec.options, spec.vehicle,
+                                                  spec.availability, spec.legs)
+        self.segs, self.seabed, self.h, self.m = segs, seabed, h, m
+        self.r = self.a_u = self.a_w = 0.0
+        self.r_max = self.veh.max_turn_rate_deg_s * _DEG
+        self.alpha = self.veh.max_yaw_accel_deg_s2 * _DEG
+        self.every = self.opt.surface_every_min * 60.0
+        self.next_surf = t0 + self.every if self.every > 0 else math.inf
+        self.mode, self.t_surf, self.surfacings, self.t_end = NORMAL, 0.0, [], math.inf
+        self.i, self.s = 0, 0.0
+
+    def progress(self, N: float, E: float, t: float):
+        """(segment, cross-track [m]) at map point N, E [m], moving on to the next segments
+        once past their end (a leg with ``surface_at_end`` ending starts a climb)."""
+        segs = self.segs
+        self.s, e = segs[self.i].project(N, E, self.s)
+        while self.s >= segs[self.i].length and self.i < len(segs) - 1:
+            prev_leg = segs[self.i].leg
+            self.s -= segs[self.i].length
+            self.i += 1
+            self.s, e = segs[self.i].project(N, E, self.s)
+            if (segs[self.i].leg != prev_leg and self.legs[prev_leg].surface_at_end == 1
+                    and self.mode == NORMAL):
+                self.mode = CLIMB
+            if segs[self.i].leg == RUN_OUT and self.t_end == math.inf:
+                self.t_end = t
+        return segs[self.i], e
+
+    def surfacing(self, t: float, z: float) -> None:
+        """The surfacing schedule at time t [s] and depth z [m]."""
+        if t >= self.next_surf:
+            self.next_surf += self.every * max(1.0, math.floor((t - self.next_surf)
+                                                               / self.every) + 1)
+            if self.mode == NORMAL:
+                self.mode = CLIMB
+        if self.mode == CLIMB and z <= self.av.gnss_max_depth_m:
+            self.mode, self.t_surf = SURFACED, t
+            self.surfacings.append(t)
+        elif self.mode == SURFACED and t - self.t_surf >= self.opt.surface_duration_s:
+            self.mode = NORMAL
+
+    def commands(self, seg, e: float, psi: float, carry, N: float, E: float, k: int):
+        """The ``k`` steps' yaw rate [rad/s], forward and vertical accelerations [m/s^2]."""
+        opt, veh, av, h = self.opt, self.veh, self.av, self.h
+        v, zk = carry.v_EB_B, carry.z
+        u, w = float(v[0]), float(v[2])
+        leg = self.legs[seg.leg] if seg.leg != RUN_OUT else self.legs[-1]
+        # heading: line of sight to the track, the next segment's curvature taken ahead
+        delta = max(opt.look_ahead_m, LOOK_AHEAD_S * u)
+        psi_t = seg.psi0 + seg.kappa * self.s
+        k_next = self.segs[self.i + 1].kappa if self.i + 1 < len(self.segs) else 0.0
+        tau = 0.5 * abs(u * (k_next - seg.kappa)) / self.alpha + 0.5 * self.m * h
+        kff = k_next if seg.length - self.s <= max(u, 0.0) * tau else seg.kappa
+        psi_d = psi_t - math.atan(e / delta)
+        r_cmd = min(self.r_max, max(-self.r_max, kff * u + K_PSI * wrap_pi(psi_d - psi)))
+        # speed and depth
+        a_cmd = min(veh.max_accel_mps2, max(-veh.max_accel_mps2, K_U * (leg.speed_mps - u)))
+        if self.mode != NORMAL:
+            z_t = av.surface_depth_m
+        elif not math.isnan(leg.depth_m):
+            z_t = leg.depth_m
+        else:
+            z_t = float(self.seabed(N, E)) - leg.altitude_m
+        w_t = min(veh.dive_rate_mps, max(-veh.climb_rate_mps, K_Z * (z_t - zk)))
+        aw_cmd = min(veh.max_vert_accel_mps2, max(-veh.max_vert_accel_mps2, K_W * (w_t - w)))
+        rr = _ramp(self.r, r_cmd, self.alpha * h, k)
+        au = _ramp(self.a_u, a_cmd, veh.max_jerk_mps3 * h, k)
+        aw = _ramp(self.a_w, aw_cmd, veh.max_jerk_mps3 * h, k)
+        self.r, self.a_u, self.a_w = float(rr[-1]), float(au[-1]), float(aw[-1])
+        return rr, au, aw

@@ -62,10 +62,11 @@ def build_track(spec: MissionSpec, lat0: float, lon0: float, psi0: float) -> Tra
     for i, leg in enumerate(spec.legs):
         b.leg = i
         if leg.speed_mps / leg.turn_radius_m > r_max * (1 - 1e-12):
+            need = leg.speed_mps / leg.turn_radius_m / _DEG
             raise spec.error(f"[leg {leg.name}]: a turn of radius {leg.turn_radius_m:g} m at "
-                             f"{leg.speed_mps:g} m/s needs {leg.speed_mps / leg.turn_radius_m / _DEG:.3g}"
-                             f" deg/s, more than max_turn_rate_deg_s = "
-                             f"{spec.vehicle.max_turn_rate_deg_s:g}: make turn_radius_m larger "
+                             f"{leg.speed_mps:g} m/s needs {need:.3g} deg/s, more than "
+                             f"max_turn_rate_deg_s = {spec.vehicle.max_turn_rate_deg_s:g}: make "
+                             "turn_radius_m larger "
                              "or the speed lower", leg, "turn_radius_m")
         try:
             _LEG_BUILDERS[leg.type](b, leg, origin)

@@ -24,8 +24,8 @@ from navlab.simulator.mission.path import map_from_geodetic
 from navlab.simulator.mission.plan import Track, build_track
 from navlab.simulator.mission.spec import MISSION_NAME, MissionSpec, read_mission
 
-__all__ = ["MissionPlan", "PlanResult", "find_mission", "plan_mission", "plan_from_spec", "run_plan",
-           "plan_report", "plan_sensors",
+__all__ = ["MissionPlan", "PlanResult", "find_mission", "plan_mission", "plan_from_spec",
+           "run_plan", "plan_report", "plan_sensors",
            "TRANSPONDER_FILE", "write_transponders"]
 
 TRANSPONDER_FILE = "LBL_transponders.txt"

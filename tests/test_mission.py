@@ -366,3 +366,55 @@ def test_a_turn_tighter_than_the_turn_rate_allows_is_refused():
     spec = _mission(LAWN.format(L=100, s=30, n=2, R=20))
     with pytest.raises(NavlabError, match="line_spacing_m = 30 m is less than 2 turn_radius_m"):
         build_track(spec, LAT0, LON0, 0.0)
+
+
+def test_seabed_grid_is_interpolated_and_checked(tmp_path):
+    from navlab.core.errors import ConfigError
+    n, e = np.meshgrid([-1000.0, 0.0, 1000.0, 2000.0], [-500.0, 500.0, 1500.0], indexing="ij")
+    depth = 100 + 0.01 * n - 0.02 * e                   # a plane: bilinear is exact
+    rows = np.column_stack((n.ravel(), e.ravel(), depth.ravel()))
+    np.savetxt(tmp_path / "seabed.txt", rows[::-1])     # any row order
+    text = "[seabed]\ntype = 'grid'\nfile = 'seabed.txt'\n[leg a]\ntype='loiter'\ndepth_m=1\n"
+    (tmp_path / "mission.ini").write_text(text)
+    model = AV.seabed_model(read_mission(tmp_path / "mission.ini"))
+    pn, pe = np.array([0.0, 333.0, 1999.0, -20.0]), np.array([0.0, -400.0, 1200.0, 700.0])
+    assert np.allclose(model(pn, pe), 100 + 0.01 * pn - 0.02 * pe, atol=1e-9)
+    np.savetxt(tmp_path / "seabed.txt", rows[1:])
+    with pytest.raises(ConfigError, match="regular grid"):
+        AV.seabed_model(read_mission(tmp_path / "mission.ini"))
+    (tmp_path / "seabed.txt").unlink()
+    with pytest.raises(ConfigError, match=r"mission.ini:3: file: the seabed grid file"):
+        AV.seabed_model(read_mission(tmp_path / "mission.ini"))
+
+
+def test_plan_usbl_and_transponders_from_lat_lon():
+    text = WAYPOINTS + """
+[availability]
+LBL_max_range_m = 1500
+[usbl]
+north_m = 0
+east_m = 0
+depth_m = 5
+max_range_m = 2500
+cone_half_angle_deg = 80
+[transponder far]
+lat_deg = 60.02
+lon_deg = 10.03
+depth_m = 250
+number = 7
+"""
+    spec = _mission(text)
+    plan = plan_from_spec(spec, _init(yaw_deg=30.0, z=40.0, speed=2.5), 0.0, 0.1, 20000)
+    k = np.arange(0, 20001, 10)
+    p = plan.positions(k)
+    ok, why = plan.available("usbl", k)
+    d = p - np.array([0.0, 0.0, 5.0])
+    rho = np.linalg.norm(d, axis=1)
+    off = np.degrees(np.arctan2(np.hypot(d[:, 0], d[:, 1]), d[:, 2]))
+    assert np.array_equal(ok, (rho <= 2500) & (off <= 80))
+    assert ok.any() and (~ok).any() and (why == AV.OUT_OF_RANGE).any()
+    tn, te = map_from_geodetic(plan.track.origin, math.radians(60.02), math.radians(10.03))
+    lbl, _ = plan.available("range", k)
+    want = np.linalg.norm(p - np.array([tn, te, 250.0]), axis=1) <= 1500
+    assert np.array_equal(lbl, want) and lbl.any() and (~lbl).any()
+    assert plan.numbers == [7]

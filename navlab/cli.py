@@ -632,16 +632,15 @@ def main_plan(argv: Sequence[str] | None = None) -> int:
                 "the seabed and when each sensor measures; prints a summary and draws the "
                 "figure.")
     p.add_argument("--save", metavar="DIR",
-                   help="save the figure as DIR/mission_plan.png, headless")
+                   help="save the figure as DIR/mission_plan.png, headless (without a display, "
+                        "or with --no-plot, it goes into the working directory)")
     args = p.parse_args(argv)
 
     def action():
         wd = _workdir(args)
         run = _load("navlab.simulator.mission.run", "run_plan")
-        save = args.save
-        if save is None and args.no_plot:
-            save = wd
-        res = run(wd, save=save, show=False if args.no_plot or save is not None else None)
+        save = wd if args.save is None and args.no_plot else args.save
+        res = run(wd, save=save, show=False if save is not None else None)
         if not args.quiet:
             print(res.report)
             for path in res.figures:

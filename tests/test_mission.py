@@ -418,3 +418,12 @@ number = 7
     want = np.linalg.norm(p - np.array([tn, te, 250.0]), axis=1) <= 1500
     assert np.array_equal(lbl, want) and lbl.any() and (~lbl).any()
     assert plan.numbers == [7]
+
+
+def test_navlab_plan_without_a_display_saves_into_the_directory(sim_run, monkeypatch, capsys):
+    from navlab.cli import main_plan
+    monkeypatch.setattr("navlab.core.terminal.may_open_window", lambda: False)
+    wd, _ = sim_run
+    (wd / "mission_plan.png").unlink(missing_ok=True)
+    assert main_plan(["-C", str(wd), "-q"]) == 0
+    assert (wd / "mission_plan.png").is_file() and capsys.readouterr().out == ""

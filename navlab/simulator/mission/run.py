@@ -250,7 +250,8 @@ def run_plan(workdir: str | os.PathLike = ".", *, save=None, show: bool | None =
     save : str or os.PathLike, optional
         Folder for ``mission_plan.png`` (headless, Agg).
     show : bool, optional
-        Open a window; None: when nothing is saved and a window may open.
+        Open a window; None: when nothing is saved and a window may open (without a display
+        the figure is saved into ``workdir``).
 
     Returns
     -------
@@ -268,6 +269,8 @@ def run_plan(workdir: str | os.PathLike = ".", *, save=None, show: bool | None =
     if show is None:
         from navlab.core.terminal import may_open_window
         show = save is None and may_open_window()
+        if save is None and not show:
+            save = workdir                  # headless: the figure goes into the directory
     figures = []
     if save is not None or show:
         from navlab.simulator.mission.figure import draw_plan

@@ -552,6 +552,20 @@ class PlotData:
         return np.asarray(m.tv, dtype=float), np.asarray(vals[name], dtype=float)
 
 
+def residual_input(data, sensor: str):
+    """(tv, values) of an aiding sensor's measurement as its definition's ``residual`` reads
+    them (:meth:`navlab.sensors.base.AidingSensor.residual_values` of the stored values), or
+    None."""
+    m = data.meas_values(sensor)
+    if m is None:
+        return None
+    defn = registry.get(sensor)
+    sd = data.meas.get(defn.name)
+    path = None if sd is None else getattr(sd, "files", {}).get(defn.value_stem)
+    vals = defn.residual_values(m[1], path)
+    return None if vals is None else (m[0], vals)
+
+
 def meas_part(data, sensor: str):
     """(tv, values) of a measurement of ``sensor`` as :meth:`PlotData.meas_values`, reading
     only its own file when the sensor's files are not loaded yet (an IMU part: ``gyro`` or

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from navlab.core import geo
-from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, meas_part
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, meas_part, residual_input
 from navlab.plot import reduce
 from navlab.plot.draw import finish_axes, plot_band, plot_envelope, plot_line
 from navlab.plot.figures_kf import state_std, true_bias
@@ -186,7 +186,7 @@ def _measurement_error(data, sensor: str):
                 h = np.diff(tv, prepend=tv[0] - (tv[1] - tv[0] if len(tv) > 1 else 1.0))
                 return tv, (m[1] - tru) / h[:, None]
         return None
-    m = data.meas_values(sensor)
+    m = residual_input(data, sensor)
     if m is None or data.truth is None:
         return None
     tv, val = m

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot.data import bias_spec
+from navlab.plot.data import bias_spec, residual_input
 from navlab.plot.draw import finish_axes, plot_band, plot_line
 from navlab.plot.registry import FigureList
 from navlab.sensors import registry
@@ -42,7 +42,7 @@ def meas_minus_estimate(data, sensor: str, src: str):
 
 
 def _meas_minus_estimate(data, sensor: str, src: str):
-    m = data.meas_values(sensor)
+    m = residual_input(data, sensor)
     if m is None:
         return None
     tv, val = m

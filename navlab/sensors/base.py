@@ -29,7 +29,7 @@ import numpy as np
 
 from navlab.core.config.base import KeyFields
 
-__all__ = ["BiasModel", "BiasFigures", "Measurement", "AidingSensor", "interp_at",
+__all__ = ["BiasModel", "BiasFigures", "Measurement", "AidingSensor", "SimPlan", "interp_at",
            "misalignment_R_SB", "scale_and_misalign"]
 
 DEG = math.pi / 180.0
@@ -107,6 +107,23 @@ class BiasModel:
         std = np.array([float(getattr(cfg, k)) for k in self.std_keys]) * self.ini_scale
         T = np.array([float(getattr(cfg, k)) for k in self.T_keys])
         return std, T
+
+
+@dataclass
+class SimPlan:
+    """A sensor's own plan of its simulated measurements (:meth:`AidingSensor.sim_plan`).
+
+    ``rows`` (K',) int: the epochs of its time vector that give a measurement (in order);
+    ``std_w`` (K', dim) or None: the white-noise std of each, in ``<name>_sim.ini`` units,
+    instead of :meth:`AidingSensor.sim_model`'s (a quality-intervals file still overrides it);
+    ``measure(truth, err, rng) -> (K', value_cols)``: the measurements from the truth at those
+    epochs, the drawn errors (``err.extra`` takes extra sim-store variables, ``{name: (array,
+    unit)}``) and the sensor's generator (after the error draws).
+    """
+
+    rows: np.ndarray
+    std_w: np.ndarray | None
+    measure: Callable
 
 
 class Measurement:
@@ -276,11 +293,26 @@ class AidingSensor(Measurement):
         errors ``err`` (``.total_additive`` (K, dim), ``.sf``, ``.misalign``)."""
         raise NotImplementedError
 
+    def sim_plan(self, workdir, cfg, truth, rng) -> SimPlan | None:
+        """None (the default): every epoch of the sensor's time vector gives a measurement,
+        :meth:`measure` makes it.  A sensor whose epochs, noise or values depend on the
+        geometry or on random events (acoustic ranges: transponders in range, dropouts, wild
+        points) returns a :class:`SimPlan`, from its ``<name>_sim.ini`` ``cfg``, the truth at
+        its epochs (:class:`navlab.simulator.trajectory.Trajectory` fields) and its generator
+        (drawn from first)."""
+        return None
+
     def sim_extra_variables(self, err) -> dict:
         """Sim-store variables beyond bias, constant and white noise: {name: (array, unit)}."""
         return {}
 
     # ---- comparisons (plot) -------------------------------------------------------------------
+    def residual_values(self, values: np.ndarray, path) -> np.ndarray | None:
+        """The stored values (N, value_cols) of the file ``path`` as :meth:`residual` reads them
+        (the default: unchanged; a sensor whose values refer to other files of the working
+        directory resolves them here, e.g. LBL's transponder numbers); None when it cannot."""
+        return values
+
     def residual(self, values: np.ndarray, state) -> np.ndarray | None:
         """Measurement minus what ``state`` predicts, (N, dim) SI, at the measurement times.
 

@@ -15,6 +15,7 @@ from navlab.sensors.cmps import CMPS
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.dvl import DVL
 from navlab.sensors.imu import IMU, Imu
+from navlab.sensors.lbl import LBL
 from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
 from navlab.sensors.velm import VELM
@@ -26,7 +27,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
            "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
-_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM]
+_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
 
 _version = [0]

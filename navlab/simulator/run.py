@@ -116,14 +116,21 @@ def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng) 
     ``truth`` at those steps (row j at step k[j]): its per-measurement quality (ini values, or a
     quality-intervals file), the drawn errors and the measurement."""
     from navlab.simulator.quality import load_sim_quality
+    plan = sensor.sim_plan(workdir, cfg, truth, rng)
+    if plan is not None:                # the sensor's own epochs and noise (acoustic ranges)
+        truth, k = _rows_at(truth, plan.rows), k[plan.rows]
     tv = truth.t
     std_w, std_b, T = sensor.sim_model(cfg, truth.z)
+    if plan is not None and plan.std_w is not None:
+        std_w = plan.std_w
     q = load_sim_quality(workdir, sensor.name, tv, sensor.dim, std_w, std_b, T,
                          scale=sensor.ini_scale)
     p = sensor.sim_errors(cfg)
     err = S.simulate_aiding_errors(tv, q, p["std_const"], rng, std_sf=p.get("std_sf"),
                                    std_misalign=p.get("std_misalign"))
-    meas = {sensor.value_stem: sensor.measure(truth, np.arange(len(tv)), err)}
+    values = sensor.measure(truth, np.arange(len(tv)), err) if plan is None else \
+        plan.measure(truth, err, rng)
+    meas = {sensor.value_stem: values}
     return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)
 
 

@@ -326,7 +326,9 @@ class AidingErrors:
     """True errors of one aiding sensor (K measurements, n axes, the sensor's units).
 
     bias (K, n) Markov bias; const (n,) random constant; white (K, n) white noise; sf (n,) scale
-    factor and misalign (3,) rotation vector [rad] (DVL only, else None).
+    factor and misalign (3,) rotation vector [rad] (DVL only, else None); extra: further true
+    values a sensor's simulation keeps for the sim store, ``{name: (array, unit)}`` (LBL: the
+    transponder, true range and wild-point flag of each range).
     """
 
     bias: np.ndarray
@@ -334,6 +336,7 @@ class AidingErrors:
     white: np.ndarray
     sf: np.ndarray | None = None
     misalign: np.ndarray | None = None
+    extra: dict = field(default_factory=dict)
 
     @property
     def total_additive(self) -> np.ndarray:

@@ -29,7 +29,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, assemble_config, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.datafiles import Limit
 from navlab.core.errors import ConfigError, DataFileError
@@ -354,9 +354,8 @@ class Lbl(AidingSensor):
         """``[p_ET_E (3) [m], rho_m [m]]`` (N, 4) from the file's (transponder number, two-way
         travel time [s]), with estimator.ini's sound speed, turn-around delay and transponder
         file (:meth:`ranges`)."""
-        from navlab.sensors.configs import load_estimator_config
         workdir = _workdir_of(path)
-        return self.ranges(values, path, workdir, load_estimator_config(workdir))
+        return self.ranges(values, path, workdir, _load_keys(_EstKeys, workdir))
 
     def ranges(self, values, path, workdir, cfg) -> np.ndarray:
         """:meth:`read_values` with the sound speed, delay and transponder file of ``cfg``
@@ -379,13 +378,10 @@ class Lbl(AidingSensor):
         """The stored values as :meth:`residual` reads them: :meth:`ranges` with estimator.ini
         (else LBL_sim.ini) of the working directory; None when neither can be read."""
         from navlab.core.errors import NavlabError
-        from navlab.core.config.base import load_config
-        from navlab.sensors.configs import load_estimator_config
         workdir = _workdir_of(path)
-        for load in (lambda: load_estimator_config(workdir, required=False),
-                     lambda: load_config(LblSimConfig, workdir, required=False)):
+        for cls in (_EstKeys, LblSimConfig):
             try:
-                cfg = load()
+                cfg = _load_keys(cls, workdir, required=False)
                 if cfg is not None:
                     return np.column_stack([self.ranges(values, path, workdir, cfg),
                                             self.params(cfg)[None, 1:4] * np.ones((len(values),
@@ -460,6 +456,31 @@ class Lbl(AidingSensor):
         p = np.asarray(n_EB_E2p_EB_E(state.n_E, state.z), float)
         p = p + np.einsum("nij,nj->ni", R_EN, np.einsum("nij,nj->ni", R_NB, v[:, 4:7]))
         return (v[:, 3] - np.linalg.norm(p - v[:, 0:3], axis=1))[:, None]
+
+
+#: estimator.ini's LBL keys alone (read_values and the plots read them from there)
+_EstKeys = assemble_config("LblEstimatorKeys", "estimator.ini", "The LBL keys of estimator.ini.",
+                           "estimator.ini's LBL keys.", [Lbl.est_keys])
+
+
+def _load_keys(cls, workdir, required: bool = True):
+    """The keys of ``cls`` from its ini file in ``workdir`` (checked, file:line), the file's
+    other keys ignored without a warning (they are the whole file's loader's business); None
+    for a missing file when not ``required``."""
+    import dataclasses
+    from navlab.core.config.base import config_from_ini, key_specs
+    from navlab.core.ini import read_ini
+    from navlab.core.workdir import find_file_ci
+    path = find_file_ci(workdir, cls.FILENAME)
+    if path is None:
+        if not required:
+            return None
+        raise ConfigError(f"{cls.FILENAME} not found in {workdir}",
+                          file=Path(workdir) / cls.FILENAME)
+    ini = read_ini(path)
+    specs = key_specs(cls)
+    ini = dataclasses.replace(ini, entries={k: e for k, e in ini.entries.items() if k in specs})
+    return config_from_ini(cls, ini)
 
 
 def _workdir_of(path) -> Path:

@@ -29,7 +29,7 @@ EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
                       "max_memory_MB": 1000.0, "max_sim_steps": 2e8,
                       "raw_posm_wildpoint_size_m": 25, "velm_available": 0,
-                      "LBL_available": 0,
+                      "LBL_available": 0, "USBL_available": 0,
                       # base motion (navlab/simulator/basemotion.py): off by default
                       **{f"base_{n}_{k}": d for n, u, T in (
                           ("roll", "deg", 8.0), ("pitch", "deg", 6.0), ("yaw", "deg", 20.0),
@@ -66,16 +66,21 @@ EXTENSIONS = {
                       "LBL_turnaround_delay_s": 0.0,
                       **{f"LBL_lever_arm_{a}": 0.0 for a in "xyz"},
                       "LBL_transponder_file": "LBL_transponders.txt",
+                      # USBL position fixes (navlab/sensors/usbl.py)
+                      "std_w_USBL_m": 1.0, "std_w_USBL_rel": 0.005,
+                      **{f"std_Dp_USBL_bias_{a}": 0.5 for a in "xy"},
+                      **{f"T_Dp_USBL_bias_{a}": 300.0 for a in "xy"}, "USBL_vessel_depth_m": 3.0,
                       # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
                       "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
                       "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
                       **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"}, "NHC_vertical_dx_m": 0.0,
                       # the innovation gates (navlab/sensors/gating.py): off
                       **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
-                                                              "velm", "LBL", "ZUPT", "ZARU",
-                                                              "NHC")},
+                                                              "velm", "LBL", "USBL", "ZUPT",
+                                                              "ZARU", "NHC")},
                       "innov_gate_max_in_row": 0},
-    CovMatrixConfig: {"velm_was_used_for_init": 0, "LBL_was_used_for_init": 0},
+    CovMatrixConfig: {"velm_was_used_for_init": 0, "LBL_was_used_for_init": 0,
+                      "USBL_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,

@@ -18,6 +18,7 @@ from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.lbl import LBL
 from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
+from navlab.sensors.usbl import USBL
 from navlab.sensors.velm import VELM
 from navlab.sensors.zaru import ZARU
 from navlab.sensors.zupt import ZUPT
@@ -27,7 +28,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
            "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
-_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL]
+_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
 
 _version = [0]

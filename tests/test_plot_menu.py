@@ -41,7 +41,11 @@ def test_guide_selections():
     # after the guide's six: the GNSS velocity's QC (59), then the IMU's optional blocks (scale
     # factors, misalignments)
     assert [M.resolve(menu, [6, 4, k]) for k in range(7, 12)] == [59, 85, 86, 91, 92]
-    for bad in ([6], [9], [0], [7, 1], [6, 4, 12]):
+    # then the sensors added later (menu_late: LBL, USBL), so the buttons above keep their numbers
+    assert [M.resolve(menu, [6, 4, k]) for k in (12, 13)] == [60, 69]
+    assert [M.resolve(menu, [6, 5, k]) for k in range(1, 11)] == [71, 72, 73, 74, 76, 75, 78,
+                                                                   77, 79, 80]
+    for bad in ([6], [9], [0], [7, 1], [6, 4, 14]):
         with pytest.raises(ConfigError, match="--select"):
             M.resolve(menu, bad)
 

@@ -91,7 +91,7 @@ def bias_figures() -> dict:
 
 def innov_figures() -> dict:
     """measurement -> the number of its innovation figure (71-75 for the guide's sensors)."""
-    return {m.name: m.innov_figure for m in registry.measurements() if m.innov_figure}
+    return {m.name: m.innov_figure for m in registry.menu_measurements() if m.innov_figure}
 
 
 class TrueBias:

@@ -152,6 +152,10 @@ class Measurement:
     intervals_file: ClassVar[str | None] = None
     continuous: ClassVar[bool] = False
     bias_group: ClassVar[str | None] = None
+    #: a sensor added after the IMU's optional blocks and the pseudo-measurements: its figures
+    #: follow theirs in the plot menu's sensor submenus, so the buttons of the figures that
+    #: existed before it keep their numbers (``--select`` paths; the state order is unchanged)
+    menu_late: ClassVar[bool] = False
 
     def params(self, cfg) -> np.ndarray:
         """Constant parameters of the model from estimator.ini ``cfg`` (read by the model as

@@ -333,6 +333,7 @@ class Lbl(AidingSensor):
     value_limit = Limit("value", "transponder number", 1.0, 2.0 ** 31, "-",
                         "transponder numbers are positive integers")
     optional_keys = True
+    menu_late = True
     model = _model
     est_keys = key_fields(
         std_w_LBL_m=_EW.key("m", "white range noise std, constant part", "std", default=0.2,

@@ -24,8 +24,8 @@ from navlab.sensors.zaru import ZARU
 from navlab.sensors.zupt import ZUPT
 
 __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get", "sensor_names",
-           "aiding_names", "bias_models", "bias_model", "register", "unregister", "registered",
-           "version"]
+           "aiding_names", "bias_models", "bias_model", "menu_measurements", "register",
+           "unregister", "registered", "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL]
@@ -78,9 +78,17 @@ def get(name: str):
 def bias_models() -> tuple[BiasModel, ...]:
     """Every bias block: the IMU's (gyro, acc), each aiding sensor's (state order), then the
     IMU's optional blocks (scale factors, misalignments; in the state after the IMU biases when
-    switched on, listed last here so the plot menu's buttons of the others keep their numbers)."""
-    return (IMU.bias_models + tuple(s.bias for s in _AIDING if s.bias is not None)
-            + IMU.optional_models)
+    switched on, listed last here so the plot menu's buttons of the others keep their numbers),
+    then the blocks of the sensors with ``menu_late`` (LBL, USBL: added after those)."""
+    have = [s for s in _AIDING if s.bias is not None]
+    return (IMU.bias_models + tuple(s.bias for s in have if not s.menu_late)
+            + IMU.optional_models + tuple(s.bias for s in have if s.menu_late))
+
+
+def menu_measurements() -> tuple[Measurement, ...]:
+    """:func:`measurements` in the plot menu's order: those with ``menu_late`` last."""
+    ms = measurements()
+    return tuple(m for m in ms if not m.menu_late) + tuple(m for m in ms if m.menu_late)
 
 
 def bias_model(group: str) -> BiasModel:

@@ -122,6 +122,7 @@ class Usbl(AidingSensor):
     init_meaning = "USBL gave the initial position (0 or 1)"
     sim_white = "w_USBL"
     optional_keys = True
+    menu_late = True
     model = _model
     est_keys = key_fields(
         std_w_USBL_m=_EW.key("m", "white noise std per axis, constant part (USBL_est_quality.txt "

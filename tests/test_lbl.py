@@ -211,6 +211,9 @@ def test_simulated_lbl_run_positions_and_gates_wild_ranges(tmp_path):
     wd = tmp_path / "lbl"
     _lbl_workdir(wd)
     run_simulator(wd, quiet=True, plot=False)
+    assert (wd / "data" / "sim_ini_used" / "LBL_transponders.txt").is_file()
+    from navlab.batch.rundir import base_inputs
+    assert "LBL_transponders.txt" in base_inputs(wd, wd / "study.ini")    # every batch run
     sim = load_results(wd, store="sim")
     rho = np.asarray(sim["rho_LBL_true"])
     wild = np.asarray(sim["LBL_wild"]) > 0

@@ -33,13 +33,17 @@ def base_inputs(base: Path, study_file: Path) -> dict[str, bytes]:
     """{file name: bytes} of the base working directory's input files: the ini files, the
     trajectory (trajrate.py, Trajrate.m) and the text inputs (``*_quality.txt``,
     ``*_quality_intervals.txt``, ``*_tv_desired.txt``, ZUPT_intervals.txt,
-    initial_P_KF_u.txt) at its top level (names in any case); not the study file, nothing
+    initial_P_KF_u.txt) and the sensors' own input files (``input_files``: LBL_transponders.txt)
+    at its top level (names in any case); not the study file, nothing
     else (notes, logs, CSV files do not make a study stale)."""
+    from navlab.sensors import registry
+    names = set(INPUT_NAMES) | {f.lower() for s in registry.aiding_sensors()
+                                for f in s.input_files}
     out = {}
     for p in sorted(Path(base).iterdir()):
         low = p.name.lower()
         if p.is_file() and p.name != study_file.name and (
-                low in INPUT_NAMES or low.endswith(INPUT_ENDINGS)):
+                low in names or low.endswith(INPUT_ENDINGS)):
             out[p.name] = p.read_bytes()
     return out
 

@@ -225,6 +225,9 @@ class AidingSensor(Measurement):
     value_limit: ClassVar[object] = None
     optional_keys: ClassVar[bool] = False
     init_needs_attitude: ClassVar[bool] = False
+    #: working-directory files the sensor reads besides its D.2 files (LBL: the transponder
+    #: file): navlab-sim copies them to ``data/sim_ini_used/``, navlab-batch into every run
+    input_files: ClassVar[tuple[str, ...]] = ()
 
     # ---- files ----------------------------------------------------------------------------
     @property

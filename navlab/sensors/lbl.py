@@ -334,6 +334,7 @@ class Lbl(AidingSensor):
                         "transponder numbers are positive integers")
     optional_keys = True
     menu_late = True
+    input_files = (TRANSPONDER_FILE,)
     model = _model
     est_keys = key_fields(
         std_w_LBL_m=_EW.key("m", "white range noise std, constant part", "std", default=0.2,

@@ -261,6 +261,8 @@ def _copy_inputs(workdir: Path, cfgs, dest: Path) -> Path:
     for sensor in registry.sensor_names():
         for name in (f"{sensor}_sim_quality_intervals.txt", f"{sensor}_tv_desired.txt"):
             srcs.append(find_file_ci(workdir, name))
+    for defn in registry.aiding_sensors():
+        srcs += [find_file_ci(workdir, name) for name in defn.input_files]
     for src in srcs:
         if src is not None and Path(src).is_file():
             copy_file(src, dest / Path(src).name)

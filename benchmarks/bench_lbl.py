@@ -11,7 +11,9 @@ range per second to the transponders in turn (10 % dropouts, 5 % wild ranges off
 noise 0.1 m + 2e-4 x range, a 0.05 m range bias with 600 s correlation, transducer lever arm
 0.5 m down); estimator.ini models the same and gates LBL at 99.99 %.  Cases: DVL + depth + LBL,
 depth + LBL without DVL, and DVL + depth + a single beacon (the south-west transponder only)
-with the template's compass (0.9 deg bias, 600 s) and without a heading reference.
+with the template's compass (0.9 deg bias, 600 s) and without a heading reference; and the
+same survey 1000 m deep with USBL fixes from a vessel 200 m off instead of LBL
+(:func:`make_usbl_workdir`).
 
 Per case, over the seeds: smoothed (and real-time) horizontal error RMS with the RMS of the
 claimed horizontal std, the mean position NEES (3 dof; 3 expected) and the fraction of KF steps
@@ -91,6 +93,17 @@ def make_workdir(wd: Path, seed: int, dvl: bool, hours: float, corners=CORNERS,
     _set(wd / "estimator.ini", innov_gate_LBL_pct=99.99, **acoustic, **init)
 
 
+def make_usbl_workdir(wd: Path, seed: int, hours: float) -> None:
+    """The same survey at 1000 m depth, DVL + depth + USBL fixes every 5 s from a vessel 200 m
+    north of the vehicle (0.5 m + 0.3 % of the slant range per axis, 0.3 m bias over 300 s,
+    10 % lost), no LBL; estimator.ini with the same model, the USBL gated at 99.99 %."""
+    make_workdir(wd, seed, True, hours)
+    _set(wd / "simulator.ini", LBL_available=0, USBL_available=1, z=1000)
+    _set(wd / "USBL_sim.ini", USBL_vessel_north_m=200, USBL_dropout_prob=0.1, h_USBL=5)
+    _set(wd / "estimator.ini", z=1000, std_w_USBL_m=0.5, std_w_USBL_rel=0.003,
+         std_Dp_USBL_bias_x=0.3, std_Dp_USBL_bias_y=0.3, innov_gate_USBL_pct=99.99)
+
+
 def run_case(wd: Path):
     from navlab.core.results import load_results
     from navlab.core.trueerrors import nees, run_errors
@@ -99,6 +112,14 @@ def run_case(wd: Path):
     run_simulator(wd, quiet=True, plot=False)
     run_estimator(wd, quiet=True, plot=False)
     sim, est = load_results(wd, store="sim"), load_results(wd)
+    if "LBL_tv" not in sim:                     # the USBL case
+        out = {"n_ranges": len(sim["USBL_tv"]), "wild": 0, "wild_accepted": 0,
+               "good_rejected": 0}
+        for src in ("smooth", "KF_u"):
+            r = run_errors(wd, src)
+            out[src] = {"h": r.abs_err["h"], "std": r.std["h"],
+                        "nees": nees(r.e[:, 0:3], r.P_pos), "t": r.t}
+        return out
     tv = np.asarray(sim["LBL_tv"])
     wild = np.asarray(sim["LBL_wild"]) > 0
     rej = np.asarray(est["LBL_innov_rejected_tv"]) if "LBL_innov_rejected_tv" in est \
@@ -158,6 +179,13 @@ def main(argv=None):
                 runs.append(run_case(wd))
             summarise(name, runs)
             print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+        runs = []
+        for seed in range(1, a.seeds + 1):
+            wd = base / "usbl" / str(seed)
+            shutil.rmtree(wd, ignore_errors=True)
+            make_usbl_workdir(wd, seed, a.hours)
+            runs.append(run_case(wd))
+        summarise("DVL + depth + USBL (1000 m deep, vessel 200 m off, a fix every 5 s)", runs)
     finally:
         if a.keep is None:
             shutil.rmtree(base, ignore_errors=True)

@@ -161,8 +161,30 @@ def _check_transponder(v, path, ln, seen) -> None:
 
 
 def load_transponders(workdir, cfg, key: str = "LBL_transponder_file") -> Transponders:
-    """The transponders of ``workdir`` from the file named by ``cfg.<key>`` (relative to the
-    working directory, any case); a ConfigError at that key when the file is missing."""
+    """The transponders of a working directory.
+
+    Parameters
+    ----------
+    workdir : str or Path
+        The working directory.
+    cfg : IniConfig
+        estimator.ini's LBL keys or LBL_sim.ini (``cfg.<key>`` names the file, relative to the
+        working directory, any case, or absolute).
+    key : str
+        The key naming the file.
+
+    Returns
+    -------
+    Transponders
+        As :func:`read_transponders`.
+
+    Raises
+    ------
+    navlab.core.errors.ConfigError
+        The file is missing (located at the key).
+    navlab.core.errors.DataFileError
+        A damaged line (:func:`read_transponders`).
+    """
     from navlab.core.workdir import find_file_ci
     name = str(getattr(cfg, key))
     p = Path(name)
@@ -176,8 +198,23 @@ def load_transponders(workdir, cfg, key: str = "LBL_transponder_file") -> Transp
 # ---- geometry (compiled) -------------------------------------------------------------------
 @numba.njit(cache=True)
 def p_EB_E_jit(R_EL, z, out):
-    """Earth-fixed position [m] of the n-vector ``-R_EL[:, 2]`` at depth ``z`` [m] (Gade 2010
-    eq. 22, WGS-84; :func:`navlab.core.nvector.n_EB_E2p_EB_E` compiled), written to ``out``."""
+    """Earth-fixed position of the origin of L (Gade 2010 eq. 22, WGS-84; the compiled
+    :func:`navlab.core.nvector.n_EB_E2p_EB_E`).
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-]; the n-vector is ``-R_EL[:, 2]``.
+    z : float
+        Depth [m] (positive down).
+    out : (3,) ndarray
+        Output, overwritten.
+
+    Returns
+    -------
+    p_EB_E : (3,) ndarray
+        ``out``: the position relative to the Earth's centre, in E [m].
+    """
     b = WGS84_A * (1.0 - WGS84_F)
     s2 = 1.0 / ((1.0 - WGS84_F) * (1.0 - WGS84_F))
     nx, ny, nz = -R_EL[0, 2], -R_EL[1, 2], -R_EL[2, 2]
@@ -190,9 +227,29 @@ def p_EB_E_jit(R_EL, z, out):
 
 @numba.njit(cache=True)
 def slant_range(R_EL, z, R_LB, l_B, p_T, u_L):
-    """``|p_EB_E + R_EL R_LB l_B - p_T|`` [m] (the transducer at lever arm ``l_B`` [m] in B) and
-    the unit vector from the transponder ``p_T`` (3,) [m, E] to the transducer in L, written to
-    ``u_L`` (3,) (zeros at zero range)."""
+    """Slant range from a transponder to the transducer, and its direction.
+
+    Parameters
+    ----------
+    R_EL : (3, 3) ndarray
+        Rotation matrix from L to E [-].
+    z : float
+        Depth of the IMU (B's origin) [m].
+    R_LB : (3, 3) ndarray
+        Rotation matrix from B to L [-].
+    l_B : (3,) ndarray
+        The transducer's lever arm from the IMU, in B [m].
+    p_T : (3,) ndarray
+        The transponder's Earth-fixed position, in E [m].
+    u_L : (3,) ndarray
+        Output: the unit vector from the transponder to the transducer, in L (zeros at zero
+        range).
+
+    Returns
+    -------
+    rho : float
+        ``|p_EB_E + R_EL R_LB l_B - p_T|`` [m].
+    """
     p = np.empty(3)
     p_EB_E_jit(R_EL, z, p)
     l_L = np.zeros(3)

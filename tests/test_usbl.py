@@ -71,7 +71,6 @@ def test_reader_distance_matches_ffi_nvector(tmp_path):
     assert e.value.line == 1 and "degrees" in str(e.value)
 
 
-@pytest.mark.slow
 def test_simulated_usbl_run_is_consistent(tmp_path):
     from test_lbl import _TRAJ, _set
     from navlab.core.results import load_results

@@ -437,6 +437,8 @@ class Lbl(AidingSensor):
         """The stored values as :meth:`residual` reads them: :meth:`ranges` with estimator.ini
         (else LBL_sim.ini) of the working directory; None when neither can be read."""
         from navlab.core.errors import NavlabError
+        if path is None:
+            return None
         workdir = _workdir_of(path)
         for cls in (_EstKeys, LblSimConfig):
             try:
@@ -545,7 +547,7 @@ def _load_keys(cls, workdir, required: bool = True):
 def _workdir_of(path) -> Path:
     """The working directory of a file in its ``data/`` folder (the transponder file and the
     ini files are read from there)."""
-    return Path(path).resolve().parent.parent
+    return Path(path).absolute().parent.parent
 
 
 def _transducer_E(n_EB_E, z, R_EL, R_LB, l_B) -> np.ndarray:

@@ -48,7 +48,7 @@ def _stack(lay, meas, c, x, b, relin, std_zupt=0.01):
             sw[i, :np.size(w)] = np.ravel(w)
     params = np.zeros((len(ms), MAX_PARAMS))
     params[code_of["ZUPT"], 0] = std_zupt
-    offsets = np.array([lay.offset(m.name) for m in ms], dtype=np.int64)
+    offsets = lay.offsets_table(ms)
     dims = np.array([m.dim for m in ms], dtype=np.int64)
     models = tuple(m.compiled_model() for m in ms)
     E = len(meas)

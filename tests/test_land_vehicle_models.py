@@ -79,7 +79,7 @@ def _stack(meas, c, x, b, relin=False, imu_ctx=None, params=None):
     par = np.zeros((len(ms), MAX_PARAMS))
     for name, p in (params or {}).items():
         par[code_of[name], :len(p)] = p
-    offsets = np.array([LAY.offset(m.bias_group or m.name) for m in ms], dtype=np.int64)
+    offsets = LAY.offsets_table(ms)
     dims = np.array([m.dim for m in ms], dtype=np.int64)
     mdl = Models(par, offsets, dims, np.zeros(len(ms), dtype=np.int64),
                  np.zeros(len(ms), dtype=np.bool_), np.full(len(ms), np.nan),

@@ -49,8 +49,9 @@ _EW = Section("sog white measurement noise (w_sog)")
 _EB = Section("sog bias (Dv_sog_bias)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """Speed-over-ground model (module docstring): 1 row, none below 0.1 m/s."""
+    o = offs[0]
     vx = ctx[NAV_V_L]
     vy = ctx[NAV_V_L + 1]
     s = math.sqrt(vx * vx + vy * vy)
@@ -104,11 +105,11 @@ class SpeedOverGround(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": [0.0]}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         v = np.asarray(truth.v_EB_L[k], float)
         return np.hypot(v[:, 0], v[:, 1]) + err.total_additive[:, 0]
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         if state.v_EB_B is None or state.yaw is None:
             return None
         R_NB = rpy_north_and_wa2R_LB(state.roll, state.pitch, state.yaw, np.zeros(len(state.yaw)))

@@ -299,7 +299,7 @@ def _models(layout: StateLayout, series: dict, cfg, maxd: int, used=None):
     ms = registry.measurements()
     C = len(ms)
     params = np.zeros((C, MAX_PARAMS))
-    offsets = np.full(C, -1, dtype=np.int64)
+    offsets = layout.offsets_table(ms)
     dims = np.zeros(C, dtype=np.int64)
     bias_dims = np.zeros(C, dtype=np.int64)
     varies = np.zeros(C, dtype=np.bool_)
@@ -308,10 +308,8 @@ def _models(layout: StateLayout, series: dict, cfg, maxd: int, used=None):
         p = np.asarray(m.params(cfg), dtype=float) if cfg is not None else np.zeros(0)
         params[c, :p.size] = p
         dims[c] = m.dim
-        group = m.bias_group or m.name
-        offsets[c] = layout.offset(group)
-        if offsets[c] >= 0:
-            bias_dims[c] = layout.block(group).size
+        if offsets[c, 0] >= 0:
+            bias_dims[c] = layout.block(m.read_blocks[0]).size
         ser = series.get(m.name)
         if ser is not None:
             varies[c] = bool(ser.quality_varies)

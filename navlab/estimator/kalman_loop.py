@@ -112,14 +112,14 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
         for e in range(e0, e1):
             c = ev.code[e]
             if mdl.varies[c]:
-                o = mdl.offsets[c] - b_off
+                o = mdl.offsets[c, 0] - b_off
                 for i in range(mdl.bias_dims[c]):
                     b_std[o + i] = ev.std_b[e, i]
                     b_T[o + i] = ev.T_b[e, i]
         for c in range(C):
             coef = mdl.depth_coef[c]
-            if coef == coef and mdl.offsets[c] >= 0:
-                o = mdl.offsets[c] - b_off
+            if coef == coef and mdl.offsets[c, 0] >= 0:
+                o = mdl.offsets[c, 0] - b_off
                 val = max(z[0], 0.0) * coef + 1e-3
                 for i in range(mdl.bias_dims[c]):
                     b_std[o + i] = val

@@ -3,8 +3,11 @@
 Order (:mod:`navlab.estimator.blocks`): the navigation block (9), the IMU bias blocks (gyro 3,
 accelerometer 3), the IMU's optional coupled blocks that estimator.ini switches on (gyro and
 accelerometer scale factors 3 + 3, ``estimate_IMU_scale_factors = 1``; triad misalignments 3 + 3,
-``estimate_IMU_misalignment = 1``; :meth:`navlab.sensors.imu.Imu.state_models`), then the bias block of every aiding sensor present in ``data/``, in registry
-order (:mod:`navlab.sensors.registry`).  With the guide's four sensors that is the guide's 22-state
+``estimate_IMU_misalignment = 1``; :meth:`navlab.sensors.imu.Imu.state_models`), then the bias
+block of every aiding sensor present in ``data/``, in registry order
+(:mod:`navlab.sensors.registry`), then the state blocks of their own that estimator.ini switches
+on (``estimate_current``, ``estimate_DVL_sf``, ...; a calibration block only with its sensor
+present), in :func:`~navlab.sensors.registry.state_blocks` order.  With the guide's four sensors that is the guide's 22-state
 vector ``dp_L(3) dv_L(3) eps_L(3) gyro(3) acc(3) posm(2) depthm(1) DVL(3) cmps(1)``.  The coupled
 blocks come first, so the series discretisation covers ``[0, n_coupled)`` and the rest are
 independent scalar Markov states.  This module is the only place that knows the indices; every
@@ -17,8 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from navlab.core.errors import ConfigError
 from navlab.estimator.blocks import NAV, Block
 from navlab.sensors import registry
+from navlab.sensors.context import MAX_READS
 
 __all__ = ["StateLayout"]
 
@@ -53,6 +58,9 @@ class StateLayout:
             if s.name in present and s.bias is not None:
                 start = add(s.bias)
                 sensors.append(s.name)
+        for b in registry.state_blocks():
+            if b.enabled(cfg) and (not b.reader or b.reader in present):
+                start = add(_sized(b, cfg))
         coupled = [blk.coupled for blk in blocks]
         first_free = coupled.index(False) if False in coupled else len(coupled)
         if any(coupled[first_free:]):
@@ -104,6 +112,16 @@ class StateLayout:
                 return b.start
         return -1
 
+    def offsets_table(self, measurements) -> np.ndarray:
+        """``(C, MAX_READS)`` int64: per measurement (in the order given) the first state index
+        of each block it reads (:attr:`navlab.sensors.base.Measurement.read_blocks`), -1 for a
+        block not in this layout and for the unused places (the models' ``offs``)."""
+        out = np.full((len(measurements), MAX_READS), -1, dtype=np.int64)
+        for c, m in enumerate(measurements):
+            for j, g in enumerate(m.read_blocks):
+                out[c, j] = self.offset(g)
+        return out
+
     def coupling_offset(self, coupling: str) -> int:
         """First state of the block with ``coupling`` (``rate``: the gyro bias, ``force``: the
         accelerometer bias), -1 if none: the biases the navigation equations subtract."""
@@ -137,3 +155,15 @@ class StateLayout:
             par[i, :v.size] = v
         return (np.array([b.kind for b in cb], dtype=np.int64),
                 np.array([b.start for b in cb], dtype=np.int64), par)
+
+
+def _sized(block, cfg):
+    """``block`` as estimator.ini ``cfg`` sizes it (:meth:`StateBlock.for_config`); its
+    ``dim_key`` must be 1 or the block's dimension."""
+    if block.dim_key:
+        n = int(getattr(cfg, block.dim_key))
+        if n not in (1, block.dim):
+            raise ConfigError(f"{block.dim_key} = {n}: the {block.label} has 1 or {block.dim} "
+                              "components", file=cfg.where(block.dim_key)[0],
+                              line=cfg.where(block.dim_key)[1], key=block.dim_key)
+    return block.for_config(cfg)

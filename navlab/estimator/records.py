@@ -37,8 +37,9 @@ class Events(NamedTuple):
 
 
 class Models(NamedTuple):
-    """Per measurement code (C): ``params`` (C, MAX_PARAMS), ``offsets`` (C,) first state of its
-    bias block (-1 none), ``dims`` (C,) rows at most, ``bias_dims`` (C,), ``varies`` (C,) its
+    """Per measurement code (C): ``params`` (C, MAX_PARAMS), ``offsets`` (C, MAX_READS) int64
+    the first state of each block it reads, its own bias block first (-1: absent;
+    :meth:`navlab.estimator.layout.StateLayout.offsets_table`), ``dims`` (C,) rows at most, ``bias_dims`` (C,), ``varies`` (C,) its
     bias model comes with each measurement, ``depth_coef`` (C,) bias std growing with depth
     (``max(z, 0) c + 1 mm``; NaN: constant), ``gate`` (C, MAXD + 1) the innovation gate: the
     largest normalised innovation squared of an event of m rows accepted (inf: no gate;

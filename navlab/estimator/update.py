@@ -35,7 +35,8 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
     models: the compiled model of each measurement code; ev
     (:class:`~navlab.estimator.records.Events`): the events' codes, measured values (SI) and
     white-noise std; mdl (:class:`~navlab.estimator.records.Models`): each code's parameters,
-    first bias-state index (-1 none) and row count at most.  nav
+    the first state index of each block it reads (a row of the offsets table, -1 absent) and
+    row count at most.  nav
     (:class:`~navlab.estimator.naveq.NavArrays`): the computed state ``R_EL``, ``z`` (1,) [m],
     ``R_LB``, ``v_EB_L`` [m/s]; imu_ctx: the IMU part of the context from
     :data:`~navlab.sensors.context.NAV_OMG_B` on (the mean body rate [rad/s], the gyro bias

@@ -53,6 +53,21 @@ def bias_spec(group: str):
     return registry.bias_model(group)
 
 
+def block_spec(data, group: str):
+    """The state block ``group`` as the estimate in ``data``'s est store has it: the
+    registry's definition, or its one-component form when the estimator ran it with one
+    (:meth:`navlab.sensors.base.StateBlock.with_dim`; e.g. ``DVL_sf_components = 1``)."""
+    spec = registry.bias_model(group)
+    def compute():
+        for src in data.sources:
+            a = data.est_get(f"sav_{spec.state}_{src}")
+            if a is not None:
+                k = int(np.prod(np.shape(a)[1:], dtype=int))
+                return spec.with_dim(k) if k == 1 and spec.dim > 1 else spec
+        return spec
+    return data.cached(("block_spec", group), compute)
+
+
 def bias_groups() -> tuple[str, ...]:
     """Every bias group of the registry, in state order (gyro, acc, posm, depthm, DVL, cmps)."""
     return tuple(b.group for b in registry.bias_models())
@@ -381,6 +396,20 @@ class PlotData:
         """KF std history of the bias state of ``sensor`` from ``src`` (N, k) SI, or None."""
         a = self.est_get(f"sav_std_{bias_spec(sensor).state}_{src}")
         return None if a is None else a.reshape(a.shape[0], -1).astype(float)
+
+    def sensor_config(self, sensor: str):
+        """The ``<sensor>_sim.ini`` configuration of ``sensor`` in the working directory (what
+        its definition's ``residual`` may read), or None when it has none or it does not load."""
+        from navlab.core.config.base import load_config
+        from navlab.core.errors import NavlabError
+
+        def compute():
+            try:
+                cls = getattr(registry.get(sensor), "sim_config", None)
+                return None if cls is None else load_config(cls, self.workdir, required=False)
+            except (KeyError, NavlabError, OSError):
+                return None
+        return self.cached(("sensor_config", sensor), compute)
 
     # ---- models ---------------------------------------------------------------------------
     def _meta_model(self, sensor: str):

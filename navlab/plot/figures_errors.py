@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from navlab.core import geo
-from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, meas_part
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, block_spec, meas_part
 from navlab.plot import reduce
 from navlab.plot.draw import finish_axes, plot_band, plot_envelope, plot_line
 from navlab.plot.figures_kf import state_std, true_bias
@@ -113,6 +113,7 @@ def _bias_err_figure(figs, sensor: str, number: int):
     @figs.figure(number, f"bias_err_{sensor}", f"{spec.label} estimation error", available)
     def draw(data, fig):
         """Bias estimate minus simulated bias (guide 4.2.4.1: other error parts show up here)."""
+        spec = block_spec(data, sensor)
         n = len(spec.axes)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         tv = data.est_get("KF_tv")
@@ -131,20 +132,20 @@ def _bias_err_figure(figs, sensor: str, number: int):
         for j, ax in enumerate(axs):
             finish_axes(ax, f"{spec.axes[j]} [{spec.display_unit}]",
                         xlabel="time [s]" if j == n - 1 else None)
-        fig.suptitle(f"Fig. {number}: {sensor} bias estimate minus true bias")
+        fig.suptitle(f"Fig. {number}: {spec.label} estimate minus truth")
     return draw
 
 
 # ---- true total measurement errors ----------------------------------------------------------
 def true_err_figures() -> dict:
     """bias group -> the number of its sensor's true-measurement-error figure (61-66)."""
-    return {b.group: b.figures.true_err for b in registry.bias_models()
-            if b.figures.true_err is not None}
+    return registry.stable_order({b.group: b.figures.true_err for b in registry.bias_models()
+                                  if b.figures.true_err is not None})
 
 
 def bias_err_figures() -> dict:
     """bias group -> the number of its bias-estimation-error figure (37-42)."""
-    return {b.group: b.figures.bias_err for b in registry.bias_models()}
+    return registry.stable_order({b.group: b.figures.bias_err for b in registry.bias_models()})
 
 
 def measurement_error(data, sensor: str):
@@ -192,7 +193,7 @@ def _measurement_error(data, sensor: str):
     tv, val = m
     defn = registry.get(sensor)
     tru = data.state_at("true", sensor, defn.state_fields)
-    r = defn.residual(val, tru)
+    r = defn.residual(val, tru, data.sensor_config(sensor))
     return None if r is None else (tv, r)
 
 
@@ -255,11 +256,16 @@ def _true_err_figure(figs, sensor: str, number: int):
         lines = measurement_error_lines(data, sensor, spec.display_scale)
         tb = true_bias(data, sensor)
         tb_lines = None if tb is None else tb.lines(data, sensor, spec.display_scale)
-        n = len(lines)
+        if lines is None and tb_lines is None:
+            fig.text(0.5, 0.5, f"{sensor}: no measured-minus-true error (its definition's "
+                     "residual gives none for this truth)", ha="center", va="center")
+            return
+        n = len(lines) if lines is not None else len(tb_lines)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         for j, ax in enumerate(axs):
-            plot_envelope(ax, lines[j], "meas", "measured - true", with_std=True,
-                          unit=spec.display_unit)
+            if lines is not None:
+                plot_envelope(ax, lines[j], "meas", "measured - true", with_std=True,
+                              unit=spec.display_unit)
             if tb_lines is not None and len(tb_lines) > j:
                 plot_envelope(ax, tb_lines[j], "true", "true bias part", with_std=True,
                               unit=spec.display_unit)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec
+from navlab.plot.data import DEG, SOURCE_ROLE, bias_spec, block_spec
 from navlab.plot import reduce
 from navlab.plot.draw import finish_axes, plot_band, plot_envelope, plot_line
 from navlab.plot.registry import FigureList
@@ -86,12 +86,13 @@ def fig_std_pos(data, fig):
 def bias_figures() -> dict:
     """bias group -> the number of its bias-estimate figure (the registry's, 31-36 for the
     guide's sensors)."""
-    return {b.group: b.figures.bias for b in registry.bias_models()}
+    return registry.stable_order({b.group: b.figures.bias for b in registry.bias_models()})
 
 
 def innov_figures() -> dict:
     """measurement -> the number of its innovation figure (71-75 for the guide's sensors)."""
-    return {m.name: m.innov_figure for m in registry.measurements() if m.innov_figure}
+    return registry.stable_order({m.name: m.innov_figure for m in registry.measurements()
+                                  if m.innov_figure})
 
 
 class TrueBias:
@@ -138,16 +139,19 @@ def true_bias(data, sensor: str):
 
 
 def _true_bias(data, sensor: str):
-    spec = bias_spec(sensor)
+    spec = block_spec(data, sensor)
     b = data.sim_get(f"sav_{spec.state}")
     tv = data.sim_get(spec.sim_tv)
-    const = data.sim_get(spec.const_name)
+    const = data.sim_get(spec.const_name) if spec.const_name != spec.state else None
     if b is None and const is not None and tv is not None:      # a constant only (scale factor)
-        b = np.zeros((len(tv), spec.dim))
+        b = np.zeros((len(tv), np.size(const)))
     if b is None or tv is None or len(tv) != len(b):
         return None
     if const is not None:
         const = np.asarray(const, dtype=float).reshape(1, -1)
+    ncols = int(np.prod(np.shape(b)[1:], dtype=int))
+    if ncols != spec.dim or (const is not None and const.shape[1] != spec.dim):
+        return None                 # simulated on other axes than estimated (one common sf)
     return TrueBias(tv, b, const)
 
 
@@ -156,7 +160,7 @@ def _bias_available(sensor):
 
 
 def _draw_bias(data, fig, sensor: str):
-    spec = bias_spec(sensor)
+    spec = block_spec(data, sensor)
     n = len(spec.axes)
     axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
     tv = data.est_get("KF_tv")
@@ -183,7 +187,8 @@ def _bias_drawer(sensor: str, number: int):
     def draw(data, fig):
         """Bias estimate of the sensor (KF green, smoothed red, +-1 sigma dashed; true black)."""
         _draw_bias(data, fig, sensor)
-        fig.suptitle(f"Fig. {number}: {sensor} bias estimate ({bias_spec(sensor).state})")
+        spec = block_spec(data, sensor)
+        fig.suptitle(f"Fig. {number}: {spec.label} estimate ({spec.state})")
     return draw
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.plot.data import bias_spec
+from navlab.plot.data import bias_spec, block_spec
 from navlab.plot.draw import finish_axes, plot_band, plot_line
 from navlab.plot.registry import FigureList
 from navlab.sensors import registry
@@ -25,7 +25,8 @@ figure = _FIGS.figure
 def qc_figures() -> dict:
     """bias group -> its quality-control figure number (53-58), in the button order of the Real
     Data Quality Control submenu (registry order: guide 5.4's button 5 is DVL)."""
-    return {b.group: b.figures.qc for b in registry.bias_models()}
+    return registry.stable_order({b.group: b.figures.qc for b in registry.bias_models()
+                                  if b.figures.qc is not None})
 
 
 def meas_minus_estimate(data, sensor: str, src: str):
@@ -48,7 +49,7 @@ def _meas_minus_estimate(data, sensor: str, src: str):
     tv, val = m
     defn = registry.get(sensor)
     est = data.state_at(src, sensor, defn.state_fields)
-    d = defn.residual(val, est)
+    d = defn.residual(val, est, data.sensor_config(sensor))
     return None if d is None else (tv, d)
 
 
@@ -82,6 +83,7 @@ def _qc_figure(figs, sensor: str, number: int):
                  lambda d: qc_source(d, sensor) is not None)
     def draw(data, fig):
         """Quality control of one sensor (see the module docstring)."""
+        spec = block_spec(data, sensor)
         src = qc_source(data, sensor)
         tv = np.asarray(data.est_get("KF_tv"), dtype=float)
         b = data.bias(sensor, src)

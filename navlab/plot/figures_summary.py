@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.plot.data import bias_spec
+from navlab.plot.data import block_spec
 from navlab.plot.draw import rms
 from navlab.plot.registry import FigureList
 from navlab.plot.style import ALARM_COLOR, STYLES
@@ -51,7 +51,7 @@ class BiasRow:
 
 def bias_rows(data, sensor: str) -> list[BiasRow]:
     """Summary rows of one sensor's bias estimates, one per axis and estimate source."""
-    spec = bias_spec(sensor)
+    spec = block_spec(data, sensor)
     varying = data.is_varying(sensor)
     model = data.bias_model(sensor)
     rows = []
@@ -103,7 +103,7 @@ class _TextPage:
     def bias_table(self, data, sensor: str):
         """One line per axis: std of the KF and smoothed estimates (bold red above 3 x model)
         and the model (or "varying")."""
-        spec = bias_spec(sensor)
+        spec = block_spec(data, sensor)
         rows = bias_rows(data, sensor)
         self.heading(f"{sensor} bias ({spec.state}) [{spec.display_unit}]: std of estimate vs KF "
                      "model")

@@ -22,14 +22,14 @@ The base classes hold no sensor names; the sensor modules (``posm.py``, ``depthm
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable, ClassVar
 
 import numpy as np
 
 from navlab.core.config.base import KeyFields
 
-__all__ = ["BiasModel", "BiasFigures", "Measurement", "AidingSensor", "interp_at",
+__all__ = ["StateBlock", "BiasModel", "BLOCK_KINDS", "BiasFigures", "Measurement", "AidingSensor", "interp_at",
            "misalignment_R_SB", "scale_and_misalign"]
 
 DEG = math.pi / 180.0
@@ -42,26 +42,50 @@ class BiasFigures:
 
     bias: int
     bias_err: int
-    qc: int
+    qc: int | None
     true_err: int | None
 
 
-@dataclass(frozen=True)
-class BiasModel:
-    """The bias state block of a sensor: one first-order Markov process per component.
+#: the kinds of state block: a sensor's own bias, an environment state seen by several
+#: measurements (ocean current), a calibration constant of a sensor (scale factor, misalignment)
+BLOCK_KINDS = ("bias", "environment", "calibration")
 
-    ``group``: key of the block (``gyro``, ``acc``, the sensor name); ``state``: its name in the
-    results store (``sav_<state>_<src>``, ``sav_std_<state>_<src>``) and in the sim store
-    (``sav_<state>``; random constant ``<state without _bias>_const``); ``axes``: display label of
-    each component; ``state_axes``: suffix of each component's state name (empty for one
-    component); ``unit``: SI unit; ``display_unit``/``display_scale``: how figures show it
-    (SI times scale); ``std_keys``/``T_keys``: the estimator.ini keys of the model std and time
-    constant, ``ini_scale`` converting their unit to SI; ``white_keys``/``white_scale``: the
-    sensor's white-noise keys (the summary figure's model); ``coupling``: how the error enters
-    the navigation errors (``"none"``: only through H; ``"rate"``/``"force"``: an IMU gyro or
-    accelerometer bias, ``-R_LB b`` in the attitude or velocity error rate); ``title``: what
-    the state is in figure titles (default ``"<group> bias"``; the IMU's scale factors say
-    ``"gyro scale factor"``).
+
+@dataclass(frozen=True)
+class StateBlock:
+    """A block of error states: one first-order Markov process per component, declared once.
+
+    A sensor's bias (``kind = "bias"``, its definition's ``bias``, in the state when the sensor
+    is present), an environment state (``"environment"``: the ocean current) or a calibration
+    state (``"calibration"``: the DVL scale factor) registered on its own
+    (:func:`navlab.sensors.registry.register_block`) and switched on by its estimator.ini key
+    ``switch``.  A measurement reads blocks by name (:attr:`Measurement.reads`).
+
+    ``group``: the block's name (``gyro``, ``acc``, a sensor's name, ``current``); ``state``:
+    its name in the results store (``sav_<state>_<src>``, ``sav_std_<state>_<src>``) and in
+    the sim store (``sav_<state>``; random constant ``<state without _bias>_const``); ``axes``:
+    display label of each component; ``state_axes``: suffix of each component's state name
+    (empty for one component); ``unit``: SI unit; ``display_unit``/``display_scale``: how
+    figures show it (SI times scale); ``std_keys``/``T_keys``: the estimator.ini keys of the
+    model std and time constant of each component (one key may serve several components; T = 0
+    or inf: a random constant), ``ini_scale`` converting the std keys' unit to SI;
+    ``white_keys``/``white_scale``: the sensor's white-noise keys (the summary figure's model);
+    ``coupling``: how the error enters the navigation errors (``"none"``: only through H;
+    ``"rate"``/``"force"``: an IMU gyro or accelerometer bias, ``-R_LB b`` in the attitude or
+    velocity error rate); ``sim_tv``: the sim-store time vector of its simulated truth;
+    ``title``: what the state is in figure titles (default ``"<group> bias"``).
+
+    Blocks of their own (not a sensor's bias) further declare: ``switch`` (the estimator.ini
+    flag that puts them in the state), ``reader`` (the aiding sensor that must be present too,
+    "" for none), ``est_keys`` (their estimator.ini keys, :func:`navlab.core.config.base.key_fields`:
+    the switch, std and T keys), and their simulated truth: ``sim_file`` (the sensor whose
+    ``<name>_sim.ini`` holds the keys; "" for simulator.ini), ``sim_keys`` (those keys),
+    ``sim_switch`` (a simulator.ini flag that switches the simulated truth on; "" when it is
+    simulated with its sensor), ``sim_std_keys``/``sim_T_keys`` (Markov part, may be empty),
+    ``sim_const_keys`` (random constant part), ``sim_scale`` (their unit to SI), ``sim_h_key``
+    (the simulator.ini key of its truth's time step [s]).  ``dim_key``: an estimator.ini key
+    that may reduce the block to one component (value 1: one state common to all axes,
+    :meth:`for_config`).
     """
 
     group: str
@@ -80,6 +104,19 @@ class BiasModel:
     coupling: str = "none"
     sim_tv: str = ""
     title: str = ""
+    kind: str = "bias"
+    switch: str = ""
+    reader: str = ""
+    est_keys: KeyFields = ()
+    sim_file: str = ""
+    sim_keys: KeyFields = ()
+    sim_switch: str = ""
+    sim_std_keys: tuple[str, ...] = ()
+    sim_T_keys: tuple[str, ...] = ()
+    sim_const_keys: tuple[str, ...] = ()
+    sim_scale: float = 1.0
+    sim_h_key: str = ""
+    dim_key: str = ""
 
     @property
     def label(self) -> str:
@@ -108,6 +145,77 @@ class BiasModel:
         T = np.array([float(getattr(cfg, k)) for k in self.T_keys])
         return std, T
 
+    def enabled(self, cfg) -> bool:
+        """Whether the block is in the error state for estimator.ini ``cfg``: a bias block
+        always (with its sensor), another when its ``switch`` is 1 (never with ``cfg`` None)."""
+        if not self.switch:
+            return True
+        return cfg is not None and int(getattr(cfg, self.switch, 0) or 0) == 1
+
+    def for_config(self, cfg) -> "StateBlock":
+        """The block as ``cfg`` sizes it: with ``dim_key = 1`` one component common to all
+        axes (its first std and T keys), else itself."""
+        if not self.dim_key or cfg is None or int(getattr(cfg, self.dim_key, 0) or 0) != 1:
+            return self
+        return self.with_dim(1)
+
+    def with_dim(self, n: int) -> "StateBlock":
+        """The block with ``n`` components: itself, or (n = 1 < dim) one common component."""
+        if n == self.dim:
+            return self
+        if n != 1:
+            raise ValueError(f"state block {self.group!r} has {self.dim} components, not {n}")
+        return replace(self, axes=("common",), state_axes=(), std_keys=self.std_keys[:1],
+                       T_keys=self.T_keys[:1])
+
+    def sim_model(self, cfg) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(std, T, std_const)`` per component (SI, s) of the simulated truth from the sim
+        ini ``cfg`` holding :attr:`sim_keys` (zeros where the block declares no such keys)."""
+        n = self.dim
+        get = lambda keys, scale: (np.array([float(getattr(cfg, k)) for k in keys]) * scale
+                                   if keys else np.zeros(n))
+        return (get(self.sim_std_keys, self.sim_scale),
+                get(self.sim_T_keys, 1.0) if self.sim_T_keys else np.full(n, np.inf),
+                get(self.sim_const_keys, self.sim_scale))
+
+    def check(self) -> None:
+        """A definition error (ValueError naming the block): dimension vs axes vs keys, the
+        kind, the switch key declared among ``est_keys``, every sim key among ``sim_keys``."""
+        where = f"state block {self.group!r}"
+        if self.kind not in BLOCK_KINDS:
+            raise ValueError(f"{where}: kind {self.kind!r} is not one of {', '.join(BLOCK_KINDS)}")
+        n = self.dim
+        if n < 1:
+            raise ValueError(f"{where}: no axes")
+        if self.state_axes and len(self.state_axes) != n:
+            raise ValueError(f"{where}: {len(self.state_axes)} state_axes for {n} axes")
+        if not self.state_axes and n != 1:
+            raise ValueError(f"{where}: {n} axes need state_axes (one name suffix each)")
+        for what, keys in (("std_keys", self.std_keys), ("T_keys", self.T_keys)):
+            if len(keys) != n:
+                raise ValueError(f"{where}: {len(keys)} {what} for {n} axes")
+        for what, keys in (("sim_std_keys", self.sim_std_keys), ("sim_T_keys", self.sim_T_keys),
+                           ("sim_const_keys", self.sim_const_keys)):
+            if keys and len(keys) != n:
+                raise ValueError(f"{where}: {len(keys)} {what} for {n} axes")
+        if self.kind != "bias":
+            est = {k for k, _, _ in self.est_keys}
+            if not self.switch or self.switch not in est:
+                raise ValueError(f"{where}: its switch key {self.switch!r} must be one of its "
+                                 "est_keys")
+            if self.dim_key and self.dim_key not in est:
+                raise ValueError(f"{where}: dim_key {self.dim_key!r} is not one of its est_keys")
+            sim = {k for k, _, _ in self.sim_keys}
+            for k in (*self.sim_std_keys, *self.sim_T_keys, *self.sim_const_keys,
+                      *((self.sim_switch,) if self.sim_switch else ()),
+                      *((self.sim_h_key,) if self.sim_h_key else ())):
+                if k not in sim:
+                    raise ValueError(f"{where}: simulator key {k!r} is not one of its sim_keys")
+
+
+#: the name of a sensor's bias block definition before blocks of other kinds existed
+BiasModel = StateBlock
+
 
 class Measurement:
     """A measurement the Kalman filter processes (module docstring).
@@ -135,6 +243,15 @@ class Measurement:
     intervals_file: ClassVar[str | None] = None
     continuous: ClassVar[bool] = False
     bias_group: ClassVar[str | None] = None
+    reads: ClassVar[tuple[str, ...]] = ()
+
+    @property
+    def read_blocks(self) -> tuple[str, ...]:
+        """The state blocks the model reads, in the order of its ``offs`` array: ``reads``,
+        or by default its own bias block (``bias_group``, else its name).  The first is its
+        own bias block (the one a quality file's bias model and a depth-dependent std
+        change)."""
+        return tuple(self.reads) or ((self.bias_group or self.name),)
 
     def params(self, cfg) -> np.ndarray:
         """Constant parameters of the model from estimator.ini ``cfg`` (read by the model as
@@ -145,7 +262,8 @@ class Measurement:
     # ``intervals_file``: an interval pseudo-measurement, processed at every KF step inside the
     # intervals of this working-directory file (ZUPT_intervals.txt); ``continuous``: processed
     # over the whole run, at every KF step or at :meth:`rate_hz`.  ``bias_group``: the bias block
-    # the model's ``o`` points at (None: its own; ZARU: the gyro bias).
+    # the model's ``offs[0]`` points at (None: its own; ZARU: the gyro bias); ``reads``: every
+    # block the model reads (its ``offs``, :attr:`read_blocks`).
     def enabled(self, cfg) -> bool:
         """Whether estimator.ini ``cfg`` switches this pseudo-measurement on (default: yes)."""
         return True
@@ -270,10 +388,13 @@ class AidingSensor(Measurement):
         (``std_const``; ``std_sf`` and ``std_misalign`` where the sensor has them), SI."""
         raise NotImplementedError
 
-    def measure(self, truth, k: np.ndarray, err) -> np.ndarray:
+    def measure(self, truth, k: np.ndarray, err, cfg=None, blocks=None) -> np.ndarray:
         """The simulated measurement (K, value_cols) from the truth at simulator steps ``k``
-        (``truth`` has the :class:`navlab.simulator.trajectory.Trajectory` fields) and the drawn
-        errors ``err`` (``.total_additive`` (K, dim), ``.sf``, ``.misalign``)."""
+        (``truth`` has the :class:`navlab.simulator.trajectory.Trajectory` fields), the drawn
+        errors ``err`` (``.total_additive`` (K, dim), ``.sf``, ``.misalign``), its
+        ``<name>_sim.ini`` ``cfg`` and the simulated truth of the state blocks of their own
+        (``blocks``: group -> :class:`navlab.simulator.sensors.BlockTruth`, e.g. the ocean
+        current a water-track velocity sees)."""
         raise NotImplementedError
 
     def sim_extra_variables(self, err) -> dict:
@@ -281,12 +402,13 @@ class AidingSensor(Measurement):
         return {}
 
     # ---- comparisons (plot) -------------------------------------------------------------------
-    def residual(self, values: np.ndarray, state) -> np.ndarray | None:
+    def residual(self, values: np.ndarray, state, cfg=None) -> np.ndarray | None:
         """Measurement minus what ``state`` predicts, (N, dim) SI, at the measurement times.
 
         ``values`` (N, value_cols) as stored; ``state`` a state history at the same times with the
         :attr:`state_fields` (``n_E`` (N,3), ``z``, ``roll``, ``pitch``, ``yaw`` (N,), ``v_EB_B``
-        (N,3)); None when the state lacks a field."""
+        (N,3)); ``cfg`` the sensor's ``<name>_sim.ini`` config when a figure has it (else
+        None); None when the state lacks a field (the figures then leave the line out)."""
         raise NotImplementedError
 
 

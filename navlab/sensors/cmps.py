@@ -54,8 +54,9 @@ _EW = Section("cmps measurement noise (w_cmps)")
 _EB = Section("cmps bias (Dyaw_cmps_bias)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """Compass model (module docstring): 1 row."""
+    o = offs[0]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
     R[r0, r0] = sw[0] * sw[0]
@@ -138,12 +139,12 @@ class Cmps(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": [cfg.std_Dyaw_cmps_const_deg * DEG]}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``yaw_m = wrap_2pi(yaw_north + bias + const + white)`` [rad] in [0, 2 pi)."""
         return np.asarray(wrap_2pi(np.asarray(truth.yaw_north[k], float)
                                    + err.total_additive[:, 0]), float)
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """Yaw difference [rad] wrapped to (-pi, pi]."""
         return None if state.yaw is None else wrap_pi(values.reshape(-1) - state.yaw)[:, None]
 

@@ -3,8 +3,10 @@
 * ``simulator.ini``: :data:`~navlab.core.config.simulator.SIM_HEAD`, one ``<sensor>_available``
   per sensor with files (IMU and the aiding sensors), :data:`~navlab.core.config.simulator.SIM_TAIL`;
 * ``estimator.ini``: :data:`~navlab.core.config.estimator.EST_HEAD`, the IMU's model keys, every
-  aiding sensor's, every pseudo-measurement's (ZUPT, ...), then one innovation-gate key per
-  measurement (:mod:`navlab.sensors.gating`);
+  aiding sensor's, every pseudo-measurement's (ZUPT, ...), every state block's of its own
+  (``estimate_current``, ...), then one innovation-gate key per measurement
+  (:mod:`navlab.sensors.gating`); simulator.ini also holds the simulated truth's keys of the
+  state blocks not simulated with a sensor (the ocean current);
 * ``cov_matrix.ini``: :data:`~navlab.core.config.estimator.COV_HEAD`, one
   ``<sensor>_was_used_for_init`` per aiding sensor;
 * each sensor's own ``<sensor>_sim.ini`` is its definition's ``sim_config`` class.
@@ -48,6 +50,7 @@ def simulator_config() -> type[IniConfig]:
         parts = [SIM_HEAD, available_key("IMU", registry.imu().available_meaning)]
         parts += [available_key(s.name, s.available_meaning, s.optional_keys)
                   for s in registry.aiding_sensors()]
+        parts += [b.sim_keys for b in registry.state_blocks() if not b.sim_file and b.sim_keys]
         parts.append(SIM_TAIL)
         return assemble_config(
             "SimulatorConfig", "simulator.ini",
@@ -62,6 +65,7 @@ def estimator_config() -> type[IniConfig]:
     def build():
         parts = [EST_HEAD, registry.imu().est_keys]
         parts += [m.est_keys for m in registry.measurements()]
+        parts += [b.est_keys for b in registry.state_blocks()]
         parts.append(gate_keys(registry.measurements()))
         return assemble_config(
             "EstimatorConfig", "estimator.ini",

@@ -3,7 +3,7 @@
 Every measurement model (one per :class:`navlab.sensors.base.Measurement`) is a numba-compatible
 function with the signature :data:`MODEL_SIG`::
 
-    rows = model(ctx, val, sw, par, o, b, zv, H, R, r0)
+    rows = model(ctx, val, sw, par, offs, b, zv, H, R, r0)
 
 * ``ctx`` (:data:`NAV_N`,): the navigation state the measurement is evaluated at (the computed
   state corrected by the current error estimate), packed at the offsets below: ``R_EL`` (row
@@ -15,8 +15,10 @@ function with the signature :data:`MODEL_SIG`::
 * ``val``, ``sw`` (:data:`MAX_VALUES`,): the measured values (SI, as the sensor's
   ``read_values`` gives them) and the white-noise std of each component, zero padded;
 * ``par``: the model's constant parameters (``Measurement.params``), zero padded;
-* ``o``: first state index of the sensor's bias block (-1 when it has none); ``b`` (n,): the bias
-  estimates, indexed like the error state;
+* ``offs`` (:data:`MAX_READS`,) int64: the first state index of each block the measurement
+  reads (``Measurement.read_blocks``, in that order: its own bias block first), -1 for a block
+  absent from the state (its sensor not present, or switched off in estimator.ini) and for the
+  unused places; ``b`` (n,): the bias estimates, indexed like the error state;
 * ``zv`` (m,), ``H`` (m, n), ``R`` (m, m): the model writes its rows from ``r0`` on: ``zv`` the
   measurement minus its prediction, ``H`` the Jacobian with respect to the error state
   (:mod:`navlab.core.errorstate`), ``R`` its white-noise covariance;
@@ -34,7 +36,7 @@ import numba
 from numba import types
 
 __all__ = ["NAV_R_EL", "NAV_Z", "NAV_R_LB", "NAV_V_L", "NAV_OMG_B", "NAV_B_GYRO", "NAV_DT",
-           "NAV_IMU", "NAV_N", "MAX_VALUES", "MAX_PARAMS", "MODEL_SIG", "compile_model"]
+           "NAV_IMU", "NAV_N", "MAX_VALUES", "MAX_PARAMS", "MAX_READS", "MODEL_SIG", "compile_model"]
 
 NAV_R_EL = 0
 NAV_Z = 9
@@ -51,11 +53,14 @@ NAV_IMU = NAV_N - NAV_OMG_B
 #: width of the padded value and white-noise rows, and of a model's parameter row
 MAX_VALUES = 4
 MAX_PARAMS = 8
+#: the most state blocks one measurement reads (the width of the filter's offsets table)
+MAX_READS = 4
 
 _V = types.float64[::1]
 _M = types.float64[:, ::1]
-#: ``rows = model(ctx, val, sw, par, o, b, zv, H, R, r0)`` (module docstring)
-MODEL_SIG = types.int64(_V, _V, _V, _V, types.int64, _V, _V, _M, _M, types.int64)
+_I = types.int64[::1]
+#: ``rows = model(ctx, val, sw, par, offs, b, zv, H, R, r0)`` (module docstring)
+MODEL_SIG = types.int64(_V, _V, _V, _V, _I, _V, _V, _M, _M, types.int64)
 
 _COMPILED: dict = {}
 

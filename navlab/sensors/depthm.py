@@ -46,8 +46,9 @@ _EW = Section("depthm white measurement noise (w_depthm)")
 _EB = Section("depthm bias (Dz_depthm_bias)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """depthm model (module docstring): 1 row."""
+    o = offs[0]
     R[r0, r0] = sw[0] * sw[0]
     bo = b[o] if o >= 0 else 0.0
     zv[r0] = val[0] - ctx[NAV_Z] - bo
@@ -102,11 +103,11 @@ class Depthm(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": [cfg.std_Dz_depthm_const]}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``z_m = z + bias + const + white`` [m]."""
         return np.asarray(truth.z[k], float) + err.total_additive[:, 0]
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         return (values.reshape(-1) - state.z)[:, None]
 
 

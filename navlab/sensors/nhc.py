@@ -38,7 +38,7 @@ __all__ = ["Nhc", "NHC"]
 _N = Section("NHC (non-holonomic constraint of a land vehicle, navlab extension)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """NHC model (module docstring): ``par`` = [l_x, l_y, l_z, std_y, std_z, min speed,
     dx of the vertical point]; the rows of the components with a std > 0, none below the speed
     threshold."""

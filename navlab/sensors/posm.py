@@ -67,8 +67,9 @@ _EW = Section("posm white measurement noise (w_posm_dp), in L")
 _EB = Section("posm bias (Dp_posm_bias), in L")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """posm model (module docstring): 2 rows."""
+    o = offs[0]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     dp = dp_xy_from_n_jit(R_EL, ctx[NAV_Z], val[0:3])
     for i in range(2):
@@ -160,7 +161,7 @@ class Posm(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": cfg.vec("std_Dp_posm_const")}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``n_m`` = n-vector of ``p_EB_E + R_EL [dp_x, dp_y, 0]`` with the horizontal error
         ``dp_L`` = bias + constant + white noise along L x/y (exact Gade conversions)."""
         from navlab.core import nvector
@@ -169,7 +170,7 @@ class Posm(AidingSensor):
         n_m, _ = nvector.p_EB_E2n_EB_E(p + dp)
         return np.asarray(n_m, float)
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """North/east [m] of the measured position from the state's (in N at the state)."""
         return p_AB_N(state.n_E, values, 0.0, 0.0)[:, :2]
 

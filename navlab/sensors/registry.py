@@ -4,16 +4,25 @@ The order of :data:`_AIDING` is the order of the bias states in the error state,
 and of the figures; the filter numbers the measurements in :func:`measurements` order.  A new
 sensor is one definition module (see :mod:`navlab.sensors.base`) and one registration line here
 (or a call of :func:`register`, as the test suite's toy sensor does).
+
+State blocks that belong to no sensor (:data:`_BLOCKS`: the ocean current, the DVL's
+calibration blocks; :class:`navlab.sensors.base.StateBlock`) are registered in a list of their
+own (:func:`state_blocks`, :func:`register_block`): after the sensors' bias blocks in the error
+state, when estimator.ini switches them on.  Every definition is checked when registered
+(:func:`check_definitions`: dimensions, axes and keys, unique names, unique figure numbers,
+the blocks a measurement reads exist).
 """
 
 from __future__ import annotations
 
 from contextlib import contextmanager
 
-from navlab.sensors.base import AidingSensor, BiasModel, Measurement
+from navlab.sensors.base import AidingSensor, BiasModel, Measurement, StateBlock
 from navlab.sensors.cmps import CMPS
+from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
-from navlab.sensors.dvl import DVL
+from navlab.sensors.context import MAX_READS
+from navlab.sensors.dvl import DVL, DVL_MISALIGN, DVL_SF
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
@@ -22,14 +31,19 @@ from navlab.sensors.zaru import ZARU
 from navlab.sensors.zupt import ZUPT
 
 __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get", "sensor_names",
-           "aiding_names", "bias_models", "bias_model", "register", "unregister", "registered",
-           "version"]
+           "aiding_names", "bias_models", "bias_model", "state_blocks", "register", "unregister",
+           "registered", "register_block", "unregister_block", "registered_block",
+           "check_definitions", "figure_numbers", "stable_order", "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
+_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN]
 
 _version = [0]
+#: the names of the definitions and blocks registered after import, in registration order
+#: (:func:`stable_order`: the plot menus list them after the built-in ones)
+_LATE: list[str] = []
 
 
 def imu() -> Imu:
@@ -73,25 +87,111 @@ def get(name: str):
     raise KeyError(f"unknown sensor {name!r}; one of {known}")
 
 
+def state_blocks() -> tuple[StateBlock, ...]:
+    """The state blocks of their own (environment, calibration), in registration order: their
+    order in the error state (after the sensors' bias blocks) when switched on."""
+    return tuple(_BLOCKS)
+
+
 def bias_models() -> tuple[BiasModel, ...]:
-    """Every bias block: the IMU's (gyro, acc), each aiding sensor's (state order), then the
-    IMU's optional blocks (scale factors, misalignments; in the state after the IMU biases when
-    switched on, listed last here so the plot menu's buttons of the others keep their numbers)."""
+    """Every state block after the navigation block: the IMU's (gyro, acc), each aiding
+    sensor's bias (state order), the IMU's optional blocks (scale factors, misalignments; in
+    the state after the IMU biases when switched on, listed after the sensors here so the plot
+    menu's buttons of the others keep their numbers), then the blocks of their own
+    (:func:`state_blocks`)."""
     return (IMU.bias_models + tuple(s.bias for s in _AIDING if s.bias is not None)
-            + IMU.optional_models)
+            + IMU.optional_models + tuple(_BLOCKS))
 
 
 def bias_model(group: str) -> BiasModel:
-    """The bias block of ``group`` (``gyro``, ``acc`` or an aiding sensor's name)."""
+    """The state block of ``group`` (``gyro``, ``acc``, an aiding sensor's name, ``current``)."""
     for b in bias_models():
         if b.group == group:
             return b
-    raise KeyError(f"no bias block {group!r}")
+    raise KeyError(f"no state block {group!r}")
 
 
 def version() -> int:
     """Changes whenever a sensor is registered or removed (for caches of assembled classes)."""
     return _version[0]
+
+
+def stable_order(items: dict) -> dict:
+    """``items`` (definition or block name -> anything, in registry order) reordered so that
+    the built-in definitions keep their places and those registered later follow in the order
+    they were registered: appending a sensor or a block moves no existing menu button
+    (the plot menus' ``--select`` paths)."""
+    late = [k for k in _LATE if k in items]
+    out = {k: v for k, v in items.items() if k not in late}
+    out.update({k: items[k] for k in late})
+    return out
+
+
+def figure_numbers() -> dict[int, str]:
+    """figure number -> what draws it (``"<group> bias"``, ``"<name> innovations"``) for every
+    number the registered definitions declare."""
+    out: dict[int, str] = {}
+    for b in bias_models():
+        for what, num in (("estimate", b.figures.bias), ("estimate error", b.figures.bias_err),
+                          ("quality control", b.figures.qc),
+                          ("true measurement error", b.figures.true_err)):
+            if num is not None:
+                out.setdefault(int(num), f"{b.group} {what}")
+    for m in measurements():
+        if m.innov_figure is not None:
+            out.setdefault(int(m.innov_figure), f"{m.name} innovations")
+    return out
+
+
+def check_definitions(new=None) -> None:
+    """Check the registered definitions (and ``new``, a definition about to be registered):
+    every state block's own check (:meth:`~navlab.sensors.base.StateBlock.check`), unique
+    definition and block names, unique figure numbers, and that every block a measurement reads
+    is a registered block (at most :data:`~navlab.sensors.context.MAX_READS` of them).
+    ValueError naming the definitions at fault."""
+    ms = list(measurements())
+    blocks = list(bias_models())
+    if isinstance(new, StateBlock):
+        blocks.append(new)
+    elif new is not None:
+        ms.append(new)
+        if isinstance(new, AidingSensor) and new.bias is not None:
+            blocks.append(new.bias)
+    for b in blocks:
+        b.check()
+    seen: dict = {}
+    for m in [IMU, *ms]:
+        if m.name.lower() in seen:
+            raise ValueError(f"sensor {m.name!r}: the name is taken by another definition")
+        seen[m.name.lower()] = getattr(m, "bias", None)
+    groups: dict = {}
+    for b in blocks:
+        if b.group in groups:
+            raise ValueError(f"state block {b.group!r}: the name is taken by another block")
+        groups[b.group] = b
+        if seen.get(b.group.lower(), b) is not b:
+            raise ValueError(f"state block {b.group!r}: the name is a sensor's that does not "
+                             "own it")
+    owner: dict = {}
+    figs = [(int(n), f"state block {b.group!r}") for b in blocks
+            for n in (b.figures.bias, b.figures.bias_err, b.figures.qc, b.figures.true_err)
+            if n is not None]
+    figs += [(int(m.innov_figure), f"measurement {m.name!r} (innovations)") for m in ms
+             if m.innov_figure is not None]
+    for num, who in figs:
+        if num in owner:
+            raise ValueError(f"figure {num} is declared by {owner[num]} and by {who}")
+        owner[num] = who
+    for m in ms:
+        reads = m.read_blocks
+        if len(reads) > MAX_READS:
+            raise ValueError(f"measurement {m.name!r} reads {len(reads)} state blocks, at most "
+                             f"{MAX_READS}")
+        own = getattr(m, "bias", None)
+        for g in reads:
+            if g not in groups and not (own is None and g == (m.bias_group or m.name)):
+                raise ValueError(f"measurement {m.name!r} reads state block {g!r}, which is not "
+                                 "registered")
 
 
 def register(defn: Measurement) -> None:
@@ -102,7 +202,9 @@ def register(defn: Measurement) -> None:
         pass
     else:
         raise ValueError(f"a sensor called {defn.name!r} is registered already")
+    check_definitions(defn)
     (_AIDING if isinstance(defn, AidingSensor) else _PSEUDO).append(defn)
+    _LATE.append(defn.name)
     _version[0] += 1
 
 
@@ -110,6 +212,8 @@ def unregister(name: str) -> None:
     """Remove the definition called ``name``."""
     d = get(name)
     (_AIDING if isinstance(d, AidingSensor) else _PSEUDO).remove(d)
+    if d.name in _LATE:
+        _LATE.remove(d.name)
     _version[0] += 1
 
 
@@ -121,3 +225,38 @@ def registered(defn: Measurement):
         yield defn
     finally:
         unregister(defn.name)
+
+
+def register_block(block: StateBlock) -> None:
+    """Add a state block of its own at the end of :func:`state_blocks` (checked first:
+    :func:`check_definitions`)."""
+    if not isinstance(block, StateBlock):
+        raise TypeError(f"register_block takes a StateBlock, not {type(block).__name__}")
+    if any(b.group == block.group for b in bias_models()):
+        raise ValueError(f"a state block called {block.group!r} is registered already")
+    check_definitions(block)
+    _BLOCKS.append(block)
+    _LATE.append(block.group)
+    _version[0] += 1
+
+
+def unregister_block(group: str) -> None:
+    """Remove the state block of its own called ``group``."""
+    for b in _BLOCKS:
+        if b.group == group:
+            _BLOCKS.remove(b)
+            if group in _LATE:
+                _LATE.remove(group)
+            _version[0] += 1
+            return
+    raise KeyError(f"no registered state block {group!r}")
+
+
+@contextmanager
+def registered_block(block: StateBlock):
+    """``with registered_block(MY_BLOCK):`` the block is known inside the with-block only."""
+    register_block(block)
+    try:
+        yield block
+    finally:
+        unregister_block(block.group)

@@ -73,8 +73,9 @@ _EW = Section("velm white measurement noise (w_velm), in N (north-east-down)")
 _EB = Section("velm bias (Dv_velm_bias), in N")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """GNSS velocity model (module docstring): 3 rows."""
+    o = offs[0]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     v_L = ctx[NAV_V_L:NAV_V_L + 3]
     alpha, tanlat = wander_and_tanlat(R_EL)
@@ -166,7 +167,7 @@ class Velm(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": cfg.vec("std_Dv_velm_const")}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``v_EB_N_m = Rz(wa) v_EB_L + bias + const + white`` [m/s]."""
         v = np.asarray(truth.v_EB_L[k], float)
         wa = np.asarray(truth.wa[k], float)
@@ -174,7 +175,7 @@ class Velm(AidingSensor):
         v_N = np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1], v[:, 2]])
         return v_N + err.total_additive
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """Measured minus the state's ``R_NB v_EB_B`` [m/s], north-east-down."""
         if state.v_EB_B is None or state.yaw is None:
             return None

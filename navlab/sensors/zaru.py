@@ -32,9 +32,10 @@ __all__ = ["Zaru", "ZARU"]
 _Z = Section("ZARU (zero angular-rate update at the ZUPTs, navlab extension)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """ZARU model (module docstring): 3 rows; ``par[0:3]`` the power density per axis
     [rad/sqrt(s)]; none at the first KF step (no interval yet) or without a gyro bias block."""
+    o = offs[0]
     dt = ctx[NAV_DT]
     if not dt > 0.0 or o < 0:
         return 0

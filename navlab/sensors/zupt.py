@@ -20,7 +20,7 @@ __all__ = ["Zupt", "ZUPT"]
 _Z = Section("ZUPT (zero velocity update, guide 5.3)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """ZUPT model (module docstring): 3 rows; ``par[0]`` = std_w_ZUPT [m/s]."""
     for i in range(3):
         R[r0 + i, r0 + i] = par[0] * par[0]

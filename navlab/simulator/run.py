@@ -53,7 +53,9 @@ class SensorOutput:
 @dataclass
 class SimResult:
     """What ``run_simulator`` did: the seed used, measurement counts per sensor, the files written,
-    the truth (:class:`~navlab.simulator.trajectory.Trajectory`) and the sensor outputs."""
+    the truth (:class:`~navlab.simulator.trajectory.Trajectory`), the sensor outputs and the
+    simulated truth of the state blocks of their own (``blocks``: group ->
+    :class:`~navlab.simulator.sensors.BlockTruth`)."""
 
     workdir: Path
     seed: int
@@ -62,6 +64,7 @@ class SimResult:
     truth: Trajectory
     sensors: dict = field(default_factory=dict)
     timing: dict = field(default_factory=dict)
+    blocks: dict = field(default_factory=dict)
 
 
 def draw_seed() -> int:
@@ -111,10 +114,12 @@ def _imu_params(cfg) -> S.IMUParams:
         std_Df_acc_const=v("std_Df_acc_const"))
 
 
-def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng) -> SensorOutput:
+def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng,
+                   blocks=None) -> SensorOutput:
     """One aiding sensor (its definition in navlab.sensors) at its steps ``k``, given the truth
     ``truth`` at those steps (row j at step k[j]): its per-measurement quality (ini values, or a
-    quality-intervals file), the drawn errors and the measurement."""
+    quality-intervals file), the drawn errors and the measurement (which may read the simulated
+    truth of the state blocks of their own, ``blocks``)."""
     from navlab.simulator.quality import load_sim_quality
     tv = truth.t
     std_w, std_b, T = sensor.sim_model(cfg, truth.z)
@@ -123,8 +128,34 @@ def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng) 
     p = sensor.sim_errors(cfg)
     err = S.simulate_aiding_errors(tv, q, p["std_const"], rng, std_sf=p.get("std_sf"),
                                    std_misalign=p.get("std_misalign"))
-    meas = {sensor.value_stem: sensor.measure(truth, np.arange(len(tv)), err)}
+    meas = {sensor.value_stem: sensor.measure(truth, np.arange(len(tv)), err, cfg,
+                                              blocks or {})}
     return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)
+
+
+def block_truths(cfgs, seed: int, t0: float, t_end: float) -> dict:
+    """group -> :class:`~navlab.simulator.sensors.BlockTruth` of every registered state block of
+    its own whose simulated truth simulator.ini switches on (``sim_switch``, e.g.
+    ``simulate_current = 1``), drawn from its own keys, axes and generator."""
+    out = {}
+    for b in registry.state_blocks():
+        if b.sim_file or not b.sim_switch or int(getattr(cfgs.simulator, b.sim_switch)) != 1:
+            continue
+        out[b.group] = S.simulate_block(b, cfgs.simulator, t0, t_end,
+                                        S.block_generator(seed, b.group))
+    return out
+
+
+def _block_variables(blocks: dict) -> tuple[dict, dict]:
+    """Results-store variables of the simulated state blocks: ``<sim_tv>`` and
+    ``sav_<state>`` (K, n) of each."""
+    v, u = {}, {}
+    for g, bt in blocks.items():
+        b = registry.bias_model(g)
+        v[b.sim_tv], u[b.sim_tv] = bt.tv, "s"
+        v[f"sav_{b.state}"] = bt.values[:, 0] if bt.values.shape[1] == 1 else bt.values
+        u[f"sav_{b.state}"] = b.unit
+    return v, u
 
 
 def _rows_at(traj: Trajectory, idx: np.ndarray) -> Trajectory:
@@ -167,9 +198,10 @@ def _aiding_variables(outs: dict) -> tuple[dict, dict]:
 
 
 def _finish_outputs(workdir: Path, cfgs, stage, group, store, imu_stream, outs: dict,
-                    meta: dict, log) -> list:
+                    meta: dict, log, blocks=None) -> list:
     """Add the aiding sensors' D.2 files, start_time.txt, the quality files, the small store
-    variables and ``sim_ini_used/`` to the staged data/ (``stage``, the IMU and truth files are
+    variables (the simulated state blocks' ``blocks`` included) and ``sim_ini_used/`` to the
+    staged data/ (``stage``, the IMU and truth files are
     already streamed into it), then swap it in as one unit (navlab.core.staging.replace_folder:
     marker ``data/navlab_run.json``; files in data/ this run does not write are kept).  Returns
     the paths written (final names)."""
@@ -190,6 +222,9 @@ def _finish_outputs(workdir: Path, cfgs, stage, group, store, imu_stream, outs: 
         for name, a in v.items():
             store.add(name, a, u[name])
     v, u = _aiding_variables(outs)
+    bv, bu = _block_variables(blocks or {})
+    v.update(bv)
+    u.update(bu)
     for name, a in v.items():
         store.add(name, a, u[name])
     group.commit()
@@ -389,13 +424,14 @@ def run_simulator(workdir, *, quiet: bool = False, plot=None, raw_logs=None,
                                              "max_memory_MB": budget,
                                              "start_time_unix": float(sim.start_time_unix)},
                                             motion)
+        blocks = outs.pop("_blocks")
         truth = outs.pop("_truth") if keep else _truth_from_store(workdir)
         warn_above_surface(truth.t, _mean_depth(truth, motion))
         if imu is not None and not keep:
             outs[imu_name] = _imu_from_store(workdir, imu[1])
         _warn_stale(workdir, set(outs), log)
         result = SimResult(workdir=workdir, seed=seed, counts=counts, paths=paths, truth=truth,
-                           sensors=outs, timing=timing)
+                           sensors=outs, timing=timing, blocks=blocks)
         if raw_logs:
             from navlab.simulator.rawlogs import write_raw_logs
             t0 = time.perf_counter()
@@ -424,6 +460,7 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
         timing["trajectory+IMU"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         outs = {}
+        blocks = block_truths(cfgs, meta["random_seed"], grid.t0, meta["sim_stoptime"])
         if imu is not None:
             if keep:
                 tv, meas, err, true_values = sink.imu(imu[1])
@@ -437,7 +474,7 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
                 continue
             rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
             outs[sensor] = _aiding_output(workdir, registry.get(sensor), cfgs.sensors[sensor],
-                                          rows, k, rngs[sensor])
+                                          rows, k, rngs[sensor], blocks)
         counts = {s: (imu[1].M if s == imu_name else len(o.tv)) for s, o in outs.items()}
         log.info("measurements: " + ", ".join(f"{s} {c}" for s, c in counts.items()))
         timing["aiding"] = time.perf_counter() - t0
@@ -446,7 +483,7 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
         if stage is not None:
             meta = dict(meta, sensors=sorted(outs))
             paths = _finish_outputs(workdir, cfgs, stage, group, store,
-                                    imu[1] if imu else None, outs, meta, log)
+                                    imu[1] if imu else None, outs, meta, log, blocks)
             log.info(f"wrote {len(paths)} files/folders to {workdir / 'data'}")
         else:
             log.info("save_sim_data_to_files = 0: nothing written to data/")
@@ -462,6 +499,7 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
             bar.close()
     if keep:
         outs["_truth"] = sink.trajectory()
+    outs["_blocks"] = blocks
     return paths, counts, outs
 
 

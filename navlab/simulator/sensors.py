@@ -38,7 +38,8 @@ import numpy as np
 from navlab.sensors.base import misalignment_R_SB, scale_and_misalign
 
 __all__ = ["ErrorModel", "IMUParams", "IMUErrors", "AidingErrors", "markov_series", "simulate_imu",
-           "IMUStream", "IMUPiece", "simulate_aiding_errors"]
+           "IMUStream", "IMUPiece", "simulate_aiding_errors", "BlockTruth", "simulate_block",
+           "block_generator"]
 
 
 @dataclass
@@ -356,3 +357,49 @@ def simulate_aiding_errors(tv, quality: ErrorModel, std_const, rng: np.random.Ge
     nw = rng.standard_normal((K, n))
     bias = markov_series(tv, quality.std_bias, quality.T, nb)
     return AidingErrors(bias=bias, const=const, white=nw * quality.std_w, sf=sf, misalign=mis)
+
+
+@dataclass
+class BlockTruth:
+    """The simulated truth of a state block of its own (e.g. the ocean current), on its own
+    axes: ``tv`` (K,) [s], ``values`` (K, n) the total (Markov part + random constant) and
+    ``const`` (n,) the random constant, in the block's SI unit."""
+
+    tv: np.ndarray
+    values: np.ndarray
+    const: np.ndarray
+
+    def at(self, t) -> np.ndarray:
+        """The values (len(t), n) linearly interpolated at the times ``t`` [s] (the end values
+        outside the time span)."""
+        t = np.asarray(t, dtype=float)
+        return np.column_stack([np.interp(t, self.tv, self.values[:, j])
+                                for j in range(self.values.shape[1])])
+
+
+def block_generator(seed: int, group: str) -> np.random.Generator:
+    """The generator of the state block ``group``'s simulated truth: a child of
+    ``SeedSequence(seed)`` keyed by the block's name (two entries, so it is none of the
+    sensors' children of :func:`navlab.simulator.run.sensor_generators`): registering a sensor
+    or a block changes no other stream."""
+    import zlib
+    key = (0xB10C, zlib.crc32(group.encode()))
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=key))
+
+
+def simulate_block(block, cfg, t0: float, t_end: float, rng: np.random.Generator) -> BlockTruth:
+    """Draw the truth of ``block`` (:class:`navlab.sensors.base.StateBlock`) from its own
+    simulator keys in ``cfg`` (:meth:`~navlab.sensors.base.StateBlock.sim_model`: Markov std and
+    T, random constant std per component, SI) every ``cfg.<sim_h_key>`` seconds from ``t0`` to
+    ``t_end`` [s].  Draw order: the constant (n), then the Markov normals (K, n)."""
+    std, T, std_c = block.sim_model(cfg)
+    h = float(getattr(cfg, block.sim_h_key)) if block.sim_h_key else float(t_end - t0)
+    K = int(np.floor((t_end - t0) / h + 1e-9)) + 1
+    tv = t0 + h * np.arange(K, dtype=float)
+    n = block.dim
+    const = rng.standard_normal(n) * std_c
+    normals = rng.standard_normal((K, n))
+    ones = np.ones((K, 1))
+    x = markov_series(tv, ones * std, ones * np.where(np.isfinite(T) & (T > 0), T, np.inf),
+                      normals)
+    return BlockTruth(tv=tv, values=x + const, const=const)

@@ -37,7 +37,10 @@ EXTENSIONS = {
                                       ("phase_deg", 0.0))},
                       "base_random_phase": 0, "vib_std_rate_deg_s": 0.0,
                       "vib_std_acc_horizontal": 0.0, "vib_std_acc_vertical": 0.0,
-                      "vib_freq_low_Hz": 5.0, "vib_freq_high_Hz": 30.0, "vib_components": 16},
+                      "vib_freq_low_Hz": 5.0, "vib_freq_high_Hz": 30.0, "vib_components": 16,
+                      # the simulated ocean current (navlab/sensors/current.py): off
+                      "simulate_current": 0, "std_current": 0.05, "T_current_s": 3600.0,
+                      "std_current_const": 0.2, "h_current": 1.0},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
                    for a in "xyz"},
@@ -66,7 +69,14 @@ EXTENSIONS = {
                       # the innovation gates (navlab/sensors/gating.py): off
                       **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
                                                               "velm", "ZUPT", "ZARU", "NHC")},
-                      "innov_gate_max_in_row": 0},
+                      "innov_gate_max_in_row": 0,
+                      # state blocks of their own (navlab/sensors/current.py, dvl.py): off
+                      "estimate_current": 0, "std_current": 0.2, "T_current_s": 3600.0,
+                      "estimate_DVL_sf": 0, "DVL_sf_components": 3,
+                      "estimate_DVL_misalignment": 0,
+                      **{f"{k}_{a}": d for a in "xyz" for k, d in (
+                          ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),
+                          ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")))}},
     CovMatrixConfig: {"velm_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,

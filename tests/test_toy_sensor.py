@@ -3,7 +3,9 @@
 The toy speed-over-ground sensor of tests/toy_sensor.py is registered here and nothing else of
 navlab is changed: navlab-new writes its ini file and keys, the simulator simulates it, the
 estimator gives it a bias state and processes it with its compiled model, and the plot menu draws
-its bias, quality-control, true-error and innovation figures.
+its bias, quality-control, true-error and innovation figures.  Its toy environment block (a
+horizontal wind, a state block of its own) is registered the same way: simulated from its own
+keys and axes, estimated when estimator.ini switches it on, drawn by its own figures.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from navlab.plot.menu import run_plot  # noqa: E402
 from navlab.sensors import configs, registry  # noqa: E402
 from navlab.simulator.run import run_simulator  # noqa: E402
 from navlab.templates import new_workdir  # noqa: E402
-from toy_sensor import SOG  # noqa: E402
+from toy_sensor import SOG, WIND  # noqa: E402
 
 
 def _set(path, key, value):
@@ -34,21 +36,24 @@ def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
     base = tmp_path / "without"
     new_workdir("sim", base)
     run_simulator(base, quiet=True, plot=False)
-    with registry.registered(SOG):                      # the registration line
+    with registry.registered_block(WIND), registry.registered(SOG):   # the registration lines
         wd = tmp_path / "with"
         new_workdir("sim", wd)
         assert (wd / "sog_sim.ini").is_file()
         assert "std_w_sog" in (wd / "estimator.ini").read_text()
         assert "sog_available" in (wd / "simulator.ini").read_text()
+        _set(wd / "simulator.ini", "simulate_wind", 1)
+        _set(wd / "estimator.ini", "estimate_wind", 1)
         sim = run_simulator(wd, quiet=True, plot=False)
         assert sim.counts["sog"] == 241                  # 0..240 s at 1 Hz
+        assert sim.blocks["wind"].values.shape == (241, 2)
         # the other sensors' random streams are unchanged by the new sensor
         for name in ("IMU_tv.txt", "sav_delta_theta_gyro_m.txt", "sav_n_E_posm_m.txt",
                      "sav_v_EB_B_DVL_m.txt"):
             assert (wd / "data" / name).read_bytes() == (base / "data" / name).read_bytes()
         est = run_estimator(wd, quiet=True, plot=False)
         s = est.summary
-        assert "sog" in s["sensors_used"] and s["n_states"] == 23
+        assert "sog" in s["sensors_used"] and s["n_states"] == 25     # + sog bias + wind
         assert s["n_measurements_used"]["sog"] >= 230    # all but the slow start
         rms = s["innovation_rms_standardized"]["sog"][0]
         assert 0.7 < rms < 1.3, rms                       # the model fits the simulated sensor
@@ -60,12 +65,27 @@ def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
         b_true = np.interp(kf_t, np.asarray(simstore["sog_tv"]),
                            np.asarray(simstore["sav_Dv_sog_bias"]))
         assert np.mean(np.abs(b - b_true) <= 3 * b_std) > 0.95
+        # the wind: a random constant, recovered within the std the smoother claims (NEES of
+        # the two components over the run in the chi-square(2) 99.9 % bound), that std far
+        # below its prior of 0.5 m/s (the speed changes from 2 to 4 m/s: the cross-track
+        # component is seen through |v - w|'s curvature)
+        w_true = np.asarray(simstore["sav_wind"])[0]
+        assert np.allclose(np.asarray(simstore["sav_wind"]), w_true)
+        w = np.asarray(store["sav_wind_smooth"])
+        w_std = np.asarray(store["sav_std_wind_smooth"])
+        nees = np.sum(((w - w_true) / w_std) ** 2, axis=1)
+        assert np.mean(nees) < 13.8, np.mean(nees)
+        assert np.all(np.abs(w - w_true) <= 4 * w_std)
+        assert np.all(w_std[-1] < 0.1), w_std[-1]
         files = run_plot(wd, save=tmp_path / "figs", all_figures=True)
         names = {p.name for p in files}
         for f in ("fig101_bias_sog.png", "fig102_bias_err_sog.png", "fig103_QC_sog.png",
-                  "fig104_true_err_sog.png", "fig105_innov_sog.png"):
+                  "fig104_true_err_sog.png", "fig105_innov_sog.png", "fig106_bias_wind.png",
+                  "fig107_bias_err_wind.png"):
             assert f in names, f
         assert "sog" in configs.estimator_config().__dataclass_fields__["std_w_sog"].name
     # unregistered again: navlab is as before
     assert "sog" not in registry.aiding_names()
     assert "std_w_sog" not in configs.estimator_config().__dataclass_fields__
+    assert "wind" not in {b.group for b in registry.state_blocks()}
+    assert "simulate_wind" not in configs.simulator_config().__dataclass_fields__

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
                                     yaw_pitch_north)
@@ -120,12 +120,10 @@ class Cmps(AidingSensor):
                         "(-pi, pi] or [0, 2 pi) and one more turn either way; a file in degrees "
                         "fails here")
     model = _model
-    est_keys = key_fields(
-        std_w_cmps_deg=_EW.key("deg", "white noise std", "std", ex=0.01),
-        std_Dyaw_cmps_bias_deg=_EB.key("deg", "bias std (specification 0.7 deg * sec(lat))",
-                                       "std", ex=0.9),
-        T_Dyaw_cmps_bias=_EB.key("s", "bias time constant", "T", ex=600),
-    )
+    #: the same keys as cmps_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(CmpsSimConfig, white_keys, _EW.title)
+                + same_keys(CmpsSimConfig, bias.std_keys + bias.T_keys, _EB.title, {
+                    "std_Dyaw_cmps_bias_deg": "bias std (specification 0.7 deg * sec(lat))"}))
 
     def init_values(self, tv, values, t):
         """Yaw [deg] of the unwrapped, interpolated compass, wrapped to (-180, 180]."""

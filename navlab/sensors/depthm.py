@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP
 from navlab.sensors.base import AidingSensor, BiasFigures, BiasModel, interp_at
@@ -87,11 +87,9 @@ class Depthm(AidingSensor):
                         "10 km above the surface (aircraft) to 12 km below it (the deepest "
                         "ocean is 10.9 km)")
     model = _model
-    est_keys = key_fields(
-        std_w_depthm=_EW.key("m", "white noise std", "std", ex=0.02),
-        std_Dz_depthm_bias=_EB.key("m", "bias std", "std", ex=0.15),
-        T_Dz_depthm_bias=_EB.key("s", "bias time constant", "T", ex=100),
-    )
+    #: the same keys as depthm_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(DepthmSimConfig, white_keys, _EW.title)
+                + same_keys(DepthmSimConfig, bias.std_keys + bias.T_keys, _EB.title))
 
     def init_values(self, tv, values, t):
         z, inside = interp_at(tv, values, t)

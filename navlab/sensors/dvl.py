@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import Section, assemble_config, key_fields
+from navlab.core.config.base import Section, assemble_config, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS, N_NAV, left_jacobian_so3_jit
 from navlab.core.kernels import mattvec3, rotvec2R_jit
@@ -215,17 +215,9 @@ class Dvl(AidingSensor):
     value_limit = Limit("norm", "speed", 0.0, 20.0, "m/s",
                         "20 m/s (39 knots): above the bottom-track velocity range of DVLs")
     model = _model
-    est_keys = key_fields(
-        std_w_DVL_x=_EW.key("m/s", "white noise std, x", "std", ex=6e-3),
-        std_w_DVL_y=_EW.key("m/s", "white noise std, y", "std", ex=6e-3),
-        std_w_DVL_z=_EW.key("m/s", "white noise std, z", "std", ex=6e-3),
-        std_Dv_DVL_bias_x=_EB.key("m/s", "bias std, x", "std", ex=3e-3),
-        std_Dv_DVL_bias_y=_EB.key("m/s", "bias std, y", "std", ex=3e-3),
-        std_Dv_DVL_bias_z=_EB.key("m/s", "bias std, z", "std", ex=3e-3),
-        T_Dv_DVL_bias_x=_EB.key("s", "bias time constant, x", "T", ex=800),
-        T_Dv_DVL_bias_y=_EB.key("s", "bias time constant, y", "T", ex=800),
-        T_Dv_DVL_bias_z=_EB.key("s", "bias time constant, z", "T", ex=800),
-    )
+    #: the same keys as DVL_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(_SIM_OWN, white_keys, _EW.title)
+                + same_keys(_SIM_OWN, bias.std_keys + bias.T_keys, _EB.title))
 
     def params(self, cfg) -> np.ndarray:
         """``[n]``: the scale-factor block's components (1 or 3; estimator.ini)."""

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
 from navlab.core.datafiles import G0, Limit
 from navlab.core.config.simulator import rate_keys
 from navlab.sensors.base import BiasFigures, BiasModel
@@ -179,31 +179,16 @@ class Imu:
                 ("estimate_IMU_misalignment", (gyro_mis, acc_mis)))
     parts = {"gyro": (gyro, "sav_delta_theta_gyro_m", ("sav_delta_theta_true", "sav_delta_theta")),
              "acc": (acc, "sav_delta_v_acc_m", ("sav_delta_v_true", "sav_delta_v"))}
-    est_keys = key_fields(
-        pd_mn_gyro_x=_EGN.key("rad/sqrt(s)", "gyro x noise power density", "std", ex=2.91e-5),
-        pd_mn_gyro_y=_EGN.key("rad/sqrt(s)", "gyro y noise power density", "std", ex=2.91e-5),
-        pd_mn_gyro_z=_EGN.key("rad/sqrt(s)", "gyro z noise power density", "std", ex=2.91e-5),
-        std_Domg_gyro_bias_x=_EGB.key("rad/s", "gyro x bias std", "std", ex=4.85e-6),
-        std_Domg_gyro_bias_y=_EGB.key("rad/s", "gyro y bias std", "std", ex=4.85e-6),
-        std_Domg_gyro_bias_z=_EGB.key("rad/s", "gyro z bias std", "std", ex=4.85e-6),
-        T_Domg_gyro_bias_x=_EGB.key("s", "gyro x bias time constant", "T", ex=600),
-        T_Domg_gyro_bias_y=_EGB.key("s", "gyro y bias time constant", "T", ex=600),
-        T_Domg_gyro_bias_z=_EGB.key("s", "gyro z bias time constant", "T", ex=600),
-        pd_mn_acc_x=_EAN.key("m/s^(3/2)", "accelerometer x noise power density", "std",
-                             ex=9.81e-5),
-        pd_mn_acc_y=_EAN.key("m/s^(3/2)", "accelerometer y noise power density", "std",
-                             ex=9.81e-5),
-        pd_mn_acc_z=_EAN.key("m/s^(3/2)", "accelerometer z noise power density", "std",
-                             ex=9.81e-5),
-        std_Df_acc_bias_x=_EAB.key("m/s^2", "accelerometer x bias std (incl. misalignment)",
-                                   "std", ex=1.1e-2),
-        std_Df_acc_bias_y=_EAB.key("m/s^2", "accelerometer y bias std (incl. misalignment)",
-                                   "std", ex=1.1e-2),
-        std_Df_acc_bias_z=_EAB.key("m/s^2", "accelerometer z bias std (incl. misalignment)",
-                                   "std", ex=1.1e-2),
-        T_Df_acc_bias_x=_EAB.key("s", "accelerometer x bias time constant", "T", ex=600),
-        T_Df_acc_bias_y=_EAB.key("s", "accelerometer y bias time constant", "T", ex=600),
-        T_Df_acc_bias_z=_EAB.key("s", "accelerometer z bias time constant", "T", ex=600),
+    #: the white-noise and bias keys are IMU_sim.ini's (declared once there), in estimator.ini's
+    #: sections; then the optional blocks' keys (estimator.ini only)
+    est_keys = (
+        same_keys(IMUSimConfig, gyro.white_keys, _EGN.title)
+        + same_keys(IMUSimConfig, gyro.std_keys + gyro.T_keys, _EGB.title)
+        + same_keys(IMUSimConfig, acc.white_keys, _EAN.title)
+        + same_keys(IMUSimConfig, acc.std_keys + acc.T_keys, _EAB.title, {
+            f"std_Df_acc_bias_{a}": f"accelerometer {a} bias std (incl. misalignment)"
+            for a in "xyz"})
+        + key_fields(
         estimate_IMU_scale_factors=_ESF.key(
             "-", "estimate the gyro and accelerometer scale-factor errors (1) or not (0)",
             "flag01", default=0, ext=True),
@@ -225,7 +210,7 @@ class Imu:
                      "accelerometer triad misalignment std about {}", "std", 0.05),
         **_axes_keys("T_acc_misalign_{}", "s", "accelerometer misalignment time constant about "
                      "{} (inf: random constant)", "T", float("inf")),
-    )
+        ))
 
     @property
     def files(self):

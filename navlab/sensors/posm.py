@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP, dp_xy_from_n_jit
 from navlab.core.errors import DataFileError
@@ -113,21 +113,11 @@ class Posm(AidingSensor):
                         "an n-vector is a unit vector; 1e-6 allows files written with 7 "
                         "significant digits")
     model = _model
-    est_keys = key_fields(
-        std_w_posm_dp_x=_EW.key("m", "white noise std, L x", "std", ex=1.5),
-        std_w_posm_dp_y=_EW.key("m", "white noise std, L y", "std", ex=1.5),
-        std_posm_bias_is_depth_dependent=_EB.key(
-            "-", "bias std grows with depth (acoustic positioning, HPR/HiPAP) (0 or 1)", "flag01",
-            ex=0),
-        std_Dp_posm_bias_angle_deg=_EB.key(
-            "deg", "angular bias uncertainty, used if depth dependent", "std", ex=0.3),
-        std_Dp_posm_bias_x=_EB.key("m", "bias std, L x, used if not depth dependent", "std",
-                                   ex=2),
-        std_Dp_posm_bias_y=_EB.key("m", "bias std, L y, used if not depth dependent", "std",
-                                   ex=2),
-        T_Dp_posm_bias_x=_EB.key("s", "bias time constant, L x", "T", ex=60),
-        T_Dp_posm_bias_y=_EB.key("s", "bias time constant, L y", "T", ex=60),
-    )
+    #: the same keys as posm_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(PosmSimConfig, white_keys, _EW.title)
+                + same_keys(PosmSimConfig, ("std_posm_bias_is_depth_dependent",
+                                            "std_Dp_posm_bias_angle_deg") + bias.std_keys
+                            + bias.T_keys, _EB.title))
 
     def read_values(self, values, path):
         """The n-vectors, checked of unit length (1e-6) and normalised."""

@@ -27,7 +27,7 @@ from navlab.core.workdir import find_file_ci
 
 __all__ = ["KeySpec", "Section", "IniConfig", "CHECKS", "key_specs", "check_value",
            "load_config", "config_from_ini", "ini_items", "write_config", "template_items",
-           "format_default", "header_lines", "KeyFields", "key_fields", "assemble_config"]
+           "format_default", "header_lines", "KeyFields", "key_fields", "same_keys", "assemble_config"]
 
 _REQUIRED = object()
 
@@ -369,6 +369,55 @@ def key_fields(**fields: Any) -> KeyFields:
         typ = int if spec.check in _INT_CHECKS else str if spec.check in _TEXT_CHECKS else float
         out.append((name, typ, f))
     return tuple(out)
+
+
+def same_keys(source: Any, names, section: str, meanings: dict | None = None) -> KeyFields:
+    """The keys ``names`` of ``source`` (an ini dataclass, or KeyFields) for another file: the
+    same key, unit, check, example, default and meaning (declared once, in ``source``), under
+    the section title ``section`` of the other file; ``meanings`` may say more of a key there
+    (``{key: meaning}``).  A sensor's estimator.ini keys are its ``<name>_sim.ini`` keys of the
+    same name so (its white-noise and bias models).
+
+    Parameters
+    ----------
+    source : type or KeyFields
+        The ini dataclass (e.g. ``DVLSimConfig``) or the :func:`key_fields` part declaring them.
+    names : iterable of str
+        The keys, in the order of the other file.
+    section : str
+        Their section title in the other file.
+    meanings : dict, optional
+        A longer meaning of some keys in the other file.
+
+    Returns
+    -------
+    KeyFields
+        The keys as a part for :func:`assemble_config`.
+
+    Raises
+    ------
+    KeyError
+        A name ``source`` does not declare (a programming error).
+
+    Examples
+    --------
+    >>> G = Section("Simulated sensor")
+    >>> part = key_fields(std_w=G.key("m", "white noise std", "std", ex=0.1))
+    >>> (name, typ, f), = same_keys(part, ["std_w"], "Sensor model in the filter")
+    >>> name, f.metadata["navlab"].section, f.metadata["navlab"].example
+    ('std_w', 'Sensor model in the filter', 0.1)
+    """
+    fields = (source.__dataclass_fields__ if isinstance(source, type)
+              else {k: f for k, _, f in source})
+    meanings = meanings or {}
+    out = {}
+    for name in names:
+        spec = fields[name].metadata["navlab"]
+        new = dataclasses.replace(spec, section=section, meaning=meanings.get(name, spec.meaning))
+        meta = {"navlab": new}
+        out[name] = (dataclasses.field(metadata=meta) if spec.required
+                     else dataclasses.field(default=spec.default, metadata=meta))
+    return key_fields(**out)
 
 
 def assemble_config(name: str, filename: str, description: str, doc: str,

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from types import SimpleNamespace
 
+import matplotlib
 import numpy as np
 import pytest
 
@@ -29,6 +30,8 @@ from navlab.sensors.dvl import DVL, DVL_MISALIGN, DVL_SF
 from navlab.simulator.sensors import block_generator, simulate_block
 from navlab.templates import new_workdir
 from toy_sensor import SOG, WIND
+
+matplotlib.use("Agg")
 
 GUIDE = ("posm", "depthm", "DVL", "cmps")
 
@@ -312,3 +315,10 @@ def test_blocks_off_change_nothing_and_on_estimate_the_dvl_calibration(tmp_path)
         err = e - np.asarray(sim[state])
         assert np.all(np.abs(err) <= 3 * s), (state, err, s)
         assert s[0].min() < 0.4 * prior, (state, s[0])      # some axis observable
+    # the plots draw each block by its own axes: estimate and estimate minus truth
+    from navlab.plot.menu import run_plot
+    files = run_plot(wd, select=[(5, 1, 13), (3, 4, 13), (5, 1, 14), (3, 4, 14)],
+                     save=tmp_path / "figs", jobs=1)
+    assert sorted(p.name for p in files) == [
+        "fig113_bias_DVL_sf.png", "fig114_bias_err_DVL_sf.png", "fig115_bias_DVL_misalign.png",
+        "fig116_bias_err_DVL_misalign.png"]

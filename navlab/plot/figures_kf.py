@@ -142,7 +142,7 @@ def _true_bias(data, sensor: str):
     spec = block_spec(data, sensor)
     b = data.sim_get(f"sav_{spec.state}")
     tv = data.sim_get(spec.sim_tv)
-    const = data.sim_get(spec.const_name) if spec.const_name != spec.state else None
+    const = data.sim_get(spec.const_name)
     if b is None and const is not None and tv is not None:      # a constant only (scale factor)
         b = np.zeros((len(tv), np.size(const)))
     if b is None or tv is None or len(tv) != len(b):

@@ -95,13 +95,18 @@ def test_offsets_table_lists_the_blocks_each_measurement_reads(est_dir):
 
 
 # ---- registration checks -------------------------------------------------------------------
+_T = Section("toy block")
+
+
 def _block(**kw):
     args = dict(group="toyblk", state="toyblk", axes=("a", "b"), state_axes=("a", "b"),
                 unit="m", display_unit="m", display_scale=1.0, std_keys=("std_t", "std_t"),
                 T_keys=("T_t", "T_t"), figures=BiasFigures(121, 122, None, None),
                 kind="environment", switch="estimate_toyblk",
-                est_keys=key_fields(estimate_toyblk=Section("toy").key(
-                    "-", "estimate the toy block", "flag01", default=0)))
+                est_keys=key_fields(
+                    estimate_toyblk=_T.key("-", "estimate the toy block", "flag01", default=0),
+                    std_t=_T.key("m", "toy std", "std", default=1.0),
+                    T_t=_T.key("s", "toy time constant", "T", default=10.0)))
     args.update(kw)
     return StateBlock(**args)
 
@@ -115,12 +120,23 @@ def _block(**kw):
     (dict(group="ZUPT"), "the name is a sensor's"),
     (dict(group="current"), "registered already"),
     (dict(sim_const_keys=("c", "c")), "simulator key 'c'"),
+    (dict(T_keys=("T_t", "T_other")), "estimator.ini keys T_other are not declared"),
+    (dict(sim_file="DVL", sim_keys=key_fields(x_t=_T.key("m", "x", "std", default=0.0))),
+     "its sim_keys x_t are not in the ini file of DVL"),
 ])
 def test_a_bad_block_is_refused_at_registration(kw, match):
     v = registry.version()
     with pytest.raises(ValueError, match=match):
         registry.register_block(_block(**kw))
     assert registry.version() == v and "toyblk" not in {b.group for b in registry.state_blocks()}
+
+
+def test_a_good_block_registers_and_brings_its_keys():
+    with registry.registered_block(_block()):
+        assert "toyblk" in {b.group for b in registry.state_blocks()}
+        assert {"estimate_toyblk", "std_t", "T_t"} <= set(
+            configs.estimator_config().__dataclass_fields__)
+    assert "std_t" not in configs.estimator_config().__dataclass_fields__
 
 
 def test_a_measurement_reading_an_unknown_block_is_refused():

@@ -178,9 +178,12 @@ class StateBlock:
                 get(self.sim_T_keys, 1.0) if self.sim_T_keys else np.full(n, np.inf),
                 get(self.sim_const_keys, self.sim_scale))
 
-    def check(self) -> None:
+    def check(self, est_keys=None, sim_keys=None) -> None:
         """A definition error (ValueError naming the block): dimension vs axes vs keys, the
-        kind, the switch key declared among ``est_keys``, every sim key among ``sim_keys``."""
+        kind, the switch key declared among ``est_keys``, every sim key among ``sim_keys``;
+        with ``est_keys`` (the names of the estimator.ini keys its definition declares: its
+        sensor's, or its own) its std, T and white-noise keys among them, with ``sim_keys``
+        (the names of the ini file that holds its simulated truth) its sim keys among them."""
         where = f"state block {self.group!r}"
         if self.kind not in BLOCK_KINDS:
             raise ValueError(f"{where}: kind {self.kind!r} is not one of {', '.join(BLOCK_KINDS)}")
@@ -211,6 +214,18 @@ class StateBlock:
                       *((self.sim_h_key,) if self.sim_h_key else ())):
                 if k not in sim:
                     raise ValueError(f"{where}: simulator key {k!r} is not one of its sim_keys")
+            est_keys = {k for k, _, _ in self.est_keys} if est_keys is None else est_keys
+        if est_keys is not None:
+            missing = [k for k in (*self.std_keys, *self.T_keys, *self.white_keys)
+                       if k not in est_keys]
+            if missing:
+                raise ValueError(f"{where}: estimator.ini keys {', '.join(missing)} are not "
+                                 "declared")
+        if sim_keys is not None:
+            missing = [k for k, _, _ in self.sim_keys if k not in sim_keys]
+            if missing:
+                raise ValueError(f"{where}: its sim_keys {', '.join(missing)} are not in the "
+                                 f"ini file of {self.sim_file or 'the simulator'}")
 
 
 #: the name of a sensor's bias block definition before blocks of other kinds existed

@@ -157,8 +157,18 @@ def check_definitions(new=None) -> None:
         ms.append(new)
         if isinstance(new, AidingSensor) and new.bias is not None:
             blocks.append(new.bias)
+    owners = {b.group: m for m in ms if getattr(m, "bias", None) is not None
+              for b in (m.bias,)}
+    imu_keys = {k for k, _, _ in IMU.est_keys}
+    sims = {m.name: set(m.sim_config.__dataclass_fields__) for m in ms
+            if getattr(m, "sim_config", None) is not None}
     for b in blocks:
-        b.check()
+        if b.kind != "bias":
+            b.check(sim_keys=sims.get(b.sim_file) if b.sim_file else None)
+        elif b.group in owners:
+            b.check({k for k, _, _ in owners[b.group].est_keys})
+        else:
+            b.check(imu_keys)
     seen: dict = {}
     for m in [IMU, *ms]:
         if m.name.lower() in seen:

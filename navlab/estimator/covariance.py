@@ -39,7 +39,6 @@ import numpy as np
 from navlab.core import datafiles
 from navlab.core.errorstate import DV, EPS, N_NAV, wander_and_tanlat
 from navlab.core.rotation import rpy_north_and_wa2R_LB, skew
-from navlab.core.workdir import data_dir
 from navlab.estimator.inputs import bias_model, initial_nav_state
 from navlab.estimator.layout import StateLayout
 from navlab.sensors import configs, files as sensor_files, registry
@@ -94,10 +93,9 @@ def make_cov_matrix(cfg, cov, layout: StateLayout) -> np.ndarray:
 def make_and_save_cov_matrix(workdir) -> Path:
     """Write ``initial_P_KF_u.txt`` in ``workdir`` from cov_matrix.ini + estimator.ini; returns
     its path.  The state vector has sensor states for the sensors present in data/."""
-    workdir = Path(workdir)
     cfg = configs.load_estimator_config(workdir)
     cov = configs.load_cov_matrix_config(workdir)
-    present = sensor_files.present_sensors(data_dir(workdir))
+    present = sensor_files.present_in(workdir)
     layout = StateLayout.for_sensors(present, cfg)
     P = make_cov_matrix(cfg, cov, layout)
-    return datafiles.write_covariance(workdir / datafiles.COVARIANCE_FILE, P)
+    return datafiles.write_covariance(Path(workdir) / datafiles.COVARIANCE_FILE, P)

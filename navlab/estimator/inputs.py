@@ -17,7 +17,7 @@ import numpy as np
 from navlab.core import datafiles
 from navlab.core.config.initial import initial_state
 from navlab.core.errors import DataFileError, NavlabError
-from navlab.core.workdir import data_dir, find_file_ci
+from navlab.core.workdir import Workdir, data_dir, find_file_ci
 from navlab.estimator import naveq
 from navlab.estimator.layout import StateLayout
 from navlab.sensors import configs, files as sensor_files, registry
@@ -129,8 +129,9 @@ def read_series(workdir, sensor: str, cfg, layout: StateLayout, sd=None):
     sd: the sensor's D.2 data (:class:`navlab.core.datafiles.SensorData`) when already in memory;
     read from data/ when None.  Quality files are read from ``workdir`` either way."""
     defn = registry.get(sensor)
+    workdir = Workdir.of(workdir)
     if sd is None:
-        sd = sensor_files.read_sensor(data_dir(workdir), sensor)
+        sd = sensor_files.read_sensor(workdir.data, sensor)
     if sd is None:
         return None
     stem = defn.value_stem
@@ -146,7 +147,7 @@ def read_series(workdir, sensor: str, cfg, layout: StateLayout, sd=None):
     files = [str(p) for p in sd.files.values()]
     varies = False
     depth_coef = defn.bias_depth_coefficient(cfg)
-    qpath = find_file_ci(workdir, datafiles.est_quality_name(sensor))
+    qpath = workdir.file(datafiles.est_quality_name(sensor))
     if qpath is not None:
         q = datafiles.read_est_quality(qpath, n, defn.dim)
         f = defn.ini_scale
@@ -172,7 +173,7 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
     of the files in data/.  The arrays are the same as the files would give (the text codec is
     bit-exact), so this is only a shortcut for Monte Carlo batches; the ini, quality and
     interval files always come from ``workdir``."""
-    workdir = Path(workdir)
+    workdir = Workdir.of(workdir)          # a path is opened here; an opened one is kept
     cfg = configs.load_estimator_config(workdir)
     d = data_dir(workdir)
     imu_def = registry.imu()
@@ -199,7 +200,7 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
         if k_stop <= k_start:
             raise cfg.error("est_stoptime_desired", "the estimation interval has no IMU samples "
                             f"(IMU data {tv[0]:g}..{tv[-1]:g} s)")
-    have = sensor_files.present_sensors(d) if data is None else list(data)
+    have = sensor_files.present_in(workdir) if data is None else list(data)
     layout = StateLayout.for_sensors([s.name for s in registry.aiding_sensors() if s.name in have],
                                      cfg)
     series, files = {}, {imu_def.name: [str(p) for p in imu.files.values()]}

@@ -83,6 +83,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
     Parameters
     ----------
     workdir : str or Path
+        (or an opened :class:`navlab.core.workdir.Workdir`)
         The working directory: estimator.ini, cov_matrix.ini / initial_P_KF_u.txt, the D.2 files
         in ``data/`` (IMU required; every registered aiding sensor whose files are present),
         ``<sensor>_est_quality.txt`` and the pseudo-measurements' interval files
@@ -107,9 +108,9 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         A user error (bad ini value, missing or bad data file, a filter state that stops being
         finite), before anything is written.
     """
-    workdir = Path(workdir)
     t_wall = time.perf_counter()
     recover(data_dir(workdir))              # finish what a killed navlab-sim left (staging)
+    workdir = sensor_files.open_workdir(workdir)   # opened once, handed to every reader below
     with RunLog(workdir / "estimator_log.txt", quiet=quiet, title="navlab-est") as log:
         lineage = data_lineage(workdir)     # what data/ holds as it is read (core/lineage.py)
         inp = read_inputs(workdir)
@@ -237,7 +238,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
         if fr is not None:
             fr.close()
         open_plot_menu_after_run(workdir, cfg.skip_estimation_plot, plot, log)
-    return EstResult(workdir, summary, store, inp, fr, sm, summary["warnings"])
+    return EstResult(workdir.path, summary, store, inp, fr, sm, summary["warnings"])
 
 
 # ------------------------------------------------------------------ stale files, inputs used ----
@@ -278,7 +279,7 @@ def stale_sensor_messages(workdir, used_sensors) -> list[str]:
         return []
     d = data_dir(workdir)
     mtime = {}
-    for s in sensor_files.present_sensors(d):
+    for s in sensor_files.present_in(workdir):
         p = find_file_ci(d, registry.get(s).files[0])
         mtime[s] = p.stat().st_mtime
     imu = registry.imu().name

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
+from navlab.core.config.base import IniConfig, Section, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
                                     yaw_pitch_north)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
+from navlab.core.config.base import IniConfig, Section, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP
 from navlab.sensors.base import AidingSensor, BiasFigures, BiasModel, interp_at

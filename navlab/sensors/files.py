@@ -10,9 +10,10 @@ from pathlib import Path
 
 from navlab.core import datafiles
 from navlab.core.datafiles import SensorData
+from navlab.core.workdir import Workdir
 from navlab.sensors import registry
 
-__all__ = ["present_sensors", "read_sensor", "write_sensor", "check_sensor", "sensor_file_names",
+__all__ = ["present_sensors", "open_workdir", "present_in", "read_sensor", "write_sensor", "check_sensor", "sensor_file_names",
            "stale_sensors", "sensor_limits", "SensorData"]
 
 
@@ -38,6 +39,21 @@ def present_sensors(data_dir) -> list[str]:
     """The sensors (``IMU`` first, then registry order) whose time-vector file is in ``data_dir``."""
     tv = {n: _files(n)[1][0] for n in registry.sensor_names()}
     return datafiles.present(data_dir, tv)
+
+
+def open_workdir(workdir) -> Workdir:
+    """The working directory opened once (:class:`navlab.core.workdir.Workdir`) with the
+    sensors whose D.2 files its ``data/`` holds (:func:`present_sensors`, resolved here once)."""
+    wd = Workdir.open(workdir)
+    return Workdir.open(wd, tuple(present_sensors(wd.data)))
+
+
+def present_in(workdir) -> list[str]:
+    """The sensors present in ``workdir``'s ``data/``: those an opened Workdir resolved, else
+    :func:`present_sensors` now."""
+    if isinstance(workdir, Workdir) and workdir.present is not None:
+        return list(workdir.present)
+    return present_sensors(Workdir.of(workdir).data)
 
 
 def read_sensor(data_dir, sensor: str) -> SensorData | None:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields, same_keys
+from navlab.core.config.base import IniConfig, Section, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP, dp_xy_from_n_jit
 from navlab.core.errors import DataFileError

@@ -27,7 +27,8 @@ from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, Stat
                                  interp_at, misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_R_LB, NAV_V_L
 
-__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "body_velocity_row"]
+__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "body_velocity_row",
+           "calibrated_velocity_rows"]
 
 _VW = Section("DVL white measurement noise (w_DVL), in B")
 _VB = Section("DVL bias (Dv_DVL_bias), first-order Markov, in B")
@@ -144,9 +145,20 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
         for i in range(3):
             zv[r0 + i] = val[i] - vB[i] - (b[o + i] if o >= 0 else 0.0)
         return 3
-    # calibrated: v_m = D S v_B + bias, D = diag(1 + sf), S = R_SB = exp([e]x)^T; to first
-    # order about the estimates: d(S v_B) = S d(v_B) + S [v_B]x J_l(e) de
-    os_, om = offs[1], offs[2]
+    return calibrated_velocity_rows(vB, b, offs[1], offs[2], par[0] == 1.0, val,
+                                    b[o:o + 3] if o >= 0 else np.zeros(3), zv, H, r0)
+
+
+@numba.njit(cache=True)
+def calibrated_velocity_rows(vB, b, os_, om, one, val, bias, zv, H, r0):
+    """Rows ``r0 .. r0+2`` of a body-velocity measurement read through the DVL's calibration
+    blocks (module docstring): ``v_m = D S v_B + bias``, ``D = diag(1 + sf)``, ``S = R_SB(e)
+    = exp([e]x)^T`` at the estimates in ``b`` (scale factor at ``os_``, one component common
+    to the axes when ``one``; misalignment at ``om``; -1: absent), to first order
+    ``d(S v_B) = S dv_B + S [v_B]x J_l(e) de``.  ``H`` holds the rows of ``v_B`` (navigation
+    columns) on entry; they become ``D S`` times those, plus the scale-factor and misalignment
+    columns; ``zv = val - D S v_B - bias``.  Returns 3 (shared by every velocity measurement
+    that reads these blocks)."""
     S = np.eye(3)
     if om >= 0:
         Rbs = np.empty((3, 3))
@@ -159,7 +171,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     d = np.ones(3)
     if os_ >= 0:
         for i in range(3):
-            d[i] += b[os_] if par[0] == 1.0 else b[os_ + i]
+            d[i] += b[os_] if one else b[os_ + i]
     Hu = H[r0:r0 + 3, 0:N_NAV].copy()
     for i in range(3):
         for j in range(N_NAV):
@@ -168,7 +180,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
                 s += S[i, k] * Hu[k, j]
             H[r0 + i, j] = d[i] * s
         if os_ >= 0:
-            H[r0 + i, os_ if par[0] == 1.0 else os_ + i] = su[i]
+            H[r0 + i, os_ if one else os_ + i] = su[i]
     if om >= 0:
         J = np.empty((3, 3))
         left_jacobian_so3_jit(b[om:om + 3], J)
@@ -181,7 +193,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
                         s += S[i, k] * ux[k, m] * J[m, j]
                 H[r0 + i, om + j] = d[i] * s
     for i in range(3):
-        zv[r0 + i] = val[i] - d[i] * su[i] - (b[o + i] if o >= 0 else 0.0)
+        zv[r0 + i] = val[i] - d[i] * su[i] - bias[i]
     return 3
 
 

@@ -12,7 +12,7 @@ plus the bias estimate they subtracted):
 per 0.01 rad), ``R = pd_w_ZARU^2 / dt`` per axis for a KF interval of ``dt`` seconds: the white
 noise of the mean rate (gyro noise and engine vibration; 0 takes estimator.ini's
 ``pd_mn_gyro``).  The gyro bias becomes observable at every stop, not only through the slow
-attitude drift the ZUPT sees.  The model's ``o`` is the gyro bias block (``bias_group``).
+attitude drift the ZUPT sees.  The model's ``offs[0]`` is the gyro bias block (``bias_group``).
 """
 
 from __future__ import annotations

@@ -84,6 +84,23 @@ def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
                   "fig107_bias_err_wind.png"):
             assert f in names, f
         assert "sog" in configs.estimator_config().__dataclass_fields__["std_w_sog"].name
+        # residual() gets the sensor's sim config; one returning None leaves the true-error
+        # figure with the simulated bias part only (no crash)
+        import matplotlib.figure
+        from navlab.plot.catalog import get
+        from navlab.plot.data import load_plot_data
+        seen = []
+
+        def no_residual(values, state, cfg=None):
+            seen.append(type(cfg).__name__)
+            return None
+        SOG.residual = no_residual
+        try:
+            fig = matplotlib.figure.Figure()
+            get(104).draw(load_plot_data(wd), fig)
+        finally:
+            del SOG.residual
+        assert seen == ["SogSimConfig"] and len(fig.axes) == 1
     # unregistered again: navlab is as before
     assert "sog" not in registry.aiding_names()
     assert "std_w_sog" not in configs.estimator_config().__dataclass_fields__

@@ -39,7 +39,7 @@ EXTENSIONS = {
                       "vib_std_acc_horizontal": 0.0, "vib_std_acc_vertical": 0.0,
                       "vib_freq_low_Hz": 5.0, "vib_freq_high_Hz": 30.0, "vib_components": 16,
                       # the simulated ocean current (navlab/sensors/current.py): off
-                      "simulate_current": 0, "std_current": 0.05, "T_current_s": 3600.0,
+                      "simulate_current": 0, "current_components": 2, "std_current": 0.05, "T_current_s": 3600.0,
                       "std_current_const": 0.2, "h_current": 1.0},
     IMUSimConfig: {f"{p}_{a}": 0 for p in ("std_Domg_gyro_const", "std_Df_acc_const",
                                            "std_gyro_misalign_deg", "std_acc_misalign_deg")
@@ -71,7 +71,7 @@ EXTENSIONS = {
                                                               "velm", "ZUPT", "ZARU", "NHC")},
                       "innov_gate_max_in_row": 0,
                       # state blocks of their own (navlab/sensors/current.py, dvl.py): off
-                      "estimate_current": 0, "std_current": 0.2, "T_current_s": 3600.0,
+                      "estimate_current": 0, "current_components": 2, "std_current": 0.2, "T_current_s": 3600.0,
                       "estimate_DVL_sf": 0, "DVL_sf_components": 3,
                       "estimate_DVL_misalignment": 0,
                       **{f"{k}_{a}": d for a in "xyz" for k, d in (

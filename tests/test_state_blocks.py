@@ -52,7 +52,7 @@ def est_dir(tmp_path_factory):
 def _cfg(wd, **kv):
     _set(wd / "estimator.ini", **{k: 0 for k in ("estimate_current", "estimate_DVL_sf",
                                                  "estimate_DVL_misalignment")},
-         DVL_sf_components=3)
+         DVL_sf_components=3, current_components=2)
     _set(wd / "estimator.ini", **kv)
     return configs.load_estimator_config(wd)
 
@@ -71,6 +71,11 @@ def test_layout_blocks_switched_on_and_off(est_dir):
     nodvl = StateLayout.for_sensors(("posm", "cmps"), _cfg(est_dir, estimate_current=1,
                                                           estimate_DVL_sf=1))
     assert nodvl.bias_groups[-1] == "current" and nodvl.offset("DVL_sf") == -1
+    three = StateLayout.for_sensors(GUIDE, _cfg(est_dir, estimate_current=1,
+                                                current_components=3))
+    assert three.names[22:] == ("current_N", "current_E", "current_D")
+    with pytest.raises(ConfigError, match="current_components = 1: the ocean current has 2 or 3"):
+        StateLayout.for_sensors(GUIDE, _cfg(est_dir, estimate_current=1, current_components=1))
     one = StateLayout.for_sensors(GUIDE, _cfg(est_dir, estimate_DVL_sf=1, DVL_sf_components=1))
     assert one.block("DVL_sf").size == 1 and one.block("DVL_sf").names == ("Dv_DVL_sf",)
     with pytest.raises(ConfigError, match="DVL_sf_components = 2"):
@@ -120,6 +125,7 @@ def _block(**kw):
     (dict(group="ZUPT"), "the name is a sensor's"),
     (dict(group="current"), "registered already"),
     (dict(sim_const_keys=("c", "c")), "simulator key 'c'"),
+    (dict(dim_mode="half"), "dim_mode 'half'"),
     (dict(T_keys=("T_t", "T_other")), "estimator.ini keys T_other are not declared"),
     (dict(sim_file="DVL", sim_keys=key_fields(x_t=_T.key("m", "x", "std", default=0.0))),
      "its sim_keys x_t are not in the ini file of DVL"),
@@ -269,12 +275,17 @@ def test_dvl_model_is_the_guides_without_calibration_blocks():
 # ---- simulated truth ---------------------------------------------------------------------------
 def test_block_truth_on_its_own_axes_from_its_own_keys():
     cfg = SimpleNamespace(std_current=0.05, T_current_s=3600.0, std_current_const=0.2,
-                          h_current=10.0)
-    bt = simulate_block(CURRENT, cfg, 0.0, 100.0, block_generator(7, "current"))
+                          h_current=10.0, current_components=2)
+    horizontal = CURRENT.for_config(cfg)
+    assert horizontal.axes == ("north", "east") and horizontal.sim_const_keys == (
+        "std_current_const",) * 2
+    bt = simulate_block(horizontal, cfg, 0.0, 100.0, block_generator(7, "current"))
     assert bt.tv.tolist() == [10.0 * k for k in range(11)] and bt.values.shape == (11, 2)
+    assert simulate_block(CURRENT, cfg, 0.0, 100.0, block_generator(7, "current")
+                          ).values.shape == (11, 3)
     np.testing.assert_allclose(bt.at([5.0])[0], 0.5 * (bt.values[0] + bt.values[1]))
     # the first sample over many seeds: std sqrt(0.05^2 + 0.2^2) per component
-    first = np.array([simulate_block(CURRENT, cfg, 0.0, 0.0, block_generator(s, "current"))
+    first = np.array([simulate_block(horizontal, cfg, 0.0, 0.0, block_generator(s, "current"))
                       .values[0] for s in range(3000)])
     assert abs(first.std(axis=0) / math.hypot(0.05, 0.2) - 1).max() < 0.06
     assert abs(np.corrcoef(first.T)[0, 1]) < 0.06

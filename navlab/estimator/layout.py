@@ -20,7 +20,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from navlab.core.errors import ConfigError
 from navlab.estimator.blocks import NAV, Block
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_READS
@@ -60,7 +59,7 @@ class StateLayout:
                 sensors.append(s.name)
         for b in registry.state_blocks():
             if b.enabled(cfg) and (not b.reader or b.reader in present):
-                start = add(_sized(b, cfg))
+                start = add(b.for_config(cfg))
         coupled = [blk.coupled for blk in blocks]
         first_free = coupled.index(False) if False in coupled else len(coupled)
         if any(coupled[first_free:]):
@@ -156,14 +155,3 @@ class StateLayout:
         return (np.array([b.kind for b in cb], dtype=np.int64),
                 np.array([b.start for b in cb], dtype=np.int64), par)
 
-
-def _sized(block, cfg):
-    """``block`` as estimator.ini ``cfg`` sizes it (:meth:`StateBlock.for_config`); its
-    ``dim_key`` must be 1 or the block's dimension."""
-    if block.dim_key:
-        n = int(getattr(cfg, block.dim_key))
-        if n not in (1, block.dim):
-            raise ConfigError(f"{block.dim_key} = {n}: the {block.label} has 1 or {block.dim} "
-                              "components", file=cfg.where(block.dim_key)[0],
-                              line=cfg.where(block.dim_key)[1], key=block.dim_key)
-    return block.for_config(cfg)

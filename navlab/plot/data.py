@@ -55,15 +55,19 @@ def bias_spec(group: str):
 
 def block_spec(data, group: str):
     """The state block ``group`` as the estimate in ``data``'s est store has it: the
-    registry's definition, or its one-component form when the estimator ran it with one
-    (:meth:`navlab.sensors.base.StateBlock.with_dim`; e.g. ``DVL_sf_components = 1``)."""
+    registry's definition sized to the estimate's components
+    (:meth:`navlab.sensors.base.StateBlock.with_dim`; e.g. ``DVL_sf_components = 1``, a
+    2-component current)."""
     spec = registry.bias_model(group)
     def compute():
         for src in data.sources:
             a = data.est_get(f"sav_{spec.state}_{src}")
             if a is not None:
                 k = int(np.prod(np.shape(a)[1:], dtype=int))
-                return spec.with_dim(k) if k == 1 and spec.dim > 1 else spec
+                try:
+                    return spec.with_dim(k)
+                except ValueError:
+                    return spec
         return spec
     return data.cached(("block_spec", group), compute)
 

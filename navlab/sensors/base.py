@@ -28,6 +28,7 @@ from typing import Callable, ClassVar
 import numpy as np
 
 from navlab.core.config.base import KeyFields
+from navlab.core.errors import ConfigError
 
 __all__ = ["StateBlock", "BiasModel", "BLOCK_KINDS", "BiasFigures", "Measurement", "AidingSensor", "interp_at",
            "misalignment_R_SB", "scale_and_misalign"]
@@ -83,9 +84,11 @@ class StateBlock:
     ``sim_switch`` (a simulator.ini flag that switches the simulated truth on; "" when it is
     simulated with its sensor), ``sim_std_keys``/``sim_T_keys`` (Markov part, may be empty),
     ``sim_const_keys`` (random constant part), ``sim_scale`` (their unit to SI), ``sim_h_key``
-    (the simulator.ini key of its truth's time step [s]).  ``dim_key``: an estimator.ini key
-    that may reduce the block to one component (value 1: one state common to all axes,
-    :meth:`for_config`).
+    (the simulator.ini key of its truth's time step [s]).  ``dim_key``: a key that sizes the
+    block (:meth:`for_config`), to one of ``dim_choices`` (default: 1 or all) components:
+    ``dim_mode = "common"``, 1 is one state common to all axes (a DVL scale factor);
+    ``"first"``, n is its first n axes (a horizontal or 3-D current; the key is then in its
+    ``sim_keys`` too, so the simulated truth has the same axes).
     """
 
     group: str
@@ -117,6 +120,8 @@ class StateBlock:
     sim_scale: float = 1.0
     sim_h_key: str = ""
     dim_key: str = ""
+    dim_mode: str = "common"
+    dim_choices: tuple[int, ...] = ()
 
     @property
     def label(self) -> str:
@@ -152,18 +157,37 @@ class StateBlock:
             return True
         return cfg is not None and int(getattr(cfg, self.switch, 0) or 0) == 1
 
+    @property
+    def sizes(self) -> tuple[int, ...]:
+        """The component counts its ``dim_key`` may choose (``dim_choices``, default 1 or all)."""
+        return tuple(self.dim_choices) or (1, self.dim)
+
     def for_config(self, cfg) -> "StateBlock":
-        """The block as ``cfg`` sizes it: with ``dim_key = 1`` one component common to all
-        axes (its first std and T keys), else itself."""
-        if not self.dim_key or cfg is None or int(getattr(cfg, self.dim_key, 0) or 0) != 1:
+        """The block as ``cfg`` (estimator.ini or the ini file of its simulated truth) sizes it
+        with its ``dim_key`` (:meth:`with_dim`); itself without one, or when ``cfg`` lacks the
+        key.  A value not in :attr:`sizes` is a ConfigError naming the key."""
+        if not self.dim_key or getattr(cfg, self.dim_key, None) is None:
             return self
-        return self.with_dim(1)
+        n = int(getattr(cfg, self.dim_key))
+        if n not in self.sizes:
+            file, line = cfg.where(self.dim_key) if hasattr(cfg, "where") else (None, None)
+            raise ConfigError(f"{self.dim_key} = {n}: the {self.label} has "
+                              f"{' or '.join(map(str, self.sizes))} components", file=file,
+                              line=line, key=self.dim_key)
+        return self.with_dim(n)
 
     def with_dim(self, n: int) -> "StateBlock":
-        """The block with ``n`` components: itself, or (n = 1 < dim) one common component."""
+        """The block with ``n`` components: itself (n = dim), one common component (n = 1,
+        ``dim_mode = "common"``) or its first n axes (``"first"``)."""
         if n == self.dim:
             return self
-        if n != 1:
+        if self.dim_mode == "first" and 1 <= n < self.dim:
+            cut = lambda keys: keys[:n]
+            return replace(self, axes=self.axes[:n], state_axes=self.state_axes[:n],
+                           std_keys=cut(self.std_keys), T_keys=cut(self.T_keys),
+                           sim_std_keys=cut(self.sim_std_keys), sim_T_keys=cut(self.sim_T_keys),
+                           sim_const_keys=cut(self.sim_const_keys))
+        if n != 1 or self.dim_mode != "common":
             raise ValueError(f"state block {self.group!r} has {self.dim} components, not {n}")
         return replace(self, axes=("common",), state_axes=(), std_keys=self.std_keys[:1],
                        T_keys=self.T_keys[:1])
@@ -208,6 +232,12 @@ class StateBlock:
                                  "est_keys")
             if self.dim_key and self.dim_key not in est:
                 raise ValueError(f"{where}: dim_key {self.dim_key!r} is not one of its est_keys")
+            if self.dim_mode not in ("common", "first"):
+                raise ValueError(f"{where}: dim_mode {self.dim_mode!r} is not common or first")
+            if (self.dim_key and self.dim_mode == "first" and self.sim_keys
+                    and self.dim_key not in {k for k, _, _ in self.sim_keys}):
+                raise ValueError(f"{where}: dim_key {self.dim_key!r} must be one of its sim_keys "
+                                 "too (its truth has the same axes)")
             sim = {k for k, _, _ in self.sim_keys}
             for k in (*self.sim_std_keys, *self.sim_T_keys, *self.sim_const_keys,
                       *((self.sim_switch,) if self.sim_switch else ()),

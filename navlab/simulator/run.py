@@ -141,7 +141,7 @@ def block_truths(cfgs, seed: int, t0: float, t_end: float) -> dict:
     for b in registry.state_blocks():
         if b.sim_file or not b.sim_switch or int(getattr(cfgs.simulator, b.sim_switch)) != 1:
             continue
-        out[b.group] = S.simulate_block(b, cfgs.simulator, t0, t_end,
+        out[b.group] = S.simulate_block(b.for_config(cfgs.simulator), cfgs.simulator, t0, t_end,
                                         S.block_generator(seed, b.group))
     return out
 

@@ -38,7 +38,8 @@ def _run_model(ctx, val, par, n=12, o=9, b=None):
     zv, H, R = np.zeros(1), np.zeros((1, n)), np.zeros((1, 1))
     sw = np.array([0.1, 0, 0, 0])
     b = np.zeros(n) if b is None else b
-    rows = LBL.compiled_model()(ctx, val, sw, par, o, b, zv, H, R, 0)
+    offs = np.array([o, -1, -1, -1], dtype=np.int64)   # its own bias block only
+    rows = LBL.compiled_model()(ctx, val, sw, par, offs, b, zv, H, R, 0)
     return rows, zv[0], H[0], R[0, 0]
 
 

@@ -26,7 +26,8 @@ def _rows(model, ctx, val, sw, par, o=9):
     zv, H, R = np.zeros(2), np.zeros((2, 11)), np.zeros((2, 2))
     b = np.zeros(11)
     b[9:11] = [0.2, -0.1]
-    assert model(ctx, val, sw, par, o, b, zv, H, R, 0) == 2
+    offs = np.array([o, -1, -1, -1], dtype=np.int64)   # its own bias block only
+    assert model(ctx, val, sw, par, offs, b, zv, H, R, 0) == 2
     return zv, H, R
 
 

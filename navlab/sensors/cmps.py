@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
                                     yaw_pitch_north)
@@ -54,8 +54,9 @@ _EW = Section("cmps measurement noise (w_cmps)")
 _EB = Section("cmps bias (Dyaw_cmps_bias)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """Compass model (module docstring): 1 row."""
+    o = offs[0]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
     R[r0, r0] = sw[0] * sw[0]
@@ -119,12 +120,10 @@ class Cmps(AidingSensor):
                         "(-pi, pi] or [0, 2 pi) and one more turn either way; a file in degrees "
                         "fails here")
     model = _model
-    est_keys = key_fields(
-        std_w_cmps_deg=_EW.key("deg", "white noise std", "std", ex=0.01),
-        std_Dyaw_cmps_bias_deg=_EB.key("deg", "bias std (specification 0.7 deg * sec(lat))",
-                                       "std", ex=0.9),
-        T_Dyaw_cmps_bias=_EB.key("s", "bias time constant", "T", ex=600),
-    )
+    #: the same keys as cmps_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(CmpsSimConfig, white_keys, _EW.title)
+                + same_keys(CmpsSimConfig, bias.std_keys + bias.T_keys, _EB.title, {
+                    "std_Dyaw_cmps_bias_deg": "bias std (specification 0.7 deg * sec(lat))"}))
 
     def init_values(self, tv, values, t):
         """Yaw [deg] of the unwrapped, interpolated compass, wrapped to (-180, 180]."""
@@ -138,12 +137,12 @@ class Cmps(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": [cfg.std_Dyaw_cmps_const_deg * DEG]}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``yaw_m = wrap_2pi(yaw_north + bias + const + white)`` [rad] in [0, 2 pi)."""
         return np.asarray(wrap_2pi(np.asarray(truth.yaw_north[k], float)
                                    + err.total_additive[:, 0]), float)
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """Yaw difference [rad] wrapped to (-pi, pi]."""
         return None if state.yaw is None else wrap_pi(values.reshape(-1) - state.yaw)[:, None]
 

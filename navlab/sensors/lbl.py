@@ -270,7 +270,7 @@ def slant_range(R_EL, z, R_LB, l_B, p_T, u_L):
     return rho
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """LBL range model (module docstring): 1 row, none within 1 mm of the transponder."""
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
@@ -279,7 +279,7 @@ def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
     rho = slant_range(R_EL, ctx[NAV_Z], R_LB, l_B, val[0:3], u)
     if rho < 1e-3:
         return 0
-    ob = o                  # the range bias block (the sensor's own: o[0] for an offsets array)
+    ob = offs[0]            # the range bias block (the sensor's own block)
     s = sw[0] + par[0] * abs(val[3])
     R[r0, r0] = s * s
     l_L = np.zeros(3)
@@ -504,7 +504,7 @@ class Lbl(AidingSensor):
         return dict(getattr(err, "extra", {}) or {})
 
     # ---- comparisons -----------------------------------------------------------------------
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """Measured minus predicted range [m] (N, 1) from ``values`` (N, 7) as
         :meth:`residual_values` gives them (transponder position, range, lever arm) and the
         state's position and attitude; None when a field or the values are missing."""

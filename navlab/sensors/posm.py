@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, key_fields
+from navlab.core.config.base import IniConfig, Section, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DP, dp_xy_from_n_jit
 from navlab.core.errors import DataFileError
@@ -67,8 +67,9 @@ _EW = Section("posm white measurement noise (w_posm_dp), in L")
 _EB = Section("posm bias (Dp_posm_bias), in L")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """posm model (module docstring): 2 rows."""
+    o = offs[0]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     dp = dp_xy_from_n_jit(R_EL, ctx[NAV_Z], val[0:3])
     for i in range(2):
@@ -113,21 +114,11 @@ class Posm(AidingSensor):
                         "an n-vector is a unit vector; 1e-6 allows files written with 7 "
                         "significant digits")
     model = _model
-    est_keys = key_fields(
-        std_w_posm_dp_x=_EW.key("m", "white noise std, L x", "std", ex=1.5),
-        std_w_posm_dp_y=_EW.key("m", "white noise std, L y", "std", ex=1.5),
-        std_posm_bias_is_depth_dependent=_EB.key(
-            "-", "bias std grows with depth (acoustic positioning, HPR/HiPAP) (0 or 1)", "flag01",
-            ex=0),
-        std_Dp_posm_bias_angle_deg=_EB.key(
-            "deg", "angular bias uncertainty, used if depth dependent", "std", ex=0.3),
-        std_Dp_posm_bias_x=_EB.key("m", "bias std, L x, used if not depth dependent", "std",
-                                   ex=2),
-        std_Dp_posm_bias_y=_EB.key("m", "bias std, L y, used if not depth dependent", "std",
-                                   ex=2),
-        T_Dp_posm_bias_x=_EB.key("s", "bias time constant, L x", "T", ex=60),
-        T_Dp_posm_bias_y=_EB.key("s", "bias time constant, L y", "T", ex=60),
-    )
+    #: the same keys as posm_sim.ini's (declared once there), in estimator.ini's sections
+    est_keys = (same_keys(PosmSimConfig, white_keys, _EW.title)
+                + same_keys(PosmSimConfig, ("std_posm_bias_is_depth_dependent",
+                                            "std_Dp_posm_bias_angle_deg") + bias.std_keys
+                            + bias.T_keys, _EB.title))
 
     def read_values(self, values, path):
         """The n-vectors, checked of unit length (1e-6) and normalised."""
@@ -161,7 +152,7 @@ class Posm(AidingSensor):
     def sim_errors(self, cfg):
         return {"std_const": cfg.vec("std_Dp_posm_const")}
 
-    def measure(self, truth, k, err):
+    def measure(self, truth, k, err, cfg=None, blocks=None):
         """``n_m`` = n-vector of ``p_EB_E + R_EL [dp_x, dp_y, 0]`` with the horizontal error
         ``dp_L`` = bias + constant + white noise along L x/y (exact Gade conversions)."""
         from navlab.core import nvector
@@ -170,7 +161,7 @@ class Posm(AidingSensor):
         n_m, _ = nvector.p_EB_E2n_EB_E(p + dp)
         return np.asarray(n_m, float)
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """North/east [m] of the measured position from the state's (in N at the state)."""
         return p_AB_N(state.n_E, values, 0.0, 0.0)[:, :2]
 

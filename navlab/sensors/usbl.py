@@ -78,13 +78,13 @@ _EB = Section("USBL bias (Dp_USBL_bias), in L")
 _EV = Section("USBL vessel")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """USBL model (module docstring): 2 rows."""
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     dp = dp_xy_from_n_jit(R_EL, ctx[NAV_Z], val[0:3])
     dz = ctx[NAV_Z] - par[1]
     s = math.sqrt(val[3] * val[3] + dz * dz)
-    ob = o                  # the USBL bias block (the sensor's own: o[0] for an offsets array)
+    ob = offs[0]            # the USBL bias block (the sensor's own block)
     for i in range(2):
         sd = sw[i] + par[0] * s
         R[r0 + i, r0 + i] = sd * sd
@@ -209,7 +209,7 @@ class Usbl(AidingSensor):
     def sim_extra_variables(self, err):
         return dict(getattr(err, "extra", {}) or {})
 
-    def residual(self, values, state):
+    def residual(self, values, state, cfg=None):
         """North/east [m] of the fix from the state's position (in N at the state)."""
         if state.n_E is None:
             return None

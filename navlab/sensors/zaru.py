@@ -12,7 +12,7 @@ plus the bias estimate they subtracted):
 per 0.01 rad), ``R = pd_w_ZARU^2 / dt`` per axis for a KF interval of ``dt`` seconds: the white
 noise of the mean rate (gyro noise and engine vibration; 0 takes estimator.ini's
 ``pd_mn_gyro``).  The gyro bias becomes observable at every stop, not only through the slow
-attitude drift the ZUPT sees.  The model's ``o`` is the gyro bias block (``bias_group``).
+attitude drift the ZUPT sees.  The model's ``offs[0]`` is the gyro bias block (``bias_group``).
 """
 
 from __future__ import annotations
@@ -32,9 +32,10 @@ __all__ = ["Zaru", "ZARU"]
 _Z = Section("ZARU (zero angular-rate update at the ZUPTs, navlab extension)")
 
 
-def _model(ctx, val, sw, par, o, b, zv, H, R, r0):
+def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """ZARU model (module docstring): 3 rows; ``par[0:3]`` the power density per axis
     [rad/sqrt(s)]; none at the first KF step (no interval yet) or without a gyro bias block."""
+    o = offs[0]
     dt = ctx[NAV_DT]
     if not dt > 0.0 or o < 0:
         return 0

@@ -46,7 +46,8 @@ EXTENSIONS = {
                    for a in "xyz"},
     PosmSimConfig: {"std_Dp_posm_const_x": 0, "std_Dp_posm_const_y": 0},
     cfgmod.DepthmSimConfig: {"std_Dz_depthm_const": 0},
-    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
+    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg",
+                                           "DVL_sf_known", "DVL_misalign_known_deg")
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "max_memory_MB": 1000.0,
@@ -76,7 +77,9 @@ EXTENSIONS = {
                       "estimate_DVL_misalignment": 0,
                       **{f"{k}_{a}": d for a in "xyz" for k, d in (
                           ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),
-                          ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")))}},
+                          ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")),
+                          ("std_DVL_lever_arm", 1.0), ("T_DVL_lever_arm", float("inf")))},
+                      "estimate_DVL_lever_arm": 0},
     CovMatrixConfig: {"velm_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,

@@ -9,7 +9,13 @@ Calibration (navlab extension): the state blocks :data:`DVL_SF` (``estimate_DVL_
 :data:`DVL_MISALIGN` (``estimate_DVL_misalignment = 1``) are read by the same model (``reads``):
 ``z = v_m - b_DVL - diag(1 + sf) R_SB(e) R_LB^T v_L`` with ``R_SB(e) = exp([e]x)^T``, H to first
 order about the estimates (``dh/dsf = diag(R_SB v_B)``, ``dh/de = diag(1 + sf) R_SB [v_B]x
-J_l(e)``, the navigation columns times ``diag(1 + sf) R_SB``).  With both off the model is the
+J_l(e)``, the navigation columns times ``diag(1 + sf) R_SB``).  The lever-arm block
+:data:`DVL_LEVER` (``estimate_DVL_lever_arm = 1``, the lever arm ``l`` [m, B] preproc did not
+compensate) adds ``omg_EB_B x l`` to ``v_B`` inside: ``omg_EB_B`` is the context's
+bias-corrected gyro rate ``NAV_OMG_B`` minus the Earth rate ``R_BL R_EL^T omg_IE_E`` (the
+transport rate neglected), ``dh/dl = diag(1 + sf) R_SB [omg_EB_B]x`` and the attitude columns
+gain ``diag(1 + sf) R_SB [l]x R_BL [omg_IE_L]x`` (the gyro-bias error's ``l x db`` term, below
+1e-6 m/s for a navigation-grade IMU, is neglected).  With all three off the model is the
 guide's, bit for bit.
 """
 
@@ -22,12 +28,13 @@ from navlab.core.datafiles import Limit
 from navlab.core.config.base import Section, assemble_config, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS, N_NAV, left_jacobian_so3_jit
-from navlab.core.kernels import mattvec3, rotvec2R_jit
+from navlab.core.kernels import cross3, mattvec3, omg_IE_L_jit, rotvec2R_jit
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, StateBlock,
                                  interp_at, misalignment_R_SB, scale_and_misalign)
-from navlab.sensors.context import NAV_R_LB, NAV_V_L
+from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
 
-__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "body_velocity_row"]
+__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER",
+           "body_velocity_row"]
 
 _VW = Section("DVL white measurement noise (w_DVL), in B")
 _VB = Section("DVL bias (Dv_DVL_bias), first-order Markov, in B")
@@ -102,12 +109,38 @@ DVL_MISALIGN = StateBlock(
                                              "std", default=0.0, ext=True) for a in "xyz"}),
     sim_const_keys=tuple(f"std_DVL_misalign_deg_{a}" for a in "xyz"), sim_scale=DEG)
 
+#: the DVL lever arm ``l`` [m, B] from the IMU to the DVL not yet compensated by preproc: the
+#: model predicts ``diag(1 + sf) R_SB (v_EB_B + omg_EB_B x l)``; a random constant
+DVL_LEVER = StateBlock(
+    "DVL_lever", "DVL_lever", ("x", "y", "z"), ("x", "y", "z"), "m", "m", 1.0,
+    tuple(f"std_DVL_lever_arm_{a}" for a in "xyz"),
+    tuple(f"T_DVL_lever_arm_{a}" for a in "xyz"), BiasFigures(117, 118, None, None),
+    sim_tv="DVL_tv", title="DVL lever arm", kind="calibration",
+    switch="estimate_DVL_lever_arm", reader="DVL",
+    est_keys=key_fields(
+        estimate_DVL_lever_arm=_CS.key("-", "estimate the DVL lever arm left after preproc (1) "
+                                       "or not (0)", "flag01", default=0, ext=True),
+        **{f"std_DVL_lever_arm_{a}": _CS.key("m", f"lever arm std, {a} (in B)", "std",
+                                             default=1.0, ext=True) for a in "xyz"},
+        **{f"T_DVL_lever_arm_{a}": _CS.key("s", f"lever arm time constant, {a} (inf: random "
+                                           "constant)", "T", default=float("inf"), ext=True)
+           for a in "xyz"}))
+
+#: known simulated calibration errors (added to the random draws): a fixed truth to recover
+_VK = Section("navlab extensions (optional): known DVL calibration errors (added to the draws)")
+_SIM_KNOWN = key_fields(
+    **{f"DVL_sf_known_{a}": _VK.key("-", f"scale factor error added to the draw, {a}",
+                                    default=0.0, ext=True) for a in "xyz"},
+    **{f"DVL_misalign_known_deg_{a}": _VK.key("deg", f"misalignment rotation vector added to "
+                                              f"the draw, about {a}", default=0.0, ext=True)
+       for a in "xyz"})
+
 #: ``DVL_sim.ini``: DVL rate and error model (RDI WorkHorse Navigator 300 kHz values); the
 #: scale-factor and misalignment keys are the calibration blocks' (declared once, above)
 DVLSimConfig = assemble_config(
     "DVLSimConfig", "DVL_sim.ini", "DVL simulation parameters, read by navlab-sim (E.1.5).",
     "``DVL_sim.ini``: DVL rate and error model (RDI WorkHorse Navigator 300 kHz values).",
-    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys])
+    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys, _SIM_KNOWN])
 
 
 _EW = Section("DVL white measurement noise (w_DVL), in B")
@@ -127,9 +160,37 @@ def body_velocity_row(R_LB, v_L, i, H, r):
         H[r, I_EPS + j] = s
 
 
+@numba.njit(cache=True)
+def _lever_terms(ctx, l, u, Hu):
+    """The lever-arm velocity ``u = omg_EB_B x l`` [m/s] (``omg_EB_B = omg_IB_B - R_BL
+    R_EL^T omg_IE_E``: the context's bias-corrected gyro rate minus the Earth rate; the transport
+    rate, < 1e-6 rad/s at AUV speeds, is neglected) into ``u``, ``du/deps = [l]x R_BL [w_L]x``
+    into ``Hu`` (3, 3), and returns ``[omg_EB_B]x`` (``du/dl``)."""
+    R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
+    R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
+    w_L = np.empty(3)
+    omg_IE_L_jit(R_EL, w_L)
+    w_B = mattvec3(R_LB, w_L, np.zeros(3))
+    w = np.empty(3)
+    for i in range(3):
+        w[i] = ctx[NAV_OMG_B + i] - w_B[i]
+    cross3(w, l, u)
+    wx = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    lx = np.array([[0.0, -l[2], l[1]], [l[2], 0.0, -l[0]], [-l[1], l[0], 0.0]])
+    Wx = np.array([[0.0, -w_L[2], w_L[1]], [w_L[2], 0.0, -w_L[0]], [-w_L[1], w_L[0], 0.0]])
+    for i in range(3):
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                for m in range(3):
+                    s += lx[i, k] * R_LB[m, k] * Wx[m, j]
+            Hu[i, j] = s
+    return wx
+
+
 def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
-    """DVL model (module docstring): 3 rows; ``offs`` its bias, scale-factor and misalignment
-    blocks (``par[0]``: the scale factor's components, 1 or 3)."""
+    """DVL model (module docstring): 3 rows; ``offs`` its bias, scale-factor, misalignment and
+    lever-arm blocks (``par[0]``: the scale factor's components, 1 or 3)."""
     o = offs[0]
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
     v_L = ctx[NAV_V_L:NAV_V_L + 3]
@@ -140,13 +201,22 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
         body_velocity_row(R_LB, v_L, i, H, r0 + i)
         if o >= 0:
             H[r0 + i, o + i] = 1.0
-    if offs[1] < 0 and offs[2] < 0:
+    if offs[1] < 0 and offs[2] < 0 and offs[3] < 0:
         for i in range(3):
             zv[r0 + i] = val[i] - vB[i] - (b[o + i] if o >= 0 else 0.0)
         return 3
-    # calibrated: v_m = D S v_B + bias, D = diag(1 + sf), S = R_SB = exp([e]x)^T; to first
-    # order about the estimates: d(S v_B) = S d(v_B) + S [v_B]x J_l(e) de
-    os_, om = offs[1], offs[2]
+    # calibrated: v_m = D S (v_B + omg_EB_B x l), D = diag(1 + sf), S = R_SB = exp([e]x)^T; to
+    # first order about the estimates: d(S v_B) = S d(v_B) + S [v_B]x J_l(e) de
+    os_, om, ol = offs[1], offs[2], offs[3]
+    Hl = np.zeros((3, 3))
+    if ol >= 0:
+        u = np.empty(3)
+        Hu = np.empty((3, 3))
+        Hl = _lever_terms(ctx, b[ol:ol + 3], u, Hu)
+        for i in range(3):
+            vB[i] += u[i]
+            for j in range(3):
+                H[r0 + i, I_EPS + j] += Hu[i, j]
     S = np.eye(3)
     if om >= 0:
         Rbs = np.empty((3, 3))
@@ -169,6 +239,12 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
             H[r0 + i, j] = d[i] * s
         if os_ >= 0:
             H[r0 + i, os_ if par[0] == 1.0 else os_ + i] = su[i]
+        if ol >= 0:
+            for j in range(3):
+                s = 0.0
+                for k in range(3):
+                    s += S[i, k] * Hl[k, j]
+                H[r0 + i, ol + j] = d[i] * s
     if om >= 0:
         J = np.empty((3, 3))
         left_jacobian_so3_jit(b[om:om + 3], J)
@@ -205,7 +281,7 @@ class Dvl(AidingSensor):
                      tuple(f"T_Dv_DVL_bias_{a}" for a in "xyz"), BiasFigures(35, 41, 57, 65),
                      white_keys=tuple(f"std_w_DVL_{a}" for a in "xyz"), sim_tv="DVL_tv")
     sim_config = DVLSimConfig
-    reads = ("DVL", DVL_SF.group, DVL_MISALIGN.group)
+    reads = ("DVL", DVL_SF.group, DVL_MISALIGN.group, DVL_LEVER.group)
     overlay = "v_EB_B"
     state_fields = ("v_EB_B",)
     init_rows = (3, 4, 5)
@@ -240,7 +316,9 @@ class Dvl(AidingSensor):
 
     def sim_errors(self, cfg):
         return {"std_const": cfg.vec("std_Dv_DVL_const"), "std_sf": DVL_SF.sim_model(cfg)[2],
-                "std_misalign": DVL_MISALIGN.sim_model(cfg)[2]}
+                "std_misalign": DVL_MISALIGN.sim_model(cfg)[2],
+                "known_sf": cfg.vec("DVL_sf_known"),
+                "known_misalign": cfg.vec("DVL_misalign_known_deg") * DEG}
 
     def measure(self, truth, k, err, cfg=None, blocks=None):
         """``v_EB_B_m = diag(1 + sf) R_SB v_EB_B + bias + const + white`` [m/s]."""

@@ -22,7 +22,7 @@ from navlab.sensors.cmps import CMPS
 from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.context import MAX_READS
-from navlab.sensors.dvl import DVL, DVL_MISALIGN, DVL_SF
+from navlab.sensors.dvl import DVL, DVL_LEVER, DVL_MISALIGN, DVL_SF
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
@@ -38,7 +38,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
-_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN]
+_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER]
 
 _version = [0]
 #: the names of the definitions and blocks registered after import, in registration order

@@ -127,7 +127,8 @@ def _aiding_output(workdir, sensor, cfg, truth: Trajectory, k: np.ndarray, rng,
                          scale=sensor.ini_scale)
     p = sensor.sim_errors(cfg)
     err = S.simulate_aiding_errors(tv, q, p["std_const"], rng, std_sf=p.get("std_sf"),
-                                   std_misalign=p.get("std_misalign"))
+                                   std_misalign=p.get("std_misalign"), known_sf=p.get("known_sf"),
+                                   known_misalign=p.get("known_misalign"))
     meas = {sensor.value_stem: sensor.measure(truth, np.arange(len(tv)), err, cfg,
                                               blocks or {})}
     return SensorOutput(tv=tv, measurements=meas, errors=err, quality=q, steps=k)

@@ -343,15 +343,22 @@ class AidingErrors:
 
 
 def simulate_aiding_errors(tv, quality: ErrorModel, std_const, rng: np.random.Generator, *,
-                           std_sf=None, std_misalign=None) -> AidingErrors:
+                           std_sf=None, std_misalign=None, known_sf=None,
+                           known_misalign=None) -> AidingErrors:
     """Draw the errors of one aiding sensor at its measurement times ``tv`` (K,).
 
     Draw order: [sf (n), misalign (3) when given], const (n), Markov normals (K, n), white
-    normals (K, n).  Units follow ``quality`` (module docstring for the models).
+    normals (K, n).  Units follow ``quality`` (module docstring for the models).  ``known_sf``
+    and ``known_misalign`` (when nonzero) are added to the drawn sf and misalignment (a fixed
+    truth, e.g. to test a calibration).
     """
     K, n = quality.std_w.shape
     sf = None if std_sf is None else rng.standard_normal(n) * np.asarray(std_sf, float)
     mis = None if std_misalign is None else rng.standard_normal(3) * np.asarray(std_misalign, float)
+    if sf is not None and known_sf is not None and np.any(np.asarray(known_sf) != 0.0):
+        sf = sf + np.asarray(known_sf, float)
+    if mis is not None and known_misalign is not None and np.any(np.asarray(known_misalign) != 0.0):
+        mis = mis + np.asarray(known_misalign, float)
     const = rng.standard_normal(n) * np.broadcast_to(np.asarray(std_const, float), (n,))
     nb = rng.standard_normal((K, n))
     nw = rng.standard_normal((K, n))

@@ -625,5 +625,36 @@ def main_allan(argv: Sequence[str] | None = None) -> int:
     return _run(p.prog, args, action, console=argv is None)
 
 
+def main_calib(argv: Sequence[str] | None = None) -> int:
+    """``navlab-calib``: DVL calibration from the data (scale factor, misalignment, lever arm)."""
+    p = _parser("navlab-calib", "Run the filter and smoother with the DVL calibration blocks on "
+                "(in the scratch copy navlab-calib/; estimator.ini and data/results/est are not "
+                "changed), report each value with its smoothed and prior std and print the "
+                "matching preproc.ini lines (docs/marine.md).")
+    p.add_argument("--blocks", metavar="LIST", default=None,
+                   help="calibration blocks, comma separated (default DVL_sf,DVL_misalign,"
+                        "DVL_lever)")
+    p.add_argument("--save", metavar="FILE",
+                   help="write the convergence figure (PNG) to FILE instead of "
+                        "navlab-calib/calib_convergence.png")
+    p.add_argument("--write", action="store_true",
+                   help="put the preproc.ini lines into preproc.ini (keeps preproc.ini.bak)")
+    args = p.parse_args(argv)
+
+    def action():
+        wd = _workdir(args)
+        blocks = _load("navlab.estimator.calib", "parse_blocks")(args.blocks)
+        res = _load("navlab.estimator.calib", "run_calib")(
+            wd, blocks, write=args.write, save=args.save, plot=not args.no_plot,
+            quiet=args.quiet)
+        if not args.quiet:
+            print(res.report)
+            if res.figure is not None:
+                print(f"wrote {res.figure}")
+            for path, backup in res.written:
+                print(f"wrote {path} (old file: {backup})")
+    return _run(p.prog, args, action, console=argv is None)
+
+
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main_sim())

@@ -46,10 +46,12 @@ CSV_KEYS = dict(
     csv_posm_columns="'lat_deg, lon_deg'")
 
 
-def make_csv_run(root: Path, *, stop=120.0, h_imu=0.01, seed=11):
+def make_csv_run(root: Path, *, stop=120.0, h_imu=0.01, seed=11, sim_keys=None):
     """Simulate (tests/test_preproc_run.py's trajectory and preproc.ini, IMU at ``h_imu``), write
     the raw logs, the HUGIN preproc working directory ``root/real`` and the CSV working directory
-    ``root/csv`` (ini files + ``logs/`` + the column map).  Returns (sim, raw, real, csv, info)."""
+    ``root/csv`` (ini files + ``logs/`` + the column map); ``sim_keys``: {sim ini file: {key: value}} changed
+    before the simulation.
+    Returns (sim, raw, real, csv, info)."""
     import shutil
 
     from ini_helpers import set_keys
@@ -66,6 +68,8 @@ def make_csv_run(root: Path, *, stop=120.0, h_imu=0.01, seed=11):
              sim_stoptime=stop, random_seed=seed, z=100, raw_posm_wildpoint_fraction=0.05,
              h=h_imu)
     set_keys(sim / "IMU_sim.ini", h_IMU=h_imu)
+    for name, kv in (sim_keys or {}).items():
+        set_keys(sim / name, **kv)
     set_keys(sim / "posm_sim.ini", h_posm=1, std_w_posm_dp_x=0.5, std_w_posm_dp_y=0.5)
     set_keys(sim / "estimator.ini", z=100, std_w_posm_dp_x=0.5, std_w_posm_dp_y=0.5)
     set_keys(real / "preproc.ini", **PREPROC)

@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import numpy as np
+import pytest
+from ini_helpers import set_keys
 
 from navlab.core.rotation import rotvec2R, zyx2R
+from navlab.estimator.calib import run_calib
 from navlab.sensors.context import MAX_READS, NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
 from navlab.sensors.dvl import DVL
 
@@ -86,3 +92,65 @@ def test_dvl_model_without_calibration_blocks_is_the_guides():
     h, H = _h(model, ctx, b, offs, 12, np.zeros(8))
     np.testing.assert_allclose(h, R_LB.T @ v_L + b[9:12], rtol=0, atol=1e-15)
     np.testing.assert_array_equal(H[:, 9:12], np.eye(3))
+
+
+# ------------------------------------------ simulate, calibrate, write, re-import, calibrate ----
+KNOWN_DEG = (0.5, 0.3, 1.0)
+
+
+@pytest.mark.slow
+def test_calibrate_write_reimport_leaves_no_misalignment(tmp_path):
+    """A simulated AUV whose DVL has scale factor 1.005 and misalignment (0.5, 0.3, 1.0) deg
+    beyond what preproc.ini compensates (tests/csv_helpers.py, through the CSV import): the
+    observable components come out within 3 std of the truth with its sign; --write composes
+    them with preproc.ini's DVL_*_deg; after the re-import the residual estimates are within
+    3 std of zero.  The user's estimator.ini and results store
+    are not touched (the run is in navlab-calib/)."""
+    from csv_helpers import make_csv_run
+
+    from navlab.cli import main_calib
+    from navlab.core.ini import read_ini
+    from navlab.preproc.run import run_preproc
+    dvl = {**{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"}, **{f"DVL_sf_known_{a}": 0.005
+                                                          for a in "xyz"},
+           **{f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)},
+           **{f"std_Dv_DVL_bias_{a}": 3e-4 for a in "xyz"}}
+    posm = dict(std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    sim, raw, real, wd, info = make_csv_run(tmp_path, stop=150.0, h_imu=0.02,
+                                            sim_keys={"DVL_sim.ini": dvl, "posm_sim.ini": posm})
+    set_keys(wd / "estimator.ini", DVL_sf_components=1, std_Dp_posm_bias_x=0.01,
+             std_Dp_posm_bias_y=0.01, **{f"std_Dv_DVL_bias_{a}": 3e-4 for a in "xyz"})
+    run_preproc(wd, import_format="csv", batch=True, quiet=True)
+    ini_before = (wd / "estimator.ini").read_bytes()
+    pp_before = read_ini(wd / "preproc.ini").entries
+    r1 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    truth = np.array([0.005, *np.radians(KNOWN_DEG)])
+    obs = np.array([v.observable for v in r1.values])
+    x1 = np.array([v.value for v in r1.values])
+    s1 = np.array([v.std for v in r1.values])
+    assert obs[0] and obs[3]                   # scale factor and yaw seen on this run
+    assert np.all(np.abs(x1 - truth)[obs] < 3 * s1[obs])
+    assert (wd / "estimator.ini").read_bytes() == ini_before
+    assert not (wd / "data" / "results" / "est").exists()
+    assert (wd / "navlab-calib" / "data" / "results" / "est").is_dir()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main_calib(["-C", str(wd), "--blocks", "DVL_sf,DVL_misalign", "--write",
+                           "--save", str(tmp_path / "conv.png"), "-q"]) == 0
+    assert (tmp_path / "conv.png").stat().st_size > 1000
+    assert (wd / "preproc.ini.bak").is_file()
+    pp = read_ini(wd / "preproc.ini").entries
+    assert float(pp["DVL_sf_x"].value) == pytest.approx(x1[0], rel=1e-4)
+    # composition: R_BS(new) = exp([e]x) R_BS(old); yaw: old 1.0 deg + about e_z
+    assert float(pp["DVL_yaw_deg"].value) == pytest.approx(
+        float(pp_before["DVL_yaw_deg"].value) + np.degrees(x1[3]), abs=0.05)
+    run_preproc(wd, import_format="csv", batch=True, quiet=True)
+    r2 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    x2 = np.array([v.value for v in r2.values])
+    s2 = np.array([v.std for v in r2.values])
+    assert np.all(np.abs(x2)[obs] < 3 * s2[obs])
+    # a sign or composition error would leave about twice the truth: well-determined
+    # components (std < truth / 4) are down to below half of it
+    sharp = obs & (s1 < 0.25 * np.abs(truth))
+    assert sharp.sum() >= 2
+    assert np.all(np.abs(x2)[sharp] < 0.5 * np.abs(truth)[sharp])

@@ -12,7 +12,8 @@ North Pole); S a sensor's own (misaligned) axes.  Lever arm of a sensor, in B [m
 * posm: the transducer is at ``p_IMU + R_EN R_NB l``; the horizontal fix is moved by
   ``-(R_NB l)`` north/east (exact ECEF conversions, navlab.core.nvector).
 * depthm: ``z_sensor = z_IMU + (R_NB l)_z``.
-* DVL: ``v_EB_B(IMU) = R_BS v_S - omg_EB_B x l`` with ``omg_EB_B = omg_IB_B - R_BN omg_IE_N``
+* DVL: ``v_EB_B(IMU) = R_BS diag(1 + sf)^-1 v_S - omg_EB_B x l`` (``sf``: ``DVL_sf_x/y/z``,
+  the scale-factor errors along the DVL's own axes, 0 by default) with ``omg_EB_B = omg_IB_B - R_BN omg_IE_N``
   from the gyros (the transport rate, < 1e-6 rad/s for an AUV, is neglected).
 * IMU: known constant errors are removed from the increments, ``dtheta - Domg dt``,
   ``dv - Df dt`` (``Df`` in milli g with g = 9.80665 m/s^2).
@@ -27,7 +28,7 @@ from navlab.core.earth import OMEGA_IE
 from navlab.core.rotation import R2rotvec, R2zyx, rotvec2R, wrap_2pi, zyx2R
 
 __all__ = ["G0", "lever_arm", "misalignment_R_BS", "compass_R_NB", "R_NB2yaw_north",
-           "interpolate_R", "compensate_posm", "compensate_depthm", "compensate_DVL",
+           "interpolate_R", "dvl_scale_factor", "compensate_posm", "compensate_depthm", "compensate_DVL",
            "compensate_IMU", "gyro_rate_at", "imu_constant_errors"]
 
 G0 = 9.80665                     # m/s^2 per g (milli g inputs of preproc.ini)
@@ -38,6 +39,11 @@ _DEG_PR_H = _DEG / 3600.0
 def lever_arm(cfg, sensor: str) -> np.ndarray:
     """(3,) vector from the IMU to ``sensor`` in B [m]: ``p_Bref_B<sensor>_B - p_Bref_BIMU_B``."""
     return cfg.vec(f"p_Bref_B{sensor}_B{{}}") - cfg.vec("p_Bref_BIMU_B{}")
+
+
+def dvl_scale_factor(cfg) -> np.ndarray:
+    """(3,) the DVL's scale-factor errors along its own axes, ``DVL_sf_x/y/z`` [-]."""
+    return cfg.vec("DVL_sf_{}")
 
 
 def misalignment_R_BS(cfg, sensor: str) -> np.ndarray:
@@ -95,10 +101,15 @@ def compensate_depthm(z_m, R_NB, l) -> np.ndarray:
     return np.asarray(z_m, float) - np.asarray(R_NB)[:, 2, :] @ np.asarray(l, float)
 
 
-def compensate_DVL(v_S, R_BS, omg_EB_B, l) -> np.ndarray:
+def compensate_DVL(v_S, R_BS, omg_EB_B, l, sf=None) -> np.ndarray:
     """v_EB_B at the IMU (K, 3) [m/s] from the DVL's ``v_S`` (K, 3) in its axes, misalignment
-    R_BS (3, 3), vehicle rate ``omg_EB_B`` (K, 3) [rad/s] and lever arm l (3,) [m]."""
-    v_B = np.asarray(v_S, float) @ np.asarray(R_BS).T
+    R_BS (3, 3), vehicle rate ``omg_EB_B`` (K, 3) [rad/s], lever arm l (3,) [m] and its
+    scale-factor errors ``sf`` (3,) [-] along its own axes (None or zeros: none):
+    ``R_BS diag(1 + sf)^-1 v_S - omg_EB_B x l``."""
+    v_S = np.asarray(v_S, float)
+    if sf is not None and np.any(np.asarray(sf) != 0.0):
+        v_S = v_S / (1.0 + np.asarray(sf, float))
+    v_B = v_S @ np.asarray(R_BS).T
     return v_B - np.cross(np.asarray(omg_EB_B, float), np.asarray(l, float))
 
 

@@ -190,7 +190,7 @@ def _compensate(cfg, s: dict, log, fallback_att=None) -> None:
         R_NB = R_at(v["t"]) if R_at is not None else np.broadcast_to(np.eye(3), (len(v["t"]), 3, 3))
         omg = LA.gyro_rate_at(imu["t"], imu["dtheta"], v["t"]) - LA.earth_rate_B(R_NB, lat)
         v["v"] = LA.compensate_DVL(v["v_raw"], LA.misalignment_R_BS(cfg, "DVL"), omg,
-                                   LA.lever_arm(cfg, "DVL"))
+                                   LA.lever_arm(cfg, "DVL"), LA.dvl_scale_factor(cfg))
     if "posm" in s:
         p = s["posm"]
         if R_at is not None:

@@ -146,6 +146,13 @@ class PreprocConfig(IniConfig):
     DVL_roll_deg: float = _DVL_M[0]
     DVL_pitch_deg: float = _DVL_M[1]
     DVL_yaw_deg: float = _DVL_M[2]
+    DVL_sf_x: float = _M.key("-", "DVL scale-factor error along its own x axis: it reports "
+                             "(1 + DVL_sf) times the velocity; preproc divides it out",
+                             default=0.0, ext=True)
+    DVL_sf_y: float = _M.key("-", "DVL scale-factor error along its own y axis", default=0.0,
+                             ext=True)
+    DVL_sf_z: float = _M.key("-", "DVL scale-factor error along its own z axis", default=0.0,
+                             ext=True)
     cmps_roll_deg: float = _cmps_M[0]
     cmps_pitch_deg: float = _cmps_M[1]
     cmps_yaw_deg: float = _cmps_M[2]

@@ -1,0 +1,201 @@
+"""Simulated DVL calibration with navlab-calib (docs/marine.md "Calibration (navlab-calib)").
+
+A 1 h lawn-mower mission (2 m/s legs of 300 s, 180 deg turns at 3 deg/s, a sway velocity of
++-0.3 m/s and a heave velocity of +-0.15 m/s so that every misalignment axis is seen) with the
+DVL's scale factor 1.005 (``DVL_sf_known_* = 0.005``) and misalignment (0.5, 0.3, 1.0) deg
+(``DVL_misalign_known_deg_*``), position fixes every 60 s (1 m std), depth, compass.  For each
+seed: navlab-calib's library function (``DVL_sf`` with one common component and
+``DVL_misalign``; ``--lever`` adds ``DVL_lever``, whose truth is 0) and the error of each
+component against the simulator's truth in units of its smoothed std; the NEES of the
+calibrated states (their smoothed covariance at the last step).
+
+Then a second mission (another seed, no position fixes: DVL + depth + compass) is estimated
+twice: with the DVL data as simulated, and with the DVL data compensated by the preproc.ini lines
+of the first seed's calibration (``navlab.preproc.leverarms.compensate_DVL``, the function
+navlab-preproc applies when it imports DVL data).  Printed: final and RMS horizontal error of
+the real-time and smoothed estimates [m and % of distance], before and after.
+
+Usage::
+
+    python benchmarks/bench_calib.py [--seeds 20] [--hours 1] [--lever] [--keep DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+TRAJRATE = '''"""Lawn mower: legs of 300 s, 180 deg turns of 60 s alternating, sway and heave."""
+import math
+
+
+def trajrate(t, h):
+    n = int(t // 360.0)
+    turn = (t - 360.0 * n) >= 300.0
+    r = math.radians(3.0) * (1.0 if n % 2 == 0 else -1.0) if turn else 0.0
+    ay = 0.3 * 2 * math.pi / 720.0 * math.cos(2 * math.pi * t / 720.0)
+    az = 0.15 * 2 * math.pi / 300.0 * math.cos(2 * math.pi * t / 300.0)
+    return (0.0, 0.0, r), (0.0, ay, az)
+'''
+
+SF = 0.005
+MIS_DEG = (0.5, 0.3, 1.0)
+
+
+def _set(path: Path, **values) -> None:
+    from navlab.core.ini import update_values
+    update_values(path, {k: repr(float(v)) if not isinstance(v, int) else str(v)
+                         for k, v in values.items()}, backup=False)
+
+
+def make_mission(wd: Path, seed: int, *, hours: float = 1.0, fix_every: float | None = 60.0,
+                 known: bool = True) -> None:
+    """Simulate the mission into ``wd`` (module docstring); ``fix_every`` None: no posm."""
+    from navlab.simulator.run import run_simulator
+    from navlab.templates import new_workdir
+    if wd.exists():
+        shutil.rmtree(wd)
+    new_workdir("sim", wd)
+    (wd / "trajrate.py").write_text(TRAJRATE)
+    _set(wd / "simulator.ini", sim_stoptime=3600.0 * hours, random_seed=seed,
+         skip_simulation_plot=1, h=0.1, posm_available=int(fix_every is not None), yaw_deg=0.0)
+    _set(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+         **({f"DVL_sf_known_{a}": SF for a in "xyz"} if known else {}),
+         **({f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", MIS_DEG)} if known else {}))
+    if fix_every is not None:
+        _set(wd / "posm_sim.ini", h_posm=fix_every, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
+             std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    _set(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1, yaw_deg=0.0,
+         std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
+         std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
+    _set(wd / "cov_matrix.ini", posm_was_used_for_init=int(fix_every is not None))
+    run_simulator(wd, quiet=True, plot=False)
+
+
+def truth_values(wd: Path, groups) -> np.ndarray:
+    """The simulated truth of the calibrated components (SI), in the order of run_calib's."""
+    from navlab.core.results import load_results
+    sim = load_results(wd, "sim")
+    out = []
+    for g in groups:
+        if g == "DVL_sf":
+            out.append([float(np.asarray(sim["Dv_DVL_sf"]).ravel()[0])])
+        elif g == "DVL_misalign":
+            out.append(np.asarray(sim["DVL_misalign"], float).ravel())
+        else:
+            out.append(np.zeros(3))                # the simulated DVL is at the IMU
+    return np.concatenate(out)
+
+
+def horizontal_errors(wd: Path) -> dict:
+    """Horizontal error [m] of KF_u and smooth against the truth: final and RMS, and the
+    claimed std of the final one."""
+    from navlab.core.trueerrors import run_errors
+    out = {}
+    for src in ("KF_u", "smooth"):
+        e = run_errors(wd, src)
+        h = np.asarray(e.abs_err["h"], float)
+        out[src] = (float(h[-1]), float(np.sqrt(np.mean(h ** 2))), float(e.std["h"][-1]))
+    return out
+
+
+def distance(wd: Path) -> float:
+    from navlab.core.results import load_results
+    sim = load_results(wd, "sim")
+    v = np.asarray(sim["v_EB_L"], float)
+    t = np.asarray(sim["t"], float)
+    return float(np.sum(np.hypot(v[1:, 0], v[1:, 1]) * np.diff(t)))
+
+
+def compensate_mission(wd: Path, lines: dict) -> None:
+    """Apply preproc.ini ``lines`` to the DVL data of ``wd`` as navlab-preproc does."""
+    from navlab.core.rotation import zyx2R
+    from navlab.preproc import leverarms as LA
+    from navlab.sensors.files import read_sensor, write_sensor
+    dd = wd / "data"
+    dvl = read_sensor(dd, "DVL")
+    imu = read_sensor(dd, "IMU")
+    tv = np.asarray(dvl.tv, float)
+    v_S = np.asarray(dvl.values["sav_v_EB_B_DVL_m"], float)
+    R_BS = zyx2R(*(math.radians(lines.get(f"DVL_{a}_deg", 0.0)) for a in ("yaw", "pitch", "roll")))
+    sf = np.array([lines.get(f"DVL_sf_{a}", 0.0) for a in "xyz"])
+    l = np.array([lines.get(f"p_Bref_BDVL_B{a}", 0.0) for a in "xyz"])
+    omg = LA.gyro_rate_at(np.asarray(imu.tv, float),
+                          np.asarray(imu.values["sav_delta_theta_gyro_m"], float), tv)
+    write_sensor(dd, "DVL", tv, sav_v_EB_B_DVL_m=LA.compensate_DVL(v_S, R_BS, omg, l, sf))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--hours", type=float, default=1.0)
+    p.add_argument("--lever", action="store_true", help="also calibrate DVL_lever")
+    p.add_argument("--keep", metavar="DIR")
+    args = p.parse_args(argv)
+    from navlab.estimator.calib import run_calib
+    from navlab.estimator.run import run_estimator
+    root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="calib-"))
+    root.mkdir(parents=True, exist_ok=True)
+    groups = ("DVL_sf", "DVL_misalign") + (("DVL_lever",) if args.lever else ())
+    z_all, nees, first_lines = [], [], None
+    for seed in range(1, args.seeds + 1):
+        wd = root / f"cal{seed:02d}"
+        make_mission(wd, 1000 + seed, hours=args.hours)
+        r = run_calib(wd, groups, quiet=True, plot=seed == 1)
+        x = np.array([v.value for v in r.values])
+        s = np.array([v.std for v in r.values])
+        e = x - truth_values(wd, groups)
+        z_all.append(e / s)
+        nees.append(float(e @ np.linalg.solve(r.cov, e)))
+        if first_lines is None:
+            first_lines = r.preproc
+            print(r.report)
+        print(f"seed {seed:2d}: " + "  ".join(
+            f"{v.group}.{v.axis} {v.value * v.display_scale:.4g}+-{v.std * v.display_scale:.2g}"
+            f" (err/std {z:+.2f})" for v, z in zip(r.values, e / s))
+            + f"  NEES {nees[-1]:.2f}", flush=True)
+        if not args.keep and seed > 1:
+            shutil.rmtree(wd, ignore_errors=True)
+    z_all = np.array(z_all)
+    names = [f"{v.group}.{v.axis}" for v in r.values]
+    print(f"{len(z_all)} seeds: fraction within 2 std per component: " + ", ".join(
+        f"{n} {np.mean(np.abs(z_all[:, i]) <= 2):.2f}" for i, n in enumerate(names)))
+    m = len(names)
+    print(f"mean NEES {np.mean(nees):.2f} (dimension {m}; 99 % band of the mean over "
+          f"{len(nees)} seeds: chi2 {_band(m, len(nees))})")
+    mission = root / "mission2"
+    make_mission(mission, 5000, hours=args.hours, fix_every=None)
+    run_estimator(mission, quiet=True, plot=False)
+    before = horizontal_errors(mission)
+    dist = distance(mission)
+    compensate_mission(mission, first_lines)
+    run_estimator(mission, quiet=True, plot=False)
+    after = horizontal_errors(mission)
+    print(f"second mission, no fixes, {dist:.0f} m travelled: horizontal error final / RMS [m] "
+          "(% of distance)")
+    for src in ("KF_u", "smooth"):
+        b, a = before[src], after[src]
+        print(f"  {src:6s} before {b[0]:7.2f} / {b[1]:7.2f} ({100 * b[0] / dist:.3f} / "
+              f"{100 * b[1] / dist:.3f} %)   after {a[0]:7.2f} / {a[1]:7.2f} "
+              f"({100 * a[0] / dist:.3f} / {100 * a[1] / dist:.3f} %)   factor "
+              f"{b[0] / a[0]:.1f} / {b[1] / a[1]:.1f}   claimed final std before {b[2]:.2f}, "
+              f"after {a[2]:.2f} m")
+    if not args.keep:
+        shutil.rmtree(root, ignore_errors=True)
+    return 0
+
+
+def _band(m: int, n: int) -> str:
+    from scipy.stats import chi2
+    lo, hi = chi2.ppf([0.005, 0.995], m * n) / n
+    return f"[{lo:.2f}, {hi:.2f}]"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

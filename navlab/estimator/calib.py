@@ -1,0 +1,320 @@
+"""navlab-calib: DVL calibration from the data (docs/marine.md "Calibration (navlab-calib)").
+
+The filter and the smoother run on a **scratch working directory** ``<workdir>/navlab-calib/``
+(its own ini copies, ``data/`` linking to the user's D.2 files and simulator store, its own
+results store ``navlab-calib/data/results/est``) with the chosen calibration blocks switched
+on in its copy of estimator.ini; the user's estimator.ini and ``data/results/est`` are never
+touched.  Each component is reported with its smoothed estimate, smoothed std and prior std
+(estimator.ini ``std_*`` keys); a component is **not observable on the run** when its smoothed
+std is above ``ratio`` (0.7) times its prior std (warned, and left out of the preproc.ini lines).
+
+The preproc.ini lines compose the estimate with what preproc.ini already applied (the data in
+``data/`` are preproc's output, so the estimate is what is left):
+
+* lever arm: ``p_Bref_BDVL_B = p_Bref_BDVL_B(old) + l`` (``l`` in B from the IMU, so relative
+  to Bref the IMU lever arm is unchanged);
+* misalignment: ``R_BS(new) = exp([e]x) R_BS(old)`` (``R_BS = zyx2R(DVL_yaw, DVL_pitch,
+  DVL_roll)``, preproc's convention; the estimator's ``R_SB(e) = exp([e]x)^T`` of the data
+  after the old compensation), written as ``DVL_roll/pitch/yaw_deg``;
+* scale factor: ``1 + DVL_sf(new) = (1 + DVL_sf(old)) (1 + sf)`` per DVL axis (one common
+  component: the same on all three); exact for a common factor, to first order in the old
+  misalignment times the scale factor for three.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from navlab.core.errors import ConfigError, NavlabError, num, warn
+from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
+
+__all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "CalibValue", "CalibResult",
+           "run_calib", "parse_blocks", "preproc_lines", "calib_text"]
+
+#: the DVL's calibration blocks (navlab/sensors/dvl.py), the default of ``--blocks``
+DVL_BLOCKS = ("DVL_sf", "DVL_misalign", "DVL_lever")
+#: the scratch working directory inside the user's (its marker file: ``MARKER``)
+SCRATCH = "navlab-calib"
+MARKER = "navlab_calib.json"
+#: smoothed std above this times the prior std: the component is not observable on the run
+OBSERVABLE_RATIO = 0.7
+_DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class CalibValue:
+    """One calibrated component: block ``group``, ``axis``, smoothed ``value``, smoothed
+    ``std`` and ``prior_std`` (SI: -, rad, m), the block's ``display_unit``/``display_scale``
+    and ``observable`` (std <= ratio * prior_std)."""
+
+    group: str
+    axis: str
+    value: float
+    std: float
+    prior_std: float
+    display_unit: str
+    display_scale: float
+    observable: bool
+
+
+@dataclass
+class CalibResult:
+    """Result of :func:`run_calib`: the values, the preproc.ini lines (``preproc``: key ->
+    value; ``current``: what preproc.ini held, or None without one), the histories of the
+    figure (``history``: group -> dict of ``t``, ``x_KF``, ``std_KF``, ``x_smooth``,
+    ``std_smooth``, each (N, dim)), the scratch directory, ``cov`` the smoothed covariance of
+    the calibrated states at the last KF step (in the order of ``values``, SI), the figure path,
+    the files written (``(path, backup)``) and the report text."""
+
+    workdir: Path
+    scratch: Path
+    blocks: tuple[str, ...]
+    values: tuple[CalibValue, ...]
+    preproc: dict
+    current: dict | None
+    history: dict
+    cov: np.ndarray | None = None
+    figure: Path | None = None
+    written: list = field(default_factory=list)
+    report: str = ""
+
+
+def parse_blocks(text: str | None) -> tuple[str, ...]:
+    """The block names of ``--blocks`` ("DVL_sf,DVL_misalign"; None or "": all DVL blocks),
+    checked against the registered calibration blocks (ConfigError naming the choices)."""
+    from navlab.sensors import registry
+    if not text:
+        return DVL_BLOCKS
+    known = {b.group: b for b in registry.state_blocks() if b.kind == "calibration"}
+    names = tuple(dict.fromkeys(s.strip() for s in text.split(",") if s.strip()))
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ConfigError(f"unknown calibration block(s) {', '.join(bad) or repr(text)}; "
+                          f"choose from {', '.join(known)}", key="--blocks")
+    return names
+
+
+def _make_scratch(workdir: Path) -> Path:
+    """``<workdir>/navlab-calib``: ini and text files copied, ``data/`` linked (module
+    docstring); a folder of that name that is not navlab-calib's is refused."""
+    sc = workdir / SCRATCH
+    if sc.exists():
+        if not (sc / MARKER).is_file():
+            raise ConfigError(f"{sc} exists and was not made by navlab-calib (no {MARKER}); "
+                              "move it away", file=sc)
+        shutil.rmtree(sc)
+    (sc / "data" / "results").mkdir(parents=True)
+    (sc / MARKER).write_text(json.dumps({"command": "navlab-calib", "of": str(workdir)}) + "\n")
+    for p in workdir.iterdir():
+        if p.is_file() and not p.name.endswith("_log.txt"):
+            shutil.copy2(p, sc / p.name)
+    src = workdir / "data"
+    if not src.is_dir():
+        raise ConfigError(f"no data/ folder in {workdir}", file=workdir)
+    for p in src.iterdir():
+        if p.is_file():
+            _link(p, sc / "data" / p.name)
+    if (src / "results" / "sim").is_dir():
+        _link(src / "results" / "sim", sc / "data" / "results" / "sim")
+    return sc
+
+
+def _link(src: Path, dst: Path) -> None:
+    try:
+        os.symlink(src.resolve(), dst)
+    except OSError:                          # a file system without symbolic links: copy
+        (shutil.copytree if src.is_dir() else shutil.copy2)(src, dst)
+
+
+def _histories(res, blk) -> dict:
+    """The block's KF_u and smoothed estimates and stds from the scratch store, (N, dim)."""
+    out = {"t": np.asarray(res["KF_tv"], float)}
+    for key, name in (("x_KF", f"sav_{blk.state}_KF_u"), ("std_KF", f"sav_std_{blk.state}_KF_u"),
+                      ("x_smooth", f"sav_{blk.state}_smooth"),
+                      ("std_smooth", f"sav_std_{blk.state}_smooth")):
+        if name in res:
+            a = np.asarray(res[name], float)
+            out[key] = a.reshape(len(a), -1)
+    return out
+
+
+def _values(res, cfg, groups, ratio) -> tuple[tuple[CalibValue, ...], dict]:
+    from navlab.sensors import registry
+    values, hist = [], {}
+    for g in groups:
+        blk = registry.bias_model(g).for_config(cfg)
+        h = _histories(res, blk)
+        if "x_smooth" not in h:
+            raise NavlabError(f"navlab-calib: the run has no smoothed {blk.label} (is its "
+                              f"reader {blk.reader or '-'} present in data/?)")
+        hist[g] = h
+        prior, _ = blk.std_T(cfg)
+        for i, axis in enumerate(blk.axes):
+            x, s = float(h["x_smooth"][-1, i]), float(h["std_smooth"][-1, i])
+            values.append(CalibValue(g, axis, x, s, float(prior[i]), blk.display_unit,
+                                     blk.display_scale, s <= ratio * float(prior[i])))
+    return tuple(values), hist
+
+
+def _final_cov(est, groups) -> np.ndarray | None:
+    """The smoothed covariance of the calibrated states at the last KF step (SI)."""
+    if est.smoothed is None or est.inputs is None:
+        return None
+    lay = est.inputs.layout
+    idx = np.concatenate([np.arange(lay.n)[lay.block(g).slice] for g in groups])
+    P = np.asarray(est.smoothed["P"][-1], float)
+    return P[np.ix_(idx, idx)]
+
+
+def _current_preproc(workdir: Path) -> dict | None:
+    from navlab.core.config import PreprocConfig
+    from navlab.core.config.base import load_config
+    cfg = load_config(PreprocConfig, workdir, required=False)
+    if cfg is None:
+        return None
+    keys = [f"p_Bref_BDVL_B{a}" for a in "xyz"] + [f"DVL_{a}_deg" for a in
+                                                    ("roll", "pitch", "yaw")]
+    keys += [f"DVL_sf_{a}" for a in "xyz"]
+    return {k: float(getattr(cfg, k)) for k in keys}
+
+
+def preproc_lines(values, current: dict | None) -> dict:
+    """preproc.ini key -> value of the compensation (module docstring) from the observable
+    components of ``values`` (:class:`CalibValue`) and what preproc.ini holds (``current``;
+    None: no preproc.ini, lever arm from the IMU (Bref = IMU), no misalignment, no scale
+    factor)."""
+    cur = current or {**{f"p_Bref_BDVL_B{a}": 0.0 for a in "xyz"},
+                      **{f"DVL_{a}_deg": 0.0 for a in ("roll", "pitch", "yaw")},
+                      **{f"DVL_sf_{a}": 0.0 for a in "xyz"}}
+    by = {}
+    for v in values:
+        by.setdefault(v.group, []).append(v)
+    out = {}
+    if "DVL_lever" in by and any(v.observable for v in by["DVL_lever"]):
+        for a, v in zip("xyz", by["DVL_lever"]):
+            out[f"p_Bref_BDVL_B{a}"] = cur[f"p_Bref_BDVL_B{a}"] + (v.value if v.observable else 0.0)
+    if "DVL_misalign" in by and any(v.observable for v in by["DVL_misalign"]):
+        e = np.array([v.value if v.observable else 0.0 for v in by["DVL_misalign"]])
+        R_old = zyx2R(cur["DVL_yaw_deg"] * _DEG, cur["DVL_pitch_deg"] * _DEG,
+                      cur["DVL_roll_deg"] * _DEG)
+        yaw, pitch, roll = R2zyx(rotvec2R(e) @ R_old)
+        out.update(DVL_roll_deg=float(roll) / _DEG, DVL_pitch_deg=float(pitch) / _DEG,
+                   DVL_yaw_deg=float(yaw) / _DEG)
+    if "DVL_sf" in by and any(v.observable for v in by["DVL_sf"]):
+        sv = by["DVL_sf"]
+        sf = [sv[0]] * 3 if len(sv) == 1 else sv
+        for a, v in zip("xyz", sf):
+            if v.observable:
+                out[f"DVL_sf_{a}"] = (1.0 + cur[f"DVL_sf_{a}"]) * (1.0 + v.value) - 1.0
+    return out
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def calib_text(r: CalibResult, ratio: float = OBSERVABLE_RATIO) -> str:
+    """The report: one line per component (value +- smoothed std, prior std, observable), then
+    the preproc.ini lines."""
+    lines = [f"navlab-calib: {', '.join(r.blocks)} on {r.workdir} (run in {r.scratch})",
+             f"{'block':14s} {'axis':6s} {'estimate':>12s} {'+- std':>10s} {'prior std':>10s}"
+             "  unit"]
+    for v in r.values:
+        k = v.display_scale
+        flag = "" if v.observable else f"  NOT OBSERVABLE (std > {ratio:g} x prior)"
+        lines.append(f"{v.group:14s} {v.axis:6s} {v.value * k:12.5g} {v.std * k:10.3g} "
+                     f"{v.prior_std * k:10.3g}  {v.display_unit}{flag}")
+    if r.preproc:
+        note = "" if r.current is not None else " (no preproc.ini: lever arm from the IMU)"
+        lines.append(f"preproc.ini lines{note}:")
+        for key, val in r.preproc.items():
+            old = "" if r.current is None else f"   % was {_fmt(r.current[key])}"
+            lines.append(f"{key} = {_fmt(val)}{old}")
+    else:
+        lines.append("no preproc.ini lines: no component is observable on this run")
+    return "\n".join(lines)
+
+
+def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: bool = True,
+              quiet: bool = False, ratio: float = OBSERVABLE_RATIO) -> CalibResult:
+    """Calibrate the DVL of ``workdir`` from its data (module docstring).
+
+    Parameters
+    ----------
+    workdir : str or Path
+        A working directory the estimator runs on (estimator.ini, cov_matrix.ini, data/ with
+        the DVL and aiding that makes the blocks observable, e.g. position fixes).
+    blocks : sequence of str or None
+        Calibration block names (:data:`DVL_BLOCKS` by default); their priors are the
+        estimator.ini ``std_*`` keys of the blocks.
+    write : bool
+        Put the preproc.ini lines into ``workdir/preproc.ini`` (old file kept as
+        ``preproc.ini.bak``; navlab.core.ini.update_values).
+    save : str or Path or None
+        The convergence figure's PNG path (default ``navlab-calib/calib_convergence.png``).
+    plot : bool
+        Draw the convergence figure (off-screen, Agg).
+    quiet : bool
+        No progress output from the estimator run.
+    ratio : float
+        The observability rule: smoothed std > ratio x prior std = not observable.
+
+    Returns
+    -------
+    CalibResult
+        Values, preproc.ini lines, histories, figure path, files written and the report.
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        A bad working directory or block name, a failed estimator run, ``write`` without a
+        preproc.ini.
+    """
+    from navlab.core.ini import update_values
+    from navlab.core.results import load_results
+    from navlab.estimator.run import run_estimator
+    from navlab.sensors.configs import load_estimator_config
+    workdir = Path(workdir)
+    groups = tuple(blocks) if blocks else DVL_BLOCKS
+    parse_blocks(",".join(groups))
+    load_estimator_config(workdir)                     # the user's file is valid first
+    current = _current_preproc(workdir)
+    if write and current is None:
+        raise ConfigError(f"--write needs a preproc.ini in {workdir} (navlab-new real writes "
+                          "one)", file=workdir / "preproc.ini")
+    sc = _make_scratch(workdir)
+    from navlab.sensors import registry
+    on = {registry.bias_model(g).switch: "1" for g in groups}
+    update_values(sc / "estimator.ini", {**on, "make_smoothed_estimates": "1",
+                                         "skip_estimation_plot": "1"}, backup=False,
+                  append_note="navlab-calib")
+    est = run_estimator(sc, quiet=quiet, plot=False)
+    cfg = load_estimator_config(sc)
+    values, hist = _values(load_results(sc), cfg, groups, ratio)
+    cov = _final_cov(est, groups)
+    for v in values:
+        if not v.observable:
+            warn(f"{v.group} {v.axis}: not observable on this run (smoothed std "
+                 f"{num(v.std * v.display_scale)} {v.display_unit} > {ratio:g} x prior "
+                 f"{num(v.prior_std * v.display_scale)}); left out of the preproc.ini lines",
+                 stacklevel=2)
+    r = CalibResult(workdir, sc, groups, values, preproc_lines(values, current), current, hist,
+                    cov)
+    if plot:
+        from navlab.estimator.calib_figure import convergence_figure
+        r.figure = convergence_figure(r, Path(save) if save else sc / "calib_convergence.png")
+    if write and r.preproc:
+        from navlab.core.workdir import find_file_ci
+        path = find_file_ci(workdir, "preproc.ini")
+        update_values(path, {k: _fmt(v) for k, v in r.preproc.items()}, backup=True,
+                      append_note="navlab-calib")
+        r.written.append((path, path.with_name(path.name + ".bak")))
+    r.report = calib_text(r, ratio)
+    return r

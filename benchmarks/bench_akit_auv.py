@@ -12,13 +12,20 @@ depth aiding only.  Printed per section: distance travelled, the final and RMS h
 error of the real-time (KF_u) and smoothed estimate against the reference, as % of distance,
 and the std the estimator claimed for the final error.
 
-``--calibrate a,b,...`` first runs ``navlab-calib`` on those sections, with the reference
-position as a sparse fix every ``--fix-every`` s (the only sections where the reference is
-used as aiding), and applies the calibration it writes to every other section.
+``--calibrate a,b,...`` first runs ``navlab-calib`` (``navlab.estimator.calib.run_calib``,
+blocks ``--blocks``, default DVL_sf (one component), DVL_misalign, DVL_lever) on those
+sections, with the reference position as a sparse fix every ``--fix-every`` s (60; the only
+sections where the reference is used as aiding), starting from a preproc.ini with zero DVL
+lever arm and misalignment; the observable components of the sections are combined
+(inverse-variance weighted mean) into one set of preproc.ini lines, which are applied to the
+DVL data of every other section (``navlab.preproc.leverarms.compensate_DVL``, as navlab-preproc
+does on import; the vehicle rate from the IMU at the DVL times minus the Earth rate).  Each
+other section is then run before and after (DVL + depth only, the same IMU lag).
 
 Usage::
 
     python benchmarks/bench_akit_auv.py [--sections 1,2,...] [--lag S] [--keep DIR]
+        [--calibrate 1,2,3 [--fix-every 60] [--blocks DVL_sf,DVL_misalign,DVL_lever]]
 """
 
 from __future__ import annotations
@@ -89,7 +96,7 @@ def distance_travelled(s: dict) -> float:
 
 
 def write_workdir(wd: Path, s: dict, *, lag: float = 0.0, fix_every: float | None = None,
-                  extra: dict | None = None) -> None:
+                  extra: dict | None = None, dvl_lines: dict | None = None) -> None:
     """A real working directory of section ``s``: D.2 files, estimator.ini, cov_matrix.ini.
 
     ``lag``: seconds added to the IMU time stamps; ``fix_every``: reference positions as posm
@@ -107,7 +114,8 @@ def write_workdir(wd: Path, s: dict, *, lag: float = 0.0, fix_every: float | Non
     d_theta = 0.5 * (s["omg_IB_B"][1:] + s["omg_IB_B"][:-1]) * dt
     d_v = 0.5 * (s["f_IB_B"][1:] + s["f_IB_B"][:-1]) * dt
     write_sensor(dd, "IMU", t[1:], sav_delta_theta_gyro_m=d_theta, sav_delta_v_acc_m=d_v)
-    write_sensor(dd, "DVL", s["dvl_t"], sav_v_EB_B_DVL_m=s["v_EB_B"])
+    v_dvl = s["v_EB_B"] if not dvl_lines else compensate(s, t, d_theta, dvl_lines)
+    write_sensor(dd, "DVL", s["dvl_t"], sav_v_EB_B_DVL_m=v_dvl)
     write_sensor(dd, "depthm", s["gt_t"], sav_z_depthm_m=s["z"])
     if fix_every:
         k = np.unique(np.searchsorted(s["gt_t"], np.arange(s["gt_t"][0], s["gt_t"][-1],
@@ -131,6 +139,53 @@ def write_workdir(wd: Path, s: dict, *, lag: float = 0.0, fix_every: float | Non
             raise SystemExit(f"navlab-set {name} failed")
 
 
+def compensate(s: dict, t_imu: np.ndarray, d_theta: np.ndarray, lines: dict) -> np.ndarray:
+    """The section's DVL velocities compensated by preproc.ini ``lines`` (lever arm from the
+    IMU, DVL_*_deg, DVL_sf_*) as navlab-preproc compensates on import: ``R_BS diag(1 + sf)^-1
+    v_S - omg_EB_B x l``, ``omg_EB_B`` the IMU rate at the DVL times minus the Earth rate."""
+    from navlab.core.rotation import zyx2R
+    from navlab.preproc import leverarms as LA
+    R_BS = zyx2R(*(math.radians(lines.get(f"DVL_{a}_deg", 0.0)) for a in ("yaw", "pitch", "roll")))
+    sf = np.array([lines.get(f"DVL_sf_{a}", 0.0) for a in "xyz"])
+    l = np.array([lines.get(f"p_Bref_BDVL_B{a}", 0.0) for a in "xyz"])
+    tv = s["dvl_t"]
+    R_NB = zyx2R(*(np.interp(tv, s["gt_t"], np.unwrap(s[k])) for k in ("yaw", "pitch", "roll")))
+    omg = (LA.gyro_rate_at(t_imu[1:], d_theta, tv)
+           - LA.earth_rate_B(R_NB, float(np.median(s["lat"]))))
+    return LA.compensate_DVL(s["v_EB_B"], R_BS, omg, l, sf)
+
+
+def calibrate(n: int, root: Path, lag: float, fix_every: float, blocks) -> object:
+    """navlab-calib on section ``n`` with fixes every ``fix_every`` s (module docstring)."""
+    from navlab.cli import main_set
+    from navlab.estimator.calib import run_calib
+    s = section_data(n)
+    wd = root / f"traj{n:02d}-cal"
+    write_workdir(wd, s, lag=lag, fix_every=fix_every, extra={"DVL_sf_components": 1})
+    zero = [f"p_Bref_B{x}_B{a}=0" for x in ("IMU", "DVL") for a in "xyz"]
+    zero += [f"DVL_{a}_deg=0" for a in ("roll", "pitch", "yaw")]
+    if main_set(["-C", str(wd), "preproc.ini", "-q", *zero]) != 0:
+        raise SystemExit("navlab-set preproc.ini failed")
+    return run_calib(wd, blocks, write=True, quiet=True, save=root / f"traj{n:02d}-cal.png")
+
+
+def combine(results) -> tuple[list, dict]:
+    """The inverse-variance weighted mean of each component over the calibration runs
+    (observable ones only) and its preproc.ini lines."""
+    from dataclasses import replace
+    from navlab.estimator.calib import preproc_lines
+    out = []
+    for i, v in enumerate(results[0].values):
+        vs = [r.values[i] for r in results if r.values[i].observable]
+        if not vs:
+            out.append(v)
+            continue
+        w = np.array([1.0 / x.std ** 2 for x in vs])
+        val = float(np.sum(w * [x.value for x in vs]) / w.sum())
+        out.append(replace(v, value=val, std=float(1.0 / math.sqrt(w.sum())), observable=True))
+    return out, preproc_lines(out, None)
+
+
 def score(wd: Path, s: dict, dist: float) -> dict:
     """Final and RMS horizontal error [% of distance] of KF_u and smooth, and the claimed std
     of the final error [% of distance]."""
@@ -152,12 +207,12 @@ def score(wd: Path, s: dict, dist: float) -> dict:
 
 
 def run_section(n: int, root: Path, lag: float, extra: dict | None = None,
-                fix_every: float | None = None, tag: str = "") -> dict:
+                fix_every: float | None = None, tag: str = "", dvl_lines: dict | None = None) -> dict:
     from navlab.estimator.run import run_estimator
     s = section_data(n)
     dist = distance_travelled(s)
     wd = root / f"traj{n:02d}{tag}"
-    write_workdir(wd, s, lag=lag, fix_every=fix_every, extra=extra)
+    write_workdir(wd, s, lag=lag, fix_every=fix_every, extra=extra, dvl_lines=dvl_lines)
     run_estimator(wd, quiet=True, plot=False)
     out = score(wd, s, dist)
     out["distance_m"] = dist
@@ -209,12 +264,21 @@ def main(argv=None) -> int:
                    help="s added to the IMU time stamps, or 'scan' (default): per section, the "
                         "lag with the smallest DVL innovations")
     p.add_argument("--keep", metavar="DIR", help="keep the working directories in DIR")
+    p.add_argument("--calibrate", metavar="LIST",
+                   help="sections to calibrate the DVL on (navlab-calib with fixes), applied to "
+                        "the others (module docstring)")
+    p.add_argument("--fix-every", type=float, default=60.0,
+                   help="s between the reference fixes of a calibration run (default 60)")
+    p.add_argument("--blocks", default="DVL_sf,DVL_misalign,DVL_lever",
+                   help="calibration blocks of --calibrate")
     args = p.parse_args(argv)
     if not DATA.is_dir():
         print(f"no data set at {DATA}", file=sys.stderr)
         return 2
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="akit-"))
     root.mkdir(parents=True, exist_ok=True)
+    if args.calibrate:
+        return main_calibrate(args, root)
     print("section  distance_m  KF_u final/rms %  (claimed final std %)  "
           "smooth final/rms %  (claimed)")
     for n in (int(x) for x in args.sections.split(",")):
@@ -227,6 +291,65 @@ def main(argv=None) -> int:
         k, sm = r["KF_u"], r["smooth"]
         print(f"traj{n:02d}   {r['distance_m']:8.1f}   {k[0]:6.3f} / {k[1]:6.3f}  ({k[2]:6.3f})"
               f"      {sm[0]:6.3f} / {sm[1]:6.3f}  ({sm[2]:6.3f})", flush=True)
+    if not args.keep:
+        shutil.rmtree(root, ignore_errors=True)
+    return 0
+
+
+def _lag(n: int, root: Path, arg: str) -> float:
+    if arg != "scan":
+        return float(arg)
+    lag, lag_rms = scan_lag(n, root)
+    print(f"traj{n:02d}: IMU lag {lag:.3f} s (DVL innovation RMS {lag_rms:.2f})", flush=True)
+    return lag
+
+
+def _row(tag: str, r: dict) -> str:
+    k, sm = r["KF_u"], r["smooth"]
+    return (f"  {tag:6s} {k[0]:6.3f} / {k[1]:6.3f} ({k[2]:6.3f})      "
+            f"{sm[0]:6.3f} / {sm[1]:6.3f} ({sm[2]:6.3f})")
+
+
+def main_calibrate(args, root: Path) -> int:
+    """--calibrate: navlab-calib on those sections, its lines applied to the others."""
+    from navlab.estimator.calib import parse_blocks
+    blocks = parse_blocks(args.blocks)
+    cal = [int(x) for x in args.calibrate.split(",")]
+    results = []
+    for n in cal:
+        r = calibrate(n, root, _lag(n, root, args.lag), args.fix_every, blocks)
+        print(f"traj{n:02d} calibration (fixes every {args.fix_every:g} s):")
+        print("\n".join("  " + line for line in r.report.splitlines()[1:]), flush=True)
+        results.append(r)
+    values, lines = combine(results)
+    print(f"combined over sections {args.calibrate} (inverse-variance mean):")
+    for v in values:
+        k = v.display_scale
+        print(f"  {v.group:13s} {v.axis:6s} {v.value * k:10.5g} +- {v.std * k:8.3g} "
+              f"{v.display_unit}" + ("" if v.observable else "  (not observable)"))
+    print("preproc.ini lines applied to the other sections:")
+    print("\n".join(f"  {k} = {val:.6g}" for k, val in lines.items()))
+    print("section  distance_m        KF_u final / RMS % (claimed final std %)   "
+          "smooth final / RMS % (claimed)")
+    after_all, before_all = [], []
+    for n in (int(x) for x in args.sections.split(",")):
+        if n in cal:
+            continue
+        lag = _lag(n, root, args.lag)
+        b = run_section(n, root, lag)
+        a = run_section(n, root, lag, dvl_lines=lines, tag="-comp")
+        print(f"traj{n:02d}   {b['distance_m']:8.1f}")
+        print(_row("before", b))
+        print(_row("after", a), flush=True)
+        before_all.append(b)
+        after_all.append(a)
+    for tag, rs in (("before", before_all), ("after", after_all)):
+        if rs:
+            f = np.array([[r["KF_u"][0], r["KF_u"][1], r["smooth"][0], r["smooth"][1]]
+                          for r in rs])
+            print(f"mean {tag:6s} KF_u final {f[:, 0].mean():.3f} %, RMS {f[:, 1].mean():.3f} %;"
+                  f" smooth final {f[:, 2].mean():.3f} %, RMS {f[:, 3].mean():.3f} % "
+                  f"({len(rs)} sections)")
     if not args.keep:
         shutil.rmtree(root, ignore_errors=True)
     return 0

@@ -154,3 +154,18 @@ def test_calibrate_write_reimport_leaves_no_misalignment(tmp_path):
     sharp = obs & (s1 < 0.25 * np.abs(truth))
     assert sharp.sum() >= 2
     assert np.all(np.abs(x2)[sharp] < 0.5 * np.abs(truth)[sharp])
+
+
+def test_compensate_DVL_divides_the_scale_factor_before_the_rotation():
+    """preproc's DVL compensation with DVL_sf: R_BS diag(1 + sf)^-1 v_S - omg x l, and no
+    change at all (bit for bit) with sf zero."""
+    from navlab.preproc.leverarms import compensate_DVL
+    rng = np.random.default_rng(2)
+    v_B = rng.normal(size=(5, 3))
+    R_BS = zyx2R(0.02, -0.01, 0.005)
+    sf = np.array([0.004, -0.002, 0.001])
+    omg, l = rng.normal(size=(5, 3)) * 0.1, np.array([-2.0, 0.1, 0.3])
+    v_S = (v_B + np.cross(omg, l)) @ R_BS * (1 + sf)           # what the DVL reports
+    np.testing.assert_allclose(compensate_DVL(v_S, R_BS, omg, l, sf), v_B, atol=1e-14)
+    np.testing.assert_array_equal(compensate_DVL(v_S, R_BS, omg, l, np.zeros(3)),
+                                  compensate_DVL(v_S, R_BS, omg, l))

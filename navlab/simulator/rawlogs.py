@@ -14,8 +14,9 @@ uses for these logs (navlab.preproc.rawlog_ini):
   simulated yaw measurement and the true roll and pitch (the simulator has no roll/pitch error
   model);
 * depth: at the depth sensor, ``z_m + (R_NB l)_z``;
-* DVL: at the DVL and in its axes, ``R_BS^T (v_m + omg_EB_B x l)`` (true ``omg_EB_B``), plus a
-  few rows without bottom lock (``valid = 0``, velocity -32.768 m/s) that preproc must drop;
+* DVL: at the DVL and in its axes, ``diag(1 + DVL_sf) R_BS^T (v_m + omg_EB_B x l)`` (true
+  ``omg_EB_B``), plus a few rows without bottom lock (``valid = 0``, velocity -32.768 m/s)
+  that preproc must drop;
 * positions: the transducer's fix, the n-vector moved by ``+R_NB l`` north/east; where the
   vehicle is at the surface (true depth < 1 m) the fix is the vehicle's own GPS (source 2), else
   DGPS-HiPAP (source 1).  A fraction ``raw_posm_wildpoint_fraction`` (simulator.ini) of the
@@ -81,6 +82,7 @@ def _neutral_preproc():
     cfg = PreprocConfig.example()
     zero = {k: 0.0 for k in key_specs(cfg) if k.startswith("p_Bref_") or k.endswith("_deg")
             and k.split("_")[0] in ("DVL", "cmps") or k.startswith(("Domg_gyro_constant",
+                                                                    "DVL_sf_",
                                                                     "Df_acc_constant"))}
     return dataclasses.replace(cfg, **zero)
 
@@ -250,6 +252,9 @@ def write_raw_logs(workdir, raw_dir, sim, *, file_length_s: float = 900.0, log=N
         o = outs["DVL"]
         v = o.measurements["sav_v_EB_B_DVL_m"] + np.cross(_omg_EB_B(truth, o.steps), lever("DVL"))
         v_S = v @ R_BS("DVL")
+        sf = pcfg.vec("DVL_sf_{}")                  # preproc.ini's DVL scale factor, reversed
+        if np.any(sf != 0.0):
+            v_S = v_S * (1.0 + sf)
         valid = rng.random(len(o.tv)) >= DVL_INVALID_FRACTION
         v_S[~valid] = -32.768
         lines = _rows(format_unix_times(start, o.tv), np.column_stack([v_S, valid]),

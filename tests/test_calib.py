@@ -169,3 +169,47 @@ def test_compensate_DVL_divides_the_scale_factor_before_the_rotation():
     np.testing.assert_allclose(compensate_DVL(v_S, R_BS, omg, l, sf), v_B, atol=1e-14)
     np.testing.assert_array_equal(compensate_DVL(v_S, R_BS, omg, l, np.zeros(3)),
                                   compensate_DVL(v_S, R_BS, omg, l))
+
+
+def test_calib_user_errors_are_one_line(tmp_path, capsys):
+    """Unknown block, --write without preproc.ini, a navlab-calib/ folder that is not ours:
+    one line on stderr, exit 2, nothing run."""
+    from navlab.cli import main_calib
+    from navlab.templates import new_workdir
+    wd = tmp_path / "w"
+    new_workdir("sim", wd)                          # a simulation: no preproc.ini
+    assert main_calib(["-C", str(wd), "--blocks", "DVL_sf,DVL_nonsense", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "DVL_nonsense" in err and "DVL_lever" in err and len(err.strip().splitlines()) == 1
+    assert main_calib(["-C", str(wd), "--write", "-q"]) == 2
+    assert "preproc.ini" in capsys.readouterr().err
+    (wd / "navlab-calib").mkdir()
+    (wd / "navlab-calib" / "mine.txt").write_text("keep me")
+    assert main_calib(["-C", str(wd), "-q"]) == 2
+    assert "not made by navlab-calib" in capsys.readouterr().err
+    assert (wd / "navlab-calib" / "mine.txt").read_text() == "keep me"
+
+
+def test_preproc_lines_compose_with_what_preproc_applied():
+    """Lever arm adds, misalignment R_BS(new) = exp([e]x) R_BS(old), scale factors multiply;
+    an unobservable component is left at preproc.ini's value (misalignment: 0 in e)."""
+    from navlab.core.rotation import R2zyx
+    from navlab.estimator.calib import CalibValue, preproc_lines
+    V = lambda g, a, x, ok=True: CalibValue(g, a, x, 0.1, 1.0, "-", 1.0, ok)
+    cur = {"p_Bref_BDVL_Bx": -3.0, "p_Bref_BDVL_By": 0.1, "p_Bref_BDVL_Bz": 0.4,
+           "DVL_roll_deg": 0.5, "DVL_pitch_deg": -0.3, "DVL_yaw_deg": 1.0,
+           "DVL_sf_x": 0.001, "DVL_sf_y": 0.001, "DVL_sf_z": 0.001}
+    e = np.radians([0.2, -0.1, 0.3])
+    vals = [V("DVL_lever", "x", 0.5), V("DVL_lever", "y", -0.2), V("DVL_lever", "z", 9.0, False),
+            V("DVL_misalign", "x", e[0], False), V("DVL_misalign", "y", e[1]),
+            V("DVL_misalign", "z", e[2]), V("DVL_sf", "common", 0.004)]
+    out = preproc_lines(vals, cur)
+    np.testing.assert_allclose([out[f"p_Bref_BDVL_B{a}"] for a in "xyz"], [-2.5, -0.1, 0.4],
+                               atol=1e-15)
+    R = rotvec2R(np.array([0.0, e[1], e[2]])) @ zyx2R(*np.radians([1.0, -0.3, 0.5]))
+    yaw, pitch, roll = np.degrees(R2zyx(R))
+    np.testing.assert_allclose([out["DVL_roll_deg"], out["DVL_pitch_deg"], out["DVL_yaw_deg"]],
+                               [roll, pitch, yaw], atol=1e-12)
+    for a in "xyz":
+        assert out[f"DVL_sf_{a}"] == pytest.approx(1.001 * 1.004 - 1.0, abs=1e-15)
+    assert preproc_lines([V("DVL_sf", "common", 0.004, False)], cur) == {}

@@ -1,7 +1,8 @@
 """navlab-calib: DVL calibration from the data (docs/marine.md "Calibration (navlab-calib)").
 
 The filter and the smoother run on a **scratch working directory** ``<workdir>/navlab-calib/``
-(its own ini copies, ``data/`` linking to the user's D.2 files and simulator store, its own
+(its own ini copies, links to the other files (quality files, initial_P_KF_u.txt), ``data/``
+linking to the user's D.2 files and simulator store, its own
 results store ``navlab-calib/data/results/est``) with the chosen calibration blocks switched
 on in its copy of estimator.ini; the user's estimator.ini and ``data/results/est`` are never
 touched.  Each component is reported with its smoothed estimate, smoothed std and prior std
@@ -102,8 +103,8 @@ def parse_blocks(text: str | None) -> tuple[str, ...]:
 
 
 def _make_scratch(workdir: Path) -> Path:
-    """``<workdir>/navlab-calib``: ini and text files copied, ``data/`` linked (module
-    docstring); a folder of that name that is not navlab-calib's is refused."""
+    """``<workdir>/navlab-calib``: the ini files copied, the other files and ``data/``'s
+    linked (module docstring); a folder of that name that is not navlab-calib's is refused."""
     sc = workdir / SCRATCH
     if sc.exists():
         if not (sc / MARKER).is_file():
@@ -113,8 +114,10 @@ def _make_scratch(workdir: Path) -> Path:
     (sc / "data" / "results").mkdir(parents=True)
     (sc / MARKER).write_text(json.dumps({"command": "navlab-calib", "of": str(workdir)}) + "\n")
     for p in workdir.iterdir():
-        if p.is_file() and not p.name.endswith("_log.txt"):
-            shutil.copy2(p, sc / p.name)
+        if p.is_file() and p.suffix.lower() == ".ini":
+            shutil.copy2(p, sc / p.name)            # estimator.ini is changed in the copy
+        elif p.is_file() and not p.name.endswith("_log.txt"):
+            _link(p, sc / p.name)
     src = workdir / "data"
     if not src.is_dir():
         raise ConfigError(f"no data/ folder in {workdir}", file=workdir)

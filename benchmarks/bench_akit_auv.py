@@ -5,20 +5,29 @@ Reads ``../shared/datasets/akit-auv/trajNN/`` (Snapir AUV, iXblue Phins Subsea F
 Cohen & Klein, Eng. Appl. of AI 146:110221, 2025; no licence upstream, so nothing of it is
 copied into the repository: each section becomes a working directory under a scratch folder).
 
-For each section: the IMU (its y axis negated, the data set's README), the DVL and a depth
-sensor made of the reference depth are written as D.2 files; the initial state is the
-reference's at the first IMU sample; navlab-est runs the filter and the smoother with DVL +
-depth aiding only.  Printed per section: distance travelled, the final and RMS horizontal
-error of the real-time (KF_u) and smoothed estimate against the reference, as % of distance,
-and the std the estimator claimed for the final error.
+For each section a real working directory (``navlab-new real --vehicle auv``) imports the
+data set's own files with ``navlab-preproc --import csv``: the IMU (its y axis negated, the
+data set's README: ``-GYRO Y [rad/s]`` in the column map), the DVL, and the reference depth as a
+depth sensor; every lever arm and misalignment zero; the IMU time lag from a scan of the DVL's
+standardized innovations (no reference used).  The estimation starts at the first reference
+epoch inside the IMU record, from the reference's state there; navlab-est runs the filter and
+the smoother with DVL + depth aiding only.  Printed per section: distance travelled, the final
+and RMS horizontal error of the real-time (KF_u) and smoothed estimate against the reference,
+as % of distance, and the std the estimator claimed for the final error.
 
-``--calibrate a,b,...`` first runs ``navlab-calib`` on those sections, with the reference
-position as a sparse fix every ``--fix-every`` s (the only sections where the reference is
-used as aiding), and applies the calibration it writes to every other section.
+``--calibrate a,b,...`` first runs ``navlab-calib`` (``navlab.estimator.calib.run_calib``,
+blocks ``--blocks``, default DVL_sf (one component), DVL_misalign, DVL_lever) on those
+sections, with the reference position as a sparse fix every ``--fix-every`` s (60; the only
+sections where the reference is used as aiding), starting from a preproc.ini with zero DVL
+lever arm and misalignment; the observable components of the sections are combined
+(inverse-variance weighted mean) into one set of preproc.ini lines, which every other section's
+preproc.ini then holds (navlab-preproc applies them to the DVL rows on import).  Each other
+section is run before and after (DVL + depth only, the same IMU lag).
 
 Usage::
 
     python benchmarks/bench_akit_auv.py [--sections 1,2,...] [--lag S] [--keep DIR]
+        [--calibrate 1,2,3 [--fix-every 60] [--blocks DVL_sf,DVL_misalign,DVL_lever]]
 """
 
 from __future__ import annotations
@@ -162,6 +171,33 @@ def write_workdir(wd: Path, n: int, s: dict, *, lag: float = 0.0,
     _set(wd, "cov_matrix.ini", COV_KEYS)
 
 
+def calibrate(n: int, root: Path, lag: float, fix_every: float, blocks) -> object:
+    """navlab-calib on section ``n`` with fixes every ``fix_every`` s (module docstring)."""
+    from navlab.estimator.calib import run_calib
+    s = section_data(n)
+    wd = root / f"traj{n:02d}-cal"
+    write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra={"DVL_sf_components": 1})
+    return run_calib(wd, blocks, write=True, quiet=True, save=root / f"traj{n:02d}-cal.png")
+
+
+def combine(results) -> tuple[list, dict]:
+    """The inverse-variance weighted mean of each component over the calibration runs
+    (observable ones only) and its preproc.ini lines."""
+    from dataclasses import replace
+    from navlab.estimator.calib import preproc_lines
+    out = []
+    for i, v in enumerate(results[0].values):
+        vs = [r.values[i] for r in results if r.values[i].observable]
+        if not vs:
+            out.append(v)
+            continue
+        w = np.array([1.0 / x.std ** 2 for x in vs])
+        val = float(np.sum(w * [x.value for x in vs]) / w.sum())
+        out.append(replace(v, value=val, std=float(1.0 / math.sqrt(w.sum())), observable=True))
+    return out, preproc_lines(out, None)
+
+
+
 def score(wd: Path, s: dict, dist: float) -> dict:
     """Final and RMS horizontal error [% of distance] of KF_u and smooth, and the claimed std
     of the final error [% of distance]."""
@@ -186,12 +222,13 @@ def score(wd: Path, s: dict, dist: float) -> dict:
 
 
 def run_section(n: int, root: Path, lag: float, extra: dict | None = None,
-                fix_every: float | None = None, tag: str = "") -> dict:
+                fix_every: float | None = None, tag: str = "",
+                preproc: dict | None = None) -> dict:
     from navlab.estimator.run import run_estimator
     s = section_data(n)
     dist = distance_travelled(s)
     wd = root / f"traj{n:02d}{tag}"
-    write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra=extra)
+    write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra=extra, preproc=preproc)
     run_estimator(wd, quiet=True, plot=False)
     out = score(wd, s, dist)
     out["distance_m"] = dist
@@ -243,12 +280,21 @@ def main(argv=None) -> int:
                    help="s added to the IMU time stamps, or 'scan' (default): per section, the "
                         "lag with the smallest DVL innovations")
     p.add_argument("--keep", metavar="DIR", help="keep the working directories in DIR")
+    p.add_argument("--calibrate", metavar="LIST",
+                   help="sections to calibrate the DVL on (navlab-calib with fixes), applied to "
+                        "the others (module docstring)")
+    p.add_argument("--fix-every", type=float, default=60.0,
+                   help="s between the reference fixes of a calibration run (default 60)")
+    p.add_argument("--blocks", default="DVL_sf,DVL_misalign,DVL_lever",
+                   help="calibration blocks of --calibrate")
     args = p.parse_args(argv)
     if not DATA.is_dir():
         print(f"no data set at {DATA}", file=sys.stderr)
         return 2
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="akit-"))
     root.mkdir(parents=True, exist_ok=True)
+    if args.calibrate:
+        return main_calibrate(args, root)
     print("section  distance_m  KF_u final/rms %  (claimed final std %)  "
           "smooth final/rms %  (claimed)")
     for n in (int(x) for x in args.sections.split(",")):
@@ -264,6 +310,68 @@ def main(argv=None) -> int:
     if not args.keep:
         shutil.rmtree(root, ignore_errors=True)
     return 0
+
+
+def _lag(n: int, root: Path, arg: str) -> float:
+    if arg != "scan":
+        return float(arg)
+    lag, lag_rms = scan_lag(n, root)
+    print(f"traj{n:02d}: IMU lag {lag:.3f} s (DVL innovation RMS {lag_rms:.2f})", flush=True)
+    return lag
+
+
+
+def _row(tag: str, r: dict) -> str:
+    k, sm = r["KF_u"], r["smooth"]
+    return (f"  {tag:6s} {k[0]:6.3f} / {k[1]:6.3f} ({k[2]:6.3f})      "
+            f"{sm[0]:6.3f} / {sm[1]:6.3f} ({sm[2]:6.3f})")
+
+
+
+def main_calibrate(args, root: Path) -> int:
+    """--calibrate: navlab-calib on those sections, its lines applied to the others."""
+    from navlab.estimator.calib import parse_blocks
+    blocks = parse_blocks(args.blocks)
+    cal = [int(x) for x in args.calibrate.split(",")]
+    results = []
+    for n in cal:
+        r = calibrate(n, root, _lag(n, root, args.lag), args.fix_every, blocks)
+        print(f"traj{n:02d} calibration (fixes every {args.fix_every:g} s):")
+        print("\n".join("  " + line for line in r.report.splitlines()[1:]), flush=True)
+        results.append(r)
+    values, lines = combine(results)
+    print(f"combined over sections {args.calibrate} (inverse-variance mean):")
+    for v in values:
+        k = v.display_scale
+        print(f"  {v.group:13s} {v.axis:6s} {v.value * k:10.5g} +- {v.std * k:8.3g} "
+              f"{v.display_unit}" + ("" if v.observable else "  (not observable)"))
+    print("preproc.ini lines applied to the other sections:")
+    print("\n".join(f"  {k} = {val:.6g}" for k, val in lines.items()))
+    print("section  distance_m        KF_u final / RMS % (claimed final std %)   "
+          "smooth final / RMS % (claimed)")
+    after_all, before_all = [], []
+    for n in (int(x) for x in args.sections.split(",")):
+        if n in cal:
+            continue
+        lag = _lag(n, root, args.lag)
+        b = run_section(n, root, lag)
+        a = run_section(n, root, lag, preproc=lines, tag="-comp")
+        print(f"traj{n:02d}   {b['distance_m']:8.1f}")
+        print(_row("before", b))
+        print(_row("after", a), flush=True)
+        before_all.append(b)
+        after_all.append(a)
+    for tag, rs in (("before", before_all), ("after", after_all)):
+        if rs:
+            f = np.array([[r["KF_u"][0], r["KF_u"][1], r["smooth"][0], r["smooth"][1]]
+                          for r in rs])
+            print(f"mean {tag:6s} KF_u final {f[:, 0].mean():.3f} %, RMS {f[:, 1].mean():.3f} %;"
+                  f" smooth final {f[:, 2].mean():.3f} %, RMS {f[:, 3].mean():.3f} % "
+                  f"({len(rs)} sections)")
+    if not args.keep:
+        shutil.rmtree(root, ignore_errors=True)
+    return 0
+
 
 
 if __name__ == "__main__":

@@ -47,7 +47,8 @@ EXTENSIONS = {
                    for a in "xyz"},
     PosmSimConfig: {"std_Dp_posm_const_x": 0, "std_Dp_posm_const_y": 0},
     cfgmod.DepthmSimConfig: {"std_Dz_depthm_const": 0},
-    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
+    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg",
+                                           "DVL_sf_known", "DVL_misalign_known_deg")
                    for a in "xyz"},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "max_memory_MB": 1000.0,
@@ -88,7 +89,9 @@ EXTENSIONS = {
                       "estimate_DVL_misalignment": 0,
                       **{f"{k}_{a}": d for a in "xyz" for k, d in (
                           ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),
-                          ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")))}},
+                          ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")),
+                          ("std_DVL_lever_arm", 1.0), ("T_DVL_lever_arm", float("inf")))},
+                      "estimate_DVL_lever_arm": 0},
     CovMatrixConfig: {"velm_was_used_for_init": 0, "LBL_was_used_for_init": 0,
                       "USBL_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
@@ -96,6 +99,8 @@ EXTENSIONS = {
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
                     "yaw_init_speed_mps": 1.0, "rtk_velocity": 0, "GNSS_vel_lag_s": 0.0,
                     "GNSS_vel_qlty2std_fctr": 1.0, "std_w_GNSS_vel_fxd": 0.0,
+                    # the DVL scale factor navlab-calib writes (navlab/estimator/calib.py)
+                    "DVL_sf_x": 0.0, "DVL_sf_y": 0.0, "DVL_sf_z": 0.0,
                     # the CSV column map (navlab/preproc/csv_logs.py): every csv_ key optional,
                     # a sensor without a file is not imported
                     **{k: s.default for k, s in key_specs(PreprocConfig).items()

@@ -1,0 +1,215 @@
+"""navlab-calib and the DVL lever-arm block (docs/marine.md "Calibration (navlab-calib)")."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+
+import numpy as np
+import pytest
+from ini_helpers import set_keys
+
+from navlab.core.rotation import rotvec2R, zyx2R
+from navlab.estimator.calib import run_calib
+from navlab.sensors.context import MAX_READS, NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
+from navlab.sensors.dvl import DVL
+
+
+def _ctx(R_EL, R_LB, v_L, omg_B):
+    c = np.zeros(NAV_N)
+    c[NAV_R_EL:NAV_R_EL + 9] = R_EL.ravel()
+    c[NAV_R_LB:NAV_R_LB + 9] = R_LB.ravel()
+    c[NAV_V_L:NAV_V_L + 3] = v_L
+    c[NAV_OMG_B:NAV_OMG_B + 3] = omg_B
+    return c
+
+
+def _h(model, ctx, b, offs, n, par):
+    """The model's prediction h = val - zv at val = 0, and its H."""
+    zv, H, R = np.zeros(3), np.zeros((3, n)), np.zeros((3, 3))
+    model(ctx, np.zeros(4), np.full(4, 0.01), par, offs, b, zv, H, R, 0)
+    return -zv, H
+
+
+def test_dvl_lever_arm_H_matches_finite_differences():
+    """H of the calibrated DVL model (bias, 3 scale factors, misalignment, lever arm) against
+    central differences of its own prediction: the blocks additively, dv as v_L + dv, eps as
+    R_LB -> exp([eps]x) R_LB (the convention of body_velocity_row)."""
+    rng = np.random.default_rng(4)
+    model = DVL.compiled_model()
+    o_bias, o_sf, o_mis, o_lev = 9, 12, 15, 18
+    n = 21
+    offs = np.full(MAX_READS, -1, np.int64)
+    offs[:4] = (o_bias, o_sf, o_mis, o_lev)
+    b = np.zeros(n)
+    b[o_bias:o_bias + 3] = [0.01, -0.02, 0.005]
+    b[o_sf:o_sf + 3] = [0.004, -0.003, 0.002]
+    b[o_mis:o_mis + 3] = np.radians([0.5, 0.3, 1.0])
+    b[o_lev:o_lev + 3] = [-2.0, 0.1, 0.4]
+    R_EL = zyx2R(0.3, -1.0, 0.2)
+    R_LB = zyx2R(1.1, 0.05, -0.03)
+    v_L = np.array([1.2, -0.8, 0.1])
+    omg_B = np.array([0.02, -0.03, 0.15])
+    par = np.zeros(8)
+    par[0] = 3.0
+    ctx = _ctx(R_EL, R_LB, v_L, omg_B)
+    h0, H = _h(model, ctx, b, offs, n, par)
+    Hfd = np.zeros((3, n))
+    d = 1e-6
+    for j in range(n):
+        hs = []
+        for s in (1.0, -1.0):
+            if 3 <= j < 6:                     # dv
+                dv = np.zeros(3); dv[j - 3] = s * d
+                hs.append(_h(model, _ctx(R_EL, R_LB, v_L + dv, omg_B), b, offs, n, par)[0])
+            elif 6 <= j < 9:                   # eps
+                e = np.zeros(3); e[j - 6] = s * d
+                hs.append(_h(model, _ctx(R_EL, rotvec2R(e) @ R_LB, v_L, omg_B), b, offs, n,
+                             par)[0])
+            elif j >= 9:
+                bb = b.copy(); bb[j] += s * d
+                hs.append(_h(model, ctx, bb, offs, n, par)[0])
+            else:
+                hs.append(h0)
+        Hfd[:, j] = (hs[0] - hs[1]) / (2 * d)
+    np.testing.assert_allclose(H[:, 3:], Hfd[:, 3:], rtol=1e-6, atol=1e-9)
+    # the lever arm's own columns are D S [omg_EB_B]x, not zero, and its eps terms are there
+    assert np.abs(H[:, o_lev:o_lev + 3]).max() > 0.1
+    offs2 = offs.copy(); offs2[3] = -1
+    _, H2 = _h(model, ctx, b, offs2, n, par)
+    assert np.abs(H[:, 6:9] - H2[:, 6:9]).max() > 0           # Earth-rate term of the lever
+
+
+def test_dvl_model_without_calibration_blocks_is_the_guides():
+    """Every calibration block absent: z = v_m - b - R_BL v_L exactly, H as body_velocity_row."""
+    model = DVL.compiled_model()
+    offs = np.full(MAX_READS, -1, np.int64)
+    offs[0] = 9
+    b = np.zeros(12); b[9:12] = [0.01, 0.02, -0.03]
+    R_LB = zyx2R(0.4, 0.1, 0.2)
+    v_L = np.array([1.0, 2.0, 0.5])
+    ctx = _ctx(np.eye(3), R_LB, v_L, np.array([0.1, 0.2, 0.3]))
+    h, H = _h(model, ctx, b, offs, 12, np.zeros(8))
+    np.testing.assert_allclose(h, R_LB.T @ v_L + b[9:12], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(H[:, 9:12], np.eye(3))
+
+
+# ------------------------------------------ simulate, calibrate, write, re-import, calibrate ----
+KNOWN_DEG = (0.5, 0.3, 1.0)
+
+
+@pytest.mark.slow
+def test_calibrate_write_reimport_leaves_no_misalignment(tmp_path):
+    """A simulated AUV whose DVL has scale factor 1.005 and misalignment (0.5, 0.3, 1.0) deg
+    beyond what preproc.ini compensates (tests/csv_helpers.py, through the CSV import): the
+    observable components come out within 3 std of the truth with its sign; --write composes
+    them with preproc.ini's DVL_*_deg; after the re-import the residual estimates are within
+    3 std of zero.  The user's estimator.ini and results store
+    are not touched (the run is in navlab-calib/)."""
+    from csv_helpers import make_csv_run
+
+    from navlab.cli import main_calib
+    from navlab.core.ini import read_ini
+    from navlab.preproc.run import run_preproc
+    dvl = {**{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"}, **{f"DVL_sf_known_{a}": 0.005
+                                                          for a in "xyz"},
+           **{f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)},
+           **{f"std_Dv_DVL_bias_{a}": 3e-4 for a in "xyz"}}
+    posm = dict(std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    sim, raw, real, wd, info = make_csv_run(tmp_path, stop=150.0, h_imu=0.02,
+                                            sim_keys={"DVL_sim.ini": dvl, "posm_sim.ini": posm})
+    set_keys(wd / "estimator.ini", DVL_sf_components=1, std_Dp_posm_bias_x=0.01,
+             std_Dp_posm_bias_y=0.01, **{f"std_Dv_DVL_bias_{a}": 3e-4 for a in "xyz"})
+    run_preproc(wd, import_format="csv", batch=True, quiet=True)
+    ini_before = (wd / "estimator.ini").read_bytes()
+    pp_before = read_ini(wd / "preproc.ini").entries
+    r1 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    truth = np.array([0.005, *np.radians(KNOWN_DEG)])
+    obs = np.array([v.observable for v in r1.values])
+    x1 = np.array([v.value for v in r1.values])
+    s1 = np.array([v.std for v in r1.values])
+    assert obs[0] and obs[3]                   # scale factor and yaw seen on this run
+    assert np.all(np.abs(x1 - truth)[obs] < 3 * s1[obs])
+    assert (wd / "estimator.ini").read_bytes() == ini_before
+    assert not (wd / "data" / "results" / "est").exists()
+    assert (wd / "navlab-calib" / "data" / "results" / "est").is_dir()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main_calib(["-C", str(wd), "--blocks", "DVL_sf,DVL_misalign", "--write",
+                           "--save", str(tmp_path / "conv.png"), "-q"]) == 0
+    assert (tmp_path / "conv.png").stat().st_size > 1000
+    assert (wd / "preproc.ini.bak").is_file()
+    pp = read_ini(wd / "preproc.ini").entries
+    assert float(pp["DVL_sf_x"].value) == pytest.approx(x1[0], rel=1e-4)
+    # composition: R_BS(new) = exp([e]x) R_BS(old); yaw: old 1.0 deg + about e_z
+    assert float(pp["DVL_yaw_deg"].value) == pytest.approx(
+        float(pp_before["DVL_yaw_deg"].value) + np.degrees(x1[3]), abs=0.05)
+    run_preproc(wd, import_format="csv", batch=True, quiet=True)
+    r2 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    x2 = np.array([v.value for v in r2.values])
+    s2 = np.array([v.std for v in r2.values])
+    assert np.all(np.abs(x2)[obs] < 3 * s2[obs])
+    # a sign or composition error would leave about twice the truth: well-determined
+    # components (std < truth / 4) are down to below half of it
+    sharp = obs & (s1 < 0.25 * np.abs(truth))
+    assert sharp.sum() >= 2
+    assert np.all(np.abs(x2)[sharp] < 0.5 * np.abs(truth)[sharp])
+
+
+def test_compensate_DVL_divides_the_scale_factor_before_the_rotation():
+    """preproc's DVL compensation with DVL_sf: R_BS diag(1 + sf)^-1 v_S - omg x l, and no
+    change at all (bit for bit) with sf zero."""
+    from navlab.preproc.leverarms import compensate_DVL
+    rng = np.random.default_rng(2)
+    v_B = rng.normal(size=(5, 3))
+    R_BS = zyx2R(0.02, -0.01, 0.005)
+    sf = np.array([0.004, -0.002, 0.001])
+    omg, l = rng.normal(size=(5, 3)) * 0.1, np.array([-2.0, 0.1, 0.3])
+    v_S = (v_B + np.cross(omg, l)) @ R_BS * (1 + sf)           # what the DVL reports
+    np.testing.assert_allclose(compensate_DVL(v_S, R_BS, omg, l, sf), v_B, atol=1e-14)
+    np.testing.assert_array_equal(compensate_DVL(v_S, R_BS, omg, l, np.zeros(3)),
+                                  compensate_DVL(v_S, R_BS, omg, l))
+
+
+def test_calib_user_errors_are_one_line(tmp_path, capsys):
+    """Unknown block, --write without preproc.ini, a navlab-calib/ folder that is not ours:
+    one line on stderr, exit 2, nothing run."""
+    from navlab.cli import main_calib
+    from navlab.templates import new_workdir
+    wd = tmp_path / "w"
+    new_workdir("sim", wd)                          # a simulation: no preproc.ini
+    assert main_calib(["-C", str(wd), "--blocks", "DVL_sf,DVL_nonsense", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "DVL_nonsense" in err and "DVL_lever" in err and len(err.strip().splitlines()) == 1
+    assert main_calib(["-C", str(wd), "--write", "-q"]) == 2
+    assert "preproc.ini" in capsys.readouterr().err
+    (wd / "navlab-calib").mkdir()
+    (wd / "navlab-calib" / "mine.txt").write_text("keep me")
+    assert main_calib(["-C", str(wd), "-q"]) == 2
+    assert "not made by navlab-calib" in capsys.readouterr().err
+    assert (wd / "navlab-calib" / "mine.txt").read_text() == "keep me"
+
+
+def test_preproc_lines_compose_with_what_preproc_applied():
+    """Lever arm adds, misalignment R_BS(new) = exp([e]x) R_BS(old), scale factors multiply;
+    an unobservable component is left at preproc.ini's value (misalignment: 0 in e)."""
+    from navlab.core.rotation import R2zyx
+    from navlab.estimator.calib import CalibValue, preproc_lines
+    V = lambda g, a, x, ok=True: CalibValue(g, a, x, 0.1, 1.0, "-", 1.0, ok)
+    cur = {"p_Bref_BDVL_Bx": -3.0, "p_Bref_BDVL_By": 0.1, "p_Bref_BDVL_Bz": 0.4,
+           "DVL_roll_deg": 0.5, "DVL_pitch_deg": -0.3, "DVL_yaw_deg": 1.0,
+           "DVL_sf_x": 0.001, "DVL_sf_y": 0.001, "DVL_sf_z": 0.001}
+    e = np.radians([0.2, -0.1, 0.3])
+    vals = [V("DVL_lever", "x", 0.5), V("DVL_lever", "y", -0.2), V("DVL_lever", "z", 9.0, False),
+            V("DVL_misalign", "x", e[0], False), V("DVL_misalign", "y", e[1]),
+            V("DVL_misalign", "z", e[2]), V("DVL_sf", "common", 0.004)]
+    out = preproc_lines(vals, cur)
+    np.testing.assert_allclose([out[f"p_Bref_BDVL_B{a}"] for a in "xyz"], [-2.5, -0.1, 0.4],
+                               atol=1e-15)
+    R = rotvec2R(np.array([0.0, e[1], e[2]])) @ zyx2R(*np.radians([1.0, -0.3, 0.5]))
+    yaw, pitch, roll = np.degrees(R2zyx(R))
+    np.testing.assert_allclose([out["DVL_roll_deg"], out["DVL_pitch_deg"], out["DVL_yaw_deg"]],
+                               [roll, pitch, yaw], atol=1e-12)
+    for a in "xyz":
+        assert out[f"DVL_sf_{a}"] == pytest.approx(1.001 * 1.004 - 1.0, abs=1e-15)
+    assert preproc_lines([V("DVL_sf", "common", 0.004, False)], cur) == {}

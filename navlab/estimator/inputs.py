@@ -116,6 +116,24 @@ def _definition(group: str):
     return None
 
 
+def _warn_environment_off(layout: StateLayout, cfg) -> None:
+    """Warn for every present sensor whose model reads an environment block (the ocean current
+    a water-track DVL sees) that estimator.ini leaves out of the state: the model then takes
+    that block as zero."""
+    from navlab.core.errors import warn
+    groups = set(layout.bias_groups)
+    for s in layout.sensors:
+        for g in registry.get(s).read_blocks[1:]:
+            try:
+                b = registry.bias_model(g)
+            except KeyError:
+                continue
+            if b.kind == "environment" and g not in groups:
+                warn(f"{s} measurements read the {b.label} state, which estimator.ini leaves "
+                     f"out ({b.switch} = 0): the {b.label} is taken as zero (set "
+                     f"{b.switch} = 1 to estimate it)", key=b.switch)
+
+
 def _check_finite(a, path, what):
     bad = np.argwhere(~np.isfinite(np.asarray(a, dtype=float).reshape(len(a), -1)))
     if bad.size:
@@ -202,6 +220,7 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
     have = sensor_files.present_sensors(d) if data is None else list(data)
     layout = StateLayout.for_sensors([s.name for s in registry.aiding_sensors() if s.name in have],
                                      cfg)
+    _warn_environment_off(layout, cfg)
     series, files = {}, {imu_def.name: [str(p) for p in imu.files.values()]}
     for s in layout.sensors:
         ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])

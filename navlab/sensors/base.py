@@ -397,6 +397,14 @@ class AidingSensor(Measurement):
         current a water-track velocity sees)."""
         raise NotImplementedError
 
+    def sim_select(self, truth, cfgs) -> np.ndarray | None:
+        """Which of the epochs the simulator gives (``truth``: the true trajectory at them) the
+        sensor measures, from the simulator's configurations ``cfgs``
+        (:class:`navlab.sensors.configs.SimConfigs`): a bool mask (K,), or None for all (the
+        default).  A DVL measures over ground only where it has bottom lock
+        (:mod:`navlab.sensors.seabed`), its water track elsewhere."""
+        return None
+
     def sim_extra_variables(self, err) -> dict:
         """Sim-store variables beyond bias, constant and white noise: {name: (array, unit)}."""
         return {}

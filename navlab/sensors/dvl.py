@@ -26,6 +26,7 @@ from navlab.core.kernels import mattvec3, rotvec2R_jit
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, StateBlock,
                                  interp_at, misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_R_LB, NAV_V_L
+from navlab.sensors.seabed import SEABED_KEYS, sim_bottom_lock
 
 __all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "body_velocity_row"]
 
@@ -107,7 +108,7 @@ DVL_MISALIGN = StateBlock(
 DVLSimConfig = assemble_config(
     "DVLSimConfig", "DVL_sim.ini", "DVL simulation parameters, read by navlab-sim (E.1.5).",
     "``DVL_sim.ini``: DVL rate and error model (RDI WorkHorse Navigator 300 kHz values).",
-    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys])
+    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys, SEABED_KEYS])
 
 
 _EW = Section("DVL white measurement noise (w_DVL), in B")
@@ -247,6 +248,10 @@ class Dvl(AidingSensor):
         v = scale_and_misalign(np.asarray(truth.v_EB_B[k], float), err.sf,
                                misalignment_R_SB(err.misalign))
         return v + err.total_additive
+
+    def sim_select(self, truth, cfgs):
+        """Bottom track only where the DVL has bottom lock (:mod:`navlab.sensors.seabed`)."""
+        return sim_bottom_lock(cfgs, truth, self.name)
 
     def sim_extra_variables(self, err):
         return {"Dv_DVL_sf": (err.sf, "-"), "DVL_misalign": (err.misalign, "rad")}

@@ -23,6 +23,7 @@ from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.context import MAX_READS
 from navlab.sensors.dvl import DVL, DVL_MISALIGN, DVL_SF
+from navlab.sensors.dvl_wt import DVLWT
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.nhc import NHC
 from navlab.sensors.posm import POSM
@@ -36,7 +37,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
            "check_definitions", "figure_numbers", "stable_order", "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
-_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM]
+_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, DVLWT]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
 _BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN]
 

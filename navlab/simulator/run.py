@@ -469,10 +469,16 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
             else:
                 outs[imu_name] = None           # filled from the store after the run
         for sensor, k in steps.items():
+            rows = None
+            if len(k):
+                rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
+                keep_k = registry.get(sensor).sim_select(rows, cfgs)   # e.g. bottom lock
+                if keep_k is not None and not np.all(keep_k):
+                    k = k[np.asarray(keep_k, bool)]
+                    rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
             if len(k) == 0:
                 log.warning(f"{sensor}: no measurement falls inside the run; nothing written")
                 continue
-            rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
             outs[sensor] = _aiding_output(workdir, registry.get(sensor), cfgs.sensors[sensor],
                                           rows, k, rngs[sensor], blocks)
         counts = {s: (imu[1].M if s == imu_name else len(o.tv)) for s, o in outs.items()}

@@ -6,6 +6,9 @@ the Kalman filter model as green lines at +-1 and +-3 sigma (constant, per measu
 measurement minus the estimate as a dotted red line (bias + white noise: shows wild points),
 the measurements the innovation gate rejected marked with orange crosses.
 The bias estimate should be inside +-1 sigma 68 % and inside +-3 sigma 99.7 % of the time.
+Where a sensor alternates with another (a DVL's bottom track and its water track, the
+definitions' ``switch_partner``), the other's epochs are shaded grey and counted in the legend:
+the figure shows when the DVL switched.
 """
 
 from __future__ import annotations
@@ -68,6 +71,33 @@ def _rejected_points(data, sensor: str, mme):
     return np.unique(k[np.abs(tv[k] - tr) < 1e-6])
 
 
+def switch_spans(data, sensor: str) -> list:
+    """``[(partner, spans)]``: the sensors that measure at the epochs ``sensor`` does not (its
+    ``switch_partner``, and the sensors naming it as theirs) present in the data, each with its
+    epochs as time spans ``(t0, t1)`` [s] (a gap over 1.5 of its median step ends a span)."""
+    names = [m.name for m in registry.aiding_sensors()
+             if getattr(m, "switch_partner", "") == sensor]
+    own = getattr(registry.get(sensor), "switch_partner", "")
+    out = []
+    for name in ([own] if own else []) + names:
+        if name not in data.meas or data.meas_count(name) == 0:
+            continue
+        tv = np.asarray(data.meas_tv(name), dtype=float)
+        step = float(np.median(np.diff(tv))) if tv.size > 1 else 1.0
+        cut = np.flatnonzero(np.diff(tv) > 1.5 * step)
+        starts = np.r_[tv[0], tv[cut + 1]]
+        ends = np.r_[tv[cut], tv[-1]] + step / 2
+        out.append((name, list(zip(starts - step / 2, ends))))
+    return out
+
+
+def _shade(ax, spans: list) -> None:
+    for k, (name, sp) in enumerate(spans):
+        for i, (t0, t1) in enumerate(sp):
+            ax.axvspan(t0, t1, color="0.5" if k == 0 else "0.75", alpha=0.2, lw=0,
+                       label=f"{name} epochs ({len(sp)} spans)" if i == 0 else None)
+
+
 def qc_source(data, sensor: str):
     """The source whose bias estimate the QC figure shows: smooth, else KF_u, else None."""
     for src in ("smooth", "KF_u"):
@@ -92,7 +122,9 @@ def _qc_figure(figs, sensor: str, number: int):
         n = len(spec.axes)
         axs = np.atleast_1d(fig.subplots(n, 1, sharex=True))
         rej = _rejected_points(data, sensor, mme)
+        spans = switch_spans(data, sensor) if sensor in registry.aiding_names() else []
         for j, ax in enumerate(axs):
+            _shade(ax, spans)
             if mme is not None:
                 plot_line(ax, mme[0], mme[1][:, j], "meas_minus_est", with_std=True,
                           unit=spec.display_unit, scale=spec.display_scale)

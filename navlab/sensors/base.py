@@ -298,7 +298,9 @@ class AidingSensor(Measurement):
     (sim-store name of its simulated white noise), ``value_limit`` (the physical range of its
     values, a :class:`navlab.core.datafiles.Limit`: a value outside is refused naming file:line,
     docs/data-files.md "Physical ranges"), ``init_needs_attitude`` (navlab-init asks
-    :meth:`init_values_with_attitude`), ``optional_keys`` (a navlab extension: its
+    :meth:`init_values_with_attitude`), ``switch_partner`` (a sensor that measures at the
+    epochs this one does not: a DVL's water track names its bottom track; the QC figures shade
+    the partner's epochs), ``optional_keys`` (a navlab extension: its
     ``<name>_available`` and ``<name>_was_used_for_init`` keys default to 0, so working
     directories written before it existed still load).
     """
@@ -322,6 +324,7 @@ class AidingSensor(Measurement):
     value_limit: ClassVar[object] = None
     optional_keys: ClassVar[bool] = False
     init_needs_attitude: ClassVar[bool] = False
+    switch_partner: ClassVar[str] = ""
 
     # ---- files ----------------------------------------------------------------------------
     @property

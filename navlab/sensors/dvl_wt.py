@@ -204,7 +204,7 @@ def water_track_sensor(name: str, figures: tuple[int, int, int, int, int],
         tv_file=f"{n}_tv.txt", value_file=f"sav_v_WB_B_{n}_m.txt", white_keys=w,
         bias=BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
                        sb, tb, BiasFigures(*f[:4]), white_keys=w, sim_tv=f"{n}_tv"),
-        sim_config=sim_cls, reads=(n, CURRENT.group), bottom=bottom,
+        sim_config=sim_cls, reads=(n, CURRENT.group), bottom=bottom, switch_partner=bottom,
         available_meaning=f"simulate {bottom} water-track measurements ({n}, 0 or 1)",
         init_meaning=f"{n} gave an initial value (0 or 1; water track gives none)",
         sim_white=f"w_{n}", est_keys=est)

@@ -29,6 +29,7 @@ EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
                       "max_memory_MB": 1000.0, "max_sim_steps": 2e8,
                       "raw_posm_wildpoint_size_m": 25, "velm_available": 0,
+                      "DVLwt_available": 0,
                       # base motion (navlab/simulator/basemotion.py): off by default
                       **{f"base_{n}_{k}": d for n, u, T in (
                           ("roll", "deg", 8.0), ("pitch", "deg", 6.0), ("yaw", "deg", 20.0),
@@ -46,8 +47,11 @@ EXTENSIONS = {
                    for a in "xyz"},
     PosmSimConfig: {"std_Dp_posm_const_x": 0, "std_Dp_posm_const_y": 0},
     cfgmod.DepthmSimConfig: {"std_Dz_depthm_const": 0},
-    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
-                   for a in "xyz"},
+    DVLSimConfig: {**{f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg")
+                      for a in "xyz"},
+                   # the seabed and bottom lock (navlab/sensors/seabed.py): no seabed
+                   "DVL_max_altitude_m": 200.0, "DVL_seabed_depth_m": 0.0,
+                   "DVL_seabed_slope_north": 0.0, "DVL_seabed_slope_east": 0.0},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "max_memory_MB": 1000.0,
                       "yaw_search_hypotheses": 1,
@@ -62,13 +66,18 @@ EXTENSIONS = {
                       **{f"std_w_velm_{a}": 0.05 for a in "xyz"},
                       "std_Dv_velm_bias_x": 0.005, "std_Dv_velm_bias_y": 0.005,
                       "std_Dv_velm_bias_z": 0.01, **{f"T_Dv_velm_bias_{a}": 60.0 for a in "xyz"},
+                      # DVL water track (navlab/sensors/dvl_wt.py)
+                      **{f"{k}_{a}": d for a in "xyz" for k, d in (
+                          ("std_w_DVLwt", 0.02), ("std_Dv_DVLwt_bias", 0.005),
+                          ("T_Dv_DVLwt_bias", 600.0))},
                       # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
                       "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
                       "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
                       **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"}, "NHC_vertical_dx_m": 0.0,
                       # the innovation gates (navlab/sensors/gating.py): off
                       **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
-                                                              "velm", "ZUPT", "ZARU", "NHC")},
+                                                              "velm", "DVLwt", "ZUPT", "ZARU",
+                                                              "NHC")},
                       "innov_gate_max_in_row": 0,
                       # state blocks of their own (navlab/sensors/current.py, dvl.py): off
                       "estimate_current": 0, "std_current": 0.2, "T_current_s": 3600.0,
@@ -77,7 +86,7 @@ EXTENSIONS = {
                       **{f"{k}_{a}": d for a in "xyz" for k, d in (
                           ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),
                           ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")))}},
-    CovMatrixConfig: {"velm_was_used_for_init": 0},
+    CovMatrixConfig: {"velm_was_used_for_init": 0, "DVLwt_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,

@@ -300,7 +300,9 @@ class AidingSensor(Measurement):
     docs/data-files.md "Physical ranges"), ``init_needs_attitude`` (navlab-init asks
     :meth:`init_values_with_attitude`), ``switch_partner`` (a sensor that measures at the
     epochs this one does not: a DVL's water track names its bottom track; the QC figures shade
-    the partner's epochs), ``optional_keys`` (a navlab extension: its
+    the partner's epochs), ``own_stream`` (its simulated errors drawn from a generator keyed by
+    its name, not by its place in the registry: adding it moves no other sensor's random
+    stream), ``optional_keys`` (a navlab extension: its
     ``<name>_available`` and ``<name>_was_used_for_init`` keys default to 0, so working
     directories written before it existed still load).
     """
@@ -325,6 +327,7 @@ class AidingSensor(Measurement):
     optional_keys: ClassVar[bool] = False
     init_needs_attitude: ClassVar[bool] = False
     switch_partner: ClassVar[str] = ""
+    own_stream: ClassVar[bool] = False
 
     # ---- files ----------------------------------------------------------------------------
     @property

@@ -107,6 +107,7 @@ class DvlWaterTrack(AidingSensor):
     state_fields = ("v_EB_B",)
     init_rows = ()
     optional_keys = True
+    own_stream = True
     model = _model
     #: the bottom-tracking DVL this water track belongs to (its DVL_sim.ini seabed keys)
     bottom = "DVL"

@@ -75,10 +75,15 @@ def draw_seed() -> int:
 def sensor_generators(seed: int) -> dict:
     """One independent ``numpy.random.Generator`` per sensor (SeedSequence(seed).spawn in registry
     order: IMU, posm, depthm, DVL, cmps, then any sensor registered later), so switching a sensor
-    off, or registering a new one, leaves the others unchanged."""
-    names = registry.sensor_names()
+    off, or registering a new one, leaves the others unchanged.  A sensor with ``own_stream``
+    (the water-track DVLs) has a child keyed by its name instead (that of
+    :func:`navlab.simulator.sensors.block_generator`), so it takes no place in that order."""
+    own = {s.name for s in registry.aiding_sensors() if s.own_stream}
+    names = [n for n in registry.sensor_names() if n not in own]
     children = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {name: np.random.default_rng(c) for name, c in zip(names, children)}
+    out = {name: np.random.default_rng(c) for name, c in zip(names, children)}
+    out.update({n: S.block_generator(seed, n) for n in own})
+    return out
 
 
 def _trajrate_file(workdir) -> Path | None:

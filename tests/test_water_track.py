@@ -180,3 +180,30 @@ def test_survey_bottom_lock_switch_two_instances_and_current(tmp_path):
         assert "DVLwt measurements read the ocean current state" in log
         assert "(estimate_current = 0)" in log
     assert "DVL2wt" not in registry.aiding_names()
+
+
+def test_csv_import_writes_rows_without_bottom_lock_as_water_track(tmp_path):
+    """preproc.ini ``DVL_water_track = 1``: the DVL rows whose status is below
+    ``csv_DVL_status_min`` become DVLwt (the DVL's lever arm and misalignment compensated);
+    rows bad for another reason are still dropped (tests/data/csv/dvl_rdi.csv: row 3 has
+    no lock and the -32768 marker, row 4 two good beams, row 5 a high figure of merit)."""
+    from test_csv_import import DEPTH, DVL, GNSS, HRP, INS, _workdir
+
+    from navlab.preproc.run import run_preproc
+    from navlab.sensors import files as sensor_files
+    wd = _workdir(tmp_path, **INS, **GNSS, **DVL, **DEPTH, **HRP,
+                  IMU_orientation_roll_deg=180.0, wp_posm_velocity_limit=50,
+                  std_w_GPS_fxd_x=0.0, std_w_GPS_fxd_y=0.0, wht_part_GPS=1.0,
+                  col_part_GPS=0.0, DVL_water_track=1)
+    r = run_preproc(wd, import_format="csv", batch=True, quiet=True)
+    d = wd / "data"
+    log = (wd / "preproc_log.txt").read_text()
+    assert sensor_files.read_sensor(d, "DVL").tv.tolist() == pytest.approx([0.0, 0.5, 2.5])
+    wt = sensor_files.read_sensor(d, "DVLwt")
+    assert wt.tv.tolist() == pytest.approx([1.5])
+    lever = np.array([-3.355 + 3.620, 0.0, 0.456 - 0.076])
+    expect = np.array([1.502, 0.012, -0.003]) - np.cross(np.radians([0.1, 0.2, -0.3]), lever)
+    np.testing.assert_allclose(wt.values["sav_v_WB_B_DVLwt_m"][0], expect, atol=1e-4)
+    assert "DVL: 1 rows without bottom lock (valid = 0) written as water track" in log
+    assert "DVL: 1 row(s) with a component beyond 10 m/s dropped" in log
+    assert r.counts["DVLwt"] == 1 and r.counts["DVL"] == 3

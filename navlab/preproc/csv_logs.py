@@ -24,7 +24,9 @@ output).  What happens here, per sensor (docs/preproc.md "CSV logs"):
   log.
 * **depthm**: depth, or a height/altitude with ``csv_depthm_positive_up = 1``.
 * **DVL**: velocity in the DVL's axes (m/s, cm/s, mm/s, knots); a row is **dropped** (counted in
-  the log per reason) when its status is below ``csv_DVL_status_min``, its figure of merit above
+  the log per reason) when its status is below ``csv_DVL_status_min`` (no bottom lock: with
+  ``DVL_water_track = 1`` the row is the DVL's water track instead, written as ``DVLwt``
+  with the DVL's lever arm and misalignment), its figure of merit above
   ``csv_DVL_fom_max_mps`` or a component beyond ``csv_DVL_max_speed_mps`` (invalid markers such as
   -32768 mm/s).  The rows kept get estimator.ini's DVL model: navlab's choice, because a DVL's
   figure of merit (the error velocity of the beams) measures the beams' disagreement in one ping,
@@ -229,9 +231,11 @@ def _dvl(cfg, workdir, base, log_run) -> MergedLog:
     v = log.values["v"] * f
     reasons = {}
     valid = np.ones(len(log), bool)
+    unlocked = np.zeros(len(log), bool)
     if "status" in log.values:
-        bad = log.values["status"][:, 0] < cfg.csv_DVL_status_min
-        reasons[f"status below {cfg.csv_DVL_status_min:g}"] = bad
+        unlocked = log.values["status"][:, 0] < cfg.csv_DVL_status_min
+        if cfg.DVL_water_track != 1:
+            reasons[f"status below {cfg.csv_DVL_status_min:g}"] = unlocked
     if "fom" in log.values:
         reasons[f"figure of merit above {cfg.csv_DVL_fom_max_mps:g} m/s"] = \
             log.values["fom"][:, 0] * f > cfg.csv_DVL_fom_max_mps
@@ -242,7 +246,10 @@ def _dvl(cfg, workdir, base, log_run) -> MergedLog:
         if n:
             log_run.info(f"DVL: {n} row(s) with {why} dropped")
         valid &= ~bad
-    return _merged("DVL", "DVL", log, base, np.column_stack([v, valid.astype(float)]))
+    # raw_DVL's valid column: 1 bottom lock, 0 none (water track with DVL_water_track = 1),
+    # -1 a row dropped for another reason
+    flag = np.where(valid, np.where(unlocked, 0.0, 1.0), -1.0)
+    return _merged("DVL", "DVL", log, base, np.column_stack([v, flag]))
 
 
 def _depthm(cfg, workdir, base) -> MergedLog | None:

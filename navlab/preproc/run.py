@@ -143,11 +143,17 @@ def _convert(cfg, logs, start: int, log) -> dict:
     if len(logs["DVL"]):
         tb = logs["DVL"].table
         valid = tb.values[:, 3] == 1
-        if (~valid).any():
-            log.info(f"DVL: {int((~valid).sum())} rows without bottom lock (valid = 0) dropped")
+        free = tb.values[:, 3] == 0                  # no bottom lock
+        wt = cfg.DVL_water_track == 1
+        if free.any():
+            log.info(f"DVL: {int(free.sum())} rows without bottom lock (valid = 0) "
+                     + ("written as water track (DVLwt, DVL_water_track = 1)" if wt else
+                        "dropped"))
         s["DVL"] = {"t": tb.t_after(start)[valid], "v_raw": tb.values[valid, :3].copy()}
         if not valid.any():
             del s["DVL"]
+        if wt and free.any():                        # the water track (docs/marine.md)
+            s["DVLwt"] = {"t": tb.t_after(start)[free], "v_raw": tb.values[free, :3].copy()}
     if len(logs["posm"]):
         tb = logs["posm"].table
         v = tb.values
@@ -185,8 +191,10 @@ def _compensate(cfg, s: dict, log, fallback_att=None) -> None:
         else:
             d["z"] = d["z_raw"].copy()
             log.warning("depthm: no compass attitude, lever arm not compensated")
-    if "DVL" in s:
-        v = s["DVL"]
+    for key in ("DVL", "DVLwt"):                     # water track: the same instrument
+        if key not in s:
+            continue
+        v = s[key]
         R_NB = R_at(v["t"]) if R_at is not None else np.broadcast_to(np.eye(3), (len(v["t"]), 3, 3))
         omg = LA.gyro_rate_at(imu["t"], imu["dtheta"], v["t"]) - LA.earth_rate_B(R_NB, lat)
         v["v"] = LA.compensate_DVL(v["v_raw"], LA.misalignment_R_BS(cfg, "DVL"), omg,
@@ -235,6 +243,10 @@ def _series(s: dict) -> list:
         v = s["DVL"]
         out.append(SensorPanels("DVL", v["t"], {"v_EB_B": v["v"]}, {"v_EB_B": "m/s"},
                                 {"v_EB_B": list("xyz")}, raw={"v_EB_B": v["v_raw"]}))
+    if "DVLwt" in s:
+        v = s["DVLwt"]
+        out.append(SensorPanels("DVLwt", v["t"], {"v_WB_B": v["v"]}, {"v_WB_B": "m/s"},
+                                {"v_WB_B": list("xyz")}, raw={"v_WB_B": v["v_raw"]}))
     if "cmps" in s:
         c = s["cmps"]
         out.append(SensorPanels("cmps", c["t"], {"yaw": c["yaw"] / _DEG, "roll, pitch":
@@ -338,7 +350,7 @@ def _outputs(workdir, cfg, logs, ship_backup, s, start, ed, posm_quality=True) -
         if find_file_ci(ddir, backup.name) is None:
             items.append((backup, ship_backup.files[0].read_bytes()))
     arrays = {"IMU": ("dtheta", "dv"), "posm": ("n",), "depthm": ("z",), "DVL": ("v",),
-              "cmps": ("yaw",)}
+              "DVLwt": ("v",), "cmps": ("yaw",)}
     for sensor, keys in arrays.items():
         if sensor not in s or len(s[sensor]["t"]) == 0:
             continue

@@ -334,7 +334,8 @@ class PreprocConfig(IniConfig):
         "-", "DVL beam-status column, e.g. good beams or bottom lock 0/1 ('' = none)", "string",
         default="", ext=True)
     csv_DVL_status_min: float = _C.key(
-        "-", "DVL rows with status below this are dropped", default=1.0, ext=True)
+        "-", "DVL rows with status below this have no bottom lock: dropped, or water track "
+        "with DVL_water_track = 1", default=1.0, ext=True)
     csv_DVL_fom_column: str = _C.key(
         "-", "DVL figure-of-merit column (velocity error estimate, DVL unit) ('' = none)",
         "string", default="", ext=True)
@@ -344,6 +345,10 @@ class PreprocConfig(IniConfig):
     csv_DVL_max_speed_mps: float = _C.key(
         "m/s", "DVL rows with a velocity component beyond this are dropped (invalid markers "
         "such as -32.768 m/s)", "positive", default=10.0, ext=True)
+    DVL_water_track: int = _C.key(
+        "-", "DVL rows without bottom lock (raw_DVL valid = 0; CSV status below "
+        "csv_DVL_status_min) are its water track, written as DVLwt (1), or dropped (0) "
+        "(docs/marine.md)", "flag01", default=0, ext=True)
     csv_cmps_file: str = _cmps_C[0]
     csv_cmps_delimiter: str = _cmps_C[1]
     csv_cmps_header_lines: int = _cmps_C[2]

@@ -39,9 +39,9 @@ def test_guide_selections():
     assert M.resolve(menu, [6, 1]) == 45 and M.resolve(menu, [6, 2]) == 46
     assert [M.resolve(menu, [6, 4, k]) for k in range(1, 7)] == [53, 54, 55, 56, 57, 58]
     # after the guide's six: the GNSS velocity's QC (59), then the IMU's optional blocks (scale
-    # factors, misalignments)
-    assert [M.resolve(menu, [6, 4, k]) for k in range(7, 12)] == [59, 85, 86, 91, 92]
-    for bad in ([6], [9], [0], [7, 1], [6, 4, 12]):
+    # factors, misalignments), then the DVL water track's (133, built in later: appended)
+    assert [M.resolve(menu, [6, 4, k]) for k in range(7, 13)] == [59, 85, 86, 91, 92, 133]
+    for bad in ([6], [9], [0], [7, 1], [6, 4, 13]):
         with pytest.raises(ConfigError, match="--select"):
             M.resolve(menu, bad)
 

@@ -31,7 +31,8 @@ def test_sim_workdir_loads_cleanly(tmp_path):
     created = new_workdir("sim", wd)
     names = sorted(p.name for p in wd.iterdir())
     assert names == sorted(["simulator.ini", "IMU_sim.ini", "posm_sim.ini", "depthm_sim.ini",
-                            "DVL_sim.ini", "cmps_sim.ini", "velm_sim.ini", "estimator.ini",
+                            "DVL_sim.ini", "cmps_sim.ini", "velm_sim.ini", "DVLwt_sim.ini",
+                            "estimator.ini",
                             "cov_matrix.ini", "trajrate.py", "data"])
     assert (wd / "data").is_dir() and set(created) == set(wd.iterdir())
     with warnings.catch_warnings():

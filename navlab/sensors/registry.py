@@ -43,8 +43,10 @@ _BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN]
 
 _version = [0]
 #: the names of the definitions and blocks registered after import, in registration order
-#: (:func:`stable_order`: the plot menus list them after the built-in ones)
-_LATE: list[str] = []
+#: (:func:`stable_order`: the plot menus list them after the built-in ones), and of the
+#: built-in ones added after the menus' paths were fixed (the water track: its buttons come
+#: last, so no existing ``--select`` path moves)
+_LATE: list[str] = [DVLWT.name]      # built in after the menus' paths were fixed
 
 
 def imu() -> Imu:

@@ -207,3 +207,33 @@ def test_csv_import_writes_rows_without_bottom_lock_as_water_track(tmp_path):
     assert "DVL: 1 rows without bottom lock (valid = 0) written as water track" in log
     assert "DVL: 1 row(s) with a component beyond 10 m/s dropped" in log
     assert r.counts["DVLwt"] == 1 and r.counts["DVL"] == 3
+
+
+def test_csv_altitude_column_above_the_range_is_water_track(tmp_path):
+    """``csv_DVL_altitude_column``: a row above ``csv_DVL_max_altitude_m`` has no bottom lock
+    (water track with ``DVL_water_track = 1``, dropped without it)."""
+    from test_csv_import import DATA, DEPTH, DVL, GNSS, HRP, INS, _workdir
+
+    from navlab.preproc.run import run_preproc
+    from navlab.sensors import files as sensor_files
+    rows = (DATA / "dvl_rdi.csv").read_text().splitlines()
+    alt = ["Alt (m)", "50", "60", "70", "80", "250", "150.5"]
+    p = tmp_path / "dvl_alt.csv"
+    p.write_text("\n".join(f"{r},{a}" for r, a in zip(rows, alt)) + "\n")
+    common = dict(**INS, **GNSS, **dict(DVL, csv_DVL_file=str(p)), **DEPTH, **HRP,
+                  IMU_orientation_roll_deg=180.0, wp_posm_velocity_limit=50,
+                  std_w_GPS_fxd_x=0.0, std_w_GPS_fxd_y=0.0, wht_part_GPS=1.0,
+                  col_part_GPS=0.0, csv_DVL_altitude_column="Alt (m)",
+                  csv_DVL_max_altitude_m=100.0)
+    for wt in (1, 0):
+        wd = _workdir(tmp_path / f"wt{wt}", **common, DVL_water_track=wt)
+        run_preproc(wd, import_format="csv", batch=True, quiet=True)
+        d = wd / "data"
+        assert sensor_files.read_sensor(d, "DVL").tv.tolist() == pytest.approx([0.0, 0.5])
+        have = sensor_files.present_sensors(d)
+        if wt:
+            assert sensor_files.read_sensor(d, "DVLwt").tv.tolist() == pytest.approx([1.5, 2.5])
+        else:
+            assert "DVLwt" not in have
+            assert "DVL: 2 row(s) with altitude above 100 m dropped" in (
+                wd / "preproc_log.txt").read_text()

@@ -24,7 +24,8 @@ output).  What happens here, per sensor (docs/preproc.md "CSV logs"):
   log.
 * **depthm**: depth, or a height/altitude with ``csv_depthm_positive_up = 1``.
 * **DVL**: velocity in the DVL's axes (m/s, cm/s, mm/s, knots); a row is **dropped** (counted in
-  the log per reason) when its status is below ``csv_DVL_status_min`` (no bottom lock: with
+  the log per reason) when its status is below ``csv_DVL_status_min`` or its altitude
+  (``csv_DVL_altitude_column``) above ``csv_DVL_max_altitude_m`` (no bottom lock: with
   ``DVL_water_track = 1`` the row is the DVL's water track instead, written as ``DVLwt``
   with the DVL's lever arm and misalignment), its figure of merit above
   ``csv_DVL_fom_max_mps`` or a component beyond ``csv_DVL_max_speed_mps`` (invalid markers such as
@@ -224,7 +225,8 @@ def _imu(cfg, log: CsvLog, base: int, zupt, t_p, v_p, lat, log_run):
 def _dvl(cfg, workdir, base, log_run) -> MergedLog:
     log = read_csv_log(cfg, workdir, "DVL", {
         "v": ("csv_DVL_columns", 3, True), "status": ("csv_DVL_status_column", 1, False),
-        "fom": ("csv_DVL_fom_column", 1, False)})
+        "fom": ("csv_DVL_fom_column", 1, False),
+        "alt": ("csv_DVL_altitude_column", 1, False)})
     if log is None:
         return _none("DVL", "DVL")
     f = _unit(cfg, "csv_DVL_unit", SPEED_UNITS)
@@ -236,6 +238,11 @@ def _dvl(cfg, workdir, base, log_run) -> MergedLog:
         unlocked = log.values["status"][:, 0] < cfg.csv_DVL_status_min
         if cfg.DVL_water_track != 1:
             reasons[f"status below {cfg.csv_DVL_status_min:g}"] = unlocked
+    if "alt" in log.values:
+        high = log.values["alt"][:, 0] > cfg.csv_DVL_max_altitude_m
+        unlocked = unlocked | high
+        if cfg.DVL_water_track != 1:
+            reasons[f"altitude above {cfg.csv_DVL_max_altitude_m:g} m"] = high
     if "fom" in log.values:
         reasons[f"figure of merit above {cfg.csv_DVL_fom_max_mps:g} m/s"] = \
             log.values["fom"][:, 0] * f > cfg.csv_DVL_fom_max_mps

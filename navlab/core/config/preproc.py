@@ -345,9 +345,15 @@ class PreprocConfig(IniConfig):
     csv_DVL_max_speed_mps: float = _C.key(
         "m/s", "DVL rows with a velocity component beyond this are dropped (invalid markers "
         "such as -32.768 m/s)", "positive", default=10.0, ext=True)
+    csv_DVL_altitude_column: str = _C.key(
+        "-", "DVL altitude above the seabed column [m] ('' = none): rows above "
+        "csv_DVL_max_altitude_m have no bottom lock", "string", default="", ext=True)
+    csv_DVL_max_altitude_m: float = _C.key(
+        "m", "the DVL's range: rows with a larger altitude have no bottom lock", "positive",
+        default=200.0, ext=True)
     DVL_water_track: int = _C.key(
         "-", "DVL rows without bottom lock (raw_DVL valid = 0; CSV status below "
-        "csv_DVL_status_min) are its water track, written as DVLwt (1), or dropped (0) "
+        "csv_DVL_status_min or altitude above csv_DVL_max_altitude_m) are its water track, written as DVLwt (1), or dropped (0) "
         "(docs/marine.md)", "flag01", default=0, ext=True)
     csv_cmps_file: str = _cmps_C[0]
     csv_cmps_delimiter: str = _cmps_C[1]

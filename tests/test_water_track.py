@@ -4,8 +4,8 @@
   estimator's feedback operator (navigation errors) and the block estimates (bias, current);
 * a short simulated survey over a seabed plane sloping down northwards: bottom track exactly at
   the epochs where the altitude is within the DVL's range (the crossing time computed by hand),
-  water track at the others; two water-track instances (``DVLwt`` and a second DVL's
-  ``DVL2wt``, its own keys, files and bias states) in one run; the smoothed current within the
+  water track at the others; two DVLs in one run (``DVL`` + ``DVLwt`` and a second DVL
+  ``DVL2`` + ``DVL2wt``, each with its own keys, files and bias states); the smoothed current within the
   std the smoother claims (NEES over the run in the chi-square(2) 99.9 % bound), its std far
   below its prior; the warning of a run with water track and the current block off.
 """
@@ -23,6 +23,7 @@ from navlab.core.results import load_results
 from navlab.core.rotation import zyx2R
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_VALUES, NAV_N, NAV_R_EL, NAV_R_LB, NAV_V_L, NAV_Z
+from navlab.sensors.dvl_bt import bottom_track_sensor
 from navlab.sensors.dvl_wt import DVLWT, water_track_sensor
 
 N_B = 5                                   # bias (3) + current (2) after the navigation block
@@ -112,7 +113,7 @@ def _survey(wd):
     new_workdir("sim", wd)
     (wd / "trajrate.py").write_text(TRAJ)
     sim = {"sim_stoptime": 720, "h": 0.1, "posm_available": 0, "DVLwt_available": 1,
-           "DVL2wt_available": 1, "simulate_current": 1, "std_current": 0.0,
+           "DVL2_available": 1, "DVL2wt_available": 1, "simulate_current": 1, "std_current": 0.0,
            "std_current_const": 0.2, "z": Z, "yaw_deg": 0, "pitch_deg": 0,
            "v_EB_B_x": SPEED}
     for k, v in sim.items():
@@ -135,11 +136,14 @@ def _survey(wd):
 def test_survey_bottom_lock_switch_two_instances_and_current(tmp_path):
     from navlab.estimator.run import run_estimator
     from navlab.simulator.run import run_simulator
-    second = water_track_sensor("DVL2wt", (136, 137, 138, 139, 140))
-    with registry.registered(second):
+    dvl2 = bottom_track_sensor("DVL2", (141, 142, 143, 144, 145))
+    second = water_track_sensor("DVL2wt", (136, 137, 138, 139, 140), bottom="DVL2")
+    with registry.registered(dvl2), registry.registered(second):
         wd = _survey(tmp_path / "wd")
-        assert (wd / "DVL2wt_sim.ini").is_file()
-        assert "std_w_DVL2wt_x" in (wd / "estimator.ini").read_text()
+        for f in ("DVL2_sim.ini", "DVL2wt_sim.ini"):
+            assert (wd / f).is_file()
+        est_ini = (wd / "estimator.ini").read_text()
+        assert "std_w_DVL2wt_x" in est_ini and "std_w_DVL2_x" in est_ini
         sim = run_simulator(wd, quiet=True, plot=False)
         ss = load_results(wd, store="sim")
         t_bt, t_wt = np.asarray(ss["DVL_tv"]), np.asarray(ss["DVLwt_tv"])
@@ -153,17 +157,18 @@ def test_survey_bottom_lock_switch_two_instances_and_current(tmp_path):
         assert np.intersect1d(t_bt, t_wt).size == 0
         assert np.allclose(np.sort(np.r_[t_bt, t_wt]), np.arange(0.0, 720.0 + 1e-9, 1.0))
         assert np.array_equal(np.asarray(ss["DVL2wt_tv"]), t_wt)
+        assert np.array_equal(np.asarray(ss["DVL2_tv"]), t_bt)       # the same seabed, range
         assert 0.3 < t_wt.size / (t_bt.size + t_wt.size) < 0.7
         assert sim.counts["DVLwt"] == t_wt.size
         est = run_estimator(wd, quiet=True, plot=False)
         s = est.summary
-        for name in ("DVL", "DVLwt", "DVL2wt"):
+        for name in ("DVL", "DVLwt", "DVL2", "DVL2wt"):
             assert s["n_measurements_used"][name] >= 0.95 * sim.counts[name], name
             assert 0.6 < s["innovation_rms_standardized"][name][0] < 1.4, name
-        # nav 9, gyro + acc 6, depthm 1, DVL 3, cmps 1, DVLwt 3, DVL2wt 3, current 2
-        assert s["n_states"] == 28
+        # nav 9, gyro + acc 6, depthm 1, DVL 3, cmps 1, DVLwt 3, DVL2 3, DVL2wt 3, current 2
+        assert s["n_states"] == 31
         st = load_results(wd)
-        for name in ("Dv_DVLwt_bias", "Dv_DVL2wt_bias"):
+        for name in ("Dv_DVLwt_bias", "Dv_DVL2_bias", "Dv_DVL2wt_bias"):
             assert np.asarray(st[f"sav_{name}_smooth"]).shape[1] == 3
         # the current: a random constant, recovered within the std the smoother claims
         c_true = np.asarray(ss["sav_current"])[0]
@@ -179,7 +184,7 @@ def test_survey_bottom_lock_switch_two_instances_and_current(tmp_path):
         log = (wd / "estimator_log.txt").read_text()
         assert "DVLwt measurements read the ocean current state" in log
         assert "(estimate_current = 0)" in log
-    assert "DVL2wt" not in registry.aiding_names()
+    assert "DVL2wt" not in registry.aiding_names() and "DVL2" not in registry.aiding_names()
 
 
 def test_csv_import_writes_rows_without_bottom_lock_as_water_track(tmp_path):

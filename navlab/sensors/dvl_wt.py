@@ -23,8 +23,8 @@ estimator warns.
 
 Simulated: ``v_WB_B_m = R_BL (v_EB_L - c_L) + bias + const + white`` with the simulated current
 (``simulate_current = 1``; none otherwise) at the epochs where the bottom-tracking DVL
-``bottom`` has no bottom lock (:func:`navlab.sensors.seabed.sim_bottom_lock`; everywhere when
-no seabed is modelled).
+``bottom`` has no bottom lock (:func:`navlab.sensors.seabed.sim_bottom_lock` with the DVL ``seabed``'s
+keys; everywhere when no seabed is modelled).
 """
 
 from __future__ import annotations
@@ -109,8 +109,11 @@ class DvlWaterTrack(AidingSensor):
     optional_keys = True
     own_stream = True
     model = _model
-    #: the bottom-tracking DVL this water track belongs to (its DVL_sim.ini seabed keys)
+    #: the bottom-tracking DVL this water track belongs to (the QC figures' switch partner)
     bottom = "DVL"
+    #: the DVL whose DVL_sim.ini seabed plane and range decide, in the simulator, where there is
+    #: no bottom lock
+    seabed = "DVL"
     value_limit = Limit("norm", "speed", 0.0, 20.0, "m/s",
                         "20 m/s (39 knots): above the velocity range of DVLs")
 
@@ -124,7 +127,7 @@ class DvlWaterTrack(AidingSensor):
     def sim_select(self, truth, cfgs):
         """Water track where the bottom-tracking DVL has no bottom lock (everywhere when no
         seabed is modelled)."""
-        lock = sim_bottom_lock(cfgs, truth, self.bottom)
+        lock = sim_bottom_lock(cfgs, truth, self.seabed)
         return None if lock is None else ~lock
 
     def measure(self, truth, k, err, cfg=None, blocks=None):
@@ -146,7 +149,8 @@ class DvlWaterTrack(AidingSensor):
 
 
 def water_track_sensor(name: str, figures: tuple[int, int, int, int, int],
-                       bottom: str = "DVL", title: str = "") -> DvlWaterTrack:
+                       bottom: str = "DVL", title: str = "",
+                       seabed: str = "DVL") -> DvlWaterTrack:
     """A water-track DVL definition called ``name`` (its own files, keys and figures).
 
     Parameters
@@ -158,10 +162,12 @@ def water_track_sensor(name: str, figures: tuple[int, int, int, int, int],
         Figure numbers: bias estimate, bias estimate error, quality control, true measurement
         error, innovations.
     bottom : str
-        The bottom-tracking DVL whose ``<bottom>_sim.ini`` seabed keys decide, in the simulator,
-        where it has no bottom lock (and this water track measures).
+        The bottom-tracking DVL it belongs to (its QC figures' switch partner).
     title : str
         What it measures, in ini texts (default ``"<bottom> water-track velocity"``).
+    seabed : str
+        The DVL whose ``<seabed>_sim.ini`` seabed and range keys decide, in the simulator,
+        where there is no bottom lock (and this water track measures).
 
     Returns
     -------
@@ -206,6 +212,7 @@ def water_track_sensor(name: str, figures: tuple[int, int, int, int, int],
         bias=BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
                        sb, tb, BiasFigures(*f[:4]), white_keys=w, sim_tv=f"{n}_tv"),
         sim_config=sim_cls, reads=(n, CURRENT.group), bottom=bottom, switch_partner=bottom,
+        seabed=seabed,
         available_meaning=f"simulate {bottom} water-track measurements ({n}, 0 or 1)",
         init_meaning=f"{n} gave an initial value (0 or 1; water track gives none)",
         sim_white=f"w_{n}", est_keys=est)

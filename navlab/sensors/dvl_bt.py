@@ -1,0 +1,124 @@
+"""More bottom-tracking DVLs (navlab extension): instances of the DVL definition with own keys.
+
+:func:`bottom_track_sensor` makes a DVL definition called ``name`` (e.g. ``DVL2``): the guide's
+DVL model and simulation (:mod:`navlab.sensors.dvl`: ``z = v_m - b - R_LB^T v_L``, the bias a
+first-order Markov process per body axis) with its own files (``<name>_tv.txt``,
+``sav_v_EB_B_<name>_m.txt``), ``<name>_sim.ini`` (rate, white noise ``std_w_<name>_*``, bias
+``std_Dv_<name>_bias_*`` / ``T_Dv_<name>_bias_*``, random constant ``std_Dv_<name>_const_*``),
+estimator.ini keys, quality files, bias state ``Dv_<name>_bias`` and figures.  Its water track
+is ``water_track_sensor("<name>wt", ..., bottom=name)`` (:mod:`navlab.sensors.dvl_wt`).
+
+What the first DVL has and an instance has not (yet): the calibration blocks (scale factor,
+misalignment: they read ``DVL`` by name), a simulated scale factor and misalignment, and a
+seabed and range of its own: it has bottom lock where the DVL's ``DVL_sim.ini`` seabed plane
+and range give it (:func:`navlab.sensors.seabed.sim_bottom_lock`; everywhere when that DVL is
+not simulated or no seabed is modelled).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from navlab.core.config.base import Section, assemble_config, key_fields
+from navlab.core.config.simulator import rate_keys
+from navlab.sensors.base import BiasFigures, BiasModel
+from navlab.sensors.dvl import Dvl
+from navlab.sensors.seabed import sim_bottom_lock
+
+__all__ = ["DvlBottomTrack", "bottom_track_sensor"]
+
+
+class DvlBottomTrack(Dvl):
+    """A further bottom-tracking DVL (module docstring); instances from
+    :func:`bottom_track_sensor`."""
+
+    optional_keys = True
+    own_stream = True
+    reads: tuple = ()
+    #: the DVL whose DVL_sim.ini seabed plane and range decide its bottom lock
+    seabed = "DVL"
+
+    def params(self, cfg) -> np.ndarray:
+        """``[3]``: no scale-factor block (the model's guide path)."""
+        return np.array([3.0])
+
+    def sim_model(self, cfg, depth):
+        n = self.name
+        return (cfg.vec(f"std_w_{n}"), cfg.vec(f"std_Dv_{n}_bias"), cfg.vec(f"T_Dv_{n}_bias"))
+
+    def sim_errors(self, cfg):
+        return {"std_const": cfg.vec(f"std_Dv_{self.name}_const")}
+
+    def sim_select(self, truth, cfgs):
+        """Bottom track where the seabed DVL's plane and range give bottom lock."""
+        return sim_bottom_lock(cfgs, truth, self.seabed)
+
+    def measure(self, truth, k, err, cfg=None, blocks=None):
+        """``v_EB_B_m = v_EB_B + bias + const + white`` [m/s]."""
+        return np.asarray(truth.v_EB_B[k], float) + err.total_additive
+
+    def sim_extra_variables(self, err):
+        return {}
+
+
+def bottom_track_sensor(name: str, figures: tuple[int, int, int, int, int],
+                        seabed: str = "DVL") -> DvlBottomTrack:
+    """A bottom-tracking DVL definition called ``name`` (its own files, keys and figures).
+
+    Parameters
+    ----------
+    name : str
+        The sensor's name (``DVL2``): files ``<name>_tv.txt``, ``sav_v_EB_B_<name>_m.txt``,
+        ``<name>_sim.ini``; keys ``std_w_<name>_x`` ..., ``std_Dv_<name>_bias_x`` ...
+    figures : tuple of 5 int
+        Figure numbers: bias estimate, bias estimate error, quality control, true measurement
+        error, innovations.
+    seabed : str
+        The DVL whose ``<seabed>_sim.ini`` seabed and range keys decide its bottom lock in the
+        simulator.
+
+    Returns
+    -------
+    DvlBottomTrack
+        The definition (register it with :func:`navlab.sensors.registry.register`).
+    """
+    n = name
+    w = tuple(f"std_w_{n}_{a}" for a in "xyz")
+    sb = tuple(f"std_Dv_{n}_bias_{a}" for a in "xyz")
+    tb = tuple(f"T_Dv_{n}_bias_{a}" for a in "xyz")
+    sc = tuple(f"std_Dv_{n}_const_{a}" for a in "xyz")
+    tv_key, h_key = rate_keys(n, 1)
+    sw = Section(f"{n} white measurement noise (w_{n}), in B")
+    sbs = Section(f"{n} bias (Dv_{n}_bias), first-order Markov, in B")
+    sx = Section("navlab extensions (optional): random constant error")
+    sim_cls = assemble_config(
+        f"{n}SimConfig", f"{n}_sim.ini",
+        f"{n} (a further bottom-tracking DVL) simulation parameters, read by navlab-sim "
+        "(navlab extension).",
+        f"``{n}_sim.ini``: a further DVL's rate and error model (docs/marine.md).",
+        [key_fields(**{f"{n}_tv_from_file": tv_key, f"h_{n}": h_key},
+                    **{k: sw.key("m/s", f"white noise std, {a}", "std", ex=6e-3)
+                       for k, a in zip(w, "xyz")},
+                    **{k: sbs.key("m/s", f"bias std, {a}", "std", ex=3e-3)
+                       for k, a in zip(sb, "xyz")},
+                    **{k: sbs.key("s", f"bias time constant, {a}", "T", ex=800)
+                       for k, a in zip(tb, "xyz")},
+                    **{k: sx.key("m/s", f"random constant error std, {a}", "std", default=0.0,
+                                 ext=True) for k, a in zip(sc, "xyz")})])
+    est = key_fields(
+        **{k: sw.key("m/s", f"white noise std, {a}", "std", default=6e-3, ext=True)
+           for k, a in zip(w, "xyz")},
+        **{k: sbs.key("m/s", f"bias std, {a}", "std", default=3e-3, ext=True)
+           for k, a in zip(sb, "xyz")},
+        **{k: sbs.key("s", f"bias time constant, {a}", "T", default=800.0, ext=True)
+           for k, a in zip(tb, "xyz")})
+    f = figures
+    attrs = dict(
+        name=n, title=f"{n} velocity over ground", innov_figure=f[4], tv_file=f"{n}_tv.txt",
+        value_file=f"sav_v_EB_B_{n}_m.txt", white_keys=w,
+        bias=BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
+                       sb, tb, BiasFigures(*f[:4]), white_keys=w, sim_tv=f"{n}_tv"),
+        sim_config=sim_cls, reads=(n,), seabed=seabed, sim_white=f"w_{n}",
+        available_meaning=f"simulate {n} (a further DVL) measurements (0 or 1)",
+        init_meaning=f"{n} gave the initial velocity (0 or 1)", est_keys=est)
+    return type(f"DvlBottomTrack_{n}", (DvlBottomTrack,), attrs)()

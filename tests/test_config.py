@@ -29,7 +29,7 @@ EXTENSIONS = {
     SimulatorConfig: {"start_time_unix": 0, "raw_posm_wildpoint_fraction": 0.02,
                       "max_memory_MB": 1000.0, "max_sim_steps": 2e8,
                       "raw_posm_wildpoint_size_m": 25, "velm_available": 0,
-                      "LBL_available": 0, "USBL_available": 0,
+                      "LBL_available": 0, "USBL_available": 0, "DVLwt_available": 0,
                       # base motion (navlab/simulator/basemotion.py): off by default
                       **{f"base_{n}_{k}": d for n, u, T in (
                           ("roll", "deg", 8.0), ("pitch", "deg", 6.0), ("yaw", "deg", 20.0),
@@ -47,9 +47,12 @@ EXTENSIONS = {
                    for a in "xyz"},
     PosmSimConfig: {"std_Dp_posm_const_x": 0, "std_Dp_posm_const_y": 0},
     cfgmod.DepthmSimConfig: {"std_Dz_depthm_const": 0},
-    DVLSimConfig: {f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg",
-                                           "DVL_sf_known", "DVL_misalign_known_deg")
-                   for a in "xyz"},
+    DVLSimConfig: {**{f"{p}_{a}": 0 for p in ("std_Dv_DVL_const", "std_DVL_misalign_deg",
+                                              "DVL_sf_known", "DVL_misalign_known_deg")
+                      for a in "xyz"},
+                   # the seabed and bottom lock (navlab/sensors/seabed.py): no seabed
+                   "DVL_max_altitude_m": 200.0, "DVL_seabed_depth_m": 0.0,
+                   "DVL_seabed_slope_north": 0.0, "DVL_seabed_slope_east": 0.0},
     CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "max_memory_MB": 1000.0,
                       "yaw_search_hypotheses": 1,
@@ -74,14 +77,18 @@ EXTENSIONS = {
                       "std_w_USBL_m": 1.0, "std_w_USBL_rel": 0.005,
                       **{f"std_Dp_USBL_bias_{a}": 0.5 for a in "xy"},
                       **{f"T_Dp_USBL_bias_{a}": 300.0 for a in "xy"}, "USBL_vessel_depth_m": 3.0,
+                      # DVL water track (navlab/sensors/dvl_wt.py)
+                      **{f"{k}_{a}": d for a in "xyz" for k, d in (
+                          ("std_w_DVLwt", 0.02), ("std_Dv_DVLwt_bias", 0.005),
+                          ("T_Dv_DVLwt_bias", 600.0))},
                       # ZARU and NHC (navlab/sensors/zaru.py, nhc.py): off by default
                       "use_ZARU": 0, "pd_w_ZARU": 0.0, "use_NHC": 0, "std_w_NHC_y": 0.1,
                       "std_w_NHC_z": 0.1, "NHC_min_speed_mps": 1.0, "NHC_rate_hz": 0.0,
                       **{f"p_BIMU_BNHC_B{a}": 0.0 for a in "xyz"}, "NHC_vertical_dx_m": 0.0,
                       # the innovation gates (navlab/sensors/gating.py): off
                       **{f"innov_gate_{m}_pct": 0.0 for m in ("posm", "depthm", "DVL", "cmps",
-                                                              "velm", "LBL", "USBL", "ZUPT",
-                                                              "ZARU", "NHC")},
+                                                              "velm", "LBL", "USBL", "DVLwt",
+                                                              "ZUPT", "ZARU", "NHC")},
                       "innov_gate_max_in_row": 0,
                       # state blocks of their own (navlab/sensors/current.py, dvl.py): off
                       "estimate_current": 0, "current_components": 2, "std_current": 0.2, "T_current_s": 3600.0,
@@ -93,9 +100,10 @@ EXTENSIONS = {
                           ("std_DVL_lever_arm", 1.0), ("T_DVL_lever_arm", float("inf")))},
                       "estimate_DVL_lever_arm": 0},
     CovMatrixConfig: {"velm_was_used_for_init": 0, "LBL_was_used_for_init": 0,
-                      "USBL_was_used_for_init": 0},
+                      "USBL_was_used_for_init": 0, "DVLwt_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
+                    "DVL_water_track": 0,
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
                     "yaw_init_speed_mps": 1.0, "rtk_velocity": 0, "GNSS_vel_lag_s": 0.0,
                     "GNSS_vel_qlty2std_fctr": 1.0, "std_w_GNSS_vel_fxd": 0.0,

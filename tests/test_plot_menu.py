@@ -41,11 +41,12 @@ def test_guide_selections():
     # after the guide's six: the GNSS velocity's QC (59), then the IMU's optional blocks (scale
     # factors, misalignments)
     assert [M.resolve(menu, [6, 4, k]) for k in range(7, 12)] == [59, 85, 86, 91, 92]
-    # then the sensors added later (menu_late: LBL, USBL), so the buttons above keep their numbers
-    assert [M.resolve(menu, [6, 4, k]) for k in (12, 13)] == [60, 69]
-    assert [M.resolve(menu, [6, 5, k]) for k in range(1, 11)] == [71, 72, 73, 74, 76, 75, 78,
-                                                                   77, 79, 80]
-    for bad in ([6], [9], [0], [7, 1], [6, 4, 14]):
+    # then the sensors added later (menu_late: LBL, USBL, the DVL water track), so the buttons
+    # above keep their numbers
+    assert [M.resolve(menu, [6, 4, k]) for k in (12, 13, 14)] == [60, 69, 133]
+    assert [M.resolve(menu, [6, 5, k]) for k in range(1, 12)] == [71, 72, 73, 74, 76, 75, 78,
+                                                                   77, 79, 80, 135]
+    for bad in ([6], [9], [0], [7, 1], [6, 4, 15]):
         with pytest.raises(ConfigError, match="--select"):
             M.resolve(menu, bad)
 

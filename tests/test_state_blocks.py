@@ -344,7 +344,7 @@ def test_blocks_off_change_nothing_and_on_estimate_the_dvl_calibration(tmp_path)
         assert s[0].min() < 0.4 * prior, (state, s[0])      # some axis observable
     # the plots draw each block by its own axes: estimate and estimate minus truth
     from navlab.plot.menu import run_plot
-    files = run_plot(wd, select=[(5, 1, 15), (3, 4, 15), (5, 1, 16), (3, 4, 16)],
+    files = run_plot(wd, select=[(5, 1, 13), (3, 4, 13), (5, 1, 14), (3, 4, 14)],
                      save=tmp_path / "figs", jobs=1)
     assert sorted(p.name for p in files) == [
         "fig113_bias_DVL_sf.png", "fig114_bias_err_DVL_sf.png", "fig115_bias_DVL_misalign.png",

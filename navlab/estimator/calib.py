@@ -305,8 +305,8 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
     for v in values:
         if not v.observable:
             warn(f"{v.group} {v.axis}: not observable on this run (smoothed std "
-                 f"{num(v.std * v.display_scale)} {v.display_unit} > {ratio:g} x prior "
-                 f"{num(v.prior_std * v.display_scale)}); left out of the preproc.ini lines",
+                 f"{v.std * v.display_scale:.3g} {v.display_unit} > {ratio:g} x prior "
+                 f"{v.prior_std * v.display_scale:.3g}); left out of the preproc.ini lines",
                  stacklevel=2)
     r = CalibResult(workdir, sc, groups, values, preproc_lines(values, current), current, hist,
                     cov)

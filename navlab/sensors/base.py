@@ -365,7 +365,11 @@ class AidingSensor(Measurement):
     (sim-store name of its simulated white noise), ``value_limit`` (the physical range of its
     values, a :class:`navlab.core.datafiles.Limit`: a value outside is refused naming file:line,
     docs/data-files.md "Physical ranges"), ``init_needs_attitude`` (navlab-init asks
-    :meth:`init_values_with_attitude`), ``optional_keys`` (a navlab extension: its
+    :meth:`init_values_with_attitude`), ``switch_partner`` (a sensor that measures at the
+    epochs this one does not: a DVL's water track names its bottom track; the QC figures shade
+    the partner's epochs), ``own_stream`` (its simulated errors drawn from a generator keyed by
+    its name, not by its place in the registry: adding it moves no other sensor's random
+    stream), ``optional_keys`` (a navlab extension: its
     ``<name>_available`` and ``<name>_was_used_for_init`` keys default to 0, so working
     directories written before it existed still load), ``availability`` (the rule a mission's
     geometry applies to it, docs/mission-planning.md).
@@ -397,6 +401,8 @@ class AidingSensor(Measurement):
     #: working-directory files the sensor reads besides its D.2 files (LBL: the transponder
     #: file): navlab-sim copies them to ``data/sim_ini_used/``, navlab-batch into every run
     input_files: ClassVar[tuple[str, ...]] = ()
+    switch_partner: ClassVar[str] = ""
+    own_stream: ClassVar[bool] = False
 
     # ---- files ----------------------------------------------------------------------------
     @property
@@ -479,6 +485,12 @@ class AidingSensor(Measurement):
         points) returns a :class:`SimPlan`, from its ``<name>_sim.ini`` ``cfg``, the truth at
         its epochs (:class:`navlab.simulator.trajectory.Trajectory` fields) and its generator
         (drawn from first)."""
+    def sim_select(self, truth, cfgs) -> np.ndarray | None:
+        """Which of the epochs the simulator gives (``truth``: the true trajectory at them) the
+        sensor measures, from the simulator's configurations ``cfgs``
+        (:class:`navlab.sensors.configs.SimConfigs`): a bool mask (K,), or None for all (the
+        default).  A DVL measures over ground only where it has bottom lock
+        (:mod:`navlab.sensors.seabed`), its water track elsewhere."""
         return None
 
     def sim_extra_variables(self, err) -> dict:

@@ -32,6 +32,7 @@ from navlab.core.kernels import cross3, mattvec3, omg_IE_L_jit, rotvec2R_jit
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, StateBlock,
                                  interp_at, misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
+from navlab.sensors.seabed import SEABED_KEYS, sim_bottom_lock
 
 __all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER",
            "body_velocity_row", "calibrated_velocity_rows"]
@@ -140,7 +141,7 @@ _SIM_KNOWN = key_fields(
 DVLSimConfig = assemble_config(
     "DVLSimConfig", "DVL_sim.ini", "DVL simulation parameters, read by navlab-sim (E.1.5).",
     "``DVL_sim.ini``: DVL rate and error model (RDI WorkHorse Navigator 300 kHz values).",
-    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys, _SIM_KNOWN])
+    [_SIM_OWN, DVL_SF.sim_keys, _SIM_CONST, DVL_MISALIGN.sim_keys, _SIM_KNOWN, SEABED_KEYS])
 
 
 _EW = Section("DVL white measurement noise (w_DVL), in B")
@@ -332,6 +333,10 @@ class Dvl(AidingSensor):
         v = scale_and_misalign(np.asarray(truth.v_EB_B[k], float), err.sf,
                                misalignment_R_SB(err.misalign))
         return v + err.total_additive
+
+    def sim_select(self, truth, cfgs):
+        """Bottom track only where the DVL has bottom lock (:mod:`navlab.sensors.seabed`)."""
+        return sim_bottom_lock(cfgs, truth, self.name)
 
     def sim_extra_variables(self, err):
         return {"Dv_DVL_sf": (err.sf, "-"), "DVL_misalign": (err.misalign, "rad")}

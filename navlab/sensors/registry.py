@@ -23,6 +23,7 @@ from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.context import MAX_READS
 from navlab.sensors.dvl import DVL, DVL_LEVER, DVL_MISALIGN, DVL_SF
+from navlab.sensors.dvl_wt import DVLWT
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.lbl import LBL
 from navlab.sensors.nhc import NHC
@@ -38,14 +39,16 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
            "registered_block", "check_definitions", "figure_numbers", "stable_order", "version"]
 
 # ---- registration (one line per sensor) ---------------------------------------------------------
-_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL]
+_AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL, DVLWT]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
 _BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER]
 
 _version = [0]
-#: the names of the definitions and blocks registered after import, in registration order
-#: (:func:`stable_order`: the plot menus list them after the built-in ones)
-_LATE: list[str] = []
+#: the names of the built-in definitions added after the menus' paths were fixed (``menu_late``:
+#: LBL, USBL, the water track), then of the definitions and blocks registered after import, in
+#: registration order (:func:`stable_order`: the plot menus list them after the others, so no
+#: existing ``--select`` path moves)
+_LATE: list[str] = [d.name for d in _AIDING + _PSEUDO if d.menu_late]
 
 
 def imu() -> Imu:
@@ -100,7 +103,7 @@ def bias_models() -> tuple[BiasModel, ...]:
     sensor's bias (state order), the IMU's optional blocks (scale factors, misalignments; in
     the state after the IMU biases when switched on, listed after the sensors here so the plot
     menu's buttons of the others keep their numbers), the bias blocks of the sensors with
-    ``menu_late`` (LBL, USBL: added after those), then the blocks of their own
+    ``menu_late`` (LBL, USBL, DVLwt: added after those), then the blocks of their own
     (:func:`state_blocks`)."""
     have = [s for s in _AIDING if s.bias is not None]
     return (IMU.bias_models + tuple(s.bias for s in have if not s.menu_late)

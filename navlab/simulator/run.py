@@ -75,10 +75,15 @@ def draw_seed() -> int:
 def sensor_generators(seed: int) -> dict:
     """One independent ``numpy.random.Generator`` per sensor (SeedSequence(seed).spawn in registry
     order: IMU, posm, depthm, DVL, cmps, then any sensor registered later), so switching a sensor
-    off, or registering a new one, leaves the others unchanged."""
-    names = registry.sensor_names()
+    off, or registering a new one, leaves the others unchanged.  A sensor with ``own_stream``
+    (the water-track DVLs) has a child keyed by its name instead (that of
+    :func:`navlab.simulator.sensors.block_generator`), so it takes no place in that order."""
+    own = {s.name for s in registry.aiding_sensors() if s.own_stream}
+    names = [n for n in registry.sensor_names() if n not in own]
     children = np.random.SeedSequence(int(seed)).spawn(len(names))
-    return {name: np.random.default_rng(c) for name, c in zip(names, children)}
+    out = {name: np.random.default_rng(c) for name, c in zip(names, children)}
+    out.update({n: S.block_generator(seed, n) for n in own})
+    return out
 
 
 def _trajrate_file(workdir) -> Path | None:
@@ -518,10 +523,16 @@ def _simulate(workdir, cfgs, func, init, grid, imu, steps, gathered, piece, keep
             else:
                 outs[imu_name] = None           # filled from the store after the run
         for sensor, k in steps.items():
+            rows = None
+            if len(k):
+                rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
+                keep_k = registry.get(sensor).sim_select(rows, cfgs)   # e.g. bottom lock
+                if keep_k is not None and not np.all(keep_k):
+                    k = k[np.asarray(keep_k, bool)]
+                    rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
             if len(k) == 0:
                 log.warning(f"{sensor}: no measurement falls inside the run; nothing written")
                 continue
-            rows = _rows_at(gathered.trajectory(), np.searchsorted(gathered.k, k))
             outs[sensor] = _aiding_output(workdir, registry.get(sensor), cfgs.sensors[sensor],
                                           rows, k, rngs[sensor], blocks)
         counts = {s: (imu[1].M if s == imu_name else len(o.tv)) for s, o in outs.items()}

@@ -33,7 +33,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.core.errors import ConfigError, NavlabError, num, warn
+from navlab.core.errors import ConfigError, NavlabError, warn
 from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
 
 __all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "CalibValue", "CalibResult",

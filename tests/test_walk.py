@@ -115,13 +115,20 @@ ALLOWED = {
                                  r"|pitch_deg|yaw_deg|v_EB_B_[xyz]"),
     # a walker is not a wheeled vehicle (estimator.ini's comment, docs/real-data.md "The walk")
     "vehicle class": re.compile(r"use_NHC"),
+    # navlab-tune on the walk's own data with its outage span withheld, the gyro bias model from
+    # its two stops (estimator.ini's comment, docs/real-data.md "The walk")
+    "noise model from the walk's data": re.compile(
+        r"(pd_mn_acc|std_Df_acc_bias|pd_mn_gyro|std_Domg_gyro_bias|T_Domg_gyro_bias)_[xyz]"
+        r"|std_w_ZUPT|pd_w_ZARU|std_w_depthm"),
 }
 
 
 def test_the_two_examples_differ_only_where_allowed():
-    """No value is tuned per data set: every key of the three ini files is the same in both
-    examples except the mounting, lever arms, time lags, initial values and the vehicle class
-    (use_NHC); the noise models, gates, ZUPT/ZARU and import settings are shared."""
+    """Every key of the three ini files is the same in both examples except the mounting, lever
+    arms, time lags, initial values, the vehicle class (use_NHC) and the IMU / ZUPT / ZARU /
+    depth noise model that navlab-tune gave from the walk's own data; the GNSS quality models,
+    the bias time constants of the accelerometers, the gates and the import settings are
+    shared."""
     differ = {}
     for name in INI:
         a, b = _values(DRIVE, name), _values(WALK, name)
@@ -133,8 +140,8 @@ def test_the_two_examples_differ_only_where_allowed():
                 differ[k] = next((why for why, rx in ALLOWED.items() if rx.fullmatch(k)), None)
     assert not [k for k, why in differ.items() if why is None], differ
     # the shared models really are shared (the test can fail): a few of them by name
-    assert not {"std_w_NHC_y", "std_Df_acc_bias_x", "std_Domg_gyro_bias_x", "innov_gate_posm_pct",
-                "pd_w_ZARU", "rtk_max_Q", "ZUPT_detect_speed_mps", "std_w_GPS_fxd_x",
+    assert not {"std_w_NHC_y", "T_Df_acc_bias_x", "innov_gate_posm_pct", "std_Dp_posm_bias_x",
+                "rtk_max_Q", "ZUPT_detect_speed_mps", "std_w_GPS_fxd_x",
                 "Df_acc_constant_mg_z", "std_e_LB_L_z_deg"} & set(differ)
     assert set(differ.values()) == set(ALLOWED)                # each class is used
 

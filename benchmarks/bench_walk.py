@@ -38,7 +38,7 @@ def set_keys(path: Path, values: dict) -> None:
     path.write_text(s)
 
 
-def prepare(wd: Path, ini: Path, values: dict):
+def prepare(wd: Path, ini: Path, values: dict, pre: dict | None = None):
     """The example as a user runs it: the ini files, the import, navlab-init --write."""
     from navlab.estimator.init import get_sensor_values_for_init
     from navlab.preproc import importer as IM
@@ -47,6 +47,8 @@ def prepare(wd: Path, ini: Path, values: dict):
         shutil.copy(ini / n, wd / n)
     if values:
         set_keys(wd / "estimator.ini", values)
+    if pre:
+        set_keys(wd / "preproc.ini", pre)
     r = IM.run_import(wd, WALK / "imu_1730.csv.gz", WALK / "gnss_1730_sf.pos.gz", quiet=True)
     get_sensor_values_for_init(wd, write=True)
     return r
@@ -83,6 +85,8 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--ini", type=Path, default=WALK)
     p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
+    p.add_argument("--pre", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="preproc.ini keys to change")
     p.add_argument("--keep", type=Path, help="keep the working directories here")
     p.add_argument("--lengths", type=int, nargs="*", default=[15, 30, 60])
     a = p.parse_args(argv)
@@ -91,7 +95,7 @@ def main(argv=None) -> int:
     wd = base / "wd"
     if wd.exists():
         shutil.rmtree(wd)
-    r = prepare(wd, a.ini, values)
+    r = prepare(wd, a.ini, values, dict(kv.split("=", 1) for kv in a.pre))
     res, lines = estimate(wd)
     print("no outage:", *lines, sep="\n  ")
     tg = read_pos(WALK / "gnss_1730_sf.pos.gz").t_after(int(r.start_time))

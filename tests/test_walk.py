@@ -12,9 +12,9 @@ each bound) with margin: x1.5 for errors, as tests/test_rtk_drive.py; the filter
 own std inside sqrt(chi2(2W)/2W) at 99.9 % for W windows (2 axes each).  The peer program's
 figures for the same windows (run from its repository's facts, docs/real-data.md): forward
 filter 2.26 / 12.1 / 44.7 m, velocity-matched 0.287 / 1.46 / 7.21 m at 15 / 30 / 60 s; navlab's
-smoother beats the latter at every length (asserted), its real-time filter without the NHC does
-not beat the former (4.37 / 17.3 / 86.8 m); with the car's NHC switched on it does at 30 and 60 s,
-but the smoother and the consistency get worse (:func:`test_what_the_shared_nhc_switch_gives`)."""
+smoother beats the latter at every length (asserted), its real-time filter without the NHC beats
+the former at 30 s only (2.95 / 9.92 / 60.5 m); with the car's NHC switched on it does at 30 and
+60 s, but the smoother and the consistency get worse (:func:`test_what_the_shared_nhc_switch_gives`)."""
 
 from __future__ import annotations
 
@@ -45,10 +45,10 @@ INI = ("preproc.ini", "estimator.ini", "cov_matrix.ini")
 #: the peer's outage windows of this data set: their number per length
 N_WINDOWS = {15: 2, 30: 1, 60: 1}
 #: length -> (smoothed RMS bound, real-time RMS bound, band of real-time error / own std).
-#: Measured: smoothed 0.181 / 0.733 / 2.456 m, real-time 4.37 / 17.3 / 86.8 m, error / std
-#: 2.15 / 1.58 / 1.79; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
-BOUNDS = {15: (0.27, 6.6, (0.13, 2.24)), 30: (1.1, 26.0, (0.02, 2.76)),
-          60: (3.7, 130.0, (0.02, 2.76))}
+#: Measured (benchmarks/bench_walk.py): smoothed 0.180 / 0.532 / 3.72 m, real-time 2.95 / 9.92 /
+#: 60.5 m, error / std 1.46 / 1.06 / 1.35; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
+BOUNDS = {15: (0.27, 4.4, (0.13, 2.24)), 30: (0.80, 15.0, (0.02, 2.76)),
+          60: (5.6, 91.0, (0.02, 2.76))}
 #: the peer program's velocity-matched (retroactively corrected) result on the same windows
 PEER_SMOOTHED = {15: 0.287, 30: 1.463, 60: 7.205}
 
@@ -230,7 +230,7 @@ def test_peer_outage_windows(walk, tmp_path, length):
     smooth_bound, kf_bound, (lo, hi) = BOUNDS[length]
     assert s.rms < smooth_bound and s.rms < PEER_SMOOTHED[length], s.rms
     assert k.rms < kf_bound, k.rms
-    assert s.rms < 0.1 * k.rms                                          # 24x, 24x, 35x
+    assert s.rms < 0.1 * k.rms                                          # 16x, 19x, 16x
     assert lo < k.rms / _own_std(res, windows) < hi, k.rms / _own_std(res, windows)
 
 
@@ -246,17 +246,17 @@ def _copy_workdir(wd: Path, dst: Path) -> Path:
 
 #: use_NHC = 1 (the rtk-drive switch, the NHC lever arms of the walk's fit), measured:
 #: length -> (real-time RMS, smoothed RMS, real-time error / own std)
-NHC_MEASURED = {15: (2.93, 1.08, 2.57), 30: (3.35, 2.29, 3.10), 60: (4.19, 2.77, 2.80)}
+NHC_MEASURED = {15: (4.07, 1.44, 3.52), 30: (3.45, 2.70, 3.16), 60: (3.59, 3.18, 2.53)}
 
 
 @pytest.mark.slow
 def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
     """Why use_NHC = 0 for the walk: with the car's NHC (std 0.07 m/s) a walker's lateral
     velocity (0.26 m/s RMS at the best body point) gives NHC innovations of RMS 2.2 and gated
-    ones; the real-time filter gets better in outages (3.4 / 4.2 m at 30 / 60 s against 17 / 87
-    m without), but the smoother worse (1.1 / 2.3 m at 15 / 30 s against 0.18 / 0.73 m, above
-    the peer's velocity-matched 0.29 / 1.46 m) and the filter over-confident (error / own std
-    2.6-3.1, outside 0.5-2 and the chi-square band).  The bounds: the measured values x1.5 / 1.5."""
+    ones; the real-time filter gets better in outages at 30 / 60 s (3.5 / 3.6 m against 9.9 /
+    60.5 m without), but the smoother worse (1.4 / 2.7 m at 15 / 30 s against 0.18 / 0.53 m,
+    above the peer's velocity-matched 0.29 / 1.46 m) and the filter over-confident (error / own
+    std 2.5-3.5, outside the chi-square band).  The bounds: the measured values x1.5 / 1.5."""
     wd = _copy_workdir(walk[0], tmp_path / "nhc")
     set_keys(wd / "estimator.ini", use_NHC=1)
     r = walk[1]

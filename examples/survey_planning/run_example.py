@@ -1,10 +1,12 @@
 """The survey-planning example, end to end: python run_example.py [--jobs N] (README.md).
 
-For every surfacing interval (30, 60, 120 min) it writes a base working directory
-``work/surface_NNN/`` (base/*.ini, mission.ini with that ``surface_every_min``, study.ini with
-one ``window`` line per 5 minutes of the run), runs its navlab-batch study (two DVL grades x
-10 seeds, 6 h each), then reads the studies' ``study_results.csv`` and writes the decision
-table (``decision_table.csv``, ``decision_table.md``) and the error-growth figure
+For every surfacing interval (30, 60, 120 min), without and with a seabed transponder, it
+writes a base working directory ``work/surface_NNN/`` or ``work/surface_NNN_transponder/``
+(base/*.ini, mission.ini with that ``surface_every_min``, for the transponder option
+transponder.ini appended to it and ``LBL_available = 1``, study.ini with one ``window`` line
+per 5 minutes of the run), runs its navlab-batch study (two DVL grades x 10 seeds, 6 h each),
+then reads the studies' ``study_results.csv`` and writes the decision table
+(``decision_table.csv``, ``decision_table.md``) and the error-growth figure
 (``figures/error_growth.png``: per 5-minute window the RMS over the seeds of the real-time
 filter's horizontal error and the mean of its predicted std).  Finished runs are skipped on a
 second call (navlab-batch's fingerprints), so the table is rebuilt from the same seeds'
@@ -25,23 +27,28 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 INTERVALS_MIN = (30, 60, 120)
+TRANSPONDER = {False: "none", True: "centre"}   # the option's name in the table
 GRADES = {"case000": "600 kHz", "case001": "300 kHz"}
 WINDOW_S = 300.0            # the error-growth curve: one navlab-batch window per 5 min
 
 
-def write_base(work: Path, interval: int, hours: float | None, seeds: int | None) -> Path:
-    """work/surface_NNN/ with the example's files; returns its study.ini."""
-    base = work / f"surface_{interval:03d}"
+def write_base(work: Path, interval: int, transponder: bool, hours: float | None,
+               seeds: int | None) -> Path:
+    """work/surface_NNN[_transponder]/ with the example's files; returns its study.ini."""
+    base = work / (f"surface_{interval:03d}" + ("_transponder" if transponder else ""))
     base.mkdir(parents=True, exist_ok=True)
     for p in sorted((HERE / "base").glob("*.ini")):
         _write_if_changed(base / p.name, p.read_text())
     mission = re.sub(r"^(surface_every_min\s*=\s*)\S+", rf"\g<1>{interval}",
                      (HERE / "mission.ini").read_text(), count=1, flags=re.M)
+    if transponder:
+        mission += "\n" + (HERE / "transponder.ini").read_text()
+        _write_if_changed(base / "simulator.ini", _set_key(
+            (base / "simulator.ini").read_text(), "LBL_available", "1"))
     _write_if_changed(base / "mission.ini", mission)
     if hours is not None:
-        sim = re.sub(r"^(sim_stoptime\s*=\s*)\S+", rf"\g<1>{hours * 3600:g}",
-                     (base / "simulator.ini").read_text(), count=1, flags=re.M)
-        _write_if_changed(base / "simulator.ini", sim)
+        _write_if_changed(base / "simulator.ini", _set_key(
+            (base / "simulator.ini").read_text(), "sim_stoptime", f"{hours * 3600:g}"))
     study = (HERE / "study.ini").read_text()
     stop = (hours * 3600 if hours is not None else
             float(re.search(r"^sim_stoptime\s*=\s*(\S+)", (base / "simulator.ini").read_text(),
@@ -53,6 +60,14 @@ def write_base(work: Path, interval: int, hours: float | None, seeds: int | None
         study = re.sub(r"^(seeds\s*=\s*)\S+", rf"\g<1>{seeds}", study, count=1, flags=re.M)
     _write_if_changed(base / "study.ini", study)
     return base / "study.ini"
+
+
+def _set_key(text: str, key: str, value: str) -> str:
+    """``text`` (an ini file) with the value of its line ``key = ...`` replaced."""
+    new, n = re.subn(rf"^({key}\s*=\s*)\S+", rf"\g<1>{value}", text, count=1, flags=re.M)
+    if n != 1:
+        raise SystemExit(f"run_example.py: no line '{key} = ...' to set")
+    return new
 
 
 def _write_if_changed(path: Path, text: str) -> None:
@@ -79,14 +94,15 @@ def option_curves(base: Path):
 
 
 def decision_rows(curves: dict) -> list[dict]:
-    """One row per option (DVL grade x surfacing interval)."""
+    """One row per option (DVL grade x surfacing interval x transponder)."""
     rows = []
-    for interval, per_case in curves.items():
+    for (interval, transponder), per_case in curves.items():
         for case, (t, rms, std, runs) in per_case.items():
             h_rms = np.array([float(r["h_rms_m"]) for r in runs])
             anees = np.mean([float(r["nees_pos"]) for r in runs])
             rows.append({
-                "DVL": GRADES[case], "surface_every_min": interval, "seeds": len(runs),
+                "DVL": GRADES[case], "surface_every_min": interval,
+                "transponder": TRANSPONDER[transponder], "seeds": len(runs),
                 "h_rms_m": round(float(np.sqrt((h_rms ** 2).mean())), 2),
                 "h_max_rms_m": round(float(rms.max()), 2),
                 "h_std_mean_m": round(float(std.mean()), 2),
@@ -109,22 +125,31 @@ def write_table(rows: list[dict], folder: Path) -> None:
 
 
 def draw(curves: dict, path: Path) -> None:
+    """One row of panels per transponder option (own vertical scale), one column per
+    surfacing interval; in each the two DVL grades' RMS error and mean predicted std."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, len(curves), figsize=(5 * len(curves), 4.5), sharey=True,
+    intervals = sorted({i for i, _ in curves})
+    options = sorted({t for _, t in curves})
+    fig, axes = plt.subplots(len(options), len(intervals), squeeze=False, sharey="row",
+                             figsize=(5 * len(intervals), 4 * len(options)),
                              layout="constrained")
-    for ax, (interval, per_case) in zip(np.atleast_1d(axes), curves.items()):
+    for (interval, transponder), per_case in curves.items():
+        ax = axes[options.index(transponder), intervals.index(interval)]
         for (case, (t, rms, std, runs)), colour in zip(per_case.items(), ("tab:blue",
                                                                           "tab:red")):
             ax.plot(t / 3600, rms, color=colour, label=f"{GRADES[case]}: RMS of "
                     f"{len(runs)} seeds")
             ax.plot(t / 3600, std, color=colour, ls="--", label=f"{GRADES[case]}: predicted std")
-        ax.set_title(f"surfacing every {interval} min")
+        ax.set_title(f"surfacing every {interval} min, "
+                     + ("one transponder" if transponder else "no transponder"))
         ax.set_xlabel("time [h]")
         ax.grid(True, alpha=0.3)
-    np.atleast_1d(axes)[0].set_ylabel("horizontal error, real-time filter [m]")
-    np.atleast_1d(axes)[0].legend(fontsize=8)
+        ax.set_ylim(bottom=0)
+    for row in axes:
+        row[0].set_ylabel("horizontal error, real-time filter [m]")
+    axes[0, 0].legend(fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
 
@@ -137,28 +162,37 @@ def main(argv=None) -> int:
     p.add_argument("--hours", type=float, default=None, help="shorter runs (a quick check)")
     p.add_argument("--seeds", type=int, default=None, help="fewer seeds (a quick check)")
     p.add_argument("--intervals", default=None, help="e.g. 30,60 (default 30,60,120)")
+    p.add_argument("--transponder", choices=("both", "without", "with"), default="both",
+                   help="the transponder options to run (default both)")
     args = p.parse_args(argv)
     from navlab.batch.runner import run_study
     intervals = (INTERVALS_MIN if args.intervals is None else
                  tuple(int(x) for x in args.intervals.split(",")))
+    transponders = {"both": (False, True), "without": (False,), "with": (True,)}[
+        args.transponder]
     work, out = Path(args.work), Path(args.out)
-    curves, walls = {}, {}
+    curves, walls, own = {}, {}, 0.0
     for interval in intervals:
-        study = write_base(work, interval, args.hours, args.seeds)
-        t0 = time.perf_counter()
-        res = run_study(study, jobs=args.jobs, quiet=True)
-        walls[interval] = time.perf_counter() - t0
-        print(f"surface every {interval} min: {res.n_run} run(s) done, {res.n_skipped} "
-              f"skipped, {res.n_failed} failed, {walls[interval]:.0f} s", flush=True)
-        if res.n_failed:
-            return 1
-        curves[interval] = option_curves(study.parent)
+        for transponder in transponders:
+            study = write_base(work, interval, transponder, args.hours, args.seeds)
+            t0 = time.perf_counter()
+            res = run_study(study, jobs=args.jobs, quiet=True)
+            walls[interval, transponder] = time.perf_counter() - t0
+            print(f"surface every {interval} min, transponder {TRANSPONDER[transponder]}: "
+                  f"{res.n_run} run(s) done, {res.n_skipped} skipped, {res.n_failed} failed, "
+                  f"{walls[interval, transponder]:.0f} s", flush=True)
+            if res.n_failed:
+                return 1
+            curves[interval, transponder] = option_curves(study.parent)
+            own += sum(float(r["wall_s"]) for c in curves[interval, transponder].values()
+                       for r in c[3])
     rows = decision_rows(curves)
     write_table(rows, out)
     draw(curves, out / "figures" / "error_growth.png")
     print((out / "decision_table.md").read_text(), end="")
     print(f"wrote {out / 'decision_table.csv'}, {out / 'figures' / 'error_growth.png'}; "
-          f"wall time {sum(walls.values()):.0f} s")
+          f"wall time {sum(walls.values()):.0f} s; sum of the runs' own wall times {own:.0f} s",
+          flush=True)
     return 0
 
 

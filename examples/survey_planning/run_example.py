@@ -93,6 +93,21 @@ def option_curves(base: Path):
     return out
 
 
+def overconfident_pct(runs: list[dict]) -> float:
+    """Share [%] of the 5-minute windows in which the filter claims too small a horizontal
+    std: the mean over the seeds of the squared error RMS, divided by the mean squared
+    predicted std, above the upper two-sided 95 % chi-square bound for 2 degrees of freedom per
+    seed, chi2(0.975, 2 n) / (2 n).  (The window's mean is less spread than one epoch's, so the
+    bound is on the safe side.)  A consistent filter has about 2.5 % of its windows above."""
+    from scipy.stats import chi2
+    windows = [k[len("h_rms_m@"):] for k in runs[0] if k.startswith("h_rms_m@")]
+    E = np.array([[float(r[f"h_rms_m@{w}"]) for w in windows] for r in runs])
+    S = np.array([[float(r[f"h_std_mean_m@{w}"]) for w in windows] for r in runs])
+    ratio = (E ** 2).mean(axis=0) / (S ** 2).mean(axis=0)
+    dof = 2 * len(runs)
+    return 100.0 * float(np.mean(ratio > chi2.ppf(0.975, dof) / dof))
+
+
 def decision_rows(curves: dict) -> list[dict]:
     """One row per option (DVL grade x surfacing interval x transponder)."""
     rows = []
@@ -109,7 +124,8 @@ def decision_rows(curves: dict) -> list[dict]:
                 "h_std_max_m": round(float(std.max()), 2),
                 "h_final_m": round(float(np.sqrt(np.mean([float(r["h_final_m"]) ** 2
                                                            for r in runs]))), 2),
-                "anees_pos": round(float(anees), 2)})
+                "anees_pos": round(float(anees), 2),
+                "overconfident_pct": round(overconfident_pct(runs))})
     return rows
 
 
@@ -146,8 +162,8 @@ def draw(curves: dict, path: Path) -> None:
                      + ("one transponder" if transponder else "no transponder"))
         ax.set_xlabel("time [h]")
         ax.grid(True, alpha=0.3)
-        ax.set_ylim(bottom=0)
-    for row in axes:
+    for row in axes:                                # after plotting: the row's shared scale
+        row[0].set_ylim(bottom=0)
         row[0].set_ylabel("horizontal error, real-time filter [m]")
     axes[0, 0].legend(fontsize=8)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -556,6 +556,9 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                    help="start a Dask LocalCluster of N worker processes and use it")
     p.add_argument("--no-shared-fs", action="store_true",
                    help="with a cluster: the workers send the run folders back to this machine")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="on a Dask cluster: no navlab-warmup before each worker's first run "
+                        "(a worker with a cold cache then compiles in its first run)")
     p.add_argument("--retry-failed", action="store_true", help="run the failed runs again")
     p.add_argument("--scratch", metavar="DIR", default="auto",
                    help="build every run in DIR (fast and local to each worker, e.g. /dev/shm) "
@@ -574,7 +577,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
                   quiet=args.quiet, retry_failed=args.retry_failed,
                   scratch=None if args.no_scratch else args.scratch,
-                  connect_timeout=args.connect_timeout)
+                  connect_timeout=args.connect_timeout, warmup=not args.no_warmup)
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)

@@ -53,7 +53,7 @@ from typing import Callable, Sequence
 from navlab.core.errors import NavlabError
 
 __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
-           "ensure_warm", "COMMAND_TASKS", "cache_misses"]
+           "ensure_warm", "COMMAND_TASKS", "cache_misses", "copy_cache"]
 
 
 @dataclass(frozen=True)
@@ -194,12 +194,15 @@ def _run_filter_task(wd: Path) -> None:
 
 def _run_estimator_task(wd: Path) -> None:
     """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
-    pure Python here (the smoother, the output histories, the store, every export format)."""
+    pure Python here (the smoother, the output histories, the store, every export format),
+    and navlab-batch's true errors of a run (the types of its stores)."""
+    from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
     from navlab.plot.data import load_plot_data
     from navlab.plot.menu import save_figures
     _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
     _estimate(wd)
+    run_errors(wd, "KF_u")
     run_export(wd, formats=tuple(WRITERS))
     save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
 
@@ -540,6 +543,31 @@ def cache_misses() -> dict:
                 key = f"{obj.py_func.__module__}.{obj.py_func.__qualname__}"
                 out[key] = out.get(key, 0) + n
     return out
+
+
+def copy_cache(dest) -> int:
+    """Copy navlab's compiled kernels from this process's numba cache (``NUMBA_CACHE_DIR``, or
+    the ``__pycache__`` folders beside the sources) into the folder ``dest`` laid out as a
+    ``NUMBA_CACHE_DIR`` (numba's sub-folder per source folder), so that a process started with
+    ``NUMBA_CACHE_DIR=dest`` and this same installation loads them instead of compiling (a
+    cluster worker's cache seeded from a warmed one; docs/batch.md).  Numba checks each entry
+    against the source file's time stamp and the CPU, so the copy serves this installation on
+    machines of the same kind.  Returns the number of files copied (0: the cache is not in
+    one of those two places, e.g. numba fell back to a user-wide folder)."""
+    from numba.core import config
+    from numba.core.caching import UserProvidedCacheLocator
+    root = Path(__file__).resolve().parent
+    dest = Path(dest)
+    n = 0
+    for folder in sorted({p.parent for p in root.rglob("*.py")}):
+        sub = UserProvidedCacheLocator.get_suitable_cache_subpath(str(folder / "x.py"))
+        src = Path(config.CACHE_DIR) / sub if config.CACHE_DIR else folder / "__pycache__"
+        files = sorted(src.glob("*.nb[ic]")) if src.is_dir() else []
+        for f in files:
+            (dest / sub).mkdir(parents=True, exist_ok=True)
+            shutil.copy2(f, dest / sub / f.name)
+            n += 1
+    return n
 
 
 if __name__ == "__main__":            # ``python -m navlab.warmup``: the command's own parser

@@ -143,12 +143,23 @@ def probe_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT_S) ->
 
 def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
              local_workers: int | None = None,
-             connect_timeout: float = DEFAULT_CONNECT_TIMEOUT_S
+             connect_timeout: float = DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True
              ) -> Iterator[tuple[RunTask, dict | None]]:
     """Submit every run to a Dask cluster: the one at ``scheduler`` (an address such as
     ``tcp://host:8786``; probed first by :func:`probe_scheduler`, Dask then waits at most
     ``connect_timeout`` s), or a ``LocalCluster`` of ``local_workers`` worker processes (one
-    thread and single-threaded BLAS/numba each) started here and closed at the end."""
+    thread and single-threaded BLAS/numba each) started here and closed at the end.
+
+    Before anything is submitted every connected worker's navlab is compared with this one
+    (:func:`navlab.batch.cluster.check_workers`); each run checks its worker again and, on
+    the worker's first run, warms numba's cache up (``warmup``;
+    :func:`navlab.batch.cluster.cluster_task`).  A worker that dies is Dask's to handle: the
+    scheduler gives its runs to other workers (up to ``distributed.scheduler.allowed-failures``
+    deaths per run).  A run that raises on its worker
+    instead of returning its record (a worker of another navlab, a scratch folder missing
+    there, a run that killed its workers too often: ``KilledWorker``) stops the study with
+    one ConfigError naming the run; the other runs are cancelled."""
+    from navlab.batch.cluster import check_workers, cluster_task, navlab_identity
     if scheduler is not None:
         probe_scheduler(scheduler, connect_timeout)
     distributed = _dask()
@@ -166,24 +177,44 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
         if cluster is not None:
             cluster.close()
         raise ConfigError(f"cannot reach the Dask scheduler: {exc}", key="--scheduler") from None
+    futures = {}
     try:
-        futures = {}
+        check_workers(client)
+        expected = navlab_identity()
         for t in tasks:
-            fut = client.submit(run_task, t, pure=False, retries=0,
+            fut = client.submit(cluster_task, t, expected, warmup, pure=False, retries=0,
                                 key=f"navlab-batch-{t.case_id}-{t.seed}-{t.fingerprint[:12]}")
             futures[fut] = t
+        # one future (one key) per case and seed: the client gets one result per run even
+        # when a run is computed twice (its worker died after it finished)
         for fut in distributed.as_completed(list(futures)):
             task = futures[fut]
             try:
-                yield task, fut.result()
+                rec = fut.result()
             except KeyboardInterrupt:
                 raise
-            except Exception as exc:            # noqa: BLE001 - KilledWorker, lost worker, ...
-                yield task, {"status": f"error: worker failed: {type(exc).__name__}: {exc}",
-                             "dead_worker": True}
+            except Exception as exc:            # noqa: BLE001 - KilledWorker, a worker's error
+                raise _task_error(task, exc) from None
+            yield task, rec
     finally:
         for fut in futures:
             fut.cancel()
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _task_error(task: RunTask, exc: BaseException) -> ConfigError:
+    """The one line that stops a study when a run raised on its worker (run_dask)."""
+    run = f"run {task.case_id}/{task.seed}"
+    if isinstance(exc, ConfigError):            # the worker's version check
+        return ConfigError(f"{run}: {exc}")
+    if type(exc).__name__ == "KilledWorker":
+        n = getattr(exc, "allowed_failures", "?")
+        return ConfigError(f"{run}: every Dask worker that ran it died (more than "
+                           f"distributed.scheduler.allowed-failures = {n} times): a crash in "
+                           "the run or too little memory on the workers (see the workers' "
+                           "logs); the runs that finished are kept")
+    text = " ".join(f"{type(exc).__name__}: {exc}".split())[:400]
+    return ConfigError(f"{run} failed on its Dask worker instead of recording its result "
+                       f"({text}); the study stopped, the runs that finished are kept")

@@ -208,10 +208,10 @@ def _plan_text(plan: Plan) -> list[str]:
 
 
 def _execute(plan: Plan, jobs: int | None, scheduler, dask_local,
-             connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S):
+             connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True):
     if scheduler is not None or dask_local is not None:
         return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local,
-                                connect_timeout=connect_timeout)
+                                connect_timeout=connect_timeout, warmup=warmup)
     jobs = execute.default_jobs() if jobs is None else jobs
     if jobs <= 1 or len(plan.tasks) <= 1:
         return execute.run_serial(plan.tasks)
@@ -221,7 +221,8 @@ def _execute(plan: Plan, jobs: int | None, scheduler, dask_local,
 def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = None,
               dask_local: int | None = None, shared_fs: bool = True, quiet: bool = False,
               retry_failed: bool = False, scratch: str | None = AUTO,
-              connect_timeout: float = execute.DEFAULT_CONNECT_TIMEOUT_S) -> StudyRun:
+              connect_timeout: float = execute.DEFAULT_CONNECT_TIMEOUT_S,
+              warmup: bool = True) -> StudyRun:
     """Run the study described by ``study_file`` (docs/batch.md).
 
     jobs: local worker processes (None: all cores; 1: in this process); scheduler: address of
@@ -231,7 +232,9 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     tmpfs such as /dev/shm) to build the runs in, only what they keep is then written under
     runs/; ``"auto"``: /dev/shm for a local execution when it has room
     (navlab.batch.scratch), None: build every run next to its final place; connect_timeout:
-    seconds to wait for the scheduler (probed at once: a refused connection fails at once).  Finished runs (same settings, seed and base
+    seconds to wait for the scheduler (probed at once: a refused connection fails at once);
+    warmup: on a Dask cluster, each worker's first run first fills numba's cache with
+    navlab-warmup when it is cold (navlab.batch.cluster).  Finished runs (same settings, seed and base
     inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
     recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
     re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.
@@ -270,7 +273,7 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
         # planned again under the lock: another navlab-batch may have finished runs meanwhile
         plan = plan_study(study, shared_fs=shared_fs, retry_failed=retry_failed,
                           scratch=scratch)
-        return _run_plan(plan, jobs, scheduler, dask_local, quiet, connect_timeout)
+        return _run_plan(plan, jobs, scheduler, dask_local, quiet, connect_timeout, warmup)
 
 
 @contextlib.contextmanager
@@ -298,7 +301,8 @@ def _study_lock(runs: Path):
 
 
 def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool,
-              connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S) -> StudyRun:
+              connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True
+              ) -> StudyRun:
     """Execute the plan's tasks, then write both CSV files (module docstring)."""
     study = plan.study
     runs = study.base / RUNS_DIR
@@ -310,8 +314,11 @@ def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool,
             log.info(line)
         bar = _bar(len(plan.tasks), quiet)
         try:
-            for task, rec in _execute(plan, jobs, scheduler, dask_local, connect_timeout):
+            for task, rec in _execute(plan, jobs, scheduler, dask_local, connect_timeout,
+                                      warmup):
                 n_run += 1
+                if rec.get("worker_setup") is not None:
+                    _note_worker(bar, log, rec["worker"], rec.pop("worker_setup"))
                 if rec.get("archive") is not None:
                     unpack_in_place(rec.pop("archive"), runs / task.case_id / str(task.seed))
                 if rec["status"] != "ok":
@@ -343,10 +350,18 @@ def _bar(total: int, quiet: bool):
                 dynamic_ncols=True)
 
 
-def _note(bar, log, text: str) -> None:
+def _note_worker(bar, log, worker: str, setup: dict) -> None:
+    """One line per Dask worker, on its first run: what its warm-up did."""
+    what = {"ran": f"compiled the kernels first (navlab-warmup, {setup['warmup_s']:.1f} s)",
+            "warm": f"kernels in its cache ({setup['warmup_s']:.1f} s to check)",
+            "off": "no warm-up"}.get(setup["warmup"], f"warm-up {setup['warmup']}")
+    _note(bar, log, f"worker {worker}: {what}", warning=setup["warmup"].startswith("failed"))
+
+
+def _note(bar, log, text: str, warning: bool = True) -> None:
     if bar is not None:
         bar.clear()
-    log.warning(text)
+    (log.warning if warning else log.info)(text)
     if bar is not None:
         bar.refresh()
 

@@ -250,3 +250,48 @@ def test_a_worker_of_another_navlab_is_refused(tmp_path, cluster, capsys):
     assert f"the Dask worker {addr_c} runs navlab 0.0.0+other (sources " in err
     assert f"but this client runs {identity_text(navlab_identity())}" in err
     assert not list(base.glob("runs/*/*"))               # nothing ran
+
+
+def test_a_run_that_kills_its_workers_stops_the_study(tmp_path, monkeypatch):
+    """A run that crashes its worker process every time: Dask's allowed-failures (0 here, on
+    the LocalCluster's scheduler in this process) ends it as KilledWorker, and the study stops
+    with one line naming the run instead of waiting for workers."""
+    import dask
+    monkeypatch.setenv("NAVLAB_TEST_CRASH", "1")        # the LocalCluster's workers inherit it
+    base = base_workdir(tmp_path / "k", stop=5, study="seeds = 1\n", trajrate_extra=(
+        "import os\nif os.environ.get('NAVLAB_TEST_CRASH'):\n    os._exit(3)"))
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with pytest.raises(Exception) as info:
+            run_study(base / "study.ini", dask_local=1, shared_fs=False, quiet=True)
+    from navlab.core.errors import ConfigError
+    assert isinstance(info.value, ConfigError), repr(info.value)
+    text = str(info.value)
+    assert text.startswith("run case000/1: every Dask worker that ran it died") and \
+        "allowed-failures = 0" in text and "\n" not in text
+
+
+def test_the_identity_is_the_version_and_the_sources(tmp_path, monkeypatch):
+    """The same files elsewhere are the same navlab; one changed line is another (same
+    version, other sources), and the check's line names both."""
+    from navlab.batch import cluster
+    from navlab.core.errors import ConfigError
+    ours = cluster.navlab_identity()
+    copy = tmp_path / "navlab"
+    shutil.copytree(cluster._ROOT, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cluster, "_ROOT", copy)
+    cluster.navlab_identity.cache_clear()
+    try:
+        assert cluster.navlab_identity() == ours
+        worker_py = copy / "batch" / "worker.py"
+        worker_py.write_text(worker_py.read_text() + "# another checkout\n")
+        cluster.navlab_identity.cache_clear()
+        other = cluster.navlab_identity()
+    finally:
+        cluster.navlab_identity.cache_clear()
+    assert other["version"] == ours["version"] and other["sources"] != ours["sources"]
+    with pytest.raises(ConfigError) as info:
+        cluster.check_identity("tcp://10.0.0.7:40123", other, ours)
+    assert str(info.value) == (
+        f"the Dask worker tcp://10.0.0.7:40123 runs navlab {ours['version']} (sources "
+        f"{other['sources']}) but this client runs navlab {ours['version']} (sources "
+        f"{ours['sources']}): install the same navlab on the client and every worker")

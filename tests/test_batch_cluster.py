@@ -73,7 +73,7 @@ class Cluster:
         self.procs: list[subprocess.Popen] = []
         port = _free_port()
         self.address = f"tcp://127.0.0.1:{port}"
-        (root / "scheduler").mkdir()
+        (root / "scheduler").mkdir(parents=True)
         self._start([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host",
                      "127.0.0.1", "--port", str(port), "--no-dashboard", "--idle-timeout",
                      "600"], root / "scheduler", dict(os.environ))
@@ -91,10 +91,12 @@ class Cluster:
         return proc
 
     def start_worker(self, name: str, *, pythonpath: Path | None = None,
-                     sleep_s: float = 0.0) -> tuple[subprocess.Popen, str]:
+                     sleep_s: float = 0.0, delay_s: float = 0.0,
+                     wait: bool = True) -> tuple[subprocess.Popen, str | None]:
         """A ``dask worker`` process (no nanny: a kill is a lost worker) in a folder of its own
-        with its own scratch folder and numba cache (seeded from the warmed one); returns the
-        process and the worker's address once the scheduler knows it."""
+        with its own scratch folder and numba cache (seeded from the warmed one), started
+        after ``delay_s``; returns the process and (``wait``) the worker's address once the
+        scheduler knows it."""
         home = self.root / name
         home.mkdir()
         shutil.copytree(self.warm_cache, home / "numba-cache")
@@ -104,10 +106,14 @@ class Cluster:
         if pythonpath is not None:
             env["PYTHONPATH"] = os.pathsep.join([str(pythonpath)] + [
                 p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p])
-        proc = self._start([sys.executable, "-m", "distributed.cli.dask_worker", self.address,
-                            "--name", name, "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                            "--local-directory", str(home / "scratch"), "--death-timeout",
-                            "60"], home, env)
+        cmd = [sys.executable, "-m", "distributed.cli.dask_worker", self.address, "--name",
+               name, "--nthreads", "1", "--no-nanny", "--no-dashboard", "--local-directory",
+               str(home / "scratch"), "--death-timeout", "60"]
+        if delay_s:
+            cmd = ["sh", "-c", f'sleep {delay_s:g} && exec "$0" "$@"', *cmd]
+        proc = self._start(cmd, home, env)
+        if not wait:
+            return proc, None
         deadline = time.monotonic() + WAIT_S
         while time.monotonic() < deadline:
             for addr, info in self.client.scheduler_info(n_workers=-1)["workers"].items():
@@ -295,3 +301,23 @@ def test_the_identity_is_the_version_and_the_sources(tmp_path, monkeypatch):
         f"the Dask worker tcp://10.0.0.7:40123 runs navlab {ours['version']} (sources "
         f"{other['sources']}) but this client runs navlab {ours['version']} (sources "
         f"{ours['sources']}): install the same navlab on the client and every worker")
+
+
+def test_a_study_waits_for_workers_and_says_so(tmp_path, warm_cache, monkeypatch, capsys):
+    """A scheduler without workers (jobs still queued): the study waits, says so, and runs on
+    the worker that connects later."""
+    from navlab.batch import execute
+    monkeypatch.setattr(execute, "NO_WORKER_NOTICE_S", 0.5)
+    c = Cluster(tmp_path / "cluster", warm_cache)
+    try:
+        c.start_worker("late", delay_s=1.0, wait=False)
+        base = base_workdir(tmp_path / "w", stop=5, study="seeds = 2\n")
+        code = main_batch([str(base / "study.ini"), "--scheduler", c.address,
+                           "--no-shared-fs"])
+    finally:
+        c.close()
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert f"no Dask worker connected to {c.address} for " in err and \
+        "the study waits for workers" in err
+    assert [r["status"] for r in read_csv(base / "study_results.csv")] == ["ok"] * 2

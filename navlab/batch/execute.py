@@ -11,14 +11,15 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 from navlab.batch.worker import SINGLE_THREAD_ENV, RunTask, init_worker, run_task
 from navlab.core.errors import ConfigError
 
 __all__ = ["run_serial", "run_pool", "run_dask", "default_jobs", "probe_scheduler",
-           "DEFAULT_CONNECT_TIMEOUT_S"]
+           "DEFAULT_CONNECT_TIMEOUT_S", "NO_WORKER_NOTICE_S"]
 
 
 def default_jobs() -> int:
@@ -143,7 +144,8 @@ def probe_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT_S) ->
 
 def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
              local_workers: int | None = None,
-             connect_timeout: float = DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True
+             connect_timeout: float = DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True,
+             notice: Callable[[str], None] | None = None
              ) -> Iterator[tuple[RunTask, dict | None]]:
     """Submit every run to a Dask cluster: the one at ``scheduler`` (an address such as
     ``tcp://host:8786``; probed first by :func:`probe_scheduler`, Dask then waits at most
@@ -158,7 +160,9 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
     deaths per run).  A run that raises on its worker
     instead of returning its record (a worker of another navlab, a scratch folder missing
     there, a run that killed its workers too often: ``KilledWorker``) stops the study with
-    one ConfigError naming the run; the other runs are cancelled."""
+    one ConfigError naming the run; the other runs are cancelled.  While no worker is
+    connected (jobs still in a queue, every worker dead) the study waits and ``notice`` gets
+    a line after :data:`NO_WORKER_NOTICE_S` s, then at ten times that interval."""
     from navlab.batch.cluster import check_workers, cluster_task, navlab_identity
     if scheduler is not None:
         probe_scheduler(scheduler, connect_timeout)
@@ -187,7 +191,8 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
             futures[fut] = t
         # one future (one key) per case and seed: the client gets one result per run even
         # when a run is computed twice (its worker died after it finished)
-        for fut in distributed.as_completed(list(futures)):
+        where = scheduler or "the local cluster"
+        for fut in _as_completed(distributed, client, list(futures), where, notice):
             task = futures[fut]
             try:
                 rec = fut.result()
@@ -202,6 +207,35 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+#: seconds without any Dask worker before run_dask says that the study waits for workers
+NO_WORKER_NOTICE_S = 60.0
+
+
+def _as_completed(distributed, client, futures: list, where: str,
+                  notice: Callable[[str], None] | None) -> Iterator:
+    """The futures as they finish (``distributed.as_completed``, polled), and a notice when
+    no worker has been connected for NO_WORKER_NOTICE_S s (then 10x, 100x, ... later)."""
+    done = distributed.as_completed(futures)
+    since = checked = time.monotonic()
+    wait = NO_WORKER_NOTICE_S
+    while not done.is_empty():
+        batch = done.next_batch(block=False)
+        if batch:
+            yield from batch
+            continue
+        now = time.monotonic()
+        if now - checked >= min(2.0, NO_WORKER_NOTICE_S):
+            checked = now
+            if client.nthreads():
+                since, wait = now, NO_WORKER_NOTICE_S
+            elif now - since >= wait:
+                if notice is not None:
+                    notice(f"no Dask worker connected to {where} for {now - since:.0f} s: the "
+                           "study waits for workers (dask worker ADDRESS; Ctrl-C stops it)")
+                wait *= 10
+        time.sleep(0.05)
 
 
 def _task_error(task: RunTask, exc: BaseException) -> ConfigError:

@@ -208,10 +208,11 @@ def _plan_text(plan: Plan) -> list[str]:
 
 
 def _execute(plan: Plan, jobs: int | None, scheduler, dask_local,
-             connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True):
+             connect_timeout=execute.DEFAULT_CONNECT_TIMEOUT_S, warmup: bool = True,
+             notice=None):
     if scheduler is not None or dask_local is not None:
         return execute.run_dask(plan.tasks, scheduler=scheduler, local_workers=dask_local,
-                                connect_timeout=connect_timeout, warmup=warmup)
+                                connect_timeout=connect_timeout, warmup=warmup, notice=notice)
     jobs = execute.default_jobs() if jobs is None else jobs
     if jobs <= 1 or len(plan.tasks) <= 1:
         return execute.run_serial(plan.tasks)
@@ -315,7 +316,7 @@ def _run_plan(plan: Plan, jobs, scheduler, dask_local, quiet: bool,
         bar = _bar(len(plan.tasks), quiet)
         try:
             for task, rec in _execute(plan, jobs, scheduler, dask_local, connect_timeout,
-                                      warmup):
+                                      warmup, lambda text: _note(bar, log, text)):
                 n_run += 1
                 if rec.get("worker_setup") is not None:
                     _note_worker(bar, log, rec["worker"], rec.pop("worker_setup"))

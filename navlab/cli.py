@@ -98,6 +98,8 @@ def _compile_notice(prog: str, args) -> None:
     navlab.warmup.compile_notice); nothing when they are in the cache."""
     if prog == "navlab-demo":
         return                              # main_demo warms up itself
+    if getattr(args, "scheduler", None):
+        return                              # the cluster's workers compile, not this client
     wd = getattr(args, "workdir", None)
     if wd is not None and not Path(wd).is_dir():
         return                              # the command stops at once with its error

@@ -32,6 +32,7 @@ import json
 import os
 import platform
 import re
+import resource
 import shutil
 import signal
 import socket
@@ -124,6 +125,12 @@ def run_batch(study: Path, address: str, *extra: str) -> tuple[float, list[dict]
     return wall, recs, (study.parent / "batch_log.txt").read_text()
 
 
+def _children_cpu() -> float:
+    """CPU seconds of this process's finished children (and their waited-for children)."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _cpu() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -151,13 +158,16 @@ def speedup(root: Path, args, warm: Path) -> None:
                 c = root / f"cache-{rnd}-{n}-{i}"
                 shutil.copytree(warm, c)
                 caches.append(c)
+            cpu0 = _children_cpu()
             cluster = Cluster(root / f"cluster-{rnd}-{n}", n, caches)
             try:
                 wall, recs, _ = run_batch(base / "study.ini", cluster.address)
             finally:
                 cluster.close()
+            cpu = _children_cpu() - cpu0
             walls[n].append(wall)
-            print(f"  round {rnd}, {n} worker(s): {wall:.2f} s wall; runs' own wall times sum "
+            print(f"  round {rnd}, {n} worker(s): {wall:.2f} s wall, {cpu:.1f} s CPU (every "
+                  f"process of the cluster, start-up included); runs' own wall times sum "
                   f"{sum(r['wall_s'] for r in recs):.2f} s (mean {sum(r['wall_s'] for r in recs) / len(recs):.3f} s); "
                   f"load {_load()}", flush=True)
     best1, best2 = min(walls[1]), min(walls[2])
@@ -176,17 +186,20 @@ def warmup(root: Path, args) -> None:
             tag = f"{n}{'s' if shared else ''}-{'off' if extra else 'on'}"
             first = root / f"coldcache-{tag}-0"
             caches = [first] * n if shared else [root / f"coldcache-{tag}-{i}" for i in range(n)]
+            cpu0 = _children_cpu()
             cluster = Cluster(root / f"coldcluster-{tag}", n, caches)
             try:
                 wall, recs, log = run_batch(base / "study.ini", cluster.address, *extra)
             finally:
                 cluster.close()
+            cpu = _children_cpu() - cpu0
             runs = ", ".join(f"{r['wall_s']:.2f}" for r in sorted(recs, key=lambda r: (
                 r["worker"], -r["wall_s"])))
             setup = "; ".join(line.split(": ", 1)[1] for line in log.splitlines()
                               if line.startswith("worker "))
             print(f"  {n} worker(s){' sharing one cache' if shared else ''}, {label}: study "
-                  f"{wall:.2f} s wall; runs [s] {runs}; {setup}; load {_load()}", flush=True)
+                  f"{wall:.2f} s wall, {cpu:.1f} s CPU; runs [s] {runs}; {setup}; load {_load()}",
+                  flush=True)
 
 
 def main() -> None:

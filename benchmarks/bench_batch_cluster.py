@@ -112,6 +112,8 @@ class Cluster:
 def run_batch(study: Path, address: str, *extra: str) -> tuple[float, list[dict], str]:
     """(wall s of the navlab-batch client process, the runs' records, its log)."""
     shutil.rmtree(study.parent / "runs", ignore_errors=True)
+    log = study.parent / "batch_log.txt"
+    start = log.stat().st_size if log.exists() else 0
     code = "import sys; from navlab.cli import main_batch; sys.exit(main_batch())"
     t0 = time.perf_counter()
     p = subprocess.run([sys.executable, "-c", code, str(study), "--scheduler", address,
@@ -122,7 +124,9 @@ def run_batch(study: Path, address: str, *extra: str) -> tuple[float, list[dict]
         raise SystemExit(f"navlab-batch failed:\n{p.stderr[-3000:]}")
     recs = [json.loads(f.read_text()) for f in study.parent.glob("runs/*/*/batch_result.json")]
     assert recs and all(r["status"] == "ok" for r in recs)
-    return wall, recs, (study.parent / "batch_log.txt").read_text()
+    with open(log, encoding="utf-8") as fh:
+        fh.seek(start)
+        return wall, recs, fh.read()
 
 
 def _children_cpu() -> float:
@@ -196,7 +200,7 @@ def warmup(root: Path, args) -> None:
             runs = ", ".join(f"{r['wall_s']:.2f}" for r in sorted(recs, key=lambda r: (
                 r["worker"], -r["wall_s"])))
             setup = "; ".join(line.split(": ", 1)[1] for line in log.splitlines()
-                              if line.startswith("worker "))
+                              if line.startswith(("worker ", "WARNING: worker ")))
             print(f"  {n} worker(s){' sharing one cache' if shared else ''}, {label}: study "
                   f"{wall:.2f} s wall, {cpu:.1f} s CPU; runs [s] {runs}; {setup}; load {_load()}",
                   flush=True)

@@ -7,11 +7,14 @@ before its first run (numba's cache warmed up once, by ``navlab-warmup``).
   release *or* another checkout of the same release is refused.  The client asks every
   connected worker before it submits anything (:func:`check_workers`), and every run checks
   its own worker again (:func:`cluster_task`), which covers workers that join later.
-* :func:`prepare_worker` runs once per worker process, in its first task: the check, then
-  ``python -m navlab.warmup --if-cold`` (the command: this layer does not import the warm-up)
-  under a file lock next to numba's cache, so that the workers of one node that share a
-  ``NUMBA_CACHE_DIR`` compile once between them (the others wait, then load) and a worker whose
-  cache is warm pays only the check of the cache's index files (about 1 s).
+* :func:`prepare_worker` runs once per worker process, in its first task: the check, then,
+  under a file lock next to numba's cache (so that the workers of one node that share a
+  ``NUMBA_CACHE_DIR`` compile once between them: the others wait, then load),
+  ``python -m navlab.warmup --list`` (the command: this layer does not import the warm-up).
+  A warm cache costs only that check (about 1 s).  A cold one is filled by ``navlab-warmup
+  --if-cold -j CORES`` when the worker's cores are idle (it is then shorter in wall time than
+  compiling in a run, for more CPU time); on busy cores the worker's first run compiles what
+  it calls, holding the lock until it ends.
 """
 
 from __future__ import annotations
@@ -31,7 +34,8 @@ from navlab.batch.worker import RunTask, run_task
 from navlab.core.errors import ConfigError
 
 __all__ = ["navlab_identity", "identity_text", "worker_identity", "check_identity",
-           "check_workers", "prepare_worker", "cluster_task", "WARMUP_TIMEOUT_S"]
+           "check_workers", "prepare_worker", "release_cache_lock", "cluster_task",
+           "WARMUP_TIMEOUT_S", "IDLE_CORES_FOR_WARMUP"]
 
 #: seconds a worker's warm-up (and its wait for another worker's warm-up) may take
 WARMUP_TIMEOUT_S = 1800.0
@@ -88,15 +92,23 @@ def check_workers(client) -> int:
 
 _STATE: dict = {}
 _LOCK = threading.Lock()
+#: the warm-up's parallel path runs only when at least this many of the worker's cores are idle
+#: (the cores minus the load average): it compiles in less wall time than a run does, with
+#: about 1.3-1.8x its CPU time (docs/batch.md, "Running on a cluster"), so it pays only on
+#: idle cores; otherwise the first run compiles what it calls
+IDLE_CORES_FOR_WARMUP = 1.5
 
 
 def prepare_worker(expected: dict, warmup: bool = True,
                    timeout: float = WARMUP_TIMEOUT_S) -> dict:
     """Once per worker process (later calls return at once): check this worker's navlab
     against the client's ``expected`` identity (ConfigError on a mismatch, every time), then
-    with ``warmup`` fill numba's cache (module docstring).  Returns ``{"warmup": "ran" |
-    "warm" | "off" | "failed: ...", "warmup_s": s, "first": True on the first call only}``;
-    a failed warm-up does not stop the runs (they then compile what they need)."""
+    with ``warmup`` make sure numba's cache is warm (module docstring).  Returns ``{"warmup":
+    "ran" | "warm" | "in-run" | "off" | "failed: ...", "warmup_s": s, "first": True on the
+    first call only}``.  ``in-run``: the cache is cold and the cores are busy, so the first run
+    compiles, holding the cache's lock (:func:`release_cache_lock` after it) so that the other
+    workers sharing the cache wait for it and then load.  A failed warm-up does not stop the
+    runs (they then compile what they need)."""
     check_identity(_worker_name(), navlab_identity(), expected)
     with _LOCK:
         if _STATE:
@@ -105,6 +117,16 @@ def prepare_worker(expected: dict, warmup: bool = True,
         state = _warm_cache(timeout) if warmup else "off"
         _STATE.update(warmup=state, warmup_s=time.perf_counter() - t0)
         return dict(_STATE, first=True)
+
+
+def release_cache_lock() -> None:
+    """Release the cache's lock an ``in-run`` warm-up holds (after the worker's first run)."""
+    fh = _HELD.pop("lock", None)
+    if fh is not None:
+        fh.close()                      # closing the file releases its flock
+
+
+_HELD: dict = {}
 
 
 def _worker_name() -> str:
@@ -126,12 +148,23 @@ def _lock_path() -> Path:
     return Path(tempfile.gettempdir()) / f"navlab-warmup-{tag}.lock"
 
 
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:              # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
 def _warm_cache(timeout: float) -> str:
-    """``navlab-warmup --if-cold`` in a child process under the cache's lock."""
+    """Under the cache's lock (bounded wait: another worker may be warming the same cache):
+    nothing when ``navlab-warmup --list`` says every kernel is in the cache; else
+    ``navlab-warmup --if-cold`` in a child process on idle cores, or (busy cores) keep the lock
+    for the first run to compile in (``in-run``)."""
     import fcntl
     deadline = time.monotonic() + timeout
-    with open(_lock_path(), "a+") as fh:
-        while True:                     # bounded: another worker warms the same cache
+    fh = open(_lock_path(), "a+")
+    try:
+        while True:
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 break
@@ -139,30 +172,38 @@ def _warm_cache(timeout: float) -> str:
                 if time.monotonic() > deadline:
                     return "failed: another worker's warm-up of the same cache did not end"
                 time.sleep(0.2)
-        try:
-            return _run_warmup_command(max(1.0, deadline - time.monotonic()))
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+        listing = _warmup_command(["--list"], 300.0)
+        if listing.startswith("failed"):
+            return listing
+        if "not in the cache" not in listing:
+            return "warm"
+        if _cores() - os.getloadavg()[0] >= IDLE_CORES_FOR_WARMUP:
+            out = _warmup_command(["--if-cold", "-j", str(_cores())],
+                                  max(1.0, deadline - time.monotonic()))
+            return out if out.startswith("failed") else "ran"
+        _HELD["lock"], fh = fh, None    # released after the first run (release_cache_lock)
+        return "in-run"
+    finally:
+        if fh is not None:
+            fh.close()
 
 
-def _run_warmup_command(timeout: float) -> str:
-    try:
-        jobs = len(os.sched_getaffinity(0))
-    except AttributeError:              # pragma: no cover - not Linux
-        jobs = os.cpu_count() or 1
+def _warmup_command(args: list, timeout: float) -> str:
+    """The output of ``python -m navlab.warmup ARGS`` (this navlab), or ``failed: ...``."""
     env = dict(os.environ, MPLBACKEND="Agg")
     env["PYTHONPATH"] = os.pathsep.join([str(_ROOT.parent)] + [
         p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
-    cmd = [sys.executable, "-m", "navlab.warmup", "--if-cold", "-j", str(max(1, jobs))]
+    cmd = [sys.executable, "-m", "navlab.warmup", *args]
     try:
         out = subprocess.run(cmd, env=env, stdin=subprocess.DEVNULL, capture_output=True,
                              text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
         return f"failed: navlab-warmup still running after {timeout:.0f} s"
-    lines = (out.stdout + out.stderr).strip().splitlines()
+    text = (out.stdout + out.stderr).strip()
     if out.returncode != 0:
+        lines = text.splitlines()
         return "failed: " + (lines[-1] if lines else f"exit code {out.returncode}")[:300]
-    return "warm" if lines and "in the cache already" in lines[-1] else "ran"
+    return text
 
 
 def _worker_directory() -> str | None:
@@ -182,7 +223,11 @@ def cluster_task(task: RunTask, expected: dict, warmup: bool = True) -> dict:
     info = prepare_worker(expected, warmup)
     if task.run_dir is None and task.scratch is None:
         task = replace(task, scratch=_worker_directory())
-    record = run_task(task)
+    try:
+        record = run_task(task)
+    finally:
+        if info["first"]:
+            release_cache_lock()
     if info["first"]:
         record["worker_setup"] = {k: v for k, v in info.items() if k != "first"}
     return record

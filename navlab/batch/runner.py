@@ -355,7 +355,8 @@ def _note_worker(bar, log, worker: str, setup: dict) -> None:
     """One line per Dask worker, on its first run: what its warm-up did."""
     what = {"ran": f"compiled the kernels first (navlab-warmup, {setup['warmup_s']:.1f} s)",
             "warm": f"kernels in its cache ({setup['warmup_s']:.1f} s to check)",
-            "in-run": "its first run compiled the kernels (busy cores: no parallel warm-up)",
+            "in-run": "cache not complete: its first run compiled what it needed (busy "
+                      "cores: no parallel warm-up)",
             "off": "no warm-up"}.get(setup["warmup"], f"warm-up {setup['warmup']}")
     _note(bar, log, f"worker {worker}: {what}", warning=setup["warmup"].startswith("failed"))
 

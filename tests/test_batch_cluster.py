@@ -256,6 +256,19 @@ def test_a_worker_of_another_navlab_is_refused(tmp_path, cluster, capsys):
     assert f"the Dask worker {addr_c} runs navlab 0.0.0+other (sources " in err
     assert f"but this client runs {identity_text(navlab_identity())}" in err
     assert not list(base.glob("runs/*/*"))               # nothing ran
+    # a navlab too old to have the check at all
+    (other / "navlab" / "batch" / "cluster.py").unlink()
+    proc_d, addr_d = cluster.start_worker("d", pythonpath=other)
+    try:
+        code = main_batch([str(base / "study.ini"), "--scheduler", cluster.address,
+                           "--no-shared-fs", "-q"])
+        err = capsys.readouterr().err.strip()
+    finally:
+        cluster.kill(proc_d, addr_d)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "a Dask worker could not run navlab's version check (" in err
+    assert "navlab.batch.cluster" in err and identity_text(navlab_identity()) in err
+    assert not list(base.glob("runs/*/*"))
 
 
 def test_a_run_that_kills_its_workers_stops_the_study(tmp_path, monkeypatch):

@@ -234,8 +234,8 @@ def run_study(study_file, *, jobs: int | None = None, scheduler: str | None = No
     runs/; ``"auto"``: /dev/shm for a local execution when it has room
     (navlab.batch.scratch), None: build every run next to its final place; connect_timeout:
     seconds to wait for the scheduler (probed at once: a refused connection fails at once);
-    warmup: on a Dask cluster, each worker's first run first fills numba's cache with
-    navlab-warmup when it is cold (navlab.batch.cluster).  Finished runs (same settings, seed and base
+    warmup: on a Dask cluster, each worker's first run first makes sure numba's cache is
+    warm, once per cache (navlab.batch.cluster.prepare_worker).  Finished runs (same settings, seed and base
     inputs) are skipped.  A study error is a ConfigError before any run; a failing run is
     recorded in its status.  Ctrl-C stops, writes the CSV files of what finished, and
     re-raises KeyboardInterrupt.  Returns a :class:`StudyRun`.

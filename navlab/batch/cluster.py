@@ -91,10 +91,11 @@ def check_workers(client) -> int:
 
 
 _STATE: dict = {}
+_HELD: dict = {}                        # the cache's lock file while the first run compiles
 _LOCK = threading.Lock()
 #: the warm-up's parallel path runs only when at least this many of the worker's cores are idle
 #: (the cores minus the load average): it compiles in less wall time than a run does, with
-#: about 1.3-1.8x its CPU time (docs/batch.md, "Running on a cluster"), so it pays only on
+#: about 1.4-2x its CPU time (docs/batch.md, "Running on a cluster"), so it pays only on
 #: idle cores; otherwise the first run compiles what it calls
 IDLE_CORES_FOR_WARMUP = 1.5
 
@@ -124,9 +125,6 @@ def release_cache_lock() -> None:
     fh = _HELD.pop("lock", None)
     if fh is not None:
         fh.close()                      # closing the file releases its flock
-
-
-_HELD: dict = {}
 
 
 def _worker_name() -> str:

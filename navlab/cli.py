@@ -98,6 +98,8 @@ def _compile_notice(prog: str, args) -> None:
     navlab.warmup.compile_notice); nothing when they are in the cache."""
     if prog == "navlab-demo":
         return                              # main_demo warms up itself
+    if getattr(args, "scheduler", None):
+        return                              # the cluster's workers compile, not this client
     wd = getattr(args, "workdir", None)
     if wd is not None and not Path(wd).is_dir():
         return                              # the command stops at once with its error
@@ -556,6 +558,9 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                    help="start a Dask LocalCluster of N worker processes and use it")
     p.add_argument("--no-shared-fs", action="store_true",
                    help="with a cluster: the workers send the run folders back to this machine")
+    p.add_argument("--no-warmup", action="store_true",
+                   help="on a Dask cluster: no navlab-warmup before each worker's first run "
+                        "(a worker with a cold cache then compiles in its first run)")
     p.add_argument("--retry-failed", action="store_true", help="run the failed runs again")
     p.add_argument("--scratch", metavar="DIR", default="auto",
                    help="build every run in DIR (fast and local to each worker, e.g. /dev/shm) "
@@ -574,7 +579,7 @@ def main_batch(argv: Sequence[str] | None = None) -> int:
                   dask_local=args.dask_local, shared_fs=not args.no_shared_fs,
                   quiet=args.quiet, retry_failed=args.retry_failed,
                   scratch=None if args.no_scratch else args.scratch,
-                  connect_timeout=args.connect_timeout)
+                  connect_timeout=args.connect_timeout, warmup=not args.no_warmup)
         if res.n_failed:
             print(f"navlab-batch: {res.n_failed} run(s) failed (status column of "
                   f"{res.results_csv})", file=sys.stderr)

@@ -213,3 +213,56 @@ def test_preproc_lines_compose_with_what_preproc_applied():
     for a in "xyz":
         assert out[f"DVL_sf_{a}"] == pytest.approx(1.001 * 1.004 - 1.0, abs=1e-15)
     assert preproc_lines([V("DVL_sf", "common", 0.004, False)], cur) == {}
+
+
+# ------------------------------------------ the scale factor is not biased by the iteration ----
+_LAWN = '''import math
+
+
+def trajrate(t, h):
+    n = int(t // 360.0)
+    r = math.radians(3.0) * (1.0 if n % 2 == 0 else -1.0) if t - 360.0 * n >= 300.0 else 0.0
+    ay = 0.3 * 2 * math.pi / 720.0 * math.cos(2 * math.pi * t / 720.0)
+    az = 0.15 * 2 * math.pi / 300.0 * math.cos(2 * math.pi * t / 300.0)
+    return (0.0, 0.0, r), (0.0, ay, az)
+'''
+
+
+def _sf_mission(wd, seed):
+    """15 min of benchmarks/bench_calib.py's lawn mower: DVL scale factor 1.005 (no other DVL
+    error but its white noise), a perfect IMU, position fixes every 60 s."""
+    from navlab.simulator.run import run_simulator
+    from navlab.templates import new_workdir
+    new_workdir("sim", wd)
+    (wd / "trajrate.py").write_text(_LAWN)
+    set_keys(wd / "simulator.ini", sim_stoptime=900.0, random_seed=seed,
+             skip_simulation_plot=1, h=0.1, yaw_deg=0.0)
+    set_keys(wd / "IMU_sim.ini", **{f"{p}_{a}": 0.0 for a in "xyz" for p in (
+        "pd_mn_gyro", "std_Domg_gyro_bias", "std_Domg_gyro_sf", "pd_mn_acc", "std_Df_acc_bias",
+        "std_Df_acc_sf")})
+    set_keys(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+             **{f"std_Dv_DVL_bias_{a}": 0.0 for a in "xyz"},
+             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"})
+    set_keys(wd / "posm_sim.ini", h_posm=60.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
+             std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    set_keys(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1,
+             yaw_deg=0.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
+             std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
+    run_simulator(wd, quiet=True, plot=False)
+
+
+@pytest.mark.slow
+def test_scale_factor_unbiased_by_the_iterated_update(tmp_path):
+    """The DVL scale factor over 3 seeds of a 15-min mission: the mean error within 0.8 of its
+    smoothed std (the prior's shrinkage towards 0 is 0.1 std).  Linearised at the iterated
+    posterior, H's scale-factor column (the velocity) already leans towards the measurement's
+    own noise and the Gauss-Newton step drove the factor up (mean +1.11 std on these seeds,
+    -0.47 with the prior's rows; docs/estimator.md section 4)."""
+    z = []
+    for seed in (1, 2, 3):
+        wd = tmp_path / f"m{seed}"
+        _sf_mission(wd, 1000 + seed)
+        r = run_calib(wd, ("DVL_sf",), plot=False, quiet=True)
+        (v,) = r.values
+        z.append((v.value - 0.005) / v.std)
+    assert abs(np.mean(z)) < 0.8, z

@@ -316,9 +316,16 @@ def _models(layout: StateLayout, series: dict, cfg, maxd: int, used=None):
             if ser.bias_depth_coef is not None:
                 depth[c] = float(ser.bias_depth_coef)
     gate = gate_thresholds(cfg, ms, maxd)
+    # a measurement read through calibration blocks (a scale factor times a velocity) keeps the
+    # prior's linearisation in the iterated passes: at the posterior, H's scale-factor column
+    # holds the velocity already pulled towards this measurement's noise, and the
+    # Gauss-Newton step biases the factor (docs/estimator.md section 4)
+    calib = {b.group for b in registry.state_blocks() if b.kind == "calibration"}
+    prior_lin = np.array([any(g in calib and layout.offset(g) >= 0 for g in m.read_blocks[1:])
+                          for m in ms], dtype=np.bool_)
     need = set(range(C)) if used is None else {int(c) for c in used}
     fill = ms[min(need)].compiled_model() if need else ms[0].compiled_model()
-    return RC.Models(params, offsets, dims, bias_dims, varies, depth, gate), \
+    return RC.Models(params, offsets, dims, bias_dims, varies, depth, gate, prior_lin), \
         tuple(m.compiled_model() if c in need else fill for c, m in enumerate(ms))
 
 

@@ -82,6 +82,24 @@ def imu_compensation(b_hat, o_imu, comp):
 
 
 @numba.njit(cache=True)
+def _prior_rows(prior_lin, codes, blocks0, z0, H0, blocks, zv, H):
+    """In an iterated pass, the rows (``zv``, ``H``) of each event whose code has
+    ``prior_lin`` set are replaced by the first pass's (``z0``, ``H0``: linearised at the
+    step's prior), so that their innovation stays ``z - h(prior)`` (records.Models); an event
+    whose row count changed between the passes keeps the new rows."""
+    for i in range(codes.shape[0]):
+        if not prior_lin[codes[i]]:
+            continue
+        a0, a1, p0 = blocks[i], blocks[i + 1], blocks0[i]
+        if blocks0[i + 1] - p0 != a1 - a0:
+            continue
+        for r in range(a1 - a0):
+            zv[a0 + r] = z0[p0 + r]
+            for j in range(H.shape[1]):
+                H[a0 + r, j] = H0[p0 + r, j]
+
+
+@numba.njit(cache=True)
 def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
     """Run KF steps ``s0 .. s1-1`` (module docstring; the step is the one of the guide's Figure
     2.3, docs/estimator.md section 4).  Returns ``s1``, or the first step after which the state
@@ -179,6 +197,10 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             for it in range(max(1, opt.n_iter)):
                 zv, Hm, Rm, blocks = stack_measurements(models, ev, e0, e1, mdl, nav, st.imu_ctx,
                                                         x_lin, b_hat, b_off, opt.relin)
+                if it == 0:
+                    z0, H0, blocks0 = zv.copy(), Hm.copy(), blocks.copy()
+                else:
+                    _prior_rows(mdl.prior_lin, ev.code[e0:e1], blocks0, z0, H0, blocks, zv, Hm)
                 if opt.gating:
                     # the gate decides once, on the innovations at the prior (first pass); the
                     # iterated passes process the same accepted events

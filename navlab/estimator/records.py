@@ -43,7 +43,9 @@ class Models(NamedTuple):
     bias model comes with each measurement, ``depth_coef`` (C,) bias std growing with depth
     (``max(z, 0) c + 1 mm``; NaN: constant), ``gate`` (C, MAXD + 1) the innovation gate: the
     largest normalised innovation squared of an event of m rows accepted (inf: no gate;
-    :func:`navlab.sensors.gating.gate_thresholds`)."""
+    :func:`navlab.sensors.gating.gate_thresholds`), ``prior_lin`` (C,) bool: the code's rows
+    are linearised at the step's prior in every pass of an iterated update (a measurement that
+    reads a calibration block: docs/estimator.md section 4; None outside the filter loop)."""
 
     params: np.ndarray
     offsets: np.ndarray
@@ -52,6 +54,7 @@ class Models(NamedTuple):
     varies: np.ndarray
     depth_coef: np.ndarray
     gate: np.ndarray
+    prior_lin: np.ndarray = None
 
 
 class Blocks(NamedTuple):

@@ -207,6 +207,8 @@ def figure_error(spec, exc: BaseException, worker_traceback: str | None = None) 
 _SHARED: tuple | None = None
 #: in a worker: True while it draws a figure
 _BUSY = False
+#: in a worker: the file of the figure it draws (its temporary is removed on Ctrl-C)
+_CURRENT: Path | None = None
 
 
 def _on_sigint(signum, frame):
@@ -218,8 +220,22 @@ def _on_sigint(signum, frame):
     os._exit(130)
 
 
+def _unraisable(info) -> None:
+    """A worker's ``sys.unraisablehook``: a Ctrl-C that arrives while Python runs a callback
+    whose exceptions cannot propagate (a weakref or ``__del__`` during garbage collection inside
+    the drawing) would be printed as "Exception ignored" with a traceback and then lost; here it
+    removes the figure's temporary and ends the worker as :func:`_draw_one` does."""
+    if issubclass(info.exc_type, KeyboardInterrupt):
+        if _CURRENT is not None:
+            for tmp in _temporaries(_CURRENT.parent, (_CURRENT.name,)):
+                tmp.unlink(missing_ok=True)
+        os._exit(130)
+    sys.__unraisablehook__(info)
+
+
 def _init_worker() -> None:
     signal.signal(signal.SIGINT, _on_sigint)
+    sys.unraisablehook = _unraisable
 
 
 def _draw_one(number: int, path: str, fmt: str):
@@ -228,7 +244,7 @@ def _draw_one(number: int, path: str, fmt: str):
     does not pickle, its text, the traceback).  Ctrl-C ends the worker at once (os._exit(130),
     as the batch pool's tasks do) after its temporary file is gone."""
     import pickle
-    global _BUSY
+    global _BUSY, _CURRENT
     data, figs = _SHARED
     spec = figs[number]
     caught: list = []
@@ -237,6 +253,7 @@ def _draw_one(number: int, path: str, fmt: str):
         caught.append((str(message), category, filename, lineno))
     old = warnings.showwarning
     warnings.showwarning = show
+    _CURRENT = Path(path)
     _BUSY = True
     try:
         write_figure(spec.render(data), Path(path), fmt)

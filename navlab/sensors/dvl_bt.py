@@ -19,10 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from navlab.core.config.base import Section, assemble_config, key_fields
-from navlab.core.config.simulator import rate_keys
-from navlab.sensors.base import BiasFigures, BiasModel
 from navlab.sensors.dvl import Dvl
+from navlab.sensors.dvl_keys import velocity_keys
 from navlab.sensors.seabed import sim_bottom_lock
 
 __all__ = ["DvlBottomTrack", "bottom_track_sensor"]
@@ -83,41 +81,13 @@ def bottom_track_sensor(name: str, figures: tuple[int, int, int, int, int],
         The definition (register it with :func:`navlab.sensors.registry.register`).
     """
     n = name
-    w = tuple(f"std_w_{n}_{a}" for a in "xyz")
-    sb = tuple(f"std_Dv_{n}_bias_{a}" for a in "xyz")
-    tb = tuple(f"T_Dv_{n}_bias_{a}" for a in "xyz")
-    sc = tuple(f"std_Dv_{n}_const_{a}" for a in "xyz")
-    tv_key, h_key = rate_keys(n, 1)
-    sw = Section(f"{n} white measurement noise (w_{n}), in B")
-    sbs = Section(f"{n} bias (Dv_{n}_bias), first-order Markov, in B")
-    sx = Section("navlab extensions (optional): random constant error")
-    sim_cls = assemble_config(
-        f"{n}SimConfig", f"{n}_sim.ini",
-        f"{n} (a further bottom-tracking DVL) simulation parameters, read by navlab-sim "
-        "(navlab extension).",
-        f"``{n}_sim.ini``: a further DVL's rate and error model (docs/marine.md).",
-        [key_fields(**{f"{n}_tv_from_file": tv_key, f"h_{n}": h_key},
-                    **{k: sw.key("m/s", f"white noise std, {a}", "std", ex=6e-3)
-                       for k, a in zip(w, "xyz")},
-                    **{k: sbs.key("m/s", f"bias std, {a}", "std", ex=3e-3)
-                       for k, a in zip(sb, "xyz")},
-                    **{k: sbs.key("s", f"bias time constant, {a}", "T", ex=800)
-                       for k, a in zip(tb, "xyz")},
-                    **{k: sx.key("m/s", f"random constant error std, {a}", "std", default=0.0,
-                                 ext=True) for k, a in zip(sc, "xyz")})])
-    est = key_fields(
-        **{k: sw.key("m/s", f"white noise std, {a}", "std", default=6e-3, ext=True)
-           for k, a in zip(w, "xyz")},
-        **{k: sbs.key("m/s", f"bias std, {a}", "std", default=3e-3, ext=True)
-           for k, a in zip(sb, "xyz")},
-        **{k: sbs.key("s", f"bias time constant, {a}", "T", default=800.0, ext=True)
-           for k, a in zip(tb, "xyz")})
+    keys = velocity_keys(n, "a further bottom-tracking DVL", figures, 6e-3, 3e-3, 800)
+    w, sim_cls, est = keys.white, keys.sim_config, keys.est_keys
     f = figures
     attrs = dict(
         name=n, title=f"{n} velocity over ground", innov_figure=f[4], tv_file=f"{n}_tv.txt",
         value_file=f"sav_v_EB_B_{n}_m.txt", white_keys=w,
-        bias=BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
-                       sb, tb, BiasFigures(*f[:4]), white_keys=w, sim_tv=f"{n}_tv"),
+        bias=keys.bias,
         sim_config=sim_cls, reads=(n,), seabed=seabed, sim_white=f"w_{n}",
         available_meaning=f"simulate {n} (a further DVL) measurements (0 or 1)",
         init_meaning=f"{n} gave the initial velocity (0 or 1)", est_keys=est)

@@ -33,14 +33,13 @@ import math
 
 import numpy as np
 
-from navlab.core.config.base import Section, assemble_config, key_fields
-from navlab.core.config.simulator import rate_keys
 from navlab.core.datafiles import Limit
 from navlab.core.errorstate import wander_and_tanlat
-from navlab.sensors.base import AidingSensor, BiasFigures, BiasModel, interp_at
+from navlab.sensors.base import AidingSensor
 from navlab.sensors.context import NAV_R_EL, NAV_R_LB, NAV_V_L
 from navlab.sensors.current import CURRENT
 from navlab.sensors.dvl import body_velocity_row
+from navlab.sensors.dvl_keys import velocity_keys
 from navlab.sensors.seabed import sim_bottom_lock
 
 __all__ = ["DvlWaterTrack", "water_track_sensor", "water_velocity_L", "DVLWT"]
@@ -176,42 +175,13 @@ def water_track_sensor(name: str, figures: tuple[int, int, int, int, int],
         The definition (register it with :func:`navlab.sensors.registry.register`).
     """
     n = name
-    w = tuple(f"std_w_{n}_{a}" for a in "xyz")
-    sb = tuple(f"std_Dv_{n}_bias_{a}" for a in "xyz")
-    tb = tuple(f"T_Dv_{n}_bias_{a}" for a in "xyz")
-    sc = tuple(f"std_Dv_{n}_const_{a}" for a in "xyz")
-    tv_key, h_key = rate_keys(n, 1)
-    sw = Section(f"{n} white measurement noise (w_{n}), in B")
-    sbs = Section(f"{n} bias (Dv_{n}_bias), first-order Markov, in B")
-    sx = Section("navlab extensions (optional): random constant error")
-    sim_cls = assemble_config(
-        f"{n}SimConfig", f"{n}_sim.ini",
-        f"{n} (DVL water track) simulation parameters, read by navlab-sim (navlab extension).",
-        f"``{n}_sim.ini``: water-track DVL rate and error model (docs/marine.md).",
-        [key_fields(**{f"{n}_tv_from_file": tv_key, f"h_{n}": h_key},
-                    **{k: sw.key("m/s", f"white noise std, {a}", "std", ex=0.02)
-                       for k, a in zip(w, "xyz")},
-                    **{k: sbs.key("m/s", f"bias std, {a}", "std", ex=0.005)
-                       for k, a in zip(sb, "xyz")},
-                    **{k: sbs.key("s", f"bias time constant, {a}", "T", ex=600)
-                       for k, a in zip(tb, "xyz")},
-                    **{k: sx.key("m/s", f"random constant error std, {a}", "std", default=0.0,
-                                 ext=True) for k, a in zip(sc, "xyz")})])
-    ew = Section(f"{n} white measurement noise (w_{n}), in B")
-    eb = Section(f"{n} bias (Dv_{n}_bias), in B")
-    est = key_fields(
-        **{k: ew.key("m/s", f"white noise std, {a}", "std", default=0.02, ext=True)
-           for k, a in zip(w, "xyz")},
-        **{k: eb.key("m/s", f"bias std, {a}", "std", default=0.005, ext=True)
-           for k, a in zip(sb, "xyz")},
-        **{k: eb.key("s", f"bias time constant, {a}", "T", default=600.0, ext=True)
-           for k, a in zip(tb, "xyz")})
+    keys = velocity_keys(n, "DVL water track", figures, 0.02, 0.005, 600)
+    w, sim_cls, est = keys.white, keys.sim_config, keys.est_keys
     f = figures
     attrs = dict(
         name=n, title=title or f"{bottom} water-track velocity", innov_figure=f[4],
         tv_file=f"{n}_tv.txt", value_file=f"sav_v_WB_B_{n}_m.txt", white_keys=w,
-        bias=BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
-                       sb, tb, BiasFigures(*f[:4]), white_keys=w, sim_tv=f"{n}_tv"),
+        bias=keys.bias,
         sim_config=sim_cls, reads=(n, CURRENT.group), bottom=bottom, switch_partner=bottom,
         seabed=seabed,
         available_meaning=f"simulate {bottom} water-track measurements ({n}, 0 or 1)",

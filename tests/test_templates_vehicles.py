@@ -54,19 +54,30 @@ def test_car_and_walker_differ_in_the_constraint():
     assert "use_NHC" not in VEHICLES["ship"].files["estimator.ini"]     # a ship slides: off
 
 
-@pytest.mark.parametrize("name, example", [("car", "rtk-drive"), ("walker", "walk")])
-def test_land_profiles_carry_their_examples_imu_tuning(name, example):
-    """The profile says it is the example's tuning: the IMU noise, bias and constraint keys
-    agree with examples/<example>/estimator.ini (a retuned example must retune its profile)."""
+#: the walk example's keys that navlab-tune estimated on that walk's own data (its
+#: estimator.ini header, docs/real-data.md "The walk"): the walker profile keeps the datasheet
+#: values a newcomer starts from and tunes (docs/tutorial-own-data.md)
+WALK_TUNED = ("pd_mn_", "std_Domg_gyro_bias", "T_Domg", "std_Df_acc_bias", "pd_w_ZARU")
+
+
+@pytest.mark.parametrize("name, example, tuned", [("car", "rtk-drive", ()),
+                                                  ("walker", "walk", WALK_TUNED)])
+def test_land_profiles_carry_their_examples_imu_tuning(name, example, tuned):
+    """The car profile says it is the rtk-drive example's tuning: its IMU noise, bias and
+    constraint keys agree with examples/rtk-drive/estimator.ini (a retuned example must retune
+    its profile); the walker profile agrees with the walk example except where that was tuned
+    on the walk's own data."""
     shipped = read_ini(ROOT / "examples" / example / "estimator.ini").entries
     checked = 0
     for key, setting in VEHICLES[name].files["estimator.ini"].items():
+        if key.startswith(tuned):
+            continue
         if key.startswith(("pd_mn_", "std_Domg_gyro_bias", "T_Domg", "std_Df_acc_bias", "T_Df",
                            "use_NHC", "use_ZARU", "pd_w_ZARU", "n_of_k", "max_KF",
                            "innov_gate")):
             assert _same(shipped[key].value, setting.value), (example, key)
             checked += 1
-    assert checked >= 25
+    assert checked >= (25 if not tuned else 12)
 
 
 def test_a_profile_with_an_unknown_key_writes_nothing(tmp_path, monkeypatch):

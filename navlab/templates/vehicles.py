@@ -9,7 +9,9 @@ them.  Every profile's keys and values are checked against the ini dataclasses w
 directory is made (:func:`profile_items`), and by tests/test_templates.py.
 
 The land profiles (``car``, ``walker``) carry the rtk-drive and walk examples' choices for a
-consumer MEMS IMU with a GNSS receiver (docs/real-data.md gives the measurements behind them);
+consumer MEMS IMU with a GNSS receiver (docs/real-data.md gives the measurements behind them),
+except the walk's IMU noise and bias values, which navlab-tune estimated on that walk alone: the
+walker starts from the datasheet's and tunes its own (docs/tutorial-own-data.md);
 ``ship`` a surface vessel with GNSS, a gyrocompass and a tactical-grade IMU; ``auv`` is the guide's
 HUGIN example as it is.
 """
@@ -121,30 +123,12 @@ _CAR = VehicleProfile(
                                           "top speed from its neighbours is a wild point")},
         "cov_matrix.ini": dict(_LAND_COV)})
 
-#: the walk example's IMU model, estimated by navlab-tune from that walk's own data (GNSS
-#: withheld over its scored outage windows; docs/real-data.md "The walk"): the power densities
-#: are 15x and 7x the datasheet's because they also carry what a handheld IMU's model lacks
-#: (vibration of the hand, turns of 20-60 deg/s); the gyro bias from its stops
-_WALK_IMU = {
-    **_MEMS_IMU,
-    **_xyz("pd_mn_gyro_", 1.011e-3, "rad/sqrt(s): navlab-tune on the walk example (datasheet ARW "
-           "6.6e-5; the rest is handheld motion the model lacks); tune yours (docs/tuning.md)"),
-    **_xyz("std_Domg_gyro_bias_", 3.5e-4, "72 deg/h: the walk's gyro means at its first and last "
-           "stops differ by 49-68 deg/h"),
-    **_xyz("T_Domg_gyro_bias_", 300.0, "s: the walk's bias changes over minutes"),
-    **_xyz("pd_mn_acc_", 4.928e-3, "m/s^(3/2): navlab-tune on the walk example (datasheet 6.9e-4; "
-           "the rest is hand vibration); tune yours"),
-    **_xyz("std_Df_acc_bias_", 0.06346, "m/s^2: navlab-tune on the walk example"),
-    "pd_w_ZARU": Setting(1.39e-3, "rad/sqrt(s): navlab-tune on the walk example (the hand moves "
-                         "at a stop)"),
-}
-
 _WALKER = VehicleProfile(
     "walker", "a person walking with a handheld or worn IMU and a GNSS receiver: consumer MEMS "
-    "IMU, stops as ZUPT/ZARU, NO non-holonomic constraint (the walk example's tuning)",
+    "IMU (datasheet values: tune them on your own data, docs/tuning.md; the walk example's "
+    "are tuned on its own), stops as ZUPT/ZARU, NO non-holonomic constraint",
     {"estimator.ini": {
-        **_WALK_IMU,
-        "std_w_ZUPT": Setting(1.245e-3, "m/s: navlab-tune on the walk example"),
+        **_MEMS_IMU,
         "use_NHC": Setting(0, "a person is not a wheeled vehicle: with the car's constraint the "
                            "walk example's smoothed outage errors at 15/30/60 s grow from "
                            "0.18/0.53/3.72 m to 1.44/2.70/3.18 m and the real-time error is "

@@ -28,7 +28,7 @@ from navlab.core.datafiles import Limit
 from navlab.core.config.base import Section, assemble_config, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS, N_NAV, left_jacobian_so3_jit
-from navlab.core.kernels import cross3, mattvec3, omg_IE_L_jit, rotvec2R_jit
+from navlab.core.kernels import cross3, mattvec3, omg_IE_L_jit, rotvec2R_jit, skew_jit
 from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, StateBlock,
                                  interp_at, misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
@@ -152,7 +152,7 @@ _EB = Section("DVL bias (Dv_DVL_bias), in B")
 def body_velocity_row(R_LB, v_L, i, H, r):
     """Row ``r`` of H for the body velocity component ``i`` (``v_B = R_LB^T exp(-[eps]x)
     (v_L + dv)``): ``H[dv] = R_BL[i]``, ``H[eps] = (R_BL [v_L]x)[i]`` (shared with the NHC)."""
-    vx = np.array([[0.0, -v_L[2], v_L[1]], [v_L[2], 0.0, -v_L[0]], [-v_L[1], v_L[0], 0.0]])
+    vx = skew_jit(v_L, np.empty((3, 3)))
     for j in range(3):
         H[r, I_DV + j] = R_LB[j, i]
         s = 0.0
@@ -176,9 +176,9 @@ def _lever_terms(ctx, l, u, Hu):
     for i in range(3):
         w[i] = ctx[NAV_OMG_B + i] - w_B[i]
     cross3(w, l, u)
-    wx = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
-    lx = np.array([[0.0, -l[2], l[1]], [l[2], 0.0, -l[0]], [-l[1], l[0], 0.0]])
-    Wx = np.array([[0.0, -w_L[2], w_L[1]], [w_L[2], 0.0, -w_L[0]], [-w_L[1], w_L[0], 0.0]])
+    wx = skew_jit(w, np.empty((3, 3)))
+    lx = skew_jit(l, np.empty((3, 3)))
+    Wx = skew_jit(w_L, np.empty((3, 3)))
     for i in range(3):
         for j in range(3):
             s = 0.0
@@ -263,7 +263,7 @@ def calibrated_velocity_rows(vB, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
     if om >= 0:
         J = np.empty((3, 3))
         left_jacobian_so3_jit(b[om:om + 3], J)
-        ux = np.array([[0.0, -vB[2], vB[1]], [vB[2], 0.0, -vB[0]], [-vB[1], vB[0], 0.0]])
+        ux = skew_jit(vB, np.empty((3, 3)))
         for i in range(3):
             for j in range(3):
                 s = 0.0

@@ -28,6 +28,7 @@ import numpy as np
 from navlab.core.config.base import IniConfig, Section, key_fields
 from navlab.core.config.simulator import rate_keys
 from navlab.core.datafiles import Limit
+from navlab.core.kernels import skew_jit
 from navlab.core.errorstate import I_DP, I_DV, transport_matrix, wander_and_tanlat
 from navlab.core.rotation import rpy_north_and_wa2R_LB, zyx2R
 from navlab.sensors.base import AidingSensor, BiasFigures, BiasModel, interp_at
@@ -93,7 +94,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
             MC[0, j] += T[0, k] * C[k, j]
             MC[1, j] += T[1, k] * C[k, j]
             MC[2, j] += (T[2, k] - tanlat * T[0, k]) * C[k, j]
-    vx = np.array([[0.0, -vN[2], vN[1]], [vN[2], 0.0, -vN[0]], [-vN[1], vN[0], 0.0]])
+    vx = skew_jit(vN, np.empty((3, 3)))
     for i in range(3):
         R[r0 + i, r0 + i] = sw[i] * sw[i]
         for j in range(2):

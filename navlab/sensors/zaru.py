@@ -23,6 +23,7 @@ from navlab.core import datafiles
 from navlab.core.config.base import Section, key_fields
 from navlab.core.earth import OMEGA_IE
 from navlab.core.errorstate import I_EPS
+from navlab.core.kernels import skew_jit
 from navlab.sensors.base import Measurement
 from navlab.sensors.context import NAV_B_GYRO, NAV_DT, NAV_OMG_B, NAV_R_EL, NAV_R_LB
 from navlab.sensors.imu import IMU
@@ -44,7 +45,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     wL = np.zeros(3)
     for k in range(3):
         wL[k] = OMEGA_IE * R_EL[0, k]
-    wx = np.array([[0.0, -wL[2], wL[1]], [wL[2], 0.0, -wL[0]], [-wL[1], wL[0], 0.0]])
+    wx = skew_jit(wL, np.empty((3, 3)))
     for i in range(3):
         R[r0 + i, r0 + i] = par[i] * par[i] / dt
         wB = 0.0

@@ -60,7 +60,11 @@ def _set(path: Path, key: str, value: float) -> None:
     path.write_text(re.sub(rf"(?m)^({key}\s*=\s*)\S+", rf"\g<1>{value:g}", path.read_text()))
 
 
-def make_base(folder: Path, cases: int, stop: float, h: float | None) -> Path:
+def make_base(folder: Path, cases: int, stop: float, h: float | None, seeds: int = 1,
+              keep: str = "results") -> Path:
+    """A simulation working directory (navlab-new sim) of ``stop`` s at step ``h`` with a
+    study.ini of ``cases`` DVL white-noise levels, ``seeds`` seeds, ``keep`` (shared with
+    bench_batch_cluster.py)."""
     from navlab.templates import new_workdir
     new_workdir("sim", folder)
     _set(folder / "simulator.ini", "sim_stoptime", stop)
@@ -70,7 +74,7 @@ def make_base(folder: Path, cases: int, stop: float, h: float | None) -> Path:
     values = " ".join(f"{3e-3 * (1 + i / cases):.6g}" for i in range(cases))
     (folder / "study.ini").write_text(
         f"% navlab-batch benchmark: {cases} cases of {stop:g} s\n"
-        f"vary DVL_sim.ini:std_w_DVL_x = {values}\nseeds = 1\nkeep = results\n")
+        f"vary DVL_sim.ini:std_w_DVL_x = {values}\nseeds = {seeds}\nkeep = {keep}\n")
     return folder
 
 

@@ -31,7 +31,6 @@ import argparse
 import json
 import os
 import platform
-import re
 import resource
 import shutil
 import signal
@@ -47,22 +46,12 @@ SINGLE = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS"
 WAIT_S = 300.0
 
 
-def _set(path: Path, key: str, value: float) -> None:
-    path.write_text(re.sub(rf"(?m)^({key}\s*=\s*)\S+", rf"\g<1>{value:g}", path.read_text()))
-
-
 def make_base(folder: Path, cases: int, seeds: int, stop: float, h: float | None,
               keep: str) -> Path:
-    from navlab.templates import new_workdir
-    new_workdir("sim", folder)
-    _set(folder / "simulator.ini", "sim_stoptime", stop)
-    if h is not None:
-        _set(folder / "simulator.ini", "h", h)
-        _set(folder / "IMU_sim.ini", "h_IMU", h)
-    values = " ".join(f"{3e-3 * (1 + i / cases):.6g}" for i in range(cases))
-    (folder / "study.ini").write_text(
-        f"vary DVL_sim.ini:std_w_DVL_x = {values}\nseeds = {seeds}\nkeep = {keep}\n")
-    return folder
+    """bench_batch.py's study base (the same working directory and study.ini)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_batch import make_base as base
+    return base(folder, cases, stop, h, seeds=seeds, keep=keep)
 
 
 def _free_port() -> int:

@@ -31,17 +31,23 @@ def _mapping(a):
     return None
 
 
-def release_rows(a, s0: int, s1: int) -> None:
+def release_rows(a, s0: int, s1: int, margin: int = 0) -> None:
     """Hand the pages of rows ``s0 .. s1-1`` of ``a`` back to the operating system when ``a``
-    is (a view of) a memory-mapped file (``madvise(MADV_DONTNEED)`` on its read-only mapping:
-    a page read again comes back from the file); nothing otherwise.
+    is (a view of) a memory-mapped file (``madvise(MADV_DONTNEED)`` on its mapping: a page read
+    again comes back from the file, and a shared writable mapping's data are in the file
+    already); nothing otherwise.
 
     Parameters
     ----------
     a : ndarray
-        The array (e.g. a results-store variable).
+        The array (e.g. a results-store variable, or a history written through a memmap).
     s0, s1 : int
         The rows, ``0 <= s0 <= s1 <= len(a)``.
+    margin : int
+        Bytes released beyond both ends as well, within the mapping (default 0). A page fault
+        maps neighbouring pages already in the page cache too (fault-around), so a writer that
+        walks through a file block by block releases a margin to keep the blocks before it
+        from staying resident (:class:`navlab.estimator.history.History`).
     """
     m = _mapping(a)
     if m is None or not hasattr(mmap, "MADV_DONTNEED") or a.ndim == 0 or a.strides[0] <= 0:
@@ -51,8 +57,8 @@ def release_rows(a, s0: int, s1: int) -> None:
         return
     base = m.ctypes.data - int(m.offset) % mmap.ALLOCATIONGRANULARITY
     page = mmap.PAGESIZE
-    lo = a.ctypes.data - base + s0 * a.strides[0]
-    hi = a.ctypes.data - base + s1 * a.strides[0]
+    lo = a.ctypes.data - base + s0 * a.strides[0] - margin
+    hi = a.ctypes.data - base + s1 * a.strides[0] + margin
     start, stop = max(0, lo // page * page), min(len(mm), -(-hi // page) * page)
     if stop > start:
         try:

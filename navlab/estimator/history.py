@@ -10,13 +10,14 @@ arithmetic is the same either way: results are bit for bit those of the in-memor
 
 from __future__ import annotations
 
-import mmap
 import os
 import tempfile
 
 import numpy as np
 
-__all__ = ["History", "release_rows"]
+from navlab.core.pages import release_rows
+
+__all__ = ["History"]
 
 
 #: bytes released beyond both ends of a block of rows: a page fault maps the neighbouring
@@ -25,22 +26,6 @@ __all__ = ["History", "release_rows"]
 #: stay resident and add up over the mission (measured: 12 MB after 9600 steps of 3.9 kB in
 #: blocks of 50 without this margin, 5.8 MB with 64 KiB, none with 2 MiB)
 RELEASE_MARGIN = 2 << 20
-
-
-def release_rows(a, s0: int, s1: int) -> None:
-    """Drop rows ``s0 .. s1-1`` of the memory-mapped array ``a`` (and RELEASE_MARGIN bytes on
-    either side) from the process's memory (``madvise(MADV_DONTNEED)`` on the file's shared
-    mapping: nothing is lost, a row used again is mapped again from the page cache); no-op for
-    an in-memory array or where the platform has no madvise."""
-    mm = getattr(a, "_mmap", None)
-    if mm is None or not hasattr(mm, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
-        return
-    row = int(np.prod(a.shape[1:])) * a.itemsize
-    page = mmap.PAGESIZE
-    start = max(0, s0 * row - RELEASE_MARGIN) // page * page
-    stop = min(len(mm), -(-(s1 * row + RELEASE_MARGIN) // page) * page)
-    if stop > start:
-        mm.madvise(mmap.MADV_DONTNEED, start, stop - start)
 
 
 class History:
@@ -68,7 +53,7 @@ class History:
         """Steps ``s0 .. s1-1`` are not needed in memory now (see the module docstring)."""
         if self.on_disk:
             for a in (self.P_u, self.P_p, self.Phi):
-                release_rows(a, s0, s1)
+                release_rows(a, s0, s1, RELEASE_MARGIN)
 
     def close(self) -> None:
         """Delete the temporary files (the arrays go with them)."""

@@ -9,6 +9,7 @@ import pytest
 
 from navlab.export.plot_exported import difference, plot_exported
 from navlab.export.readers import find_exports
+from navlab.core.errors import NavlabWarning
 from navlab.export.run import run_export
 from navlab.export.synthetic import make_synthetic_est_store
 from navlab.core.results import load_results
@@ -86,8 +87,10 @@ def test_difference_of_two_exports(tmp_path):
     V["sav_z_smooth"] = V["sav_z_smooth"] + 1.0          # b is 1 m deeper
     V["sav_yaw_smooth"] = V["sav_yaw_smooth"] - np.radians(359.0)   # = +1 deg, wrapped
     save_results(b, V, store="est")
-    run_export(a, formats=["csv"])
-    run_export(b, formats=["csv"])
+    # synthetic stores record no lineage: the export says it cannot check them
+    with pytest.warns(NavlabWarning, match="records no lineage"):
+        run_export(a, formats=["csv"])
+        run_export(b, formats=["csv"])
     d = difference(find_exports(a)[0], find_exports(b)[0])
     np.testing.assert_allclose(d["pos"][:, 2], -1.0, atol=1e-6)
     np.testing.assert_allclose(d["pos"][:, :2], 0.0, atol=1e-6)

@@ -25,7 +25,8 @@ def wd(tmp_path_factory):
                                h=0.1, kf_dt=1.0).workdir
     D.write_start_time(d / "data", 1.7e9)
     # start_time.txt changed after the estimate was made: the lineage check would refuse
-    run_export(d, formats=["mat"], stale=True)
+    with pytest.warns(NavlabWarning, match="computed from other data"):
+        run_export(d, formats=["mat"], stale=True)
     return d
 
 
@@ -84,3 +85,28 @@ def test_interval_cuts_measurements_and_sim_histories(wd):
     assert v["n_EB_E"].shape == (3, v["t"].size)
     assert v["sav_Dv_DVL_bias"].shape == (3, int(inside.sum()))
     assert v["sav_delta_v_acc_m"].shape[1] == v["IMU_tv"].size == 301
+
+
+def test_streamed_file_replaces_the_old_one_only_when_complete(wd, monkeypatch):
+    """matlab.mat is streamed into a temporary one variable at a time: a failure half-way leaves
+    the old file as it was and no temporary behind."""
+    from navlab.export import mat
+    path = wd / "matlab.mat"
+    before = path.read_bytes()
+    calls = []
+    real = scipy.io.savemat
+
+    def failing(fh, mdict, **kw):
+        calls.append(next(iter(mdict)))
+        if len(calls) == 3:
+            raise OSError("disk full")
+        return real(fh, mdict, **kw)
+    monkeypatch.setattr(mat.scipy.io, "savemat", failing)
+    with pytest.raises(OSError, match="disk full"):
+        mat.write_mat(wd)
+    assert path.read_bytes() == before
+    assert not list(wd.glob(".matlab.mat.*"))
+    monkeypatch.setattr(mat.scipy.io, "savemat", real)
+    mat.write_mat(wd)
+    m = scipy.io.loadmat(path)
+    assert sorted(k for k in m if not k.startswith("__")) == sorted(mat_variables(wd))

@@ -157,16 +157,17 @@ def open_temp(path):
 
 
 def write_temp(path, data) -> Path:
-    """Write ``data`` (bytes-like) to a new temporary file beside ``path`` and fsync it; returns
-    the temporary's path.  Its mode is what ``open(path, 'w')`` would give (0666 & ~umask), not
+    """Write ``data`` (bytes-like, or a function that writes the content into the binary file
+    object it is given: a large file streamed, never whole in memory) to a new temporary file
+    beside ``path`` and fsync it; returns the temporary's path.  Its mode is what ``open(path, 'w')`` would give (0666 & ~umask), not
     mkstemp's 0600.  The caller renames it over ``path`` (or deletes it).
 
     Parameters
     ----------
     path : str or os.PathLike
         The file the temporary is for (its folder is made if missing).
-    data : bytes-like
-        The content.
+    data : bytes-like or callable
+        The content, or ``write(fh)`` that writes it to ``fh`` (open for binary writing).
 
     Returns
     -------
@@ -184,7 +185,10 @@ def write_temp(path, data) -> Path:
         except (AttributeError, OSError):          # Windows: no fchmod
             os.chmod(tmp, 0o666 & ~_umask())
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            if callable(data):
+                data(fh)
+            else:
+                fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
     except BaseException:

@@ -51,7 +51,7 @@ def _prepare_and_write(path, content) -> tuple[Path, Path]:
     target; returns (temporary, target)."""
     if isinstance(content, str):
         content = content.encode("utf-8")
-    elif not isinstance(content, (bytes, bytearray, memoryview)):
+    elif not isinstance(content, (bytes, bytearray, memoryview)) and not callable(content):
         content = format_matrix_buffer(content)
     target = _target(path)
     return _write_temp(target, content), target
@@ -60,6 +60,8 @@ def _prepare_and_write(path, content) -> tuple[Path, Path]:
 def _content_size(content) -> int:
     if isinstance(content, (str, bytes, bytearray, memoryview)):
         return len(content)
+    if callable(content):
+        return 0
     return 20 * int(np.size(content))
 
 
@@ -76,7 +78,8 @@ def write_many(items) -> list[Path]:
     ----------
     items : dict or iterable of (path, content) pairs
         ``path`` (str or os.PathLike) -> ``content``: an array ((N,) or (N, k), any unit, written
-        ``%.17g``), bytes-like or str (written as UTF-8).
+        ``%.17g``), bytes-like, str (written as UTF-8), or a function ``write(fh)`` that
+        streams the content into the binary file it is given.
 
     Returns
     -------

@@ -32,7 +32,6 @@ Octave and scipy.io.loadmat).
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +39,7 @@ import scipy.io
 
 from navlab.core.datafiles import read_start_time, read_tv, write_many
 from navlab.core.errors import ConfigError, warn
+from navlab.core.pages import BLOCK_ROWS, release_rows
 from navlab.core.results import load_results, results_exist
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.sensors import registry
@@ -159,12 +159,26 @@ def _same(a, b) -> bool:
     return a.shape == b.shape and np.array_equal(a, b)
 
 
-def mat_variables(workdir: str | Path, interval: tuple[float, float] | None = None, *,
-                  max_samples: int = MAT_MAX_SAMPLES) -> dict:
-    """name -> array (column-per-time) of everything :data:`MAT_FILE` holds (module docstring),
-    cut to ``interval`` (s after start_time).  Warns (NavlabWarning) naming the histories left out
-    because they have more than ``max_samples`` samples."""
-    workdir = Path(workdir)
+def _first_nonfinite(a) -> int | None:
+    """The first epoch (row) of ``a`` holding NaN or inf, or None; a memory-mapped ``a`` is
+    read a block of rows at a time with the pages handed back (bounded memory)."""
+    a = np.asarray(a) if not isinstance(a, np.ndarray) else a
+    if a.dtype.kind not in "fc" or not a.size:
+        return None
+    if a.ndim == 0:
+        return None if np.isfinite(a) else 0
+    for k0 in range(0, a.shape[0], BLOCK_ROWS):
+        blk = np.asarray(a[k0:k0 + BLOCK_ROWS])
+        ok = np.isfinite(blk.reshape(blk.shape[0], -1)).all(axis=1)
+        release_rows(a, k0, k0 + blk.shape[0])
+        if not ok.all():
+            return k0 + int(np.argmin(ok))
+    return None
+
+
+def _variables(workdir: Path, interval, max_samples: int) -> dict:
+    """name -> array, time along axis 0 (as the stores and data/ hold them), checked finite:
+    what :func:`mat_variables` returns before the column-per-time layout, without start_time."""
     ddir = data_dir(workdir)
     omitted: list[str] = []
     out = _store_arrays(load_results(workdir, store="est"), interval, time_vector_of)
@@ -185,19 +199,41 @@ def mat_variables(workdir: str | Path, interval: tuple[float, float] | None = No
     if "start_time" in out:
         raise ConfigError("the results store holds a variable named start_time")
     for n, a in out.items():                       # no export holds nan (a diverged estimate)
-        a = np.asarray(a)
-        if a.dtype.kind in "fc" and a.size and not np.isfinite(a).all():
-            k = int(np.argmax(~np.isfinite(a.reshape(a.shape[0], -1) if a.ndim else a.reshape(1, 1)).all(axis=1)))
+        k = _first_nonfinite(a)
+        if k is not None:
             raise ConfigError(f"{n} is NaN or infinite from epoch {k}: the estimate is not "
                               f"valid there and {MAT_FILE} is not written (see estimator_log.txt)")
-    out = {n: column_per_time(a) for n, a in out.items()}
-    out["start_time"] = np.array([[read_start_time(ddir)[0]]])
+    return out
+
+
+def mat_variables(workdir: str | Path, interval: tuple[float, float] | None = None, *,
+                  max_samples: int = MAT_MAX_SAMPLES) -> dict:
+    """name -> array (column-per-time) of everything :data:`MAT_FILE` holds (module docstring),
+    cut to ``interval`` (s after start_time).  Warns (NavlabWarning) naming the histories left out
+    because they have more than ``max_samples`` samples."""
+    workdir = Path(workdir)
+    out = {n: column_per_time(a) for n, a in _variables(workdir, interval, max_samples).items()}
+    out["start_time"] = np.array([[read_start_time(data_dir(workdir))[0]]])
     return out
 
 
 def write_mat(workdir: str | Path, interval: tuple[float, float] | None = None) -> list[Path]:
-    """Write ``matlab.mat`` into ``workdir`` atomically; returns [path]."""
-    buf = io.BytesIO()
-    scipy.io.savemat(buf, mat_variables(workdir, interval), format="5", do_compression=False,
-                     oned_as="row")
-    return write_many([(Path(workdir) / MAT_FILE, buf.getvalue())])
+    """Write ``matlab.mat`` into ``workdir`` atomically; returns [path].
+
+    The file is streamed into its temporary one variable at a time (``scipy.io.savemat`` on the
+    open file writes the header once, at its start), and the pages of a memory-mapped history
+    are handed back after it is written: the memory needed is that of the largest variable, not
+    of the file."""
+    workdir = Path(workdir)
+    arrays = _variables(workdir, interval, MAT_MAX_SAMPLES)
+    start = np.array([[read_start_time(data_dir(workdir))[0]]])
+
+    def write(fh):
+        for n, a in arrays.items():
+            scipy.io.savemat(fh, {n: column_per_time(a)}, format="5", do_compression=False,
+                             oned_as="row")
+            if isinstance(a, np.ndarray) and a.ndim:
+                release_rows(a, 0, a.shape[0])
+        scipy.io.savemat(fh, {"start_time": start}, format="5", do_compression=False,
+                         oned_as="row")
+    return write_many([(workdir / MAT_FILE, write)])

@@ -1,4 +1,4 @@
-"""Benchmark and validation of the simulator's base motion (docs/simulator.md, "Base motion").
+"""Benchmark and validation of the simulator's base motion (docs/alignment.md, "Base motion in the simulator").
 
 1. Consistency: navlab's strapdown (navlab.estimator.naveq) of the true increments against the
    true motion, for the moored vessel (MOORED_VESSEL) at 60 deg and at the equator, and with a

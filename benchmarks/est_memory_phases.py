@@ -10,7 +10,7 @@ memory maps) every ``--every-ms`` and records the phase the main thread is in (t
 covariance blocks, the store's write and save).  Prints per phase its first and last sample
 time [s] and the maximum of each figure [MB]; ``--samples`` writes every sample
 (``t phase VmRSS RssAnon RssFile``).  Linux only.  Replaces ``data/results/est`` of WORKDIR as
-``navlab-est -q --no-plot`` does.  docs/performance.md, "the estimator's memory".
+``navlab-est -q --no-plot`` does (docs/performance.md, "Where the time goes").
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The simulator's base motion (navlab/simulator/basemotion.py, docs/simulator.md "Base motion"):
+"""The simulator's base motion (navlab/simulator/basemotion.py, docs/alignment.md "Base motion in the simulator"):
 off = the run as before; on = the true attitude and depth are the keys' sinusoids (analytic),
 the true increments integrate (navlab's strapdown) to the true motion, pieces change nothing."""
 

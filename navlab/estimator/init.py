@@ -11,7 +11,7 @@ base, or when the Hausman test below finds sway, from the inertial-frame alignme
 ``roll = atan2(-f_y, -f_z)``, ``pitch = atan2(f_x, sqrt(f_y^2 + f_z^2))``; otherwise the
 estimator.ini values stay.
 
-Heading, when there is no compass, from the IMU (docs/estimator.md section 6): when the IMU is
+Heading, when there is no compass, from the IMU (docs/alignment.md): when the IMU is
 still at t and a static interval is found (the ZUPT_intervals.txt interval holding t, or the
 static start detected from the IMU), both the body-frame gyrocompass
 (navlab.estimator.gyrocompass) and the inertial-frame coarse alignment

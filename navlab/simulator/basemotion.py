@@ -2,7 +2,7 @@
 
 Moored ships, AUVs at the surface and cars with the engine running move about their mean
 trajectory.  :class:`BaseMotion` is that disturbance, from simulator.ini's ``base_*`` and
-``vib_*`` keys (docs/simulator.md, "Base motion"); it is part of the true motion: the true
+``vib_*`` keys (docs/alignment.md, "Base motion in the simulator"); it is part of the true motion: the true
 attitude, position, velocity and the true IMU increments all include it.
 
 Definition (T: the trajectory's body frame, from ``trajrate``; B: the true body frame;

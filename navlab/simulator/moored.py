@@ -1,7 +1,7 @@
 """A working directory of a static or moored IMU record, for alignment studies and tests.
 
 :func:`moored_workdir` writes the simulator's inputs of a vehicle at rest on average (a
-``trajrate.py`` of zero rates) with simulator.ini's base motion (docs/simulator.md, "Base motion"):
+``trajrate.py`` of zero rates) with simulator.ini's base motion (docs/alignment.md, "Base motion in the simulator"):
 by default :data:`MOORED_VESSEL`, the documented moored-vessel example.  Run it with
 :func:`navlab.simulator.run.run_simulator` (about a second for 300 s at 100 Hz).
 """
@@ -13,7 +13,7 @@ from pathlib import Path
 
 __all__ = ["MOORED_VESSEL", "STATIC", "ZERO_RATES_PY", "moored_workdir"]
 
-#: the moored-vessel example of docs/simulator.md (simulator.ini keys)
+#: the moored-vessel example of docs/alignment.md (simulator.ini keys)
 MOORED_VESSEL = {
     "base_roll_amplitude_deg": 5.0, "base_roll_period_s": 8.0,
     "base_pitch_amplitude_deg": 2.0, "base_pitch_period_s": 6.0,

@@ -19,7 +19,7 @@ __all__ = ["SIM_HEAD", "SIM_TAIL", "BASE_MOTION_KEYS", "DEFAULT_MAX_MEMORY_MB", 
 _G = Section("General parameters")
 _X = Section("navlab extensions (optional)")
 _M = Section("Base motion: oscillation and vibration superposed on the trajectory (optional, "
-             "docs/simulator.md)")
+             "docs/alignment.md)")
 
 #: default of ``max_memory_MB`` (simulator.ini and estimator.ini) [MB]
 DEFAULT_MAX_MEMORY_MB = 1000.0

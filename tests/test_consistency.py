@@ -173,7 +173,7 @@ def test_wrong_R_is_named_with_a_factor(example, tmp_path, sensor, std_factor):
 # ------------------------------------------------------------------ the walk with the NHC ----
 @pytest.mark.slow
 def test_the_car_nhc_on_a_walker_is_named(tmp_path):
-    """examples/walk with the rtk-drive example's ``use_NHC = 1``: the NHC's innovations are
+    """examples/walk with the rtk-drive example's NHC (0.07 m/s at 1 Hz): the NHC's innovations are
     4.7 times their predicted variance (NIS/d measured 4.66, 0 % of the windows in band), so
     NHC is not "consistent" and the suggestion raises std_w_NHC_y (0.07 -> 0.20 m/s measured);
     the run still ends normally (exit 0), but with the warning line."""
@@ -190,7 +190,7 @@ def test_the_car_nhc_on_a_walker_is_named(tmp_path):
         shutil.copy(walk / n, wd / n)
     IM.run_import(wd, walk / "imu_1730.csv.gz", walk / "gnss_1730_sf.pos.gz", quiet=True)
     get_sensor_values_for_init(wd, write=True)
-    set_keys(wd / "estimator.ini", use_NHC=1)
+    set_keys(wd / "estimator.ini", use_NHC=1, std_w_NHC_y=0.07, std_w_NHC_z=0.07, NHC_rate_hz=1)
     r = run_estimator(wd, quiet=True, plot=False)
     m = load_results(wd).meta["consistency"]["measurements"]["NHC"]
     assert m["verdict"] in ("too optimistic", "not white"), m

@@ -1,8 +1,8 @@
 """The second real data set: a handheld walk (rtklibexplorer/GNSS_IMU data/walk_0827; BSD-3-Clause).
 
 examples/walk/ holds the data (gzip, read as it is) and the rtk-drive example's ini files with
-only the mounting, the lever arms, the IMU lag, the initial values and ``use_NHC`` changed
-(:func:`test_the_two_examples_differ_only_where_allowed` checks that key by key).  Run as a user
+only the mounting, the lever arms, the IMU lag, the initial values and the IMU and NHC noise
+models changed (:func:`test_the_two_examples_differ_only_where_allowed` checks that key by key).  Run as a user
 would: ``--import rtklib``, navlab-init, the estimator; scored against the withheld RTK fixes on
 the peer program's outage windows (its walk configuration: from 25 s after the first GNSS epoch
 to 45 s before the last; 2 windows of 15 s, 1 of 30 s, 1 of 60 s).
@@ -12,9 +12,9 @@ each bound) with margin: x1.5 for errors, as tests/test_rtk_drive.py; the filter
 own std inside sqrt(chi2(2W)/2W) at 99.9 % for W windows (2 axes each).  The peer program's
 figures for the same windows (run from its repository's facts, docs/real-data.md): forward
 filter 2.26 / 12.1 / 44.7 m, velocity-matched 0.287 / 1.46 / 7.21 m at 15 / 30 / 60 s; navlab's
-smoother beats the latter at every length (asserted), its real-time filter without the NHC beats
-the former at 30 s only (2.95 / 9.92 / 60.5 m); with the car's NHC switched on it does at 30 and
-60 s, but the smoother and the consistency get worse (:func:`test_what_the_shared_nhc_switch_gives`)."""
+smoother beats the latter and its real-time filter the former at every length (asserted); with
+the car's NHC model instead of the walk's the smoother and the consistency get worse
+(:func:`test_what_the_car_nhc_gives`)."""
 
 from __future__ import annotations
 
@@ -45,12 +45,14 @@ INI = ("preproc.ini", "estimator.ini", "cov_matrix.ini")
 #: the peer's outage windows of this data set: their number per length
 N_WINDOWS = {15: 2, 30: 1, 60: 1}
 #: length -> (smoothed RMS bound, real-time RMS bound, band of real-time error / own std).
-#: Measured (benchmarks/bench_walk.py): smoothed 0.180 / 0.532 / 3.72 m, real-time 2.95 / 9.92 /
-#: 60.5 m, error / std 1.46 / 1.06 / 1.35; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
-BOUNDS = {15: (0.27, 4.4, (0.13, 2.24)), 30: (0.80, 15.0, (0.02, 2.76)),
-          60: (5.6, 91.0, (0.02, 2.76))}
+#: Measured (benchmarks/bench_walk.py): smoothed 0.170 / 0.729 / 1.69 m, real-time 1.79 / 1.49 /
+#: 3.82 m, error / std 1.24 / 0.56 / 0.76; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
+BOUNDS = {15: (0.26, 2.7, (0.13, 2.24)), 30: (1.1, 2.3, (0.02, 2.76)),
+          60: (2.6, 5.8, (0.02, 2.76))}
 #: the peer program's velocity-matched (retroactively corrected) result on the same windows
 PEER_SMOOTHED = {15: 0.287, 30: 1.463, 60: 7.205}
+#: the peer program's forward (real-time) filter on the same windows
+PEER_FORWARD = {15: 2.26, 30: 12.1, 60: 44.7}
 
 
 def _estimate(wd: Path):
@@ -113,8 +115,10 @@ ALLOWED = {
     "time lags": re.compile(r"IMU_time_lag_s|GNSS_vel_lag_s"),
     "initial values": re.compile(r"Latitude_deg|Longitude_deg|Wander_azimuth_deg|z|roll_deg"
                                  r"|pitch_deg|yaw_deg|v_EB_B_[xyz]"),
-    # a walker is not a wheeled vehicle (estimator.ini's comment, docs/real-data.md "The walk")
-    "vehicle class": re.compile(r"use_NHC"),
+    # a walker's lateral velocity at its body point: the NHC rate at which its innovations are
+    # white and its std by navlab-tune, GNSS withheld in the outage span (estimator.ini's
+    # comment, docs/real-data.md "The walk")
+    "NHC model from the walk's data": re.compile(r"std_w_NHC_[yz]|NHC_rate_hz"),
     # navlab-tune on the walk's own data with its outage span withheld, the gyro bias model from
     # its two stops (estimator.ini's comment, docs/real-data.md "The walk")
     "noise model from the walk's data": re.compile(
@@ -125,8 +129,8 @@ ALLOWED = {
 
 def test_the_two_examples_differ_only_where_allowed():
     """Every key of the three ini files is the same in both examples except the mounting, lever
-    arms, time lags, initial values, the vehicle class (use_NHC) and the IMU / ZUPT / ZARU /
-    depth noise model that navlab-tune gave from the walk's own data; the GNSS quality models,
+    arms, time lags, initial values, the NHC model and the IMU / ZUPT / ZARU / depth noise
+    model from the walk's own data; the NHC switch, the GNSS quality models,
     the bias time constants of the accelerometers, the gates and the import settings are
     shared."""
     differ = {}
@@ -140,7 +144,7 @@ def test_the_two_examples_differ_only_where_allowed():
                 differ[k] = next((why for why, rx in ALLOWED.items() if rx.fullmatch(k)), None)
     assert not [k for k, why in differ.items() if why is None], differ
     # the shared models really are shared (the test can fail): a few of them by name
-    assert not {"std_w_NHC_y", "T_Df_acc_bias_x", "innov_gate_posm_pct", "std_Dp_posm_bias_x",
+    assert not {"use_NHC", "NHC_min_speed_mps", "T_Df_acc_bias_x", "innov_gate_posm_pct", "std_Dp_posm_bias_x",
                 "rtk_max_Q", "ZUPT_detect_speed_mps", "std_w_GPS_fxd_x",
                 "Df_acc_constant_mg_z", "std_e_LB_L_z_deg"} & set(differ)
     assert set(differ.values()) == set(ALLOWED)                # each class is used
@@ -191,9 +195,11 @@ def test_full_run_agrees_with_the_fixes(walk):
     assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.017 m
     assert np.asarray(res["sav_innov_rejected_posm"]).shape[0] == 0
     rms = OU.innovation_rms(res)
-    # measured posm 0.68, depthm 1.16, velm 1.08, ZUPT 0.37, ZARU 0.56
-    assert 0.5 < rms["posm"] < 1.3 and 0.6 < rms["depthm"] < 1.6 and 0.7 < rms["velm"] < 1.5
-    assert "NHC" not in rms
+    # measured posm 0.62, depthm 1.16, velm 1.04, ZUPT 0.47, ZARU 0.39, NHC 0.99
+    assert 0.4 < rms["posm"] < 1.3 and 0.6 < rms["depthm"] < 1.6 and 0.7 < rms["velm"] < 1.5
+    assert 0.7 < rms["NHC"] < 1.3
+    assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] == 0
+    assert res.meta["consistency"]["measurements"]["NHC"]["verdict"] == "consistent"
 
 
 def test_the_filter_aligns_from_the_walking_course(walk):
@@ -214,8 +220,9 @@ def test_the_filter_aligns_from_the_walking_course(walk):
 @pytest.mark.parametrize("length", [15, 30, 60])
 def test_peer_outage_windows(walk, tmp_path, length):
     """The peer's walk test: GNSS withheld in its windows, scored against the withheld fixes.
-    The smoother below the case's bounds and the peer's velocity-matched figure; the real-time
-    filter's error of the size of its own std."""
+    The smoother below the case's bounds and the peer's velocity-matched figure, the real-time
+    filter below the peer's forward filter; the real-time filter's error of the size of its own
+    std."""
     wd, r, _ = walk
     tg = read_pos(POS).t_after(int(r.start_time))
     windows = OU.peer_windows(tg[0], tg[-1], length, **OU.PEER_WALK)
@@ -229,8 +236,8 @@ def test_peer_outage_windows(walk, tmp_path, length):
     assert s.n == {15: 121, 30: 120, 60: 240}[length]                  # all fixes (Q = 1)
     smooth_bound, kf_bound, (lo, hi) = BOUNDS[length]
     assert s.rms < smooth_bound and s.rms < PEER_SMOOTHED[length], s.rms
-    assert k.rms < kf_bound, k.rms
-    assert s.rms < 0.1 * k.rms                                          # 16x, 19x, 16x
+    assert k.rms < kf_bound and k.rms < PEER_FORWARD[length], k.rms
+    assert s.rms < 0.6 * k.rms                                          # 0.09, 0.49, 0.44
     assert lo < k.rms / _own_std(res, windows) < hi, k.rms / _own_std(res, windows)
 
 
@@ -244,21 +251,22 @@ def _copy_workdir(wd: Path, dst: Path) -> Path:
     return dst
 
 
-#: use_NHC = 1 (the rtk-drive switch, the NHC lever arms of the walk's fit), measured:
-#: length -> (real-time RMS, smoothed RMS, real-time error / own std)
+#: the rtk-drive example's NHC model (the car's std at the car's rate), with the walk's NHC point
+CAR_NHC = {"std_w_NHC_y": 0.07, "std_w_NHC_z": 0.07, "NHC_rate_hz": 1}
+#: measured with it: length -> (real-time RMS, smoothed RMS, real-time error / own std)
 NHC_MEASURED = {15: (4.07, 1.44, 3.52), 30: (3.45, 2.70, 3.16), 60: (3.59, 3.18, 2.53)}
 
 
 @pytest.mark.slow
-def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
-    """Why use_NHC = 0 for the walk: with the car's NHC (std 0.07 m/s) a walker's lateral
-    velocity (0.26 m/s RMS at the best body point) gives NHC innovations of RMS 2.2 and gated
-    ones; the real-time filter gets better in outages at 30 / 60 s (3.5 / 3.6 m against 9.9 /
-    60.5 m without), but the smoother worse (1.4 / 2.7 m at 15 / 30 s against 0.18 / 0.53 m,
-    above the peer's velocity-matched 0.29 / 1.46 m) and the filter over-confident (error / own
-    std 2.5-3.5, outside the chi-square band).  The bounds: the measured values x1.5 / 1.5."""
+def test_what_the_car_nhc_gives(walk, tmp_path):
+    """Why the walk has its own NHC model: with the car's (std 0.07 m/s at 1 Hz) a walker's
+    lateral velocity (0.21-0.26 m/s RMS at the body point) gives NHC innovations of RMS 2.2 and
+    gated ones; the smoother gets worse (1.4 / 2.7 / 3.2 m against 0.17 / 0.73 / 1.7 m with the
+    walk's model; at 15 / 30 s above the peer's velocity-matched 0.29 / 1.46 m) and the filter
+    over-confident (error / own std 2.5-3.5, outside the chi-square band at 15 and 30 s).  The
+    bounds: the measured values x1.5 / 1.5."""
     wd = _copy_workdir(walk[0], tmp_path / "nhc")
-    set_keys(wd / "estimator.ini", use_NHC=1)
+    set_keys(wd / "estimator.ini", **CAR_NHC)
     r = walk[1]
     res = _estimate(wd)
     rms = OU.innovation_rms(res)
@@ -276,9 +284,9 @@ def test_what_the_shared_nhc_switch_gives(walk, tmp_path):
         assert kf / 1.5 < k.rms < kf * 1.5, (length, k.rms)
         assert sm / 1.5 < s.rms < sm * 1.5, (length, s.rms)
         assert k.rms / _own_std(res, windows) > ratio / 1.5 > BOUNDS[length][2][0]
+        assert s.rms > BOUNDS[length][0]                                # worse than the walk's
         if length < 60:
-            assert s.rms > PEER_SMOOTHED[length]                        # worse than without
-        assert k.rms < 0.5 * BOUNDS[length][1] / 1.5 or length == 15    # better than without
+            assert s.rms > PEER_SMOOTHED[length]
 
 
 @pytest.mark.slow

@@ -3,10 +3,15 @@ consistency verdict lines, and the peer's outage test (GNSS withheld in its wind
 60 s, scored against the withheld RTK fixes), real-time and smoothed, with the filter's own std.
 
     python benchmarks/bench_walk.py [--ini DIR] [--set key=value ...] [--keep DIR]
+                                    [--lowpass HZ [HZ_VERTICAL]]
 
 ``--ini DIR`` takes the three ini files from DIR instead of examples/walk (to score a tuned
 estimator.ini before shipping it); ``--set`` changes estimator.ini keys of the copy (to try one
-change at a time).  Prints one line per window length and the verdict lines of every run.
+change at a time); ``--lowpass`` imports the IMU samples low-passed first, as the peer program
+reads them (its ``imu_1730_sf.csv``: a 4th-order Butterworth run forwards and backwards,
+scipy.signal.filtfilt, so zero phase and no time lag; cut-off HZ for the gyros and the
+horizontal accelerometers, HZ_VERTICAL for the sensor's z accelerometer; the peer's 10 / 5 Hz
+are computed for 100 Hz, on this 152 Hz log they act at 15.2 / 7.6 Hz), written as an SI CSV.  Prints one line per window length and the verdict lines of every run.
 docs/real-data.md "The walk" quotes its output."""
 
 from __future__ import annotations
@@ -38,8 +43,29 @@ def set_keys(path: Path, values: dict) -> None:
     path.write_text(s)
 
 
-def prepare(wd: Path, ini: Path, values: dict, pre: dict | None = None):
-    """The example as a user runs it: the ini files, the import, navlab-init --write."""
+def lowpassed_imu(dst: Path, cutoff: float, cutoff_vertical: float | None = None) -> Path:
+    """The walk's IMU samples low-passed with zero phase (module docstring), as an SI CSV
+    (navlab.preproc.imu_csv) at ``dst``; cut-offs [Hz] at the log's median sample rate."""
+    from scipy.signal import butter, filtfilt
+    from navlab.preproc import importer as IM
+    imu = IM.read_imu(WALK / "imu_1730.csv.gz")
+    t = (imu.sec - imu.sec[0]).astype(float) + imu.frac
+    fs = 1.0 / float(np.median(np.diff(t)))
+
+    def lp(x, fc):
+        b, a = butter(4, fc / (0.5 * fs))
+        return filtfilt(b, a, x, axis=0)
+    omg, f = lp(imu.omg_S, cutoff), lp(imu.f_S, cutoff)
+    f[:, 2] = lp(imu.f_S[:, 2], cutoff_vertical or cutoff)
+    head = "t_gpst_unix_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyro_x_radps,gyro_y_radps,gyro_z_radps"
+    rows = np.column_stack([imu.sec.astype(float) + imu.frac, f, omg])
+    np.savetxt(dst, rows, fmt=["%.6f"] + ["%.9g"] * 6, delimiter=",", header=head, comments="")
+    return dst
+
+
+def prepare(wd: Path, ini: Path, values: dict, pre: dict | None = None, imu: Path | None = None):
+    """The example as a user runs it: the ini files, the import (of ``imu`` instead of the walk's
+    IMU log when given), navlab-init --write."""
     from navlab.estimator.init import get_sensor_values_for_init
     from navlab.preproc import importer as IM
     wd.mkdir(parents=True)
@@ -49,7 +75,8 @@ def prepare(wd: Path, ini: Path, values: dict, pre: dict | None = None):
         set_keys(wd / "estimator.ini", values)
     if pre:
         set_keys(wd / "preproc.ini", pre)
-    r = IM.run_import(wd, WALK / "imu_1730.csv.gz", WALK / "gnss_1730_sf.pos.gz", quiet=True)
+    r = IM.run_import(wd, imu or WALK / "imu_1730.csv.gz", WALK / "gnss_1730_sf.pos.gz",
+                      quiet=True)
     get_sensor_values_for_init(wd, write=True)
     return r
 
@@ -89,13 +116,19 @@ def main(argv=None) -> int:
                    help="preproc.ini keys to change")
     p.add_argument("--keep", type=Path, help="keep the working directories here")
     p.add_argument("--lengths", type=int, nargs="*", default=[15, 30, 60])
+    p.add_argument("--lowpass", type=float, nargs="+", metavar="HZ",
+                   help="low-pass the IMU samples first (cut-off, and one for the vertical)")
     a = p.parse_args(argv)
     values = dict(kv.split("=", 1) for kv in a.set)
     base = a.keep or Path(tempfile.mkdtemp(prefix="bench_walk_"))
     wd = base / "wd"
     if wd.exists():
         shutil.rmtree(wd)
-    r = prepare(wd, a.ini, values, dict(kv.split("=", 1) for kv in a.pre))
+    imu = None
+    if a.lowpass:
+        base.mkdir(parents=True, exist_ok=True)
+        imu = lowpassed_imu(base / "imu_lowpass.csv", *a.lowpass[:2])
+    r = prepare(wd, a.ini, values, dict(kv.split("=", 1) for kv in a.pre), imu)
     res, lines = estimate(wd)
     print("no outage:", *lines, sep="\n  ")
     tg = read_pos(WALK / "gnss_1730_sf.pos.gz").t_after(int(r.start_time))

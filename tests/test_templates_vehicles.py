@@ -56,8 +56,10 @@ def test_car_and_walker_differ_in_the_constraint():
 
 #: the walk example's keys that navlab-tune estimated on that walk's own data (its
 #: estimator.ini header, docs/real-data.md "The walk"): the walker profile keeps the datasheet
-#: values a newcomer starts from and tunes (docs/tutorial-own-data.md)
-WALK_TUNED = ("pd_mn_", "std_Domg_gyro_bias", "T_Domg", "std_Df_acc_bias", "pd_w_ZARU")
+#: values a newcomer starts from and tunes (docs/tutorial-own-data.md); and its NHC, switched on
+#: with a model fitted to how that walker carried that device (docs/real-data.md "The NHC of a
+#: walker"), which a profile cannot know: the walker profile keeps it off
+WALK_TUNED = ("pd_mn_", "std_Domg_gyro_bias", "T_Domg", "std_Df_acc_bias", "pd_w_ZARU", "use_NHC")
 
 
 @pytest.mark.parametrize("name, example, tuned", [("car", "rtk-drive", ()),

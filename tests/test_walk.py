@@ -2,10 +2,10 @@
 
 examples/walk/ holds the data (gzip, read as it is) and the rtk-drive example's ini files with
 only the mounting, the lever arms, the IMU lag, the initial values and the IMU and NHC noise
-models changed (:func:`test_the_two_examples_differ_only_where_allowed` checks that key by key).  Run as a user
-would: ``--import rtklib``, navlab-init, the estimator; scored against the withheld RTK fixes on
-the peer program's outage windows (its walk configuration: from 25 s after the first GNSS epoch
-to 45 s before the last; 2 windows of 15 s, 1 of 30 s, 1 of 60 s).
+models changed (:func:`test_the_two_examples_differ_only_where_allowed` checks that key by
+key).  Run as a user would: ``--import rtklib``, navlab-init, the estimator; scored against
+the withheld RTK fixes on the peer program's outage windows (its walk configuration: from 25 s
+after the first GNSS epoch to 45 s before the last; 2 windows of 15 s, 1 of 30 s, 1 of 60 s).
 
 The bounds are the figures measured on this data set (docs/real-data.md "The walk", given beside
 each bound) with margin: x1.5 for errors, as tests/test_rtk_drive.py; the filter's error / its
@@ -144,7 +144,8 @@ def test_the_two_examples_differ_only_where_allowed():
                 differ[k] = next((why for why, rx in ALLOWED.items() if rx.fullmatch(k)), None)
     assert not [k for k, why in differ.items() if why is None], differ
     # the shared models really are shared (the test can fail): a few of them by name
-    assert not {"use_NHC", "NHC_min_speed_mps", "T_Df_acc_bias_x", "innov_gate_posm_pct", "std_Dp_posm_bias_x",
+    assert not {"use_NHC", "NHC_min_speed_mps", "T_Df_acc_bias_x", "innov_gate_posm_pct",
+                "std_Dp_posm_bias_x",
                 "rtk_max_Q", "ZUPT_detect_speed_mps", "std_w_GPS_fxd_x",
                 "Df_acc_constant_mg_z", "std_e_LB_L_z_deg"} & set(differ)
     assert set(differ.values()) == set(ALLOWED)                # each class is used
@@ -188,11 +189,11 @@ def test_full_run_agrees_with_the_fixes(walk):
     break the run: no GNSS position rejected, the estimate within centimetres of the floats."""
     wd, _, res = walk
     h = _fix_errors(wd, res, "smooth", 1)
-    assert math.sqrt(np.mean(h ** 2)) < 0.04 and h.max() < 0.12     # 0.024 / 0.070 m
+    assert math.sqrt(np.mean(h ** 2)) < 0.04 and h.max() < 0.12     # 0.020 / 0.058 m
     k = _fix_errors(wd, res, "KF_u", 1)
-    assert math.sqrt(np.mean(k ** 2)) < 0.04 and k.max() < 0.12     # 0.019 / 0.057 m
+    assert math.sqrt(np.mean(k ** 2)) < 0.04 and k.max() < 0.12     # 0.017 / 0.051 m
     fl = _fix_errors(wd, res, "smooth", 2)
-    assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.017 m
+    assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.015 m
     assert np.asarray(res["sav_innov_rejected_posm"]).shape[0] == 0
     rms = OU.innovation_rms(res)
     # measured posm 0.62, depthm 1.16, velm 1.04, ZUPT 0.47, ZARU 0.39, NHC 0.99
@@ -304,5 +305,5 @@ def test_yaw_search_from_any_initial_yaw(walk, tmp_path):
         res = _estimate(w)
         h = _fix_errors(w, res, "smooth", 1)
         out[K] = (math.sqrt(np.mean(h ** 2)), np.asarray(res["sav_innov_rejected_posm"]).shape[0])
-    assert out[1][0] > 0.2 and out[1][1] > 50                          # 0.38 m, 137 rejected
-    assert out[8][0] < 0.04 and out[8][1] == 0                         # 0.024 m, none
+    assert out[1][0] > 0.2 and out[1][1] > 50                          # 0.27 m, 159 rejected
+    assert out[8][0] < 0.04 and out[8][1] == 0                         # 0.020 m, none

@@ -1,4 +1,4 @@
-"""The walk's NHC model from its own data (examples/walk/estimator.ini, docs/real-data.md "The walk").
+"""The walk's NHC model from its own data (examples/walk/estimator.ini; docs/real-data.md).
 
     python benchmarks/walk_nhc.py [--keep DIR]
 
@@ -83,7 +83,8 @@ def profile(wd: Path, est: tuple) -> str:
             nll.append(tuner.evaluate(th).nll)
         nll = np.asarray(nll)
         inside = grid[nll <= nll.min() + 1.92]
-        out.append(f"{name} {est[i] * math.exp(inside.min()):.3g}..{est[i] * math.exp(inside.max()):.3g}")
+        lo, hi = est[i] * math.exp(inside.min()), est[i] * math.exp(inside.max())
+        out.append(f"{name} {lo:.3g}..{hi:.3g}")
     return ", ".join(out)
 
 

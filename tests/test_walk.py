@@ -272,7 +272,7 @@ def test_what_the_car_nhc_gives(walk, tmp_path):
     res = _estimate(wd)
     rms = OU.innovation_rms(res)
     assert 1.6 < rms["NHC"] < 3.3                                       # 2.16
-    assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] > 10     # 20
+    assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] > 10     # 23
     assert math.sqrt(np.mean(_fix_errors(wd, res, "smooth", 1) ** 2)) < 0.04   # 0.024 m
     tg = read_pos(POS).t_after(int(r.start_time))
     for length, (kf, sm, ratio) in NHC_MEASURED.items():

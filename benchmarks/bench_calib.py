@@ -6,8 +6,9 @@ DVL's scale factor 1.005 (``DVL_sf_known_* = 0.005``) and misalignment (0.5, 0.3
 (``DVL_misalign_known_deg_*``), position fixes every 60 s (1 m std), depth, compass.  For each
 seed: navlab-calib's library function (``DVL_sf`` with one common component and
 ``DVL_misalign``; ``--lever`` adds ``DVL_lever``, whose truth is 0) and the error of each
-component against the simulator's truth in units of its smoothed std; the NEES of the
-calibrated states (their smoothed covariance at the last step).
+component against the simulator's truth in units of its smoothed std (navlab-calib's result,
+its second pass, and its first pass: the extended filter alone); the NEES of the calibrated
+states (their smoothed covariance at the last step).
 
 Then a second mission (another seed, no position fixes: DVL + depth + compass) is estimated
 twice: with the DVL data as simulated, and with the DVL data compensated by the preproc.ini lines
@@ -143,7 +144,7 @@ def main(argv=None) -> int:
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="calib-"))
     root.mkdir(parents=True, exist_ok=True)
     groups = ("DVL_sf", "DVL_misalign") + (("DVL_lever",) if args.lever else ())
-    z_all, nees, first_lines = [], [], None
+    z_all, z_first, nees, first_lines = [], [], [], None
     for seed in range(1, args.seeds + 1):
         wd = root / f"cal{seed:02d}"
         make_mission(wd, 1000 + seed, hours=args.hours)
@@ -152,6 +153,8 @@ def main(argv=None) -> int:
         s = np.array([v.std for v in r.values])
         e = x - truth_values(wd, groups)
         z_all.append(e / s)
+        if r.first_pass:
+            z_first.append((np.array([v.value for v in r.first_pass]) - (x - e)) / s)
         nees.append(float(e @ np.linalg.solve(r.cov, e)))
         if first_lines is None:
             first_lines = r.preproc
@@ -162,10 +165,10 @@ def main(argv=None) -> int:
             + f"  NEES {nees[-1]:.2f}", flush=True)
         if not args.keep and seed > 1:
             shutil.rmtree(wd, ignore_errors=True)
-    z_all = np.array(z_all)
     names = [f"{v.group}.{v.axis}" for v in r.values]
-    print(f"{len(z_all)} seeds: fraction within 2 std per component: " + ", ".join(
-        f"{n} {np.mean(np.abs(z_all[:, i]) <= 2):.2f}" for i, n in enumerate(names)))
+    for label, z in (("", z_all), (" (first pass: the extended filter alone)", z_first)):
+        if z:
+            _z_summary(np.array(z), names, label)
     m = len(names)
     print(f"mean NEES {np.mean(nees):.2f} (dimension {m}; 99 % band of the mean over "
           f"{len(nees)} seeds: chi2 {_band(m, len(nees))})")
@@ -189,6 +192,14 @@ def main(argv=None) -> int:
     if not args.keep:
         shutil.rmtree(root, ignore_errors=True)
     return 0
+
+
+def _z_summary(z: np.ndarray, names, label: str) -> None:
+    """Per component: the share of seeds within 2 std, the mean and range of error/std."""
+    print(f"{len(z)} seeds{label}: per component share within 2 std, mean [min, max] of "
+          "error/std: " + ", ".join(
+              f"{n} {np.mean(np.abs(z[:, i]) <= 2):.2f} {np.mean(z[:, i]):+.2f} "
+              f"[{z[:, i].min():+.2f}, {z[:, i].max():+.2f}]" for i, n in enumerate(names)))
 
 
 def _band(m: int, n: int) -> str:

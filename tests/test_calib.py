@@ -256,8 +256,9 @@ def test_scale_factor_unbiased_by_the_iterated_update(tmp_path):
     """The DVL scale factor over 3 seeds of a 15-min mission: the mean error within 0.8 of its
     smoothed std (the prior's shrinkage towards 0 is 0.1 std).  Linearised at the iterated
     posterior, H's scale-factor column (the velocity) already leans towards the measurement's
-    own noise and the Gauss-Newton step drove the factor up (mean +1.11 std on these seeds,
-    -0.47 with the prior's rows; docs/estimator.md section 4)."""
+    own noise and the Gauss-Newton step drove the factor up (mean +1.11 std on these seeds;
+    -0.47 with the prior's rows, navlab-calib's first pass; +0.16 after its second pass, the
+    columns at the first pass's smoothed velocity; docs/estimator.md section 4)."""
     z = []
     for seed in (1, 2, 3):
         wd = tmp_path / f"m{seed}"
@@ -266,3 +267,59 @@ def test_scale_factor_unbiased_by_the_iterated_update(tmp_path):
         (v,) = r.values
         z.append((v.value - 0.005) / v.std)
     assert abs(np.mean(z)) < 0.8, z
+
+
+# ------------------------------ the scale factor is not biased by the prior's linearisation ----
+def _bench_mission(wd, seed):
+    """15 min of benchmarks/bench_calib.py's mission with every error of the template
+    simulated as the estimator models it: scale factor 1.005, misalignment (0.5, 0.3, 1.0) deg,
+    position fixes every 60 s (1 m)."""
+    from navlab.simulator.run import run_simulator
+    from navlab.templates import new_workdir
+    new_workdir("sim", wd)
+    (wd / "trajrate.py").write_text(_LAWN)
+    set_keys(wd / "simulator.ini", sim_stoptime=900.0, random_seed=seed,
+             skip_simulation_plot=1, h=0.1, yaw_deg=0.0)
+    set_keys(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"},
+             **{f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)})
+    set_keys(wd / "posm_sim.ini", h_posm=60.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
+             std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    set_keys(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1,
+             yaw_deg=0.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
+             std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
+    set_keys(wd / "cov_matrix.ini", posm_was_used_for_init=1)
+    run_simulator(wd, quiet=True, plot=False)
+
+
+@pytest.mark.slow
+def test_calibration_matches_the_filter_linearised_at_the_true_velocity(tmp_path):
+    """navlab-calib's estimates against an independent reference: the same filter with the DVL's
+    scale-factor and misalignment columns taken at the simulated true velocity (a linear
+    Kalman filter in those states, unbiased; its other columns and the innovations as navlab's).
+    The extended filter (first pass, columns at the prior velocity, whose error the innovation
+    contains) is 0.5 std low on this seed (-1 std on average over 1 h missions,
+    docs/marine.md); the second pass (columns at the first pass's smoothed velocity) is within
+    0.1 std of the reference in every component."""
+    from navlab.core.ini import update_values
+    from navlab.core.results import load_results
+    from navlab.estimator.run import run_estimator
+    wd = tmp_path / "m"
+    _bench_mission(wd, 1001)
+    r = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    assert r.first_pass and (r.scratch / "DVL_calib_velocity.txt").is_file()
+    sim = load_results(wd, "sim")
+    t = np.asarray(sim["t"])
+    tv = np.asarray(sim["DVL_tv"])
+    v_true = np.asarray(sim["v_EB_B"])[np.searchsorted(t, tv - 1e-9)]
+    np.savetxt(r.scratch / "DVL_calib_velocity.txt", v_true, fmt="%.17g")
+    update_values(r.scratch / "estimator.ini", {"DVL_calib_lin_from_file": "1"}, backup=False)
+    run_estimator(r.scratch, quiet=True, plot=False)
+    res = load_results(r.scratch)
+    ref = np.r_[np.asarray(res["sav_Dv_DVL_sf_smooth"]).reshape(-1)[-1],
+                np.asarray(res["sav_DVL_misalign_smooth"])[-1]]
+    std = np.array([v.std for v in r.values])
+    z2 = (np.array([v.value for v in r.values]) - ref) / std
+    z1 = (np.array([v.value for v in r.first_pass]) - ref) / std
+    assert np.all(np.abs(z2) < 0.1), z2
+    assert z1[0] < -0.4, z1                     # what the extended filter alone gives

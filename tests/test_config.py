@@ -92,7 +92,7 @@ EXTENSIONS = {
                       "innov_gate_max_in_row": 0,
                       # state blocks of their own (navlab/sensors/current.py, dvl.py): off
                       "estimate_current": 0, "current_components": 2, "std_current": 0.2, "T_current_s": 3600.0,
-                      "estimate_DVL_sf": 0, "DVL_sf_components": 3,
+                      "estimate_DVL_sf": 0, "DVL_sf_components": 3, "DVL_calib_lin_from_file": 0,
                       "estimate_DVL_misalignment": 0,
                       **{f"{k}_{a}": d for a in "xyz" for k, d in (
                           ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),

@@ -5,7 +5,13 @@ The filter and the smoother run on a **scratch working directory** ``<workdir>/n
 linking to the user's D.2 files and simulator store, its own
 results store ``navlab-calib/data/results/est``) with the chosen calibration blocks switched
 on in its copy of estimator.ini; the user's estimator.ini and ``data/results/est`` are never
-touched.  Each component is reported with its smoothed estimate, smoothed std and prior std
+touched.  With the scale-factor or misalignment block the filter and smoother run **twice**:
+the extended filter takes H's scale-factor and misalignment columns (the velocity at the DVL,
+a state) at its prior estimate, whose error the innovation contains, and that correlation
+biases the factor low (about -1 std on the simulated benchmark, docs/marine.md); the second
+pass takes those columns at the first pass's smoothed velocity (``DVL_calib_velocity.txt``,
+``DVL_calib_lin_from_file = 1`` in the scratch estimator.ini), an estimate from all the data
+whose error is not correlated with the innovations.  Each component is reported with its smoothed estimate, smoothed std and prior std
 (estimator.ini ``std_*`` keys); a component is **not observable on the run** when its smoothed
 std is above ``ratio`` (0.7) times its prior std (warned, and left out of the preproc.ini lines).
 
@@ -36,8 +42,9 @@ import numpy as np
 from navlab.core.errors import ConfigError, NavlabError, warn
 from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
 
-__all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "CalibValue", "CalibResult",
-           "run_calib", "parse_blocks", "preproc_lines", "calib_text"]
+__all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "RELINEARISED", "CalibValue",
+           "CalibResult", "run_calib", "parse_blocks", "preproc_lines", "calib_text",
+           "write_calib_velocity"]
 
 #: the DVL's calibration blocks (navlab/sensors/dvl.py), the default of ``--blocks``
 DVL_BLOCKS = ("DVL_sf", "DVL_misalign", "DVL_lever")
@@ -71,8 +78,9 @@ class CalibResult:
     value; ``current``: what preproc.ini held, or None without one), the histories of the
     figure (``history``: group -> dict of ``t``, ``x_KF``, ``std_KF``, ``x_smooth``,
     ``std_smooth``, each (N, dim)), the scratch directory, ``cov`` the smoothed covariance of
-    the calibrated states at the last KF step (in the order of ``values``, SI), the figure path,
-    the files written (``(path, backup)``) and the report text."""
+    the calibrated states at the last KF step (in the order of ``values``, SI), ``first_pass``
+    the values of the first pass (linearised at the prior; empty without a second pass), the
+    figure path, the files written (``(path, backup)``) and the report text."""
 
     workdir: Path
     scratch: Path
@@ -82,6 +90,7 @@ class CalibResult:
     current: dict | None
     history: dict
     cov: np.ndarray | None = None
+    first_pass: tuple = ()
     figure: Path | None = None
     written: list = field(default_factory=list)
     report: str = ""
@@ -174,6 +183,28 @@ def _final_cov(est, groups) -> np.ndarray | None:
     idx = np.concatenate([np.arange(lay.n)[lay.block(g).slice] for g in groups])
     P = np.asarray(est.smoothed["P"][-1], float)
     return P[np.ix_(idx, idx)]
+
+
+#: the blocks whose H columns are a state (the velocity at the DVL) times the block: a second
+#: pass linearises them at the first pass's smoothed velocity
+RELINEARISED = ("DVL_sf", "DVL_misalign")
+
+
+def write_calib_velocity(scratch: Path) -> Path:
+    """The first pass's smoothed ``v_EB_B`` [m/s] at the DVL epochs (every row of ``DVL_tv``,
+    linear interpolation in the KF steps, which hold the DVL epochs), into
+    ``scratch/DVL_calib_velocity.txt`` (navlab.sensors.dvl.CALIB_LIN_FILE)."""
+    from navlab.core.results import load_results
+    from navlab.sensors.dvl import CALIB_LIN_FILE
+    from navlab.sensors.files import read_sensor
+    res = load_results(scratch)
+    t = np.asarray(res["KF_tv"], float)
+    v = np.asarray(res["sav_v_EB_B_smooth"], float)
+    tv = np.asarray(read_sensor(scratch / "data", "DVL").tv, float)
+    out = np.column_stack([np.interp(tv, t, v[:, j]) for j in range(3)])
+    path = scratch / CALIB_LIN_FILE
+    np.savetxt(path, out, fmt="%.17g")
+    return path
 
 
 def _current_preproc(workdir: Path) -> dict | None:
@@ -300,6 +331,14 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
                   append_note="navlab-calib")
     est = run_estimator(sc, quiet=quiet, plot=False)
     cfg = load_estimator_config(sc)
+    first = ()
+    if any(g in RELINEARISED for g in groups):          # the second pass (module docstring)
+        first, _ = _values(load_results(sc), cfg, groups, ratio)
+        write_calib_velocity(sc)
+        update_values(sc / "estimator.ini", {"DVL_calib_lin_from_file": "1"}, backup=False,
+                      append_note="navlab-calib second pass")
+        est = run_estimator(sc, quiet=quiet, plot=False)
+        cfg = load_estimator_config(sc)
     values, hist = _values(load_results(sc), cfg, groups, ratio)
     cov = _final_cov(est, groups)
     for v in values:
@@ -309,7 +348,7 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
                  f"{v.prior_std * v.display_scale:.3g}); left out of the preproc.ini lines",
                  stacklevel=2)
     r = CalibResult(workdir, sc, groups, values, preproc_lines(values, current), current, hist,
-                    cov)
+                    cov, first)
     if plot:
         from navlab.estimator.calib_figure import convergence_figure
         r.figure = convergence_figure(r, Path(save) if save else sc / "calib_convergence.png")

@@ -179,6 +179,9 @@ def read_series(workdir, sensor: str, cfg, layout: StateLayout, sd=None):
             varies = True
         files.append(str(qpath))
     vals = defn.read_values(vals, sd.files[stem])
+    extra = defn.linearisation_values(cfg, workdir, np.asarray(sd.tv, dtype=float))
+    if extra is not None:
+        vals = np.column_stack([vals, extra])
     return SensorSeries(sensor, np.asarray(sd.tv, dtype=float), vals, std_w, std_b, T_b,
                         tuple(files), varies, depth_coef)
 

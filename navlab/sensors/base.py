@@ -429,6 +429,14 @@ class AidingSensor(Measurement):
         array (``path`` for messages); checks beyond the file format go here."""
         return values
 
+    def linearisation_values(self, cfg, workdir, tv: np.ndarray) -> np.ndarray | None:
+        """Further value columns (N, k) the model reads after the measured ones, for the
+        measurement times ``tv`` (N,) [s], from estimator.ini ``cfg`` and the working directory
+        ``workdir`` (a :class:`navlab.core.workdir.Workdir`); None (the default): none.  The DVL
+        gives the velocity its calibration columns are linearised at on navlab-calib's second
+        pass (navlab.sensors.dvl)."""
+        return None
+
     # ---- estimator ------------------------------------------------------------------------
     def white_std(self, cfg) -> np.ndarray:
         """White-noise std per component (dim,) [SI] from estimator.ini ``cfg``."""

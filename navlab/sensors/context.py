@@ -50,8 +50,10 @@ NAV_N = 29
 #: the filter keeps it (:class:`navlab.estimator.records.FilterState` ``imu_ctx``)
 NAV_IMU = NAV_N - NAV_OMG_B
 
-#: width of the padded value and white-noise rows, and of a model's parameter row
-MAX_VALUES = 4
+#: width of the padded value and white-noise rows, and of a model's parameter row (6: the DVL's
+#: three values and, on navlab-calib's second pass, the three components of the velocity its
+#: calibration columns are linearised at, navlab.sensors.dvl)
+MAX_VALUES = 6
 MAX_PARAMS = 8
 #: the most state blocks one measurement reads (the width of the filter's offsets table)
 MAX_READS = 4

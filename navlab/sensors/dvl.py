@@ -34,8 +34,13 @@ from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, Stat
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
 from navlab.sensors.seabed import SEABED_KEYS, sim_bottom_lock
 
-__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER",
-           "body_velocity_row", "calibrated_velocity_rows"]
+__all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER", "CALIB_LIN_FILE",
+           "body_velocity_row", "calibrated_velocity_rows", "read_calib_velocity"]
+
+#: the velocity v_EB_B [m/s] (N, 3) per DVL epoch the calibration columns are linearised at
+#: with ``DVL_calib_lin_from_file = 1`` (navlab-calib writes it from its first pass's smoothed
+#: estimate)
+CALIB_LIN_FILE = "DVL_calib_velocity.txt"
 
 _VW = Section("DVL white measurement noise (w_DVL), in B")
 _VB = Section("DVL bias (Dv_DVL_bias), first-order Markov, in B")
@@ -81,7 +86,11 @@ DVL_SF = StateBlock(
                                          "std", default=5e-3, ext=True) for a in "xyz"},
         **{f"T_Dv_DVL_sf_{a}": _CS.key("s", f"scale factor time constant, {a} (inf: random "
                                        "constant)", "T", default=float("inf"), ext=True)
-           for a in "xyz"}),
+           for a in "xyz"},
+        DVL_calib_lin_from_file=_CS.key(
+            "-", "linearise the DVL scale-factor and misalignment columns at the velocities of "
+            "DVL_calib_velocity.txt (1; navlab-calib's second pass) or at the prior estimate (0)",
+            "flag01", default=0, ext=True)),
     sim_file="DVL",
     sim_keys=key_fields(**{
         f"std_Dv_DVL_sf_{a}": _VS.key("-", f"scale factor error std, {a}", "std", ex=100e-6)
@@ -191,7 +200,9 @@ def _lever_terms(ctx, l, u, Hu):
 
 def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     """DVL model (module docstring): 3 rows; ``offs`` its bias, scale-factor, misalignment and
-    lever-arm blocks (``par[0]``: the scale factor's components, 1 or 3)."""
+    lever-arm blocks (``par[0]``: the scale factor's components, 1 or 3; ``par[1] = 1``: the
+    calibration columns linearised at the velocity ``val[3:6]`` (plus the lever-arm term)
+    instead of the prior's, :func:`calibrated_velocity_rows`)."""
     o = offs[0]
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
     v_L = ctx[NAV_V_L:NAV_V_L + 3]
@@ -207,6 +218,7 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
             zv[r0 + i] = val[i] - vB[i] - (b[o + i] if o >= 0 else 0.0)
         return 3
     ol = offs[3]
+    vB0 = vB.copy()
     Hl = np.zeros((3, 3))
     if ol >= 0:                     # the lever arm: v_B + omg_EB_B x l (and its eps terms)
         u = np.empty(3)
@@ -216,12 +228,17 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
             vB[i] += u[i]
             for j in range(3):
                 H[r0 + i, I_EPS + j] += Hu[i, j]
-    return calibrated_velocity_rows(vB, b, offs[1], offs[2], ol, Hl, par[0] == 1.0, val,
+    vlin = vB
+    if par[1] == 1.0:               # the calibration columns at the given velocity (+ lever)
+        vlin = np.empty(3)
+        for i in range(3):
+            vlin[i] = val[3 + i] + vB[i] - vB0[i]
+    return calibrated_velocity_rows(vB, vlin, b, offs[1], offs[2], ol, Hl, par[0] == 1.0, val,
                                     b[o:o + 3] if o >= 0 else np.zeros(3), zv, H, r0)
 
 
 @numba.njit(cache=True)
-def calibrated_velocity_rows(vB, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
+def calibrated_velocity_rows(vB, vlin, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
     """Rows ``r0 .. r0+2`` of a body-velocity measurement read through the DVL's calibration
     blocks (module docstring): ``v_m = D S (v_B + omg_EB_B x l) + bias``, ``D = diag(1 + sf)``,
     ``S = R_SB(e) = exp([e]x)^T`` at the estimates in ``b`` (scale factor at ``os_``, one
@@ -230,17 +247,23 @@ def calibrated_velocity_rows(vB, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
     ``d(S v_B) = S dv_B + S [v_B]x J_l(e) de``.  ``vB`` holds the velocity at the DVL (with the
     lever-arm term) and ``H`` the rows of it (navigation columns) on entry; they become ``D S``
     times those, plus the scale-factor, lever-arm and misalignment columns;
-    ``zv = val - D S v_B - bias``.  Returns 3 (shared by every velocity measurement that reads
-    these blocks)."""
+    ``zv = val - D S v_B - bias``.  The scale-factor and misalignment columns are taken at
+    ``vlin`` (3,) instead of ``vB``: the same array for the extended filter; on navlab-calib's
+    second pass the first pass's smoothed velocity, whose error is not correlated with this
+    measurement's innovation (the prior estimate's is: the extended filter's columns then bias
+    the factor low, docs/marine.md).  Returns 3 (shared by every velocity measurement that
+    reads these blocks)."""
     S = np.eye(3)
     if om >= 0:
         Rbs = np.empty((3, 3))
         rotvec2R_jit(b[om:om + 3], Rbs)
         S = Rbs.T.copy()
     su = np.zeros(3)
+    sl = np.zeros(3)
     for i in range(3):
         for k in range(3):
             su[i] += S[i, k] * vB[k]
+            sl[i] += S[i, k] * vlin[k]
     d = np.ones(3)
     if os_ >= 0:
         for i in range(3):
@@ -253,7 +276,7 @@ def calibrated_velocity_rows(vB, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
                 s += S[i, k] * Hu[k, j]
             H[r0 + i, j] = d[i] * s
         if os_ >= 0:
-            H[r0 + i, os_ if one else os_ + i] = su[i]
+            H[r0 + i, os_ if one else os_ + i] = sl[i]
         if ol >= 0:
             for j in range(3):
                 s = 0.0
@@ -263,7 +286,7 @@ def calibrated_velocity_rows(vB, b, os_, om, ol, Hl, one, val, bias, zv, H, r0):
     if om >= 0:
         J = np.empty((3, 3))
         left_jacobian_so3_jit(b[om:om + 3], J)
-        ux = skew_jit(vB, np.empty((3, 3)))
+        ux = skew_jit(vlin, np.empty((3, 3)))
         for i in range(3):
             for j in range(3):
                 s = 0.0
@@ -312,8 +335,17 @@ class Dvl(AidingSensor):
                 + same_keys(_SIM_OWN, bias.std_keys + bias.T_keys, _EB.title))
 
     def params(self, cfg) -> np.ndarray:
-        """``[n]``: the scale-factor block's components (1 or 3; estimator.ini)."""
-        return np.array([float(DVL_SF.for_config(cfg).dim)])
+        """``[n, lin]``: the scale-factor block's components (1 or 3) and
+        ``DVL_calib_lin_from_file`` (estimator.ini)."""
+        return np.array([float(DVL_SF.for_config(cfg).dim),
+                         float(getattr(cfg, "DVL_calib_lin_from_file", 0))])
+
+    def linearisation_values(self, cfg, workdir, tv):
+        """With ``DVL_calib_lin_from_file = 1``: the velocities of :data:`CALIB_LIN_FILE`
+        (:func:`read_calib_velocity`), the model's ``val[3:6]``; else None."""
+        if not int(getattr(cfg, "DVL_calib_lin_from_file", 0)):
+            return None
+        return read_calib_velocity(workdir, len(tv), cfg)
 
     def init_values(self, tv, values, t):
         v, inside = interp_at(tv, values, t)
@@ -343,6 +375,25 @@ class Dvl(AidingSensor):
 
     def residual(self, values, state, cfg=None):
         return None if state.v_EB_B is None else values - state.v_EB_B
+
+
+def read_calib_velocity(workdir, n: int, cfg) -> np.ndarray:
+    """The velocities (n, 3) [m/s, v_EB_B] of :data:`CALIB_LIN_FILE` in ``workdir`` (a
+    :class:`navlab.core.workdir.Workdir`), one row per DVL epoch; a ConfigError at estimator.ini
+    ``cfg``'s key when the file is missing, DataFileError when its shape or values are wrong."""
+    from navlab.core.errors import DataFileError
+    path = workdir.file(CALIB_LIN_FILE)
+    if path is None:
+        raise cfg.error("DVL_calib_lin_from_file", f"{CALIB_LIN_FILE} is not in {workdir.path} "
+                        "(navlab-calib writes it for its second pass)")
+    try:
+        a = np.loadtxt(path, dtype=float, ndmin=2)
+    except ValueError as err:
+        raise DataFileError(f"not a table of numbers: {err}", file=path) from None
+    if a.shape != (n, 3) or not np.all(np.isfinite(a)):
+        raise DataFileError(f"expected {n} rows of 3 finite velocities [m/s] (one per DVL "
+                            f"epoch), got an array of shape {a.shape}", file=path)
+    return a
 
 
 DVL = Dvl()

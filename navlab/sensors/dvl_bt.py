@@ -40,6 +40,10 @@ class DvlBottomTrack(Dvl):
         """``[3]``: no scale-factor block (the model's guide path)."""
         return np.array([3.0])
 
+    def linearisation_values(self, cfg, workdir, tv):
+        """None: the calibration blocks (and their linearisation file) are the DVL's."""
+        return None
+
     def sim_model(self, cfg, depth):
         n = self.name
         return (cfg.vec(f"std_w_{n}"), cfg.vec(f"std_Dv_{n}_bias"), cfg.vec(f"T_Dv_{n}_bias"))

@@ -80,6 +80,61 @@ def test_dvl_lever_arm_H_matches_finite_differences():
     assert np.abs(H[:, 6:9] - H2[:, 6:9]).max() > 0           # Earth-rate term of the lever
 
 
+def test_dvl_calibration_columns_at_the_given_velocity(tmp_path):
+    """``par[1] = 1``: the scale-factor and misalignment columns are those of the model at a
+    state whose body velocity is ``val[3:6]`` (the lever-arm term added), z and every other
+    column those at the prior; the linearisation file is checked (missing: the key named;
+    wrong row count: the file named)."""
+    from navlab.core.errors import ConfigError, DataFileError
+    from navlab.core.workdir import Workdir
+    from navlab.sensors.configs import load_estimator_config
+    from navlab.sensors.dvl import read_calib_velocity
+    model = DVL.compiled_model()
+    o_bias, o_sf, o_mis, o_lev, n = 9, 12, 13, 16, 19
+    offs = np.full(MAX_READS, -1, np.int64)
+    offs[:4] = (o_bias, o_sf, o_mis, o_lev)
+    b = np.zeros(n)
+    b[o_sf] = 0.004
+    b[o_mis:o_mis + 3] = np.radians([0.5, 0.3, 1.0])
+    b[o_lev:o_lev + 3] = [-2.0, 0.1, 0.4]
+    R_EL, R_LB = zyx2R(0.3, -1.0, 0.2), zyx2R(1.1, 0.05, -0.03)
+    v_L, v_lin = np.array([1.2, -0.8, 0.1]), np.array([1.5, 0.2, -0.05])
+    omg = np.array([0.02, -0.03, 0.15])
+    par = np.zeros(8)
+    par[0] = 1.0
+
+    def rows(ctx, val, par):
+        zv, H, R = np.zeros(3), np.zeros((3, n)), np.zeros((3, 3))
+        model(ctx, val, np.full(6, 0.01), par, offs, b, zv, H, R, 0)
+        return zv, H
+    val = np.r_[1.0, -0.5, 0.2, v_lin]
+    z0, H0 = rows(_ctx(R_EL, R_LB, v_L, omg), val, par)
+    par1 = par.copy()
+    par1[1] = 1.0
+    z1, H1 = rows(_ctx(R_EL, R_LB, v_L, omg), val, par1)
+    _, Hr = rows(_ctx(R_EL, R_LB, R_LB @ v_lin, omg), val, par)
+    cal = np.r_[o_sf, np.arange(o_mis, o_mis + 3)]
+    other = np.setdiff1d(np.arange(n), cal)
+    np.testing.assert_array_equal(z1, z0)
+    np.testing.assert_array_equal(H1[:, other], H0[:, other])
+    np.testing.assert_allclose(H1[:, cal], Hr[:, cal], rtol=0, atol=1e-12)
+    assert np.abs(H1[:, cal] - H0[:, cal]).max() > 0.1
+    # the file: missing, wrong shape, right
+    from navlab.templates import new_workdir
+    wd = tmp_path / "w"
+    new_workdir("sim", wd)
+    set_keys(wd / "estimator.ini", DVL_calib_lin_from_file=1)
+    cfg = load_estimator_config(wd)
+    with pytest.raises(ConfigError, match="DVL_calib_lin_from_file"):
+        read_calib_velocity(Workdir.open(wd), 4, cfg)
+    np.savetxt(wd / "DVL_calib_velocity.txt", np.ones((3, 3)))
+    with pytest.raises(DataFileError, match="expected 4 rows"):
+        read_calib_velocity(Workdir.open(wd), 4, cfg)
+    np.savetxt(wd / "DVL_calib_velocity.txt", np.ones((4, 3)))
+    np.testing.assert_array_equal(DVL.linearisation_values(cfg, Workdir.open(wd), np.zeros(4)),
+                                  np.ones((4, 3)))
+
+
 def test_dvl_model_without_calibration_blocks_is_the_guides():
     """Every calibration block absent: z = v_m - b - R_BL v_L exactly, H as body_velocity_row."""
     model = DVL.compiled_model()

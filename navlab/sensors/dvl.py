@@ -16,7 +16,10 @@ bias-corrected gyro rate ``NAV_OMG_B`` minus the Earth rate ``R_BL R_EL^T omg_IE
 transport rate neglected), ``dh/dl = diag(1 + sf) R_SB [omg_EB_B]x`` and the attitude columns
 gain ``diag(1 + sf) R_SB [l]x R_BL [omg_IE_L]x`` (the gyro-bias error's ``l x db`` term, below
 1e-6 m/s for a navigation-grade IMU, is neglected).  With all three off the model is the
-guide's, bit for bit.
+guide's, bit for bit.  With ``DVL_calib_lin_from_file = 1`` (navlab-calib's second pass) the
+scale-factor and misalignment columns take ``v_B`` from :data:`CALIB_LIN_FILE` (the first
+pass's smoothed velocity, plus the lever-arm term) instead of the prior's; z and the other
+columns are unchanged (docs/marine.md "Why two passes").
 """
 
 from __future__ import annotations

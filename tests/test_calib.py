@@ -80,6 +80,61 @@ def test_dvl_lever_arm_H_matches_finite_differences():
     assert np.abs(H[:, 6:9] - H2[:, 6:9]).max() > 0           # Earth-rate term of the lever
 
 
+def test_dvl_calibration_columns_at_the_given_velocity(tmp_path):
+    """``par[1] = 1``: the scale-factor and misalignment columns are those of the model at a
+    state whose body velocity is ``val[3:6]`` (the lever-arm term added), z and every other
+    column those at the prior; the linearisation file is checked (missing: the key named;
+    wrong row count: the file named)."""
+    from navlab.core.errors import ConfigError, DataFileError
+    from navlab.core.workdir import Workdir
+    from navlab.sensors.configs import load_estimator_config
+    from navlab.sensors.dvl import read_calib_velocity
+    model = DVL.compiled_model()
+    o_bias, o_sf, o_mis, o_lev, n = 9, 12, 13, 16, 19
+    offs = np.full(MAX_READS, -1, np.int64)
+    offs[:4] = (o_bias, o_sf, o_mis, o_lev)
+    b = np.zeros(n)
+    b[o_sf] = 0.004
+    b[o_mis:o_mis + 3] = np.radians([0.5, 0.3, 1.0])
+    b[o_lev:o_lev + 3] = [-2.0, 0.1, 0.4]
+    R_EL, R_LB = zyx2R(0.3, -1.0, 0.2), zyx2R(1.1, 0.05, -0.03)
+    v_L, v_lin = np.array([1.2, -0.8, 0.1]), np.array([1.5, 0.2, -0.05])
+    omg = np.array([0.02, -0.03, 0.15])
+    par = np.zeros(8)
+    par[0] = 1.0
+
+    def rows(ctx, val, par):
+        zv, H, R = np.zeros(3), np.zeros((3, n)), np.zeros((3, 3))
+        model(ctx, val, np.full(6, 0.01), par, offs, b, zv, H, R, 0)
+        return zv, H
+    val = np.r_[1.0, -0.5, 0.2, v_lin]
+    z0, H0 = rows(_ctx(R_EL, R_LB, v_L, omg), val, par)
+    par1 = par.copy()
+    par1[1] = 1.0
+    z1, H1 = rows(_ctx(R_EL, R_LB, v_L, omg), val, par1)
+    _, Hr = rows(_ctx(R_EL, R_LB, R_LB @ v_lin, omg), val, par)
+    cal = np.r_[o_sf, np.arange(o_mis, o_mis + 3)]
+    other = np.setdiff1d(np.arange(n), cal)
+    np.testing.assert_array_equal(z1, z0)
+    np.testing.assert_array_equal(H1[:, other], H0[:, other])
+    np.testing.assert_allclose(H1[:, cal], Hr[:, cal], rtol=0, atol=1e-12)
+    assert np.abs(H1[:, cal] - H0[:, cal]).max() > 0.1
+    # the file: missing, wrong shape, right
+    from navlab.templates import new_workdir
+    wd = tmp_path / "w"
+    new_workdir("sim", wd)
+    set_keys(wd / "estimator.ini", DVL_calib_lin_from_file=1)
+    cfg = load_estimator_config(wd)
+    with pytest.raises(ConfigError, match="DVL_calib_lin_from_file"):
+        read_calib_velocity(Workdir.open(wd), 4, cfg)
+    np.savetxt(wd / "DVL_calib_velocity.txt", np.ones((3, 3)))
+    with pytest.raises(DataFileError, match="expected 4 rows"):
+        read_calib_velocity(Workdir.open(wd), 4, cfg)
+    np.savetxt(wd / "DVL_calib_velocity.txt", np.ones((4, 3)))
+    np.testing.assert_array_equal(DVL.linearisation_values(cfg, Workdir.open(wd), np.zeros(4)),
+                                  np.ones((4, 3)))
+
+
 def test_dvl_model_without_calibration_blocks_is_the_guides():
     """Every calibration block absent: z = v_m - b - R_BL v_L exactly, H as body_velocity_row."""
     model = DVL.compiled_model()
@@ -256,8 +311,9 @@ def test_scale_factor_unbiased_by_the_iterated_update(tmp_path):
     """The DVL scale factor over 3 seeds of a 15-min mission: the mean error within 0.8 of its
     smoothed std (the prior's shrinkage towards 0 is 0.1 std).  Linearised at the iterated
     posterior, H's scale-factor column (the velocity) already leans towards the measurement's
-    own noise and the Gauss-Newton step drove the factor up (mean +1.11 std on these seeds,
-    -0.47 with the prior's rows; docs/estimator.md section 4)."""
+    own noise and the Gauss-Newton step drove the factor up (mean +1.11 std on these seeds;
+    -0.47 with the prior's rows, navlab-calib's first pass; +0.16 after its second pass, the
+    columns at the first pass's smoothed velocity; docs/estimator.md section 4)."""
     z = []
     for seed in (1, 2, 3):
         wd = tmp_path / f"m{seed}"
@@ -266,3 +322,59 @@ def test_scale_factor_unbiased_by_the_iterated_update(tmp_path):
         (v,) = r.values
         z.append((v.value - 0.005) / v.std)
     assert abs(np.mean(z)) < 0.8, z
+
+
+# ------------------------------ the scale factor is not biased by the prior's linearisation ----
+def _bench_mission(wd, seed):
+    """15 min of benchmarks/bench_calib.py's mission with every error of the template
+    simulated as the estimator models it: scale factor 1.005, misalignment (0.5, 0.3, 1.0) deg,
+    position fixes every 60 s (1 m)."""
+    from navlab.simulator.run import run_simulator
+    from navlab.templates import new_workdir
+    new_workdir("sim", wd)
+    (wd / "trajrate.py").write_text(_LAWN)
+    set_keys(wd / "simulator.ini", sim_stoptime=900.0, random_seed=seed,
+             skip_simulation_plot=1, h=0.1, yaw_deg=0.0)
+    set_keys(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"},
+             **{f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)})
+    set_keys(wd / "posm_sim.ini", h_posm=60.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
+             std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
+    set_keys(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1,
+             yaw_deg=0.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
+             std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
+    set_keys(wd / "cov_matrix.ini", posm_was_used_for_init=1)
+    run_simulator(wd, quiet=True, plot=False)
+
+
+@pytest.mark.slow
+def test_calibration_matches_the_filter_linearised_at_the_true_velocity(tmp_path):
+    """navlab-calib's estimates against an independent reference: the same filter with the DVL's
+    scale-factor and misalignment columns taken at the simulated true velocity (a linear
+    Kalman filter in those states, unbiased; its other columns and the innovations as navlab's).
+    The extended filter (first pass, columns at the prior velocity, whose error the innovation
+    contains) is 0.5 std low on this seed (-1 std on average over 1 h missions,
+    docs/marine.md); the second pass (columns at the first pass's smoothed velocity) is within
+    0.1 std of the reference in every component."""
+    from navlab.core.ini import update_values
+    from navlab.core.results import load_results
+    from navlab.estimator.run import run_estimator
+    wd = tmp_path / "m"
+    _bench_mission(wd, 1001)
+    r = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    assert r.first_pass and (r.scratch / "DVL_calib_velocity.txt").is_file()
+    sim = load_results(wd, "sim")
+    t = np.asarray(sim["t"])
+    tv = np.asarray(sim["DVL_tv"])
+    v_true = np.asarray(sim["v_EB_B"])[np.searchsorted(t, tv - 1e-9)]
+    np.savetxt(r.scratch / "DVL_calib_velocity.txt", v_true, fmt="%.17g")
+    update_values(r.scratch / "estimator.ini", {"DVL_calib_lin_from_file": "1"}, backup=False)
+    run_estimator(r.scratch, quiet=True, plot=False)
+    res = load_results(r.scratch)
+    ref = np.r_[np.asarray(res["sav_Dv_DVL_sf_smooth"]).reshape(-1)[-1],
+                np.asarray(res["sav_DVL_misalign_smooth"])[-1]]
+    std = np.array([v.std for v in r.values])
+    z2 = (np.array([v.value for v in r.values]) - ref) / std
+    z1 = (np.array([v.value for v in r.first_pass]) - ref) / std
+    assert np.all(np.abs(z2) < 0.1), z2
+    assert z1[0] < -0.4, z1                     # what the extended filter alone gives

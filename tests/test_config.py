@@ -90,6 +90,9 @@ EXTENSIONS = {
                                                               "velm", "LBL", "USBL", "DVLwt",
                                                               "ZUPT", "ZARU", "NHC")},
                       "innov_gate_max_in_row": 0,
+                      # the aiding sensors' rates (navlab/sensors/decimation.py): every one
+                      **{f"{m}_rate_hz": 0.0 for m in ("posm", "depthm", "DVL", "cmps", "velm",
+                                                       "LBL", "USBL", "DVLwt")},
                       # state blocks of their own (navlab/sensors/current.py, dvl.py): off
                       "estimate_current": 0, "current_components": 2, "std_current": 0.2, "T_current_s": 3600.0,
                       "estimate_DVL_sf": 0, "DVL_sf_components": 3, "DVL_calib_lin_from_file": 0,

@@ -2,7 +2,7 @@
 
 ``estimator.ini``, ``cov_matrix.ini`` (through navlab-cov), ``initial_P_KF_u.txt``, the D.2 files
 in ``data/`` (IMU required; every registered aiding sensor used when its files are present,
-navlab.sensors), ``<sensor>_est_quality.txt`` and the interval files of the pseudo-measurements
+navlab.sensors, at its ``<sensor>_rate_hz``: navlab.sensors.decimation), ``<sensor>_est_quality.txt`` and the interval files of the pseudo-measurements
 (``ZUPT_intervals.txt``).  Everything is read and checked before anything is written.
 """
 
@@ -21,8 +21,10 @@ from navlab.core.workdir import Workdir, data_dir, find_file_ci
 from navlab.estimator import naveq
 from navlab.estimator.layout import StateLayout
 from navlab.sensors import configs, files as sensor_files, registry
+from navlab.sensors.decimation import decimation_mask, sensor_rate
 
-__all__ = ["SensorSeries", "EstimatorInputs", "bias_model", "read_series", "read_inputs",
+__all__ = ["SensorSeries", "EstimatorInputs", "bias_model", "read_series", "decimate_series",
+           "read_inputs",
            "exclude_init_measurements", "initial_covariance", "initial_nav_state"]
 
 
@@ -182,8 +184,20 @@ def read_series(workdir, sensor: str, cfg, layout: StateLayout, sd=None):
     extra = defn.linearisation_values(cfg, workdir, np.asarray(sd.tv, dtype=float))
     if extra is not None:
         vals = np.column_stack([vals, extra])
-    return SensorSeries(sensor, np.asarray(sd.tv, dtype=float), vals, std_w, std_b, T_b,
-                        tuple(files), varies, depth_coef)
+    ser = SensorSeries(sensor, np.asarray(sd.tv, dtype=float), vals, std_w, std_b, T_b,
+                       tuple(files), varies, depth_coef)
+    return decimate_series(ser, sensor_rate(cfg, sensor))
+
+
+def decimate_series(ser: SensorSeries, rate: float) -> SensorSeries:
+    """``ser`` used at ``rate`` [Hz] (estimator.ini ``<sensor>_rate_hz``): the first
+    measurement in each ``1 / rate`` interval of the time after start_time, with its quality
+    rows (:func:`navlab.sensors.decimation.decimation_mask`); unchanged when rate is 0."""
+    keep = decimation_mask(ser.tv, rate)
+    if keep.all():
+        return ser
+    return dataclasses.replace(ser, tv=ser.tv[keep], values=ser.values[keep],
+                               std_w=ser.std_w[keep], std_b=ser.std_b[keep], T_b=ser.T_b[keep])
 
 
 def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:

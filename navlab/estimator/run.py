@@ -36,6 +36,7 @@ from navlab.estimator.smoother import smooth
 from navlab.plot.menu import open_plot_menu_after_run
 from navlab.sensors import files as sensor_files, registry
 from navlab.sensors.gating import gate_key
+from navlab.sensors.decimation import rate_key, sensor_rate
 
 NAVEQ_ONLY_RATE_HZ = 10.0
 INI_COPY_DIR = "ini"                # inside data/results/est: copies of the inputs used
@@ -119,6 +120,10 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             log.info(f"using {s}: " + ", ".join(Path(f).name for f in files))
         for msg in stale_sensor_messages(workdir, inp.layout.sensors):
             log.warning(msg)
+        for s in inp.layout.sensors:
+            if sensor_rate(cfg, s) > 0:
+                log.info(f"{s}: used at most at {sensor_rate(cfg, s):g} Hz ({rate_key(s)}): "
+                         f"{inp.series[s].tv.size} measurements")
         for s, n in inp.used_for_init.items():
             log.info(f"{s}: {n} measurement(s) at the start time gave the initial value "
                      f"({s}_was_used_for_init = 1) and are not processed again")

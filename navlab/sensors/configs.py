@@ -4,7 +4,8 @@
   per sensor with files (IMU and the aiding sensors), :data:`~navlab.core.config.simulator.SIM_TAIL`;
 * ``estimator.ini``: :data:`~navlab.core.config.estimator.EST_HEAD`, the IMU's model keys, every
   aiding sensor's, every pseudo-measurement's (ZUPT, ...), every state block's of its own
-  (``estimate_current``, ...), then one innovation-gate key per measurement
+  (``estimate_current``, ...), then one rate key per aiding sensor
+  (:mod:`navlab.sensors.decimation`) and one innovation-gate key per measurement
   (:mod:`navlab.sensors.gating`); simulator.ini also holds the simulated truth's keys of the
   state blocks not simulated with a sensor (the ocean current);
 * ``cov_matrix.ini``: :data:`~navlab.core.config.estimator.COV_HEAD`, one
@@ -28,6 +29,7 @@ from navlab.core.config.reference import reference_markdown as _reference_markdo
 from navlab.core.config.simulator import SIM_HEAD, SIM_TAIL, available_key, sim_cross_check
 from navlab.core.errors import ConfigError
 from navlab.sensors import registry
+from navlab.sensors.decimation import rate_keys
 from navlab.sensors.gating import gate_keys
 
 __all__ = ["simulator_config", "estimator_config", "cov_matrix_config", "sim_sensor_configs",
@@ -66,6 +68,7 @@ def estimator_config() -> type[IniConfig]:
         parts = [EST_HEAD, registry.imu().est_keys]
         parts += [m.est_keys for m in registry.measurements()]
         parts += [b.est_keys for b in registry.state_blocks()]
+        parts.append(rate_keys(registry.aiding_sensors()))
         parts.append(gate_keys(registry.measurements()))
         return assemble_config(
             "EstimatorConfig", "estimator.ini",

@@ -201,6 +201,9 @@ def test_full_run_agrees_with_the_fixes(walk):
     assert 0.7 < rms["NHC"] < 1.3
     assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] == 0
     assert res.meta["consistency"]["measurements"]["NHC"]["verdict"] == "consistent"
+    # posm's R is its quality file's: the line names no estimator.ini key (they are not in use)
+    posm = res.meta["consistency"]["measurements"]["posm"]
+    assert posm["r_varies"] and not posm["suggested"]
 
 
 def test_the_filter_aligns_from_the_walking_course(walk):

@@ -201,8 +201,9 @@ class MeasurementConsistency:
     (mean NIS / d) with its band ``ratio_band``, ``n_eff``, ``lag1`` (d,) and ``lag1_bound``,
     ``r_factor`` (d,; NaN without the R record) and ``r_factor_range`` (its two bounding
     estimates, (d,) each: H P H' fixed, S scaled), ``verdict``, ``white`` (the whiteness test
-    passed), ``nis_rows`` (d,) the mean ``w_r^2`` of each row, ``r_varies`` (the R used changed from event to event: a quality file or a
-    rate-dependent model, so no single ini key sets it), ``keys`` [(key, value, suggested)]
+    passed), ``nis_rows`` (d,) the mean ``w_r^2`` of each row, ``r_varies`` (the R came from
+    a quality file or changed from event to event, a rate-dependent model: no single ini key
+    sets it), ``keys`` [(key, value, suggested)]
     in estimator.ini units; ``windows`` (tw, ratio, lo, hi) for the figure."""
 
     name: str
@@ -322,7 +323,7 @@ def _r_part(rec, ok, d: int):
 
 
 def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
-                       cfg=None) -> MeasurementConsistency:
+                       cfg=None, r_from_file: bool = False) -> MeasurementConsistency:
     """The consistency of measurement ``name`` from its innovation record.
 
     Parameters
@@ -336,6 +337,9 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
         Sliding-window length [s].
     cfg : EstimatorConfig, optional
         estimator.ini, for the suggested values of the white-noise keys.
+    r_from_file : bool
+        A quality file (``<name>_est_quality.txt``) gave the R: its ini keys are not in use, so
+        none is suggested (``r_varies`` True).
 
     Returns
     -------
@@ -360,6 +364,7 @@ def assess_measurement(name: str, rec, window_s: float = WINDOW_S,
     share = float(np.mean(inside)) if inside.size else math.nan
     bound = WHITE_Z / math.sqrt(M) if M else math.inf
     f, f_range, varies = _r_part(rec, ok, d)
+    varies = varies or bool(r_from_file)
     white = bool(_is_white(lag1, bound))
     verdict = _verdict(ratio, band, share, white) if M >= 3 else "too few events"
     mc = MeasurementConsistency(name=name, dim=d, n_events=M, window_s=float(window_s),
@@ -419,7 +424,7 @@ class ConsistencyReport:
 
 
 def assess_run(innov: dict, *, est=None, sim=None, cfg=None, window_s: float = WINDOW_S,
-               where=None) -> ConsistencyReport:
+               where=None, from_file=()) -> ConsistencyReport:
     """The consistency report of a filter run.
 
     Parameters
@@ -437,14 +442,16 @@ def assess_run(innov: dict, *, est=None, sim=None, cfg=None, window_s: float = W
         Sliding-window length [s].
     where : path-like, optional
         The data folder, named in messages.
+    from_file : collection of str
+        The measurements whose R a quality file gave (no ini key suggested for them).
 
     Returns
     -------
     ConsistencyReport
     """
     from navlab.core.errors import NavlabError
-    meas = {s: assess_measurement(s, rec, window_s, cfg) for s, rec in innov.items()
-            if np.asarray(rec[0]).size}
+    meas = {s: assess_measurement(s, rec, window_s, cfg, s in from_file)
+            for s, rec in innov.items() if np.asarray(rec[0]).size}
     nees_out, why = {}, ""
     if sim is None or est is None:
         why = "no simulator truth (data/results/sim)"
@@ -485,10 +492,13 @@ def check_run(workdir, innov: dict, V: dict, U: dict, cfg, log) -> dict:
     dict
         :meth:`ConsistencyReport.meta`, for the results store's meta ``consistency``.
     """
+    from navlab.core.datafiles import est_quality_name
     from navlab.core.results import load_results, results_exist
-    from navlab.core.workdir import data_dir
+    from navlab.core.workdir import data_dir, find_file_ci
     sim = load_results(workdir, "sim") if results_exist(workdir, "sim") else None
-    rep = assess_run(innov, est=V, sim=sim, cfg=cfg, where=data_dir(workdir))
+    from_file = {s for s in innov if find_file_ci(workdir, est_quality_name(s)) is not None}
+    rep = assess_run(innov, est=V, sim=sim, cfg=cfg, where=data_dir(workdir),
+                     from_file=from_file)
     for m in rep.measurements.values():
         (log.info if m.verdict == "consistent" else log.warning)(m.line())
     for n in rep.nees.values():

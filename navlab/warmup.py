@@ -141,7 +141,7 @@ def _python_mode(modules, models: bool = True, couplings: bool = True,
     kal = sys.modules.get("navlab.estimator.kalman")
     if couplings and kal is not None:
         saved.append((kal, "coupling_functions", kal.coupling_functions))
-        kal.coupling_functions = lambda: tuple(B.COUPLINGS.values())
+        kal.coupling_functions = lambda used=None: tuple(B.COUPLINGS.values())
 
     def undo():
         for mod, key, val in reversed(saved):

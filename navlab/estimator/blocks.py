@@ -109,7 +109,7 @@ def _nav_fill(lin, par, o, F, Q):
     wel = np.zeros(3)
     omg_IE_L_jit(R_EL, wie)
     omg_EL_L_jit(R_EL, v_L, z, wel)
-    _neg_skew_block(F, 0, 0, wel[0], wel[1], wel[2])                # dp_d = -[wel]x dp + dv
+    _neg_skew_block(F, np.int64(0), np.int64(0), wel[0], wel[1], wel[2])                # dp_d = -[wel]x dp + dv
     for i in range(3):
         F[i, 3 + i] = 1.0
     # dv_d: gravity gradient
@@ -123,10 +123,10 @@ def _nav_fill(lin, par, o, F, Q):
     F[4, 0] = -gam * C[0, 0]
     F[4, 1] = -gam * C[0, 1]
     F[5, 2] = gravity_dz(sin2, z)
-    _neg_skew_block(F, 3, 6, f_L[0], f_L[1], f_L[2])                # dv_d: -[f_L]x eps
-    _neg_skew_block(F, 3, 3, 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1],
+    _neg_skew_block(F, np.int64(3), np.int64(6), f_L[0], f_L[1], f_L[2])                # dv_d: -[f_L]x eps
+    _neg_skew_block(F, np.int64(3), np.int64(3), 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1],
                     2.0 * wie[2] + wel[2])                          # -[2 wie + wel]x dv
-    _neg_skew_block(F, 6, 6, wie[0] + wel[0], wie[1] + wel[1],
+    _neg_skew_block(F, np.int64(6), np.int64(6), wie[0] + wel[0], wie[1] + wel[1],
                     wie[2] + wel[2])                                # eps_d = -[wie + wel]x eps
     # IMU white noise (through -R_LB)
     for i in range(3):
@@ -179,22 +179,22 @@ def _skew_fill(lin, base, row, o, F):
 
 def _rate_sf_fill(lin, par, o, F, Q):
     """A gyro scale-factor block: ``eps_d += -R_LB diag(omg_IB_B) s`` (docs/estimator.md 2)."""
-    _diag_fill(lin, LIN_R_W, 6, o, F)
+    _diag_fill(lin, np.int64(LIN_R_W), np.int64(6), o, F)
 
 
 def _force_sf_fill(lin, par, o, F, Q):
     """An accelerometer scale-factor block: ``dv_d += -R_LB diag(f_IB_B) s``."""
-    _diag_fill(lin, LIN_R_F, 3, o, F)
+    _diag_fill(lin, np.int64(LIN_R_F), np.int64(3), o, F)
 
 
 def _rate_mis_fill(lin, par, o, F, Q):
     """A gyro triad misalignment block: ``eps_d += -R_LB [omg_IB_B]x e``."""
-    _skew_fill(lin, LIN_R_W, 6, o, F)
+    _skew_fill(lin, np.int64(LIN_R_W), np.int64(6), o, F)
 
 
 def _force_mis_fill(lin, par, o, F, Q):
     """An accelerometer triad misalignment block: ``dv_d += -R_LB [f_IB_B]x e``."""
-    _skew_fill(lin, LIN_R_F, 3, o, F)
+    _skew_fill(lin, np.int64(LIN_R_F), np.int64(3), o, F)
 
 
 #: coupling kind -> its fill function (the index is the kind's code in the compiled filter)
@@ -204,11 +204,18 @@ COUPLINGS = {"nav": _nav_fill, "rate": _rate_bias_fill, "force": _force_bias_fil
 _COMPILED: dict = {}
 
 
-def coupling_functions() -> tuple:
+def coupling_functions(used=None) -> tuple:
     """The fill functions of :data:`COUPLINGS`, compiled with :data:`BLOCK_SIG` (numba, cached),
-    in the order of the codes :attr:`Block.kind` refers to."""
+    in the order of the codes :attr:`Block.kind` refers to.  ``used``: the codes the state
+    layout has (default all); the others are stood in for by the navigation block's function
+    (same signature, never called: no block has their code), so that a run compiles only the
+    fill functions of its own blocks and the tuple's type stays the same."""
+    need = set(range(len(COUPLINGS))) if used is None else {int(k) for k in used if k >= 0}
+    need.add(0)                                     # the navigation block: always there
     out = []
-    for fn in COUPLINGS.values():
+    for code, fn in enumerate(COUPLINGS.values()):
+        if code not in need:
+            fn = _nav_fill
         c = _COMPILED.get(fn)
         if c is None:
             c = _COMPILED[fn] = numba.njit(BLOCK_SIG, cache=True)(fn)

@@ -431,7 +431,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
                     np.ascontiguousarray(inp.dv, dtype=float))
     steps = RC.Steps(np.ascontiguousarray(sch.pos, dtype=np.int64), np.asarray(sch.t, dtype=float),
                     np.ascontiguousarray(sch.ev_ptr, dtype=np.int64))
-    fns = coupling_functions()
+    fns = coupling_functions(np.unique(kinds))
     nav = state.arrays()
     block = max(1, int(opts.block_steps))
     s = 0

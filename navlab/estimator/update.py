@@ -95,7 +95,7 @@ def stack_measurements(models, ev, e0, e1, mdl, nav, imu_ctx, x, b_hat, b_off, r
         blocks[e + 1] = r
     m = r
     if m < mmax:
-        zv, H, R = _first_rows(zv, H, R, m)
+        zv, H, R = _first_rows(zv, H, R, np.int64(m))
     if relin:
         J = np.empty((3, 3))
         eps = np.empty(3)
@@ -205,8 +205,8 @@ def gate_events(x, P, z, H, R, blocks, codes, gate, keep, nu_out, std_out, sig_o
                     for c in range(n):
                         HP[r, c] += h * P[c, j]
             nu[r] = s
-        S, L = _innovation_cov(H, HP, R, a0, m)
-        _standardize(L, nu, 0, std_out, a0)
+        S, L = _innovation_cov(H, HP, R, np.int64(a0), np.int64(m))
+        _standardize(L, nu, np.int64(0), std_out, np.int64(a0))
         d2 = 0.0
         for r in range(m):
             w = std_out[a0 + r]
@@ -279,7 +279,7 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
             if h != 0.0:
                 for c in range(n):
                     HP[r, c] += h * P_in[c, j]
-    S, L = _innovation_cov(H, HP, R, 0, m)
+    S, L = _innovation_cov(H, HP, R, np.int64(0), np.int64(m))
     Kt = np.empty((m, n))                   # K^T = S^-1 H P: (L L^T) K^T = HP, rows in place
     for r in range(m):
         for c in range(n):
@@ -331,9 +331,9 @@ def meas_update(x, P_in, P_out, z, H, R, blocks, delta, nu_out, nu_std_out, nu_s
         Lb = np.zeros((mb, mb))
         if not cholesky_lower_jit(Sb, Lb, 0.0):
             _fill(Lb, np.nan)
-        _standardize(Lb, nu, a0, nu_std_out, a0)           # L_s w = nu_s
+        _standardize(Lb, nu, np.int64(a0), nu_std_out, np.int64(a0))           # L_s w = nu_s
     w = np.empty(m)                         # the whole step's L w = nu: nu^T S^-1 nu = |w|^2
-    _standardize(L, nu, 0, w, 0)
+    _standardize(L, nu, np.int64(0), w, np.int64(0))
     nll = m * math.log(2.0 * math.pi)
     for r in range(m):
         nll += 2.0 * math.log(L[r, r]) + w[r] * w[r]

@@ -138,6 +138,12 @@ def _python_mode(modules, models: bool = True, couplings: bool = True,
     if models:
         saved.append((C, "compile_model", C.compile_model))
         C.compile_model = lambda func: func
+    loop = sys.modules.get("navlab.estimator.kalman_loop")
+    if loop is not None and "navlab.estimator.kalman_loop" in modules:
+        # the loop's callees called by address: their plain functions
+        saved.append((loop, "loop_functions", loop.loop_functions))
+        loop.loop_functions = lambda sigs, names=None: tuple(
+            (loop._CALLEE[n].py_func,) for n in loop.LOOP_CALLEES)
     kal = sys.modules.get("navlab.estimator.kalman")
     if couplings and kal is not None:
         saved.append((kal, "coupling_functions", kal.coupling_functions))
@@ -157,39 +163,61 @@ def _estimate(wd: Path) -> None:
         pass
 
 
-def _filter_callees(wd: Path, modules, models: bool, couplings: bool) -> None:
-    """The filter loop run by the interpreter: the compiled functions it calls compile, with
-    the types of the values it passes, except those of ``modules`` (and with ``models`` /
-    ``couplings`` the measurement models / the state blocks' fill functions), which the
-    interpreter runs too: :func:`_python_mode`."""
-    def before():
-        return _python_mode(("navlab.estimator.kalman_loop",) + tuple(modules), models,
-                            couplings)
-    _wrap_run_filter(before, stop=True)
-    _estimate(wd)
+def _loop_types(wd: Path, modules, models: bool, couplings: bool, everywhere: bool = False):
+    """navlab-est on ``wd`` up to its filter loop, with the compiled functions of ``modules``
+    (and with ``models`` / ``couplings`` the measurement models / the state blocks' fill
+    functions) run by the interpreter (:func:`_python_mode`); stopped where the driver has
+    the loop's arguments.  Returns their numba types and the loop callees' signatures
+    (:func:`navlab.estimator.kalman_loop.loop_signatures`), for the tasks to compile at."""
+    import navlab.estimator.kalman_loop as K
+    orig = K.loop_signatures
+    got = {}
+
+    def hooked(*targs):
+        got["targs"], got["sigs"] = targs, orig(*targs)
+        raise _FilterDone
+    K.loop_signatures = hooked
+    try:
+        _wrap_run_filter(lambda: _python_mode(modules, models, couplings, everywhere))
+        _estimate(wd)
+    finally:
+        K.loop_signatures = orig
+    if "sigs" not in got:
+        raise NavlabError("warm-up: the estimator did not reach its filter loop")
+    return got["targs"], got["sigs"]
 
 
 def _run_filter_nav_task(wd: Path) -> None:
-    """The filter's time update: navigation equations, F, Q and their discretisation."""
-    _filter_callees(wd, ("navlab.estimator.update",), models=True, couplings=False)
+    """The filter's time update: the navigation equations, F, Q and their discretisation (the
+    loop's ``nav`` and ``time`` callees at their signatures) and the blocks' fill functions."""
+    import navlab.estimator.kalman_loop as K
+    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.update"),
+                          models=True, couplings=False)
+    K.loop_functions(sigs, ("nav", "time"))
 
 
 def _run_filter_update_task(wd: Path) -> None:
-    """The filter's measurement update: the models, stacking, gate, Joseph update (a position
-    gate switched on in this copy, so that the gate's functions are called too)."""
-    import re
-    ini = wd / "estimator.ini"
-    ini.write_text(re.sub(r"(?m)^(innov_gate_posm_pct\s*=\s*)0\b", r"\g<1>99.9",
-                          ini.read_text()))
-    _filter_callees(wd, ("navlab.estimator.dynamics", "navlab.estimator.naveq",
-                         "navlab.estimator.blocks"), models=False, couplings=True)
+    """The filter's measurement update: the models, stacking, gate, selection and Joseph
+    update (the loop's ``stack``, ``gate``, ``select`` and ``update`` callees at their
+    signatures)."""
+    import navlab.estimator.kalman_loop as K
+    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.dynamics",
+                               "navlab.estimator.naveq", "navlab.estimator.blocks"),
+                          models=False, couplings=True)
+    K.loop_functions(sigs, ("stack", "gate", "select", "update"))
 
 
 def _run_filter_task(wd: Path) -> None:
-    """The compiled filter loop itself (after ``filter-nav`` and ``filter-update``: its callees
-    load from the cache)."""
-    _wrap_run_filter(stop=True)
-    _estimate(wd)
+    """The compiled filter loop itself, at the types of its arguments: it calls its callees by
+    address (:func:`navlab.estimator.kalman_loop.loop_functions`), so it compiles without
+    them, side by side with ``filter-nav`` and ``filter-update``."""
+    from numba import types
+
+    import navlab.estimator.kalman_loop as K
+    targs, sigs = _loop_types(wd, FILTER_MODULES, models=True, couplings=True,
+                              everywhere=True)
+    K.run_steps.compile((types.int64, types.int64, targs[0], targs[1], K.loop_type(sigs),
+                         *targs[2:]))
 
 
 def _run_estimator_task(wd: Path) -> None:
@@ -225,8 +253,7 @@ TASKS: dict[str, Task] = {t.name: t for t in (
     Task("simulator", _run_simulator_task,
          ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
          5.0, 5.0),
-    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 14.0, 12.0,
-         after=("filter-nav", "filter-update")),
+    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 14.0, 12.0),
 )}
 
 #: navlab-demo runs the parallel warm-up first when at least this many cores are idle (its

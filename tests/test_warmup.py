@@ -86,19 +86,21 @@ def test_the_commands_print_the_notice_once_on_stderr_only(tmp_path, monkeypatch
         assert out == "" and "notice" not in err and err.startswith("navlab-est: error:")
 
 
-def test_the_tasks_run_after_the_tasks_they_need_largest_first():
+def test_the_tasks_run_after_the_tasks_they_need_largest_first(monkeypatch):
+    # the filter loop calls its callees by address: it compiles side by side with them
+    assert all(not t.after for t in warmup.TASKS.values())
     order = warmup._order(list(warmup.TASKS))
-    assert sorted(order) == sorted(warmup.TASKS)
-    for i, name in enumerate(order):
-        assert all(order.index(a) < i for a in warmup.TASKS[name].after)
-    # the filter loop needs both halves of its callees
-    assert set(warmup.TASKS["filter"].after) == {"filter-nav", "filter-update"}
-    # two workers: the critical path (callees then the loop) or half the work, whichever longer
+    assert order == sorted(warmup.TASKS, key=lambda n: -warmup.TASKS[n].cold_s)
     total = sum(t.cold_s for t in warmup.TASKS.values())
-    chain = max(warmup.TASKS[a].cold_s for a in warmup.TASKS["filter"].after) + \
-        warmup.TASKS["filter"].cold_s
-    assert max(chain, total / 2) <= warmup._schedule(list(warmup.TASKS), 2) < total
+    assert max(total / 2, max(t.cold_s for t in warmup.TASKS.values())) <= \
+        warmup._schedule(list(warmup.TASKS), 2) < total
     assert warmup._schedule(list(warmup.TASKS), 1) == pytest.approx(total)
+    # a task that needs another runs after it, even when larger
+    toy = {"a": warmup.Task("a", None, (), 3.0, 1.0), "b": warmup.Task("b", None, (), 5.0, 1.0),
+           "c": warmup.Task("c", None, (), 9.0, 1.0, after=("a", "b"))}
+    monkeypatch.setattr(warmup, "TASKS", toy)
+    assert warmup._order(["a", "b", "c"]) == ["b", "a", "c"]
+    assert warmup._schedule(["a", "b", "c"], 2) == pytest.approx(5.0 + 9.0)
 
 
 def test_python_mode_swaps_the_callees_and_puts_them_back():

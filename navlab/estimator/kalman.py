@@ -433,13 +433,16 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
                     np.ascontiguousarray(sch.ev_ptr, dtype=np.int64))
     fns = coupling_functions(np.unique(kinds))
     nav = state.arrays()
+    kern = K.loop_functions(K.loop_signatures(*K.loop_arg_types(models, fns, imu, nav, steps, ev,
+                                                                mdl, blk, st, opt, rec)))
     block = max(1, int(opts.block_steps))
     s = 0
     while s < N:
         s1 = min(N, s + block)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", numba.NumbaExperimentalFeatureWarning)
-            done = K.run_steps(s, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec)
+            done = K.run_steps(s, s1, models, fns, kern, imu, nav, steps, ev, mdl, blk, st, opt,
+                               rec)
         if done < s1:
             _diverged(sch, done, ev, ev_t)
         if hist is not None:

@@ -8,13 +8,22 @@ named records (:mod:`navlab.estimator.records`: ``Steps``, ``Events``, ``Models`
 ``FilterState``, ``LoopOptions``, ``Records``) and the two tuples of compiled
 functions (the measurement models of :mod:`navlab.sensors.context`, the state blocks' fill
 functions of :mod:`navlab.estimator.blocks`).
+
+Its heavy callees (the navigation equations, the time update, the measurement stacking, gate,
+selection and update: :data:`LOOP_CALLEES`) are called through first-class function values too,
+``kern`` (:func:`loop_functions`): each is compiled on its own with one explicit signature
+(:func:`loop_signatures`, derived from the types of the records) and :func:`run_steps` calls it
+by address, so numba neither links it into run_steps' module nor optimises it again there, and
+run_steps compiles without them (navlab-warmup compiles the three parts side by side).
 """
 
 from __future__ import annotations
 
 import math
+
 import numba
 import numpy as np
+from numba import types
 
 from navlab.core.errorstate import apply_error_jit
 from navlab.core.kernels import expm_skew_jit
@@ -23,14 +32,100 @@ from navlab.estimator.blocks import (LIN_F_L, LIN_N, LIN_R_EL, LIN_R_F, LIN_R_LB
 from navlab.estimator.dynamics import time_update
 from navlab.estimator.naveq import (N_SUMS, N_SUMS_IMU, SUM_DT, SUM_DTHETA, SUM_R_F, SUM_R_LB,
                                     SUM_R_W, SUM_U_L, _nav_kernel, no_compensation_jit,
-                                    no_record_jit)
+                                    no_record, no_record_jit)
 from navlab.estimator.records import (Blocks, Events, FilterState, LoopOptions, Models, Records,
                                       Steps)
 from navlab.estimator.update import (gate_events, jacobian_change, meas_update, select_events,
                                     stack_measurements)
 
 __all__ = ["Steps", "Events", "Models", "Blocks", "FilterState", "LoopOptions", "Records",
-           "run_steps"]     # the records are navlab.estimator.records', re-exported
+           "run_steps", "LOOP_CALLEES", "loop_signatures", "loop_functions", "loop_type",
+           "loop_arg_types"]     # the records are navlab.estimator.records', re-exported
+
+#: run_steps' callees called by address (module docstring), in the order of ``kern``
+LOOP_CALLEES = ("nav", "time", "stack", "gate", "select", "update")
+K_NAV, K_TIME, K_STACK, K_GATE, K_SELECT, K_UPDATE = range(len(LOOP_CALLEES))
+_CALLEE = {"nav": _nav_kernel, "time": time_update, "stack": stack_measurements,
+           "gate": gate_events, "select": select_events, "update": meas_update}
+_V = types.float64[::1]
+_M = types.float64[:, ::1]
+_IV = types.int64[::1]
+_BV = types.bool_[::1]
+_STACKED = types.Tuple((_V, _M, _M, _IV))      # (z, H, R, blocks) of the stacked events
+
+
+def _field(t, name):
+    """The numba type of the field ``name`` of the NamedTuple type ``t``."""
+    return t.types[t.fields.index(name)]
+
+
+def _row(t):
+    """The numba type of ``a[i]`` for an array ``a`` of type ``t``."""
+    return t.copy(ndim=t.ndim - 1, layout="C" if t.layout == "C" else "A")
+
+
+def loop_signatures(t_models, t_fns, t_imu, t_nav, t_steps, t_ev, t_mdl, t_blk, t_st, t_opt,
+                    t_rec) -> dict:
+    """The signature of each of :data:`LOOP_CALLEES` as :func:`run_steps` calls it, from the
+    numba types of its arguments (:func:`loop_arg_types`): {name: numba signature}."""
+    f8 = types.float64
+    i_pos = _field(t_steps, "pos").dtype
+    i_ev = _field(t_steps, "ev_ptr").dtype
+    t_t = _field(t_steps, "t").dtype
+    x, Pp = _field(t_st, "x"), _field(t_st, "Pp")
+    return {
+        "nav": types.none(t_nav, t_imu, i_pos, i_pos, t_t, _V, _V, types.float64[:, :, ::1],
+                          numba.typeof(no_record()), _V),
+        "time": types.none(_V, t_fns, t_blk, t_st, t_t),
+        "stack": _STACKED(t_models, t_ev, i_ev, i_ev, t_mdl, t_nav, _field(t_st, "imu_ctx"), _V,
+                          _field(t_st, "b_hat"), _field(t_blk, "b_off"), _field(t_opt, "relin")),
+        "gate": types.none(_V, Pp, _V, _M, _M, _IV, _field(t_ev, "code"), _field(t_mdl, "gate"),
+                           _BV, _V, _V, _V, _V),
+        "select": _STACKED(_V, _M, _M, _IV, _BV),
+        "update": f8(x, Pp, _field(t_st, "Pn"), _V, _M, _M, _IV, _row(_field(t_rec, "Delta")),
+                     _V, _V, _V),
+    }
+
+
+def loop_arg_types(models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec) -> tuple:
+    """The numba types of :func:`run_steps`' record arguments, in :func:`loop_signatures`'
+    order; ``models`` and ``fns`` as their compiled tuples are typed (whatever they hold)."""
+    from navlab.estimator.blocks import BLOCK_SIG
+    from navlab.sensors.context import MODEL_SIG
+    typeof = numba.typeof
+    return (types.UniTuple(types.FunctionType(MODEL_SIG), len(models)),
+            types.UniTuple(types.FunctionType(BLOCK_SIG), len(fns)),
+            typeof(imu), typeof(nav), typeof(steps), typeof(ev), typeof(mdl), typeof(blk),
+            typeof(st), typeof(opt), typeof(rec))
+
+
+_COMPILED: dict = {}
+
+
+def loop_functions(sigs: dict, names=LOOP_CALLEES) -> tuple:
+    """``kern`` of :func:`run_steps`: for each of :data:`LOOP_CALLEES` a 1-tuple holding it
+    compiled with its signature in ``sigs`` (:func:`loop_signatures`; numba, cached on disk,
+    once per process).  Only those in ``names`` are compiled (the warm-up's parts); the others
+    are None."""
+    out = []
+    for name in LOOP_CALLEES:
+        if name not in names:
+            out.append(None)
+            continue
+        key = (name, sigs[name])
+        fn = _COMPILED.get(key)
+        if fn is None:
+            disp = _CALLEE[name]
+            opts = {k: v for k, v in disp.targetoptions.items() if k != "nopython"}
+            fn = _COMPILED[key] = numba.njit(sigs[name], cache=True, **opts)(disp.py_func)
+        out.append((fn,))
+    return tuple(out)
+
+
+def loop_type(sigs: dict):
+    """The numba type of ``kern`` (:func:`loop_functions`) for the signatures ``sigs``."""
+    return types.Tuple(tuple(types.UniTuple(types.FunctionType(sigs[n]), 1)
+                             for n in LOOP_CALLEES))
 
 
 @numba.njit(cache=True)
@@ -100,10 +195,14 @@ def _prior_rows(prior_lin, codes, blocks0, z0, H0, blocks, zv, H):
 
 
 @numba.njit(cache=True)
-def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
+def run_steps(s0, s1, models, fns, kern, imu, nav, steps, ev, mdl, blk, st, opt, rec):
     """Run KF steps ``s0 .. s1-1`` (module docstring; the step is the one of the guide's Figure
-    2.3, docs/estimator.md section 4).  Returns ``s1``, or the first step after which the state
-    is no longer finite (the driver stops there with an error)."""
+    2.3, docs/estimator.md section 4); ``kern`` its callees (:func:`loop_functions`).  Returns
+    ``s1``, or the first step after which the state is no longer finite (the driver stops there
+    with an error)."""
+    nav_kernel, time_upd = kern[K_NAV][0], kern[K_TIME][0]
+    stack, gate, select, update = (kern[K_STACK][0], kern[K_GATE][0], kern[K_SELECT][0],
+                                   kern[K_UPDATE][0])
     R_EL, z, R_LB, v = nav.R_EL, nav.z, nav.R_LB, nav.v_EB_L
     x, P, Pp, Pn, b_hat, b_std, b_T = st.x, st.P, st.Pp, st.Pn, st.b_hat, st.b_std, st.b_T
     n = P.shape[0]
@@ -157,7 +256,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             for i in range(3):
                 b_gyro[i] = b_hat[blk.o_gyro + i]
                 b_acc[i] = b_hat[blk.o_acc + i]
-            _nav_kernel(nav, imu, k0, k1, steps.t[s - 1], b_gyro, b_acc, comp, empty, sums)
+            nav_kernel(nav, imu, k0, k1, steps.t[s - 1], b_gyro, b_acc, comp, empty, sums)
             dt_sum = sums[SUM_DT]
             for i in range(3):
                 for j in range(3):
@@ -174,7 +273,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                 for i in range(27):
                     lin[LIN_R_W + i] = sums[SUM_R_W + i] / dt_sum if dt_sum > 0 else 0.0
                     lin[LIN_R_F + i] = sums[SUM_R_F + i] / dt_sum if dt_sum > 0 else 0.0
-            time_update(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
+            time_upd(lin, fns, blk, st, steps.t[s] - steps.t[s - 1])
         _copy1(b_std, rec.bstd[s])
         _copy1(b_T, rec.bT[s])
         if opt.keep:
@@ -195,8 +294,8 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
             blocks = np.zeros(e1 - e0 + 1, dtype=np.int64)
             keep = np.ones(e1 - e0, dtype=np.bool_)
             for it in range(max(1, opt.n_iter)):
-                zv, Hm, Rm, blocks = stack_measurements(models, ev, e0, e1, mdl, nav, st.imu_ctx,
-                                                        x_lin, b_hat, b_off, opt.relin)
+                zv, Hm, Rm, blocks = stack(models, ev, e0, e1, mdl, nav, st.imu_ctx, x_lin,
+                                           b_hat, b_off, opt.relin)
                 if it == 0:
                     z0, H0, blocks0 = zv.copy(), Hm.copy(), blocks.copy()
                 else:
@@ -210,7 +309,7 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                         g_std = np.zeros(mg)
                         g_sig = np.zeros(mg)
                         g_d2 = np.zeros(e1 - e0)
-                        gate_events(x_prior, Pp, zv, Hm, Rm, blocks, ev.code[e0:e1], mdl.gate,
+                        gate(x_prior, Pp, zv, Hm, Rm, blocks, ev.code[e0:e1], mdl.gate,
                                     keep, g_nu, g_std, g_sig, g_d2)
                         # after gate_max_run rejections of a measurement in a row the next one
                         # is taken anyway: the filter has lost it, not the sensor
@@ -234,15 +333,15 @@ def run_steps(s0, s1, models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
                                     rec.inn_nu[e0 + i, r] = g_nu[a0 + r]
                                     rec.inn_std[e0 + i, r] = g_std[a0 + r]
                                     rec.inn_sig[e0 + i, r] = g_sig[a0 + r]
-                    zv, Hm, Rm, blocks = select_events(zv, Hm, Rm, blocks, keep)
+                    zv, Hm, Rm, blocks = select(zv, Hm, Rm, blocks, keep)
                 _copy1(x_prior, x)
                 m = zv.size
                 nu = np.empty(m)
                 nu_std = np.empty(m)
                 nu_sig = np.empty(m)
                 if m > 0:           # the last pass's likelihood term is the one kept
-                    rec.nll[s] = meas_update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu,
-                                             nu_std, nu_sig)
+                    rec.nll[s] = update(x, Pp, Pn, zv, Hm, Rm, blocks, rec.Delta[s], nu, nu_std,
+                                        nu_sig)
                 else:
                     rec.nll[s] = 0.0
                     _copy2(Pp, Pn)

@@ -434,18 +434,28 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
     def action():
         from navlab.core.errors import NavlabError
         say = _say_compiling(args)
+        warming = None
         if args.no_warmup:
             notice = _load("navlab.warmup", "compile_notice")("navlab-demo")
             if notice:
                 say(notice)
-        else:
+        else:   # the warm-up's workers compile while the demo simulates (docs/performance.md)
+            warming = _load("navlab.warmup", "start_warm")(
+                "navlab-demo", notice=say, in_run=_load("navlab.warmup", "DEMO_IN_RUN"))
+
+        def finish(workdir):
             try:
-                _load("navlab.warmup", "ensure_warm")("navlab-demo", notice=say)
+                warming.finish(workdir)
             except NavlabError as err:      # the run compiles what is missing itself
                 first = str(err).splitlines()[0]
                 print(f"navlab-demo: warning: {first}; compiling in the run", file=sys.stderr)
         demo = _load("navlab.demo", "run_demo")
-        demo(Path(args.directory), quiet=args.quiet)
+        try:
+            demo(Path(args.directory), quiet=args.quiet,
+                 after_simulation=finish if warming is not None else None)
+        finally:
+            if warming is not None:
+                warming.cancel()
     return _run(p.prog, args, action, console=argv is None)
 
 

@@ -125,9 +125,13 @@ def _make_demo_workdir(wd: Path) -> None:
                      wd / cls.FILENAME)
 
 
-def run_demo(directory: str | Path = "navlab-demo", quiet: bool = False) -> dict:
+def run_demo(directory: str | Path = "navlab-demo", quiet: bool = False,
+             after_simulation=None) -> dict:
     """Run the demo in ``directory`` (made as the module docstring says when it has no
-    simulator.ini; used as it is otherwise).
+    simulator.ini; used as it is otherwise).  ``after_simulation``: called with the working
+    directory between the simulation and the estimator (navlab-demo compiles the filter loop
+    there and waits for the warm-up's workers, which compile the estimator's other kernels
+    while the simulator runs).
 
     Returns a summary dict: ``workdir``, ``exported`` and ``figures`` (paths), ``KF`` and
     ``smooth`` (:class:`HorizontalError` over the whole run), ``gap`` ((t0, t1) [s], the longest
@@ -142,6 +146,8 @@ def run_demo(directory: str | Path = "navlab-demo", quiet: bool = False) -> dict
     if not (wd / "simulator.ini").exists():
         _make_demo_workdir(wd)
     run_simulator(wd, quiet=quiet, plot=False)
+    if after_simulation is not None:
+        after_simulation(wd)
     run_estimator(wd, quiet=quiet, plot=False)
     exported = run_export(wd, formats=("txt",))
     figures: list = []

@@ -44,6 +44,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from importlib import import_module
@@ -53,7 +54,8 @@ from typing import Callable, Sequence
 from navlab.core.errors import NavlabError
 
 __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
-           "ensure_warm", "COMMAND_TASKS", "cache_misses", "copy_cache"]
+           "ensure_warm", "start_warm", "Warming", "run_in_process", "COMMAND_TASKS",
+           "DEMO_IN_RUN", "DEMO_AFTER_SIMULATION", "cache_misses", "copy_cache"]
 
 
 @dataclass(frozen=True)
@@ -76,9 +78,10 @@ class Task:
 
 #: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
 #: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
-#: filter in pure Python: few KF steps), but the text files must be as large as navlab-demo's
-#: for the compiled text parser and formatter to be used (from 64 KiB, ``core.textcodec``)
-WARMUP_STOPTIME_S = 40.0
+#: filter in pure Python: the shorter, the cheaper), but the IMU's text files must be large
+#: enough for the compiled text parser and formatter to be used (from 64 KiB,
+#: ``core.textcodec``: 15 s at 100 Hz write about 100 KiB per IMU file)
+WARMUP_STOPTIME_S = 15.0
 WARMUP_STEP_S = 0.01
 #: the figures the estimator task draws: those whose data path calls a compiled function with
 #: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
@@ -94,9 +97,10 @@ class _FilterDone(Exception):
     """Raised after the filter's forward pass where a task needs nothing after it."""
 
 
-def _wrap_run_filter(before=None, after=None, stop=False):
+def _wrap_run_filter(before=None, after=None, stop=False) -> Callable[[], None]:
     """Wrap the estimator's ``run_filter`` (as navlab.estimator.run calls it): ``before()`` and
-    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it."""
+    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it.  Returns the
+    function that puts the original back."""
     import navlab.estimator.run as R
     orig = R.run_filter
 
@@ -111,6 +115,10 @@ def _wrap_run_filter(before=None, after=None, stop=False):
             raise _FilterDone
         return result
     R.run_filter = wrapped
+
+    def undo_wrap():
+        R.run_filter = orig
+    return undo_wrap
 
 
 def _python_mode(modules, models: bool = True, couplings: bool = True,
@@ -167,21 +175,25 @@ def _loop_types(wd: Path, modules, models: bool, couplings: bool, everywhere: bo
     """navlab-est on ``wd`` up to its filter loop, with the compiled functions of ``modules``
     (and with ``models`` / ``couplings`` the measurement models / the state blocks' fill
     functions) run by the interpreter (:func:`_python_mode`); stopped where the driver has
-    the loop's arguments.  Returns their numba types and the loop callees' signatures
+    the loop's arguments (the text files read by numpy's parser: the compiled one is the
+    ``estimator`` task's).  Returns their numba types and the loop callees' signatures
     (:func:`navlab.estimator.kalman_loop.loop_signatures`), for the tasks to compile at."""
+    import navlab.core.textcodec as T
     import navlab.estimator.kalman_loop as K
-    orig = K.loop_signatures
+    orig, small = K.loop_signatures, T._SMALL_BYTES
     got = {}
 
     def hooked(*targs):
         got["targs"], got["sigs"] = targs, orig(*targs)
         raise _FilterDone
     K.loop_signatures = hooked
+    T._SMALL_BYTES = 1 << 62
+    unwrap = _wrap_run_filter(lambda: _python_mode(modules, models, couplings, everywhere))
     try:
-        _wrap_run_filter(lambda: _python_mode(modules, models, couplings, everywhere))
         _estimate(wd)
-    finally:
-        K.loop_signatures = orig
+    finally:                              # all put back (run_in_process: the command's own)
+        unwrap()
+        K.loop_signatures, T._SMALL_BYTES = orig, small
     if "sigs" not in got:
         raise NavlabError("warm-up: the estimator did not reach its filter loop")
     return got["targs"], got["sigs"]
@@ -343,6 +355,10 @@ def compile_notice(command: str, parallel: bool = False) -> str | None:
         secs = _schedule(cold, _default_jobs(len(cold)))
     else:
         secs = sum(TASKS[n].inrun_s for n in cold)
+    return _notice_line(secs)
+
+
+def _notice_line(secs: float) -> str:
     return (f"navlab: compiling navigation kernels, once per install: about {secs:.0f} s "
             f"(navlab-warmup does it ahead)")
 
@@ -381,7 +397,7 @@ def _failed(what: str, log: Path, rc: int) -> NavlabError:
     return NavlabError(f"warm-up {what} failed (exit code {rc}):\n  " + "\n  ".join(tail))
 
 
-def _prepare(scratch: Path, env: dict, timeout: float) -> Path:
+def _prepare(scratch: Path, env: dict, deadline: float, stop=None) -> Path:
     """navlab-demo's working directory in ``scratch/base``, simulated with the JIT off."""
     base = scratch / "base"
     code = ("import sys; from pathlib import Path; from navlab.warmup import _prepare_workdir; "
@@ -389,13 +405,24 @@ def _prepare(scratch: Path, env: dict, timeout: float) -> Path:
     log = scratch / "prepare.log"
     p = _python(code, dict(env, NUMBA_DISABLE_JIT="1"), log)
     try:
-        rc = p.wait(timeout=timeout)
+        while p.poll() is None:
+            _check_going(stop, deadline, "the preparation")
+            time.sleep(0.05)
     except BaseException:
         _stop([p])
         raise
-    if rc != 0:
-        raise _failed("preparation", log, rc)
+    if p.returncode != 0:
+        raise _failed("preparation", log, p.returncode)
     return base
+
+
+def _check_going(stop, deadline: float, what: str) -> None:
+    """Raise NavlabError when ``stop`` (a threading.Event or None) is set or the deadline
+    (time.monotonic) has passed."""
+    if stop is not None and stop.is_set():
+        raise NavlabError("warm-up cancelled")
+    if time.monotonic() > deadline:
+        raise NavlabError(f"warm-up stopped: still running after the timeout ({what})")
 
 
 def _prepare_workdir(base: Path) -> None:
@@ -443,7 +470,7 @@ def _stop(procs) -> None:
 
 def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
                only_cold: bool = False, timeout: float = 1800.0,
-               progress: Callable[[str], None] | None = None) -> WarmupResult:
+               progress: Callable[[str], None] | None = None, stop=None) -> WarmupResult:
     """Compile the kernels of ``tasks`` (default all of :data:`TASKS`) into numba's cache.
 
     Parameters
@@ -458,6 +485,8 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
         Seconds the whole warm-up may take before it is stopped with an error.
     progress : callable, optional
         Called with one line per finished task.
+    stop : threading.Event, optional
+        When set, the workers are stopped and NavlabError is raised (:meth:`Warming.cancel`).
 
     Returns
     -------
@@ -466,8 +495,8 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
     Raises
     ------
     NavlabError
-        An unknown task, ``jobs < 1``, a task that failed (its output's last lines) or the
-        timeout.
+        An unknown task, ``jobs < 1``, a task that failed (its output's last lines), the
+        timeout, or ``stop`` set.
     """
     t_start = time.perf_counter()
     names = list(tasks) if tasks else list(TASKS)
@@ -487,13 +516,13 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
     deadline = time.monotonic() + timeout
     with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
         scratch = Path(tmp)
-        base = _prepare(scratch, env, timeout)
+        base = _prepare(scratch, env, deadline, stop)
         seconds["prepare"] = time.perf_counter() - t_start
-        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress)
+        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop)
     return WarmupResult(tuple(names), seconds, jobs, time.perf_counter() - t_start)
 
 
-def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> None:
+def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop=None) -> None:
     waiting = _order(names)
     running: dict = {}                  # Popen -> (name, log, start)
     done: set = set()
@@ -509,9 +538,7 @@ def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> 
                 log = scratch / f"{name}.log"
                 code = f"from navlab.warmup import _task_main; _task_main({name!r}, {str(wd)!r})"
                 running[_python(code, env, log)] = (name, log, time.perf_counter())
-            if time.monotonic() > deadline:
-                raise NavlabError(f"warm-up stopped: still running after the timeout "
-                                  f"({', '.join(n for n, _, _ in running.values())})")
+            _check_going(stop, deadline, ", ".join(n for n, _, _ in running.values()))
             for p in [p for p in running if p.poll() is not None]:
                 name, log, t0 = running.pop(p)
                 if p.returncode != 0:
@@ -542,6 +569,104 @@ def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) ->
     if not parallel:
         return None     # one task, one core, or the cores busy: compiling in the run is faster
     return run_warmup(cold)
+
+
+#: the tasks navlab-demo's own process does, side by side with the warm-up's workers
+#: (:func:`start_warm`): its simulation comes first and compiles the simulator's kernels; then,
+#: on a copy of its simulated directory, it compiles the filter loop itself
+#: (:data:`DEMO_AFTER_SIMULATION`, :func:`run_in_process`) and waits for the workers
+DEMO_IN_RUN = ("simulator", "filter")
+DEMO_AFTER_SIMULATION = ("filter",)
+
+
+class Warming:
+    """A warm-up running in a background thread of this process (:func:`start_warm`): the
+    worker processes compile while the caller works; :meth:`wait` before the kernels are
+    needed, :meth:`cancel` to stop the workers (Ctrl-C, an error)."""
+
+    def __init__(self, tasks: Sequence[str], jobs: int | None = None,
+                 here: Sequence[str] = ()):
+        self.tasks = tuple(tasks)
+        self.here = tuple(here)
+        self._stop = threading.Event()
+        self._result: WarmupResult | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=(jobs,), daemon=True,
+                                        name="navlab-warmup")
+        self._thread.start()
+
+    def _run(self, jobs) -> None:
+        try:
+            self._result = run_warmup(self.tasks, jobs, stop=self._stop)
+        except BaseException as err:         # handed to wait()
+            self._error = err
+
+    def wait(self) -> WarmupResult:
+        """Wait for the warm-up (Ctrl-C still answered); its result, or its NavlabError."""
+        while self._thread.is_alive():
+            self._thread.join(0.1)
+        if self._error is not None:
+            raise self._error
+        return self._result
+
+    def finish(self, workdir) -> WarmupResult:
+        """Run the tasks ``here`` in this process on a copy of ``workdir``
+        (:func:`run_in_process`), then :meth:`wait`.  NavlabError when any of it failed (the
+        command then compiles what is missing in its run)."""
+        for name in self.here:
+            try:
+                run_in_process(name, workdir)
+            except NavlabError:
+                raise
+            except Exception as err:        # a warm-up bug must not stop the command
+                raise NavlabError(f"warm-up task {name} failed in this process: "
+                                  f"{type(err).__name__}: {err}") from err
+        return self.wait()
+
+    def cancel(self) -> None:
+        """Stop the workers (nothing when the warm-up has finished) and wait for the thread."""
+        self._stop.set()
+        self._thread.join(30.0)
+
+
+def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
+               in_run: Sequence[str] = ()) -> Warming | None:
+    """As :func:`ensure_warm`, but the warm-up runs in the background (:class:`Warming`) and
+    leaves the tasks ``in_run`` to the command's own process, which compiles them in its run
+    side by side with the workers (navlab-demo: :data:`DEMO_IN_RUN`; those of them in
+    :data:`DEMO_AFTER_SIMULATION` by :meth:`Warming.finish`).  None when nothing is
+    run in the background (a warm cache; one cold task; the cores busy: the command then
+    compiles in its run, as the notice says)."""
+    names = COMMAND_TASKS.get(command, ())
+    cold = cold_tasks(names)
+    if not cold:
+        return None
+    workers = [n for n in cold if n not in in_run]
+    parallel = (len(cold) >= 2 and bool(workers)
+                and _idle_cores() >= IDLE_CORES_FOR_PARALLEL)
+    if parallel:
+        secs = max(_schedule(workers, _default_jobs(len(workers))),
+                   sum(TASKS[n].inrun_s for n in cold if n in in_run))
+        line = _notice_line(secs)
+    else:
+        line = compile_notice(command)
+    if notice is not None and line:
+        notice(line)
+    return Warming(workers, here=[n for n in cold if n in DEMO_AFTER_SIMULATION and
+                                  n in in_run]) if parallel else None
+
+
+def run_in_process(name: str, workdir) -> None:
+    """Run the warm-up task ``name`` in this process, on a copy of the working directory
+    ``workdir`` (a command's own, e.g. navlab-demo's after its simulation; the copy leaves it
+    untouched): the kernels it compiles stay loaded for the command's run."""
+    import warnings
+    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
+        wd = Path(tmp) / "wd"
+        shutil.copytree(workdir, wd, ignore=shutil.ignore_patterns("figures"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            TASKS[name].run(wd)
 
 
 def _idle_cores() -> float:

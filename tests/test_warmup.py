@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+import time
 
 import numba
 import pytest
@@ -143,7 +144,7 @@ def test_list_names_every_task(capsys, monkeypatch):
 def test_a_failing_task_names_itself_with_its_output(tmp_path, monkeypatch):
     """A worker that fails: the error says which task and shows its last output lines; no
     worker is left running."""
-    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, timeout: tmp_path)
+    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, deadline, stop: tmp_path)
     monkeypatch.setitem(warmup.TASKS, "simulator", warmup.Task(
         "simulator", None, (), 1.0, 1.0))
     monkeypatch.setattr(warmup, "_python", lambda code, env, log: _fail(log))
@@ -156,6 +157,37 @@ def _fail(log):
     import subprocess
     return subprocess.Popen([sys.executable, "-c", "import sys; print('boom'); sys.exit(3)"],
                             stdout=log.open("wb"), stderr=subprocess.STDOUT)
+
+
+def test_a_background_warm_up_is_cancelled_with_its_workers(tmp_path, monkeypatch):
+    """navlab-demo's background warm-up (start_warm): the tasks its own process does are not
+    given to a worker; cancel() stops the workers, and wait() then says it was cancelled."""
+    import subprocess
+    monkeypatch.setattr(warmup, "cold_tasks", lambda n=None: ["filter-nav", "filter",
+                                                              "simulator"])
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
+    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, deadline, stop: tmp_path)
+    procs = []
+
+    def slow(code, env, log):
+        procs.append(subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]))
+        return procs[-1]
+    monkeypatch.setattr(warmup, "_python", slow)
+    said = []
+    w = warmup.start_warm("navlab-demo", notice=said.append, in_run=warmup.DEMO_IN_RUN)
+    assert w.tasks == ("filter-nav",) and w.here == ("filter",)
+    assert said and said[0].startswith("navlab: compiling navigation kernels")
+    for _ in range(200):                    # the worker starts (bounded wait)
+        if procs:
+            break
+        time.sleep(0.05)
+    w.cancel()
+    assert procs and all(p.poll() is not None for p in procs)
+    with pytest.raises(NavlabError, match="warm-up cancelled"):
+        w.wait()
+    # a warm cache or busy cores: nothing in the background
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 0.5)
+    assert warmup.start_warm("navlab-demo", in_run=warmup.DEMO_IN_RUN) is None
 
 
 def test_the_demo_warms_up_in_parallel_only_on_idle_cores(monkeypatch):

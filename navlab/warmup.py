@@ -8,18 +8,23 @@ one index file per function, so separate processes fill it side by side.
 
 Exactly the specialisations of a real run are compiled, because the work is a real run: a
 throwaway copy of navlab-demo's working directory (the ``sim`` template with the demo's sensor
-gap, 40 s at 100 Hz: text files as large as the demo's) is simulated once with the JIT switched
-off (``NUMBA_DISABLE_JIT=1``: pure Python, about 2 s, nothing compiled), and then each *task*
-runs navlab's own library functions on its copy of that directory in its own process,
-compiling what they call with the argument types they call it with (the measurement models' and
-the state blocks' first-class function tuples included):
+gap, 15 s at 100 Hz: IMU text files large enough for the compiled text codec) is simulated once
+with the JIT switched off (``NUMBA_DISABLE_JIT=1``: pure Python, nothing compiled), and then
+each *task* runs navlab's own library functions on its copy of that directory in its own
+process, compiling what they call with the argument types they call it with (the measurement
+models' and the state blocks' first-class function tuples included):
 
-* ``filter-nav`` and ``filter-update``: the estimator with its filter loop
-  (:func:`navlab.estimator.kalman_loop.run_steps`) run by the interpreter, and with it the
-  measurement update's functions (``filter-nav``) or the time update's (``filter-update``), so
-  that the other half of the loop's callees compiles, with the types the loop passes
-  (:func:`_python_mode`); the two halves compile side by side;
-* ``filter``: the compiled loop itself, once both halves are in the cache (``after``);
+* ``filter-nav``, ``filter-update`` and ``filter``: navlab-est up to its filter loop (with the
+  other tasks' compiled functions run by the interpreter, :func:`_python_mode`), where the
+  driver has the loop's arguments; the loop
+  (:func:`navlab.estimator.kalman_loop.run_steps`) calls its heavy callees by address
+  (:func:`~navlab.estimator.kalman_loop.loop_functions`), each compiled at one signature
+  derived from the types of those arguments
+  (:func:`~navlab.estimator.kalman_loop.loop_signatures`): ``filter-nav`` compiles the time
+  update's (navigation equations, F, Q, discretisation; the blocks' fill functions),
+  ``filter-update`` the measurement update's (the models, stacking, gate, selection, Joseph
+  update), ``filter`` the loop itself at its argument types (it needs only the callees'
+  signatures); the three run side by side;
 * ``estimator``: everything of navlab-est after the filter (which runs in the interpreter here):
   the text parser, the smoother, the output histories, the results store; then every
   navlab-export format and the figures whose data path calls compiled functions with types of
@@ -33,8 +38,11 @@ second) are not in a task: they compile on the first navlab-preproc.
 ``-j N`` runs N tasks at a time (default: the number of cores, at most the number of tasks), the
 largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
 in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
-command can say once that it is about to compile (:func:`compile_notice`) and navlab-demo can run
-the warm-up's parallel path first on a cold cache (:func:`ensure_warm`).
+command can say once that it is about to compile (:func:`compile_notice`).  navlab-demo on a
+cold cache starts the workers in the background (:func:`start_warm`) and does two tasks itself
+(:data:`DEMO_IN_RUN`): its own simulation compiles the simulator's kernels while the workers
+compile, then it compiles the filter loop on a copy of its simulated directory and waits for
+them (:meth:`Warming.finish`).
 """
 
 from __future__ import annotations
@@ -52,6 +60,10 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from navlab.core.errors import NavlabError
+from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
+                                 WARMUP_STOPTIME_S, _python_mode, _run_estimator_task,
+                                 _run_filter_nav_task, _run_filter_task,
+                                 _run_filter_update_task, _run_simulator_task)
 
 __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
            "ensure_warm", "start_warm", "Warming", "run_in_process", "COMMAND_TASKS",
@@ -76,196 +88,20 @@ class Task:
     after: tuple[str, ...] = ()
 
 
-#: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
-#: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
-#: filter in pure Python: the shorter, the cheaper), but the IMU's text files must be large
-#: enough for the compiled text parser and formatter to be used (from 64 KiB,
-#: ``core.textcodec``: 15 s at 100 Hz write about 100 KiB per IMU file)
-WARMUP_STOPTIME_S = 15.0
-WARMUP_STEP_S = 0.01
-#: the figures the estimator task draws: those whose data path calls a compiled function with
-#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
-FIGURES = (5, 13, 22, 46, 61)
-#: the modules of the filter loop's compiled callees: pure Python in the ``estimator`` task
-FILTER_MODULES = ("navlab.estimator.kalman_loop", "navlab.estimator.update",
-                  "navlab.estimator.dynamics", "navlab.estimator.naveq",
-                  "navlab.estimator.blocks", "navlab.core.errorstate", "navlab.core.kernels",
-                  "navlab.core.linalg_jit")
-
-
-class _FilterDone(Exception):
-    """Raised after the filter's forward pass where a task needs nothing after it."""
-
-
-def _wrap_run_filter(before=None, after=None, stop=False) -> Callable[[], None]:
-    """Wrap the estimator's ``run_filter`` (as navlab.estimator.run calls it): ``before()`` and
-    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it.  Returns the
-    function that puts the original back."""
-    import navlab.estimator.run as R
-    orig = R.run_filter
-
-    def wrapped(*args, **kw):
-        undo = before() if before else None
-        try:
-            result = orig(*args, **kw)
-        finally:
-            if undo:
-                undo()
-        if stop:
-            raise _FilterDone
-        return result
-    R.run_filter = wrapped
-
-    def undo_wrap():
-        R.run_filter = orig
-    return undo_wrap
-
-
-def _python_mode(modules, models: bool = True, couplings: bool = True,
-                 everywhere: bool = False) -> Callable[[], None]:
-    """Replace, in the modules ``modules`` (imported; with ``everywhere`` in every navlab
-    module), the compiled functions defined in any of ``modules`` by their Python functions
-    (they are then run by the interpreter: nothing of them is compiled), and with ``models`` /
-    ``couplings`` the measurement models' and the state blocks' fill functions by the plain
-    functions.  Returns the function that puts everything back.  (A compiled function of a
-    patched module cannot be compiled while patched: only the loop's callees are.)"""
-    from numba.core.dispatcher import Dispatcher
-
-    import navlab.estimator.blocks as B
-    import navlab.sensors.context as C
-    saved = []
-    where = [n for n in sys.modules if n.startswith("navlab")] if everywhere else modules
-    for name in where:                   # elsewhere compiled code keeps its compiled callees
-        mod = sys.modules[name]
-        if mod is None:
-            continue
-        for key, val in list(vars(mod).items()):
-            if isinstance(val, Dispatcher) and val.py_func.__module__ in modules:
-                saved.append((mod, key, val))
-                setattr(mod, key, val.py_func)
-    if models:
-        saved.append((C, "compile_model", C.compile_model))
-        C.compile_model = lambda func: func
-    loop = sys.modules.get("navlab.estimator.kalman_loop")
-    if loop is not None and "navlab.estimator.kalman_loop" in modules:
-        # the loop's callees called by address: their plain functions
-        saved.append((loop, "loop_functions", loop.loop_functions))
-        loop.loop_functions = lambda sigs, names=None: tuple(
-            (loop._CALLEE[n].py_func,) for n in loop.LOOP_CALLEES)
-    kal = sys.modules.get("navlab.estimator.kalman")
-    if couplings and kal is not None:
-        saved.append((kal, "coupling_functions", kal.coupling_functions))
-        kal.coupling_functions = lambda used=None: tuple(B.COUPLINGS.values())
-
-    def undo():
-        for mod, key, val in reversed(saved):
-            setattr(mod, key, val)
-    return undo
-
-
-def _estimate(wd: Path) -> None:
-    from navlab.estimator.run import run_estimator
-    try:
-        run_estimator(wd, quiet=True, plot=False)
-    except _FilterDone:
-        pass
-
-
-def _loop_types(wd: Path, modules, models: bool, couplings: bool, everywhere: bool = False):
-    """navlab-est on ``wd`` up to its filter loop, with the compiled functions of ``modules``
-    (and with ``models`` / ``couplings`` the measurement models / the state blocks' fill
-    functions) run by the interpreter (:func:`_python_mode`); stopped where the driver has
-    the loop's arguments (the text files read by numpy's parser: the compiled one is the
-    ``estimator`` task's).  Returns their numba types and the loop callees' signatures
-    (:func:`navlab.estimator.kalman_loop.loop_signatures`), for the tasks to compile at."""
-    import navlab.core.textcodec as T
-    import navlab.estimator.kalman_loop as K
-    orig, small = K.loop_signatures, T._SMALL_BYTES
-    got = {}
-
-    def hooked(*targs):
-        got["targs"], got["sigs"] = targs, orig(*targs)
-        raise _FilterDone
-    K.loop_signatures = hooked
-    T._SMALL_BYTES = 1 << 62
-    unwrap = _wrap_run_filter(lambda: _python_mode(modules, models, couplings, everywhere))
-    try:
-        _estimate(wd)
-    finally:                              # all put back (run_in_process: the command's own)
-        unwrap()
-        K.loop_signatures, T._SMALL_BYTES = orig, small
-    if "sigs" not in got:
-        raise NavlabError("warm-up: the estimator did not reach its filter loop")
-    return got["targs"], got["sigs"]
-
-
-def _run_filter_nav_task(wd: Path) -> None:
-    """The filter's time update: the navigation equations, F, Q and their discretisation (the
-    loop's ``nav`` and ``time`` callees at their signatures) and the blocks' fill functions."""
-    import navlab.estimator.kalman_loop as K
-    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.update"),
-                          models=True, couplings=False)
-    K.loop_functions(sigs, ("nav", "time"))
-
-
-def _run_filter_update_task(wd: Path) -> None:
-    """The filter's measurement update: the models, stacking, gate, selection and Joseph
-    update (the loop's ``stack``, ``gate``, ``select`` and ``update`` callees at their
-    signatures)."""
-    import navlab.estimator.kalman_loop as K
-    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.dynamics",
-                               "navlab.estimator.naveq", "navlab.estimator.blocks"),
-                          models=False, couplings=True)
-    K.loop_functions(sigs, ("stack", "gate", "select", "update"))
-
-
-def _run_filter_task(wd: Path) -> None:
-    """The compiled filter loop itself, at the types of its arguments: it calls its callees by
-    address (:func:`navlab.estimator.kalman_loop.loop_functions`), so it compiles without
-    them, side by side with ``filter-nav`` and ``filter-update``."""
-    from numba import types
-
-    import navlab.estimator.kalman_loop as K
-    targs, sigs = _loop_types(wd, FILTER_MODULES, models=True, couplings=True,
-                              everywhere=True)
-    K.run_steps.compile((types.int64, types.int64, targs[0], targs[1], K.loop_type(sigs),
-                         *targs[2:]))
-
-
-def _run_estimator_task(wd: Path) -> None:
-    """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
-    pure Python here (the smoother, the output histories, the store, every export format),
-    and navlab-batch's true errors of a run (the types of its stores)."""
-    from navlab.core.trueerrors import run_errors
-    from navlab.export.run import WRITERS, run_export
-    from navlab.plot.data import load_plot_data
-    from navlab.plot.menu import save_figures
-    _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
-    _estimate(wd)
-    run_errors(wd, "KF_u")
-    run_export(wd, formats=tuple(WRITERS))
-    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
-
-
-def _run_simulator_task(wd: Path) -> None:
-    from navlab.simulator.run import run_simulator
-    run_simulator(wd, quiet=True, plot=False)
-
-
 TASKS: dict[str, Task] = {t.name: t for t in (
     Task("filter-nav", _run_filter_nav_task,
          ("navlab.estimator.dynamics:time_update", "navlab.estimator.naveq:_nav_kernel"),
-         15.0, 9.0),
+         14.0, 11.0),
     Task("filter-update", _run_filter_update_task,
          ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
-         17.0, 10.0),
+         16.0, 12.0),
     Task("estimator", _run_estimator_task,
          ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
-          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 7.0),
+          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 8.0),
     Task("simulator", _run_simulator_task,
          ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
-         5.0, 5.0),
-    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 14.0, 12.0),
+         4.0, 5.0),
+    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 11.0, 9.0),
 )}
 
 #: navlab-demo runs the parallel warm-up first when at least this many cores are idle (its
@@ -400,7 +236,8 @@ def _failed(what: str, log: Path, rc: int) -> NavlabError:
 def _prepare(scratch: Path, env: dict, deadline: float, stop=None) -> Path:
     """navlab-demo's working directory in ``scratch/base``, simulated with the JIT off."""
     base = scratch / "base"
-    code = ("import sys; from pathlib import Path; from navlab.warmup import _prepare_workdir; "
+    code = ("import sys; from pathlib import Path; "
+            "from navlab.warmup_tasks import _prepare_workdir; "
             f"_prepare_workdir(Path({str(base)!r}))")
     log = scratch / "prepare.log"
     p = _python(code, dict(env, NUMBA_DISABLE_JIT="1"), log)
@@ -423,29 +260,6 @@ def _check_going(stop, deadline: float, what: str) -> None:
         raise NavlabError("warm-up cancelled")
     if time.monotonic() > deadline:
         raise NavlabError(f"warm-up stopped: still running after the timeout ({what})")
-
-
-def _prepare_workdir(base: Path) -> None:
-    """(In a process with NUMBA_DISABLE_JIT=1.) navlab-demo's working directory, simulated."""
-    import warnings
-
-    import dataclasses
-
-    from navlab.core.config import load_config, write_config
-    from navlab.demo import _make_demo_workdir
-    from navlab.sensors import configs, registry
-    from navlab.simulator.run import run_simulator
-    _make_demo_workdir(base)
-    cls = configs.simulator_config()
-    sim = load_config(cls, base)
-    write_config(dataclasses.replace(sim, sim_stoptime=sim.sim_starttime + WARMUP_STOPTIME_S,
-                                     h=WARMUP_STEP_S), base / cls.FILENAME)
-    imu = registry.imu().sim_config
-    write_config(dataclasses.replace(load_config(imu, base), h_IMU=WARMUP_STEP_S),
-                 base / imu.FILENAME)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        run_simulator(base, quiet=True, plot=False)
 
 
 def _task_main(name: str, wd: str) -> None:

@@ -1,0 +1,212 @@
+"""The work of navlab-warmup's tasks (:mod:`navlab.warmup`), each run in a worker process (or,
+:func:`navlab.warmup.run_in_process`, in the command's own): real runs of the library on a copy
+of the warm-up's working directory, with the parts other tasks compile run by the interpreter
+(:func:`_python_mode`), so that each compiles its own kernels at the argument types of a real
+run.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Callable
+
+from navlab.core.errors import NavlabError
+
+#: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
+#: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
+#: filter in pure Python: the shorter, the cheaper), but the IMU's text files must be large
+#: enough for the compiled text parser and formatter to be used (from 64 KiB,
+#: ``core.textcodec``: 15 s at 100 Hz write about 100 KiB per IMU file)
+WARMUP_STOPTIME_S = 15.0
+WARMUP_STEP_S = 0.01
+#: the figures the estimator task draws: those whose data path calls a compiled function with
+#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
+FIGURES = (5, 13, 22, 46, 61)
+#: the modules of the filter loop's compiled callees: pure Python in the ``estimator`` task
+FILTER_MODULES = ("navlab.estimator.kalman_loop", "navlab.estimator.update",
+                  "navlab.estimator.dynamics", "navlab.estimator.naveq",
+                  "navlab.estimator.blocks", "navlab.core.errorstate", "navlab.core.kernels",
+                  "navlab.core.linalg_jit")
+
+
+class _FilterDone(Exception):
+    """Raised after the filter's forward pass where a task needs nothing after it."""
+
+
+def _wrap_run_filter(before=None, after=None, stop=False) -> Callable[[], None]:
+    """Wrap the estimator's ``run_filter`` (as navlab.estimator.run calls it): ``before()`` and
+    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it.  Returns the
+    function that puts the original back."""
+    import navlab.estimator.run as R
+    orig = R.run_filter
+
+    def wrapped(*args, **kw):
+        undo = before() if before else None
+        try:
+            result = orig(*args, **kw)
+        finally:
+            if undo:
+                undo()
+        if stop:
+            raise _FilterDone
+        return result
+    R.run_filter = wrapped
+
+    def undo_wrap():
+        R.run_filter = orig
+    return undo_wrap
+
+
+def _python_mode(modules, models: bool = True, couplings: bool = True,
+                 everywhere: bool = False) -> Callable[[], None]:
+    """Replace, in the modules ``modules`` (imported; with ``everywhere`` in every navlab
+    module), the compiled functions defined in any of ``modules`` by their Python functions
+    (they are then run by the interpreter: nothing of them is compiled), and with ``models`` /
+    ``couplings`` the measurement models' and the state blocks' fill functions by the plain
+    functions.  Returns the function that puts everything back.  (A compiled function of a
+    patched module cannot be compiled while patched: only the loop's callees are.)"""
+    from numba.core.dispatcher import Dispatcher
+
+    import navlab.estimator.blocks as B
+    import navlab.sensors.context as C
+    saved = []
+    where = [n for n in sys.modules if n.startswith("navlab")] if everywhere else modules
+    for name in where:                   # elsewhere compiled code keeps its compiled callees
+        mod = sys.modules[name]
+        if mod is None:
+            continue
+        for key, val in list(vars(mod).items()):
+            if isinstance(val, Dispatcher) and val.py_func.__module__ in modules:
+                saved.append((mod, key, val))
+                setattr(mod, key, val.py_func)
+    if models:
+        saved.append((C, "compile_model", C.compile_model))
+        C.compile_model = lambda func: func
+    loop = sys.modules.get("navlab.estimator.kalman_loop")
+    if loop is not None and "navlab.estimator.kalman_loop" in modules:
+        # the loop's callees called by address: their plain functions
+        saved.append((loop, "loop_functions", loop.loop_functions))
+        loop.loop_functions = lambda sigs, names=None: tuple(
+            (loop._CALLEE[n].py_func,) for n in loop.LOOP_CALLEES)
+    kal = sys.modules.get("navlab.estimator.kalman")
+    if couplings and kal is not None:
+        saved.append((kal, "coupling_functions", kal.coupling_functions))
+        kal.coupling_functions = lambda used=None: tuple(B.COUPLINGS.values())
+
+    def undo():
+        for mod, key, val in reversed(saved):
+            setattr(mod, key, val)
+    return undo
+
+
+def _estimate(wd: Path) -> None:
+    from navlab.estimator.run import run_estimator
+    try:
+        run_estimator(wd, quiet=True, plot=False)
+    except _FilterDone:
+        pass
+
+
+def _loop_types(wd: Path, modules, models: bool, couplings: bool, everywhere: bool = False):
+    """navlab-est on ``wd`` up to its filter loop, with the compiled functions of ``modules``
+    (and with ``models`` / ``couplings`` the measurement models / the state blocks' fill
+    functions) run by the interpreter (:func:`_python_mode`); stopped where the driver has
+    the loop's arguments (the text files read by numpy's parser: the compiled one is the
+    ``estimator`` task's).  Returns their numba types and the loop callees' signatures
+    (:func:`navlab.estimator.kalman_loop.loop_signatures`), for the tasks to compile at."""
+    import navlab.core.textcodec as T
+    import navlab.estimator.kalman_loop as K
+    orig, small = K.loop_signatures, T._SMALL_BYTES
+    got = {}
+
+    def hooked(*targs):
+        got["targs"], got["sigs"] = targs, orig(*targs)
+        raise _FilterDone
+    K.loop_signatures = hooked
+    T._SMALL_BYTES = 1 << 62
+    unwrap = _wrap_run_filter(lambda: _python_mode(modules, models, couplings, everywhere))
+    try:
+        _estimate(wd)
+    finally:                              # all put back (run_in_process: the command's own)
+        unwrap()
+        K.loop_signatures, T._SMALL_BYTES = orig, small
+    if "sigs" not in got:
+        raise NavlabError("warm-up: the estimator did not reach its filter loop")
+    return got["targs"], got["sigs"]
+
+
+def _run_filter_nav_task(wd: Path) -> None:
+    """The filter's time update: the navigation equations, F, Q and their discretisation (the
+    loop's ``nav`` and ``time`` callees at their signatures) and the blocks' fill functions."""
+    import navlab.estimator.kalman_loop as K
+    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.update"),
+                          models=True, couplings=False)
+    K.loop_functions(sigs, ("nav", "time"))
+
+
+def _run_filter_update_task(wd: Path) -> None:
+    """The filter's measurement update: the models, stacking, gate, selection and Joseph
+    update (the loop's ``stack``, ``gate``, ``select`` and ``update`` callees at their
+    signatures)."""
+    import navlab.estimator.kalman_loop as K
+    _, sigs = _loop_types(wd, ("navlab.estimator.kalman_loop", "navlab.estimator.dynamics",
+                               "navlab.estimator.naveq", "navlab.estimator.blocks"),
+                          models=False, couplings=True)
+    K.loop_functions(sigs, ("stack", "gate", "select", "update"))
+
+
+def _run_filter_task(wd: Path) -> None:
+    """The compiled filter loop itself, at the types of its arguments: it calls its callees by
+    address (:func:`navlab.estimator.kalman_loop.loop_functions`), so it compiles without
+    them, side by side with ``filter-nav`` and ``filter-update``."""
+    from numba import types
+
+    import navlab.estimator.kalman_loop as K
+    targs, sigs = _loop_types(wd, FILTER_MODULES, models=True, couplings=True,
+                              everywhere=True)
+    K.run_steps.compile((types.int64, types.int64, targs[0], targs[1], K.loop_type(sigs),
+                         *targs[2:]))
+
+
+def _run_estimator_task(wd: Path) -> None:
+    """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
+    pure Python here (the smoother, the output histories, the store, every export format),
+    and navlab-batch's true errors of a run (the types of its stores)."""
+    from navlab.core.trueerrors import run_errors
+    from navlab.export.run import WRITERS, run_export
+    from navlab.plot.data import load_plot_data
+    from navlab.plot.menu import save_figures
+    _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
+    _estimate(wd)
+    run_errors(wd, "KF_u")
+    run_export(wd, formats=tuple(WRITERS))
+    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
+
+
+def _run_simulator_task(wd: Path) -> None:
+    from navlab.simulator.run import run_simulator
+    run_simulator(wd, quiet=True, plot=False)
+
+
+def _prepare_workdir(base: Path) -> None:
+    """(In a process with NUMBA_DISABLE_JIT=1.) navlab-demo's working directory, simulated."""
+    import warnings
+
+    import dataclasses
+
+    from navlab.core.config import load_config, write_config
+    from navlab.demo import _make_demo_workdir
+    from navlab.sensors import configs, registry
+    from navlab.simulator.run import run_simulator
+    _make_demo_workdir(base)
+    cls = configs.simulator_config()
+    sim = load_config(cls, base)
+    write_config(dataclasses.replace(sim, sim_stoptime=sim.sim_starttime + WARMUP_STOPTIME_S,
+                                     h=WARMUP_STEP_S), base / cls.FILENAME)
+    imu = registry.imu().sim_config
+    write_config(dataclasses.replace(load_config(imu, base), h_IMU=WARMUP_STEP_S),
+                 base / imu.FILENAME)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run_simulator(base, quiet=True, plot=False)

@@ -433,8 +433,10 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
                     np.ascontiguousarray(sch.ev_ptr, dtype=np.int64))
     fns = coupling_functions(np.unique(kinds))
     nav = state.arrays()
-    kern = K.loop_functions(K.loop_signatures(*K.loop_arg_types(models, fns, imu, nav, steps, ev,
-                                                                mdl, blk, st, opt, rec)))
+    with warnings.catch_warnings():     # numba's first-class functions: "experimental"
+        warnings.simplefilter("ignore", numba.NumbaExperimentalFeatureWarning)
+        kern = K.loop_functions(K.loop_signatures(*K.loop_arg_types(
+            models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec)))
     block = max(1, int(opts.block_steps))
     s = 0
     while s < N:

@@ -109,7 +109,7 @@ def _nav_fill(lin, par, o, F, Q):
     wel = np.zeros(3)
     omg_IE_L_jit(R_EL, wie)
     omg_EL_L_jit(R_EL, v_L, z, wel)
-    _neg_skew_block(F, np.int64(0), np.int64(0), wel[0], wel[1], wel[2])                # dp_d = -[wel]x dp + dv
+    _neg_skew_block(F, np.int64(0), np.int64(0), wel[0], wel[1], wel[2])  # dp_d = -[wel]x dp + dv
     for i in range(3):
         F[i, 3 + i] = 1.0
     # dv_d: gravity gradient
@@ -123,7 +123,7 @@ def _nav_fill(lin, par, o, F, Q):
     F[4, 0] = -gam * C[0, 0]
     F[4, 1] = -gam * C[0, 1]
     F[5, 2] = gravity_dz(sin2, z)
-    _neg_skew_block(F, np.int64(3), np.int64(6), f_L[0], f_L[1], f_L[2])                # dv_d: -[f_L]x eps
+    _neg_skew_block(F, np.int64(3), np.int64(6), f_L[0], f_L[1], f_L[2])  # dv_d: -[f_L]x eps
     _neg_skew_block(F, np.int64(3), np.int64(3), 2.0 * wie[0] + wel[0], 2.0 * wie[1] + wel[1],
                     2.0 * wie[2] + wel[2])                          # -[2 wie + wel]x dv
     _neg_skew_block(F, np.int64(6), np.int64(6), wie[0] + wel[0], wie[1] + wel[1],

@@ -220,10 +220,13 @@ def _worker_env() -> dict:
 
 
 def _python(code: str, env: dict, log: Path) -> subprocess.Popen:
+    """``python -c code`` with output to ``log``, started in ``log``'s folder (the scratch
+    folder): ``-c`` puts the current directory first on sys.path, and a source checkout there
+    would shadow the navlab of ``env``'s PYTHONPATH (this process's)."""
     out = open(log, "wb")
     try:
         return subprocess.Popen([sys.executable, "-c", code], env=env, stdin=subprocess.DEVNULL,
-                                stdout=out, stderr=subprocess.STDOUT)
+                                stdout=out, stderr=subprocess.STDOUT, cwd=log.parent)
     finally:
         out.close()
 

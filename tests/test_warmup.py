@@ -206,3 +206,19 @@ def test_the_demo_warms_up_in_parallel_only_on_idle_cores(monkeypatch):
     assert ran == [tuple(names)]
     par = warmup._schedule(names, warmup._default_jobs(2))
     assert said[-1].endswith(f"about {par:.0f} s (navlab-warmup does it ahead)")
+
+
+def test_a_worker_imports_this_navlab_whatever_the_current_directory(tmp_path, monkeypatch):
+    """The workers run ``python -c`` in the scratch folder: a navlab source tree in the
+    command's current directory (another checkout) does not shadow this process's navlab."""
+    fake = tmp_path / "cwd" / "navlab"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('the wrong navlab')\n")
+    monkeypatch.chdir(tmp_path / "cwd")
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    log = scratch / "probe.log"
+    p = warmup._python("import navlab; print(navlab.__file__)", warmup._worker_env(), log)
+    assert p.wait(timeout=60) == 0
+    import navlab
+    assert log.read_text().strip() == navlab.__file__

@@ -66,7 +66,8 @@ from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa
                                  _run_filter_update_task, _run_simulator_task)
 
 __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
-           "ensure_warm", "start_warm", "Warming", "run_in_process", "COMMAND_TASKS",
+           "ensure_warm", "start_warm", "Warming", "run_in_process", "compile_forked",
+           "FORKED_TASKS", "COMMAND_TASKS",
            "DEMO_IN_RUN", "DEMO_AFTER_SIMULATION", "cache_misses", "copy_cache"]
 
 
@@ -392,8 +393,8 @@ def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) ->
 #: (:func:`start_warm`): its simulation comes first and compiles the simulator's kernels; then,
 #: on a copy of its simulated directory, it compiles the filter loop itself
 #: (:data:`DEMO_AFTER_SIMULATION`, :func:`run_in_process`) and waits for the workers
-DEMO_IN_RUN = ("simulator", "filter")
-DEMO_AFTER_SIMULATION = ("filter",)
+DEMO_IN_RUN = ("simulator", "filter-nav", "filter-update", "filter")
+DEMO_AFTER_SIMULATION = ("filter-nav", "filter-update", "filter")
 
 
 class Warming:
@@ -410,7 +411,10 @@ class Warming:
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=(jobs,), daemon=True,
                                         name="navlab-warmup")
-        self._thread.start()
+        if self.tasks:
+            self._thread.start()
+        else:                               # nothing for workers: only the tasks here
+            self._result = WarmupResult((), {}, 0, 0.0)
 
     def _run(self, jobs) -> None:
         try:
@@ -427,23 +431,29 @@ class Warming:
         return self._result
 
     def finish(self, workdir) -> WarmupResult:
-        """Run the tasks ``here`` in this process on a copy of ``workdir``
-        (:func:`run_in_process`), then :meth:`wait`.  NavlabError when any of it failed (the
-        command then compiles what is missing in its run)."""
-        for name in self.here:
-            try:
-                run_in_process(name, workdir)
-            except NavlabError:
-                raise
-            except Exception as err:        # a warm-up bug must not stop the command
-                raise NavlabError(f"warm-up task {name} failed in this process: "
-                                  f"{type(err).__name__}: {err}") from err
+        """Do the tasks ``here`` on a copy of ``workdir`` (the filter tasks by
+        :func:`compile_forked`, others by :func:`run_in_process`), then :meth:`wait`.
+        NavlabError when any of it failed (the command then compiles what is missing in its
+        run)."""
+        forked = [n for n in self.here if n in FORKED_TASKS]
+        try:
+            if forked:
+                compile_forked(workdir, forked)
+            for name in self.here:
+                if name not in forked:
+                    run_in_process(name, workdir)
+        except NavlabError:
+            raise
+        except Exception as err:            # a warm-up bug must not stop the command
+            raise NavlabError(f"warm-up in this process failed: {type(err).__name__}: "
+                              f"{err}") from err
         return self.wait()
 
     def cancel(self) -> None:
         """Stop the workers (nothing when the warm-up has finished) and wait for the thread."""
         self._stop.set()
-        self._thread.join(30.0)
+        if self.tasks:
+            self._thread.join(30.0)
 
 
 def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
@@ -459,8 +469,7 @@ def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
     if not cold:
         return None
     workers = [n for n in cold if n not in in_run]
-    parallel = (len(cold) >= 2 and bool(workers)
-                and _idle_cores() >= IDLE_CORES_FOR_PARALLEL)
+    parallel = len(cold) >= 2 and _idle_cores() >= IDLE_CORES_FOR_PARALLEL
     if parallel:
         secs = max(_schedule(workers, _default_jobs(len(workers))),
                    sum(TASKS[n].inrun_s for n in cold if n in in_run))
@@ -471,6 +480,88 @@ def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
         notice(line)
     return Warming(workers, here=[n for n in cold if n in DEMO_AFTER_SIMULATION and
                                   n in in_run]) if parallel else None
+
+
+#: the filter tasks :func:`compile_forked` can do in forked children of the command's process
+FORKED_TASKS = ("filter-nav", "filter-update", "filter")
+
+
+def _can_fork() -> bool:
+    """The ``fork`` start method exists (not on Windows; macOS forks, but numba there is not
+    known to be safe after a fork: only Linux)."""
+    return sys.platform.startswith("linux") and hasattr(os, "fork")
+
+
+def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> None:
+    """Compile the filter tasks ``names`` (of :data:`FORKED_TASKS`) from this process: one run
+    of navlab-est on a copy of ``workdir`` up to its filter loop, with nothing compiled, gives
+    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and
+    ``filter-update`` compile in children forked from this process (no Python start, no numba
+    import, no inputs read again) while this process compiles the loop itself (``filter``,
+    loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
+    after the other).  NavlabError when a child fails or the timeout passes."""
+    import warnings
+
+    from navlab.warmup_tasks import compile_part, loop_inputs
+    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
+        wd = Path(tmp) / "wd"
+        shutil.copytree(workdir, wd, ignore=shutil.ignore_patterns("figures"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            got = loop_inputs(wd)
+    kids = {}
+    try:
+        for name in names:
+            if name == "filter" or not _can_fork():
+                continue
+            sys.stdout.flush()
+            sys.stderr.flush()
+            with warnings.catch_warnings():      # Python 3.12+: fork with threads running
+                warnings.simplefilter("ignore", DeprecationWarning)
+                pid = os.fork()
+            if pid == 0:                         # the child: compile, and nothing else
+                code = 1
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        compile_part(name, got)
+                    code = 0
+                except BaseException:
+                    import traceback
+                    traceback.print_exc()
+                finally:
+                    os._exit(code)
+            kids[pid] = name
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for name in names:
+                if name == "filter" or not _can_fork():
+                    compile_part(name, got)
+        _wait_children(kids, time.monotonic() + timeout)
+    finally:
+        for pid in kids:                         # an error or Ctrl-C: no child left running
+            try:
+                os.kill(pid, 15)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
+
+
+def _wait_children(kids: dict, deadline: float) -> None:
+    """Wait for the forked children ``kids`` (pid -> task name); NavlabError naming a task
+    that failed, or at the deadline."""
+    while kids:
+        for pid in list(kids):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                name = kids.pop(pid)
+                if os.waitstatus_to_exitcode(status) != 0:
+                    raise NavlabError(f"warm-up task {name} failed in a forked process "
+                                      f"(exit code {os.waitstatus_to_exitcode(status)})")
+        if kids and time.monotonic() > deadline:
+            raise NavlabError(f"warm-up stopped: still running after the timeout "
+                              f"({', '.join(kids.values())})")
+        time.sleep(0.02)
 
 
 def run_in_process(name: str, workdir) -> None:

@@ -136,6 +136,50 @@ def _loop_types(wd: Path, modules, models: bool, couplings: bool, everywhere: bo
     return got["targs"], got["sigs"]
 
 
+def loop_inputs(wd: Path) -> dict:
+    """What the three filter tasks compile at, from one run of navlab-est on ``wd`` up to its
+    filter loop with nothing compiled (:func:`_loop_types`, everything of the filter run by the
+    interpreter): ``targs``, ``sigs``, the plain model functions the run calls (``models``)
+    and the codes of its state blocks (``kinds``); for :func:`compile_part`."""
+    import navlab.estimator.kalman_loop as K
+    orig = K.loop_arg_types
+    got = {}
+
+    def hooked(models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec):
+        got["models"] = tuple(dict.fromkeys(models))
+        got["kinds"] = tuple(int(k) for k in blk.kinds)
+        return orig(models, fns, imu, nav, steps, ev, mdl, blk, st, opt, rec)
+    K.loop_arg_types = hooked
+    try:
+        got["targs"], got["sigs"] = _loop_types(wd, FILTER_MODULES, models=True, couplings=True,
+                                                everywhere=True)
+    finally:
+        K.loop_arg_types = orig
+    return got
+
+
+def compile_part(name: str, got: dict) -> None:
+    """Compile the kernels of the filter task ``name`` at :func:`loop_inputs`' ``got``."""
+    from numba import types
+
+    import navlab.estimator.kalman_loop as K
+    if name == "filter-nav":
+        from navlab.estimator.blocks import coupling_functions
+        coupling_functions(got["kinds"])
+        K.loop_functions(got["sigs"], ("nav", "time"))
+    elif name == "filter-update":
+        from navlab.sensors.context import compile_model
+        for fn in got["models"]:
+            compile_model(fn)
+        K.loop_functions(got["sigs"], ("stack", "gate", "select", "update"))
+    elif name == "filter":
+        targs = got["targs"]
+        K.run_steps.compile((types.int64, types.int64, targs[0], targs[1],
+                             K.loop_type(got["sigs"]), *targs[2:]))
+    else:
+        raise ValueError(f"not a filter task: {name}")
+
+
 def _run_filter_nav_task(wd: Path) -> None:
     """The filter's time update: the navigation equations, F, Q and their discretisation (the
     loop's ``nav`` and ``time`` callees at their signatures) and the blocks' fill functions."""
@@ -177,7 +221,12 @@ def _run_estimator_task(wd: Path) -> None:
     from navlab.export.run import WRITERS, run_export
     from navlab.plot.data import load_plot_data
     from navlab.plot.menu import save_figures
-    _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
+    def before():
+        # the models' compiled helpers too: compiled here while the kernels they call are
+        # plain functions, they would not type (they are the filter-update task's)
+        sensors = tuple(n for n in sys.modules if n.startswith("navlab.sensors."))
+        return _python_mode(FILTER_MODULES + sensors, everywhere=True)
+    _wrap_run_filter(before)
     _estimate(wd)
     run_errors(wd, "KF_u")
     run_export(wd, formats=tuple(WRITERS))

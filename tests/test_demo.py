@@ -48,6 +48,13 @@ def test_demo_shows_the_smoother_bridging_the_gap(tmp_path):
     # run again in the same directory: reused as it is, the same result
     again = run_demo(wd, quiet=True)
     assert again["smooth_gap"] == sm_gap and again["KF"] == kf
+    # navlab-demo's cold path compiles the filter from this process and children forked from
+    # it (warmup.compile_forked) at the types of this directory: here the cache is warm
+    from navlab.warmup import FORKED_TASKS, compile_forked
+    before = cache_misses()
+    compile_forked(wd, FORKED_TASKS)
+    if os.environ.get("NAVLAB_TEST_WARMED") == "1":
+        assert {k: n for k, n in cache_misses().items() if n != before.get(k, 0)} == {}
 
 
 def test_sensor_gaps():

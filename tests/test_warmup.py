@@ -163,7 +163,7 @@ def test_a_background_warm_up_is_cancelled_with_its_workers(tmp_path, monkeypatc
     """navlab-demo's background warm-up (start_warm): the tasks its own process does are not
     given to a worker; cancel() stops the workers, and wait() then says it was cancelled."""
     import subprocess
-    monkeypatch.setattr(warmup, "cold_tasks", lambda n=None: ["filter-nav", "filter",
+    monkeypatch.setattr(warmup, "cold_tasks", lambda n=None: ["estimator", "filter",
                                                               "simulator"])
     monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
     monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, deadline, stop: tmp_path)
@@ -175,7 +175,7 @@ def test_a_background_warm_up_is_cancelled_with_its_workers(tmp_path, monkeypatc
     monkeypatch.setattr(warmup, "_python", slow)
     said = []
     w = warmup.start_warm("navlab-demo", notice=said.append, in_run=warmup.DEMO_IN_RUN)
-    assert w.tasks == ("filter-nav",) and w.here == ("filter",)
+    assert w.tasks == ("estimator",) and w.here == ("filter",)
     assert said and said[0].startswith("navlab: compiling navigation kernels")
     for _ in range(200):                    # the worker starts (bounded wait)
         if procs:
@@ -222,3 +222,24 @@ def test_a_worker_imports_this_navlab_whatever_the_current_directory(tmp_path, m
     assert p.wait(timeout=60) == 0
     import navlab
     assert log.read_text().strip() == navlab.__file__
+
+
+def test_a_failing_forked_child_names_its_task(tmp_path, monkeypatch):
+    """compile_forked: a child that fails is a NavlabError naming its task; no child is left."""
+    import navlab.warmup_tasks as WT
+    (tmp_path / "wd").mkdir()
+    monkeypatch.setattr(WT, "loop_inputs", lambda wd: {})
+    done = []
+
+    def part(name, got):
+        if name == "filter-update":
+            raise RuntimeError("boom")
+        done.append(name)
+    monkeypatch.setattr(WT, "compile_part", part)
+    if warmup._can_fork():
+        with pytest.raises(NavlabError, match="warm-up task filter-update failed in a forked"):
+            warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)
+        assert done == ["filter"]               # the loop itself: in this process
+    else:                                       # no fork: all here, the error as it is
+        with pytest.raises(RuntimeError, match="boom"):
+            warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)

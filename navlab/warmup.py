@@ -36,13 +36,14 @@ navlab-preproc's two small kernels (the raw logs' time order, the wild-point pas
 second) are not in a task: they compile on the first navlab-preproc.
 
 ``-j N`` runs N tasks at a time (default: the number of cores, at most the number of tasks), the
-largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
-in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
+largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling
+anything, which tasks' kernels are not in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
 command can say once that it is about to compile (:func:`compile_notice`).  navlab-demo on a
-cold cache starts the workers in the background (:func:`start_warm`) and does two tasks itself
-(:data:`DEMO_IN_RUN`): its own simulation compiles the simulator's kernels while the workers
-compile, then it compiles the filter loop on a copy of its simulated directory and waits for
-them (:meth:`Warming.finish`).
+cold cache starts a worker for the ``estimator`` task in the background (:func:`start_warm`) and
+does the other tasks itself (:data:`DEMO_IN_RUN`): its own simulation compiles the simulator's
+kernels meanwhile, then it compiles the three filter tasks on a copy of its simulated
+directory, two of them in children forked from its own process (:func:`compile_forked`), and
+waits for the worker (:meth:`Warming.finish`).
 """
 
 from __future__ import annotations
@@ -389,10 +390,10 @@ def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) ->
     return run_warmup(cold)
 
 
-#: the tasks navlab-demo's own process does, side by side with the warm-up's workers
+#: the tasks navlab-demo's own process does, side by side with the warm-up's worker
 #: (:func:`start_warm`): its simulation comes first and compiles the simulator's kernels; then,
-#: on a copy of its simulated directory, it compiles the filter loop itself
-#: (:data:`DEMO_AFTER_SIMULATION`, :func:`run_in_process`) and waits for the workers
+#: on a copy of its simulated directory, it compiles the filter tasks, two of them in forked
+#: children (:data:`DEMO_AFTER_SIMULATION`, :meth:`Warming.finish`), and waits for the worker
 DEMO_IN_RUN = ("simulator", "filter-nav", "filter-update", "filter")
 DEMO_AFTER_SIMULATION = ("filter-nav", "filter-update", "filter")
 

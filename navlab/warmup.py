@@ -62,7 +62,8 @@ from typing import Callable, Sequence
 
 from navlab.core.errors import NavlabError
 from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
-                                 WARMUP_STOPTIME_S, _python_mode, _run_estimator_task,
+                                 FORKED_TASKS, WARMUP_STOPTIME_S, _can_fork, _python_mode,
+                                 _run_estimator_task, compile_forked,
                                  _run_filter_nav_task, _run_filter_task,
                                  _run_filter_update_task, _run_simulator_task)
 
@@ -481,88 +482,6 @@ def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
         notice(line)
     return Warming(workers, here=[n for n in cold if n in DEMO_AFTER_SIMULATION and
                                   n in in_run]) if parallel else None
-
-
-#: the filter tasks :func:`compile_forked` can do in forked children of the command's process
-FORKED_TASKS = ("filter-nav", "filter-update", "filter")
-
-
-def _can_fork() -> bool:
-    """The ``fork`` start method exists (not on Windows; macOS forks, but numba there is not
-    known to be safe after a fork: only Linux)."""
-    return sys.platform.startswith("linux") and hasattr(os, "fork")
-
-
-def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> None:
-    """Compile the filter tasks ``names`` (of :data:`FORKED_TASKS`) from this process: one run
-    of navlab-est on a copy of ``workdir`` up to its filter loop, with nothing compiled, gives
-    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and
-    ``filter-update`` compile in children forked from this process (no Python start, no numba
-    import, no inputs read again) while this process compiles the loop itself (``filter``,
-    loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
-    after the other).  NavlabError when a child fails or the timeout passes."""
-    import warnings
-
-    from navlab.warmup_tasks import compile_part, loop_inputs
-    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
-        wd = Path(tmp) / "wd"
-        shutil.copytree(workdir, wd, ignore=shutil.ignore_patterns("figures"))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            got = loop_inputs(wd)
-    kids = {}
-    try:
-        for name in names:
-            if name == "filter" or not _can_fork():
-                continue
-            sys.stdout.flush()
-            sys.stderr.flush()
-            with warnings.catch_warnings():      # Python 3.12+: fork with threads running
-                warnings.simplefilter("ignore", DeprecationWarning)
-                pid = os.fork()
-            if pid == 0:                         # the child: compile, and nothing else
-                code = 1
-                try:
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        compile_part(name, got)
-                    code = 0
-                except BaseException:
-                    import traceback
-                    traceback.print_exc()
-                finally:
-                    os._exit(code)
-            kids[pid] = name
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            for name in names:
-                if name == "filter" or not _can_fork():
-                    compile_part(name, got)
-        _wait_children(kids, time.monotonic() + timeout)
-    finally:
-        for pid in kids:                         # an error or Ctrl-C: no child left running
-            try:
-                os.kill(pid, 15)
-                os.waitpid(pid, 0)
-            except (ProcessLookupError, ChildProcessError):
-                pass
-
-
-def _wait_children(kids: dict, deadline: float) -> None:
-    """Wait for the forked children ``kids`` (pid -> task name); NavlabError naming a task
-    that failed, or at the deadline."""
-    while kids:
-        for pid in list(kids):
-            done, status = os.waitpid(pid, os.WNOHANG)
-            if done:
-                name = kids.pop(pid)
-                if os.waitstatus_to_exitcode(status) != 0:
-                    raise NavlabError(f"warm-up task {name} failed in a forked process "
-                                      f"(exit code {os.waitstatus_to_exitcode(status)})")
-        if kids and time.monotonic() > deadline:
-            raise NavlabError(f"warm-up stopped: still running after the timeout "
-                              f"({', '.join(kids.values())})")
-        time.sleep(0.02)
 
 
 def run_in_process(name: str, workdir) -> None:

@@ -7,9 +7,13 @@ run.
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
+import tempfile
+import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Sequence
 
 from navlab.core.errors import NavlabError
 
@@ -259,3 +263,83 @@ def _prepare_workdir(base: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         run_simulator(base, quiet=True, plot=False)
+
+
+#: the filter tasks :func:`compile_forked` can do in forked children of the command's process
+FORKED_TASKS = ("filter-nav", "filter-update", "filter")
+
+
+def _can_fork() -> bool:
+    """The ``fork`` start method exists (not on Windows; macOS forks, but numba there is not
+    known to be safe after a fork: only Linux)."""
+    return sys.platform.startswith("linux") and hasattr(os, "fork")
+
+
+def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> None:
+    """Compile the filter tasks ``names`` (of :data:`FORKED_TASKS`) from this process: one run
+    of navlab-est on a copy of ``workdir`` up to its filter loop, with nothing compiled, gives
+    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and
+    ``filter-update`` compile in children forked from this process (no Python start, no numba
+    import, no inputs read again) while this process compiles the loop itself (``filter``,
+    loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
+    after the other).  NavlabError when a child fails or the timeout passes."""
+    import warnings
+    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
+        wd = Path(tmp) / "wd"
+        shutil.copytree(workdir, wd, ignore=shutil.ignore_patterns("figures"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            got = loop_inputs(wd)
+    kids = {}
+    try:
+        for name in names:
+            if name == "filter" or not _can_fork():
+                continue
+            sys.stdout.flush()
+            sys.stderr.flush()
+            with warnings.catch_warnings():      # Python 3.12+: fork with threads running
+                warnings.simplefilter("ignore", DeprecationWarning)
+                pid = os.fork()
+            if pid == 0:                         # the child: compile, and nothing else
+                code = 1
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        compile_part(name, got)
+                    code = 0
+                except BaseException:
+                    import traceback
+                    traceback.print_exc()
+                finally:
+                    os._exit(code)
+            kids[pid] = name
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for name in names:
+                if name == "filter" or not _can_fork():
+                    compile_part(name, got)
+        _wait_children(kids, time.monotonic() + timeout)
+    finally:
+        for pid in kids:                         # an error or Ctrl-C: no child left running
+            try:
+                os.kill(pid, 15)
+                os.waitpid(pid, 0)
+            except (ProcessLookupError, ChildProcessError):
+                pass
+
+
+def _wait_children(kids: dict, deadline: float) -> None:
+    """Wait for the forked children ``kids`` (pid -> task name); NavlabError naming a task
+    that failed, or at the deadline."""
+    while kids:
+        for pid in list(kids):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                name = kids.pop(pid)
+                if os.waitstatus_to_exitcode(status) != 0:
+                    raise NavlabError(f"warm-up task {name} failed in a forked process "
+                                      f"(exit code {os.waitstatus_to_exitcode(status)})")
+        if kids and time.monotonic() > deadline:
+            raise NavlabError(f"warm-up stopped: still running after the timeout "
+                              f"({', '.join(kids.values())})")
+        time.sleep(0.02)

@@ -8,18 +8,23 @@ one index file per function, so separate processes fill it side by side.
 
 Exactly the specialisations of a real run are compiled, because the work is a real run: a
 throwaway copy of navlab-demo's working directory (the ``sim`` template with the demo's sensor
-gap, 40 s at 100 Hz: text files as large as the demo's) is simulated once with the JIT switched
-off (``NUMBA_DISABLE_JIT=1``: pure Python, about 2 s, nothing compiled), and then each *task*
-runs navlab's own library functions on its copy of that directory in its own process,
-compiling what they call with the argument types they call it with (the measurement models' and
-the state blocks' first-class function tuples included):
+gap, 15 s at 100 Hz: IMU text files large enough for the compiled text codec) is simulated once
+with the JIT switched off (``NUMBA_DISABLE_JIT=1``: pure Python, nothing compiled), and then
+each *task* runs navlab's own library functions on its copy of that directory in its own
+process, compiling what they call with the argument types they call it with (the measurement
+models' and the state blocks' first-class function tuples included):
 
-* ``filter-nav`` and ``filter-update``: the estimator with its filter loop
-  (:func:`navlab.estimator.kalman_loop.run_steps`) run by the interpreter, and with it the
-  measurement update's functions (``filter-nav``) or the time update's (``filter-update``), so
-  that the other half of the loop's callees compiles, with the types the loop passes
-  (:func:`_python_mode`); the two halves compile side by side;
-* ``filter``: the compiled loop itself, once both halves are in the cache (``after``);
+* ``filter-nav``, ``filter-update`` and ``filter``: navlab-est up to its filter loop (with the
+  other tasks' compiled functions run by the interpreter, :func:`_python_mode`), where the
+  driver has the loop's arguments; the loop
+  (:func:`navlab.estimator.kalman_loop.run_steps`) calls its heavy callees by address
+  (:func:`~navlab.estimator.kalman_loop.loop_functions`), each compiled at one signature
+  derived from the types of those arguments
+  (:func:`~navlab.estimator.kalman_loop.loop_signatures`): ``filter-nav`` compiles the time
+  update's (navigation equations, F, Q, discretisation; the blocks' fill functions),
+  ``filter-update`` the measurement update's (the models, stacking, gate, selection, Joseph
+  update), ``filter`` the loop itself at its argument types (it needs only the callees'
+  signatures); the three run side by side;
 * ``estimator``: everything of navlab-est after the filter (which runs in the interpreter here):
   the text parser, the smoother, the output histories, the results store; then every
   navlab-export format and the figures whose data path calls compiled functions with types of
@@ -31,10 +36,14 @@ navlab-preproc's two small kernels (the raw logs' time order, the wild-point pas
 second) are not in a task: they compile on the first navlab-preproc.
 
 ``-j N`` runs N tasks at a time (default: the number of cores, at most the number of tasks), the
-largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling anything, which tasks' kernels are not
-in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
-command can say once that it is about to compile (:func:`compile_notice`) and navlab-demo can run
-the warm-up's parallel path first on a cold cache (:func:`ensure_warm`).
+largest first, each after the tasks it needs.  :func:`cold_tasks` says, without compiling
+anything, which tasks' kernels are not in the cache (it reads the cache index files of a few sentinel kernels per task), so that a
+command can say once that it is about to compile (:func:`compile_notice`).  navlab-demo on a
+cold cache starts a worker for the ``estimator`` task in the background (:func:`start_warm`) and
+does the other tasks itself (:data:`DEMO_IN_RUN`): its own simulation compiles the simulator's
+kernels meanwhile, then it compiles the three filter tasks on a copy of its simulated
+directory, two of them in children forked from its own process (:func:`compile_forked`), and
+waits for the worker (:meth:`Warming.finish`).
 """
 
 from __future__ import annotations
@@ -44,6 +53,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from importlib import import_module
@@ -51,9 +61,16 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from navlab.core.errors import NavlabError
+from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
+                                 FORKED_TASKS, WARMUP_STOPTIME_S, _can_fork, _python_mode,
+                                 _run_estimator_task, compile_forked,
+                                 _run_filter_nav_task, _run_filter_task,
+                                 _run_filter_update_task, _run_simulator_task)
 
 __all__ = ["Task", "TASKS", "WarmupResult", "run_warmup", "cold_tasks", "compile_notice",
-           "ensure_warm", "COMMAND_TASKS", "cache_misses", "copy_cache"]
+           "ensure_warm", "start_warm", "Warming", "run_in_process", "compile_forked",
+           "FORKED_TASKS", "COMMAND_TASKS",
+           "DEMO_IN_RUN", "DEMO_AFTER_SIMULATION", "cache_misses", "copy_cache"]
 
 
 @dataclass(frozen=True)
@@ -74,159 +91,20 @@ class Task:
     after: tuple[str, ...] = ()
 
 
-#: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
-#: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
-#: filter in pure Python: few KF steps), but the text files must be as large as navlab-demo's
-#: for the compiled text parser and formatter to be used (from 64 KiB, ``core.textcodec``)
-WARMUP_STOPTIME_S = 40.0
-WARMUP_STEP_S = 0.01
-#: the figures the estimator task draws: those whose data path calls a compiled function with
-#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
-FIGURES = (5, 13, 22, 46, 61)
-#: the modules of the filter loop's compiled callees: pure Python in the ``estimator`` task
-FILTER_MODULES = ("navlab.estimator.kalman_loop", "navlab.estimator.update",
-                  "navlab.estimator.dynamics", "navlab.estimator.naveq",
-                  "navlab.estimator.blocks", "navlab.core.errorstate", "navlab.core.kernels",
-                  "navlab.core.linalg_jit")
-
-
-class _FilterDone(Exception):
-    """Raised after the filter's forward pass where a task needs nothing after it."""
-
-
-def _wrap_run_filter(before=None, after=None, stop=False):
-    """Wrap the estimator's ``run_filter`` (as navlab.estimator.run calls it): ``before()`` and
-    ``after(undo)`` around it; ``stop``: raise :class:`_FilterDone` after it."""
-    import navlab.estimator.run as R
-    orig = R.run_filter
-
-    def wrapped(*args, **kw):
-        undo = before() if before else None
-        try:
-            result = orig(*args, **kw)
-        finally:
-            if undo:
-                undo()
-        if stop:
-            raise _FilterDone
-        return result
-    R.run_filter = wrapped
-
-
-def _python_mode(modules, models: bool = True, couplings: bool = True,
-                 everywhere: bool = False) -> Callable[[], None]:
-    """Replace, in the modules ``modules`` (imported; with ``everywhere`` in every navlab
-    module), the compiled functions defined in any of ``modules`` by their Python functions
-    (they are then run by the interpreter: nothing of them is compiled), and with ``models`` /
-    ``couplings`` the measurement models' and the state blocks' fill functions by the plain
-    functions.  Returns the function that puts everything back.  (A compiled function of a
-    patched module cannot be compiled while patched: only the loop's callees are.)"""
-    from numba.core.dispatcher import Dispatcher
-
-    import navlab.estimator.blocks as B
-    import navlab.sensors.context as C
-    saved = []
-    where = [n for n in sys.modules if n.startswith("navlab")] if everywhere else modules
-    for name in where:                   # elsewhere compiled code keeps its compiled callees
-        mod = sys.modules[name]
-        if mod is None:
-            continue
-        for key, val in list(vars(mod).items()):
-            if isinstance(val, Dispatcher) and val.py_func.__module__ in modules:
-                saved.append((mod, key, val))
-                setattr(mod, key, val.py_func)
-    if models:
-        saved.append((C, "compile_model", C.compile_model))
-        C.compile_model = lambda func: func
-    kal = sys.modules.get("navlab.estimator.kalman")
-    if couplings and kal is not None:
-        saved.append((kal, "coupling_functions", kal.coupling_functions))
-        kal.coupling_functions = lambda: tuple(B.COUPLINGS.values())
-
-    def undo():
-        for mod, key, val in reversed(saved):
-            setattr(mod, key, val)
-    return undo
-
-
-def _estimate(wd: Path) -> None:
-    from navlab.estimator.run import run_estimator
-    try:
-        run_estimator(wd, quiet=True, plot=False)
-    except _FilterDone:
-        pass
-
-
-def _filter_callees(wd: Path, modules, models: bool, couplings: bool) -> None:
-    """The filter loop run by the interpreter: the compiled functions it calls compile, with
-    the types of the values it passes, except those of ``modules`` (and with ``models`` /
-    ``couplings`` the measurement models / the state blocks' fill functions), which the
-    interpreter runs too: :func:`_python_mode`."""
-    def before():
-        return _python_mode(("navlab.estimator.kalman_loop",) + tuple(modules), models,
-                            couplings)
-    _wrap_run_filter(before, stop=True)
-    _estimate(wd)
-
-
-def _run_filter_nav_task(wd: Path) -> None:
-    """The filter's time update: navigation equations, F, Q and their discretisation."""
-    _filter_callees(wd, ("navlab.estimator.update",), models=True, couplings=False)
-
-
-def _run_filter_update_task(wd: Path) -> None:
-    """The filter's measurement update: the models, stacking, gate, Joseph update (a position
-    gate switched on in this copy, so that the gate's functions are called too)."""
-    import re
-    ini = wd / "estimator.ini"
-    ini.write_text(re.sub(r"(?m)^(innov_gate_posm_pct\s*=\s*)0\b", r"\g<1>99.9",
-                          ini.read_text()))
-    _filter_callees(wd, ("navlab.estimator.dynamics", "navlab.estimator.naveq",
-                         "navlab.estimator.blocks"), models=False, couplings=True)
-
-
-def _run_filter_task(wd: Path) -> None:
-    """The compiled filter loop itself (after ``filter-nav`` and ``filter-update``: its callees
-    load from the cache)."""
-    _wrap_run_filter(stop=True)
-    _estimate(wd)
-
-
-def _run_estimator_task(wd: Path) -> None:
-    """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
-    pure Python here (the smoother, the output histories, the store, every export format),
-    and navlab-batch's true errors of a run (the types of its stores)."""
-    from navlab.core.trueerrors import run_errors
-    from navlab.export.run import WRITERS, run_export
-    from navlab.plot.data import load_plot_data
-    from navlab.plot.menu import save_figures
-    _wrap_run_filter(lambda: _python_mode(FILTER_MODULES, everywhere=True))
-    _estimate(wd)
-    run_errors(wd, "KF_u")
-    run_export(wd, formats=tuple(WRITERS))
-    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
-
-
-def _run_simulator_task(wd: Path) -> None:
-    from navlab.simulator.run import run_simulator
-    run_simulator(wd, quiet=True, plot=False)
-
-
 TASKS: dict[str, Task] = {t.name: t for t in (
     Task("filter-nav", _run_filter_nav_task,
          ("navlab.estimator.dynamics:time_update", "navlab.estimator.naveq:_nav_kernel"),
-         15.0, 9.0),
+         14.0, 11.0),
     Task("filter-update", _run_filter_update_task,
          ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
-         17.0, 10.0),
+         16.0, 12.0),
     Task("estimator", _run_estimator_task,
          ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
-          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 7.0),
+          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 8.0),
     Task("simulator", _run_simulator_task,
          ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
-         5.0, 5.0),
-    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 14.0, 12.0,
-         after=("filter-nav", "filter-update")),
+         4.0, 5.0),
+    Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 11.0, 9.0),
 )}
 
 #: navlab-demo runs the parallel warm-up first when at least this many cores are idle (its
@@ -316,6 +194,10 @@ def compile_notice(command: str, parallel: bool = False) -> str | None:
         secs = _schedule(cold, _default_jobs(len(cold)))
     else:
         secs = sum(TASKS[n].inrun_s for n in cold)
+    return _notice_line(secs)
+
+
+def _notice_line(secs: float) -> str:
     return (f"navlab: compiling navigation kernels, once per install: about {secs:.0f} s "
             f"(navlab-warmup does it ahead)")
 
@@ -341,10 +223,13 @@ def _worker_env() -> dict:
 
 
 def _python(code: str, env: dict, log: Path) -> subprocess.Popen:
+    """``python -c code`` with output to ``log``, started in ``log``'s folder (the scratch
+    folder): ``-c`` puts the current directory first on sys.path, and a source checkout there
+    would shadow the navlab of ``env``'s PYTHONPATH (this process's)."""
     out = open(log, "wb")
     try:
         return subprocess.Popen([sys.executable, "-c", code], env=env, stdin=subprocess.DEVNULL,
-                                stdout=out, stderr=subprocess.STDOUT)
+                                stdout=out, stderr=subprocess.STDOUT, cwd=log.parent)
     finally:
         out.close()
 
@@ -354,44 +239,33 @@ def _failed(what: str, log: Path, rc: int) -> NavlabError:
     return NavlabError(f"warm-up {what} failed (exit code {rc}):\n  " + "\n  ".join(tail))
 
 
-def _prepare(scratch: Path, env: dict, timeout: float) -> Path:
+def _prepare(scratch: Path, env: dict, deadline: float, stop=None) -> Path:
     """navlab-demo's working directory in ``scratch/base``, simulated with the JIT off."""
     base = scratch / "base"
-    code = ("import sys; from pathlib import Path; from navlab.warmup import _prepare_workdir; "
+    code = ("import sys; from pathlib import Path; "
+            "from navlab.warmup_tasks import _prepare_workdir; "
             f"_prepare_workdir(Path({str(base)!r}))")
     log = scratch / "prepare.log"
     p = _python(code, dict(env, NUMBA_DISABLE_JIT="1"), log)
     try:
-        rc = p.wait(timeout=timeout)
+        while p.poll() is None:
+            _check_going(stop, deadline, "the preparation")
+            time.sleep(0.05)
     except BaseException:
         _stop([p])
         raise
-    if rc != 0:
-        raise _failed("preparation", log, rc)
+    if p.returncode != 0:
+        raise _failed("preparation", log, p.returncode)
     return base
 
 
-def _prepare_workdir(base: Path) -> None:
-    """(In a process with NUMBA_DISABLE_JIT=1.) navlab-demo's working directory, simulated."""
-    import warnings
-
-    import dataclasses
-
-    from navlab.core.config import load_config, write_config
-    from navlab.demo import _make_demo_workdir
-    from navlab.sensors import configs, registry
-    from navlab.simulator.run import run_simulator
-    _make_demo_workdir(base)
-    cls = configs.simulator_config()
-    sim = load_config(cls, base)
-    write_config(dataclasses.replace(sim, sim_stoptime=sim.sim_starttime + WARMUP_STOPTIME_S,
-                                     h=WARMUP_STEP_S), base / cls.FILENAME)
-    imu = registry.imu().sim_config
-    write_config(dataclasses.replace(load_config(imu, base), h_IMU=WARMUP_STEP_S),
-                 base / imu.FILENAME)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        run_simulator(base, quiet=True, plot=False)
+def _check_going(stop, deadline: float, what: str) -> None:
+    """Raise NavlabError when ``stop`` (a threading.Event or None) is set or the deadline
+    (time.monotonic) has passed."""
+    if stop is not None and stop.is_set():
+        raise NavlabError("warm-up cancelled")
+    if time.monotonic() > deadline:
+        raise NavlabError(f"warm-up stopped: still running after the timeout ({what})")
 
 
 def _task_main(name: str, wd: str) -> None:
@@ -416,7 +290,7 @@ def _stop(procs) -> None:
 
 def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
                only_cold: bool = False, timeout: float = 1800.0,
-               progress: Callable[[str], None] | None = None) -> WarmupResult:
+               progress: Callable[[str], None] | None = None, stop=None) -> WarmupResult:
     """Compile the kernels of ``tasks`` (default all of :data:`TASKS`) into numba's cache.
 
     Parameters
@@ -431,6 +305,8 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
         Seconds the whole warm-up may take before it is stopped with an error.
     progress : callable, optional
         Called with one line per finished task.
+    stop : threading.Event, optional
+        When set, the workers are stopped and NavlabError is raised (:meth:`Warming.cancel`).
 
     Returns
     -------
@@ -439,8 +315,8 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
     Raises
     ------
     NavlabError
-        An unknown task, ``jobs < 1``, a task that failed (its output's last lines) or the
-        timeout.
+        An unknown task, ``jobs < 1``, a task that failed (its output's last lines), the
+        timeout, or ``stop`` set.
     """
     t_start = time.perf_counter()
     names = list(tasks) if tasks else list(TASKS)
@@ -460,13 +336,13 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
     deadline = time.monotonic() + timeout
     with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
         scratch = Path(tmp)
-        base = _prepare(scratch, env, timeout)
+        base = _prepare(scratch, env, deadline, stop)
         seconds["prepare"] = time.perf_counter() - t_start
-        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress)
+        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop)
     return WarmupResult(tuple(names), seconds, jobs, time.perf_counter() - t_start)
 
 
-def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> None:
+def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop=None) -> None:
     waiting = _order(names)
     running: dict = {}                  # Popen -> (name, log, start)
     done: set = set()
@@ -482,9 +358,7 @@ def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress) -> 
                 log = scratch / f"{name}.log"
                 code = f"from navlab.warmup import _task_main; _task_main({name!r}, {str(wd)!r})"
                 running[_python(code, env, log)] = (name, log, time.perf_counter())
-            if time.monotonic() > deadline:
-                raise NavlabError(f"warm-up stopped: still running after the timeout "
-                                  f"({', '.join(n for n, _, _ in running.values())})")
+            _check_going(stop, deadline, ", ".join(n for n, _, _ in running.values()))
             for p in [p for p in running if p.poll() is not None]:
                 name, log, t0 = running.pop(p)
                 if p.returncode != 0:
@@ -515,6 +389,112 @@ def ensure_warm(command: str, *, notice: Callable[[str], None] | None = None) ->
     if not parallel:
         return None     # one task, one core, or the cores busy: compiling in the run is faster
     return run_warmup(cold)
+
+
+#: the tasks navlab-demo's own process does, side by side with the warm-up's worker
+#: (:func:`start_warm`): its simulation comes first and compiles the simulator's kernels; then,
+#: on a copy of its simulated directory, it compiles the filter tasks, two of them in forked
+#: children (:data:`DEMO_AFTER_SIMULATION`, :meth:`Warming.finish`), and waits for the worker
+DEMO_IN_RUN = ("simulator", "filter-nav", "filter-update", "filter")
+DEMO_AFTER_SIMULATION = ("filter-nav", "filter-update", "filter")
+
+
+class Warming:
+    """A warm-up running in a background thread of this process (:func:`start_warm`): the
+    worker processes compile while the caller works; :meth:`wait` before the kernels are
+    needed, :meth:`cancel` to stop the workers (Ctrl-C, an error)."""
+
+    def __init__(self, tasks: Sequence[str], jobs: int | None = None,
+                 here: Sequence[str] = ()):
+        self.tasks = tuple(tasks)
+        self.here = tuple(here)
+        self._stop = threading.Event()
+        self._result: WarmupResult | None = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, args=(jobs,), daemon=True,
+                                        name="navlab-warmup")
+        if self.tasks:
+            self._thread.start()
+        else:                               # nothing for workers: only the tasks here
+            self._result = WarmupResult((), {}, 0, 0.0)
+
+    def _run(self, jobs) -> None:
+        try:
+            self._result = run_warmup(self.tasks, jobs, stop=self._stop)
+        except BaseException as err:         # handed to wait()
+            self._error = err
+
+    def wait(self) -> WarmupResult:
+        """Wait for the warm-up (Ctrl-C still answered); its result, or its NavlabError."""
+        while self._thread.is_alive():
+            self._thread.join(0.1)
+        if self._error is not None:
+            raise self._error
+        return self._result
+
+    def finish(self, workdir) -> WarmupResult:
+        """Do the tasks ``here`` on a copy of ``workdir`` (the filter tasks by
+        :func:`compile_forked`, others by :func:`run_in_process`), then :meth:`wait`.
+        NavlabError when any of it failed (the command then compiles what is missing in its
+        run)."""
+        forked = [n for n in self.here if n in FORKED_TASKS]
+        try:
+            if forked:
+                compile_forked(workdir, forked)
+            for name in self.here:
+                if name not in forked:
+                    run_in_process(name, workdir)
+        except NavlabError:
+            raise
+        except Exception as err:            # a warm-up bug must not stop the command
+            raise NavlabError(f"warm-up in this process failed: {type(err).__name__}: "
+                              f"{err}") from err
+        return self.wait()
+
+    def cancel(self) -> None:
+        """Stop the workers (nothing when the warm-up has finished) and wait for the thread."""
+        self._stop.set()
+        if self.tasks:
+            self._thread.join(30.0)
+
+
+def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
+               in_run: Sequence[str] = ()) -> Warming | None:
+    """As :func:`ensure_warm`, but the warm-up runs in the background (:class:`Warming`) and
+    leaves the tasks ``in_run`` to the command's own process, which compiles them in its run
+    side by side with the workers (navlab-demo: :data:`DEMO_IN_RUN`; those of them in
+    :data:`DEMO_AFTER_SIMULATION` by :meth:`Warming.finish`).  None when nothing is
+    run in the background (a warm cache; one cold task; the cores busy: the command then
+    compiles in its run, as the notice says)."""
+    names = COMMAND_TASKS.get(command, ())
+    cold = cold_tasks(names)
+    if not cold:
+        return None
+    workers = [n for n in cold if n not in in_run]
+    parallel = len(cold) >= 2 and _idle_cores() >= IDLE_CORES_FOR_PARALLEL
+    if parallel:
+        secs = max(_schedule(workers, _default_jobs(len(workers))),
+                   sum(TASKS[n].inrun_s for n in cold if n in in_run))
+        line = _notice_line(secs)
+    else:
+        line = compile_notice(command)
+    if notice is not None and line:
+        notice(line)
+    return Warming(workers, here=[n for n in cold if n in DEMO_AFTER_SIMULATION and
+                                  n in in_run]) if parallel else None
+
+
+def run_in_process(name: str, workdir) -> None:
+    """Run the warm-up task ``name`` in this process, on a copy of the working directory
+    ``workdir`` (a command's own, e.g. navlab-demo's after its simulation; the copy leaves it
+    untouched): the kernels it compiles stay loaded for the command's run."""
+    import warnings
+    with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
+        wd = Path(tmp) / "wd"
+        shutil.copytree(workdir, wd, ignore=shutil.ignore_patterns("figures"))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            TASKS[name].run(wd)
 
 
 def _idle_cores() -> float:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 import sys
+import time
 
 import numba
 import pytest
@@ -86,19 +87,21 @@ def test_the_commands_print_the_notice_once_on_stderr_only(tmp_path, monkeypatch
         assert out == "" and "notice" not in err and err.startswith("navlab-est: error:")
 
 
-def test_the_tasks_run_after_the_tasks_they_need_largest_first():
+def test_the_tasks_run_after_the_tasks_they_need_largest_first(monkeypatch):
+    # the filter loop calls its callees by address: it compiles side by side with them
+    assert all(not t.after for t in warmup.TASKS.values())
     order = warmup._order(list(warmup.TASKS))
-    assert sorted(order) == sorted(warmup.TASKS)
-    for i, name in enumerate(order):
-        assert all(order.index(a) < i for a in warmup.TASKS[name].after)
-    # the filter loop needs both halves of its callees
-    assert set(warmup.TASKS["filter"].after) == {"filter-nav", "filter-update"}
-    # two workers: the critical path (callees then the loop) or half the work, whichever longer
+    assert order == sorted(warmup.TASKS, key=lambda n: -warmup.TASKS[n].cold_s)
     total = sum(t.cold_s for t in warmup.TASKS.values())
-    chain = max(warmup.TASKS[a].cold_s for a in warmup.TASKS["filter"].after) + \
-        warmup.TASKS["filter"].cold_s
-    assert max(chain, total / 2) <= warmup._schedule(list(warmup.TASKS), 2) < total
+    assert max(total / 2, max(t.cold_s for t in warmup.TASKS.values())) <= \
+        warmup._schedule(list(warmup.TASKS), 2) < total
     assert warmup._schedule(list(warmup.TASKS), 1) == pytest.approx(total)
+    # a task that needs another runs after it, even when larger
+    toy = {"a": warmup.Task("a", None, (), 3.0, 1.0), "b": warmup.Task("b", None, (), 5.0, 1.0),
+           "c": warmup.Task("c", None, (), 9.0, 1.0, after=("a", "b"))}
+    monkeypatch.setattr(warmup, "TASKS", toy)
+    assert warmup._order(["a", "b", "c"]) == ["b", "a", "c"]
+    assert warmup._schedule(["a", "b", "c"], 2) == pytest.approx(5.0 + 9.0)
 
 
 def test_python_mode_swaps_the_callees_and_puts_them_back():
@@ -141,7 +144,7 @@ def test_list_names_every_task(capsys, monkeypatch):
 def test_a_failing_task_names_itself_with_its_output(tmp_path, monkeypatch):
     """A worker that fails: the error says which task and shows its last output lines; no
     worker is left running."""
-    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, timeout: tmp_path)
+    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, deadline, stop: tmp_path)
     monkeypatch.setitem(warmup.TASKS, "simulator", warmup.Task(
         "simulator", None, (), 1.0, 1.0))
     monkeypatch.setattr(warmup, "_python", lambda code, env, log: _fail(log))
@@ -154,6 +157,37 @@ def _fail(log):
     import subprocess
     return subprocess.Popen([sys.executable, "-c", "import sys; print('boom'); sys.exit(3)"],
                             stdout=log.open("wb"), stderr=subprocess.STDOUT)
+
+
+def test_a_background_warm_up_is_cancelled_with_its_workers(tmp_path, monkeypatch):
+    """navlab-demo's background warm-up (start_warm): the tasks its own process does are not
+    given to a worker; cancel() stops the workers, and wait() then says it was cancelled."""
+    import subprocess
+    monkeypatch.setattr(warmup, "cold_tasks", lambda n=None: ["estimator", "filter",
+                                                              "simulator"])
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 2.0)
+    monkeypatch.setattr(warmup, "_prepare", lambda scratch, env, deadline, stop: tmp_path)
+    procs = []
+
+    def slow(code, env, log):
+        procs.append(subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]))
+        return procs[-1]
+    monkeypatch.setattr(warmup, "_python", slow)
+    said = []
+    w = warmup.start_warm("navlab-demo", notice=said.append, in_run=warmup.DEMO_IN_RUN)
+    assert w.tasks == ("estimator",) and w.here == ("filter",)
+    assert said and said[0].startswith("navlab: compiling navigation kernels")
+    for _ in range(200):                    # the worker starts (bounded wait)
+        if procs:
+            break
+        time.sleep(0.05)
+    w.cancel()
+    assert procs and all(p.poll() is not None for p in procs)
+    with pytest.raises(NavlabError, match="warm-up cancelled"):
+        w.wait()
+    # a warm cache or busy cores: nothing in the background
+    monkeypatch.setattr(warmup, "_idle_cores", lambda: 0.5)
+    assert warmup.start_warm("navlab-demo", in_run=warmup.DEMO_IN_RUN) is None
 
 
 def test_the_demo_warms_up_in_parallel_only_on_idle_cores(monkeypatch):
@@ -172,3 +206,40 @@ def test_the_demo_warms_up_in_parallel_only_on_idle_cores(monkeypatch):
     assert ran == [tuple(names)]
     par = warmup._schedule(names, warmup._default_jobs(2))
     assert said[-1].endswith(f"about {par:.0f} s (navlab-warmup does it ahead)")
+
+
+def test_a_worker_imports_this_navlab_whatever_the_current_directory(tmp_path, monkeypatch):
+    """The workers run ``python -c`` in the scratch folder: a navlab source tree in the
+    command's current directory (another checkout) does not shadow this process's navlab."""
+    fake = tmp_path / "cwd" / "navlab"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("raise ImportError('the wrong navlab')\n")
+    monkeypatch.chdir(tmp_path / "cwd")
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    log = scratch / "probe.log"
+    p = warmup._python("import navlab; print(navlab.__file__)", warmup._worker_env(), log)
+    assert p.wait(timeout=60) == 0
+    import navlab
+    assert log.read_text().strip() == navlab.__file__
+
+
+def test_a_failing_forked_child_names_its_task(tmp_path, monkeypatch):
+    """compile_forked: a child that fails is a NavlabError naming its task; no child is left."""
+    import navlab.warmup_tasks as WT
+    (tmp_path / "wd").mkdir()
+    monkeypatch.setattr(WT, "loop_inputs", lambda wd: {})
+    done = []
+
+    def part(name, got):
+        if name == "filter-update":
+            raise RuntimeError("boom")
+        done.append(name)
+    monkeypatch.setattr(WT, "compile_part", part)
+    if warmup._can_fork():
+        with pytest.raises(NavlabError, match="warm-up task filter-update failed in a forked"):
+            warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)
+        assert done == ["filter"]               # the loop itself: in this process
+    else:                                       # no fork: all here, the error as it is
+        with pytest.raises(RuntimeError, match="boom"):
+            warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from ini_helpers import set_keys
 
+from navlab.core.errors import NavlabWarning
 from navlab.core.rotation import rotvec2R, zyx2R
 from navlab.estimator.calib import run_calib
 from navlab.sensors.context import MAX_READS, NAV_N, NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
@@ -178,7 +179,9 @@ def test_calibrate_write_reimport_leaves_no_misalignment(tmp_path):
     run_preproc(wd, import_format="csv", batch=True, quiet=True)
     ini_before = (wd / "estimator.ini").read_bytes()
     pp_before = read_ini(wd / "preproc.ini").entries
-    r1 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    # a straight run without sideways velocity leaves the roll misalignment at its prior
+    with pytest.warns(NavlabWarning, match="DVL_misalign x: not observable"):
+        r1 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
     truth = np.array([0.005, *np.radians(KNOWN_DEG)])
     obs = np.array([v.observable for v in r1.values])
     x1 = np.array([v.value for v in r1.values])
@@ -200,7 +203,8 @@ def test_calibrate_write_reimport_leaves_no_misalignment(tmp_path):
     assert float(pp["DVL_yaw_deg"].value) == pytest.approx(
         float(pp_before["DVL_yaw_deg"].value) + np.degrees(x1[3]), abs=0.05)
     run_preproc(wd, import_format="csv", batch=True, quiet=True)
-    r2 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    with pytest.warns(NavlabWarning, match="DVL_misalign x: not observable"):
+        r2 = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
     x2 = np.array([v.value for v in r2.values])
     s2 = np.array([v.std for v in r2.values])
     assert np.all(np.abs(x2)[obs] < 3 * s2[obs])

@@ -171,6 +171,10 @@ def run_dask(tasks: list[RunTask], *, scheduler: str | None = None,
     if scheduler is None:
         cluster = distributed.LocalCluster(n_workers=int(local_workers), threads_per_worker=1,
                                            processes=True, dashboard_address=None,
+                                           # the scheduler's HTTP server (health, metrics)
+                                           # on a free port: two studies at once do not
+                                           # collide on dask's default 8787
+                                           scheduler_kwargs={"dashboard_address": ":0"},
                                            env=dict(SINGLE_THREAD_ENV))
         address = cluster
     else:

@@ -60,8 +60,28 @@ def _row(case: str, threads: str, runs: list[dict]) -> str:
             f"{_median(runs, 'rss_MB')} |")
 
 
+#: a navlab-demo run starts when the 1-minute load average is at most this (the demo's cold
+#: path compiles in parallel only with 1.5 cores idle: warmup.IDLE_CORES_FOR_PARALLEL), waiting
+#: at most IDLE_WAIT_S; the loads at the starts are printed in the table's first line
+IDLE_LOAD = 0.4
+IDLE_WAIT_S = 240.0
+_START_LOADS: list[float] = []
+
+
+def wait_idle(max_load: float = IDLE_LOAD, timeout: float = IDLE_WAIT_S) -> float:
+    """Sleep until the 1-minute load average is at most ``max_load`` (or ``timeout`` s have
+    passed); returns the load then."""
+    deadline = time.monotonic() + timeout
+    while os.getloadavg()[0] > max_load and time.monotonic() < deadline:
+        time.sleep(5.0)
+    load = os.getloadavg()[0]
+    _START_LOADS.append(load)
+    return load
+
+
 def demo_rows(root: Path, repeat: int) -> list[str]:
-    """First navlab-demo with an empty compile cache, then warm, per thread setting."""
+    """First navlab-demo with an empty compile cache, then warm, per thread setting; each run
+    starts on an idle machine (:func:`wait_idle`), as a user's first command does."""
     rows = []
     for threads, extra in THREADS.items():
         cold, warm = [], []
@@ -69,7 +89,9 @@ def demo_rows(root: Path, repeat: int) -> list[str]:
             cache = root / f"numba-cache-{threads}-{i}"
             env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), **extra)
             demo = [str(_bindir() / "navlab-demo")]
+            wait_idle()
             cold.append(timed(demo + [str(root / f"demo-cold-{threads}-{i}")], env))
+            wait_idle()
             warm.append(timed(demo + [str(root / f"demo-warm-{threads}-{i}")], env))
             shutil.rmtree(cache, ignore_errors=True)
         rows.append(_row("`navlab-demo`, empty compile cache", threads, cold))
@@ -107,7 +129,10 @@ def _machine() -> str:
     load = " ".join(f"{v:.1f}" for v in os.getloadavg())
     return (f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} by "
             f"`python benchmarks/perf_table.py` at commit {commit}: {model}, {os.cpu_count()} "
-            f"cores, load average {load} at the end; Python {sys.version.split()[0]}.")
+            f"cores, load average {load} at the end" + (
+                f" (1-minute load at the demo runs' starts {min(_START_LOADS):.2f}-"
+                f"{max(_START_LOADS):.2f})" if _START_LOADS else "") +
+            f"; Python {sys.version.split()[0]}.")
 
 
 def table(rows: list[str]) -> str:

@@ -287,27 +287,39 @@ def trajrate(t, h):
 '''
 
 
-def _sf_mission(wd, seed):
-    """15 min of benchmarks/bench_calib.py's lawn mower: DVL scale factor 1.005 (no other DVL
-    error but its white noise), a perfect IMU, position fixes every 60 s."""
+def _lawn_mission(wd, seed, dvl_keys: dict, perfect_imu: bool = False,
+                  init_from_posm: bool = False):
+    """15 min of the lawn-mower (_LAWN) at 0.1 s with DVL_sim.ini's ``dvl_keys``, position fixes
+    every 60 s (1 m white, no bias) and the estimator told so (a 1 cm posm bias, one common
+    scale factor); ``perfect_imu``: no simulated IMU error; ``init_from_posm``: the initial
+    position from the first fix."""
     from navlab.simulator.run import run_simulator
     from navlab.templates import new_workdir
     new_workdir("sim", wd)
     (wd / "trajrate.py").write_text(_LAWN)
     set_keys(wd / "simulator.ini", sim_stoptime=900.0, random_seed=seed,
              skip_simulation_plot=1, h=0.1, yaw_deg=0.0)
-    set_keys(wd / "IMU_sim.ini", **{f"{p}_{a}": 0.0 for a in "xyz" for p in (
-        "pd_mn_gyro", "std_Domg_gyro_bias", "std_Domg_gyro_sf", "pd_mn_acc", "std_Df_acc_bias",
-        "std_Df_acc_sf")})
-    set_keys(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
-             **{f"std_Dv_DVL_bias_{a}": 0.0 for a in "xyz"},
-             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"})
+    if perfect_imu:
+        set_keys(wd / "IMU_sim.ini", **{f"{p}_{a}": 0.0 for a in "xyz" for p in (
+            "pd_mn_gyro", "std_Domg_gyro_bias", "std_Domg_gyro_sf", "pd_mn_acc",
+            "std_Df_acc_bias", "std_Df_acc_sf")})
+    set_keys(wd / "DVL_sim.ini", **dvl_keys)
     set_keys(wd / "posm_sim.ini", h_posm=60.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
              std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
     set_keys(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1,
              yaw_deg=0.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
              std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
+    if init_from_posm:
+        set_keys(wd / "cov_matrix.ini", posm_was_used_for_init=1)
     run_simulator(wd, quiet=True, plot=False)
+
+
+def _sf_mission(wd, seed):
+    """15 min of benchmarks/bench_calib.py's lawn mower: DVL scale factor 1.005 (no other DVL
+    error but its white noise), a perfect IMU, position fixes every 60 s."""
+    _lawn_mission(wd, seed, {**{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+                             **{f"std_Dv_DVL_bias_{a}": 0.0 for a in "xyz"},
+                             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"}}, perfect_imu=True)
 
 
 @pytest.mark.slow
@@ -333,22 +345,10 @@ def _bench_mission(wd, seed):
     """15 min of benchmarks/bench_calib.py's mission with every error of the template
     simulated as the estimator models it: scale factor 1.005, misalignment (0.5, 0.3, 1.0) deg,
     position fixes every 60 s (1 m)."""
-    from navlab.simulator.run import run_simulator
-    from navlab.templates import new_workdir
-    new_workdir("sim", wd)
-    (wd / "trajrate.py").write_text(_LAWN)
-    set_keys(wd / "simulator.ini", sim_stoptime=900.0, random_seed=seed,
-             skip_simulation_plot=1, h=0.1, yaw_deg=0.0)
-    set_keys(wd / "DVL_sim.ini", **{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
-             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"},
-             **{f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)})
-    set_keys(wd / "posm_sim.ini", h_posm=60.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0,
-             std_Dp_posm_bias_x=0.0, std_Dp_posm_bias_y=0.0)
-    set_keys(wd / "estimator.ini", skip_estimation_plot=1, make_smoothed_estimates=1,
-             yaw_deg=0.0, std_w_posm_dp_x=1.0, std_w_posm_dp_y=1.0, std_Dp_posm_bias_x=0.01,
-             std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
-    set_keys(wd / "cov_matrix.ini", posm_was_used_for_init=1)
-    run_simulator(wd, quiet=True, plot=False)
+    known = {f"DVL_misalign_known_deg_{a}": m for a, m in zip("xyz", KNOWN_DEG)}
+    _lawn_mission(wd, seed, {**{f"std_Dv_DVL_sf_{a}": 0.0 for a in "xyz"},
+                             **{f"DVL_sf_known_{a}": 0.005 for a in "xyz"}, **known},
+                  init_from_posm=True)
 
 
 @pytest.mark.slow

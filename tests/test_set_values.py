@@ -28,7 +28,9 @@ def _parse(text: str) -> dict:
 
 
 @settings(max_examples=80, deadline=None)
-@given(st.dictionaries(KEYS, VALUES, min_size=1, max_size=5), st.data())
+@given(st.dictionaries(KEYS, VALUES, min_size=1, max_size=5).filter(
+    # ini keys are case-insensitive: "N" and "n" are one key given twice, not two keys
+    lambda d: len({k.lower() for k in d}) == len(d)), st.data())
 def test_replace_changes_only_the_values_asked_for(entries, data):
     keys = list(entries)
     lines = ["% a banner", ""] + [f"{k} = {v}    % comment of {k}" for k, v in entries.items()]

@@ -194,6 +194,7 @@ def write_calib_velocity(scratch: Path) -> Path:
     """The first pass's smoothed ``v_EB_B`` [m/s] at the DVL epochs (every row of ``DVL_tv``,
     linear interpolation in the KF steps, which hold the DVL epochs), into
     ``scratch/DVL_calib_velocity.txt`` (navlab.sensors.dvl.CALIB_LIN_FILE)."""
+    from navlab.core.datafiles import write_matrix
     from navlab.core.results import load_results
     from navlab.sensors.dvl import CALIB_LIN_FILE
     from navlab.sensors.files import read_sensor
@@ -202,9 +203,7 @@ def write_calib_velocity(scratch: Path) -> Path:
     v = np.asarray(res["sav_v_EB_B_smooth"], float)
     tv = np.asarray(read_sensor(scratch / "data", "DVL").tv, float)
     out = np.column_stack([np.interp(tv, t, v[:, j]) for j in range(3)])
-    path = scratch / CALIB_LIN_FILE
-    np.savetxt(path, out, fmt="%.17g")
-    return path
+    return write_matrix(scratch / CALIB_LIN_FILE, out)
 
 
 def _current_preproc(workdir: Path) -> dict | None:

@@ -441,7 +441,8 @@ def main_demo(argv: Sequence[str] | None = None) -> int:
                 say(notice)
         else:   # the warm-up's workers compile while the demo simulates (docs/performance.md)
             warming = _load("navlab.warmup", "start_warm")(
-                "navlab-demo", notice=say, in_run=_load("navlab.warmup", "DEMO_IN_RUN"))
+                "navlab-demo", notice=say, in_run=_load("navlab.warmup", "DEMO_IN_RUN"),
+                demo=True)
 
         def finish(workdir):
             try:

@@ -63,7 +63,8 @@ from typing import Callable, Sequence
 from navlab.core.errors import NavlabError
 from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
                                  FORKED_TASKS, WARMUP_STOPTIME_S, _can_fork, _python_mode,
-                                 _run_estimator_task, compile_forked,
+                                 _run_estimator_task, _run_estimator_demo_task,
+                                 compile_forked,
                                  _run_filter_nav_task, _run_filter_task,
                                  _run_filter_update_task, _run_simulator_task)
 
@@ -81,7 +82,9 @@ class Task:
     project machine, docs/performance.md "First run") [s], for the order of the tasks and the
     demo's notice; ``inrun_s`` the compile time of its kernels inside a command's own run (no
     worker start, nothing run by the interpreter) [s], for the other commands' notice;
-    ``after`` the tasks that must have finished first (their kernels are this one's callees)."""
+    ``after`` the tasks that must have finished first (their kernels are this one's callees);
+    ``demo_run`` (optional) the work instead of ``run`` in navlab-demo's background worker:
+    only the kernels the demo's own run compiles."""
 
     name: str
     run: Callable[[Path], None]
@@ -89,6 +92,7 @@ class Task:
     cold_s: float
     inrun_s: float
     after: tuple[str, ...] = ()
+    demo_run: Callable[[Path], None] | None = None
 
 
 TASKS: dict[str, Task] = {t.name: t for t in (
@@ -100,7 +104,7 @@ TASKS: dict[str, Task] = {t.name: t for t in (
          16.0, 12.0),
     Task("estimator", _run_estimator_task,
          ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
-          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 8.0),
+          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 8.0, demo_run=_run_estimator_demo_task),
     Task("simulator", _run_simulator_task,
          ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
          4.0, 5.0),
@@ -268,12 +272,14 @@ def _check_going(stop, deadline: float, what: str) -> None:
         raise NavlabError(f"warm-up stopped: still running after the timeout ({what})")
 
 
-def _task_main(name: str, wd: str) -> None:
-    """(In a worker process.) Run task ``name`` on the working directory ``wd``."""
+def _task_main(name: str, wd: str, demo: bool = False) -> None:
+    """(In a worker process.) Run task ``name`` on the working directory ``wd`` (``demo``: its
+    ``demo_run`` when it has one)."""
     import warnings
+    task = TASKS[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")     # the demo vehicle surfaces, the GPS epoch, ...
-        TASKS[name].run(Path(wd))
+        (task.demo_run if demo and task.demo_run else task.run)(Path(wd))
 
 
 def _stop(procs) -> None:
@@ -290,7 +296,8 @@ def _stop(procs) -> None:
 
 def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
                only_cold: bool = False, timeout: float = 1800.0,
-               progress: Callable[[str], None] | None = None, stop=None) -> WarmupResult:
+               progress: Callable[[str], None] | None = None, stop=None,
+               demo: bool = False) -> WarmupResult:
     """Compile the kernels of ``tasks`` (default all of :data:`TASKS`) into numba's cache.
 
     Parameters
@@ -307,6 +314,9 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
         Called with one line per finished task.
     stop : threading.Event, optional
         When set, the workers are stopped and NavlabError is raised (:meth:`Warming.cancel`).
+    demo : bool
+        Each task's ``demo_run`` where it has one (navlab-demo's background warm-up: only the
+        kernels the demo's run compiles).
 
     Returns
     -------
@@ -338,11 +348,12 @@ def run_warmup(tasks: Sequence[str] | None = None, jobs: int | None = None, *,
         scratch = Path(tmp)
         base = _prepare(scratch, env, deadline, stop)
         seconds["prepare"] = time.perf_counter() - t_start
-        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop)
+        _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop, demo)
     return WarmupResult(tuple(names), seconds, jobs, time.perf_counter() - t_start)
 
 
-def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop=None) -> None:
+def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, stop=None,
+               demo=False) -> None:
     waiting = _order(names)
     running: dict = {}                  # Popen -> (name, log, start)
     done: set = set()
@@ -356,7 +367,8 @@ def _run_tasks(names, jobs, base, scratch, env, deadline, seconds, progress, sto
                 wd = scratch / name
                 shutil.copytree(base, wd)
                 log = scratch / f"{name}.log"
-                code = f"from navlab.warmup import _task_main; _task_main({name!r}, {str(wd)!r})"
+                code = (f"from navlab.warmup import _task_main; "
+                        f"_task_main({name!r}, {str(wd)!r}, {bool(demo)!r})")
                 running[_python(code, env, log)] = (name, log, time.perf_counter())
             _check_going(stop, deadline, ", ".join(n for n, _, _ in running.values()))
             for p in [p for p in running if p.poll() is not None]:
@@ -405,9 +417,10 @@ class Warming:
     needed, :meth:`cancel` to stop the workers (Ctrl-C, an error)."""
 
     def __init__(self, tasks: Sequence[str], jobs: int | None = None,
-                 here: Sequence[str] = ()):
+                 here: Sequence[str] = (), demo: bool = False):
         self.tasks = tuple(tasks)
         self.here = tuple(here)
+        self.demo = demo
         self._stop = threading.Event()
         self._result: WarmupResult | None = None
         self._error: BaseException | None = None
@@ -420,7 +433,7 @@ class Warming:
 
     def _run(self, jobs) -> None:
         try:
-            self._result = run_warmup(self.tasks, jobs, stop=self._stop)
+            self._result = run_warmup(self.tasks, jobs, stop=self._stop, demo=self.demo)
         except BaseException as err:         # handed to wait()
             self._error = err
 
@@ -459,13 +472,14 @@ class Warming:
 
 
 def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
-               in_run: Sequence[str] = ()) -> Warming | None:
+               in_run: Sequence[str] = (), demo: bool = False) -> Warming | None:
     """As :func:`ensure_warm`, but the warm-up runs in the background (:class:`Warming`) and
     leaves the tasks ``in_run`` to the command's own process, which compiles them in its run
     side by side with the workers (navlab-demo: :data:`DEMO_IN_RUN`; those of them in
     :data:`DEMO_AFTER_SIMULATION` by :meth:`Warming.finish`).  None when nothing is
     run in the background (a warm cache; one cold task; the cores busy: the command then
-    compiles in its run, as the notice says)."""
+    compiles in its run, as the notice says).  ``demo``: the workers run the tasks'
+    ``demo_run`` (:func:`run_warmup`)."""
     names = COMMAND_TASKS.get(command, ())
     cold = cold_tasks(names)
     if not cold:
@@ -481,7 +495,7 @@ def start_warm(command: str, *, notice: Callable[[str], None] | None = None,
     if notice is not None and line:
         notice(line)
     return Warming(workers, here=[n for n in cold if n in DEMO_AFTER_SIMULATION and
-                                  n in in_run]) if parallel else None
+                                  n in in_run], demo=demo) if parallel else None
 
 
 def run_in_process(name: str, workdir) -> None:

@@ -27,6 +27,9 @@ WARMUP_STEP_S = 0.01
 #: the figures the estimator task draws: those whose data path calls a compiled function with
 #: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
 FIGURES = (5, 13, 22, 46, 61)
+#: the seconds of the warm-up directory the ``estimator`` task's interpreted filter runs over
+#: for navlab-demo (the types of the smoother's and the outputs' arrays do not depend on it)
+DEMO_FILTER_S = 4.0
 #: the modules of the filter loop's compiled callees: pure Python in the ``estimator`` task
 FILTER_MODULES = ("navlab.estimator.kalman_loop", "navlab.estimator.update",
                   "navlab.estimator.dynamics", "navlab.estimator.naveq",
@@ -217,10 +220,14 @@ def _run_filter_task(wd: Path) -> None:
                          *targs[2:]))
 
 
-def _run_estimator_task(wd: Path) -> None:
+def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
     pure Python here (the smoother, the output histories, the store, every export format),
-    and navlab-batch's true errors of a run (the types of its stores)."""
+    and navlab-batch's true errors of a run (the types of its stores).  ``demo``: only what
+    navlab-demo's own run compiles after its filter (measured with numba's compile events: the
+    smoother, the output histories, the store, the text export; not the other export formats,
+    navlab-batch's true errors, nor the figures' geometry kernels), with the interpreted filter
+    over the first :data:`DEMO_FILTER_S` seconds only."""
     from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
     from navlab.plot.data import load_plot_data
@@ -231,10 +238,25 @@ def _run_estimator_task(wd: Path) -> None:
         sensors = tuple(n for n in sys.modules if n.startswith("navlab.sensors."))
         return _python_mode(FILTER_MODULES + sensors, everywhere=True)
     _wrap_run_filter(before)
+    if demo:
+        from navlab.core.ini import update_values
+        update_values(wd / "estimator.ini", {"use_entire_IMU_interval": "0",
+                                             "est_starttime_desired": "0",
+                                             "est_stoptime_desired": repr(DEMO_FILTER_S)},
+                      backup=False)
     _estimate(wd)
+    if demo:
+        run_export(wd, formats=("txt",))
+        return
     run_errors(wd, "KF_u")
     run_export(wd, formats=tuple(WRITERS))
     save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
+
+
+def _run_estimator_demo_task(wd: Path) -> None:
+    """The ``estimator`` task as navlab-demo's background worker runs it
+    (:func:`_run_estimator_task` with ``demo``)."""
+    _run_estimator_task(wd, demo=True)
 
 
 def _run_simulator_task(wd: Path) -> None:

@@ -243,3 +243,42 @@ def test_a_failing_forked_child_names_its_task(tmp_path, monkeypatch):
     else:                                       # no fork: all here, the error as it is
         with pytest.raises(RuntimeError, match="boom"):
             warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)
+
+
+def test_a_demo_worker_runs_the_tasks_demo_work_where_they_have_one(tmp_path, monkeypatch):
+    """navlab-demo's background workers (start_warm(..., demo=True)) run a task's ``demo_run``
+    (the estimator task: only what the demo's run compiles) and the others' ``run``; so does
+    every process of a Warming made for the demo."""
+    from navlab.warmup_tasks import _run_estimator_demo_task
+    assert warmup.TASKS["estimator"].demo_run is _run_estimator_demo_task
+    assert [n for n, t in warmup.TASKS.items() if t.demo_run] == ["estimator"]
+    ran = []
+    tasks = {"a": warmup.Task("a", lambda wd: ran.append(("a run", wd.name)), (), 1.0, 1.0,
+                              demo_run=lambda wd: ran.append(("a demo", wd.name))),
+             "b": warmup.Task("b", lambda wd: ran.append(("b run", wd.name)), (), 1.0, 1.0)}
+    monkeypatch.setattr(warmup, "TASKS", tasks)
+    for name in tasks:
+        warmup._task_main(name, str(tmp_path / "x"))
+        warmup._task_main(name, str(tmp_path / "y"), True)
+    assert ran == [("a run", "x"), ("a demo", "y"), ("b run", "x"), ("b run", "y")]
+    assert warmup.Warming((), demo=True).demo and not warmup.Warming(()).demo
+
+
+def test_the_filter_normalises_its_state_without_the_navigation_kernel():
+    """The filter's start makes the state's arrays C-contiguous float64 (naveq.normalize_state)
+    without a call of the compiled navigation equations (whose plain dispatcher would compile
+    a second copy of the loop's: docs/performance.md)."""
+    import numpy as np
+
+    from navlab.estimator import naveq
+    s = naveq.init_nav_state(0.5, 0.1, 0.0, 10.0, 0.01, 0.02, 0.3, [1.0, 0.0, 0.0])
+    s.R_LB = np.asfortranarray(s.R_LB)
+    s.z = 10.0
+    want = {k: np.array(v, dtype=float) for k, v in vars(s).items()}
+    naveq.normalize_state(s)
+    for name, shape in naveq._STATE_SHAPES:
+        a = getattr(s, name)
+        assert a.shape == shape and a.flags.c_contiguous and a.dtype == np.float64
+        assert np.array_equal(a.ravel(), want[name].ravel())
+    src = importlib.util.find_spec("navlab.estimator.kalman").origin
+    assert "propagate(" not in open(src).read().split("def run_filter")[1].split("\ndef ")[0]

@@ -59,7 +59,7 @@ from navlab.estimator import records as RC
 from navlab.estimator.blocks import coupling_functions
 from navlab.estimator.history import History
 from navlab.estimator.layout import StateLayout
-from navlab.estimator.naveq import ImuArrays, NavState, propagate
+from navlab.estimator.naveq import ImuArrays, NavState, normalize_state
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_PARAMS, MAX_VALUES, NAV_IMU
 from navlab.sensors.gating import gate_max_run, gate_thresholds
@@ -406,7 +406,7 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         nll=np.zeros(N))
 
     state = nav0.copy()
-    propagate(state, inp.dtheta, inp.dv, inp.imu_tv, 0, 0, np.zeros(3), np.zeros(3))  # normalise
+    normalize_state(state)           # the loop's arrays (not propagate: no kernel compiled)
     b_hat = np.zeros(n)
     if b0 is not None:
         b_hat[b_off:] = b0

@@ -47,7 +47,8 @@ from navlab.core.nvector import R_EL2n_E_and_wa, n_E2lat_long
 from navlab.core.rotation import R_LB_and_wa2rpy_north, rpy_north_and_wa2R_LB, xyz2R
 
 __all__ = ["NavState", "NavArrays", "ImuArrays", "NavRecord", "init_nav_state", "nav_outputs",
-           "propagate", "propagate_record", "first_interval_start", "strapdown_inertial",
+           "propagate", "propagate_record", "normalize_state", "first_interval_start",
+           "strapdown_inertial",
            "SUM_DTHETA", "SUM_DV", "SUM_DT", "SUM_U_L", "SUM_R_LB", "N_SUMS", "SUM_R_W",
            "SUM_R_F", "N_SUMS_IMU", "no_compensation"]
 
@@ -174,14 +175,17 @@ def _is_f64(a, shape) -> bool:
             and a.flags.c_contiguous and a.flags.writeable)
 
 
-def _normalize_state(state: NavState) -> None:
-    """Make every state array a contiguous float64 array of the right shape (in place on the
-    dataclass: attributes are replaced only if they were not already suitable)."""
+def normalize_state(state: NavState) -> None:
+    """Make every state array of ``state`` a writeable C-contiguous float64 array of its shape
+    (``R_EL`` (3, 3), ``z`` (1,) [m], ``R_LB`` (3, 3), ``v_EB_L`` (3,) [m/s], ``dtheta_l`` (3,)
+    [rad], ``dv_l`` (3,) [m/s]), in place on the dataclass: attributes are replaced only if they
+    were not already suitable; the values are unchanged.  (What :func:`propagate` does first;
+    without its compiled kernel.)"""
     d = state.__dict__
     for name, shape in _STATE_SHAPES:
         a = d[name]
         if not _is_f64(a, shape):
-            d[name] = np.array(a, dtype=np.float64).reshape(shape)
+            d[name] = np.array(a, dtype=np.float64, order="C").reshape(shape)
 
 
 def _vec3(b):
@@ -583,7 +587,7 @@ def _rows_f64(a, k0, k1, ncol):
 def _prepare(state, dtheta, dv, tv, k0, k1, b_gyro, b_acc, t_prev):
     """Check the arguments of propagate/propagate_record; returns the block's rows
     (dtheta, dv, tv), its length, t_prev and the biases."""
-    _normalize_state(state)
+    normalize_state(state)
     if not isinstance(tv, np.ndarray):
         tv = np.asarray(tv, dtype=np.float64)
     n = tv.shape[0]

@@ -114,16 +114,25 @@ def main() -> None:
                 summary.setdefault(name, []).extend(run_model(name, model, args.hours, root,
                                                               seed))
     print(f"\nsummary over {args.seeds} run(s) x 3 axes per model and sensor: RMS error of the "
-          "recovered value, mean claimed std, share of axes within 10 %")
+          "recovered value, mean claimed std, share of axes within 10 %; the Cramer-Rao bound "
+          "of the true model for a record this long (navlab.preproc.allan_bound: no unbiased "
+          "estimator has a smaller std) and the share within 10 % an estimator at that bound "
+          "would have")
+    from navlab.preproc.allan_bound import noise_model_bound
     for name, rows in summary.items():
+        model = MODELS[name]
         for group in ("gyro", "acc"):
+            i = 0 if group == "gyro" else 3
+            bound = noise_model_bound(*model[i:i + 3], H_IMU, args.hours * 3600.0)
             for p in "NqT":
                 sel = [r for r in rows if r[0] == group and r[1] == p]
                 err = np.array([r[3] / r[2] - 1.0 for r in sel])
                 claimed = np.mean([r[4] for r in sel])
                 print(f"  {name:4} {group:4} {p}: RMS {100 * np.sqrt(np.mean(err**2)):5.1f} %, "
                       f"claimed {100 * claimed:5.1f} %, within 10 %: "
-                      f"{np.sum(np.abs(err) < 0.1)}/{err.size}")
+                      f"{np.sum(np.abs(err) < 0.1)}/{err.size}; bound "
+                      f"{100 * getattr(bound, p):5.2f} %, at the bound within 10 %: "
+                      f"{bound.within(0.1, p):.2f}")
 
 
 if __name__ == "__main__":

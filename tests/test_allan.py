@@ -102,6 +102,36 @@ def test_fit_recovers_simulated_white_and_markov_within_claimed_uncertainty(seed
         assert f.notes == ()
 
 
+def test_the_bound_has_the_analytic_limits_and_the_fit_does_not_beat_it():
+    """The Cramer-Rao bound (preproc/allan_bound.py): a Markov bias alone gives ``T`` to
+    ``sqrt(2 T / L)`` and ``q`` to ``sqrt(T / (2 L))`` (the variance of an AR(1) sample variance),
+    white noise alone ``N`` to ``1 / sqrt(2 n)``; white noise on top only loosens the bound on
+    ``T``, four times the record halves every bound; and the fit's own std on the record of
+    the test above is not below the bound (an estimator claiming better would be wrong)."""
+    from navlab.preproc.allan_bound import noise_model_bound
+    L = 6 * 3600.0
+    alone = noise_model_bound(1e-12, 1e-3, 20.0, 0.01, L)
+    assert alone.T == pytest.approx(math.sqrt(2 * 20.0 / L), rel=0.01)
+    assert alone.q == pytest.approx(math.sqrt(20.0 / (2 * L)), rel=0.01)
+    white = noise_model_bound(1e-3, 0.0, 20.0, 0.01, 600.0)
+    assert white.N == pytest.approx(1 / math.sqrt(2 * 60000)) and white.T == math.inf
+    assert white.within(0.1) == 0.0 and alone.within(0.1) > 0.97
+    Ts = [noise_model_bound(N, 1e-3, 20.0, 0.01, L).T for N in (1e-5, 1e-4, 1e-3, 3e-3)]
+    assert Ts == sorted(Ts) and Ts[-1] > 2 * Ts[0]
+    long = noise_model_bound(*GYRO, H, 4 * L)
+    short = noise_model_bound(*GYRO, H, L)
+    for name in ("N", "q", "T"):
+        assert getattr(short, name) / getattr(long, name) == pytest.approx(2.0, rel=0.02)
+    rng = np.random.default_rng(3)
+    n = int(4 * 3600 / H)
+    for N, q, T in (GYRO, ACC):
+        f = fit_noise(allan_curve(_series(rng, n, N, q, T), H))
+        b = noise_model_bound(f.N_fit, f.q, f.T, H, n * H)
+        assert f.rel_std["T"] > 0.9 * b.T and f.rel_std["q"] > 0.9 * b.q
+    with pytest.raises(ValueError):
+        noise_model_bound(0.0, 1e-3, 20.0, 0.01, L)
+
+
 # ------------------------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def static_workdir(tmp_path_factory):
@@ -133,6 +163,7 @@ def test_command_prints_writes_and_keeps_the_rest_of_the_ini_files(static_workdi
             key, rest = line.split("=", 1)
             printed[key.strip()] = float(rest.split("%")[0])
     assert len(printed) == 18
+    assert out.count("Cramer-Rao bound of a record this long") == 6
     assert "pd_mn_gyro_x" in printed and "T_Df_acc_bias_z" in printed
     for name, old in before.items():
         path = wd / name

@@ -33,6 +33,7 @@ from navlab.core.errors import DataFileError, NavlabError, warn
 from navlab.core.ini import update_values
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.preproc.allan import AllanCurve, NoiseFit, allan_curve, fit_noise
+from navlab.preproc.allan_bound import noise_model_bound
 from navlab.preproc.csv_table import DELIMITERS, detect_delimiter, split_columns
 from navlab.preproc.imu_csv import _increasing, _parse_rows, _read_text
 from navlab.sensors import files as sensor_files, registry
@@ -415,6 +416,11 @@ def _axis_lines(a: AxisResult) -> list[str]:
              f"%   fit white + Markov{' + RRW' if f.K_fit > 0 else ''}: N = {f.N_fit:.4g} "
              f"(+-{100 * r['N']:.2g} %), {q} (+-{100 * r['q']:.2g} %), T = {f.T:.4g} s "
              f"(+-{100 * r['T']:.2g} %), chi2/point {f.chi2:.2g}"]
+    if f.N_fit > 0 and f.q > 0 and f.T > 0:
+        b = noise_model_bound(f.N_fit, f.q, f.T, a.curve.h, a.curve.duration)
+        lines.append(f"%   Cramer-Rao bound of a record this long for that model (no "
+                     f"estimator does better): N +-{100 * b.N:.2g} %, q +-{100 * b.q:.2g} %, "
+                     f"T +-{100 * b.T:.2g} %")
     return lines + [f"%   NOTE: {n}" for n in f.notes]
 
 

@@ -16,9 +16,21 @@ of the first seed's calibration (``navlab.preproc.leverarms.compensate_DVL``, th
 navlab-preproc applies when it imports DVL data).  Printed: final and RMS horizontal error of
 the real-time and smoothed estimates [m and % of distance], before and after.
 
+An independent reference for the misalignment about y, per seed (:func:`reference_misalign_y`):
+the pitch misalignment ``e_y`` shows in the DVL's z row as ``e_y v_x`` (a constant at the
+mission's constant 2 m/s), which only the Markov z bias of the DVL can mimic; the exact
+generalised least-squares estimate of ``e_y`` from that channel alone (the simulator's own
+bias and white-noise series of the seed, the true ``v_x``, the DVL_sim.ini model, the
+estimator.ini prior), written without any of navlab's filter code, gives per seed the error
+and std that any filter of that model can reach.  ``--reference-seeds N`` draws the same DVL
+error series for N seeds (the simulator's DVL stream, checked against the first seed's store)
+without running the estimator, and prints the reference's error/std per block of ``--seeds``
+seeds: how unusual the benchmark's own block of seeds is.
+
 Usage::
 
-    python benchmarks/bench_calib.py [--seeds 20] [--hours 1] [--lever] [--keep DIR]
+    python benchmarks/bench_calib.py [--seeds 20] [--first-seed 1] [--hours 1] [--lever]
+                                     [--reference-seeds N] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -114,6 +126,85 @@ def distance(wd: Path) -> float:
     return float(np.sum(np.hypot(v[1:, 0], v[1:, 1]) * np.diff(t)))
 
 
+def _dvl_z_model(wd: Path) -> tuple[float, float, float, float]:
+    """(bias std [m/s], bias T [s], white std [m/s]) of the DVL's z axis (DVL_sim.ini) and the
+    prior std of the misalignment about y [rad] (estimator.ini)."""
+    from navlab.sensors.configs import load_estimator_config, load_simulator_configs
+    d = load_simulator_configs(wd).DVL
+    est = load_estimator_config(wd)
+    return (float(d.std_Dv_DVL_bias_z), float(d.T_Dv_DVL_bias_z), float(d.std_w_DVL_z),
+            math.radians(float(est.std_DVL_misalign_deg_y)))
+
+
+def gls_misalign_y(tv, v_x, y, std_b: float, T: float, std_w: float,
+                   std_prior: float) -> tuple[float, float]:
+    """Exact linear estimate of ``e_y`` [rad] from ``y_k = v_x,k e_y + b_k + w_k`` at the DVL
+    epochs ``tv`` (K,) [s]: ``b`` a stationary first-order Markov process (std ``std_b`` [m/s],
+    time constant ``T`` [s]), ``w`` white (``std_w``), prior ``e_y ~ N(0, std_prior^2)``.
+    Covariance ``C = std_b^2 exp(-|t_i - t_j| / T) + std_w^2 I``; returns (estimate, std) =
+    ``(h' C^-1 y / I, I^-1/2)``, ``I = h' C^-1 h + std_prior^-2``.  Fed ``y = b + w`` (the
+    errors alone; the estimate of a linear model is linear) it is the estimation error."""
+    from scipy.linalg import cho_factor, cho_solve
+    tv = np.asarray(tv, float)
+    C = std_b ** 2 * np.exp(-np.abs(tv[:, None] - tv[None, :]) / T)
+    C[np.diag_indices_from(C)] += std_w ** 2
+    c = cho_factor(C, lower=True, overwrite_a=True)
+    h = np.asarray(v_x, float)
+    info = float(h @ cho_solve(c, h)) + std_prior ** -2
+    return float(h @ cho_solve(c, np.asarray(y, float))) / info, info ** -0.5
+
+
+def _true_v_x(sim) -> np.ndarray:
+    t, tv = np.asarray(sim["t"], float), np.asarray(sim["DVL_tv"], float)
+    return np.asarray(sim["v_EB_B"], float)[np.searchsorted(t, tv - 1e-9), 0]
+
+
+def reference_misalign_y(wd: Path) -> tuple[float, float]:
+    """(error, std) [rad] of :func:`gls_misalign_y` on the simulated mission ``wd``: its DVL z
+    bias and white-noise series (sim store ``sav_Dv_DVL_bias``, ``sav_w_DVL``) and true
+    ``v_x``."""
+    from navlab.core.results import load_results
+    sim = load_results(wd, "sim")
+    y = np.asarray(sim["sav_Dv_DVL_bias"], float)[:, 2] + np.asarray(sim["sav_w_DVL"], float)[:, 2]
+    return gls_misalign_y(sim["DVL_tv"], _true_v_x(sim), y, *_dvl_z_model(wd))
+
+
+def reference_population(wd: Path, seeds, block: int) -> None:
+    """:func:`gls_misalign_y`'s error/std over ``seeds`` without running the estimator: the
+    simulator's DVL error stream of each seed (``sensor_generators``, ``simulate_aiding_errors``
+    with mission ``wd``'s DVL_sim.ini; its trajectory, the same for every seed), checked against
+    ``wd``'s own store; printed per block of ``block`` seeds."""
+    from navlab.core.results import load_results
+    from navlab.sensors.configs import load_simulator_configs
+    from navlab.sensors.dvl import DVL
+    from navlab.simulator import sensors as S
+    from navlab.simulator.run import sensor_generators
+    cfg = load_simulator_configs(wd).DVL
+    sim = load_results(wd, "sim")
+    tv, v_x = np.asarray(sim["DVL_tv"], float), _true_v_x(sim)
+    model = _dvl_z_model(wd)
+    p = DVL.sim_errors(cfg)
+    q = S.ErrorModel.constant(len(tv), *DVL.sim_model(cfg, None))
+
+    def draw(seed):
+        return S.simulate_aiding_errors(tv, q, p["std_const"], sensor_generators(seed)["DVL"],
+                                        std_sf=p["std_sf"], std_misalign=p["std_misalign"],
+                                        known_sf=p["known_sf"], known_misalign=p["known_misalign"])
+    own = int(load_simulator_configs(wd).simulator.random_seed)
+    if not np.array_equal(draw(own).bias, np.asarray(sim["sav_Dv_DVL_bias"], float)):
+        raise RuntimeError("the DVL error stream drawn here is not the simulator's")
+    z = []
+    for seed in seeds:
+        e = draw(seed)
+        x, s = gls_misalign_y(tv, v_x, e.bias[:, 2] + e.white[:, 2], *model)
+        z.append(x / s)
+    z = np.array(z)
+    blocks = [z[i:i + block] for i in range(0, len(z) - block + 1, block)]
+    print(f"reference (GLS of the DVL z channel) over seeds {seeds[0]}-{seeds[-1]}: RMS error/std "
+          f"{np.sqrt(np.mean(z ** 2)):.2f}, within 2 std {np.mean(np.abs(z) <= 2):.3f}; per block of "
+          f"{block} seeds RMS " + " ".join(f"{np.sqrt(np.mean(b ** 2)):.2f}" for b in blocks))
+
+
 def compensate_mission(wd: Path, lines: dict) -> None:
     """Apply preproc.ini ``lines`` to the DVL data of ``wd`` as navlab-preproc does."""
     from navlab.core.rotation import zyx2R
@@ -135,6 +226,9 @@ def compensate_mission(wd: Path, lines: dict) -> None:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--first-seed", type=int, default=1, help="seeds 1000 + first-seed ...")
+    p.add_argument("--reference-seeds", type=int, default=0, metavar="N",
+                   help="also the misalignment-y reference alone over N seeds from 1001")
     p.add_argument("--hours", type=float, default=1.0)
     p.add_argument("--lever", action="store_true", help="also calibrate DVL_lever")
     p.add_argument("--keep", metavar="DIR")
@@ -144,8 +238,9 @@ def main(argv=None) -> int:
     root = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="calib-"))
     root.mkdir(parents=True, exist_ok=True)
     groups = ("DVL_sf", "DVL_misalign") + (("DVL_lever",) if args.lever else ())
-    z_all, z_first, nees, first_lines = [], [], [], None
-    for seed in range(1, args.seeds + 1):
+    z_all, z_first, nees, z_ref, first_lines = [], [], [], [], None
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    for seed in seeds:
         wd = root / f"cal{seed:02d}"
         make_mission(wd, 1000 + seed, hours=args.hours)
         r = run_calib(wd, groups, quiet=True, plot=seed == 1)
@@ -156,19 +251,33 @@ def main(argv=None) -> int:
         if r.first_pass:
             z_first.append((np.array([v.value for v in r.first_pass]) - (x - e)) / s)
         nees.append(float(e @ np.linalg.solve(r.cov, e)))
+        ref_e, ref_s = reference_misalign_y(wd)
+        iy = [f"{v.group}.{v.axis}" for v in r.values].index("DVL_misalign.y")
+        z_ref.append((ref_e / ref_s, e[iy] / s[iy], (e[iy] - ref_e) / ref_s, s[iy] / ref_s))
         if first_lines is None:
             first_lines = r.preproc
             print(r.report)
         print(f"seed {seed:2d}: " + "  ".join(
             f"{v.group}.{v.axis} {v.value * v.display_scale:.4g}+-{v.std * v.display_scale:.2g}"
             f" (err/std {z:+.2f})" for v, z in zip(r.values, e / s))
-            + f"  NEES {nees[-1]:.2f}", flush=True)
-        if not args.keep and seed > 1:
+            + f"  NEES {nees[-1]:.2f}  reference misalign y err/std {z_ref[-1][0]:+.2f} (navlab "
+            f"- reference {z_ref[-1][2]:+.2f} std)", flush=True)
+        if not args.keep and seed > seeds[0]:
             shutil.rmtree(wd, ignore_errors=True)
     names = [f"{v.group}.{v.axis}" for v in r.values]
     for label, z in (("", z_all), (" (first pass: the extended filter alone)", z_first)):
         if z:
             _z_summary(np.array(z), names, label)
+    zr = np.array(z_ref)
+    print(f"misalignment y: independent reference (GLS of the DVL z channel, module docstring) "
+          f"RMS error/std {np.sqrt(np.mean(zr[:, 0] ** 2)):.2f}, within 2 std "
+          f"{np.mean(np.abs(zr[:, 0]) <= 2):.2f}; navlab {np.sqrt(np.mean(zr[:, 1] ** 2)):.2f}, "
+          f"{np.mean(np.abs(zr[:, 1]) <= 2):.2f}; navlab - reference RMS "
+          f"{np.sqrt(np.mean(zr[:, 2] ** 2)):.2f} reference std; navlab std / reference std "
+          f"{zr[:, 3].mean():.3f}")
+    if args.reference_seeds:
+        reference_population(root / f"cal{seeds[0]:02d}",       # the first seed's, kept
+                             list(range(1001, 1001 + args.reference_seeds)), args.seeds)
     m = len(names)
     print(f"mean NEES {np.mean(nees):.2f} (dimension {m}; 99 % band of the mean over "
           f"{len(nees)} seeds: chi2 {_band(m, len(nees))})")

@@ -382,3 +382,50 @@ def test_calibration_matches_the_filter_linearised_at_the_true_velocity(tmp_path
     z1 = (np.array([v.value for v in r.first_pass]) - ref) / std
     assert np.all(np.abs(z2) < 0.1), z2
     assert z1[0] < -0.4, z1                     # what the extended filter alone gives
+
+
+# ------------------------- the misalignment about y is the DVL z channel's exact estimate ----
+def _gls_misalign_y(tv, v_x, y, std_b, T, std_w, std_prior):
+    """Exact linear estimate (and std) of ``e_y`` from ``y = v_x e_y + b + w``, ``b`` a
+    stationary first-order Markov process (std_b, T), ``w`` white (std_w), prior std_prior:
+    generalised least squares with the full covariance ``std_b^2 exp(-|dt|/T) + std_w^2 I``."""
+    C = std_b ** 2 * np.exp(-np.abs(tv[:, None] - tv[None, :]) / T) + std_w ** 2 * np.eye(len(tv))
+    L = np.linalg.cholesky(C)
+    h, r = np.linalg.solve(L, v_x), np.linalg.solve(L, y)
+    info = h @ h + std_prior ** -2
+    return (h @ r) / info, info ** -0.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("T_est", [800.0, 200.0])
+def test_misalignment_y_is_the_exact_estimate_of_the_dvl_z_channel(tmp_path, T_est):
+    """The pitch misalignment shows in the DVL's z row as ``e_y v_x``, a constant at the
+    mission's 2 m/s, which only the DVL's Markov z bias (3 mm/s, T 800 s) mimics: navlab-calib's
+    smoothed e_y and std against the exact estimate from that channel alone, fed the
+    simulator's own bias and white-noise series of the seed (written here without navlab's
+    filter code).  With the estimator's model the simulator's: the std within 10 % and the
+    errors within 0.3 reference std of each other (measured: std ratio 1.044, errors 0.06 std
+    apart on this seed).  With the estimator's bias time constant 200 s instead (a model that is
+    not the simulator's) the claimed std is 26 % too small (ratio 0.74): the check sees it.  benchmarks/bench_calib.py makes the same
+    comparison per seed (docs/marine.md: over its 20 seeds the reference itself is at RMS
+    error/std 1.58, an unlucky block of seeds)."""
+    from navlab.core.results import load_results
+    from navlab.sensors.configs import load_simulator_configs
+    from navlab.sensors.dvl import DVL
+    wd = tmp_path / "m"
+    _bench_mission(wd, 1001)
+    set_keys(wd / "estimator.ini", **{f"T_Dv_DVL_bias_{a}": T_est for a in "xyz"})
+    r = run_calib(wd, ("DVL_sf", "DVL_misalign"), plot=False, quiet=True)
+    (v,) = [v for v in r.values if (v.group, v.axis) == ("DVL_misalign", "y")]
+    sim = load_results(wd, "sim")
+    t, tv = np.asarray(sim["t"]), np.asarray(sim["DVL_tv"])
+    v_x = np.asarray(sim["v_EB_B"])[np.searchsorted(t, tv - 1e-9), 0]
+    y = np.asarray(sim["sav_Dv_DVL_bias"])[:, 2] + np.asarray(sim["sav_w_DVL"])[:, 2]
+    std_w, std_b, T = (a[2] for a in DVL.sim_model(load_simulator_configs(wd).DVL, None))
+    err, std = _gls_misalign_y(tv, v_x, y, std_b, T, std_w, np.radians(1.0))
+    e_true = float(np.asarray(sim["DVL_misalign"])[1])
+    if T_est == 800.0:
+        assert 0.9 < v.std / std < 1.1, (v.std, std)
+        assert abs((v.value - e_true) - err) < 0.3 * std, (v.value - e_true, err, std)
+    else:
+        assert v.std / std < 0.8, (v.std, std)

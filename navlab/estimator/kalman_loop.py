@@ -146,7 +146,10 @@ def _copy2(src, dst):
 @numba.njit(cache=True)
 def _finite_state(nav, st):
     """True when the navigation state, the error estimate and the covariance diagonal are finite."""
-    s = nav.z[0] + st.x.sum()
+    t = 0.0                       # the error estimate's sum, in order (not x.sum(): one
+    for i in range(st.x.shape[0]):    # numpy implementation fewer to compile)
+        t += st.x[i]
+    s = nav.z[0] + t
     for i in range(3):
         s += nav.v_EB_L[i]
         for j in range(3):
@@ -219,7 +222,9 @@ def run_steps(s0, s1, models, fns, kern, imu, nav, steps, ev, mdl, blk, st, opt,
     z1 = np.empty(1)
     B1 = np.empty((3, 3))
     v1 = np.empty(3)
-    imu_states = blk.o_imu.max() >= 0          # scale-factor or misalignment blocks
+    imu_states = False                         # scale-factor or misalignment blocks
+    for i in range(blk.o_imu.shape[0]):
+        imu_states = imu_states or blk.o_imu[i] >= 0
     comp = np.zeros((2, 3, 3)) if imu_states else no_compensation_jit()
     n_sums = N_SUMS_IMU if imu_states else N_SUMS
     for s in range(s0, s1):

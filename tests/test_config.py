@@ -110,6 +110,9 @@ EXTENSIONS = {
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
                     "yaw_init_speed_mps": 1.0, "rtk_velocity": 0, "GNSS_vel_lag_s": 0.0,
                     "GNSS_vel_qlty2std_fctr": 1.0, "std_w_GNSS_vel_fxd": 0.0,
+                    # GNSS errors that grow with the speed (navlab/preproc/importer.py)
+                    "std_w_GNSS_vel_per_speed": 0.0, "std_w_GNSS_pos_per_speed_s": 0.0,
+                    "std_w_GNSS_height_fxd": 0.0, "std_w_GNSS_height_per_speed_s": 0.0,
                     # the DVL scale factor navlab-calib writes (navlab/estimator/calib.py)
                     "DVL_sf_x": 0.0, "DVL_sf_y": 0.0, "DVL_sf_z": 0.0,
                     # the CSV column map (navlab/preproc/csv_logs.py): every csv_ key optional,

@@ -442,3 +442,43 @@ def test_velocity_lag_found_from_the_position_differences():
                              np.zeros(t.size)])
         found, rms = IM.velocity_lag(t, v, lat, lon, np.full(t.size, 1600.0))
         assert abs(found - lag) < 3e-3, (lag, found)
+
+
+def test_quality_that_grows_with_the_speed(tmp_path):
+    """std_w_GNSS_pos_per_speed_s, std_w_GNSS_vel_per_speed, std_w_GNSS_height_fxd and
+    _per_speed_s: the epoch's GNSS speed (0 standing, 5 m/s moving in the synthetic track) times
+    the key added in quadrature to posm's and velm's white std, and depthm_est_quality.txt
+    written with the height's; all 0 (the default): the same files as before, no depthm file,
+    and a stale one is named in a warning."""
+    from navlab.preproc.run import run_preproc
+    imu, pos, _ = _synthetic(tmp_path)
+    base = dataclasses.replace(load_config(PreprocConfig, tmp_path), rtk_velocity=1,
+                               GNSS_vel_lag_s=0.0)
+    write_config(base, tmp_path / "preproc.ini")
+    run_preproc(tmp_path, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    q0p = D.read_matrix(tmp_path / "posm_est_quality.txt")
+    q0v = D.read_matrix(tmp_path / "velm_est_quality.txt")
+    assert not (tmp_path / "depthm_est_quality.txt").exists()
+    write_config(dataclasses.replace(base, std_w_GNSS_pos_per_speed_s=0.01,
+                                     std_w_GNSS_vel_per_speed=0.02, std_w_GNSS_height_fxd=0.004,
+                                     std_w_GNSS_height_per_speed_s=0.003),
+                 tmp_path / "preproc.ini")
+    run_preproc(tmp_path, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    d = tmp_path / "data"
+    P = sensor_files.read_sensor(d, "posm")
+    V = sensor_files.read_sensor(d, "velm")
+    moving_p, moving_v = P.tv > 10.05, V.tv > 10.05
+    qp = D.read_matrix(tmp_path / "posm_est_quality.txt")
+    np.testing.assert_allclose(qp[~moving_p], q0p[~moving_p], rtol=1e-12)
+    np.testing.assert_allclose(qp[moving_p, :2], np.hypot(q0p[moving_p, :2], 0.05), rtol=1e-12)
+    np.testing.assert_allclose(qp[:, 2:], q0p[:, 2:], rtol=1e-12)          # bias model unchanged
+    qv = D.read_matrix(tmp_path / "velm_est_quality.txt")
+    np.testing.assert_allclose(qv[~moving_v], q0v[~moving_v], rtol=1e-12)
+    np.testing.assert_allclose(qv[moving_v], np.hypot(q0v[moving_v], 0.1), rtol=1e-12)
+    qh = D.read_est_quality(tmp_path / "depthm_est_quality.txt", len(P.tv), 1).std_w[:, 0]
+    np.testing.assert_allclose(qh[~moving_p], 0.004, rtol=1e-12)
+    np.testing.assert_allclose(qh[moving_p], math.hypot(0.004, 0.015), rtol=1e-12)
+    write_config(base, tmp_path / "preproc.ini")
+    run_preproc(tmp_path, import_format="rtklib", imu_file=imu, pos_file=pos, quiet=True)
+    assert np.array_equal(D.read_matrix(tmp_path / "posm_est_quality.txt"), q0p)
+    assert "depthm_est_quality.txt exists from earlier" in (tmp_path / "preproc_log.txt").read_text()

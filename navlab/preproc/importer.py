@@ -29,7 +29,12 @@ the solution (navlab.preproc.rtklib), and writes the D.2 files of ``data/`` in o
   ``std_bias_a^2 = std_GPS_bias_fxd_a^2 + (col_part_GPS f sd_a)^2``, ``T = T_Dp_GPS_bias_a``
   (f = ``GPS_qlty2std_fctr``; a = x north with sdn, y east with sde).  The fixed parts are the
   floor (RTKLIB's ~1 cm for a fix leaves out multipath and the antenna phase centre); a white std
-  below 1 mm is raised to 1 mm.
+  below 1 mm is raised to 1 mm.  Errors that grow with the motion (a handheld antenna, time-tag
+  errors; docs/real-data.md "The walk"): ``std_w_GNSS_pos_per_speed_s`` s times the epoch's GNSS
+  speed |v_NEU| is added to the white std in quadrature, ``std_w_GNSS_vel_per_speed`` times it to
+  velm's; ``std_w_GNSS_height_fxd`` and ``std_w_GNSS_height_per_speed_s`` (either > 0) write
+  **depthm_est_quality.txt** with the white std ``sqrt(fxd^2 + (per_speed |v_NEU|)^2)`` of the
+  height (all four 0 by default: nothing changes).
 * **ZUPT_intervals.txt** where the GNSS speed |v_NEU| stays below ``ZUPT_detect_speed_mps`` for
   at least ``ZUPT_min_duration_s`` (each shortened by ``ZUPT_margin_s`` at both ends).
 * ``data/posm_rtk_Q.txt``: RTKLIB's ``Q`` and ``ns`` of every written posm row (the standard
@@ -155,13 +160,18 @@ def static_intervals(t, speed, max_speed: float, min_duration: float,
     return np.array(out, float).reshape(-1, 2)
 
 
-def posm_quality_from_sd(cfg, sdn, sde) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def posm_quality_from_sd(cfg, sdn, sde, speed=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(std_w (K, 2), std_bias (K, 2), T (K, 2)) [m, m, s] in L (x north, y east) from RTKLIB's
-    sdn, sde (K,) [m] and the own-GPS quality keys (module docstring)."""
+    sdn, sde (K,) [m] and the own-GPS quality keys (module docstring); with ``speed`` (K,) [m/s]
+    (the GNSS speed of each epoch) and ``std_w_GNSS_pos_per_speed_s`` > 0 the white std has
+    ``std_w_GNSS_pos_per_speed_s * speed`` added in quadrature."""
     sd = np.column_stack([sdn, sde]) * cfg.GPS_qlty2std_fctr
     fw = np.array([cfg.std_w_GPS_fxd_x, cfg.std_w_GPS_fxd_y])
     fb = np.array([cfg.std_GPS_bias_fxd_x, cfg.std_GPS_bias_fxd_y])
     std_w = np.sqrt(fw ** 2 + (cfg.wht_part_GPS * sd) ** 2)
+    if speed is not None and cfg.std_w_GNSS_pos_per_speed_s > 0:
+        std_w = np.sqrt(std_w ** 2 + (cfg.std_w_GNSS_pos_per_speed_s
+                                      * np.asarray(speed, float))[:, None] ** 2)
     std_b = np.sqrt(fb ** 2 + (cfg.col_part_GPS * sd) ** 2)
     T = np.broadcast_to([cfg.T_Dp_GPS_bias_x, cfg.T_Dp_GPS_bias_y], std_w.shape).copy()
     return np.maximum(std_w, STD_FLOOR), std_b, T
@@ -305,16 +315,28 @@ def zupt_from_speed(cfg, t_g, speed, t_imu, log) -> np.ndarray:
     return zupt
 
 
+def height_quality(cfg, speed) -> np.ndarray | None:
+    """depthm's white std (K, 1) [m] of the GNSS height, ``sqrt(std_w_GNSS_height_fxd^2 +
+    (std_w_GNSS_height_per_speed_s speed)^2)`` with the GNSS speed (K,) [m/s] of each epoch
+    (at least STD_FLOOR); None when both keys are 0 (estimator.ini's std_w_depthm is used)."""
+    a, b = cfg.std_w_GNSS_height_fxd, cfg.std_w_GNSS_height_per_speed_s
+    if not (a > 0 or b > 0):
+        return None
+    return np.maximum(np.hypot(a, b * np.asarray(speed, float)), STD_FLOOR)[:, None]
+
+
 def _gnss_at_imu(cfg, sol, t_g, v_NEU, log):
     """(n_E (K, 3), z (K,) [m], std_w, std_bias, T (K, 2)) of the IMU from the antenna's fixes:
-    lever arm with the course as heading (module docstring), quality from sdn/sde."""
+    lever arm with the course as heading (module docstring), quality from sdn/sde and the
+    speed |v_NEU|."""
     l = LA.lever_arm(cfg, "posm")
     zero = np.zeros(len(t_g))
     R_NB = zyx2R(course_yaw(t_g, v_NEU, t_g), zero, zero)
     n_ant = nvector.lat_long2n_E(sol.lat_deg * _DEG, sol.lon_deg * _DEG)
     z_imu = LA.compensate_depthm(-sol.height, R_NB, l)
     n_imu = LA.compensate_posm(n_ant, R_NB, l, z_imu)
-    std_w, std_b, T = posm_quality_from_sd(cfg, sol.sd[:, 0], sol.sd[:, 1])
+    std_w, std_b, T = posm_quality_from_sd(cfg, sol.sd[:, 0], sol.sd[:, 1],
+                                           np.linalg.norm(v_NEU, axis=1))
     log.info(f"posm lever arm (IMU to antenna, B) {np.array2string(l, precision=3)} m; "
              f"white std {np.median(std_w):.3g} m, bias std {np.median(std_b):.3g} m (medians)")
     return n_imu, z_imu, std_w, std_b, T
@@ -366,8 +388,8 @@ def velm_from_antenna(cfg, t_g, v_NEU, sd_v, t_imu, omg_B, log, what: str = "log
         ``v_IMU = v_ant - R_NB (omg_B x l)`` north-east-down [m/s], omg_B interpolated to t (the
         Earth rate in it is 4e-6 m/s on a 5 cm arm), R_NB with the course as heading (as posm).
     std_w : (K, 3) float or None
-        ``sqrt(std_w_GNSS_vel_fxd^2 + (GNSS_vel_qlty2std_fctr sd_v)^2)`` per axis, at least
-        1 mm/s; None without stds.
+        ``sqrt(std_w_GNSS_vel_fxd^2 + (GNSS_vel_qlty2std_fctr sd_v)^2 + (std_w_GNSS_vel_per_speed
+        |v_NEU|)^2)`` per axis, at least 1 mm/s; None without stds.
     """
     l = LA.lever_arm(cfg, "posm")
     t = np.asarray(t_g, float) - cfg.GNSS_vel_lag_s
@@ -379,8 +401,11 @@ def velm_from_antenna(cfg, t_g, v_NEU, sd_v, t_imu, omg_B, log, what: str = "log
     std = None
     if sd_v is not None and not np.isnan(np.asarray(sd_v, float)).any():
         sd = np.asarray(sd_v, float)
-        std = np.maximum(np.sqrt(cfg.std_w_GNSS_vel_fxd ** 2
-                                 + (cfg.GNSS_vel_qlty2std_fctr * sd) ** 2), STD_FLOOR)
+        var = cfg.std_w_GNSS_vel_fxd ** 2 + (cfg.GNSS_vel_qlty2std_fctr * sd) ** 2
+        if cfg.std_w_GNSS_vel_per_speed > 0:
+            var = var + (cfg.std_w_GNSS_vel_per_speed
+                         * np.linalg.norm(np.asarray(v_NEU, float), axis=1))[:, None] ** 2
+        std = np.maximum(np.sqrt(var), STD_FLOOR)
         log.info(f"velm: GNSS velocity at the IMU (lever arm {np.array2string(l, precision=3)} "
                  f"m), white std {np.median(std[:, 0]):.3g} / {np.median(std[:, 2]):.3g} m/s "
                  "horizontal / down (medians)")
@@ -524,6 +549,15 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         items.append((workdir / D.est_quality_name("posm"),
                       np.hstack([std_w, std_b, T])[inside]))
         items.append((ddir / Q_FILE, np.column_stack([sol.Q, sol.ns])[inside].astype(float)))
+        q_h = height_quality(cfg, speed)
+        if q_h is not None:
+            items.append((workdir / D.est_quality_name("depthm"), q_h[inside]))
+            log.info(f"depthm: GNSS height white std {float(np.median(q_h)):.3g} m (median; "
+                     f"{D.est_quality_name('depthm')})")
+        elif (workdir / D.est_quality_name("depthm")).exists():
+            log.warning(f"{D.est_quality_name('depthm')} exists from earlier and overrides "
+                        "estimator.ini's std_w_depthm (std_w_GNSS_height_fxd and "
+                        "std_w_GNSS_height_per_speed_s are 0): delete it")
         wrote = WRITES
         if cfg.rtk_velocity == 1:
             if np.isnan(sol.v_NEU).any():

@@ -257,6 +257,20 @@ class PreprocConfig(IniConfig):
     std_w_GNSS_vel_fxd: float = _I.key(
         "m/s", "fixed velocity white-noise std added in quadrature (velm_est_quality.txt)",
         "std", default=0.0, ext=True)
+    std_w_GNSS_vel_per_speed: float = _I.key(
+        "-", "velocity white-noise std added in quadrature: this times the GNSS speed of the "
+        "epoch (errors that grow with the motion; velm_est_quality.txt)", "nonneg", default=0.0,
+        ext=True)
+    std_w_GNSS_pos_per_speed_s: float = _I.key(
+        "s", "posm white-noise std added in quadrature: this times the GNSS speed of the epoch "
+        "(posm_est_quality.txt; --import rtklib)", "nonneg", default=0.0, ext=True)
+    std_w_GNSS_height_fxd: float = _I.key(
+        "m", "depthm white-noise std of the GNSS height (with std_w_GNSS_height_per_speed_s: "
+        "written as depthm_est_quality.txt, which then overrides estimator.ini's std_w_depthm; "
+        "both 0: no file; --import rtklib)", "std", default=0.0, ext=True)
+    std_w_GNSS_height_per_speed_s: float = _I.key(
+        "s", "depthm white-noise std added in quadrature: this times the GNSS speed of the epoch "
+        "(depthm_est_quality.txt; --import rtklib)", "nonneg", default=0.0, ext=True)
 
     # --- navlab extensions for `navlab-preproc --import csv` (navlab/preproc/csv_logs.py): a
     # column map per sensor.  Columns are names (matched ignoring case and blanks at the ends) or

@@ -119,6 +119,13 @@ ALLOWED = {
     # white and its std by navlab-tune, GNSS withheld in the outage span (estimator.ini's
     # comment, docs/real-data.md "The walk")
     "NHC model from the walk's data": re.compile(r"std_w_NHC_[yz]|NHC_rate_hz"),
+    # the GNSS errors that grow with the walking speed, used at 2 Hz (their innovations are white
+    # there), by the likelihood with the outage span's GNSS withheld (preproc.ini's comment,
+    # docs/real-data.md "The walk", benchmarks/walk_gnss.py)
+    "GNSS model from the walk's data": re.compile(
+        r"std_w_GPS_fxd_[xy]|wht_part_GPS|GNSS_vel_qlty2std_fctr|std_w_GNSS_vel_per_speed"
+        r"|std_w_GNSS_pos_per_speed_s|std_w_GNSS_height_(fxd|per_speed_s)"
+        r"|(posm|depthm|velm)_rate_hz"),
     # navlab-tune on the walk's own data with its outage span withheld, the gyro bias model from
     # its two stops (estimator.ini's comment, docs/real-data.md "The walk")
     "noise model from the walk's data": re.compile(
@@ -146,7 +153,7 @@ def test_the_two_examples_differ_only_where_allowed():
     # the shared models really are shared (the test can fail): a few of them by name
     assert not {"use_NHC", "NHC_min_speed_mps", "T_Df_acc_bias_x", "innov_gate_posm_pct",
                 "std_Dp_posm_bias_x",
-                "rtk_max_Q", "ZUPT_detect_speed_mps", "std_w_GPS_fxd_x",
+                "rtk_max_Q", "ZUPT_detect_speed_mps", "std_GPS_bias_fxd_x", "T_Dp_GPS_bias_x",
                 "Df_acc_constant_mg_z", "std_e_LB_L_z_deg"} & set(differ)
     assert set(differ.values()) == set(ALLOWED)                # each class is used
 

@@ -224,10 +224,11 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     """Everything of navlab-est, navlab-export and the figures but the filter, which runs in
     pure Python here (the smoother, the output histories, the store, every export format),
     and navlab-batch's true errors of a run (the types of its stores).  ``demo``: only what
-    navlab-demo's own run compiles after its filter (measured with numba's compile events: the
-    smoother, the output histories, the store, the text export; not the other export formats,
-    navlab-batch's true errors, nor the figures' geometry kernels), with the interpreted filter
-    over the first :data:`DEMO_FILTER_S` seconds only."""
+    navlab-demo's own run compiles after its filter (measured with numba's compile events in
+    the demo's process and its figure workers: the smoother, the output histories, the store,
+    the text export and the figures' geometry kernels; not the other export formats nor
+    navlab-batch's true errors), with the interpreted filter over the first
+    :data:`DEMO_FILTER_S` seconds only."""
     from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
     from navlab.plot.data import load_plot_data
@@ -245,11 +246,9 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
                                              "est_stoptime_desired": repr(DEMO_FILTER_S)},
                       backup=False)
     _estimate(wd)
-    if demo:
-        run_export(wd, formats=("txt",))
-        return
-    run_errors(wd, "KF_u")
-    run_export(wd, formats=tuple(WRITERS))
+    if not demo:
+        run_errors(wd, "KF_u")
+    run_export(wd, formats=("txt",) if demo else tuple(WRITERS))
     save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
 
 

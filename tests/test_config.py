@@ -106,7 +106,7 @@ EXTENSIONS = {
                       "USBL_was_used_for_init": 0, "DVLwt_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},
                     "IMU_time_lag_s": 0, "IMU_gyro_bias_from_static": 0, "rtk_max_Q": 0,
-                    "DVL_water_track": 0,
+                    "DVL_water_track": 0, "DVL_seabed_depth_file": "",
                     "ZUPT_detect_speed_mps": 0, "ZUPT_min_duration_s": 3.0, "ZUPT_margin_s": 0.5,
                     "yaw_init_speed_mps": 1.0, "rtk_velocity": 0, "GNSS_vel_lag_s": 0.0,
                     "GNSS_vel_qlty2std_fctr": 1.0, "std_w_GNSS_vel_fxd": 0.0,

@@ -15,7 +15,7 @@ import numpy as np
 
 from navlab.core.errors import DataFileError, num
 from navlab.core.textcodec import _line_of_row
-from navlab.core.textfiles import read_matrix, read_tv, write_matrix
+from navlab.core.textfiles import check_increasing, read_matrix, read_tv, write_matrix
 
 
 # ------------------------------------------------------------------------- quality (guide 5.2) ----
@@ -348,3 +348,44 @@ def write_tv_desired(path, tv) -> Path:
         The file written.
     """
     return write_matrix(path, np.asarray(tv, dtype=float).reshape(-1))
+
+
+# ------------------------------------------------------------- seabed depth (navlab-preproc) ----
+def read_seabed_depth(path) -> np.ndarray:
+    """A seabed depth file (preproc.ini ``DVL_seabed_depth_file``, docs/marine.md): rows
+    ``t depth``, time [s] in the logs' time system (UNIX s; GPST calendar s for a CSV import
+    in GPST) strictly increasing, seabed depth [m] positive down (as the depth sensor's z);
+    ``%`` or ``#`` comments.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (an echo sounder's log or a bathymetry map looked up along a track; typed
+        or written by another program: the last line may lack its line break).
+
+    Returns
+    -------
+    (M, 2) ndarray
+        Time [s] and seabed depth [m, positive down], M >= 2.
+
+    Raises
+    ------
+    navlab.core.errors.DataFileError
+        A read error (missing file, a value that is not a finite number, not two columns),
+        fewer than two rows, or a time not after the one before it (naming the line).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = Path(folder) / "seabed.txt"
+    ...     _ = path.write_text("% t depth\\n100 80.5\\n101 81\\n")
+    ...     read_seabed_depth(path).tolist()
+    [[100.0, 80.5], [101.0, 81.0]]
+    """
+    m = _read_2d(path, 2, complete=False)
+    if m.shape[0] < 2:
+        raise DataFileError("one row: at least two (time, seabed depth) rows are needed to "
+                            "interpolate", file=path, line=_line_of_row(Path(path).read_bytes(), 0))
+    check_increasing(m[:, 0], path)
+    return m

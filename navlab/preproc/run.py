@@ -127,8 +127,10 @@ def _start_second(imu) -> int:
 
 
 # ---------------------------------------------------------------------------- conversions ----
-def _convert(cfg, logs, start: int, log) -> dict:
-    """SI arrays of every sensor (before compensation: the ``*_raw`` entries)."""
+def _convert(cfg, logs, start: int, log, seabed=None) -> dict:
+    """SI arrays of every sensor (before compensation: the ``*_raw`` entries); ``seabed``
+    (navlab.preproc.seabed.SeabedLock or None): DVL rows without bottom lock by the seabed
+    depth file, besides the rows' own flag."""
     s = {}
     imu = logs["IMU"].table
     s["IMU"] = {"t": imu.t_after(start), "dtheta_raw": imu.values[:, :3].copy(),
@@ -144,11 +146,13 @@ def _convert(cfg, logs, start: int, log) -> dict:
         tb = logs["DVL"].table
         valid = tb.values[:, 3] == 1
         free = tb.values[:, 3] == 0                  # no bottom lock
+        high = seabed.high & valid if seabed is not None else np.zeros(len(tb), bool)
         wt = cfg.DVL_water_track == 1
         if free.any():
             log.info(f"DVL: {int(free.sum())} rows without bottom lock (valid = 0) "
                      + ("written as water track (DVLwt, DVL_water_track = 1)" if wt else
                         "dropped"))
+        valid, free = valid & ~high, free | high     # bottom lock only if every source says so
         s["DVL"] = {"t": tb.t_after(start)[valid], "v_raw": tb.values[valid, :3].copy()}
         if not valid.any():
             del s["DVL"]
@@ -439,7 +443,8 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         start = _start_second(logs["IMU"].table)
         log.info(f"start_time = {start} ({system} s); times below are seconds after it"
                  + ("; export with --time-system gpst" if system != "UNIX" else ""))
-        s = _convert(cfg, logs, start, log)
+        from navlab.preproc.seabed import seabed_unlock
+        s = _convert(cfg, logs, start, log, seabed_unlock(cfg, workdir, logs, log))
         if imp is not None and "posm" in s:
             s["posm"]["v_NEU"] = imp.posm_v_NEU
             if imp.posm_sd_v is not None:

@@ -356,12 +356,19 @@ class PreprocConfig(IniConfig):
         "-", "DVL altitude above the seabed column [m] ('' = none): rows above "
         "csv_DVL_max_altitude_m have no bottom lock", "string", default="", ext=True)
     csv_DVL_max_altitude_m: float = _C.key(
-        "m", "the DVL's range: rows with a larger altitude have no bottom lock", "positive",
+        "m", "the DVL's range: rows with a larger altitude (csv_DVL_altitude_column, or from "
+        "DVL_seabed_depth_file with any import) have no bottom lock", "positive",
         default=200.0, ext=True)
     DVL_water_track: int = _C.key(
         "-", "DVL rows without bottom lock (raw_DVL valid = 0; CSV status below "
-        "csv_DVL_status_min or altitude above csv_DVL_max_altitude_m) are its water track, written as DVLwt (1), or dropped (0) "
+        "csv_DVL_status_min or altitude above csv_DVL_max_altitude_m; altitude from "
+        "DVL_seabed_depth_file) are its water track, written as DVLwt (1), or dropped (0) "
         "(docs/marine.md)", "flag01", default=0, ext=True)
+    DVL_seabed_depth_file: str = _C.key(
+        "-", "seabed depth file, relative to the working directory ('' = none): rows 't depth' "
+        "[s in the logs' time system, m positive down]; a DVL row whose altitude (seabed depth "
+        "minus the depth sensor's depth, both interpolated) is above csv_DVL_max_altitude_m "
+        "has no bottom lock (HUGIN and CSV logs; docs/marine.md)", "path", default="", ext=True)
     csv_cmps_file: str = _cmps_C[0]
     csv_cmps_delimiter: str = _cmps_C[1]
     csv_cmps_header_lines: int = _cmps_C[2]

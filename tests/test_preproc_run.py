@@ -271,6 +271,34 @@ def test_second_run_from_merged_raw_files(simdir, real):
     assert first == second
 
 
+def test_seabed_depth_file_on_hugin_logs(simdir, real):
+    """preproc.ini ``DVL_seabed_depth_file`` on HUGIN's raw logs (tests/test_seabed_depth.py has
+    the CSV import): the DVL rows whose altitude (seabed 350 m minus the ~100 m depth) is
+    above the DVL's range of 200 m, from 40 to 80 s, lose their bottom lock (dropped: the
+    simulator's raw logs hold no water-track velocity in rows without lock), the others keep
+    their ``valid`` flag; raw_DVL.txt is unchanged."""
+    run(real, batch=True)
+    d = real / "data"
+    before = {"DVL": sensor_files.read_sensor(d, "DVL").tv}
+    raw = (d / "raw_DVL.txt").read_bytes()
+    t0 = 1234567890
+    rows = [(-100, 150), (39.5, 150), (39.501, 350), (80.5, 350), (80.501, 150), (1000, 150)]
+    (real / "seabed.txt").write_text("".join(f"{t0 + t:.3f} {z}\n" for t, z in rows))
+    set_keys(real / "preproc.ini", DVL_seabed_depth_file="seabed.txt")
+    run(real, batch=True)
+    after = {"DVL": sensor_files.read_sensor(d, "DVL").tv}
+    t = before["DVL"]
+    assert not ((t > 39.499) & (t < 39.502) | (t > 80.499) & (t < 80.502)).any()
+    high = (t > 39.5) & (t < 80.501)
+    assert 0 < high.sum() < len(t)
+    np.testing.assert_array_equal(after["DVL"], t[~high])
+    assert "DVLwt" not in sensor_files.present_sensors(d)
+    assert (d / "raw_DVL.txt").read_bytes() == raw
+    log = (real / "preproc_log.txt").read_text()
+    assert (f"DVL: {int(high.sum())} row(s) with altitude above 200 m (seabed depth file "
+            "seabed.txt) dropped") in log
+
+
 def test_no_imu_is_a_user_error(tmp_path):
     from navlab.core.errors import ConfigError
     from navlab.templates import new_workdir

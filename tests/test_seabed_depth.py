@@ -15,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_csv_import import DATA, DEPTH, DVL, GNSS, HRP, INS, T0, _workdir
 
-from navlab.core.auxfiles import read_seabed_depth
+from navlab.core.datafiles import read_seabed_depth
 from navlab.core.errors import ConfigError, DataFileError
 from navlab.preproc.run import run_preproc
 from navlab.sensors import files as sensor_files

@@ -25,8 +25,8 @@ from navlab.core.textfiles import (  # noqa: F401  (part of this module's API)
     write_text_atomic)
 from navlab.core.auxfiles import (  # noqa: F401  (part of this module's API)
     Quality, read_covariance, read_est_quality, read_intervals, read_quality_intervals,
-    read_tv_desired, write_covariance, write_intervals, write_quality, write_quality_intervals,
-    write_tv_desired)
+    read_seabed_depth, read_tv_desired, write_covariance, write_intervals, write_quality,
+    write_quality_intervals, write_tv_desired)
 
 # --------------------------------------------------------------------------------------- names ----
 # The sensors' own file names (guide D.2) are part of each sensor's definition (navlab.sensors);

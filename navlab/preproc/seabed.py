@@ -1,6 +1,6 @@
 """Bottom lock from a seabed depth file (preproc.ini ``DVL_seabed_depth_file``, docs/marine.md).
 
-The file (navlab.core.auxfiles.read_seabed_depth) gives the seabed depth [m, positive down]
+The file (navlab.core.datafiles.read_seabed_depth) gives the seabed depth [m, positive down]
 against time [s] in the logs' time system (the times preproc_log.txt reports: UNIX seconds, or
 GPST calendar seconds for a CSV import in GPST), e.g. an echo sounder's log or a bathymetry map
 looked up along an earlier track.  At each DVL row both the seabed depth and the vehicle's depth
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from navlab.core.auxfiles import read_seabed_depth
+from navlab.core.datafiles import read_seabed_depth
 from navlab.core.errors import DataFileError
 
 __all__ = ["KEY", "SeabedLock", "seabed_unlock"]

@@ -99,6 +99,13 @@ def test_seabed_combines_with_the_altitude_column_and_rows_outside_its_span(tmp_
     assert tv == {"DVL": pytest.approx([0.0]), "DVLwt": pytest.approx([0.5, 1.5, 2.5])}
     assert "DVL: 2 row(s) outside the span of the seabed depth file sb.txt" in log
     assert "DVL: 1 row(s) with altitude above 100 m (seabed depth file sb.txt)" in log
+    # times after start_time instead of UNIX times: no row inside, a warning
+    wd = _workdir(tmp_path / "c", **kw, **_depth_file(tmp_path), DVL_water_track=1,
+                  DVL_seabed_depth_file="sb.txt")
+    (wd / "sb.txt").write_text("0 200\n3 200\n")
+    tv, log = _run(wd)
+    assert tv == {"DVL": pytest.approx([0.0, 0.5]), "DVLwt": pytest.approx([1.5, 2.5])}
+    assert "WARNING: DVL: no row within the span of sb.txt" in log
 
 
 def test_bad_input_is_one_error_naming_file_line_and_key(tmp_path):

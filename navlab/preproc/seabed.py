@@ -125,6 +125,10 @@ def _report(cfg, res: SeabedLock, flag, log) -> None:
         log.info(f"DVL: {n_out} row(s) outside the span of the seabed depth file "
                  f"{res.path.name} or of the depth rows: no altitude, kept as the DVL's flag says")
     judged = ~res.outside & (flag >= 0)
+    if n_out and not judged.any():
+        log.warning(f"DVL: no row within the span of {res.path.name} and of the depth rows: "
+                    "are its times in the logs' time system (UNIX s; GPST calendar s for a "
+                    f"CSV import in GPST)? ({KEY})")
     if judged.any():
         a = res.altitude[judged]
         log.info(f"DVL: altitude from {res.path.name} {np.min(a):.1f}..{np.max(a):.1f} m "

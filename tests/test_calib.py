@@ -288,11 +288,11 @@ def trajrate(t, h):
 
 
 def _lawn_mission(wd, seed, dvl_keys: dict, perfect_imu: bool = False,
-                  init_from_posm: bool = False):
+                  init_from_posm: bool = False, before_sim=None):
     """15 min of the lawn-mower (_LAWN) at 0.1 s with DVL_sim.ini's ``dvl_keys``, position fixes
     every 60 s (1 m white, no bias) and the estimator told so (a 1 cm posm bias, one common
     scale factor); ``perfect_imu``: no simulated IMU error; ``init_from_posm``: the initial
-    position from the first fix."""
+    position from the first fix; ``before_sim(wd)``: more ini changes before the simulation."""
     from navlab.simulator.run import run_simulator
     from navlab.templates import new_workdir
     new_workdir("sim", wd)
@@ -311,6 +311,8 @@ def _lawn_mission(wd, seed, dvl_keys: dict, perfect_imu: bool = False,
              std_Dp_posm_bias_y=0.01, DVL_sf_components=1)
     if init_from_posm:
         set_keys(wd / "cov_matrix.ini", posm_was_used_for_init=1)
+    if before_sim is not None:
+        before_sim(wd)
     run_simulator(wd, quiet=True, plot=False)
 
 

@@ -32,9 +32,10 @@ from navlab.core.config.base import Section, assemble_config, key_fields, same_k
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import I_DV, I_EPS, N_NAV, left_jacobian_so3_jit
 from navlab.core.kernels import cross3, mattvec3, omg_IE_L_jit, rotvec2R_jit, skew_jit
-from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel, StateBlock,
+from navlab.sensors.base import (DEG, AidingSensor, BiasFigures, BiasModel,
                                  interp_at, misalignment_R_SB, scale_and_misalign)
 from navlab.sensors.context import NAV_OMG_B, NAV_R_EL, NAV_R_LB, NAV_V_L
+from navlab.sensors.dvl_calib import calib_lin_file, calibration_blocks
 from navlab.sensors.seabed import SEABED_KEYS, sim_bottom_lock
 
 __all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER", "CALIB_LIN_FILE",
@@ -43,11 +44,10 @@ __all__ = ["DVLSimConfig", "Dvl", "DVL", "DVL_SF", "DVL_MISALIGN", "DVL_LEVER", 
 #: the velocity v_EB_B [m/s] (N, 3) per DVL epoch the calibration columns are linearised at
 #: with ``DVL_calib_lin_from_file = 1`` (navlab-calib writes it from its first pass's smoothed
 #: estimate)
-CALIB_LIN_FILE = "DVL_calib_velocity.txt"
+CALIB_LIN_FILE = calib_lin_file("DVL")
 
 _VW = Section("DVL white measurement noise (w_DVL), in B")
 _VB = Section("DVL bias (Dv_DVL_bias), first-order Markov, in B")
-_VS = Section("DVL scale factor error (Dv_DVL_sf)")
 _VX = Section("navlab extensions (optional): random constant error, misalignment")
 _DVL_tv, _DVL_h = rate_keys("DVL", 1)
 
@@ -70,83 +70,11 @@ _SIM_CONST = key_fields(**{
                                      default=0.0, ext=True) for a in "xyz"})
 
 # ---- the DVL's calibration blocks (state blocks of their own, read by the DVL model) --------
-_CS = Section("DVL scale factor and misalignment states (navlab extension, off by default)")
-
-#: the DVL scale-factor error: ``v_m = diag(1 + sf) R_SB v_EB_B + ...`` (1 component common to
-#: the axes with ``DVL_sf_components = 1``); simulated as a random constant per axis from
-#: DVL_sim.ini's guide keys ``std_Dv_DVL_sf_*``
-DVL_SF = StateBlock(
-    "DVL_sf", "Dv_DVL_sf", ("x", "y", "z"), ("x", "y", "z"), "-", "ppm", 1e6,
-    tuple(f"std_Dv_DVL_sf_{a}" for a in "xyz"), tuple(f"T_Dv_DVL_sf_{a}" for a in "xyz"),
-    BiasFigures(113, 114, None, None), sim_tv="DVL_tv", title="DVL scale factor",
-    kind="calibration", switch="estimate_DVL_sf", reader="DVL", dim_key="DVL_sf_components",
-    est_keys=key_fields(
-        estimate_DVL_sf=_CS.key("-", "estimate the DVL scale-factor error (1) or not (0)",
-                                "flag01", default=0, ext=True),
-        DVL_sf_components=_CS.key("-", "DVL scale-factor states: 3 (one per axis) or 1 "
-                                  "(common to the axes)", "count", default=3, ext=True),
-        **{f"std_Dv_DVL_sf_{a}": _CS.key("-", f"scale factor error std, {a} (1 component: x)",
-                                         "std", default=5e-3, ext=True) for a in "xyz"},
-        **{f"T_Dv_DVL_sf_{a}": _CS.key("s", f"scale factor time constant, {a} (inf: random "
-                                       "constant)", "T", default=float("inf"), ext=True)
-           for a in "xyz"},
-        DVL_calib_lin_from_file=_CS.key(
-            "-", "linearise the DVL scale-factor and misalignment columns at the velocities of "
-            "DVL_calib_velocity.txt (1; navlab-calib's second pass) or at the prior estimate (0)",
-            "flag01", default=0, ext=True)),
-    sim_file="DVL",
-    sim_keys=key_fields(**{
-        f"std_Dv_DVL_sf_{a}": _VS.key("-", f"scale factor error std, {a}", "std", ex=100e-6)
-        for a in "xyz"}),
-    sim_const_keys=tuple(f"std_Dv_DVL_sf_{a}" for a in "xyz"))
-
-#: the DVL mounting misalignment: the rotation vector ``e`` of the DVL axes relative to B,
-#: ``R_SB = exp([e]x)^T``; simulated as a random constant from ``std_DVL_misalign_deg_*``
-DVL_MISALIGN = StateBlock(
-    "DVL_misalign", "DVL_misalign", ("x", "y", "z"), ("x", "y", "z"), "rad", "deg", 1.0 / DEG,
-    tuple(f"std_DVL_misalign_deg_{a}" for a in "xyz"),
-    tuple(f"T_DVL_misalign_{a}" for a in "xyz"), BiasFigures(115, 116, None, None),
-    ini_scale=DEG, sim_tv="DVL_tv", title="DVL misalignment", kind="calibration",
-    switch="estimate_DVL_misalignment", reader="DVL",
-    est_keys=key_fields(
-        estimate_DVL_misalignment=_CS.key("-", "estimate the DVL mounting misalignment (1) or "
-                                          "not (0)", "flag01", default=0, ext=True),
-        **{f"std_DVL_misalign_deg_{a}": _CS.key("deg", f"mounting misalignment std about {a}",
-                                                "std", default=1.0, ext=True) for a in "xyz"},
-        **{f"T_DVL_misalign_{a}": _CS.key("s", f"misalignment time constant about {a} (inf: "
-                                          "random constant)", "T", default=float("inf"),
-                                          ext=True) for a in "xyz"}),
-    sim_file="DVL",
-    sim_keys=key_fields(**{
-        f"std_DVL_misalign_deg_{a}": _VX.key("deg", f"mounting misalignment std about {a}",
-                                             "std", default=0.0, ext=True) for a in "xyz"}),
-    sim_const_keys=tuple(f"std_DVL_misalign_deg_{a}" for a in "xyz"), sim_scale=DEG)
-
-#: the DVL lever arm ``l`` [m, B] from the IMU to the DVL not yet compensated by preproc: the
-#: model predicts ``diag(1 + sf) R_SB (v_EB_B + omg_EB_B x l)``; a random constant
-DVL_LEVER = StateBlock(
-    "DVL_lever", "DVL_lever", ("x", "y", "z"), ("x", "y", "z"), "m", "m", 1.0,
-    tuple(f"std_DVL_lever_arm_{a}" for a in "xyz"),
-    tuple(f"T_DVL_lever_arm_{a}" for a in "xyz"), BiasFigures(117, 118, None, None),
-    sim_tv="DVL_tv", title="DVL lever arm", kind="calibration",
-    switch="estimate_DVL_lever_arm", reader="DVL",
-    est_keys=key_fields(
-        estimate_DVL_lever_arm=_CS.key("-", "estimate the DVL lever arm left after preproc (1) "
-                                       "or not (0)", "flag01", default=0, ext=True),
-        **{f"std_DVL_lever_arm_{a}": _CS.key("m", f"lever arm std, {a} (in B)", "std",
-                                             default=1.0, ext=True) for a in "xyz"},
-        **{f"T_DVL_lever_arm_{a}": _CS.key("s", f"lever arm time constant, {a} (inf: random "
-                                           "constant)", "T", default=float("inf"), ext=True)
-           for a in "xyz"}))
-
-#: known simulated calibration errors (added to the random draws): a fixed truth to recover
-_VK = Section("navlab extensions (optional): known DVL calibration errors (added to the draws)")
-_SIM_KNOWN = key_fields(
-    **{f"DVL_sf_known_{a}": _VK.key("-", f"scale factor error added to the draw, {a}",
-                                    default=0.0, ext=True) for a in "xyz"},
-    **{f"DVL_misalign_known_deg_{a}": _VK.key("deg", f"misalignment rotation vector added to "
-                                              f"the draw, about {a}", default=0.0, ext=True)
-       for a in "xyz"})
+#: the first DVL's calibration blocks (:mod:`navlab.sensors.dvl_calib`): ``DVL_sf``,
+#: ``DVL_misalign``, ``DVL_lever``, figures 113-118
+DVL_CALIB = calibration_blocks("DVL", (113, 114, 115, 116, 117, 118))
+DVL_SF, DVL_MISALIGN, DVL_LEVER = DVL_CALIB.all
+_SIM_KNOWN = DVL_CALIB.known
 
 #: ``DVL_sim.ini``: DVL rate and error model (RDI WorkHorse Navigator 300 kHz values); the
 #: scale-factor and misalignment keys are the calibration blocks' (declared once, above)
@@ -337,18 +265,22 @@ class Dvl(AidingSensor):
     est_keys = (same_keys(_SIM_OWN, white_keys, _EW.title)
                 + same_keys(_SIM_OWN, bias.std_keys + bias.T_keys, _EB.title))
 
+    #: its calibration blocks (:mod:`navlab.sensors.dvl_calib`), the model's offsets 1-3
+    calib = DVL_CALIB
+
     def params(self, cfg) -> np.ndarray:
         """``[n, lin]``: the scale-factor block's components (1 or 3) and
-        ``DVL_calib_lin_from_file`` (estimator.ini)."""
-        return np.array([float(DVL_SF.for_config(cfg).dim),
-                         float(getattr(cfg, "DVL_calib_lin_from_file", 0))])
+        ``<name>_calib_lin_from_file`` (estimator.ini)."""
+        return np.array([float(self.calib.sf.for_config(cfg).dim),
+                         float(getattr(cfg, f"{self.name}_calib_lin_from_file", 0))])
 
     def linearisation_values(self, cfg, workdir, tv):
-        """With ``DVL_calib_lin_from_file = 1``: the velocities of :data:`CALIB_LIN_FILE`
-        (:func:`read_calib_velocity`), the model's ``val[3:6]``; else None."""
-        if not int(getattr(cfg, "DVL_calib_lin_from_file", 0)):
+        """With ``<name>_calib_lin_from_file = 1``: the velocities of ``<name>_calib_velocity.txt``
+        (:data:`CALIB_LIN_FILE` for the DVL; :func:`read_calib_velocity`), the model's
+        ``val[3:6]``; else None."""
+        if not int(getattr(cfg, f"{self.name}_calib_lin_from_file", 0)):
             return None
-        return read_calib_velocity(workdir, len(tv), cfg)
+        return read_calib_velocity(workdir, len(tv), cfg, self.name)
 
     def init_values(self, tv, values, t):
         v, inside = interp_at(tv, values, t)
@@ -358,10 +290,12 @@ class Dvl(AidingSensor):
         return cfg.vec("std_w_DVL"), cfg.vec("std_Dv_DVL_bias"), cfg.vec("T_Dv_DVL_bias")
 
     def sim_errors(self, cfg):
-        return {"std_const": cfg.vec("std_Dv_DVL_const"), "std_sf": DVL_SF.sim_model(cfg)[2],
-                "std_misalign": DVL_MISALIGN.sim_model(cfg)[2],
-                "known_sf": cfg.vec("DVL_sf_known"),
-                "known_misalign": cfg.vec("DVL_misalign_known_deg") * DEG}
+        n = self.name
+        return {"std_const": cfg.vec(f"std_Dv_{n}_const"),
+                "std_sf": self.calib.sf.sim_model(cfg)[2],
+                "std_misalign": self.calib.misalign.sim_model(cfg)[2],
+                "known_sf": cfg.vec(f"{n}_sf_known"),
+                "known_misalign": cfg.vec(f"{n}_misalign_known_deg") * DEG}
 
     def measure(self, truth, k, err, cfg=None, blocks=None):
         """``v_EB_B_m = diag(1 + sf) R_SB v_EB_B + bias + const + white`` [m/s]."""
@@ -374,20 +308,23 @@ class Dvl(AidingSensor):
         return sim_bottom_lock(cfgs, truth, self.name)
 
     def sim_extra_variables(self, err):
-        return {"Dv_DVL_sf": (err.sf, "-"), "DVL_misalign": (err.misalign, "rad")}
+        return {self.calib.sf.state: (err.sf, "-"), self.calib.misalign.state: (err.misalign,
+                                                                                 "rad")}
 
     def residual(self, values, state, cfg=None):
         return None if state.v_EB_B is None else values - state.v_EB_B
 
 
-def read_calib_velocity(workdir, n: int, cfg) -> np.ndarray:
-    """The velocities (n, 3) [m/s, v_EB_B] of :data:`CALIB_LIN_FILE` in ``workdir`` (a
-    :class:`navlab.core.workdir.Workdir`), one row per DVL epoch; a ConfigError at estimator.ini
-    ``cfg``'s key when the file is missing, DataFileError when its shape or values are wrong."""
+def read_calib_velocity(workdir, n: int, cfg, name: str = "DVL") -> np.ndarray:
+    """The velocities (n, 3) [m/s, v_EB_B] of the DVL ``name``'s ``<name>_calib_velocity.txt``
+    (:data:`CALIB_LIN_FILE` for the DVL) in ``workdir`` (a :class:`navlab.core.workdir.Workdir`),
+    one row per DVL epoch; a ConfigError at estimator.ini ``cfg``'s key when the file is
+    missing, DataFileError when its shape or values are wrong."""
     from navlab.core.errors import DataFileError
-    path = workdir.file(CALIB_LIN_FILE)
+    fname = calib_lin_file(name)
+    path = workdir.file(fname)
     if path is None:
-        raise cfg.error("DVL_calib_lin_from_file", f"{CALIB_LIN_FILE} is not in {workdir.path} "
+        raise cfg.error(f"{name}_calib_lin_from_file", f"{fname} is not in {workdir.path} "
                         "(navlab-calib writes it for its second pass)")
     try:
         a = np.loadtxt(path, dtype=float, ndmin=2)

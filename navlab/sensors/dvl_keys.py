@@ -30,7 +30,7 @@ class VelocityKeys:
 
 
 def velocity_keys(name: str, what: str, figures, std_w: float, std_b: float,
-                  T_b: float) -> VelocityKeys:
+                  T_b: float, sim_extra=()) -> VelocityKeys:
     """The keys and bias block of the velocity sensor ``name`` (module docstring).
 
     Parameters
@@ -47,6 +47,9 @@ def velocity_keys(name: str, what: str, figures, std_w: float, std_b: float,
         stds [m/s].
     T_b : float
         The same of the bias time constant [s].
+    sim_extra : sequence of key fields, optional
+        More ``<name>_sim.ini`` keys, after these (a DVL's calibration blocks' simulated
+        errors: :mod:`navlab.sensors.dvl_calib`).
 
     Returns
     -------
@@ -76,7 +79,7 @@ def velocity_keys(name: str, what: str, figures, std_w: float, std_b: float,
         [key_fields(**{f"{n}_tv_from_file": tv_key, f"h_{n}": h_key},
                     **model(lambda v: {"ex": v}),
                     **{k: sx.key("m/s", f"random constant error std, {a}", "std", default=0.0,
-                                 ext=True) for k, a in zip(sc, "xyz")})])
+                                 ext=True) for k, a in zip(sc, "xyz")}), *sim_extra])
     est = key_fields(**model(lambda v: {"default": v, "ext": True}))
     bias = BiasModel(n, f"Dv_{n}_bias", ("x", "y", "z"), ("x", "y", "z"), "m/s", "m/s", 1.0,
                      sb, tb, BiasFigures(*figures[:4]), white_keys=w, sim_tv=f"{n}_tv")

@@ -218,25 +218,46 @@ def check_definitions(new=None) -> None:
 
 
 def register(defn: Measurement) -> None:
-    """Add a definition at the end of its list (aiding sensors before the pseudo-measurements)."""
+    """Add a definition at the end of its list (aiding sensors before the pseudo-measurements),
+    and the state blocks it owns (``defn.calib.all``: a further DVL's calibration blocks,
+    :mod:`navlab.sensors.dvl_calib`) at the end of :func:`state_blocks`; all checked together
+    first (:func:`check_definitions`)."""
     try:
         get(defn.name)
     except KeyError:
         pass
     else:
         raise ValueError(f"a sensor called {defn.name!r} is registered already")
-    check_definitions(defn)
+    owned = _owned_blocks(defn)
+    _BLOCKS.extend(owned)
+    try:
+        check_definitions(defn)
+    except Exception:
+        del _BLOCKS[len(_BLOCKS) - len(owned):]
+        raise
+    _LATE.extend(b.group for b in owned)
     (_AIDING if isinstance(defn, AidingSensor) else _PSEUDO).append(defn)
     _LATE.append(defn.name)
     _version[0] += 1
 
 
+def _owned_blocks(defn) -> tuple:
+    """The state blocks a definition owns (its ``calib`` blocks; none for most)."""
+    calib = getattr(defn, "calib", None)
+    return tuple(calib.all) if calib is not None else ()
+
+
 def unregister(name: str) -> None:
-    """Remove the definition called ``name``."""
+    """Remove the definition called ``name`` (and the state blocks it owns)."""
     d = get(name)
     (_AIDING if isinstance(d, AidingSensor) else _PSEUDO).remove(d)
     if d.name in _LATE:
         _LATE.remove(d.name)
+    for b in _owned_blocks(d):
+        if b in _BLOCKS:
+            _BLOCKS.remove(b)
+        if b.group in _LATE:
+            _LATE.remove(b.group)
     _version[0] += 1
 
 

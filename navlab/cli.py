@@ -121,8 +121,9 @@ def _run(prog: str, args, action: Callable[[], object], console: bool = False) -
         try:
             with warnings.catch_warnings():     # restores warnings.showwarning afterwards
                 warnings.showwarning = _show_warning
-                _compile_notice(prog, args)
-                action()
+                with _workdir_sensors(args):
+                    _compile_notice(prog, args)
+                    action()
         except OSError as exc:
             from navlab.core.space import plain_os_error
             err = plain_os_error(exc)
@@ -141,6 +142,20 @@ def _run(prog: str, args, action: Callable[[], object], console: bool = False) -
         if console:
             _late_sigint(prog)
     return 0
+
+
+def _workdir_sensors(args):
+    """The further sensors the command's working directory declares in its sensors.ini
+    (:func:`navlab.sensors.instances.workdir_sensors`), registered for the run: the directory
+    of ``-C``, of navlab-new's / navlab-demo's ``directory`` (when it exists), or the folder of
+    navlab-batch's study file."""
+    import contextlib
+    wd = getattr(args, "workdir", None) or getattr(args, "directory", None)
+    if wd is None and getattr(args, "study", None):
+        wd = Path(args.study).parent
+    if wd is None or not Path(wd).is_dir():
+        return contextlib.nullcontext(())
+    return _load("navlab.sensors.instances", "workdir_sensors")(wd)
 
 
 def _workdir(args) -> Path:

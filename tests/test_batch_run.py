@@ -50,7 +50,8 @@ def test_serial_pool_and_dask_give_identical_rows(tmp_path):
     # an existing cluster (--scheduler ADDRESS) without a shared file system
     import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=None,     # and the scheduler's HTTP server
+                                  scheduler_kwargs={"dashboard_address": ":0"}) as cluster:
         nofs = run_study(_copy(base, tmp_path / "nofs") / "study.ini",
                          scheduler=cluster.scheduler_address, shared_fs=False, quiet=True)
     assert rows_without_wall(nofs.results_csv) == serial

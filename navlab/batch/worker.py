@@ -79,14 +79,22 @@ def _one_line(exc: BaseException, stage: Path) -> str:
 
 def _execute(stage: Path, task: RunTask, log) -> tuple[dict, dict]:
     """Simulate, estimate and score in ``stage``: (metrics row, timing of the phases [s])."""
-    from navlab.batch.metrics import consistency_columns, run_errors, score, window_name
-    from navlab.batch.rundir import apply_settings, draw_initial_error, tidy_run, write_inputs
-    from navlab.core.lineage import check_lineage
-    from navlab.estimator.run import run_estimator
-    from navlab.simulator.run import run_simulator
+    from navlab.batch.rundir import write_inputs
+    from navlab.sensors.instances import workdir_sensors
     timing = {}
     t0 = time.perf_counter()
     write_inputs(stage, task.inputs)
+    with workdir_sensors(stage):          # the further sensors of the base's sensors.ini
+        return _execute_in(stage, task, log, timing, t0)
+
+
+def _execute_in(stage: Path, task: RunTask, log, timing: dict, t0: float) -> tuple[dict, dict]:
+    """:func:`_execute` after the inputs are written, with the run's sensors registered."""
+    from navlab.batch.metrics import consistency_columns, run_errors, score, window_name
+    from navlab.batch.rundir import apply_settings, draw_initial_error, tidy_run
+    from navlab.core.lineage import check_lineage
+    from navlab.estimator.run import run_estimator
+    from navlab.simulator.run import run_simulator
     settings = dict(task.settings)
     settings[("simulator.ini", "random_seed")] = int(task.seed)
     settings[("simulator.ini", "save_sim_data_to_files")] = 1

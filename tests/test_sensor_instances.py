@@ -99,3 +99,28 @@ def test_the_commands_simulate_and_estimate_a_second_dvl(tmp_path):
     assert np.asarray(st["sav_Dv_DVL2_bias_smooth"]).shape == (np.asarray(st["KF_tv"]).size, 3)
     assert np.asarray(st["DVL2_innov_tv"]).size >= 0.9 * tv.size      # its measurements used
     assert "DVL2" not in registry.aiding_names()
+
+
+def test_a_further_dvl_has_a_range_of_its_own():
+    """``<name>_max_altitude_m`` in its <name>_sim.ini: bottom lock of DVL2 (and water track of
+    DVL2wt, its complement) from the first DVL's seabed plane and DVL2's own range; 0: the
+    first DVL's range."""
+    from types import SimpleNamespace as NS
+
+    from navlab.sensors.dvl_bt import bottom_track_sensor
+    from navlab.sensors.dvl_wt import water_track_sensor
+    d2 = bottom_track_sensor("DVL2", (141, 142, 143, 144, 145))
+    wt = water_track_sensor("DVL2wt", (136, 137, 138, 139, 140), bottom="DVL2")
+    assert "DVL2_max_altitude_m" in d2.sim_config.__dataclass_fields__
+    dvl = NS(DVL_seabed_depth_m=300.0, DVL_seabed_slope_north=0.0, DVL_seabed_slope_east=0.0,
+             DVL_max_altitude_m=200.0)
+    cfgs = NS(simulator=NS(Latitude_deg=60.0, Longitude_deg=5.0),
+              sensors={"DVL": dvl, "DVL2": NS(DVL2_max_altitude_m=100.0)})
+    truth = NS(lat=np.radians(np.full(5, 60.0)), lon=np.radians(np.full(5, 5.0)),
+               z=np.array([50.0, 150.0, 210.0, 250.0, 320.0]))     # altitude 250 .. -20 m
+    assert d2.sim_select(truth, cfgs).tolist() == [False, False, True, True, False]
+    assert wt.sim_select(truth, cfgs).tolist() == [True, True, False, False, True]
+    cfgs.sensors["DVL2"] = NS(DVL2_max_altitude_m=0.0)
+    assert d2.sim_select(truth, cfgs).tolist() == [False, True, True, True, False]
+    from navlab.sensors.dvl import DVL
+    assert DVL.sim_select(truth, cfgs).tolist() == [False, True, True, True, False]

@@ -14,10 +14,10 @@ name (:func:`navlab.sensors.dvl_calib.calibration_blocks`: ``<name>_sf``, ``<nam
 :func:`navlab.sensors.registry.register_block`), and the simulator gives it a scale factor and
 misalignment (``<name>_sim.ini``'s ``std_Dv_<name>_sf_*``, ``std_<name>_misalign_deg_*``,
 ``<name>_sf_known_*``, ``<name>_misalign_known_deg_*``): the first DVL's model, bit for bit.
-Without, it is the guide's DVL model.  What it has not: a seabed and range of its own (it has
-bottom lock where the DVL's ``DVL_sim.ini`` seabed plane and range give it,
-:func:`navlab.sensors.seabed.sim_bottom_lock`; everywhere when that DVL is not simulated or no
-seabed is modelled).
+Without, it is the guide's DVL model.  It shares the seabed plane of the DVL ``seabed``
+(``DVL_sim.ini``; bottom lock everywhere when that DVL is not simulated or no seabed is
+modelled) and has a range of its own, ``<name>_max_altitude_m`` (0: that DVL's
+``DVL_max_altitude_m``; :func:`navlab.sensors.seabed.sim_bottom_lock`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import numpy as np
 from navlab.sensors.dvl import Dvl
 from navlab.sensors.dvl_calib import calibration_blocks
 from navlab.sensors.dvl_keys import velocity_keys
-from navlab.sensors.seabed import sim_bottom_lock
+from navlab.sensors.seabed import own_range, range_keys, sim_bottom_lock
 
 __all__ = ["DvlBottomTrack", "bottom_track_sensor"]
 
@@ -62,8 +62,9 @@ class DvlBottomTrack(Dvl):
         return {"std_const": cfg.vec(f"std_Dv_{self.name}_const")}
 
     def sim_select(self, truth, cfgs):
-        """Bottom track where the seabed DVL's plane and range give bottom lock."""
-        return sim_bottom_lock(cfgs, truth, self.seabed)
+        """Bottom track where the seabed DVL's plane and its own range
+        (``<name>_max_altitude_m``; 0: the seabed DVL's) give bottom lock."""
+        return sim_bottom_lock(cfgs, truth, self.seabed, own_range(cfgs, self.name))
 
     def measure(self, truth, k, err, cfg=None, blocks=None):
         """``v_EB_B_m = v_EB_B + bias + const + white`` [m/s] (with calibration blocks
@@ -103,7 +104,8 @@ def bottom_track_sensor(name: str, figures: tuple[int, int, int, int, int],
     """
     n = name
     cal = calibration_blocks(n, tuple(calib_figures)) if calib_figures is not None else None
-    extra = (cal.sf.sim_keys, cal.misalign.sim_keys, cal.known) if cal else ()
+    extra = (range_keys(n),) + ((cal.sf.sim_keys, cal.misalign.sim_keys, cal.known) if cal
+                                else ())
     keys = velocity_keys(n, "a further bottom-tracking DVL", figures, 6e-3, 3e-3, 800,
                          sim_extra=extra)
     w, sim_cls, est = keys.white, keys.sim_config, keys.est_keys

@@ -40,7 +40,7 @@ from navlab.sensors.context import NAV_R_EL, NAV_R_LB, NAV_V_L
 from navlab.sensors.current import CURRENT
 from navlab.sensors.dvl import body_velocity_row
 from navlab.sensors.dvl_keys import velocity_keys
-from navlab.sensors.seabed import sim_bottom_lock
+from navlab.sensors.seabed import own_range, sim_bottom_lock
 
 __all__ = ["DvlWaterTrack", "water_track_sensor", "water_velocity_L", "DVLWT"]
 
@@ -127,7 +127,7 @@ class DvlWaterTrack(AidingSensor):
     def sim_select(self, truth, cfgs):
         """Water track where the bottom-tracking DVL has no bottom lock (everywhere when no
         seabed is modelled)."""
-        lock = sim_bottom_lock(cfgs, truth, self.seabed)
+        lock = sim_bottom_lock(cfgs, truth, self.seabed, own_range(cfgs, self.bottom))
         return None if lock is None else ~lock
 
     def measure(self, truth, k, err, cfg=None, blocks=None):

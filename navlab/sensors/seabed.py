@@ -23,7 +23,8 @@ import numpy as np
 from navlab.core.config.base import Section, key_fields
 from navlab.core.earth import radii_of_curvature
 
-__all__ = ["SEABED_KEYS", "seabed_modelled", "seabed_depth", "bottom_lock"]
+__all__ = ["SEABED_KEYS", "seabed_modelled", "seabed_depth", "bottom_lock",
+           "sim_bottom_lock", "range_key", "range_keys", "own_range"]
 
 _S = Section("Seabed and bottom lock (navlab extension; water track above the range)")
 
@@ -71,7 +72,8 @@ def seabed_depth(cfg, lat, lon, lat0: float, lon0: float) -> np.ndarray:
             + float(cfg.DVL_seabed_slope_east) * dE)
 
 
-def bottom_lock(cfg, lat, lon, z, lat0: float, lon0: float) -> np.ndarray | None:
+def bottom_lock(cfg, lat, lon, z, lat0: float, lon0: float,
+                max_altitude: float | None = None) -> np.ndarray | None:
     """Where the DVL has bottom lock: ``0 <= d_seabed - z <= DVL_max_altitude_m``.
 
     Parameters
@@ -84,6 +86,9 @@ def bottom_lock(cfg, lat, lon, z, lat0: float, lon0: float) -> np.ndarray | None
         Vehicle depth [m, positive down].
     lat0, lon0 : float
         The seabed plane's reference position [rad].
+    max_altitude : float, optional
+        The DVL's range [m] when it is not ``cfg``'s ``DVL_max_altitude_m`` (a further DVL's
+        own, :func:`own_range`).
 
     Returns
     -------
@@ -93,10 +98,33 @@ def bottom_lock(cfg, lat, lon, z, lat0: float, lon0: float) -> np.ndarray | None
     if not seabed_modelled(cfg):
         return None
     alt = seabed_depth(cfg, lat, lon, lat0, lon0) - np.asarray(z, float)
-    return (alt >= 0.0) & (alt <= float(cfg.DVL_max_altitude_m))
+    rng = float(cfg.DVL_max_altitude_m) if max_altitude is None else float(max_altitude)
+    return (alt >= 0.0) & (alt <= rng)
 
 
-def sim_bottom_lock(cfgs, truth, bottom: str = "DVL") -> np.ndarray | None:
+def range_key(name: str) -> str:
+    """The ``<name>_sim.ini`` key of a further DVL's own range (``<name>_max_altitude_m``)."""
+    return f"{name}_max_altitude_m"
+
+
+def range_keys(name: str):
+    """The key fields of a further DVL ``name``'s own range in its ``<name>_sim.ini``
+    (:func:`range_key`; 0, the default: the seabed DVL's ``DVL_max_altitude_m``)."""
+    return key_fields(**{range_key(name): _S.key(
+        "m", f"{name}'s range: bottom lock at altitudes up to this value (0: the range of the "
+        "DVL whose seabed it shares, DVL_max_altitude_m)", "nonneg", default=0.0, ext=True)})
+
+
+def own_range(cfgs, name: str) -> float | None:
+    """The range [m] of the DVL ``name`` when its ``<name>_sim.ini`` gives one of its own
+    (:func:`range_key` > 0), else None (the seabed DVL's)."""
+    cfg = cfgs.sensors.get(name)
+    v = float(getattr(cfg, range_key(name), 0.0) or 0.0) if cfg is not None else 0.0
+    return v if v > 0.0 else None
+
+
+def sim_bottom_lock(cfgs, truth, bottom: str = "DVL",
+                    max_altitude: float | None = None) -> np.ndarray | None:
     """The bottom-lock mask of the simulated DVL ``bottom`` at the truth rows ``truth``.
 
     Parameters
@@ -108,6 +136,8 @@ def sim_bottom_lock(cfgs, truth, bottom: str = "DVL") -> np.ndarray | None:
         The true trajectory at the measurement epochs (``lat``, ``lon`` [rad], ``z`` [m]).
     bottom : str
         The bottom-tracking DVL whose ini file holds the seabed keys.
+    max_altitude : float, optional
+        The range [m] when it is not that DVL's (:func:`own_range`).
 
     Returns
     -------
@@ -118,4 +148,4 @@ def sim_bottom_lock(cfgs, truth, bottom: str = "DVL") -> np.ndarray | None:
     sim = cfgs.simulator
     cfg = cfgs.sensors.get(bottom)
     return bottom_lock(cfg, truth.lat, truth.lon, truth.z, math.radians(sim.Latitude_deg),
-                       math.radians(sim.Longitude_deg))
+                       math.radians(sim.Longitude_deg), max_altitude)

@@ -92,13 +92,14 @@ def gravity_dz(sin2_lat, z):
 
 def _nav_fill(lin, par, o, F, Q):
     """The navigation block (docs/estimator.md section 2), ``par`` = pd_gyro (3) [rad/sqrt(s)],
-    pd_acc (3) [m/s^(3/2)]:
+    pd_acc (3) [m/s^(3/2)], pd_acc_per_speed (1, optional) [m/s^(3/2) per m/s]:
 
     ``dp_d  = -[omg_EL_L]x dp + dv``
     ``dv_d  = G_g dp - [f_IB_L]x eps - [2 omg_IE_L + omg_EL_L]x dv - R_LB w_acc``
     ``eps_d = -[omg_IE_L + omg_EL_L]x eps - R_LB w_gyro``
     with the IMU noise ``R_LB diag(pd^2) R_LB^T`` (R_LB the time average over the interval, not
-    orthonormal) and the L-frame specific force of ``-[f_L]x eps`` the time average of
+    orthonormal; the accelerometer's ``pd_acc^2 + (pd_acc_per_speed |v_L|)^2`` on every axis,
+    ``|v_L|`` the mean speed over the interval) and the L-frame specific force of ``-[f_L]x eps`` the time average of
     ``R_LB(t) f_IB_B(t)`` (the integral the navigation equations accumulate)."""
     R_EL = lin[LIN_R_EL:LIN_R_EL + 9].reshape((3, 3))
     z = lin[LIN_Z]
@@ -128,14 +129,20 @@ def _nav_fill(lin, par, o, F, Q):
                     2.0 * wie[2] + wel[2])                          # -[2 wie + wel]x dv
     _neg_skew_block(F, np.int64(6), np.int64(6), wie[0] + wel[0], wie[1] + wel[1],
                     wie[2] + wel[2])                                # eps_d = -[wie + wel]x eps
-    # IMU white noise (through -R_LB)
+    # IMU white noise (through -R_LB); the speed term only when switched on (bit-identical off)
+    k_v = par[6] if par.size > 6 else 0.0
+    s2 = k_v * k_v * (v_L[0] * v_L[0] + v_L[1] * v_L[1] + v_L[2] * v_L[2])
     for i in range(3):
         for j in range(3):
             qa = 0.0
             qg = 0.0
+            qs = 0.0
             for k in range(3):
                 qa += R_LB[i, k] * R_LB[j, k] * par[3 + k] * par[3 + k]
                 qg += R_LB[i, k] * R_LB[j, k] * par[k] * par[k]
+                qs += R_LB[i, k] * R_LB[j, k]
+            if s2 > 0.0:
+                qa += s2 * qs
             Q[3 + i, 3 + j] = qa
             Q[6 + i, 6 + j] = qg
 

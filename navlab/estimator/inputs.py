@@ -73,8 +73,10 @@ class EstimatorInputs:
     pd_acc: np.ndarray
     bias_std: np.ndarray          # (n-9,) ini model, state order
     bias_T: np.ndarray
+    pd_acc_per_speed: float = 0.0  # m/s^(3/2) per m/s (estimator.ini pd_mn_acc_per_speed)
     intervals: dict = field(default_factory=dict)
     continuous: dict = field(default_factory=dict)
+    interval_rates: dict = field(default_factory=dict)  # interval pseudo-measurement -> Hz (> 0)
     files: dict = field(default_factory=dict)      # sensor -> list of file names used
     messages: list = field(default_factory=list)
     used_for_init: dict = field(default_factory=dict)  # sensor -> measurements not processed
@@ -244,7 +246,7 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
         ser = read_series(workdir, s, cfg, layout, None if data is None else data[s])
         series[s] = ser
         files[s] = list(ser.files)
-    intervals, continuous = {}, {}
+    intervals, continuous, interval_rates = {}, {}, {}
     for m in registry.pseudo_measurements():
         if not m.enabled(cfg):
             continue
@@ -254,6 +256,8 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
         path = find_file_ci(workdir, name) if name else None
         if path is not None:
             intervals[m.name] = datafiles.read_intervals(path)
+            if m.rate_hz(cfg) > 0:
+                interval_rates[m.name] = m.rate_hz(cfg)
             files[m.name] = [str(path)]
     bstd, bT = bias_model(cfg, layout)
     used = {}
@@ -266,8 +270,10 @@ def read_inputs(workdir, data: dict | None = None) -> EstimatorInputs:
     return EstimatorInputs(cfg=cfg, imu_tv=tv, dtheta=dth, dv=dvv, k_start=k_start,
                            k_stop=k_stop, t_start=t_start, series=series, layout=layout,
                            pd_gyro=cfg.vec("pd_mn_gyro"), pd_acc=cfg.vec("pd_mn_acc"),
-                           bias_std=bstd, bias_T=bT, intervals=intervals,
-                           continuous=continuous, files=files, used_for_init=used)
+                           bias_std=bstd, bias_T=bT,
+                           pd_acc_per_speed=float(cfg.pd_mn_acc_per_speed), intervals=intervals,
+                           continuous=continuous, interval_rates=interval_rates, files=files,
+                           used_for_init=used)
 
 
 def exclude_init_measurements(series: dict, sensors, t_start: float, h_IMU: float):

@@ -22,8 +22,9 @@ yaw / compass-bias split (Monte Carlo, tests/test_est_montecarlo.py::test_guide_
 KF step times are IMU sample times: each measurement is processed at the IMU sample time nearest
 its own time (timing error at most half an IMU step); a KF step without measurement is inserted
 when no measurement arrives for longer than ``max_KF_interval_s``.  Interval pseudo-measurements
-(ZUPT: ZUPT_intervals.txt): inside each interval the measurement is processed at every KF step,
-and KF steps are added at ``interval_rate_hz`` (1 Hz) so it is applied at least that often.
+(ZUPT: ZUPT_intervals.txt): inside each interval the measurement is processed at every KF step
+(with a rate, ``interval_rates``, at the first step in each 1/rate interval only), and KF steps
+are added at ``interval_rate_hz`` (1 Hz) so it is applied at least that often.
 Continuous pseudo-measurements (the NHC): processed at every KF step, or, with a rate, on a grid
 of that rate from the start (KF steps added there) and at those steps only; a model may write no
 row (the NHC below its speed threshold).
@@ -62,6 +63,7 @@ from navlab.estimator.layout import StateLayout
 from navlab.estimator.naveq import ImuArrays, NavState, normalize_state
 from navlab.sensors import registry
 from navlab.sensors.context import MAX_PARAMS, MAX_VALUES, NAV_IMU
+from navlab.sensors.decimation import decimation_mask
 from navlab.sensors.gating import gate_max_run, gate_thresholds
 
 __all__ = ["FilterOptions", "Schedule", "FilterResult", "make_schedule", "run_filter"]
@@ -74,6 +76,8 @@ class FilterOptions:
     max_KF_interval_s: float = 1.0      # [max_KF_interval_s]
     interval_rate_hz: float = 1.0       # interval pseudo-measurements at least this often
     intervals: dict = field(default_factory=dict)   # pseudo-measurement name -> (M, 2) [s]
+    interval_rates: dict = field(default_factory=dict)  # interval pseudo-measurement -> rate
+                                                        # [Hz] (absent: at every KF step inside)
     continuous: dict = field(default_factory=dict)  # continuous pseudo-measurement -> rate [Hz]
                                                     # (0: at every KF step)
     memmap_limit_bytes: float = 300e6   # [max_memory_MB] 1e6: the history above it on disk
@@ -247,6 +251,9 @@ def make_schedule(imu_tv, k_start, k_stop, t_start, series: dict, opts: FilterOp
         for t0, t1 in zi:
             zs |= (t >= t0) & (t <= t1)
         zsteps = np.flatnonzero(zs)
+        rate = float(opts.interval_rates.get(name, 0.0))
+        if rate > 0 and zsteps.size:
+            zsteps = zsteps[decimation_mask(t[zsteps], rate)]
         if zsteps.size:
             sensors = sensors + (name,)
             step_of = np.concatenate([step_of, zsteps])
@@ -341,7 +348,9 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         ``(imu_tv[k-1], imu_tv[k]]`` (:func:`navlab.estimator.naveq.propagate`); ``k_start``
         (-1: before the first sample), ``k_stop`` (IMU indices); ``t_start`` [s]; ``layout``
         (:class:`~navlab.estimator.layout.StateLayout`, n states); ``pd_gyro``, ``pd_acc`` (3,)
-        white-noise power densities [rad/sqrt(s), m/s^(3/2)]; ``bias_std``, ``bias_T``
+        white-noise power densities [rad/sqrt(s), m/s^(3/2)]; ``pd_acc_per_speed`` (float,
+        optional, 0 if absent) the accelerometer density per m/s of speed [m/s^(3/2) per m/s],
+        added in quadrature; ``bias_std``, ``bias_T``
         (n - 9,) the default (ini) bias model of every bias state [state units, s];
         ``series`` (measurement -> :class:`~navlab.estimator.inputs.SensorSeries`: times [s],
         values, white-noise std and per-row bias models, SI); ``cfg`` (estimator.ini: the
@@ -420,7 +429,8 @@ def run_filter(inp, nav0: NavState, P0, opts: FilterOptions, b0=None,
         gate_run=np.zeros(len(registry.measurements()), dtype=np.int64))
     kinds, offs, bpar = layout.coupling_tables(
         {"nav": np.concatenate([np.asarray(inp.pd_gyro, dtype=float),
-                                np.asarray(inp.pd_acc, dtype=float)])})
+                                np.asarray(inp.pd_acc, dtype=float),
+                                [float(getattr(inp, "pd_acc_per_speed", 0.0))]])})
     blk = RC.Blocks(kinds, offs, bpar, b_off, layout.n_coupled, layout.coupling_offset("rate"),
                    layout.coupling_offset("force"), layout.imu_offsets())
     opt = RC.LoopOptions(int(opts.n_reset), bool(opts.relinearize), int(opts.n_iter),

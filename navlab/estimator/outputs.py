@@ -190,6 +190,8 @@ def models_meta(inp, fr, V, U):
     white-noise std (or ``"varying"`` with ``sav_model_std_w_<sensor>``)."""
     lay = inp.layout
     models = {"pd_mn_gyro": inp.pd_gyro.tolist(), "pd_mn_acc": inp.pd_acc.tolist()}
+    if getattr(inp, "pd_acc_per_speed", 0.0):
+        models["pd_mn_acc_per_speed"] = float(inp.pd_acc_per_speed)
     for m in registry.pseudo_measurements():
         for key, _, _ in m.est_keys:
             models[key] = getattr(inp.cfg, key)

@@ -148,6 +148,7 @@ def run_estimator(workdir, *, quiet=False, plot=None) -> EstResult:
             opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                  max_KF_interval_s=float(cfg.max_KF_interval_s),
                                  intervals=inp.intervals, continuous=inp.continuous,
+                                 interval_rates=inp.interval_rates,
                                  keep_history=bool(cfg.make_smoothed_estimates),
                                  memmap_limit_bytes=float(cfg.max_memory_MB) * 1e6)
             check_est_run(workdir, inp, opts, cfg, log)       # refused before any work

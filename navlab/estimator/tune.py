@@ -212,6 +212,7 @@ class Tuner:
         self.opts = FilterOptions(n_reset=int(cfg.n_of_k_KF_per_reset),
                                   max_KF_interval_s=float(cfg.max_KF_interval_s),
                                   intervals=inp.intervals, continuous=inp.continuous,
+                                  interval_rates=inp.interval_rates,
                                   keep_history=False)
         self._cov = None
         self._P0_file = None
@@ -318,7 +319,8 @@ class Tuner:
                 ch["T_b"] = np.tile(bT[sl], (n, 1))
             series[s] = dataclasses.replace(ser, **ch)
         return dataclasses.replace(base, cfg=cfg, series=series, pd_gyro=cfg.vec("pd_mn_gyro"),
-                                   pd_acc=cfg.vec("pd_mn_acc"), bias_std=bstd, bias_T=bT)
+                                   pd_acc=cfg.vec("pd_mn_acc"), bias_std=bstd, bias_T=bT,
+                                   pd_acc_per_speed=float(cfg.pd_mn_acc_per_speed))
 
     def _P0(self, cfg, inp) -> np.ndarray:
         """P0 as navlab-est would use it with ``cfg`` (initial_covariance, nothing written)."""

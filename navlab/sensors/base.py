@@ -337,7 +337,9 @@ class Measurement:
 
     def rate_hz(self, cfg) -> float:
         """A continuous pseudo-measurement's rate [Hz] from ``cfg``: KF steps are added on a
-        grid of this rate and it is processed at those steps only; 0: at every KF step."""
+        grid of this rate and it is processed at those steps only; an interval
+        pseudo-measurement's: processed only at the first KF step in each 1/rate interval
+        inside its intervals; 0: at every KF step."""
         return 0.0
 
     def compiled_model(self):

@@ -185,6 +185,11 @@ class Imu:
         same_keys(IMUSimConfig, gyro.white_keys, _EGN.title)
         + same_keys(IMUSimConfig, gyro.std_keys + gyro.T_keys, _EGB.title)
         + same_keys(IMUSimConfig, acc.white_keys, _EAN.title)
+        + key_fields(pd_mn_acc_per_speed=_EAN.key(
+            "m/s^(3/2) per m/s", "accelerometer noise density per m/s of speed, added in "
+            "quadrature on every axis: sqrt(pd_mn_acc^2 + (this |v_EB|)^2), |v_EB| the "
+            "navigation state's speed (vibration and hand motion that grow with the motion); 0: "
+            "none", "std", default=0.0, ext=True))
         + same_keys(IMUSimConfig, acc.std_keys + acc.T_keys, _EAB.title, {
             f"std_Df_acc_bias_{a}": f"accelerometer {a} bias std (incl. misalignment)"
             for a in "xyz"})

@@ -1,8 +1,10 @@
 """ZUPT: the zero-velocity update (guide 5.3), a pseudo-measurement without data files.
 
 Inside each interval of ``ZUPT_intervals.txt`` (working directory, ``t0 t1`` per line) the vehicle
-is known to stand still: at every KF step there (and at least ``zupt_rate_hz`` often) the filter
-processes ``z = -v_L`` (the true velocity is zero), ``H[dv] = I3``, ``R = std_w_ZUPT^2 I3``.
+is known to stand still: at every KF step there (KF steps are added so there is one at least
+every second) the filter processes ``z = -v_L`` (the true velocity is zero), ``H[dv] = I3``,
+``R = std_w_ZUPT^2 I3``; with ``ZUPT_rate_hz`` > 0 only at the first KF step in each
+``1 / ZUPT_rate_hz`` interval (:func:`navlab.sensors.decimation.decimation_mask`).
 """
 
 from __future__ import annotations
@@ -45,10 +47,18 @@ class Zupt(Measurement):
     est_keys = key_fields(
         std_w_ZUPT=_Z.key("m/s", "ZUPT measurement noise std (velocity relative to E)", "std",
                           default=0.01, ext=True),
+        ZUPT_rate_hz=_Z.key("Hz", "apply the ZUPT at most at this rate (the first KF step in each "
+                            "1/rate interval of the time after start_time: for a residual "
+                            "motion at rest that is correlated, e.g. a handheld device's "
+                            "sway); 0: at every KF step inside the intervals", "nonneg",
+                            default=0.0, ext=True),
     )
 
     def params(self, cfg) -> np.ndarray:
         return np.array([float(cfg.std_w_ZUPT)])
+
+    def rate_hz(self, cfg) -> float:
+        return float(getattr(cfg, "ZUPT_rate_hz", 0.0))
 
 
 ZUPT = Zupt()

@@ -45,10 +45,10 @@ INI = ("preproc.ini", "estimator.ini", "cov_matrix.ini")
 #: the peer's outage windows of this data set: their number per length
 N_WINDOWS = {15: 2, 30: 1, 60: 1}
 #: length -> (smoothed RMS bound, real-time RMS bound, band of real-time error / own std).
-#: Measured (benchmarks/bench_walk.py): smoothed 0.092 / 0.682 / 1.23 m, real-time 1.16 / 1.84 /
-#: 3.85 m, error / std 0.75 / 0.63 / 0.78; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
-BOUNDS = {15: (0.14, 1.75, (0.13, 2.24)), 30: (1.03, 2.8, (0.02, 2.76)),
-          60: (1.85, 5.8, (0.02, 2.76))}
+#: Measured (benchmarks/bench_walk.py): smoothed 0.198 / 0.559 / 0.940 m, real-time 1.23 / 1.94 /
+#: 3.32 m, error / std 0.95 / 0.72 / 0.72; the bands sqrt(chi2(4)/4) and sqrt(chi2(2)/2) at 99.9 %.
+BOUNDS = {15: (0.30, 1.84, (0.13, 2.24)), 30: (0.84, 2.9, (0.02, 2.76)),
+          60: (1.41, 5.0, (0.02, 2.76))}
 #: the peer program's velocity-matched (retroactively corrected) result on the same windows
 PEER_SMOOTHED = {15: 0.287, 30: 1.463, 60: 7.205}
 #: the peer program's forward (real-time) filter on the same windows
@@ -130,7 +130,7 @@ ALLOWED = {
     # its two stops (estimator.ini's comment, docs/real-data.md "The walk")
     "noise model from the walk's data": re.compile(
         r"(pd_mn_acc|std_Df_acc_bias|pd_mn_gyro|std_Domg_gyro_bias|T_Domg_gyro_bias)_[xyz]"
-        r"|std_w_ZUPT|pd_w_ZARU|std_w_depthm"),
+        r"|pd_mn_acc_per_speed|std_w_ZUPT|ZUPT_rate_hz|pd_w_ZARU|std_w_depthm"),
 }
 
 
@@ -196,41 +196,41 @@ def test_full_run_agrees_with_the_fixes(walk):
     break the run: no GNSS position rejected, the estimate within centimetres of the floats."""
     wd, _, res = walk
     h = _fix_errors(wd, res, "smooth", 1)
-    assert math.sqrt(np.mean(h ** 2)) < 0.04 and h.max() < 0.12     # 0.015 / 0.047 m
+    assert math.sqrt(np.mean(h ** 2)) < 0.04 and h.max() < 0.12     # 0.013 / 0.042 m
     k = _fix_errors(wd, res, "KF_u", 1)
-    assert math.sqrt(np.mean(k ** 2)) < 0.04 and k.max() < 0.12     # 0.016 / 0.046 m
+    assert math.sqrt(np.mean(k ** 2)) < 0.04 and k.max() < 0.12     # 0.013 / 0.043 m
     fl = _fix_errors(wd, res, "smooth", 2)
-    assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.011 m
+    assert math.sqrt(np.mean(fl ** 2)) < 0.05                        # 0.009 m
     assert np.asarray(res["sav_innov_rejected_posm"]).shape[0] == 0
     rms = OU.innovation_rms(res)
-    # measured posm 0.95, depthm 0.86, velm 1.04, ZUPT 0.44, ZARU 1.01, NHC 1.05
+    # measured posm 0.99, depthm 0.86, velm 1.08, ZUPT 0.81, ZARU 1.01, NHC 1.04
     assert 0.6 < rms["posm"] < 1.3 and 0.6 < rms["depthm"] < 1.3 and 0.7 < rms["velm"] < 1.3
-    assert 0.7 < rms["ZARU"] < 1.3
+    assert 0.7 < rms["ZARU"] < 1.3 and 0.6 < rms["ZUPT"] < 1.3
     assert 0.7 < rms["NHC"] < 1.3
     assert np.asarray(res["sav_innov_rejected_NHC"]).shape[0] == 0
     verdicts = {k: c["verdict"] for k, c in res.meta["consistency"]["measurements"].items()}
-    # the GNSS model from the walk's data (white at 2 Hz, stds growing with the speed), ZARU and
-    # the NHC: consistent; the ZUPT stays too pessimistic (NIS/d 0.19: the at-rest velocity
-    # changes are smaller than the walking-tuned accelerometer density predicts, whatever its R)
-    assert {k: verdicts[k] for k in ("posm", "depthm", "velm", "ZARU", "NHC")} == dict.fromkeys(
-        ("posm", "depthm", "velm", "ZARU", "NHC"), "consistent"), verdicts
-    assert all(res.meta["consistency"]["measurements"][k]["white"]
-               for k in ("posm", "depthm", "velm", "ZARU", "NHC"))
+    # every line consistent and white: the GNSS model from the walk's data (white at 2 Hz, stds
+    # growing with the speed), the accelerometer density growing with the speed (so the ZUPT is
+    # no longer "too pessimistic": NIS/d 0.19 with one density), the ZUPT at 0.5 Hz (the hand's
+    # sway at the stops), ZARU and the NHC
+    six = ("posm", "depthm", "velm", "ZUPT", "ZARU", "NHC")
+    assert {k: verdicts[k] for k in six} == dict.fromkeys(six, "consistent"), verdicts
+    assert all(res.meta["consistency"]["measurements"][k]["white"] for k in six)
     # posm's R is its quality file's: the line names no estimator.ini key (they are not in use)
     posm = res.meta["consistency"]["measurements"]["posm"]
     assert posm["r_varies"] and not posm["suggested"]
 
 
 def test_the_filter_aligns_from_the_walking_course(walk):
-    """The suggested yaw (the walking direction at the first epoch > 1 m/s) is 22.7 deg from the
+    """The suggested yaw (the walking direction at the first epoch > 1 m/s) is 23.4 deg from the
     device's smoothed heading: a handheld device is not a car.  The filter still converges: its
-    yaw is within 3 deg of the smoothed one from 16 s on (0.7 deg at 16 s, 2.4 at 25 s measured),
+    yaw is within 3 deg of the smoothed one from 16 s on (1.4 deg at most measured),
     the smoothed yaw std is below 1 deg."""
     _, r, res = walk
     tv = np.asarray(res["KF_tv"])
     ys, yk = np.asarray(res["sav_yaw_smooth"]), np.asarray(res["sav_yaw_KF_u"])
     off = math.degrees(math.remainder(ys[0] - math.radians(r.initial_yaw_deg), 2 * math.pi))
-    assert 15.0 < off < 30.0                                           # 22.7 deg
+    assert 15.0 < off < 30.0                                           # 23.4 deg
     m = tv > 16.0
     assert np.degrees(np.abs(np.remainder(yk[m] - ys[m] + np.pi, 2 * np.pi) - np.pi)).max() < 3.0
     assert math.degrees(float(np.asarray(res["sav_std_yaw_smooth"]).max())) < 1.0
@@ -256,7 +256,7 @@ def test_peer_outage_windows(walk, tmp_path, length):
     smooth_bound, kf_bound, (lo, hi) = BOUNDS[length]
     assert s.rms < smooth_bound and s.rms < PEER_SMOOTHED[length], s.rms
     assert k.rms < kf_bound and k.rms < PEER_FORWARD[length], k.rms
-    assert s.rms < 0.6 * k.rms                                          # 0.08, 0.37, 0.32
+    assert s.rms < 0.6 * k.rms                                          # 0.16, 0.29, 0.28
     assert lo < k.rms / _own_std(res, windows) < hi, k.rms / _own_std(res, windows)
 
 
@@ -273,16 +273,16 @@ def _copy_workdir(wd: Path, dst: Path) -> Path:
 #: the rtk-drive example's NHC model (the car's std at the car's rate), with the walk's NHC point
 CAR_NHC = {"std_w_NHC_y": 0.07, "std_w_NHC_z": 0.07, "NHC_rate_hz": 1}
 #: measured with it: length -> (real-time RMS, smoothed RMS, real-time error / own std)
-NHC_MEASURED = {15: (2.87, 1.48, 2.78), 30: (3.57, 2.68, 3.30), 60: (3.73, 3.17, 2.64)}
+NHC_MEASURED = {15: (2.96, 1.24, 3.73), 30: (3.48, 2.32, 3.84), 60: (3.39, 3.29, 2.58)}
 
 
 @pytest.mark.slow
 def test_what_the_car_nhc_gives(walk, tmp_path):
     """Why the walk has its own NHC model: with the car's (std 0.07 m/s at 1 Hz) a walker's
     lateral velocity (0.21-0.26 m/s RMS at the body point) gives NHC innovations of RMS 2.2 and
-    gated ones; the smoother gets worse (1.5 / 2.7 / 3.2 m against 0.09 / 0.68 / 1.2 m with the
+    gated ones; the smoother gets worse (1.2 / 2.3 / 3.3 m against 0.20 / 0.56 / 0.94 m with the
     walk's model; at 15 / 30 s above the peer's velocity-matched 0.29 / 1.46 m) and the filter
-    over-confident (error / own std 2.6-3.3, outside the chi-square band at 15 and 30 s).  The
+    over-confident (error / own std 2.6-3.8, outside the chi-square band at 15 and 30 s).  The
     bounds: the measured values x1.5 / 1.5."""
     wd = _copy_workdir(walk[0], tmp_path / "nhc")
     set_keys(wd / "estimator.ini", **CAR_NHC)

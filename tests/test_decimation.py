@@ -46,13 +46,19 @@ def test_rate_zero_keeps_everything_and_the_grid_is_fixed_in_time():
 
 
 def test_every_aiding_sensor_has_a_rate_key_with_default_0(tmp_path):
-    """``<name>_rate_hz`` for each aiding sensor, none for the IMU or a pseudo-measurement,
+    """``<name>_rate_hz`` for each aiding sensor, none for the IMU; a pseudo-measurement's rate
+    (``ZUPT_rate_hz``, ``NHC_rate_hz``) is its own definition's key, not a decimation key;
     default 0; a negative rate is a ConfigError naming the key."""
     fields = configs.estimator_config().__dataclass_fields__
     for s in registry.aiding_sensors():
         spec = fields[rate_key(s.name)].metadata["navlab"]
         assert spec.default == 0.0 and spec.unit == "Hz"
-    assert rate_key("ZUPT") not in fields and rate_key("IMU") not in fields
+    assert rate_key("IMU") not in fields
+    from navlab.sensors.decimation import rate_keys
+    from navlab.sensors.zupt import ZUPT
+    own = {k for k, _, _ in ZUPT.est_keys}
+    assert rate_key("ZUPT") in own and rate_key("ZUPT") not in {
+        k for k, _, _ in rate_keys(registry.aiding_sensors())}
     wd = legacy_workdir(tmp_path / "wd")
     cfg = configs.load_estimator_config(wd)              # a 2003 file without the keys loads
     assert sensor_rate(cfg, "posm") == 0.0

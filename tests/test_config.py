@@ -53,7 +53,8 @@ EXTENSIONS = {
                    # the seabed and bottom lock (navlab/sensors/seabed.py): no seabed
                    "DVL_max_altitude_m": 200.0, "DVL_seabed_depth_m": 0.0,
                    "DVL_seabed_slope_north": 0.0, "DVL_seabed_slope_east": 0.0},
-    CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0},
+    CmpsSimConfig: {"std_Dyaw_cmps_const_deg": 0, "std_cmps_misalign_deg": 0,
+                    "cmps_misalign_known_deg": 0},
     EstimatorConfig: {"max_KF_interval_s": 1.0, "std_w_ZUPT": 0.01, "ZUPT_rate_hz": 0.0,
                       "pd_mn_acc_per_speed": 0.0, "max_memory_MB": 1000.0,
                       "yaw_search_hypotheses": 1,
@@ -102,7 +103,10 @@ EXTENSIONS = {
                           ("std_Dv_DVL_sf", 5e-3), ("T_Dv_DVL_sf", float("inf")),
                           ("std_DVL_misalign_deg", 1.0), ("T_DVL_misalign", float("inf")),
                           ("std_DVL_lever_arm", 1.0), ("T_DVL_lever_arm", float("inf")))},
-                      "estimate_DVL_lever_arm": 0},
+                      "estimate_DVL_lever_arm": 0,
+                      # the compass misalignment block (navlab/sensors/cmps.py): off
+                      "estimate_cmps_misalignment": 0, "std_cmps_misalign_deg": 1.0,
+                      "T_cmps_misalign": float("inf")},
     CovMatrixConfig: {"velm_was_used_for_init": 0, "LBL_was_used_for_init": 0,
                       "USBL_was_used_for_init": 0, "DVLwt_was_used_for_init": 0},
     PreprocConfig: {**{f"IMU_{p}{a}_deg": 0 for p in ("orientation_", "") for a in ("roll", "pitch", "yaw")},

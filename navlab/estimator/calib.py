@@ -1,4 +1,4 @@
-"""navlab-calib: DVL calibration from the data (docs/marine.md "Calibration (navlab-calib)").
+"""navlab-calib: DVL (and compass) calibration from the data (docs/marine.md "Calibration (navlab-calib)").
 
 The filter and the smoother run on a **scratch working directory** ``<workdir>/navlab-calib/``
 (its own ini copies, links to the other files (quality files, initial_P_KF_u.txt), ``data/``
@@ -25,7 +25,10 @@ The preproc.ini lines compose the estimate with what preproc.ini already applied
   after the old compensation), written as ``DVL_roll/pitch/yaw_deg``;
 * scale factor: ``1 + DVL_sf(new) = (1 + DVL_sf(old)) (1 + sf)`` per DVL axis (one common
   component: the same on all three); exact for a common factor, to first order in the old
-  misalignment times the scale factor for three.
+  misalignment times the scale factor for three;
+* compass misalignment (``--blocks cmps_misalign``: the heading offset ``m`` of
+  ``yaw_m = yaw + m + b + w``): ``R_BS(new) = R_BS(old) Rz(m)``, written as
+  ``cmps_roll/pitch/yaw_deg`` (exact for a level vehicle).
 """
 
 from __future__ import annotations
@@ -215,6 +218,7 @@ def _current_preproc(workdir: Path) -> dict | None:
     keys = [f"p_Bref_BDVL_B{a}" for a in "xyz"] + [f"DVL_{a}_deg" for a in
                                                     ("roll", "pitch", "yaw")]
     keys += [f"DVL_sf_{a}" for a in "xyz"]
+    keys += [f"cmps_{a}_deg" for a in ("roll", "pitch", "yaw")]
     return {k: float(getattr(cfg, k)) for k in keys}
 
 
@@ -225,7 +229,8 @@ def preproc_lines(values, current: dict | None) -> dict:
     factor)."""
     cur = current or {**{f"p_Bref_BDVL_B{a}": 0.0 for a in "xyz"},
                       **{f"DVL_{a}_deg": 0.0 for a in ("roll", "pitch", "yaw")},
-                      **{f"DVL_sf_{a}": 0.0 for a in "xyz"}}
+                      **{f"DVL_sf_{a}": 0.0 for a in "xyz"},
+                      **{f"cmps_{a}_deg": 0.0 for a in ("roll", "pitch", "yaw")}}
     by = {}
     for v in values:
         by.setdefault(v.group, []).append(v)
@@ -246,6 +251,15 @@ def preproc_lines(values, current: dict | None) -> dict:
         for a, v in zip("xyz", sf):
             if v.observable:
                 out[f"DVL_sf_{a}"] = (1.0 + cur[f"DVL_sf_{a}"]) * (1.0 + v.value) - 1.0
+    if "cmps_misalign" in by and by["cmps_misalign"][0].observable:
+        # the heading offset m left after preproc's R_NB = R_NS R_BS^T: R_BS(new) = R_BS(old)
+        # Rz(m) (exact for a level vehicle, whose R_NS is a rotation about z)
+        m = by["cmps_misalign"][0].value
+        R_old = zyx2R(cur["cmps_yaw_deg"] * _DEG, cur["cmps_pitch_deg"] * _DEG,
+                      cur["cmps_roll_deg"] * _DEG)
+        yaw, pitch, roll = R2zyx(R_old @ zyx2R(m, 0.0, 0.0))
+        out.update(cmps_roll_deg=float(roll) / _DEG, cmps_pitch_deg=float(pitch) / _DEG,
+                   cmps_yaw_deg=float(yaw) / _DEG)
     return out
 
 

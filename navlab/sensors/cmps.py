@@ -9,20 +9,18 @@ with ``a = [tan(pitch) cos(yaw), tan(pitch) sin(yaw), 1]``, ``eps_N = Rz(alpha) 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-
 import numpy as np
 
 from navlab.core.datafiles import Limit
-from navlab.core.config.base import IniConfig, Section, same_keys
+from navlab.core.config.base import Section, assemble_config, key_fields, same_keys
 from navlab.core.config.simulator import rate_keys
 from navlab.core.errorstate import (I_DP, I_EPS, transport_matrix, wander_and_tanlat,
                                     yaw_pitch_north)
 from navlab.core.rotation import wrap_2pi, wrap_pi
-from navlab.sensors.base import DEG, AidingSensor, BiasFigures, BiasModel, interp_at
+from navlab.sensors.base import DEG, AidingSensor, BiasFigures, BiasModel, StateBlock, interp_at
 from navlab.sensors.context import NAV_R_EL, NAV_R_LB, NAV_Z
 
-__all__ = ["CmpsSimConfig", "Cmps", "CMPS"]
+__all__ = ["CmpsSimConfig", "Cmps", "CMPS", "CMPS_MISALIGN"]
 
 _CW = Section("cmps white measurement noise (w_cmps)")
 _CB = Section("cmps bias (Dyaw_cmps_bias), first-order Markov")
@@ -30,24 +28,53 @@ _CX = Section("navlab extensions (optional): random constant error")
 _cmps_tv, _cmps_h = rate_keys("cmps", 0.4)
 
 
-@dataclass(kw_only=True)
-class CmpsSimConfig(IniConfig):
-    """``cmps_sim.ini``: compass (yaw relative north) rate and error model (Octans values).
+_SIM_OWN = key_fields(
+    cmps_tv_from_file=_cmps_tv,
+    h_cmps=_cmps_h,
+    std_w_cmps_deg=_CW.key("deg", "white noise std", "std", ex=0.01),
+    std_Dyaw_cmps_bias_deg=_CB.key("deg", "bias std", "std", ex=0.9),
+    T_Dyaw_cmps_bias=_CB.key("s", "bias time constant", "T", ex=600),
+    std_Dyaw_cmps_const_deg=_CX.key("deg", "random constant error std", "std", default=0.0,
+                                    ext=True),
+)
+_SIM_KNOWN = key_fields(
+    cmps_misalign_known_deg=_CX.key("deg", "mounting misalignment about the body z axis added "
+                                    "to the draw", default=0.0, ext=True))
 
-    The guide's example (E.1.6) lost the error keys on a page break; they are required here, with
-    the values of estimator.ini as template values.
-    """
+_CM = Section("cmps misalignment state (navlab extension, off by default)")
 
-    FILENAME = "cmps_sim.ini"
-    DESCRIPTION = "Compass (cmps) simulation parameters, read by navlab-sim (E.1.6)."
+#: the compass's mounting misalignment about the body z axis that preproc.ini's
+#: ``cmps_yaw_deg`` did not compensate: a heading offset ``yaw_m = yaw + m + b + w`` (a random
+#: constant by default); simulated from cmps_sim.ini's ``std_cmps_misalign_deg`` plus
+#: ``cmps_misalign_known_deg``; navlab-calib composes it into ``cmps_yaw_deg``
+CMPS_MISALIGN = StateBlock(
+    "cmps_misalign", "cmps_misalign", ("yaw",), (), "rad", "deg", 1.0 / DEG,
+    ("std_cmps_misalign_deg",), ("T_cmps_misalign",), BiasFigures(119, 120, None, None),
+    ini_scale=DEG, sim_tv="cmps_tv", title="compass misalignment", kind="calibration",
+    switch="estimate_cmps_misalignment", reader="cmps",
+    est_keys=key_fields(
+        estimate_cmps_misalignment=_CM.key("-", "estimate the compass mounting misalignment "
+                                           "about z (1) or not (0)", "flag01", default=0,
+                                           ext=True),
+        std_cmps_misalign_deg=_CM.key("deg", "compass misalignment std about z", "std",
+                                      default=1.0, ext=True),
+        T_cmps_misalign=_CM.key("s", "compass misalignment time constant (inf: random "
+                                "constant)", "T", default=float("inf"), ext=True)),
+    sim_file="cmps",
+    sim_keys=key_fields(std_cmps_misalign_deg=_CX.key(
+        "deg", "mounting misalignment std about the body z axis (a heading offset)", "std",
+        default=0.0, ext=True)),
+    sim_const_keys=("std_cmps_misalign_deg",), sim_scale=DEG)
 
-    cmps_tv_from_file: int = _cmps_tv
-    h_cmps: float = _cmps_h
-    std_w_cmps_deg: float = _CW.key("deg", "white noise std", "std", ex=0.01)
-    std_Dyaw_cmps_bias_deg: float = _CB.key("deg", "bias std", "std", ex=0.9)
-    T_Dyaw_cmps_bias: float = _CB.key("s", "bias time constant", "T", ex=600)
-    std_Dyaw_cmps_const_deg: float = _CX.key("deg", "random constant error std", "std",
-                                             default=0.0, ext=True)
+#: ``cmps_sim.ini``: compass (yaw relative north) rate and error model (Octans values); the
+#: misalignment key is the calibration block's (declared once, above).  The guide's example
+#: (E.1.6) lost the error keys on a page break; they are required here, with the values of
+#: estimator.ini as template values
+CmpsSimConfig = assemble_config(
+    "CmpsSimConfig", "cmps_sim.ini", "Compass (cmps) simulation parameters, read by navlab-sim "
+    "(E.1.6).",
+    "``cmps_sim.ini``: compass (yaw relative north) rate and error model (Octans values).",
+    [_SIM_OWN, CMPS_MISALIGN.sim_keys, _SIM_KNOWN])
 
 
 _EW = Section("cmps measurement noise (w_cmps)")
@@ -55,8 +82,10 @@ _EB = Section("cmps bias (Dyaw_cmps_bias)")
 
 
 def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
-    """Compass model (module docstring): 1 row."""
+    """Compass model (module docstring): 1 row; ``offs[1]``: the misalignment block (a heading
+    offset subtracted like the bias), -1 absent."""
     o = offs[0]
+    om = offs[1]
     R_EL = ctx[NAV_R_EL:NAV_R_EL + 9].reshape((3, 3))
     R_LB = ctx[NAV_R_LB:NAV_R_LB + 9].reshape((3, 3))
     R[r0, r0] = sw[0] * sw[0]
@@ -83,6 +112,9 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     if o >= 0:
         H[r0, o] = 1.0
     d = val[0] - bo - yaw                 # wrapped to (-pi, pi] as math.remainder
+    if om >= 0:
+        H[r0, om] = 1.0
+        d = val[0] - bo - b[om] - yaw
     w = d - 2.0 * math.pi * np.rint(d / (2.0 * math.pi))
     zv[r0] = math.pi if w <= -math.pi else w
     return 1
@@ -110,6 +142,7 @@ class Cmps(AidingSensor):
                      ini_scale=DEG, white_keys=("std_w_cmps_deg",), white_scale=DEG,
                      sim_tv="cmps_tv")
     sim_config = CmpsSimConfig
+    reads = ("cmps", CMPS_MISALIGN.group)
     overlay = "yaw"
     state_fields = ("yaw",)
     init_rows = (8,)
@@ -121,8 +154,8 @@ class Cmps(AidingSensor):
                         "fails here")
     model = _model
     #: the same keys as cmps_sim.ini's (declared once there), in estimator.ini's sections
-    est_keys = (same_keys(CmpsSimConfig, white_keys, _EW.title)
-                + same_keys(CmpsSimConfig, bias.std_keys + bias.T_keys, _EB.title, {
+    est_keys = (same_keys(_SIM_OWN, white_keys, _EW.title)
+                + same_keys(_SIM_OWN, bias.std_keys + bias.T_keys, _EB.title, {
                     "std_Dyaw_cmps_bias_deg": "bias std (specification 0.7 deg * sec(lat))"}))
 
     def init_values(self, tv, values, t):
@@ -135,12 +168,27 @@ class Cmps(AidingSensor):
         return [cfg.std_w_cmps_deg], [cfg.std_Dyaw_cmps_bias_deg], [cfg.T_Dyaw_cmps_bias]
 
     def sim_errors(self, cfg):
-        return {"std_const": [cfg.std_Dyaw_cmps_const_deg * DEG]}
+        """The random constant; with a misalignment std or a known misalignment also the
+        misalignment (a rotation vector about z; drawn only then, so that other runs keep their
+        random stream)."""
+        out = {"std_const": [cfg.std_Dyaw_cmps_const_deg * DEG]}
+        std_m = float(getattr(cfg, "std_cmps_misalign_deg", 0.0))
+        known = float(getattr(cfg, "cmps_misalign_known_deg", 0.0))
+        if std_m > 0.0 or known != 0.0:
+            out["std_misalign"] = [0.0, 0.0, std_m * DEG]
+            out["known_misalign"] = [0.0, 0.0, known * DEG]
+        return out
 
     def measure(self, truth, k, err, cfg=None, blocks=None):
-        """``yaw_m = wrap_2pi(yaw_north + bias + const + white)`` [rad] in [0, 2 pi)."""
-        return np.asarray(wrap_2pi(np.asarray(truth.yaw_north[k], float)
-                                   + err.total_additive[:, 0]), float)
+        """``yaw_m = wrap_2pi(yaw_north + m + bias + const + white)`` [rad] in [0, 2 pi)
+        (``m`` the misalignment about z, when simulated)."""
+        yaw = np.asarray(truth.yaw_north[k], float) + err.total_additive[:, 0]
+        if err.misalign is not None:
+            yaw = yaw + err.misalign[2]
+        return np.asarray(wrap_2pi(yaw), float)
+
+    def sim_extra_variables(self, err):
+        return {} if err.misalign is None else {CMPS_MISALIGN.state: (err.misalign[2:3], "rad")}
 
     def residual(self, values, state, cfg=None):
         """Yaw difference [rad] wrapped to (-pi, pi]."""

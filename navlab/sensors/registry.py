@@ -23,6 +23,7 @@ from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.context import MAX_READS
 from navlab.sensors.dvl import DVL, DVL_LEVER, DVL_MISALIGN, DVL_SF
+from navlab.sensors.cmps import CMPS_MISALIGN
 from navlab.sensors.dvl_wt import DVLWT
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.lbl import LBL
@@ -41,7 +42,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL, DVLWT]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
-_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER]
+_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER, CMPS_MISALIGN]
 
 _version = [0]
 #: the names of the built-in definitions added after the menus' paths were fixed (``menu_late``:

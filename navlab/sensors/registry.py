@@ -42,7 +42,7 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL, DVLWT]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
-_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER, CMPS_MISALIGN]
+_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER]
 
 _version = [0]
 #: the names of the built-in definitions added after the menus' paths were fixed (``menu_late``:
@@ -305,3 +305,8 @@ def registered_block(block: StateBlock):
         yield block
     finally:
         unregister_block(block.group)
+
+
+# built-in blocks added after the first release of the plot menu: registered as if later, so
+# that they follow every earlier button (the --select paths of LBL, USBL and DVLwt unchanged)
+register_block(CMPS_MISALIGN)

@@ -136,8 +136,9 @@ def stable_order(items: dict) -> dict:
     they were registered: appending a sensor or a block moves no existing menu button
     (the plot menus' ``--select`` paths)."""
     late = [k for k in _LATE if k in items]
+    builtin = [k for k in _BUILTIN_LATE if k in late]     # their own order, always
     out = {k: v for k, v in items.items() if k not in late}
-    out.update({k: items[k] for k in late})
+    out.update({k: items[k] for k in builtin + [k for k in late if k not in _BUILTIN_LATE]})
     return out
 
 
@@ -310,3 +311,6 @@ def registered_block(block: StateBlock):
 # built-in blocks added after the first release of the plot menu: registered as if later, so
 # that they follow every earlier button (the --select paths of LBL, USBL and DVLwt unchanged)
 register_block(CMPS_MISALIGN)
+#: the built-in names that follow the others in the menus, in this order whatever was
+#: unregistered and registered again since (a test's temporary removal of LBL, say)
+_BUILTIN_LATE: tuple[str, ...] = tuple(_LATE)

@@ -124,3 +124,18 @@ def test_a_further_dvl_has_a_range_of_its_own():
     assert d2.sim_select(truth, cfgs).tolist() == [False, True, True, True, False]
     from navlab.sensors.dvl import DVL
     assert DVL.sim_select(truth, cfgs).tolist() == [False, True, True, True, False]
+
+
+def test_removing_and_registering_a_built_in_again_moves_no_menu_path():
+    """The built-in late definitions (LBL, USBL, DVLwt, the compass misalignment block) keep
+    their own order in the menus after a temporary removal (registry.stable_order)."""
+    import navlab.plot.menu as M
+    before = M.all_paths(M.build_main_menu())
+    defs = [registry.get(n) for n in ("LBL", "USBL", "DVLwt")]
+    try:
+        for d in defs:
+            registry.unregister(d.name)
+    finally:
+        for d in defs:
+            registry.register(d)
+    assert M.all_paths(M.build_main_menu()) == before

@@ -76,6 +76,14 @@ def test_registered_for_the_block_only_with_stable_figures(tmp_path):
         d2 = registry.get("DVL2")
         assert (d2.bias.figures, d2.innov_figure, d2.calib.sf.figures) == first
         assert registry.get("DVL3").bias.figures.bias == FIRST_FIGURE + FIGURES_PER_DVL
+    inner = tmp_path / "inner"                    # a nested command on another directory
+    inner.mkdir()
+    (inner / "sensors.ini").write_text("further_DVLs = DVL2, DVL3\n")
+    with workdir_sensors(_wd(tmp_path, "further_DVLs = DVL2\n")):
+        with workdir_sensors(inner):              # DVL2 made already: DVL3 keeps its place
+            assert registry.get("DVL3").bias.figures.bias == FIRST_FIGURE + FIGURES_PER_DVL
+            assert registry.aiding_names().count("DVL2") == 1
+        assert "DVL3" not in registry.aiding_names()
 
 
 @pytest.mark.slow

@@ -320,7 +320,6 @@ def test_blocks_off_change_nothing_and_on_estimate_the_dvl_calibration(tmp_path)
     with_blocks = load_results(wd)
     ref = {k: np.array(with_blocks[k]) for k in with_blocks.keys()}
     own = list(registry.state_blocks())
-    late = list(registry._LATE)           # a built-in block registered as if later is in it
     for b in own:
         registry.unregister_block(b.group)
     try:
@@ -331,7 +330,6 @@ def test_blocks_off_change_nothing_and_on_estimate_the_dvl_calibration(tmp_path)
             assert np.array_equal(np.asarray(without[k]), ref[k], equal_nan=True), k
     finally:
         registry._BLOCKS[:] = own
-        registry._LATE[:] = late
         registry._version[0] += 1
     _set(wd / "estimator.ini", estimate_DVL_sf=1, estimate_DVL_misalignment=1,
          **{f"std_Dv_DVL_sf_{a}": 0.01 for a in "xyz"})

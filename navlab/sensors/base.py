@@ -89,7 +89,9 @@ class StateBlock:
     block (:meth:`for_config`), to one of ``dim_choices`` (default: 1 or all) components:
     ``dim_mode = "common"``, 1 is one state common to all axes (a DVL scale factor);
     ``"first"``, n is its first n axes (a horizontal or 3-D current; the key is then in its
-    ``sim_keys`` too, so the simulated truth has the same axes).
+    ``sim_keys`` too, so the simulated truth has the same axes).  ``menu_late``: a built-in
+    block added after the sensors with ``menu_late`` (:attr:`Measurement.menu_late`), listed
+    after them in the plot menus so that no earlier ``--select`` path moves.
     """
 
     group: str
@@ -123,6 +125,7 @@ class StateBlock:
     dim_key: str = ""
     dim_mode: str = "common"
     dim_choices: tuple[int, ...] = ()
+    menu_late: bool = False
 
     @property
     def label(self) -> str:

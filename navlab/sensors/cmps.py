@@ -51,7 +51,7 @@ CMPS_MISALIGN = StateBlock(
     "cmps_misalign", "cmps_misalign", ("yaw",), (), "rad", "deg", 1.0 / DEG,
     ("std_cmps_misalign_deg",), ("T_cmps_misalign",), BiasFigures(119, 120, None, None),
     ini_scale=DEG, sim_tv="cmps_tv", title="compass misalignment", kind="calibration",
-    switch="estimate_cmps_misalignment", reader="cmps",
+    switch="estimate_cmps_misalignment", reader="cmps", menu_late=True,
     est_keys=key_fields(
         estimate_cmps_misalignment=_CM.key("-", "estimate the compass mounting misalignment "
                                            "about z (1) or not (0)", "flag01", default=0,
@@ -111,10 +111,11 @@ def _model(ctx, val, sw, par, offs, b, zv, H, R, r0):
     H[r0, I_DP + 1] = g0 * C[0, 1] + g1 * C[1, 1]
     if o >= 0:
         H[r0, o] = 1.0
-    d = val[0] - bo - yaw                 # wrapped to (-pi, pi] as math.remainder
+    bm = 0.0
     if om >= 0:
         H[r0, om] = 1.0
-        d = val[0] - bo - b[om] - yaw
+        bm = b[om]
+    d = val[0] - bo - bm - yaw            # wrapped to (-pi, pi] as math.remainder
     w = d - 2.0 * math.pi * np.rint(d / (2.0 * math.pi))
     zv[r0] = math.pi if w <= -math.pi else w
     return 1

@@ -110,7 +110,7 @@ def workdir_sensors(workdir):
     nested command, or by the caller's own code) is left as it is."""
     names = declared_dvls(workdir)
     with ExitStack() as stack:
-        for d in instance_definitions(n for n in names if n not in _made_here):
+        for d in instance_definitions(names):         # numbered by the name's place
             try:
                 registry.get(d.name)
                 continue

@@ -18,12 +18,11 @@ from __future__ import annotations
 from contextlib import contextmanager
 
 from navlab.sensors.base import AidingSensor, BiasModel, Measurement, StateBlock
-from navlab.sensors.cmps import CMPS
+from navlab.sensors.cmps import CMPS, CMPS_MISALIGN
 from navlab.sensors.current import CURRENT
 from navlab.sensors.depthm import DEPTHM
 from navlab.sensors.context import MAX_READS
 from navlab.sensors.dvl import DVL, DVL_LEVER, DVL_MISALIGN, DVL_SF
-from navlab.sensors.cmps import CMPS_MISALIGN
 from navlab.sensors.dvl_wt import DVLWT
 from navlab.sensors.imu import IMU, Imu
 from navlab.sensors.lbl import LBL
@@ -42,14 +41,17 @@ __all__ = ["imu", "aiding_sensors", "pseudo_measurements", "measurements", "get"
 # ---- registration (one line per sensor) ---------------------------------------------------------
 _AIDING: list[AidingSensor] = [POSM, DEPTHM, DVL, CMPS, VELM, LBL, USBL, DVLWT]
 _PSEUDO: list[Measurement] = [ZUPT, ZARU, NHC]
-_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER]
+_BLOCKS: list[StateBlock] = [CURRENT, DVL_SF, DVL_MISALIGN, DVL_LEVER, CMPS_MISALIGN]
 
 _version = [0]
-#: the names of the built-in definitions added after the menus' paths were fixed (``menu_late``:
-#: LBL, USBL, the water track), then of the definitions and blocks registered after import, in
-#: registration order (:func:`stable_order`: the plot menus list them after the others, so no
-#: existing ``--select`` path moves)
-_LATE: list[str] = [d.name for d in _AIDING + _PSEUDO if d.menu_late]
+#: the built-in definitions and blocks added after the menus' paths were fixed (``menu_late``:
+#: LBL, USBL, the water track, the compass misalignment): the plot menus list them after the
+#: others, in this order (:func:`stable_order`)
+_BUILTIN_LATE: tuple[str, ...] = tuple([d.name for d in _AIDING + _PSEUDO if d.menu_late]
+                                       + [b.group for b in _BLOCKS if b.menu_late])
+#: the names of the definitions and blocks registered after import, in registration order
+#: (listed after the built-in ones, so that no existing ``--select`` path moves)
+_LATE: list[str] = []
 
 
 def imu() -> Imu:
@@ -135,10 +137,10 @@ def stable_order(items: dict) -> dict:
     the built-in definitions keep their places and those registered later follow in the order
     they were registered: appending a sensor or a block moves no existing menu button
     (the plot menus' ``--select`` paths)."""
-    late = [k for k in _LATE if k in items]
-    builtin = [k for k in _BUILTIN_LATE if k in late]     # their own order, always
+    late = [k for k in _BUILTIN_LATE if k in items]       # their own order, always
+    late += [k for k in _LATE if k in items and k not in _BUILTIN_LATE]
     out = {k: v for k, v in items.items() if k not in late}
-    out.update({k: items[k] for k in builtin + [k for k in late if k not in _BUILTIN_LATE]})
+    out.update({k: items[k] for k in late})
     return out
 
 
@@ -158,20 +160,22 @@ def figure_numbers() -> dict[int, str]:
     return out
 
 
-def check_definitions(new=None) -> None:
-    """Check the registered definitions (and ``new``, a definition about to be registered):
+def check_definitions(*new) -> None:
+    """Check the registered definitions (and ``new``: definitions and blocks about to be
+    registered):
     every state block's own check (:meth:`~navlab.sensors.base.StateBlock.check`), unique
     definition and block names, unique figure numbers, and that every block a measurement reads
     is a registered block (at most :data:`~navlab.sensors.context.MAX_READS` of them).
     ValueError naming the definitions at fault."""
     ms = list(measurements())
     blocks = list(bias_models())
-    if isinstance(new, StateBlock):
-        blocks.append(new)
-    elif new is not None:
-        ms.append(new)
-        if isinstance(new, AidingSensor) and new.bias is not None:
-            blocks.append(new.bias)
+    for n in new:
+        if isinstance(n, StateBlock):
+            blocks.append(n)
+        else:
+            ms.append(n)
+            if isinstance(n, AidingSensor) and n.bias is not None:
+                blocks.append(n.bias)
     owners = {b.group: m for m in ms if getattr(m, "bias", None) is not None
               for b in (m.bias,)}
     imu_keys = {k for k, _, _ in IMU.est_keys}
@@ -231,13 +235,8 @@ def register(defn: Measurement) -> None:
     else:
         raise ValueError(f"a sensor called {defn.name!r} is registered already")
     owned = _owned_blocks(defn)
-    _BLOCKS.extend(owned)
-    try:
-        check_definitions(defn)
-    except Exception:
-        del _BLOCKS[len(_BLOCKS) - len(owned):]
-        raise
-    _LATE.extend(b.group for b in owned)
+    check_definitions(defn, *owned)
+    _add_blocks(owned)
     (_AIDING if isinstance(defn, AidingSensor) else _PSEUDO).append(defn)
     _LATE.append(defn.name)
     _version[0] += 1
@@ -249,6 +248,21 @@ def _owned_blocks(defn) -> tuple:
     return tuple(calib.all) if calib is not None else ()
 
 
+def _add_blocks(blocks) -> None:
+    """Append checked blocks to :func:`state_blocks` and to the late names."""
+    _BLOCKS.extend(blocks)
+    _LATE.extend(b.group for b in blocks)
+    _version[0] += 1
+
+
+def _remove_block(block: StateBlock) -> None:
+    """Take a block out of :func:`state_blocks` and of the late names."""
+    _BLOCKS.remove(block)
+    if block.group in _LATE:
+        _LATE.remove(block.group)
+    _version[0] += 1
+
+
 def unregister(name: str) -> None:
     """Remove the definition called ``name`` (and the state blocks it owns)."""
     d = get(name)
@@ -257,9 +271,7 @@ def unregister(name: str) -> None:
         _LATE.remove(d.name)
     for b in _owned_blocks(d):
         if b in _BLOCKS:
-            _BLOCKS.remove(b)
-        if b.group in _LATE:
-            _LATE.remove(b.group)
+            _remove_block(b)
     _version[0] += 1
 
 
@@ -281,19 +293,14 @@ def register_block(block: StateBlock) -> None:
     if any(b.group == block.group for b in bias_models()):
         raise ValueError(f"a state block called {block.group!r} is registered already")
     check_definitions(block)
-    _BLOCKS.append(block)
-    _LATE.append(block.group)
-    _version[0] += 1
+    _add_blocks((block,))
 
 
 def unregister_block(group: str) -> None:
     """Remove the state block of its own called ``group``."""
     for b in _BLOCKS:
         if b.group == group:
-            _BLOCKS.remove(b)
-            if group in _LATE:
-                _LATE.remove(group)
-            _version[0] += 1
+            _remove_block(b)
             return
     raise KeyError(f"no registered state block {group!r}")
 
@@ -306,11 +313,3 @@ def registered_block(block: StateBlock):
         yield block
     finally:
         unregister_block(block.group)
-
-
-# built-in blocks added after the first release of the plot menu: registered as if later, so
-# that they follow every earlier button (the --select paths of LBL, USBL and DVLwt unchanged)
-register_block(CMPS_MISALIGN)
-#: the built-in names that follow the others in the menus, in this order whatever was
-#: unregistered and registered again since (a test's temporary removal of LBL, say)
-_BUILTIN_LATE: tuple[str, ...] = tuple(_LATE)

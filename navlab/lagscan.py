@@ -89,9 +89,10 @@ def parabola_vertex(x, y) -> float:
 def _scratch_preproc(workdir: Path, dst: Path, lag: float) -> None:
     """preproc.ini of ``workdir`` with IMU_time_lag_s = lag and the csv_*_file paths made
     absolute, written into ``dst``."""
-    from navlab.core.config import PreprocConfig, load_config
+    from navlab.core.config import PreprocConfig
     from navlab.core.config.base import write_config
-    cfg = load_config(PreprocConfig, workdir)
+    from navlab.sensors.configs import load_preproc_config
+    cfg = load_preproc_config(workdir)
     change = {"IMU_time_lag_s": float(lag)}
     for k, v in cfg.values().items():
         if k.startswith("csv_") and k.endswith("_file") and str(v).strip():

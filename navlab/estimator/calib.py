@@ -1,5 +1,12 @@
 """navlab-calib: DVL (and compass) calibration from the data (docs/marine.md "Calibration (navlab-calib)").
 
+Every bottom-tracking DVL is calibrated the same way through its own blocks: the first DVL's
+``DVL_sf``, ``DVL_misalign``, ``DVL_lever`` and a further DVL's (``sensors.ini``
+``further_DVLs = DVL2``: ``DVL2_sf``, ``DVL2_misalign``, ``DVL2_lever``, named in ``blocks``),
+each with its own second-pass velocity file (``<name>_calib_velocity.txt``,
+``<name>_calib_lin_from_file``) and its own preproc.ini lines (``p_Bref_B<name>_B*``,
+``<name>_*_deg``, ``<name>_sf_*``); several DVLs in one run when their blocks are named.
+
 The filter and the smoother run on a **scratch working directory** ``<workdir>/navlab-calib/``
 (its own ini copies, links to the other files (quality files, initial_P_KF_u.txt), ``data/``
 linking to the user's D.2 files and simulator store, its own
@@ -9,8 +16,8 @@ touched.  With the scale-factor or misalignment block the filter and smoother ru
 the extended filter takes H's scale-factor and misalignment columns (the velocity at the DVL,
 a state) at its prior estimate, whose error the innovation contains, and that correlation
 biases the factor low (about -1 std on the simulated benchmark, docs/marine.md); the second
-pass takes those columns at the first pass's smoothed velocity (``DVL_calib_velocity.txt``,
-``DVL_calib_lin_from_file = 1`` in the scratch estimator.ini), an estimate from all the data
+pass takes those columns at the first pass's smoothed velocity (``<name>_calib_velocity.txt``,
+``<name>_calib_lin_from_file = 1`` in the scratch estimator.ini, per DVL), an estimate from all the data
 whose error is not correlated with the innovations.  Each component is reported with its smoothed estimate, smoothed std and prior std
 (estimator.ini ``std_*`` keys); a component is **not observable on the run** when its smoothed
 std is above ``ratio`` (0.7) times its prior std (warned, and left out of the preproc.ini lines).
@@ -47,7 +54,7 @@ from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
 
 __all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "RELINEARISED", "CalibValue",
            "CalibResult", "run_calib", "parse_blocks", "preproc_lines", "calib_text",
-           "write_calib_velocity"]
+           "write_calib_velocity", "dvl_block_roles"]
 
 #: the DVL's calibration blocks (navlab/sensors/dvl.py), the default of ``--blocks``
 DVL_BLOCKS = ("DVL_sf", "DVL_misalign", "DVL_lever")
@@ -188,37 +195,66 @@ def _final_cov(est, groups) -> np.ndarray | None:
     return P[np.ix_(idx, idx)]
 
 
-#: the blocks whose H columns are a state (the velocity at the DVL) times the block: a second
-#: pass linearises them at the first pass's smoothed velocity
-RELINEARISED = ("DVL_sf", "DVL_misalign")
+#: the roles (:func:`dvl_block_roles`) of a DVL's blocks whose H columns are a state (the
+#: velocity at the DVL) times the block: a second pass linearises them at the first pass's
+#: smoothed velocity
+RELINEARISED = ("sf", "misalign")
 
 
-def write_calib_velocity(scratch: Path) -> Path:
-    """The first pass's smoothed ``v_EB_B`` [m/s] at the DVL epochs (every row of ``DVL_tv``,
-    linear interpolation in the KF steps, which hold the DVL epochs), into
-    ``scratch/DVL_calib_velocity.txt`` (navlab.sensors.dvl.CALIB_LIN_FILE)."""
+def write_calib_velocity(scratch: Path, name: str = "DVL") -> Path:
+    """The first pass's smoothed ``v_EB_B`` [m/s] at the epochs of the DVL ``name`` (every row
+    of ``<name>_tv``, linear interpolation in the KF steps, which hold the DVL epochs), into
+    ``scratch/<name>_calib_velocity.txt`` (navlab.sensors.dvl_calib.calib_lin_file;
+    navlab.sensors.dvl.CALIB_LIN_FILE for the DVL)."""
     from navlab.core.datafiles import write_matrix
     from navlab.core.results import load_results
-    from navlab.sensors.dvl import CALIB_LIN_FILE
+    from navlab.sensors.dvl_calib import calib_lin_file
     from navlab.sensors.files import read_sensor
     res = load_results(scratch)
     t = np.asarray(res["KF_tv"], float)
     v = np.asarray(res["sav_v_EB_B_smooth"], float)
-    tv = np.asarray(read_sensor(scratch / "data", "DVL").tv, float)
+    tv = np.asarray(read_sensor(scratch / "data", name).tv, float)
     out = np.column_stack([np.interp(tv, t, v[:, j]) for j in range(3)])
-    return write_matrix(scratch / CALIB_LIN_FILE, out)
+    return write_matrix(scratch / calib_lin_file(name), out)
 
 
-def _current_preproc(workdir: Path) -> dict | None:
-    from navlab.core.config import PreprocConfig
-    from navlab.core.config.base import load_config
-    cfg = load_config(PreprocConfig, workdir, required=False)
+def dvl_block_roles(groups) -> dict:
+    """``{DVL name: {role: block}}`` of the DVL calibration blocks among ``groups`` (role
+    ``sf``, ``misalign`` or ``lever``; the DVL is the block's reader, whose ``calib`` holds
+    them), in the order of ``groups``; other blocks (``cmps_misalign``) are left out."""
+    from navlab.sensors import registry
+    out: dict = {}
+    for g in groups:
+        reader = registry.bias_model(g).reader
+        cal = getattr(registry.get(reader), "calib", None) if reader else None
+        if cal is None:
+            continue
+        roles = {cal.sf.group: "sf", cal.misalign.group: "misalign", cal.lever.group: "lever"}
+        if g in roles:
+            out.setdefault(reader, {})[roles[g]] = g
+    return out
+
+
+def _dvl_keys(n: str) -> list:
+    """The preproc.ini keys of the DVL ``n`` that navlab-calib writes."""
+    return ([f"p_Bref_B{n}_B{a}" for a in "xyz"] + [f"{n}_{a}_deg" for a in
+                                                     ("roll", "pitch", "yaw")]
+            + [f"{n}_sf_{a}" for a in "xyz"])
+
+
+_CMPS_KEYS = tuple(f"cmps_{a}_deg" for a in ("roll", "pitch", "yaw"))
+
+
+def _current_preproc(workdir: Path, dvls=None) -> dict | None:
+    """What preproc.ini holds of the keys navlab-calib writes, for the DVLs ``dvls`` (every
+    registered bottom-tracking DVL by default) and the compass; None without preproc.ini."""
+    from navlab.sensors.configs import load_preproc_config
+    from navlab.sensors.instances import bottom_track_dvls
+    cfg = load_preproc_config(workdir, required=False)
     if cfg is None:
         return None
-    keys = [f"p_Bref_BDVL_B{a}" for a in "xyz"] + [f"DVL_{a}_deg" for a in
-                                                    ("roll", "pitch", "yaw")]
-    keys += [f"DVL_sf_{a}" for a in "xyz"]
-    keys += [f"cmps_{a}_deg" for a in ("roll", "pitch", "yaw")]
+    dvls = [n for n, _ in bottom_track_dvls()] if dvls is None else dvls
+    keys = [k for n in dvls for k in _dvl_keys(n)] + list(_CMPS_KEYS)
     return {k: float(getattr(cfg, k)) for k in keys}
 
 
@@ -226,40 +262,49 @@ def preproc_lines(values, current: dict | None) -> dict:
     """preproc.ini key -> value of the compensation (module docstring) from the observable
     components of ``values`` (:class:`CalibValue`) and what preproc.ini holds (``current``;
     None: no preproc.ini, lever arm from the IMU (Bref = IMU), no misalignment, no scale
-    factor)."""
-    cur = current or {**{f"p_Bref_BDVL_B{a}": 0.0 for a in "xyz"},
-                      **{f"DVL_{a}_deg": 0.0 for a in ("roll", "pitch", "yaw")},
-                      **{f"DVL_sf_{a}": 0.0 for a in "xyz"},
-                      **{f"cmps_{a}_deg": 0.0 for a in ("roll", "pitch", "yaw")}}
+    factor); each DVL's blocks give that DVL's keys (:func:`dvl_block_roles`)."""
     by = {}
     for v in values:
         by.setdefault(v.group, []).append(v)
     out = {}
-    if "DVL_lever" in by and any(v.observable for v in by["DVL_lever"]):
-        for a, v in zip("xyz", by["DVL_lever"]):
-            out[f"p_Bref_BDVL_B{a}"] = cur[f"p_Bref_BDVL_B{a}"] + (v.value if v.observable else 0.0)
-    if "DVL_misalign" in by and any(v.observable for v in by["DVL_misalign"]):
-        e = np.array([v.value if v.observable else 0.0 for v in by["DVL_misalign"]])
-        R_old = zyx2R(cur["DVL_yaw_deg"] * _DEG, cur["DVL_pitch_deg"] * _DEG,
-                      cur["DVL_roll_deg"] * _DEG)
-        yaw, pitch, roll = R2zyx(rotvec2R(e) @ R_old)
-        out.update(DVL_roll_deg=float(roll) / _DEG, DVL_pitch_deg=float(pitch) / _DEG,
-                   DVL_yaw_deg=float(yaw) / _DEG)
-    if "DVL_sf" in by and any(v.observable for v in by["DVL_sf"]):
-        sv = by["DVL_sf"]
-        sf = [sv[0]] * 3 if len(sv) == 1 else sv
-        for a, v in zip("xyz", sf):
-            if v.observable:
-                out[f"DVL_sf_{a}"] = (1.0 + cur[f"DVL_sf_{a}"]) * (1.0 + v.value) - 1.0
+    for n, roles in dvl_block_roles(by).items():
+        cur = current or dict.fromkeys(_dvl_keys(n), 0.0)
+        out.update(_dvl_lines(n, {r: by[g] for r, g in roles.items()}, cur))
     if "cmps_misalign" in by and by["cmps_misalign"][0].observable:
         # the heading offset m left after preproc's R_NB = R_NS R_BS^T: R_BS(new) = R_BS(old)
         # Rz(m) (exact for a level vehicle, whose R_NS is a rotation about z)
+        cur = current or dict.fromkeys(_CMPS_KEYS, 0.0)
         m = by["cmps_misalign"][0].value
         R_old = zyx2R(cur["cmps_yaw_deg"] * _DEG, cur["cmps_pitch_deg"] * _DEG,
                       cur["cmps_roll_deg"] * _DEG)
         yaw, pitch, roll = R2zyx(R_old @ zyx2R(m, 0.0, 0.0))
         out.update(cmps_roll_deg=float(roll) / _DEG, cmps_pitch_deg=float(pitch) / _DEG,
                    cmps_yaw_deg=float(yaw) / _DEG)
+    return out
+
+
+def _dvl_lines(n: str, by: dict, cur: dict) -> dict:
+    """The preproc.ini lines of the DVL ``n`` from its values by role (``sf``, ``misalign``,
+    ``lever``: lists of :class:`CalibValue`) and what preproc.ini holds (``cur``)."""
+    out = {}
+    if "lever" in by and any(v.observable for v in by["lever"]):
+        for a, v in zip("xyz", by["lever"]):
+            k = f"p_Bref_B{n}_B{a}"
+            out[k] = cur[k] + (v.value if v.observable else 0.0)
+    if "misalign" in by and any(v.observable for v in by["misalign"]):
+        e = np.array([v.value if v.observable else 0.0 for v in by["misalign"]])
+        R_old = zyx2R(cur[f"{n}_yaw_deg"] * _DEG, cur[f"{n}_pitch_deg"] * _DEG,
+                      cur[f"{n}_roll_deg"] * _DEG)
+        yaw, pitch, roll = R2zyx(rotvec2R(e) @ R_old)
+        out.update({f"{n}_roll_deg": float(roll) / _DEG, f"{n}_pitch_deg": float(pitch) / _DEG,
+                    f"{n}_yaw_deg": float(yaw) / _DEG})
+    if "sf" in by and any(v.observable for v in by["sf"]):
+        sv = by["sf"]
+        sf = [sv[0]] * 3 if len(sv) == 1 else sv
+        for a, v in zip("xyz", sf):
+            if v.observable:
+                k = f"{n}_sf_{a}"
+                out[k] = (1.0 + cur[k]) * (1.0 + v.value) - 1.0
     return out
 
 
@@ -291,7 +336,7 @@ def calib_text(r: CalibResult, ratio: float = OBSERVABLE_RATIO) -> str:
 
 def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: bool = True,
               quiet: bool = False, ratio: float = OBSERVABLE_RATIO) -> CalibResult:
-    """Calibrate the DVL of ``workdir`` from its data (module docstring).
+    """Calibrate the DVLs of ``workdir`` from its data (module docstring).
 
     Parameters
     ----------
@@ -299,8 +344,9 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
         A working directory the estimator runs on (estimator.ini, cov_matrix.ini, data/ with
         the DVL and aiding that makes the blocks observable, e.g. position fixes).
     blocks : sequence of str or None
-        Calibration block names (:data:`DVL_BLOCKS` by default); their priors are the
-        estimator.ini ``std_*`` keys of the blocks.
+        Calibration block names (:data:`DVL_BLOCKS` by default; a further DVL's, e.g.
+        ``DVL2_sf``, and several DVLs' together too); their priors are the estimator.ini
+        ``std_*`` keys of the blocks.
     write : bool
         Put the preproc.ini lines into ``workdir/preproc.ini`` (old file kept as
         ``preproc.ini.bak``; navlab.core.ini.update_values).
@@ -332,7 +378,8 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
     groups = tuple(blocks) if blocks else DVL_BLOCKS
     parse_blocks(",".join(groups))
     load_estimator_config(workdir)                     # the user's file is valid first
-    current = _current_preproc(workdir)
+    roles = dvl_block_roles(groups)
+    current = _current_preproc(workdir, list(roles))
     if write and current is None:
         raise ConfigError(f"--write needs a preproc.ini in {workdir} (navlab-new real writes "
                           "one)", file=workdir / "preproc.ini")
@@ -345,11 +392,13 @@ def run_calib(workdir, blocks=None, *, write: bool = False, save=None, plot: boo
     est = run_estimator(sc, quiet=quiet, plot=False)
     cfg = load_estimator_config(sc)
     first = ()
-    if any(g in RELINEARISED for g in groups):          # the second pass (module docstring)
+    relin = [n for n, r in roles.items() if set(RELINEARISED) & set(r)]
+    if relin:                                           # the second pass (module docstring)
         first, _ = _values(load_results(sc), cfg, groups, ratio)
-        write_calib_velocity(sc)
-        update_values(sc / "estimator.ini", {"DVL_calib_lin_from_file": "1"}, backup=False,
-                      append_note="navlab-calib second pass")
+        for n in relin:
+            write_calib_velocity(sc, n)
+        update_values(sc / "estimator.ini", {f"{n}_calib_lin_from_file": "1" for n in relin},
+                      backup=False, append_note="navlab-calib second pass")
         est = run_estimator(sc, quiet=quiet, plot=False)
         cfg = load_estimator_config(sc)
     values, hist = _values(load_results(sc), cfg, groups, ratio)

@@ -32,7 +32,11 @@ output).  What happens here, per sensor (docs/preproc.md "CSV logs"):
   -32768 mm/s).  The rows kept get estimator.ini's DVL model: navlab's choice, because a DVL's
   figure of merit (the error velocity of the beams) measures the beams' disagreement in one ping,
   not the std of the white noise plus Markov bias the estimator models, so per-row stds from it
-  would not be calibrated.
+  would not be calibrated.  A further DVL a working directory declares (``sensors.ini``
+  ``further_DVLs = DVL2``, navlab.sensors.instances) is read the same way through its own keys
+  (``csv_DVL2_*``, ``DVL2_water_track``: its water track ``DVL2wt``) and compensated with its
+  own lever arm, misalignment and scale factor (``p_Bref_BDVL2_B*``, ``DVL2_*_deg``,
+  ``DVL2_sf_*``).
 * **cmps**: heading, optionally roll and pitch (deg or rad; used for the lever arms as the guide's
   compass, misalignment ``cmps_*_deg``).
 
@@ -56,6 +60,7 @@ from navlab.preproc.imu_csv import G0
 from navlab.preproc.merge import MergedLog, _clean
 from navlab.preproc.rawlogs import RAW_FORMATS, RawTable, empty_table
 from navlab.core.rotation import zyx2R
+from navlab.sensors.instances import bottom_track_dvls
 
 __all__ = ["CsvImport", "load_csv_logs", "course_attitude", "csv_outputs", "GYRO_UNITS", "ACC_UNITS",
            "SPEED_UNITS", "ANGLE_UNITS"]
@@ -75,7 +80,8 @@ ANGLE_UNITS = {"deg": 1.0, "rad": 180.0 / math.pi}     # to degrees
 class CsvImport:
     """The logs of a CSV import and what preproc needs besides them.
 
-    logs: {IMU, depthm, DVL, cmps, posm: MergedLog} (origin 'csv'); time_system 'utc' or
+    logs: {IMU, depthm, DVL (and every further DVL by its name), cmps, posm: MergedLog} (origin
+    'csv'); time_system 'utc' or
     'gpst'; base: the whole second the times below count from; zupt (M, 2) [s after base];
     posm_v_NEU (K, 3) [m/s] per row of logs['posm']; posm_quality: a std column was given;
     roll, pitch [rad] of the first zero-velocity interval (0 without); lat [rad] (median of posm,
@@ -222,41 +228,46 @@ def _imu(cfg, log: CsvLog, base: int, zupt, t_p, v_p, lat, log_run):
     return MergedLog("IMU", out, [log.path], m.issues, "csv"), (roll, pitch, bias)
 
 
-def _dvl(cfg, workdir, base, log_run) -> MergedLog:
-    log = read_csv_log(cfg, workdir, "DVL", {
-        "v": ("csv_DVL_columns", 3, True), "status": ("csv_DVL_status_column", 1, False),
-        "fom": ("csv_DVL_fom_column", 1, False),
-        "alt": ("csv_DVL_altitude_column", 1, False)})
+def _dvl(cfg, workdir, base, log_run, name: str = "DVL") -> MergedLog:
+    """The DVL ``name``'s rows (its ``csv_<name>_*`` column map, module docstring) in the
+    raw_DVL layout."""
+    n = name
+    log = read_csv_log(cfg, workdir, n, {
+        "v": (f"csv_{n}_columns", 3, True), "status": (f"csv_{n}_status_column", 1, False),
+        "fom": (f"csv_{n}_fom_column", 1, False),
+        "alt": (f"csv_{n}_altitude_column", 1, False)})
     if log is None:
-        return _none("DVL", "DVL")
-    f = _unit(cfg, "csv_DVL_unit", SPEED_UNITS)
+        return _none(n, "DVL")
+    key = lambda k: getattr(cfg, f"csv_{n}_{k}")
+    wt = getattr(cfg, f"{n}_water_track") == 1
+    f = _unit(cfg, f"csv_{n}_unit", SPEED_UNITS)
     v = log.values["v"] * f
     reasons = {}
     valid = np.ones(len(log), bool)
     unlocked = np.zeros(len(log), bool)
     if "status" in log.values:
-        unlocked = log.values["status"][:, 0] < cfg.csv_DVL_status_min
-        if cfg.DVL_water_track != 1:
-            reasons[f"status below {cfg.csv_DVL_status_min:g}"] = unlocked
+        unlocked = log.values["status"][:, 0] < key("status_min")
+        if not wt:
+            reasons[f"status below {key('status_min'):g}"] = unlocked
     if "alt" in log.values:
-        high = log.values["alt"][:, 0] > cfg.csv_DVL_max_altitude_m
+        high = log.values["alt"][:, 0] > key("max_altitude_m")
         unlocked = unlocked | high
-        if cfg.DVL_water_track != 1:
-            reasons[f"altitude above {cfg.csv_DVL_max_altitude_m:g} m"] = high
+        if not wt:
+            reasons[f"altitude above {key('max_altitude_m'):g} m"] = high
     if "fom" in log.values:
-        reasons[f"figure of merit above {cfg.csv_DVL_fom_max_mps:g} m/s"] = \
-            log.values["fom"][:, 0] * f > cfg.csv_DVL_fom_max_mps
-    reasons[f"a component beyond {cfg.csv_DVL_max_speed_mps:g} m/s"] = \
-        np.abs(v).max(axis=1) > cfg.csv_DVL_max_speed_mps
+        reasons[f"figure of merit above {key('fom_max_mps'):g} m/s"] = \
+            log.values["fom"][:, 0] * f > key("fom_max_mps")
+    reasons[f"a component beyond {key('max_speed_mps'):g} m/s"] = \
+        np.abs(v).max(axis=1) > key("max_speed_mps")
     for why, bad in reasons.items():
-        n = int((bad & valid).sum())
-        if n:
-            log_run.info(f"DVL: {n} row(s) with {why} dropped")
+        k = int((bad & valid).sum())
+        if k:
+            log_run.info(f"{n}: {k} row(s) with {why} dropped")
         valid &= ~bad
-    # raw_DVL's valid column: 1 bottom lock, 0 none (water track with DVL_water_track = 1),
+    # raw_DVL's valid column: 1 bottom lock, 0 none (water track with <name>_water_track = 1),
     # -1 a row dropped for another reason
     flag = np.where(valid, np.where(unlocked, 0.0, 1.0), -1.0)
-    return _merged("DVL", "DVL", log, base, np.column_stack([v, flag]))
+    return _merged(n, "DVL", log, base, np.column_stack([v, flag]))
 
 
 def _depthm(cfg, workdir, base) -> MergedLog | None:
@@ -303,7 +314,8 @@ def load_csv_logs(workdir, cfg, log) -> CsvImport:
         depth = depth_h if depth_h is not None else _none("depthm", "depthm")
         if depth_h is not None:
             log.info("depthm: from the posm height column (z = -height)")
-    logs = {"IMU": imu, "depthm": depth, "DVL": _dvl(cfg, workdir, base, log),
+    logs = {"IMU": imu, "depthm": depth,
+            **{n: _dvl(cfg, workdir, base, log, n) for n, _ in bottom_track_dvls()},
             "cmps": _cmps(cfg, workdir, base),
             "posm": posm if posm is not None else _none("posm", "ship")}
     return CsvImport(logs, system, base, zupt,

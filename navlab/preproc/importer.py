@@ -61,7 +61,6 @@ import numpy as np
 
 from navlab.core import datafiles as D
 from navlab.core import nvector
-from navlab.core.config import PreprocConfig, load_config
 from navlab.core.earth import OMEGA_IE
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
@@ -500,7 +499,8 @@ def run_import(workdir, imu_file, pos_file, *, fmt: str = "rtklib", tag_file=Non
         raise NavlabError(f"unknown import format {fmt!r}; known: {', '.join(IMPORT_FORMATS)}")
     workdir = Path(workdir)
     with RunLog(workdir / LOG_NAME, quiet=quiet, title="navlab-preproc --import rtklib") as log:
-        cfg = load_config(PreprocConfig, workdir)
+        from navlab.sensors.configs import load_preproc_config
+        cfg = load_preproc_config(workdir)
         imu = read_imu(imu_file, tag_file)
         sol = read_pos(pos_file)
         _report(log, f"IMU {Path(imu_file).name}", imu.issues)

@@ -41,9 +41,10 @@ def lever_arm(cfg, sensor: str) -> np.ndarray:
     return cfg.vec(f"p_Bref_B{sensor}_B{{}}") - cfg.vec("p_Bref_BIMU_B{}")
 
 
-def dvl_scale_factor(cfg) -> np.ndarray:
-    """(3,) the DVL's scale-factor errors along its own axes, ``DVL_sf_x/y/z`` [-]."""
-    return cfg.vec("DVL_sf_{}")
+def dvl_scale_factor(cfg, name: str = "DVL") -> np.ndarray:
+    """(3,) the DVL ``name``'s scale-factor errors along its own axes, ``<name>_sf_x/y/z`` [-]
+    (``DVL_sf_x`` ..., a further DVL's ``DVL2_sf_x`` ...)."""
+    return cfg.vec(f"{name}_sf_{{}}")
 
 
 def misalignment_R_BS(cfg, sensor: str) -> np.ndarray:

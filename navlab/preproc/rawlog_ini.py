@@ -42,7 +42,8 @@ def apply_rawlog_preproc(cfg: PreprocConfig, folder, log=None) -> PreprocConfig:
     path = find_file_ci(folder, RAWLOG_PREPROC) if Path(folder).is_dir() else None
     if path is None:
         return cfg
-    made = config_from_ini(PreprocConfig, read_ini(path))
+    from navlab.sensors.configs import preproc_config
+    made = config_from_ini(preproc_config(), read_ini(path))
     keys = sensor_model_keys()
     differ = [k for k in keys if getattr(made, k) != getattr(cfg, k)]
     if log is not None:

@@ -27,7 +27,6 @@ import numpy as np
 
 from navlab.core import datafiles as D
 from navlab.core import nvector
-from navlab.core.config import PreprocConfig, load_config
 from navlab.core.errors import NavlabError
 from navlab.core.log import RunLog
 from navlab.core.staging import drop_marker
@@ -42,6 +41,8 @@ from navlab.preproc.rawlogs import RAW_FORMATS, format_raw_table
 from navlab.preproc.wildpoints import local_north_east
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.sensors import files as sensor_files, registry
+from navlab.sensors.configs import load_preproc_config
+from navlab.sensors.instances import INSTANCES_FILE, bottom_track_dvls, further_dvls
 
 __all__ = ["run_preproc", "PreprocResult", "LOG_NAME", "WILDPOINT_FILE", "decimate_mask"]
 
@@ -127,10 +128,30 @@ def _start_second(imu) -> int:
 
 
 # ---------------------------------------------------------------------------- conversions ----
+def _convert_dvl(cfg, tb, start: int, log, name: str, wt, seabed, s: dict) -> None:
+    """The DVL ``name``'s rows of ``tb`` (raw_DVL layout) into ``s[name]`` (bottom lock) and,
+    with ``<name>_water_track = 1``, ``s[wt]`` (its water track ``wt``); ``seabed``
+    (navlab.preproc.seabed.SeabedLock or None): rows without bottom lock by the seabed depth
+    file, besides the rows' own flag."""
+    valid = tb.values[:, 3] == 1
+    free = tb.values[:, 3] == 0                  # no bottom lock
+    high = seabed.high & valid if seabed is not None else np.zeros(len(tb), bool)
+    on = wt is not None and getattr(cfg, f"{name}_water_track") == 1
+    if free.any():
+        log.info(f"{name}: {int(free.sum())} rows without bottom lock (valid = 0) "
+                 + (f"written as water track ({wt}, {name}_water_track = 1)" if on else
+                    "dropped"))
+    valid, free = valid & ~high, free | high     # bottom lock only if every source says so
+    if valid.any():
+        s[name] = {"t": tb.t_after(start)[valid], "v_raw": tb.values[valid, :3].copy()}
+    if on and free.any():                        # the water track (docs/marine.md)
+        s[wt] = {"t": tb.t_after(start)[free], "v_raw": tb.values[free, :3].copy()}
+
+
 def _convert(cfg, logs, start: int, log, seabed=None) -> dict:
     """SI arrays of every sensor (before compensation: the ``*_raw`` entries); ``seabed``
-    (navlab.preproc.seabed.SeabedLock or None): DVL rows without bottom lock by the seabed
-    depth file, besides the rows' own flag."""
+    ({DVL name: navlab.preproc.seabed.SeabedLock or None} or None): each DVL's rows without
+    bottom lock by the seabed depth file, besides the rows' own flag."""
     s = {}
     imu = logs["IMU"].table
     s["IMU"] = {"t": imu.t_after(start), "dtheta_raw": imu.values[:, :3].copy(),
@@ -142,22 +163,10 @@ def _convert(cfg, logs, start: int, log, seabed=None) -> dict:
     if len(logs["depthm"]):
         tb = logs["depthm"].table
         s["depthm"] = {"t": tb.t_after(start), "z_raw": tb.values[:, 0].copy()}
-    if len(logs["DVL"]):
-        tb = logs["DVL"].table
-        valid = tb.values[:, 3] == 1
-        free = tb.values[:, 3] == 0                  # no bottom lock
-        high = seabed.high & valid if seabed is not None else np.zeros(len(tb), bool)
-        wt = cfg.DVL_water_track == 1
-        if free.any():
-            log.info(f"DVL: {int(free.sum())} rows without bottom lock (valid = 0) "
-                     + ("written as water track (DVLwt, DVL_water_track = 1)" if wt else
-                        "dropped"))
-        valid, free = valid & ~high, free | high     # bottom lock only if every source says so
-        s["DVL"] = {"t": tb.t_after(start)[valid], "v_raw": tb.values[valid, :3].copy()}
-        if not valid.any():
-            del s["DVL"]
-        if wt and free.any():                        # the water track (docs/marine.md)
-            s["DVLwt"] = {"t": tb.t_after(start)[free], "v_raw": tb.values[free, :3].copy()}
+    for name, wt in bottom_track_dvls():
+        if name in logs and len(logs[name]):
+            _convert_dvl(cfg, logs[name].table, start, log, name, wt,
+                         (seabed or {}).get(name), s)
     if len(logs["posm"]):
         tb = logs["posm"].table
         v = tb.values
@@ -195,14 +204,16 @@ def _compensate(cfg, s: dict, log, fallback_att=None) -> None:
         else:
             d["z"] = d["z_raw"].copy()
             log.warning("depthm: no compass attitude, lever arm not compensated")
-    for key in ("DVL", "DVLwt"):                     # water track: the same instrument
-        if key not in s:
-            continue
-        v = s[key]
-        R_NB = R_at(v["t"]) if R_at is not None else np.broadcast_to(np.eye(3), (len(v["t"]), 3, 3))
-        omg = LA.gyro_rate_at(imu["t"], imu["dtheta"], v["t"]) - LA.earth_rate_B(R_NB, lat)
-        v["v"] = LA.compensate_DVL(v["v_raw"], LA.misalignment_R_BS(cfg, "DVL"), omg,
-                                   LA.lever_arm(cfg, "DVL"), LA.dvl_scale_factor(cfg))
+    for name, wt in bottom_track_dvls():             # each DVL with its own lever arm ...
+        for key in (name, wt):                       # water track: the same instrument
+            if key not in s:
+                continue
+            v = s[key]
+            R_NB = (R_at(v["t"]) if R_at is not None
+                    else np.broadcast_to(np.eye(3), (len(v["t"]), 3, 3)))
+            omg = LA.gyro_rate_at(imu["t"], imu["dtheta"], v["t"]) - LA.earth_rate_B(R_NB, lat)
+            v["v"] = LA.compensate_DVL(v["v_raw"], LA.misalignment_R_BS(cfg, name), omg,
+                                       LA.lever_arm(cfg, name), LA.dvl_scale_factor(cfg, name))
     if "posm" in s:
         p = s["posm"]
         if R_at is not None:
@@ -243,14 +254,12 @@ def _series(s: dict) -> list:
         d = s["depthm"]
         out.append(SensorPanels("depthm", d["t"], {"depth": d["z"]}, {"depth": "m"},
                                 raw={"depth": d["z_raw"]}))
-    if "DVL" in s:
-        v = s["DVL"]
-        out.append(SensorPanels("DVL", v["t"], {"v_EB_B": v["v"]}, {"v_EB_B": "m/s"},
-                                {"v_EB_B": list("xyz")}, raw={"v_EB_B": v["v_raw"]}))
-    if "DVLwt" in s:
-        v = s["DVLwt"]
-        out.append(SensorPanels("DVLwt", v["t"], {"v_WB_B": v["v"]}, {"v_WB_B": "m/s"},
-                                {"v_WB_B": list("xyz")}, raw={"v_WB_B": v["v_raw"]}))
+    for name, wt in bottom_track_dvls():
+        for key, what in ((name, "v_EB_B"), (wt, "v_WB_B")):
+            if key in s:
+                v = s[key]
+                out.append(SensorPanels(key, v["t"], {what: v["v"]}, {what: "m/s"},
+                                        {what: list("xyz")}, raw={what: v["v_raw"]}))
     if "cmps" in s:
         c = s["cmps"]
         out.append(SensorPanels("cmps", c["t"], {"yaw": c["yaw"] / _DEG, "roll, pitch":
@@ -315,7 +324,7 @@ def _wildpoints(workdir, cfg, s, batch, prompter, show, input_fn, log) -> Wildpo
     p = s["posm"]
 
     def tuning():
-        c = load_config(PreprocConfig, workdir)
+        c = load_preproc_config(workdir)
         return c.wp_posm_velocity_limit, c.wp_posm_n_of_consecutive_wp_limit
 
     ne_all = local_north_east(np.vstack([p["n"], p["n_raw"]]))
@@ -353,8 +362,9 @@ def _outputs(workdir, cfg, logs, ship_backup, s, start, ed, posm_quality=True) -
         backup = ddir / "raw_posm_ship.txt"
         if find_file_ci(ddir, backup.name) is None:
             items.append((backup, ship_backup.files[0].read_bytes()))
-    arrays = {"IMU": ("dtheta", "dv"), "posm": ("n",), "depthm": ("z",), "DVL": ("v",),
-              "DVLwt": ("v",), "cmps": ("yaw",)}
+    arrays = {"IMU": ("dtheta", "dv"), "posm": ("n",), "depthm": ("z",),
+              **{k: ("v",) for pair in bottom_track_dvls() for k in pair if k is not None},
+              "cmps": ("yaw",)}
     for sensor, keys in arrays.items():
         if sensor not in s or len(s[sensor]["t"]) == 0:
             continue
@@ -418,8 +428,12 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
     # ---- HUGIN sequential logs, or CSV logs (--import csv)
     title = "navlab-preproc" + (" --import csv" if import_format else "")
     with RunLog(workdir / LOG_NAME, quiet=quiet, title=title) as log:
-        cfg = load_config(PreprocConfig, workdir)
+        cfg = load_preproc_config(workdir)
         if import_format is None:
+            for key in further_dvls():
+                log.warning(f"{key}: declared in {INSTANCES_FILE} but not imported: HUGIN's "
+                            "sequential logs hold one DVL; import a further DVL with --import "
+                            "csv (docs/marine.md)")
             cfg = apply_rawlog_preproc(cfg, sequential_folder(workdir, cfg), log)
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
@@ -438,13 +452,16 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         else:
             logs, ship_backup = load_all_logs(workdir, cfg)
         system = "GPST calendar" if imp is not None and imp.time_system == "gpst" else "UNIX"
-        for key in ("IMU", "depthm", "DVL", "cmps", "posm"):
-            _report_log(log, key, logs[key], system)
+        dvls = [n for n, _ in bottom_track_dvls()]
+        for key in ("IMU", "depthm", *dvls, "cmps", "posm"):
+            if key in logs:
+                _report_log(log, key, logs[key], system)
         start = _start_second(logs["IMU"].table)
         log.info(f"start_time = {start} ({system} s); times below are seconds after it"
                  + ("; export with --time-system gpst" if system != "UNIX" else ""))
         from navlab.preproc.seabed import seabed_unlock
-        s = _convert(cfg, logs, start, log, seabed_unlock(cfg, workdir, logs, log))
+        s = _convert(cfg, logs, start, log, {n: seabed_unlock(cfg, workdir, logs, log, n)
+                                             for n in dvls if n in logs})
         if imp is not None and "posm" in s:
             s["posm"]["v_NEU"] = imp.posm_v_NEU
             if imp.posm_sd_v is not None:

@@ -7,7 +7,8 @@ looked up along an earlier track.  At each DVL row both the seabed depth and the
 (the depth sensor's rows of the same import, ``z`` positive down, before the lever-arm
 compensation) are interpolated linearly; the altitude ``seabed - z`` above the DVL's range
 ``csv_DVL_max_altitude_m`` means no bottom lock.  The result is a mask over the DVL rows, used
-by navlab.preproc.run together with the rows' own flag (raw_DVL ``valid``, or a CSV import's
+by navlab.preproc.run together with the rows' own flag (per DVL: a further DVL has its own
+range ``csv_<name>_max_altitude_m`` over the one seabed) (raw_DVL ``valid``, or a CSV import's
 status and altitude columns): a row has bottom lock only if every source says so.  The raw
 tables (and the merged ``raw_DVL.txt``) are not changed.
 
@@ -59,8 +60,9 @@ def _read(p: Path) -> np.ndarray:
         raise DataFileError(err.message, file=err.file, line=err.line, key=KEY) from None
 
 
-def seabed_unlock(cfg, workdir, logs: dict, log) -> SeabedLock | None:
-    """The DVL rows without bottom lock by the seabed depth file (module docstring).
+def seabed_unlock(cfg, workdir, logs: dict, log, name: str = "DVL") -> SeabedLock | None:
+    """The DVL ``name``'s rows without bottom lock by the seabed depth file (module docstring;
+    a further DVL with its own range ``csv_<name>_max_altitude_m``).
 
     Parameters
     ----------
@@ -69,14 +71,16 @@ def seabed_unlock(cfg, workdir, logs: dict, log) -> SeabedLock | None:
     workdir : Path
         The working directory (a relative file name is relative to it).
     logs : dict
-        {sensor: MergedLog} of the import; ``DVL`` and ``depthm`` are used.
+        {sensor: MergedLog} of the import; ``name`` and ``depthm`` are used.
     log : RunLog
         Gets the counts.
+    name : str
+        The DVL (``DVL``, or a further DVL: ``DVL2``).
 
     Returns
     -------
     SeabedLock or None
-        Per row of ``logs['DVL'].table``; None without the key or without DVL rows.
+        Per row of ``logs[name].table``; None without the key or without rows of the DVL.
 
     Raises
     ------
@@ -89,9 +93,9 @@ def seabed_unlock(cfg, workdir, logs: dict, log) -> SeabedLock | None:
     if p is None:
         return None
     sb = _read(p)
-    dvl = logs["DVL"].table
-    if not len(dvl):
-        log.info(f"DVL: no rows; {KEY} not used")
+    dvl = logs[name].table if name in logs else None
+    if dvl is None or not len(dvl):
+        log.info(f"{name}: no rows; {KEY} not used")
         return None
     depth = logs["depthm"].table
     if not len(depth):
@@ -105,31 +109,34 @@ def seabed_unlock(cfg, workdir, logs: dict, log) -> SeabedLock | None:
     inside = (t >= t_s[0]) & (t <= t_s[-1]) & (t >= t_d[0]) & (t <= t_d[-1])
     alt = np.full(len(t), np.nan)
     alt[inside] = np.interp(t[inside], t_s, sb[:, 1]) - np.interp(t[inside], t_d, z)
-    high = inside & (alt > cfg.csv_DVL_max_altitude_m)
+    rng = getattr(cfg, f"csv_{name}_max_altitude_m")
+    high = inside & (alt > rng)
     res = SeabedLock(high, ~inside, alt, p)
-    _report(cfg, res, dvl.values[:, 3], log)
+    _report(cfg, res, dvl.values[:, 3], log, name)
     return res
 
 
-def _report(cfg, res: SeabedLock, flag, log) -> None:
+def _report(cfg, res: SeabedLock, flag, log, name: str) -> None:
     """Log the rows the file takes the bottom lock from and the rows it cannot judge."""
-    what = ("written as water track (DVLwt, DVL_water_track = 1)" if cfg.DVL_water_track == 1
-            else "dropped")
+    n = name
+    rng = getattr(cfg, f"csv_{n}_max_altitude_m")
+    what = (f"written as water track ({n}wt, {n}_water_track = 1)"
+            if getattr(cfg, f"{n}_water_track") == 1 else "dropped")
     lock = flag == 1
-    n = int((res.high & lock).sum())
-    if n:
-        log.info(f"DVL: {n} row(s) with altitude above {cfg.csv_DVL_max_altitude_m:g} m "
+    k = int((res.high & lock).sum())
+    if k:
+        log.info(f"{n}: {k} row(s) with altitude above {rng:g} m "
                  f"(seabed depth file {res.path.name}) {what}")
     n_out = int((res.outside & (flag >= 0)).sum())
     if n_out:
-        log.info(f"DVL: {n_out} row(s) outside the span of the seabed depth file "
+        log.info(f"{n}: {n_out} row(s) outside the span of the seabed depth file "
                  f"{res.path.name} or of the depth rows: no altitude, kept as the DVL's flag says")
     judged = ~res.outside & (flag >= 0)
     if n_out and not judged.any():
-        log.warning(f"DVL: no row within the span of {res.path.name} and of the depth rows: "
+        log.warning(f"{n}: no row within the span of {res.path.name} and of the depth rows: "
                     "are its times in the logs' time system (UNIX s; GPST calendar s for a "
                     f"CSV import in GPST)? ({KEY})")
     if judged.any():
         a = res.altitude[judged]
-        log.info(f"DVL: altitude from {res.path.name} {np.min(a):.1f}..{np.max(a):.1f} m "
-                 f"(range csv_DVL_max_altitude_m = {cfg.csv_DVL_max_altitude_m:g} m)")
+        log.info(f"{n}: altitude from {res.path.name} {np.min(a):.1f}..{np.max(a):.1f} m "
+                 f"(range csv_{n}_max_altitude_m = {rng:g} m)")

@@ -21,10 +21,11 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 
-from navlab.core.config.base import IniConfig, assemble_config, load_config
+from navlab.core.config.base import IniConfig, assemble_config, key_fields, load_config
 from navlab.core.config.estimator import (COV_HEAD, EST_HEAD, est_cross_check,
                                           was_used_for_init_key)
-from navlab.core.config.preproc import PreprocConfig
+from navlab.core.config.preproc import dvl_preproc_keys, preproc_config_for
+from navlab.core.config.reference import class_markdown
 from navlab.core.config.reference import reference_markdown as _reference_markdown
 from navlab.core.config.simulator import SIM_HEAD, SIM_TAIL, available_key, sim_cross_check
 from navlab.core.errors import ConfigError
@@ -34,7 +35,8 @@ from navlab.sensors.gating import gate_keys
 
 __all__ = ["simulator_config", "estimator_config", "cov_matrix_config", "sim_sensor_configs",
            "config_classes", "SimConfigs", "load_simulator_configs", "load_estimator_config",
-           "load_cov_matrix_config", "reference_markdown"]
+           "load_cov_matrix_config", "preproc_config", "load_preproc_config",
+           "reference_markdown"]
 
 _CACHE: dict = {}
 
@@ -93,6 +95,14 @@ def cov_matrix_config() -> type[IniConfig]:
     return _cached("cov", build)
 
 
+def preproc_config() -> type[IniConfig]:
+    """The ``preproc.ini`` class for the registered sensors: ``PreprocConfig`` with the keys of
+    every further DVL (:func:`navlab.sensors.instances.further_dvls`;
+    :func:`navlab.core.config.preproc.preproc_config_for`)."""
+    from navlab.sensors.instances import further_dvls
+    return _cached("preproc", lambda: preproc_config_for(further_dvls()))
+
+
 def sim_sensor_configs() -> dict[str, type[IniConfig]]:
     """sensor name -> its ``<sensor>_sim.ini`` class (IMU first, then registry order)."""
     out = {"IMU": registry.imu().sim_config}
@@ -103,12 +113,28 @@ def sim_sensor_configs() -> dict[str, type[IniConfig]]:
 def config_classes() -> tuple[type[IniConfig], ...]:
     """Every ini class, in the order of the guide's Appendix E (templates, docs)."""
     return (simulator_config(), *sim_sensor_configs().values(), estimator_config(),
-            cov_matrix_config(), PreprocConfig)
+            cov_matrix_config(), preproc_config())
+
+
+def _further_dvl_preproc_class():
+    """The preproc.ini keys of one further DVL, :data:`navlab.sensors.instances.EXAMPLE_NAME`
+    (docs/ini-reference.md)."""
+    from navlab.sensors.instances import EXAMPLE_NAME as n
+    return assemble_config(
+        f"PreprocConfig_{n}", "preproc.ini",
+        f"The preproc.ini keys of a further DVL, shown for {n} (sensors.ini `further_DVLs = "
+        f"{n}`; every further DVL has them with its own name in place of {n}): its lever arm "
+        "(required once it is declared), misalignment, scale factor and CSV column map "
+        "(navlab-preproc --import csv; docs/marine.md).",
+        f"The keys a further DVL {n} adds to ``preproc.ini``.",
+        [key_fields(**dvl_preproc_keys(n))])
 
 
 def reference_markdown() -> str:
-    """The text of ``docs/ini-reference.md`` for the registered sensors."""
-    return _reference_markdown(config_classes())
+    """The text of ``docs/ini-reference.md`` for the registered sensors, then the preproc.ini
+    keys of a further DVL (:func:`navlab.core.config.preproc.dvl_preproc_keys`)."""
+    return (_reference_markdown(config_classes()) + "\n"
+            + class_markdown(_further_dvl_preproc_class()))
 
 
 @dataclass
@@ -156,6 +182,12 @@ def load_simulator_configs(workdir: str | os.PathLike) -> SimConfigs:
 def load_estimator_config(workdir, required: bool = True):
     """estimator.ini of ``workdir`` (:func:`navlab.core.config.load_config`)."""
     return load_config(estimator_config(), workdir, required=required)
+
+
+def load_preproc_config(workdir, required: bool = True):
+    """preproc.ini of ``workdir`` with the keys of the registered further DVLs
+    (:func:`preproc_config`; None when absent and not ``required``)."""
+    return load_config(preproc_config(), workdir, required=required)
 
 
 def load_cov_matrix_config(workdir, required: bool = True):

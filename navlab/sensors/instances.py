@@ -32,7 +32,8 @@ from navlab.core.workdir import find_file_ci
 from navlab.sensors import registry
 
 __all__ = ["INSTANCES_FILE", "FIRST_FIGURE", "FIGURES_PER_DVL", "MAX_FURTHER_DVLS",
-           "declared_dvls", "instance_definitions", "workdir_sensors"]
+           "EXAMPLE_NAME", "declared_dvls", "instance_definitions", "workdir_sensors",
+           "bottom_track_dvls", "further_dvls"]
 
 #: the file a working directory declares its further sensors in
 INSTANCES_FILE = "sensors.ini"
@@ -41,6 +42,8 @@ FIRST_FIGURE = 300
 FIGURES_PER_DVL = 20
 #: at most this many further DVLs (their figure numbers stay below 500)
 MAX_FURTHER_DVLS = 10
+#: the further DVL the docs show the keys of (docs/ini-reference.md)
+EXAMPLE_NAME = "DVL2"
 _KEYS = {"further_DVLs": "further bottom-tracking DVLs (comma-separated names)"}
 _NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]{0,30}")
 
@@ -120,3 +123,22 @@ def workdir_sensors(workdir):
             _made_here.add(d.name)
             stack.callback(_made_here.discard, d.name)
         yield names
+
+
+def bottom_track_dvls() -> tuple[tuple[str, str | None], ...]:
+    """``(name, water track)`` of every registered bottom-tracking DVL in registration order
+    (the guide's DVL first, then the further ones): its name and the name of the water-track
+    definition that belongs to it (``DVLwt``, ``DVL2wt``; None when none is registered).  What
+    navlab-preproc and navlab-calib loop over."""
+    from navlab.sensors.dvl import Dvl
+    from navlab.sensors.dvl_wt import DvlWaterTrack
+    sensors = registry.aiding_sensors()
+    wt = {s.bottom: s.name for s in sensors if isinstance(s, DvlWaterTrack)}
+    return tuple((s.name, wt.get(s.name)) for s in sensors if isinstance(s, Dvl))
+
+
+def further_dvls() -> tuple[str, ...]:
+    """The names of the registered further bottom-tracking DVLs
+    (:func:`navlab.sensors.dvl_bt.bottom_track_sensor`, e.g. those of ``sensors.ini``)."""
+    from navlab.sensors.dvl_bt import DvlBottomTrack
+    return tuple(s.name for s in registry.aiding_sensors() if isinstance(s, DvlBottomTrack))

@@ -190,10 +190,10 @@ def _split(key, start, t, lines, L, raw_dir):
 
 def _preproc_used(workdir) -> tuple:
     """(PreprocConfig, its ini text for RAWLOG_PREPROC, one line saying which it is)."""
-    from navlab.core.config import PreprocConfig, load_config
     from navlab.core.config.base import ini_items
     from navlab.core.ini import format_ini
-    pcfg = load_config(PreprocConfig, workdir, required=False)
+    from navlab.sensors.configs import load_preproc_config
+    pcfg = load_preproc_config(workdir, required=False)
     if pcfg is not None:
         banner = (f"% {RAWLOG_PREPROC}: written by navlab-sim --raw-logs, a copy of {pcfg.source}\n"
                   "% (the lever arms, misalignments, constant IMU errors and position quality\n"

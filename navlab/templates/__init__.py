@@ -11,7 +11,6 @@ import os
 import shutil
 from pathlib import Path
 
-from navlab.core.config import PreprocConfig
 from navlab.core.config.base import header_lines, key_specs, template_items
 from navlab.core.errors import ConfigError
 from navlab.core.ini import IniItem, write_ini
@@ -33,7 +32,7 @@ def template_classes(kind: str) -> tuple:
     if kind == "sim":
         return (configs.simulator_config(), *configs.sim_sensor_configs().values(),
                 configs.estimator_config(), configs.cov_matrix_config())
-    return (PreprocConfig, configs.estimator_config(), configs.cov_matrix_config())
+    return (configs.preproc_config(), configs.estimator_config(), configs.cov_matrix_config())
 #: the trajectory-rate template copied to ``trajrate.py`` in a simulation working directory
 TRAJRATE_TEMPLATE = Path(__file__).with_name("trajrate.py")
 

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from navlab.core.config.base import IniConfig, Section
+import dataclasses
 
-__all__ = ["PreprocConfig"]
+from navlab.core.config.base import IniConfig, Section, key_fields
+
+__all__ = ["PreprocConfig", "dvl_preproc_keys", "preproc_config_for"]
 
 _F = Section("File numbers")
 _U = Section("Automated user input")
@@ -32,9 +34,9 @@ _CSV_SENSORS = {"IMU": "IMU rates or increments", "posm": "positions (GNSS)",
                 "cmps": "heading (compass / attitude sensor)"}
 
 
-def _csv_file_keys(sensor: str) -> tuple:
+def _csv_file_keys(sensor: str, what: str | None = None) -> tuple:
     """file, delimiter, header lines, time columns, time format, time system, time unit."""
-    what = _CSV_SENSORS[sensor]
+    what = what or _CSV_SENSORS[sensor]
     return (
         _C.key("-", f"CSV log of the {what}, relative to the working directory ('' = none)",
                "path", default="", ext=True),
@@ -57,7 +59,6 @@ def _csv_file_keys(sensor: str) -> tuple:
 _IMU_C = _csv_file_keys("IMU")
 _posm_C = _csv_file_keys("posm")
 _depthm_C = _csv_file_keys("depthm")
-_DVL_C = _csv_file_keys("DVL")
 _cmps_C = _csv_file_keys("cmps")
 
 
@@ -74,10 +75,85 @@ def _misalign(sensor: str) -> tuple:
 _IMU_L = _lever("IMU", (-3.620, 0, 0.076))
 _posm_L = _lever("posm (transducer 324, above 1000 m)", (-3.4747, -0.215, -0.3967))
 _depthm_L = _lever("depthm", (-3.620, -0.145, 0.284))
-_DVL_L = _lever("DVL", (-3.355, 0, 0.456))
 _cmps_L = _lever("cmps (not relevant for an orientation sensor)", (0, 0, 0))
-_DVL_M = _misalign("DVL")
 _cmps_M = _misalign("cmps")
+
+
+def dvl_preproc_keys(name: str, lever_ex=(0.0, 0.0, 0.0), hugin: bool = False) -> dict:
+    """The preproc.ini keys of the bottom-tracking DVL ``name``, declared once for every DVL:
+    the first (``name = "DVL"``: ``p_Bref_BDVL_Bx`` ..., ``DVL_roll_deg`` ..., ``DVL_sf_x`` ...,
+    ``csv_DVL_*``, ``DVL_water_track``) and a further one (``DVL2``: ``p_Bref_BDVL2_Bx`` ...,
+    ``DVL2_roll_deg`` ..., ``DVL2_sf_x`` ..., ``csv_DVL2_*``, ``DVL2_water_track``).
+
+    Parameters
+    ----------
+    name : str
+        The DVL's name; its water track is ``<name>wt``.
+    lever_ex : tuple of 3 float
+        The lever arm's example values [m] (the keys are required, as the guide's).
+    hugin : bool
+        The DVL has HUGIN raw logs (``raw_DVL`` ``valid`` column; the first DVL only), named in
+        the water-track key's meaning.
+
+    Returns
+    -------
+    dict
+        key -> dataclass field (:meth:`Section.key`), in file order: lever arm (3),
+        misalignment (3), scale factor (3), the CSV column map, ``<name>_water_track``.
+    """
+    n = name
+    lever = _lever(n, lever_ex)
+    mis = _misalign(n)
+    csv = _csv_file_keys(n, f"{n} velocity over ground")
+    out = {f"p_Bref_B{n}_B{a}": k for a, k in zip("xyz", lever)}
+    out.update({f"{n}_{a}_deg": k for a, k in zip(("roll", "pitch", "yaw"), mis)})
+    out[f"{n}_sf_x"] = _M.key("-", f"{n} scale-factor error along its own x axis: it reports "
+                              f"(1 + {n}_sf) times the velocity; preproc divides it out",
+                              default=0.0, ext=True)
+    for a in "yz":
+        out[f"{n}_sf_{a}"] = _M.key("-", f"{n} scale-factor error along its own {a} axis",
+                                    default=0.0, ext=True)
+    out.update({f"csv_{n}_{k}": f for k, f in zip(
+        ("file", "delimiter", "header_lines", "time_columns", "time_format", "time_system",
+         "time_unit"), csv)})
+    raw = "raw_DVL valid = 0; " if hugin else ""
+    out.update({
+        f"csv_{n}_columns": _C.key(
+            "-", f"{n} velocity over ground x y z columns ({n} axes; misalignment {n}_*_deg)",
+            "string", default="", ext=True),
+        f"csv_{n}_unit": _C.key("-", f"{n} velocity (and figure-of-merit) unit: m/s, cm/s, "
+                                "mm/s, knots", "string", default="m/s", ext=True),
+        f"csv_{n}_status_column": _C.key(
+            "-", f"{n} beam-status column, e.g. good beams or bottom lock 0/1 ('' = none)",
+            "string", default="", ext=True),
+        f"csv_{n}_status_min": _C.key(
+            "-", f"{n} rows with status below this have no bottom lock: dropped, or water "
+            f"track with {n}_water_track = 1", default=1.0, ext=True),
+        f"csv_{n}_fom_column": _C.key(
+            "-", f"{n} figure-of-merit column (velocity error estimate, {n} unit) ('' = none)",
+            "string", default="", ext=True),
+        f"csv_{n}_fom_max_mps": _C.key(
+            "m/s", f"{n} rows with a figure of merit above this are dropped", "positive",
+            default=0.05, ext=True),
+        f"csv_{n}_max_speed_mps": _C.key(
+            "m/s", f"{n} rows with a velocity component beyond this are dropped (invalid "
+            "markers such as -32.768 m/s)", "positive", default=10.0, ext=True),
+        f"csv_{n}_altitude_column": _C.key(
+            "-", f"{n} altitude above the seabed column [m] ('' = none): rows above "
+            f"csv_{n}_max_altitude_m have no bottom lock", "string", default="", ext=True),
+        f"csv_{n}_max_altitude_m": _C.key(
+            "m", f"the {n}'s range: rows with a larger altitude (csv_{n}_altitude_column, or "
+            "from DVL_seabed_depth_file with any import) have no bottom lock", "positive",
+            default=200.0, ext=True),
+        f"{n}_water_track": _C.key(
+            "-", f"{n} rows without bottom lock ({raw}CSV status below "
+            f"csv_{n}_status_min or altitude above csv_{n}_max_altitude_m; altitude from "
+            f"DVL_seabed_depth_file) are its water track, written as {n}wt (1), or dropped (0) "
+            "(docs/marine.md)", "flag01", default=0, ext=True)})
+    return out
+
+
+_DVL = dvl_preproc_keys("DVL", (-3.355, 0, 0.456), hugin=True)
 
 
 @dataclass(kw_only=True)
@@ -136,23 +212,19 @@ class PreprocConfig(IniConfig):
     p_Bref_Bdepthm_Bx: float = _depthm_L[0]
     p_Bref_Bdepthm_By: float = _depthm_L[1]
     p_Bref_Bdepthm_Bz: float = _depthm_L[2]
-    p_Bref_BDVL_Bx: float = _DVL_L[0]
-    p_Bref_BDVL_By: float = _DVL_L[1]
-    p_Bref_BDVL_Bz: float = _DVL_L[2]
+    p_Bref_BDVL_Bx: float = _DVL["p_Bref_BDVL_Bx"]
+    p_Bref_BDVL_By: float = _DVL["p_Bref_BDVL_By"]
+    p_Bref_BDVL_Bz: float = _DVL["p_Bref_BDVL_Bz"]
     p_Bref_Bcmps_Bx: float = _cmps_L[0]
     p_Bref_Bcmps_By: float = _cmps_L[1]
     p_Bref_Bcmps_Bz: float = _cmps_L[2]
 
-    DVL_roll_deg: float = _DVL_M[0]
-    DVL_pitch_deg: float = _DVL_M[1]
-    DVL_yaw_deg: float = _DVL_M[2]
-    DVL_sf_x: float = _M.key("-", "DVL scale-factor error along its own x axis: it reports "
-                             "(1 + DVL_sf) times the velocity; preproc divides it out",
-                             default=0.0, ext=True)
-    DVL_sf_y: float = _M.key("-", "DVL scale-factor error along its own y axis", default=0.0,
-                             ext=True)
-    DVL_sf_z: float = _M.key("-", "DVL scale-factor error along its own z axis", default=0.0,
-                             ext=True)
+    DVL_roll_deg: float = _DVL["DVL_roll_deg"]
+    DVL_pitch_deg: float = _DVL["DVL_pitch_deg"]
+    DVL_yaw_deg: float = _DVL["DVL_yaw_deg"]
+    DVL_sf_x: float = _DVL["DVL_sf_x"]
+    DVL_sf_y: float = _DVL["DVL_sf_y"]
+    DVL_sf_z: float = _DVL["DVL_sf_z"]
     cmps_roll_deg: float = _cmps_M[0]
     cmps_pitch_deg: float = _cmps_M[1]
     cmps_yaw_deg: float = _cmps_M[2]
@@ -339,45 +411,23 @@ class PreprocConfig(IniConfig):
     csv_depthm_positive_up: int = _C.key(
         "-", "the depth column counts up (a height or altitude: z = -value) (0 or 1)", "flag01",
         default=0, ext=True)
-    csv_DVL_file: str = _DVL_C[0]
-    csv_DVL_delimiter: str = _DVL_C[1]
-    csv_DVL_header_lines: int = _DVL_C[2]
-    csv_DVL_time_columns: str = _DVL_C[3]
-    csv_DVL_time_format: str = _DVL_C[4]
-    csv_DVL_time_system: str = _DVL_C[5]
-    csv_DVL_time_unit: str = _DVL_C[6]
-    csv_DVL_columns: str = _C.key(
-        "-", "DVL velocity over ground x y z columns (DVL axes; misalignment DVL_*_deg)",
-        "string", default="", ext=True)
-    csv_DVL_unit: str = _C.key("-", "DVL velocity (and figure-of-merit) unit: m/s, cm/s, mm/s, "
-                               "knots", "string", default="m/s", ext=True)
-    csv_DVL_status_column: str = _C.key(
-        "-", "DVL beam-status column, e.g. good beams or bottom lock 0/1 ('' = none)", "string",
-        default="", ext=True)
-    csv_DVL_status_min: float = _C.key(
-        "-", "DVL rows with status below this have no bottom lock: dropped, or water track "
-        "with DVL_water_track = 1", default=1.0, ext=True)
-    csv_DVL_fom_column: str = _C.key(
-        "-", "DVL figure-of-merit column (velocity error estimate, DVL unit) ('' = none)",
-        "string", default="", ext=True)
-    csv_DVL_fom_max_mps: float = _C.key(
-        "m/s", "DVL rows with a figure of merit above this are dropped", "positive",
-        default=0.05, ext=True)
-    csv_DVL_max_speed_mps: float = _C.key(
-        "m/s", "DVL rows with a velocity component beyond this are dropped (invalid markers "
-        "such as -32.768 m/s)", "positive", default=10.0, ext=True)
-    csv_DVL_altitude_column: str = _C.key(
-        "-", "DVL altitude above the seabed column [m] ('' = none): rows above "
-        "csv_DVL_max_altitude_m have no bottom lock", "string", default="", ext=True)
-    csv_DVL_max_altitude_m: float = _C.key(
-        "m", "the DVL's range: rows with a larger altitude (csv_DVL_altitude_column, or from "
-        "DVL_seabed_depth_file with any import) have no bottom lock", "positive",
-        default=200.0, ext=True)
-    DVL_water_track: int = _C.key(
-        "-", "DVL rows without bottom lock (raw_DVL valid = 0; CSV status below "
-        "csv_DVL_status_min or altitude above csv_DVL_max_altitude_m; altitude from "
-        "DVL_seabed_depth_file) are its water track, written as DVLwt (1), or dropped (0) "
-        "(docs/marine.md)", "flag01", default=0, ext=True)
+    csv_DVL_file: str = _DVL["csv_DVL_file"]
+    csv_DVL_delimiter: str = _DVL["csv_DVL_delimiter"]
+    csv_DVL_header_lines: int = _DVL["csv_DVL_header_lines"]
+    csv_DVL_time_columns: str = _DVL["csv_DVL_time_columns"]
+    csv_DVL_time_format: str = _DVL["csv_DVL_time_format"]
+    csv_DVL_time_system: str = _DVL["csv_DVL_time_system"]
+    csv_DVL_time_unit: str = _DVL["csv_DVL_time_unit"]
+    csv_DVL_columns: str = _DVL["csv_DVL_columns"]
+    csv_DVL_unit: str = _DVL["csv_DVL_unit"]
+    csv_DVL_status_column: str = _DVL["csv_DVL_status_column"]
+    csv_DVL_status_min: float = _DVL["csv_DVL_status_min"]
+    csv_DVL_fom_column: str = _DVL["csv_DVL_fom_column"]
+    csv_DVL_fom_max_mps: float = _DVL["csv_DVL_fom_max_mps"]
+    csv_DVL_max_speed_mps: float = _DVL["csv_DVL_max_speed_mps"]
+    csv_DVL_altitude_column: str = _DVL["csv_DVL_altitude_column"]
+    csv_DVL_max_altitude_m: float = _DVL["csv_DVL_max_altitude_m"]
+    DVL_water_track: int = _DVL["DVL_water_track"]
     DVL_seabed_depth_file: str = _C.key(
         "-", "seabed depth file, relative to the working directory ('' = none): rows 't depth' "
         "[s in the logs' time system, m positive down]; a DVL row whose altitude (seabed depth "
@@ -410,3 +460,35 @@ class PreprocConfig(IniConfig):
         if self.load_all_files == 0 and self.file_stop_no < self.file_start_no:
             raise self.error("file_stop_no", f"file_stop_no = {self.file_stop_no} is before "
                              f"file_start_no = {self.file_start_no}")
+
+
+def preproc_config_for(names) -> type[PreprocConfig]:
+    """The preproc.ini class of a vehicle with the further DVLs ``names`` (``("DVL2",)``):
+    :class:`PreprocConfig` with each one's :func:`dvl_preproc_keys` after its own keys (its
+    lever arm required, example 0); :class:`PreprocConfig` itself without.
+
+    Parameters
+    ----------
+    names : iterable of str
+        The further DVLs' names, in order.
+
+    Returns
+    -------
+    type
+        A keyword-only dataclass derived from :class:`PreprocConfig` (same file, checks and
+        cross-check).
+    """
+    names = tuple(names)
+    if not names:
+        return PreprocConfig
+    fields = []
+    for n in names:
+        for key, typ, f in key_fields(**dvl_preproc_keys(n)):
+            kw = {"metadata": f.metadata}
+            if f.default is not dataclasses.MISSING:
+                kw["default"] = f.default
+            fields.append((key, typ, dataclasses.field(**kw)))
+    return dataclasses.make_dataclass(
+        "PreprocConfig", fields, bases=(PreprocConfig,), kw_only=True,
+        namespace={"__doc__": PreprocConfig.__doc__.rstrip(".") + f" (further DVLs: "
+                   f"{', '.join(names)})."})

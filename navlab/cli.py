@@ -687,7 +687,8 @@ def main_calib(argv: Sequence[str] | None = None) -> int:
                 "matching preproc.ini lines (docs/marine.md).")
     p.add_argument("--blocks", metavar="LIST", default=None,
                    help="calibration blocks, comma separated (default DVL_sf,DVL_misalign,"
-                        "DVL_lever)")
+                        "DVL_lever; a further DVL of sensors.ini: DVL2_sf,DVL2_misalign,"
+                        "DVL2_lever; several DVLs' blocks in one run)")
     p.add_argument("--save", metavar="FILE",
                    help="write the convergence figure (PNG) to FILE instead of "
                         "navlab-calib/calib_convergence.png")

@@ -107,7 +107,7 @@ class CalibResult:
 
 
 def parse_blocks(text: str | None) -> tuple[str, ...]:
-    """The block names of ``--blocks`` ("DVL_sf,DVL_misalign"; None or "": all DVL blocks),
+    """The block names of ``--blocks`` ("DVL_sf,DVL_misalign"; None or "": the first DVL's),
     checked against the registered calibration blocks (ConfigError naming the choices)."""
     from navlab.sensors import registry
     if not text:

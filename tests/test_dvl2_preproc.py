@@ -35,8 +35,8 @@ DVL2 = {**{f"p_Bref_BDVL2_B{a}": v for a, v in zip("xyz", LEVER2)},
         "DVL2_water_track": 1}
 
 
-def _two_dvls(tmp_path, **dvl2):
-    wd = _workdir(tmp_path, **COMMON)
+def _two_dvls(tmp_path, common=COMMON, **dvl2):
+    wd = _workdir(tmp_path, **common)
     (wd / "sensors.ini").write_text("further_DVLs = DVL2   % a second DVL\n")
     update_values(wd / "preproc.ini", {k: str(v) for k, v in {**DVL2, **dvl2}.items()},
                   backup=False)
@@ -56,19 +56,26 @@ def test_the_first_dvls_keys_are_the_factorys():
 
 def test_a_second_dvl_is_imported_with_its_own_keys(tmp_path):
     """The CSV fixture as DVL and DVL2: DVL2's rows by its own limits (the figure-of-merit row
-    kept, the two-beam row its water track DVL2wt), each compensated with its own lever arm,
-    90 deg yaw and scale factor: ``R_BS diag(1 + sf)^-1 v_S - omg x l`` by hand; the first
-    DVL as without DVL2; a figure per sensor."""
-    ref = _workdir(tmp_path / "one", **COMMON)
+    kept, the two-beam row its water track DVL2wt, the row 150 m above the seabed of the
+    seabed depth file within its range of 200 m but not the first DVL's 100 m), each
+    compensated with its own lever arm, 90 deg yaw and scale factor: ``R_BS diag(1 + sf)^-1
+    v_S - omg x l`` by hand; the first DVL as without DVL2; a figure per sensor."""
+    import test_seabed_depth as SB
+    common = dict(COMMON, **SB._depth_file(tmp_path), csv_DVL_max_altitude_m=100.0,
+                  DVL_seabed_depth_file="seabed.txt")
+    ref = _workdir(tmp_path / "one", **common)
+    SB._seabed(ref, SB.DEEP_AT_05)
     run_preproc(ref, import_format="csv", batch=True, quiet=True)
-    wd = _two_dvls(tmp_path)
+    wd = _two_dvls(tmp_path, common)
+    SB._seabed(wd, SB.DEEP_AT_05)
     with workdir_sensors(wd):
         r = run_preproc(wd, import_format="csv", batch=True, quiet=True)
     assert "DVL2" not in registry.aiding_names()
     d = wd / "data"
     for name in ("DVL_tv.txt", "sav_v_EB_B_DVL_m.txt"):
         assert (d / name).read_bytes() == (ref / "data" / name).read_bytes()
-    assert r.counts["DVL"] == 3 and r.counts["DVL2"] == 4 and r.counts["DVL2wt"] == 1
+    assert np.loadtxt(d / "DVL_tv.txt").tolist() == pytest.approx([0.0, 2.5])
+    assert r.counts["DVL"] == 2 and r.counts["DVL2"] == 4 and r.counts["DVL2wt"] == 1
     assert np.loadtxt(d / "DVL2_tv.txt").tolist() == pytest.approx([0.0, 0.5, 2.0, 2.5])
     assert np.loadtxt(d / "DVL2wt_tv.txt").tolist() == pytest.approx(1.5)
     v_S = np.loadtxt(DATA / "dvl_rdi.csv", delimiter=",", skiprows=1)[:, 2:5] * 1e-3
@@ -85,6 +92,8 @@ def test_a_second_dvl_is_imported_with_its_own_keys(tmp_path):
     assert not (d / "DVLwt_tv.txt").exists()               # the first DVL's water track off
     log = (wd / "preproc_log.txt").read_text()
     assert "DVL2: 1 rows without bottom lock (valid = 0) written as water track (DVL2wt" in log
+    assert "DVL: 1 row(s) with altitude above 100 m (seabed depth file seabed.txt) dropped" in log
+    assert "(range csv_DVL2_max_altitude_m = 200 m)" in log
     assert (wd / "preproc_figures" / "DVL2.png").is_file()
     assert (wd / "preproc_figures" / "DVL2wt.png").is_file()
     with workdir_sensors(wd):                             # and the sensors read them back

@@ -397,6 +397,29 @@ def _warn_stale(workdir, s, written, log) -> None:
         log.warning("posm_est_quality.txt exists but no positions were written: delete it")
 
 
+def _load_logs(workdir, cfg, import_format, log):
+    """(logs, ship backup, CsvImport or None, time system name) of HUGIN's sequential logs or
+    (``import_format = "csv"``) the CSV logs, each sensor's reported in the log.  HUGIN's logs
+    hold one DVL: a further DVL the working directory declares is warned about."""
+    imp = None
+    if import_format == "csv":
+        from navlab.preproc.csv_logs import load_csv_logs
+        imp = load_csv_logs(workdir, cfg, log)
+        logs, ship_backup = imp.logs, None
+    else:
+        for key in further_dvls():
+            log.warning(f"{key}: declared in {INSTANCES_FILE} but not imported: HUGIN's "
+                        "sequential logs hold one DVL; import a further DVL with --import "
+                        "csv (docs/marine.md)")
+        logs, ship_backup = load_all_logs(workdir, cfg)
+    system = "GPST calendar" if imp is not None and imp.time_system == "gpst" else "UNIX"
+    dvls = [n for n, _ in bottom_track_dvls()]
+    for key in ("IMU", "depthm", *dvls, "cmps", "posm"):
+        if key in logs:
+            _report_log(log, key, logs[key], system)
+    return logs, ship_backup, imp, system
+
+
 def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
                 input_fn=None, import_format: str | None = None, imu_file=None, pos_file=None,
                 tag_file=None, plot: bool | None = None):
@@ -430,10 +453,6 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
     with RunLog(workdir / LOG_NAME, quiet=quiet, title=title) as log:
         cfg = load_preproc_config(workdir)
         if import_format is None:
-            for key in further_dvls():
-                log.warning(f"{key}: declared in {INSTANCES_FILE} but not imported: HUGIN's "
-                            "sequential logs hold one DVL; import a further DVL with --import "
-                            "csv (docs/marine.md)")
             cfg = apply_rawlog_preproc(cfg, sequential_folder(workdir, cfg), log)
         batch, why = is_batch(batch) if input_fn is None else (batch, "--batch")
         if batch:
@@ -444,24 +463,13 @@ def run_preproc(workdir, *, batch: bool = False, quiet: bool = False,
         from navlab.plot.menu import can_show_windows as windows_possible
         show = not batch and plot is not False and windows_possible()
         prompter = Prompter(log, batch, input_fn)
-        imp = None
-        if import_format == "csv":
-            from navlab.preproc.csv_logs import load_csv_logs
-            imp = load_csv_logs(workdir, cfg, log)
-            logs, ship_backup = imp.logs, None
-        else:
-            logs, ship_backup = load_all_logs(workdir, cfg)
-        system = "GPST calendar" if imp is not None and imp.time_system == "gpst" else "UNIX"
-        dvls = [n for n, _ in bottom_track_dvls()]
-        for key in ("IMU", "depthm", *dvls, "cmps", "posm"):
-            if key in logs:
-                _report_log(log, key, logs[key], system)
+        logs, ship_backup, imp, system = _load_logs(workdir, cfg, import_format, log)
         start = _start_second(logs["IMU"].table)
         log.info(f"start_time = {start} ({system} s); times below are seconds after it"
                  + ("; export with --time-system gpst" if system != "UNIX" else ""))
         from navlab.preproc.seabed import seabed_unlock
         s = _convert(cfg, logs, start, log, {n: seabed_unlock(cfg, workdir, logs, log, n)
-                                             for n in dvls if n in logs})
+                                             for n, _ in bottom_track_dvls() if n in logs})
         if imp is not None and "posm" in s:
             s["posm"]["v_NEU"] = imp.posm_v_NEU
             if imp.posm_sd_v is not None:

@@ -11,7 +11,10 @@ DVL (:func:`navlab.sensors.dvl_bt.bottom_track_sensor`: its files ``n_tv.txt``,
 own calibration blocks (``n_sf``, ``n_misalign``, ``n_lever``, off until ``estimate_n_sf`` ...)
 and its water track ``nwt`` (:func:`navlab.sensors.dvl_wt.water_track_sensor`, reading the one
 ocean current).  ``navlab-new sim DIR`` with a ``sensors.ini`` already in DIR writes their ini
-files and keys too.
+files and keys too (``navlab-new real DIR``: their preproc.ini keys).  navlab-preproc imports
+each from its own CSV log with its own preproc.ini keys (lever arm, misalignment, scale factor,
+column map: :func:`navlab.core.config.preproc.dvl_preproc_keys`) and navlab-calib calibrates it
+through its own blocks; both loop over :func:`bottom_track_dvls`.
 
 Figure numbers are assigned by the name's place in the list, so that adding a name at the end
 changes no existing figure or menu path: the k-th name (k = 1, 2, ...) has figures

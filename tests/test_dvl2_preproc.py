@@ -13,7 +13,7 @@ from navlab.core.config.base import key_specs
 from navlab.core.config.preproc import dvl_preproc_keys
 from navlab.core.errors import ConfigError
 from navlab.core.ini import update_values
-from navlab.core.rotation import zyx2R
+from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
 from navlab.preproc.run import run_preproc
 from navlab.sensors import files as sensor_files
 from navlab.sensors import registry
@@ -152,6 +152,43 @@ def test_navlab_new_and_calib_know_the_declared_dvl(tmp_path, capsys):
     (wd / "sensors.ini").unlink()                          # DVL2 no longer declared
     assert main_calib(["-C", str(wd), "--blocks", "DVL2_sf", "-q"]) == 2
     assert "unknown calibration block(s) DVL2_sf" in capsys.readouterr().err
+
+
+def test_preproc_lines_of_two_dvls_are_each_their_own():
+    """Each DVL's blocks give that DVL's keys, composed with what preproc.ini holds for it
+    (lever arm added, ``R_BS(new) = exp([e]x) R_BS(old)``, factors multiplied); the same
+    numbers for the two DVLs give the same composition."""
+    from contextlib import ExitStack
+
+    from navlab.estimator.calib import CalibValue, dvl_block_roles, preproc_lines
+    from navlab.sensors.instances import instance_definitions
+    V = lambda g, a, x, ok=True: CalibValue(g, a, x, 0.1, 1.0, "-", 1.0, ok)
+    e = np.radians([0.2, -0.1, 0.3])
+    cur = {}
+    for n, yaw in (("DVL", 1.0), ("DVL2", 90.0)):
+        cur.update({f"p_Bref_B{n}_Bx": -3.0, f"p_Bref_B{n}_By": 0.1, f"p_Bref_B{n}_Bz": 0.4,
+                    f"{n}_roll_deg": 0.5, f"{n}_pitch_deg": -0.3, f"{n}_yaw_deg": yaw,
+                    **{f"{n}_sf_{a}": 0.001 for a in "xyz"}})
+    with ExitStack() as stack:
+        for d in instance_definitions(["DVL2"]):
+            stack.enter_context(registry.registered(d))
+        vals = {n: [V(f"{n}_lever", "x", 0.5), V(f"{n}_lever", "y", -0.2),
+                    V(f"{n}_lever", "z", 9.0, False), V(f"{n}_misalign", "x", e[0]),
+                    V(f"{n}_misalign", "y", e[1]), V(f"{n}_misalign", "z", e[2]),
+                    V(f"{n}_sf", "common", 0.004)] for n in ("DVL", "DVL2")}
+        assert dvl_block_roles(["cmps_misalign", "DVL2_sf", "DVL_lever"]) == {
+            "DVL2": {"sf": "DVL2_sf"}, "DVL": {"lever": "DVL_lever"}}
+        both = preproc_lines(vals["DVL"] + vals["DVL2"], cur)
+        one = preproc_lines(vals["DVL2"], cur)
+        first = preproc_lines(vals["DVL"], cur)
+    assert both == {**first, **one} and all(k.startswith(("p_Bref_BDVL2", "DVL2_")) for k in one)
+    assert [one[f"p_Bref_BDVL2_B{a}"] for a in "xyz"] == pytest.approx([-2.5, -0.1, 0.4])
+    R = rotvec2R(e) @ zyx2R(*np.radians([90.0, -0.3, 0.5]))
+    yaw, pitch, roll = np.degrees(R2zyx(R))
+    assert [one["DVL2_roll_deg"], one["DVL2_pitch_deg"], one["DVL2_yaw_deg"]] == \
+        pytest.approx([roll, pitch, yaw], abs=1e-12)
+    assert one["DVL2_sf_y"] == pytest.approx(1.001 * 1.004 - 1.0, abs=1e-15)
+    assert first["DVL_yaw_deg"] != pytest.approx(one["DVL2_yaw_deg"])
 
 
 # ------------------- simulate two DVLs, import, calibrate DVL2, write, re-import, calibrate ----

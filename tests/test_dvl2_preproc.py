@@ -117,16 +117,22 @@ def test_bad_keys_of_the_second_dvl_name_file_line_and_key(tmp_path, change, whe
 
 def test_a_declared_dvl_needs_its_lever_arm_and_hugin_logs_do_not_hold_it(tmp_path):
     """Without p_Bref_BDVL2_B* the run stops naming the keys; a HUGIN import (sequential logs:
-    one DVL) warns that DVL2 is not imported."""
+    one DVL) warns that DVL2 is not imported; DVL2's keys without sensors.ini are warned about
+    as an undeclared DVL's."""
     wd = _workdir(tmp_path, **COMMON)
     (wd / "sensors.ini").write_text("further_DVLs = DVL2\n")
     with workdir_sensors(wd), pytest.raises(ConfigError, match="p_Bref_BDVL2_Bx"):
         run_preproc(wd, import_format="csv", batch=True, quiet=True)
     wd = _two_dvls(tmp_path / "hugin")
-    with workdir_sensors(wd), pytest.raises(Exception):
+    with workdir_sensors(wd), pytest.raises(ConfigError, match="no IMU data"):
         run_preproc(wd, batch=True, quiet=True)             # no HUGIN logs here at all
     log = (wd / "preproc_log.txt").read_text()
     assert "DVL2: declared in sensors.ini but not imported" in log
+    (wd / "sensors.ini").unlink()                         # DVL2's keys, but not declared
+    with pytest.raises(ConfigError):
+        run_preproc(wd, batch=True, quiet=True)
+    log = (wd / "preproc_log.txt").read_text()
+    assert "p_Bref_BDVL2_Bx: a lever arm of 'DVL2', which is not declared" in log
 
 
 def test_navlab_new_and_calib_know_the_declared_dvl(tmp_path, capsys):

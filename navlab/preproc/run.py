@@ -20,6 +20,7 @@ Steps, in the guide's order (docs/preproc.md has the details):
 from __future__ import annotations
 
 import collections
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -397,11 +398,27 @@ def _warn_stale(workdir, s, written, log) -> None:
         log.warning("posm_est_quality.txt exists but no positions were written: delete it")
 
 
+def _warn_undeclared(cfg, log) -> None:
+    """A lever arm ``p_Bref_B<name>_Bx`` in preproc.ini of a sensor that is not registered: a
+    further DVL whose ``sensors.ini`` declaration is missing (its keys are then ignored)."""
+    if cfg.source is None:
+        return
+    from navlab.core.ini import read_ini
+    known = set(registry.sensor_names()) | {"IMU"}
+    for key, entry in read_ini(cfg.source).entries.items():
+        m = re.fullmatch(r"p_Bref_B(\w+)_Bx", key)
+        if m and m.group(1) not in known:
+            log.warning(f"{cfg.source}:{entry.line}: {key}: a lever arm of {m.group(1)!r}, "
+                        f"which is not declared: its keys are ignored (a further DVL: "
+                        f"further_DVLs = {m.group(1)} in {INSTANCES_FILE}, docs/marine.md)")
+
+
 def _load_logs(workdir, cfg, import_format, log):
     """(logs, ship backup, CsvImport or None, time system name) of HUGIN's sequential logs or
     (``import_format = "csv"``) the CSV logs, each sensor's reported in the log.  HUGIN's logs
     hold one DVL: a further DVL the working directory declares is warned about."""
     imp = None
+    _warn_undeclared(cfg, log)
     if import_format == "csv":
         from navlab.preproc.csv_logs import load_csv_logs
         imp = load_csv_logs(workdir, cfg, log)

@@ -85,6 +85,7 @@ def _inertial(wd, lat_deg=60.0, z=10.0):
                              math.radians(lat_deg), z=z)
 
 
+@pytest.mark.slow
 def test_navigation_grade_heading_within_its_predicted_std(tmp_path):
     wd = _make(tmp_path, **NAV)
     ratios, stds, ratios_i, stds_i, chosen = [], [], [], [], []

@@ -102,6 +102,7 @@ def test_grid_and_vertex():
     assert parabola_vertex(x, -x) == pytest.approx(0.3)       # no minimum inside: the best x
 
 
+@pytest.mark.slow
 def test_scan_recovers_a_known_lag(tmp_path):
     sim = _simulate(tmp_path)
     wd = _csv_workdir(tmp_path, sim)

@@ -82,6 +82,7 @@ def test_every_entry_renders_headless(workdirs, kind):
             assert fig.axes or fig.texts, n
 
 
+@pytest.mark.slow
 def test_save_selected_and_all(workdirs, tmp_path):
     wd = workdirs["sim+est"]
     files = M.run_plot(wd, select=[[6, 4, 5], [7], [1, 1]], save=tmp_path / "sel")

@@ -54,6 +54,7 @@ def _run(wd):
     return tv, (wd / "preproc_log.txt").read_text()
 
 
+@pytest.mark.slow
 def test_seabed_file_puts_rows_above_range_to_water_track_or_drops_them(tmp_path):
     for wt in (1, 0):
         wd = _workdir(tmp_path / f"wt{wt}", **COMMON, **_depth_file(tmp_path),
@@ -78,6 +79,7 @@ def test_without_the_key_nothing_changes(tmp_path):
     assert "seabed depth file" not in log
 
 
+@pytest.mark.slow
 def test_seabed_combines_with_the_altitude_column_and_rows_outside_its_span(tmp_path):
     """A row is bottom lock only if the status, the altitude column and the seabed file all say
     so; rows outside the file's span keep the column's and status's verdict (counted)."""

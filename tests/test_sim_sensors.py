@@ -53,6 +53,7 @@ def test_imu_white_noise_and_markov_statistics():
     np.testing.assert_allclose(dth_m, e.sav_Domg_gyro_bias * h + e.sav_w_gyro, rtol=0, atol=1e-20)
 
 
+@pytest.mark.slow
 def test_scale_factor_misalignment_constant_draws_and_equation():
     n_runs = 3000
     sf, mis, c = [], [], []

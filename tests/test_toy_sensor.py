@@ -15,6 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 from navlab.core.results import load_results  # noqa: E402
 from navlab.estimator.run import run_estimator  # noqa: E402
@@ -32,6 +33,7 @@ def _set(path, key, value):
     path.write_text("\n".join(lines) + "\n")
 
 
+@pytest.mark.slow
 def test_toy_sensor_is_simulated_estimated_and_plotted(tmp_path):
     base = tmp_path / "without"
     new_workdir("sim", base)

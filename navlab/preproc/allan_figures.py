@@ -1,7 +1,8 @@
 """navlab-allan's figures: one log-log figure per sensor (gyro, accelerometer).
 
 Each axis: the overlapping Allan deviation (points), its 68 % confidence band, the joint fit
-(white + Markov (+ RRW), dashed) and the lines the standard reads: slope -1/2 through N at
+(white + Markov (+ RRW), dashed), the Allan deviation of the maximum-likelihood model
+(navlab.preproc.allan_ml, thin solid; "does not fit" when its spectrum test fails) and the lines the standard reads: slope -1/2 through N at
 tau = 1 s, slope +1/2 through K at tau = 3 s (dotted), the bias-instability floor 0.664 B
 (dash-dotted).  Units as the bias figures (navlab.sensors: gyro deg/h, accelerometer mg).
 Saved as ``allan_gyro.png`` / ``allan_acc.png`` into the ``save`` folder off-screen (no pyplot,
@@ -31,6 +32,11 @@ def _draw_axis(ax, a, scale: float, unit: str) -> None:
     tau = np.logspace(math.log10(c.tau[0]), math.log10(c.tau[-1]), 200)
     ax.loglog(tau, model_adev(tau, f.N_fit, f.q, f.T, f.K_fit) * scale, "--", color=col,
               label=f"fit: q {f.q * scale:.3g} {unit}, T {f.T:.3g} s")
+    ml = getattr(a, "ml", None)
+    if ml is not None:
+        tag = "" if ml.fits else " (does not fit)"
+        ax.loglog(tau, model_adev(tau, ml.N, ml.q, ml.T) * scale, "-", color=col, lw=1,
+                  label=f"ML{tag}: q {ml.q * scale:.3g} {unit}, T {ml.T:.3g} s")
     if math.isfinite(f.N):
         ax.loglog(tau, f.N * np.sqrt(ARW_TAU_S / tau) * scale, ":", color=col, lw=1)
     if math.isfinite(f.K):
@@ -72,8 +78,9 @@ def draw_sensor(group: str, axes: list, path=None, show: bool = False):
     ax.set_ylabel(f"Allan deviation [{bias.display_unit}]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(f"{title}: overlapping Allan deviation, 68 % band; dotted: slopes -1/2 (N at "
-                 "1 s), +1/2 (K at 3 s); dash-dot: 0.664 B", fontsize=9)
+    ax.set_title(f"{title}: overlapping Allan deviation, 68 % band; dashed: Allan fit, solid: "
+                 "ML model; dotted: slopes -1/2 (N at 1 s), +1/2 (K at 3 s); dash-dot: 0.664 B",
+                 fontsize=8)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=90)

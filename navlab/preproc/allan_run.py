@@ -14,7 +14,11 @@ ini values (the estimator's and the simulator's IMU keys have the same names and
 coefficient at 1 s; deg/sqrt(h) = rad/sqrt(s) * 180/pi * 60), ``pd_mn_acc_<a>`` [m/s^(3/2)] = the
 accelerometer's ``N`` (m/s/sqrt(h) = m/s^(3/2) * 60); ``std_Domg_gyro_bias_<a>`` [rad/s],
 ``std_Df_acc_bias_<a>`` [m/s^2] = the fitted Markov std ``q`` and ``T_Domg_gyro_bias_<a>``,
-``T_Df_acc_bias_<a>`` [s] = its time constant ``T`` (the joint fit's values).  ``write=True`` puts
+``T_Df_acc_bias_<a>`` [s] = its time constant ``T``.  The values are the maximum-likelihood
+estimate of that white + Markov model (navlab.preproc.allan_ml: Whittle's likelihood, at the
+Cramer-Rao bound) when its spectrum test says the model fits the axis and ``T`` is determined;
+otherwise the Allan deviation's joint fit (navlab.preproc.allan), and each ini line says which
+estimate it took.  ``write=True`` puts
 them into estimator.ini, and into IMU_sim.ini when the directory has one, replacing only the value
 texts (navlab.core.ini.update_values: every other byte stays; keys the file lacks are appended)
 after a copy to ``<file>.bak``.
@@ -33,7 +37,8 @@ from navlab.core.errors import DataFileError, NavlabError, warn
 from navlab.core.ini import update_values
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.preproc.allan import AllanCurve, NoiseFit, allan_curve, fit_noise
-from navlab.preproc.allan_bound import noise_model_bound
+from navlab.preproc.allan_ml import MLFit, fit_ml
+from navlab.preproc.allan_report import format_report
 from navlab.preproc.csv_table import DELIMITERS, detect_delimiter, split_columns
 from navlab.preproc.imu_csv import _increasing, _parse_rows, _read_text
 from navlab.sensors import files as sensor_files, registry
@@ -56,8 +61,6 @@ STEP_TOL = 0.1                    # each step within 10 % of the median step
 STATIC_BLOCK_S = 1.0              # block length of the stillness test
 MAX_RATE_DEV = math.radians(1.0)  # rad/s: a 1-s gyro mean this far from the median = moving
 MAX_FORCE_DEV = 0.5               # m/s^2: the same for the accelerometers
-_DEG_SQRT_H = 180.0 / math.pi * 60.0      # rad/sqrt(s) -> deg/sqrt(h)
-_DEG_H = 180.0 / math.pi * 3600.0         # rad/s -> deg/h
 
 
 @dataclass(frozen=True)
@@ -82,11 +85,25 @@ class ImuRecord:
 
 @dataclass(frozen=True)
 class AxisResult:
-    """One axis: its name (``gyro_x``), group (``gyro``/``acc``), curve and fit."""
+    """One axis: its name (``gyro_x``), group (``gyro``/``acc``), Allan curve and fit, the
+    maximum-likelihood fit ``ml`` (None: not computed)."""
     name: str
     group: str
     curve: AllanCurve
     fit: NoiseFit
+    ml: MLFit | None = None
+
+    @property
+    def uses_ml(self) -> bool:
+        """The ini values are the ML estimate (it fits the record), not the Allan fit's."""
+        return self.ml is not None and self.ml.fits
+
+    @property
+    def model(self) -> tuple:
+        """``(N, q, T)`` the ini values take [unit sqrt(s), unit, s] (:attr:`uses_ml`)."""
+        if self.uses_ml:
+            return self.ml.N, self.ml.q, self.ml.T
+        return self.fit.N_fit, self.fit.q, self.fit.T
 
 
 @dataclass
@@ -383,95 +400,24 @@ def ini_values(axes: list) -> dict:
     Returns
     -------
     dict of str to float
-        Per axis the joint fit's white-noise density ``N_fit`` (``pd_mn_*``, rad/sqrt(s) or
-        m/s^(3/2)), Markov std ``q`` (``std_*_bias``, rad/s or m/s^2) and time constant ``T``
-        (``T_*_bias``, s): one consistent model (the slope-line ``N`` is printed for datasheets).
+        Per axis :attr:`AxisResult.model`: the white-noise density (``pd_mn_*``, rad/sqrt(s) or
+        m/s^(3/2)), Markov std (``std_*_bias``, rad/s or m/s^2) and time constant (``T_*_bias``,
+        s) of the ML estimate where it fits, else of the Allan joint fit: one consistent model
+        per axis (the slope-line ``N`` is printed for datasheets).
     """
     out = {}
-    imu = registry.imu()
     for a in axes:
-        bias = imu.parts[a.group][0]
-        j = int(AXES[[x[0] for x in AXES].index(a.name)][2])
-        out[bias.white_keys[j]] = a.fit.N_fit
-        out[bias.std_keys[j]] = a.fit.q / bias.ini_scale
-        out[bias.T_keys[j]] = a.fit.T
+        N, q, T = a.model
+        kN, kq, kT = _axis_keys(a)
+        out[kN], out[kq], out[kT] = N, q / registry.imu().parts[a.group][0].ini_scale, T
     return out
 
 
-def _axis_lines(a: AxisResult) -> list[str]:
-    f, r = a.fit, a.fit.rel_std
-    if a.group == "gyro":
-        n = f"ARW N = {f.N:.4g} rad/sqrt(s) = {f.N * _DEG_SQRT_H:.4g} deg/sqrt(h)"
-        b = f"bias instability B = {f.B:.4g} rad/s = {f.B * _DEG_H:.4g} deg/h"
-        k = f"RRW K = {f.K:.4g} rad/s/sqrt(s) = {f.K * _DEG_H * 60:.4g} deg/h/sqrt(h)"
-        q = f"q = {f.q:.4g} rad/s = {f.q * _DEG_H:.4g} deg/h"
-    else:
-        n = f"VRW N = {f.N:.4g} m/s^(3/2) = {f.N * 60:.4g} m/s/sqrt(h)"
-        b = f"bias instability B = {f.B:.4g} m/s^2 = {f.B / 9.80665e-3:.4g} mg"
-        k = f"RRW K = {f.K:.4g} m/s^(5/2)"
-        q = f"q = {f.q:.4g} m/s^2 = {f.q / 9.80665e-3:.4g} mg"
-    bound = " (no floor; the longest tau: an upper bound)" if f.B_at_end else ""
-    lines = [f"% {a.name}: {n}; {b} at tau = {f.tau_B:.4g} s{bound}; "
-             + (k if math.isfinite(f.K) else "no +1/2 slope (RRW) region"),
-             f"%   fit white + Markov{' + RRW' if f.K_fit > 0 else ''}: N = {f.N_fit:.4g} "
-             f"(+-{100 * r['N']:.2g} %), {q} (+-{100 * r['q']:.2g} %), T = {f.T:.4g} s "
-             f"(+-{100 * r['T']:.2g} %), chi2/point {f.chi2:.2g}"]
-    if f.N_fit > 0 and f.q > 0 and f.T > 0:
-        b = noise_model_bound(f.N_fit, f.q, f.T, a.curve.h, a.curve.duration)
-        lines.append(f"%   Cramer-Rao bound of a record this long for that model (no "
-                     f"estimator does better): N +-{100 * b.N:.2g} %, q +-{100 * b.q:.2g} %, "
-                     f"T +-{100 * b.T:.2g} %")
-    return lines + [f"%   NOTE: {n}" for n in f.notes]
-
-
-def format_report(rec: ImuRecord, axes: list, values: dict) -> str:
-    """The printed report.
-
-    Parameters
-    ----------
-    rec : ImuRecord
-        The record analysed.
-    axes : list of AxisResult
-        The analysed axes.
-    values : dict of str to float
-        :func:`ini_values` of them.
-
-    Returns
-    -------
-    str
-        A comment block per axis (IEEE readings in ini and datasheet units, the joint fit with
-        its relative stds, notes), then the ini lines with their units.
-    """
-    from navlab.sensors import configs
-    specs = {**_key_units(registry.imu().sim_config), **_key_units(configs.estimator_config())}
-    lines = [f"% navlab-allan: {rec.source}, {rec.duration:.6g} s at {1.0 / rec.h:.6g} Hz "
-             f"({rec.omg_IB_B.shape[0]} samples)"]
-    for a in axes:
-        lines += _axis_lines(a)
-    lines.append("% estimator.ini and IMU_sim.ini (the same keys in both):")
-    width = max((len(k) for k in values), default=0)
-    for key, v in values.items():
-        lines.append(f"{key:<{width}} = {v:.4g}   % {specs.get(key, '')}{_display(key, v)}")
-    return "\n".join(lines)
-
-
-def _display(key: str, v: float) -> str:
-    """The datasheet unit of an ini value, as a comment tail."""
-    if key.startswith("pd_mn_gyro"):
-        return f" = {v * _DEG_SQRT_H:.4g} deg/sqrt(h)"
-    if key.startswith("pd_mn_acc"):
-        return f" = {v * 60:.4g} m/s/sqrt(h)"
-    if key.startswith("std_Domg_gyro"):
-        return f" = {v * _DEG_H:.4g} deg/h"
-    if key.startswith("std_Df_acc"):
-        return f" = {v / 9.80665e-3:.4g} mg"
-    return ""
-
-
-def _key_units(cls) -> dict:
-    """{ini key: unit} of an ini dataclass (its KeySpecs)."""
-    from navlab.core.config.base import key_specs
-    return {k: spec.unit for k, spec in key_specs(cls).items()}
+def _axis_keys(a: AxisResult) -> tuple:
+    """The (white-noise, Markov std, time constant) ini keys of an axis."""
+    bias = registry.imu().parts[a.group][0]
+    j = int(AXES[[x[0] for x in AXES].index(a.name)][2])
+    return bias.white_keys[j], bias.std_keys[j], bias.T_keys[j]
 
 
 def set_ini_values(path: Path, values: dict, note: str = "navlab-allan") -> Path:
@@ -545,8 +491,11 @@ def run_allan(workdir=".", *, imu_csv=None, csv_options=None, axes=None, save=No
     results = []
     for name in names:
         group = next(a[1] for a in AXES if a[0] == name)
-        curve = allan_curve(rec.axis(name), rec.h)
-        results.append(AxisResult(name, group, curve, fit_noise(curve)))
+        y = rec.axis(name)
+        curve = allan_curve(y, rec.h)
+        fit = fit_noise(curve)
+        ml = fit_ml(y, rec.h, start=(fit.N_fit, fit.q, fit.T))
+        results.append(AxisResult(name, group, curve, fit, ml))
     values = ini_values(results)
     res = AllanResult(rec, results, values, format_report(rec, results, values))
     from navlab.preproc import allan_figures

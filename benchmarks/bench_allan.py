@@ -4,10 +4,16 @@ For a MEMS and a tactical FOG model (IMU_sim.ini values from docs/noise-paramete
 simulates a vehicle at rest (trajrate zero, zero velocity, only the IMU) for ``--hours`` (default
 6) at 100 Hz; navlab-allan (``run_allan``) analyses data/ and this script prints, per axis, the
 simulator's white-noise density, Markov std and time constant next to the recovered values, the
-fit's claimed relative std, and the 3-axis pooled estimate (geometric mean: the three axes are
-independent records of the same model).
+fit's claimed relative std, for the Allan-deviation fit and the maximum-likelihood fit
+(navlab.preproc.allan_ml), and the 3-axis pooled estimate (geometric mean: the three axes are
+independent records of the same model).  Then: with ``--mc K``, the ML fit on K synthetic records
+per model and sensor (its spread against the Cramer-Rao bound, the coverage of its claimed std,
+the calibration of its spectrum test); records the model does not fit (rate random walk,
+flicker, two Markov processes) and what each fit says of them; the information the block
+averaging of long records loses.
 
-Run: ``PYTHONPATH=. python benchmarks/bench_allan.py [--hours 6] [--keep DIR]``.
+Run: ``PYTHONPATH=. python benchmarks/bench_allan.py [--hours 6] [--seeds 3] [--mc 100]
+[--keep DIR]``.
 """
 
 from __future__ import annotations
@@ -75,27 +81,117 @@ def run_model(name: str, model: tuple, hours: float, root: Path, seed: int) -> l
     t2 = time.perf_counter()
     print(f"\n{name} (seed {seed}): {hours:g} h at {1 / H_IMU:g} Hz; navlab-sim {t1 - t0:.0f} s, "
           f"navlab-allan {t2 - t1:.1f} s; figures in {wd / 'allan_figures'}")
-    print(f"{'axis':7} {'param':4} {'true':>10} {'recovered':>10} {'error %':>8} "
-          f"{'claimed std %':>13}")
+    print(f"{'axis':7} {'param':4} {'true':>10} {'Allan fit':>10} {'error %':>8} {'std %':>6} "
+          f"{'ML':>10} {'error %':>8} {'std %':>6}  ML spectrum test")
     rows = []
     for a in res.axes:
-        f = a.fit
+        f, ml = a.fit, a.ml
         i = 0 if a.group == "gyro" else 3
-        for p, true, got, rel in (("N", model[i], f.N, f.rel_std["N"]),
-                                  ("q", model[i + 1], f.q, f.rel_std["q"]),
-                                  ("T", model[i + 2], f.T, f.rel_std["T"])):
-            err = 100.0 * (got / true - 1.0)
-            rows.append((a.group, p, true, got, rel))
-            print(f"{a.name:7} {p:4} {true:10.4g} {got:10.4g} {err:+8.1f} {100 * rel:13.1f}")
-    print("pooled over x, y, z (geometric mean):")
-    for group in ("gyro", "acc"):
-        for p in "NqT":
-            sel = [r for r in rows if r[0] == group and r[1] == p]
-            got = math.exp(np.mean([math.log(r[3]) for r in sel]))
-            rel = math.sqrt(sum(r[4] ** 2 for r in sel)) / len(sel)
-            print(f"  {group:4} {p}: true {sel[0][2]:.4g} recovered {got:.4g} "
-                  f"({100 * (got / sel[0][2] - 1):+.1f} %, claimed std {100 * rel:.1f} %)")
+        for j, (p, got, rel) in enumerate((("N", f.N_fit, f.rel_std["N"]), ("q", f.q, f.rel_std["q"]),
+                                           ("T", f.T, f.rel_std["T"]))):
+            true = model[i + j]
+            got_ml, rel_ml = (ml.N, ml.q, ml.T)[j], ml.rel_std[p]
+            rows.append((a.group, p, true, got, rel, got_ml, rel_ml, ml.fits))
+            test = f"p = {ml.p_fit:.2g}{'' if ml.fits else ' NOT USED'}" if p == "N" else ""
+            print(f"{a.name:7} {p:4} {true:10.4g} {got:10.4g} {100 * (got / true - 1):+8.1f} "
+                  f"{100 * rel:6.1f} {got_ml:10.4g} {100 * (got_ml / true - 1):+8.1f} "
+                  f"{100 * rel_ml:6.1f}  {test}")
     return rows
+
+
+def _record(rng, n, N, q, T):
+    """White noise + the core's exact Markov draws: the simulator's IMU error model."""
+    from navlab.core.stochastic import simulate_markov
+    return simulate_markov(q, T, H_IMU, rng, n) + rng.standard_normal(n) * N / math.sqrt(H_IMU)
+
+
+def monte_carlo(k: int, hours: float, seed: int) -> None:
+    """The ML fit on k synthetic records per model and sensor against the bound."""
+    from navlab.preproc.allan_bound import noise_model_bound
+    from navlab.preproc.allan_ml import fit_ml
+    n = int(round(hours * 3600.0 / H_IMU))
+    print(f"\nMonte Carlo: {k} synthetic {hours:g} h records at {1 / H_IMU:g} Hz per model and "
+          "sensor (white + the core's exact Markov draws), ML fit: mean and std of the relative "
+          "error, std / bound (its standard error 1/sqrt(2k) = "
+          f"{1 / math.sqrt(2 * k):.2f}), share within 1 claimed std (0.68 expected) and within "
+          "10 %; spectrum test: share rejected at p < 0.05 (0.05 expected) and at the "
+          "misfit level p < 0.001")
+    for name, model in MODELS.items():
+        for group, i in (("gyro", 0), ("acc", 3)):
+            N, q, T = model[i:i + 3]
+            b = noise_model_bound(N, q, T, H_IMU, n * H_IMU)
+            rng = np.random.default_rng(seed + 7919 * i + (0 if name == "MEMS" else 104729))
+            err, rel, p = [], [], []
+            t0 = time.process_time()
+            for _ in range(k):
+                f = fit_ml(_record(rng, n, N, q, T), H_IMU)
+                err.append([f.N / N - 1, f.q / q - 1, f.T / T - 1])
+                rel.append([f.rel_std[x] for x in "NqT"])
+                p.append(f.p_fit)
+            err, rel, p = np.array(err), np.array(rel), np.array(p)
+            cpu = (time.process_time() - t0) / k
+            for j, x in enumerate("NqT"):
+                e = err[:, j]
+                bj = getattr(b, x)
+                print(f"  {name:4} {group:4} {x}: mean {100 * e.mean():+6.2f} %, std "
+                      f"{100 * e.std(ddof=1):6.2f} %, bound {100 * bj:6.2f} %, std/bound "
+                      f"{e.std(ddof=1) / bj:5.2f}, within claimed std "
+                      f"{np.mean(np.abs(e) < rel[:, j]):.2f}, within 10 % {np.mean(np.abs(e) < 0.1):.2f}"
+                      f" (bound: {b.within(0.1, x):.2f})")
+            print(f"  {name:4} {group:4} spectrum test: p < 0.05 {np.mean(p < 0.05):.2f}, "
+                  f"p < 0.001 {np.mean(p < 1e-3):.2f}; {cpu:.2f} s CPU per fit")
+
+
+def _flicker(rng, n, std):
+    """Flicker (1/f power) noise of std ``std``: white Fourier coefficients shaped by f^-1/2."""
+    f = np.fft.rfftfreq(n, H_IMU)
+    f[0] = f[1]
+    x = np.fft.irfft((rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size))
+                     / np.sqrt(f), n)
+    return x / x.std() * std
+
+
+def misfit(hours: float, seed: int) -> None:
+    """Records the model does not describe: what the ML fit and the Allan fit report."""
+    from navlab.preproc.allan import allan_curve, fit_noise
+    from navlab.preproc.allan_ml import fit_ml
+    n = int(round(hours * 3600.0 / H_IMU))
+    N = MODELS["MEMS"][0]
+    print(f"\nrecords the white + Markov model does not fit ({hours:g} h at {1 / H_IMU:g} Hz, "
+          f"white noise N = {N:.3g} rad/sqrt(s) plus):")
+    rng = np.random.default_rng(seed)
+    cases = {"rate random walk K = 1e-6 rad/s/sqrt(s)":
+             lambda: np.cumsum(rng.standard_normal(n)) * 1e-6 * math.sqrt(H_IMU),
+             "flicker of std 3e-5 rad/s": lambda: _flicker(rng, n, 3e-5),
+             "two Markov biases (q 2e-5, T 5 s; q 2e-5, T 500 s)":
+             lambda: _record(rng, n, 1e-12, 2e-5, 5.0) + _record(rng, n, 1e-12, 2e-5, 500.0)}
+    for label, draw in cases.items():
+        y = draw() + rng.standard_normal(n) * N / math.sqrt(H_IMU)
+        ml = fit_ml(y, H_IMU)
+        a = fit_noise(allan_curve(y, H_IMU))
+        print(f"  {label}: ML T = {ml.T:.4g} s (+-{100 * ml.rel_std['T']:.3g} %), p = "
+              f"{ml.p_fit:.2g}, {'fits' if ml.fits else 'NOT USED'}: {'; '.join(ml.notes)}")
+        print(f"    Allan fit: T = {a.T:.4g} s (+-{100 * a.rel_std['T']:.3g} %), K {a.K_fit:.3g}; "
+              f"{'; '.join(a.notes) or 'no note'}")
+
+
+def block_loss() -> None:
+    """The information lost by averaging blocks of m samples for long records (memory)."""
+    from navlab.preproc.allan_bound import noise_model_bound
+    from navlab.preproc.allan_ml import MAX_SAMPLES, block_fisher, block_length
+    print(f"\nlong records are fitted on averages of m samples (at most {MAX_SAMPLES} of them):"
+          " relative std of the fit (the block averages' bound) / the full-rate bound")
+    for name, model in MODELS.items():
+        for group, i in (("gyro", 0), ("acc", 3)):
+            for hours, hz in ((24.0, 100.0), (24.0, 400.0)):
+                h = 1.0 / hz
+                n = int(hours * 3600 * hz)
+                m = block_length(n)
+                full = noise_model_bound(*model[i:i + 3], h, hours * 3600.0)
+                F = block_fisher(*model[i:i + 3], h, m, n // m)
+                rel = np.sqrt(np.diag(np.linalg.inv(F)))
+                print(f"  {name:4} {group:4} {hours:g} h at {hz:g} Hz (m = {m}): N "
+                      f"{rel[0] / full.N:.3f}, q {rel[1] / full.q:.4f}, T {rel[2] / full.T:.4f}")
 
 
 def main() -> None:
@@ -104,6 +200,9 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=2024, help="first seed")
     ap.add_argument("--seeds", type=int, default=1, help="runs per model (seed, seed+1, ...)")
     ap.add_argument("--keep", metavar="DIR", help="keep the working directories in DIR")
+    ap.add_argument("--mc", type=int, default=0, metavar="K",
+                    help="also K synthetic records per model and sensor (ML fit only): its "
+                         "spread against the Cramer-Rao bound")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(args.keep) if args.keep else Path(tmp)
@@ -113,11 +212,11 @@ def main() -> None:
             for seed in range(args.seed, args.seed + args.seeds):
                 summary.setdefault(name, []).extend(run_model(name, model, args.hours, root,
                                                               seed))
-    print(f"\nsummary over {args.seeds} run(s) x 3 axes per model and sensor: RMS error of the "
-          "recovered value, mean claimed std, share of axes within 10 %; the Cramer-Rao bound "
-          "of the true model for a record this long (navlab.preproc.allan_bound: no unbiased "
-          "estimator has a smaller std) and the share within 10 % an estimator at that bound "
-          "would have")
+    print(f"\nsummary over {args.seeds} navlab-sim run(s) x 3 axes per model and sensor: RMS "
+          "error of the recovered value, mean claimed std, axes within 10 %, for the Allan fit "
+          "and the ML estimate; the Cramer-Rao bound of the true model for a record this long "
+          "(navlab.preproc.allan_bound) and the share within 10 % an unbiased estimator at the "
+          "bound would have")
     from navlab.preproc.allan_bound import noise_model_bound
     for name, rows in summary.items():
         model = MODELS[name]
@@ -126,14 +225,23 @@ def main() -> None:
             bound = noise_model_bound(*model[i:i + 3], H_IMU, args.hours * 3600.0)
             for p in "NqT":
                 sel = [r for r in rows if r[0] == group and r[1] == p]
-                err = np.array([r[3] / r[2] - 1.0 for r in sel])
-                claimed = np.mean([r[4] for r in sel])
-                print(f"  {name:4} {group:4} {p}: RMS {100 * np.sqrt(np.mean(err**2)):5.1f} %, "
-                      f"claimed {100 * claimed:5.1f} %, within 10 %: "
-                      f"{np.sum(np.abs(err) < 0.1)}/{err.size}; bound "
+                text = []
+                for label, k in (("Allan", 3), ("ML", 5)):
+                    err = np.array([r[k] / r[2] - 1.0 for r in sel])
+                    claimed = np.mean([r[k + 1] for r in sel])
+                    text.append(f"{label} RMS {100 * np.sqrt(np.mean(err**2)):5.1f} % claimed "
+                                f"{100 * claimed:5.1f} % within 10 % {np.sum(np.abs(err) < 0.1)}"
+                                f"/{err.size}")
+                print(f"  {name:4} {group:4} {p}: {'; '.join(text)}; bound "
                       f"{100 * getattr(bound, p):5.2f} %, at the bound within 10 %: "
                       f"{bound.within(0.1, p):.2f}")
-
+        n_fit = sum(r[7] for r in rows if r[1] == "N")
+        print(f"  {name}: the ML spectrum test accepted {n_fit} of "
+              f"{sum(1 for r in rows if r[1] == 'N')} axes (the ini lines took the ML estimate)")
+    if args.mc:
+        monte_carlo(args.mc, args.hours, args.seed)
+    misfit(args.hours, args.seed)
+    block_loss()
 
 if __name__ == "__main__":
     main()

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -253,11 +254,26 @@ def _band_means(x, edges):
     return (cs[edges[1:]] - cs[edges[:-1]]) / c, c
 
 
-def _objective(p, I, vers_w, h, m, weights=None):
-    N, q, T = np.exp(p)
-    S, dS = block_spectrum(N, q, T, h, m, vers_w, derivs=True)
-    w = 1.0 if weights is None else weights
-    r = I / S
+class _Whittle(NamedTuple):
+    """What the likelihood is evaluated on: periodogram I (J,), 1 - cos w (J,), the record step
+    h [s], samples per block m, per-ordinate weights (None, or the band sizes of a
+    band-averaged periodogram) and the box (lo, hi) of (ln N, ln q, ln T) kept to (so that a
+    record whose bias is a random walk sends T to the box, not to overflow)."""
+    I: np.ndarray
+    vers_w: np.ndarray
+    h: float
+    m: int
+    weights: np.ndarray | None
+    lo: np.ndarray
+    hi: np.ndarray
+
+
+def _objective(p, d: _Whittle):
+    """(-log L / J, its gradient, the expected information / J) at ``p = ln(N, q, T)``."""
+    N, q, T = np.exp(np.clip(p, d.lo, d.hi))
+    S, dS = block_spectrum(N, q, T, d.h, d.m, d.vers_w, derivs=True)
+    w = 1.0 if d.weights is None else d.weights
+    r = d.I / S
     u = dS / S
     scale = float(np.sum(w * np.ones_like(S)))
     f = float(np.sum(w * (np.log(S) + r))) / scale
@@ -266,7 +282,7 @@ def _objective(p, I, vers_w, h, m, weights=None):
     return f, g, F
 
 
-def _minimise(p0, I, vers_w, h, m, weights=None):
+def _minimise(p0, d: _Whittle):
     from scipy.optimize import minimize
     cache = {}
 
@@ -274,57 +290,63 @@ def _minimise(p0, I, vers_w, h, m, weights=None):
         key = tuple(p)
         if key not in cache:
             cache.clear()
-            cache[key] = _objective(p, I, vers_w, h, m, weights)
+            cache[key] = _objective(p, d)
         return cache[key]
     return minimize(lambda p: ev(p)[0], p0, jac=lambda p: ev(p)[1], hess=lambda p: ev(p)[2],
                     method="trust-exact", options={"maxiter": _MAX_ITER, "gtol": 1e-9})
 
 
-def _start(I, vers_w, h, m, n, start):
+def _start(d: _Whittle, n: int, start):
     """Start values: the best over a grid of T of the band-averaged Whittle fit (and ``start``)."""
-    H = m * h
-    J = I.size
+    H = d.m * d.h
+    J = d.I.size
     edges = _bands(J)
-    Ib, c = _band_means(I, edges)
-    cb, _ = _band_means(vers_w, edges)
-    white = float(np.mean(I[J // 2:]))
-    low = float(np.mean(I[:max(J // 1000, 4)]))
+    Ib, c = _band_means(d.I, edges)
+    vb, _ = _band_means(d.vers_w, edges)
+    white = float(np.mean(d.I[J // 2:]))
+    low = float(np.mean(d.I[:max(J // 1000, 4)]))
     starts = []
     for T0 in np.logspace(math.log10(3 * H), math.log10(n * H / 10), 6):
         q0 = math.sqrt(max(low - white, 0.05 * white) * H / (2.0 * T0))
         starts.append(np.log([math.sqrt(white * H), q0, T0]))
     if start is not None and all(v > 0 and math.isfinite(v) for v in start):
-        starts.append(np.log(np.asarray(start, float)))
+        starts.append(np.clip(np.log(np.asarray(start, float)), d.lo, d.hi))
+    banded = d._replace(I=Ib, vers_w=vb, weights=c.astype(float))
     best = None
     for p0 in starts:
-        r = _minimise(p0, Ib, cb, h, m, weights=c.astype(float))
+        r = _minimise(p0, banded)
         if np.all(np.isfinite(r.x)) and (best is None or r.fun < best.fun):
             best = r
-    return best.x
+    return np.clip(best.x, d.lo, d.hi)
 
 
-def _polish(x, I, vers_w, h, m, steps: int = 20):
+def _polish(x, d: _Whittle, steps: int = 20):
     """Fisher-scoring steps (halved while they do not lower the objective) until the Newton
     decrement ``g' F^-1 g`` of the full likelihood is below 1e-8 (the step is then far below a
     thousandth of a standard deviation); (x, converged)."""
-    f, g, F = _objective(x, I, vers_w, h, m)
+    J = d.I.size
+    f, g, F = _objective(x, d)
     for _ in range(steps):
         try:
             step = -np.linalg.solve(F, g)
         except np.linalg.LinAlgError:
             return x, False
-        if I.size * float(-g @ step) < 1e-8:
+        if J * float(-g @ step) < 1e-8:
             return x, True
         t = 1.0
         for _ in range(30):
-            f1, g1, F1 = _objective(x + t * step, I, vers_w, h, m)
-            if np.isfinite(f1) and f1 <= f:
+            x1 = np.clip(x + t * step, d.lo, d.hi)
+            f1, g1, F1 = _objective(x1, d)
+            if np.isfinite(f1) and f1 < f:
                 break
             t *= 0.5
         else:
             return x, False
-        x, f, g, F = x + t * step, f1, g1, F1
-    return x, I.size * float(g @ np.linalg.solve(F, g)) < 1e-8
+        x, f, g, F = x1, f1, g1, F1
+    try:
+        return x, J * float(g @ np.linalg.solve(F, g)) < 1e-8
+    except np.linalg.LinAlgError:
+        return x, False
 
 
 def _goodness(I, S, h, m, n):
@@ -371,8 +393,13 @@ def fit_ml(y, h: float, *, start=None, max_samples: int = MAX_SAMPLES) -> MLFit:
     if not np.any(I > 0):
         raise NavlabError("the record has no noise (a constant signal): nothing to fit")
     I = np.maximum(I, np.max(I) * 1e-30)
-    r = _minimise(_start(I, vers_w, h, m, n, start), I, vers_w, h, m)
-    x, converged = _polish(r.x, I, vers_w, h, m)
+    H, L = m * h, n * m * h
+    sd = math.sqrt(float(np.mean(I)))                 # the std of the data [unit]
+    lo = np.log([sd * math.sqrt(H) * 1e-8, sd * 1e-8, H / 10.0])
+    hi = np.log([sd * math.sqrt(H) * 1e2, sd * 1e4, 1e3 * L])
+    d = _Whittle(I, vers_w, h, m, None, lo, hi)
+    x, converged = _polish(_minimise(_start(d, n, start), d).x, d)
+    x = np.clip(x, lo, hi)
     N, q, T = (float(v) for v in np.exp(x))
     S = block_spectrum(N, q, T, h, m, vers_w)
     F = block_fisher(N, q, T, h, m, n)
@@ -382,10 +409,10 @@ def fit_ml(y, h: float, *, start=None, max_samples: int = MAX_SAMPLES) -> MLFit:
         cov = np.full((3, 3), np.inf)
     rel = np.sqrt(np.where(np.diag(cov) >= 0, np.diag(cov), np.inf))
     G, dof, p, worst_hz, worst_ratio = _goodness(I, S, h, m, n)
-    notes = _notes(N, q, T, rel, m * h, n * m * h, p, worst_hz, worst_ratio, converged)
+    notes = _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged)
     fits = not any(s.startswith("!") for s in notes)
     return MLFit(N=N, q=q, T=T, rel_std=dict(zip("NqT", map(float, rel))), cov=cov, m=m,
-                 H=m * h, n=n, nll=_objective(x, I, vers_w, h, m)[0] * I.size, deviance=G, dof=dof, p_fit=p,
+                 H=H, n=n, nll=_objective(x, d)[0] * I.size, deviance=G, dof=dof, p_fit=p,
                  worst_hz=worst_hz, worst_ratio=worst_ratio, fits=fits,
                  notes=tuple(s.lstrip("!") for s in notes))
 

@@ -37,6 +37,12 @@ band's mean ratio, ``c_b`` its ordinates, Bartlett's correction), is chi-square 
 degrees of freedom when the model holds.  A p-value below :data:`P_MISFIT` says the record is
 not white noise + one Markov bias (a random walk, flicker, several processes, a trend ...): then
 the report says so, names the band of the worst mismatch, and its ``T`` is not to be trusted.
+A spectrum test cannot tell a Markov bias whose time constant is a sizeable part of the record
+from a random walk, nor a weak bias from none: twice the log-likelihood ratio of the estimate
+over the random-walk limit (``T`` a thousand records, ``N`` and ``q`` refitted) and over white
+noise alone must reach :data:`LR_LIMIT` (the 99 % point of chi-square with one degree of
+freedom), else the report says that ``T`` has no upper limit (or that there is no bias) and the
+ini lines do not take the estimate.
 """
 
 from __future__ import annotations
@@ -50,7 +56,7 @@ import numpy as np
 from navlab.core.errors import NavlabError
 
 __all__ = ["MLFit", "fit_ml", "block_spectrum", "block_fisher", "block_length", "periodogram",
-           "MAX_SAMPLES", "MIN_BAND", "P_MISFIT"]
+           "MAX_SAMPLES", "MIN_BAND", "P_MISFIT", "LR_LIMIT"]
 
 #: most samples the periodogram is taken of (longer records are block-averaged: 32 MB of rfft)
 MAX_SAMPLES = 1 << 22
@@ -58,6 +64,9 @@ MAX_SAMPLES = 1 << 22
 MIN_BAND = 32
 #: p-value below which the model is said not to fit
 P_MISFIT = 1e-3
+#: likelihood ratio (chi-square, 1 degree of freedom, 99 %) below which the record cannot tell
+#: the Markov bias from white noise (q = 0) or from a random walk (T beyond the record)
+LR_LIMIT = 6.63
 _BANDS_PER_DECADE = 8
 _MAX_ITER = 200
 
@@ -71,8 +80,10 @@ class MLFit:
     of the data used); cov (3, 3) covariance of (ln N, ln q, ln T); m samples per block, H = m h
     [s] the step of the data used, n their number; nll the minimised ``-log L``; deviance G, dof,
     p_fit its p-value; worst_hz, worst_ratio the band centre [Hz] and the data/model power ratio
-    of the worst band; fits: the model fits (p_fit >= P_MISFIT) and T is determined; notes:
-    why not, or what else to know."""
+    of the worst band; lr_white, lr_rw: twice the log-likelihood the estimate gains over white
+    noise alone (q = 0) and over the random-walk limit (T a thousand records); fits: the model
+    fits (p_fit >= P_MISFIT), both ratios reach LR_LIMIT and T is determined; notes: why not,
+    or what else to know."""
     N: float
     q: float
     T: float
@@ -87,6 +98,8 @@ class MLFit:
     p_fit: float
     worst_hz: float
     worst_ratio: float
+    lr_white: float
+    lr_rw: float
     fits: bool
     notes: tuple
 
@@ -409,17 +422,43 @@ def fit_ml(y, h: float, *, start=None, max_samples: int = MAX_SAMPLES) -> MLFit:
         cov = np.full((3, 3), np.inf)
     rel = np.sqrt(np.where(np.diag(cov) >= 0, np.diag(cov), np.inf))
     G, dof, p, worst_hz, worst_ratio = _goodness(I, S, h, m, n)
-    notes = _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged)
+    f_hat = _objective(x, d)[0]
+    lr_white = 2.0 * I.size * (math.log(float(np.mean(I))) + 1.0 - f_hat)
+    lr_rw = 2.0 * I.size * (_random_walk_nll(x, d) - f_hat)
+    notes = _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged, lr_white, lr_rw)
     fits = not any(s.startswith("!") for s in notes)
     return MLFit(N=N, q=q, T=T, rel_std=dict(zip("NqT", map(float, rel))), cov=cov, m=m,
-                 H=H, n=n, nll=_objective(x, d)[0] * I.size, deviance=G, dof=dof, p_fit=p,
-                 worst_hz=worst_hz, worst_ratio=worst_ratio, fits=fits,
-                 notes=tuple(s.lstrip("!") for s in notes))
+                 H=H, n=n, nll=f_hat * I.size, deviance=G, dof=dof, p_fit=p,
+                 worst_hz=worst_hz, worst_ratio=worst_ratio, lr_white=max(lr_white, 0.0),
+                 lr_rw=max(lr_rw, 0.0), fits=fits, notes=tuple(s.lstrip("!") for s in notes))
 
 
-def _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged) -> list:
+def _random_walk_nll(x, d: _Whittle) -> float:
+    """``-log L / J`` of the random-walk limit: T at the box's top (a thousand records), N and q
+    refitted (q starting where ``q^2 / T``, the rate random walk, is the estimate's)."""
+    from scipy.optimize import minimize
+    lnT = float(d.hi[2])
+    p0 = np.array([x[0], min(x[1] + 0.5 * (lnT - x[2]), d.hi[1])])
+
+    def ev(p2):
+        f, g, F = _objective(np.array([p2[0], p2[1], lnT]), d)
+        return f, g[:2], F[:2, :2]
+    r = minimize(lambda p2: ev(p2)[0], p0, jac=lambda p2: ev(p2)[1],
+                 hess=lambda p2: ev(p2)[2], method="trust-exact",
+                 options={"maxiter": _MAX_ITER, "gtol": 1e-9})
+    return float(min(r.fun, ev(p0)[0]))
+
+
+def _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged, lr_white, lr_rw) -> list:
     """What makes the estimate untrustworthy ("!" first: the ini lines must not take it)."""
     out = []
+    if lr_rw < LR_LIMIT and T <= L / 10:
+        out.append(f"!this record does not tell the bias from a random walk (likelihood ratio "
+                   f"{max(lr_rw, 0.0):.3g} < {LR_LIMIT}: T = {T:.3g} s has no upper limit); "
+                   "record longer, or model it as a random walk")
+    if lr_white < LR_LIMIT:
+        out.append(f"!no Markov bias distinct from white noise (likelihood ratio "
+                   f"{max(lr_white, 0.0):.3g} < {LR_LIMIT})")
     if p < P_MISFIT:
         more = "more" if worst_ratio > 1 else "less"
         out.append(f"!white noise + one Markov bias does not fit this record's spectrum "
@@ -435,7 +474,7 @@ def _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged) -> list:
     elif T < 3 * H:
         out.append(f"!Markov time constant {T:.3g} s is below three sample steps ({H:.3g} s): "
                    "the bias looks like white noise here")
-    elif not np.all(np.isfinite(rel)) or rel[1] > 0.5 or rel[2] > 0.5:
+    elif (not np.all(np.isfinite(rel)) or rel[1] > 0.5 or rel[2] > 0.5) and lr_white >= LR_LIMIT:
         out.append(f"!the Markov bias is not determined (q +-{100 * rel[1]:.3g} %, T "
                    f"+-{100 * rel[2]:.3g} %): no bias distinct from white noise over this record")
     return out

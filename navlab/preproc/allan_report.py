@@ -5,18 +5,33 @@ estimate the ini lines take; then the ini lines with their units (navlab.preproc
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 from navlab.preproc.allan_bound import noise_model_bound
 from navlab.sensors import registry
 
-if TYPE_CHECKING:                     # pragma: no cover - annotations only
-    from navlab.preproc.allan_run import AxisResult, ImuRecord
-
-__all__ = ["format_report"]
+__all__ = ["format_report", "axis_keys"]
 
 _DEG_SQRT_H = 180.0 / math.pi * 60.0      # rad/sqrt(s) -> deg/sqrt(h)
 _DEG_H = 180.0 / math.pi * 3600.0         # rad/s -> deg/h
+
+
+def axis_keys(a) -> tuple:
+    """The ini keys of one analysed axis.
+
+    Parameters
+    ----------
+    a : navlab.preproc.allan_run.AxisResult
+        The axis (``name`` ``gyro_x`` .. ``acc_z``, ``group`` ``gyro`` or ``acc``).
+
+    Returns
+    -------
+    tuple of str
+        Its (white-noise, Markov std, time constant) keys, e.g. ``pd_mn_gyro_x``,
+        ``std_Domg_gyro_bias_x``, ``T_Domg_gyro_bias_x``.
+    """
+    bias = registry.imu().parts[a.group][0]
+    j = "xyz".index(a.name[-1])
+    return bias.white_keys[j], bias.std_keys[j], bias.T_keys[j]
 
 
 def _q_text(group: str, q: float) -> str:
@@ -25,7 +40,7 @@ def _q_text(group: str, q: float) -> str:
     return f"q = {q:.4g} m/s^2 = {q / 9.80665e-3:.4g} mg"
 
 
-def _ml_lines(a: AxisResult) -> list[str]:
+def _ml_lines(a) -> list[str]:
     """The ML estimate, its spectrum test and the Cramer-Rao bound of the record."""
     ml = a.ml
     r = ml.rel_std
@@ -43,7 +58,7 @@ def _ml_lines(a: AxisResult) -> list[str]:
     return lines + [f"%   NOTE (ML): {n}" for n in ml.notes]
 
 
-def _axis_lines(a: AxisResult) -> list[str]:
+def _axis_lines(a) -> list[str]:
     f, r = a.fit, a.fit.rel_std
     if a.group == "gyro":
         n = f"ARW N = {f.N:.4g} rad/sqrt(s) = {f.N * _DEG_SQRT_H:.4g} deg/sqrt(h)"
@@ -71,7 +86,7 @@ def _axis_lines(a: AxisResult) -> list[str]:
     return lines
 
 
-def _source(a: AxisResult) -> str:
+def _source(a) -> str:
     """Which estimate the ini lines of an axis take, and why."""
     if a.uses_ml:
         return "the ML estimate"
@@ -81,14 +96,14 @@ def _source(a: AxisResult) -> str:
             "are a curve fit of a model the data do not follow, check the figure)")
 
 
-def format_report(rec: ImuRecord, axes: list, values: dict) -> str:
+def format_report(rec, axes: list, values: dict) -> str:
     """The printed report.
 
     Parameters
     ----------
-    rec : ImuRecord
+    rec : navlab.preproc.allan_run.ImuRecord
         The record analysed.
-    axes : list of AxisResult
+    axes : list of navlab.preproc.allan_run.AxisResult
         The analysed axes.
     values : dict of str to float
         :func:`ini_values` of them.
@@ -101,7 +116,6 @@ def format_report(rec: ImuRecord, axes: list, values: dict) -> str:
         bound, notes, which estimate the ini lines take), then the ini lines with their units
         and that estimate's name.
     """
-    from navlab.preproc.allan_run import _axis_keys
     from navlab.sensors import configs
     specs = {**_key_units(registry.imu().sim_config), **_key_units(configs.estimator_config())}
     lines = [f"% navlab-allan: {rec.source}, {rec.duration:.6g} s at {1.0 / rec.h:.6g} Hz "
@@ -110,7 +124,7 @@ def format_report(rec: ImuRecord, axes: list, values: dict) -> str:
         lines += _axis_lines(a)
     lines.append("% estimator.ini and IMU_sim.ini (the same keys in both):")
     width = max((len(k) for k in values), default=0)
-    label = {key: ("ML" if a.uses_ml else "Allan fit") for a in axes for key in _axis_keys(a)}
+    label = {key: ("ML" if a.uses_ml else "Allan fit") for a in axes for key in axis_keys(a)}
     for key, v in values.items():
         lines.append(f"{key:<{width}} = {v:.4g}   % {specs.get(key, '')}{_display(key, v)}"
                      f"; {label.get(key, '')}")

@@ -38,7 +38,7 @@ from navlab.core.ini import update_values
 from navlab.core.workdir import data_dir, find_file_ci
 from navlab.preproc.allan import AllanCurve, NoiseFit, allan_curve, fit_noise
 from navlab.preproc.allan_ml import MLFit, fit_ml
-from navlab.preproc.allan_report import format_report
+from navlab.preproc.allan_report import axis_keys as _axis_keys, format_report
 from navlab.preproc.csv_table import DELIMITERS, detect_delimiter, split_columns
 from navlab.preproc.imu_csv import _increasing, _parse_rows, _read_text
 from navlab.sensors import files as sensor_files, registry
@@ -412,12 +412,6 @@ def ini_values(axes: list) -> dict:
         out[kN], out[kq], out[kT] = N, q / registry.imu().parts[a.group][0].ini_scale, T
     return out
 
-
-def _axis_keys(a: AxisResult) -> tuple:
-    """The (white-noise, Markov std, time constant) ini keys of an axis."""
-    bias = registry.imu().parts[a.group][0]
-    j = int(AXES[[x[0] for x in AXES].index(a.name)][2])
-    return bias.white_keys[j], bias.std_keys[j], bias.T_keys[j]
 
 
 def set_ini_values(path: Path, values: dict, note: str = "navlab-allan") -> Path:

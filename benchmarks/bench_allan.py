@@ -151,14 +151,14 @@ def _flicker(rng, n, std):
     return x / x.std() * std
 
 
-def misfit(hours: float, seed: int) -> None:
-    """Records the model does not describe: what the ML fit and the Allan fit report."""
+def misfit(hours: float, seed: int, k: int = 5) -> None:
+    """Records the model does not describe: what the ML fit and the Allan fit report (k each)."""
     from navlab.preproc.allan import allan_curve, fit_noise
     from navlab.preproc.allan_ml import fit_ml
     n = int(round(hours * 3600.0 / H_IMU))
     N = MODELS["MEMS"][0]
-    print(f"\nrecords the white + Markov model does not fit ({hours:g} h at {1 / H_IMU:g} Hz, "
-          f"white noise N = {N:.3g} rad/sqrt(s) plus):")
+    print(f"\nrecords the white + Markov model does not fit ({k} records each of {hours:g} h at "
+          f"{1 / H_IMU:g} Hz, white noise N = {N:.3g} rad/sqrt(s) plus):")
     rng = np.random.default_rng(seed)
     cases = {"rate random walk K = 1e-6 rad/s/sqrt(s)":
              lambda: np.cumsum(rng.standard_normal(n)) * 1e-6 * math.sqrt(H_IMU),
@@ -166,13 +166,18 @@ def misfit(hours: float, seed: int) -> None:
              "two Markov biases (q 2e-5, T 5 s; q 2e-5, T 500 s)":
              lambda: _record(rng, n, 1e-12, 2e-5, 5.0) + _record(rng, n, 1e-12, 2e-5, 500.0)}
     for label, draw in cases.items():
-        y = draw() + rng.standard_normal(n) * N / math.sqrt(H_IMU)
-        ml = fit_ml(y, H_IMU)
-        a = fit_noise(allan_curve(y, H_IMU))
-        print(f"  {label}: ML T = {ml.T:.4g} s (+-{100 * ml.rel_std['T']:.3g} %), p = "
-              f"{ml.p_fit:.2g}, {'fits' if ml.fits else 'NOT USED'}: {'; '.join(ml.notes)}")
-        print(f"    Allan fit: T = {a.T:.4g} s (+-{100 * a.rel_std['T']:.3g} %), K {a.K_fit:.3g}; "
-              f"{'; '.join(a.notes) or 'no note'}")
+        print(f"  {label}:")
+        for _ in range(k):
+            y = draw() + rng.standard_normal(n) * N / math.sqrt(H_IMU)
+            ml = fit_ml(y, H_IMU)
+            a = fit_noise(allan_curve(y, H_IMU)) if _ == 0 else None
+            why = "; ".join(x.split(":")[0].split("(")[0].strip() for x in ml.notes)
+            print(f"    ML T = {ml.T:.4g} s (+-{100 * ml.rel_std['T']:.3g} %), p = {ml.p_fit:.2g}, "
+                  f"LR white {ml.lr_white:.3g}, LR random walk {ml.lr_rw:.3g}: "
+                  f"{'fits' if ml.fits else 'NOT USED: ' + why}")
+            if a is not None:
+                print(f"    (Allan fit of the first: T = {a.T:.4g} s (+-{100 * a.rel_std['T']:.3g}"
+                      f" %), K {a.K_fit:.3g}; {'; '.join(a.notes) or 'no note'})")
 
 
 def block_loss() -> None:
@@ -194,25 +199,9 @@ def block_loss() -> None:
                       f"{rel[0] / full.N:.3f}, q {rel[1] / full.q:.4f}, T {rel[2] / full.T:.4f}")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--hours", type=float, default=6.0)
-    ap.add_argument("--seed", type=int, default=2024, help="first seed")
-    ap.add_argument("--seeds", type=int, default=1, help="runs per model (seed, seed+1, ...)")
-    ap.add_argument("--keep", metavar="DIR", help="keep the working directories in DIR")
-    ap.add_argument("--mc", type=int, default=0, metavar="K",
-                    help="also K synthetic records per model and sensor (ML fit only): its "
-                         "spread against the Cramer-Rao bound")
-    args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        root = Path(args.keep) if args.keep else Path(tmp)
-        root.mkdir(parents=True, exist_ok=True)
-        summary = {}
-        for name, model in MODELS.items():
-            for seed in range(args.seed, args.seed + args.seeds):
-                summary.setdefault(name, []).extend(run_model(name, model, args.hours, root,
-                                                              seed))
-    print(f"\nsummary over {args.seeds} navlab-sim run(s) x 3 axes per model and sensor: RMS "
+def print_summary(summary: dict, hours: float, seeds: int) -> None:
+    """The navlab-sim runs' summary: Allan fit and ML against the bound."""
+    print(f"\nsummary over {seeds} navlab-sim run(s) x 3 axes per model and sensor: RMS "
           "error of the recovered value, mean claimed std, axes within 10 %, for the Allan fit "
           "and the ML estimate; the Cramer-Rao bound of the true model for a record this long "
           "(navlab.preproc.allan_bound) and the share within 10 % an unbiased estimator at the "
@@ -222,7 +211,7 @@ def main() -> None:
         model = MODELS[name]
         for group in ("gyro", "acc"):
             i = 0 if group == "gyro" else 3
-            bound = noise_model_bound(*model[i:i + 3], H_IMU, args.hours * 3600.0)
+            bound = noise_model_bound(*model[i:i + 3], H_IMU, hours * 3600.0)
             for p in "NqT":
                 sel = [r for r in rows if r[0] == group and r[1] == p]
                 text = []
@@ -238,10 +227,34 @@ def main() -> None:
         n_fit = sum(r[7] for r in rows if r[1] == "N")
         print(f"  {name}: the ML spectrum test accepted {n_fit} of "
               f"{sum(1 for r in rows if r[1] == 'N')} axes (the ini lines took the ML estimate)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--hours", type=float, default=6.0)
+    ap.add_argument("--seed", type=int, default=2024, help="first seed")
+    ap.add_argument("--seeds", type=int, default=1,
+                    help="navlab-sim runs per model (seed, seed+1, ...; 0: none)")
+    ap.add_argument("--keep", metavar="DIR", help="keep the working directories in DIR")
+    ap.add_argument("--mc", type=int, default=0, metavar="K",
+                    help="also K synthetic records per model and sensor (ML fit only): its "
+                         "spread against the Cramer-Rao bound")
+    args = ap.parse_args()
+    if args.seeds > 0:
+        with tempfile.TemporaryDirectory() as tmp:
+            root = Path(args.keep) if args.keep else Path(tmp)
+            root.mkdir(parents=True, exist_ok=True)
+            summary = {}
+            for name, model in MODELS.items():
+                for seed in range(args.seed, args.seed + args.seeds):
+                    summary.setdefault(name, []).extend(run_model(name, model, args.hours,
+                                                                  root, seed))
+        print_summary(summary, args.hours, args.seeds)
     if args.mc:
         monte_carlo(args.mc, args.hours, args.seed)
     misfit(args.hours, args.seed)
     block_loss()
+
 
 if __name__ == "__main__":
     main()

@@ -79,8 +79,8 @@ def draw_sensor(group: str, axes: list, path=None, show: bool = False):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: overlapping Allan deviation, 68 % band; dashed: Allan fit, solid: "
-                 "ML model; dotted: slopes -1/2 (N at 1 s), +1/2 (K at 3 s); dash-dot: 0.664 B",
-                 fontsize=8)
+                 "ML model;\ndotted: slopes -1/2 (N at 1 s), +1/2 (K at 3 s); dash-dot: 0.664 B",
+                 fontsize=9)
     if path is not None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=90)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 from navlab.preproc.allan_bound import noise_model_bound
+from navlab.preproc.allan_ml import P_MISFIT
 from navlab.sensors import registry
 
 __all__ = ["format_report", "axis_keys"]
@@ -44,11 +45,12 @@ def _ml_lines(a) -> list[str]:
     """The ML estimate, its spectrum test and the Cramer-Rao bound of the record."""
     ml = a.ml
     r = ml.rel_std
-    verdict = ("fits" if ml.p_fit >= 1e-3 else "DOES NOT FIT")
+    verdict = "fits" if ml.p_fit >= P_MISFIT else "DOES NOT FIT"
     lines = [f"%   ML (Whittle likelihood) white + Markov: N = {ml.N:.4g} (+-{100 * r['N']:.2g} "
              f"%), {_q_text(a.group, ml.q)} (+-{100 * r['q']:.2g} %), T = {ml.T:.4g} s "
              f"(+-{100 * r['T']:.2g} %); spectrum test over {ml.dof + 3} bands: p = "
-             f"{ml.p_fit:.2g}, {verdict}"]
+             f"{ml.p_fit:.2g}, {verdict}; likelihood ratio over white noise alone "
+             f"{ml.lr_white:.3g}, over a random walk {ml.lr_rw:.3g}"]
     b = noise_model_bound(ml.N, ml.q, ml.T, a.curve.h, a.curve.duration)
     used = ("" if ml.m == 1 else f"; the fit used averages of {ml.m} samples (memory), whose own "
             f"bound is its +- above")

@@ -96,6 +96,12 @@ def run_model(name: str, model: tuple, hours: float, root: Path, seed: int) -> l
             print(f"{a.name:7} {p:4} {true:10.4g} {got:10.4g} {100 * (got / true - 1):+8.1f} "
                   f"{100 * rel:6.1f} {got_ml:10.4g} {100 * (got_ml / true - 1):+8.1f} "
                   f"{100 * rel_ml:6.1f}  {test}")
+    for group in ("gyro", "acc"):          # the three axes as independent records of one model
+        sel = [r for r in rows if r[0] == group and r[1] == "T"]
+        got = math.exp(np.mean([math.log(r[5]) for r in sel]))
+        rel = math.sqrt(sum(r[6] ** 2 for r in sel)) / len(sel)
+        print(f"  {group} T pooled over x, y, z (geometric mean of the ML estimates): "
+              f"{100 * (got / sel[0][2] - 1):+.1f} % (claimed std {100 * rel:.1f} %)")
     return rows
 
 

@@ -87,7 +87,8 @@ def run_model(name: str, model: tuple, hours: float, root: Path, seed: int) -> l
     for a in res.axes:
         f, ml = a.fit, a.ml
         i = 0 if a.group == "gyro" else 3
-        for j, (p, got, rel) in enumerate((("N", f.N_fit, f.rel_std["N"]), ("q", f.q, f.rel_std["q"]),
+        for j, (p, got, rel) in enumerate((("N", f.N_fit, f.rel_std["N"]),
+                                           ("q", f.q, f.rel_std["q"]),
                                            ("T", f.T, f.rel_std["T"]))):
             true = model[i + j]
             got_ml, rel_ml = (ml.N, ml.q, ml.T)[j], ml.rel_std[p]
@@ -142,7 +143,8 @@ def monte_carlo(k: int, hours: float, seed: int) -> None:
                 print(f"  {name:4} {group:4} {x}: mean {100 * e.mean():+6.2f} %, std "
                       f"{100 * e.std(ddof=1):6.2f} %, bound {100 * bj:6.2f} %, std/bound "
                       f"{e.std(ddof=1) / bj:5.2f}, within claimed std "
-                      f"{np.mean(np.abs(e) < rel[:, j]):.2f}, within 10 % {np.mean(np.abs(e) < 0.1):.2f}"
+                      f"{np.mean(np.abs(e) < rel[:, j]):.2f}, within 10 % "
+                      f"{np.mean(np.abs(e) < 0.1):.2f}"
                       f" (bound: {b.within(0.1, x):.2f})")
             print(f"  {name:4} {group:4} spectrum test: p < 0.05 {np.mean(p < 0.05):.2f}, "
                   f"p < 0.001 {np.mean(p < 1e-3):.2f}; {cpu:.2f} s CPU per fit")

@@ -2,9 +2,10 @@
 
 Each axis: the overlapping Allan deviation (points), its 68 % confidence band, the joint fit
 (white + Markov (+ RRW), dashed), the Allan deviation of the maximum-likelihood model
-(navlab.preproc.allan_ml, thin solid; "does not fit" when its spectrum test fails) and the lines the standard reads: slope -1/2 through N at
-tau = 1 s, slope +1/2 through K at tau = 3 s (dotted), the bias-instability floor 0.664 B
-(dash-dotted).  Units as the bias figures (navlab.sensors: gyro deg/h, accelerometer mg).
+(navlab.preproc.allan_ml, thin solid; "not used" when its tests fail) and the lines the
+standard reads: slope -1/2 through N at tau = 1 s, slope +1/2 through K at tau = 3 s (dotted),
+the bias-instability floor 0.664 B (dash-dotted).  Units as the bias figures (navlab.sensors:
+gyro deg/h, accelerometer mg).
 Saved as ``allan_gyro.png`` / ``allan_acc.png`` into the ``save`` folder off-screen (no pyplot,
 no window); shown only when asked or when a person sits at a display and nothing is saved.
 """
@@ -34,7 +35,7 @@ def _draw_axis(ax, a, scale: float, unit: str) -> None:
               label=f"fit: q {f.q * scale:.3g} {unit}, T {f.T:.3g} s")
     ml = getattr(a, "ml", None)
     if ml is not None:
-        tag = "" if ml.fits else " (does not fit)"
+        tag = "" if ml.fits else " (not used)"
         ax.loglog(tau, model_adev(tau, ml.N, ml.q, ml.T) * scale, "-", color=col, lw=1,
                   label=f"ML{tag}: q {ml.q * scale:.3g} {unit}, T {ml.T:.3g} s")
     if math.isfinite(f.N):

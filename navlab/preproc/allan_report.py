@@ -56,7 +56,8 @@ def _ml_lines(a) -> list[str]:
             f"bound is its +- above")
     lines.append(f"%   Cramer-Rao bound of a record this long at the ML estimate (no estimator "
                  f"does better): N +-{100 * b.N:.2g} %, q +-{100 * b.q:.2g} %, T +-"
-                 f"{100 * b.T:.2g} %{used}")
+                 f"{100 * b.T:.2g} % (T within 10 % with probability {b.within(0.1):.2f})"
+                 f"{used}")
     return lines + [f"%   NOTE (ML): {n}" for n in ml.notes]
 
 

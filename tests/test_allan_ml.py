@@ -105,6 +105,23 @@ def test_information_is_allan_bounds_and_block_averaging_costs_only_N():
     assert 1.5 < rel4[0] / full.N < 2.1
 
 
+def test_ml_fit_of_a_markov_bias_alone_has_the_analytic_bound():
+    """White noise far below the bias: the claimed stds are the classical sqrt(2 T / L) for T
+    and sqrt(T / (2 L)) for q, the estimates within them, and the unresolved white noise is a
+    note, not a reason to drop the estimate."""
+    q, T = GYRO[1], GYRO[2]
+    L = N_2H * H
+    for seed in (2, 3):
+        rng = np.random.default_rng(seed)
+        f = fit_ml(simulate_markov(q, T, H, rng, N_2H) + rng.standard_normal(N_2H) * 1e-4 * q, H)
+        assert f.rel_std["T"] == pytest.approx(math.sqrt(2 * T / L), rel=0.1)
+        assert f.rel_std["q"] == pytest.approx(math.sqrt(T / (2 * L)), rel=0.1)
+        assert abs(math.log(f.T / T)) < 3.5 * f.rel_std["T"]
+        assert abs(math.log(f.q / q)) < 3.5 * f.rel_std["q"]
+        assert f.fits
+    assert any("white noise not resolved" in n for n in f.notes)
+
+
 @pytest.mark.slow
 def test_ml_fit_is_unbiased_at_the_bound_and_its_std_is_honest():
     """30 records of 2 h at 10 Hz (white + the core's exact Markov draws, T = 20 s): the errors

@@ -336,12 +336,17 @@ def _start(d: _Whittle, n: int, start):
 def _polish(x, d: _Whittle, steps: int = 20):
     """Fisher-scoring steps (halved while they do not lower the objective) until the Newton
     decrement ``g' F^-1 g`` of the full likelihood is below 1e-8 (the step is then far below a
-    thousandth of a standard deviation); (x, converged)."""
+    thousandth of a standard deviation); a parameter at its box with the gradient pushing out
+    (white noise below what the record resolves, a random walk's T) is held there.
+    Returns (x, converged)."""
     J = d.I.size
     f, g, F = _objective(x, d)
-    for _ in range(steps):
+    for _ in range(steps + 1):
+        held = ((x <= d.lo + 1e-9) & (g > 0)) | ((x >= d.hi - 1e-9) & (g < 0))
+        free = ~held
+        step = np.zeros(3)
         try:
-            step = -np.linalg.solve(F, g)
+            step[free] = -np.linalg.solve(F[np.ix_(free, free)], g[free])
         except np.linalg.LinAlgError:
             return x, False
         if J * float(-g @ step) < 1e-8:
@@ -356,10 +361,7 @@ def _polish(x, d: _Whittle, steps: int = 20):
         else:
             return x, False
         x, f, g, F = x1, f1, g1, F1
-    try:
-        return x, J * float(g @ np.linalg.solve(F, g)) < 1e-8
-    except np.linalg.LinAlgError:
-        return x, False
+    return x, False
 
 
 def _goodness(I, S, h, m, n):
@@ -467,6 +469,9 @@ def _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged, lr_white, lr
                    "processes; T is not to be trusted")
     if not converged:
         out.append("!the likelihood maximisation did not converge")
+    if not rel[0] < 0.5:
+        out.append(f"white noise not resolved (N = {N:.3g} +-{100 * rel[0]:.3g} %): the Markov "
+                   "bias dominates up to the highest frequency of the record")
     if T > L / 10:
         out.append(f"!Markov time constant {T:.3g} s is more than a tenth of the record "
                    f"({L:.3g} s): the bias looks like a random walk (rate random walk) here, "

@@ -196,7 +196,7 @@ def test_damaged_input_is_a_clear_error():
 def test_command_ini_lines_say_which_estimate_they_took(tmp_path, capsys):
     """An IMU CSV whose gyro_x is white + flicker and gyro_y white + Markov: gyro_y's lines are
     the ML estimate (labelled ML), gyro_x's the Allan fit's (labelled so, the report saying the
-    ML model does not fit)."""
+    ML model does not fit); --write appends the keys estimator.ini lacks, saying so."""
     rng = np.random.default_rng(11)
     n = N_2H
     omg = np.column_stack([rng.standard_normal(n) * GYRO[0] / math.sqrt(H)
@@ -208,8 +208,12 @@ def test_command_ini_lines_say_which_estimate_they_took(tmp_path, capsys):
     np.savetxt(path, np.column_stack([t, omg, f]), delimiter=",", fmt="%.10g",
                header="t_gpst_unix_s,gyro_x_radps,gyro_y_radps,gyro_z_radps,acc_x_mps2,"
                       "acc_y_mps2,acc_z_mps2", comments="")
-    assert main_allan(["-C", str(tmp_path), "--imu-csv", str(path), "--axes", "gx,gy"]) == 0
+    (tmp_path / "estimator.ini").write_text("% an estimator.ini without the IMU keys\n")
+    assert main_allan(["-C", str(tmp_path), "--imu-csv", str(path), "--axes", "gx,gy",
+                       "--write"]) == 0
     out = capsys.readouterr().out
+    written = (tmp_path / "estimator.ini").read_text()
+    assert written.count("set by navlab-allan, ML estimate (Allan fit: gyro_x)") == 6
     lines = {ln.split("=")[0].strip(): ln for ln in out.splitlines()
              if "=" in ln and not ln.startswith("%")}
     assert lines["pd_mn_gyro_x"].endswith("; Allan fit")

@@ -17,8 +17,8 @@ accelerometer's ``N`` (m/s/sqrt(h) = m/s^(3/2) * 60); ``std_Domg_gyro_bias_<a>``
 ``T_Df_acc_bias_<a>`` [s] = its time constant ``T``.  The values are the maximum-likelihood
 estimate of that white + Markov model (navlab.preproc.allan_ml: Whittle's likelihood, at the
 Cramer-Rao bound) when its spectrum test says the model fits the axis and ``T`` is determined;
-otherwise the Allan deviation's joint fit (navlab.preproc.allan), and each ini line says which
-estimate it took.  ``write=True`` puts
+otherwise the Allan deviation's joint fit (navlab.preproc.allan), and each printed ini line says
+which estimate it took (keys appended by ``write`` name them in their comment).  ``write=True`` puts
 them into estimator.ini, and into IMU_sim.ini when the directory has one, replacing only the value
 texts (navlab.core.ini.update_values: every other byte stays; keys the file lacks are appended)
 after a copy to ``<file>.bak``.
@@ -495,7 +495,9 @@ def run_allan(workdir=".", *, imu_csv=None, csv_options=None, axes=None, save=No
     from navlab.preproc import allan_figures
     res.figures = allan_figures.draw_all(results, save=save, show=show)
     if write:
+        allan = [a.name for a in results if not a.uses_ml]
+        note = "navlab-allan, ML estimate" + (f" (Allan fit: {', '.join(allan)})" if allan else "")
         for path in (est_path, find_file_ci(workdir, registry.imu().sim_config.FILENAME)):
             if path is not None:
-                res.written.append((path, set_ini_values(path, values)))
+                res.written.append((path, set_ini_values(path, values, note)))
     return res

@@ -339,7 +339,7 @@ def _polish(x, d: _Whittle, steps: int = 20):
     thousandth of a standard deviation); a parameter at its box with the gradient pushing out
     (white noise below what the record resolves, a random walk's T) is held there.
     Returns (x, converged)."""
-    J = d.I.size
+    J = d.I.size if d.weights is None else float(np.sum(d.weights))
     f, g, F = _objective(x, d)
     for _ in range(steps + 1):
         held = ((x <= d.lo + 1e-9) & (g > 0)) | ((x >= d.hi - 1e-9) & (g < 0))
@@ -413,7 +413,9 @@ def fit_ml(y, h: float, *, start=None, max_samples: int = MAX_SAMPLES) -> MLFit:
     lo = np.log([sd * math.sqrt(H) * 1e-8, sd * 1e-8, H / 10.0])
     hi = np.log([sd * math.sqrt(H) * 1e2, sd * 1e4, 1e3 * L])
     d = _Whittle(I, vers_w, h, m, None, lo, hi)
-    x, converged = _polish(_minimise(_start(d, n, start), d).x, d)
+    x, converged = _polish(_start(d, n, start), d)
+    if not converged:                  # far from the start: the trust region on the full data
+        x, converged = _polish(_minimise(x, d).x, d)
     x = np.clip(x, lo, hi)
     N, q, T = (float(v) for v in np.exp(x))
     S = block_spectrum(N, q, T, h, m, vers_w)
@@ -436,19 +438,19 @@ def fit_ml(y, h: float, *, start=None, max_samples: int = MAX_SAMPLES) -> MLFit:
 
 
 def _random_walk_nll(x, d: _Whittle) -> float:
-    """``-log L / J`` of the random-walk limit: T at the box's top (a thousand records), N and q
-    refitted (q starting where ``q^2 / T``, the rate random walk, is the estimate's)."""
-    from scipy.optimize import minimize
+    """``-log L / J`` of the random-walk limit: T held at the box's top (a thousand records), N
+    and q refitted (q starting where ``q^2 / T``, the rate random walk, is the estimate's): the
+    band-averaged fit, then Fisher scoring on the full likelihood."""
     lnT = float(d.hi[2])
-    p0 = np.array([x[0], min(x[1] + 0.5 * (lnT - x[2]), d.hi[1])])
-
-    def ev(p2):
-        f, g, F = _objective(np.array([p2[0], p2[1], lnT]), d)
-        return f, g[:2], F[:2, :2]
-    r = minimize(lambda p2: ev(p2)[0], p0, jac=lambda p2: ev(p2)[1],
-                 hess=lambda p2: ev(p2)[2], method="trust-exact",
-                 options={"maxiter": _MAX_ITER, "gtol": 1e-9})
-    return float(min(r.fun, ev(p0)[0]))
+    p0 = np.array([x[0], min(x[1] + 0.5 * (lnT - x[2]), d.hi[1]), lnT])
+    rw = d._replace(lo=np.array([d.lo[0], d.lo[1], lnT]), hi=d.hi.copy())
+    edges = _bands(d.I.size)
+    Ib, c = _band_means(d.I, edges)
+    vb, _ = _band_means(d.vers_w, edges)
+    banded = rw._replace(I=Ib, vers_w=vb, weights=c.astype(float))
+    p1, _ = _polish(p0, banded, steps=60)
+    p2, _ = _polish(p1, rw)
+    return float(min(_objective(p2, rw)[0], _objective(p0, rw)[0]))
 
 
 def _notes(N, q, T, rel, H, L, p, worst_hz, worst_ratio, converged, lr_white, lr_rw) -> list:

@@ -193,6 +193,7 @@ def test_damaged_input_is_a_clear_error():
     assert (m, n, I.size) == (4, 250, 124) and np.all(v > 0)
 
 
+@pytest.mark.slow
 def test_command_ini_lines_say_which_estimate_they_took(tmp_path, capsys):
     """An IMU CSV whose gyro_x is white + flicker and gyro_y white + Markov: gyro_y's lines are
     the ML estimate (labelled ML), gyro_x's the Allan fit's (labelled so, the report saying the

@@ -27,7 +27,8 @@ section is run before and after (DVL + depth only, the same IMU lag).
 Usage::
 
     python benchmarks/bench_akit_auv.py [--sections 1,2,...] [--lag S] [--keep DIR]
-        [--calibrate 1,2,3 [--fix-every 60] [--blocks DVL_sf,DVL_misalign,DVL_lever]]
+        [--calibrate 1,2,3 [--fix-every 60] [--blocks DVL_sf,DVL_misalign,DVL_lever]
+         [--tune 1,2,3 [--tune-keys K1,K2,...] [--max-evals 200]]]
 """
 
 from __future__ import annotations
@@ -70,6 +71,22 @@ COV_KEYS = {"std_e_LB_L_x_deg": 0.05, "std_e_LB_L_y_deg": 0.05, "std_e_LB_L_z_de
             "std_dp_L_x": 0.5, "std_dp_L_y": 0.5, "std_dp_L_z": 0.1,
             "posm_was_used_for_init": 1, "depthm_was_used_for_init": 1,
             "DVL_was_used_for_init": 0, "cmps_was_used_for_init": 0}
+
+
+#: estimator.ini values of the tuned noise model (``--model tuned``): ``--calibrate 1,2,3
+#: --tune 1,2,3`` (docs/real-data.md "The A-KIT AUV"): the DVL's error is mostly a first-order
+#: Markov process of a few seconds, its white part small; the depth's error a Markov process too
+TUNED_KEYS: dict = {
+    **{f"std_w_DVL_{a}": 8.9e-4 for a in "xyz"},          # 95 %: 4.3e-4 .. 1.9e-3 m/s
+    **{f"std_Dv_DVL_bias_{a}": 0.0112 for a in "xyz"},     # 0.0107 .. 0.0119 m/s
+    **{f"T_Dv_DVL_bias_{a}": 3.03 for a in "xyz"},         # 2.66 .. 3.46 s
+    "std_w_depthm": 0.01,                                  # fixed (TUNE_START)
+    "std_Dz_depthm_bias": 0.18, "T_Dz_depthm_bias": 161.0,  # 0.034 .. 0.95 m, 5.8 .. 4458 s
+}
+#: the noise model in use (``--model``): TUNED_KEYS or {} (EST_KEYS, the datasheet's)
+MODEL: dict = {}
+#: ``--adaptive S``: the half window [s] of :func:`adaptive_quality` (0: off)
+ADAPTIVE = [0.0, 1]          # and the number of further passes (``--adaptive-passes``)
 
 
 def read_csv_gz(path: Path) -> np.ndarray:
@@ -167,7 +184,7 @@ def write_workdir(wd: Path, n: int, s: dict, *, lag: float = 0.0,
             "roll_deg": math.degrees(s["roll"][k0]), "pitch_deg": math.degrees(s["pitch"][k0]),
             "yaw_deg": math.degrees(s["yaw"][k0]),
             "v_EB_B_x": v_B[0], "v_EB_B_y": v_B[1], "v_EB_B_z": v_B[2]}
-    _set(wd, "estimator.ini", {**EST_KEYS, **init, **(extra or {})})
+    _set(wd, "estimator.ini", {**EST_KEYS, **MODEL, **init, **(extra or {})})
     _set(wd, "cov_matrix.ini", COV_KEYS)
 
 
@@ -177,6 +194,10 @@ def calibrate(n: int, root: Path, lag: float, fix_every: float, blocks) -> objec
     s = section_data(n)
     wd = root / f"traj{n:02d}-cal"
     write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra={"DVL_sf_components": 1})
+    if ADAPTIVE[0] > 0:                 # the DVL's R from a first navlab-est pass
+        from navlab.estimator.run import run_estimator
+        run_estimator(wd, quiet=True, plot=False)
+        adaptive_quality(wd, ADAPTIVE[0])
     return run_calib(wd, blocks, write=True, quiet=True, save=root / f"traj{n:02d}-cal.png")
 
 
@@ -196,6 +217,77 @@ def combine(results) -> tuple[list, dict]:
         out.append(replace(v, value=val, std=float(1.0 / math.sqrt(w.sum())), observable=True))
     return out, preproc_lines(out, None)
 
+
+
+class JointTuner:
+    """-ln L of several sections as one function of the same noise parameters: the sum over
+    each working directory's :class:`navlab.estimator.tune.Tuner` (independent sections, so
+    their likelihoods multiply); what :func:`navlab.estimator.tune_search.minimise` and
+    ``hessian_ci`` take.  Every section must start from the same estimator.ini values."""
+
+    def __init__(self, workdirs, names):
+        from navlab.estimator.tune import Tuner
+        self.tuners = [Tuner(wd, names) for wd in workdirs]
+        self.params = self.tuners[0].params
+        for t in self.tuners[1:]:
+            if [p.start for p in t.params] != [p.start for p in self.params]:
+                raise SystemExit(f"{t.workdir}: other start values than {self.tuners[0].workdir}")
+
+    @property
+    def n_evals(self) -> int:
+        return sum(t.n_evals for t in self.tuners)
+
+    def evaluate(self, theta, verdict: bool = False):
+        from navlab.estimator.tune import Evaluation
+        evs = [t.evaluate(theta, verdict) for t in self.tuners]
+        self.last = evs
+        rows = {s: sum(e.rows.get(s, 0) for e in evs) for s in evs[0].rows}
+        nis = {s: sum(e.nis.get(s, 0.0) * e.rows.get(s, 0) for e in evs) / max(rows[s], 1)
+               for s in rows}
+        return Evaluation(sum(e.nll for e in evs), sum(e.n_rows for e in evs), nis, rows)
+
+
+def tune_sections(workdirs, names, max_evals: int = 400) -> dict:
+    """Maximum-likelihood noise parameters over the DVL + depth runs in ``workdirs`` (the
+    innovations only, no reference; the gates frozen at the start values as navlab-tune
+    does): {"params", "theta", "ci" (p, 2) 95 % intervals of each scale, "before"/"after"
+    [per-section Evaluation with verdicts], "n_evals", "converged", "message"}."""
+    from navlab.estimator.tune_search import hessian_ci, minimise
+    jt = JointTuner(workdirs, names)
+    p = len(jt.params)
+    f0 = jt.evaluate(np.zeros(p), verdict=True).nll
+    before = jt.last
+    theta, ok, msg = minimise(jt, p, max_evals)
+    f1 = jt.evaluate(theta, verdict=True).nll
+    after = jt.last
+    _, ci = hessian_ci(jt, theta, f1)
+    return {"params": jt.params, "theta": theta, "ci": ci, "before": before, "after": after,
+            "nll": (f0, f1), "n_evals": jt.n_evals, "converged": ok, "message": msg}
+
+
+def tuned_values(t: dict) -> dict:
+    """{estimator.ini key: value} of a :func:`tune_sections` result."""
+    out = {}
+    for p, th in zip(t["params"], t["theta"]):
+        out.update(zip(p.keys, p.values(math.exp(float(th)))))
+    return out
+
+
+def print_tune(t: dict, names) -> None:
+    """The tuned parameters with their 95 % intervals and the per-section NIS/d and verdicts
+    before and after."""
+    print(f"{'parameter':20s} {'unit':12s} {'start':>10s} {'estimate':>10s}  95 % interval")
+    for p, th, ci in zip(t["params"], t["theta"], t["ci"]):
+        iv = ("not determined" if not np.all(np.isfinite(ci)) else
+              f"{p.start[0] * ci[0]:.4g} .. {p.start[0] * ci[1]:.4g}")
+        print(f"{p.name:20s} {p.unit:12s} {p.start[0]:10.4g} "
+              f"{p.start[0] * math.exp(float(th)):10.4g}  {iv}")
+    print(f"-ln L {t['nll'][0]:.1f} -> {t['nll'][1]:.1f}; {t['n_evals']} filter passes; "
+          + ("converged" if t["converged"] else f"not converged: {t['message']}"))
+    for i, (b, a) in enumerate(zip(t["before"], t["after"])):
+        for s in sorted(a.nis):
+            print(f"  {names[i]} {s:7s} NIS/d {b.nis.get(s, math.nan):6.3f} -> "
+                  f"{a.nis[s]:6.3f}   {b.verdicts.get(s, '-')} -> {a.verdicts.get(s, '-')}")
 
 
 def score(wd: Path, s: dict, dist: float) -> dict:
@@ -218,6 +310,10 @@ def score(wd: Path, s: dict, dist: float) -> dict:
                          float(np.asarray(res[f"sav_std_east_{src}"])[-1]))
         out[src] = (100 * e[-1] / dist, 100 * math.sqrt(np.mean(e ** 2)) / dist,
                     100 * std / dist)
+    cons = res.meta.get("consistency", {}).get("measurements", {})
+    out["verdicts"] = {m: (c["verdict"], c["nis_ratio"], float(np.nanmax(np.abs(c["lag1"]))))
+                       for m, c in cons.items()}
+    out["gated"] = dict(res.meta.get("summary", {}).get("n_measurements_rejected") or {})
     return out
 
 
@@ -230,10 +326,47 @@ def run_section(n: int, root: Path, lag: float, extra: dict | None = None,
     wd = root / f"traj{n:02d}{tag}"
     write_workdir(wd, n, s, lag=lag, fix_every=fix_every, extra=extra, preproc=preproc)
     run_estimator(wd, quiet=True, plot=False)
+    for _ in range(ADAPTIVE[1] if ADAPTIVE[0] > 0 else 0):
+        adaptive_quality(wd, ADAPTIVE[0])   # a further pass with the DVL's R from the last's
+        run_estimator(wd, quiet=True, plot=False)
     out = score(wd, s, dist)
     out["distance_m"] = dist
     out["workdir"] = wd
     return out
+
+
+def adaptive_quality(wd: Path, half_s: float = 10.0) -> np.ndarray:
+    """``DVL_est_quality.txt`` from the last run in ``wd``'s own DVL innovations (no reference):
+    per DVL row and axis, the variance R the run used plus the excess of the innovations over
+    their predicted variance S in the +- ``half_s`` window around it, ``mean(nu^2 - S)``
+    (the rejected events included, at their prior), never below estimator.ini's white noise:
+    an innovation-based adaptive R (Mehra 1970; Mohamed & Schwarz 1999) as a further pass,
+    for a DVL whose bottom track is noisy in stretches.  Returns the stds written (N, 3) [m/s]."""
+    from navlab.core.datafiles import write_quality
+    from navlab.core.results import load_results
+    from navlab.sensors import configs, registry
+    from navlab.sensors.files import read_sensor
+    res = load_results(wd)
+    t, nu, sig = (np.asarray(res[k]) for k in ("DVL_innov_tv", "sav_innov_DVL",
+                                                "sav_innov_sigma_DVL"))
+    if "DVL_innov_rejected_tv" in res.keys() and np.asarray(res["DVL_innov_rejected_tv"]).size:
+        t = np.concatenate([t, np.asarray(res["DVL_innov_rejected_tv"])])
+        nu = np.vstack([nu, np.asarray(res["sav_innov_rejected_DVL"]).reshape(-1, 3)])
+        sig = np.vstack([sig, np.asarray(res["sav_innov_sigma_rejected_DVL"]).reshape(-1, 3)])
+    o = np.argsort(t)
+    t, ex = t[o], (nu ** 2 - sig ** 2)[o]
+    c = np.vstack([np.zeros((1, 3)), np.cumsum(ex, axis=0)])
+    tv = read_sensor(wd / "data", "DVL").tv
+    lo = np.searchsorted(t, tv - half_s)
+    hi = np.searchsorted(t, tv + half_s, side="right")
+    excess = np.where((hi > lo)[:, None], (c[hi] - c[lo]) / np.maximum(hi - lo, 1)[:, None],
+                      0.0)
+    r_ini = np.asarray(registry.get("DVL").white_std(configs.load_estimator_config(wd)))
+    q = wd / "DVL_est_quality.txt"
+    r_now = np.loadtxt(q, ndmin=2)[:, :3] if q.is_file() else np.tile(r_ini, (tv.size, 1))
+    std = np.sqrt(np.maximum(r_now ** 2 + excess, r_ini ** 2))
+    write_quality(q, std)
+    return std
 
 
 def dvl_innovation_rms(wd: Path) -> float:
@@ -287,7 +420,26 @@ def main(argv=None) -> int:
                    help="s between the reference fixes of a calibration run (default 60)")
     p.add_argument("--blocks", default="DVL_sf,DVL_misalign,DVL_lever",
                    help="calibration blocks of --calibrate")
+    p.add_argument("--tune", metavar="LIST",
+                   help="with --calibrate: tune the noise model on these sections' DVL + depth "
+                        "runs (module docstring) and run the others with it too ('tuned')")
+    p.add_argument("--tune-keys", default=TUNE_NAMES,
+                   help=f"estimator.ini keys tuned by --tune (default {TUNE_NAMES})")
+    p.add_argument("--max-evals", type=int, default=200,
+                   help="joint likelihood evaluations of the --tune search (default 200)")
+    p.add_argument("--model", choices=("datasheet", "tuned"), default="datasheet",
+                   help="the noise model: EST_KEYS (the datasheet's) or TUNED_KEYS on top")
+    p.add_argument("--adaptive", type=float, default=0.0, metavar="S",
+                   help="a second navlab-est pass with the DVL's R from the first pass's "
+                        "innovations in +- S s (adaptive_quality; 0: off, the default)")
+    p.add_argument("--adaptive-passes", type=int, default=1,
+                   help="further navlab-est passes of --adaptive (default 1)")
     args = p.parse_args(argv)
+    MODEL.clear()
+    MODEL.update(TUNED_KEYS if args.model == "tuned" else {})
+    ADAPTIVE[:] = [args.adaptive, args.adaptive_passes]
+    if args.tune and not args.calibrate:
+        p.error("--tune needs --calibrate")
     if not DATA.is_dir():
         print(f"no data set at {DATA}", file=sys.stderr)
         return 2
@@ -323,9 +475,42 @@ def _lag(n: int, root: Path, arg: str) -> float:
 
 def _row(tag: str, r: dict) -> str:
     k, sm = r["KF_u"], r["smooth"]
+    v = "; ".join(f"{m} {w[0]} (NIS/d {w[1]:.2f}, lag-1 {w[2]:.2f})"
+                  for m, w in sorted(r.get("verdicts", {}).items()))
     return (f"  {tag:6s} {k[0]:6.3f} / {k[1]:6.3f} ({k[2]:6.3f})      "
-            f"{sm[0]:6.3f} / {sm[1]:6.3f} ({sm[2]:6.3f})")
+            f"{sm[0]:6.3f} / {sm[1]:6.3f} ({sm[2]:6.3f})  final/claimed {sm[0] / sm[2]:4.2f}"
+            f"  gated DVL {r.get('gated', {}).get('DVL', 0)}\n           {v}")
 
+
+
+#: --tune: the noise parameters estimated (navlab-tune's likelihood, joint over the sections),
+#: and the start values that differ from EST_KEYS: the DVL bias time constant from 10 s (the
+#: innovations' lag-1 correlation of 0.5-0.85 at 1 Hz is a few seconds, not 600 s), and the
+#: depth's white std fixed at 1 cm (the depth is the reference's smooth altitude: tuned, its
+#: white std falls to the bound of the search)
+TUNE_NAMES = "std_w_DVL,std_Dv_DVL_bias,T_Dv_DVL_bias,std_Dz_depthm_bias,T_Dz_depthm_bias"
+TUNE_START = {**{f"T_Dv_DVL_bias_{a}": 10.0 for a in "xyz"}, "std_w_depthm": 0.01}
+
+
+def main_tune(args, root: Path, cal, lines: dict) -> dict:
+    """--tune: the DVL + depth runs (no fixes, the calibration ``lines`` applied) of the
+    sections ``args.tune`` tuned jointly (:func:`tune_sections`, innovations only); returns
+    the estimator.ini values of the tuned model for the test sections."""
+    names = args.tune_keys.split(",")
+    secs = [int(x) for x in args.tune.split(",")]
+    wds = []
+    adaptive, ADAPTIVE[0] = ADAPTIVE[0], 0.0       # tuned on one-pass runs (std_w_DVL is an
+    for n in secs:                                 # ini key, not a quality file's column)
+        lag = args.lags_seen.get(n) if n in cal else None
+        lag = _lag(n, root, args.lag) if lag is None else lag
+        wds.append(run_section(n, root, lag, preproc=lines, tag="-tune",
+                               extra=TUNE_START)["workdir"])
+    ADAPTIVE[0] = adaptive
+    t = tune_sections(wds, names, max_evals=args.max_evals)
+    print(f"noise model tuned on sections {args.tune} (DVL + depth, calibration applied; "
+          "joint maximum likelihood of the innovations, no reference):")
+    print_tune(t, [f"traj{n:02d}" for n in secs])
+    return {**TUNE_START, **tuned_values(t)}
 
 
 def main_calibrate(args, root: Path) -> int:
@@ -333,9 +518,11 @@ def main_calibrate(args, root: Path) -> int:
     from navlab.estimator.calib import parse_blocks
     blocks = parse_blocks(args.blocks)
     cal = [int(x) for x in args.calibrate.split(",")]
+    args.lags_seen = {}
     results = []
     for n in cal:
-        r = calibrate(n, root, _lag(n, root, args.lag), args.fix_every, blocks)
+        args.lags_seen[n] = _lag(n, root, args.lag)
+        r = calibrate(n, root, args.lags_seen[n], args.fix_every, blocks)
         print(f"traj{n:02d} calibration (fixes every {args.fix_every:g} s):")
         print("\n".join("  " + line for line in r.report.splitlines()[1:]), flush=True)
         results.append(r)
@@ -347,9 +534,10 @@ def main_calibrate(args, root: Path) -> int:
               f"{v.display_unit}" + ("" if v.observable else "  (not observable)"))
     print("preproc.ini lines applied to the other sections:")
     print("\n".join(f"  {k} = {val:.6g}" for k, val in lines.items()))
+    tuned = main_tune(args, root, cal, lines) if args.tune else None
     print("section  distance_m        KF_u final / RMS % (claimed final std %)   "
           "smooth final / RMS % (claimed)")
-    after_all, before_all = [], []
+    after_all, before_all, tuned_all = [], [], []
     for n in (int(x) for x in args.sections.split(",")):
         if n in cal:
             continue
@@ -361,13 +549,19 @@ def main_calibrate(args, root: Path) -> int:
         print(_row("after", a), flush=True)
         before_all.append(b)
         after_all.append(a)
-    for tag, rs in (("before", before_all), ("after", after_all)):
+        if tuned is not None:
+            t = run_section(n, root, lag, preproc=lines, tag="-tuned", extra=tuned)
+            print(_row("tuned", t), flush=True)
+            tuned_all.append(t)
+    for tag, rs in (("before", before_all), ("after", after_all), ("tuned", tuned_all)):
         if rs:
             f = np.array([[r["KF_u"][0], r["KF_u"][1], r["smooth"][0], r["smooth"][1]]
                           for r in rs])
+            q = np.array([r["smooth"][0] / r["smooth"][2] for r in rs])
             print(f"mean {tag:6s} KF_u final {f[:, 0].mean():.3f} %, RMS {f[:, 1].mean():.3f} %;"
                   f" smooth final {f[:, 2].mean():.3f} %, RMS {f[:, 3].mean():.3f} % "
-                  f"({len(rs)} sections)")
+                  f"({len(rs)} sections); smooth final / claimed std: RMS "
+                  f"{math.sqrt(np.mean(q ** 2)):.2f}")
     if not args.keep:
         shutil.rmtree(root, ignore_errors=True)
     return 0

@@ -24,9 +24,27 @@ lever arm and misalignment; the observable components of the sections are combin
 preproc.ini then holds (navlab-preproc applies them to the DVL rows on import).  Each other
 section is run before and after (DVL + depth only, the same IMU lag).
 
+Every navlab-est run of a section is followed by ``--adaptive-passes`` (1) further passes whose
+DVL std per measurement (``DVL_est_quality.txt``) is the one of estimator.ini plus the excess
+of the last pass's own innovations over their predicted variance within +- ``--adaptive`` s
+(10; 0: one pass, the datasheet model alone): :func:`adaptive_quality`, no reference used.
+The DVL's bottom track is noisy in stretches (3-10 times the innovations of the rest, e.g. the
+first 200 s of traj04), which no one stationary noise model fits.
+
+``--tune a,b,...`` (with ``--calibrate``): those sections are run DVL + depth only with the
+calibration applied (one pass), and the noise parameters ``--tune-keys`` (TUNE_NAMES, from
+TUNE_START) are estimated from their innovations jointly (the sum of navlab-tune's -ln L over
+the sections, :class:`JointTuner`; L-BFGS-B and the Hessian's 95 % intervals of
+:mod:`navlab.estimator.tune_search`; no reference used); every other section is then also run
+with that model ("tuned").  ``--model tuned`` runs everything with TUNED_KEYS (the values
+``--tune 1,2,3`` found) on top of EST_KEYS.  Each row gives the smoothed final error /
+claimed std, the DVL measurements the innovation gate rejected and navlab-est's consistency
+verdicts.
+
 Usage::
 
     python benchmarks/bench_akit_auv.py [--sections 1,2,...] [--lag S] [--keep DIR]
+        [--model datasheet|tuned] [--adaptive S [--adaptive-passes N]]
         [--calibrate 1,2,3 [--fix-every 60] [--blocks DVL_sf,DVL_misalign,DVL_lever]
          [--tune 1,2,3 [--tune-keys K1,K2,...] [--max-evals 200]]]
 """
@@ -429,9 +447,9 @@ def main(argv=None) -> int:
                    help="joint likelihood evaluations of the --tune search (default 200)")
     p.add_argument("--model", choices=("datasheet", "tuned"), default="datasheet",
                    help="the noise model: EST_KEYS (the datasheet's) or TUNED_KEYS on top")
-    p.add_argument("--adaptive", type=float, default=0.0, metavar="S",
+    p.add_argument("--adaptive", type=float, default=10.0, metavar="S",
                    help="a second navlab-est pass with the DVL's R from the first pass's "
-                        "innovations in +- S s (adaptive_quality; 0: off, the default)")
+                        "innovations in +- S s (adaptive_quality; default 10; 0: off)")
     p.add_argument("--adaptive-passes", type=int, default=1,
                    help="further navlab-est passes of --adaptive (default 1)")
     args = p.parse_args(argv)

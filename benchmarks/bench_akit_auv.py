@@ -355,36 +355,12 @@ def run_section(n: int, root: Path, lag: float, extra: dict | None = None,
 
 def adaptive_quality(wd: Path, half_s: float = 10.0) -> np.ndarray:
     """``DVL_est_quality.txt`` from the last run in ``wd``'s own DVL innovations (no reference):
-    per DVL row and axis, the variance R the run used plus the excess of the innovations over
-    their predicted variance S in the +- ``half_s`` window around it, ``mean(nu^2 - S)``
-    (the rejected events included, at their prior), never below estimator.ini's white noise:
-    an innovation-based adaptive R (Mehra 1970; Mohamed & Schwarz 1999) as a further pass,
-    for a DVL whose bottom track is noisy in stretches.  Returns the stds written (N, 3) [m/s]."""
-    from navlab.core.datafiles import write_quality
-    from navlab.core.results import load_results
-    from navlab.sensors import configs, registry
-    from navlab.sensors.files import read_sensor
-    res = load_results(wd)
-    t, nu, sig = (np.asarray(res[k]) for k in ("DVL_innov_tv", "sav_innov_DVL",
-                                                "sav_innov_sigma_DVL"))
-    if "DVL_innov_rejected_tv" in res.keys() and np.asarray(res["DVL_innov_rejected_tv"]).size:
-        t = np.concatenate([t, np.asarray(res["DVL_innov_rejected_tv"])])
-        nu = np.vstack([nu, np.asarray(res["sav_innov_rejected_DVL"]).reshape(-1, 3)])
-        sig = np.vstack([sig, np.asarray(res["sav_innov_sigma_rejected_DVL"]).reshape(-1, 3)])
-    o = np.argsort(t)
-    t, ex = t[o], (nu ** 2 - sig ** 2)[o]
-    c = np.vstack([np.zeros((1, 3)), np.cumsum(ex, axis=0)])
-    tv = read_sensor(wd / "data", "DVL").tv
-    lo = np.searchsorted(t, tv - half_s)
-    hi = np.searchsorted(t, tv + half_s, side="right")
-    excess = np.where((hi > lo)[:, None], (c[hi] - c[lo]) / np.maximum(hi - lo, 1)[:, None],
-                      0.0)
-    r_ini = np.asarray(registry.get("DVL").white_std(configs.load_estimator_config(wd)))
-    q = wd / "DVL_est_quality.txt"
-    r_now = np.loadtxt(q, ndmin=2)[:, :3] if q.is_file() else np.tile(r_ini, (tv.size, 1))
-    std = np.sqrt(np.maximum(r_now ** 2 + excess, r_ini ** 2))
-    write_quality(q, std)
-    return std
+    :func:`navlab.estimator.adaptive.innovation_quality` (per DVL row and axis, the variance R
+    the run used plus the excess of the innovations over their predicted variance S in the +-
+    ``half_s`` window, never below estimator.ini's white noise), for a DVL whose bottom track is
+    noisy in stretches.  Returns the stds written (N, 3) [m/s]."""
+    from navlab.estimator.adaptive import innovation_quality
+    return innovation_quality(wd, "DVL", half_s)
 
 
 def dvl_innovation_rms(wd: Path) -> float:

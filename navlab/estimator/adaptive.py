@@ -1,0 +1,107 @@
+"""A measurement's white-noise std per event from a run's own innovations (adaptive R).
+
+The innovations of a filter whose models fit have the covariance ``S = H P H' + R`` that it
+predicts; where a sensor is noisier than its model for a while (a DVL's bottom track over rough
+ground, multipath), ``nu^2`` exceeds ``S`` there.  The innovation-based adaptive estimate of R
+(Mehra 1970; Mohamed & Schwarz 1999, J. Geodesy 73:193) over a window of events is ``R + mean(nu^2
+- S)``: :func:`innovation_quality` computes it per event and axis from the last navlab-est run
+of a working directory (the events the innovation gate rejected included, at their prior) and
+writes it as the sensor's ``<sensor>_est_quality.txt`` (guide 5.2.2, white-noise column only),
+never below estimator.ini's white noise.  A second navlab-est run then uses it.  Nothing but the
+sensor's own innovations is used (no reference, no truth).  docs/real-data.md "The A-KIT AUV".
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from navlab.core.datafiles import est_quality_name, write_quality
+from navlab.core.errors import NavlabError
+from navlab.core.results import load_results
+from navlab.sensors import configs, registry
+from navlab.sensors.files import read_sensor
+
+__all__ = ["innovation_quality"]
+
+
+def _events(res, sensor: str, dim: int):
+    """(t, nu, S) of every event of ``sensor`` in the run, accepted and rejected, time order."""
+    keys = (f"{sensor}_innov_tv", f"sav_innov_{sensor}", f"sav_innov_sigma_{sensor}")
+    if keys[0] not in res.keys():
+        raise NavlabError(f"the last navlab-est run has no innovations of {sensor}")
+    t, nu, sig = (np.asarray(res[k], dtype=float) for k in keys)
+    parts = [(t, nu.reshape(t.size, dim), sig.reshape(t.size, dim))]
+    rk = (f"{sensor}_innov_rejected_tv", f"sav_innov_rejected_{sensor}",
+          f"sav_innov_sigma_rejected_{sensor}")
+    if rk[0] in res.keys():
+        tr = np.asarray(res[rk[0]], dtype=float).reshape(-1)
+        if tr.size:
+            parts.append((tr, np.asarray(res[rk[1]], dtype=float).reshape(tr.size, dim),
+                          np.asarray(res[rk[2]], dtype=float).reshape(tr.size, dim)))
+    t = np.concatenate([p[0] for p in parts])
+    nu = np.vstack([p[1] for p in parts])
+    S = np.vstack([p[2] for p in parts]) ** 2
+    o = np.argsort(t, kind="stable")
+    return t[o], nu[o], S[o]
+
+
+def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np.ndarray:
+    """Write ``<sensor>_est_quality.txt`` with each measurement's white-noise std from the last
+    run's innovations within +- ``half_s`` of it (module docstring).
+
+    Parameters
+    ----------
+    workdir : path
+        A working directory after a navlab-est run (its results store holds the innovations).
+    sensor : str
+        A registered aiding sensor with an ini white-noise std (``DVL``, ``depthm``, ...).
+    half_s : float
+        Half the window [s] over which the excess ``nu^2 - S`` is averaged, > 0.
+
+    Returns
+    -------
+    (N, d) ndarray
+        The stds written, one row per measurement of ``data/`` (the sensor's units, e.g. m/s);
+        per row and axis ``sqrt(max(R + mean(nu^2 - S), R_ini))``, R the variance the run
+        used (the quality file's, else estimator.ini's), ``R_ini`` estimator.ini's.
+
+    Raises
+    ------
+    navlab.core.errors.NavlabError
+        ``half_s`` not > 0, no such sensor or measurements, a sensor whose ini stds are not in
+        SI units, no innovations of it in the results,
+        or a quality file that does not match the measurements.
+    """
+    if not float(half_s) > 0:
+        raise NavlabError(f"the window half-width must be > 0 s, not {half_s}")
+    wd = Path(workdir)
+    defn = registry.get(sensor)
+    data = read_sensor(wd / "data", defn.name)
+    if data is None or len(data) == 0:
+        raise NavlabError(f"no {defn.name} measurements in {wd / 'data'}")
+    if float(getattr(defn, "ini_scale", 1.0)) != 1.0:
+        raise NavlabError(f"{defn.name}: its ini stds are not in the unit of its innovations "
+                          "(ini_scale); an adaptive quality file is made for sensors in SI "
+                          "units (DVL, depthm, ...)")
+    d = int(defn.dim)
+    t, nu, S = _events(load_results(wd), defn.name, d)
+    c = np.vstack([np.zeros((1, d)), np.cumsum(nu ** 2 - S, axis=0)])
+    lo = np.searchsorted(t, data.tv - half_s, side="left")
+    hi = np.searchsorted(t, data.tv + half_s, side="right")
+    n = (hi - lo)[:, None]
+    excess = np.where(n > 0, (c[hi] - c[lo]) / np.maximum(n, 1), 0.0)
+    r_ini = np.asarray(defn.white_std(configs.load_estimator_config(wd)), dtype=float)
+    q = wd / est_quality_name(defn.name)
+    if q.is_file():
+        r_now = np.loadtxt(q, ndmin=2)
+        if r_now.shape[0] != len(data) or r_now.shape[1] < d:
+            raise NavlabError(f"{q.name} has {r_now.shape[0]} rows of {r_now.shape[1]} "
+                              f"columns, not {len(data)} of at least {d}")
+        r_now = r_now[:, :d]
+    else:
+        r_now = np.tile(r_ini, (len(data), 1))
+    std = np.sqrt(np.maximum(r_now ** 2 + excess, r_ini ** 2))
+    write_quality(q, std)
+    return std

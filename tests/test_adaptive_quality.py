@@ -1,0 +1,68 @@
+"""The adaptive white-noise std from a run's own innovations (navlab/estimator/adaptive.py)
+against the simulator's DVL noise: a stretch simulated 8 times noisier than the rest is found,
+the rest keeps estimator.ini's std, and the second run's NIS is near 1 where the first's was
+far above it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kf_helpers import example_workdir, set_key
+from navlab.core.errors import NavlabError
+from navlab.core.results import load_results
+from navlab.estimator.adaptive import innovation_quality
+from navlab.estimator.run import run_estimator
+
+NOISY = (100.0, 200.0)      # s: the DVL's white noise 0.048 m/s there, 6e-3 m/s elsewhere
+STD_NOISY = 0.048
+
+
+@pytest.fixture(scope="module")
+def noisy_run(tmp_path_factory):
+    from navlab.simulator.run import run_simulator
+    wd = example_workdir(tmp_path_factory.mktemp("adaptive"))
+    set_key(wd / "Simulator.ini", "sim_stoptime", 300)
+    set_key(wd / "Simulator.ini", "random_seed", 1234)
+    set_key(wd / "Simulator.ini", "skip_simulation_plot", 1)
+    set_key(wd / "Estimator.ini", "skip_estimation_plot", 1)
+    s = STD_NOISY
+    (wd / "DVL_sim_quality_intervals.txt").write_text(
+        f"{NOISY[0]} {NOISY[1]} {s} {s} {s} 3e-3 3e-3 3e-3 600 600 600\n")
+    run_simulator(wd, quiet=True, plot=False)
+    run_estimator(wd, quiet=True, plot=False)
+    return wd
+
+
+def test_finds_the_noisy_stretch_and_brings_nis_near_one(noisy_run):
+    wd = noisy_run
+    first = load_results(wd).meta["consistency"]["measurements"]["DVL"]
+    assert first["verdict"].startswith("too optimistic")
+    std = innovation_quality(wd, "DVL", half_s=10.0)
+    tv = np.loadtxt(wd / "data" / "DVL_tv.txt")
+    assert std.shape == (tv.size, 3)
+    np.testing.assert_allclose(np.loadtxt(wd / "DVL_est_quality.txt"), std, rtol=1e-12)
+    inside = (tv > NOISY[0] + 10) & (tv < NOISY[1] - 10)
+    outside = (tv < NOISY[0] - 10) | (tv > NOISY[1] + 10)
+    med_in = np.median(std[inside], axis=0)
+    assert np.all((med_in > 0.6 * STD_NOISY) & (med_in < 1.4 * STD_NOISY)), med_in
+    assert np.all(std >= 6e-3 - 1e-12)                    # never below estimator.ini's
+    assert np.median(std[outside]) < 1.5 * 6e-3
+    run_estimator(wd, quiet=True, plot=False)
+    second = load_results(wd).meta["consistency"]["measurements"]["DVL"]
+    # one pass overshoots a little (the first run's H P H' is that of a too small R): NIS/d
+    # from 18.6 to 0.73 on this seed
+    assert first["nis_ratio"] > 5
+    assert 0.5 < second["nis_ratio"] < 1.5, second
+    assert not second["verdict"].startswith("too optimistic")
+    # a further pass starts from the file's stds and stays near them
+    again = innovation_quality(wd, "DVL", half_s=10.0)
+    assert np.median(again[inside]) == pytest.approx(np.median(std[inside]), rel=0.3)
+
+
+def test_bad_calls(noisy_run, tmp_path):
+    with pytest.raises(NavlabError, match="> 0"):
+        innovation_quality(noisy_run, "DVL", half_s=0)
+    empty = example_workdir(tmp_path / "empty")
+    with pytest.raises(NavlabError):
+        innovation_quality(empty, "DVL")

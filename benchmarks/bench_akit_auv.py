@@ -34,7 +34,7 @@ first 200 s of traj04), which no one stationary noise model fits.
 ``--tune a,b,...`` (with ``--calibrate``): those sections are run DVL + depth only with the
 calibration applied (one pass), and the noise parameters ``--tune-keys`` (TUNE_NAMES, from
 TUNE_START) are estimated from their innovations jointly (the sum of navlab-tune's -ln L over
-the sections, :class:`JointTuner`; L-BFGS-B and the Hessian's 95 % intervals of
+the sections, :mod:`navlab.estimator.tune_joint`; L-BFGS-B and the Hessian's 95 % intervals of
 :mod:`navlab.estimator.tune_search`; no reference used); every other section is then also run
 with that model ("tuned").  ``--model tuned`` runs everything with TUNED_KEYS (the values
 ``--tune 1,2,3`` found) on top of EST_KEYS.  Each row gives the smoothed final error /
@@ -237,50 +237,18 @@ def combine(results) -> tuple[list, dict]:
 
 
 
-class JointTuner:
-    """-ln L of several sections as one function of the same noise parameters: the sum over
-    each working directory's :class:`navlab.estimator.tune.Tuner` (independent sections, so
-    their likelihoods multiply); what :func:`navlab.estimator.tune_search.minimise` and
-    ``hessian_ci`` take.  Every section must start from the same estimator.ini values."""
-
-    def __init__(self, workdirs, names):
-        from navlab.estimator.tune import Tuner
-        self.tuners = [Tuner(wd, names) for wd in workdirs]
-        self.params = self.tuners[0].params
-        for t in self.tuners[1:]:
-            if [p.start for p in t.params] != [p.start for p in self.params]:
-                raise SystemExit(f"{t.workdir}: other start values than {self.tuners[0].workdir}")
-
-    @property
-    def n_evals(self) -> int:
-        return sum(t.n_evals for t in self.tuners)
-
-    def evaluate(self, theta, verdict: bool = False):
-        from navlab.estimator.tune import Evaluation
-        evs = [t.evaluate(theta, verdict) for t in self.tuners]
-        self.last = evs
-        rows = {s: sum(e.rows.get(s, 0) for e in evs) for s in evs[0].rows}
-        nis = {s: sum(e.nis.get(s, 0.0) * e.rows.get(s, 0) for e in evs) / max(rows[s], 1)
-               for s in rows}
-        return Evaluation(sum(e.nll for e in evs), sum(e.n_rows for e in evs), nis, rows)
-
-
 def tune_sections(workdirs, names, max_evals: int = 400) -> dict:
-    """Maximum-likelihood noise parameters over the DVL + depth runs in ``workdirs`` (the
-    innovations only, no reference; the gates frozen at the start values as navlab-tune
-    does): {"params", "theta", "ci" (p, 2) 95 % intervals of each scale, "before"/"after"
-    [per-section Evaluation with verdicts], "n_evals", "converged", "message"}."""
-    from navlab.estimator.tune_search import hessian_ci, minimise
-    jt = JointTuner(workdirs, names)
-    p = len(jt.params)
-    f0 = jt.evaluate(np.zeros(p), verdict=True).nll
-    before = jt.last
-    theta, ok, msg = minimise(jt, p, max_evals)
-    f1 = jt.evaluate(theta, verdict=True).nll
-    after = jt.last
-    _, ci = hessian_ci(jt, theta, f1)
-    return {"params": jt.params, "theta": theta, "ci": ci, "before": before, "after": after,
-            "nll": (f0, f1), "n_evals": jt.n_evals, "converged": ok, "message": msg}
+    """Maximum-likelihood noise parameters over the DVL + depth runs in ``workdirs``
+    (:func:`navlab.estimator.tune_joint.tune_joint`: the sum of their -ln L; innovations only,
+    no reference; the gates frozen at the start values as navlab-tune does): {"params",
+    "theta", "ci" (p, 2) 95 % intervals of each scale, "before"/"after" [per-section
+    Evaluation with verdicts], "nll", "n_evals", "converged", "message"}."""
+    from navlab.estimator.tune_joint import tune_joint
+    res, parts = tune_joint(workdirs, names, max_evals=max_evals)
+    return {"params": res.params, "theta": res.theta, "ci": res.ci,
+            "before": [b for b, _ in parts], "after": [a for _, a in parts],
+            "nll": (res.before.nll, res.after.nll), "n_evals": res.n_evals,
+            "converged": res.converged, "message": res.message}
 
 
 def tuned_values(t: dict) -> dict:

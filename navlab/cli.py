@@ -186,10 +186,23 @@ def main_est(argv: Sequence[str] | None = None) -> int:
     """``navlab-est``: navigation equations, Kalman filter and smoother on the data in data/."""
     p = _parser("navlab-est", "Estimate position, attitude and velocity (guide 2.4, 2.5, 3.6): "
                 "navigation equations, error-state Kalman filter and RTS smoother on data/.")
+    p.add_argument("--adaptive-R", metavar="SENSORS",
+                   help="comma-separated aiding sensors (e.g. DVL): run twice, the second time "
+                        "with each one's R per measurement from the first run's innovations "
+                        "(its _est_quality.txt; an existing one kept as .bak; docs/consistency.md)")
+    p.add_argument("--adaptive-window", type=float, default=10.0, metavar="S",
+                   help="with --adaptive-R: half the averaging window [s] (default 10)")
     args = p.parse_args(argv)
 
     def action():
         wd = _workdir(args)
+        if args.adaptive_R:
+            run = _load("navlab.estimator.adaptive", "run_adaptive")
+            _, text = run(wd, [n.strip() for n in args.adaptive_R.split(",") if n.strip()],
+                          args.adaptive_window, quiet=args.quiet, plot=_plot_flag(args))
+            if not args.quiet:
+                print(text)
+            return
         run = _load("navlab.estimator.run", "run_estimator")
         run(wd, quiet=args.quiet, plot=_plot_flag(args))
     return _run(p.prog, args, action, console=argv is None)

@@ -66,3 +66,27 @@ def test_bad_calls(noisy_run, tmp_path):
     empty = example_workdir(tmp_path / "empty")
     with pytest.raises(NavlabError):
         innovation_quality(empty, "DVL")
+
+
+def test_the_command_runs_twice_keeps_an_old_quality_file_and_names_a_bad_sensor(
+        noisy_run, tmp_path, capsys):
+    import shutil
+    from navlab.cli import main_est
+    wd = tmp_path / "wd"
+    shutil.copytree(noisy_run, wd)
+    old = wd / "DVL_est_quality.txt"
+    tv = np.loadtxt(wd / "data" / "DVL_tv.txt")
+    np.savetxt(old, np.full((tv.size, 3), 7e-3))          # a user's own file: kept as .bak
+    before = old.read_bytes()
+    assert main_est(["-C", str(wd), "--adaptive-R", "DVL", "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    assert "DVL: R from the first run's innovations (+-10 s)" in out
+    assert (wd / "DVL_est_quality.txt.bak").read_bytes() == before
+    std = np.loadtxt(old)
+    assert std.shape == (tv.size, 3) and np.all(std >= 6e-3 - 1e-12)   # estimator.ini's
+    inside = (tv > NOISY[0] + 10) & (tv < NOISY[1] - 10)
+    assert np.median(std[inside]) > 0.6 * STD_NOISY
+    second = load_results(wd).meta["consistency"]["measurements"]["DVL"]
+    assert not second["verdict"].startswith("too optimistic")
+    assert main_est(["-C", str(wd), "--adaptive-R", "DVLX", "--no-plot", "-q"]) == 2
+    assert "no aiding sensor 'DVLX'" in capsys.readouterr().err

@@ -9,6 +9,8 @@ of a working directory (the events the innovation gate rejected included, at the
 writes it as the sensor's ``<sensor>_est_quality.txt`` (guide 5.2.2, white-noise column only),
 never below estimator.ini's white noise.  A second navlab-est run then uses it.  Nothing but the
 sensor's own innovations is used (no reference, no truth).  docs/real-data.md "The A-KIT AUV".
+:func:`run_adaptive` (``navlab-est --adaptive-R SENSOR``) does the three steps: a run, the
+quality files, the second run.  A quality file there already is kept as ``<file>.bak``.
 """
 
 from __future__ import annotations
@@ -17,13 +19,16 @@ from pathlib import Path
 
 import numpy as np
 
+import shutil
+
 from navlab.core.datafiles import est_quality_name, write_quality
 from navlab.core.errors import NavlabError
 from navlab.core.results import load_results
+from navlab.core.workdir import find_file_ci
 from navlab.sensors import configs, registry
 from navlab.sensors.files import read_sensor
 
-__all__ = ["innovation_quality"]
+__all__ = ["innovation_quality", "run_adaptive"]
 
 
 def _events(res, sensor: str, dim: int):
@@ -93,7 +98,7 @@ def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np
     n = (hi - lo)[:, None]
     excess = np.where(n > 0, (c[hi] - c[lo]) / np.maximum(n, 1), 0.0)
     r_ini = np.asarray(defn.white_std(configs.load_estimator_config(wd)), dtype=float)
-    q = wd / est_quality_name(defn.name)
+    q = find_file_ci(wd, est_quality_name(defn.name)) or wd / est_quality_name(defn.name)
     if q.is_file():
         r_now = np.loadtxt(q, ndmin=2)
         if r_now.shape[0] != len(data) or r_now.shape[1] < d:
@@ -103,5 +108,51 @@ def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np
     else:
         r_now = np.tile(r_ini, (len(data), 1))
     std = np.sqrt(np.maximum(r_now ** 2 + excess, r_ini ** 2))
+    if q.is_file():
+        shutil.copy2(q, q.with_name(q.name + ".bak"))
     write_quality(q, std)
     return std
+
+
+def run_adaptive(workdir, sensors, half_s: float = 10.0, *, quiet: bool = False,
+                 plot: bool = False):
+    """navlab-est with adaptive R: run the estimator, write each of ``sensors``' quality file
+    from that run's innovations (:func:`innovation_quality`), run it again with them.
+
+    Parameters
+    ----------
+    workdir : path
+        The working directory (navlab-est's).
+    sensors : sequence of str
+        Aiding sensors in SI units whose R is adapted (``DVL``, ``depthm``, ...), each present
+        in the run.
+    half_s : float
+        Half the averaging window [s], > 0.
+    quiet, plot : bool
+        As for :func:`navlab.estimator.run.run_estimator` (the second run); the first run is
+        quiet and never plots.
+
+    Returns
+    -------
+    (EstResult, str)
+        The second run's result, and one line per sensor: the range and median of the stds
+        written and the file.
+    """
+    from navlab.estimator.run import run_estimator
+    names = [str(n) for n in sensors]
+    if not names:
+        raise NavlabError("--adaptive-R needs at least one sensor name")
+    known = registry.aiding_names()
+    for n in names:
+        if n not in known:
+            raise NavlabError(f"--adaptive-R: no aiding sensor {n!r} (known: {', '.join(known)})")
+    if not float(half_s) > 0:
+        raise NavlabError(f"the window half-width must be > 0 s, not {half_s}")
+    run_estimator(workdir, quiet=True, plot=False)
+    lines = []
+    for n in names:
+        std = innovation_quality(workdir, n, half_s)
+        lines.append(f"{n}: R from the first run's innovations (+-{half_s:g} s): std "
+                     f"{np.min(std):.4g} .. {np.max(std):.4g}, median {np.median(std):.4g} "
+                     f"(written to {est_quality_name(n)}, used by the second run)")
+    return run_estimator(workdir, quiet=quiet, plot=plot), "\n".join(lines)

@@ -8,7 +8,7 @@ one index file per function, so separate processes fill it side by side.
 
 Exactly the specialisations of a real run are compiled, because the work is a real run: a
 throwaway copy of navlab-demo's working directory (the ``sim`` template with the demo's sensor
-gap, 15 s at 100 Hz: IMU text files large enough for the compiled text codec) is simulated once
+gap, 15 s at 100 Hz) is simulated once
 with the JIT switched off (``NUMBA_DISABLE_JIT=1``: pure Python, nothing compiled), and then
 each *task* runs navlab's own library functions on its copy of that directory in its own
 process, compiling what they call with the argument types they call it with (the measurement
@@ -26,11 +26,13 @@ models' and the state blocks' first-class function tuples included):
   update), ``filter`` the loop itself at its argument types (it needs only the callees'
   signatures); the three run side by side;
 * ``estimator``: everything of navlab-est after the filter (which runs in the interpreter here):
-  the text parser, the smoother, the output histories, the results store; then every
+  the smoother, the output histories, the results store; then every
   navlab-export format and the figures whose data path calls compiled functions with types of
   their own (:data:`FIGURES`);
 * ``simulator``: :func:`navlab.simulator.run.run_simulator` (trajectory integration, sensor error
-  recursions, the text formatter).
+  recursions);
+* ``codec``: the compiled text formatter and parser (:mod:`navlab.core.textcodec`), which files
+  above its Python sizes use (a simulated hour's IMU files; not navlab-demo's).
 
 navlab-preproc's two small kernels (the raw logs' time order, the wild-point pass; well under a
 second) are not in a task: they compile on the first navlab-preproc.
@@ -63,8 +65,8 @@ from typing import Callable, Sequence
 from navlab.core.errors import NavlabError
 from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
                                  FORKED_TASKS, WARMUP_STOPTIME_S, _can_fork, _python_mode,
-                                 _run_estimator_task, _run_estimator_demo_task,
-                                 compile_forked,
+                                 _run_codec_task, _run_estimator_task,
+                                 _run_estimator_demo_task, compile_forked,
                                  _run_filter_nav_task, _run_filter_task,
                                  _run_filter_update_task, _run_simulator_task)
 
@@ -103,11 +105,13 @@ TASKS: dict[str, Task] = {t.name: t for t in (
          ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
          16.0, 12.0),
     Task("estimator", _run_estimator_task,
-         ("navlab.estimator.smoother:_rts_steps", "navlab.core.textcodec:_parse_into",
-          "navlab.core.geo:_p_AB_N_kernel"), 12.0, 8.0, demo_run=_run_estimator_demo_task),
-    Task("simulator", _run_simulator_task,
-         ("navlab.simulator.trajectory:_integrate", "navlab.core.textcodec:_format_into"),
-         4.0, 5.0),
+         ("navlab.estimator.smoother:_rts_steps", "navlab.core.geo:_p_AB_N_kernel"),
+         12.0, 7.0, demo_run=_run_estimator_demo_task),
+    Task("simulator", _run_simulator_task, ("navlab.simulator.trajectory:_integrate",),
+         4.0, 3.0),
+    Task("codec", _run_codec_task,
+         ("navlab.core.textcodec:_format_into", "navlab.core.textcodec:_parse_into"),
+         5.0, 3.5),
     Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 11.0, 9.0),
 )}
 
@@ -115,11 +119,13 @@ TASKS: dict[str, Task] = {t.name: t for t in (
 #: workers need ~1.4x the CPU time of compiling in the run: they only win on idle cores)
 IDLE_CORES_FOR_PARALLEL = 1.5
 
-#: the tasks whose kernels each command calls (the notice and navlab-demo's parallel warm-up)
+#: the tasks whose kernels each command calls (the notice and navlab-demo's parallel warm-up);
+#: navlab-demo's files are below the compiled text codec's sizes (no ``codec``)
 COMMAND_TASKS: dict[str, tuple[str, ...]] = {
-    "navlab-sim": ("simulator",), "navlab-est": ("filter-nav", "filter-update", "filter", "estimator"),
-    "navlab-demo": tuple(TASKS), "navlab-batch": tuple(TASKS),
-    "navlab-export": ("estimator",), "navlab-plot": ("estimator",),
+    "navlab-sim": ("simulator", "codec"),
+    "navlab-est": ("filter-nav", "filter-update", "filter", "estimator", "codec"),
+    "navlab-demo": tuple(n for n in TASKS if n != "codec"), "navlab-batch": tuple(TASKS),
+    "navlab-export": ("estimator", "codec"), "navlab-plot": ("estimator", "codec"),
     "navlab-tune": ("filter-nav", "filter-update", "filter"),
 }
 

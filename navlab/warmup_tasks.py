@@ -19,9 +19,8 @@ from navlab.core.errors import NavlabError
 
 #: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
 #: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
-#: filter in pure Python: the shorter, the cheaper), but the IMU's text files must be large
-#: enough for the compiled text parser and formatter to be used (from 64 KiB,
-#: ``core.textcodec``: 15 s at 100 Hz write about 100 KiB per IMU file)
+#: filter in pure Python: the shorter, the cheaper); its text files are below the compiled text
+#: codec's sizes, as navlab-demo's are (the ``codec`` task compiles it)
 WARMUP_STOPTIME_S = 15.0
 WARMUP_STEP_S = 0.01
 #: the figures the estimator task draws: those whose data path calls a compiled function with
@@ -256,6 +255,28 @@ def _run_estimator_demo_task(wd: Path) -> None:
     """The ``estimator`` task as navlab-demo's background worker runs it
     (:func:`_run_estimator_task` with ``demo``)."""
     _run_estimator_task(wd, demo=True)
+
+
+#: rows x columns of the table the ``codec`` task writes and reads: above the compiled text
+#: codec's sizes (``core.textcodec._SMALL_VALUES``, ``_SMALL_BYTES``): 120 000 values, about
+#: 2.6 MB of text, below the text cache's ``core.textcache.MIN_BYTES`` (nothing cached)
+CODEC_SHAPE = (40000, 3)
+
+
+def _run_codec_task(wd: Path) -> None:
+    """The compiled text codec (:mod:`navlab.core.textcodec`'s formatter, token counter and
+    parser, for files above its Python sizes: a simulated hour's IMU files, a long mission's
+    outputs; navlab-demo's files stay below): a table of random numbers
+    (:data:`CODEC_SHAPE`) written and read back by navlab's own file functions."""
+    import numpy as np
+
+    from navlab.core.datafiles import read_matrix, write_matrix
+    a = np.random.default_rng(0).standard_normal(CODEC_SHAPE)
+    path = write_matrix(wd / "codec_warmup.txt", a)
+    back = read_matrix(path, CODEC_SHAPE[1])
+    if not np.array_equal(back, a):
+        raise NavlabError("warm-up: the text codec's round trip is not exact")
+    path.unlink()
 
 
 def _run_simulator_task(wd: Path) -> None:

@@ -4,15 +4,18 @@ Data files are plain text, one row per epoch, ``%.17g`` numbers separated by whi
 ``#`` start comments. Large files go through compiled numba kernels whose decimal <-> binary
 conversions are exact (double-double arithmetic with an error bound, handing the rare near-tie cases
 to Python's correctly rounded ``float``/``%``); a text of tens of MB is parsed in pieces of whole
-lines by several threads at once (``PARSE_PIECE_BYTES``, numba's thread count); small files use
-Python directly, which avoids numba's start-up time. A write/read round trip is bit-exact for every
-finite double, subnormals and negative zero included.
+lines by several threads at once (``PARSE_PIECE_BYTES``, numba's thread count); files below
+``_SMALL_BYTES`` (parsing) or ``_SMALL_VALUES`` (writing) use Python's ``float`` and ``%``
+directly (the same values and bytes), which spares numba's start-up and, on a first run, the
+kernels' compilation. A write/read round trip is bit-exact for every finite double, subnormals and
+negative zero included.
 """
 
 from __future__ import annotations
 
 import math
 from fractions import Fraction
+from itertools import chain
 
 import numba
 import numpy as np
@@ -417,6 +420,30 @@ def _strip_comment(line: bytes) -> bytes:
     return line
 
 
+def _py_parse(data: bytes, path, ncols, finite) -> np.ndarray:
+    """parse_matrix in Python, for files below ``_SMALL_BYTES``: Python's ``float`` per token
+    (the conversion of :func:`_slow_parse`, so the same values bit for bit), the lines' column
+    counts checked in bulk; anything :func:`_slow_parse` might refuse (an underscore, a token
+    that is not a number, a row of another length, NaN/inf with ``finite``, no rows) goes to it,
+    which raises its message or returns its array."""
+    if b"_" in data:                             # float reads 1_000; a data file does not
+        return _slow_parse(data, path, ncols, finite)
+    lines = data.split(b"\n")
+    if b"%" in data or b"#" in data:
+        lines = [_strip_comment(ln) if (b"%" in ln or b"#" in ln) else ln for ln in lines]
+    rows = [r for r in map(bytes.split, lines) if r]
+    nc = len(rows[0]) if rows and ncols is None else ncols
+    if not rows or any(len(r) != nc for r in rows):
+        return _slow_parse(data, path, ncols, finite)
+    try:
+        m = np.array(list(map(float, chain.from_iterable(rows))), dtype=np.float64)
+    except ValueError:
+        return _slow_parse(data, path, ncols, finite)
+    if finite and not np.isfinite(m).all():
+        return _slow_parse(data, path, ncols, finite)
+    return m.reshape(len(rows), nc)
+
+
 def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
     """Line-by-line parse with Python's float: the reference that names the offending line."""
     rows = []
@@ -443,10 +470,14 @@ def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(len(rows), ncols or 0)
 
 
-#: Below these sizes the pure-Python paths are used: exact too, and they spare a short command
-#: numba's one-time start-up (about half a second) for start_time.txt, ZUPT or quality files.
-_SMALL_BYTES = 1 << 16
-_SMALL_VALUES = 4096
+#: Below these sizes the Python paths are used (Python's ``float`` and ``%``: the references
+#: the compiled kernels are exact against, so the same values and bytes): they spare a short
+#: command numba's start-up for start_time.txt, ZUPT or quality files, and the first run after an
+#: installation the kernels' compilation (about 3.5 s; navlab-demo's files, at most ~10 000
+#: values, stay below) at a few ms per file; the simulator's pieces and the files of missions
+#: longer than a few minutes (docs/performance.md's memory budget) go through the kernels.
+_SMALL_BYTES = 1 << 19
+_SMALL_VALUES = 1 << 14
 #: A text of at least twice this size [bytes] is parsed by several threads at once, one piece each.
 PARSE_PIECE_BYTES = 16 << 20
 
@@ -528,7 +559,7 @@ def parse_matrix(data: bytes, path="<text>", ncols: int | None = None,
         data = data[3:]
     if complete:
         check_complete(data, path)
-    m = _slow_parse(data, path, ncols, finite) if len(data) < _SMALL_BYTES else \
+    m = _py_parse(data, path, ncols, finite) if len(data) < _SMALL_BYTES else \
         _parse_fast(data, path, ncols, finite)
     if m.size == 0:
         raise DataFileError("the file is empty (no numbers in it)", file=path)

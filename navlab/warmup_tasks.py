@@ -164,8 +164,15 @@ def loop_inputs(wd: Path) -> dict:
     return got
 
 
+#: the halves of ``filter-update`` that :func:`compile_forked` compiles in two children (the
+#: measurement models and their helpers; the stacking, gate, selection and update, which call
+#: the models by address), so that no forked child is much longer than the others
+FORKED_PARTS = {"filter-update": ("filter-models", "filter-stack")}
+
+
 def compile_part(name: str, got: dict) -> None:
-    """Compile the kernels of the filter task ``name`` at :func:`loop_inputs`' ``got``."""
+    """Compile the kernels of the filter task ``name`` (or of a half of it, :data:`FORKED_PARTS`)
+    at :func:`loop_inputs`' ``got``."""
     from numba import types
 
     import navlab.estimator.kalman_loop as K
@@ -173,11 +180,13 @@ def compile_part(name: str, got: dict) -> None:
         from navlab.estimator.blocks import coupling_functions
         coupling_functions(got["kinds"])
         K.loop_functions(got["sigs"], ("nav", "time"))
-    elif name == "filter-update":
-        from navlab.sensors.context import compile_model
-        for fn in got["models"]:
-            compile_model(fn)
-        K.loop_functions(got["sigs"], ("stack", "gate", "select", "update"))
+    elif name in ("filter-update", "filter-models", "filter-stack"):
+        if name != "filter-stack":
+            from navlab.sensors.context import compile_model
+            for fn in got["models"]:
+                compile_model(fn)
+        if name != "filter-models":
+            K.loop_functions(got["sigs"], ("stack", "gate", "select", "update"))
     elif name == "filter":
         targs = got["targs"]
         K.run_steps.compile((types.int64, types.int64, targs[0], targs[1],
@@ -320,10 +329,10 @@ def _can_fork() -> bool:
 def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> None:
     """Compile the filter tasks ``names`` (of :data:`FORKED_TASKS`) from this process: one run
     of navlab-est on a copy of ``workdir`` up to its filter loop, with nothing compiled, gives
-    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and
-    ``filter-update`` compile in children forked from this process (no Python start, no numba
-    import, no inputs read again) while this process compiles the loop itself (``filter``,
-    loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
+    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and the two
+    halves of ``filter-update`` (:data:`FORKED_PARTS`) compile in children forked from this
+    process (no Python start, no numba import, no inputs read again) while this process
+    compiles the loop itself (``filter``, loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
     after the other).  NavlabError when a child fails or the timeout passes."""
     import warnings
     with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
@@ -334,7 +343,7 @@ def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> No
             got = loop_inputs(wd)
     kids = {}
     try:
-        for name in names:
+        for name in [p for n in names for p in FORKED_PARTS.get(n, (n,))]:
             if name == "filter" or not _can_fork():
                 continue
             sys.stdout.flush()

@@ -343,7 +343,7 @@ def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> No
             got = loop_inputs(wd)
     kids = {}
     try:
-        for name in [p for n in names for p in FORKED_PARTS.get(n, (n,))]:
+        for task, name in [(n, p) for n in names for p in FORKED_PARTS.get(n, (n,))]:
             if name == "filter" or not _can_fork():
                 continue
             sys.stdout.flush()
@@ -363,7 +363,7 @@ def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> No
                     traceback.print_exc()
                 finally:
                     os._exit(code)
-            kids[pid] = name
+            kids[pid] = task if name == task else f"{task} ({name})"
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for name in names:

@@ -232,12 +232,13 @@ def test_a_failing_forked_child_names_its_task(tmp_path, monkeypatch):
     done = []
 
     def part(name, got):
-        if name == "filter-update":
+        if name in ("filter-update", "filter-stack"):      # all of it, or its forked half
             raise RuntimeError("boom")
         done.append(name)
     monkeypatch.setattr(WT, "compile_part", part)
     if warmup._can_fork():
-        with pytest.raises(NavlabError, match="warm-up task filter-update failed in a forked"):
+        with pytest.raises(NavlabError, match=r"warm-up task filter-update \(filter-stack\) "
+                                              r"failed in a forked"):
             warmup.compile_forked(tmp_path / "wd", warmup.FORKED_TASKS)
         assert done == ["filter"]               # the loop itself: in this process
     else:                                       # no fork: all here, the error as it is

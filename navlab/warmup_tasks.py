@@ -240,7 +240,7 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
     from navlab.plot.data import load_plot_data
-    from navlab.plot.menu import save_figures
+
     def before():
         # the models' compiled helpers too: compiled here while the kernels they call are
         # plain functions, they would not type (they are the filter-update task's)
@@ -257,7 +257,19 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     if not demo:
         run_errors(wd, "KF_u")
     run_export(wd, formats=("txt",) if demo else tuple(WRITERS))
-    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
+    _render_figures(load_plot_data(wd), FIGURES)
+
+
+def _render_figures(data, numbers) -> None:
+    """Figures ``numbers`` of ``data`` made (their data paths run, their artists made) but not
+    drawn to a file: drawing (matplotlib's Agg renderer, about 0.3 s a figure) calls nothing
+    compiled."""
+    from navlab.plot import catalog
+    from navlab.plot.menu import render
+    figs = catalog.all_figures()
+    for n in numbers:
+        if figs[n].available(data):
+            render(figs[n], data)
 
 
 def _run_estimator_demo_task(wd: Path) -> None:

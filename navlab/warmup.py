@@ -31,8 +31,9 @@ models' and the state blocks' first-class function tuples included):
   their own (:data:`FIGURES`);
 * ``simulator``: :func:`navlab.simulator.run.run_simulator` (trajectory integration, sensor error
   recursions);
-* ``codec``: the compiled text formatter and parser (:mod:`navlab.core.textcodec`), which files
-  above its Python sizes use (a simulated hour's IMU files; not navlab-demo's).
+* ``large``: the kernels only large inputs use (above their modules' numpy/Python sizes: a
+  simulated hour's IMU files, a long mission's figures; not navlab-demo's): the text formatter
+  and parser (:mod:`navlab.core.textcodec`), the figures' geometry (:mod:`navlab.core.geo`).
 
 navlab-preproc's two small kernels (the raw logs' time order, the wild-point pass; well under a
 second) are not in a task: they compile on the first navlab-preproc.
@@ -65,7 +66,7 @@ from typing import Callable, Sequence
 from navlab.core.errors import NavlabError
 from navlab.warmup_tasks import (FIGURES, FILTER_MODULES, WARMUP_STEP_S,  # noqa: F401
                                  FORKED_TASKS, WARMUP_STOPTIME_S, _can_fork, _python_mode,
-                                 _run_codec_task, _run_estimator_task,
+                                 _run_estimator_task, _run_large_task,
                                  _run_estimator_demo_task, compile_forked,
                                  _run_filter_nav_task, _run_filter_task,
                                  _run_filter_update_task, _run_simulator_task)
@@ -104,14 +105,13 @@ TASKS: dict[str, Task] = {t.name: t for t in (
     Task("filter-update", _run_filter_update_task,
          ("navlab.estimator.update:stack_measurements", "navlab.estimator.update:meas_update"),
          16.0, 12.0),
-    Task("estimator", _run_estimator_task,
-         ("navlab.estimator.smoother:_rts_steps", "navlab.core.geo:_p_AB_N_kernel"),
-         12.0, 7.0, demo_run=_run_estimator_demo_task),
+    Task("estimator", _run_estimator_task, ("navlab.estimator.smoother:_rts_steps",),
+         9.0, 5.0, demo_run=_run_estimator_demo_task),
     Task("simulator", _run_simulator_task, ("navlab.simulator.trajectory:_integrate",),
          4.0, 3.0),
-    Task("codec", _run_codec_task,
-         ("navlab.core.textcodec:_format_into", "navlab.core.textcodec:_parse_into"),
-         5.0, 3.5),
+    Task("large", _run_large_task,
+         ("navlab.core.textcodec:_format_into", "navlab.core.textcodec:_parse_into",
+          "navlab.core.geo:_p_AB_N_kernel"), 7.0, 5.5),
     Task("filter", _run_filter_task, ("navlab.estimator.kalman_loop:run_steps",), 11.0, 9.0),
 )}
 
@@ -120,12 +120,12 @@ TASKS: dict[str, Task] = {t.name: t for t in (
 IDLE_CORES_FOR_PARALLEL = 1.5
 
 #: the tasks whose kernels each command calls (the notice and navlab-demo's parallel warm-up);
-#: navlab-demo's files are below the compiled text codec's sizes (no ``codec``)
+#: navlab-demo's files and figures are below the sizes of the kernels of ``large``
 COMMAND_TASKS: dict[str, tuple[str, ...]] = {
-    "navlab-sim": ("simulator", "codec"),
-    "navlab-est": ("filter-nav", "filter-update", "filter", "estimator", "codec"),
-    "navlab-demo": tuple(n for n in TASKS if n != "codec"), "navlab-batch": tuple(TASKS),
-    "navlab-export": ("estimator", "codec"), "navlab-plot": ("estimator", "codec"),
+    "navlab-sim": ("simulator", "large"),
+    "navlab-est": ("filter-nav", "filter-update", "filter", "estimator", "large"),
+    "navlab-demo": tuple(n for n in TASKS if n != "large"), "navlab-batch": tuple(TASKS),
+    "navlab-export": ("estimator", "large"), "navlab-plot": ("estimator", "large"),
     "navlab-tune": ("filter-nav", "filter-update", "filter"),
 }
 

@@ -20,11 +20,12 @@ from navlab.core.errors import NavlabError
 #: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
 #: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
 #: filter in pure Python: the shorter, the cheaper); its text files are below the compiled text
-#: codec's sizes, as navlab-demo's are (the ``codec`` task compiles it)
+#: codec's sizes, as navlab-demo's are (the ``large`` task compiles it)
 WARMUP_STOPTIME_S = 15.0
 WARMUP_STEP_S = 0.01
-#: the figures the estimator task draws: those whose data path calls a compiled function with
-#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
+#: the figures the estimator task makes (not navlab-demo's worker: its figures' data paths are
+#: numpy's): those whose data path calls a compiled function with types no other figure passes
+#: (geometry on memory-mapped and on computed arrays, the IMU text)
 FIGURES = (5, 13, 22, 46, 61)
 #: the seconds of the warm-up directory the ``estimator`` task's interpreted filter runs over
 #: for navlab-demo (the types of the smoother's and the outputs' arrays do not depend on it)
@@ -234,12 +235,11 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     and navlab-batch's true errors of a run (the types of its stores).  ``demo``: only what
     navlab-demo's own run compiles after its filter (measured with numba's compile events in
     the demo's process and its figure workers: the smoother, the output histories, the store,
-    the text export and the figures' geometry kernels; not the other export formats nor
-    navlab-batch's true errors), with the interpreted filter over the first
+    the text export; not the other export formats, navlab-batch's true errors nor the figures,
+    whose geometry is numpy's at the demo's sizes), with the interpreted filter over the first
     :data:`DEMO_FILTER_S` seconds only."""
     from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
-    from navlab.plot.data import load_plot_data
 
     def before():
         # the models' compiled helpers too: compiled here while the kernels they call are
@@ -257,7 +257,9 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     if not demo:
         run_errors(wd, "KF_u")
     run_export(wd, formats=("txt",) if demo else tuple(WRITERS))
-    _render_figures(load_plot_data(wd), FIGURES)
+    if not demo:
+        from navlab.plot.data import load_plot_data
+        _render_figures(load_plot_data(wd), FIGURES)
 
 
 def _render_figures(data, numbers) -> None:
@@ -278,26 +280,34 @@ def _run_estimator_demo_task(wd: Path) -> None:
     _run_estimator_task(wd, demo=True)
 
 
-#: rows x columns of the table the ``codec`` task writes and reads: above the compiled text
+#: rows x columns of the table the ``large`` task writes and reads: above the compiled text
 #: codec's sizes (``core.textcodec._SMALL_VALUES``, ``_SMALL_BYTES``): 120 000 values, about
 #: 2.6 MB of text, below the text cache's ``core.textcache.MIN_BYTES`` (nothing cached)
 CODEC_SHAPE = (40000, 3)
 
 
-def _run_codec_task(wd: Path) -> None:
-    """The compiled text codec (:mod:`navlab.core.textcodec`'s formatter, token counter and
-    parser, for files above its Python sizes: a simulated hour's IMU files, a long mission's
-    outputs; navlab-demo's files stay below): a table of random numbers
-    (:data:`CODEC_SHAPE`) written and read back by navlab's own file functions."""
+def _run_large_task(wd: Path) -> None:
+    """The kernels only inputs above their modules' numpy/Python sizes use (navlab-demo's stay
+    below): the text codec's formatter, token counter and parser (a table of random numbers,
+    :data:`CODEC_SHAPE`, written and read back by navlab's own file functions) and the figures'
+    geometry (:mod:`navlab.core.geo`: relative positions and interpolation of a history of
+    ``geo._SMALL_ROWS`` epochs; each kernel has one signature, its arguments read-only views)."""
     import numpy as np
 
+    from navlab.core import geo
     from navlab.core.datafiles import read_matrix, write_matrix
-    a = np.random.default_rng(0).standard_normal(CODEC_SHAPE)
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal(CODEC_SHAPE)
     path = write_matrix(wd / "codec_warmup.txt", a)
     back = read_matrix(path, CODEC_SHAPE[1])
     if not np.array_equal(back, a):
         raise NavlabError("warm-up: the text codec's round trip is not exact")
     path.unlink()
+    n = geo._SMALL_ROWS
+    n_E = geo.lat_long2n_E(np.full(n, 1.0), np.linspace(0.0, 1e-3, n))
+    geo.n_E2M(n_E, np.zeros(n), n_E[0])
+    t = np.arange(n, dtype=float)
+    geo.interp(t[:-1] + 0.5, t, n_E)
 
 
 def _run_simulator_task(wd: Path) -> None:

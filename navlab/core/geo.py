@@ -23,6 +23,22 @@ from navlab.core.nvector import lat_long2n_E, n_E2lat_long  # noqa: F401  (re-ex
 from navlab.core.rotation import wrap_pi  # noqa: F401  (re-exported)
 
 
+#: Below this many epochs the geometry is computed by numpy (:func:`_p_AB_N_columns`,
+#: :func:`_bracket_columns`, :func:`_apply_columns`: the kernels' operations in the same order,
+#: so the same values bit for bit), which spares a first run (navlab-demo's figures) the
+#: kernels' compilation; longer histories use the kernels (no whole-column temporaries).
+_SMALL_ROWS = 1 << 16
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` (``a`` itself untouched): every kernel argument has one numba
+    type whatever the caller passed (memory-mapped, computed or broadcast arrays), so each
+    kernel compiles once."""
+    v = a.view()
+    v.setflags(write=False)
+    return v
+
+
 @numba.njit(cache=True)
 def _p_AB_N_kernel(na, nb, z_A, z_B, out):
     """Per-epoch kernel of :func:`p_AB_N`: na, nb (N, 3) unit n-vectors, z_A, z_B (N,) [m]."""
@@ -46,6 +62,27 @@ def _p_AB_N_kernel(na, nb, z_A, z_B, out):
         out[k, 0] = (-yy * az + yz * ay) * dx - yz * ax * dy + yy * ax * dz
         out[k, 1] = yy * dy + yz * dz
         out[k, 2] = -(ax * dx + ay * dy + az * dz)
+
+
+def _p_AB_N_columns(na, nb, z_A, z_B, out):
+    """:func:`_p_AB_N_kernel` on whole columns (numpy; the same operations in the same order)."""
+    b = WGS84_A * (1.0 - WGS84_F)
+    s2 = 1.0 / (1.0 - WGS84_F) ** 2
+    ax, ay, az = na[:, 0], na[:, 1], na[:, 2]
+    bx, by, bz = nb[:, 0], nb[:, 1], nb[:, 2]
+    ka = b / np.sqrt(ax * ax + (ay * ay + az * az) * s2)
+    kb = b / np.sqrt(bx * bx + (by * by + bz * bz) * s2)
+    dx = (kb - z_B) * bx - (ka - z_A) * ax
+    dy = (kb * s2 - z_B) * by - (ka * s2 - z_A) * ay
+    dz = (kb * s2 - z_B) * bz - (ka * s2 - z_A) * az
+    r = np.sqrt(ay * ay + az * az)
+    pole = r == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        yy = np.where(pole, 1.0, -az / r)
+        yz = np.where(pole, 0.0, ay / r)
+    out[:, 0] = (-yy * az + yz * ay) * dx - yz * ax * dy + yy * ax * dz
+    out[:, 1] = yy * dy + yz * dz
+    out[:, 2] = -(ax * dx + ay * dy + az * dz)
 
 
 def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
@@ -90,7 +127,11 @@ def p_AB_N(n_EA_E, n_EB_E, z_A=0.0, z_B=0.0):
     z_A = np.ascontiguousarray(np.broadcast_to(np.asarray(z_A, dtype=float), (n,)))
     z_B = np.ascontiguousarray(np.broadcast_to(np.asarray(z_B, dtype=float), (n,)))
     out = np.empty((n, 3))
-    _p_AB_N_kernel(na, nb, z_A, z_B, out)
+    if n < _SMALL_ROWS:
+        with np.errstate(all="ignore"):          # as the kernel: NaN/inf, no warnings
+            _p_AB_N_columns(na, nb, z_A, z_B, out)
+    else:
+        _p_AB_N_kernel(_readonly(na), _readonly(nb), _readonly(z_A), _readonly(z_B), out)
     return out
 
 
@@ -152,6 +193,29 @@ def _bracket(t, tq, i0, i1, w):
             i0[k], i1[k], w[k] = j, j + 1, (x - t[j]) / (t[j + 1] - t[j])
 
 
+def _bracket_columns(t, tq, i0, i1, w):
+    """:func:`_bracket` on whole columns (numpy; the same samples and weights: the last sample
+    at or before each query, ``t`` increasing)."""
+    n = t.size
+    inside = (t[0] <= tq) & (tq <= t[n - 1])
+    j = np.clip(np.searchsorted(t, tq, side="right") - 1, 0, n - 1)
+    j1 = np.minimum(j + 1, n - 1)
+    exact = (t[j] == tq) | (j + 1 >= n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        wj = (tq - t[j]) / (t[j1] - t[j])
+    i0[:] = np.where(inside, j, 0)
+    i1[:] = np.where(inside, np.where(exact, j, j1), 0)
+    w[:] = np.where(inside, np.where(exact, 0.0, wj), np.nan)
+
+
+def _apply_columns(y, i0, i1, w, out):
+    """:func:`_apply` on whole columns (numpy; the same operations)."""
+    a, b, wk = y[i0], y[i1], w[:, None]
+    with np.errstate(invalid="ignore", over="ignore"):
+        v = a + (b - a) * wk
+    out[:] = np.where(wk != wk, np.nan, np.where(wk == 0.0, a, v))
+
+
 @numba.njit(cache=True)
 def _apply(y, i0, i1, w, out):
     """out[k] = y[i0] + (y[i1] - y[i0]) w (NaN where w is NaN); y, out 2-D."""
@@ -195,8 +259,10 @@ class Interpolator:
         self.i0 = np.zeros(tq.size, np.int64)
         self.i1 = np.zeros(tq.size, np.int64)
         self.w = np.full(tq.size, np.nan)
-        if t.size:
-            _bracket(t, tq, self.i0, self.i1, self.w)
+        if t.size and tq.size < _SMALL_ROWS:
+            _bracket_columns(t, tq, self.i0, self.i1, self.w)
+        elif t.size:
+            _bracket(_readonly(t), _readonly(tq), self.i0, self.i1, self.w)
 
     def __call__(self, y):
         """The values of ``y`` at ``t_new`` (NaN outside ``[t[0], t[-1]]``).
@@ -217,8 +283,10 @@ class Interpolator:
         out = np.empty((self.w.size, y2.shape[1]))
         if y2.shape[0] == 0:
             out[:] = np.nan
+        elif self.w.size < _SMALL_ROWS:
+            _apply_columns(y2, self.i0, self.i1, self.w, out)
         else:
-            _apply(y2, self.i0, self.i1, self.w, out)
+            _apply(_readonly(y2), self.i0, self.i1, self.w, out)
         return out.reshape(self.shape + tail)
 
 

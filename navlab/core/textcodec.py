@@ -426,11 +426,11 @@ def _py_parse(data: bytes, path, ncols, finite) -> np.ndarray:
     counts checked in bulk; anything :func:`_slow_parse` might refuse (an underscore, a token
     that is not a number, a row of another length, NaN/inf with ``finite``, no rows) goes to it,
     which raises its message or returns its array."""
-    if b"_" in data:                             # float reads 1_000; a data file does not
-        return _slow_parse(data, path, ncols, finite)
     lines = data.split(b"\n")
     if b"%" in data or b"#" in data:
         lines = [_strip_comment(ln) if (b"%" in ln or b"#" in ln) else ln for ln in lines]
+    if b"_" in data and any(b"_" in ln for ln in lines):   # float reads 1_000; a data file
+        return _slow_parse(data, path, ncols, finite)      # does not (comments may have _)
     rows = [r for r in map(bytes.split, lines) if r]
     nc = len(rows[0]) if rows and ncols is None else ncols
     if not rows or any(len(r) != nc for r in rows):

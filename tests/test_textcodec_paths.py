@@ -61,7 +61,7 @@ def outcome(parse, data, ncols, finite):
        st.sampled_from([None, 1, 2, 3]), st.booleans(), st.booleans())
 def test_python_and_compiled_parsers_give_the_same_values_or_message(rows, sep, end, ncols,
                                                                      finite, header):
-    text = ("% t  x y\n" if header else "") + "".join(sep.join(r) + end for r in rows)
+    text = ("% t_s  x_m y  # sav_x\n" if header else "") + "".join(sep.join(r) + end for r in rows)
     data = text.encode()
     ref = outcome(C._slow_parse, data, ncols, finite)
     for parse in (C._py_parse, C._parse_fast):

@@ -19,13 +19,13 @@ from navlab.core.errors import NavlabError
 
 #: the seconds of navlab-demo's run the warm-up simulates, and its simulator and IMU step [s]:
 #: the kernels' argument types do not depend on the length (the ``estimator`` task runs the
-#: filter in pure Python: the shorter, the cheaper), but the IMU's text files must be large
-#: enough for the compiled text parser and formatter to be used (from 64 KiB,
-#: ``core.textcodec``: 15 s at 100 Hz write about 100 KiB per IMU file)
+#: filter in pure Python: the shorter, the cheaper); its text files are below the compiled text
+#: codec's sizes, as navlab-demo's are (the ``large`` task compiles it)
 WARMUP_STOPTIME_S = 15.0
 WARMUP_STEP_S = 0.01
-#: the figures the estimator task draws: those whose data path calls a compiled function with
-#: types no other figure passes (geometry on memory-mapped and on computed arrays, the IMU text)
+#: the figures the estimator task makes (not navlab-demo's worker: its figures' data paths are
+#: numpy's): those whose data path calls a compiled function with types no other figure passes
+#: (geometry on memory-mapped and on computed arrays, the IMU text)
 FIGURES = (5, 13, 22, 46, 61)
 #: the seconds of the warm-up directory the ``estimator`` task's interpreted filter runs over
 #: for navlab-demo (the types of the smoother's and the outputs' arrays do not depend on it)
@@ -165,8 +165,15 @@ def loop_inputs(wd: Path) -> dict:
     return got
 
 
+#: the halves of ``filter-update`` that :func:`compile_forked` compiles in two children (the
+#: measurement models and their helpers; the stacking, gate, selection and update, which call
+#: the models by address), so that no forked child is much longer than the others
+FORKED_PARTS = {"filter-update": ("filter-models", "filter-stack")}
+
+
 def compile_part(name: str, got: dict) -> None:
-    """Compile the kernels of the filter task ``name`` at :func:`loop_inputs`' ``got``."""
+    """Compile the kernels of the filter task ``name`` (or of a half of it, :data:`FORKED_PARTS`)
+    at :func:`loop_inputs`' ``got``."""
     from numba import types
 
     import navlab.estimator.kalman_loop as K
@@ -174,11 +181,13 @@ def compile_part(name: str, got: dict) -> None:
         from navlab.estimator.blocks import coupling_functions
         coupling_functions(got["kinds"])
         K.loop_functions(got["sigs"], ("nav", "time"))
-    elif name == "filter-update":
-        from navlab.sensors.context import compile_model
-        for fn in got["models"]:
-            compile_model(fn)
-        K.loop_functions(got["sigs"], ("stack", "gate", "select", "update"))
+    elif name in ("filter-update", "filter-models", "filter-stack"):
+        if name != "filter-stack":
+            from navlab.sensors.context import compile_model
+            for fn in got["models"]:
+                compile_model(fn)
+        if name != "filter-models":
+            K.loop_functions(got["sigs"], ("stack", "gate", "select", "update"))
     elif name == "filter":
         targs = got["targs"]
         K.run_steps.compile((types.int64, types.int64, targs[0], targs[1],
@@ -226,13 +235,12 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     and navlab-batch's true errors of a run (the types of its stores).  ``demo``: only what
     navlab-demo's own run compiles after its filter (measured with numba's compile events in
     the demo's process and its figure workers: the smoother, the output histories, the store,
-    the text export and the figures' geometry kernels; not the other export formats nor
-    navlab-batch's true errors), with the interpreted filter over the first
+    the text export; not the other export formats, navlab-batch's true errors nor the figures,
+    whose geometry is numpy's at the demo's sizes), with the interpreted filter over the first
     :data:`DEMO_FILTER_S` seconds only."""
     from navlab.core.trueerrors import run_errors
     from navlab.export.run import WRITERS, run_export
-    from navlab.plot.data import load_plot_data
-    from navlab.plot.menu import save_figures
+
     def before():
         # the models' compiled helpers too: compiled here while the kernels they call are
         # plain functions, they would not type (they are the filter-update task's)
@@ -249,13 +257,57 @@ def _run_estimator_task(wd: Path, demo: bool = False) -> None:
     if not demo:
         run_errors(wd, "KF_u")
     run_export(wd, formats=("txt",) if demo else tuple(WRITERS))
-    save_figures(load_plot_data(wd), FIGURES, wd / "figures", jobs=1)
+    if not demo:
+        from navlab.plot.data import load_plot_data
+        _render_figures(load_plot_data(wd), FIGURES)
+
+
+def _render_figures(data, numbers) -> None:
+    """Figures ``numbers`` of ``data`` made (their data paths run, their artists made) but not
+    drawn to a file: drawing (matplotlib's Agg renderer, about 0.3 s a figure) calls nothing
+    compiled."""
+    from navlab.plot import catalog
+    from navlab.plot.menu import render
+    figs = catalog.all_figures()
+    for n in numbers:
+        if figs[n].available(data):
+            render(figs[n], data)
 
 
 def _run_estimator_demo_task(wd: Path) -> None:
     """The ``estimator`` task as navlab-demo's background worker runs it
     (:func:`_run_estimator_task` with ``demo``)."""
     _run_estimator_task(wd, demo=True)
+
+
+#: rows x columns of the table the ``large`` task writes and reads: above the compiled text
+#: codec's sizes (``core.textcodec._SMALL_VALUES``, ``_SMALL_BYTES``): 120 000 values, about
+#: 2.6 MB of text, below the text cache's ``core.textcache.MIN_BYTES`` (nothing cached)
+CODEC_SHAPE = (40000, 3)
+
+
+def _run_large_task(wd: Path) -> None:
+    """The kernels only inputs above their modules' numpy/Python sizes use (navlab-demo's stay
+    below): the text codec's formatter, token counter and parser (a table of random numbers,
+    :data:`CODEC_SHAPE`, written and read back by navlab's own file functions) and the figures'
+    geometry (:mod:`navlab.core.geo`: relative positions and interpolation of a history of
+    ``geo._SMALL_ROWS`` epochs; each kernel has one signature, its arguments read-only views)."""
+    import numpy as np
+
+    from navlab.core import geo
+    from navlab.core.datafiles import read_matrix, write_matrix
+    rng = np.random.default_rng(0)
+    a = rng.standard_normal(CODEC_SHAPE)
+    path = write_matrix(wd / "codec_warmup.txt", a)
+    back = read_matrix(path, CODEC_SHAPE[1])
+    if not np.array_equal(back, a):
+        raise NavlabError("warm-up: the text codec's round trip is not exact")
+    path.unlink()
+    n = geo._SMALL_ROWS
+    n_E = geo.lat_long2n_E(np.full(n, 1.0), np.linspace(0.0, 1e-3, n))
+    geo.n_E2M(n_E, np.zeros(n), n_E[0])
+    t = np.arange(n, dtype=float)
+    geo.interp(t[:-1] + 0.5, t, n_E)
 
 
 def _run_simulator_task(wd: Path) -> None:
@@ -299,10 +351,10 @@ def _can_fork() -> bool:
 def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> None:
     """Compile the filter tasks ``names`` (of :data:`FORKED_TASKS`) from this process: one run
     of navlab-est on a copy of ``workdir`` up to its filter loop, with nothing compiled, gives
-    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and
-    ``filter-update`` compile in children forked from this process (no Python start, no numba
-    import, no inputs read again) while this process compiles the loop itself (``filter``,
-    loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
+    the types (:func:`navlab.warmup_tasks.loop_inputs`); then ``filter-nav`` and the two
+    halves of ``filter-update`` (:data:`FORKED_PARTS`) compile in children forked from this
+    process (no Python start, no numba import, no inputs read again) while this process
+    compiles the loop itself (``filter``, loaded for its own run).  Linux only (:func:`_can_fork`; elsewhere the tasks run here one
     after the other).  NavlabError when a child fails or the timeout passes."""
     import warnings
     with tempfile.TemporaryDirectory(prefix="navlab-warmup-") as tmp:
@@ -313,7 +365,7 @@ def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> No
             got = loop_inputs(wd)
     kids = {}
     try:
-        for name in names:
+        for task, name in [(n, p) for n in names for p in FORKED_PARTS.get(n, (n,))]:
             if name == "filter" or not _can_fork():
                 continue
             sys.stdout.flush()
@@ -333,7 +385,7 @@ def compile_forked(workdir, names: Sequence[str], timeout: float = 1800.0) -> No
                     traceback.print_exc()
                 finally:
                     os._exit(code)
-            kids[pid] = name
+            kids[pid] = task if name == task else f"{task} ({name})"
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             for name in names:

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core.errors import DataFileError, num
-from navlab.core.textcodec import _line_of_row
+from navlab.core.textcodec_py import line_of_row as _line_of_row
 from navlab.core.textfiles import check_increasing, read_matrix, read_tv, write_matrix
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from navlab.core.errors import DataFileError, num
-from navlab.core.textcodec import _line_of_row
+from navlab.core.textcodec_py import line_of_row as _line_of_row
 from navlab.core.textcodec import format_matrix, parse_matrix  # noqa: F401  (this module's API)
 from navlab.core.workdir import find_file_ci
 from navlab.core.limits import TIME_LIMIT_S, Limit, check_limit, limit_quantity  # noqa: F401

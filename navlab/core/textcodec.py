@@ -15,12 +15,15 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from itertools import chain
 
 import numba
 import numpy as np
 
 from navlab.core.errors import DataFileError
+from navlab.core.textcodec_py import format_small as _format_small
+from navlab.core.textcodec_py import py_parse as _py_parse
+from navlab.core.textcodec_py import slow_parse as _slow_parse
+from navlab.core.textcodec_py import strip_comment as _strip_comment
 
 # ----------------------------------------------------------------- exact decimal <-> binary kernels ----
 # Powers of ten as double-double 10**q = hi + lo, hi pre-split (Veltkamp, 26 + 26 bits) for Dekker's
@@ -401,75 +404,6 @@ def _format_into(flat, bits, nc, out, pos, start, pairs):
 
 
 # ------------------------------------------------------------------------------- matrices ----
-def _line_of_row(data: bytes, row: int) -> int:
-    """1-based line number of data row ``row`` (0-based; rows skip blank and comment lines)."""
-    k = -1
-    for lineno, line in enumerate(data.split(b"\n"), 1):
-        if _strip_comment(line).split():
-            k += 1
-            if k == row:
-                return lineno
-    return lineno
-
-
-def _strip_comment(line: bytes) -> bytes:
-    for ch in (b"%", b"#"):
-        j = line.find(ch)
-        if j >= 0:
-            line = line[:j]
-    return line
-
-
-def _py_parse(data: bytes, path, ncols, finite) -> np.ndarray:
-    """parse_matrix in Python, for files below ``_SMALL_BYTES``: Python's ``float`` per token
-    (the conversion of :func:`_slow_parse`, so the same values bit for bit), the lines' column
-    counts checked in bulk; anything :func:`_slow_parse` might refuse (an underscore, a token
-    that is not a number, a row of another length, NaN/inf with ``finite``, no rows) goes to it,
-    which raises its message or returns its array."""
-    lines = data.split(b"\n")
-    if b"%" in data or b"#" in data:
-        lines = [_strip_comment(ln) if (b"%" in ln or b"#" in ln) else ln for ln in lines]
-    if b"_" in data and any(b"_" in ln for ln in lines):   # float reads 1_000; a data file
-        return _slow_parse(data, path, ncols, finite)      # does not (comments may have _)
-    rows = [r for r in map(bytes.split, lines) if r]
-    nc = len(rows[0]) if rows and ncols is None else ncols
-    if not rows or any(len(r) != nc for r in rows):
-        return _slow_parse(data, path, ncols, finite)
-    try:
-        m = np.array(list(map(float, chain.from_iterable(rows))), dtype=np.float64)
-    except ValueError:
-        return _slow_parse(data, path, ncols, finite)
-    if finite and not np.isfinite(m).all():
-        return _slow_parse(data, path, ncols, finite)
-    return m.reshape(len(rows), nc)
-
-
-def _slow_parse(data: bytes, path, ncols, finite) -> np.ndarray:
-    """Line-by-line parse with Python's float: the reference that names the offending line."""
-    rows = []
-    for lineno, line in enumerate(data.split(b"\n"), 1):
-        tokens = _strip_comment(line).split()
-        if not tokens:
-            continue
-        vals = []
-        for tok in tokens:
-            try:
-                if b"_" in tok:                  # Python's float reads 1_000; a data file does not
-                    raise ValueError
-                vals.append(float(tok))
-            except ValueError:
-                raise DataFileError(f"not a number: {tok.decode('utf-8', 'replace')!r}",
-                                    file=path, line=lineno) from None
-        if ncols is None:
-            ncols = len(vals)
-        if len(vals) != ncols:
-            raise DataFileError(f"{len(vals)} columns, expected {ncols}", file=path, line=lineno)
-        if finite and not all(map(math.isfinite, vals)):
-            raise DataFileError("NaN or infinite value", file=path, line=lineno)
-        rows.append(vals)
-    return np.array(rows, dtype=float).reshape(len(rows), ncols or 0)
-
-
 #: Below these sizes the Python paths are used (Python's ``float`` and ``%``: the references
 #: the compiled kernels are exact against, so the same values and bytes): they spare a short
 #: command numba's start-up for start_time.txt, ZUPT or quality files, and the first run after an
@@ -687,11 +621,6 @@ def format_matrix_buffer(array):
     if a.size < _SMALL_VALUES:
         return _format_small(a)
     return memoryview(_format_fast_buffer(a))
-
-
-def _format_small(a: np.ndarray) -> bytes:
-    fmt = " ".join(["%.17g"] * a.shape[1]) + "\n"
-    return ((fmt * a.shape[0]) % tuple(a.ravel().tolist())).encode("ascii")
 
 
 def _format_fast(a: np.ndarray) -> bytes:

@@ -28,7 +28,8 @@ from navlab.core import textcache
 from navlab.core.errors import DataFileError, num
 from navlab.core.limits import check_time_range
 from navlab.core.staging import checkpoint, fsync_dir, write_temp
-from navlab.core.textcodec import _line_of_row, check_complete, format_matrix_buffer, parse_matrix
+from navlab.core.textcodec import check_complete, format_matrix_buffer, parse_matrix
+from navlab.core.textcodec_py import line_of_row as _line_of_row
 from navlab.core.workdir import find_file_ci
 
 _write_temp = write_temp          # the one temporary-file writer (navlab.core.staging)

@@ -143,12 +143,13 @@ def _mutate(path: Path, what: str, k: int, rng) -> None:
         os.chmod(path, 0o600)
     elif what == "corrupt_entry":
         raw = bytearray(entry.read_bytes())
-        j = k % len(raw)
-        raw[j] ^= 1 << (k % 8)
-        entry.write_bytes(bytes(raw))
+        if raw:                                    # an entry truncated to nothing stays empty
+            j = k % len(raw)
+            raw[j] ^= 1 << (k % 8)
+            entry.write_bytes(bytes(raw))
     elif what == "truncate_entry":
         raw = entry.read_bytes()
-        entry.write_bytes(raw[: k % len(raw)])
+        entry.write_bytes(raw[: k % len(raw)] if raw else b"")
     elif what == "garbage_entry":
         entry.write_bytes(rng.bytes(5000))
     elif what == "empty_entry":

@@ -90,3 +90,21 @@ def test_the_command_runs_twice_keeps_an_old_quality_file_and_names_a_bad_sensor
     assert not second["verdict"].startswith("too optimistic")
     assert main_est(["-C", str(wd), "--adaptive-R", "DVLX", "--no-plot", "-q"]) == 2
     assert "no aiding sensor 'DVLX'" in capsys.readouterr().err
+
+
+def test_a_quality_files_bias_columns_are_kept(noisy_run, tmp_path):
+    import shutil
+    wd = tmp_path / "wd"
+    shutil.copytree(noisy_run, wd)
+    n = np.loadtxt(wd / "data" / "DVL_tv.txt").size
+    bias = np.column_stack([np.full((n, 3), 6e-3), np.full((n, 3), 2.5e-3),
+                            np.full((n, 3), 450.0)])
+    np.savetxt(wd / "DVL_est_quality.txt", bias)
+    std = innovation_quality(wd, "DVL", half_s=10.0)
+    out = np.loadtxt(wd / "DVL_est_quality.txt")
+    assert out.shape == (n, 9)
+    np.testing.assert_allclose(out[:, :3], std, rtol=1e-15)
+    np.testing.assert_array_equal(out[:, 3:], bias[:, 3:])    # bias std and T as they were
+    (wd / "DVL_est_quality.txt").write_text("0.006 0.006\n")  # one row, two columns
+    with pytest.raises(NavlabError, match="rows"):
+        innovation_quality(wd, "DVL", half_s=10.0)

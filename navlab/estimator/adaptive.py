@@ -15,13 +15,12 @@ quality files, the second run.  A quality file there already is kept as ``<file>
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
 
-import shutil
-
-from navlab.core.datafiles import est_quality_name, write_quality
+from navlab.core.datafiles import est_quality_name, read_est_quality, write_quality
 from navlab.core.errors import NavlabError
 from navlab.core.results import load_results
 from navlab.core.workdir import find_file_ci
@@ -52,6 +51,11 @@ def _events(res, sensor: str, dim: int):
     return t[o], nu[o], S[o]
 
 
+def _check_window(half_s) -> None:
+    if not float(half_s) > 0:
+        raise NavlabError(f"the window half-width must be > 0 s, not {half_s}")
+
+
 def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np.ndarray:
     """Write ``<sensor>_est_quality.txt`` with each measurement's white-noise std from the last
     run's innovations within +- ``half_s`` of it (module docstring).
@@ -70,17 +74,18 @@ def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np
     (N, d) ndarray
         The stds written, one row per measurement of ``data/`` (the sensor's units, e.g. m/s);
         per row and axis ``sqrt(max(R + mean(nu^2 - S), R_ini))``, R the variance the run
-        used (the quality file's, else estimator.ini's), ``R_ini`` estimator.ini's.
+        used (the quality file's, else estimator.ini's), ``R_ini`` estimator.ini's.  A quality
+        file's bias-std and time-constant columns, when it has them, are written back as they
+        were.
 
     Raises
     ------
     navlab.core.errors.NavlabError
         ``half_s`` not > 0, no such sensor or measurements, a sensor whose ini stds are not in
         SI units, no innovations of it in the results,
-        or a quality file that does not match the measurements.
+        or a quality file that does not match the measurements (DataFileError, naming its line).
     """
-    if not float(half_s) > 0:
-        raise NavlabError(f"the window half-width must be > 0 s, not {half_s}")
+    _check_window(half_s)
     wd = Path(workdir)
     defn = registry.get(sensor)
     data = read_sensor(wd / "data", defn.name)
@@ -98,19 +103,17 @@ def innovation_quality(workdir, sensor: str = "DVL", half_s: float = 10.0) -> np
     n = (hi - lo)[:, None]
     excess = np.where(n > 0, (c[hi] - c[lo]) / np.maximum(n, 1), 0.0)
     r_ini = np.asarray(defn.white_std(configs.load_estimator_config(wd)), dtype=float)
-    q = find_file_ci(wd, est_quality_name(defn.name)) or wd / est_quality_name(defn.name)
-    if q.is_file():
-        r_now = np.loadtxt(q, ndmin=2)
-        if r_now.shape[0] != len(data) or r_now.shape[1] < d:
-            raise NavlabError(f"{q.name} has {r_now.shape[0]} rows of {r_now.shape[1]} "
-                              f"columns, not {len(data)} of at least {d}")
-        r_now = r_now[:, :d]
+    path = find_file_ci(wd, est_quality_name(defn.name))
+    if path is not None:                 # read as the estimator reads it; its bias columns kept
+        old = read_est_quality(path, len(data), d)
+        r_now, std_bias, T = old.std_w, old.std_bias, old.T
     else:
-        r_now = np.tile(r_ini, (len(data), 1))
+        path = wd / est_quality_name(defn.name)
+        r_now, std_bias, T = np.tile(r_ini, (len(data), 1)), None, None
     std = np.sqrt(np.maximum(r_now ** 2 + excess, r_ini ** 2))
-    if q.is_file():
-        shutil.copy2(q, q.with_name(q.name + ".bak"))
-    write_quality(q, std)
+    if path.is_file():
+        shutil.copy2(path, path.with_name(path.name + ".bak"))
+    write_quality(path, std, std_bias, T)
     return std
 
 
@@ -146,8 +149,7 @@ def run_adaptive(workdir, sensors, half_s: float = 10.0, *, quiet: bool = False,
     for n in names:
         if n not in known:
             raise NavlabError(f"--adaptive-R: no aiding sensor {n!r} (known: {', '.join(known)})")
-    if not float(half_s) > 0:
-        raise NavlabError(f"the window half-width must be > 0 s, not {half_s}")
+    _check_window(half_s)              # before the first run, not after it
     run_estimator(workdir, quiet=True, plot=False)
     lines = []
     for n in names:

@@ -51,13 +51,15 @@ import numpy as np
 
 from navlab.core.errors import ConfigError, NavlabError, warn
 from navlab.core.rotation import R2zyx, rotvec2R, zyx2R
+from navlab.sensors.cmps import CMPS_MISALIGN
+from navlab.sensors.dvl import DVL
 
 __all__ = ["DVL_BLOCKS", "SCRATCH", "OBSERVABLE_RATIO", "RELINEARISED", "CalibValue",
            "CalibResult", "run_calib", "parse_blocks", "preproc_lines", "calib_text",
            "write_calib_velocity", "dvl_block_roles"]
 
 #: the DVL's calibration blocks (navlab/sensors/dvl.py), the default of ``--blocks``
-DVL_BLOCKS = ("DVL_sf", "DVL_misalign", "DVL_lever")
+DVL_BLOCKS = (DVL.calib.sf.group, DVL.calib.misalign.group, DVL.calib.lever.group)
 #: the scratch working directory inside the user's (its marker file: ``MARKER``)
 SCRATCH = "navlab-calib"
 MARKER = "navlab_calib.json"
@@ -270,11 +272,12 @@ def preproc_lines(values, current: dict | None) -> dict:
     for n, roles in dvl_block_roles(by).items():
         cur = current or dict.fromkeys(_dvl_keys(n), 0.0)
         out.update(_dvl_lines(n, {r: by[g] for r, g in roles.items()}, cur))
-    if "cmps_misalign" in by and by["cmps_misalign"][0].observable:
+    cm = CMPS_MISALIGN.group
+    if cm in by and by[cm][0].observable:
         # the heading offset m left after preproc's R_NB = R_NS R_BS^T: R_BS(new) = R_BS(old)
         # Rz(m) (exact for a level vehicle, whose R_NS is a rotation about z)
         cur = current or dict.fromkeys(_CMPS_KEYS, 0.0)
-        m = by["cmps_misalign"][0].value
+        m = by[cm][0].value
         R_old = zyx2R(cur["cmps_yaw_deg"] * _DEG, cur["cmps_pitch_deg"] * _DEG,
                       cur["cmps_roll_deg"] * _DEG)
         yaw, pitch, roll = R2zyx(R_old @ zyx2R(m, 0.0, 0.0))

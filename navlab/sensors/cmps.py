@@ -9,6 +9,7 @@ with ``a = [tan(pitch) cos(yaw), tan(pitch) sin(yaw), 1]``, ``eps_N = Rz(alpha) 
 from __future__ import annotations
 
 import math
+
 import numpy as np
 
 from navlab.core.datafiles import Limit

@@ -8,9 +8,8 @@ known constant IMU errors and the models that turn the sensors' reported quality
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import dataclasses
+from dataclasses import dataclass
 
 from navlab.core.config.base import IniConfig, Section, key_fields
 
